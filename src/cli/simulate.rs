@@ -1,0 +1,61 @@
+//! `reentry-fit simulate SCENARIO.toml [--out FILE.csv] [--step S]`.
+
+use std::io::Write;
+use std::path::Path;
+
+use reentry_fit::error::{Error, EXIT_OK};
+use reentry_fit::io::{trajectory_csv, write_atomically};
+use reentry_fit::scenario::Scenario;
+use reentry_fit::summary::{summarize, Peak};
+use reentry_fit::trajectory::EndReason;
+
+pub fn run(scenario_path: &Path, out: Option<&Path>, step: Option<f64>) -> Result<i32, Error> {
+    let scenario = Scenario::load(scenario_path)?;
+    let step_s = match step {
+        Some(s) if !(s.is_finite() && s > 0.0) => {
+            return Err(Error::Usage(format!(
+                "--step must be a positive number of seconds (got {s})"
+            )))
+        }
+        Some(s) => s,
+        None => scenario.output_step_s,
+    };
+    let traj = scenario.fly()?;
+    match out {
+        Some(path) => write_atomically(path, |w| trajectory_csv::write(&traj, step_s, w))?,
+        None => {
+            let stdout = std::io::stdout();
+            let mut lock = stdout.lock();
+            trajectory_csv::write(&traj, step_s, &mut lock)
+                .and_then(|_| lock.flush())
+                .map_err(|source| Error::Output {
+                    path: "<stdout>".into(),
+                    source,
+                })?;
+        }
+    }
+    let s = summarize(&traj, step_s);
+    let end = match s.end {
+        EndReason::Ground => "ground",
+        EndReason::EndTime => "end time",
+    };
+    let peak = |name: &str, unit: &str, p: &Peak| {
+        eprintln!(
+            "  peak {name:<15} {:>12.6e} {unit:<5} at t = {:9.3} s, h = {:8.3} km",
+            p.value, p.t_s, p.alt_km
+        )
+    };
+    eprintln!("{}: {}", scenario.name, scenario.path.display());
+    eprintln!(
+        "  flight time      {:.6} s (to the {end}; {} RHS evaluations)",
+        s.flight_time_s, traj.stats.rhs_evaluations
+    );
+    eprintln!(
+        "  range            {:.3} km along track, {:.3} km great circle",
+        s.range_km, s.ground_range_km
+    );
+    peak("dynamic pressure", "Pa", &s.peak_q_pa);
+    peak("load factor", "g", &s.peak_load_g);
+    peak("heating rate", "W/m2", &s.peak_heat_w_m2);
+    Ok(EXIT_OK)
+}

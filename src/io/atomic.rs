@@ -1,0 +1,35 @@
+//! Write-to-temporary-then-rename.
+
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use crate::error::Error;
+
+/// Writes `path` by calling `fill` on a buffered temporary file in the same folder,
+/// then renaming it over `path`. On any error the temporary file is removed and
+/// `path` is untouched.
+pub fn write_atomically<F>(path: &Path, fill: F) -> Result<(), Error>
+where
+    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
+{
+    let out_err = |source| Error::Output {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let tmp = tempfile::Builder::new()
+        .prefix(".reentry-fit-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(out_err)?;
+    {
+        let mut w = BufWriter::new(tmp.as_file());
+        fill(&mut w).map_err(out_err)?;
+        w.flush().map_err(out_err)?;
+    }
+    tmp.persist(path).map_err(|e| out_err(e.error))?;
+    Ok(())
+}

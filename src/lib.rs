@@ -1,0 +1,15 @@
+//! reentry-fit: simulate the 3-DOF re-entry model of a 2005 AFIT thesis on
+//! maneuvering re-entry vehicles, and (in later modules) fit observed tracks with it.
+//!
+//! Layers, bottom up (see ARCHITECTURE.md): [`integrate`] knows only ODEs; [`model`]
+//! knows only physics; [`propagate`] flies a schedule and yields a [`trajectory`];
+//! [`scenario`] reads a scenario file; [`io`] writes files. The binary is a thin CLI.
+
+pub mod error;
+pub mod integrate;
+pub mod io;
+pub mod model;
+pub mod propagate;
+pub mod scenario;
+pub mod summary;
+pub mod trajectory;

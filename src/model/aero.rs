@@ -1,0 +1,55 @@
+//! The piecewise-constant aerodynamic schedule (SPEC §2).
+
+/// Aerodynamic coefficients and bank angle of one segment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aero {
+    /// Lift coefficient CL.
+    pub cl: f64,
+    /// Drag coefficient CD.
+    pub cd: f64,
+    /// Bank angle sigma (rad); 0 keeps the lift in the vertical plane.
+    pub bank_rad: f64,
+}
+
+impl Aero {
+    /// Lift-to-drag ratio CL / CD.
+    pub fn lift_to_drag(&self) -> f64 {
+        self.cl / self.cd
+    }
+
+    /// Ballistic coefficient beta = m / (CD S) (kg/m²) for a mass per area m/S.
+    pub fn ballistic_coefficient_kg_m2(&self, mass_per_area_kg_m2: f64) -> f64 {
+        mass_per_area_kg_m2 / self.cd
+    }
+}
+
+/// Segments separated by switch times: segment `i` holds on
+/// `[switch_times_s[i-1], switch_times_s[i])` (the first from the start of flight, the
+/// last to its end). At a switch time the later segment applies.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Schedule {
+    /// One entry per segment, at least one.
+    pub segments: Vec<Aero>,
+    /// Strictly increasing, one fewer than `segments`.
+    pub switch_times_s: Vec<f64>,
+}
+
+impl Schedule {
+    /// A schedule of one segment.
+    pub fn constant(aero: Aero) -> Self {
+        Schedule {
+            segments: vec![aero],
+            switch_times_s: Vec::new(),
+        }
+    }
+
+    /// Index of the segment in force at `t_s` (right-continuous).
+    pub fn segment_index(&self, t_s: f64) -> usize {
+        self.switch_times_s.partition_point(|&ts| ts <= t_s)
+    }
+
+    /// The segment in force at `t_s`.
+    pub fn at(&self, t_s: f64) -> &Aero {
+        &self.segments[self.segment_index(t_s)]
+    }
+}

@@ -1,0 +1,34 @@
+//! Quantities derived from the state for output (SPEC §3).
+
+use super::{
+    constants::{G0_M_S2, SUTTON_GRAVES_K},
+    state::idx,
+    Aero, Earth, Vehicle,
+};
+
+/// Loads and heating at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Derived {
+    /// Dynamic pressure q = rho v² / 2 (Pa).
+    pub q_pa: f64,
+    /// Load factor sqrt((L/m)² + (D/m)²) / g0, g0 = 9.80665 m/s² (g).
+    pub load_g: f64,
+    /// Sutton–Graves stagnation heating 1.7415e-4 sqrt(rho / Rn) v³ (W/m², SI inside).
+    pub heat_w_m2: f64,
+}
+
+impl Derived {
+    /// The derived quantities at state `y` under segment `aero`.
+    pub fn at(earth: &Earth, vehicle: &Vehicle, aero: &Aero, y: &[f64]) -> Self {
+        let rho = earth.atmosphere.density_kg_m3(y[idx::H]);
+        let v_m_s = y[idx::V] * 1e3;
+        let q_pa = 0.5 * rho * v_m_s * v_m_s;
+        // (L/m, D/m) = q S/m (CL, CD), in m/s².
+        let accel_m_s2 = q_pa / vehicle.mass_per_area_kg_m2 * aero.cl.hypot(aero.cd);
+        Derived {
+            q_pa,
+            load_g: accel_m_s2 / G0_M_S2,
+            heat_w_m2: SUTTON_GRAVES_K * (rho / vehicle.nose_radius_m).sqrt() * v_m_s.powi(3),
+        }
+    }
+}

@@ -1,0 +1,20 @@
+//! The physics of SPEC §2–§3: equations of motion, Earth, atmosphere, gravity, the
+//! aerodynamic schedule and the derived quantities. No I/O, no CLI, no integrator.
+
+pub mod aero;
+pub mod atmosphere;
+pub mod constants;
+pub mod derived;
+pub mod dynamics;
+pub mod earth;
+pub mod gravity;
+pub mod state;
+pub mod trig;
+
+pub use aero::{Aero, Schedule};
+pub use atmosphere::Atmosphere;
+pub use derived::Derived;
+pub use dynamics::{EntryDynamics, HeadingRate, Vehicle};
+pub use earth::Earth;
+pub use gravity::Gravity;
+pub use state::State;

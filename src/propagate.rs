@@ -1,0 +1,93 @@
+//! Flies a schedule: one integration per segment, restarted at every switch time,
+//! stopped at the ground event or at an end time.
+
+use crate::integrate::{integrate, DenseOutput, EventFn, IntegrateError, Outcome, Settings, Stats};
+use crate::model::{
+    state::{idx, DIM},
+    Earth, EntryDynamics, HeadingRate, Schedule, State, Vehicle,
+};
+use crate::trajectory::{EndReason, Trajectory};
+
+/// A reusable propagator configuration: models and integrator settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Propagator {
+    /// Planet.
+    pub earth: Earth,
+    /// Vehicle.
+    pub vehicle: Vehicle,
+    /// Heading-rate convention.
+    pub heading_rate: HeadingRate,
+    /// Integrator settings.
+    pub settings: Settings,
+}
+
+impl Propagator {
+    /// Flies `schedule` from state `y0` at `t0_s` until the ground (if
+    /// `stop_at_ground`) or `end_t_s`, whichever comes first.
+    ///
+    /// Switch times at or before `t0_s` are already past: the segment in force at
+    /// `t0_s` starts the flight. The integrator never steps across a switch.
+    pub fn fly(
+        &self,
+        t0_s: f64,
+        y0: &State,
+        schedule: &Schedule,
+        end_t_s: f64,
+        stop_at_ground: bool,
+    ) -> Result<Trajectory, IntegrateError> {
+        let mut dense = DenseOutput::new(DIM);
+        let mut stats = Stats::default();
+        let mut y = *y0;
+        let mut t = t0_s;
+        let mut end = EndReason::EndTime;
+        let mut seg = schedule.segment_index(t0_s);
+        let mut ground = |_t: f64, y: &[f64]| y[idx::H];
+        loop {
+            let t_next = schedule
+                .switch_times_s
+                .get(seg)
+                .copied()
+                .unwrap_or(f64::INFINITY)
+                .min(end_t_s);
+            let sys = EntryDynamics::new(
+                &self.earth,
+                &self.vehicle,
+                &schedule.segments[seg],
+                self.heading_rate,
+            );
+            let event: Option<EventFn> = if stop_at_ground {
+                Some(&mut ground)
+            } else {
+                None
+            };
+            let out = integrate(
+                &sys,
+                t,
+                &mut y,
+                t_next,
+                &self.settings,
+                event,
+                &mut dense,
+                &mut stats,
+            )?;
+            if let Outcome::Event { .. } = out {
+                end = EndReason::Ground;
+                break;
+            }
+            t = t_next;
+            if t >= end_t_s {
+                break;
+            }
+            seg += 1;
+        }
+        Ok(Trajectory {
+            earth: self.earth,
+            vehicle: self.vehicle,
+            heading_rate: self.heading_rate,
+            schedule: schedule.clone(),
+            end,
+            stats,
+            dense,
+        })
+    }
+}
