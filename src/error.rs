@@ -107,6 +107,9 @@ pub enum Error {
         /// Why.
         source: std::io::Error,
     },
+    /// A fit could not be carried out: exit code 1.
+    #[error("fit failed: {0}")]
+    Fit(String),
     /// The integrator gave up: exit code 1.
     #[error("integration failed: {0}")]
     Integration(#[from] crate::integrate::IntegrateError),
@@ -117,7 +120,7 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input(_) | Error::Usage(_) => EXIT_BAD_INPUT,
-            Error::Output { .. } | Error::Integration(_) => EXIT_FAILURE,
+            Error::Output { .. } | Error::Integration(_) | Error::Fit(_) => EXIT_FAILURE,
         }
     }
 }

@@ -6,10 +6,13 @@
 //! [`scenario`] reads a scenario file; [`io`] writes files. The binary is a thin CLI.
 
 pub mod error;
+pub mod fit;
 pub mod integrate;
 pub mod io;
 pub mod model;
 pub mod propagate;
 pub mod scenario;
 pub mod summary;
+pub mod synth;
+pub mod track;
 pub mod trajectory;

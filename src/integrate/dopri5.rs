@@ -312,6 +312,7 @@ pub fn integrate<S: OdeSystem + ?Sized>(
         "dense output size must equal the system size"
     );
     assert!(t_end > t0, "integration must go forward in time");
+    let ne = sys.error_dim().min(n);
     let rtol = settings.tol.rel;
     let atol = settings.tol.abs;
     let mut k: [Vec<f64>; 7] = std::array::from_fn(|_| vec![0.0; n]);
@@ -327,9 +328,9 @@ pub fn integrate<S: OdeSystem + ?Sized>(
     // largest relative rate of change.
     let hmax = settings.max_step_s.min(t_end - t0);
     let threshold = atol / rtol;
-    let rh = y
+    let rh = y[..ne]
         .iter()
-        .zip(&k[0])
+        .zip(&k[0][..ne])
         .map(|(yi, fi)| (fi / yi.abs().max(threshold)).abs())
         .fold(0.0, f64::max)
         / (0.8 * rtol.powf(0.2));
@@ -356,7 +357,7 @@ pub fn integrate<S: OdeSystem + ?Sized>(
             }
             stages(sys, t, h, y, &mut k, &mut ytmp, &mut ynew);
             stats.rhs_evaluations += 6;
-            let err = error_norm(settings.norm, h, y, &ynew, &k, rtol, atol);
+            let err = error_norm(settings.norm, h, &y[..ne], &ynew[..ne], &k, rtol, atol);
             if err <= 1.0 {
                 break err;
             }

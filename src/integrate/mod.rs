@@ -25,6 +25,12 @@ pub trait OdeSystem {
     fn dim(&self) -> usize;
     /// Writes f(t, y) into `dydt` (length `dim()`).
     fn rhs(&self, t: f64, y: &[f64], dydt: &mut [f64]);
+    /// How many leading components the step-size control watches (all by default).
+    /// A state augmented with its variational equations controls the error of the
+    /// state alone, so that its steps, and its solution, are those of the bare state.
+    fn error_dim(&self) -> usize {
+        self.dim()
+    }
 }
 
 /// Mixed error tolerances: a step is accepted when every component's local error

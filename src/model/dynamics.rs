@@ -85,6 +85,87 @@ impl EntryDynamics {
     }
 }
 
+/// The right-hand side at one state, with the intermediate values the variational
+/// equations reuse.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Rates {
+    pub sg: f64,
+    pub cg: f64,
+    pub sp: f64,
+    pub cp: f64,
+    pub sl: f64,
+    pub cl: f64,
+    pub r: f64,
+    pub g: f64,
+    pub k: f64,
+    /// v' (km/s²).
+    pub dv: f64,
+    /// gamma' (rad/s).
+    pub dgamma: f64,
+    /// psi' (rad/s).
+    pub dpsi: f64,
+    /// h' (km/s).
+    pub dh: f64,
+    /// s' = v cos(gamma) (km/s).
+    pub ground: f64,
+    /// lat' (rad/s).
+    pub dlat: f64,
+    /// lon' (rad/s).
+    pub dlon: f64,
+}
+
+impl EntryDynamics {
+    /// The equations of SPEC §2 at (v, gamma, psi, h, lat): the one place they are
+    /// written, shared by the nine-state system and the variational equations.
+    #[inline(always)]
+    pub(crate) fn rates(&self, v: f64, gamma: f64, psi: f64, h: f64, lat: f64) -> Rates {
+        let ([sg, sp, sl], [cg, cp, cl]) = sin_cos_n([gamma, psi, lat]);
+        let r = self.earth.radius_km + h;
+        let g = self.earth.gravity.accel_km_s2(r);
+        let k = self.k_per_rho * self.earth.atmosphere.density_kg_m3(h);
+        let kv = k * v;
+        let v_r = v / r;
+        let ground = v * cg;
+        Rates {
+            sg,
+            cg,
+            sp,
+            cp,
+            sl,
+            cl,
+            r,
+            g,
+            k,
+            dv: -kv * v * self.cd - g * sg,
+            dgamma: kv * self.cl_cos_bank + (v_r - g / v) * cg,
+            dpsi: kv * self.cl_sin_bank / cg + self.heading_sign * v_r * cg * sp * sl / cl,
+            dh: v * sg,
+            ground,
+            dlat: ground * cp / r,
+            dlon: ground * sp / (r * cl),
+        }
+    }
+
+    pub(crate) fn earth(&self) -> &Earth {
+        &self.earth
+    }
+    pub(crate) fn heading_sign(&self) -> f64 {
+        self.heading_sign
+    }
+    pub(crate) fn k_per_rho(&self) -> f64 {
+        self.k_per_rho
+    }
+    pub(crate) fn cd(&self) -> f64 {
+        self.cd
+    }
+    pub(crate) fn cl_cos_bank(&self) -> f64 {
+        self.cl_cos_bank
+    }
+    pub(crate) fn cl_sin_bank(&self) -> f64 {
+        self.cl_sin_bank
+    }
+}
+
 impl OdeSystem for EntryDynamics {
     fn dim(&self) -> usize {
         super::state::DIM
@@ -92,23 +173,21 @@ impl OdeSystem for EntryDynamics {
 
     #[inline]
     fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
-        let v = y[idx::V];
-        let ([sg, sp, sl], [cg, cp, cl]) = sin_cos_n([y[idx::GAMMA], y[idx::PSI], y[idx::LAT]]);
-        let h = y[idx::H];
-        let r = self.earth.radius_km + h;
-        let g = self.earth.gravity.accel_km_s2(r);
-        let k = self.k_per_rho * self.earth.atmosphere.density_kg_m3(h);
-        let kv = k * v;
-        let v_r = v / r;
-        let ground = v * cg;
-        d[idx::V] = -kv * v * self.cd - g * sg;
-        d[idx::GAMMA] = kv * self.cl_cos_bank + (v_r - g / v) * cg;
-        d[idx::PSI] = kv * self.cl_sin_bank / cg + self.heading_sign * v_r * cg * sp * sl / cl;
-        d[idx::H] = v * sg;
-        d[idx::S] = ground;
-        d[idx::N] = ground * cp;
-        d[idx::E] = ground * sp;
-        d[idx::LAT] = ground * cp / r;
-        d[idx::LON] = ground * sp / (r * cl);
+        let f = self.rates(
+            y[idx::V],
+            y[idx::GAMMA],
+            y[idx::PSI],
+            y[idx::H],
+            y[idx::LAT],
+        );
+        d[idx::V] = f.dv;
+        d[idx::GAMMA] = f.dgamma;
+        d[idx::PSI] = f.dpsi;
+        d[idx::H] = f.dh;
+        d[idx::S] = f.ground;
+        d[idx::N] = f.ground * f.cp;
+        d[idx::E] = f.ground * f.sp;
+        d[idx::LAT] = f.dlat;
+        d[idx::LON] = f.dlon;
     }
 }

@@ -10,6 +10,7 @@ pub mod earth;
 pub mod gravity;
 pub mod state;
 pub mod trig;
+pub mod variational;
 
 pub use aero::{Aero, Schedule};
 pub use atmosphere::Atmosphere;

@@ -1,0 +1,615 @@
+//! The fit and the maneuver detection, end to end.
+//!
+//! 1. Start from the track alone (`guess`): the state from the first points, the
+//!    aerodynamics from a coarse scan over the first window; one segment.
+//! 2. Fit over a growing window of the track (the first 150 s or 20 points, then
+//!    ×1.35 each time, then all of it), warm-started from the previous window: the
+//!    model is never linearized far from data it has already been fitted to.
+//! 3. After each fit, scan for a new switch (`scan`); if the family-wise false-alarm
+//!    bound is below `false_alarm`, split the segment there, refit every free driver
+//!    jointly, and scan again; otherwise grow the window.
+//! 4. On the whole track: covariance from the Jacobian at the solution, scaled by
+//!    the reduced chi-square.
+
+use argmin::core::{Executor, State, TerminationReason};
+use nalgebra::{DMatrix, DVector};
+
+use super::evaluate::{FitModel, ModelRun, Sigma};
+use super::guess;
+use super::lm::{IterationRecord, LeastSquares, LevenbergMarquardt};
+use super::params::{bounds, scale, Column, ModelParams};
+use super::scan::{f2_tail, scan, ScanResult};
+use crate::error::{Error, InputError};
+use crate::integrate::Settings;
+use crate::model::{Earth, HeadingRate, Vehicle};
+use crate::track::{Observation, Track};
+
+/// A driver held at a value instead of fitted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Fixed {
+    /// Initial-state component (index into v, gamma, psi, h, lat, lon; SI-ish units
+    /// of the state: km/s, rad, km).
+    State(usize, f64),
+    /// CL of every segment.
+    Cl(f64),
+    /// CD of every segment.
+    Cd(f64),
+}
+
+/// Where the measurement sigmas came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SigmaSource {
+    /// Per-point columns of the track file.
+    File,
+    /// `--sigma-km`.
+    CommandLine,
+    /// Neither: a common sigma estimated from the residuals.
+    Estimated,
+}
+
+/// How to fit.
+#[derive(Clone, Debug)]
+pub struct FitOptions {
+    /// Mass per area m/S that fixes the scale of CL and CD (kg/m²).
+    pub mass_per_area_kg_m2: f64,
+    /// Common sigma on every axis, overriding the file (km).
+    pub sigma_km: Option<f64>,
+    /// Most maneuvers to detect.
+    pub max_maneuvers: usize,
+    /// Family-wise false-alarm probability of each detection scan.
+    pub false_alarm: f64,
+    /// Heading-rate convention of the model.
+    pub heading: HeadingRate,
+    /// Drivers held fixed.
+    pub fixed: Vec<Fixed>,
+    /// Known switch times (s), held fixed.
+    pub known_switches_s: Vec<f64>,
+    /// Integrator settings.
+    pub settings: Settings,
+    /// Iteration limit of each least-squares run.
+    pub max_iterations: u64,
+    /// Observations required between a candidate switch and its neighbours.
+    pub min_side_points: usize,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            mass_per_area_kg_m2: crate::model::constants::THESIS_MASS_PER_AREA_KG_M2,
+            sigma_km: None,
+            max_maneuvers: 6,
+            false_alarm: 1e-3,
+            heading: HeadingRate::Correct,
+            fixed: Vec::new(),
+            known_switches_s: Vec::new(),
+            settings: Settings::default(),
+            max_iterations: 60,
+            min_side_points: 5,
+        }
+    }
+}
+
+/// A detected switch: the scan that found it, and the test its refit passed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Detection {
+    /// The scan's best candidate (linearized).
+    pub scan: ScanResult,
+    /// End of the window it was found in (s).
+    pub window_end_s: f64,
+    /// χ² decrease of the joint refit with the new switch.
+    pub delta_chi2: f64,
+    /// F ratio of the refit, (Δχ²/2) / (χ²/d).
+    pub f_ratio: f64,
+    /// Bonferroni bound on the false-alarm probability, from the refit.
+    pub p_family: f64,
+}
+
+/// The outcome of a fit.
+#[derive(Clone, Debug)]
+pub struct FitResult {
+    /// Fitted parameters.
+    pub params: ModelParams,
+    /// Free columns.
+    pub free: Vec<usize>,
+    /// Per switch, the detection that added it (None for a known switch).
+    pub detections: Vec<Option<Detection>>,
+    /// The last scan on the whole track (the one that said "no more"), if any.
+    pub final_scan: Option<ScanResult>,
+    /// Whether the last least-squares run converged.
+    pub converged: bool,
+    /// argmin's termination reason of the last run.
+    pub termination: String,
+    /// Covariance of the free columns (physical units), scaled by the reduced χ².
+    pub covariance: DMatrix<f64>,
+    /// Rank of the Jacobian (less than the free count: some drivers unobservable).
+    pub jacobian_rank: usize,
+    /// χ² with the sigmas used.
+    pub chi2: f64,
+    /// Degrees of freedom.
+    pub dof: usize,
+    /// Where the sigmas came from.
+    pub sigma_source: SigmaSource,
+    /// The common sigma estimated from the residuals when none was given (km).
+    pub sigma_estimate_km: Option<f64>,
+    /// Residuals observed − model, north/east/up (km), one per observation.
+    pub residuals_km: Vec<[f64; 3]>,
+    /// Residuals divided by their sigmas.
+    pub normalized: Vec<[f64; 3]>,
+    /// Least-squares iterations, all runs together.
+    pub iterations: u64,
+    /// Model evaluations (trial points) of the least-squares runs.
+    pub model_evaluations: u64,
+    /// Integrations, including the guess and the scans' evaluations.
+    pub integrations: usize,
+    /// Right-hand-side evaluations of all integrations.
+    pub rhs_evaluations: usize,
+    /// Iterations of the last run.
+    pub history: Vec<IterationRecord>,
+    /// Drivers a bound stopped.
+    pub at_bound: Vec<String>,
+    /// The fitted model on the whole track, with sensitivities.
+    pub run: ModelRun,
+    /// The models.
+    pub earth: Earth,
+    /// The vehicle.
+    pub vehicle: Vehicle,
+    /// Heading convention.
+    pub heading: HeadingRate,
+}
+
+impl FitResult {
+    /// Reduced χ².
+    pub fn chi2_reduced(&self) -> f64 {
+        self.chi2 / self.dof.max(1) as f64
+    }
+
+    /// 1-sigma of column `c` (0 if fixed).
+    pub fn sigma_of(&self, c: usize) -> f64 {
+        self.free
+            .iter()
+            .position(|&f| f == c)
+            .map_or(0.0, |k| self.covariance[(k, k)].max(0.0).sqrt())
+    }
+
+    /// Covariance between columns `a` and `b` (0 if either is fixed).
+    pub fn cov(&self, a: usize, b: usize) -> f64 {
+        match (
+            self.free.iter().position(|&f| f == a),
+            self.free.iter().position(|&f| f == b),
+        ) {
+            (Some(i), Some(j)) => self.covariance[(i, j)],
+            _ => 0.0,
+        }
+    }
+
+    /// 1-sigma of a function of the columns `cols`, given its gradient `grad`.
+    pub fn sigma_of_function(&self, cols: &[usize], grad: &[f64]) -> f64 {
+        let mut v = 0.0;
+        for (i, &a) in cols.iter().enumerate() {
+            for (j, &b) in cols.iter().enumerate() {
+                v += grad[i] * grad[j] * self.cov(a, b);
+            }
+        }
+        v.max(0.0).sqrt()
+    }
+}
+
+fn free_columns(p: &ModelParams, opts: &FitOptions) -> Vec<usize> {
+    let known: Vec<f64> = opts.known_switches_s.clone();
+    (0..p.n_columns())
+        .filter(|&c| match p.column(c) {
+            Column::State(i) => !opts
+                .fixed
+                .iter()
+                .any(|f| matches!(f, Fixed::State(k, _) if *k == i)),
+            Column::Cl(_) => !opts.fixed.iter().any(|f| matches!(f, Fixed::Cl(_))),
+            Column::Cd(_) => !opts.fixed.iter().any(|f| matches!(f, Fixed::Cd(_))),
+            Column::Switch(k) => !known.contains(&p.switches_s[k]),
+        })
+        .collect()
+}
+
+fn apply_fixed(p: &mut ModelParams, opts: &FitOptions) {
+    for f in &opts.fixed {
+        match *f {
+            Fixed::State(i, v) => p.x0[i] = v,
+            Fixed::Cl(v) => p.aero.iter_mut().for_each(|a| a[0] = v),
+            Fixed::Cd(v) => p.aero.iter_mut().for_each(|a| a[1] = v),
+        }
+    }
+}
+
+/// The least-squares problem over one window, in normalized units around `base`.
+struct WindowProblem<'a> {
+    model: &'a FitModel,
+    obs: &'a [Observation],
+    sigma: &'a [Sigma],
+    base: ModelParams,
+    free: Vec<usize>,
+    scales: Vec<f64>,
+    lo: DVector<f64>,
+    hi: DVector<f64>,
+    t_end_s: f64,
+}
+
+impl WindowProblem<'_> {
+    fn params(&self, x: &DVector<f64>) -> ModelParams {
+        let mut p = self.base.clone();
+        for (k, &c) in self.free.iter().enumerate() {
+            p.set(c, self.base.get(c) + self.scales[k] * x[k]);
+        }
+        p
+    }
+}
+
+impl LeastSquares for WindowProblem<'_> {
+    fn evaluate(
+        &self,
+        x: &DVector<f64>,
+        jacobian: bool,
+    ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), argmin::core::Error> {
+        let p = self.params(x);
+        let run = self.model.integrate(&p, self.t_end_s, jacobian)?;
+        Ok(self
+            .model
+            .residuals(&run, self.obs, self.sigma, &self.free, &self.scales))
+    }
+
+    fn bounds(&self) -> (DVector<f64>, DVector<f64>) {
+        (self.lo.clone(), self.hi.clone())
+    }
+}
+
+/// One least-squares run on a window.
+struct WindowFit {
+    params: ModelParams,
+    free: Vec<usize>,
+    scales: Vec<f64>,
+    converged: bool,
+    termination: String,
+    iterations: u64,
+    evaluations: u64,
+    history: Vec<IterationRecord>,
+    at_bound: Vec<String>,
+    run: ModelRun,
+    r: DVector<f64>,
+    jac: DMatrix<f64>,
+}
+
+fn fit_window(
+    model: &FitModel,
+    obs: &[Observation],
+    sigma: &[Sigma],
+    p0: &ModelParams,
+    opts: &FitOptions,
+    min_gap_s: f64,
+) -> Result<WindowFit, Error> {
+    let t_end_s = obs.last().expect("a window has points").t_s;
+    let free = free_columns(p0, opts);
+    let scales: Vec<f64> = free.iter().map(|&c| scale(p0, c)).collect();
+    let (mut lo, mut hi) = (DVector::zeros(free.len()), DVector::zeros(free.len()));
+    for (k, &c) in free.iter().enumerate() {
+        let (a, b) = bounds(p0, c, t_end_s, min_gap_s);
+        lo[k] = (a - p0.get(c)) / scales[k];
+        hi[k] = (b - p0.get(c)) / scales[k];
+    }
+    let problem = WindowProblem {
+        model,
+        obs,
+        sigma,
+        base: p0.clone(),
+        free: free.clone(),
+        scales: scales.clone(),
+        lo,
+        hi,
+        t_end_s,
+    };
+    let res = Executor::new(problem, LevenbergMarquardt::default())
+        .configure(|s| {
+            s.param(DVector::zeros(free.len()))
+                .max_iters(opts.max_iterations)
+        })
+        .timer(false)
+        .run()
+        .map_err(|e| Error::Fit(format!("least squares failed: {e}")))?;
+    let reason = res.state.get_termination_reason().cloned();
+    let converged = reason == Some(TerminationReason::SolverConverged);
+    let termination = reason.map_or("unknown".into(), |r| r.text().to_string());
+    let x = res
+        .state
+        .get_best_param()
+        .or(res.state.get_param())
+        .cloned()
+        .unwrap_or_else(|| DVector::zeros(free.len()));
+    let evaluations = res
+        .problem
+        .counts
+        .get("evaluate_with_jacobian")
+        .copied()
+        .unwrap_or(0);
+    let problem = res.problem.problem.as_ref().expect("problem returned");
+    let params = problem.params(&x);
+    let at_bound = res
+        .solver
+        .at_bound
+        .iter()
+        .zip(&free)
+        .filter(|(b, _)| **b)
+        .map(|(_, &c)| params.name(c))
+        .collect();
+    let run = model
+        .integrate(&params, t_end_s, true)
+        .map_err(|e| Error::Fit(format!("the fitted model cannot be integrated: {e}")))?;
+    let (r, jac) = model.residuals(&run, obs, sigma, &free, &scales);
+    Ok(WindowFit {
+        params,
+        free,
+        scales,
+        converged,
+        termination,
+        iterations: res.state.get_iter(),
+        evaluations,
+        history: res.solver.history.clone(),
+        at_bound,
+        run,
+        r,
+        jac: jac.expect("run has sensitivities"),
+    })
+}
+
+/// Observation counts at which the growing windows end.
+fn window_ends(obs: &[Observation]) -> Vec<usize> {
+    let t0 = obs[0].t_s;
+    let t_last = obs[obs.len() - 1].t_s;
+    let first = 150.0_f64.max(obs.get(19).map_or(0.0, |o| o.t_s - t0));
+    let mut ends = Vec::new();
+    let mut w = first;
+    while t0 + w < t_last {
+        let n = obs.partition_point(|o| o.t_s <= t0 + w);
+        if ends.last() != Some(&n) && n > 0 {
+            ends.push(n);
+        }
+        w *= 1.35;
+    }
+    if ends.last() != Some(&obs.len()) {
+        ends.push(obs.len());
+    }
+    ends
+}
+
+fn median_spacing_s(obs: &[Observation]) -> f64 {
+    let mut d: Vec<f64> = obs.windows(2).map(|w| w[1].t_s - w[0].t_s).collect();
+    if d.is_empty() {
+        return 1.0;
+    }
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2]
+}
+
+/// Fits `track`: the vehicle, its L/D schedule and its switch times, detecting the
+/// maneuvers. Errors are bad input (too few points) or a fit that cannot start.
+pub fn fit_track(track: &Track, opts: &FitOptions) -> Result<FitResult, Error> {
+    let obs = &track.points;
+    let (sigma, sigma_source): (Vec<Sigma>, SigmaSource) = match (opts.sigma_km, track.has_sigmas())
+    {
+        (Some(s), _) => (vec![(s, s); obs.len()], SigmaSource::CommandLine),
+        (None, true) => (
+            obs.iter()
+                .map(|o| (o.sigma_h_km.unwrap_or(1.0), o.sigma_v_km.unwrap_or(1.0)))
+                .collect(),
+            SigmaSource::File,
+        ),
+        (None, false) => (vec![(1.0, 1.0); obs.len()], SigmaSource::Estimated),
+    };
+    let model = FitModel {
+        earth: Earth::default(),
+        vehicle: Vehicle {
+            mass_per_area_kg_m2: opts.mass_per_area_kg_m2,
+            ..Vehicle::default()
+        },
+        heading: opts.heading,
+        settings: opts.settings,
+        ..FitModel::default()
+    };
+    let t0 = obs[0].t_s;
+    let mut p = ModelParams {
+        t0_s: t0,
+        x0: guess::initial_state(obs, model.earth.radius_km),
+        aero: vec![[0.5, 1.0]],
+        switches_s: Vec::new(),
+    };
+    let n_free0 = free_columns(&p, opts).len() + 3 * opts.known_switches_s.len();
+    if 3 * obs.len() <= n_free0 {
+        return Err(InputError::file(
+            &track.source,
+            format!(
+                "{} points ({} measurements) cannot determine {} free parameters",
+                obs.len(),
+                3 * obs.len(),
+                n_free0
+            ),
+        )
+        .into());
+    }
+    let ends = window_ends(obs);
+    apply_fixed(&mut p, opts);
+    p.aero[0] = guess::aero_by_scan(&model, t0, p.x0, &obs[..ends[0]], &sigma[..ends[0]]);
+    apply_fixed(&mut p, opts);
+    let mut detections: Vec<Option<Detection>> = Vec::new();
+    for &ts in &opts.known_switches_s {
+        if ts > t0 && ts < obs[obs.len() - 1].t_s {
+            let after = p.aero[p.segment_at(ts)];
+            let k = p.split(ts, after);
+            detections.insert(k, None);
+        }
+    }
+    let min_gap_s = 2.0 * median_spacing_s(obs);
+    let mut iterations = 0;
+    let mut evaluations = 0;
+    let mut last: Option<WindowFit> = None;
+    let mut final_scan = None;
+    for &n_w in &ends {
+        let wobs = &obs[..n_w];
+        let wsig = &sigma[..n_w];
+        // Known switches beyond the window wait for it to reach them.
+        let mut wp = p.clone();
+        while wp
+            .switches_s
+            .last()
+            .is_some_and(|&s| s >= wobs[n_w - 1].t_s - min_gap_s)
+        {
+            wp.switches_s.pop();
+            wp.aero.pop();
+        }
+        let hidden = p.switches_s.len() - wp.switches_s.len();
+        // A switch just added, waiting for its refit to confirm it: (its index, the
+        // fit without it).
+        let mut pending: Option<(usize, WindowFit)> = None;
+        loop {
+            let fit = fit_window(&model, wobs, wsig, &wp, opts, min_gap_s)?;
+            if std::env::var_os("REENTRY_DEBUG").is_some() {
+                eprintln!("window {n_w} ({:.0} s): {} its, conv {} ({}), chi2/dof {:.3}, switches {:?}, aero {:?}", wobs[n_w-1].t_s, fit.iterations, fit.converged, fit.termination, fit.r.norm_squared()/(3.0*n_w as f64), fit.params.switches_s, fit.params.aero);
+            }
+            iterations += fit.iterations;
+            evaluations += fit.evaluations;
+            if let Some((k, before)) = pending.take() {
+                // The linearized scan proposed it; the refit of every driver must
+                // bear it out at the same false-alarm level, or it is withdrawn.
+                let chi2_old = before.r.norm_squared();
+                let chi2_new = fit.r.norm_squared();
+                let d = (fit.r.len() as f64 - fit.free.len() as f64).max(1.0);
+                let f = 0.5 * (chi2_old - chi2_new) / (chi2_new.max(f64::MIN_POSITIVE) / d);
+                let det = detections[k].as_mut().expect("pending switch was detected");
+                let p_family = (f2_tail(f.max(0.0), d) * det.scan.candidates as f64).min(1.0);
+                det.delta_chi2 = chi2_old - chi2_new;
+                det.f_ratio = f;
+                det.p_family = p_family;
+                if !(p_family < opts.false_alarm && fit.converged) {
+                    let withdrawn = detections.remove(k).expect("pending switch was detected");
+                    final_scan = Some(ScanResult {
+                        f_ratio: withdrawn.f_ratio,
+                        p_family: withdrawn.p_family,
+                        ..withdrawn.scan
+                    });
+                    wp = before.params.clone();
+                    last = Some(before);
+                    break;
+                }
+            }
+            wp = fit.params.clone();
+            let detected = detections.iter().filter(|d| d.is_some()).count();
+            let s = if detected < opts.max_maneuvers {
+                scan(
+                    &model,
+                    &fit.run,
+                    &wp,
+                    wobs,
+                    wsig,
+                    &fit.r,
+                    &fit.jac,
+                    opts.min_side_points,
+                )
+            } else {
+                None
+            };
+            match s {
+                Some(s) if s.p_family < opts.false_alarm => {
+                    let j = s.segment;
+                    let [cl, cd] = wp.aero[j];
+                    let after = [cl + s.delta_aero[0], (cd + s.delta_aero[1]).max(0.05 * cd)];
+                    let k = wp.split(s.t_s, after);
+                    apply_fixed(&mut wp, opts);
+                    detections.insert(
+                        k,
+                        Some(Detection {
+                            scan: s,
+                            window_end_s: wobs[n_w - 1].t_s,
+                            delta_chi2: s.delta_chi2,
+                            f_ratio: s.f_ratio,
+                            p_family: s.p_family,
+                        }),
+                    );
+                    pending = Some((k, fit));
+                }
+                other => {
+                    final_scan = other;
+                    last = Some(fit);
+                    break;
+                }
+            }
+        }
+        // Carry the window's solution, and the switches it did not reach yet.
+        let tail = p.switches_s.len() - hidden;
+        let mut next = wp;
+        next.switches_s.extend_from_slice(&p.switches_s[tail..]);
+        next.aero.extend_from_slice(&p.aero[tail + 1..]);
+        p = next;
+    }
+    let fit = last.expect("at least one window");
+    let n = obs.len();
+    let dof = (3 * n).saturating_sub(fit.free.len());
+    let chi2 = fit.r.norm_squared();
+    let s2 = chi2 / dof.max(1) as f64;
+    // Covariance: (JᵀJ)⁻¹ in normalized units (pseudo-inverse if rank-deficient),
+    // scaled back to physical units and by the reduced χ².
+    let jtj = fit.jac.tr_mul(&fit.jac);
+    let svd = jtj.clone().svd(true, true);
+    let tol = 1e-12 * svd.singular_values.max();
+    let rank = svd.singular_values.iter().filter(|&&s| s > tol).count();
+    let inv = svd
+        .pseudo_inverse(tol)
+        .unwrap_or_else(|_| DMatrix::zeros(jtj.nrows(), jtj.ncols()));
+    let sc = DMatrix::from_diagonal(&DVector::from_vec(fit.scales.clone()));
+    let covariance = &sc * inv * &sc * s2;
+    let mut residuals_km = Vec::with_capacity(n);
+    let mut normalized = Vec::with_capacity(n);
+    let scale_est = if sigma_source == SigmaSource::Estimated {
+        s2.sqrt()
+    } else {
+        1.0
+    };
+    for i in 0..n {
+        let (sh, sv) = sigma[i];
+        let rk = [
+            -fit.r[3 * i] * sh,
+            -fit.r[3 * i + 1] * sh,
+            -fit.r[3 * i + 2] * sv,
+        ];
+        residuals_km.push(rk);
+        normalized.push([
+            rk[0] / (sh * scale_est),
+            rk[1] / (sh * scale_est),
+            rk[2] / (sv * scale_est),
+        ]);
+    }
+    Ok(FitResult {
+        params: fit.params,
+        free: fit.free,
+        detections,
+        final_scan,
+        converged: fit.converged,
+        termination: fit.termination,
+        covariance,
+        jacobian_rank: rank,
+        chi2,
+        dof,
+        sigma_source,
+        sigma_estimate_km: (sigma_source == SigmaSource::Estimated).then(|| s2.sqrt()),
+        residuals_km,
+        normalized,
+        iterations,
+        model_evaluations: evaluations,
+        integrations: model
+            .integrations
+            .load(std::sync::atomic::Ordering::Relaxed),
+        rhs_evaluations: model
+            .rhs_evaluations
+            .load(std::sync::atomic::Ordering::Relaxed),
+        history: fit.history,
+        at_bound: fit.at_bound,
+        run: fit.run,
+        earth: model.earth,
+        vehicle: model.vehicle,
+        heading: model.heading,
+    })
+}

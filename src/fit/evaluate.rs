@@ -1,0 +1,194 @@
+//! The model as the fit sees it: one integration of the six-state equations with
+//! their sensitivities to every parameter column, and the whitened residuals and
+//! Jacobian at the observation times.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use nalgebra::{DMatrix, DVector};
+
+use super::params::ModelParams;
+use crate::integrate::{integrate, DenseOutput, IntegrateError, Settings};
+use crate::model::variational::{core_idx, VariationalDynamics, CORE_DIM};
+use crate::model::{Aero, Earth, HeadingRate, Vehicle};
+use crate::track::Observation;
+
+/// Models and integrator settings of a fit, and its work counters.
+#[derive(Debug, Default)]
+pub struct FitModel {
+    /// Planet.
+    pub earth: Earth,
+    /// Vehicle (only m/S matters).
+    pub vehicle: Vehicle,
+    /// Heading-rate convention of the model.
+    pub heading: HeadingRate,
+    /// Integrator settings.
+    pub settings: Settings,
+    /// Integrations run.
+    pub integrations: AtomicUsize,
+    /// Right-hand-side evaluations, all integrations together.
+    pub rhs_evaluations: AtomicUsize,
+}
+
+/// One integration: dense output of the state and (if asked) the sensitivities.
+#[derive(Clone, Debug)]
+pub struct ModelRun {
+    /// Dense output of `6 (1 + n_cols)` components.
+    pub dense: DenseOutput,
+    /// Number of sensitivity columns (0 for the state alone).
+    pub n_cols: usize,
+}
+
+impl ModelRun {
+    /// State and sensitivities at `t_s` into `buf` (length `dense.dim()`):
+    /// `buf[6 + 6 c + i] = ∂x_i/∂θ_c`.
+    pub fn eval(&self, t_s: f64, hint: &mut usize, buf: &mut [f64]) {
+        self.dense.eval_with_hint(t_s, hint, buf);
+    }
+}
+
+/// Weights of one observation: 1-sigma horizontal and vertical (km).
+pub type Sigma = (f64, f64);
+
+/// Position residual model − observed at `x` (north, east, up; km), and the partials
+/// of (north, east, up) with respect to (lat, lon, h): the local frame of the
+/// observation, its radius fixed, so that the residual is linear in the model's
+/// latitude, longitude and altitude.
+#[inline]
+pub fn residual_km(o: &Observation, x: &[f64], radius_km: f64) -> ([f64; 3], [f64; 3]) {
+    let r = radius_km + o.alt_km;
+    let dlon = (x[core_idx::LON] - o.lon_rad + std::f64::consts::PI)
+        .rem_euclid(std::f64::consts::TAU)
+        - std::f64::consts::PI;
+    let dn_dlat = r;
+    let de_dlon = r * o.lat_rad.cos();
+    (
+        [
+            (x[core_idx::LAT] - o.lat_rad) * dn_dlat,
+            dlon * de_dlon,
+            x[core_idx::H] - o.alt_km,
+        ],
+        [dn_dlat, de_dlon, 1.0],
+    )
+}
+
+impl FitModel {
+    /// Integrates the model of `p` from `p.t0_s` to `t_end_s`, with sensitivities
+    /// to every column if `sensitivities`. The integrator restarts at each switch;
+    /// there the sensitivity to the switch time starts as f_before − f_after.
+    pub fn integrate(
+        &self,
+        p: &ModelParams,
+        t_end_s: f64,
+        sensitivities: bool,
+    ) -> Result<ModelRun, IntegrateError> {
+        let nc = if sensitivities { p.n_columns() } else { 0 };
+        let dim = CORE_DIM * (1 + nc);
+        let mut y = vec![0.0; dim];
+        y[..CORE_DIM].copy_from_slice(&p.x0);
+        if sensitivities {
+            for i in 0..CORE_DIM {
+                y[CORE_DIM + CORE_DIM * i + i] = 1.0;
+            }
+        }
+        let mut dense = DenseOutput::new(dim);
+        let mut stats = crate::integrate::Stats::default();
+        let system = |j: usize| {
+            let aero = Aero {
+                cl: p.aero[j][0],
+                cd: p.aero[j][1],
+                bank_rad: 0.0,
+            };
+            let (cl_col, cd_col) = if sensitivities {
+                (p.col_cl(j), p.col_cd(j))
+            } else {
+                (usize::MAX, usize::MAX)
+            };
+            VariationalDynamics::new(
+                &self.earth,
+                &self.vehicle,
+                &aero,
+                self.heading,
+                nc,
+                cl_col,
+                cd_col,
+            )
+        };
+        let mut t = p.t0_s;
+        let result = (|| {
+            for j in 0..p.n_segments() {
+                let sys = system(j);
+                let t_next = p.switches_s.get(j).copied().unwrap_or(t_end_s).min(t_end_s);
+                if t_next > t {
+                    integrate(
+                        &sys,
+                        t,
+                        &mut y,
+                        t_next,
+                        &self.settings,
+                        None,
+                        &mut dense,
+                        &mut stats,
+                    )?;
+                    t = t_next;
+                }
+                if t >= t_end_s {
+                    break;
+                }
+                if sensitivities && j + 1 < p.n_segments() {
+                    let before = sys.rates(&y[..CORE_DIM]);
+                    let after = system(j + 1).rates(&y[..CORE_DIM]);
+                    let c = p.col_switch(j);
+                    for i in 0..CORE_DIM {
+                        y[CORE_DIM * (1 + c) + i] = before[i] - after[i];
+                    }
+                }
+            }
+            Ok(())
+        })();
+        self.integrations.fetch_add(1, Ordering::Relaxed);
+        self.rhs_evaluations
+            .fetch_add(stats.rhs_evaluations, Ordering::Relaxed);
+        result.map(|()| ModelRun { dense, n_cols: nc })
+    }
+
+    /// Whitened residuals (model − observed)/sigma, three rows per observation, and
+    /// if the run has sensitivities, the whitened Jacobian with respect to the
+    /// columns `cols`, each multiplied by `scales` (normalized units).
+    pub fn residuals(
+        &self,
+        run: &ModelRun,
+        obs: &[Observation],
+        sigma: &[Sigma],
+        cols: &[usize],
+        scales: &[f64],
+    ) -> (DVector<f64>, Option<DMatrix<f64>>) {
+        let n = obs.len();
+        let mut r = DVector::zeros(3 * n);
+        let with_j = run.n_cols > 0;
+        let mut jac = if with_j {
+            Some(DMatrix::zeros(3 * n, cols.len()))
+        } else {
+            None
+        };
+        let mut buf = vec![0.0; run.dense.dim()];
+        let mut hint = 0;
+        for (i, o) in obs.iter().enumerate() {
+            run.eval(o.t_s, &mut hint, &mut buf);
+            let (res, d) = residual_km(o, &buf, self.earth.radius_km);
+            let (sh, sv) = sigma[i];
+            let w = [1.0 / sh, 1.0 / sh, 1.0 / sv];
+            for a in 0..3 {
+                r[3 * i + a] = res[a] * w[a];
+            }
+            if let Some(j) = jac.as_mut() {
+                for (k, (&c, &s)) in cols.iter().zip(scales).enumerate() {
+                    let sc = &buf[CORE_DIM * (1 + c)..CORE_DIM * (2 + c)];
+                    j[(3 * i, k)] = d[0] * sc[core_idx::LAT] * w[0] * s;
+                    j[(3 * i + 1, k)] = d[1] * sc[core_idx::LON] * w[1] * s;
+                    j[(3 * i + 2, k)] = d[2] * sc[core_idx::H] * w[2] * s;
+                }
+            }
+        }
+        (r, jac)
+    }
+}

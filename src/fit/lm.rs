@@ -1,0 +1,266 @@
+//! Levenberg–Marquardt (a trust-region Gauss–Newton) as an argmin [`Solver`].
+//!
+//! argmin drives the loop, counts evaluations, records the termination reason and
+//! calls observers; this file is only the step. argmin's own `GaussNewtonLS` inverts
+//! JᵀJ outright (it fails where a parameter is barely observable, as CL and CD are in
+//! the thin air of a track's first minutes) and its `TrustRegion` never terminates on
+//! its own; the damped step below handles both, and never clamps silently: a bound
+//! that stops a step is recorded in [`LevenbergMarquardt::at_bound`].
+
+use argmin::core::{
+    Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
+};
+use nalgebra::{DMatrix, DVector};
+
+/// What the solver needs of a problem: residuals r(x), optionally with their Jacobian
+/// in the same evaluation, and bounds on x.
+pub trait LeastSquares {
+    /// r(x) and, if `jacobian`, ∂r/∂x. An `Err` (e.g. an integration that failed)
+    /// rejects the trial point.
+    fn evaluate(
+        &self,
+        x: &DVector<f64>,
+        jacobian: bool,
+    ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), Error>;
+    /// Lower and upper bounds of each component.
+    fn bounds(&self) -> (DVector<f64>, DVector<f64>);
+}
+
+/// The iteration state the solver runs on.
+pub type LmState = IterState<DVector<f64>, DVector<f64>, DMatrix<f64>, (), DVector<f64>, f64>;
+
+/// One iteration, for logs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IterationRecord {
+    /// Iteration number (0 for the start).
+    pub iter: u64,
+    /// Cost ½ rᵀr after the iteration.
+    pub cost: f64,
+    /// Damping in force.
+    pub lambda: f64,
+    /// Largest component of the accepted step (normalized units).
+    pub step_inf: f64,
+    /// Trial evaluations this iteration took.
+    pub trials: usize,
+}
+
+/// Levenberg–Marquardt with Nielsen's damping update and Marquardt's diagonal
+/// scaling (floored, so that unobservable directions are damped too).
+#[derive(Clone, Debug)]
+pub struct LevenbergMarquardt {
+    lambda: f64,
+    nu: f64,
+    /// Converged when the full Gauss–Newton step would lower the cost by less than
+    /// this fraction of it: the linear model has nothing left to give.
+    pub cost_tol: f64,
+    converged: bool,
+    stuck: bool,
+    /// Components that a bound stopped during the run.
+    pub at_bound: Vec<bool>,
+    /// History.
+    pub history: Vec<IterationRecord>,
+}
+
+impl Default for LevenbergMarquardt {
+    fn default() -> Self {
+        LevenbergMarquardt {
+            lambda: 0.0,
+            nu: 2.0,
+            cost_tol: 1e-7,
+            converged: false,
+            stuck: false,
+            at_bound: Vec::new(),
+            history: Vec::new(),
+        }
+    }
+}
+
+const MAX_TRIALS: usize = 25;
+
+/// The decrease of ½ rᵀr that the undamped Gauss–Newton step promises,
+/// ½ gᵀ (JᵀJ)⁻¹ g with g = Jᵀr (regularized where JᵀJ is singular).
+fn gauss_newton_decrease(j: &DMatrix<f64>, r: &DVector<f64>) -> f64 {
+    let mut jtj = j.tr_mul(j);
+    let g = j.tr_mul(r);
+    let floor = 1e-12 * jtj.diagonal().max().max(f64::MIN_POSITIVE);
+    for i in 0..jtj.nrows() {
+        jtj[(i, i)] += floor;
+    }
+    match jtj.cholesky() {
+        Some(c) => 0.5 * g.dot(&c.solve(&g)),
+        None => f64::INFINITY,
+    }
+}
+
+impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
+    fn name(&self) -> &str {
+        "Levenberg-Marquardt"
+    }
+
+    fn init(
+        &mut self,
+        problem: &mut Problem<O>,
+        state: LmState,
+    ) -> Result<(LmState, Option<KV>), Error> {
+        let x = state
+            .get_param()
+            .cloned()
+            .ok_or_else(|| Error::msg("Levenberg-Marquardt needs an initial parameter vector"))?;
+        let (r, j) = problem.problem("evaluate_with_jacobian", |p| p.evaluate(&x, true))?;
+        let j = j.ok_or_else(|| Error::msg("the problem returned no Jacobian"))?;
+        self.lambda = 1e-3;
+        self.at_bound = vec![false; x.len()];
+        let cost = 0.5 * r.norm_squared();
+        self.converged = gauss_newton_decrease(&j, &r) <= self.cost_tol * cost;
+        self.history.push(IterationRecord {
+            iter: 0,
+            cost,
+            lambda: self.lambda,
+            step_inf: 0.0,
+            trials: 1,
+        });
+        Ok((state.param(x).cost(cost).jacobian(j).residuals(r), None))
+    }
+
+    fn next_iter(
+        &mut self,
+        problem: &mut Problem<O>,
+        mut state: LmState,
+    ) -> Result<(LmState, Option<KV>), Error> {
+        let x = state
+            .take_param()
+            .ok_or_else(|| Error::msg("no parameter in state"))?;
+        let j = state
+            .take_jacobian()
+            .ok_or_else(|| Error::msg("no Jacobian in state"))?;
+        let r = state
+            .take_residuals()
+            .ok_or_else(|| Error::msg("no residuals in state"))?;
+        let cost = state.get_cost();
+        let jtj = j.tr_mul(&j);
+        let g = j.tr_mul(&r);
+        let (lo, hi) = problem.problem("bounds", |p| Ok(p.bounds()))?;
+        let floor = 1e-9 * jtj.diagonal().max().max(1e-300);
+        for trial in 1..=MAX_TRIALS {
+            let mut a = jtj.clone();
+            for i in 0..a.nrows() {
+                a[(i, i)] += self.lambda * jtj[(i, i)].max(floor);
+            }
+            let Some(chol) = a.cholesky() else {
+                self.lambda *= self.nu;
+                self.nu *= 2.0;
+                continue;
+            };
+            let step0 = -chol.solve(&g);
+            let mut xn = &x + &step0;
+            for i in 0..xn.len() {
+                if xn[i] < lo[i] || xn[i] > hi[i] {
+                    xn[i] = xn[i].clamp(lo[i], hi[i]);
+                    self.at_bound[i] = true;
+                }
+            }
+            let step = &xn - &x;
+            let predicted = -(step.dot(&g) + 0.5 * step.dot(&(&jtj * &step)));
+            let eval = problem.problem("evaluate_with_jacobian", |p| p.evaluate(&xn, true));
+            let (rn, jn) = match eval {
+                Ok((rn, Some(jn))) if rn.iter().all(|v| v.is_finite()) => (rn, jn),
+                _ => {
+                    self.lambda *= self.nu;
+                    self.nu *= 2.0;
+                    continue;
+                }
+            };
+            let cost_n = 0.5 * rn.norm_squared();
+            let rho = (cost - cost_n) / predicted.max(f64::MIN_POSITIVE);
+            if cost_n < cost && rho > 1e-4 {
+                self.lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+                self.nu = 2.0;
+                let step_inf = step.amax();
+                self.converged = gauss_newton_decrease(&jn, &rn) <= self.cost_tol * cost_n;
+                self.history.push(IterationRecord {
+                    iter: state.get_iter() + 1,
+                    cost: cost_n,
+                    lambda: self.lambda,
+                    step_inf,
+                    trials: trial,
+                });
+                return Ok((
+                    state.param(xn).cost(cost_n).jacobian(jn).residuals(rn),
+                    None,
+                ));
+            }
+            self.lambda *= self.nu;
+            self.nu *= 2.0;
+        }
+        // No step lowers the cost: converged if the linear model promises nothing
+        // worth having either (the minimum, to the integrator's resolution).
+        if gauss_newton_decrease(&j, &r) <= 1e3 * self.cost_tol * cost.max(1.0) {
+            self.converged = true;
+        } else {
+            self.stuck = true;
+        }
+        self.history.push(IterationRecord {
+            iter: state.get_iter() + 1,
+            cost,
+            lambda: self.lambda,
+            step_inf: 0.0,
+            trials: MAX_TRIALS,
+        });
+        Ok((state.param(x).cost(cost).jacobian(j).residuals(r), None))
+    }
+
+    fn terminate(&mut self, _state: &LmState) -> TerminationStatus {
+        if self.converged {
+            TerminationStatus::Terminated(TerminationReason::SolverConverged)
+        } else if self.stuck {
+            TerminationStatus::Terminated(TerminationReason::SolverExit(
+                "no step lowers the cost (damping exhausted)".into(),
+            ))
+        } else {
+            TerminationStatus::NotTerminated
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use argmin::core::Executor;
+
+    /// Rosenbrock as least squares: r = (10 (y - x²), 1 - x).
+    struct Rosen;
+    impl LeastSquares for Rosen {
+        fn evaluate(
+            &self,
+            x: &DVector<f64>,
+            jac: bool,
+        ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), Error> {
+            let r = DVector::from_vec(vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]]);
+            let j = jac.then(|| DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]));
+            Ok((r, j))
+        }
+        fn bounds(&self) -> (DVector<f64>, DVector<f64>) {
+            (
+                DVector::from_element(2, -10.0),
+                DVector::from_element(2, 10.0),
+            )
+        }
+    }
+
+    #[test]
+    fn solves_rosenbrock_from_afar() {
+        let res = Executor::new(Rosen, LevenbergMarquardt::default())
+            .configure(|s| s.param(DVector::from_vec(vec![-1.2, 1.0])).max_iters(200))
+            .run()
+            .unwrap();
+        let x = res.state.get_best_param().unwrap();
+        assert!(
+            (x[0] - 1.0).abs() < 1e-6 && (x[1] - 1.0).abs() < 1e-6,
+            "{x}"
+        );
+        assert_eq!(
+            res.state.get_termination_reason(),
+            Some(&TerminationReason::SolverConverged)
+        );
+    }
+}

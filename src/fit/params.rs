@@ -1,0 +1,167 @@
+//! The fitted quantities as parameter drivers (after Orekit's `ParameterDriver`):
+//! each has a name, a value, a scale for the normalized units the optimizer works
+//! in, bounds, and a free/fixed flag.
+//!
+//! Column layout of the full parameter vector: the six initial-state components
+//! (v, gamma, psi, h, lat, lon at the first track time), then CL and CD of each
+//! segment, then the switch times.
+
+use crate::model::variational::CORE_DIM;
+
+/// Names of the initial-state drivers, in column order, with their units.
+pub const STATE_NAMES: [&str; CORE_DIM] = [
+    "v_km_s",
+    "gamma_rad",
+    "psi_rad",
+    "alt_km",
+    "lat_rad",
+    "lon_rad",
+];
+
+/// The model's parameters: initial state, aerodynamic schedule, switch times.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelParams {
+    /// Time of the initial state (the first track time) (s).
+    pub t0_s: f64,
+    /// Initial state (v, gamma, psi, h, lat, lon) in km/s, rad, rad, km, rad, rad.
+    pub x0: [f64; CORE_DIM],
+    /// (CL, CD) of each segment.
+    pub aero: Vec<[f64; 2]>,
+    /// Switch times, increasing, one fewer than segments (s).
+    pub switches_s: Vec<f64>,
+}
+
+/// What a column holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Column {
+    /// Initial-state component `i`.
+    State(usize),
+    /// CL of segment `j`.
+    Cl(usize),
+    /// CD of segment `j`.
+    Cd(usize),
+    /// Switch time `k`.
+    Switch(usize),
+}
+
+impl ModelParams {
+    /// Number of segments.
+    pub fn n_segments(&self) -> usize {
+        self.aero.len()
+    }
+
+    /// Total number of columns.
+    pub fn n_columns(&self) -> usize {
+        CORE_DIM + 2 * self.aero.len() + self.switches_s.len()
+    }
+
+    /// Column of CL of segment `j`.
+    pub fn col_cl(&self, j: usize) -> usize {
+        CORE_DIM + 2 * j
+    }
+
+    /// Column of CD of segment `j`.
+    pub fn col_cd(&self, j: usize) -> usize {
+        CORE_DIM + 2 * j + 1
+    }
+
+    /// Column of switch `k`.
+    pub fn col_switch(&self, k: usize) -> usize {
+        CORE_DIM + 2 * self.aero.len() + k
+    }
+
+    /// What column `c` holds.
+    pub fn column(&self, c: usize) -> Column {
+        let na = 2 * self.aero.len();
+        if c < CORE_DIM {
+            Column::State(c)
+        } else if c < CORE_DIM + na {
+            let j = (c - CORE_DIM) / 2;
+            if (c - CORE_DIM) % 2 == 0 {
+                Column::Cl(j)
+            } else {
+                Column::Cd(j)
+            }
+        } else {
+            Column::Switch(c - CORE_DIM - na)
+        }
+    }
+
+    /// Value of column `c`.
+    pub fn get(&self, c: usize) -> f64 {
+        match self.column(c) {
+            Column::State(i) => self.x0[i],
+            Column::Cl(j) => self.aero[j][0],
+            Column::Cd(j) => self.aero[j][1],
+            Column::Switch(k) => self.switches_s[k],
+        }
+    }
+
+    /// Sets column `c`.
+    pub fn set(&mut self, c: usize, v: f64) {
+        match self.column(c) {
+            Column::State(i) => self.x0[i] = v,
+            Column::Cl(j) => self.aero[j][0] = v,
+            Column::Cd(j) => self.aero[j][1] = v,
+            Column::Switch(k) => self.switches_s[k] = v,
+        }
+    }
+
+    /// The driver name of column `c` (e.g. `cd[2]`, `switch[0]_s`).
+    pub fn name(&self, c: usize) -> String {
+        match self.column(c) {
+            Column::State(i) => STATE_NAMES[i].to_string(),
+            Column::Cl(j) => format!("cl[{j}]"),
+            Column::Cd(j) => format!("cd[{j}]"),
+            Column::Switch(k) => format!("switch[{k}]_s"),
+        }
+    }
+
+    /// Index of the segment in force at `t_s` (right-continuous).
+    pub fn segment_at(&self, t_s: f64) -> usize {
+        self.switches_s.partition_point(|&s| s <= t_s)
+    }
+
+    /// Splits segment `j` at `t_s`: the new segment `j + 1` starts there with
+    /// coefficients `after`. Returns the new switch's index.
+    pub fn split(&mut self, t_s: f64, after: [f64; 2]) -> usize {
+        let j = self.segment_at(t_s);
+        self.aero.insert(j + 1, after);
+        self.switches_s.insert(j, t_s);
+        j
+    }
+}
+
+/// Natural scale of a column (one normalized unit): about what a track pins down,
+/// so that the normalized problem is well conditioned.
+pub fn scale(p: &ModelParams, c: usize) -> f64 {
+    match p.column(c) {
+        Column::State(0) => 1e-3,                    // v: 1 m/s
+        Column::State(1) | Column::State(2) => 1e-4, // gamma, psi: 0.1 mrad
+        Column::State(3) => 0.05,                    // h: 50 m
+        Column::State(_) => 1e-5,                    // lat, lon: ~64 m
+        Column::Cl(j) | Column::Cd(j) => 1e-2 * p.aero[j][1].abs().max(0.05),
+        Column::Switch(_) => 1.0,
+    }
+}
+
+/// Bounds of column `c` given the current parameters; `min_gap_s` keeps switch
+/// times apart from each other and from the ends of the fitted span.
+pub fn bounds(p: &ModelParams, c: usize, t_end_s: f64, min_gap_s: f64) -> (f64, f64) {
+    use std::f64::consts::FRAC_PI_2;
+    match p.column(c) {
+        Column::State(0) => (0.05, 30.0),
+        Column::State(1) => (-FRAC_PI_2 + 1e-3, FRAC_PI_2 - 1e-3),
+        Column::State(2) => (f64::NEG_INFINITY, f64::INFINITY),
+        Column::State(3) => (-5.0, 2000.0),
+        Column::State(4) => (-FRAC_PI_2 + 1e-3, FRAC_PI_2 - 1e-3),
+        Column::State(_) => (f64::NEG_INFINITY, f64::INFINITY),
+        Column::Cl(_) => (-20.0, 20.0),
+        Column::Cd(_) => (1e-4, 50.0),
+        Column::Switch(k) => {
+            let lo = if k == 0 { p.t0_s } else { p.switches_s[k - 1] } + min_gap_s;
+            let hi = p.switches_s.get(k + 1).copied().unwrap_or(t_end_s) - min_gap_s;
+            (lo, hi)
+        }
+    }
+}

@@ -1,0 +1,282 @@
+//! The six-state model the fit integrates (v, gamma, psi, h, lat, lon: the along-track
+//! and north/east distances are not observed) together with its forward-sensitivity
+//! (variational) equations S' = A S + B, where A = ∂f/∂x and B = ∂f/∂θ for the
+//! aerodynamic parameters θ = (CL, CD) of the segment in force.
+//!
+//! Layout of the augmented state: the six states, then one six-vector per parameter
+//! column, `y[6 + 6 c + i] = ∂x_i / ∂θ_c`.
+
+use super::{dynamics::EntryDynamics, Aero, Earth, HeadingRate, Vehicle};
+use crate::integrate::OdeSystem;
+
+/// Size of the fitted state.
+pub const CORE_DIM: usize = 6;
+
+/// Indices into the six-state vector.
+pub mod core_idx {
+    /// Speed (km/s).
+    pub const V: usize = 0;
+    /// Flight-path angle (rad).
+    pub const GAMMA: usize = 1;
+    /// Heading (rad).
+    pub const PSI: usize = 2;
+    /// Altitude (km).
+    pub const H: usize = 3;
+    /// Latitude (rad).
+    pub const LAT: usize = 4;
+    /// Longitude (rad).
+    pub const LON: usize = 5;
+}
+
+/// The six-state equations of one segment with their sensitivities to `n_params`
+/// parameters; `cl_col` / `cd_col` are the columns of this segment's CL and CD.
+#[derive(Clone, Copy, Debug)]
+pub struct VariationalDynamics {
+    eq: EntryDynamics,
+    cl: f64,
+    cd: f64,
+    cos_bank: f64,
+    sin_bank: f64,
+    n_params: usize,
+    cl_col: usize,
+    cd_col: usize,
+}
+
+/// f, A = ∂f/∂x and the B columns ∂f/∂CL, ∂f/∂CD at one state.
+#[derive(Clone, Copy, Debug)]
+pub struct Linearization {
+    /// f(x).
+    pub f: [f64; CORE_DIM],
+    /// A[i][j] = ∂f_i/∂x_j.
+    pub a: [[f64; CORE_DIM]; CORE_DIM],
+    /// ∂f/∂CL.
+    pub b_cl: [f64; CORE_DIM],
+    /// ∂f/∂CD.
+    pub b_cd: [f64; CORE_DIM],
+}
+
+impl VariationalDynamics {
+    /// The system for one segment.
+    pub fn new(
+        earth: &Earth,
+        vehicle: &Vehicle,
+        aero: &Aero,
+        heading: HeadingRate,
+        n_params: usize,
+        cl_col: usize,
+        cd_col: usize,
+    ) -> Self {
+        let (sin_bank, cos_bank) = aero.bank_rad.sin_cos();
+        VariationalDynamics {
+            eq: EntryDynamics::new(earth, vehicle, aero, heading),
+            cl: aero.cl,
+            cd: aero.cd,
+            cos_bank,
+            sin_bank,
+            n_params,
+            cl_col,
+            cd_col,
+        }
+    }
+
+    /// f(x) of the six-state model (SPEC §2 without s, n, e).
+    #[inline]
+    pub fn rates(&self, x: &[f64]) -> [f64; CORE_DIM] {
+        use core_idx::*;
+        let f = self.eq.rates(x[V], x[GAMMA], x[PSI], x[H], x[LAT]);
+        [f.dv, f.dgamma, f.dpsi, f.dh, f.dlat, f.dlon]
+    }
+
+    /// f, A and B at `x`: the partial derivatives of the equations of SPEC §2.
+    #[inline]
+    pub fn linearize(&self, x: &[f64]) -> Linearization {
+        use core_idx::*;
+        let v = x[V];
+        let f = self.eq.rates(v, x[GAMMA], x[PSI], x[H], x[LAT]);
+        let earth: &Earth = self.eq.earth();
+        let (_, drho_dh) = earth.atmosphere.density_and_slope(x[H]);
+        let (_, dg_dr) = earth.gravity.accel_and_slope(f.r);
+        let dk_dh = self.eq.k_per_rho() * drho_dh;
+        let (sg, cg, sp, cp, sl, cl, r, g, k) = (f.sg, f.cg, f.sp, f.cp, f.sl, f.cl, f.r, f.g, f.k);
+        let cd = self.cd;
+        let clc = self.eq.cl_cos_bank();
+        let cls = self.eq.cl_sin_bank();
+        let sgn = self.eq.heading_sign();
+        let tl = sl / cl;
+        let r2 = r * r;
+        let mut a = [[0.0; CORE_DIM]; CORE_DIM];
+        // v' = -k CD v² - g sin γ
+        a[V][V] = -2.0 * k * cd * v;
+        a[V][GAMMA] = -g * cg;
+        a[V][H] = -dk_dh * cd * v * v - dg_dr * sg;
+        // γ' = k CL cosσ v + (v/r - g/v) cos γ
+        a[GAMMA][V] = k * clc + (1.0 / r + g / (v * v)) * cg;
+        a[GAMMA][GAMMA] = -(v / r - g / v) * sg;
+        a[GAMMA][H] = dk_dh * clc * v + (-v / r2 - dg_dr / v) * cg;
+        // ψ' = k CL sinσ v / cos γ + s (v/r) cos γ sin ψ tan(lat)
+        let gc = sgn * cg * sp * tl;
+        a[PSI][V] = k * cls / cg + gc / r;
+        a[PSI][GAMMA] = k * cls * v * sg / (cg * cg) - sgn * (v / r) * sg * sp * tl;
+        a[PSI][PSI] = sgn * (v / r) * cg * cp * tl;
+        a[PSI][H] = dk_dh * cls * v / cg - gc * v / r2;
+        a[PSI][LAT] = sgn * (v / r) * cg * sp / (cl * cl);
+        // h' = v sin γ
+        a[H][V] = sg;
+        a[H][GAMMA] = v * cg;
+        // lat' = v cos γ cos ψ / r
+        a[LAT][V] = cg * cp / r;
+        a[LAT][GAMMA] = -v * sg * cp / r;
+        a[LAT][PSI] = -v * cg * sp / r;
+        a[LAT][H] = -v * cg * cp / r2;
+        // lon' = v cos γ sin ψ / (r cos lat)
+        let rc = r * cl;
+        a[LON][V] = cg * sp / rc;
+        a[LON][GAMMA] = -v * sg * sp / rc;
+        a[LON][PSI] = v * cg * cp / rc;
+        a[LON][H] = -v * cg * sp / (r2 * cl);
+        a[LON][LAT] = v * cg * sp * sl / (rc * cl);
+        let mut b_cl = [0.0; CORE_DIM];
+        b_cl[GAMMA] = k * v * self.cos_bank;
+        b_cl[PSI] = k * v * self.sin_bank / cg;
+        let mut b_cd = [0.0; CORE_DIM];
+        b_cd[V] = -k * v * v;
+        let _ = self.cl;
+        Linearization {
+            f: [f.dv, f.dgamma, f.dpsi, f.dh, f.dlat, f.dlon],
+            a,
+            b_cl,
+            b_cd,
+        }
+    }
+}
+
+impl OdeSystem for VariationalDynamics {
+    fn dim(&self) -> usize {
+        CORE_DIM * (1 + self.n_params)
+    }
+
+    fn error_dim(&self) -> usize {
+        CORE_DIM
+    }
+
+    #[inline]
+    fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+        let lin = self.linearize(&y[..CORE_DIM]);
+        d[..CORE_DIM].copy_from_slice(&lin.f);
+        let a = &lin.a;
+        for c in 0..self.n_params {
+            let s = &y[CORE_DIM * (c + 1)..CORE_DIM * (c + 2)];
+            let ds = &mut d[CORE_DIM * (c + 1)..CORE_DIM * (c + 2)];
+            for i in 0..CORE_DIM {
+                let row = &a[i];
+                ds[i] = row[0] * s[0]
+                    + row[1] * s[1]
+                    + row[2] * s[2]
+                    + row[3] * s[3]
+                    + row[4] * s[4]
+                    + row[5] * s[5];
+            }
+            if c == self.cl_col {
+                for i in 0..CORE_DIM {
+                    ds[i] += lin.b_cl[i];
+                }
+            }
+            if c == self.cd_col {
+                for i in 0..CORE_DIM {
+                    ds[i] += lin.b_cd[i];
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Gravity;
+
+    /// The analytic A and B agree with central differences of f.
+    #[test]
+    fn linearization_matches_finite_differences() {
+        for (gravity, bank) in [
+            (Gravity::default(), 0.0),
+            (
+                Gravity::InverseSquare {
+                    mu_km3_s2: 398600.4418,
+                },
+                0.4,
+            ),
+        ] {
+            let earth = Earth {
+                gravity,
+                ..Earth::default()
+            };
+            let aero = Aero {
+                cl: 0.6,
+                cd: 1.1,
+                bank_rad: bank,
+            };
+            for heading in [HeadingRate::Correct, HeadingRate::Thesis] {
+                let sys =
+                    VariationalDynamics::new(&earth, &Vehicle::default(), &aero, heading, 0, 0, 0);
+                let x = [6.5, -0.03, 0.9, 60.0, 0.6, -2.3];
+                let lin = sys.linearize(&x);
+                for j in 0..CORE_DIM {
+                    let hstep = 1e-6 * x[j].abs().max(1e-3);
+                    let (mut xp, mut xm) = (x, x);
+                    xp[j] += hstep;
+                    xm[j] -= hstep;
+                    let (fp, fm) = (sys.rates(&xp), sys.rates(&xm));
+                    for i in 0..CORE_DIM {
+                        let fd = (fp[i] - fm[i]) / (2.0 * hstep);
+                        let scale = fd.abs().max(lin.a[i][j].abs()).max(1e-12);
+                        assert!(
+                            (fd - lin.a[i][j]).abs() / scale < 1e-5,
+                            "A[{i}][{j}]: analytic {} vs fd {fd}",
+                            lin.a[i][j]
+                        );
+                    }
+                }
+                for (col, b) in [(0, lin.b_cl), (1, lin.b_cd)] {
+                    let d = 1e-6;
+                    let mut ap = aero;
+                    let mut am = aero;
+                    if col == 0 {
+                        ap.cl += d;
+                        am.cl -= d;
+                    } else {
+                        ap.cd += d;
+                        am.cd -= d;
+                    }
+                    let fp = VariationalDynamics::new(
+                        &earth,
+                        &Vehicle::default(),
+                        &ap,
+                        heading,
+                        0,
+                        0,
+                        0,
+                    )
+                    .rates(&x);
+                    let fm = VariationalDynamics::new(
+                        &earth,
+                        &Vehicle::default(),
+                        &am,
+                        heading,
+                        0,
+                        0,
+                        0,
+                    )
+                    .rates(&x);
+                    for i in 0..CORE_DIM {
+                        let fd = (fp[i] - fm[i]) / (2.0 * d);
+                        assert!(
+                            (fd - b[i]).abs() <= 1e-6 * fd.abs().max(1e-12),
+                            "B{col}[{i}]"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,194 @@
+//! Synthetic tracks: a simulated flight sampled on a grid with Gaussian position
+//! noise, and the truth it was made from.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::Serialize;
+
+use crate::model::state::idx;
+use crate::track::{Observation, Track};
+use crate::trajectory::Trajectory;
+
+/// How to sample and perturb.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SynthOptions {
+    /// Sampling interval (s).
+    pub dt_s: f64,
+    /// 1-sigma noise on north, east and up (km).
+    pub sigma_km: f64,
+    /// Seed of the noise (ChaCha8): same seed, same track, on every machine.
+    pub seed: u64,
+    /// First sample time (default: the flight's start).
+    pub t_start_s: Option<f64>,
+    /// Last sample time at most (default: the flight's end).
+    pub t_end_s: Option<f64>,
+}
+
+/// Samples `traj` at `t_start + i dt` up to `t_end` and adds independent Gaussian
+/// errors of `sigma_km` on the local north, east and up axes (north and east turned
+/// into latitude and longitude at the sample's radius).
+pub fn synthesize(traj: &Trajectory, o: &SynthOptions) -> Track {
+    let t0 = o
+        .t_start_s
+        .unwrap_or(traj.t_start_s())
+        .max(traj.t_start_s());
+    let t1 = o.t_end_s.unwrap_or(traj.t_end_s()).min(traj.t_end_s());
+    let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
+    let mut points = Vec::new();
+    let mut i = 0usize;
+    loop {
+        let t = t0 + i as f64 * o.dt_s;
+        if t > t1 + 1e-9 {
+            break;
+        }
+        let t = t.min(t1);
+        let y = traj.state_at(t);
+        let r = traj.earth.radius_km + y[idx::H];
+        let mut n = || -> f64 { StandardNormal.sample(&mut rng) };
+        let (dn, de, du) = (o.sigma_km * n(), o.sigma_km * n(), o.sigma_km * n());
+        points.push(Observation {
+            t_s: t,
+            lat_rad: y[idx::LAT] + dn / r,
+            lon_rad: y[idx::LON] + de / (r * y[idx::LAT].cos()),
+            alt_km: y[idx::H] + du,
+            sigma_h_km: Some(o.sigma_km),
+            sigma_v_km: Some(o.sigma_km),
+            line: 0,
+        });
+        i += 1;
+    }
+    Track {
+        source: "<synth>".into(),
+        points,
+    }
+}
+
+/// One segment of the truth.
+#[derive(Clone, Debug, Serialize)]
+pub struct TruthSegment {
+    /// Start (s).
+    pub start_s: f64,
+    /// End (s).
+    pub end_s: f64,
+    /// Lift coefficient.
+    pub cl: f64,
+    /// Drag coefficient.
+    pub cd: f64,
+    /// Bank angle (deg).
+    pub bank_deg: f64,
+    /// CL / CD.
+    pub lift_to_drag: f64,
+    /// m / (CD S) (kg/m²).
+    pub ballistic_coefficient_kg_m2: f64,
+}
+
+/// The state at the first sample.
+#[derive(Clone, Debug, Serialize)]
+pub struct TruthState {
+    /// Time (s).
+    pub t_s: f64,
+    /// Speed (km/s).
+    pub v_km_s: f64,
+    /// Flight-path angle (rad).
+    pub gamma_rad: f64,
+    /// Heading (deg).
+    pub psi_deg: f64,
+    /// Altitude (km).
+    pub alt_km: f64,
+    /// Latitude (deg).
+    pub lat_deg: f64,
+    /// Longitude (deg).
+    pub lon_deg: f64,
+}
+
+/// What a synthetic track was made from (`TRACK.truth.json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Truth {
+    /// Scenario name.
+    pub scenario: String,
+    /// Scenario file.
+    pub scenario_file: String,
+    /// "correct" or "thesis".
+    pub heading_rate: String,
+    /// m/S (kg/m²).
+    pub mass_per_area_kg_m2: f64,
+    /// Switch times inside the sampled span (s).
+    pub switch_times_s: Vec<f64>,
+    /// Segments flown inside the sampled span.
+    pub segments: Vec<TruthSegment>,
+    /// True state at the first sample.
+    pub initial_state: TruthState,
+    /// When the flight ended (s).
+    pub flight_end_s: f64,
+    /// Noise and sampling.
+    pub sampling: TruthSampling,
+}
+
+/// How the track was sampled.
+#[derive(Clone, Debug, Serialize)]
+pub struct TruthSampling {
+    /// Interval (s).
+    pub dt_s: f64,
+    /// Noise per axis (km).
+    pub sigma_km: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Number of points.
+    pub points: usize,
+}
+
+/// The truth of `track`, made from `traj` with `o`.
+pub fn truth(name: &str, file: &str, traj: &Trajectory, track: &Track, o: &SynthOptions) -> Truth {
+    let (t0, t1) = track.span_s();
+    let sch = &traj.schedule;
+    let first = sch.segment_index(t0);
+    let last = sch.segment_index(t1);
+    let segments = (first..=last)
+        .map(|j| {
+            let a = &sch.segments[j];
+            TruthSegment {
+                start_s: if j == first {
+                    t0
+                } else {
+                    sch.switch_times_s[j - 1]
+                },
+                end_s: if j == last { t1 } else { sch.switch_times_s[j] },
+                cl: a.cl,
+                cd: a.cd,
+                bank_deg: a.bank_rad.to_degrees(),
+                lift_to_drag: a.lift_to_drag(),
+                ballistic_coefficient_kg_m2: a
+                    .ballistic_coefficient_kg_m2(traj.vehicle.mass_per_area_kg_m2),
+            }
+        })
+        .collect();
+    let y = traj.state_at(t0);
+    Truth {
+        scenario: name.to_string(),
+        scenario_file: file.to_string(),
+        heading_rate: match traj.heading_rate {
+            crate::model::HeadingRate::Correct => "correct".into(),
+            crate::model::HeadingRate::Thesis => "thesis".into(),
+        },
+        mass_per_area_kg_m2: traj.vehicle.mass_per_area_kg_m2,
+        switch_times_s: sch.switch_times_s[first..last].to_vec(),
+        segments,
+        initial_state: TruthState {
+            t_s: t0,
+            v_km_s: y[idx::V],
+            gamma_rad: y[idx::GAMMA],
+            psi_deg: y[idx::PSI].to_degrees(),
+            alt_km: y[idx::H],
+            lat_deg: y[idx::LAT].to_degrees(),
+            lon_deg: y[idx::LON].to_degrees(),
+        },
+        flight_end_s: traj.t_end_s(),
+        sampling: TruthSampling {
+            dt_s: o.dt_s,
+            sigma_km: o.sigma_km,
+            seed: o.seed,
+            points: track.points.len(),
+        },
+    }
+}
