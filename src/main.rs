@@ -6,7 +6,14 @@ mod cli;
 use clap::Parser;
 
 fn main() {
-    let args = cli::Cli::parse();
+    // `reentry-fit TRACK.csv ...` is `reentry-fit fit TRACK.csv ...`.
+    let mut argv: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    if let Some(first) = argv.get(1).and_then(|a| a.to_str()) {
+        if !first.starts_with('-') && !cli::SUBCOMMANDS.contains(&first) {
+            argv.insert(1, "fit".into());
+        }
+    }
+    let args = cli::Cli::parse_from(argv);
     let code = match cli::run(args) {
         Ok(code) => code,
         Err(e) => {

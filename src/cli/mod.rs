@@ -1,19 +1,42 @@
 //! Command-line interface: argument definitions and one module per command. The
 //! library knows nothing of this layer.
 
+mod fit;
 mod simulate;
+mod synth;
 
 use std::path::PathBuf;
 
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
 use reentry_fit::error::Error;
+use reentry_fit::model::HeadingRate;
 
 /// Reconstruct re-entry trajectories from tracking data and find the maneuvers.
+///
+/// `reentry-fit TRACK.csv [OPTIONS]` is short for `reentry-fit fit TRACK.csv`.
 #[derive(Debug, Parser)]
 #[command(name = "reentry-fit", version, about, long_about = None)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+/// The heading-rate sign of the model.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum HeadingArg {
+    /// The correct great-circle term.
+    Correct,
+    /// The thesis's sign (to reproduce its published trajectories).
+    Thesis,
+}
+
+impl From<HeadingArg> for HeadingRate {
+    fn from(h: HeadingArg) -> Self {
+        match h {
+            HeadingArg::Correct => HeadingRate::Correct,
+            HeadingArg::Thesis => HeadingRate::Thesis,
+        }
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -29,6 +52,11 @@ enum Command {
         #[arg(long, value_name = "S", allow_negative_numbers = true)]
         step: Option<f64>,
     },
+    /// Sample a simulated flight and add Gaussian noise: a synthetic track, and
+    /// TRACK.truth.json beside it.
+    Synth(synth::SynthArgs),
+    /// Fit a track: initial state, CL/CD per segment, switch times; detect maneuvers.
+    Fit(fit::FitArgs),
 }
 
 /// Runs the parsed command; returns the exit code.
@@ -39,5 +67,21 @@ pub fn run(cli: Cli) -> Result<i32, Error> {
             out,
             step,
         } => simulate::run(&scenario, out.as_deref(), step),
+        Command::Synth(a) => synth::run(&a),
+        Command::Fit(a) => fit::run(&a),
+    }
+}
+
+/// The names of the subcommands, for `reentry-fit TRACK.csv` (an implicit `fit`).
+pub const SUBCOMMANDS: [&str; 4] = ["simulate", "synth", "fit", "help"];
+
+/// A positive finite option value, or a usage error naming the option.
+pub fn positive(name: &str, x: f64) -> Result<f64, Error> {
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(Error::Usage(format!(
+            "{name} must be a positive number (got {x})"
+        )))
     }
 }

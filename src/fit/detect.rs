@@ -11,18 +11,47 @@
 //! 4. On the whole track: covariance from the Jacobian at the solution, scaled by
 //!    the reduced chi-square.
 
-use argmin::core::{Executor, State, TerminationReason};
+use std::sync::Arc;
+
+use argmin::core::observers::{Observe, ObserverMode};
+use argmin::core::{Executor, State, TerminationReason, KV};
 use nalgebra::{DMatrix, DVector};
 
 use super::evaluate::{FitModel, ModelRun, Sigma};
 use super::guess;
-use super::lm::{IterationRecord, LeastSquares, LevenbergMarquardt};
+use super::lm::{IterationRecord, LeastSquares, LevenbergMarquardt, LmState};
 use super::params::{bounds, scale, Column, ModelParams};
 use super::scan::{f2_tail, scan, ScanResult};
 use crate::error::{Error, InputError};
 use crate::integrate::Settings;
 use crate::model::{Earth, HeadingRate, Vehicle};
 use crate::track::{Observation, Track};
+
+/// Watches a fit as it runs (progress bars, logs). Every method has a no-op default.
+pub trait FitObserver: Send + Sync {
+    /// A least-squares run starts on the first `points` of `total` observations.
+    fn window(&self, _end_s: f64, _points: usize, _total: usize) {}
+    /// One least-squares iteration ended.
+    fn iteration(&self, _record: &IterationRecord) {}
+    /// A maneuver was proposed at `t_s` (it still has to pass its refit).
+    fn candidate(&self, _t_s: f64) {}
+}
+
+/// Forwards argmin's per-iteration calls to a [`FitObserver`].
+struct ArgminObserver(Arc<dyn FitObserver>);
+
+impl Observe<LmState> for ArgminObserver {
+    fn observe_iter(&mut self, state: &LmState, _kv: &KV) -> Result<(), argmin::core::Error> {
+        self.0.iteration(&IterationRecord {
+            iter: state.get_iter(),
+            cost: state.get_cost(),
+            lambda: f64::NAN,
+            step_inf: f64::NAN,
+            trials: 0,
+        });
+        Ok(())
+    }
+}
 
 /// A driver held at a value instead of fitted.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -158,6 +187,43 @@ pub struct FitResult {
 }
 
 impl FitResult {
+    /// The fitted flight as a nine-state trajectory (s, n, e from zero at the first
+    /// track time) over the span of the track, for output and plots.
+    pub fn trajectory(
+        &self,
+        settings: &Settings,
+    ) -> Result<crate::trajectory::Trajectory, crate::integrate::IntegrateError> {
+        use crate::model::state::{idx, DIM};
+        use crate::model::variational::core_idx;
+        let p = &self.params;
+        let mut y0 = [0.0; DIM];
+        y0[idx::V] = p.x0[core_idx::V];
+        y0[idx::GAMMA] = p.x0[core_idx::GAMMA];
+        y0[idx::PSI] = p.x0[core_idx::PSI];
+        y0[idx::H] = p.x0[core_idx::H];
+        y0[idx::LAT] = p.x0[core_idx::LAT];
+        y0[idx::LON] = p.x0[core_idx::LON];
+        let schedule = crate::model::Schedule {
+            segments: p
+                .aero
+                .iter()
+                .map(|&[cl, cd]| crate::model::Aero {
+                    cl,
+                    cd,
+                    bank_rad: 0.0,
+                })
+                .collect(),
+            switch_times_s: p.switches_s.clone(),
+        };
+        crate::propagate::Propagator {
+            earth: self.earth,
+            vehicle: self.vehicle,
+            heading_rate: self.heading,
+            settings: *settings,
+        }
+        .fly(p.t0_s, &y0, &schedule, self.run.dense.t_end(), false)
+    }
+
     /// Reduced χ².
     pub fn chi2_reduced(&self) -> f64 {
         self.chi2 / self.dof.max(1) as f64
@@ -283,6 +349,7 @@ fn fit_window(
     p0: &ModelParams,
     opts: &FitOptions,
     min_gap_s: f64,
+    observer: Option<&Arc<dyn FitObserver>>,
 ) -> Result<WindowFit, Error> {
     let t_end_s = obs.last().expect("a window has points").t_s;
     let free = free_columns(p0, opts);
@@ -304,12 +371,16 @@ fn fit_window(
         hi,
         t_end_s,
     };
-    let res = Executor::new(problem, LevenbergMarquardt::default())
+    let mut exec = Executor::new(problem, LevenbergMarquardt::default())
         .configure(|s| {
             s.param(DVector::zeros(free.len()))
                 .max_iters(opts.max_iterations)
         })
-        .timer(false)
+        .timer(false);
+    if let Some(o) = observer {
+        exec = exec.add_observer(ArgminObserver(o.clone()), ObserverMode::Always);
+    }
+    let res = exec
         .run()
         .map_err(|e| Error::Fit(format!("least squares failed: {e}")))?;
     let reason = res.state.get_termination_reason().cloned();
@@ -389,6 +460,15 @@ fn median_spacing_s(obs: &[Observation]) -> f64 {
 /// Fits `track`: the vehicle, its L/D schedule and its switch times, detecting the
 /// maneuvers. Errors are bad input (too few points) or a fit that cannot start.
 pub fn fit_track(track: &Track, opts: &FitOptions) -> Result<FitResult, Error> {
+    fit_track_observed(track, opts, None)
+}
+
+/// [`fit_track`], reporting progress to `observer`.
+pub fn fit_track_observed(
+    track: &Track,
+    opts: &FitOptions,
+    observer: Option<Arc<dyn FitObserver>>,
+) -> Result<FitResult, Error> {
     let obs = &track.points;
     let (sigma, sigma_source): (Vec<Sigma>, SigmaSource) = match (opts.sigma_km, track.has_sigmas())
     {
@@ -466,7 +546,10 @@ pub fn fit_track(track: &Track, opts: &FitOptions) -> Result<FitResult, Error> {
         // fit without it).
         let mut pending: Option<(usize, WindowFit)> = None;
         loop {
-            let fit = fit_window(&model, wobs, wsig, &wp, opts, min_gap_s)?;
+            if let Some(o) = &observer {
+                o.window(wobs[n_w - 1].t_s, n_w, obs.len());
+            }
+            let fit = fit_window(&model, wobs, wsig, &wp, opts, min_gap_s, observer.as_ref())?;
             if std::env::var_os("REENTRY_DEBUG").is_some() {
                 eprintln!("window {n_w} ({:.0} s): {} its, conv {} ({}), chi2/dof {:.3}, switches {:?}, aero {:?}", wobs[n_w-1].t_s, fit.iterations, fit.converged, fit.termination, fit.r.norm_squared()/(3.0*n_w as f64), fit.params.switches_s, fit.params.aero);
             }
@@ -519,6 +602,9 @@ pub fn fit_track(track: &Track, opts: &FitOptions) -> Result<FitResult, Error> {
                     let after = [cl + s.delta_aero[0], (cd + s.delta_aero[1]).max(0.05 * cd)];
                     let k = wp.split(s.t_s, after);
                     apply_fixed(&mut wp, opts);
+                    if let Some(o) = &observer {
+                        o.candidate(s.t_s);
+                    }
                     detections.insert(
                         k,
                         Some(Detection {

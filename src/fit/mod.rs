@@ -6,6 +6,10 @@ pub mod evaluate;
 pub mod guess;
 pub mod lm;
 pub mod params;
+pub mod report;
 pub mod scan;
 
-pub use detect::{fit_track, Detection, FitOptions, FitResult, Fixed, SigmaSource};
+pub use detect::{
+    fit_track, fit_track_observed, Detection, FitObserver, FitOptions, FitResult, Fixed,
+    SigmaSource,
+};

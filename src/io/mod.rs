@@ -2,6 +2,7 @@
 //! renamed on success, so a failed run never leaves a half-written file.
 
 pub mod atomic;
+pub mod residuals_csv;
 pub mod trajectory_csv;
 
 pub use atomic::write_atomically;

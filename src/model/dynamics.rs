@@ -155,9 +155,6 @@ impl EntryDynamics {
     pub(crate) fn k_per_rho(&self) -> f64 {
         self.k_per_rho
     }
-    pub(crate) fn cd(&self) -> f64 {
-        self.cd
-    }
     pub(crate) fn cl_cos_bank(&self) -> f64 {
         self.cl_cos_bank
     }

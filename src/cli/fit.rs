@@ -1,0 +1,171 @@
+//! `reentry-fit [fit] TRACK.csv [--sigma-km X] [--mass-per-area M] [--max-maneuvers K]
+//! [--false-alarm P] [--json FILE] [--out-dir DIR] [--fix NAME=VALUE] [--switch T]`.
+
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use clap::Args;
+use reentry_fit::error::{Error, EXIT_NOT_CONVERGED, EXIT_OK};
+use reentry_fit::fit::lm::IterationRecord;
+use reentry_fit::fit::report::FitReport;
+use reentry_fit::fit::{fit_track_observed, FitObserver, FitOptions, Fixed};
+use reentry_fit::io::{residuals_csv, trajectory_csv, write_atomically};
+use reentry_fit::model::variational::core_idx;
+use reentry_fit::track;
+
+use super::{positive, HeadingArg};
+
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// Track file (CSV: t_s, lat_deg, lon_deg, alt_km [, sigma_km | sigma_h_km, sigma_v_km]).
+    track: PathBuf,
+    /// Measurement sigma on every axis (km); overrides the file's. Without it and
+    /// without sigma columns, a common sigma is estimated from the residuals.
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
+    sigma_km: Option<f64>,
+    /// Mass per reference area m/S that fixes the scale of CL and CD (kg/m²); L/D and
+    /// the ballistic coefficient do not depend on it.
+    #[arg(long, value_name = "M", default_value_t = reentry_fit::model::constants::THESIS_MASS_PER_AREA_KG_M2, allow_negative_numbers = true)]
+    mass_per_area: f64,
+    /// Most maneuvers to detect.
+    #[arg(long, value_name = "K", default_value_t = 6)]
+    max_maneuvers: usize,
+    /// False-alarm probability of each detection (family-wise over a scan).
+    #[arg(
+        long,
+        value_name = "P",
+        default_value_t = 1e-3,
+        allow_negative_numbers = true
+    )]
+    false_alarm: f64,
+    /// Write the JSON report here.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Write fit.csv (fitted trajectory, 1-s grid), residuals.csv and report.json here.
+    #[arg(long, value_name = "DIR")]
+    out_dir: Option<PathBuf>,
+    /// Hold a driver at a value: v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad,
+    /// alt_km, lat_deg, lat_rad, lon_deg, lon_rad (initial state), cl, cd (every
+    /// segment). Repeatable.
+    #[arg(long = "fix", value_name = "NAME=VALUE")]
+    fix: Vec<String>,
+    /// A known switch time (s), held fixed. Repeatable.
+    #[arg(long = "switch", value_name = "T_S", allow_negative_numbers = true)]
+    switch: Vec<f64>,
+    /// Heading-rate sign of the model.
+    #[arg(long, value_enum, default_value = "correct")]
+    heading_rate: HeadingArg,
+}
+
+fn parse_fix(s: &str) -> Result<Fixed, Error> {
+    let bad = || {
+        Error::Usage(format!("--fix {s}: expected NAME=VALUE with NAME one of v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad, alt_km, lat_deg, lat_rad, lon_deg, lon_rad, cl, cd"))
+    };
+    let (name, value) = s.split_once('=').ok_or_else(bad)?;
+    let v: f64 = value.trim().parse().map_err(|_| bad())?;
+    if !v.is_finite() {
+        return Err(bad());
+    }
+    use core_idx::*;
+    Ok(match name.trim() {
+        "v_km_s" => Fixed::State(V, positive("--fix v_km_s", v)?),
+        "gamma_deg" => Fixed::State(GAMMA, v.to_radians()),
+        "gamma_rad" => Fixed::State(GAMMA, v),
+        "psi_deg" => Fixed::State(PSI, v.to_radians()),
+        "psi_rad" => Fixed::State(PSI, v),
+        "alt_km" => Fixed::State(H, v),
+        "lat_deg" => Fixed::State(LAT, v.to_radians()),
+        "lat_rad" => Fixed::State(LAT, v),
+        "lon_deg" => Fixed::State(LON, v.to_radians()),
+        "lon_rad" => Fixed::State(LON, v),
+        "cl" => Fixed::Cl(v),
+        "cd" => Fixed::Cd(positive("--fix cd", v)?),
+        _ => return Err(bad()),
+    })
+}
+
+/// A spinner on standard error, when it is a terminal.
+struct Progress(indicatif::ProgressBar);
+
+impl FitObserver for Progress {
+    fn window(&self, end_s: f64, points: usize, total: usize) {
+        self.0.set_message(format!(
+            "fitting the first {points} of {total} points (to t = {end_s:.0} s)"
+        ));
+        self.0.tick();
+    }
+    fn iteration(&self, r: &IterationRecord) {
+        self.0
+            .set_prefix(format!("iteration {:>3}, cost {:.4e}", r.iter, r.cost));
+        self.0.tick();
+    }
+    fn candidate(&self, t_s: f64) {
+        self.0
+            .println(format!("  maneuver candidate at t = {t_s:.1} s"));
+    }
+}
+
+pub fn run(a: &FitArgs) -> Result<i32, Error> {
+    let mut opts = FitOptions {
+        mass_per_area_kg_m2: positive("--mass-per-area", a.mass_per_area)?,
+        sigma_km: a.sigma_km.map(|s| positive("--sigma-km", s)).transpose()?,
+        max_maneuvers: a.max_maneuvers,
+        heading: a.heading_rate.into(),
+        known_switches_s: a.switch.clone(),
+        ..FitOptions::default()
+    };
+    if !(a.false_alarm > 0.0 && a.false_alarm < 1.0) {
+        return Err(Error::Usage(format!(
+            "--false-alarm must lie in (0, 1) (got {})",
+            a.false_alarm
+        )));
+    }
+    opts.false_alarm = a.false_alarm;
+    opts.fixed = a
+        .fix
+        .iter()
+        .map(|s| parse_fix(s))
+        .collect::<Result<_, _>>()?;
+    let track = track::read_csv(&a.track)?;
+    let observer: Option<Arc<dyn FitObserver>> = if std::io::stderr().is_terminal() {
+        let pb = indicatif::ProgressBar::new_spinner();
+        pb.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {prefix} {msg} [{elapsed}]")
+                .expect("valid template"),
+        );
+        Some(Arc::new(Progress(pb)))
+    } else {
+        None
+    };
+    let res = fit_track_observed(&track, &opts, observer.clone())?;
+    drop(observer);
+    let report = FitReport::new(&res, &opts, &a.track.display().to_string());
+    let json = |w: &mut dyn Write| {
+        serde_json::to_writer_pretty(&mut *w, &report).map_err(std::io::Error::other)?;
+        writeln!(w)
+    };
+    if let Some(path) = &a.json {
+        write_atomically(path, json)?;
+    }
+    if let Some(dir) = &a.out_dir {
+        std::fs::create_dir_all(dir).map_err(|source| Error::Output {
+            path: dir.clone(),
+            source,
+        })?;
+        let traj = res.trajectory(&opts.settings)?;
+        write_atomically(&dir.join("fit.csv"), |w| {
+            trajectory_csv::write(&traj, 1.0, w)
+        })?;
+        write_atomically(&dir.join("residuals.csv"), |w| {
+            residuals_csv::write(&track, &res, w)
+        })?;
+        write_atomically(&dir.join("report.json"), json)?;
+    }
+    print!("{}", report.summary());
+    Ok(if report.converged {
+        EXIT_OK
+    } else {
+        EXIT_NOT_CONVERGED
+    })
+}

@@ -1,0 +1,552 @@
+//! The fit report (SPEC §6 "Fit report"): what the vehicle is, the maneuvers with
+//! their uncertainties, the schedule, the initial state and how the fit went. The
+//! field names listed in SPEC §6 are stable; the rest may grow.
+
+use serde::Serialize;
+
+use super::detect::{FitOptions, FitResult, SigmaSource};
+use super::params::ModelParams;
+use crate::model::variational::core_idx;
+
+/// 1-sigma uncertainties of a segment.
+#[derive(Clone, Debug, Serialize)]
+pub struct SegmentSigma {
+    /// CL.
+    pub cl: f64,
+    /// CD.
+    pub cd: f64,
+    /// L/D.
+    pub lift_to_drag: f64,
+    /// Ballistic coefficient (kg/m²).
+    pub ballistic_coefficient_kg_m2: f64,
+}
+
+/// One segment of the fitted schedule.
+#[derive(Clone, Debug, Serialize)]
+pub struct SegmentReport {
+    /// Start (s).
+    pub start_s: f64,
+    /// End (s).
+    pub end_s: f64,
+    /// Lift coefficient at the fixed m/S.
+    pub cl: f64,
+    /// Drag coefficient at the fixed m/S.
+    pub cd: f64,
+    /// CL/CD (independent of m/S).
+    pub lift_to_drag: f64,
+    /// m/(CD S) (independent of m/S) (kg/m²).
+    pub ballistic_coefficient_kg_m2: f64,
+    /// 1-sigma.
+    pub sigma: SegmentSigma,
+}
+
+/// The test that accepted a maneuver.
+#[derive(Clone, Debug, Serialize)]
+pub struct Statistic {
+    /// F ratio of the refit with the switch against the fit without it.
+    pub f_ratio: f64,
+    /// χ² decrease of that refit.
+    pub delta_chi2: f64,
+    /// Bonferroni bound on the probability of a false alarm this large.
+    pub p_false_alarm: f64,
+    /// Candidate times scanned.
+    pub candidates: usize,
+    /// The linearized scan's F ratio at its best candidate.
+    pub scan_f_ratio: f64,
+    /// The scan's best candidate time (s).
+    pub scan_t_s: f64,
+    /// End of the track window in which it was found (s).
+    pub window_end_s: f64,
+}
+
+/// 1-sigma of a maneuver's quantities.
+#[derive(Clone, Debug, Serialize)]
+pub struct ManeuverSigma {
+    /// Switch time (s).
+    pub t_s: f64,
+    /// L/D before.
+    pub lift_to_drag_before: f64,
+    /// L/D after.
+    pub lift_to_drag_after: f64,
+    /// Change of L/D.
+    pub lift_to_drag_change: f64,
+    /// Ballistic coefficient before (kg/m²).
+    pub ballistic_coefficient_before_kg_m2: f64,
+    /// Ballistic coefficient after (kg/m²).
+    pub ballistic_coefficient_after_kg_m2: f64,
+}
+
+/// One detected maneuver (a switch of the schedule).
+#[derive(Clone, Debug, Serialize)]
+pub struct ManeuverReport {
+    /// Switch time (s).
+    pub t_s: f64,
+    /// Its 1-sigma (s).
+    pub sigma_s: f64,
+    /// Altitude there (km).
+    pub alt_km: f64,
+    /// Speed there (km/s).
+    pub v_km_s: f64,
+    /// L/D before.
+    pub lift_to_drag_before: f64,
+    /// L/D after.
+    pub lift_to_drag_after: f64,
+    /// Relative L/D change (after/before − 1).
+    pub lift_to_drag_change_rel: f64,
+    /// Ballistic coefficient before (kg/m²).
+    pub ballistic_coefficient_before_kg_m2: f64,
+    /// Ballistic coefficient after (kg/m²).
+    pub ballistic_coefficient_after_kg_m2: f64,
+    /// 1-sigma.
+    pub sigma: ManeuverSigma,
+    /// The test that accepted it; absent for a switch given on the command line.
+    pub statistic: Option<Statistic>,
+}
+
+/// 1-sigma of the initial state.
+#[derive(Clone, Debug, Serialize)]
+pub struct StateSigma {
+    /// Speed (km/s).
+    pub v_km_s: f64,
+    /// Flight-path angle (rad).
+    pub gamma_rad: f64,
+    /// Heading (deg).
+    pub psi_deg: f64,
+    /// Altitude (km).
+    pub alt_km: f64,
+    /// Latitude (deg).
+    pub lat_deg: f64,
+    /// Longitude (deg).
+    pub lon_deg: f64,
+}
+
+/// The fitted state at the first track time.
+#[derive(Clone, Debug, Serialize)]
+pub struct StateReport {
+    /// Time (s).
+    pub t_s: f64,
+    /// Speed (km/s).
+    pub v_km_s: f64,
+    /// Flight-path angle (rad).
+    pub gamma_rad: f64,
+    /// Heading (deg).
+    pub psi_deg: f64,
+    /// Altitude (km).
+    pub alt_km: f64,
+    /// Latitude (deg).
+    pub lat_deg: f64,
+    /// Longitude (deg).
+    pub lon_deg: f64,
+    /// 1-sigma.
+    pub sigma: StateSigma,
+}
+
+/// How the fit went.
+#[derive(Clone, Debug, Serialize)]
+pub struct FitStats {
+    /// RMS of the position residuals over all axes (km).
+    pub rms_km: f64,
+    /// χ² with the sigmas used.
+    pub chi2: f64,
+    /// χ² / degrees of freedom.
+    pub chi2_reduced: f64,
+    /// Degrees of freedom.
+    pub dof: usize,
+    /// Observed points.
+    pub points: usize,
+    /// Free parameters.
+    pub free_parameters: usize,
+    /// Rank of the Jacobian at the solution.
+    pub jacobian_rank: usize,
+    /// Least-squares iterations (all runs).
+    pub iterations: u64,
+    /// Model evaluations of the least squares (trial points).
+    pub model_evaluations: u64,
+    /// Integrations of the model, all together.
+    pub integrations: usize,
+    /// Right-hand-side evaluations, all together.
+    pub rhs_evaluations: usize,
+    /// argmin's termination reason of the last run.
+    pub termination: String,
+    /// Drivers a bound stopped in the last run.
+    pub at_bound: Vec<String>,
+}
+
+/// The sigmas the fit used.
+#[derive(Clone, Debug, Serialize)]
+pub struct SigmaReport {
+    /// "file", "command line" or "estimated".
+    pub source: String,
+    /// The estimated common sigma when none was given (km).
+    pub estimated_km: Option<f64>,
+}
+
+/// The last scan, the one that found no further maneuver.
+#[derive(Clone, Debug, Serialize)]
+pub struct FinalScan {
+    /// Its best candidate time (s).
+    pub t_s: f64,
+    /// F ratio there.
+    pub f_ratio: f64,
+    /// Bonferroni bound on the false-alarm probability (above the threshold).
+    pub p_false_alarm: f64,
+    /// Candidates scanned.
+    pub candidates: usize,
+}
+
+/// The detection test and its settings.
+#[derive(Clone, Debug, Serialize)]
+pub struct DetectionReport {
+    /// What the test is.
+    pub test: String,
+    /// Requested false-alarm probability per scan.
+    pub false_alarm: f64,
+    /// Most maneuvers allowed.
+    pub max_maneuvers: usize,
+    /// The statistic that stopped the detection (absent if the maximum was reached
+    /// or no candidate could be tested).
+    pub final_scan: Option<FinalScan>,
+}
+
+/// A parameter driver at the solution.
+#[derive(Clone, Debug, Serialize)]
+pub struct DriverReport {
+    /// Name (`v_km_s`, `cd[2]`, `switch[0]_s`, ...).
+    pub name: String,
+    /// Value (units in the name; CL and CD dimensionless).
+    pub value: f64,
+    /// 1-sigma (0 when fixed).
+    pub sigma: f64,
+    /// Fitted (true) or held (false).
+    pub free: bool,
+}
+
+/// The whole report.
+#[derive(Clone, Debug, Serialize)]
+pub struct FitReport {
+    /// Tool and version.
+    pub tool: String,
+    /// The track file.
+    pub track_file: String,
+    /// Whether the final least squares converged.
+    pub converged: bool,
+    /// Maneuvers, by time.
+    pub maneuvers: Vec<ManeuverReport>,
+    /// Segments, one more than maneuvers.
+    pub segments: Vec<SegmentReport>,
+    /// The fitted state at the first track time.
+    pub initial_state: StateReport,
+    /// Fit statistics.
+    pub fit: FitStats,
+    /// Sigmas.
+    pub sigma: SigmaReport,
+    /// The detection test.
+    pub detection: DetectionReport,
+    /// m/S that fixes the scale of CL and CD (kg/m²).
+    pub mass_per_area_kg_m2: f64,
+    /// "correct" or "thesis".
+    pub heading_rate: String,
+    /// Every driver.
+    pub drivers: Vec<DriverReport>,
+    /// Things the analyst should know.
+    pub notes: Vec<String>,
+}
+
+fn ld_and_grad(p: &ModelParams, j: usize) -> (f64, [f64; 2]) {
+    let [cl, cd] = p.aero[j];
+    (cl / cd, [1.0 / cd, -cl / (cd * cd)])
+}
+
+impl FitReport {
+    /// Builds the report of `res`.
+    pub fn new(res: &FitResult, opts: &FitOptions, track_file: &str) -> Self {
+        let p = &res.params;
+        let ms = res.vehicle.mass_per_area_kg_m2;
+        let (t_first, t_last) = (p.t0_s, res.run.dense.t_end());
+        let seg_sigma = |j: usize| {
+            let cols = [p.col_cl(j), p.col_cd(j)];
+            let (_, g) = ld_and_grad(p, j);
+            let cd = p.aero[j][1];
+            SegmentSigma {
+                cl: res.sigma_of(cols[0]),
+                cd: res.sigma_of(cols[1]),
+                lift_to_drag: res.sigma_of_function(&cols, &g),
+                ballistic_coefficient_kg_m2: res.sigma_of_function(&cols, &[0.0, -ms / (cd * cd)]),
+            }
+        };
+        let segments: Vec<SegmentReport> = (0..p.n_segments())
+            .map(|j| {
+                let [cl, cd] = p.aero[j];
+                SegmentReport {
+                    start_s: if j == 0 { t_first } else { p.switches_s[j - 1] },
+                    end_s: p.switches_s.get(j).copied().unwrap_or(t_last),
+                    cl,
+                    cd,
+                    lift_to_drag: cl / cd,
+                    ballistic_coefficient_kg_m2: ms / cd,
+                    sigma: seg_sigma(j),
+                }
+            })
+            .collect();
+        let mut buf = vec![0.0; res.run.dense.dim()];
+        let maneuvers = p
+            .switches_s
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| {
+                let mut hint = 0;
+                res.run.eval(t, &mut hint, &mut buf);
+                let (before, after) = (&segments[k], &segments[k + 1]);
+                let cols = [p.col_cl(k), p.col_cd(k), p.col_cl(k + 1), p.col_cd(k + 1)];
+                let (e0, g0) = ld_and_grad(p, k);
+                let (e1, g1) = ld_and_grad(p, k + 1);
+                ManeuverReport {
+                    t_s: t,
+                    sigma_s: res.sigma_of(p.col_switch(k)),
+                    alt_km: buf[core_idx::H],
+                    v_km_s: buf[core_idx::V],
+                    lift_to_drag_before: before.lift_to_drag,
+                    lift_to_drag_after: after.lift_to_drag,
+                    lift_to_drag_change_rel: e1 / e0 - 1.0,
+                    ballistic_coefficient_before_kg_m2: before.ballistic_coefficient_kg_m2,
+                    ballistic_coefficient_after_kg_m2: after.ballistic_coefficient_kg_m2,
+                    sigma: ManeuverSigma {
+                        t_s: res.sigma_of(p.col_switch(k)),
+                        lift_to_drag_before: before.sigma.lift_to_drag,
+                        lift_to_drag_after: after.sigma.lift_to_drag,
+                        lift_to_drag_change: res
+                            .sigma_of_function(&cols, &[-g0[0], -g0[1], g1[0], g1[1]]),
+                        ballistic_coefficient_before_kg_m2: before
+                            .sigma
+                            .ballistic_coefficient_kg_m2,
+                        ballistic_coefficient_after_kg_m2: after.sigma.ballistic_coefficient_kg_m2,
+                    },
+                    statistic: res.detections[k].map(|d| Statistic {
+                        f_ratio: d.f_ratio,
+                        delta_chi2: d.delta_chi2,
+                        p_false_alarm: d.p_family,
+                        candidates: d.scan.candidates,
+                        scan_f_ratio: d.scan.f_ratio,
+                        scan_t_s: d.scan.t_s,
+                        window_end_s: d.window_end_s,
+                    }),
+                }
+            })
+            .collect();
+        let x = &p.x0;
+        let s = |i: usize| res.sigma_of(i);
+        let initial_state = StateReport {
+            t_s: p.t0_s,
+            v_km_s: x[core_idx::V],
+            gamma_rad: x[core_idx::GAMMA],
+            psi_deg: x[core_idx::PSI].to_degrees(),
+            alt_km: x[core_idx::H],
+            lat_deg: x[core_idx::LAT].to_degrees(),
+            lon_deg: x[core_idx::LON].to_degrees(),
+            sigma: StateSigma {
+                v_km_s: s(core_idx::V),
+                gamma_rad: s(core_idx::GAMMA),
+                psi_deg: s(core_idx::PSI).to_degrees(),
+                alt_km: s(core_idx::H),
+                lat_deg: s(core_idx::LAT).to_degrees(),
+                lon_deg: s(core_idx::LON).to_degrees(),
+            },
+        };
+        let n = res.residuals_km.len();
+        let rms_km = (res
+            .residuals_km
+            .iter()
+            .flatten()
+            .map(|v| v * v)
+            .sum::<f64>()
+            / (3 * n).max(1) as f64)
+            .sqrt();
+        let mut notes = vec![format!(
+            "Only CD S/m and CL S/m are observable: CL and CD are given at m/S = {ms} kg/m²; L/D and the ballistic coefficient do not depend on that choice."
+        )];
+        if res.sigma_source == SigmaSource::Estimated {
+            notes.push(format!(
+                "No measurement sigma was given (file or --sigma-km): a common sigma of {:.4} km was estimated from the residuals.",
+                res.sigma_estimate_km.unwrap_or(f64::NAN)
+            ));
+        }
+        if res.jacobian_rank < res.free.len() {
+            notes.push(format!(
+                "The Jacobian has rank {} for {} free drivers: some combination is not observable; its sigma is not meaningful.",
+                res.jacobian_rank,
+                res.free.len()
+            ));
+        }
+        if !res.at_bound.is_empty() {
+            notes.push(format!(
+                "Drivers stopped at a bound: {}.",
+                res.at_bound.join(", ")
+            ));
+        }
+        if !res.converged {
+            notes.push(format!("The fit did not converge: {}.", res.termination));
+        }
+        FitReport {
+            tool: format!("reentry-fit {}", env!("CARGO_PKG_VERSION")),
+            track_file: track_file.to_string(),
+            converged: res.converged,
+            maneuvers,
+            segments,
+            initial_state,
+            fit: FitStats {
+                rms_km,
+                chi2: res.chi2,
+                chi2_reduced: res.chi2_reduced(),
+                dof: res.dof,
+                points: n,
+                free_parameters: res.free.len(),
+                jacobian_rank: res.jacobian_rank,
+                iterations: res.iterations,
+                model_evaluations: res.model_evaluations,
+                integrations: res.integrations,
+                rhs_evaluations: res.rhs_evaluations,
+                termination: res.termination.clone(),
+                at_bound: res.at_bound.clone(),
+            },
+            sigma: SigmaReport {
+                source: match res.sigma_source {
+                    SigmaSource::File => "file",
+                    SigmaSource::CommandLine => "command line",
+                    SigmaSource::Estimated => "estimated",
+                }
+                .into(),
+                estimated_km: res.sigma_estimate_km,
+            },
+            detection: DetectionReport {
+                test: "generalized likelihood-ratio scan over every observation time for a step in (CL, CD), linearized on the variational equations; F(2, d) tail with a Bonferroni bound over the candidates; confirmed by a joint refit of every driver".into(),
+                false_alarm: opts.false_alarm,
+                max_maneuvers: opts.max_maneuvers,
+                final_scan: res.final_scan.map(|s| FinalScan {
+                    t_s: s.t_s,
+                    f_ratio: s.f_ratio,
+                    p_false_alarm: s.p_family,
+                    candidates: s.candidates,
+                }),
+            },
+            mass_per_area_kg_m2: ms,
+            heading_rate: match res.heading {
+                crate::model::HeadingRate::Correct => "correct".into(),
+                crate::model::HeadingRate::Thesis => "thesis".into(),
+            },
+            drivers: (0..p.n_columns())
+                .map(|c| DriverReport {
+                    name: p.name(c),
+                    value: p.get(c),
+                    sigma: res.sigma_of(c),
+                    free: res.free.contains(&c),
+                })
+                .collect(),
+            notes,
+        }
+    }
+
+    /// A readable summary for the terminal.
+    pub fn summary(&self) -> String {
+        use std::fmt::Write;
+        // value ± sigma with the sigma to two significant digits.
+        let pm = |v: f64, s: f64| {
+            let dec = if s > 0.0 && s.is_finite() {
+                (1.0 - s.log10().floor()).clamp(0.0, 12.0) as usize
+            } else {
+                4
+            };
+            format!("{v:.dec$} ± {s:.dec$}")
+        };
+        let pfa = |p: f64| {
+            if p < 1e-300 {
+                "< 1e-300".to_string()
+            } else {
+                format!("<= {p:.2e}")
+            }
+        };
+        let mut s = String::new();
+        let _ = writeln!(s, "reentry-fit: {}", self.track_file);
+        let _ = writeln!(
+            s,
+            "  fit {}: {} points, rms {:.4} km, chi2/dof {:.3} ({} dof), {} iterations, {} integrations",
+            if self.converged { "converged" } else { "DID NOT CONVERGE" },
+            self.fit.points,
+            self.fit.rms_km,
+            self.fit.chi2_reduced,
+            self.fit.dof,
+            self.fit.iterations,
+            self.fit.integrations
+        );
+        if let Some(e) = self.sigma.estimated_km {
+            let _ = writeln!(
+                s,
+                "  sigma estimated from the residuals: {e:.4} km (none given)"
+            );
+        }
+        let x = &self.initial_state;
+        let _ = writeln!(
+            s,
+            "  state at t = {:.3} s: v {} km/s, gamma {} deg, psi {} deg, h {} km, lat {} deg, lon {} deg",
+            x.t_s,
+            pm(x.v_km_s, x.sigma.v_km_s),
+            pm(x.gamma_rad.to_degrees(), x.sigma.gamma_rad.to_degrees()),
+            pm(x.psi_deg, x.sigma.psi_deg),
+            pm(x.alt_km, x.sigma.alt_km),
+            pm(x.lat_deg, x.sigma.lat_deg),
+            pm(x.lon_deg, x.sigma.lon_deg)
+        );
+        let _ = writeln!(s, "  maneuvers: {}", self.maneuvers.len());
+        for (k, m) in self.maneuvers.iter().enumerate() {
+            let stat = m
+                .statistic
+                .as_ref()
+                .map_or("given on the command line".to_string(), |st| {
+                    format!(
+                        "F = {:.1}, p(false alarm) {}",
+                        st.f_ratio,
+                        pfa(st.p_false_alarm)
+                    )
+                });
+            let _ = writeln!(
+                s,
+                "   {}. t = {} s at h = {:.2} km, v = {:.3} km/s: L/D {} -> {} ({:+.3} %), beta {:.1} -> {:.1} kg/m2; {stat}",
+                k + 1,
+                pm(m.t_s, m.sigma_s),
+                m.alt_km,
+                m.v_km_s,
+                pm(m.lift_to_drag_before, m.sigma.lift_to_drag_before),
+                pm(m.lift_to_drag_after, m.sigma.lift_to_drag_after),
+                100.0 * m.lift_to_drag_change_rel,
+                m.ballistic_coefficient_before_kg_m2,
+                m.ballistic_coefficient_after_kg_m2
+            );
+        }
+        if let Some(f) = &self.detection.final_scan {
+            let _ = writeln!(
+                s,
+                "  no further maneuver: best candidate t = {:.1} s, F = {:.2}, p(false alarm) {} (threshold {})",
+                f.t_s, f.f_ratio, pfa(f.p_false_alarm), self.detection.false_alarm
+            );
+        }
+        let _ = writeln!(s, "  segments:");
+        for g in &self.segments {
+            let _ = writeln!(
+                s,
+                "   {:8.2} .. {:8.2} s: L/D {}, beta {} kg/m2 (CL {:.5}, CD {:.5})",
+                g.start_s,
+                g.end_s,
+                pm(g.lift_to_drag, g.sigma.lift_to_drag),
+                pm(
+                    g.ballistic_coefficient_kg_m2,
+                    g.sigma.ballistic_coefficient_kg_m2
+                ),
+                g.cl,
+                g.cd
+            );
+        }
+        for n in &self.notes {
+            let _ = writeln!(s, "  note: {n}");
+        }
+        s
+    }
+}
