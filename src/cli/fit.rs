@@ -56,6 +56,10 @@ pub struct FitArgs {
     /// Heading-rate sign of the model.
     #[arg(long, value_enum, default_value = "correct")]
     heading_rate: HeadingArg,
+    /// Iteration limit of each least-squares run (a fit that reaches it has not
+    /// converged: exit code 3).
+    #[arg(long, value_name = "N", default_value_t = 60)]
+    max_iterations: u64,
 }
 
 fn parse_fix(s: &str) -> Result<Fixed, Error> {
@@ -113,6 +117,7 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
         max_maneuvers: a.max_maneuvers,
         heading: a.heading_rate.into(),
         known_switches_s: a.switch.clone(),
+        max_iterations: a.max_iterations.max(1),
         ..FitOptions::default()
     };
     if !(a.false_alarm > 0.0 && a.false_alarm < 1.0) {

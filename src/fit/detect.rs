@@ -17,7 +17,7 @@ use argmin::core::observers::{Observe, ObserverMode};
 use argmin::core::{Executor, State, TerminationReason, KV};
 use nalgebra::{DMatrix, DVector};
 
-use super::evaluate::{FitModel, ModelRun, Sigma};
+use super::evaluate::{FitModel, JacobianMethod, ModelRun, Sigma};
 use super::guess;
 use super::lm::{IterationRecord, LeastSquares, LevenbergMarquardt, LmState};
 use super::params::{bounds, scale, Column, ModelParams};
@@ -97,6 +97,8 @@ pub struct FitOptions {
     pub settings: Settings,
     /// Iteration limit of each least-squares run.
     pub max_iterations: u64,
+    /// How the Jacobian is computed.
+    pub jacobian: JacobianMethod,
     /// Observations required between a candidate switch and its neighbours.
     pub min_side_points: usize,
 }
@@ -113,6 +115,7 @@ impl Default for FitOptions {
             known_switches_s: Vec::new(),
             settings: Settings::default(),
             max_iterations: 60,
+            jacobian: JacobianMethod::Variational,
             min_side_points: 5,
         }
     }
@@ -221,7 +224,7 @@ impl FitResult {
             heading_rate: self.heading,
             settings: *settings,
         }
-        .fly(p.t0_s, &y0, &schedule, self.run.dense.t_end(), false)
+        .fly(p.t0_s, &y0, &schedule, self.run.t_end(), false)
     }
 
     /// Reduced χ².
@@ -489,6 +492,7 @@ pub fn fit_track_observed(
         },
         heading: opts.heading,
         settings: opts.settings,
+        jacobian: opts.jacobian,
         ..FitModel::default()
     };
     let t0 = obs[0].t_s;
@@ -499,14 +503,14 @@ pub fn fit_track_observed(
         switches_s: Vec::new(),
     };
     let n_free0 = free_columns(&p, opts).len() + 3 * opts.known_switches_s.len();
-    if 3 * obs.len() <= n_free0 {
+    if obs.len() < n_free0 || 3 * obs.len() <= n_free0 + 2 {
         return Err(InputError::file(
             &track.source,
             format!(
-                "{} points ({} measurements) cannot determine {} free parameters",
+                "{} points are fewer than the {} free parameters of the fit (at least {} needed)",
                 obs.len(),
-                3 * obs.len(),
-                n_free0
+                n_free0,
+                n_free0.max(n_free0 / 3 + 2)
             ),
         )
         .into());

@@ -12,9 +12,23 @@ use crate::model::variational::{core_idx, VariationalDynamics, CORE_DIM};
 use crate::model::{Aero, Earth, HeadingRate, Vehicle};
 use crate::track::Observation;
 
+/// How the sensitivities (the Jacobian) are computed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum JacobianMethod {
+    /// Forward-sensitivity (variational) equations integrated with the state: one
+    /// integration of 6 (1 + p) components.
+    #[default]
+    Variational,
+    /// Central differences, one normalized unit either side, the 2p perturbed
+    /// integrations run in parallel (rayon). Kept to measure against.
+    CentralDifference,
+}
+
 /// Models and integrator settings of a fit, and its work counters.
 #[derive(Debug, Default)]
 pub struct FitModel {
+    /// How sensitivities are computed.
+    pub jacobian: JacobianMethod,
     /// Planet.
     pub earth: Earth,
     /// Vehicle (only m/S matters).
@@ -29,20 +43,45 @@ pub struct FitModel {
     pub rhs_evaluations: AtomicUsize,
 }
 
-/// One integration: dense output of the state and (if asked) the sensitivities.
+/// One model run: the state and (if asked) its sensitivities to every column.
 #[derive(Clone, Debug)]
 pub struct ModelRun {
-    /// Dense output of `6 (1 + n_cols)` components.
-    pub dense: DenseOutput,
+    /// Dense output of the state, with the variational sensitivities appended when
+    /// they were integrated with it.
+    dense: DenseOutput,
+    /// Perturbed runs (+h, −h, h) per column, for central differences.
+    differences: Vec<(DenseOutput, DenseOutput, f64)>,
     /// Number of sensitivity columns (0 for the state alone).
     pub n_cols: usize,
 }
 
 impl ModelRun {
-    /// State and sensitivities at `t_s` into `buf` (length `dense.dim()`):
+    /// Length of the buffer [`ModelRun::eval`] fills: 6 (1 + n_cols).
+    pub fn dim(&self) -> usize {
+        CORE_DIM * (1 + self.n_cols)
+    }
+
+    /// End of the run (s).
+    pub fn t_end(&self) -> f64 {
+        self.dense.t_end()
+    }
+
+    /// State and sensitivities at `t_s` into `buf` (length `dim()`):
     /// `buf[6 + 6 c + i] = ∂x_i/∂θ_c`.
     pub fn eval(&self, t_s: f64, hint: &mut usize, buf: &mut [f64]) {
-        self.dense.eval_with_hint(t_s, hint, buf);
+        if self.differences.is_empty() {
+            self.dense.eval_with_hint(t_s, hint, buf);
+            return;
+        }
+        self.dense.eval_with_hint(t_s, hint, &mut buf[..CORE_DIM]);
+        let (mut a, mut b) = ([0.0; CORE_DIM], [0.0; CORE_DIM]);
+        for (c, (plus, minus, h)) in self.differences.iter().enumerate() {
+            plus.eval(t_s, &mut a);
+            minus.eval(t_s, &mut b);
+            for i in 0..CORE_DIM {
+                buf[CORE_DIM * (1 + c) + i] = (a[i] - b[i]) / (2.0 * h);
+            }
+        }
     }
 }
 
@@ -81,6 +120,9 @@ impl FitModel {
         t_end_s: f64,
         sensitivities: bool,
     ) -> Result<ModelRun, IntegrateError> {
+        if sensitivities && self.jacobian == JacobianMethod::CentralDifference {
+            return self.integrate_differences(p, t_end_s);
+        }
         let nc = if sensitivities { p.n_columns() } else { 0 };
         let dim = CORE_DIM * (1 + nc);
         let mut y = vec![0.0; dim];
@@ -148,7 +190,38 @@ impl FitModel {
         self.integrations.fetch_add(1, Ordering::Relaxed);
         self.rhs_evaluations
             .fetch_add(stats.rhs_evaluations, Ordering::Relaxed);
-        result.map(|()| ModelRun { dense, n_cols: nc })
+        result.map(|()| ModelRun {
+            dense,
+            differences: Vec::new(),
+            n_cols: nc,
+        })
+    }
+
+    /// Sensitivities by central differences: 2 p state-only runs in parallel.
+    fn integrate_differences(
+        &self,
+        p: &ModelParams,
+        t_end_s: f64,
+    ) -> Result<ModelRun, IntegrateError> {
+        use rayon::prelude::*;
+        let nominal = self.integrate(p, t_end_s, false)?;
+        let differences = (0..p.n_columns())
+            .into_par_iter()
+            .map(|c| {
+                let h = super::params::scale(p, c);
+                let run = |sign: f64| {
+                    let mut q = p.clone();
+                    q.set(c, p.get(c) + sign * h);
+                    self.integrate(&q, t_end_s, false).map(|r| r.dense)
+                };
+                Ok((run(1.0)?, run(-1.0)?, h))
+            })
+            .collect::<Result<Vec<_>, IntegrateError>>()?;
+        Ok(ModelRun {
+            dense: nominal.dense,
+            differences,
+            n_cols: p.n_columns(),
+        })
     }
 
     /// Whitened residuals (model − observed)/sigma, three rows per observation, and
@@ -170,7 +243,7 @@ impl FitModel {
         } else {
             None
         };
-        let mut buf = vec![0.0; run.dense.dim()];
+        let mut buf = vec![0.0; run.dim()];
         let mut hint = 0;
         for (i, o) in obs.iter().enumerate() {
             run.eval(o.t_s, &mut hint, &mut buf);

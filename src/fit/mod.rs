@@ -13,3 +13,4 @@ pub use detect::{
     fit_track, fit_track_observed, Detection, FitObserver, FitOptions, FitResult, Fixed,
     SigmaSource,
 };
+pub use evaluate::JacobianMethod;

@@ -262,7 +262,7 @@ impl FitReport {
     pub fn new(res: &FitResult, opts: &FitOptions, track_file: &str) -> Self {
         let p = &res.params;
         let ms = res.vehicle.mass_per_area_kg_m2;
-        let (t_first, t_last) = (p.t0_s, res.run.dense.t_end());
+        let (t_first, t_last) = (p.t0_s, res.run.t_end());
         let seg_sigma = |j: usize| {
             let cols = [p.col_cl(j), p.col_cd(j)];
             let (_, g) = ld_and_grad(p, j);
@@ -288,7 +288,7 @@ impl FitReport {
                 }
             })
             .collect();
-        let mut buf = vec![0.0; res.run.dense.dim()];
+        let mut buf = vec![0.0; res.run.dim()];
         let maneuvers = p
             .switches_s
             .iter()

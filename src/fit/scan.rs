@@ -95,7 +95,7 @@ pub fn scan(
     let chi2 = r.norm_squared();
 
     // Observation partials, whitened: per obs, U_j (3×2 per segment) and V (3×6).
-    let dim = run.dense.dim();
+    let dim = run.dim();
     let mut buf = vec![0.0; dim];
     let mut hint = 0;
     let nseg = p.n_segments();
