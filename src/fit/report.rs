@@ -450,6 +450,9 @@ impl FitReport {
         use std::fmt::Write;
         // value ± sigma with the sigma to two significant digits.
         let pm = |v: f64, s: f64| {
+            if s == 0.0 {
+                return format!("{v} (fixed)");
+            }
             let dec = if s > 0.0 && s.is_finite() {
                 (1.0 - s.log10().floor()).clamp(0.0, 12.0) as usize
             } else {
