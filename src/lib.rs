@@ -10,6 +10,7 @@ pub mod fit;
 pub mod integrate;
 pub mod io;
 pub mod model;
+pub mod plot;
 pub mod propagate;
 pub mod scenario;
 pub mod summary;

@@ -134,6 +134,10 @@ pub struct Detection {
     pub f_ratio: f64,
     /// Bonferroni bound on the false-alarm probability, from the refit.
     pub p_family: f64,
+    /// Wald F ratio of the (CL, CD) change across the switch in the final fit.
+    pub final_f_ratio: f64,
+    /// Its Bonferroni bound on the false-alarm probability.
+    pub final_p_family: f64,
 }
 
 /// The outcome of a fit.
@@ -353,9 +357,11 @@ fn fit_window(
     opts: &FitOptions,
     min_gap_s: f64,
     observer: Option<&Arc<dyn FitObserver>>,
+    hold_switches_s: &[f64],
 ) -> Result<WindowFit, Error> {
     let t_end_s = obs.last().expect("a window has points").t_s;
-    let free = free_columns(p0, opts);
+    let mut free = free_columns(p0, opts);
+    free.retain(|&c| !(matches!(p0.column(c), Column::Switch(k) if hold_switches_s.contains(&p0.switches_s[k]))));
     let scales: Vec<f64> = free.iter().map(|&c| scale(p0, c)).collect();
     let (mut lo, mut hi) = (DVector::zeros(free.len()), DVector::zeros(free.len()));
     for (k, &c) in free.iter().enumerate() {
@@ -429,6 +435,68 @@ fn fit_window(
         r,
         jac: jac.expect("run has sensitivities"),
     })
+}
+
+/// Wald's test of switch `k` of a fit: is the change of the free ones of
+/// (CL, CD) across it significant? Returns the F ratio and its Bonferroni bound over
+/// `candidates`.
+fn wald_switch_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) {
+    let p = &fit.params;
+    let pairs = [
+        (p.col_cl(k), p.col_cl(k + 1)),
+        (p.col_cd(k), p.col_cd(k + 1)),
+    ];
+    let idx = |c: usize| fit.free.iter().position(|&f| f == c);
+    // Rows of A (the difference, in normalized units) and Δ (physical).
+    let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+    for (a, b) in pairs {
+        let (ia, ib) = (idx(a), idx(b));
+        if ia.is_none() && ib.is_none() {
+            continue;
+        }
+        let mut row = vec![0.0; fit.free.len()];
+        if let Some(i) = ia {
+            row[i] = -fit.scales[i];
+        }
+        if let Some(i) = ib {
+            row[i] = fit.scales[i];
+        }
+        rows.push((row, p.get(b) - p.get(a)));
+    }
+    if rows.is_empty() {
+        return (0.0, 1.0);
+    }
+    let m = rows.len();
+    let d = (fit.r.len() as f64 - fit.free.len() as f64).max(1.0);
+    let s2 = fit.r.norm_squared() / d;
+    let jtj = fit.jac.tr_mul(&fit.jac);
+    let Some(chol) = jtj.cholesky() else {
+        return (f64::INFINITY, 0.0);
+    };
+    let a = DMatrix::from_fn(m, fit.free.len(), |i, j| rows[i].0[j]);
+    let cov = &a * chol.solve(&a.transpose()) * s2;
+    let delta = DVector::from_fn(m, |i, _| rows[i].1);
+    let Some(cinv) = cov.try_inverse() else {
+        return (f64::INFINITY, 0.0);
+    };
+    let w = (delta.transpose() * cinv * &delta)[0];
+    let f = w / m as f64;
+    // F(m, d) tail: closed form for m = 2; for m = 1 the F(2, d) form is an upper
+    // bound (conservative).
+    (f, (f2_tail(f, d) * candidates as f64).min(1.0))
+}
+
+fn debug_window(n_w: usize, wobs: &[Observation], fit: &WindowFit) {
+    if std::env::var_os("REENTRY_DEBUG").is_some() {
+        eprintln!(
+            "window {n_w} ({:.0} s): {} its, {}, chi2/rows {:.3}, switches {:?}",
+            wobs[n_w - 1].t_s,
+            fit.iterations,
+            fit.termination,
+            fit.r.norm_squared() / fit.r.len() as f64,
+            fit.params.switches_s
+        );
+    }
 }
 
 /// Observation counts at which the growing windows end.
@@ -546,88 +614,256 @@ pub fn fit_track_observed(
             wp.aero.pop();
         }
         let hidden = p.switches_s.len() - wp.switches_s.len();
-        // A switch just added, waiting for its refit to confirm it: (its index, the
-        // fit without it).
-        let mut pending: Option<(usize, WindowFit)> = None;
-        loop {
+        // Phase 1 holds the switches found so far, so that a maneuver in the new
+        // data cannot drag an old switch to itself; phase 2 frees them all.
+        let mut fit: Option<WindowFit> = None;
+        // The free fit without a phase-1 candidate, when one was computed: phase 2
+        // starts from it.
+        let mut free_alt: Option<WindowFit> = None;
+        let prev_chi2_row = last.as_ref().map(|f| f.r.norm_squared() / f.r.len() as f64);
+        for phase in [1, 2] {
+            let hold: Vec<f64> = if phase == 1 {
+                wp.switches_s.clone()
+            } else {
+                Vec::new()
+            };
+            if phase == 1 && hold.is_empty() {
+                continue;
+            }
             if let Some(o) = &observer {
                 o.window(wobs[n_w - 1].t_s, n_w, obs.len());
             }
-            let fit = fit_window(&model, wobs, wsig, &wp, opts, min_gap_s, observer.as_ref())?;
-            if std::env::var_os("REENTRY_DEBUG").is_some() {
-                eprintln!("window {n_w} ({:.0} s): {} its, conv {} ({}), chi2/dof {:.3}, switches {:?}, aero {:?}", wobs[n_w-1].t_s, fit.iterations, fit.converged, fit.termination, fit.r.norm_squared()/(3.0*n_w as f64), fit.params.switches_s, fit.params.aero);
-            }
-            iterations += fit.iterations;
-            evaluations += fit.evaluations;
-            if let Some((k, before)) = pending.take() {
-                // The linearized scan proposed it; the refit of every driver must
-                // bear it out at the same false-alarm level, or it is withdrawn.
-                let chi2_old = before.r.norm_squared();
-                let chi2_new = fit.r.norm_squared();
-                let d = (fit.r.len() as f64 - fit.free.len() as f64).max(1.0);
-                let f = 0.5 * (chi2_old - chi2_new) / (chi2_new.max(f64::MIN_POSITIVE) / d);
-                let det = detections[k].as_mut().expect("pending switch was detected");
-                let p_family = (f2_tail(f.max(0.0), d) * det.scan.candidates as f64).min(1.0);
-                det.delta_chi2 = chi2_old - chi2_new;
-                det.f_ratio = f;
-                det.p_family = p_family;
-                if !(p_family < opts.false_alarm && fit.converged) {
-                    let withdrawn = detections.remove(k).expect("pending switch was detected");
-                    final_scan = Some(ScanResult {
-                        f_ratio: withdrawn.f_ratio,
-                        p_family: withdrawn.p_family,
-                        ..withdrawn.scan
-                    });
-                    wp = before.params.clone();
-                    last = Some(before);
-                    break;
+            let mut current = match (phase, free_alt.take()) {
+                (2, Some(f)) => f,
+                _ => {
+                    let start = fit.take().map_or(wp.clone(), |f| f.params);
+                    let f = fit_window(
+                        &model,
+                        wobs,
+                        wsig,
+                        &start,
+                        opts,
+                        min_gap_s,
+                        observer.as_ref(),
+                        &hold,
+                    )?;
+                    iterations += f.iterations;
+                    evaluations += f.evaluations;
+                    f
                 }
-            }
-            wp = fit.params.clone();
-            let detected = detections.iter().filter(|d| d.is_some()).count();
-            let s = if detected < opts.max_maneuvers {
-                scan(
-                    &model,
-                    &fit.run,
-                    &wp,
-                    wobs,
-                    wsig,
-                    &fit.r,
-                    &fit.jac,
-                    opts.min_side_points,
-                )
-            } else {
-                None
             };
-            match s {
-                Some(s) if s.p_family < opts.false_alarm => {
-                    let j = s.segment;
-                    let [cl, cd] = wp.aero[j];
-                    let after = [cl + s.delta_aero[0], (cd + s.delta_aero[1]).max(0.05 * cd)];
-                    let k = wp.split(s.t_s, after);
-                    apply_fixed(&mut wp, opts);
+            // Phase 1 scans only where the new data do not follow the old switches:
+            // a χ² per row over 1.5 times the last window's (a new maneuver that a
+            // free refit would bend the old switches to). Otherwise phase 2 does.
+            let scan_here = phase == 2
+                || prev_chi2_row.is_some_and(|prev| {
+                    current.r.norm_squared() / current.r.len() as f64 > 1.5 * prev
+                });
+            loop {
+                debug_window(n_w, wobs, &current);
+                let detected = detections.iter().filter(|d| d.is_some()).count();
+                let candidates = if detected < opts.max_maneuvers && scan_here {
+                    scan(
+                        &model,
+                        &current.run,
+                        &current.params,
+                        wobs,
+                        wsig,
+                        &current.r,
+                        &current.jac,
+                        opts.min_side_points,
+                    )
+                } else {
+                    Vec::new()
+                };
+                // Try the best candidates in turn: split the segment there, refit
+                // with the new switch held (the smooth part of the problem), then
+                // with it free. The refit's own χ² decrease must pass the same test,
+                // or the candidate is withdrawn.
+                let mut chi2_old = current.r.norm_squared();
+                let mut accepted = None;
+                let mut best_rejected: Option<ScanResult> = candidates.first().copied();
+                for s in candidates
+                    .iter()
+                    .filter(|s| s.p_family < opts.false_alarm)
+                    .take(2)
+                {
                     if let Some(o) = &observer {
                         o.candidate(s.t_s);
                     }
-                    detections.insert(
-                        k,
-                        Some(Detection {
-                            scan: s,
-                            window_end_s: wobs[n_w - 1].t_s,
-                            delta_chi2: s.delta_chi2,
-                            f_ratio: s.f_ratio,
-                            p_family: s.p_family,
-                        }),
-                    );
-                    pending = Some((k, fit));
+                    // With old switches held, a misfit may only be an old switch
+                    // not yet at its place: the candidate must also beat the fit
+                    // in which they are free.
+                    if !hold.is_empty() && free_alt.is_none() {
+                        let f = fit_window(
+                            &model,
+                            wobs,
+                            wsig,
+                            &current.params,
+                            opts,
+                            min_gap_s,
+                            observer.as_ref(),
+                            &[],
+                        )?;
+                        iterations += f.iterations;
+                        evaluations += f.evaluations;
+                        chi2_old = chi2_old.min(f.r.norm_squared());
+                        if std::env::var_os("REENTRY_DEBUG").is_some() {
+                            eprintln!(
+                                "  free alternative: {} its, chi2/rows {:.3}",
+                                f.iterations,
+                                f.r.norm_squared() / f.r.len() as f64
+                            );
+                        }
+                        free_alt = Some(f);
+                    }
+                    // Skip, without refitting, a candidate whose predicted χ² does not
+                    // beat the free alternative by the test's margin.
+                    if let Some(alt) = &free_alt {
+                        let predicted = current.r.norm_squared() - s.delta_chi2;
+                        let d = (alt.r.len() as f64 - alt.free.len() as f64 - 2.0).max(1.0);
+                        let f = 0.5 * (alt.r.norm_squared() - predicted)
+                            / (predicted.max(f64::MIN_POSITIVE) / d);
+                        if (f2_tail(f.max(0.0), d) * s.candidates as f64).min(1.0)
+                            >= opts.false_alarm
+                        {
+                            continue;
+                        }
+                    }
+                    let mut trial = current.params.clone();
+                    let [cl, cd] = trial.aero[s.segment];
+                    let after = [cl + s.delta_aero[0], (cd + s.delta_aero[1]).max(0.05 * cd)];
+                    let k = trial.split(s.t_s, after);
+                    apply_fixed(&mut trial, opts);
+                    let mut hold_new = hold.clone();
+                    hold_new.push(s.t_s);
+                    let held = fit_window(
+                        &model,
+                        wobs,
+                        wsig,
+                        &trial,
+                        opts,
+                        min_gap_s,
+                        observer.as_ref(),
+                        &hold_new,
+                    )?;
+                    let refit = fit_window(
+                        &model,
+                        wobs,
+                        wsig,
+                        &held.params,
+                        opts,
+                        min_gap_s,
+                        observer.as_ref(),
+                        &hold,
+                    )?;
+                    iterations += held.iterations + refit.iterations;
+                    if std::env::var_os("REENTRY_DEBUG").is_some() {
+                        eprintln!("  candidate {:.1} (F {:.1}): held {} its ({}), refit {} its ({}), chi2/rows {:.3} -> {:.3}", s.t_s, s.f_ratio, held.iterations, held.termination, refit.iterations, refit.termination, chi2_old / refit.r.len() as f64, refit.r.norm_squared() / refit.r.len() as f64);
+                    }
+                    evaluations += held.evaluations + refit.evaluations;
+                    let chi2_new = refit.r.norm_squared();
+                    let d = (refit.r.len() as f64 - refit.free.len() as f64).max(1.0);
+                    let f = 0.5 * (chi2_old - chi2_new) / (chi2_new.max(f64::MIN_POSITIVE) / d);
+                    let p_family = (f2_tail(f.max(0.0), d) * s.candidates as f64).min(1.0);
+                    if p_family < opts.false_alarm {
+                        accepted = Some((k, *s, refit, chi2_old - chi2_new, f, p_family));
+                        break;
+                    }
+                    let tried = ScanResult {
+                        f_ratio: f,
+                        p_family,
+                        ..*s
+                    };
+                    if best_rejected
+                        .is_none_or(|b| b.p_family < opts.false_alarm || tried.f_ratio > b.f_ratio)
+                    {
+                        best_rejected = Some(tried);
+                    }
                 }
-                other => {
-                    final_scan = other;
-                    last = Some(fit);
+                match accepted {
+                    Some((k, s, refit, delta_chi2, f_ratio, p_family)) => {
+                        free_alt = None;
+                        detections.insert(
+                            k,
+                            Some(Detection {
+                                scan: s,
+                                window_end_s: wobs[n_w - 1].t_s,
+                                delta_chi2,
+                                f_ratio,
+                                p_family,
+                                final_f_ratio: f64::NAN,
+                                final_p_family: f64::NAN,
+                            }),
+                        );
+                        current = refit;
+                    }
+                    None => {
+                        final_scan = best_rejected;
+                        break;
+                    }
+                }
+            }
+            fit = Some(current);
+        }
+        let mut fit = fit.expect("phase 2 always runs");
+        // Backward elimination on the whole track: every detected switch must still
+        // be significant in the final model, all drivers free. The test is Wald's on
+        // the change of (CL, CD) across the switch, F = ΔᵀCov⁻¹Δ / 2 against F(2, d)
+        // with the same Bonferroni bound; a switch that fails is merged away and the
+        // track refitted.
+        let last_window = n_w == obs.len();
+        while last_window {
+            let mut removed = false;
+            for k in 0..fit.params.switches_s.len() {
+                let Some(det) = detections[k] else { continue };
+                let (f, p_family) = wald_switch_test(&fit, k, det.scan.candidates);
+                if let Some(dk) = detections[k].as_mut() {
+                    dk.final_f_ratio = f;
+                    dk.final_p_family = p_family;
+                }
+                if p_family >= opts.false_alarm {
+                    // Wald's test linearizes; where it doubts (a short segment between
+                    // close switches), the likelihood ratio of the refit without the
+                    // switch decides.
+                    let mut trial = fit.params.clone();
+                    trial.merge(k, wobs[n_w - 1].t_s);
+                    let without = fit_window(
+                        &model,
+                        wobs,
+                        wsig,
+                        &trial,
+                        opts,
+                        min_gap_s,
+                        observer.as_ref(),
+                        &[],
+                    )?;
+                    iterations += without.iterations;
+                    evaluations += without.evaluations;
+                    let chi2_with = fit.r.norm_squared();
+                    let d = (fit.r.len() as f64 - fit.free.len() as f64).max(1.0);
+                    let f_lr = 0.5 * (without.r.norm_squared() - chi2_with)
+                        / (chi2_with.max(f64::MIN_POSITIVE) / d);
+                    let p_lr = (f2_tail(f_lr.max(0.0), d) * det.scan.candidates as f64).min(1.0);
+                    if p_lr < opts.false_alarm {
+                        if let Some(dk) = detections[k].as_mut() {
+                            dk.final_f_ratio = f_lr;
+                            dk.final_p_family = p_lr;
+                        }
+                        continue;
+                    }
+                    detections.remove(k);
+                    fit = without;
+                    removed = true;
                     break;
                 }
             }
+            if !removed {
+                break;
+            }
         }
+        wp = fit.params.clone();
+        last = Some(fit);
         // Carry the window's solution, and the switches it did not reach yet.
         let tail = p.switches_s.len() - hidden;
         let mut next = wp;

@@ -77,11 +77,41 @@ impl Default for LevenbergMarquardt {
 
 const MAX_TRIALS: usize = 25;
 
-/// The decrease of ½ rᵀr that the undamped Gauss–Newton step promises,
-/// ½ gᵀ (JᵀJ)⁻¹ g with g = Jᵀr (regularized where JᵀJ is singular).
-fn gauss_newton_decrease(j: &DMatrix<f64>, r: &DVector<f64>) -> f64 {
-    let mut jtj = j.tr_mul(j);
-    let g = j.tr_mul(r);
+/// Components held by a bound: at it, with the descent direction −g pointing out.
+fn active_set(
+    x: &DVector<f64>,
+    g: &DVector<f64>,
+    lo: &DVector<f64>,
+    hi: &DVector<f64>,
+) -> Vec<bool> {
+    (0..x.len())
+        .map(|i| {
+            let tol = 1e-12 * (1.0 + x[i].abs());
+            (x[i] <= lo[i] + tol && g[i] > 0.0) || (x[i] >= hi[i] - tol && g[i] < 0.0)
+        })
+        .collect()
+}
+
+/// Restricts a square matrix and a vector to the components not in `active`.
+fn reduce(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    active: &[bool],
+) -> (DMatrix<f64>, DVector<f64>, Vec<usize>) {
+    let keep: Vec<usize> = (0..b.len()).filter(|&i| !active[i]).collect();
+    let ar = DMatrix::from_fn(keep.len(), keep.len(), |i, j| a[(keep[i], keep[j])]);
+    let br = DVector::from_fn(keep.len(), |i, _| b[keep[i]]);
+    (ar, br, keep)
+}
+
+/// The decrease of ½ rᵀr that the undamped Gauss–Newton step over the components no
+/// bound holds promises, ½ gᵀ (JᵀJ)⁻¹ g with g = Jᵀr (regularized where JᵀJ is
+/// singular).
+fn gauss_newton_decrease(j: &DMatrix<f64>, r: &DVector<f64>, active: &[bool]) -> f64 {
+    let (mut jtj, g, _) = reduce(&j.tr_mul(j), &j.tr_mul(r), active);
+    if g.is_empty() {
+        return 0.0;
+    }
     let floor = 1e-12 * jtj.diagonal().max().max(f64::MIN_POSITIVE);
     for i in 0..jtj.nrows() {
         jtj[(i, i)] += floor;
@@ -111,7 +141,9 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
         self.lambda = 1e-3;
         self.at_bound = vec![false; x.len()];
         let cost = 0.5 * r.norm_squared();
-        self.converged = gauss_newton_decrease(&j, &r) <= self.cost_tol * cost;
+        let (lo, hi) = problem.problem("bounds", |p| Ok(p.bounds()))?;
+        let active = active_set(&x, &j.tr_mul(&r), &lo, &hi);
+        self.converged = gauss_newton_decrease(&j, &r, &active) <= self.cost_tol * cost;
         self.history.push(IterationRecord {
             iter: 0,
             cost,
@@ -140,19 +172,26 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
         let jtj = j.tr_mul(&j);
         let g = j.tr_mul(&r);
         let (lo, hi) = problem.problem("bounds", |p| Ok(p.bounds()))?;
-        let floor = 1e-9 * jtj.diagonal().max().max(1e-300);
+        // Projected step: components a bound holds do not move; the others solve the
+        // damped normal equations among themselves.
+        let active = active_set(&x, &g, &lo, &hi);
+        let (jtj_r, g_r, keep) = reduce(&jtj, &g, &active);
+        let floor = 1e-9 * jtj_r.diagonal().max().max(1e-300);
         for trial in 1..=MAX_TRIALS {
-            let mut a = jtj.clone();
+            let mut a = jtj_r.clone();
             for i in 0..a.nrows() {
-                a[(i, i)] += self.lambda * jtj[(i, i)].max(floor);
+                a[(i, i)] += self.lambda * jtj_r[(i, i)].max(floor);
             }
             let Some(chol) = a.cholesky() else {
                 self.lambda *= self.nu;
                 self.nu *= 2.0;
                 continue;
             };
-            let step0 = -chol.solve(&g);
-            let mut xn = &x + &step0;
+            let step_r = -chol.solve(&g_r);
+            let mut xn = x.clone();
+            for (k, &i) in keep.iter().enumerate() {
+                xn[i] += step_r[k];
+            }
             for i in 0..xn.len() {
                 if xn[i] < lo[i] || xn[i] > hi[i] {
                     xn[i] = xn[i].clamp(lo[i], hi[i]);
@@ -176,7 +215,9 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
                 self.lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
                 self.nu = 2.0;
                 let step_inf = step.amax();
-                self.converged = gauss_newton_decrease(&jn, &rn) <= self.cost_tol * cost_n;
+                let active_n = active_set(&xn, &jn.tr_mul(&rn), &lo, &hi);
+                self.converged =
+                    gauss_newton_decrease(&jn, &rn, &active_n) <= self.cost_tol * cost_n;
                 self.history.push(IterationRecord {
                     iter: state.get_iter() + 1,
                     cost: cost_n,
@@ -194,7 +235,7 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
         }
         // No step lowers the cost: converged if the linear model promises nothing
         // worth having either (the minimum, to the integrator's resolution).
-        if gauss_newton_decrease(&j, &r) <= 1e3 * self.cost_tol * cost.max(1.0) {
+        if gauss_newton_decrease(&j, &r, &active) <= 1e3 * self.cost_tol * cost.max(1.0) {
             self.converged = true;
         } else {
             self.stuck = true;

@@ -122,6 +122,23 @@ impl ModelParams {
         self.switches_s.partition_point(|&s| s <= t_s)
     }
 
+    /// Removes switch `k`, merging segments `k` and `k + 1` into one with the
+    /// coefficients of the longer of the two (`t_end_s` closes the last segment).
+    pub fn merge(&mut self, k: usize, t_end_s: f64) {
+        let start = if k == 0 {
+            self.t0_s
+        } else {
+            self.switches_s[k - 1]
+        };
+        let end = self.switches_s.get(k + 1).copied().unwrap_or(t_end_s);
+        let t = self.switches_s[k];
+        let keep = if t - start >= end - t { k } else { k + 1 };
+        let aero = self.aero[keep];
+        self.aero[k] = aero;
+        self.aero.remove(k + 1);
+        self.switches_s.remove(k);
+    }
+
     /// Splits segment `j` at `t_s`: the new segment `j + 1` starts there with
     /// coefficients `after`. Returns the new switch's index.
     pub fn split(&mut self, t_s: f64, after: [f64; 2]) -> usize {

@@ -57,6 +57,10 @@ pub struct Statistic {
     pub scan_t_s: f64,
     /// End of the track window in which it was found (s).
     pub window_end_s: f64,
+    /// Wald F ratio of the (CL, CD) change across the switch in the final fit.
+    pub final_f_ratio: f64,
+    /// Its Bonferroni bound on the false-alarm probability.
+    pub final_p_false_alarm: f64,
 }
 
 /// 1-sigma of a maneuver's quantities.
@@ -329,6 +333,8 @@ impl FitReport {
                         scan_f_ratio: d.scan.f_ratio,
                         scan_t_s: d.scan.t_s,
                         window_end_s: d.window_end_s,
+                        final_f_ratio: d.final_f_ratio,
+                        final_p_false_alarm: d.final_p_family,
                     }),
                 }
             })

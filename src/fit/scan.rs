@@ -71,7 +71,8 @@ pub fn f2_tail(f: f64, d: f64) -> f64 {
 /// Scans every observation time with at least `min_side` observations between it and
 /// the neighbouring switches or ends. `run` must carry sensitivities to every column
 /// of `p`; `jac` is the whitened Jacobian of the free columns, `r` the whitened
-/// residuals. Returns `None` when no candidate can be tested.
+/// residuals. Returns the local maxima of F, best first, at least `2 min_side`
+/// observations apart (empty when no candidate can be tested).
 #[allow(clippy::too_many_arguments)]
 pub fn scan(
     model: &FitModel,
@@ -82,13 +83,13 @@ pub fn scan(
     r: &DVector<f64>,
     jac: &DMatrix<f64>,
     min_side: usize,
-) -> Option<ScanResult> {
+) -> Vec<ScanResult> {
     let n = obs.len();
     let n_free = jac.ncols();
     let rows = 3 * n;
     let d = rows as f64 - n_free as f64 - 2.0;
     if d < 1.0 {
-        return None;
+        return Vec::new();
     }
     let q = jac.clone().qr().q();
     let qr_vec = q.tr_mul(r);
@@ -152,10 +153,10 @@ pub fn scan(
     };
     let candidates = (0..n).filter(|&m| is_candidate(m)).count();
     if candidates == 0 {
-        return None;
+        return Vec::new();
     }
 
-    let mut best: Option<ScanResult> = None;
+    let mut all: Vec<ScanResult> = Vec::new();
     for j in 0..nseg {
         if seg_first[j] == usize::MAX {
             continue;
@@ -187,10 +188,10 @@ pub fn scan(
                         if let Some(binv) = b.try_inverse() {
                             let dchi2 = (a.transpose() * binv * a)[0].clamp(0.0, chi2);
                             let f = 0.5 * dchi2 / ((chi2 - dchi2).max(f64::MIN_POSITIVE) / d);
-                            if best.is_none_or(|b| f > b.f_ratio) {
+                            {
                                 let delta = -(binv * a);
                                 let p1 = f2_tail(f, d);
-                                best = Some(ScanResult {
+                                all.push(ScanResult {
                                     t_s: obs[i].t_s,
                                     obs_index: i,
                                     segment: j,
@@ -222,5 +223,18 @@ pub fn scan(
             sqv += qi.tr_mul(&vd);
         }
     }
-    best
+    all.sort_by(|a, b| b.f_ratio.total_cmp(&a.f_ratio));
+    let mut picked: Vec<ScanResult> = Vec::new();
+    for c in all {
+        if picked
+            .iter()
+            .all(|p| p.obs_index.abs_diff(c.obs_index) >= 2 * min_side)
+        {
+            picked.push(c);
+            if picked.len() == 5 {
+                break;
+            }
+        }
+    }
+    picked
 }
