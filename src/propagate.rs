@@ -8,6 +8,10 @@ use crate::model::{
 };
 use crate::trajectory::{EndReason, Trajectory};
 
+/// Latitude beyond which a flight is refused: the spherical-coordinate equations
+/// are singular at the poles (rad, 89.9 deg).
+pub const POLE_LIMIT_RAD: f64 = 89.9 * std::f64::consts::PI / 180.0;
+
 /// A reusable propagator configuration: models and integrator settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Propagator {
@@ -41,7 +45,19 @@ impl Propagator {
         let mut t = t0_s;
         let mut end = EndReason::EndTime;
         let mut seg = schedule.segment_index(t0_s);
-        let mut ground = |_t: f64, y: &[f64]| y[idx::H];
+        // The ground (h = 0), and a pole: the heading and longitude rates hold
+        // tan(lat) and 1/cos(lat), singular there (SPEC §2). Both stop the
+        // integration; only the ground ends the flight.
+        let radius = self.earth.radius_km;
+        let pole_margin = |y: &[f64]| (POLE_LIMIT_RAD - y[idx::LAT].abs()) * radius;
+        let mut ground = |_t: f64, y: &[f64]| {
+            let pole = pole_margin(y);
+            if stop_at_ground {
+                y[idx::H].min(pole)
+            } else {
+                pole
+            }
+        };
         loop {
             let t_next = schedule
                 .switch_times_s
@@ -70,7 +86,13 @@ impl Propagator {
                 &mut dense,
                 &mut stats,
             )?;
-            if let Outcome::Event { .. } = out {
+            if let Outcome::Event { t } = out {
+                if pole_margin(&y) <= 1e-6 {
+                    return Err(IntegrateError::Singular {
+                        t_s: t,
+                        what: "a pole (|lat| = 89.9 deg)",
+                    });
+                }
                 end = EndReason::Ground;
                 break;
             }

@@ -189,3 +189,26 @@ fn missing_scenario_file_and_bad_step_exit_2() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--step"));
 }
+
+#[test]
+fn a_flight_over_a_pole_is_refused_with_a_clear_message() {
+    let base = std::fs::read_to_string(scenario("thesis-constant")).unwrap();
+    let text = base
+        .replacen("psi_deg = 57.0", "psi_deg = 0.0", 1)
+        .replacen("lat_deg = 25.0", "lat_deg = 80.0", 1)
+        .replacen("heading_rate = \"thesis\"", "", 1);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("polar.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = dir.path().join("out.csv");
+    let o = run(&[
+        "simulate".as_ref(),
+        path.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("pole"), "{err}");
+    assert!(!out.exists());
+}

@@ -80,6 +80,7 @@ fn vacuum_inverse_square_conserves_energy_and_angular_momentum() {
     let s = edited(
         "thesis-constant",
         &[
+            ("heading_rate = \"thesis\"", ""),
             ("v_km_s = 7.6", "v_km_s = 7.9"),
             ("gamma_rad = -0.01", "gamma_rad = 0.0"),
             ("gravity = \"constant\"", "gravity = \"inverse-square\""),

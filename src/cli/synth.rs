@@ -55,10 +55,19 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
         }
     }
     let mut scenario = Scenario::load(&a.scenario)?;
+
     if let Some(h) = a.heading_rate {
         scenario.propagator.heading_rate = h.into();
     }
     let traj = scenario.fly()?;
+    let span = a.t_end.unwrap_or(traj.t_end_s()).min(traj.t_end_s())
+        - a.t_start.unwrap_or(traj.t_start_s()).max(traj.t_start_s());
+    if span / o.dt_s > 1e7 {
+        return Err(Error::Usage(format!(
+            "--dt {} would make more than 10 million points over {span} s",
+            o.dt_s
+        )));
+    }
     let track = synthesize(&traj, &o);
     if track.points.len() < 2 {
         return Err(Error::Usage(format!(

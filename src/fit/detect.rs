@@ -917,7 +917,12 @@ pub fn fit_track_observed(
         termination: fit.termination,
         covariance,
         jacobian_rank: rank,
-        chi2,
+        // With the sigma estimated from these residuals, χ² is dof by construction.
+        chi2: if sigma_source == SigmaSource::Estimated {
+            chi2 / s2
+        } else {
+            chi2
+        },
         dof,
         sigma_source,
         sigma_estimate_km: (sigma_source == SigmaSource::Estimated).then(|| s2.sqrt()),

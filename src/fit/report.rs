@@ -376,6 +376,12 @@ impl FitReport {
                 res.sigma_estimate_km.unwrap_or(f64::NAN)
             ));
         }
+        let chi2r = res.chi2_reduced();
+        if res.sigma_source != SigmaSource::Estimated && !(0.5..=1.5).contains(&chi2r) {
+            notes.push(format!(
+                "WARNING: chi2/dof = {chi2r:.3} is far from 1: the sigmas given do not describe the residuals (rms {rms_km:.4} km), or the model does not fit this track. The uncertainties are scaled by sqrt(chi2/dof), but a poor fit makes them unreliable."
+            ));
+        }
         if res.jacobian_rank < res.free.len() {
             notes.push(format!(
                 "The Jacobian has rank {} for {} free drivers: some combination is not observable; its sigma is not meaningful.",

@@ -132,6 +132,14 @@ pub enum IntegrateError {
         /// Where it gave up.
         t_s: f64,
     },
+    /// The flight reached a place where the model's equations are singular.
+    #[error("at t = {t_s} s the flight reaches {what}, where the model's equations are singular")]
+    Singular {
+        /// Where.
+        t_s: f64,
+        /// What (e.g. "a pole").
+        what: &'static str,
+    },
     /// The state became NaN or infinite and no smaller step helped.
     #[error("the state is not finite at t = {t_s} s")]
     NotFinite {
