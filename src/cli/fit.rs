@@ -42,7 +42,8 @@ pub struct FitArgs {
     /// Write the JSON report here.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
-    /// Write fit.csv (fitted trajectory, 1-s grid), residuals.csv and report.json here.
+    /// Write fit.csv (fitted trajectory, 1-s grid), residuals.csv, report.json and
+    /// plots/ (diagnostic figures) here.
     #[arg(long, value_name = "DIR")]
     out_dir: Option<PathBuf>,
     /// Hold a driver at a value: v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad,
@@ -166,6 +167,8 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
             residuals_csv::write(&track, &res, w)
         })?;
         write_atomically(&dir.join("report.json"), json)?;
+        let figures = reentry_fit::plot::fit_plots::figures(&track, &res, &traj);
+        super::plot::write_all(&figures, &dir.join("plots"), reentry_fit::plot::Format::Png)?;
     }
     print!("{}", report.summary());
     Ok(if report.converged {

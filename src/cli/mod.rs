@@ -2,6 +2,7 @@
 //! library knows nothing of this layer.
 
 mod fit;
+mod plot;
 mod simulate;
 mod synth;
 
@@ -57,6 +58,10 @@ enum Command {
     Synth(synth::SynthArgs),
     /// Fit a track: initial state, CL/CD per segment, switch times; detect maneuvers.
     Fit(fit::FitArgs),
+    /// Draw the thesis's twelve trajectory plots from a trajectory CSV.
+    Plot(plot::PlotArgs),
+    /// Tabulate and draw the first-order (Vinh) shallow-glide relations.
+    Vinh(plot::VinhArgs),
 }
 
 /// Runs the parsed command; returns the exit code.
@@ -69,11 +74,13 @@ pub fn run(cli: Cli) -> Result<i32, Error> {
         } => simulate::run(&scenario, out.as_deref(), step),
         Command::Synth(a) => synth::run(&a),
         Command::Fit(a) => fit::run(&a),
+        Command::Plot(a) => plot::run_plot(&a),
+        Command::Vinh(a) => plot::run_vinh(&a),
     }
 }
 
 /// The names of the subcommands, for `reentry-fit TRACK.csv` (an implicit `fit`).
-pub const SUBCOMMANDS: [&str; 4] = ["simulate", "synth", "fit", "help"];
+pub const SUBCOMMANDS: [&str; 6] = ["simulate", "synth", "fit", "plot", "vinh", "help"];
 
 /// A positive finite option value, or a usage error naming the option.
 pub fn positive(name: &str, x: f64) -> Result<f64, Error> {

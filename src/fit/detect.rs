@@ -813,53 +813,56 @@ pub fn fit_track_observed(
         // with the same Bonferroni bound; a switch that fails is merged away and the
         // track refitted.
         let last_window = n_w == obs.len();
-        while last_window {
-            let mut removed = false;
-            for k in 0..fit.params.switches_s.len() {
-                let Some(det) = detections[k] else { continue };
-                let (f, p_family) = wald_switch_test(&fit, k, det.scan.candidates);
-                if let Some(dk) = detections[k].as_mut() {
-                    dk.final_f_ratio = f;
-                    dk.final_p_family = p_family;
-                }
-                if p_family >= opts.false_alarm {
-                    // Wald's test linearizes; where it doubts (a short segment between
-                    // close switches), the likelihood ratio of the refit without the
-                    // switch decides.
-                    let mut trial = fit.params.clone();
-                    trial.merge(k, wobs[n_w - 1].t_s);
-                    let without = fit_window(
-                        &model,
-                        wobs,
-                        wsig,
-                        &trial,
-                        opts,
-                        min_gap_s,
-                        observer.as_ref(),
-                        &[],
-                    )?;
-                    iterations += without.iterations;
-                    evaluations += without.evaluations;
-                    let chi2_with = fit.r.norm_squared();
-                    let d = (fit.r.len() as f64 - fit.free.len() as f64).max(1.0);
-                    let f_lr = 0.5 * (without.r.norm_squared() - chi2_with)
-                        / (chi2_with.max(f64::MIN_POSITIVE) / d);
-                    let p_lr = (f2_tail(f_lr.max(0.0), d) * det.scan.candidates as f64).min(1.0);
-                    if p_lr < opts.false_alarm {
-                        if let Some(dk) = detections[k].as_mut() {
-                            dk.final_f_ratio = f_lr;
-                            dk.final_p_family = p_lr;
-                        }
-                        continue;
+        if last_window {
+            loop {
+                let mut removed = false;
+                for k in 0..fit.params.switches_s.len() {
+                    let Some(det) = detections[k] else { continue };
+                    let (f, p_family) = wald_switch_test(&fit, k, det.scan.candidates);
+                    if let Some(dk) = detections[k].as_mut() {
+                        dk.final_f_ratio = f;
+                        dk.final_p_family = p_family;
                     }
-                    detections.remove(k);
-                    fit = without;
-                    removed = true;
+                    if p_family >= opts.false_alarm {
+                        // Wald's test linearizes; where it doubts (a short segment between
+                        // close switches), the likelihood ratio of the refit without the
+                        // switch decides.
+                        let mut trial = fit.params.clone();
+                        trial.merge(k, wobs[n_w - 1].t_s);
+                        let without = fit_window(
+                            &model,
+                            wobs,
+                            wsig,
+                            &trial,
+                            opts,
+                            min_gap_s,
+                            observer.as_ref(),
+                            &[],
+                        )?;
+                        iterations += without.iterations;
+                        evaluations += without.evaluations;
+                        let chi2_with = fit.r.norm_squared();
+                        let d = (fit.r.len() as f64 - fit.free.len() as f64).max(1.0);
+                        let f_lr = 0.5 * (without.r.norm_squared() - chi2_with)
+                            / (chi2_with.max(f64::MIN_POSITIVE) / d);
+                        let p_lr =
+                            (f2_tail(f_lr.max(0.0), d) * det.scan.candidates as f64).min(1.0);
+                        if p_lr < opts.false_alarm {
+                            if let Some(dk) = detections[k].as_mut() {
+                                dk.final_f_ratio = f_lr;
+                                dk.final_p_family = p_lr;
+                            }
+                            continue;
+                        }
+                        detections.remove(k);
+                        fit = without;
+                        removed = true;
+                        break;
+                    }
+                }
+                if !removed {
                     break;
                 }
-            }
-            if !removed {
-                break;
             }
         }
         wp = fit.params.clone();

@@ -4,6 +4,7 @@
 pub mod atomic;
 pub mod residuals_csv;
 pub mod trajectory_csv;
+pub mod vinh_csv;
 
 pub use atomic::write_atomically;
 

@@ -11,6 +11,7 @@ pub mod gravity;
 pub mod state;
 pub mod trig;
 pub mod variational;
+pub mod vinh;
 
 pub use aero::{Aero, Schedule};
 pub use atmosphere::Atmosphere;
