@@ -110,6 +110,9 @@ pub enum Error {
     /// A fit could not be carried out: exit code 1.
     #[error("fit failed: {0}")]
     Fit(String),
+    /// A replay could not be recorded: exit code 1.
+    #[error("replay failed: {0}")]
+    Replay(String),
     /// The integrator gave up: exit code 1.
     #[error("integration failed: {0}")]
     Integration(#[from] crate::integrate::IntegrateError),
@@ -120,7 +123,9 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input(_) | Error::Usage(_) => EXIT_BAD_INPUT,
-            Error::Output { .. } | Error::Integration(_) | Error::Fit(_) => EXIT_FAILURE,
+            Error::Output { .. } | Error::Integration(_) | Error::Fit(_) | Error::Replay(_) => {
+                EXIT_FAILURE
+            }
         }
     }
 }

@@ -12,6 +12,8 @@ pub mod io;
 pub mod model;
 pub mod plot;
 pub mod propagate;
+pub mod replay;
+pub mod runlog;
 pub mod scenario;
 pub mod summary;
 pub mod synth;

@@ -42,8 +42,11 @@ pub struct FitArgs {
     /// Write the JSON report here.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
-    /// Write fit.csv (fitted trajectory, 1-s grid), residuals.csv, report.json and
-    /// plots/ (diagnostic figures) here.
+    /// Log the run as MCAP here (default with --out-dir: DIR/run.mcap).
+    #[arg(long, value_name = "FILE.mcap")]
+    log: Option<PathBuf>,
+    /// Write fit.csv (fitted trajectory, 1-s grid), residuals.csv, report.json,
+    /// run.mcap (the run log) and plots/ (diagnostic figures) here.
     #[arg(long, value_name = "DIR")]
     out_dir: Option<PathBuf>,
     /// Hold a driver at a value: v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad,
@@ -133,7 +136,15 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
         .iter()
         .map(|s| parse_fix(s))
         .collect::<Result<_, _>>()?;
-    let track = track::read_csv(&a.track)?;
+    let is_mcap = a
+        .track
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+    let track = if is_mcap {
+        reentry_fit::io::mcap_track::read_track(&a.track)?
+    } else {
+        track::read_csv(&a.track)?
+    };
     let observer: Option<Arc<dyn FitObserver>> = if std::io::stderr().is_terminal() {
         let pb = indicatif::ProgressBar::new_spinner();
         pb.set_style(
@@ -154,12 +165,16 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
     if let Some(path) = &a.json {
         write_atomically(path, json)?;
     }
+    let traj = res.trajectory(&opts.settings)?;
+    let log_path = a
+        .log
+        .clone()
+        .or_else(|| a.out_dir.as_ref().map(|d| d.join("run.mcap")));
     if let Some(dir) = &a.out_dir {
         std::fs::create_dir_all(dir).map_err(|source| Error::Output {
             path: dir.clone(),
             source,
         })?;
-        let traj = res.trajectory(&opts.settings)?;
         write_atomically(&dir.join("fit.csv"), |w| {
             trajectory_csv::write(&traj, 1.0, w)
         })?;
@@ -169,6 +184,21 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
         write_atomically(&dir.join("report.json"), json)?;
         let figures = reentry_fit::plot::fit_plots::figures(&track, &res, &traj);
         super::plot::write_all(&figures, &dir.join("plots"), reentry_fit::plot::Format::Png)?;
+    }
+    if let Some(path) = &log_path {
+        let settings = [
+            (
+                "solver",
+                "Levenberg-Marquardt (argmin Executor)".to_string(),
+            ),
+            ("jacobian", "variational equations".to_string()),
+            ("rel_tol", opts.settings.tol.rel.to_string()),
+            ("abs_tol", opts.settings.tol.abs.to_string()),
+            ("false_alarm", opts.false_alarm.to_string()),
+            ("max_maneuvers", opts.max_maneuvers.to_string()),
+            ("mass_per_area_kg_m2", opts.mass_per_area_kg_m2.to_string()),
+        ];
+        reentry_fit::runlog::write_fit_log(path, &track, &res, &traj, &report, &settings)?;
     }
     print!("{}", report.summary());
     Ok(if report.converged {

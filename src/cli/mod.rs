@@ -3,6 +3,7 @@
 
 mod fit;
 mod plot;
+mod replay;
 mod simulate;
 mod synth;
 
@@ -52,6 +53,9 @@ enum Command {
         /// Output step in seconds (default: the scenario's `output.step_s`, else 1).
         #[arg(long, value_name = "S", allow_negative_numbers = true)]
         step: Option<f64>,
+        /// Also log the run as MCAP.
+        #[arg(long, value_name = "FILE.mcap")]
+        log: Option<PathBuf>,
     },
     /// Sample a simulated flight and add Gaussian noise: a synthetic track, and
     /// TRACK.truth.json beside it.
@@ -62,6 +66,8 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Tabulate and draw the first-order (Vinh) shallow-glide relations.
     Vinh(plot::VinhArgs),
+    /// Replay an MCAP run log into a Rerun recording.
+    Replay(replay::ReplayArgs),
 }
 
 /// Runs the parsed command; returns the exit code.
@@ -71,16 +77,18 @@ pub fn run(cli: Cli) -> Result<i32, Error> {
             scenario,
             out,
             step,
-        } => simulate::run(&scenario, out.as_deref(), step),
+            log,
+        } => simulate::run(&scenario, out.as_deref(), step, log.as_deref()),
         Command::Synth(a) => synth::run(&a),
         Command::Fit(a) => fit::run(&a),
         Command::Plot(a) => plot::run_plot(&a),
         Command::Vinh(a) => plot::run_vinh(&a),
+        Command::Replay(a) => replay::run(&a),
     }
 }
 
 /// The names of the subcommands, for `reentry-fit TRACK.csv` (an implicit `fit`).
-pub const SUBCOMMANDS: [&str; 6] = ["simulate", "synth", "fit", "plot", "vinh", "help"];
+pub const SUBCOMMANDS: [&str; 7] = ["simulate", "synth", "fit", "plot", "vinh", "replay", "help"];
 
 /// A positive finite option value, or a usage error naming the option.
 pub fn positive(name: &str, x: f64) -> Result<f64, Error> {

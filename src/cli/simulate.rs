@@ -9,7 +9,12 @@ use reentry_fit::scenario::Scenario;
 use reentry_fit::summary::{summarize, Peak};
 use reentry_fit::trajectory::EndReason;
 
-pub fn run(scenario_path: &Path, out: Option<&Path>, step: Option<f64>) -> Result<i32, Error> {
+pub fn run(
+    scenario_path: &Path,
+    out: Option<&Path>,
+    step: Option<f64>,
+    log: Option<&Path>,
+) -> Result<i32, Error> {
     let scenario = Scenario::load(scenario_path)?;
     let step_s = match step {
         Some(s) if !(s.is_finite() && s > 0.0) => {
@@ -35,6 +40,36 @@ pub fn run(scenario_path: &Path, out: Option<&Path>, step: Option<f64>) -> Resul
         }
     }
     let s = summarize(&traj, step_s);
+    if let Some(path) = log {
+        use reentry_fit::io::mcap_log::McapLog;
+        use reentry_fit::runlog;
+        let mut l = McapLog::create(path)?;
+        runlog::declare(&mut l, "/sim", false, false)?;
+        runlog::log_trajectory(&mut l, "/sim", &traj, step_s)?;
+        runlog::log_line(
+            &mut l,
+            traj.t_end_s(),
+            runlog::Level::Info,
+            &format!(
+                "flight time {:.6} s, range {:.3} km, peak q {:.1} Pa",
+                s.flight_time_s, s.range_km, s.peak_q_pa.value
+            ),
+        )?;
+        l.metadata(
+            "reentry.run",
+            runlog::run_metadata(
+                Some(scenario_path),
+                &[
+                    ("rel_tol", scenario.propagator.settings.tol.rel.to_string()),
+                    ("abs_tol", scenario.propagator.settings.tol.abs.to_string()),
+                    ("rhs_evaluations", traj.stats.rhs_evaluations.to_string()),
+                ],
+            ),
+        )?;
+        let text = std::fs::read(scenario_path).unwrap_or_default();
+        l.attachment("scenario.toml", "application/toml", text)?;
+        l.finish()?;
+    }
     let end = match s.end {
         EndReason::Ground => "ground",
         EndReason::EndTime => "end time",

@@ -37,6 +37,10 @@ pub struct SynthArgs {
     /// The track file to write; the truth goes to the same name with .truth.json.
     #[arg(long, value_name = "TRACK.csv")]
     out: PathBuf,
+    /// Also log the track and the true flight as MCAP (`/track/observed` is then an
+    /// input the fit reads like the CSV).
+    #[arg(long, value_name = "FILE.mcap")]
+    log: Option<PathBuf>,
 }
 
 pub fn run(a: &SynthArgs) -> Result<i32, Error> {
@@ -92,6 +96,43 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
         serde_json::to_writer_pretty(&mut *w, &t).map_err(std::io::Error::other)?;
         writeln!(w)
     })?;
+    if let Some(path) = &a.log {
+        use reentry_fit::io::mcap_log::McapLog;
+        use reentry_fit::runlog;
+        let mut l = McapLog::create(path)?;
+        runlog::declare(&mut l, "/truth", true, false)?;
+        let track = reentry_fit::track::Track {
+            source: a.out.clone(),
+            ..track.clone()
+        };
+        runlog::log_track(&mut l, &track)?;
+        runlog::log_trajectory(&mut l, "/truth", &traj, 1.0)?;
+        for c in &comments {
+            runlog::log_line(&mut l, track.span_s().0, runlog::Level::Info, c)?;
+        }
+        l.metadata(
+            "reentry.run",
+            runlog::run_metadata(
+                Some(&a.scenario),
+                &[
+                    ("dt_s", o.dt_s.to_string()),
+                    ("sigma_km", o.sigma_km.to_string()),
+                    ("seed", o.seed.to_string()),
+                ],
+            ),
+        )?;
+        l.attachment(
+            "truth.json",
+            "application/json",
+            serde_json::to_vec_pretty(&t)
+                .map_err(std::io::Error::other)
+                .map_err(|source| Error::Output {
+                    path: path.clone(),
+                    source,
+                })?,
+        )?;
+        l.finish()?;
+    }
     eprintln!(
         "{}: {} points from {} to {} s; truth in {}",
         a.out.display(),

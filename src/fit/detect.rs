@@ -48,9 +48,29 @@ impl Observe<LmState> for ArgminObserver {
             lambda: f64::NAN,
             step_inf: f64::NAN,
             trials: 0,
+            x: Vec::new(),
         });
         Ok(())
     }
+}
+
+/// One least-squares iteration of a fit, for logs.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SolverLogEntry {
+    /// Which least-squares run (0, 1, ...).
+    pub run: usize,
+    /// End of the track window it fitted (s).
+    pub window_end_s: f64,
+    /// Iteration within the run.
+    pub iteration: u64,
+    /// Cost ½ χ².
+    pub cost: f64,
+    /// Damping.
+    pub lambda: f64,
+    /// Largest step component (normalized units).
+    pub step_inf: f64,
+    /// Free driver values after the iteration.
+    pub drivers: Vec<(String, f64)>,
 }
 
 /// A driver held at a value instead of fitted.
@@ -181,6 +201,8 @@ pub struct FitResult {
     pub rhs_evaluations: usize,
     /// Iterations of the last run.
     pub history: Vec<IterationRecord>,
+    /// Every iteration of every least-squares run, with driver values.
+    pub solver_log: Vec<SolverLogEntry>,
     /// Drivers a bound stopped.
     pub at_bound: Vec<String>,
     /// The fitted model on the whole track, with sensitivities.
@@ -417,6 +439,21 @@ fn fit_window(
         .filter(|(b, _)| **b)
         .map(|(_, &c)| params.name(c))
         .collect();
+    if let Ok(mut log) = model.solver_log.lock() {
+        let run_index = log.last().map_or(0, |e: &SolverLogEntry| e.run + 1);
+        for rec in &res.solver.history {
+            let p = problem.params(&DVector::from_column_slice(&rec.x));
+            log.push(SolverLogEntry {
+                run: run_index,
+                window_end_s: t_end_s,
+                iteration: rec.iter,
+                cost: rec.cost,
+                lambda: rec.lambda,
+                step_inf: rec.step_inf,
+                drivers: free.iter().map(|&c| (p.name(c), p.get(c))).collect(),
+            });
+        }
+    }
     let run = model
         .integrate(&params, t_end_s, true)
         .map_err(|e| Error::Fit(format!("the fitted model cannot be integrated: {e}")))?;
@@ -940,6 +977,11 @@ pub fn fit_track_observed(
             .rhs_evaluations
             .load(std::sync::atomic::Ordering::Relaxed),
         history: fit.history,
+        solver_log: model
+            .solver_log
+            .lock()
+            .map(|l| l.clone())
+            .unwrap_or_default(),
         at_bound: fit.at_bound,
         run: fit.run,
         earth: model.earth,

@@ -41,6 +41,8 @@ pub struct FitModel {
     pub integrations: AtomicUsize,
     /// Right-hand-side evaluations, all integrations together.
     pub rhs_evaluations: AtomicUsize,
+    /// Every least-squares iteration, for logs.
+    pub solver_log: std::sync::Mutex<Vec<super::detect::SolverLogEntry>>,
 }
 
 /// One model run: the state and (if asked) its sensitivities to every column.

@@ -42,6 +42,8 @@ pub struct IterationRecord {
     pub step_inf: f64,
     /// Trial evaluations this iteration took.
     pub trials: usize,
+    /// The parameters after the iteration (normalized units).
+    pub x: Vec<f64>,
 }
 
 /// Levenberg–Marquardt with Nielsen's damping update and Marquardt's diagonal
@@ -150,6 +152,7 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
             lambda: self.lambda,
             step_inf: 0.0,
             trials: 1,
+            x: x.as_slice().to_vec(),
         });
         Ok((state.param(x).cost(cost).jacobian(j).residuals(r), None))
     }
@@ -224,6 +227,7 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
                     lambda: self.lambda,
                     step_inf,
                     trials: trial,
+                    x: xn.as_slice().to_vec(),
                 });
                 return Ok((
                     state.param(xn).cost(cost_n).jacobian(jn).residuals(rn),
@@ -246,6 +250,7 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
             lambda: self.lambda,
             step_inf: 0.0,
             trials: MAX_TRIALS,
+            x: x.as_slice().to_vec(),
         });
         Ok((state.param(x).cost(cost).jacobian(j).residuals(r), None))
     }

@@ -2,6 +2,8 @@
 //! renamed on success, so a failed run never leaves a half-written file.
 
 pub mod atomic;
+pub mod mcap_log;
+pub mod mcap_track;
 pub mod residuals_csv;
 pub mod trajectory_csv;
 pub mod vinh_csv;

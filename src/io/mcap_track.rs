@@ -1,0 +1,262 @@
+//! Reading MCAP logs: where a file is damaged (byte offset), and the observed track
+//! of a `/track/observed` channel of `foxglove.LocationFix` messages.
+//!
+//! The mcap crate reads records but its errors carry no file offset, so the damage
+//! locator walks the top-level records itself: each is an opcode byte, a u64 length
+//! and a body (MCAP spec, "Records"); a chunk's body carries the CRC-32 of its
+//! records, checked here for uncompressed chunks (the ones this crate writes).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use mcap::MessageStream;
+
+use crate::error::InputError;
+use crate::track::{Observation, Track};
+
+/// The MCAP magic that opens and closes a file.
+pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+const OP_FOOTER: u8 = 0x02;
+const OP_CHUNK: u8 = 0x06;
+
+/// Where and how a file is damaged.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Damage {
+    /// Byte offset of the first bad record.
+    pub offset: u64,
+    /// What is wrong there.
+    pub what: String,
+}
+
+fn u64_at(buf: &[u8], at: usize) -> Option<u64> {
+    buf.get(at..at + 8)
+        .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
+}
+
+fn u32_at(buf: &[u8], at: usize) -> Option<u32> {
+    buf.get(at..at + 4)
+        .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")))
+}
+
+/// Checks a chunk body: its layout and, if uncompressed, the CRC of its records.
+fn check_chunk(body: &[u8]) -> Result<(), String> {
+    // message_start_time, message_end_time, uncompressed_size: 3 × u64; crc: u32;
+    // compression: u32-prefixed string; records: u64-prefixed bytes.
+    let crc = u32_at(body, 24).ok_or("chunk header cut short")?;
+    let clen = u32_at(body, 28).ok_or("chunk header cut short")? as usize;
+    let compression = body
+        .get(32..32 + clen)
+        .ok_or("chunk compression name cut short")?;
+    let at = 32 + clen;
+    let rlen = u64_at(body, at).ok_or("chunk records length cut short")? as usize;
+    let records = body
+        .get(at + 8..(at + 8).saturating_add(rlen))
+        .ok_or("chunk records run past the chunk")?;
+    if compression.is_empty() && crc != 0 {
+        let got = crc32fast::hash(records);
+        if got != crc {
+            return Err(format!(
+                "chunk CRC mismatch (stored {crc:08x}, computed {got:08x})"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The first damage of an MCAP file, if any: bad magic, a record running past the
+/// end (a truncated file), a chunk whose CRC does not match, a missing footer.
+pub fn find_damage(buf: &[u8]) -> Option<Damage> {
+    if buf.len() < 8 || &buf[..8] != MAGIC {
+        return Some(Damage {
+            offset: 0,
+            what: "not an MCAP file (bad magic)".into(),
+        });
+    }
+    let mut at = 8usize;
+    loop {
+        let Some(op) = buf.get(at).copied() else {
+            return Some(Damage {
+                offset: at as u64,
+                what: format!(
+                    "the file ends at byte {} before its footer (truncated)",
+                    buf.len()
+                ),
+            });
+        };
+        let Some(len) = u64_at(buf, at + 1) else {
+            return Some(Damage {
+                offset: at as u64,
+                what: format!(
+                    "record header cut short: the file ends at byte {} (truncated)",
+                    buf.len()
+                ),
+            });
+        };
+        let body_start = at + 9;
+        let end = (body_start as u64).saturating_add(len);
+        if end > buf.len() as u64 {
+            return Some(Damage {
+                offset: at as u64,
+                what: format!(
+                    "record (opcode {op:#04x}) of {len} bytes runs past the end of the file at byte {} (truncated or corrupted)",
+                    buf.len()
+                ),
+            });
+        }
+        let body = &buf[body_start..end as usize];
+        if op == OP_CHUNK {
+            if let Err(e) = check_chunk(body) {
+                return Some(Damage {
+                    offset: at as u64,
+                    what: e,
+                });
+            }
+        }
+        at = end as usize;
+        if op == OP_FOOTER {
+            return if buf.get(at..at + 8) == Some(&MAGIC[..]) {
+                None
+            } else {
+                Some(Damage {
+                    offset: at as u64,
+                    what: "no closing magic after the footer".into(),
+                })
+            };
+        }
+    }
+}
+
+/// The messages of every topic that can be read, in file order, up to the first
+/// damage: topic → (log time ns, JSON payload); and the damage if reading stopped.
+pub fn read_all(buf: &[u8]) -> (BTreeMap<String, Vec<(u64, Vec<u8>)>>, Option<Damage>) {
+    let mut damage = find_damage(buf);
+    // Read only the bytes before the damage: every record there is whole.
+    let good = match &damage {
+        Some(d) => &buf[..(d.offset as usize).max(8).min(buf.len())],
+        None => buf,
+    };
+    let mut out: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
+    let opts = mcap::read::Options::IgnoreEndMagic.into();
+    match MessageStream::new_with_options(good, opts) {
+        Ok(stream) => {
+            for m in stream {
+                match m {
+                    Ok(m) => out
+                        .entry(m.channel.topic.clone())
+                        .or_default()
+                        .push((m.log_time, m.data.into_owned())),
+                    Err(e) => {
+                        // Only a compressed chunk can fail here (the walk checked the
+                        // rest); the crate does not say where.
+                        damage.get_or_insert(Damage {
+                            offset: good.len() as u64,
+                            what: format!(
+                                "reading stopped in a compressed chunk before byte {}: {e}",
+                                good.len()
+                            ),
+                        });
+                        break;
+                    }
+                }
+            }
+        }
+        Err(e) => {
+            damage.get_or_insert(Damage {
+                offset: 0,
+                what: format!("cannot read: {e}"),
+            });
+        }
+    }
+    (out, damage)
+}
+
+/// Reads the observed track of an MCAP log (`/track/observed`, foxglove.LocationFix:
+/// degrees, altitude in metres, covariance in m² ENU). Time is the log time. A
+/// damaged file is an error naming the byte offset.
+pub fn read_track(path: &Path) -> Result<Track, InputError> {
+    let buf =
+        std::fs::read(path).map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+    if let Some(d) = find_damage(&buf) {
+        return Err(InputError::file(
+            path,
+            format!("byte {}: {}", d.offset, d.what),
+        ));
+    }
+    let (mut all, damage) = read_all(&buf);
+    if let Some(d) = damage {
+        return Err(InputError::file(
+            path,
+            format!("byte {}: {}", d.offset, d.what),
+        ));
+    }
+    let msgs = all.remove(crate::runlog::OBSERVED).unwrap_or_default();
+    if msgs.is_empty() {
+        return Err(InputError::file(
+            path,
+            format!("no messages on {}", crate::runlog::OBSERVED),
+        ));
+    }
+    let mut points: Vec<Observation> = Vec::with_capacity(msgs.len());
+    for (i, (t_ns, data)) in msgs.iter().enumerate() {
+        let bad = |what: String| {
+            InputError::file(
+                path,
+                format!(
+                    "{} message {i} (log time {} s): {what}",
+                    crate::runlog::OBSERVED,
+                    *t_ns as f64 * 1e-9
+                ),
+            )
+        };
+        let v: serde_json::Value =
+            serde_json::from_slice(data).map_err(|e| bad(format!("not JSON: {e}")))?;
+        let num = |k: &str| -> Result<f64, InputError> {
+            v.get(k)
+                .and_then(|x| x.as_f64())
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| bad(format!("field `{k}` missing or not a finite number")))
+        };
+        let (lat, lon, alt_m) = (num("latitude")?, num("longitude")?, num("altitude")?);
+        if lat.abs() >= 90.0 {
+            return Err(bad(format!(
+                "latitude {lat} is not strictly between -90 and 90"
+            )));
+        }
+        let t_s = *t_ns as f64 * 1e-9;
+        if let Some(prev) = points.last() {
+            if t_s <= prev.t_s {
+                return Err(bad(format!(
+                    "time {t_s} s is not after the previous message's {} s",
+                    prev.t_s
+                )));
+            }
+        }
+        let kind = v
+            .get("position_covariance_type")
+            .and_then(|x| x.as_u64())
+            .unwrap_or(0);
+        let cov: Vec<f64> = v
+            .get("position_covariance")
+            .and_then(|c| c.as_array())
+            .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
+            .unwrap_or_default();
+        let (sh, sv) = if kind > 0 && cov.len() == 9 && cov[0] > 0.0 && cov[8] > 0.0 {
+            (Some(cov[0].sqrt() * 1e-3), Some(cov[8].sqrt() * 1e-3))
+        } else {
+            (None, None)
+        };
+        points.push(Observation {
+            t_s,
+            lat_rad: lat.to_radians(),
+            lon_rad: lon.to_radians(),
+            alt_km: alt_m * 1e-3,
+            sigma_h_km: sh,
+            sigma_v_km: sv,
+            line: i + 1,
+        });
+    }
+    Ok(Track {
+        source: path.to_path_buf(),
+        points,
+    })
+}

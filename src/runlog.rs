@@ -1,0 +1,280 @@
+//! What a run logs to MCAP (issue 4): the observed track, the fitted trajectory and
+//! states, the residuals, the maneuvers, the run's messages, its metadata and its
+//! report and solver iterations. Functions here only turn values into messages;
+//! [`crate::io::mcap_log`] writes them.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde_json::{json, Value};
+use sha2::{Digest, Sha256};
+
+use crate::error::Error;
+use crate::fit::report::FitReport;
+use crate::fit::FitResult;
+use crate::io::mcap_log::{numeric_schema, stamp, McapLog, LOCATION_FIX_SCHEMA, LOG_SCHEMA};
+use crate::io::trajectory_csv::COLUMNS as STATE_COLUMNS;
+use crate::model::{state::idx, Derived};
+use crate::track::Track;
+use crate::trajectory::Trajectory;
+
+/// Topic of the observed track.
+pub const OBSERVED: &str = "/track/observed";
+/// Topic of the run's messages.
+pub const LOG: &str = "/log";
+/// Topic of the detected maneuvers.
+pub const MANEUVERS: &str = "/maneuvers";
+/// Topic of the residuals.
+pub const RESIDUALS: &str = "/fit/residuals";
+/// Schema of the residual messages.
+pub const RESIDUAL_FIELDS: [&str; 7] = crate::io::residuals_csv::COLUMNS;
+
+/// Severity of a `/log` message (foxglove.Log levels).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    /// 2.
+    Info,
+    /// 3.
+    Warning,
+}
+
+/// The `reentry.run` metadata: version, command line, input file and its SHA-256.
+pub fn run_metadata(input: Option<&Path>, settings: &[(&str, String)]) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("tool".into(), "reentry-fit".into());
+    m.insert("version".into(), env!("CARGO_PKG_VERSION").into());
+    m.insert(
+        "command_line".into(),
+        std::env::args().collect::<Vec<_>>().join(" "),
+    );
+    if let Some(p) = input {
+        m.insert("input_file".into(), p.display().to_string());
+        if let Ok(bytes) = std::fs::read(p) {
+            let digest = Sha256::digest(&bytes);
+            m.insert(
+                "input_sha256".into(),
+                digest.iter().map(|b| format!("{b:02x}")).collect(),
+            );
+        }
+    }
+    for (k, v) in settings {
+        m.insert((*k).to_string(), v.clone());
+    }
+    m
+}
+
+/// Declares the standard channels this crate writes.
+pub fn declare(
+    log: &mut McapLog,
+    prefix: &str,
+    with_track: bool,
+    with_fit: bool,
+) -> Result<(), Error> {
+    if with_track {
+        log.channel(OBSERVED, "foxglove.LocationFix", LOCATION_FIX_SCHEMA)?;
+    }
+    log.channel(
+        &format!("{prefix}/trajectory"),
+        "foxglove.LocationFix",
+        LOCATION_FIX_SCHEMA,
+    )?;
+    log.channel(
+        &format!("{prefix}/state"),
+        "reentry.State",
+        &numeric_schema("reentry.State", &STATE_COLUMNS),
+    )?;
+    if with_fit {
+        log.channel(
+            RESIDUALS,
+            "reentry.Residual",
+            &numeric_schema("reentry.Residual", &RESIDUAL_FIELDS),
+        )?;
+        log.channel(MANEUVERS, "reentry.Maneuver", &json!({"title": "reentry.Maneuver", "type": "object", "description": "A detected maneuver: the fields of the report's maneuvers[] entries"}).to_string())?;
+    }
+    log.channel(LOG, "foxglove.Log", LOG_SCHEMA)?;
+    Ok(())
+}
+
+/// One `foxglove.LocationFix` per observed point, log time = observation time;
+/// the covariance is the point's sigmas (ENU, m²) when it has them.
+pub fn log_track(log: &mut McapLog, track: &Track) -> Result<(), Error> {
+    for o in &track.points {
+        let (cov, kind) = match (o.sigma_h_km, o.sigma_v_km) {
+            (Some(h), Some(v)) => {
+                let (h2, v2) = ((h * 1e3).powi(2), (v * 1e3).powi(2));
+                (vec![h2, 0.0, 0.0, 0.0, h2, 0.0, 0.0, 0.0, v2], 2)
+            }
+            _ => (vec![0.0; 9], 0),
+        };
+        log.message(
+            OBSERVED,
+            o.t_s,
+            &json!({
+                "timestamp": stamp(o.t_s),
+                "frame_id": "sphere",
+                "latitude": o.lat_rad.to_degrees(),
+                "longitude": o.lon_rad.to_degrees(),
+                "altitude": o.alt_km * 1e3,
+                "position_covariance": cov,
+                "position_covariance_type": kind,
+            }),
+        )?;
+    }
+    Ok(())
+}
+
+/// The trajectory on a `step_s` grid: `PREFIX/trajectory` (LocationFix with
+/// velocity) and `PREFIX/state` (every trajectory column).
+pub fn log_trajectory(
+    log: &mut McapLog,
+    prefix: &str,
+    traj: &Trajectory,
+    step_s: f64,
+) -> Result<(), Error> {
+    let (topic_fix, topic_state) = (format!("{prefix}/trajectory"), format!("{prefix}/state"));
+    for s in traj.sample(step_s) {
+        let y = &s.state;
+        let aero = &traj.schedule.segments[s.segment];
+        let d = Derived::at(&traj.earth, &traj.vehicle, aero, y);
+        let (sg, cg) = y[idx::GAMMA].sin_cos();
+        let (sp, cp) = y[idx::PSI].sin_cos();
+        let v = y[idx::V] * 1e3;
+        log.message(
+            &topic_fix,
+            s.t_s,
+            &json!({
+                "timestamp": stamp(s.t_s),
+                "frame_id": "sphere",
+                "latitude": y[idx::LAT].to_degrees(),
+                "longitude": y[idx::LON].to_degrees(),
+                "altitude": y[idx::H] * 1e3,
+                "position_covariance": vec![0.0; 9],
+                "position_covariance_type": 0,
+                "velocity_enu_m_s": [v * cg * sp, v * cg * cp, v * sg],
+            }),
+        )?;
+        let vals = [
+            s.t_s,
+            y[idx::V],
+            y[idx::GAMMA],
+            y[idx::PSI].to_degrees(),
+            y[idx::H],
+            y[idx::S],
+            y[idx::N],
+            y[idx::E],
+            y[idx::LAT].to_degrees(),
+            y[idx::LON].to_degrees(),
+            d.q_pa,
+            d.load_g,
+            aero.cl,
+            aero.cd,
+            d.heat_w_m2,
+        ];
+        let obj: serde_json::Map<String, Value> = STATE_COLUMNS
+            .iter()
+            .zip(vals)
+            .map(|(k, v)| ((*k).to_string(), json!(v)))
+            .collect();
+        log.message(&topic_state, s.t_s, &Value::Object(obj))?;
+    }
+    Ok(())
+}
+
+/// One `reentry.Residual` per observation.
+pub fn log_residuals(log: &mut McapLog, track: &Track, res: &FitResult) -> Result<(), Error> {
+    for ((o, r), z) in track
+        .points
+        .iter()
+        .zip(&res.residuals_km)
+        .zip(&res.normalized)
+    {
+        let vals = [o.t_s, r[0], r[1], r[2], z[0], z[1], z[2]];
+        let obj: serde_json::Map<String, Value> = RESIDUAL_FIELDS
+            .iter()
+            .zip(vals)
+            .map(|(k, v)| ((*k).to_string(), json!(v)))
+            .collect();
+        log.message(RESIDUALS, o.t_s, &Value::Object(obj))?;
+    }
+    Ok(())
+}
+
+/// One `reentry.Maneuver` per detection, at its time.
+pub fn log_maneuvers(log: &mut McapLog, report: &FitReport) -> Result<(), Error> {
+    for m in &report.maneuvers {
+        log.message(
+            MANEUVERS,
+            m.t_s,
+            &serde_json::to_value(m).expect("report serializes"),
+        )?;
+    }
+    Ok(())
+}
+
+/// A `/log` line at `t_s`.
+pub fn log_line(log: &mut McapLog, t_s: f64, level: Level, message: &str) -> Result<(), Error> {
+    log.message(
+        LOG,
+        t_s,
+        &json!({
+            "timestamp": stamp(t_s),
+            "level": match level { Level::Info => 2, Level::Warning => 3 },
+            "message": message,
+            "name": "reentry-fit",
+            "file": "",
+            "line": 0,
+        }),
+    )
+}
+
+/// Everything a fit logs: track, fitted trajectory and states on the 1-s grid,
+/// residuals, maneuvers, the summary lines, metadata, and the report and solver
+/// iterations as attachments.
+#[allow(clippy::too_many_arguments)]
+pub fn write_fit_log(
+    path: &Path,
+    track: &Track,
+    res: &FitResult,
+    traj: &Trajectory,
+    report: &FitReport,
+    settings: &[(&str, String)],
+) -> Result<(), Error> {
+    let mut log = McapLog::create(path)?;
+    declare(&mut log, "/fit", true, true)?;
+    log_track(&mut log, track)?;
+    log_trajectory(&mut log, "/fit", traj, 1.0)?;
+    log_residuals(&mut log, track, res)?;
+    log_maneuvers(&mut log, report)?;
+    let t_end = track.span_s().1;
+    for line in report.summary().lines() {
+        let level = if line.contains("WARNING") || line.contains("NOT CONVERGE") {
+            Level::Warning
+        } else {
+            Level::Info
+        };
+        log_line(&mut log, t_end, level, line.trim())?;
+    }
+    for m in &report.maneuvers {
+        log_line(
+            &mut log,
+            m.t_s,
+            Level::Info,
+            &format!(
+                "maneuver at t = {:.3} ± {:.3} s: L/D {:.4} -> {:.4}",
+                m.t_s, m.sigma_s, m.lift_to_drag_before, m.lift_to_drag_after
+            ),
+        )?;
+    }
+    log.metadata("reentry.run", run_metadata(Some(&track.source), settings))?;
+    log.attachment(
+        "report.json",
+        "application/json",
+        serde_json::to_vec_pretty(report).expect("report serializes"),
+    )?;
+    log.attachment(
+        "solver_iterations.json",
+        "application/json",
+        serde_json::to_vec(&res.solver_log).expect("log serializes"),
+    )?;
+    log.finish()
+}
