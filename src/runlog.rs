@@ -14,7 +14,7 @@ use crate::fit::report::FitReport;
 use crate::fit::FitResult;
 use crate::io::mcap_log::{numeric_schema, stamp, McapLog, LOCATION_FIX_SCHEMA, LOG_SCHEMA};
 use crate::io::trajectory_csv::COLUMNS as STATE_COLUMNS;
-use crate::model::{state::idx, Derived};
+use crate::model::state::idx;
 use crate::track::Track;
 use crate::trajectory::Trajectory;
 
@@ -134,8 +134,6 @@ pub fn log_trajectory(
     let (topic_fix, topic_state) = (format!("{prefix}/trajectory"), format!("{prefix}/state"));
     for s in traj.sample(step_s) {
         let y = &s.state;
-        let aero = &traj.schedule.segments[s.segment];
-        let d = Derived::at(&traj.earth, &traj.vehicle, aero, y);
         let (sg, cg) = y[idx::GAMMA].sin_cos();
         let (sp, cp) = y[idx::PSI].sin_cos();
         let v = y[idx::V] * 1e3;
@@ -153,23 +151,7 @@ pub fn log_trajectory(
                 "velocity_enu_m_s": [v * cg * sp, v * cg * cp, v * sg],
             }),
         )?;
-        let vals = [
-            s.t_s,
-            y[idx::V],
-            y[idx::GAMMA],
-            y[idx::PSI].to_degrees(),
-            y[idx::H],
-            y[idx::S],
-            y[idx::N],
-            y[idx::E],
-            y[idx::LAT].to_degrees(),
-            y[idx::LON].to_degrees(),
-            d.q_pa,
-            d.load_g,
-            aero.cl,
-            aero.cd,
-            d.heat_w_m2,
-        ];
+        let vals = crate::io::trajectory_csv::row(traj, &s);
         let obj: serde_json::Map<String, Value> = STATE_COLUMNS
             .iter()
             .zip(vals)

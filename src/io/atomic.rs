@@ -5,6 +5,18 @@ use std::path::Path;
 
 use crate::error::Error;
 
+/// A temporary file in the folder of `path`, to be renamed over it.
+pub fn temp_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    tempfile::Builder::new()
+        .prefix(".reentry-fit-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+}
+
 /// Writes `path` by calling `fill` on a buffered temporary file in the same folder,
 /// then renaming it over `path`. On any error the temporary file is removed and
 /// `path` is untouched.
@@ -16,15 +28,7 @@ where
         path: path.to_path_buf(),
         source,
     };
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let tmp = tempfile::Builder::new()
-        .prefix(".reentry-fit-")
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(out_err)?;
+    let tmp = temp_beside(path).map_err(out_err)?;
     {
         let mut w = BufWriter::new(tmp.as_file());
         fill(&mut w).map_err(out_err)?;

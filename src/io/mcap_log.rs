@@ -84,15 +84,7 @@ impl McapLog {
             path: path.to_path_buf(),
             source,
         };
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let tmp = tempfile::Builder::new()
-            .prefix(".reentry-fit-")
-            .suffix(".mcap.tmp")
-            .tempfile_in(dir)
-            .map_err(out_err)?;
+        let tmp = super::atomic::temp_beside(path).map_err(out_err)?;
         let (file, tmp) = tmp.into_parts();
         let writer = WriteOptions::new()
             .profile("")

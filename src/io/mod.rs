@@ -22,3 +22,16 @@ pub fn fmt_f64(buf: &mut ryu::Buffer, x: f64) -> &str {
         "-inf"
     }
 }
+
+/// Writes one CSV record of numbers in shortest round-trip form.
+pub fn write_f64_record<W: std::io::Write>(
+    w: &mut csv::Writer<W>,
+    values: &[f64],
+) -> csv::Result<()> {
+    let mut buf = ryu::Buffer::new();
+    let fields: Vec<String> = values
+        .iter()
+        .map(|&x| fmt_f64(&mut buf, x).to_string())
+        .collect();
+    w.write_record(&fields)
+}

@@ -21,20 +21,13 @@ pub const COLUMNS: [&str; 7] = [
 pub fn write(track: &Track, res: &FitResult, out: &mut dyn Write) -> std::io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
     w.write_record(COLUMNS)?;
-    let mut b: [ryu::Buffer; 7] = std::array::from_fn(|_| ryu::Buffer::new());
     for ((o, r), z) in track
         .points
         .iter()
         .zip(&res.residuals_km)
         .zip(&res.normalized)
     {
-        let vals = [o.t_s, r[0], r[1], r[2], z[0], z[1], z[2]];
-        let mut it = b.iter_mut();
-        let rec: Vec<&str> = vals
-            .iter()
-            .map(|&x| super::fmt_f64(it.next().expect("a buffer per column"), x))
-            .collect();
-        w.write_record(&rec)?;
+        super::write_f64_record(&mut w, &[o.t_s, r[0], r[1], r[2], z[0], z[1], z[2]])?;
     }
     w.flush()
 }

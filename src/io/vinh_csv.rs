@@ -20,24 +20,20 @@ pub const COLUMNS: [&str; 8] = [
 pub fn write(table: &[VinhPoint], out: &mut dyn Write) -> std::io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
     w.write_record(COLUMNS)?;
-    let mut b: [ryu::Buffer; 8] = std::array::from_fn(|_| ryu::Buffer::new());
     for p in table {
-        let vals = [
-            p.lift_to_drag,
-            p.u,
-            p.v_km_s,
-            p.alt_km,
-            p.gamma_deg,
-            p.range_km,
-            p.time_s,
-            p.decel_g,
-        ];
-        let mut it = b.iter_mut();
-        let rec: Vec<&str> = vals
-            .iter()
-            .map(|&x| super::fmt_f64(it.next().expect("a buffer per column"), x))
-            .collect();
-        w.write_record(&rec)?;
+        super::write_f64_record(
+            &mut w,
+            &[
+                p.lift_to_drag,
+                p.u,
+                p.v_km_s,
+                p.alt_km,
+                p.gamma_deg,
+                p.range_km,
+                p.time_s,
+                p.decel_g,
+            ],
+        )?;
     }
     w.flush()
 }
