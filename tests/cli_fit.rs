@@ -284,6 +284,10 @@ fn bad_options_exit_2() {
         vec!["--mass-per-area", "-3"],
         vec!["--fix", "colour=3"],
         vec!["--fix", "cd=-1"],
+        vec!["--fix", "v_km_s=abc"],
+        vec!["--switch", "400", "--switch", "400"],
+        vec!["--switch", "5000"],
+        vec!["--switch", "-5"],
     ] {
         let mut all = vec![track.to_str().unwrap()];
         all.extend(args.iter());

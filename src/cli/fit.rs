@@ -18,7 +18,8 @@ use super::{positive, HeadingArg};
 
 #[derive(Debug, Args)]
 pub struct FitArgs {
-    /// Track file (CSV: t_s, lat_deg, lon_deg, alt_km [, sigma_km | sigma_h_km, sigma_v_km]).
+    /// Track file: CSV (t_s, lat_deg, lon_deg, alt_km [, sigma_km | sigma_h_km,
+    /// sigma_v_km]) or an MCAP log (.mcap) with a /track/observed channel.
     track: PathBuf,
     /// Measurement sigma on every axis (km); overrides the file's. Without it and
     /// without sigma columns, a common sigma is estimated from the residuals.
@@ -64,6 +65,19 @@ pub struct FitArgs {
     /// converged: exit code 3).
     #[arg(long, value_name = "N", default_value_t = 60)]
     max_iterations: u64,
+    /// How the Jacobian is computed: the variational equations (default) or central
+    /// differences in parallel (7 times slower; for comparison).
+    #[arg(long, value_enum, default_value = "variational")]
+    jacobian: JacobianArg,
+}
+
+/// Jacobian method.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum JacobianArg {
+    /// Forward-sensitivity equations integrated with the state.
+    Variational,
+    /// Central differences, 2p integrations in parallel.
+    CentralDifferences,
 }
 
 fn parse_fix(s: &str) -> Result<Fixed, Error> {
@@ -71,10 +85,17 @@ fn parse_fix(s: &str) -> Result<Fixed, Error> {
         Error::Usage(format!("--fix {s}: expected NAME=VALUE with NAME one of v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad, alt_km, lat_deg, lat_rad, lon_deg, lon_rad, cl, cd"))
     };
     let (name, value) = s.split_once('=').ok_or_else(bad)?;
-    let v: f64 = value.trim().parse().map_err(|_| bad())?;
-    if !v.is_finite() {
-        return Err(bad());
-    }
+    let v: f64 = value
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .ok_or_else(|| {
+            Error::Usage(format!(
+                "--fix {s}: VALUE {:?} is not a finite number",
+                value.trim()
+            ))
+        })?;
     use core_idx::*;
     Ok(match name.trim() {
         "v_km_s" => Fixed::State(V, positive("--fix v_km_s", v)?),
@@ -122,6 +143,10 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
         heading: a.heading_rate.into(),
         known_switches_s: a.switch.clone(),
         max_iterations: a.max_iterations.max(1),
+        jacobian: match a.jacobian {
+            JacobianArg::Variational => reentry_fit::fit::JacobianMethod::Variational,
+            JacobianArg::CentralDifferences => reentry_fit::fit::JacobianMethod::CentralDifference,
+        },
         ..FitOptions::default()
     };
     if !(a.false_alarm > 0.0 && a.false_alarm < 1.0) {
@@ -145,6 +170,21 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
     } else {
         track::read_csv(&a.track)?
     };
+    // Known switch times: inside the track, apart, in order.
+    let (t0, t1) = track.span_s();
+    let mut known = a.switch.clone();
+    known.sort_by(f64::total_cmp);
+    for (i, &t) in known.iter().enumerate() {
+        if !(t.is_finite() && t > t0 && t < t1) {
+            return Err(Error::Usage(format!(
+                "--switch {t}: not inside the track ({t0} to {t1} s)"
+            )));
+        }
+        if i > 0 && t - known[i - 1] < 1e-6 {
+            return Err(Error::Usage(format!("--switch {t} is given twice")));
+        }
+    }
+    opts.known_switches_s = known;
     let observer: Option<Arc<dyn FitObserver>> = if std::io::stderr().is_terminal() {
         let pb = indicatif::ProgressBar::new_spinner();
         pb.set_style(

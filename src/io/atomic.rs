@@ -5,6 +5,19 @@ use std::path::Path;
 
 use crate::error::Error;
 
+/// Gives a finished output the usual permissions (rw-r--r--): temporary files are
+/// created private.
+pub fn readable(file: &std::fs::File) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        file.set_permissions(std::fs::Permissions::from_mode(0o644))?;
+    }
+    #[cfg(not(unix))]
+    let _ = file;
+    Ok(())
+}
+
 /// A temporary file in the folder of `path`, to be renamed over it.
 pub fn temp_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
     let dir = match path.parent() {
@@ -34,6 +47,7 @@ where
         fill(&mut w).map_err(out_err)?;
         w.flush().map_err(out_err)?;
     }
-    tmp.persist(path).map_err(|e| out_err(e.error))?;
+    let file = tmp.persist(path).map_err(|e| out_err(e.error))?;
+    readable(&file).map_err(out_err)?;
     Ok(())
 }

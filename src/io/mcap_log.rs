@@ -200,6 +200,9 @@ impl McapLog {
         tmp.persist(&path).map_err(|e| Error::Output {
             path: path.clone(),
             source: e.error,
-        })
+        })?;
+        std::fs::File::open(&path)
+            .and_then(|f| super::atomic::readable(&f))
+            .map_err(|source| Error::Output { path, source })
     }
 }
