@@ -33,7 +33,6 @@ pub mod core_idx {
 #[derive(Clone, Copy, Debug)]
 pub struct VariationalDynamics {
     eq: EntryDynamics,
-    cl: f64,
     cd: f64,
     cos_bank: f64,
     sin_bank: f64,
@@ -69,7 +68,6 @@ impl VariationalDynamics {
         let (sin_bank, cos_bank) = aero.bank_rad.sin_cos();
         VariationalDynamics {
             eq: EntryDynamics::new(earth, vehicle, aero, heading),
-            cl: aero.cl,
             cd: aero.cd,
             cos_bank,
             sin_bank,
@@ -140,7 +138,6 @@ impl VariationalDynamics {
         b_cl[PSI] = k * v * self.sin_bank / cg;
         let mut b_cd = [0.0; CORE_DIM];
         b_cd[V] = -k * v * v;
-        let _ = self.cl;
         Linearization {
             f: [f.dv, f.dgamma, f.dpsi, f.dh, f.dlat, f.dlon],
             a,
