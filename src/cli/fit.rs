@@ -205,7 +205,13 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
     if let Some(path) = &a.json {
         write_atomically(path, json)?;
     }
-    let traj = res.trajectory(&opts.settings)?;
+    // The nine-state fitted flight, integrated only for the outputs that show it.
+    let traj = if a.out_dir.is_some() || a.log.is_some() {
+        Some(res.trajectory(&opts.settings)?)
+    } else {
+        None
+    };
+    let traj = traj.as_ref();
     let log_path = a
         .log
         .clone()
@@ -216,13 +222,17 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
             source,
         })?;
         write_atomically(&dir.join("fit.csv"), |w| {
-            trajectory_csv::write(&traj, 1.0, w)
+            trajectory_csv::write(traj.expect("integrated for --out-dir"), 1.0, w)
         })?;
         write_atomically(&dir.join("residuals.csv"), |w| {
             residuals_csv::write(&track, &res, w)
         })?;
         write_atomically(&dir.join("report.json"), json)?;
-        let figures = reentry_fit::plot::fit_plots::figures(&track, &res, &traj);
+        let figures = reentry_fit::plot::fit_plots::figures(
+            &track,
+            &res,
+            traj.expect("integrated for --out-dir"),
+        );
         super::plot::write_all(&figures, &dir.join("plots"), reentry_fit::plot::Format::Png)?;
     }
     if let Some(path) = &log_path {
@@ -238,7 +248,14 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
             ("max_maneuvers", opts.max_maneuvers.to_string()),
             ("mass_per_area_kg_m2", opts.mass_per_area_kg_m2.to_string()),
         ];
-        reentry_fit::runlog::write_fit_log(path, &track, &res, &traj, &report, &settings)?;
+        reentry_fit::runlog::write_fit_log(
+            path,
+            &track,
+            &res,
+            traj.expect("integrated for a log"),
+            &report,
+            &settings,
+        )?;
     }
     print!("{}", report.summary());
     Ok(if report.converged {

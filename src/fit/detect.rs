@@ -11,6 +11,7 @@
 //! 4. On the whole track: covariance from the Jacobian at the solution, scaled by
 //!    the reduced chi-square.
 
+use std::cell::RefCell;
 use std::sync::Arc;
 
 use argmin::core::observers::{Observe, ObserverMode};
@@ -325,7 +326,13 @@ struct WindowProblem<'a> {
     lo: DVector<f64>,
     hi: DVector<f64>,
     t_end_s: f64,
+    /// The last evaluation with sensitivities: the accepted point's run, which the
+    /// scan and the covariance need, is then not integrated a second time.
+    last: RefCell<Option<Evaluated>>,
 }
+
+/// A point, its run and its whitened residuals and Jacobian.
+type Evaluated = (DVector<f64>, ModelRun, DVector<f64>, DMatrix<f64>);
 
 impl WindowProblem<'_> {
     fn params(&self, x: &DVector<f64>) -> ModelParams {
@@ -345,9 +352,13 @@ impl LeastSquares for WindowProblem<'_> {
     ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), argmin::core::Error> {
         let p = self.params(x);
         let run = self.model.integrate(&p, self.t_end_s, jacobian)?;
-        Ok(self
+        let (r, j) = self
             .model
-            .residuals(&run, self.obs, self.sigma, &self.free, &self.scales))
+            .residuals(&run, self.obs, self.sigma, &self.free, &self.scales);
+        if let Some(jm) = &j {
+            *self.last.borrow_mut() = Some((x.clone(), run, r.clone(), jm.clone()));
+        }
+        Ok((r, j))
     }
 
     fn bounds(&self) -> (DVector<f64>, DVector<f64>) {
@@ -401,6 +412,7 @@ fn fit_window(
         lo,
         hi,
         t_end_s,
+        last: RefCell::new(None),
     };
     let mut exec = Executor::new(problem, LevenbergMarquardt::default())
         .configure(|s| {
@@ -454,10 +466,16 @@ fn fit_window(
             });
         }
     }
-    let run = model
-        .integrate(&params, t_end_s, true)
-        .map_err(|e| Error::Fit(format!("the fitted model cannot be integrated: {e}")))?;
-    let (r, jac) = model.residuals(&run, obs, sigma, &free, &scales);
+    let (run, r, jac) = match problem.last.borrow_mut().take() {
+        Some((xl, run, r, jac)) if xl == x => (run, r, Some(jac)),
+        _ => {
+            let run = model
+                .integrate(&params, t_end_s, true)
+                .map_err(|e| Error::Fit(format!("the fitted model cannot be integrated: {e}")))?;
+            let (r, jac) = model.residuals(&run, obs, sigma, &free, &scales);
+            (run, r, jac)
+        }
+    };
     Ok(WindowFit {
         params,
         free,
