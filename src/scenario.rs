@@ -84,6 +84,8 @@ struct RawEarth {
     gravity: Option<Spanned<String>>,
     g_km_s2: Option<Num>,
     mu_km3_s2: Option<Num>,
+    rotating: Option<bool>,
+    rotation_rad_s: Option<Num>,
 }
 
 #[derive(Deserialize)]
@@ -354,6 +356,17 @@ impl Scenario {
                 .gravity
                 .as_ref()
                 .map(|s| (s.get_ref().as_str(), s.span().start));
+            earth.rotation_rad_s = match (e.rotating, &e.rotation_rad_s) {
+                (None | Some(false), None) => 0.0,
+                (Some(true), None) => crate::model::constants::EARTH_ROTATION_RAD_S,
+                (Some(true), Some(w)) => c.finite(w, "earth.rotation_rad_s")?,
+                (_, Some(w)) => {
+                    return Err(c.err(
+                        w.span().start,
+                        "earth.rotation_rad_s needs rotating = true".into(),
+                    ))
+                }
+            };
             earth.gravity = match kind {
                 None | Some(("constant", _)) => {
                     if let Some(mu) = &e.mu_km3_s2 {

@@ -122,6 +122,92 @@ fn vacuum_inverse_square_conserves_energy_and_angular_momentum() {
     assert!(alt_span > 150.0, "apogee {alt_span} km");
 }
 
+/// Over a rotating Earth with no air, the inertial motion is a Kepler orbit: the
+/// inertial energy |v_I|²/2 − mu/r and the inertial angular-momentum vector, built
+/// from the Earth-relative state as v_I = v_rel + omega × r and rotated to the inertial
+/// frame by omega t, are conserved. This holds the Coriolis and transport terms of
+/// Vinh's full equations to their signs and factors.
+#[test]
+fn rotating_vacuum_conserves_inertial_energy_and_angular_momentum() {
+    let s = edited(
+        "thesis-constant",
+        &[
+            ("heading_rate = \"thesis\"", ""),
+            ("v_km_s = 7.6", "v_km_s = 7.5"),
+            ("gamma_rad = -0.01", "gamma_rad = 0.0"),
+            ("gravity = \"constant\"", "gravity = \"inverse-square\"\nrotating = true"),
+            ("g_km_s2 = 9.81e-3", ""),
+            ("model = \"exponential\"", "model = \"vacuum\""),
+            ("rho_sea_level_kg_m3 = 1.752", ""),
+            ("scale_height_km = 6.7", ""),
+            ("# Optional: end_t_s = 1000.0", "end_t_s = 3000.0"),
+        ],
+    );
+    assert_eq!(
+        s.propagator.earth.rotation_rad_s,
+        reentry_fit::model::constants::EARTH_ROTATION_RAD_S
+    );
+    let traj = s.fly().unwrap();
+    assert_eq!(traj.end, EndReason::EndTime);
+    let mu = reentry_fit::model::constants::MU_EARTH_KM3_S2;
+    let w = reentry_fit::model::constants::EARTH_ROTATION_RAD_S;
+    let re = 6378.0;
+    let inertial = |t: f64, y: &[f64; 9]| {
+        let r = re + y[idx::H];
+        let (lat, lon) = (y[idx::LAT], y[idx::LON]);
+        let (v, g, p) = (y[idx::V], y[idx::GAMMA], y[idx::PSI]);
+        let up = unit_vector(lat, lon);
+        let east = [-lon.sin(), lon.cos(), 0.0];
+        let north = cross(up, east);
+        let (ve, vn, vu) = (v * g.cos() * p.sin(), v * g.cos() * p.cos(), v * g.sin());
+        let pos = up.map(|c| c * r);
+        let mut vel = [0.0; 3];
+        for k in 0..3 {
+            vel[k] = ve * east[k] + vn * north[k] + vu * up[k];
+        }
+        // v_I = v_rel + omega × r, omega along +z.
+        vel[0] -= w * pos[1];
+        vel[1] += w * pos[0];
+        let energy = 0.5 * dot(vel, vel) - mu / r;
+        let h = cross(pos, vel);
+        // Earth-fixed → inertial: rotate by +omega t about z.
+        let (sa, ca) = (w * t).sin_cos();
+        (energy, [ca * h[0] - sa * h[1], sa * h[0] + ca * h[1], h[2]])
+    };
+    let (e0, h0) = inertial(0.0, &traj.state_at(0.0));
+    let h0_norm = dot(h0, h0).sqrt();
+    let (mut de, mut dh) = (0.0_f64, 0.0_f64);
+    let mut lon_span = 0.0_f64;
+    for smp in traj.sample(1.0) {
+        let (e, h) = inertial(smp.t_s, &smp.state);
+        de = de.max(((e - e0) / e0).abs());
+        let diff = [h[0] - h0[0], h[1] - h0[1], h[2] - h0[2]];
+        dh = dh.max(dot(diff, diff).sqrt() / h0_norm);
+        lon_span = lon_span.max((smp.state[idx::LON] - traj.state_at(0.0)[idx::LON]).abs());
+    }
+    eprintln!("rotating: inertial energy drift {de:e}, angular momentum drift {dh:e}");
+    assert!(de < 1e-8, "inertial energy drift {de:e}");
+    assert!(dh < 1e-8, "inertial angular momentum drift {dh:e}");
+    // In the Earth-fixed frame the Jacobi integral v²/2 − mu/r − omega² (r cos lat)²/2
+    // is conserved, while the Earth-relative energy v²/2 − mu/r (the invariant of the
+    // non-rotating model) is not.
+    let rel = |y: &[f64; 9]| 0.5 * y[idx::V].powi(2) - mu / (re + y[idx::H]);
+    let jacobi = |y: &[f64; 9]| {
+        rel(y) - 0.5 * (w * (re + y[idx::H]) * y[idx::LAT].cos()).powi(2)
+    };
+    let y0 = traj.state_at(0.0);
+    let (mut rel_change, mut jacobi_drift) = (0.0_f64, 0.0_f64);
+    for smp in traj.sample(1.0) {
+        rel_change = rel_change.max(((rel(&smp.state) - rel(&y0)) / rel(&y0)).abs());
+        jacobi_drift =
+            jacobi_drift.max(((jacobi(&smp.state) - jacobi(&y0)) / jacobi(&y0)).abs());
+    }
+    eprintln!("Jacobi integral drift {jacobi_drift:e}, relative energy change {rel_change:e}");
+    assert!(jacobi_drift < 1e-8, "Jacobi integral drift {jacobi_drift:e}");
+    assert!(rel_change > 1e-4, "relative energy changed only {rel_change:e}");
+    assert!(lon_span > 0.5, "the flight went {lon_span} rad in longitude");
+}
+
 /// Largest altitude difference (km) between two flights on the 1-s grid they share.
 fn max_alt_diff_km(a: &Trajectory, b: &Trajectory) -> f64 {
     let t_end = a.t_end_s().min(b.t_end_s());

@@ -59,6 +59,19 @@ impl Default for Vehicle {
 /// ```
 ///
 /// with r = Re + h and k = rho S / (2 m) (1/km).
+///
+/// Over a rotating Earth (omega = `Earth::rotation_rad_s` ≠ 0) the Earth-relative
+/// state gains the Coriolis and transport terms of Vinh's full equations (Vinh,
+/// Busemann & Culp 1980, eqs. 2.17–2.19, written for the heading from north as in
+/// Lu, "Entry guidance: a unified method", JGCD 37(3), 2014, eq. 1):
+///
+/// ```text
+/// v'     += omega² r cos(lat) (sin(gamma) cos(lat) − cos(gamma) sin(lat) cos(psi))
+/// gamma' += 2 omega cos(lat) sin(psi)
+///         + (omega² r / v) cos(lat) (cos(gamma) cos(lat) + sin(gamma) sin(lat) cos(psi))
+/// psi'   += −2 omega (tan(gamma) cos(psi) cos(lat) − sin(lat))
+///         + (omega² r / (v cos(gamma))) sin(psi) sin(lat) cos(lat)
+/// ```
 #[derive(Clone, Copy, Debug)]
 pub struct EntryDynamics {
     earth: Earth,
@@ -126,7 +139,7 @@ impl EntryDynamics {
         let kv = k * v;
         let v_r = v / r;
         let ground = v * cg;
-        Rates {
+        let mut rates = Rates {
             sg,
             cg,
             sp,
@@ -143,7 +156,15 @@ impl EntryDynamics {
             ground,
             dlat: ground * cp / r,
             dlon: ground * sp / (r * cl),
+        };
+        if self.earth.rotation_rad_s != 0.0 {
+            let w = self.earth.rotation_rad_s;
+            let w2r = w * w * r;
+            rates.dv += w2r * cl * (sg * cl - cg * sl * cp);
+            rates.dgamma += 2.0 * w * cl * sp + w2r / v * cl * (cg * cl + sg * sl * cp);
+            rates.dpsi += -2.0 * w * (sg / cg * cp * cl - sl) + w2r / (v * cg) * sp * sl * cl;
         }
+        rates
     }
 
     pub(crate) fn earth(&self) -> &Earth {

@@ -2,7 +2,7 @@
 
 use super::{constants::EARTH_RADIUS_KM, Atmosphere, Gravity};
 
-/// A spherical, non-rotating Earth (SPEC §2–§3).
+/// A spherical Earth (SPEC §2–§3), non-rotating unless `rotation_rad_s` is set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Earth {
     /// Radius Re (km); altitude is measured above this sphere.
@@ -11,6 +11,10 @@ pub struct Earth {
     pub gravity: Gravity,
     /// Atmosphere model.
     pub atmosphere: Atmosphere,
+    /// Rotation rate omega (rad/s) about the polar axis; 0 for the thesis's
+    /// non-rotating Earth, `EARTH_ROTATION_RAD_S` for Vinh's full equations. The
+    /// state is Earth-relative either way.
+    pub rotation_rad_s: f64,
 }
 
 impl Default for Earth {
@@ -20,6 +24,7 @@ impl Default for Earth {
             radius_km: EARTH_RADIUS_KM,
             gravity: Gravity::default(),
             atmosphere: Atmosphere::default(),
+            rotation_rad_s: 0.0,
         }
     }
 }

@@ -133,6 +133,34 @@ impl VariationalDynamics {
         a[LON][PSI] = v * cg * cp / rc;
         a[LON][H] = -v * cg * sp / (r2 * cl);
         a[LON][LAT] = v * cg * sp * sl / (rc * cl);
+        let w = earth.rotation_rad_s;
+        if w != 0.0 {
+            // Partials of the Coriolis and transport terms (see EntryDynamics).
+            let w2 = w * w;
+            let (cl2, sl2, slcl) = (cl * cl, sl * sl, sl * cl);
+            let c2l = cl2 - sl2; // d(sin lat cos lat)/d lat
+            let tg = sg / cg;
+            // v' += ω² r (sγ cl² − cγ cψ sl cl)
+            let pv = sg * cl2 - cg * cp * slcl;
+            a[V][GAMMA] += w2 * r * (cg * cl2 + sg * cp * slcl);
+            a[V][PSI] += w2 * r * cg * sp * slcl;
+            a[V][H] += w2 * pv;
+            a[V][LAT] += w2 * r * (-2.0 * sg * slcl - cg * cp * c2l);
+            // γ' += 2ω cl sψ + (ω² r / v)(cγ cl² + sγ cψ sl cl)
+            let pg = cg * cl2 + sg * cp * slcl;
+            a[GAMMA][V] += -w2 * r / (v * v) * pg;
+            a[GAMMA][GAMMA] += w2 * r / v * (-sg * cl2 + cg * cp * slcl);
+            a[GAMMA][PSI] += 2.0 * w * cl * cp - w2 * r / v * sg * sp * slcl;
+            a[GAMMA][H] += w2 / v * pg;
+            a[GAMMA][LAT] += -2.0 * w * sl * sp + w2 * r / v * (-2.0 * cg * slcl + sg * cp * c2l);
+            // ψ' += −2ω (tγ cψ cl − sl) + (ω² r / (v cγ)) sψ sl cl
+            let pp = w2 * r / (v * cg);
+            a[PSI][V] += -pp / v * sp * slcl;
+            a[PSI][GAMMA] += -2.0 * w * cp * cl / (cg * cg) + pp * tg * sp * slcl;
+            a[PSI][PSI] += 2.0 * w * tg * sp * cl + pp * cp * slcl;
+            a[PSI][H] += w2 / (v * cg) * sp * slcl;
+            a[PSI][LAT] += 2.0 * w * (tg * cp * sl + cl) + pp * sp * c2l;
+        }
         let mut b_cl = [0.0; CORE_DIM];
         b_cl[GAMMA] = k * v * self.cos_bank;
         b_cl[PSI] = k * v * self.sin_bank / cg;
@@ -195,17 +223,27 @@ mod tests {
     /// The analytic A and B agree with central differences of f.
     #[test]
     fn linearization_matches_finite_differences() {
-        for (gravity, bank) in [
-            (Gravity::default(), 0.0),
+        for (gravity, bank, rotation_rad_s) in [
+            (Gravity::default(), 0.0, 0.0),
             (
                 Gravity::InverseSquare {
                     mu_km3_s2: 398600.4418,
                 },
                 0.4,
+                0.0,
+            ),
+            (Gravity::default(), 0.0, crate::model::constants::EARTH_ROTATION_RAD_S),
+            (
+                Gravity::InverseSquare {
+                    mu_km3_s2: 398600.4418,
+                },
+                -0.3,
+                crate::model::constants::EARTH_ROTATION_RAD_S,
             ),
         ] {
             let earth = Earth {
                 gravity,
+                rotation_rad_s,
                 ..Earth::default()
             };
             let aero = Aero {
