@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod fit;
+pub mod geodesy;
 pub mod integrate;
 pub mod io;
 pub mod model;

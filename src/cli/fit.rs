@@ -69,6 +69,8 @@ pub struct FitArgs {
     /// differences in parallel (7 times slower; for comparison).
     #[arg(long, value_enum, default_value = "variational")]
     jacobian: JacobianArg,
+    #[command(flatten)]
+    model: super::ModelArgs,
 }
 
 /// Jacobian method.
@@ -141,6 +143,7 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
         sigma_km: a.sigma_km.map(|s| positive("--sigma-km", s)).transpose()?,
         max_maneuvers: a.max_maneuvers,
         heading: a.heading_rate.into(),
+        earth: a.model.earth(),
         known_switches_s: a.switch.clone(),
         max_iterations: a.max_iterations.max(1),
         jacobian: match a.jacobian {

@@ -41,6 +41,48 @@ impl From<HeadingArg> for HeadingRate {
     }
 }
 
+/// Model options of a fit (the planet the track is fitted over).
+#[derive(Clone, Debug, clap::Args)]
+pub struct ModelArgs {
+    /// Gravity model: the thesis's constant g, or mu/r² (mu = 398600.4418 km³/s²).
+    #[arg(long, value_enum, default_value = "constant")]
+    pub gravity: GravityArg,
+    /// Fly over a rotating Earth (omega = 7.2921159e-5 rad/s; Vinh's full equations
+    /// with the Coriolis and transport terms; the state stays Earth-relative).
+    #[arg(long)]
+    pub rotating: bool,
+}
+
+/// Gravity model.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum GravityArg {
+    /// g = 9.81e-3 km/s² everywhere (the thesis).
+    Constant,
+    /// g = mu / r².
+    InverseSquare,
+}
+
+impl ModelArgs {
+    /// The Earth these options describe.
+    pub fn earth(&self) -> reentry_fit::model::Earth {
+        use reentry_fit::model::{constants, Earth, Gravity};
+        Earth {
+            gravity: match self.gravity {
+                GravityArg::Constant => Gravity::default(),
+                GravityArg::InverseSquare => Gravity::InverseSquare {
+                    mu_km3_s2: constants::MU_EARTH_KM3_S2,
+                },
+            },
+            rotation_rad_s: if self.rotating {
+                constants::EARTH_ROTATION_RAD_S
+            } else {
+                0.0
+            },
+            ..Earth::default()
+        }
+    }
+}
+
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Fly a scenario and write its trajectory CSV (SPEC §6).

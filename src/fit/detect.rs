@@ -110,6 +110,8 @@ pub struct FitOptions {
     pub false_alarm: f64,
     /// Heading-rate convention of the model.
     pub heading: HeadingRate,
+    /// The planet the model flies over (radius, gravity, atmosphere, rotation).
+    pub earth: Earth,
     /// Drivers held fixed.
     pub fixed: Vec<Fixed>,
     /// Known switch times (s), held fixed.
@@ -132,6 +134,7 @@ impl Default for FitOptions {
             max_maneuvers: 6,
             false_alarm: 1e-3,
             heading: HeadingRate::Correct,
+            earth: Earth::default(),
             fixed: Vec::new(),
             known_switches_s: Vec::new(),
             settings: Settings::default(),
@@ -608,7 +611,7 @@ pub fn fit_track_observed(
         (None, false) => (vec![(1.0, 1.0); obs.len()], SigmaSource::Estimated),
     };
     let model = FitModel {
-        earth: Earth::default(),
+        earth: opts.earth,
         vehicle: Vehicle {
             mass_per_area_kg_m2: opts.mass_per_area_kg_m2,
             ..Vehicle::default()

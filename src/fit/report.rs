@@ -250,10 +250,51 @@ pub struct FitReport {
     pub mass_per_area_kg_m2: f64,
     /// "correct" or "thesis".
     pub heading_rate: String,
+    /// The models the track was fitted with.
+    pub model: ModelReport,
     /// Every driver.
     pub drivers: Vec<DriverReport>,
     /// Things the analyst should know.
     pub notes: Vec<String>,
+}
+
+/// The planet of the fit's model.
+#[derive(Clone, Debug, Serialize)]
+pub struct ModelReport {
+    /// Sphere radius (km).
+    pub earth_radius_km: f64,
+    /// "constant g = …" or "inverse-square mu = …".
+    pub gravity: String,
+    /// Atmosphere model.
+    pub atmosphere: String,
+    /// Earth rotation rate (rad/s), 0 for the non-rotating Earth.
+    pub rotation_rad_s: f64,
+}
+
+impl ModelReport {
+    /// Describes `earth`.
+    pub fn of(earth: &crate::model::Earth) -> Self {
+        use crate::model::{Atmosphere, Gravity};
+        ModelReport {
+            earth_radius_km: earth.radius_km,
+            gravity: match earth.gravity {
+                Gravity::Constant { g_km_s2 } => format!("constant g = {g_km_s2} km/s^2"),
+                Gravity::InverseSquare { mu_km3_s2 } => {
+                    format!("inverse-square mu = {mu_km3_s2} km^3/s^2")
+                }
+            },
+            atmosphere: match earth.atmosphere {
+                Atmosphere::Exponential {
+                    rho_sea_level_kg_m3,
+                    scale_height_km,
+                } => format!(
+                    "exponential rho_s = {rho_sea_level_kg_m3} kg/m^3, H = {scale_height_km} km"
+                ),
+                Atmosphere::Vacuum => "vacuum".into(),
+            },
+            rotation_rad_s: earth.rotation_rad_s,
+        }
+    }
 }
 
 fn ld_and_grad(p: &ModelParams, j: usize) -> (f64, [f64; 2]) {
@@ -445,6 +486,7 @@ impl FitReport {
                 crate::model::HeadingRate::Correct => "correct".into(),
                 crate::model::HeadingRate::Thesis => "thesis".into(),
             },
+            model: ModelReport::of(&res.earth),
             drivers: (0..p.n_columns())
                 .map(|c| DriverReport {
                     name: p.name(c),

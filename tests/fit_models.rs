@@ -1,0 +1,97 @@
+//! The fit's model options (issue 6): a track flown over a rotating Earth with
+//! inverse-square gravity is fitted with the same model and with the thesis's.
+
+use std::path::Path;
+
+use reentry_fit::fit::{fit_track, FitOptions};
+use reentry_fit::model::{constants, Earth, Gravity};
+use reentry_fit::scenario::Scenario;
+use reentry_fit::synth::{synthesize, SynthOptions};
+
+/// thesis-marv with the correct heading sign, entering at 7.3 km/s and −0.02 rad
+/// (at the thesis's 7.6 km/s and −0.01 rad a lifting vehicle over a rotating Earth
+/// with mu/r² gravity skips back out and orbits), and an `[earth]` table of
+/// `earth_lines`.
+fn marv_with(earth_lines: &str) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/thesis-marv.toml");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replacen("heading_rate = \"thesis\"", "", 1)
+        .replacen("v_km_s = 7.6", "v_km_s = 7.3", 1)
+        .replacen("gamma_rad = -0.01", "gamma_rad = -0.02", 1)
+        + "\n[earth]\n"
+        + earth_lines
+        + "\n";
+    Scenario::parse(&path, &text).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn real_earth() -> Earth {
+    Earth {
+        gravity: Gravity::InverseSquare {
+            mu_km3_s2: constants::MU_EARTH_KM3_S2,
+        },
+        rotation_rad_s: constants::EARTH_ROTATION_RAD_S,
+        ..Earth::default()
+    }
+}
+
+#[test]
+fn rotating_inverse_square_track_is_recovered_with_its_own_model() {
+    let s = marv_with("gravity = \"inverse-square\"\nrotating = true");
+    assert_eq!(s.propagator.earth, real_earth());
+    let traj = s.fly().unwrap();
+    assert!(traj.t_end_s() < 2000.0, "landed at {}", traj.t_end_s());
+    let truth = &traj.schedule.switch_times_s;
+    for seed in [1, 2, 3] {
+        let track = synthesize(
+            &traj,
+            &SynthOptions {
+                dt_s: 1.0,
+                sigma_km: 0.05,
+                seed,
+                t_start_s: None,
+                t_end_s: None,
+            },
+        );
+        let right = fit_track(
+            &track,
+            &FitOptions {
+                earth: real_earth(),
+                ..FitOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(right.converged, "seed {seed}: {}", right.termination);
+        let p = &right.params;
+        assert_eq!(p.switches_s.len(), 3, "seed {seed}: {:?}", p.switches_s);
+        for (k, (&t, &t0)) in p.switches_s.iter().zip(truth).enumerate() {
+            let sig = right.sigma_of(p.col_switch(k));
+            assert!((t - t0).abs() <= 3.0 * sig + 0.5, "seed {seed}: {t} ± {sig} vs {t0}");
+        }
+        for (j, (&[cl, cd], a)) in p.aero.iter().zip(&traj.schedule.segments).enumerate() {
+            assert!(
+                ((cl / cd) / a.lift_to_drag() - 1.0).abs() < 0.01,
+                "seed {seed}: segment {j} L/D {} vs {}",
+                cl / cd,
+                a.lift_to_drag()
+            );
+        }
+        let chi2 = right.chi2_reduced();
+        assert!((chi2 - 1.0).abs() < 0.1, "seed {seed}: reduced chi2 {chi2}");
+        if seed == 1 {
+            // The thesis's model (constant g, no rotation) cannot follow this track:
+            // with the file's sigmas its misfit is plain.
+            let wrong = fit_track(&track, &FitOptions::default()).unwrap();
+            eprintln!(
+                "reduced chi2: own model {chi2:.3}, thesis model {:.3} with {} switches",
+                wrong.chi2_reduced(),
+                wrong.params.switches_s.len()
+            );
+            assert!(
+                wrong.chi2_reduced() > 2.0 || wrong.params.switches_s.len() != 3,
+                "the thesis model fits a rotating-Earth track as well: {}",
+                wrong.chi2_reduced()
+            );
+        }
+    }
+}
