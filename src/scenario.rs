@@ -427,6 +427,15 @@ impl Scenario {
                         })?,
                     }
                 }
+                Some(("us76", at)) => {
+                    if a.rho_sea_level_kg_m3.is_some() || a.scale_height_km.is_some() {
+                        return Err(c.err(
+                            at,
+                            "atmosphere: model = \"us76\" takes no density parameters".into(),
+                        ));
+                    }
+                    Atmosphere::Us76
+                }
                 Some(("vacuum", at)) => {
                     if a.rho_sea_level_kg_m3.is_some() || a.scale_height_km.is_some() {
                         return Err(c.err(
@@ -440,7 +449,7 @@ impl Scenario {
                     return Err(c.err(
                         at,
                         format!(
-                        "atmosphere.model must be \"exponential\" or \"vacuum\" (got \"{other}\")"
+                        "atmosphere.model must be \"exponential\", \"us76\" or \"vacuum\" (got \"{other}\")"
                     ),
                     ))
                 }

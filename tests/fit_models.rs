@@ -66,7 +66,10 @@ fn rotating_inverse_square_track_is_recovered_with_its_own_model() {
         assert_eq!(p.switches_s.len(), 3, "seed {seed}: {:?}", p.switches_s);
         for (k, (&t, &t0)) in p.switches_s.iter().zip(truth).enumerate() {
             let sig = right.sigma_of(p.col_switch(k));
-            assert!((t - t0).abs() <= 3.0 * sig + 0.5, "seed {seed}: {t} ± {sig} vs {t0}");
+            assert!(
+                (t - t0).abs() <= 3.0 * sig + 0.5,
+                "seed {seed}: {t} ± {sig} vs {t0}"
+            );
         }
         for (j, (&[cl, cd], a)) in p.aero.iter().zip(&traj.schedule.segments).enumerate() {
             assert!(
@@ -94,4 +97,52 @@ fn rotating_inverse_square_track_is_recovered_with_its_own_model() {
             );
         }
     }
+}
+
+/// A flight through the U.S. Standard Atmosphere 1976, fitted with it.
+#[test]
+fn us76_track_is_recovered_with_us76() {
+    use reentry_fit::model::Atmosphere;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/thesis-marv.toml");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replacen("heading_rate = \"thesis\"", "", 1)
+        + "\n[atmosphere]\nmodel = \"us76\"\n";
+    let s = Scenario::parse(&path, &text).unwrap();
+    assert_eq!(s.propagator.earth.atmosphere, Atmosphere::Us76);
+    let traj = s.fly().unwrap();
+    let track = synthesize(
+        &traj,
+        &SynthOptions {
+            dt_s: 1.0,
+            sigma_km: 0.05,
+            seed: 7,
+            t_start_s: None,
+            t_end_s: None,
+        },
+    );
+    let earth = Earth {
+        atmosphere: Atmosphere::Us76,
+        ..Earth::default()
+    };
+    let r = fit_track(
+        &track,
+        &FitOptions {
+            earth,
+            ..FitOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(r.converged, "{}", r.termination);
+    let p = &r.params;
+    assert_eq!(p.switches_s.len(), 3, "{:?}", p.switches_s);
+    for (&t, &t0) in p.switches_s.iter().zip(&traj.schedule.switch_times_s) {
+        assert!((t - t0).abs() < 1.0, "switch {t} vs {t0}");
+    }
+    for (&[cl, cd], a) in p.aero.iter().zip(&traj.schedule.segments) {
+        assert!(((cl / cd) / a.lift_to_drag() - 1.0).abs() < 0.01);
+        // With the density model right, the scale m/(CD S) is recovered too.
+        assert!((cd / a.cd - 1.0).abs() < 0.01, "CD {cd} vs {}", a.cd);
+    }
+    assert!((r.chi2_reduced() - 1.0).abs() < 0.1, "{}", r.chi2_reduced());
 }

@@ -135,7 +135,8 @@ fn rotating_vacuum_conserves_inertial_energy_and_angular_momentum() {
             ("heading_rate = \"thesis\"", ""),
             ("v_km_s = 7.6", "v_km_s = 7.5"),
             ("gamma_rad = -0.01", "gamma_rad = 0.0"),
-            ("gravity = \"constant\"", "gravity = \"inverse-square\"\nrotating = true"),
+            ("gravity = \"constant\"", "gravity = \"inverse-square\""),
+            ("rotating = false", "rotating = true"),
             ("g_km_s2 = 9.81e-3", ""),
             ("model = \"exponential\"", "model = \"vacuum\""),
             ("rho_sea_level_kg_m3 = 1.752", ""),
@@ -192,20 +193,26 @@ fn rotating_vacuum_conserves_inertial_energy_and_angular_momentum() {
     // is conserved, while the Earth-relative energy v²/2 − mu/r (the invariant of the
     // non-rotating model) is not.
     let rel = |y: &[f64; 9]| 0.5 * y[idx::V].powi(2) - mu / (re + y[idx::H]);
-    let jacobi = |y: &[f64; 9]| {
-        rel(y) - 0.5 * (w * (re + y[idx::H]) * y[idx::LAT].cos()).powi(2)
-    };
+    let jacobi = |y: &[f64; 9]| rel(y) - 0.5 * (w * (re + y[idx::H]) * y[idx::LAT].cos()).powi(2);
     let y0 = traj.state_at(0.0);
     let (mut rel_change, mut jacobi_drift) = (0.0_f64, 0.0_f64);
     for smp in traj.sample(1.0) {
         rel_change = rel_change.max(((rel(&smp.state) - rel(&y0)) / rel(&y0)).abs());
-        jacobi_drift =
-            jacobi_drift.max(((jacobi(&smp.state) - jacobi(&y0)) / jacobi(&y0)).abs());
+        jacobi_drift = jacobi_drift.max(((jacobi(&smp.state) - jacobi(&y0)) / jacobi(&y0)).abs());
     }
     eprintln!("Jacobi integral drift {jacobi_drift:e}, relative energy change {rel_change:e}");
-    assert!(jacobi_drift < 1e-8, "Jacobi integral drift {jacobi_drift:e}");
-    assert!(rel_change > 1e-4, "relative energy changed only {rel_change:e}");
-    assert!(lon_span > 0.5, "the flight went {lon_span} rad in longitude");
+    assert!(
+        jacobi_drift < 1e-8,
+        "Jacobi integral drift {jacobi_drift:e}"
+    );
+    assert!(
+        rel_change > 1e-4,
+        "relative energy changed only {rel_change:e}"
+    );
+    assert!(
+        lon_span > 0.5,
+        "the flight went {lon_span} rad in longitude"
+    );
 }
 
 /// Largest altitude difference (km) between two flights on the 1-s grid they share.
@@ -351,4 +358,35 @@ fn heading_sign_leaves_v_gamma_h_unchanged() {
             );
         }
     }
+}
+
+/// thesis-validation over a rotating and a non-rotating Earth, from the same
+/// Earth-relative start: the README reports the difference (the thesis attributed
+/// its gap to the FORTRAN program to Earth rotation). A 24-s, 18-km/s plunge moves
+/// by the Coriolis acceleration 2 omega v ~ 2.7 m/s² over t²/2: several hundred
+/// metres, not kilometres per second of flight and not zero.
+#[test]
+fn validation_scenario_with_and_without_rotation() {
+    let still = edited("thesis-validation", &[]).fly().unwrap();
+    let mut text = std::fs::read_to_string(scenario_path("thesis-validation")).unwrap();
+    text += "\n[earth]\nrotating = true\n";
+    let turning = Scenario::parse(&scenario_path("thesis-validation"), &text)
+        .unwrap()
+        .fly()
+        .unwrap();
+    let (a, b) = (
+        still.state_at(still.t_end_s()),
+        turning.state_at(turning.t_end_s()),
+    );
+    let re = 6378.0;
+    let north_km = (b[idx::LAT] - a[idx::LAT]) * re;
+    let east_km = (b[idx::LON] - a[idx::LON]) * re * a[idx::LAT].cos();
+    let shift_km = north_km.hypot(east_km);
+    let dt_s = turning.t_end_s() - still.t_end_s();
+    eprintln!(
+        "thesis-validation, rotating minus non-rotating: flight time {dt_s:+.4} s, impact {north_km:+.3} km north {east_km:+.3} km east ({shift_km:.3} km), speed at impact {:+.4} km/s",
+        b[idx::V] - a[idx::V]
+    );
+    assert!((0.2..3.0).contains(&shift_km), "impact shift {shift_km} km");
+    assert!(dt_s.abs() < 0.5, "flight time changed by {dt_s} s");
 }

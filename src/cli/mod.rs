@@ -51,6 +51,19 @@ pub struct ModelArgs {
     /// with the Coriolis and transport terms; the state stays Earth-relative).
     #[arg(long)]
     pub rotating: bool,
+    /// Atmosphere model: the thesis's exponential (1.752 kg/m³, H = 6.7 km) or the
+    /// U.S. Standard Atmosphere 1976.
+    #[arg(long, value_enum, default_value = "exponential")]
+    pub atmosphere: AtmosphereArg,
+}
+
+/// Atmosphere model.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum AtmosphereArg {
+    /// rho = 1.752 exp(-h / 6.7 km) kg/m³ (the thesis).
+    Exponential,
+    /// The U.S. Standard Atmosphere 1976, 0-1000 km.
+    Us76,
 }
 
 /// Gravity model.
@@ -72,6 +85,10 @@ impl ModelArgs {
                 GravityArg::InverseSquare => Gravity::InverseSquare {
                     mu_km3_s2: constants::MU_EARTH_KM3_S2,
                 },
+            },
+            atmosphere: match self.atmosphere {
+                AtmosphereArg::Exponential => reentry_fit::model::Atmosphere::default(),
+                AtmosphereArg::Us76 => reentry_fit::model::Atmosphere::Us76,
             },
             rotation_rad_s: if self.rotating {
                 constants::EARTH_ROTATION_RAD_S

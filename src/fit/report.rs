@@ -291,6 +291,7 @@ impl ModelReport {
                     "exponential rho_s = {rho_sea_level_kg_m3} kg/m^3, H = {scale_height_km} km"
                 ),
                 Atmosphere::Vacuum => "vacuum".into(),
+                Atmosphere::Us76 => "U.S. Standard Atmosphere 1976".into(),
             },
             rotation_rad_s: earth.rotation_rad_s,
         }

@@ -6,7 +6,7 @@ use crate::model::{state::idx, Derived};
 use crate::trajectory::{Sample, Trajectory};
 
 /// Column names, with units.
-pub const COLUMNS: [&str; 15] = [
+pub const COLUMNS: [&str; 16] = [
     "t_s",
     "v_km_s",
     "gamma_rad",
@@ -22,10 +22,11 @@ pub const COLUMNS: [&str; 15] = [
     "cl",
     "cd",
     "heat_w_m2",
+    "mach",
 ];
 
 /// The values of the [`COLUMNS`] at one output sample of `traj`.
-pub fn row(traj: &Trajectory, s: &Sample) -> [f64; 15] {
+pub fn row(traj: &Trajectory, s: &Sample) -> [f64; 16] {
     let y = &s.state;
     let aero = &traj.schedule.segments[s.segment];
     let d = Derived::at(&traj.earth, &traj.vehicle, aero, y);
@@ -45,6 +46,7 @@ pub fn row(traj: &Trajectory, s: &Sample) -> [f64; 15] {
         aero.cl,
         aero.cd,
         d.heat_w_m2,
+        d.mach,
     ]
 }
 

@@ -14,6 +14,8 @@ pub enum Atmosphere {
     },
     /// No atmosphere (for the conservation tests and analytic limits).
     Vacuum,
+    /// The U.S. Standard Atmosphere 1976, 0–1000 km (see [`super::us76`]).
+    Us76,
 }
 
 impl Default for Atmosphere {
@@ -35,6 +37,7 @@ impl Atmosphere {
                 scale_height_km,
             } => rho_sea_level_kg_m3 * (-alt_km / scale_height_km).exp(),
             Atmosphere::Vacuum => 0.0,
+            Atmosphere::Us76 => super::us76::us76_density_kg_m3(alt_km),
         }
     }
 
@@ -50,6 +53,7 @@ impl Atmosphere {
                 (rho, -rho / scale_height_km)
             }
             Atmosphere::Vacuum => (0.0, 0.0),
+            Atmosphere::Us76 => super::us76::us76_density_and_slope(alt_km),
         }
     }
 }

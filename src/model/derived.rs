@@ -15,6 +15,10 @@ pub struct Derived {
     pub load_g: f64,
     /// Sutton–Graves stagnation heating 1.7415e-4 sqrt(rho / Rn) v³ (W/m², SI inside).
     pub heat_w_m2: f64,
+    /// Mach number v / a(h), with the speed of sound a of the U.S. Standard
+    /// Atmosphere 1976 at the altitude whatever the density model (the exponential
+    /// model has no temperature).
+    pub mach: f64,
 }
 
 impl Derived {
@@ -29,6 +33,7 @@ impl Derived {
             q_pa,
             load_g: accel_m_s2 / G0_M_S2,
             heat_w_m2: SUTTON_GRAVES_K * (rho / vehicle.nose_radius_m).sqrt() * v_m_s.powi(3),
+            mach: v_m_s / super::us76::us76(y[idx::H]).speed_of_sound_m_s,
         }
     }
 }

@@ -10,6 +10,7 @@ pub mod earth;
 pub mod gravity;
 pub mod state;
 pub mod trig;
+pub mod us76;
 pub mod variational;
 pub mod vinh;
 

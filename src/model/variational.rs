@@ -232,7 +232,11 @@ mod tests {
                 0.4,
                 0.0,
             ),
-            (Gravity::default(), 0.0, crate::model::constants::EARTH_ROTATION_RAD_S),
+            (
+                Gravity::default(),
+                0.0,
+                crate::model::constants::EARTH_ROTATION_RAD_S,
+            ),
             (
                 Gravity::InverseSquare {
                     mu_km3_s2: 398600.4418,
