@@ -7,7 +7,8 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
 use crate::model::state::idx;
-use crate::track::{Observation, Track};
+use crate::geodesy::{self, Site};
+use crate::track::{Observation, RadarObs, Track};
 use crate::trajectory::Trajectory;
 
 /// How to sample and perturb.
@@ -55,13 +56,98 @@ pub fn synthesize(traj: &Trajectory, o: &SynthOptions) -> Track {
             sigma_h_km: Some(o.sigma_km),
             sigma_v_km: Some(o.sigma_km),
             line: 0,
+            radar: None,
         });
         i += 1;
     }
-    Track {
-        source: "<synth>".into(),
-        points,
+    Track::new("<synth>".into(), points)
+}
+
+/// Radar sites and their noise, for [`synthesize_radar`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RadarSynth {
+    /// The sites; each sample is taken by the one that sees the vehicle highest.
+    pub sites: Vec<Site>,
+    /// 1-sigma of range (km), azimuth (rad), elevation (rad), range rate (km/s).
+    pub sigma: [f64; 4],
+    /// Whether range rate is measured.
+    pub range_rate: bool,
+    /// Lowest elevation a site tracks at (rad); below it from every site, no sample.
+    pub min_elevation_rad: f64,
+}
+
+/// Samples `traj` like [`synthesize`] but as radar measurements: range, azimuth,
+/// elevation (and range rate) from the site that sees the vehicle highest, each
+/// with independent Gaussian noise. Four normal draws per grid time whether or not
+/// a site sees it, so one seed gives the same noise at the same times whatever the
+/// sites.
+pub fn synthesize_radar(traj: &Trajectory, o: &SynthOptions, radar: &RadarSynth) -> Track {
+    let t0 = o
+        .t_start_s
+        .unwrap_or(traj.t_start_s())
+        .max(traj.t_start_s());
+    let t1 = o.t_end_s.unwrap_or(traj.t_end_s()).min(traj.t_end_s());
+    let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
+    let radius = traj.earth.radius_km;
+    let mut points = Vec::new();
+    let mut i = 0usize;
+    loop {
+        let t = t0 + i as f64 * o.dt_s;
+        i += 1;
+        if t > t1 + 1e-9 {
+            break;
+        }
+        let t = t.min(t1);
+        let y = traj.state_at(t);
+        let x = [
+            y[idx::V],
+            y[idx::GAMMA],
+            y[idx::PSI],
+            y[idx::H],
+            y[idx::LAT],
+            y[idx::LON],
+        ];
+        let noise: [f64; 4] = std::array::from_fn(|_| StandardNormal.sample(&mut rng));
+        let best = radar
+            .sites
+            .iter()
+            .map(|s| (s, geodesy::radar_predict(s, &x, radius)))
+            .max_by(|a, b| a.1.el_rad.total_cmp(&b.1.el_rad));
+        let Some((site, m)) = best else { break };
+        if m.el_rad < radar.min_elevation_rad {
+            continue;
+        }
+        let s = radar.sigma;
+        let range_km = m.range_km + s[0] * noise[0];
+        let az_rad = (m.az_rad + s[1] * noise[1]).rem_euclid(std::f64::consts::TAU);
+        let el_rad = m.el_rad + s[2] * noise[2];
+        let p = geodesy::radar_to_ecef_km(site, range_km, az_rad, el_rad);
+        let (lat, lon, alt) = geodesy::ecef_to_spherical(p, radius);
+        points.push(Observation {
+            t_s: t,
+            lat_rad: lat,
+            lon_rad: lon,
+            alt_km: alt,
+            sigma_h_km: None,
+            sigma_v_km: None,
+            line: 0,
+            radar: Some(RadarObs {
+                site: *site,
+                range_km,
+                az_rad,
+                el_rad,
+                range_rate_km_s: radar
+                    .range_rate
+                    .then(|| m.range_rate_km_s + s[3] * noise[3]),
+                sigma: if radar.range_rate {
+                    s
+                } else {
+                    [s[0], s[1], s[2], f64::INFINITY]
+                },
+            }),
+        });
     }
+    Track::new("<synth>".into(), points)
 }
 
 /// One segment of the truth.

@@ -5,13 +5,33 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::error::InputError;
+use crate::geodesy::{self, Site};
 
-/// One observed position.
+/// One radar measurement: range, azimuth and elevation (and optionally range rate)
+/// from a site, with their 1-sigmas.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RadarObs {
+    /// The site (WGS-84 geodetic).
+    pub site: Site,
+    /// Slant range (km).
+    pub range_km: f64,
+    /// Azimuth, clockwise from the site's geodetic north (rad).
+    pub az_rad: f64,
+    /// Elevation above the site's horizontal plane (rad).
+    pub el_rad: f64,
+    /// Range rate (km/s), if measured.
+    pub range_rate_km_s: Option<f64>,
+    /// 1-sigma of range (km), azimuth (rad), elevation (rad), range rate (km/s).
+    pub sigma: [f64; 4],
+}
+
+/// One observation: a position, or a radar measurement with the position it
+/// implies (for the initial guess, plots and logs; the fit uses the measurement).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Observation {
     /// Time (s).
     pub t_s: f64,
-    /// Latitude (rad).
+    /// Latitude on the model sphere, geocentric (rad).
     pub lat_rad: f64,
     /// Longitude (rad).
     pub lon_rad: f64,
@@ -23,6 +43,8 @@ pub struct Observation {
     pub sigma_v_km: Option<f64>,
     /// 1-based line in the source file (0 if not from a file).
     pub line: usize,
+    /// The radar measurement this point comes from, if it is one.
+    pub radar: Option<RadarObs>,
 }
 
 /// An observed track, time strictly increasing.
@@ -32,14 +54,38 @@ pub struct Track {
     pub source: PathBuf,
     /// The points.
     pub points: Vec<Observation>,
+    /// The UTC epoch of t = 0 when the file gave `time_utc` (its first time), as
+    /// ISO-8601.
+    pub epoch_utc: Option<String>,
 }
 
 impl Track {
+    /// A track of `points` from `source`, without an epoch.
+    pub fn new(source: PathBuf, points: Vec<Observation>) -> Self {
+        Track {
+            source,
+            points,
+            epoch_utc: None,
+        }
+    }
+
     /// True when every point carries its own sigmas.
     pub fn has_sigmas(&self) -> bool {
+        self.points.iter().all(|p| {
+            p.radar.is_some() || (p.sigma_h_km.is_some() && p.sigma_v_km.is_some())
+        })
+    }
+
+    /// True when some point is a radar measurement.
+    pub fn is_radar(&self) -> bool {
+        self.points.iter().any(|p| p.radar.is_some())
+    }
+
+    /// True when some radar point measures range rate.
+    pub fn has_range_rate(&self) -> bool {
         self.points
             .iter()
-            .all(|p| p.sigma_h_km.is_some() && p.sigma_v_km.is_some())
+            .any(|p| p.radar.is_some_and(|r| r.range_rate_km_s.is_some()))
     }
 
     /// First and last time (s).
@@ -51,23 +97,76 @@ impl Track {
     }
 }
 
+/// How geodetic positions in a track are to be read.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Geodetic {
+    /// Latitude and altitude on the model sphere (the thesis's model).
+    #[default]
+    Sphere,
+    /// WGS-84 geodetic latitude and height above the ellipsoid, converted exactly
+    /// (through Earth-fixed Cartesian coordinates) to the model sphere's
+    /// geocentric latitude and altitude.
+    Wgs84,
+}
+
+/// What the file itself may not say: the radar site, sigmas, the geodetic datum.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReadOptions {
+    /// Radius of the model sphere (km).
+    pub radius_km: f64,
+    /// Datum of geodetic positions.
+    pub geodetic: Geodetic,
+    /// Radar site for files without `site_*` columns.
+    pub site: Option<Site>,
+    /// Radar 1-sigmas overriding the file's: range (km), azimuth and elevation
+    /// (rad), range rate (km/s).
+    pub radar_sigma: [Option<f64>; 4],
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        ReadOptions {
+            radius_km: crate::model::constants::EARTH_RADIUS_KM,
+            geodetic: Geodetic::Sphere,
+            site: None,
+            radar_sigma: [None; 4],
+        }
+    }
+}
+
 fn column_index(headers: &csv::StringRecord, name: &str) -> Option<usize> {
     headers
         .iter()
         .position(|h| h.trim_start_matches('\u{feff}').trim() == name)
 }
 
-/// Reads a geodetic track CSV: columns `t_s, lat_deg, lon_deg, alt_km` found by name
-/// in any order, optional `sigma_km` or `sigma_h_km` + `sigma_v_km`; `#` comment
-/// lines, CRLF line ends and a UTF-8 byte-order mark are accepted.
+/// Reads a track CSV with the default options (positions on the model sphere).
 pub fn read_csv(path: &Path) -> Result<Track, InputError> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| InputError::file(path, format!("cannot read track: {e}")))?;
-    parse_csv(path, &bytes)
+    read_csv_with(path, &ReadOptions::default())
 }
 
-/// Parses track CSV text; `path` names it in errors.
+/// Reads a track CSV (SPEC §6 and its radar extension): time as `t_s` or
+/// `time_utc` (ISO-8601, parsed with hifitime; t = 0 at the first row, leap seconds
+/// counted); either positions `lat_deg, lon_deg, alt_km` (optional `sigma_km` or
+/// `sigma_h_km` + `sigma_v_km`) or radar measurements `range_km, az_deg, el_deg`
+/// (optional `range_rate_km_s`; sigmas `sigma_range_km, sigma_az_deg, sigma_el_deg,
+/// sigma_range_rate_km_s` or options; the site from `site_lat_deg, site_lon_deg,
+/// site_alt_km` columns or the options). Columns are found by name in any order;
+/// `#` comment lines, CRLF line ends and a UTF-8 byte-order mark are accepted.
+pub fn read_csv_with(path: &Path, o: &ReadOptions) -> Result<Track, InputError> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| InputError::file(path, format!("cannot read track: {e}")))?;
+    parse_csv_with(path, &bytes, o)
+}
+
+/// Parses track CSV text with the default options; `path` names it in errors.
 pub fn parse_csv(path: &Path, bytes: &[u8]) -> Result<Track, InputError> {
+    parse_csv_with(path, bytes, &ReadOptions::default())
+}
+
+/// Parses track CSV text (see [`read_csv_with`]); `path` names it in errors.
+pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Track, InputError> {
+    use std::str::FromStr;
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     // Physical lines, numbered as in the file, without comments and blank lines.
     // Each line is split by the csv crate on its own: its record positions do not
@@ -101,62 +200,140 @@ pub fn parse_csv(path: &Path, bytes: &[u8]) -> Result<Track, InputError> {
         .next()
         .ok_or_else(|| InputError::file(path, "the track is empty (no header line)"))?;
     let headers = split(header_line, header_bytes)?;
-    let need = |name: &str| {
-        column_index(&headers, name).ok_or_else(|| {
-            InputError::at_line(
-                path,
-                header_line,
-                None,
-                format!(
-                    "missing column `{name}` (a track needs t_s, lat_deg, lon_deg, alt_km; found: {})",
-                    headers.iter().collect::<Vec<_>>().join(", ")
-                ),
-            )
+    let found = || headers.iter().collect::<Vec<_>>().join(", ");
+    let header_err = |msg: String| InputError::at_line(path, header_line, None, msg);
+    let col = |name: &str| column_index(&headers, name);
+    // Time.
+    let (ct, utc) = match (col("t_s"), col("time_utc")) {
+        (Some(c), None) => (c, false),
+        (None, Some(c)) => (c, true),
+        (Some(_), Some(_)) => {
+            return Err(header_err(
+                "give the time as t_s or time_utc, not both".to_string(),
+            ))
+        }
+        (None, None) => {
+            return Err(header_err(format!(
+                "missing column `t_s` or `time_utc` (found: {})",
+                found()
+            )))
+        }
+    };
+    // Positions or radar.
+    let radar = col("range_km").is_some() || col("az_deg").is_some() || col("el_deg").is_some();
+    let need = |name: &str, what: &str| {
+        col(name).ok_or_else(|| {
+            header_err(format!(
+                "missing column `{name}` (a {what} track needs {}; found: {})",
+                if radar {
+                    "range_km, az_deg, el_deg"
+                } else {
+                    "lat_deg, lon_deg, alt_km"
+                },
+                found()
+            ))
         })
     };
-    let (ct, clat, clon, calt) = (
-        need("t_s")?,
-        need("lat_deg")?,
-        need("lon_deg")?,
-        need("alt_km")?,
-    );
-    let cs = column_index(&headers, "sigma_km");
-    let csh = column_index(&headers, "sigma_h_km");
-    let csv_ = column_index(&headers, "sigma_v_km");
-    if csh.is_some() != csv_.is_some() {
-        return Err(InputError::at_line(
-            path,
-            header_line,
-            None,
-            "give both sigma_h_km and sigma_v_km, or sigma_km".to_string(),
-        ));
+    struct PosCols {
+        lat: usize,
+        lon: usize,
+        alt: usize,
+        s: Option<usize>,
+        sh: Option<usize>,
+        sv: Option<usize>,
     }
-    if cs.is_some() && csh.is_some() {
-        return Err(InputError::at_line(
-            path,
-            header_line,
-            None,
-            "give sigma_km or sigma_h_km/sigma_v_km, not both".to_string(),
-        ));
+    struct RadarCols {
+        range: usize,
+        az: usize,
+        el: usize,
+        rr: Option<usize>,
+        sigma: [Option<usize>; 4],
+        site: Option<[usize; 3]>,
     }
+    let (pos, rad) = if radar {
+        if col("lat_deg").is_some() {
+            return Err(header_err(
+                "a track gives positions (lat_deg, lon_deg, alt_km) or radar measurements (range_km, az_deg, el_deg), not both".into(),
+            ));
+        }
+        let site_cols = [col("site_lat_deg"), col("site_lon_deg"), col("site_alt_km")];
+        let site = match site_cols {
+            [Some(a), Some(b), Some(c)] => Some([a, b, c]),
+            [None, None, None] => None,
+            _ => {
+                return Err(header_err(
+                    "give all three site columns site_lat_deg, site_lon_deg, site_alt_km, or none (and --site)".into(),
+                ))
+            }
+        };
+        if site.is_none() && o.site.is_none() {
+            return Err(header_err(
+                "a radar track needs its site: columns site_lat_deg, site_lon_deg, site_alt_km or the option --site LAT_DEG,LON_DEG,ALT_KM".into(),
+            ));
+        }
+        let rc = RadarCols {
+            range: need("range_km", "radar")?,
+            az: need("az_deg", "radar")?,
+            el: need("el_deg", "radar")?,
+            rr: col("range_rate_km_s"),
+            sigma: [
+                col("sigma_range_km"),
+                col("sigma_az_deg"),
+                col("sigma_el_deg"),
+                col("sigma_range_rate_km_s"),
+            ],
+            site,
+        };
+        let names = ["range (sigma_range_km or --sigma-range-km)", "azimuth (sigma_az_deg or --sigma-angle-deg)", "elevation (sigma_el_deg or --sigma-angle-deg)", "range rate (sigma_range_rate_km_s or --sigma-range-rate-km-s)"];
+        for k in 0..4 {
+            if k == 3 && rc.rr.is_none() {
+                continue;
+            }
+            if rc.sigma[k].is_none() && o.radar_sigma[k].is_none() {
+                return Err(header_err(format!(
+                    "a radar track needs the 1-sigma of each measurement: none given for {}",
+                    names[k]
+                )));
+            }
+        }
+        (None, Some(rc))
+    } else {
+        let pc = PosCols {
+            lat: need("lat_deg", "position")?,
+            lon: need("lon_deg", "position")?,
+            alt: need("alt_km", "position")?,
+            s: col("sigma_km"),
+            sh: col("sigma_h_km"),
+            sv: col("sigma_v_km"),
+        };
+        if pc.sh.is_some() != pc.sv.is_some() {
+            return Err(header_err(
+                "give both sigma_h_km and sigma_v_km, or sigma_km".to_string(),
+            ));
+        }
+        if pc.s.is_some() && pc.sh.is_some() {
+            return Err(header_err(
+                "give sigma_km or sigma_h_km/sigma_v_km, not both".to_string(),
+            ));
+        }
+        (Some(pc), None)
+    };
     let mut points: Vec<Observation> = Vec::new();
+    let mut epoch0: Option<hifitime::Epoch> = None;
     for (line, text) in lines {
         let rec = split(line, text)?;
+        let at = |c: usize, msg: String| InputError::at_line(path, line, Some(c + 1), msg);
+        let raw = |c: usize| -> Result<&str, InputError> {
+            rec.get(c).ok_or_else(|| {
+                at(c, format!("column `{}` (field {}) is missing", &headers[c], c + 1))
+            })
+        };
         let field = |c: usize| -> Result<f64, InputError> {
             let name = &headers[c];
-            let text = rec.get(c).ok_or_else(|| {
-                InputError::at_line(
-                    path,
-                    line,
-                    Some(c + 1),
-                    format!("column `{name}` (field {}) is missing", c + 1),
-                )
-            })?;
+            let text = raw(c)?;
             let x: f64 = text.parse().map_err(|_| {
-                InputError::at_line(
-                    path,
-                    line,
-                    Some(c + 1),
+                at(
+                    c,
                     format!(
                         "column `{name}` (field {}): cannot read {text:?} as a number",
                         c + 1
@@ -164,10 +341,8 @@ pub fn parse_csv(path: &Path, bytes: &[u8]) -> Result<Track, InputError> {
                 )
             })?;
             if !x.is_finite() {
-                return Err(InputError::at_line(
-                    path,
-                    line,
-                    Some(c + 1),
+                return Err(at(
+                    c,
                     format!("column `{name}` (field {}): {text} is not finite", c + 1),
                 ));
             }
@@ -178,10 +353,8 @@ pub fn parse_csv(path: &Path, bytes: &[u8]) -> Result<Track, InputError> {
             if x > 0.0 {
                 Ok(x)
             } else {
-                Err(InputError::at_line(
-                    path,
-                    line,
-                    Some(c + 1),
+                Err(at(
+                    c,
                     format!(
                         "column `{}` (field {}): a sigma must be > 0 (got {x})",
                         &headers[c],
@@ -190,46 +363,119 @@ pub fn parse_csv(path: &Path, bytes: &[u8]) -> Result<Track, InputError> {
                 ))
             }
         };
-        let t_s = field(ct)?;
-        let lat_deg = field(clat)?;
-        if lat_deg.abs() >= 90.0 {
-            return Err(InputError::at_line(
-                path,
-                line,
-                Some(clat + 1),
-                format!(
-                    "column `lat_deg` (field {}): {lat_deg} is not strictly between -90 and 90",
-                    clat + 1
-                ),
-            ));
-        }
-        let (sigma_h_km, sigma_v_km) = match (cs, csh, csv_) {
-            (Some(c), _, _) => {
-                let s = positive(c)?;
-                (Some(s), Some(s))
+        let latitude = |c: usize| -> Result<f64, InputError> {
+            let d = field(c)?;
+            if d.abs() >= 90.0 {
+                return Err(at(
+                    c,
+                    format!(
+                        "column `{}` (field {}): {d} is not strictly between -90 and 90",
+                        &headers[c],
+                        c + 1
+                    ),
+                ));
             }
-            (None, Some(h), Some(v)) => (Some(positive(h)?), Some(positive(v)?)),
-            _ => (None, None),
+            Ok(d.to_radians())
+        };
+        let t_s = if utc {
+            let text = raw(ct)?;
+            let e = hifitime::Epoch::from_str(text).map_err(|e| {
+                at(
+                    ct,
+                    format!(
+                        "column `time_utc` (field {}): cannot read {text:?} as an ISO-8601 UTC time such as 2026-12-13T11:15:38.250Z ({e})",
+                        ct + 1
+                    ),
+                )
+            })?;
+            let e = e.to_time_scale(hifitime::TimeScale::TAI);
+            let e0 = *epoch0.get_or_insert(e);
+            (e - e0).to_seconds()
+        } else {
+            field(ct)?
         };
         if let Some(prev) = points.last() {
             if t_s <= prev.t_s {
-                return Err(InputError::at_line(
-                    path,
-                    line,
-                    Some(ct + 1),
-                    format!("column `t_s`: time {t_s} is not after the previous point's {} (line {}); times must be strictly increasing", prev.t_s, prev.line),
+                return Err(at(
+                    ct,
+                    format!("column `{}`: time {t_s} s is not after the previous point's {} s (line {}); times must be strictly increasing", &headers[ct], prev.t_s, prev.line),
                 ));
             }
         }
-        points.push(Observation {
-            t_s,
-            lat_rad: lat_deg.to_radians(),
-            lon_rad: field(clon)?.to_radians(),
-            alt_km: field(calt)?,
-            sigma_h_km,
-            sigma_v_km,
-            line,
-        });
+        let obs = if let Some(pc) = &pos {
+            let (sigma_h_km, sigma_v_km) = match (pc.s, pc.sh, pc.sv) {
+                (Some(c), _, _) => {
+                    let s = positive(c)?;
+                    (Some(s), Some(s))
+                }
+                (None, Some(h), Some(v)) => (Some(positive(h)?), Some(positive(v)?)),
+                _ => (None, None),
+            };
+            let (mut lat, mut lon, mut alt) =
+                (latitude(pc.lat)?, field(pc.lon)?.to_radians(), field(pc.alt)?);
+            if o.geodetic == Geodetic::Wgs84 {
+                let p = geodesy::wgs84_to_ecef_km(lat, lon, alt);
+                (lat, lon, alt) = geodesy::ecef_to_spherical(p, o.radius_km);
+            }
+            Observation {
+                t_s,
+                lat_rad: lat,
+                lon_rad: lon,
+                alt_km: alt,
+                sigma_h_km,
+                sigma_v_km,
+                line,
+                radar: None,
+            }
+        } else {
+            let rc = rad.as_ref().expect("radar columns when no position columns");
+            let site = match rc.site {
+                Some([a, b, c]) => Site::wgs84(latitude(a)?, field(b)?.to_radians(), field(c)?),
+                None => o.site.expect("checked at the header"),
+            };
+            let range_km = positive(rc.range).map_err(|_| {
+                at(rc.range, format!("column `range_km` (field {}): a range must be > 0", rc.range + 1))
+            })?;
+            let az_rad = field(rc.az)?.to_radians();
+            let el = field(rc.el)?;
+            if el.abs() > 90.0 {
+                return Err(at(
+                    rc.el,
+                    format!("column `el_deg` (field {}): {el} is outside -90..90", rc.el + 1),
+                ));
+            }
+            let el_rad = el.to_radians();
+            let range_rate_km_s = rc.rr.map(field).transpose()?;
+            let mut sigma = [f64::INFINITY; 4];
+            for k in 0..4 {
+                if k == 3 && rc.rr.is_none() {
+                    continue;
+                }
+                let from_file = rc.sigma[k].map(positive).transpose()?;
+                let s = o.radar_sigma[k].or(from_file.map(|s| if k == 1 || k == 2 { s.to_radians() } else { s }));
+                sigma[k] = s.expect("checked at the header");
+            }
+            let p = geodesy::radar_to_ecef_km(&site, range_km, az_rad, el_rad);
+            let (lat, lon, alt) = geodesy::ecef_to_spherical(p, o.radius_km);
+            Observation {
+                t_s,
+                lat_rad: lat,
+                lon_rad: lon,
+                alt_km: alt,
+                sigma_h_km: None,
+                sigma_v_km: None,
+                line,
+                radar: Some(RadarObs {
+                    site,
+                    range_km,
+                    az_rad,
+                    el_rad,
+                    range_rate_km_s,
+                    sigma,
+                }),
+            }
+        };
+        points.push(obs);
     }
     if points.is_empty() {
         return Err(InputError::file(path, "the track has no points"));
@@ -237,14 +483,21 @@ pub fn parse_csv(path: &Path, bytes: &[u8]) -> Result<Track, InputError> {
     Ok(Track {
         source: path.to_path_buf(),
         points,
+        epoch_utc: epoch0.map(|e| e.to_time_scale(hifitime::TimeScale::UTC).to_string()),
     })
 }
 
 /// Writes a track as CSV (`t_s,lat_deg,lon_deg,alt_km[,sigma_km]`) after `#` comment
 /// lines, values in shortest round-trip form.
+///
+/// A radar track is written as `t_s,range_km,az_deg,el_deg[,range_rate_km_s]`, its
+/// sigmas and the site of every row (`site_lat_deg,site_lon_deg,site_alt_km`).
 pub fn write_csv(track: &Track, comments: &[String], out: &mut dyn Write) -> std::io::Result<()> {
     for c in comments {
         writeln!(out, "# {c}")?;
+    }
+    if track.is_radar() {
+        return write_radar_csv(track, out);
     }
     let with_sigma = track.has_sigmas();
     let uniform = with_sigma && track.points.iter().all(|p| p.sigma_h_km == p.sigma_v_km);
@@ -271,6 +524,48 @@ pub fn write_csv(track: &Track, comments: &[String], out: &mut dyn Write) -> std
                 rec.push(crate::io::fmt_f64(b5, p.sigma_v_km.unwrap_or(f64::NAN)).to_string());
             }
         }
+        w.write_record(&rec)?;
+    }
+    w.flush()
+}
+
+fn write_radar_csv(track: &Track, out: &mut dyn Write) -> std::io::Result<()> {
+    let rr = track.has_range_rate();
+    let mut w = csv::Writer::from_writer(out);
+    let mut header = vec!["t_s", "range_km", "az_deg", "el_deg"];
+    if rr {
+        header.push("range_rate_km_s");
+    }
+    header.extend(["sigma_range_km", "sigma_az_deg", "sigma_el_deg"]);
+    if rr {
+        header.push("sigma_range_rate_km_s");
+    }
+    header.extend(["site_lat_deg", "site_lon_deg", "site_alt_km"]);
+    w.write_record(&header)?;
+    let mut buf = ryu::Buffer::new();
+    for p in &track.points {
+        let Some(m) = &p.radar else {
+            return Err(std::io::Error::other(
+                "a track mixes radar and position points; only one kind can be written",
+            ));
+        };
+        let mut values = vec![p.t_s, m.range_km, m.az_rad.to_degrees(), m.el_rad.to_degrees()];
+        if rr {
+            values.push(m.range_rate_km_s.unwrap_or(f64::NAN));
+        }
+        values.extend([m.sigma[0], m.sigma[1].to_degrees(), m.sigma[2].to_degrees()]);
+        if rr {
+            values.push(m.sigma[3]);
+        }
+        values.extend([
+            m.site.lat_rad.to_degrees(),
+            m.site.lon_rad.to_degrees(),
+            m.site.alt_km,
+        ]);
+        let rec: Vec<String> = values
+            .iter()
+            .map(|&v| crate::io::fmt_f64(&mut buf, v).to_string())
+            .collect();
         w.write_record(&rec)?;
     }
     w.flush()

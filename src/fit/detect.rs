@@ -18,7 +18,9 @@ use argmin::core::observers::{Observe, ObserverMode};
 use argmin::core::{Executor, State, TerminationReason, KV};
 use nalgebra::{DMatrix, DVector};
 
-use super::evaluate::{FitModel, JacobianMethod, ModelRun, Sigma};
+use super::evaluate::{
+    position_sigma, residual_km, weighted_rows, FitModel, JacobianMethod, ModelRun, Sigma,
+};
 use super::guess;
 use super::lm::{IterationRecord, LeastSquares, LevenbergMarquardt, LmState};
 use super::params::{bounds, scale, Column, ModelParams};
@@ -601,14 +603,29 @@ pub fn fit_track_observed(
     let obs = &track.points;
     let (sigma, sigma_source): (Vec<Sigma>, SigmaSource) = match (opts.sigma_km, track.has_sigmas())
     {
-        (Some(s), _) => (vec![(s, s); obs.len()], SigmaSource::CommandLine),
+        // A radar measurement always carries its own sigmas (the reader requires them).
+        (Some(s), _) => (
+            obs.iter()
+                .map(|o| o.radar.map_or(position_sigma(s, s), |m| m.sigma))
+                .collect(),
+            SigmaSource::CommandLine,
+        ),
         (None, true) => (
             obs.iter()
-                .map(|o| (o.sigma_h_km.unwrap_or(1.0), o.sigma_v_km.unwrap_or(1.0)))
+                .map(|o| match o.radar {
+                    Some(m) => m.sigma,
+                    None => position_sigma(
+                        o.sigma_h_km.unwrap_or(1.0),
+                        o.sigma_v_km.unwrap_or(1.0),
+                    ),
+                })
                 .collect(),
             SigmaSource::File,
         ),
-        (None, false) => (vec![(1.0, 1.0); obs.len()], SigmaSource::Estimated),
+        (None, false) => (
+            vec![position_sigma(1.0, 1.0); obs.len()],
+            SigmaSource::Estimated,
+        ),
     };
     let model = FitModel {
         earth: opts.earth,
@@ -619,6 +636,7 @@ pub fn fit_track_observed(
         heading: opts.heading,
         settings: opts.settings,
         jacobian: opts.jacobian,
+        rows_per_obs: if track.has_range_rate() { 4 } else { 3 },
         ..FitModel::default()
     };
     let t0 = obs[0].t_s;
@@ -629,7 +647,7 @@ pub fn fit_track_observed(
         switches_s: Vec::new(),
     };
     let n_free0 = free_columns(&p, opts).len() + 3 * opts.known_switches_s.len();
-    if obs.len() < n_free0 || 3 * obs.len() <= n_free0 + 2 {
+    if obs.len() < n_free0 || weighted_rows(&sigma, model.rows()) <= n_free0 + 2 {
         return Err(InputError::file(
             &track.source,
             format!(
@@ -934,7 +952,7 @@ pub fn fit_track_observed(
     }
     let fit = last.expect("at least one window");
     let n = obs.len();
-    let dof = (3 * n).saturating_sub(fit.free.len());
+    let dof = weighted_rows(&sigma, model.rows()).saturating_sub(fit.free.len());
     let chi2 = fit.r.norm_squared();
     let s2 = chi2 / dof.max(1) as f64;
     // Covariance: (JᵀJ)⁻¹ in normalized units (pseudo-inverse if rank-deficient),
@@ -955,18 +973,21 @@ pub fn fit_track_observed(
     } else {
         1.0
     };
-    for i in 0..n {
-        let (sh, sv) = sigma[i];
-        let rk = [
-            -fit.r[3 * i] * sh,
-            -fit.r[3 * i + 1] * sh,
-            -fit.r[3 * i + 2] * sv,
-        ];
-        residuals_km.push(rk);
+    // Position residuals observed − model (north, east, up; for a radar point, of
+    // the position its measurement implies), and the normalized residuals of the
+    // fitted rows (observed − model)/sigma: north, east, up or range, azimuth,
+    // elevation (0 for an edited point).
+    let m_rows = model.rows();
+    let mut buf = vec![0.0; fit.run.dim()];
+    let mut hint = 0;
+    for (i, o) in obs.iter().enumerate() {
+        fit.run.eval(o.t_s, &mut hint, &mut buf);
+        let (res, _) = residual_km(o, &buf, model.earth.radius_km);
+        residuals_km.push([-res[0], -res[1], -res[2]]);
         normalized.push([
-            rk[0] / (sh * scale_est),
-            rk[1] / (sh * scale_est),
-            rk[2] / (sv * scale_est),
+            -fit.r[m_rows * i] / scale_est,
+            -fit.r[m_rows * i + 1] / scale_est,
+            -fit.r[m_rows * i + 2] / scale_est,
         ]);
     }
     Ok(FitResult {

@@ -43,6 +43,9 @@ pub struct FitModel {
     pub rhs_evaluations: AtomicUsize,
     /// Every least-squares iteration, for logs.
     pub solver_log: std::sync::Mutex<Vec<super::detect::SolverLogEntry>>,
+    /// Residual rows per observation: 3 (positions; range, azimuth, elevation) or 4
+    /// (with range rate).
+    pub rows_per_obs: usize,
 }
 
 /// One model run: the state and (if asked) its sensitivities to every column.
@@ -87,8 +90,71 @@ impl ModelRun {
     }
 }
 
-/// Weights of one observation: 1-sigma horizontal and vertical (km).
-pub type Sigma = (f64, f64);
+/// Most residual rows one observation gives: range, azimuth, elevation, range rate
+/// (a position gives north, east, up).
+pub const MAX_ROWS: usize = 4;
+
+/// Weights of one observation: the 1-sigma of each of its rows, in the row's units
+/// (km, rad, km/s). `f64::INFINITY` takes a row out of the fit (whitened to zero):
+/// a range rate not measured, or an observation edited out as an outlier.
+pub type Sigma = [f64; MAX_ROWS];
+
+/// The weights of a position observation: horizontal and vertical 1-sigma (km).
+pub fn position_sigma(h_km: f64, v_km: f64) -> Sigma {
+    [h_km, h_km, v_km, f64::INFINITY]
+}
+
+/// The number of residual rows with a finite sigma among the first `m` of each
+/// observation: the rows that count in the degrees of freedom.
+pub fn weighted_rows(sigma: &[Sigma], m: usize) -> usize {
+    sigma
+        .iter()
+        .map(|s| s[..m].iter().filter(|x| x.is_finite()).count())
+        .sum()
+}
+
+/// The residual rows model − observed of one observation and their partials with
+/// respect to the six states (v, gamma, psi, h, lat, lon).
+#[derive(Clone, Copy, Debug)]
+pub struct Rows {
+    /// Residuals, unwhitened (km, rad or km/s).
+    pub res: [f64; MAX_ROWS],
+    /// ∂res/∂x.
+    pub h: [[f64; CORE_DIM]; MAX_ROWS],
+}
+
+/// The measurement model of one observation at state `x`: a position's north, east,
+/// up residual ([`residual_km`]), or a radar's range, azimuth (wrapped to ±π),
+/// elevation and range-rate residual with the analytic partials of
+/// [`crate::geodesy::radar_predict`].
+pub fn measurement_rows(o: &Observation, x: &[f64], radius_km: f64) -> Rows {
+    let mut rows = Rows {
+        res: [0.0; MAX_ROWS],
+        h: [[0.0; CORE_DIM]; MAX_ROWS],
+    };
+    match &o.radar {
+        None => {
+            let (res, d) = residual_km(o, x, radius_km);
+            rows.res[..3].copy_from_slice(&res);
+            rows.h[0][core_idx::LAT] = d[0];
+            rows.h[1][core_idx::LON] = d[1];
+            rows.h[2][core_idx::H] = d[2];
+        }
+        Some(m) => {
+            let mut x6 = [0.0; CORE_DIM];
+            x6.copy_from_slice(&x[..CORE_DIM]);
+            let p = crate::geodesy::radar_predict(&m.site, &x6, radius_km);
+            rows.res = [
+                p.range_km - m.range_km,
+                crate::geodesy::wrap_angle_rad(p.az_rad - m.az_rad),
+                p.el_rad - m.el_rad,
+                m.range_rate_km_s.map_or(0.0, |rr| p.range_rate_km_s - rr),
+            ];
+            rows.h = p.partials;
+        }
+    }
+    rows
+}
 
 /// Position residual model − observed at `x` (north, east, up; km), and the partials
 /// of (north, east, up) with respect to (lat, lon, h): the local frame of the
@@ -113,6 +179,15 @@ pub fn residual_km(o: &Observation, x: &[f64], radius_km: f64) -> ([f64; 3], [f6
 }
 
 impl FitModel {
+    /// Residual rows per observation (3 unless set to 4).
+    pub fn rows(&self) -> usize {
+        if self.rows_per_obs == 4 {
+            4
+        } else {
+            3
+        }
+    }
+
     /// Integrates the model of `p` from `p.t0_s` to `t_end_s`, with sensitivities
     /// to every column if `sensitivities`. The integrator restarts at each switch;
     /// there the sensitivity to the switch time starts as f_before − f_after.
@@ -226,7 +301,8 @@ impl FitModel {
         })
     }
 
-    /// Whitened residuals (model − observed)/sigma, three rows per observation, and
+    /// Whitened residuals (model − observed)/sigma, `rows_per_obs` rows per
+    /// observation, and
     /// if the run has sensitivities, the whitened Jacobian with respect to the
     /// columns `cols`, each multiplied by `scales` (normalized units).
     pub fn residuals(
@@ -238,10 +314,11 @@ impl FitModel {
         scales: &[f64],
     ) -> (DVector<f64>, Option<DMatrix<f64>>) {
         let n = obs.len();
-        let mut r = DVector::zeros(3 * n);
+        let m = self.rows();
+        let mut r = DVector::zeros(m * n);
         let with_j = run.n_cols > 0;
         let mut jac = if with_j {
-            Some(DMatrix::zeros(3 * n, cols.len()))
+            Some(DMatrix::zeros(m * n, cols.len()))
         } else {
             None
         };
@@ -249,18 +326,35 @@ impl FitModel {
         let mut hint = 0;
         for (i, o) in obs.iter().enumerate() {
             run.eval(o.t_s, &mut hint, &mut buf);
-            let (res, d) = residual_km(o, &buf, self.earth.radius_km);
-            let (sh, sv) = sigma[i];
-            let w = [1.0 / sh, 1.0 / sh, 1.0 / sv];
-            for a in 0..3 {
-                r[3 * i + a] = res[a] * w[a];
+            let w = sigma[i].map(|s| 1.0 / s);
+            if o.radar.is_none() {
+                // A position: each row depends on one state (the fast path).
+                let (res, d) = residual_km(o, &buf, self.earth.radius_km);
+                for a in 0..3 {
+                    r[m * i + a] = res[a] * w[a];
+                }
+                if let Some(j) = jac.as_mut() {
+                    for (k, (&c, &s)) in cols.iter().zip(scales).enumerate() {
+                        let sc = &buf[CORE_DIM * (1 + c)..CORE_DIM * (2 + c)];
+                        j[(m * i, k)] = d[0] * sc[core_idx::LAT] * w[0] * s;
+                        j[(m * i + 1, k)] = d[1] * sc[core_idx::LON] * w[1] * s;
+                        j[(m * i + 2, k)] = d[2] * sc[core_idx::H] * w[2] * s;
+                    }
+                }
+                continue;
+            }
+            let rows = measurement_rows(o, &buf, self.earth.radius_km);
+            for a in 0..m {
+                r[m * i + a] = rows.res[a] * w[a];
             }
             if let Some(j) = jac.as_mut() {
                 for (k, (&c, &s)) in cols.iter().zip(scales).enumerate() {
                     let sc = &buf[CORE_DIM * (1 + c)..CORE_DIM * (2 + c)];
-                    j[(3 * i, k)] = d[0] * sc[core_idx::LAT] * w[0] * s;
-                    j[(3 * i + 1, k)] = d[1] * sc[core_idx::LON] * w[1] * s;
-                    j[(3 * i + 2, k)] = d[2] * sc[core_idx::H] * w[2] * s;
+                    for a in 0..m {
+                        let h = &rows.h[a];
+                        let dot: f64 = (0..CORE_DIM).map(|q| h[q] * sc[q]).sum();
+                        j[(m * i + a, k)] = dot * w[a] * s;
+                    }
                 }
             }
         }

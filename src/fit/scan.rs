@@ -28,17 +28,19 @@
 
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
-use super::evaluate::{residual_km, FitModel, ModelRun, Sigma};
+use super::evaluate::{measurement_rows, FitModel, ModelRun, Sigma, MAX_ROWS};
 use super::params::ModelParams;
-use crate::model::variational::{core_idx, CORE_DIM};
+use crate::model::variational::CORE_DIM;
 use crate::track::Observation;
 
 type M2 = SMatrix<f64, 2, 2>;
 type M26 = SMatrix<f64, 2, 6>;
 type M6 = SMatrix<f64, 6, 6>;
 type M62 = SMatrix<f64, 6, 2>;
-type M32 = SMatrix<f64, 3, 2>;
-type M36 = SMatrix<f64, 3, 6>;
+/// Whitened observation partials, padded to the largest row count with zero rows
+/// (which add nothing to the sums).
+type M32 = SMatrix<f64, MAX_ROWS, 2>;
+type M36 = SMatrix<f64, MAX_ROWS, 6>;
 
 /// The best candidate of one scan.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -86,7 +88,9 @@ pub fn scan(
 ) -> Vec<ScanResult> {
     let n = obs.len();
     let n_free = jac.ncols();
-    let rows = 3 * n;
+    let m_rows = model.rows();
+    // Rows that carry weight (an edited point or an unmeasured range rate does not).
+    let rows = super::evaluate::weighted_rows(sigma, m_rows);
     let d = rows as f64 - n_free as f64 - 2.0;
     if d < 1.0 {
         return Vec::new();
@@ -109,31 +113,26 @@ pub fn scan(
     };
     for (i, o) in obs.iter().enumerate() {
         run.eval(o.t_s, &mut hint, &mut buf);
-        let (_, dpart) = residual_km(o, &buf, model.earth.radius_km);
-        let (sh, sv) = sigma[i];
-        let h = [
-            (core_idx::LAT, dpart[0] / sh),
-            (core_idx::LON, dpart[1] / sh),
-            (core_idx::H, dpart[2] / sv),
-        ];
+        let meas = measurement_rows(o, &buf, model.earth.radius_km);
+        let mut hw = M36::zeros();
+        for a in 0..m_rows {
+            let w = 1.0 / sigma[i][a];
+            for k in 0..CORE_DIM {
+                hw[(a, k)] = meas.h[a][k] * w;
+            }
+        }
         let mut phi = M6::zeros();
         for c in 0..CORE_DIM {
             phi.set_column(c, &col(&buf, c));
         }
-        let mut v = M36::zeros();
-        for (a, &(k, w)) in h.iter().enumerate() {
-            v.set_row(a, &(phi.row(k) * w));
-        }
+        let v: M36 = hw * phi;
         v_rows.push(v);
         phi_at.push(phi);
         for j in 0..nseg {
             let mut g = M62::zeros();
             g.set_column(0, &col(&buf, p.col_cl(j)));
             g.set_column(1, &col(&buf, p.col_cd(j)));
-            let mut u = M32::zeros();
-            for (a, &(k, w)) in h.iter().enumerate() {
-                u.set_row(a, &(g.row(k) * w));
-            }
+            let u: M32 = hw * g;
             u_rows[j].push(u);
             g_at[j].push(g);
         }
@@ -210,15 +209,18 @@ pub fn scan(
             // Add row i to the suffix sums.
             let u = &u_rows[j][i];
             let v = &v_rows[i];
-            let ri = SVector::<f64, 3>::new(r[3 * i], r[3 * i + 1], r[3 * i + 2]);
+            let mut ri = SVector::<f64, MAX_ROWS>::zeros();
+            for a in 0..m_rows {
+                ri[a] = r[m_rows * i + a];
+            }
             suu += u.transpose() * u;
             suv += u.transpose() * v;
             svv += v.transpose() * v;
             sur += u.transpose() * ri;
             svr += v.transpose() * ri;
-            let qi = q.rows(3 * i, 3);
-            let ud = DMatrix::from_column_slice(3, 2, u.as_slice());
-            let vd = DMatrix::from_column_slice(3, 6, v.as_slice());
+            let qi = q.rows(m_rows * i, m_rows);
+            let ud = DMatrix::from_fn(m_rows, 2, |a, b| u[(a, b)]);
+            let vd = DMatrix::from_fn(m_rows, 6, |a, b| v[(a, b)]);
             squ += qi.tr_mul(&ud);
             sqv += qi.tr_mul(&vd);
         }

@@ -253,10 +253,8 @@ pub fn read_track(path: &Path) -> Result<Track, InputError> {
             sigma_h_km: sh,
             sigma_v_km: sv,
             line: i + 1,
+            radar: None,
         });
     }
-    Ok(Track {
-        source: path.to_path_buf(),
-        points,
-    })
+    Ok(Track::new(path.to_path_buf(), points))
 }
