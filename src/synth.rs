@@ -6,8 +6,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
-use crate::model::state::idx;
 use crate::geodesy::{self, Site};
+use crate::model::state::idx;
 use crate::track::{Observation, RadarObs, Track};
 use crate::trajectory::Trajectory;
 

@@ -71,9 +71,9 @@ impl Track {
 
     /// True when every point carries its own sigmas.
     pub fn has_sigmas(&self) -> bool {
-        self.points.iter().all(|p| {
-            p.radar.is_some() || (p.sigma_h_km.is_some() && p.sigma_v_km.is_some())
-        })
+        self.points
+            .iter()
+            .all(|p| p.radar.is_some() || (p.sigma_h_km.is_some() && p.sigma_v_km.is_some()))
     }
 
     /// True when some point is a radar measurement.
@@ -132,6 +132,29 @@ impl Default for ReadOptions {
             radar_sigma: [None; 4],
         }
     }
+}
+
+/// The ISO-8601 UTC time (`…Z`) `t_s` SI seconds after the epoch `epoch_utc`
+/// (leap seconds counted, through TAI), or None if the epoch does not parse.
+pub fn utc_at(epoch_utc: &str, t_s: f64) -> Option<String> {
+    use std::str::FromStr;
+    let e = hifitime::Epoch::from_str(epoch_utc)
+        .ok()?
+        .to_time_scale(hifitime::TimeScale::TAI);
+    let t = (e + hifitime::Duration::from_seconds(t_s)).to_time_scale(hifitime::TimeScale::UTC);
+    Some(t.to_string().replace(" UTC", "Z"))
+}
+
+/// Parses an ISO-8601 time (UTC unless it names another scale or an offset).
+pub fn parse_utc(text: &str) -> Result<String, String> {
+    use std::str::FromStr;
+    hifitime::Epoch::from_str(text.trim())
+        .map(|e| {
+            e.to_time_scale(hifitime::TimeScale::UTC)
+                .to_string()
+                .replace(" UTC", "Z")
+        })
+        .map_err(|e| format!("cannot read {text:?} as an ISO-8601 UTC time such as 2026-12-13T11:15:38.250Z ({e})"))
 }
 
 fn column_index(headers: &csv::StringRecord, name: &str) -> Option<usize> {
@@ -284,7 +307,12 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
             ],
             site,
         };
-        let names = ["range (sigma_range_km or --sigma-range-km)", "azimuth (sigma_az_deg or --sigma-angle-deg)", "elevation (sigma_el_deg or --sigma-angle-deg)", "range rate (sigma_range_rate_km_s or --sigma-range-rate-km-s)"];
+        let names = [
+            "range (sigma_range_km or --sigma-range-km)",
+            "azimuth (sigma_az_deg or --sigma-angle-deg)",
+            "elevation (sigma_el_deg or --sigma-angle-deg)",
+            "range rate (sigma_range_rate_km_s or --sigma-range-rate-km-s)",
+        ];
         for k in 0..4 {
             if k == 3 && rc.rr.is_none() {
                 continue;
@@ -325,7 +353,10 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
         let at = |c: usize, msg: String| InputError::at_line(path, line, Some(c + 1), msg);
         let raw = |c: usize| -> Result<&str, InputError> {
             rec.get(c).ok_or_else(|| {
-                at(c, format!("column `{}` (field {}) is missing", &headers[c], c + 1))
+                at(
+                    c,
+                    format!("column `{}` (field {}) is missing", &headers[c], c + 1),
+                )
             })
         };
         let field = |c: usize| -> Result<f64, InputError> {
@@ -411,8 +442,11 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
                 (None, Some(h), Some(v)) => (Some(positive(h)?), Some(positive(v)?)),
                 _ => (None, None),
             };
-            let (mut lat, mut lon, mut alt) =
-                (latitude(pc.lat)?, field(pc.lon)?.to_radians(), field(pc.alt)?);
+            let (mut lat, mut lon, mut alt) = (
+                latitude(pc.lat)?,
+                field(pc.lon)?.to_radians(),
+                field(pc.alt)?,
+            );
             if o.geodetic == Geodetic::Wgs84 {
                 let p = geodesy::wgs84_to_ecef_km(lat, lon, alt);
                 (lat, lon, alt) = geodesy::ecef_to_spherical(p, o.radius_km);
@@ -428,20 +462,31 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
                 radar: None,
             }
         } else {
-            let rc = rad.as_ref().expect("radar columns when no position columns");
+            let rc = rad
+                .as_ref()
+                .expect("radar columns when no position columns");
             let site = match rc.site {
                 Some([a, b, c]) => Site::wgs84(latitude(a)?, field(b)?.to_radians(), field(c)?),
                 None => o.site.expect("checked at the header"),
             };
             let range_km = positive(rc.range).map_err(|_| {
-                at(rc.range, format!("column `range_km` (field {}): a range must be > 0", rc.range + 1))
+                at(
+                    rc.range,
+                    format!(
+                        "column `range_km` (field {}): a range must be > 0",
+                        rc.range + 1
+                    ),
+                )
             })?;
             let az_rad = field(rc.az)?.to_radians();
             let el = field(rc.el)?;
             if el.abs() > 90.0 {
                 return Err(at(
                     rc.el,
-                    format!("column `el_deg` (field {}): {el} is outside -90..90", rc.el + 1),
+                    format!(
+                        "column `el_deg` (field {}): {el} is outside -90..90",
+                        rc.el + 1
+                    ),
                 ));
             }
             let el_rad = el.to_radians();
@@ -452,7 +497,13 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
                     continue;
                 }
                 let from_file = rc.sigma[k].map(positive).transpose()?;
-                let s = o.radar_sigma[k].or(from_file.map(|s| if k == 1 || k == 2 { s.to_radians() } else { s }));
+                let s = o.radar_sigma[k].or(from_file.map(|s| {
+                    if k == 1 || k == 2 {
+                        s.to_radians()
+                    } else {
+                        s
+                    }
+                }));
                 sigma[k] = s.expect("checked at the header");
             }
             let p = geodesy::radar_to_ecef_km(&site, range_km, az_rad, el_rad);
@@ -483,7 +534,11 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
     Ok(Track {
         source: path.to_path_buf(),
         points,
-        epoch_utc: epoch0.map(|e| e.to_time_scale(hifitime::TimeScale::UTC).to_string()),
+        epoch_utc: epoch0.map(|e| {
+            e.to_time_scale(hifitime::TimeScale::UTC)
+                .to_string()
+                .replace(" UTC", "Z")
+        }),
     })
 }
 
@@ -502,7 +557,13 @@ pub fn write_csv(track: &Track, comments: &[String], out: &mut dyn Write) -> std
     let with_sigma = track.has_sigmas();
     let uniform = with_sigma && track.points.iter().all(|p| p.sigma_h_km == p.sigma_v_km);
     let mut w = csv::Writer::from_writer(out);
-    let mut header = vec!["t_s", "lat_deg", "lon_deg", "alt_km"];
+    let utc = track.epoch_utc.as_deref();
+    let mut header = vec![
+        if utc.is_some() { "time_utc" } else { "t_s" },
+        "lat_deg",
+        "lon_deg",
+        "alt_km",
+    ];
     if uniform {
         header.push("sigma_km");
     } else if with_sigma {
@@ -524,6 +585,10 @@ pub fn write_csv(track: &Track, comments: &[String], out: &mut dyn Write) -> std
                 rec.push(crate::io::fmt_f64(b5, p.sigma_v_km.unwrap_or(f64::NAN)).to_string());
             }
         }
+        if let Some(e) = utc {
+            rec[0] =
+                utc_at(e, p.t_s).ok_or_else(|| std::io::Error::other(format!("bad epoch {e}")))?;
+        }
         w.write_record(&rec)?;
     }
     w.flush()
@@ -532,7 +597,13 @@ pub fn write_csv(track: &Track, comments: &[String], out: &mut dyn Write) -> std
 fn write_radar_csv(track: &Track, out: &mut dyn Write) -> std::io::Result<()> {
     let rr = track.has_range_rate();
     let mut w = csv::Writer::from_writer(out);
-    let mut header = vec!["t_s", "range_km", "az_deg", "el_deg"];
+    let utc = track.epoch_utc.as_deref();
+    let mut header = vec![
+        if utc.is_some() { "time_utc" } else { "t_s" },
+        "range_km",
+        "az_deg",
+        "el_deg",
+    ];
     if rr {
         header.push("range_rate_km_s");
     }
@@ -549,7 +620,12 @@ fn write_radar_csv(track: &Track, out: &mut dyn Write) -> std::io::Result<()> {
                 "a track mixes radar and position points; only one kind can be written",
             ));
         };
-        let mut values = vec![p.t_s, m.range_km, m.az_rad.to_degrees(), m.el_rad.to_degrees()];
+        let mut values = vec![
+            p.t_s,
+            m.range_km,
+            m.az_rad.to_degrees(),
+            m.el_rad.to_degrees(),
+        ];
         if rr {
             values.push(m.range_rate_km_s.unwrap_or(f64::NAN));
         }
@@ -562,10 +638,14 @@ fn write_radar_csv(track: &Track, out: &mut dyn Write) -> std::io::Result<()> {
             m.site.lon_rad.to_degrees(),
             m.site.alt_km,
         ]);
-        let rec: Vec<String> = values
+        let mut rec: Vec<String> = values
             .iter()
             .map(|&v| crate::io::fmt_f64(&mut buf, v).to_string())
             .collect();
+        if let Some(e) = utc {
+            rec[0] =
+                utc_at(e, p.t_s).ok_or_else(|| std::io::Error::other(format!("bad epoch {e}")))?;
+        }
         w.write_record(&rec)?;
     }
     w.flush()

@@ -71,6 +71,31 @@ pub struct FitArgs {
     jacobian: JacobianArg,
     #[command(flatten)]
     model: super::ModelArgs,
+    /// Radar site of a track without site columns: LAT_DEG,LON_DEG,ALT_KM (WGS-84).
+    #[arg(long, value_name = "LAT,LON,ALT", allow_negative_numbers = true)]
+    site: Option<String>,
+    /// Datum of a position track's lat_deg/alt_km: the model sphere (default, the
+    /// thesis's) or WGS-84 geodetic (converted exactly to the sphere).
+    #[arg(long, value_enum, default_value = "sphere")]
+    geodetic: GeodeticArg,
+    /// Radar range 1-sigma (km); overrides the file's sigma_range_km.
+    #[arg(long, value_name = "KM", allow_negative_numbers = true)]
+    sigma_range_km: Option<f64>,
+    /// Radar azimuth and elevation 1-sigma (deg); overrides sigma_az_deg/sigma_el_deg.
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    sigma_angle_deg: Option<f64>,
+    /// Radar range-rate 1-sigma (km/s); overrides sigma_range_rate_km_s.
+    #[arg(long, value_name = "KM_S", allow_negative_numbers = true)]
+    sigma_range_rate_km_s: Option<f64>,
+}
+
+/// Datum of geodetic positions.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum GeodeticArg {
+    /// Latitude and altitude on the model sphere.
+    Sphere,
+    /// WGS-84 geodetic latitude and ellipsoidal height.
+    Wgs84,
 }
 
 /// Jacobian method.
@@ -168,11 +193,42 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
         .track
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+    let angle = a
+        .sigma_angle_deg
+        .map(|s| positive("--sigma-angle-deg", s).map(f64::to_radians))
+        .transpose()?;
+    let read = track::ReadOptions {
+        radius_km: opts.earth.radius_km,
+        geodetic: match a.geodetic {
+            GeodeticArg::Sphere => track::Geodetic::Sphere,
+            GeodeticArg::Wgs84 => track::Geodetic::Wgs84,
+        },
+        site: a
+            .site
+            .as_deref()
+            .map(|s| super::parse_site("--site", s))
+            .transpose()?,
+        radar_sigma: [
+            a.sigma_range_km
+                .map(|s| positive("--sigma-range-km", s))
+                .transpose()?,
+            angle,
+            angle,
+            a.sigma_range_rate_km_s
+                .map(|s| positive("--sigma-range-rate-km-s", s))
+                .transpose()?,
+        ],
+    };
     let track = if is_mcap {
         reentry_fit::io::mcap_track::read_track(&a.track)?
     } else {
-        track::read_csv(&a.track)?
+        track::read_csv_with(&a.track, &read)?
     };
+    if track.is_radar() && opts.sigma_km.is_some() {
+        return Err(Error::Usage(
+            "--sigma-km sets the sigma of positions; a radar track takes --sigma-range-km, --sigma-angle-deg, --sigma-range-rate-km-s".into(),
+        ));
+    }
     // Known switch times: inside the track, apart, in order.
     let (t0, t1) = track.span_s();
     let mut known = a.switch.clone();

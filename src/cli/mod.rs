@@ -41,6 +41,31 @@ impl From<HeadingArg> for HeadingRate {
     }
 }
 
+/// Parses `LAT_DEG,LON_DEG,ALT_KM` into a WGS-84 site.
+pub fn parse_site(option: &str, s: &str) -> Result<reentry_fit::geodesy::Site, Error> {
+    let bad = |why: &str| {
+        Error::Usage(format!(
+            "{option} {s}: {why} (expected LAT_DEG,LON_DEG,ALT_KM)"
+        ))
+    };
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad("not three numbers"))?;
+    let [lat, lon, alt] = v[..] else {
+        return Err(bad("not three numbers"));
+    };
+    if !(lat.abs() <= 90.0 && lon.is_finite() && alt.is_finite()) {
+        return Err(bad("latitude outside -90..90 or a value not finite"));
+    }
+    Ok(reentry_fit::geodesy::Site::wgs84(
+        lat.to_radians(),
+        lon.to_radians(),
+        alt,
+    ))
+}
+
 /// Model options of a fit (the planet the track is fitted over).
 #[derive(Clone, Debug, clap::Args)]
 pub struct ModelArgs {

@@ -19,9 +19,39 @@ pub struct SynthArgs {
     /// Sampling interval (s).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     dt: f64,
-    /// Gaussian noise on north, east and up (km, 1 sigma).
-    #[arg(long, value_name = "X", allow_negative_numbers = true)]
-    sigma_km: f64,
+    /// Gaussian noise on north, east and up (km, 1 sigma) of a position track.
+    #[arg(
+        long,
+        value_name = "X",
+        allow_negative_numbers = true,
+        required_unless_present = "radar"
+    )]
+    sigma_km: Option<f64>,
+    /// Make a radar track instead: range, azimuth, elevation (and range rate with
+    /// --sigma-range-rate-km-s) from a site at LAT_DEG,LON_DEG,ALT_KM (WGS-84).
+    /// Repeatable: each sample comes from the site that sees the vehicle highest.
+    #[arg(long, value_name = "LAT,LON,ALT", allow_negative_numbers = true)]
+    radar: Vec<String>,
+    /// Radar range noise (km, 1 sigma).
+    #[arg(long, value_name = "KM", default_value_t = 0.03)]
+    sigma_range_km: f64,
+    /// Radar azimuth and elevation noise (deg, 1 sigma).
+    #[arg(long, value_name = "DEG", default_value_t = 0.02)]
+    sigma_angle_deg: f64,
+    /// Radar range-rate noise (km/s, 1 sigma); without it no range rate is made.
+    #[arg(long, value_name = "KM_S")]
+    sigma_range_rate_km_s: Option<f64>,
+    /// Lowest elevation a radar tracks at (deg).
+    #[arg(
+        long,
+        value_name = "DEG",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
+    min_elevation_deg: f64,
+    /// Write times as ISO-8601 UTC (`time_utc`), t = 0 at this epoch.
+    #[arg(long, value_name = "UTC")]
+    epoch: Option<String>,
     /// Seed of the noise.
     #[arg(long, value_name = "N")]
     seed: u64,
@@ -46,7 +76,10 @@ pub struct SynthArgs {
 pub fn run(a: &SynthArgs) -> Result<i32, Error> {
     let o = SynthOptions {
         dt_s: positive("--dt", a.dt)?,
-        sigma_km: positive("--sigma-km", a.sigma_km)?,
+        sigma_km: match a.sigma_km {
+            Some(s) => positive("--sigma-km", s)?,
+            None => 0.0,
+        },
         seed: a.seed,
         t_start_s: a.t_start,
         t_end_s: a.t_end,
@@ -72,7 +105,44 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
             o.dt_s
         )));
     }
-    let track = synthesize(&traj, &o);
+    let mut track = if a.radar.is_empty() {
+        synthesize(&traj, &o)
+    } else {
+        if a.sigma_km.is_some() {
+            return Err(Error::Usage(
+                "--sigma-km is the noise of a position track; a radar track takes --sigma-range-km, --sigma-angle-deg and --sigma-range-rate-km-s".into(),
+            ));
+        }
+        let sites = a
+            .radar
+            .iter()
+            .map(|s| super::parse_site("--radar", s))
+            .collect::<Result<Vec<_>, _>>()?;
+        let rr = a
+            .sigma_range_rate_km_s
+            .map(|s| positive("--sigma-range-rate-km-s", s))
+            .transpose()?;
+        reentry_fit::synth::synthesize_radar(
+            &traj,
+            &o,
+            &reentry_fit::synth::RadarSynth {
+                sites,
+                sigma: [
+                    positive("--sigma-range-km", a.sigma_range_km)?,
+                    positive("--sigma-angle-deg", a.sigma_angle_deg)?.to_radians(),
+                    a.sigma_angle_deg.to_radians(),
+                    rr.unwrap_or(f64::INFINITY),
+                ],
+                range_rate: rr.is_some(),
+                min_elevation_rad: a.min_elevation_deg.to_radians(),
+            },
+        )
+    };
+    if let Some(e) = &a.epoch {
+        track.epoch_utc = Some(
+            reentry_fit::track::parse_utc(e).map_err(|m| Error::Usage(format!("--epoch: {m}")))?,
+        );
+    }
     if track.points.len() < 2 {
         return Err(Error::Usage(format!(
             "the sampled span holds {} point(s): check --t-start/--t-end against the flight ({} to {} s)",
@@ -83,13 +153,30 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
     }
     let file = a.scenario.display().to_string();
     let t = truth(&scenario.name, &file, &traj, &track, &o);
-    let comments = vec![
+    let noise = if a.radar.is_empty() {
+        format!("sigma {} km on north/east/up", o.sigma_km)
+    } else {
         format!(
-            "synthetic track: {} ({file}), every {} s, sigma {} km on north/east/up, seed {}",
-            scenario.name, o.dt_s, o.sigma_km, o.seed
+            "radar from {} site(s), sigma {} km in range, {} deg in angles{}",
+            a.radar.len(),
+            a.sigma_range_km,
+            a.sigma_angle_deg,
+            a.sigma_range_rate_km_s
+                .map_or(String::new(), |s| format!(", {s} km/s in range rate"))
+        )
+    };
+    let mut comments = vec![
+        format!(
+            "synthetic track: {} ({file}), every {} s, {noise}, seed {}",
+            scenario.name, o.dt_s, o.seed
         ),
         "made by: reentry-fit synth (truth in the .truth.json file beside this one)".to_string(),
     ];
+    if let Some(e) = &track.epoch_utc {
+        comments.push(format!(
+            "time_utc = {e} + t_s of the scenario (the truth file's times are t_s)"
+        ));
+    }
     let truth_path = a.out.with_extension("truth.json");
     write_atomically(&a.out, |w| track::write_csv(&track, &comments, w))?;
     write_atomically(&truth_path, |w| {

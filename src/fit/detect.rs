@@ -219,6 +219,10 @@ pub struct FitResult {
     pub vehicle: Vehicle,
     /// Heading convention.
     pub heading: HeadingRate,
+    /// UTC of t = 0 when the track gave UTC times.
+    pub epoch_utc: Option<String>,
+    /// What was measured, in words.
+    pub measurements: String,
 }
 
 impl FitResult {
@@ -293,6 +297,31 @@ impl FitResult {
         }
         v.max(0.0).sqrt()
     }
+}
+
+/// "positions" or "radar range, azimuth, elevation [and range rate] from N sites".
+fn describe_measurements(track: &Track) -> String {
+    if !track.is_radar() {
+        return "positions (latitude, longitude, altitude)".into();
+    }
+    let mut sites: Vec<[f64; 3]> = Vec::new();
+    for p in &track.points {
+        if let Some(r) = &p.radar {
+            let s = [r.site.lat_rad, r.site.lon_rad, r.site.alt_km];
+            if !sites.contains(&s) {
+                sites.push(s);
+            }
+        }
+    }
+    format!(
+        "radar range, azimuth, elevation{} from {} site(s)",
+        if track.has_range_rate() {
+            " and range rate"
+        } else {
+            ""
+        },
+        sites.len()
+    )
 }
 
 fn free_columns(p: &ModelParams, opts: &FitOptions) -> Vec<usize> {
@@ -614,10 +643,9 @@ pub fn fit_track_observed(
             obs.iter()
                 .map(|o| match o.radar {
                     Some(m) => m.sigma,
-                    None => position_sigma(
-                        o.sigma_h_km.unwrap_or(1.0),
-                        o.sigma_v_km.unwrap_or(1.0),
-                    ),
+                    None => {
+                        position_sigma(o.sigma_h_km.unwrap_or(1.0), o.sigma_v_km.unwrap_or(1.0))
+                    }
                 })
                 .collect(),
             SigmaSource::File,
@@ -1029,5 +1057,7 @@ pub fn fit_track_observed(
         earth: model.earth,
         vehicle: model.vehicle,
         heading: model.heading,
+        epoch_utc: track.epoch_utc.clone(),
+        measurements: describe_measurements(track),
     })
 }

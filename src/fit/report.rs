@@ -85,6 +85,8 @@ pub struct ManeuverSigma {
 pub struct ManeuverReport {
     /// Switch time (s).
     pub t_s: f64,
+    /// The switch time in UTC, when the track gave UTC times.
+    pub time_utc: Option<String>,
     /// Its 1-sigma (s).
     pub sigma_s: f64,
     /// Altitude there (km).
@@ -232,6 +234,10 @@ pub struct FitReport {
     pub tool: String,
     /// The track file.
     pub track_file: String,
+    /// What the track measured.
+    pub measurements: String,
+    /// UTC of t = 0 (the first observation) when the track gave UTC times.
+    pub epoch_utc: Option<String>,
     /// Whether the final least squares converged.
     pub converged: bool,
     /// Maneuvers, by time.
@@ -348,6 +354,10 @@ impl FitReport {
                 let (e1, g1) = ld_and_grad(p, k + 1);
                 ManeuverReport {
                     t_s: t,
+                    time_utc: res
+                        .epoch_utc
+                        .as_deref()
+                        .and_then(|e| crate::track::utc_at(e, t)),
                     sigma_s: res.sigma_of(p.col_switch(k)),
                     alt_km: buf[core_idx::H],
                     v_km_s: buf[core_idx::V],
@@ -443,6 +453,8 @@ impl FitReport {
         FitReport {
             tool: format!("reentry-fit {}", env!("CARGO_PKG_VERSION")),
             track_file: track_file.to_string(),
+            measurements: res.measurements.clone(),
+            epoch_utc: res.epoch_utc.clone(),
             converged: res.converged,
             maneuvers,
             segments,
@@ -541,6 +553,10 @@ impl FitReport {
                 "  sigma estimated from the residuals: {e:.4} km (none given)"
             );
         }
+        let _ = writeln!(s, "  measurements: {}", self.measurements);
+        if let Some(e) = &self.epoch_utc {
+            let _ = writeln!(s, "  t = 0 s is {e}");
+        }
         let x = &self.initial_state;
         let _ = writeln!(
             s,
@@ -578,6 +594,9 @@ impl FitReport {
                 m.ballistic_coefficient_before_kg_m2,
                 m.ballistic_coefficient_after_kg_m2
             );
+            if let Some(u) = &m.time_utc {
+                let _ = writeln!(s, "      at {u}");
+            }
         }
         if let Some(f) = &self.detection.final_scan {
             let _ = writeln!(
