@@ -18,6 +18,7 @@ use argmin::core::observers::{Observe, ObserverMode};
 use argmin::core::{Executor, State, TerminationReason, KV};
 use nalgebra::{DMatrix, DVector};
 
+use super::editing::{self, EditedPoint};
 use super::evaluate::{
     position_sigma, residual_km, weighted_rows, FitModel, JacobianMethod, ModelRun, Sigma,
 };
@@ -221,6 +222,8 @@ pub struct FitResult {
     pub heading: HeadingRate,
     /// UTC of t = 0 when the track gave UTC times.
     pub epoch_utc: Option<String>,
+    /// Observations edited out of the fit as outliers.
+    pub edited: Vec<EditedPoint>,
     /// What was measured, in words.
     pub measurements: String,
 }
@@ -322,6 +325,14 @@ fn describe_measurements(track: &Track) -> String {
         },
         sites.len()
     )
+}
+
+/// With REENTRY_DEBUG set, which points are edited out of a window.
+fn debug_edits(n_w: usize, edited: &[bool]) {
+    if std::env::var_os("REENTRY_DEBUG").is_some() {
+        let idx: Vec<usize> = (0..edited.len()).filter(|&i| edited[i]).collect();
+        eprintln!("  window {n_w}: {} edited {:?}", idx.len(), idx);
+    }
 }
 
 fn free_columns(p: &ModelParams, opts: &FitOptions) -> Vec<usize> {
@@ -630,31 +641,31 @@ pub fn fit_track_observed(
     observer: Option<Arc<dyn FitObserver>>,
 ) -> Result<FitResult, Error> {
     let obs = &track.points;
-    let (sigma, sigma_source): (Vec<Sigma>, SigmaSource) = match (opts.sigma_km, track.has_sigmas())
-    {
-        // A radar measurement always carries its own sigmas (the reader requires them).
-        (Some(s), _) => (
-            obs.iter()
-                .map(|o| o.radar.map_or(position_sigma(s, s), |m| m.sigma))
-                .collect(),
-            SigmaSource::CommandLine,
-        ),
-        (None, true) => (
-            obs.iter()
-                .map(|o| match o.radar {
-                    Some(m) => m.sigma,
-                    None => {
-                        position_sigma(o.sigma_h_km.unwrap_or(1.0), o.sigma_v_km.unwrap_or(1.0))
-                    }
-                })
-                .collect(),
-            SigmaSource::File,
-        ),
-        (None, false) => (
-            vec![position_sigma(1.0, 1.0); obs.len()],
-            SigmaSource::Estimated,
-        ),
-    };
+    let (base_sigma, sigma_source): (Vec<Sigma>, SigmaSource) =
+        match (opts.sigma_km, track.has_sigmas()) {
+            // A radar measurement always carries its own sigmas (the reader requires them).
+            (Some(s), _) => (
+                obs.iter()
+                    .map(|o| o.radar.map_or(position_sigma(s, s), |m| m.sigma))
+                    .collect(),
+                SigmaSource::CommandLine,
+            ),
+            (None, true) => (
+                obs.iter()
+                    .map(|o| match o.radar {
+                        Some(m) => m.sigma,
+                        None => {
+                            position_sigma(o.sigma_h_km.unwrap_or(1.0), o.sigma_v_km.unwrap_or(1.0))
+                        }
+                    })
+                    .collect(),
+                SigmaSource::File,
+            ),
+            (None, false) => (
+                vec![position_sigma(1.0, 1.0); obs.len()],
+                SigmaSource::Estimated,
+            ),
+        };
     let model = FitModel {
         earth: opts.earth,
         vehicle: Vehicle {
@@ -667,6 +678,9 @@ pub fn fit_track_observed(
         rows_per_obs: if track.has_range_rate() { 4 } else { 3 },
         ..FitModel::default()
     };
+    // The weights in force: the base sigmas with edited outliers removed.
+    let mut edited = vec![false; obs.len()];
+    let mut sigma = base_sigma.clone();
     let t0 = obs[0].t_s;
     let mut p = ModelParams {
         t0_s: t0,
@@ -706,7 +720,7 @@ pub fn fit_track_observed(
     let mut final_scan = None;
     for &n_w in &ends {
         let wobs = &obs[..n_w];
-        let wsig = &sigma[..n_w];
+        let mut wsig_owned = sigma[..n_w].to_vec();
         // Known switches beyond the window wait for it to reach them.
         let mut wp = p.clone();
         while wp
@@ -744,7 +758,7 @@ pub fn fit_track_observed(
                     let f = fit_window(
                         &model,
                         wobs,
-                        wsig,
+                        &wsig_owned,
                         &start,
                         opts,
                         min_gap_s,
@@ -756,6 +770,30 @@ pub fn fit_track_observed(
                     f
                 }
             };
+            // Robust editing, before anything looks at the residuals: outliers out
+            // (and points a better fit explains back in), then refit, until stable.
+            for _ in 0..4 {
+                let sc = editing::scores(&model, &current.run, wobs, &base_sigma[..n_w]);
+                if editing::update(&sc, &mut edited[..n_w]) == 0 {
+                    break;
+                }
+                sigma = editing::effective_sigma(&base_sigma, &edited);
+                wsig_owned = sigma[..n_w].to_vec();
+                debug_edits(n_w, &edited[..n_w]);
+                current = fit_window(
+                    &model,
+                    wobs,
+                    &wsig_owned,
+                    &current.params,
+                    opts,
+                    min_gap_s,
+                    observer.as_ref(),
+                    &hold,
+                )?;
+                iterations += current.iterations;
+                evaluations += current.evaluations;
+            }
+            let wsig = &wsig_owned[..];
             // Phase 1 scans only where the new data do not follow the old switches:
             // a χ² per row over 1.5 times the last window's (a new maneuver that a
             // free refit would bend the old switches to). Otherwise phase 2 does.
@@ -911,6 +949,7 @@ pub fn fit_track_observed(
             fit = Some(current);
         }
         let mut fit = fit.expect("phase 2 always runs");
+        let wsig = &wsig_owned[..];
         // Backward elimination on the whole track: every detected switch must still
         // be significant in the final model, all drivers free. The test is Wald's on
         // the change of (CL, CD) across the switch, F = ΔᵀCov⁻¹Δ / 2 against F(2, d)
@@ -980,6 +1019,7 @@ pub fn fit_track_observed(
     }
     let fit = last.expect("at least one window");
     let n = obs.len();
+    let final_scores = editing::scores(&model, &fit.run, obs, &base_sigma);
     let dof = weighted_rows(&sigma, model.rows()).saturating_sub(fit.free.len());
     let chi2 = fit.r.norm_squared();
     let s2 = chi2 / dof.max(1) as f64;
@@ -1058,6 +1098,17 @@ pub fn fit_track_observed(
         vehicle: model.vehicle,
         heading: model.heading,
         epoch_utc: track.epoch_utc.clone(),
+        edited: final_scores
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| edited[i])
+            .map(|(i, &score)| EditedPoint {
+                index: i,
+                t_s: obs[i].t_s,
+                line: obs[i].line,
+                score,
+            })
+            .collect(),
         measurements: describe_measurements(track),
     })
 }

@@ -2,6 +2,7 @@
 //! Levenberg–Marquardt solver, the maneuver scan and the report.
 
 pub mod detect;
+pub mod editing;
 pub mod evaluate;
 pub mod guess;
 pub mod lm;

@@ -258,10 +258,24 @@ pub struct FitReport {
     pub heading_rate: String,
     /// The models the track was fitted with.
     pub model: ModelReport,
+    /// Observations edited out as outliers (robust editing, see `fit::editing`).
+    pub edited_points: Vec<EditedReport>,
     /// Every driver.
     pub drivers: Vec<DriverReport>,
     /// Things the analyst should know.
     pub notes: Vec<String>,
+}
+
+/// One observation the fit left out as an outlier.
+#[derive(Clone, Debug, Serialize)]
+pub struct EditedReport {
+    /// Its time (s).
+    pub t_s: f64,
+    /// Its line in the track file (0 if not from a file).
+    pub line: usize,
+    /// |residual − neighbours' median| in robust standard deviations (edit above
+    /// `fit::editing::THRESHOLD_SIGMA`).
+    pub score: f64,
 }
 
 /// The planet of the fit's model.
@@ -500,6 +514,15 @@ impl FitReport {
                 crate::model::HeadingRate::Thesis => "thesis".into(),
             },
             model: ModelReport::of(&res.earth),
+            edited_points: res
+                .edited
+                .iter()
+                .map(|e| EditedReport {
+                    t_s: e.t_s,
+                    line: e.line,
+                    score: e.score,
+                })
+                .collect(),
             drivers: (0..p.n_columns())
                 .map(|c| DriverReport {
                     name: p.name(c),
@@ -554,6 +577,31 @@ impl FitReport {
             );
         }
         let _ = writeln!(s, "  measurements: {}", self.measurements);
+        if !self.edited_points.is_empty() {
+            let lines: Vec<String> = self
+                .edited_points
+                .iter()
+                .take(12)
+                .map(|e| {
+                    if e.line > 0 {
+                        format!("line {}", e.line)
+                    } else {
+                        format!("t = {} s", e.t_s)
+                    }
+                })
+                .collect();
+            let _ = writeln!(
+                s,
+                "  edited out as outliers: {} point(s): {}{}",
+                self.edited_points.len(),
+                lines.join(", "),
+                if self.edited_points.len() > 12 {
+                    ", ..."
+                } else {
+                    ""
+                }
+            );
+        }
         if let Some(e) = &self.epoch_utc {
             let _ = writeln!(s, "  t = 0 s is {e}");
         }

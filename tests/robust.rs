@@ -1,0 +1,175 @@
+//! Robust fitting (issue 6): 1 % gross outliers, 5 km off, do not change the
+//! detected maneuvers; the fit names the points it edited out; a clean track loses
+//! no point.
+
+use std::path::Path;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use reentry_fit::fit::{fit_track, FitOptions, FitResult};
+use reentry_fit::scenario::Scenario;
+use reentry_fit::synth::{synthesize, SynthOptions};
+use reentry_fit::track::Track;
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("data/scenarios/{name}.toml")),
+    )
+    .unwrap()
+}
+
+fn track(s: &Scenario, seed: u64) -> Track {
+    synthesize(
+        &s.fly().unwrap(),
+        &SynthOptions {
+            dt_s: 1.0,
+            sigma_km: 0.05,
+            seed,
+            t_start_s: None,
+            t_end_s: None,
+        },
+    )
+}
+
+/// Moves 1 % of the points (chosen with `seed`) 5 km in a random direction; returns
+/// their indices, sorted.
+fn corrupt(t: &mut Track, seed: u64) -> Vec<usize> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    let n = t.points.len();
+    let mut picked: Vec<usize> = Vec::new();
+    while picked.len() < n / 100 {
+        let i = rng.random_range(0..n);
+        if !picked.contains(&i) {
+            picked.push(i);
+        }
+    }
+    picked.sort_unstable();
+    for &i in &picked {
+        let p = &mut t.points[i];
+        let u: [f64; 3] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+        let norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt().max(1e-3);
+        let d = u.map(|x| 5.0 * x / norm);
+        let r = 6378.0 + p.alt_km;
+        p.lat_rad += d[0] / r;
+        p.lon_rad += d[1] / (r * p.lat_rad.cos());
+        p.alt_km += d[2];
+    }
+    picked
+}
+
+fn options(s: &Scenario) -> FitOptions {
+    FitOptions {
+        heading: s.propagator.heading_rate,
+        ..FitOptions::default()
+    }
+}
+
+fn edited(r: &FitResult) -> Vec<usize> {
+    r.edited.iter().map(|e| e.index).collect()
+}
+
+#[test]
+fn one_percent_gross_outliers_change_no_maneuver() {
+    let s = scenario("thesis-marv");
+    for seed in 1..=5 {
+        let clean = track(&s, seed);
+        let mut dirty = clean.clone();
+        let planted = corrupt(&mut dirty, seed);
+        let a = fit_track(&clean, &options(&s)).unwrap();
+        let b = fit_track(&dirty, &options(&s)).unwrap();
+        assert!(a.converged && b.converged, "seed {seed}");
+        assert!(
+            edited(&a).is_empty(),
+            "seed {seed}: clean track edited {:?}",
+            edited(&a)
+        );
+        // Every planted outlier is edited out, and (almost) nothing else.
+        let got = edited(&b);
+        let missed: Vec<_> = planted.iter().filter(|i| !got.contains(i)).collect();
+        let extra: Vec<_> = got.iter().filter(|i| !planted.contains(i)).collect();
+        assert!(missed.is_empty(), "seed {seed}: outliers kept {missed:?}");
+        assert!(
+            extra.len() <= 1,
+            "seed {seed}: good points edited {extra:?}"
+        );
+        // The same maneuvers, at the same times within their sigmas.
+        assert_eq!(
+            a.params.switches_s.len(),
+            b.params.switches_s.len(),
+            "seed {seed}: {:?} vs {:?}",
+            a.params.switches_s,
+            b.params.switches_s
+        );
+        for (k, (&ta, &tb)) in a
+            .params
+            .switches_s
+            .iter()
+            .zip(&b.params.switches_s)
+            .enumerate()
+        {
+            let sig = a.sigma_of(a.params.col_switch(k));
+            assert!(
+                (ta - tb).abs() <= sig + 0.05,
+                "seed {seed}: switch {k}: {ta} vs {tb} (sigma {sig})"
+            );
+        }
+        for (j, (x, y)) in a.params.aero.iter().zip(&b.params.aero).enumerate() {
+            let rel = (x[0] / x[1]) / (y[0] / y[1]) - 1.0;
+            assert!(
+                rel.abs() < 1e-3,
+                "seed {seed}: segment {j} L/D differs by {rel}"
+            );
+        }
+        // The fit's sigma is not inflated by the outliers either.
+        assert!(
+            (b.chi2_reduced() - 1.0).abs() < 0.1,
+            "seed {seed}: {}",
+            b.chi2_reduced()
+        );
+        eprintln!(
+            "seed {seed}: {} planted, {} edited, switches {:?}",
+            planted.len(),
+            got.len(),
+            b.params.switches_s
+        );
+    }
+}
+
+/// Without editing, the same outliers would wreck the fit: the test above is not
+/// passing because 5 km is harmless. (Estimated sigma, no file sigmas: the usual
+/// case of a track without uncertainties.)
+#[test]
+fn outliers_are_what_the_editing_removes() {
+    let s = scenario("thesis-constant");
+    let mut t = track(&s, 11);
+    for p in &mut t.points {
+        p.sigma_h_km = None;
+        p.sigma_v_km = None;
+    }
+    let planted = corrupt(&mut t, 11);
+    let r = fit_track(&t, &options(&s)).unwrap();
+    assert!(r.converged);
+    assert_eq!(edited(&r), planted);
+    assert!(r.params.switches_s.is_empty(), "{:?}", r.params.switches_s);
+    // Sigma estimated from the kept points: the true 0.05 km, where 16 points 5 km
+    // off among 1400 would make it 0.5 km.
+    let est = r.sigma_estimate_km.unwrap();
+    assert!((est / 0.05 - 1.0).abs() < 0.05, "sigma estimate {est}");
+    for e in &r.edited {
+        assert!(e.score > reentry_fit::fit::editing::THRESHOLD_SIGMA);
+    }
+}
+
+/// Clean tracks over many seeds: no point edited, no maneuver (editing must not
+/// create structure either).
+#[test]
+fn clean_tracks_lose_no_point() {
+    let s = scenario("thesis-constant");
+    let mut edits = 0;
+    for seed in 100..110 {
+        let r = fit_track(&track(&s, seed), &options(&s)).unwrap();
+        edits += r.edited.len();
+        assert!(r.params.switches_s.is_empty(), "seed {seed}");
+    }
+    assert_eq!(edits, 0, "{edits} clean points edited over 10 tracks");
+}
