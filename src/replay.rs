@@ -259,6 +259,52 @@ pub fn replay(
             )?;
         }
     }
+    // The predicted impact: its point and 95 % ellipses on the map, and a log line.
+    for (t, imp) in &get(crate::runlog::IMPACT) {
+        rec.set_duration_secs(TIMELINE, *t);
+        let (lat, lon) = (num(imp, "lat_deg"), num(imp, "lon_deg"));
+        rec.log(
+            "map/impact/nominal",
+            &rerun::GeoPoints::from_lat_lon([(lat, lon)])
+                .with_radii([rerun::Radius::new_ui_points(8.0)])
+                .with_colors([0x00AAFFFF]),
+        )?;
+        for (key, color) in [
+            ("ellipse_95_linearized_outline", 0x00AAFFFF_u32),
+            ("ellipse_95_monte_carlo_outline", 0xAA00FFFF_u32),
+        ] {
+            let ring: Vec<(f64, f64)> = imp
+                .get(key)
+                .and_then(|v| v.as_array())
+                .map(|a| {
+                    a.iter()
+                        .filter_map(|p| Some((p.get(0)?.as_f64()?, p.get(1)?.as_f64()?)))
+                        .collect()
+                })
+                .unwrap_or_default();
+            if ring.len() > 2 {
+                let mut closed = ring.clone();
+                closed.push(ring[0]);
+                rec.log(
+                    format!("map/impact/{}", key.trim_end_matches("_outline")),
+                    &rerun::GeoLineStrings::from_lat_lon([closed]).with_colors([color]),
+                )?;
+            }
+        }
+        let lin = imp.get("linearized");
+        let text = format!(
+            "predicted impact (no further maneuver): t = {:.2} s, lat {:.5}, lon {:.5} deg; 95 % ellipse {:.3} x {:.3} km",
+            num(imp, "t_s"),
+            lat,
+            lon,
+            lin.and_then(|l| l.get("ellipse_95")).map_or(f64::NAN, |e| num(e, "semi_major_km")),
+            lin.and_then(|l| l.get("ellipse_95")).map_or(f64::NAN, |e| num(e, "semi_minor_km")),
+        );
+        rec.log(
+            "log/impact",
+            &rerun::TextLog::new(text).with_level(rerun::TextLogLevel::INFO),
+        )?;
+    }
     for (t, l) in &logs {
         rec.set_duration_secs(TIMELINE, *t);
         let level = match l.get("level").and_then(|x| x.as_u64()) {

@@ -24,10 +24,12 @@ pub const OBSERVED: &str = "/track/observed";
 pub const LOG: &str = "/log";
 /// Topic of the detected maneuvers.
 pub const MANEUVERS: &str = "/maneuvers";
+/// Topic of the predicted impact (one `reentry.Impact` at the impact time).
+pub const IMPACT: &str = "/impact";
 /// Topic of the residuals.
 pub const RESIDUALS: &str = "/fit/residuals";
 /// Schema of the residual messages.
-pub const RESIDUAL_FIELDS: [&str; 7] = crate::io::residuals_csv::COLUMNS;
+pub const RESIDUAL_FIELDS: [&str; 8] = crate::io::residuals_csv::COLUMNS;
 
 /// Severity of a `/log` message (foxglove.Log levels).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -36,6 +38,20 @@ pub enum Level {
     Info,
     /// 3.
     Warning,
+}
+
+/// The point (lat, lon in degrees) `north_km`, `east_km` from (`lat_deg`, `lon_deg`)
+/// on a sphere of `radius_km`.
+pub fn shifted(
+    lat_deg: f64,
+    lon_deg: f64,
+    north_km: f64,
+    east_km: f64,
+    radius_km: f64,
+) -> (f64, f64) {
+    let lat = lat_deg + (north_km / radius_km).to_degrees();
+    let lon = lon_deg + (east_km / (radius_km * lat_deg.to_radians().cos())).to_degrees();
+    (lat, lon)
 }
 
 /// The `reentry.run` metadata: version, command line, input file and its SHA-256.
@@ -164,13 +180,27 @@ pub fn log_trajectory(
 
 /// One `reentry.Residual` per observation.
 pub fn log_residuals(log: &mut McapLog, track: &Track, res: &FitResult) -> Result<(), Error> {
-    for ((o, r), z) in track
+    let mut edited = vec![false; track.points.len()];
+    for e in &res.edited {
+        edited[e.index] = true;
+    }
+    for (((o, r), z), e) in track
         .points
         .iter()
         .zip(&res.residuals_km)
         .zip(&res.normalized)
+        .zip(edited)
     {
-        let vals = [o.t_s, r[0], r[1], r[2], z[0], z[1], z[2]];
+        let vals = [
+            o.t_s,
+            r[0],
+            r[1],
+            r[2],
+            z[0],
+            z[1],
+            z[2],
+            f64::from(u8::from(e)),
+        ];
         let obj: serde_json::Map<String, Value> = RESIDUAL_FIELDS
             .iter()
             .zip(vals)
@@ -223,6 +253,24 @@ pub fn write_fit_log(
 ) -> Result<(), Error> {
     let mut log = McapLog::create(path)?;
     declare(&mut log, "/fit", true, true)?;
+    if let Some(imp) = &report.impact {
+        log.channel(IMPACT, "reentry.Impact", &json!({"title": "reentry.Impact", "type": "object", "description": "The predicted impact: the report's impact object, and the 95 % ellipses as [lat_deg, lon_deg] outlines"}).to_string())?;
+        let mut v = serde_json::to_value(imp).expect("impact serializes");
+        let r = res.earth.radius_km;
+        let outline = |s: &crate::fit::impact::ImpactSpread| -> Vec<[f64; 2]> {
+            let (lat, lon) = shifted(imp.lat_deg, imp.lon_deg, s.mean_north_km, s.mean_east_km, r);
+            s.ellipse_95
+                .outline(lat, lon, r, 72)
+                .into_iter()
+                .map(|(a, b)| [a, b])
+                .collect()
+        };
+        v["ellipse_95_linearized_outline"] = json!(outline(&imp.linearized));
+        if let Some(mc) = &imp.monte_carlo {
+            v["ellipse_95_monte_carlo_outline"] = json!(outline(mc));
+        }
+        log.message(IMPACT, imp.t_s, &v)?;
+    }
     log_track(&mut log, track)?;
     log_trajectory(&mut log, "/fit", traj, 1.0)?;
     log_residuals(&mut log, track, res)?;

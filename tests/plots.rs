@@ -141,8 +141,26 @@ fn fit_writes_its_diagnostic_plots() {
     let track = root().join("fixtures/thesis-marv-1hz.csv");
     let o = bin(dir.path(), &[track.to_str().unwrap(), "--out-dir", "out"]);
     assert!(o.status.success());
-    for name in reentry_fit::plot::fit_plots::NAMES {
+    let names = reentry_fit::plot::fit_plots::NAMES;
+    for name in &names[..4] {
         assert_image(&dir.path().join(format!("out/plots/{name}.png")));
+    }
+    // The impact figure only with a prediction.
+    assert!(!dir.path().join("out/plots/fit-impact.png").exists());
+    let o = bin(
+        dir.path(),
+        &[
+            track.to_str().unwrap(),
+            "--predict-impact",
+            "--samples",
+            "50",
+            "--out-dir",
+            "imp",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for name in names {
+        assert_image(&dir.path().join(format!("imp/plots/{name}.png")));
     }
 }
 

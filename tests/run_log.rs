@@ -276,3 +276,94 @@ fn replay_of_a_truncated_log_converts_what_is_valid_and_says_where_it_stopped() 
         "{rows} observed points converted from half a log"
     );
 }
+
+/// `--predict-impact` end to end: the report's `impact`, the fifth figure, the
+/// `/impact` message in the run log with its ellipse outlines, and the replay's
+/// impact entities on the map.
+#[test]
+fn predicted_impact_reaches_the_report_plots_log_and_replay() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = root().join("data/scenarios/thesis-marv.toml");
+    let o = bin(
+        dir.path(),
+        &[
+            "synth",
+            scenario.to_str().unwrap(),
+            "--dt",
+            "1",
+            "--sigma-km",
+            "0.05",
+            "--seed",
+            "4",
+            "--t-end",
+            "900",
+            "--out",
+            "t900.csv",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = bin(
+        dir.path(),
+        &[
+            "fit",
+            "t900.csv",
+            "--heading-rate",
+            "thesis",
+            "--predict-impact",
+            "--samples",
+            "100",
+            "--out-dir",
+            "out",
+        ],
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains("impact (assuming no further maneuver)"),
+        "{stdout}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/report.json")).unwrap())
+            .unwrap();
+    let imp = &report["impact"];
+    assert!(imp["assumption"]
+        .as_str()
+        .unwrap()
+        .contains("no further maneuver"));
+    assert_eq!(imp["samples"], 100);
+    let t = imp["t_s"].as_f64().unwrap();
+    assert!((1500.0..1800.0).contains(&t), "impact at {t}");
+    let major = imp["linearized"]["ellipse_95"]["semi_major_km"]
+        .as_f64()
+        .unwrap();
+    assert!(major > 0.0 && major < 50.0, "{major}");
+    assert!(imp["monte_carlo"]["sigma_north_km"].as_f64().unwrap() > 0.0);
+    let png = dir.path().join("out/plots/fit-impact.png");
+    assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
+    // The log's /impact message.
+    let buf = std::fs::read(dir.path().join("out/run.mcap")).unwrap();
+    let msgs: Vec<_> = mcap::MessageStream::new(&buf)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/impact")
+        .collect();
+    assert_eq!(msgs.len(), 1);
+    let v: serde_json::Value = serde_json::from_slice(&msgs[0].data).unwrap();
+    assert_eq!(
+        v["ellipse_95_linearized_outline"].as_array().unwrap().len(),
+        72
+    );
+    assert!(v["ellipse_95_monte_carlo_outline"].is_array());
+    // And the replay draws it.
+    let o = bin(dir.path(), &["replay", "out/run.mcap"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (paths, _) = rrd_rows(&dir.path().join("out/run.rrd"), "/map/impact/nominal");
+    for e in [
+        "/map/impact/nominal",
+        "/map/impact/ellipse_95_linearized",
+        "/map/impact/ellipse_95_monte_carlo",
+        "/log/impact",
+    ] {
+        assert!(paths.iter().any(|p| p == e), "no entity {e} in {paths:?}");
+    }
+}

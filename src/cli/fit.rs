@@ -87,6 +87,17 @@ pub struct FitArgs {
     /// Radar range-rate 1-sigma (km/s); overrides sigma_range_rate_km_s.
     #[arg(long, value_name = "KM_S", allow_negative_numbers = true)]
     sigma_range_rate_km_s: Option<f64>,
+    /// Predict the impact point and time with their 1 sigma and 95 % ellipse
+    /// (linearized from the covariance and by Monte-Carlo), assuming no further
+    /// maneuver after the track.
+    #[arg(long)]
+    predict_impact: bool,
+    /// Monte-Carlo draws of the impact prediction (0: linearized only).
+    #[arg(long, value_name = "N", default_value_t = 500)]
+    samples: usize,
+    /// Seed of the Monte-Carlo draws.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    seed: u64,
 }
 
 /// Datum of geodetic positions.
@@ -256,7 +267,13 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
     };
     let res = fit_track_observed(&track, &opts, observer.clone())?;
     drop(observer);
-    let report = FitReport::new(&res, &opts, &a.track.display().to_string());
+    let mut report = FitReport::new(&res, &opts, &a.track.display().to_string());
+    if a.predict_impact {
+        match reentry_fit::fit::impact::predict_impact(&res, &opts.settings, a.samples, a.seed) {
+            Ok(p) => report.impact = Some(p),
+            Err(e) => report.impact_error = Some(e.to_string()),
+        }
+    }
     let json = |w: &mut dyn Write| {
         serde_json::to_writer_pretty(&mut *w, &report).map_err(std::io::Error::other)?;
         writeln!(w)
@@ -291,6 +308,7 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
             &track,
             &res,
             traj.expect("integrated for --out-dir"),
+            report.impact.as_ref(),
         );
         super::plot::write_all(&figures, &dir.join("plots"), reentry_fit::plot::Format::Png)?;
     }

@@ -20,7 +20,8 @@ use nalgebra::{DMatrix, DVector};
 
 use super::editing::{self, EditedPoint};
 use super::evaluate::{
-    position_sigma, residual_km, weighted_rows, FitModel, JacobianMethod, ModelRun, Sigma,
+    measurement_rows, position_sigma, residual_km, weighted_rows, FitModel, JacobianMethod,
+    ModelRun, Sigma,
 };
 use super::guess;
 use super::lm::{IterationRecord, LeastSquares, LevenbergMarquardt, LmState};
@@ -1042,21 +1043,19 @@ pub fn fit_track_observed(
         1.0
     };
     // Position residuals observed − model (north, east, up; for a radar point, of
-    // the position its measurement implies), and the normalized residuals of the
-    // fitted rows (observed − model)/sigma: north, east, up or range, azimuth,
-    // elevation (0 for an edited point).
-    let m_rows = model.rows();
+    // the position its measurement implies), and the normalized residuals
+    // (observed − model)/sigma of the first three measured rows: north, east, up or
+    // range, azimuth, elevation; an edited point's with its own sigma.
     let mut buf = vec![0.0; fit.run.dim()];
     let mut hint = 0;
     for (i, o) in obs.iter().enumerate() {
         fit.run.eval(o.t_s, &mut hint, &mut buf);
         let (res, _) = residual_km(o, &buf, model.earth.radius_km);
         residuals_km.push([-res[0], -res[1], -res[2]]);
-        normalized.push([
-            -fit.r[m_rows * i] / scale_est,
-            -fit.r[m_rows * i + 1] / scale_est,
-            -fit.r[m_rows * i + 2] / scale_est,
-        ]);
+        let rows = measurement_rows(o, &buf, model.earth.radius_km);
+        normalized.push(std::array::from_fn(|a| {
+            -rows.res[a] / (base_sigma[i][a] * scale_est)
+        }));
     }
     Ok(FitResult {
         params: fit.params,

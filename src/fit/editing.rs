@@ -107,7 +107,7 @@ pub fn scores(model: &FitModel, run: &ModelRun, obs: &[Observation], base: &[Sig
         let med = median(&mut col);
         let mut dev: Vec<f64> = col.iter().map(|x| (x - med).abs()).collect();
         let s = 1.4826 * median(&mut dev);
-        if !(s > 0.0) {
+        if s.is_nan() || s <= 0.0 {
             continue;
         }
         for i in 0..n {

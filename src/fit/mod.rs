@@ -5,6 +5,7 @@ pub mod detect;
 pub mod editing;
 pub mod evaluate;
 pub mod guess;
+pub mod impact;
 pub mod lm;
 pub mod params;
 pub mod report;

@@ -258,6 +258,10 @@ pub struct FitReport {
     pub heading_rate: String,
     /// The models the track was fitted with.
     pub model: ModelReport,
+    /// The predicted impact (with `--predict-impact`), assuming no further maneuver.
+    pub impact: Option<crate::fit::impact::ImpactPrediction>,
+    /// Why no impact was predicted, when one was asked for and none could be.
+    pub impact_error: Option<String>,
     /// Observations edited out as outliers (robust editing, see `fit::editing`).
     pub edited_points: Vec<EditedReport>,
     /// Every driver.
@@ -514,6 +518,8 @@ impl FitReport {
                 crate::model::HeadingRate::Thesis => "thesis".into(),
             },
             model: ModelReport::of(&res.earth),
+            impact: None,
+            impact_error: None,
             edited_points: res
                 .edited
                 .iter()
@@ -645,6 +651,40 @@ impl FitReport {
             if let Some(u) = &m.time_utc {
                 let _ = writeln!(s, "      at {u}");
             }
+        }
+        if let Some(imp) = &self.impact {
+            let l = &imp.linearized;
+            let _ = writeln!(
+                s,
+                "  impact (assuming no further maneuver): t = {:.2} ± {:.2} s at lat {:.5} deg, lon {:.5} deg; 1 sigma {:.3} km north, {:.3} km east; 95 % ellipse {:.3} x {:.3} km, major axis at {:.1} deg",
+                imp.t_s,
+                l.sigma_t_s,
+                imp.lat_deg,
+                imp.lon_deg,
+                l.sigma_north_km,
+                l.sigma_east_km,
+                l.ellipse_95.semi_major_km,
+                l.ellipse_95.semi_minor_km,
+                l.ellipse_95.major_axis_azimuth_deg
+            );
+            if let Some(mc) = &imp.monte_carlo {
+                let _ = writeln!(
+                    s,
+                    "    Monte-Carlo ({} draws, {} failed): mean offset {:+.3} km north {:+.3} km east, 1 sigma {:.3} km north, {:.3} km east, {:.2} s; 95 % ellipse {:.3} x {:.3} km",
+                    imp.samples,
+                    imp.failed_samples,
+                    mc.mean_north_km,
+                    mc.mean_east_km,
+                    mc.sigma_north_km,
+                    mc.sigma_east_km,
+                    mc.sigma_t_s,
+                    mc.ellipse_95.semi_major_km,
+                    mc.ellipse_95.semi_minor_km
+                );
+            }
+        }
+        if let Some(e) = &self.impact_error {
+            let _ = writeln!(s, "  impact: {e}");
         }
         if let Some(f) = &self.detection.final_scan {
             let _ = writeln!(

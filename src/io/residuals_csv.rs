@@ -6,8 +6,8 @@ use std::io::Write;
 use crate::fit::FitResult;
 use crate::track::Track;
 
-/// Column names.
-pub const COLUMNS: [&str; 7] = [
+/// Column names of a position track.
+pub const COLUMNS: [&str; 8] = [
     "t_s",
     "north_km",
     "east_km",
@@ -15,19 +15,55 @@ pub const COLUMNS: [&str; 7] = [
     "north_norm",
     "east_norm",
     "up_norm",
+    "edited",
 ];
 
-/// Writes one row per observation.
+/// Column names of a radar track: the position residuals are those of the point
+/// the measurement implies, the normalized ones the measurements' own.
+pub const RADAR_COLUMNS: [&str; 8] = [
+    "t_s",
+    "north_km",
+    "east_km",
+    "up_km",
+    "range_norm",
+    "az_norm",
+    "el_norm",
+    "edited",
+];
+
+/// Writes one row per observation; `edited` is 1 for a point the fit left out as an
+/// outlier.
 pub fn write(track: &Track, res: &FitResult, out: &mut dyn Write) -> std::io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
-    w.write_record(COLUMNS)?;
-    for ((o, r), z) in track
+    w.write_record(if track.is_radar() {
+        RADAR_COLUMNS
+    } else {
+        COLUMNS
+    })?;
+    let mut edited = vec![false; track.points.len()];
+    for e in &res.edited {
+        edited[e.index] = true;
+    }
+    for (((o, r), z), e) in track
         .points
         .iter()
         .zip(&res.residuals_km)
         .zip(&res.normalized)
+        .zip(edited)
     {
-        super::write_f64_record(&mut w, &[o.t_s, r[0], r[1], r[2], z[0], z[1], z[2]])?;
+        super::write_f64_record(
+            &mut w,
+            &[
+                o.t_s,
+                r[0],
+                r[1],
+                r[2],
+                z[0],
+                z[1],
+                z[2],
+                f64::from(u8::from(e)),
+            ],
+        )?;
     }
     w.flush()
 }

@@ -3,21 +3,29 @@
 //! ballistic-coefficient schedule with error bars.
 
 use super::{Figure, Panel, Series, Style};
+use crate::fit::impact::{ImpactPrediction, ImpactSpread};
 use crate::fit::FitResult;
 use crate::model::state::idx;
 use crate::track::Track;
 use crate::trajectory::Trajectory;
 
-/// File names of the diagnostics.
-pub const NAMES: [&str; 4] = [
+/// File names of the diagnostics (the last only with an impact prediction).
+pub const NAMES: [&str; 5] = [
     "fit-altitude-vs-time",
     "fit-ground-track",
     "fit-residuals",
     "fit-schedule",
+    "fit-impact",
 ];
 
-/// The four diagnostic figures of a fit of `track` whose fitted flight is `traj`.
-pub fn figures(track: &Track, res: &FitResult, traj: &Trajectory) -> Vec<Figure> {
+/// The diagnostic figures of a fit of `track` whose fitted flight is `traj`: four,
+/// and a fifth, the impact ellipses in local north/east km, with a prediction.
+pub fn figures(
+    track: &Track,
+    res: &FitResult,
+    traj: &Trajectory,
+    impact: Option<&ImpactPrediction>,
+) -> Vec<Figure> {
     let samples = traj.sample(1.0);
     let obs = &track.points;
     let p = &res.params;
@@ -89,26 +97,37 @@ pub fn figures(track: &Track, res: &FitResult, traj: &Trajectory) -> Vec<Figure>
             ..Panel::default()
         }],
     };
+    let mut is_edited = vec![false; obs.len()];
+    for e in &res.edited {
+        is_edited[e.index] = true;
+    }
     let axis = |a: usize, name: &str| {
-        let mut panel = marked(
-            vec![Series::markers(
-                "",
-                obs.iter()
-                    .zip(&res.normalized)
-                    .map(|(o, z)| (o.t_s, z[a]))
-                    .collect(),
-                a,
-            )],
-            &format!("{name} residual / sigma"),
-        );
+        let pick = |edited: bool| -> Vec<(f64, f64)> {
+            obs.iter()
+                .zip(&res.normalized)
+                .zip(&is_edited)
+                .filter(|(_, &e)| e == edited)
+                .map(|((o, z), _)| (o.t_s, z[a]))
+                .collect()
+        };
+        let mut series = vec![Series::markers("", pick(false), a)];
+        if !res.edited.is_empty() {
+            series.push(Series::markers("edited out", pick(true), 3));
+        }
+        let mut panel = marked(series, &format!("{name} residual / sigma"));
         panel.hlines = vec![0.0];
         panel
+    };
+    let axes = if track.is_radar() {
+        ["range", "azimuth", "elevation"]
+    } else {
+        ["north", "east", "up"]
     };
     let residuals = Figure {
         name: NAMES[2].into(),
         title: "Normalized residuals (observed - fitted); switch times with ±1 sigma".into(),
         x_label: "time (s)".into(),
-        panels: vec![axis(0, "north"), axis(1, "east"), axis(2, "up")],
+        panels: vec![axis(0, axes[0]), axis(1, axes[1]), axis(2, axes[2])],
     };
     let t_end = res.run.t_end();
     let ms = res.vehicle.mass_per_area_kg_m2;
@@ -154,5 +173,62 @@ pub fn figures(track: &Track, res: &FitResult, traj: &Trajectory) -> Vec<Figure>
             ),
         ],
     };
-    vec![altitude, ground, residuals, schedule]
+    let mut out = vec![altitude, ground, residuals, schedule];
+    if let Some(imp) = impact {
+        if let Some(panel) = out[1].panels.first_mut() {
+            panel.series.push(Series::markers(
+                "predicted impact",
+                vec![(imp.lon_deg, imp.lat_deg)],
+                3,
+            ));
+        }
+        out.push(impact_figure(imp));
+    }
+    out
+}
+
+/// The 95 % impact ellipses (linearized and Monte-Carlo) in local east/north km
+/// around the nominal impact point.
+fn impact_figure(imp: &ImpactPrediction) -> Figure {
+    let ring = |s: &ImpactSpread| -> Vec<(f64, f64)> {
+        let e = &s.ellipse_95;
+        let az = e.major_axis_azimuth_deg.to_radians();
+        let (sa, ca) = az.sin_cos();
+        (0..=72)
+            .map(|k| {
+                let th = std::f64::consts::TAU * k as f64 / 72.0;
+                let (u, v) = (e.semi_major_km * th.cos(), e.semi_minor_km * th.sin());
+                // Major axis along azimuth az (clockwise from north): north = u cos az
+                // − v sin az, east = u sin az + v cos az.
+                let north = s.mean_north_km + u * ca - v * sa;
+                let east = s.mean_east_km + u * sa + v * ca;
+                (east, north)
+            })
+            .collect()
+    };
+    let mut series = vec![
+        Series::line("95 % ellipse, linearized", ring(&imp.linearized), 0),
+        Series::markers("nominal impact", vec![(0.0, 0.0)], 3),
+    ];
+    if let Some(mc) = &imp.monte_carlo {
+        series.push(Series::line("95 % ellipse, Monte-Carlo", ring(mc), 1));
+        series.push(Series::markers(
+            "Monte-Carlo mean",
+            vec![(mc.mean_east_km, mc.mean_north_km)],
+            2,
+        ));
+    }
+    Figure {
+        name: NAMES[4].into(),
+        title: format!(
+            "Predicted impact at t = {:.1} s, lat {:.4}, lon {:.4} deg (no further maneuver assumed)",
+            imp.t_s, imp.lat_deg, imp.lon_deg
+        ),
+        x_label: "east of the nominal impact (km)".into(),
+        panels: vec![Panel {
+            y_label: "north (km)".into(),
+            series,
+            ..Panel::default()
+        }],
+    }
 }

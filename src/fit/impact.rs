@@ -1,0 +1,642 @@
+//! Impact-point prediction from a fit: where and when the fitted flight reaches the
+//! ground if it does not maneuver again, with its uncertainty.
+//!
+//! The fitted parameters are flown to h = 0 (the model's sphere) with the last fitted
+//! segment's CL/CD held to the ground. The spread of the impact (time, local north,
+//! local east) is propagated from the fit's covariance two ways:
+//!
+//! - **linearized**: the Jacobian J of (t, north, east) with respect to the free
+//!   columns by central differences (physical units, one pair of flights per column,
+//!   in parallel), and the covariance J C Jᵀ;
+//! - **Monte-Carlo**: `samples` parameter vectors θ̂ + L z, with L the Cholesky factor
+//!   of C (or V √max(Λ, 0) from its eigen-decomposition when C is not positive
+//!   definite) and z ~ N(0, I) from `ChaCha8Rng::seed_from_u64(seed)`, each flown to
+//!   the ground; the sample mean and covariance (n − 1 denominator).
+//!
+//! Every random number is drawn sequentially before the parallel part and every sum
+//! is taken in sample order, so the result is the same, bit for bit, whatever the
+//! number of threads.
+//!
+//! Local coordinates of a point (lat, lon) relative to the nominal (lat₀, lon₀):
+//! north = R (lat − lat₀), east = R cos(lat₀) wrap(lon − lon₀), R the model's Earth
+//! radius (the ground is h = 0), in km.
+
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+
+use super::detect::FitResult;
+use super::params::{scale, ModelParams};
+use crate::geodesy::wrap_angle_rad;
+use crate::integrate::{IntegrateError, Settings};
+use crate::model::state::{idx, DIM};
+use crate::model::variational::core_idx;
+use crate::trajectory::EndReason;
+
+/// The 95 % quantile of the chi-square distribution with 2 degrees of freedom,
+/// −2 ln(0.05) = 5.991: the squared Mahalanobis radius of a 95 % ellipse.
+pub const CHI2_2DOF_95: f64 = 5.991_464_547_107_979;
+
+/// How long after the first track time a flight may take to reach the ground before
+/// it counts as a skip-out (s): one day.
+pub const IMPACT_HORIZON_S: f64 = 86_400.0;
+
+/// Default central-difference step of the linearized Jacobian, as a fraction of each
+/// column's natural scale ([`scale`]: 1 m/s, 0.1 mrad, 50 m, 1e-5 rad, 1 % of CD,
+/// 1 s).
+pub const DEFAULT_STEP_FRACTION: f64 = 1e-1;
+
+/// The assumption every prediction makes, as reported.
+pub const ASSUMPTION: &str =
+    "no further maneuver after the last track time: the last fitted segment's CL/CD hold to the ground";
+
+/// A predicted impact: the nominal point and time, and their spread.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ImpactPrediction {
+    /// What the prediction assumes ([`ASSUMPTION`]).
+    pub assumption: String,
+    /// Nominal impact time (s, the track's time scale).
+    pub t_s: f64,
+    /// Nominal impact latitude (deg, geocentric on the model's sphere).
+    pub lat_deg: f64,
+    /// Nominal impact longitude (deg, in (−180, 180]).
+    pub lon_deg: f64,
+    /// Spread from the fit's covariance through the linearized map J C Jᵀ.
+    pub linearized: ImpactSpread,
+    /// Spread of the Monte-Carlo draws; None when `samples` is 0 or fewer than two
+    /// draws reached the ground.
+    pub monte_carlo: Option<ImpactSpread>,
+    /// Monte-Carlo draws requested.
+    pub samples: usize,
+    /// Seed of the ChaCha8 generator of the draws.
+    pub seed: u64,
+    /// Draws that did not reach the ground (skip-out past [`IMPACT_HORIZON_S`],
+    /// integration error) or were rejected (unordered switch times, CD ≤ 0, speed
+    /// ≤ 0, not finite); excluded from the statistics.
+    pub failed_samples: usize,
+}
+
+/// Spread of the impact (time and local north/east) around the nominal.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ImpactSpread {
+    /// 1-sigma of the impact time (s).
+    pub sigma_t_s: f64,
+    /// 1-sigma of the local north offset (km).
+    pub sigma_north_km: f64,
+    /// 1-sigma of the local east offset (km).
+    pub sigma_east_km: f64,
+    /// Correlation of north and east (0 when either sigma is 0).
+    pub corr_north_east: f64,
+    /// Mean north offset from the nominal (km; 0 for the linearized spread).
+    pub mean_north_km: f64,
+    /// Mean east offset from the nominal (km; 0 for the linearized spread).
+    pub mean_east_km: f64,
+    /// Mean impact-time offset from the nominal (s; 0 for the linearized spread).
+    pub mean_t_s: f64,
+    /// The 95 % ellipse (chi-square 2 dof, k² = 5.991) of north/east, centred on the
+    /// nominal plus (`mean_north_km`, `mean_east_km`).
+    pub ellipse_95: Ellipse,
+}
+
+impl ImpactSpread {
+    /// North/east covariance (km²): (c_nn, c_ne, c_ee).
+    pub fn cov_north_east_km2(&self) -> (f64, f64, f64) {
+        let (sn, se) = (self.sigma_north_km, self.sigma_east_km);
+        (sn * sn, self.corr_north_east * sn * se, se * se)
+    }
+
+    /// Whether the point at (`north_km`, `east_km`) from the nominal lies inside the
+    /// 95 % ellipse (centred on the mean).
+    pub fn contains_95(&self, north_km: f64, east_km: f64) -> bool {
+        self.ellipse_95
+            .contains(self.mean_north_km, self.mean_east_km, north_km, east_km)
+    }
+
+    /// Squared Mahalanobis distance of (`north_km`, `east_km`) from the mean under
+    /// the north/east covariance (∞ outside a degenerate ellipse's line, NaN if not
+    /// finite); a point is inside the 95 % ellipse when it is ≤ [`CHI2_2DOF_95`].
+    pub fn mahalanobis2(&self, north_km: f64, east_km: f64) -> f64 {
+        let (a, b, c) = self.cov_north_east_km2();
+        mahalanobis2(
+            a,
+            b,
+            c,
+            north_km - self.mean_north_km,
+            east_km - self.mean_east_km,
+        )
+    }
+
+    fn from_cov3(cov: &[[f64; 3]; 3], mean: [f64; 3]) -> ImpactSpread {
+        let sd = |i: usize| cov[i][i].max(0.0).sqrt();
+        let (st, sn, se) = (sd(0), sd(1), sd(2));
+        let corr = if sn > 0.0 && se > 0.0 {
+            (cov[1][2] / (sn * se)).clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
+        ImpactSpread {
+            sigma_t_s: st,
+            sigma_north_km: sn,
+            sigma_east_km: se,
+            corr_north_east: corr,
+            mean_north_km: mean[1],
+            mean_east_km: mean[2],
+            mean_t_s: mean[0],
+            ellipse_95: Ellipse::from_cov(cov[1][1], cov[1][2], cov[2][2], CHI2_2DOF_95),
+        }
+    }
+}
+
+/// An ellipse in local north/east (km), by its semi-axes and the azimuth of its
+/// major axis.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Ellipse {
+    /// Semi-major axis (km).
+    pub semi_major_km: f64,
+    /// Semi-minor axis (km).
+    pub semi_minor_km: f64,
+    /// Azimuth of the major axis, clockwise from north (deg, in [0, 180)).
+    pub major_axis_azimuth_deg: f64,
+}
+
+impl Ellipse {
+    /// The ellipse { x : xᵀ C⁻¹ x ≤ k² } of the 2 × 2 north/east covariance
+    /// C = [[c_nn, c_ne], [c_ne, c_ee]] (km²): semi-axes √(k² λ) for the eigenvalues
+    /// λ = (c_nn + c_ee)/2 ± √(((c_nn − c_ee)/2)² + c_ne²) (negative ones clipped to
+    /// 0), major axis at azimuth ½ atan2(2 c_ne, c_nn − c_ee). Use `k2` =
+    /// [`CHI2_2DOF_95`] for 95 %. Not-finite input gives NaN fields.
+    pub fn from_cov(c_nn: f64, c_ne: f64, c_ee: f64, k2: f64) -> Ellipse {
+        if ![c_nn, c_ne, c_ee, k2].iter().all(|v| v.is_finite()) {
+            return Ellipse {
+                semi_major_km: f64::NAN,
+                semi_minor_km: f64::NAN,
+                major_axis_azimuth_deg: f64::NAN,
+            };
+        }
+        let mid = 0.5 * (c_nn + c_ee);
+        let rad = (0.5 * (c_nn - c_ee)).hypot(c_ne);
+        let (l1, l2) = ((mid + rad).max(0.0), (mid - rad).max(0.0));
+        let k2 = k2.max(0.0);
+        let az = if rad > 0.0 {
+            0.5 * (2.0 * c_ne).atan2(c_nn - c_ee)
+        } else {
+            0.0 // a circle (or a point): any axis; north by convention
+        };
+        let mut az_deg = az.to_degrees().rem_euclid(180.0);
+        if az_deg >= 180.0 {
+            az_deg = 0.0;
+        }
+        Ellipse {
+            semi_major_km: (k2 * l1).sqrt(),
+            semi_minor_km: (k2 * l2).sqrt(),
+            major_axis_azimuth_deg: if az_deg.is_finite() { az_deg } else { f64::NAN },
+        }
+    }
+
+    /// Whether (`north_km`, `east_km`) lies inside (or on) the ellipse centred on
+    /// (`center_north_km`, `center_east_km`): (u/a)² + (w/b)² ≤ 1 along the axes. A
+    /// degenerate ellipse (b = 0) contains only its major-axis segment.
+    pub fn contains(
+        &self,
+        center_north_km: f64,
+        center_east_km: f64,
+        north_km: f64,
+        east_km: f64,
+    ) -> bool {
+        let (dn, de) = (north_km - center_north_km, east_km - center_east_km);
+        let th = self.major_axis_azimuth_deg.to_radians();
+        let (s, c) = th.sin_cos();
+        let u = dn * c + de * s; // along the major axis
+        let w = -dn * s + de * c; // along the minor axis
+        let (a, b) = (self.semi_major_km, self.semi_minor_km);
+        // u² b² + w² a² ≤ a² b², which also holds for b = 0 (then w must be 0).
+        let lhs = u * u * b * b + w * w * a * a;
+        let rhs = a * a * b * b;
+        if b > 0.0 {
+            lhs <= rhs
+        } else {
+            w == 0.0 && u.abs() <= a
+        }
+    }
+
+    /// The outline as `n_points` (latitude, longitude) vertices in degrees (first
+    /// vertex, on the major axis, not repeated), around the centre
+    /// (`center_lat_deg`, `center_lon_deg`) on a sphere of `radius_km`: lat = lat₀ +
+    /// n / R, lon = lon₀ + e / (R cos lat₀), longitudes wrapped into (−180, 180].
+    /// Empty if `n_points` is 0 or the radius or centre is not usable.
+    pub fn outline(
+        &self,
+        center_lat_deg: f64,
+        center_lon_deg: f64,
+        radius_km: f64,
+        n_points: usize,
+    ) -> Vec<(f64, f64)> {
+        let lat0 = center_lat_deg.to_radians();
+        let coslat = lat0.cos();
+        if n_points == 0
+            || radius_km.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+            || !radius_km.is_finite()
+            || coslat.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+            || !center_lon_deg.is_finite()
+        {
+            return Vec::new();
+        }
+        let th = self.major_axis_azimuth_deg.to_radians();
+        let (s, c) = th.sin_cos();
+        (0..n_points)
+            .map(|i| {
+                let phi = std::f64::consts::TAU * i as f64 / n_points as f64;
+                let (sp, cp) = phi.sin_cos();
+                let (u, w) = (self.semi_major_km * cp, self.semi_minor_km * sp);
+                let n = u * c - w * s;
+                let e = u * s + w * c;
+                let lat = lat0 + n / radius_km;
+                let lon = center_lon_deg.to_radians() + e / (radius_km * coslat);
+                (lat.to_degrees(), wrap_angle_rad(lon).to_degrees())
+            })
+            .collect()
+    }
+}
+
+/// Squared Mahalanobis distance of (dn, de) under [[a, b], [b, c]] (pseudo-inverse
+/// for a singular matrix: ∞ off its range).
+fn mahalanobis2(a: f64, b: f64, c: f64, dn: f64, de: f64) -> f64 {
+    let det = a * c - b * b;
+    let tr = a + c;
+    if !(det.is_finite() && tr.is_finite()) {
+        return f64::NAN;
+    }
+    if det > 1e-14 * tr * tr && det > 0.0 {
+        (c * dn * dn - 2.0 * b * dn * de + a * de * de) / det
+    } else if tr > 0.0 {
+        // Rank one: C = tr · v vᵀ with v the unit range direction.
+        let (vn, ve) = if a >= c { (a, b) } else { (b, c) };
+        let norm = vn.hypot(ve);
+        let (vn, ve) = (vn / norm, ve / norm);
+        let along = dn * vn + de * ve;
+        let off = -dn * ve + de * vn;
+        if off.abs() > 1e-12 * (dn.abs() + de.abs()) {
+            f64::INFINITY
+        } else {
+            along * along / tr
+        }
+    } else if dn == 0.0 && de == 0.0 {
+        0.0
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Local (north, east) offsets (km) of (`lat_deg`, `lon_deg`) from (`lat0_deg`,
+/// `lon0_deg`) on a sphere of `radius_km`: north = R (lat − lat₀), east = R cos(lat₀)
+/// wrap(lon − lon₀), with the longitude difference wrapped into (−π, π].
+pub fn local_north_east_km(
+    lat0_deg: f64,
+    lon0_deg: f64,
+    lat_deg: f64,
+    lon_deg: f64,
+    radius_km: f64,
+) -> (f64, f64) {
+    north_east_rad(
+        lat0_deg.to_radians(),
+        lon0_deg.to_radians(),
+        lat_deg.to_radians(),
+        lon_deg.to_radians(),
+        radius_km,
+    )
+}
+
+fn north_east_rad(lat0: f64, lon0: f64, lat: f64, lon: f64, r: f64) -> (f64, f64) {
+    (
+        r * (lat - lat0),
+        r * lat0.cos() * wrap_angle_rad(lon - lon0),
+    )
+}
+
+impl ImpactPrediction {
+    /// Local (north, east) offsets (km) of a point (`lat_deg`, `lon_deg`) from the
+    /// nominal impact, on a sphere of `radius_km` (the fit's `earth.radius_km`).
+    pub fn offset_km(&self, lat_deg: f64, lon_deg: f64, radius_km: f64) -> (f64, f64) {
+        local_north_east_km(self.lat_deg, self.lon_deg, lat_deg, lon_deg, radius_km)
+    }
+}
+
+/// Where a flight of `p` reaches the ground: (t_s, lat_rad, lon_rad), None if it
+/// is still aloft [`IMPACT_HORIZON_S`] after `p.t0_s`.
+fn impact_of(
+    res: &FitResult,
+    p: &ModelParams,
+    settings: &Settings,
+) -> Result<Option<(f64, f64, f64)>, IntegrateError> {
+    let mut y0 = [0.0; DIM];
+    y0[idx::V] = p.x0[core_idx::V];
+    y0[idx::GAMMA] = p.x0[core_idx::GAMMA];
+    y0[idx::PSI] = p.x0[core_idx::PSI];
+    y0[idx::H] = p.x0[core_idx::H];
+    y0[idx::LAT] = p.x0[core_idx::LAT];
+    y0[idx::LON] = p.x0[core_idx::LON];
+    let schedule = crate::model::Schedule {
+        segments: p
+            .aero
+            .iter()
+            .map(|&[cl, cd]| crate::model::Aero {
+                cl,
+                cd,
+                bank_rad: 0.0,
+            })
+            .collect(),
+        switch_times_s: p.switches_s.clone(),
+    };
+    let traj = crate::propagate::Propagator {
+        earth: res.earth,
+        vehicle: res.vehicle,
+        heading_rate: res.heading,
+        settings: *settings,
+    }
+    .fly(p.t0_s, &y0, &schedule, p.t0_s + IMPACT_HORIZON_S, true)?;
+    if traj.end != EndReason::Ground {
+        return Ok(None);
+    }
+    let t = traj.t_end_s();
+    let y = traj.state_at(t);
+    Ok(Some((t, y[idx::LAT], y[idx::LON])))
+}
+
+/// Why a parameter vector cannot be flown (None: it can).
+fn reject_reason(p: &ModelParams) -> Option<&'static str> {
+    if !p.t0_s.is_finite()
+        || p.x0.iter().any(|v| !v.is_finite())
+        || p.aero.iter().flatten().any(|v| !v.is_finite())
+        || p.switches_s.iter().any(|v| !v.is_finite())
+    {
+        return Some("a parameter that is not finite");
+    }
+    if p.aero.is_empty() || p.switches_s.len() + 1 != p.aero.len() {
+        return Some("a schedule whose switch count does not match its segments");
+    }
+    if p.aero.iter().any(|a| a[1] <= 0.0) {
+        return Some("a drag coefficient CD <= 0");
+    }
+    if p.x0[core_idx::V] <= 0.0 {
+        return Some("a speed <= 0");
+    }
+    let mut prev = p.t0_s;
+    for &s in &p.switches_s {
+        if s <= prev {
+            return Some("switch times out of order (or before the first track time)");
+        }
+        prev = s;
+    }
+    None
+}
+
+/// Why no impact could be predicted.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ImpactError {
+    /// The integration of the fitted flight failed.
+    #[error(transparent)]
+    Integrate(#[from] IntegrateError),
+    /// The fit cannot be flown to the ground (what, and from when).
+    #[error("no impact predicted: {what} (t = {t_s} s)")]
+    Unusable {
+        /// Time it refers to (s).
+        t_s: f64,
+        /// What is wrong.
+        what: &'static str,
+    },
+}
+
+/// A fit that cannot be flown to the ground.
+fn bad_input(t_s: f64, what: &'static str) -> ImpactError {
+    ImpactError::Unusable {
+        t_s: if t_s.is_finite() { t_s } else { 0.0 },
+        what,
+    }
+}
+
+/// Jacobian (3 × free) of (t_s, north_km, east_km) of the impact with respect to the
+/// free columns of `res` (order of `res.free`, physical units), by central
+/// differences with step `step_fraction ×` [`scale`] per column, the 2 × free
+/// flights in parallel. `nominal` is (t_s, lat_rad, lon_rad) of the unperturbed
+/// impact.
+fn jacobian_at(
+    res: &FitResult,
+    settings: &Settings,
+    nominal: (f64, f64, f64),
+    step_fraction: f64,
+) -> Result<DMatrix<f64>, ImpactError> {
+    let p = &res.params;
+    let (t0, lat0, lon0) = nominal;
+    let r = res.earth.radius_km;
+    let cols: Vec<(usize, f64)> = res
+        .free
+        .iter()
+        .map(|&c| (c, step_fraction * scale(p, c)))
+        .collect();
+    let flights: Vec<Result<[f64; 3], ImpactError>> = cols
+        .par_iter()
+        .flat_map_iter(|&(c, h)| [(c, h), (c, -h)])
+        .map(|(c, h)| {
+            let mut q = p.clone();
+            q.set(c, p.get(c) + h);
+            if let Some(why) = reject_reason(&q) {
+                return Err(bad_input(q.t0_s, why));
+            }
+            match impact_of(res, &q, settings)? {
+                Some((t, lat, lon)) => {
+                    let (n, e) = north_east_rad(lat0, lon0, lat, lon, r);
+                    Ok([t - t0, n, e])
+                }
+                None => Err(bad_input(
+                    q.t0_s + IMPACT_HORIZON_S,
+                    "no ground within a day of the track (a perturbed flight skips out)",
+                )),
+            }
+        })
+        .collect();
+    let mut j = DMatrix::zeros(3, cols.len());
+    for (k, &(_, h)) in cols.iter().enumerate() {
+        let plus = flights[2 * k].clone()?;
+        let minus = flights[2 * k + 1].clone()?;
+        for i in 0..3 {
+            j[(i, k)] = (plus[i] - minus[i]) / (2.0 * h);
+        }
+    }
+    Ok(j)
+}
+
+/// The nominal impact (t_s, lat_rad, lon_rad) of `res`, checking its inputs.
+fn nominal_impact(res: &FitResult, settings: &Settings) -> Result<(f64, f64, f64), ImpactError> {
+    let p = &res.params;
+    let t0 = p.t0_s;
+    if let Some(why) = reject_reason(p) {
+        return Err(bad_input(t0, why));
+    }
+    let n = res.free.len();
+    if res.covariance.nrows() != n
+        || res.covariance.ncols() != n
+        || res.free.iter().any(|&c| c >= p.n_columns())
+    {
+        return Err(bad_input(
+            t0,
+            "a fit whose covariance does not match its free columns",
+        ));
+    }
+    if res.covariance.iter().any(|v| !v.is_finite()) {
+        return Err(bad_input(t0, "a covariance that is not finite"));
+    }
+    if !(res.earth.radius_km > 0.0 && res.earth.radius_km.is_finite()) {
+        return Err(bad_input(t0, "an Earth radius that is not positive"));
+    }
+    impact_of(res, p, settings)?.ok_or_else(|| {
+        bad_input(
+            t0 + IMPACT_HORIZON_S,
+            "no ground within a day of the track (the fitted flight skips out)",
+        )
+    })
+}
+
+/// The linearized impact Jacobian (3 × free: rows t_s, north_km, east_km; columns
+/// in the order of `res.free`, physical units) by central differences with step
+/// `step_fraction ×` [`scale`] per column ([`DEFAULT_STEP_FRACTION`] in
+/// [`predict_impact`]); for checking the linearity of the map.
+pub fn impact_jacobian(
+    res: &FitResult,
+    settings: &Settings,
+    step_fraction: f64,
+) -> Result<DMatrix<f64>, ImpactError> {
+    if !(step_fraction > 0.0 && step_fraction.is_finite()) {
+        return Err(bad_input(
+            res.params.t0_s,
+            "a difference step that is not positive",
+        ));
+    }
+    let nominal = nominal_impact(res, settings)?;
+    jacobian_at(res, settings, nominal, step_fraction)
+}
+
+/// A square-root factor L with L Lᵀ = C: Cholesky, or V √max(Λ, 0) from the
+/// symmetric eigen-decomposition when C is not positive definite.
+fn sqrt_factor(c: &DMatrix<f64>) -> DMatrix<f64> {
+    let sym = (c + c.transpose()) * 0.5;
+    if let Some(ch) = sym.clone().cholesky() {
+        return ch.l();
+    }
+    let eig = sym.symmetric_eigen();
+    let d = eig.eigenvalues.map(|l| l.max(0.0).sqrt());
+    &eig.eigenvectors * DMatrix::from_diagonal(&d)
+}
+
+/// Predicts the impact of the fitted flight `res` under [`ASSUMPTION`]: the nominal
+/// (the end of the flight of `res.params` from its first track time with
+/// `stop_at_ground`, up to [`IMPACT_HORIZON_S`]), the linearized spread J C Jᵀ
+/// (central differences, step [`DEFAULT_STEP_FRACTION`] × [`scale`]), and, if
+/// `samples` > 0, a Monte-Carlo spread of `samples` draws θ̂ + L z seeded by `seed`.
+///
+/// Errors: an integration failure of the nominal or of a difference flight; bad
+/// inputs (non-finite parameters or covariance → `NotFinite`; a covariance of the
+/// wrong size, CD ≤ 0, unordered switches, or a nominal flight still aloft a day
+/// after the track → `Singular` with a `what` saying which). Monte-Carlo draws that
+/// fail are counted in `failed_samples`, not errors.
+pub fn predict_impact(
+    res: &FitResult,
+    settings: &Settings,
+    samples: usize,
+    seed: u64,
+) -> Result<ImpactPrediction, ImpactError> {
+    let nominal = nominal_impact(res, settings)?;
+    let (t_nom, lat0, lon0) = nominal;
+    let r = res.earth.radius_km;
+    let c = &res.covariance;
+    let n = res.free.len();
+
+    // Linearized: J C Jᵀ.
+    let j = jacobian_at(res, settings, nominal, DEFAULT_STEP_FRACTION)?;
+    let cov_lin = &j * c * j.transpose();
+    let mut cl = [[0.0; 3]; 3];
+    for (a, row) in cl.iter_mut().enumerate() {
+        for (b, v) in row.iter_mut().enumerate() {
+            *v = 0.5 * (cov_lin[(a, b)] + cov_lin[(b, a)]);
+        }
+    }
+    let linearized = ImpactSpread::from_cov3(&cl, [0.0; 3]);
+
+    // Monte-Carlo: every z drawn first, in order, then the flights in parallel.
+    let mut failed = 0usize;
+    let monte_carlo = if samples == 0 {
+        None
+    } else {
+        let l = sqrt_factor(c);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let theta_hat = DVector::from_iterator(n, res.free.iter().map(|&k| res.params.get(k)));
+        let draws: Vec<DVector<f64>> = (0..samples)
+            .map(|_| {
+                let z = DVector::from_fn(n, |_, _| StandardNormal.sample(&mut rng));
+                &theta_hat + &l * z
+            })
+            .collect();
+        let results: Vec<Option<[f64; 3]>> = draws
+            .par_iter()
+            .map(|theta| {
+                let mut q = res.params.clone();
+                for (k, &col) in res.free.iter().enumerate() {
+                    q.set(col, theta[k]);
+                }
+                if reject_reason(&q).is_some() {
+                    return None;
+                }
+                // Switch times must also stay inside the track (the last fitted
+                // segment is the one that holds to the ground).
+                if q.switches_s.last().is_some_and(|&t| t >= res.run.t_end()) {
+                    return None;
+                }
+                match impact_of(res, &q, settings) {
+                    Ok(Some((t, lat, lon))) => {
+                        let (dn, de) = north_east_rad(lat0, lon0, lat, lon, r);
+                        let v = [t - t_nom, dn, de];
+                        v.iter().all(|x| x.is_finite()).then_some(v)
+                    }
+                    _ => None,
+                }
+            })
+            .collect();
+        let ok: Vec<[f64; 3]> = results.iter().flatten().copied().collect();
+        failed = samples - ok.len();
+        if ok.len() < 2 {
+            None
+        } else {
+            let m = ok.len() as f64;
+            let mut mean = [0.0; 3];
+            for v in &ok {
+                for i in 0..3 {
+                    mean[i] += v[i];
+                }
+            }
+            mean.iter_mut().for_each(|x| *x /= m);
+            let mut cov = [[0.0; 3]; 3];
+            for v in &ok {
+                for a in 0..3 {
+                    for b in 0..3 {
+                        cov[a][b] += (v[a] - mean[a]) * (v[b] - mean[b]);
+                    }
+                }
+            }
+            cov.iter_mut().flatten().for_each(|x| *x /= m - 1.0);
+            Some(ImpactSpread::from_cov3(&cov, mean))
+        }
+    };
+
+    Ok(ImpactPrediction {
+        assumption: ASSUMPTION.to_string(),
+        t_s: t_nom,
+        lat_deg: lat0.to_degrees(),
+        lon_deg: wrap_angle_rad(lon0).to_degrees(),
+        linearized,
+        monte_carlo,
+        samples,
+        seed,
+        failed_samples: failed,
+    })
+}
