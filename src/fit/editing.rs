@@ -38,17 +38,20 @@ pub struct EditedPoint {
     pub score: f64,
 }
 
-/// Median of a small slice (sorted in place).
+/// Median of a slice (reordered in place; linear-time selection).
 fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
     let n = v.len();
     if n == 0 {
         return 0.0;
     }
+    let (lower, mid, _) = v.select_nth_unstable_by(n / 2, f64::total_cmp);
+    let mid = *mid;
     if n % 2 == 1 {
-        v[n / 2]
+        mid
     } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
+        // The largest of the lower half is the other middle value.
+        let below = lower.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (below + mid)
     }
 }
 
@@ -56,17 +59,27 @@ fn median(v: &mut [f64]) -> f64 {
 /// residual rows (whitened by `base` sigmas, which are never infinite for a row that
 /// is measured), of |z_i − median of z over the HALF_WINDOW neighbours each side|
 /// divided by the row's robust standard deviation of that difference over the track.
-pub fn scores(model: &FitModel, run: &ModelRun, obs: &[Observation], base: &[Sigma]) -> Vec<f64> {
+///
+/// The last `spare_tail` points score 0: at the end of a growing window a maneuver
+/// not found yet bends the residuals fastest, and those points are its evidence;
+/// the next, longer window judges them with neighbours on both sides.
+pub fn scores(
+    model: &FitModel,
+    run: &ModelRun,
+    obs: &[Observation],
+    base: &[Sigma],
+    spare_tail: usize,
+) -> Vec<f64> {
     let n = obs.len();
     let m = model.rows();
     if n < MIN_POINTS {
         return vec![0.0; n];
     }
     let mut z = vec![[0.0; MAX_ROWS]; n];
-    let mut buf = vec![0.0; run.dim()];
+    let mut buf = [0.0; crate::model::variational::CORE_DIM];
     let mut hint = 0;
     for (i, o) in obs.iter().enumerate() {
-        run.eval(o.t_s, &mut hint, &mut buf);
+        run.eval_state(o.t_s, &mut hint, &mut buf);
         let rows = measurement_rows(o, &buf, model.earth.radius_km);
         for a in 0..m {
             z[i][a] = if base[i][a].is_finite() {
@@ -99,6 +112,7 @@ pub fn scores(model: &FitModel, run: &ModelRun, obs: &[Observation], base: &[Sig
         }
     }
     let mut score = vec![0.0_f64; n];
+    let judged = n.saturating_sub(spare_tail);
     for a in 0..m {
         let mut col: Vec<f64> = d.iter().map(|r| r[a]).filter(|x| !x.is_nan()).collect();
         if col.len() < MIN_POINTS {
@@ -110,7 +124,7 @@ pub fn scores(model: &FitModel, run: &ModelRun, obs: &[Observation], base: &[Sig
         if s.is_nan() || s <= 0.0 {
             continue;
         }
-        for i in 0..n {
+        for i in 0..judged {
             if !d[i][a].is_nan() {
                 score[i] = score[i].max((d[i][a] - med).abs() / s);
             }

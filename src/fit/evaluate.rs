@@ -71,6 +71,11 @@ impl ModelRun {
         self.dense.t_end()
     }
 
+    /// The six states alone at `t_s` (cheaper than [`ModelRun::eval`]).
+    pub fn eval_state(&self, t_s: f64, hint: &mut usize, buf: &mut [f64; CORE_DIM]) {
+        self.dense.eval_with_hint(t_s, hint, buf);
+    }
+
     /// State and sensitivities at `t_s` into `buf` (length `dim()`):
     /// `buf[6 + 6 c + i] = ∂x_i/∂θ_c`.
     pub fn eval(&self, t_s: f64, hint: &mut usize, buf: &mut [f64]) {

@@ -150,7 +150,7 @@ pub struct StateReport {
 /// How the fit went.
 #[derive(Clone, Debug, Serialize)]
 pub struct FitStats {
-    /// RMS of the position residuals over all axes (km).
+    /// RMS of the position residuals over all axes and the kept points (km).
     pub rms_km: f64,
     /// χ² with the sigmas used.
     pub chi2: f64,
@@ -429,13 +429,16 @@ impl FitReport {
             },
         };
         let n = res.residuals_km.len();
-        let rms_km = (res
+        // Over the points the fit kept (not the edited outliers).
+        let kept: Vec<&[f64; 3]> = res
             .residuals_km
             .iter()
-            .flatten()
-            .map(|v| v * v)
-            .sum::<f64>()
-            / (3 * n).max(1) as f64)
+            .enumerate()
+            .filter(|(i, _)| !res.edited.iter().any(|e| e.index == *i))
+            .map(|(_, r)| r)
+            .collect();
+        let rms_km = (kept.iter().copied().flatten().map(|v| v * v).sum::<f64>()
+            / (3 * kept.len()).max(1) as f64)
             .sqrt();
         let mut notes = vec![format!(
             "Only CD S/m and CL S/m are observable: CL and CD are given at m/S = {ms} kg/m²; L/D and the ballistic coefficient do not depend on that choice."

@@ -248,8 +248,10 @@ impl DenseOutput {
         let (r2, rest) = rest.split_at(n);
         let (r3, rest) = rest.split_at(n);
         let (r4, r5) = rest.split_at(n);
-        let out = &mut out[..n];
-        for j in 0..n {
+        // The first `out.len()` components (all `dim` when `out` is that long): the
+        // state alone of a run that carries sensitivities costs a sixth as much.
+        let m = out.len().min(n);
+        for j in 0..m {
             out[j] = r1[j] + th * (r2[j] + th1 * (r3[j] + th * (r4[j] + th1 * r5[j])));
         }
     }
