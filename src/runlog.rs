@@ -180,10 +180,7 @@ pub fn log_trajectory(
 
 /// One `reentry.Residual` per observation.
 pub fn log_residuals(log: &mut McapLog, track: &Track, res: &FitResult) -> Result<(), Error> {
-    let mut edited = vec![false; track.points.len()];
-    for e in &res.edited {
-        edited[e.index] = true;
-    }
+    let edited = res.edited_mask(track.points.len());
     for (((o, r), z), e) in track
         .points
         .iter()

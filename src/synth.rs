@@ -26,15 +26,20 @@ pub struct SynthOptions {
     pub t_end_s: Option<f64>,
 }
 
-/// Samples `traj` at `t_start + i dt` up to `t_end` and adds independent Gaussian
-/// errors of `sigma_km` on the local north, east and up axes (north and east turned
-/// into latitude and longitude at the sample's radius).
-pub fn synthesize(traj: &Trajectory, o: &SynthOptions) -> Track {
+/// The first and last sample time of `o` within the flight.
+fn sampled_span(traj: &Trajectory, o: &SynthOptions) -> (f64, f64) {
     let t0 = o
         .t_start_s
         .unwrap_or(traj.t_start_s())
         .max(traj.t_start_s());
-    let t1 = o.t_end_s.unwrap_or(traj.t_end_s()).min(traj.t_end_s());
+    (t0, o.t_end_s.unwrap_or(traj.t_end_s()).min(traj.t_end_s()))
+}
+
+/// Samples `traj` at `t_start + i dt` up to `t_end` and adds independent Gaussian
+/// errors of `sigma_km` on the local north, east and up axes (north and east turned
+/// into latitude and longitude at the sample's radius).
+pub fn synthesize(traj: &Trajectory, o: &SynthOptions) -> Track {
+    let (t0, t1) = sampled_span(traj, o);
     let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
     let mut points = Vec::new();
     let mut i = 0usize;
@@ -82,11 +87,7 @@ pub struct RadarSynth {
 /// a site sees it, so one seed gives the same noise at the same times whatever the
 /// sites.
 pub fn synthesize_radar(traj: &Trajectory, o: &SynthOptions, radar: &RadarSynth) -> Track {
-    let t0 = o
-        .t_start_s
-        .unwrap_or(traj.t_start_s())
-        .max(traj.t_start_s());
-    let t1 = o.t_end_s.unwrap_or(traj.t_end_s()).min(traj.t_end_s());
+    let (t0, t1) = sampled_span(traj, o);
     let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
     let radius = traj.earth.radius_km;
     let mut points = Vec::new();

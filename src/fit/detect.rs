@@ -236,9 +236,21 @@ impl FitResult {
         &self,
         settings: &Settings,
     ) -> Result<crate::trajectory::Trajectory, crate::integrate::IntegrateError> {
+        self.fly(&self.params, settings, self.run.t_end(), false)
+    }
+
+    /// Flies the drivers `p` (these fitted ones, or a perturbation of them) with the
+    /// fit's models as a nine-state trajectory from `p.t0_s` to `end_t_s` or, if
+    /// `stop_at_ground`, the ground.
+    pub fn fly(
+        &self,
+        p: &ModelParams,
+        settings: &Settings,
+        end_t_s: f64,
+        stop_at_ground: bool,
+    ) -> Result<crate::trajectory::Trajectory, crate::integrate::IntegrateError> {
         use crate::model::state::{idx, DIM};
         use crate::model::variational::core_idx;
-        let p = &self.params;
         let mut y0 = [0.0; DIM];
         y0[idx::V] = p.x0[core_idx::V];
         y0[idx::GAMMA] = p.x0[core_idx::GAMMA];
@@ -264,7 +276,18 @@ impl FitResult {
             heading_rate: self.heading,
             settings: *settings,
         }
-        .fly(p.t0_s, &y0, &schedule, self.run.t_end(), false)
+        .fly(p.t0_s, &y0, &schedule, end_t_s, stop_at_ground)
+    }
+
+    /// `edited[i]`: whether observation i was edited out as an outlier.
+    pub fn edited_mask(&self, n: usize) -> Vec<bool> {
+        let mut m = vec![false; n];
+        for e in &self.edited {
+            if e.index < n {
+                m[e.index] = true;
+            }
+        }
+        m
     }
 
     /// Reduced χ².

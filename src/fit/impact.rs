@@ -31,7 +31,7 @@ use super::detect::FitResult;
 use super::params::{scale, ModelParams};
 use crate::geodesy::wrap_angle_rad;
 use crate::integrate::{IntegrateError, Settings};
-use crate::model::state::{idx, DIM};
+use crate::model::state::idx;
 use crate::model::variational::core_idx;
 use crate::trajectory::EndReason;
 
@@ -330,32 +330,7 @@ fn impact_of(
     p: &ModelParams,
     settings: &Settings,
 ) -> Result<Option<(f64, f64, f64)>, IntegrateError> {
-    let mut y0 = [0.0; DIM];
-    y0[idx::V] = p.x0[core_idx::V];
-    y0[idx::GAMMA] = p.x0[core_idx::GAMMA];
-    y0[idx::PSI] = p.x0[core_idx::PSI];
-    y0[idx::H] = p.x0[core_idx::H];
-    y0[idx::LAT] = p.x0[core_idx::LAT];
-    y0[idx::LON] = p.x0[core_idx::LON];
-    let schedule = crate::model::Schedule {
-        segments: p
-            .aero
-            .iter()
-            .map(|&[cl, cd]| crate::model::Aero {
-                cl,
-                cd,
-                bank_rad: 0.0,
-            })
-            .collect(),
-        switch_times_s: p.switches_s.clone(),
-    };
-    let traj = crate::propagate::Propagator {
-        earth: res.earth,
-        vehicle: res.vehicle,
-        heading_rate: res.heading,
-        settings: *settings,
-    }
-    .fly(p.t0_s, &y0, &schedule, p.t0_s + IMPACT_HORIZON_S, true)?;
+    let traj = res.fly(p, settings, p.t0_s + IMPACT_HORIZON_S, true)?;
     if traj.end != EndReason::Ground {
         return Ok(None);
     }

@@ -40,10 +40,7 @@ pub fn write(track: &Track, res: &FitResult, out: &mut dyn Write) -> std::io::Re
     } else {
         COLUMNS
     })?;
-    let mut edited = vec![false; track.points.len()];
-    for e in &res.edited {
-        edited[e.index] = true;
-    }
+    let edited = res.edited_mask(track.points.len());
     for (((o, r), z), e) in track
         .points
         .iter()

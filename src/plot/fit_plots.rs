@@ -97,10 +97,7 @@ pub fn figures(
             ..Panel::default()
         }],
     };
-    let mut is_edited = vec![false; obs.len()];
-    for e in &res.edited {
-        is_edited[e.index] = true;
-    }
+    let is_edited = res.edited_mask(obs.len());
     let axis = |a: usize, name: &str| {
         let pick = |edited: bool| -> Vec<(f64, f64)> {
             obs.iter()
