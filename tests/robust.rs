@@ -173,3 +173,36 @@ fn clean_tracks_lose_no_point() {
     }
     assert_eq!(edits, 0, "{edits} clean points edited over 10 tracks");
 }
+
+/// An outlier among the last points of the first window (t = 148 s of a 150-s
+/// window), where the neighbours lie on one side only, is edited there and then: it
+/// must not seed a false switch that a later window drags to the true one (whose
+/// detection statistic it would then carry).
+#[test]
+fn an_outlier_at_a_window_end_seeds_no_false_switch() {
+    let s = scenario("thesis-marv");
+    let mut t = track(&s, 1);
+    // Four points moved ~5 km in the first window, the last 2 s before its end (as
+    // a reviewer's corrupted fixture had them: degrees and km).
+    for (i, dlat, dlon, dh) in [
+        (76, 0.029838, 0.037918, -2.5),
+        (98, -0.00143, 0.051059, 2.5),
+        (118, 0.003091, -0.051292, 2.5),
+        (148, -0.026036, -0.042305, -2.5),
+    ] {
+        let p = &mut t.points[i];
+        p.lat_rad += f64::to_radians(dlat);
+        p.lon_rad += f64::to_radians(dlon);
+        p.alt_km += dh;
+    }
+    let r = fit_track(&t, &options(&s)).unwrap();
+    assert!(edited(&r).contains(&148), "{:?}", edited(&r));
+    assert_eq!(r.params.switches_s.len(), 3, "{:?}", r.params.switches_s);
+    let first = r.detections[0].expect("detected, not given");
+    assert!(
+        (first.scan.t_s - 400.0).abs() < 10.0,
+        "the first switch was found at {} s (window end {} s)",
+        first.scan.t_s,
+        first.window_end_s
+    );
+}

@@ -797,12 +797,7 @@ pub fn fit_track_observed(
             // Robust editing, before anything looks at the residuals: outliers out
             // (and points a better fit explains back in), then refit, until stable.
             for _ in 0..4 {
-                let spare = if n_w < obs.len() {
-                    editing::HALF_WINDOW
-                } else {
-                    0
-                };
-                let sc = editing::scores(&model, &current.run, wobs, &base_sigma[..n_w], spare);
+                let sc = editing::scores(&model, &current.run, wobs, &base_sigma[..n_w]);
                 if editing::update(&sc, &mut edited[..n_w]) == 0 {
                     break;
                 }
@@ -1048,7 +1043,7 @@ pub fn fit_track_observed(
     }
     let fit = last.expect("at least one window");
     let n = obs.len();
-    let final_scores = editing::scores(&model, &fit.run, obs, &base_sigma, 0);
+    let final_scores = editing::scores(&model, &fit.run, obs, &base_sigma);
     let dof = weighted_rows(&sigma, model.rows()).saturating_sub(fit.free.len());
     let chi2 = fit.r.norm_squared();
     let s2 = chi2 / dof.max(1) as f64;

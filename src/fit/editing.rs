@@ -60,16 +60,14 @@ fn median(v: &mut [f64]) -> f64 {
 /// is measured), of |z_i − median of z over the HALF_WINDOW neighbours each side|
 /// divided by the row's robust standard deviation of that difference over the track.
 ///
-/// The last `spare_tail` points score 0: at the end of a growing window a maneuver
-/// not found yet bends the residuals fastest, and those points are its evidence;
-/// the next, longer window judges them with neighbours on both sides.
-pub fn scores(
-    model: &FitModel,
-    run: &ModelRun,
-    obs: &[Observation],
-    base: &[Sigma],
-    spare_tail: usize,
-) -> Vec<f64> {
+/// Within HALF_WINDOW of either end the neighbours lie on one side only, and a
+/// residual signature that bends fast there (at the end of a growing window, a
+/// maneuver not found yet; at the start, a model that does not fit) would stand out
+/// from their median. There a point scores only if it is isolated: its immediate
+/// neighbours must score below half the threshold or a quarter of its own score, as
+/// beside a gross error (which may bend the fit a little around it) and not along a
+/// signature (where neighbours deviate nearly as much).
+pub fn scores(model: &FitModel, run: &ModelRun, obs: &[Observation], base: &[Sigma]) -> Vec<f64> {
     let n = obs.len();
     let m = model.rows();
     if n < MIN_POINTS {
@@ -112,7 +110,6 @@ pub fn scores(
         }
     }
     let mut score = vec![0.0_f64; n];
-    let judged = n.saturating_sub(spare_tail);
     for a in 0..m {
         let mut col: Vec<f64> = d.iter().map(|r| r[a]).filter(|x| !x.is_nan()).collect();
         if col.len() < MIN_POINTS {
@@ -124,10 +121,21 @@ pub fn scores(
         if s.is_nan() || s <= 0.0 {
             continue;
         }
-        for i in 0..judged {
+        for i in 0..n {
             if !d[i][a].is_nan() {
                 score[i] = score[i].max((d[i][a] - med).abs() / s);
             }
+        }
+    }
+    let raw = score.clone();
+    let isolated = |i: usize| {
+        let left = i.checked_sub(1).map_or(0.0, |j| raw[j]);
+        let right = raw.get(i + 1).copied().unwrap_or(0.0);
+        left.max(right) < (0.5 * THRESHOLD_SIGMA).max(0.25 * raw[i])
+    };
+    for i in (0..HALF_WINDOW).chain(n - HALF_WINDOW..n) {
+        if !isolated(i) {
+            score[i] = 0.0;
         }
     }
     score
