@@ -225,6 +225,21 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
     let headers = split(header_line, header_bytes)?;
     let found = || headers.iter().collect::<Vec<_>>().join(", ");
     let header_err = |msg: String| InputError::at_line(path, header_line, None, msg);
+    for (i, h) in headers.iter().enumerate() {
+        let h = h.trim_start_matches('\u{feff}').trim();
+        if headers
+            .iter()
+            .skip(i + 1)
+            .any(|g| g.trim_start_matches('\u{feff}').trim() == h)
+        {
+            return Err(InputError::at_line(
+                path,
+                header_line,
+                Some(i + 1),
+                format!("column `{h}` is given twice"),
+            ));
+        }
+    }
     let col = |name: &str| column_index(&headers, name);
     // Time.
     let (ct, utc) = match (col("t_s"), col("time_utc")) {
@@ -307,6 +322,11 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
             ],
             site,
         };
+        if rc.rr.is_none() && rc.sigma[3].is_some() {
+            return Err(header_err(
+                "column `sigma_range_rate_km_s` without `range_rate_km_s`".into(),
+            ));
+        }
         let names = [
             "range (sigma_range_km or --sigma-range-km)",
             "azimuth (sigma_az_deg or --sigma-angle-deg)",
@@ -410,7 +430,18 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
         };
         let t_s = if utc {
             let text = raw(ct)?;
-            let e = hifitime::Epoch::from_str(text).map_err(|e| {
+            // A date alone would read as midnight: a time of day is required.
+            if !text.contains(':') {
+                return Err(at(
+                    ct,
+                    format!(
+                        "column `time_utc` (field {}): {text:?} has no time of day (expected e.g. 2026-12-13T11:15:38.250Z)",
+                        ct + 1
+                    ),
+                ));
+            }
+            let upper = text.to_ascii_uppercase();
+            let e = hifitime::Epoch::from_str(&upper).map_err(|e| {
                 at(
                     ct,
                     format!(
@@ -469,16 +500,27 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
                 Some([a, b, c]) => Site::wgs84(latitude(a)?, field(b)?.to_radians(), field(c)?),
                 None => o.site.expect("checked at the header"),
             };
-            let range_km = positive(rc.range).map_err(|_| {
-                at(
+            let range_km = field(rc.range)?;
+            if range_km <= 0.0 {
+                return Err(at(
                     rc.range,
                     format!(
-                        "column `range_km` (field {}): a range must be > 0",
+                        "column `range_km` (field {}): a range must be > 0 (got {range_km})",
                         rc.range + 1
                     ),
-                )
-            })?;
-            let az_rad = field(rc.az)?.to_radians();
+                ));
+            }
+            let az = field(rc.az)?;
+            if !(-360.0..=360.0).contains(&az) {
+                return Err(at(
+                    rc.az,
+                    format!(
+                        "column `az_deg` (field {}): {az} is outside -360..360",
+                        rc.az + 1
+                    ),
+                ));
+            }
+            let az_rad = az.to_radians();
             let el = field(rc.el)?;
             if el.abs() > 90.0 {
                 return Err(at(

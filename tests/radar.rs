@@ -174,6 +174,9 @@ fn radar_csv_with_utc_round_trips_through_the_cli() {
             "thesis",
             "--json",
             "r.json",
+            "--predict-impact",
+            "--samples",
+            "50",
         ],
     );
     assert_eq!(
@@ -191,6 +194,10 @@ fn radar_csv_with_utc_round_trips_through_the_cli() {
     assert!(utc.starts_with("2026-12-13T11:22:1"), "{utc}");
     assert_eq!(r["epoch_utc"], "2026-12-13T11:15:38.250000000Z");
     assert!(r["measurements"].as_str().unwrap().contains("range rate"));
+    // The impact ~1652 s after the epoch: 11:43:10 UTC.
+    let imp = r["impact"]["time_utc"].as_str().unwrap();
+    assert!(imp.starts_with("2026-12-13T11:43:"), "{imp}");
+    assert_eq!(r["sigma"]["source"], "file");
 }
 
 /// UTC times are SI seconds apart across a leap second (2016-12-31T23:59:60).
@@ -209,7 +216,33 @@ fn utc_times_count_the_leap_second() {
 #[test]
 fn bad_radar_and_utc_input_is_refused_with_its_place() {
     let dir = tempfile::tempdir().unwrap();
-    let cases: [(&str, &str, &[&str], &str); 5] = [
+    let radar_row = "t_s,range_km,az_deg,el_deg,sigma_range_km,sigma_az_deg,sigma_el_deg,site_lat_deg,site_lon_deg,site_alt_km\n0,500,10,5,0.1,0.1,0.1,30,-130,0\n";
+    let cases: [(&str, &str, &[&str], &str); 10] = [
+        (
+            "dup.csv",
+            "t_s,range_km,az_deg,el_deg,range_km\n0,500,10,5,500\n",
+            &[],
+            "dup.csv:1:2: column `range_km` is given twice",
+        ),
+        (
+            "srr.csv",
+            "t_s,range_km,az_deg,el_deg,sigma_range_rate_km_s\n0,500,10,5,0.001\n",
+            &["--site", "30,-130,0"],
+            "without `range_rate_km_s`",
+        ),
+        (
+            "az.csv",
+            "t_s,range_km,az_deg,el_deg,sigma_range_km,sigma_az_deg,sigma_el_deg\n0,500,10,5,0.1,0.1,0.1\n1,500,400,5,0.1,0.1,0.1\n",
+            &["--site", "30,-130,0"],
+            "az.csv:3:3:",
+        ),
+        (
+            "dateonly.csv",
+            "time_utc,lat_deg,lon_deg,alt_km\n2026-12-13,25,-140,120\n",
+            &[],
+            "dateonly.csv:2:1: column `time_utc` (field 1): \"2026-12-13\" has no time of day",
+        ),
+        ("site.csv", radar_row, &["--site", "10,10,0"], "remove the option or the columns"),
         (
             "utc.csv",
             "# comment\ntime_utc,lat_deg,lon_deg,alt_km\n2026-12-13T11:15:38Z,25,-140,120\n2026-12-13T11:15:39Z,25,-140,119\n2026-13-13T11:15:40Z,25,-140,118\n",
@@ -319,4 +352,57 @@ fn wgs84_positions_convert_exactly_to_the_model_sphere() {
     for (x, y) in a.params.switches_s.iter().zip(&b.params.switches_s) {
         assert!((x - y).abs() < 1e-3, "{x} vs {y}");
     }
+}
+
+/// Options that would not act are refused (exit 2), not ignored.
+#[test]
+fn options_that_would_not_act_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let track = root().join("fixtures/thesis-marv-1hz.csv");
+    let track = track.to_str().unwrap();
+    let scenario = root().join("data/scenarios/thesis-marv.toml");
+    let scenario = scenario.to_str().unwrap();
+    let cases: [(&[&str], &str); 6] = [
+        (
+            &["fit", track, "--site", "30,-130,0"],
+            "apply to radar tracks",
+        ),
+        (
+            &["fit", track, "--sigma-range-km", "0.1"],
+            "apply to radar tracks",
+        ),
+        (&["fit", track, "--samples", "100"], "give it too"),
+        (
+            &["fit", track, "--predict-impact", "--samples", "3"],
+            "--samples 3",
+        ),
+        (
+            &["fit", track, "--predict-impact", "--samples", "100000000"],
+            "--samples 100000000",
+        ),
+        (
+            &[
+                "synth",
+                scenario,
+                "--dt",
+                "1",
+                "--sigma-km",
+                "0.05",
+                "--seed",
+                "1",
+                "--sigma-range-km",
+                "0.1",
+                "--out",
+                "x.csv",
+            ],
+            "give --radar",
+        ),
+    ];
+    for (args, want) in cases {
+        let o = run_in(dir.path(), args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+    assert!(!dir.path().join("x.csv").exists());
 }

@@ -93,15 +93,33 @@ pub struct FitArgs {
     #[arg(long)]
     predict_impact: bool,
     /// Monte-Carlo draws of the impact prediction (0: linearized only).
-    #[arg(long, value_name = "N", default_value_t = 500)]
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_SAMPLES)]
     samples: usize,
     /// Seed of the Monte-Carlo draws.
     #[arg(long, value_name = "S", default_value_t = 1)]
     seed: u64,
 }
 
+/// Fewest Monte-Carlo draws of an impact prediction (a covariance of 3 quantities
+/// from fewer is noise).
+const MIN_SAMPLES: usize = 10;
+/// Most Monte-Carlo draws (each holds a normal vector per driver until it is flown).
+const MAX_SAMPLES: usize = 1_000_000;
+/// Default draws.
+const DEFAULT_SAMPLES: usize = 500;
+
+/// Whether every radar point of `track` has the site given by the option.
+fn site_from_option(track: &track::Track, site: Option<reentry_fit::geodesy::Site>) -> bool {
+    site.is_some_and(|s| {
+        track
+            .points
+            .iter()
+            .all(|p| p.radar.is_none_or(|r| r.site == s))
+    })
+}
+
 /// Datum of geodetic positions.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum GeodeticArg {
     /// Latitude and altitude on the model sphere.
     Sphere,
@@ -230,15 +248,55 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
                 .transpose()?,
         ],
     };
+    if a.predict_impact {
+        // 0 (linearized only), or enough draws for a covariance; and a bound that
+        // keeps the draws (p normals each) in memory.
+        if a.samples != 0 && !(MIN_SAMPLES..=MAX_SAMPLES).contains(&a.samples) {
+            return Err(Error::Usage(format!(
+                "--samples {}: give 0 (linearized only) or {MIN_SAMPLES} to {MAX_SAMPLES} Monte-Carlo draws",
+                a.samples
+            )));
+        }
+    } else if a.samples != DEFAULT_SAMPLES || a.seed != 1 {
+        return Err(Error::Usage(
+            "--samples and --seed set the Monte-Carlo draws of --predict-impact; give it too"
+                .into(),
+        ));
+    }
     let track = if is_mcap {
         reentry_fit::io::mcap_track::read_track(&a.track)?
     } else {
         track::read_csv_with(&a.track, &read)?
     };
-    if track.is_radar() && opts.sigma_km.is_some() {
-        return Err(Error::Usage(
-            "--sigma-km sets the sigma of positions; a radar track takes --sigma-range-km, --sigma-angle-deg, --sigma-range-rate-km-s".into(),
-        ));
+    // Options that would not act on this track are refused, not ignored.
+    let radar_opts = read.radar_sigma.iter().any(Option::is_some);
+    if track.is_radar() {
+        if opts.sigma_km.is_some() {
+            return Err(Error::Usage(
+                "--sigma-km sets the sigma of positions; a radar track takes --sigma-range-km, --sigma-angle-deg, --sigma-range-rate-km-s".into(),
+            ));
+        }
+        if a.geodetic != GeodeticArg::Sphere {
+            return Err(Error::Usage(
+                "--geodetic sets the datum of a position track; a radar track's sites are WGS-84 already".into(),
+            ));
+        }
+        if a.site.is_some() && !site_from_option(&track, read.site) {
+            return Err(Error::Usage(format!(
+                "--site: {} gives its sites in site_lat_deg/site_lon_deg/site_alt_km columns; remove the option or the columns",
+                a.track.display()
+            )));
+        }
+        if a.sigma_range_rate_km_s.is_some() && !track.has_range_rate() {
+            return Err(Error::Usage(
+                "--sigma-range-rate-km-s: the track has no range_rate_km_s column".into(),
+            ));
+        }
+    } else if a.site.is_some() || radar_opts {
+        return Err(Error::Usage(format!(
+            "--site and the radar sigma options apply to radar tracks; {} gives positions",
+            a.track.display()
+        )));
     }
     // Known switch times: inside the track, apart, in order.
     let (t0, t1) = track.span_s();
@@ -268,9 +326,18 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
     let res = fit_track_observed(&track, &opts, observer.clone())?;
     drop(observer);
     let mut report = FitReport::new(&res, &opts, &a.track.display().to_string());
+    if radar_opts {
+        report.sigma.source = "command line (radar options) and file".into();
+    }
     if a.predict_impact {
         match reentry_fit::fit::impact::predict_impact(&res, &opts.settings, a.samples, a.seed) {
-            Ok(p) => report.impact = Some(p),
+            Ok(mut p) => {
+                p.time_utc = res
+                    .epoch_utc
+                    .as_deref()
+                    .and_then(|e| track::utc_at(e, p.t_s));
+                report.impact = Some(p);
+            }
             Err(e) => report.impact_error = Some(e.to_string()),
         }
     }

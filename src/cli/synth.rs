@@ -32,23 +32,18 @@ pub struct SynthArgs {
     /// Repeatable: each sample comes from the site that sees the vehicle highest.
     #[arg(long, value_name = "LAT,LON,ALT", allow_negative_numbers = true)]
     radar: Vec<String>,
-    /// Radar range noise (km, 1 sigma).
-    #[arg(long, value_name = "KM", default_value_t = 0.03)]
-    sigma_range_km: f64,
-    /// Radar azimuth and elevation noise (deg, 1 sigma).
-    #[arg(long, value_name = "DEG", default_value_t = 0.02)]
-    sigma_angle_deg: f64,
+    /// Radar range noise (km, 1 sigma; default 0.03).
+    #[arg(long, value_name = "KM", allow_negative_numbers = true)]
+    sigma_range_km: Option<f64>,
+    /// Radar azimuth and elevation noise (deg, 1 sigma; default 0.02).
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    sigma_angle_deg: Option<f64>,
     /// Radar range-rate noise (km/s, 1 sigma); without it no range rate is made.
     #[arg(long, value_name = "KM_S")]
     sigma_range_rate_km_s: Option<f64>,
-    /// Lowest elevation a radar tracks at (deg).
-    #[arg(
-        long,
-        value_name = "DEG",
-        default_value_t = 1.0,
-        allow_negative_numbers = true
-    )]
-    min_elevation_deg: f64,
+    /// Lowest elevation a radar tracks at (deg; default 1).
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    min_elevation_deg: Option<f64>,
     /// Write times as ISO-8601 UTC (`time_utc`), t = 0 at this epoch.
     #[arg(long, value_name = "UTC")]
     epoch: Option<String>,
@@ -105,6 +100,23 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
             o.dt_s
         )));
     }
+    let radar_only = a.sigma_range_km.is_some()
+        || a.sigma_angle_deg.is_some()
+        || a.sigma_range_rate_km_s.is_some()
+        || a.min_elevation_deg.is_some();
+    if a.radar.is_empty() && radar_only {
+        return Err(Error::Usage(
+            "--sigma-range-km, --sigma-angle-deg, --sigma-range-rate-km-s and --min-elevation-deg make a radar track: give --radar LAT,LON,ALT too".into(),
+        ));
+    }
+    let sigma_range_km = a.sigma_range_km.unwrap_or(0.03);
+    let sigma_angle_deg = a.sigma_angle_deg.unwrap_or(0.02);
+    let min_elevation_deg = a.min_elevation_deg.unwrap_or(1.0);
+    if !(-90.0..90.0).contains(&min_elevation_deg) {
+        return Err(Error::Usage(format!(
+            "--min-elevation-deg {min_elevation_deg}: must lie in [-90, 90)"
+        )));
+    }
     let mut track = if a.radar.is_empty() {
         synthesize(&traj, &o)
     } else {
@@ -128,13 +140,13 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
             &reentry_fit::synth::RadarSynth {
                 sites,
                 sigma: [
-                    positive("--sigma-range-km", a.sigma_range_km)?,
-                    positive("--sigma-angle-deg", a.sigma_angle_deg)?.to_radians(),
-                    a.sigma_angle_deg.to_radians(),
+                    positive("--sigma-range-km", sigma_range_km)?,
+                    positive("--sigma-angle-deg", sigma_angle_deg)?.to_radians(),
+                    sigma_angle_deg.to_radians(),
                     rr.unwrap_or(f64::INFINITY),
                 ],
                 range_rate: rr.is_some(),
-                min_elevation_rad: a.min_elevation_deg.to_radians(),
+                min_elevation_rad: min_elevation_deg.to_radians(),
             },
         )
     };
@@ -142,6 +154,12 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
         track.epoch_utc = Some(
             reentry_fit::track::parse_utc(e).map_err(|m| Error::Usage(format!("--epoch: {m}")))?,
         );
+    }
+    if track.points.len() < 2 && !a.radar.is_empty() {
+        return Err(Error::Usage(format!(
+            "{} radar sample(s): no --radar site sees the vehicle above {min_elevation_deg} deg elevation long enough; place sites under the ground track (see the README)",
+            track.points.len()
+        )));
     }
     if track.points.len() < 2 {
         return Err(Error::Usage(format!(
@@ -159,8 +177,8 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
         format!(
             "radar from {} site(s), sigma {} km in range, {} deg in angles{}",
             a.radar.len(),
-            a.sigma_range_km,
-            a.sigma_angle_deg,
+            sigma_range_km,
+            sigma_angle_deg,
             a.sigma_range_rate_km_s
                 .map_or(String::new(), |s| format!(", {s} km/s in range rate"))
         )

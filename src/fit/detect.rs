@@ -21,7 +21,7 @@ use nalgebra::{DMatrix, DVector};
 use super::editing::{self, EditedPoint};
 use super::evaluate::{
     measurement_rows, position_sigma, residual_km, weighted_rows, FitModel, JacobianMethod,
-    ModelRun, Sigma,
+    ModelRun, Sigma, MAX_ROWS,
 };
 use super::guess;
 use super::lm::{IterationRecord, LeastSquares, LevenbergMarquardt, LmState};
@@ -187,6 +187,9 @@ pub struct FitResult {
     pub covariance: DMatrix<f64>,
     /// Rank of the Jacobian (less than the free count: some drivers unobservable).
     pub jacobian_rank: usize,
+    /// Free columns the data do not determine (a share of the Jacobian's null
+    /// space): their sigma, and that of anything depending on them, is infinite.
+    pub unobservable: Vec<usize>,
     /// χ² with the sigmas used.
     pub chi2: f64,
     /// Degrees of freedom.
@@ -197,8 +200,10 @@ pub struct FitResult {
     pub sigma_estimate_km: Option<f64>,
     /// Residuals observed − model, north/east/up (km), one per observation.
     pub residuals_km: Vec<[f64; 3]>,
-    /// Residuals divided by their sigmas.
-    pub normalized: Vec<[f64; 3]>,
+    /// Residuals (observed − model) divided by their sigmas: north, east, up, 0 for
+    /// a position; range, azimuth, elevation, range rate (0 if not measured) for
+    /// radar.
+    pub normalized: Vec<[f64; MAX_ROWS]>,
     /// Least-squares iterations, all runs together.
     pub iterations: u64,
     /// Model evaluations (trial points) of the least-squares runs.
@@ -295,8 +300,11 @@ impl FitResult {
         self.chi2 / self.dof.max(1) as f64
     }
 
-    /// 1-sigma of column `c` (0 if fixed).
+    /// 1-sigma of column `c` (0 if fixed, infinite if not observable).
     pub fn sigma_of(&self, c: usize) -> f64 {
+        if self.unobservable.contains(&c) {
+            return f64::INFINITY;
+        }
         self.free
             .iter()
             .position(|&f| f == c)
@@ -316,6 +324,13 @@ impl FitResult {
 
     /// 1-sigma of a function of the columns `cols`, given its gradient `grad`.
     pub fn sigma_of_function(&self, cols: &[usize], grad: &[f64]) -> f64 {
+        if cols
+            .iter()
+            .zip(grad)
+            .any(|(c, &g)| g != 0.0 && self.unobservable.contains(c))
+        {
+            return f64::INFINITY;
+        }
         let mut v = 0.0;
         for (i, &a) in cols.iter().enumerate() {
             for (j, &b) in cols.iter().enumerate() {
@@ -1053,6 +1068,21 @@ pub fn fit_track_observed(
     let svd = jtj.clone().svd(true, true);
     let tol = 1e-12 * svd.singular_values.max();
     let rank = svd.singular_values.iter().filter(|&&s| s > tol).count();
+    // Drivers with a share in the null space of JᵀJ: the data do not determine them,
+    // and the pseudo-inverse's small variance for them would be a false precision.
+    let unobservable: Vec<usize> = match &svd.v_t {
+        Some(vt) => (0..fit.free.len())
+            .filter(|&k| {
+                let share: f64 = (0..vt.nrows())
+                    .filter(|&j| svd.singular_values[j] <= tol)
+                    .map(|j| vt[(j, k)].powi(2))
+                    .sum();
+                share > 1e-3
+            })
+            .map(|k| fit.free[k])
+            .collect(),
+        None => Vec::new(),
+    };
     let inv = svd
         .pseudo_inverse(tol)
         .unwrap_or_else(|_| DMatrix::zeros(jtj.nrows(), jtj.ncols()));
@@ -1077,7 +1107,12 @@ pub fn fit_track_observed(
         residuals_km.push([-res[0], -res[1], -res[2]]);
         let rows = measurement_rows(o, &buf, model.earth.radius_km);
         normalized.push(std::array::from_fn(|a| {
-            -rows.res[a] / (base_sigma[i][a] * scale_est)
+            let s = base_sigma[i][a];
+            if s.is_finite() {
+                -rows.res[a] / (s * scale_est)
+            } else {
+                0.0
+            }
         }));
     }
     Ok(FitResult {
@@ -1089,6 +1124,7 @@ pub fn fit_track_observed(
         termination: fit.termination,
         covariance,
         jacobian_rank: rank,
+        unobservable,
         // With the sigma estimated from these residuals, χ² is dof by construction.
         chi2: if sigma_source == SigmaSource::Estimated {
             chi2 / s2

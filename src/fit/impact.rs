@@ -59,6 +59,8 @@ pub struct ImpactPrediction {
     pub assumption: String,
     /// Nominal impact time (s, the track's time scale).
     pub t_s: f64,
+    /// The nominal impact time in UTC, when the track gave UTC times.
+    pub time_utc: Option<String>,
     /// Nominal impact latitude (deg, geocentric on the model's sphere).
     pub lat_deg: f64,
     /// Nominal impact longitude (deg, in (−180, 180]).
@@ -606,6 +608,7 @@ pub fn predict_impact(
     Ok(ImpactPrediction {
         assumption: ASSUMPTION.to_string(),
         t_s: t_nom,
+        time_utc: None,
         lat_deg: lat0.to_degrees(),
         lon_deg: wrap_angle_rad(lon0).to_degrees(),
         linearized,

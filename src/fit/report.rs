@@ -456,10 +456,16 @@ impl FitReport {
             ));
         }
         if res.jacobian_rank < res.free.len() {
+            let names: Vec<String> = res.unobservable.iter().map(|&c| p.name(c)).collect();
             notes.push(format!(
-                "The Jacobian has rank {} for {} free drivers: some combination is not observable; its sigma is not meaningful.",
+                "The Jacobian has rank {} for {} free drivers: the data do not determine {}; their sigmas (and those of L/D, beta or maneuvers that depend on them) are reported as unbounded (null in JSON, inf in this summary).",
                 res.jacobian_rank,
-                res.free.len()
+                res.free.len(),
+                if names.is_empty() {
+                    "some combination of drivers".to_string()
+                } else {
+                    names.join(", ")
+                }
             ));
         }
         if !res.at_bound.is_empty() {
@@ -670,6 +676,9 @@ impl FitReport {
                 l.ellipse_95.semi_minor_km,
                 l.ellipse_95.major_axis_azimuth_deg
             );
+            if let Some(u) = &imp.time_utc {
+                let _ = writeln!(s, "    impact at {u}");
+            }
             if let Some(mc) = &imp.monte_carlo {
                 let _ = writeln!(
                     s,

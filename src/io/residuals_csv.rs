@@ -19,7 +19,8 @@ pub const COLUMNS: [&str; 8] = [
 ];
 
 /// Column names of a radar track: the position residuals are those of the point
-/// the measurement implies, the normalized ones the measurements' own.
+/// the measurement implies, the normalized ones the measurements' own (with
+/// `range_rate_norm` after `el_norm` when range rate is measured).
 pub const RADAR_COLUMNS: [&str; 8] = [
     "t_s",
     "north_km",
@@ -35,11 +36,16 @@ pub const RADAR_COLUMNS: [&str; 8] = [
 /// outlier.
 pub fn write(track: &Track, res: &FitResult, out: &mut dyn Write) -> std::io::Result<()> {
     let mut w = csv::Writer::from_writer(out);
-    w.write_record(if track.is_radar() {
-        RADAR_COLUMNS
+    let rr = track.has_range_rate();
+    let mut header: Vec<&str> = if track.is_radar() {
+        RADAR_COLUMNS.to_vec()
     } else {
-        COLUMNS
-    })?;
+        COLUMNS.to_vec()
+    };
+    if rr {
+        header.insert(7, "range_rate_norm");
+    }
+    w.write_record(&header)?;
     let edited = res.edited_mask(track.points.len());
     for (((o, r), z), e) in track
         .points

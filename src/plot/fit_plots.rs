@@ -107,7 +107,11 @@ pub fn figures(
                 .map(|((o, z), _)| (o.t_s, z[a]))
                 .collect()
         };
-        let mut series = vec![Series::markers("", pick(false), a)];
+        let mut series = vec![Series::markers(
+            if res.edited.is_empty() { "" } else { "kept" },
+            pick(false),
+            a,
+        )];
         if !res.edited.is_empty() {
             series.push(Series::markers("edited out", pick(true), 3));
         }
@@ -124,7 +128,13 @@ pub fn figures(
         name: NAMES[2].into(),
         title: "Normalized residuals (observed - fitted); switch times with ±1 sigma".into(),
         x_label: "time (s)".into(),
-        panels: vec![axis(0, axes[0]), axis(1, axes[1]), axis(2, axes[2])],
+        panels: {
+            let mut p = vec![axis(0, axes[0]), axis(1, axes[1]), axis(2, axes[2])];
+            if track.has_range_rate() {
+                p.push(axis(3, "range rate"));
+            }
+            p
+        },
     };
     let t_end = res.run.t_end();
     let ms = res.vehicle.mass_per_area_kg_m2;
