@@ -18,11 +18,15 @@ use super::{positive, HeadingArg};
 
 #[derive(Debug, Args)]
 pub struct FitArgs {
-    /// Track file: CSV (t_s, lat_deg, lon_deg, alt_km [, sigma_km | sigma_h_km,
-    /// sigma_v_km]) or an MCAP log (.mcap) with a /track/observed channel.
+    /// Track file: CSV with t_s or time_utc (ISO-8601) and either positions
+    /// (lat_deg, lon_deg, alt_km [, sigma_km | sigma_h_km, sigma_v_km]) or radar
+    /// measurements (range_km, az_deg, el_deg [, range_rate_km_s], their sigma_*
+    /// columns or options, site_lat_deg, site_lon_deg, site_alt_km or --site); or an
+    /// MCAP log (.mcap) with a /track/observed channel (positions only).
     track: PathBuf,
-    /// Measurement sigma on every axis (km); overrides the file's. Without it and
-    /// without sigma columns, a common sigma is estimated from the residuals.
+    /// Position sigma on every axis (km); overrides the file's. Without it and
+    /// without sigma columns, a common sigma is estimated from the residuals (a
+    /// radar track always needs its sigmas).
     #[arg(long, value_name = "X", allow_negative_numbers = true)]
     sigma_km: Option<f64>,
     /// Mass per reference area m/S that fixes the scale of CL and CD (kg/m²); L/D and

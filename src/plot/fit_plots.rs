@@ -228,7 +228,7 @@ fn impact_figure(imp: &ImpactPrediction) -> Figure {
     Figure {
         name: NAMES[4].into(),
         title: format!(
-            "Predicted impact at t = {:.1} s, lat {:.4}, lon {:.4} deg (no further maneuver assumed)",
+            "Impact at t = {:.1} s, {:.4} N {:.4} E (no further maneuver)",
             imp.t_s, imp.lat_deg, imp.lon_deg
         ),
         x_label: "east of the nominal impact (km)".into(),
