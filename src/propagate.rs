@@ -49,11 +49,13 @@ impl Propagator {
         // tan(lat) and 1/cos(lat), singular there (SPEC §2). Both stop the
         // integration; only the ground ends the flight.
         let radius = self.earth.radius_km;
+        let earth = self.earth;
         let pole_margin = |y: &[f64]| (POLE_LIMIT_RAD - y[idx::LAT].abs()) * radius;
         let mut ground = |_t: f64, y: &[f64]| {
             let pole = pole_margin(y);
             if stop_at_ground {
-                y[idx::H].min(pole)
+                let (sl, cl) = y[idx::LAT].sin_cos();
+                earth.air_altitude_km(y[idx::H], sl, cl).0.min(pole)
             } else {
                 pole
             }

@@ -86,6 +86,7 @@ struct RawEarth {
     mu_km3_s2: Option<Num>,
     rotating: Option<bool>,
     rotation_rad_s: Option<Num>,
+    altitude_datum: Option<Spanned<String>>,
 }
 
 #[derive(Deserialize)]
@@ -356,6 +357,20 @@ impl Scenario {
                 .gravity
                 .as_ref()
                 .map(|s| (s.get_ref().as_str(), s.span().start));
+            earth.altitude_datum = match e
+                .altitude_datum
+                .as_ref()
+                .map(|s| (s.get_ref().as_str(), s.span().start))
+            {
+                None | Some(("sphere", _)) => crate::model::AltitudeDatum::Sphere,
+                Some(("wgs84", _)) => crate::model::AltitudeDatum::Wgs84,
+                Some((other, at)) => return Err(c.err(
+                    at,
+                    format!(
+                        "earth.altitude_datum must be \"sphere\" or \"wgs84\" (got \"{other}\")"
+                    ),
+                )),
+            };
             earth.rotation_rad_s = match (e.rotating, &e.rotation_rad_s) {
                 (None | Some(false), None) => 0.0,
                 (Some(true), None) => crate::model::constants::EARTH_ROTATION_RAD_S,

@@ -146,3 +146,95 @@ fn us76_track_is_recovered_with_us76() {
     }
     assert!((r.chi2_reduced() - 1.0).abs() < 0.1, "{}", r.chi2_reduced());
 }
+
+/// A flight whose air and ground are WGS-84 (the real Earth's shape: along this
+/// track, 25° to 39° N, the ellipsoid lies 4 to 8 km inside the 6378-km sphere),
+/// observed as WGS-84 geodetic positions, fitted with `--geodetic wgs84`'s model:
+/// the maneuvers and the ballistic coefficients come back. Read as sphere
+/// coordinates with the sphere's air, the same track gives a ballistic coefficient
+/// off by a large factor, which is why the datum is an option of the fit and not
+/// only of the reader.
+#[test]
+fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
+    use reentry_fit::geodesy;
+    use reentry_fit::model::AltitudeDatum;
+    use reentry_fit::track::{parse_csv_with, Geodetic, ReadOptions};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/thesis-marv.toml");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replacen("heading_rate = \"thesis\"", "", 1)
+        + "\n[earth]\naltitude_datum = \"wgs84\"\n";
+    let s = Scenario::parse(&path, &text).unwrap();
+    assert_eq!(s.propagator.earth.altitude_datum, AltitudeDatum::Wgs84);
+    let traj = s.fly().unwrap();
+    // It lands on the ellipsoid: the sphere altitude at the end is negative.
+    let end = traj.state_at(traj.t_end_s());
+    assert!(end[reentry_fit::model::state::idx::H] < -5.0);
+    let track = synthesize(
+        &traj,
+        &SynthOptions {
+            dt_s: 1.0,
+            sigma_km: 0.05,
+            seed: 21,
+            t_start_s: None,
+            t_end_s: None,
+        },
+    );
+    let mut csv = String::from("t_s,lat_deg,lon_deg,alt_km,sigma_km\n");
+    for p in &track.points {
+        let e = geodesy::spherical_to_ecef_km(p.lat_rad, p.lon_rad, p.alt_km, 6378.0);
+        let (lat, lon, alt) = geodesy::ecef_to_wgs84(e);
+        csv += &format!(
+            "{},{},{},{},0.05\n",
+            p.t_s,
+            lat.to_degrees(),
+            lon.to_degrees(),
+            alt
+        );
+    }
+    let read = |geodetic| {
+        parse_csv_with(
+            Path::new("wgs84.csv"),
+            csv.as_bytes(),
+            &ReadOptions {
+                geodetic,
+                ..ReadOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    let earth = Earth {
+        altitude_datum: AltitudeDatum::Wgs84,
+        ..Earth::default()
+    };
+    let r = fit_track(
+        &read(Geodetic::Wgs84),
+        &FitOptions {
+            earth,
+            ..FitOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(r.converged, "{}", r.termination);
+    assert_eq!(r.params.switches_s.len(), 3, "{:?}", r.params.switches_s);
+    for (&[cl, cd], a) in r.params.aero.iter().zip(&traj.schedule.segments) {
+        assert!(((cl / cd) / a.lift_to_drag() - 1.0).abs() < 0.01);
+        assert!((cd / a.cd - 1.0).abs() < 0.01, "CD {cd} vs {}", a.cd);
+    }
+    assert!((r.chi2_reduced() - 1.0).abs() < 0.1, "{}", r.chi2_reduced());
+    // The thesis's sphere, reading the geodetic numbers as if they were its own.
+    let naive = fit_track(&read(Geodetic::Sphere), &FitOptions::default()).unwrap();
+    let cd0 = naive.params.aero[0][1];
+    eprintln!(
+        "WGS-84 track: own model CD {:.4} (true 1.3), chi2/dof {:.3}; as sphere coordinates CD {cd0:.4}, chi2/dof {:.1}, {} switches",
+        r.params.aero[0][1],
+        r.chi2_reduced(),
+        naive.chi2_reduced(),
+        naive.params.switches_s.len()
+    );
+    assert!(
+        (cd0 / 1.3 - 1.0).abs() > 0.2 || naive.chi2_reduced() > 2.0,
+        "the datum made no difference: CD {cd0}, chi2/dof {}",
+        naive.chi2_reduced()
+    );
+}

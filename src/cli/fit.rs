@@ -78,8 +78,10 @@ pub struct FitArgs {
     /// Radar site of a track without site columns: LAT_DEG,LON_DEG,ALT_KM (WGS-84).
     #[arg(long, value_name = "LAT,LON,ALT", allow_negative_numbers = true)]
     site: Option<String>,
-    /// Datum of a position track's lat_deg/alt_km: the model sphere (default, the
-    /// thesis's) or WGS-84 geodetic (converted exactly to the sphere).
+    /// The Earth's shape: the model sphere (default, the thesis's) or WGS-84: a
+    /// position track's lat_deg/alt_km are then geodetic (converted exactly to the
+    /// sphere), and the air's altitude and the ground (of any track) are measured
+    /// above the ellipsoid.
     #[arg(long, value_enum, default_value = "sphere")]
     geodetic: GeodeticArg,
     /// Radar range 1-sigma (km); overrides the file's sigma_range_km.
@@ -226,6 +228,9 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
         .track
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+    if a.geodetic == GeodeticArg::Wgs84 {
+        opts.earth.altitude_datum = reentry_fit::model::AltitudeDatum::Wgs84;
+    }
     let angle = a
         .sigma_angle_deg
         .map(|s| positive("--sigma-angle-deg", s).map(f64::to_radians))
@@ -278,11 +283,6 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
         if opts.sigma_km.is_some() {
             return Err(Error::Usage(
                 "--sigma-km sets the sigma of positions; a radar track takes --sigma-range-km, --sigma-angle-deg, --sigma-range-rate-km-s".into(),
-            ));
-        }
-        if a.geodetic != GeodeticArg::Sphere {
-            return Err(Error::Usage(
-                "--geodetic sets the datum of a position track; a radar track's sites are WGS-84 already".into(),
             ));
         }
         if a.site.is_some() && !site_from_option(&track, read.site) {

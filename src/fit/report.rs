@@ -89,7 +89,7 @@ pub struct ManeuverReport {
     pub time_utc: Option<String>,
     /// Its 1-sigma (s).
     pub sigma_s: f64,
-    /// Altitude there (km).
+    /// Altitude there (km, above the model's altitude datum: the sphere or WGS-84).
     pub alt_km: f64,
     /// Speed there (km/s).
     pub v_km_s: f64,
@@ -293,6 +293,8 @@ pub struct ModelReport {
     pub atmosphere: String,
     /// Earth rotation rate (rad/s), 0 for the non-rotating Earth.
     pub rotation_rad_s: f64,
+    /// "sphere" or "wgs84": what the air's altitude and the ground refer to.
+    pub altitude_datum: String,
 }
 
 impl ModelReport {
@@ -318,6 +320,10 @@ impl ModelReport {
                 Atmosphere::Us76 => "U.S. Standard Atmosphere 1976".into(),
             },
             rotation_rad_s: earth.rotation_rad_s,
+            altitude_datum: match earth.altitude_datum {
+                crate::model::AltitudeDatum::Sphere => "sphere".into(),
+                crate::model::AltitudeDatum::Wgs84 => "wgs84".into(),
+            },
         }
     }
 }
@@ -377,7 +383,10 @@ impl FitReport {
                         .as_deref()
                         .and_then(|e| crate::track::utc_at(e, t)),
                     sigma_s: res.sigma_of(p.col_switch(k)),
-                    alt_km: buf[core_idx::H],
+                    alt_km: {
+                        let (sl, cl) = buf[core_idx::LAT].sin_cos();
+                        res.earth.air_altitude_km(buf[core_idx::H], sl, cl).0
+                    },
                     v_km_s: buf[core_idx::V],
                     lift_to_drag_before: before.lift_to_drag,
                     lift_to_drag_after: after.lift_to_drag,
@@ -416,7 +425,10 @@ impl FitReport {
             v_km_s: x[core_idx::V],
             gamma_rad: x[core_idx::GAMMA],
             psi_deg: x[core_idx::PSI].to_degrees(),
-            alt_km: x[core_idx::H],
+            alt_km: {
+                let (sl, cl) = x[core_idx::LAT].sin_cos();
+                res.earth.air_altitude_km(x[core_idx::H], sl, cl).0
+            },
             lat_deg: x[core_idx::LAT].to_degrees(),
             lon_deg: x[core_idx::LON].to_degrees(),
             sigma: StateSigma {

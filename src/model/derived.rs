@@ -24,7 +24,9 @@ pub struct Derived {
 impl Derived {
     /// The derived quantities at state `y` under segment `aero`.
     pub fn at(earth: &Earth, vehicle: &Vehicle, aero: &Aero, y: &[f64]) -> Self {
-        let rho = earth.atmosphere.density_kg_m3(y[idx::H]);
+        let (sl, cl) = y[idx::LAT].sin_cos();
+        let (h_air, _) = earth.air_altitude_km(y[idx::H], sl, cl);
+        let rho = earth.atmosphere.density_kg_m3(h_air);
         let v_m_s = y[idx::V] * 1e3;
         let q_pa = 0.5 * rho * v_m_s * v_m_s;
         // (L/m, D/m) = q S/m (CL, CD), in m/s².
@@ -33,7 +35,7 @@ impl Derived {
             q_pa,
             load_g: accel_m_s2 / G0_M_S2,
             heat_w_m2: SUTTON_GRAVES_K * (rho / vehicle.nose_radius_m).sqrt() * v_m_s.powi(3),
-            mach: v_m_s / super::us76::us76(y[idx::H]).speed_of_sound_m_s,
+            mach: v_m_s / super::us76::us76(h_air).speed_of_sound_m_s,
         }
     }
 }

@@ -135,7 +135,8 @@ impl EntryDynamics {
         let ([sg, sp, sl], [cg, cp, cl]) = sin_cos_n([gamma, psi, lat]);
         let r = self.earth.radius_km + h;
         let g = self.earth.gravity.accel_km_s2(r);
-        let k = self.k_per_rho * self.earth.atmosphere.density_kg_m3(h);
+        let (h_air, _) = self.earth.air_altitude_km(h, sl, cl);
+        let k = self.k_per_rho * self.earth.atmosphere.density_kg_m3(h_air);
         let kv = k * v;
         let v_r = v / r;
         let ground = v * cg;

@@ -15,6 +15,45 @@ pub struct Earth {
     /// non-rotating Earth, `EARTH_ROTATION_RAD_S` for Vinh's full equations. The
     /// state is Earth-relative either way.
     pub rotation_rad_s: f64,
+    /// What altitude the air and the ground are measured in.
+    pub altitude_datum: AltitudeDatum,
+}
+
+/// The surface the atmosphere's altitude and the ground (h = 0) refer to. The
+/// dynamics stay those of a sphere (r = Re + h, central gravity) either way.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum AltitudeDatum {
+    /// The model sphere (the thesis's model): the air altitude is the state's h.
+    #[default]
+    Sphere,
+    /// The WGS-84 ellipsoid: the air altitude is the height of the point above the
+    /// ellipsoid along its radius, r − R(lat), with R(lat) = b / sqrt(1 − e² cos²lat)
+    /// the ellipsoid's geocentric radius (within a metre of the geodetic height
+    /// below 200 km). Over the poles the sphere of 6378 km stands 21 km above it.
+    Wgs84,
+}
+
+/// WGS-84 semi-minor axis (km) and first eccentricity squared.
+const WGS84_B_KM: f64 = 6378.137 * (1.0 - 1.0 / 298.257_223_563);
+const WGS84_E2: f64 = (1.0 / 298.257_223_563) * (2.0 - 1.0 / 298.257_223_563);
+
+impl Earth {
+    /// The altitude the air (and the ground) sees at state altitude `h_km` and
+    /// geocentric latitude with sine `sin_lat` and cosine `cos_lat`, and its
+    /// derivative with respect to the latitude (km/rad); d/dh is 1.
+    #[inline]
+    pub fn air_altitude_km(&self, h_km: f64, sin_lat: f64, cos_lat: f64) -> (f64, f64) {
+        match self.altitude_datum {
+            AltitudeDatum::Sphere => (h_km, 0.0),
+            AltitudeDatum::Wgs84 => {
+                let q = 1.0 - WGS84_E2 * cos_lat * cos_lat;
+                let r_ell = WGS84_B_KM / q.sqrt();
+                // dR/dlat = −b e² sin cos / q^(3/2); the air altitude is r − R.
+                let dr_dlat = -WGS84_B_KM * WGS84_E2 * sin_lat * cos_lat / (q * q.sqrt());
+                (self.radius_km + h_km - r_ell, -dr_dlat)
+            }
+        }
+    }
 }
 
 impl Default for Earth {
@@ -25,6 +64,7 @@ impl Default for Earth {
             gravity: Gravity::default(),
             atmosphere: Atmosphere::default(),
             rotation_rad_s: 0.0,
+            altitude_datum: AltitudeDatum::Sphere,
         }
     }
 }

@@ -18,6 +18,6 @@ pub use aero::{Aero, Schedule};
 pub use atmosphere::Atmosphere;
 pub use derived::Derived;
 pub use dynamics::{EntryDynamics, HeadingRate, Vehicle};
-pub use earth::Earth;
+pub use earth::{AltitudeDatum, Earth};
 pub use gravity::Gravity;
 pub use state::State;

@@ -92,7 +92,8 @@ impl VariationalDynamics {
         let v = x[V];
         let f = self.eq.rates(v, x[GAMMA], x[PSI], x[H], x[LAT]);
         let earth: &Earth = self.eq.earth();
-        let (_, drho_dh) = earth.atmosphere.density_and_slope(x[H]);
+        let (h_air, dhair_dlat) = earth.air_altitude_km(x[H], f.sl, f.cl);
+        let (_, drho_dh) = earth.atmosphere.density_and_slope(h_air);
         let (_, dg_dr) = earth.gravity.accel_and_slope(f.r);
         let dk_dh = self.eq.k_per_rho() * drho_dh;
         let (sg, cg, sp, cp, sl, cl, r, g, k) = (f.sg, f.cg, f.sp, f.cp, f.sl, f.cl, f.r, f.g, f.k);
@@ -160,6 +161,14 @@ impl VariationalDynamics {
             a[PSI][PSI] += 2.0 * w * tg * sp * cl + pp * cp * slcl;
             a[PSI][H] += w2 / (v * cg) * sp * slcl;
             a[PSI][LAT] += 2.0 * w * (tg * cp * sl + cl) + pp * sp * c2l;
+        }
+        if dhair_dlat != 0.0 {
+            // Over the ellipsoid the air altitude depends on the latitude too: every
+            // ∂/∂h of k above has a ∂/∂lat twin, times ∂h_air/∂lat.
+            let dk_dlat = dk_dh * dhair_dlat;
+            a[V][LAT] += -dk_dlat * cd * v * v;
+            a[GAMMA][LAT] += dk_dlat * clc * v;
+            a[PSI][LAT] += dk_dlat * cls * v / cg;
         }
         let mut b_cl = [0.0; CORE_DIM];
         b_cl[GAMMA] = k * v * self.cos_bank;
