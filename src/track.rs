@@ -333,14 +333,13 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
             "elevation (sigma_el_deg or --sigma-angle-deg)",
             "range rate (sigma_range_rate_km_s or --sigma-range-rate-km-s)",
         ];
-        for k in 0..4 {
+        for (k, name) in names.iter().enumerate() {
             if k == 3 && rc.rr.is_none() {
                 continue;
             }
             if rc.sigma[k].is_none() && o.radar_sigma[k].is_none() {
                 return Err(header_err(format!(
-                    "a radar track needs the 1-sigma of each measurement: none given for {}",
-                    names[k]
+                    "a radar track needs the 1-sigma of each measurement: none given for {name}"
                 )));
             }
         }
@@ -534,7 +533,7 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
             let el_rad = el.to_radians();
             let range_rate_km_s = rc.rr.map(field).transpose()?;
             let mut sigma = [f64::INFINITY; 4];
-            for k in 0..4 {
+            for (k, slot) in sigma.iter_mut().enumerate() {
                 if k == 3 && rc.rr.is_none() {
                     continue;
                 }
@@ -546,7 +545,7 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
                         s
                     }
                 }));
-                sigma[k] = s.expect("checked at the header");
+                *slot = s.expect("checked at the header");
             }
             let p = geodesy::radar_to_ecef_km(&site, range_km, az_rad, el_rad);
             let (lat, lon, alt) = geodesy::ecef_to_spherical(p, o.radius_km);
