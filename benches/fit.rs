@@ -2,11 +2,18 @@
 //! growing windows, scans, refits, covariance). Target: median <= 0.2 s.
 //! `fit/thesis_marv_1hz_central_differences`: the same with the Jacobian by central
 //! differences (rayon) instead of the variational equations, for comparison.
+//! `fit/radar_marv_1hz`: thesis-marv seen by nine radar sites (range, azimuth,
+//! elevation, range rate), fitted on the measurements.
+//! `impact/thesis_marv_900s`: the impact prediction (linearized and 500 Monte-Carlo
+//! draws) from a fit of the first 900 s of the fixture.
 
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use reentry_fit::fit::{fit_track, FitOptions, JacobianMethod};
+use reentry_fit::geodesy::Site;
+use reentry_fit::scenario::Scenario;
+use reentry_fit::synth::{synthesize_radar, RadarSynth, SynthOptions};
 use reentry_fit::track;
 
 fn bench(c: &mut Criterion) {
@@ -40,6 +47,73 @@ fn bench(c: &mut Criterion) {
             b.iter(|| std::hint::black_box(fit_track(&track, &opts).expect("fit runs")))
         });
     }
+    // Radar: nine sites under the thesis's ground track (as in the README).
+    let scenario = Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/thesis-marv.toml"),
+    )
+    .expect("bundled scenario loads");
+    let truth = scenario.fly().expect("flies");
+    let sites: Vec<Site> = [
+        (28.0_f64, -134.0_f64),
+        (33.0, -127.0),
+        (38.0, -120.0),
+        (44.0, -112.0),
+        (50.0, -104.0),
+        (56.0, -97.0),
+        (62.0, -91.0),
+        (67.0, -86.0),
+        (70.5, -84.0),
+    ]
+    .iter()
+    .map(|&(lat, lon)| Site::wgs84(lat.to_radians(), lon.to_radians(), 0.0))
+    .collect();
+    let radar = synthesize_radar(
+        &truth,
+        &SynthOptions {
+            dt_s: 1.0,
+            sigma_km: 0.0,
+            seed: 3,
+            t_start_s: None,
+            t_end_s: None,
+        },
+        &RadarSynth {
+            sites,
+            sigma: [0.03, 0.02_f64.to_radians(), 0.02_f64.to_radians(), 1e-3],
+            range_rate: true,
+            min_elevation_rad: 1.0_f64.to_radians(),
+        },
+    );
+    let opts = FitOptions {
+        heading: scenario.propagator.heading_rate,
+        ..FitOptions::default()
+    };
+    let r = fit_track(&radar, &opts).expect("fit runs");
+    eprintln!(
+        "fit/radar_marv_1hz: {} points, {} maneuvers, {} integrations",
+        radar.points.len(),
+        r.params.switches_s.len(),
+        r.integrations
+    );
+    group.bench_function("radar_marv_1hz", |b| {
+        b.iter(|| std::hint::black_box(fit_track(&radar, &opts).expect("fit runs")))
+    });
+    group.finish();
+
+    // Impact from the first 900 s of the fixture.
+    let mut first = track.clone();
+    first.points.retain(|p| p.t_s <= 900.0);
+    let opts = FitOptions::default();
+    let res = fit_track(&first, &opts).expect("fit runs");
+    let mut group = c.benchmark_group("impact");
+    group.sample_size(10);
+    group.bench_function("thesis_marv_900s", |b| {
+        b.iter(|| {
+            std::hint::black_box(
+                reentry_fit::fit::impact::predict_impact(&res, &opts.settings, 500, 1)
+                    .expect("predicts"),
+            )
+        })
+    });
     group.finish();
 }
 
