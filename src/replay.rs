@@ -218,11 +218,13 @@ pub fn replay(
             &series("q_pa", 1e-3),
         )?;
     }
-    for axis in ["north", "east", "up"] {
-        let pts: Vec<(f64, f64)> = residuals
-            .iter()
-            .map(|(t, v)| (*t, num(v, &format!("{axis}_norm"))))
-            .collect();
+    // North/east/up for a position track; range/az/el (and range rate) for radar.
+    for axis in ["north", "east", "up", "range", "az", "el", "range_rate"] {
+        let key = format!("{axis}_norm");
+        if !residuals.iter().any(|(_, v)| v.get(&key).is_some()) {
+            continue;
+        }
+        let pts: Vec<(f64, f64)> = residuals.iter().map(|(t, v)| (*t, num(v, &key))).collect();
         scalar_series(rec, &format!("plots/residuals/{axis}"), &pts)?;
     }
     for (t, m) in &maneuvers {

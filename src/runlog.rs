@@ -29,7 +29,22 @@ pub const IMPACT: &str = "/impact";
 /// Topic of the residuals.
 pub const RESIDUALS: &str = "/fit/residuals";
 /// Schema of the residual messages.
-pub const RESIDUAL_FIELDS: [&str; 8] = crate::io::residuals_csv::COLUMNS;
+/// Schema of the residual messages: every field a position or a radar track's
+/// residuals may carry (each message has those of `residuals_csv::columns`).
+pub const RESIDUAL_FIELDS: [&str; 12] = [
+    "t_s",
+    "north_km",
+    "east_km",
+    "up_km",
+    "north_norm",
+    "east_norm",
+    "up_norm",
+    "range_norm",
+    "az_norm",
+    "el_norm",
+    "range_rate_norm",
+    "edited",
+];
 
 /// Severity of a `/log` message (foxglove.Log levels).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -38,20 +53,6 @@ pub enum Level {
     Info,
     /// 3.
     Warning,
-}
-
-/// The point (lat, lon in degrees) `north_km`, `east_km` from (`lat_deg`, `lon_deg`)
-/// on a sphere of `radius_km`.
-pub fn shifted(
-    lat_deg: f64,
-    lon_deg: f64,
-    north_km: f64,
-    east_km: f64,
-    radius_km: f64,
-) -> (f64, f64) {
-    let lat = lat_deg + (north_km / radius_km).to_degrees();
-    let lon = lon_deg + (east_km / (radius_km * lat_deg.to_radians().cos())).to_degrees();
-    (lat, lon)
 }
 
 /// The `reentry.run` metadata: version, command line, input file and its SHA-256.
@@ -180,30 +181,14 @@ pub fn log_trajectory(
 
 /// One `reentry.Residual` per observation.
 pub fn log_residuals(log: &mut McapLog, track: &Track, res: &FitResult) -> Result<(), Error> {
-    let edited = res.edited_mask(track.points.len());
-    for (((o, r), z), e) in track
-        .points
-        .iter()
-        .zip(&res.residuals_km)
-        .zip(&res.normalized)
-        .zip(edited)
-    {
-        let vals = [
-            o.t_s,
-            r[0],
-            r[1],
-            r[2],
-            z[0],
-            z[1],
-            z[2],
-            f64::from(u8::from(e)),
-        ];
-        let obj: serde_json::Map<String, Value> = RESIDUAL_FIELDS
+    let names = crate::io::residuals_csv::columns(track);
+    for row in crate::io::residuals_csv::rows(track, res) {
+        let obj: serde_json::Map<String, Value> = names
             .iter()
-            .zip(vals)
+            .zip(&row)
             .map(|(k, v)| ((*k).to_string(), json!(v)))
             .collect();
-        log.message(RESIDUALS, o.t_s, &Value::Object(obj))?;
+        log.message(RESIDUALS, row[0], &Value::Object(obj))?;
     }
     Ok(())
 }
@@ -255,7 +240,13 @@ pub fn write_fit_log(
         let mut v = serde_json::to_value(imp).expect("impact serializes");
         let r = res.earth.radius_km;
         let outline = |s: &crate::fit::impact::ImpactSpread| -> Vec<[f64; 2]> {
-            let (lat, lon) = shifted(imp.lat_deg, imp.lon_deg, s.mean_north_km, s.mean_east_km, r);
+            let (lat, lon) = crate::fit::impact::point_at_offset(
+                imp.lat_deg,
+                imp.lon_deg,
+                s.mean_north_km,
+                s.mean_east_km,
+                r,
+            );
             s.ellipse_95
                 .outline(lat, lon, r, 72)
                 .into_iter()

@@ -364,12 +364,14 @@ impl Scenario {
             {
                 None | Some(("sphere", _)) => crate::model::AltitudeDatum::Sphere,
                 Some(("wgs84", _)) => crate::model::AltitudeDatum::Wgs84,
-                Some((other, at)) => return Err(c.err(
-                    at,
-                    format!(
+                Some((other, at)) => {
+                    return Err(c.err(
+                        at,
+                        format!(
                         "earth.altitude_datum must be \"sphere\" or \"wgs84\" (got \"{other}\")"
                     ),
-                )),
+                    ))
+                }
             };
             earth.rotation_rad_s = match (e.rotating, &e.rotation_rad_s) {
                 (None | Some(false), None) => 0.0,

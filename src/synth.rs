@@ -122,6 +122,10 @@ pub fn synthesize_radar(traj: &Trajectory, o: &SynthOptions, radar: &RadarSynth)
         let range_km = m.range_km + s[0] * noise[0];
         let az_rad = (m.az_rad + s[1] * noise[1]).rem_euclid(std::f64::consts::TAU);
         let el_rad = m.el_rad + s[2] * noise[2];
+        // Noise cannot carry the elevation over the zenith (a reader refuses it).
+        if el_rad.abs() > std::f64::consts::FRAC_PI_2 {
+            continue;
+        }
         let p = geodesy::radar_to_ecef_km(site, range_km, az_rad, el_rad);
         let (lat, lon, alt) = geodesy::ecef_to_spherical(p, radius);
         points.push(Observation {

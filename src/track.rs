@@ -345,6 +345,22 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
         }
         (None, Some(rc))
     } else {
+        for name in [
+            "site_lat_deg",
+            "site_lon_deg",
+            "site_alt_km",
+            "range_rate_km_s",
+            "sigma_range_km",
+            "sigma_az_deg",
+            "sigma_el_deg",
+            "sigma_range_rate_km_s",
+        ] {
+            if col(name).is_some() {
+                return Err(header_err(format!(
+                    "column `{name}` belongs to a radar track (range_km, az_deg, el_deg), and this one gives positions"
+                )));
+            }
+        }
         let pc = PosCols {
             lat: need("lat_deg", "position")?,
             lon: need("lon_deg", "position")?,

@@ -177,6 +177,8 @@ fn radar_csv_with_utc_round_trips_through_the_cli() {
             "--predict-impact",
             "--samples",
             "50",
+            "--out-dir",
+            "out",
         ],
     );
     assert_eq!(
@@ -198,6 +200,36 @@ fn radar_csv_with_utc_round_trips_through_the_cli() {
     let imp = r["impact"]["time_utc"].as_str().unwrap();
     assert!(imp.starts_with("2026-12-13T11:43:"), "{imp}");
     assert_eq!(r["sigma"]["source"], "file");
+    // The out-dir's residuals carry the measurements' own normalized residuals,
+    // range rate included, every row as long as the header.
+    let res = std::fs::read_to_string(dir.path().join("out/residuals.csv")).unwrap();
+    let mut lines = res.lines();
+    let header = lines.next().unwrap();
+    assert_eq!(
+        header,
+        "t_s,north_km,east_km,up_km,range_norm,az_norm,el_norm,range_rate_norm,edited"
+    );
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), t.points.len());
+    assert!(rows.iter().all(|l| l.split(',').count() == 9));
+    let rr: Vec<f64> = rows
+        .iter()
+        .map(|l| l.split(',').nth(7).unwrap().parse().unwrap())
+        .collect();
+    let rms = (rr.iter().map(|x| x * x).sum::<f64>() / rr.len() as f64).sqrt();
+    assert!(
+        (0.8..1.2).contains(&rms),
+        "range-rate residuals rms {rms} sigma"
+    );
+    for f in [
+        "report.json",
+        "fit.csv",
+        "run.mcap",
+        "plots/fit-residuals.png",
+        "plots/fit-impact.png",
+    ] {
+        assert!(dir.path().join("out").join(f).exists(), "{f}");
+    }
 }
 
 /// UTC times are SI seconds apart across a leap second (2016-12-31T23:59:60).

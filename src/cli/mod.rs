@@ -56,8 +56,10 @@ pub fn parse_site(option: &str, s: &str) -> Result<reentry_fit::geodesy::Site, E
     let [lat, lon, alt] = v[..] else {
         return Err(bad("not three numbers"));
     };
-    if !(lat.abs() <= 90.0 && lon.is_finite() && alt.is_finite()) {
-        return Err(bad("latitude outside -90..90 or a value not finite"));
+    if !(lat.abs() < 90.0 && lon.is_finite() && alt.is_finite()) {
+        return Err(bad(
+            "latitude not strictly between -90 and 90, or a value not finite",
+        ));
     }
     Ok(reentry_fit::geodesy::Site::wgs84(
         lat.to_radians(),

@@ -191,8 +191,9 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
         "made by: reentry-fit synth (truth in the .truth.json file beside this one)".to_string(),
     ];
     if let Some(e) = &track.epoch_utc {
+        let t_first = track.points.first().map_or(0.0, |p| p.t_s);
         comments.push(format!(
-            "time_utc = {e} + t_s of the scenario (the truth file's times are t_s)"
+            "time_utc = {e} + t_s of the scenario; a reader counts t from the first row, {t_first} s after that epoch (the truth file's times are the scenario's t_s)"
         ));
     }
     let truth_path = a.out.with_extension("truth.json");

@@ -464,6 +464,9 @@ struct WindowFit {
     run: ModelRun,
     r: DVector<f64>,
     jac: DMatrix<f64>,
+    /// Residual rows that carry weight (`weighted_rows`): the rows the degrees of
+    /// freedom and χ² per row count, without edited points' zero rows.
+    rows: usize,
 }
 
 fn fit_window(
@@ -573,6 +576,7 @@ fn fit_window(
         run,
         r,
         jac: jac.expect("run has sensitivities"),
+        rows: weighted_rows(sigma, model.rows()).max(1),
     })
 }
 
@@ -606,7 +610,7 @@ fn wald_switch_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) 
         return (0.0, 1.0);
     }
     let m = rows.len();
-    let d = (fit.r.len() as f64 - fit.free.len() as f64).max(1.0);
+    let d = (fit.rows as f64 - fit.free.len() as f64).max(1.0);
     let s2 = fit.r.norm_squared() / d;
     let jtj = fit.jac.tr_mul(&fit.jac);
     let Some(chol) = jtj.cholesky() else {
@@ -632,7 +636,7 @@ fn debug_window(n_w: usize, wobs: &[Observation], fit: &WindowFit) {
             wobs[n_w - 1].t_s,
             fit.iterations,
             fit.termination,
-            fit.r.norm_squared() / fit.r.len() as f64,
+            fit.r.norm_squared() / fit.rows as f64,
             fit.params.switches_s
         );
     }
@@ -714,11 +718,13 @@ pub fn fit_track_observed(
         heading: opts.heading,
         settings: opts.settings,
         jacobian: opts.jacobian,
-        rows_per_obs: if track.has_range_rate() { 4 } else { 3 },
+        with_range_rate: track.has_range_rate(),
         ..FitModel::default()
     };
     // The weights in force: the base sigmas with edited outliers removed.
     let mut edited = vec![false; obs.len()];
+    // The score each point's edit was last decided on.
+    let mut decided_score = vec![0.0; obs.len()];
     let mut sigma = base_sigma.clone();
     let t0 = obs[0].t_s;
     let mut p = ModelParams {
@@ -777,7 +783,7 @@ pub fn fit_track_observed(
         // The free fit without a phase-1 candidate, when one was computed: phase 2
         // starts from it.
         let mut free_alt: Option<WindowFit> = None;
-        let prev_chi2_row = last.as_ref().map(|f| f.r.norm_squared() / f.r.len() as f64);
+        let prev_chi2_row = last.as_ref().map(|f| f.r.norm_squared() / f.rows as f64);
         for phase in [1, 2] {
             let hold: Vec<f64> = if phase == 1 {
                 wp.switches_s.clone()
@@ -813,6 +819,7 @@ pub fn fit_track_observed(
             // (and points a better fit explains back in), then refit, until stable.
             for _ in 0..4 {
                 let sc = editing::scores(&model, &current.run, wobs, &base_sigma[..n_w]);
+                decided_score[..n_w].copy_from_slice(&sc);
                 if editing::update(&sc, &mut edited[..n_w]) == 0 {
                     break;
                 }
@@ -838,7 +845,7 @@ pub fn fit_track_observed(
             // free refit would bend the old switches to). Otherwise phase 2 does.
             let scan_here = phase == 2
                 || prev_chi2_row.is_some_and(|prev| {
-                    current.r.norm_squared() / current.r.len() as f64 > 1.5 * prev
+                    current.r.norm_squared() / current.rows as f64 > 1.5 * prev
                 });
             loop {
                 debug_window(n_w, wobs, &current);
@@ -893,7 +900,7 @@ pub fn fit_track_observed(
                             eprintln!(
                                 "  free alternative: {} its, chi2/rows {:.3}",
                                 f.iterations,
-                                f.r.norm_squared() / f.r.len() as f64
+                                f.r.norm_squared() / f.rows as f64
                             );
                         }
                         free_alt = Some(f);
@@ -902,7 +909,7 @@ pub fn fit_track_observed(
                     // beat the free alternative by the test's margin.
                     if let Some(alt) = &free_alt {
                         let predicted = current.r.norm_squared() - s.delta_chi2;
-                        let d = (alt.r.len() as f64 - alt.free.len() as f64 - 2.0).max(1.0);
+                        let d = (alt.rows as f64 - alt.free.len() as f64 - 2.0).max(1.0);
                         let f = 0.5 * (alt.r.norm_squared() - predicted)
                             / (predicted.max(f64::MIN_POSITIVE) / d);
                         if (f2_tail(f.max(0.0), d) * s.candidates as f64).min(1.0)
@@ -940,11 +947,11 @@ pub fn fit_track_observed(
                     )?;
                     iterations += held.iterations + refit.iterations;
                     if std::env::var_os("REENTRY_DEBUG").is_some() {
-                        eprintln!("  candidate {:.1} (F {:.1}): held {} its ({}), refit {} its ({}), chi2/rows {:.3} -> {:.3}", s.t_s, s.f_ratio, held.iterations, held.termination, refit.iterations, refit.termination, chi2_old / refit.r.len() as f64, refit.r.norm_squared() / refit.r.len() as f64);
+                        eprintln!("  candidate {:.1} (F {:.1}): held {} its ({}), refit {} its ({}), chi2/rows {:.3} -> {:.3}", s.t_s, s.f_ratio, held.iterations, held.termination, refit.iterations, refit.termination, chi2_old / refit.rows as f64, refit.r.norm_squared() / refit.rows as f64);
                     }
                     evaluations += held.evaluations + refit.evaluations;
                     let chi2_new = refit.r.norm_squared();
-                    let d = (refit.r.len() as f64 - refit.free.len() as f64).max(1.0);
+                    let d = (refit.rows as f64 - refit.free.len() as f64).max(1.0);
                     let f = 0.5 * (chi2_old - chi2_new) / (chi2_new.max(f64::MIN_POSITIVE) / d);
                     let p_family = (f2_tail(f.max(0.0), d) * s.candidates as f64).min(1.0);
                     if p_family < opts.false_alarm {
@@ -1024,7 +1031,7 @@ pub fn fit_track_observed(
                         iterations += without.iterations;
                         evaluations += without.evaluations;
                         let chi2_with = fit.r.norm_squared();
-                        let d = (fit.r.len() as f64 - fit.free.len() as f64).max(1.0);
+                        let d = (fit.rows as f64 - fit.free.len() as f64).max(1.0);
                         let f_lr = 0.5 * (without.r.norm_squared() - chi2_with)
                             / (chi2_with.max(f64::MIN_POSITIVE) / d);
                         let p_lr =
@@ -1058,7 +1065,6 @@ pub fn fit_track_observed(
     }
     let fit = last.expect("at least one window");
     let n = obs.len();
-    let final_scores = editing::scores(&model, &fit.run, obs, &base_sigma);
     let dof = weighted_rows(&sigma, model.rows()).saturating_sub(fit.free.len());
     let chi2 = fit.r.norm_squared();
     let s2 = chi2 / dof.max(1) as f64;
@@ -1156,7 +1162,7 @@ pub fn fit_track_observed(
         vehicle: model.vehicle,
         heading: model.heading,
         epoch_utc: track.epoch_utc.clone(),
-        edited: final_scores
+        edited: decided_score
             .iter()
             .enumerate()
             .filter(|&(i, _)| edited[i])

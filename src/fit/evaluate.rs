@@ -43,9 +43,8 @@ pub struct FitModel {
     pub rhs_evaluations: AtomicUsize,
     /// Every least-squares iteration, for logs.
     pub solver_log: std::sync::Mutex<Vec<super::detect::SolverLogEntry>>,
-    /// Residual rows per observation: 3 (positions; range, azimuth, elevation) or 4
-    /// (with range rate).
-    pub rows_per_obs: usize,
+    /// Whether observations carry a range rate: 4 residual rows each instead of 3.
+    pub with_range_rate: bool,
 }
 
 /// One model run: the state and (if asked) its sensitivities to every column.
@@ -184,9 +183,10 @@ pub fn residual_km(o: &Observation, x: &[f64], radius_km: f64) -> ([f64; 3], [f6
 }
 
 impl FitModel {
-    /// Residual rows per observation (3 unless set to 4).
+    /// Residual rows per observation: 3 (a position; range, azimuth, elevation), or
+    /// 4 with range rate.
     pub fn rows(&self) -> usize {
-        if self.rows_per_obs == 4 {
+        if self.with_range_rate {
             4
         } else {
             3
@@ -306,7 +306,7 @@ impl FitModel {
         })
     }
 
-    /// Whitened residuals (model − observed)/sigma, `rows_per_obs` rows per
+    /// Whitened residuals (model − observed)/sigma, `rows()` rows per
     /// observation, and
     /// if the run has sensitivities, the whitened Jacobian with respect to the
     /// columns `cols`, each multiplied by `scales` (normalized units).

@@ -1,7 +1,8 @@
 //! Impact-point prediction from a fit: where and when the fitted flight reaches the
 //! ground if it does not maneuver again, with its uncertainty.
 //!
-//! The fitted parameters are flown to h = 0 (the model's sphere) with the last fitted
+//! The fitted parameters are flown to the ground of the fit's altitude datum (the
+//! model's sphere, or the WGS-84 ellipsoid) with the last fitted
 //! segment's CL/CD held to the ground. The spread of the impact (time, local north,
 //! local east) is propagated from the fit's covariance two ways:
 //!
@@ -65,6 +66,9 @@ pub struct ImpactPrediction {
     pub lat_deg: f64,
     /// Nominal impact longitude (deg, in (−180, 180]).
     pub lon_deg: f64,
+    /// WGS-84 geodetic latitude of the nominal impact (deg), when the fit's ground is
+    /// the ellipsoid (`--geodetic wgs84`); `lat_deg` is geocentric.
+    pub lat_geodetic_deg: Option<f64>,
     /// Spread from the fit's covariance through the linearized map J C Jᵀ.
     pub linearized: ImpactSpread,
     /// Spread of the Monte-Carlo draws; None when `samples` is 0 or fewer than two
@@ -369,6 +373,21 @@ fn reject_reason(p: &ModelParams) -> Option<&'static str> {
     None
 }
 
+/// The point (lat, lon in degrees, lon wrapped to ±180) `north_km`, `east_km` from
+/// (`lat_deg`, `lon_deg`) on a sphere of `radius_km`: the inverse of
+/// [`local_north_east_km`].
+pub fn point_at_offset(
+    lat_deg: f64,
+    lon_deg: f64,
+    north_km: f64,
+    east_km: f64,
+    radius_km: f64,
+) -> (f64, f64) {
+    let lat = lat_deg + (north_km / radius_km).to_degrees();
+    let lon = lon_deg + (east_km / (radius_km * lat_deg.to_radians().cos())).to_degrees();
+    (lat, wrap_angle_rad(lon.to_radians()).to_degrees())
+}
+
 /// Why no impact could be predicted.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ImpactError {
@@ -381,15 +400,15 @@ pub enum ImpactError {
         /// Time it refers to (s).
         t_s: f64,
         /// What is wrong.
-        what: &'static str,
+        what: String,
     },
 }
 
 /// A fit that cannot be flown to the ground.
-fn bad_input(t_s: f64, what: &'static str) -> ImpactError {
+fn bad_input(t_s: f64, what: impl Into<String>) -> ImpactError {
     ImpactError::Unusable {
         t_s: if t_s.is_finite() { t_s } else { 0.0 },
-        what,
+        what: what.into(),
     }
 }
 
@@ -512,10 +531,11 @@ fn sqrt_factor(c: &DMatrix<f64>) -> DMatrix<f64> {
 /// (central differences, step [`DEFAULT_STEP_FRACTION`] × [`scale`]), and, if
 /// `samples` > 0, a Monte-Carlo spread of `samples` draws θ̂ + L z seeded by `seed`.
 ///
-/// Errors: an integration failure of the nominal or of a difference flight; bad
-/// inputs (non-finite parameters or covariance → `NotFinite`; a covariance of the
-/// wrong size, CD ≤ 0, unordered switches, or a nominal flight still aloft a day
-/// after the track → `Singular` with a `what` saying which). Monte-Carlo draws that
+/// Errors: [`ImpactError::Integrate`] when the nominal or a difference flight fails
+/// to integrate; [`ImpactError::Unusable`], saying which, for non-finite parameters
+/// or covariance, a covariance of the wrong size, CD ≤ 0, unordered switches, a
+/// nominal flight still aloft a day after the track, or an impact that depends on
+/// a driver the data do not determine. Monte-Carlo draws that
 /// fail are counted in `failed_samples`, not errors.
 pub fn predict_impact(
     res: &FitResult,
@@ -531,6 +551,20 @@ pub fn predict_impact(
 
     // Linearized: J C Jᵀ.
     let j = jacobian_at(res, settings, nominal, DEFAULT_STEP_FRACTION)?;
+    // A driver the data do not determine has no bounded variance (the fit's
+    // covariance is a pseudo-inverse there): an impact that depends on it has no
+    // honest spread.
+    for (k, &c) in res.free.iter().enumerate() {
+        if res.unobservable.contains(&c) && j.column(k).norm() > 0.0 {
+            return Err(bad_input(
+                nominal.0,
+                format!(
+                    "the impact depends on {}, which the data do not determine (see the notes)",
+                    res.params.name(c)
+                ),
+            ));
+        }
+    }
     let cov_lin = &j * c * j.transpose();
     let mut cl = [[0.0; 3]; 3];
     for (a, row) in cl.iter_mut().enumerate() {
@@ -611,6 +645,15 @@ pub fn predict_impact(
         time_utc: None,
         lat_deg: lat0.to_degrees(),
         lon_deg: wrap_angle_rad(lon0).to_degrees(),
+        lat_geodetic_deg: (res.earth.altitude_datum == crate::model::AltitudeDatum::Wgs84).then(
+            || {
+                // On the ground h_air = 0: the state's altitude is R_ell(lat) − Re.
+                let (sl, cl) = lat0.sin_cos();
+                let h_km = -res.earth.air_altitude_km(0.0, sl, cl).0;
+                let p = crate::geodesy::spherical_to_ecef_km(lat0, lon0, h_km, r);
+                crate::geodesy::ecef_to_wgs84(p).0.to_degrees()
+            },
+        ),
         linearized,
         monte_carlo,
         samples,

@@ -32,41 +32,48 @@ pub const RADAR_COLUMNS: [&str; 8] = [
     "edited",
 ];
 
-/// Writes one row per observation; `edited` is 1 for a point the fit left out as an
-/// outlier.
-pub fn write(track: &Track, res: &FitResult, out: &mut dyn Write) -> std::io::Result<()> {
-    let mut w = csv::Writer::from_writer(out);
-    let rr = track.has_range_rate();
-    let mut header: Vec<&str> = if track.is_radar() {
+/// The columns of `track`'s residuals: [`COLUMNS`], or [`RADAR_COLUMNS`] with
+/// `range_rate_norm` before `edited` when range rate is measured.
+pub fn columns(track: &Track) -> Vec<&'static str> {
+    let mut header: Vec<&'static str> = if track.is_radar() {
         RADAR_COLUMNS.to_vec()
     } else {
         COLUMNS.to_vec()
     };
-    if rr {
+    if track.has_range_rate() {
         header.insert(7, "range_rate_norm");
     }
-    w.write_record(&header)?;
+    header
+}
+
+/// The values of [`columns`] for each observation.
+pub fn rows(track: &Track, res: &FitResult) -> Vec<Vec<f64>> {
+    let rr = track.has_range_rate();
     let edited = res.edited_mask(track.points.len());
-    for (((o, r), z), e) in track
+    track
         .points
         .iter()
         .zip(&res.residuals_km)
         .zip(&res.normalized)
         .zip(edited)
-    {
-        super::write_f64_record(
-            &mut w,
-            &[
-                o.t_s,
-                r[0],
-                r[1],
-                r[2],
-                z[0],
-                z[1],
-                z[2],
-                f64::from(u8::from(e)),
-            ],
-        )?;
+        .map(|(((o, r), z), e)| {
+            let mut row = vec![o.t_s, r[0], r[1], r[2], z[0], z[1], z[2]];
+            if rr {
+                row.push(z[3]);
+            }
+            row.push(f64::from(u8::from(e)));
+            row
+        })
+        .collect()
+}
+
+/// Writes one row per observation; `edited` is 1 for a point the fit left out as an
+/// outlier.
+pub fn write(track: &Track, res: &FitResult, out: &mut dyn Write) -> std::io::Result<()> {
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record(columns(track))?;
+    for row in rows(track, res) {
+        super::write_f64_record(&mut w, &row)?;
     }
     w.flush()
 }

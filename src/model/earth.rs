@@ -33,9 +33,7 @@ pub enum AltitudeDatum {
     Wgs84,
 }
 
-/// WGS-84 semi-minor axis (km) and first eccentricity squared.
-const WGS84_B_KM: f64 = 6378.137 * (1.0 - 1.0 / 298.257_223_563);
-const WGS84_E2: f64 = (1.0 / 298.257_223_563) * (2.0 - 1.0 / 298.257_223_563);
+use crate::geodesy::{WGS84_B_KM, WGS84_E2};
 
 impl Earth {
     /// The altitude the air (and the ground) sees at state altitude `h_km` and
