@@ -4,7 +4,7 @@
 use crate::integrate::{integrate, DenseOutput, EventFn, IntegrateError, Outcome, Settings, Stats};
 use crate::model::{
     state::{idx, DIM},
-    Earth, EntryDynamics, HeadingRate, Schedule, State, Vehicle,
+    AltitudeDatum, Earth, EntryDynamics, HeadingRate, Schedule, State, Vehicle,
 };
 use crate::trajectory::{EndReason, Trajectory};
 
@@ -54,8 +54,15 @@ impl Propagator {
         let mut ground = |_t: f64, y: &[f64]| {
             let pole = pole_margin(y);
             if stop_at_ground {
-                let (sl, cl) = y[idx::LAT].sin_cos();
-                earth.air_altitude_km(y[idx::H], sl, cl).0.min(pole)
+                let h_air = match earth.altitude_datum {
+                    // The sphere's ground is h = 0: no trigonometry on every step.
+                    AltitudeDatum::Sphere => y[idx::H],
+                    AltitudeDatum::Wgs84 => {
+                        let (sl, cl) = y[idx::LAT].sin_cos();
+                        earth.air_altitude_km(y[idx::H], sl, cl).0
+                    }
+                };
+                h_air.min(pole)
             } else {
                 pole
             }
