@@ -31,20 +31,7 @@ pub const RESIDUALS: &str = "/fit/residuals";
 /// Schema of the residual messages.
 /// Schema of the residual messages: every field a position or a radar track's
 /// residuals may carry (each message has those of `residuals_csv::columns`).
-pub const RESIDUAL_FIELDS: [&str; 12] = [
-    "t_s",
-    "north_km",
-    "east_km",
-    "up_km",
-    "north_norm",
-    "east_norm",
-    "up_norm",
-    "range_norm",
-    "az_norm",
-    "el_norm",
-    "range_rate_norm",
-    "edited",
-];
+pub const RESIDUAL_FIELDS: [&str; 12] = crate::io::residuals_csv::ALL_COLUMNS;
 
 /// Severity of a `/log` message (foxglove.Log levels).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

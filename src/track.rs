@@ -145,6 +145,11 @@ pub fn utc_at(epoch_utc: &str, t_s: f64) -> Option<String> {
     Some(t.to_string().replace(" UTC", "Z"))
 }
 
+/// The `time_utc` field of a row `t_s` after the epoch, for the writers.
+fn utc_field(epoch_utc: &str, t_s: f64) -> std::io::Result<String> {
+    utc_at(epoch_utc, t_s).ok_or_else(|| std::io::Error::other(format!("bad epoch {epoch_utc}")))
+}
+
 /// Parses an ISO-8601 time (UTC unless it names another scale or an offset).
 pub fn parse_utc(text: &str) -> Result<String, String> {
     use std::str::FromStr;
@@ -643,8 +648,7 @@ pub fn write_csv(track: &Track, comments: &[String], out: &mut dyn Write) -> std
             }
         }
         if let Some(e) = utc {
-            rec[0] =
-                utc_at(e, p.t_s).ok_or_else(|| std::io::Error::other(format!("bad epoch {e}")))?;
+            rec[0] = utc_field(e, p.t_s)?;
         }
         w.write_record(&rec)?;
     }
@@ -700,8 +704,7 @@ fn write_radar_csv(track: &Track, out: &mut dyn Write) -> std::io::Result<()> {
             .map(|&v| crate::io::fmt_f64(&mut buf, v).to_string())
             .collect();
         if let Some(e) = utc {
-            rec[0] =
-                utc_at(e, p.t_s).ok_or_else(|| std::io::Error::other(format!("bad epoch {e}")))?;
+            rec[0] = utc_field(e, p.t_s)?;
         }
         w.write_record(&rec)?;
     }

@@ -227,6 +227,21 @@ impl Ellipse {
         }
     }
 
+    /// The outline as `n_points` (north, east) offsets from the centre in km (first
+    /// vertex on the major axis, not repeated): north = u cos az − w sin az, east =
+    /// u sin az + w cos az with (u, w) = (a cos φ, b sin φ).
+    pub fn outline_km(&self, n_points: usize) -> Vec<(f64, f64)> {
+        let (s, c) = self.major_axis_azimuth_deg.to_radians().sin_cos();
+        (0..n_points)
+            .map(|i| {
+                let phi = std::f64::consts::TAU * i as f64 / n_points as f64;
+                let (sp, cp) = phi.sin_cos();
+                let (u, w) = (self.semi_major_km * cp, self.semi_minor_km * sp);
+                (u * c - w * s, u * s + w * c)
+            })
+            .collect()
+    }
+
     /// The outline as `n_points` (latitude, longitude) vertices in degrees (first
     /// vertex, on the major axis, not repeated), around the centre
     /// (`center_lat_deg`, `center_lon_deg`) on a sphere of `radius_km`: lat = lat₀ +
@@ -249,15 +264,9 @@ impl Ellipse {
         {
             return Vec::new();
         }
-        let th = self.major_axis_azimuth_deg.to_radians();
-        let (s, c) = th.sin_cos();
-        (0..n_points)
-            .map(|i| {
-                let phi = std::f64::consts::TAU * i as f64 / n_points as f64;
-                let (sp, cp) = phi.sin_cos();
-                let (u, w) = (self.semi_major_km * cp, self.semi_minor_km * sp);
-                let n = u * c - w * s;
-                let e = u * s + w * c;
+        self.outline_km(n_points)
+            .into_iter()
+            .map(|(n, e)| {
                 let lat = lat0 + n / radius_km;
                 let lon = center_lon_deg.to_radians() + e / (radius_km * coslat);
                 (lat.to_degrees(), wrap_angle_rad(lon).to_degrees())

@@ -32,6 +32,22 @@ pub const RADAR_COLUMNS: [&str; 8] = [
     "edited",
 ];
 
+/// Every column a residual row may have, position or radar (the log's schema).
+pub const ALL_COLUMNS: [&str; 12] = [
+    "t_s",
+    "north_km",
+    "east_km",
+    "up_km",
+    "north_norm",
+    "east_norm",
+    "up_norm",
+    "range_norm",
+    "az_norm",
+    "el_norm",
+    "range_rate_norm",
+    "edited",
+];
+
 /// The columns of `track`'s residuals: [`COLUMNS`], or [`RADAR_COLUMNS`] with
 /// `range_rate_norm` before `edited` when range rate is measured.
 pub fn columns(track: &Track) -> Vec<&'static str> {

@@ -197,21 +197,18 @@ pub fn figures(
 /// The 95 % impact ellipses (linearized and Monte-Carlo) in local east/north km
 /// around the nominal impact point.
 fn impact_figure(imp: &ImpactPrediction) -> Figure {
+    // (east, north) around the spread's mean, closed.
     let ring = |s: &ImpactSpread| -> Vec<(f64, f64)> {
-        let e = &s.ellipse_95;
-        let az = e.major_axis_azimuth_deg.to_radians();
-        let (sa, ca) = az.sin_cos();
-        (0..=72)
-            .map(|k| {
-                let th = std::f64::consts::TAU * k as f64 / 72.0;
-                let (u, v) = (e.semi_major_km * th.cos(), e.semi_minor_km * th.sin());
-                // Major axis along azimuth az (clockwise from north): north = u cos az
-                // − v sin az, east = u sin az + v cos az.
-                let north = s.mean_north_km + u * ca - v * sa;
-                let east = s.mean_east_km + u * sa + v * ca;
-                (east, north)
-            })
-            .collect()
+        let mut pts: Vec<(f64, f64)> = s
+            .ellipse_95
+            .outline_km(72)
+            .into_iter()
+            .map(|(n, e)| (s.mean_east_km + e, s.mean_north_km + n))
+            .collect();
+        if let Some(&first) = pts.first() {
+            pts.push(first);
+        }
+        pts
     };
     let mut series = vec![
         Series::line("95 % ellipse, linearized", ring(&imp.linearized), 0),
