@@ -79,31 +79,45 @@ impl Trajectory {
     /// Output times: the start, every `step_s` after it, and the end (once, even if it
     /// falls on the grid). Grid times are `t0 + i · step_s`, never accumulated.
     pub fn output_times(&self, step_s: f64) -> Vec<f64> {
+        self.output_grid(step_s).collect()
+    }
+
+    /// The times of [`Trajectory::output_times`], without collecting them.
+    fn output_grid(&self, step_s: f64) -> impl Iterator<Item = f64> {
         let (t0, t1) = (self.t_start_s(), self.t_end_s());
         let n = ((t1 - t0) / step_s).floor() as usize;
-        let mut out: Vec<f64> = (0..=n).map(|i| t0 + i as f64 * step_s).collect();
-        // Drop a grid point within a nanosecond of the end: the end row replaces it.
-        while out.last().is_some_and(|&t| t > t1 - 1e-9) {
-            out.pop();
-        }
-        out.push(t1);
-        out
+        // A grid point within a nanosecond of the end is dropped: the end row
+        // replaces it.
+        (0..=n)
+            .map(move |i| t0 + i as f64 * step_s)
+            .take_while(move |&t| t <= t1 - 1e-9)
+            .chain(std::iter::once(t1))
     }
 
     /// The flight on the output grid of `step_s` seconds.
+    ///
+    /// One sweep over the grid and the integrator's steps together (the step and the
+    /// segment of each row follow from the previous row's), with the state
+    /// evaluated on fixed-size arrays: this is most of what `simulate` costs after
+    /// the integration itself.
     pub fn sample(&self, step_s: f64) -> Vec<Sample> {
+        let (t0, t1) = (self.t_start_s(), self.t_end_s());
+        let rows = ((t1 - t0) / step_s).floor().max(0.0) as usize + 2;
+        let mut out = Vec::with_capacity(rows);
         let mut hint = 0;
-        self.output_times(step_s)
-            .into_iter()
-            .map(|t_s| {
-                let mut state = [0.0; DIM];
-                self.dense.eval_with_hint(t_s, &mut hint, &mut state);
-                Sample {
-                    t_s,
-                    state,
-                    segment: self.schedule.segment_index(t_s),
-                }
-            })
-            .collect()
+        let switches = &self.schedule.switch_times_s;
+        let mut segment = self.schedule.segment_index(t0);
+        for t_s in self.output_grid(step_s) {
+            // The later segment at a switch, as `Schedule::segment_index`.
+            while segment < switches.len() && switches[segment] <= t_s {
+                segment += 1;
+            }
+            out.push(Sample {
+                t_s,
+                state: self.dense.eval_array(t_s, &mut hint),
+                segment,
+            });
+        }
+        out
     }
 }

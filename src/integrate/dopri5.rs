@@ -163,7 +163,8 @@ pub type EventFn<'a> = &'a mut dyn FnMut(f64, &[f64]) -> f64;
 pub struct DenseOutput {
     dim: usize,
     t_starts: Vec<f64>,
-    steps: Vec<f64>,
+    /// 1 / step size, so that locating a time in its step is a multiplication.
+    inv_steps: Vec<f64>,
     coeffs: Vec<f64>,
     t_end: f64,
 }
@@ -174,7 +175,7 @@ impl DenseOutput {
         DenseOutput {
             dim,
             t_starts: Vec::with_capacity(INITIAL_STEPS),
-            steps: Vec::with_capacity(INITIAL_STEPS),
+            inv_steps: Vec::with_capacity(INITIAL_STEPS),
             coeffs: Vec::with_capacity(INITIAL_STEPS * NCOEF * dim),
             t_end: f64::NAN,
         }
@@ -218,7 +219,7 @@ impl DenseOutput {
 
     #[inline]
     fn theta(&self, i: usize, t: f64) -> (f64, f64) {
-        let th = (t - self.t_starts[i]) / self.steps[i];
+        let th = (t - self.t_starts[i]) * self.inv_steps[i];
         (th, 1.0 - th)
     }
 
@@ -232,14 +233,7 @@ impl DenseOutput {
     /// evaluating at increasing times costs O(1) per call instead of a binary search.
     pub fn eval_with_hint(&self, t: f64, hint: &mut usize, out: &mut [f64]) {
         let t = t.clamp(self.t_start(), self.t_end);
-        let mut i = *hint;
-        if i >= self.t_starts.len() || self.t_starts[i] > t {
-            i = self.step_index(t);
-        } else {
-            while i + 1 < self.t_starts.len() && self.t_starts[i + 1] <= t {
-                i += 1;
-            }
-        }
+        let i = self.step_near(t, *hint);
         *hint = i;
         let (th, th1) = self.theta(i, t);
         let n = self.dim;
@@ -256,6 +250,42 @@ impl DenseOutput {
         }
     }
 
+    /// The first `N` components of the state at `t` (clamped to the covered
+    /// interval), as [`DenseOutput::eval_with_hint`]; the fixed size lets the
+    /// compiler unroll and vectorize the polynomial.
+    ///
+    /// # Panics
+    /// If `N` exceeds the system size.
+    #[inline]
+    pub fn eval_array<const N: usize>(&self, t: f64, hint: &mut usize) -> [f64; N] {
+        assert!(N <= self.dim, "more components than the system has");
+        let t = t.clamp(self.t_start(), self.t_end);
+        let i = self.step_near(t, *hint);
+        *hint = i;
+        let (th, th1) = self.theta(i, t);
+        let n = self.dim;
+        let c = &self.coeffs[i * NCOEF * n..(i + 1) * NCOEF * n];
+        let part =
+            |k: usize| -> &[f64; N] { c[k * n..k * n + N].try_into().expect("slice of length N") };
+        let (r1, r2, r3, r4, r5) = (part(0), part(1), part(2), part(3), part(4));
+        std::array::from_fn(|j| r1[j] + th * (r2[j] + th1 * (r3[j] + th * (r4[j] + th1 * r5[j]))))
+    }
+
+    /// The step holding `t`, searched forward from `hint` (binary search when `t`
+    /// lies before it).
+    #[inline]
+    fn step_near(&self, t: f64, hint: usize) -> usize {
+        let mut i = hint;
+        if i >= self.t_starts.len() || self.t_starts[i] > t {
+            i = self.step_index(t);
+        } else {
+            while i + 1 < self.t_starts.len() && self.t_starts[i + 1] <= t {
+                i += 1;
+            }
+        }
+        i
+    }
+
     /// One component of the state at `t`.
     pub fn eval_component(&self, t: f64, j: usize) -> f64 {
         let t = t.clamp(self.t_start(), self.t_end);
@@ -267,29 +297,78 @@ impl DenseOutput {
         c(0) + th * (c(1) + th1 * (c(2) + th * (c(3) + th1 * c(4))))
     }
 
-    /// Appends one accepted step from `t` to `t + h`.
-    #[allow(clippy::too_many_arguments)]
-    fn push(&mut self, t: f64, h: f64, y: &[f64], ynew: &[f64], k: &[Vec<f64>; 7]) {
-        let n = self.dim;
+    /// Appends one accepted step from `t` to `t + h`: Hairer's `contd5` coefficients,
+    /// all five in one pass over the components.
+    #[inline(always)]
+    fn push<B: StateBuf>(&mut self, t: f64, h: f64, y: &[f64], ynew: &[f64], k: &[B; 7]) {
+        let n = y.len();
+        debug_assert_eq!(n, self.dim);
         self.t_starts.push(t);
-        self.steps.push(h);
+        self.inv_steps.push(1.0 / h);
         self.t_end = t + h;
-        let (y, ynew) = (&y[..n], &ynew[..n]);
+        let ynew = &ynew[..n];
         let [k0, _, k2, k3, k4, k5, k6] = k;
-        let (k0, k2, k3, k4, k5, k6) = (&k0[..n], &k2[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n]);
-        let c = &mut self.coeffs;
-        c.extend_from_slice(y);
-        c.extend((0..n).map(|j| ynew[j] - y[j]));
-        c.extend((0..n).map(|j| h * k0[j] - (ynew[j] - y[j])));
-        c.extend((0..n).map(|j| (ynew[j] - y[j]) - h * k6[j] - (h * k0[j] - (ynew[j] - y[j]))));
-        c.extend((0..n).map(|j| {
-            h * (D1 * k0[j] + D3 * k2[j] + D4 * k3[j] + D5 * k4[j] + D6 * k5[j] + D7 * k6[j])
-        }));
+        let (k0, k2, k3, k4, k5, k6) = (
+            &k0.as_ref()[..n],
+            &k2.as_ref()[..n],
+            &k3.as_ref()[..n],
+            &k4.as_ref()[..n],
+            &k5.as_ref()[..n],
+            &k6.as_ref()[..n],
+        );
+        let base = self.coeffs.len();
+        self.coeffs.resize(base + NCOEF * n, 0.0);
+        let c = &mut self.coeffs[base..];
+        let (r1, rest) = c.split_at_mut(n);
+        let (r2, rest) = rest.split_at_mut(n);
+        let (r3, rest) = rest.split_at_mut(n);
+        let (r4, r5) = rest.split_at_mut(n);
+        let r5 = &mut r5[..n];
+        for j in 0..n {
+            let dy = ynew[j] - y[j];
+            let hk0 = h * k0[j] - dy;
+            r1[j] = y[j];
+            r2[j] = dy;
+            r3[j] = hk0;
+            r4[j] = dy - h * k6[j] - hk0;
+            r5[j] =
+                h * (D1 * k0[j] + D3 * k2[j] + D4 * k3[j] + D5 * k4[j] + D6 * k5[j] + D7 * k6[j]);
+        }
     }
 
     /// Ends the output at `t` (inside the last step), after an event.
     fn truncate_at(&mut self, t: f64) {
         self.t_end = t;
+    }
+}
+
+/// The system size that runs on fixed-size arrays: the nine-state flight of SPEC §2.
+const FIXED_DIM: usize = 9;
+
+/// One state vector's storage inside the stepper.
+///
+/// The nine-state flight runs on `[f64; 9]`: with the size known at compile time
+/// every stage loop is unrolled and vectorized, the bounds checks vanish and the
+/// right-hand side is inlined between them, so each stage starts as soon as its
+/// inputs are ready (the integration is latency-bound: every stage waits for the
+/// previous derivative). Any other size (the variational runs, 9 + 9·p) runs on
+/// `Vec<f64>`: the same code, monomorphized twice.
+trait StateBuf: Clone + AsRef<[f64]> + AsMut<[f64]> {
+    fn zeros(n: usize) -> Self;
+}
+
+impl<const N: usize> StateBuf for [f64; N] {
+    #[inline]
+    fn zeros(n: usize) -> Self {
+        debug_assert_eq!(n, N);
+        [0.0; N]
+    }
+}
+
+impl StateBuf for Vec<f64> {
+    #[inline]
+    fn zeros(n: usize) -> Self {
+        vec![0.0; n]
     }
 }
 
@@ -310,7 +389,7 @@ pub fn integrate<S: OdeSystem + ?Sized>(
     y: &mut [f64],
     t_end: f64,
     settings: &Settings,
-    mut event: Option<EventFn<'_>>,
+    event: Option<EventFn<'_>>,
     dense: &mut DenseOutput,
     stats: &mut Stats,
 ) -> Result<Outcome, IntegrateError> {
@@ -322,25 +401,48 @@ pub fn integrate<S: OdeSystem + ?Sized>(
         "dense output size must equal the system size"
     );
     assert!(t_end > t0, "integration must go forward in time");
+    if n == FIXED_DIM {
+        integrate_on::<S, [f64; FIXED_DIM]>(sys, t0, y, t_end, settings, event, dense, stats)
+    } else {
+        integrate_on::<S, Vec<f64>>(sys, t0, y, t_end, settings, event, dense, stats)
+    }
+}
+
+/// [`integrate`] on state vectors stored as `B`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn integrate_on<S: OdeSystem + ?Sized, B: StateBuf>(
+    sys: &S,
+    t0: f64,
+    y_io: &mut [f64],
+    t_end: f64,
+    settings: &Settings,
+    mut event: Option<EventFn<'_>>,
+    dense: &mut DenseOutput,
+    stats: &mut Stats,
+) -> Result<Outcome, IntegrateError> {
+    let n = y_io.len();
     let ne = sys.error_dim().min(n);
     let rtol = settings.tol.rel;
     let atol = settings.tol.abs;
-    let mut k: [Vec<f64>; 7] = std::array::from_fn(|_| vec![0.0; n]);
-    let mut ytmp = vec![0.0; n];
-    let mut ynew = vec![0.0; n];
+    let mut y = B::zeros(n);
+    y.as_mut().copy_from_slice(y_io);
+    let mut k: [B; 7] = std::array::from_fn(|_| B::zeros(n));
+    let mut ytmp = B::zeros(n);
+    let mut ynew = B::zeros(n);
     let mut t = t0;
 
-    sys.rhs(t, y, &mut k[0]);
+    sys.rhs(t, y.as_ref(), k[0].as_mut());
     stats.rhs_evaluations += 1;
-    let mut g_old = event.as_mut().map(|g| g(t, y)).unwrap_or(1.0);
+    let mut g_old = event.as_mut().map(|g| g(t, y.as_ref())).unwrap_or(1.0);
 
     // Initial step, as ode45: bounded by the span, and by 0.8 rtol^(1/5) over the
     // largest relative rate of change.
     let hmax = settings.max_step_s.min(t_end - t0);
     let threshold = atol / rtol;
-    let rh = y[..ne]
+    let rh = y.as_ref()[..ne]
         .iter()
-        .zip(&k[0][..ne])
+        .zip(&k[0].as_ref()[..ne])
         .map(|(yi, fi)| (fi / yi.abs().max(threshold)).abs())
         .fold(0.0, f64::max)
         / (0.8 * rtol.powf(0.2));
@@ -349,6 +451,12 @@ pub fn integrate<S: OdeSystem + ?Sized>(
         h = 1.0 / rh;
     }
     h = h.max(16.0 * f64::EPSILON * t.abs());
+    // The error measure m and the exponent that turns it into err^(1/5): the RMS
+    // norm is kept squared (m = err², so err^(1/5) = m^(1/10), no square root).
+    let exponent = match settings.norm {
+        ErrorNorm::Max => 0.2,
+        ErrorNorm::Rms => 0.1,
+    };
 
     let mut steps = 0usize;
     loop {
@@ -360,27 +468,41 @@ pub fn integrate<S: OdeSystem + ?Sized>(
             last = true;
         }
         let mut no_failed = true;
-        let err = loop {
+        let m = loop {
             steps += 1;
             if steps > settings.max_steps {
                 return Err(IntegrateError::TooManySteps { steps, t_s: t });
             }
-            stages(sys, t, h, y, &mut k, &mut ytmp, &mut ynew);
+            stages(sys, t, h, &y, &mut k, &mut ytmp, &mut ynew);
             stats.rhs_evaluations += 6;
-            let err = error_norm(settings.norm, h, &y[..ne], &ynew[..ne], &k, rtol, atol);
-            if err <= 1.0 {
-                break err;
+            // Spelled out for ne = n so that a fixed-size state keeps a fixed-size loop.
+            let m = if ne == y.as_ref().len() {
+                error_measure(
+                    settings.norm,
+                    h,
+                    &y,
+                    &ynew,
+                    &k,
+                    y.as_ref().len(),
+                    rtol,
+                    atol,
+                )
+            } else {
+                error_measure(settings.norm, h, &y, &ynew, &k, ne, rtol, atol)
+            };
+            if m <= 1.0 {
+                break m;
             }
             stats.rejected_steps += 1;
             if h <= hmin {
-                return Err(if err.is_finite() {
+                return Err(if m.is_finite() {
                     IntegrateError::StepSizeUnderflow { t_s: t }
                 } else {
                     IntegrateError::NotFinite { t_s: t }
                 });
             }
-            h = if no_failed && err.is_finite() {
-                (h * (0.8 * err.powf(-0.2)).max(0.1)).max(hmin)
+            h = if no_failed && m.is_finite() {
+                (h * (0.8 * m.powf(-exponent)).max(0.1)).max(hmin)
             } else {
                 (0.5 * h).max(hmin)
             };
@@ -388,18 +510,18 @@ pub fn integrate<S: OdeSystem + ?Sized>(
             last = false;
         };
         stats.accepted_steps += 1;
-        dense.push(t, h, y, &ynew, &k);
+        dense.push(t, h, y.as_ref(), ynew.as_ref(), &k);
         let t_new = if last { t_end } else { t + h };
 
         if let Some(g) = event.as_mut() {
-            let g_new = g(t_new, &ynew);
+            let g_new = g(t_new, ynew.as_ref());
             if g_old > 0.0 && g_new <= 0.0 {
                 let tol = 1e-12_f64.max(4.0 * f64::EPSILON * t_new.abs());
-                let mut buf = vec![0.0; n];
+                let mut buf = B::zeros(n);
                 let te = find_root(
                     |tt| {
-                        dense.eval(tt, &mut buf);
-                        g(tt, &buf)
+                        dense.eval(tt, buf.as_mut());
+                        g(tt, buf.as_ref())
                     },
                     t,
                     t_new,
@@ -408,20 +530,21 @@ pub fn integrate<S: OdeSystem + ?Sized>(
                     tol,
                 );
                 dense.truncate_at(te);
-                dense.eval(te, y);
+                dense.eval(te, y_io);
                 return Ok(Outcome::Event { t: te });
             }
             g_old = g_new;
         }
 
-        y.copy_from_slice(&ynew);
+        std::mem::swap(&mut y, &mut ynew);
         k.swap(0, 6); // first same as last
         t = t_new;
         if last {
+            y_io.copy_from_slice(y.as_ref());
             return Ok(Outcome::Reached);
         }
         if no_failed {
-            let temp = 1.25 * err.powf(0.2);
+            let temp = 1.25 * m.powf(exponent);
             h = if temp > 0.2 { h / temp } else { 5.0 * h };
         }
     }
@@ -429,84 +552,105 @@ pub fn integrate<S: OdeSystem + ?Sized>(
 
 /// The six new stages of one step from (t, y) with size h; k[0] holds f(t, y) on
 /// entry, k[6] holds f(t + h, ynew) on exit.
-#[inline]
-fn stages<S: OdeSystem + ?Sized>(
+///
+/// Each stage sums the terms of the older stages first and adds the newest one
+/// last: only that last product waits for the right-hand side just evaluated.
+#[inline(always)]
+fn stages<S: OdeSystem + ?Sized, B: StateBuf>(
     sys: &S,
     t: f64,
     h: f64,
-    y: &[f64],
-    k: &mut [Vec<f64>; 7],
-    ytmp: &mut [f64],
-    ynew: &mut [f64],
+    y: &B,
+    k: &mut [B; 7],
+    ytmp: &mut B,
+    ynew: &mut B,
 ) {
-    let n = y.len();
     let [k0, k1, k2, k3, k4, k5, k6] = k;
-    let (y, ytmp, ynew) = (&y[..n], &mut ytmp[..n], &mut ynew[..n]);
-    let k0 = &k0[..n];
+    let (y, ytmp, ynew) = (y.as_ref(), ytmp.as_mut(), ynew.as_mut());
+    let n = y.len();
+    let k0 = &k0.as_ref()[..n];
     for j in 0..n {
-        ytmp[j] = y[j] + h * A21 * k0[j];
+        ytmp[j] = y[j] + (h * A21) * k0[j];
     }
-    sys.rhs(t + C2 * h, ytmp, k1);
-    let k1 = &k1[..n];
+    sys.rhs(t + C2 * h, ytmp, k1.as_mut());
+    let k1 = &k1.as_ref()[..n];
     for j in 0..n {
-        ytmp[j] = y[j] + h * (A31 * k0[j] + A32 * k1[j]);
+        ytmp[j] = (y[j] + h * (A31 * k0[j])) + (h * A32) * k1[j];
     }
-    sys.rhs(t + C3 * h, ytmp, k2);
-    let k2 = &k2[..n];
+    sys.rhs(t + C3 * h, ytmp, k2.as_mut());
+    let k2 = &k2.as_ref()[..n];
     for j in 0..n {
-        ytmp[j] = y[j] + h * (A41 * k0[j] + A42 * k1[j] + A43 * k2[j]);
+        ytmp[j] = (y[j] + h * (A41 * k0[j] + A42 * k1[j])) + (h * A43) * k2[j];
     }
-    sys.rhs(t + C4 * h, ytmp, k3);
-    let k3 = &k3[..n];
+    sys.rhs(t + C4 * h, ytmp, k3.as_mut());
+    let k3 = &k3.as_ref()[..n];
     for j in 0..n {
-        ytmp[j] = y[j] + h * (A51 * k0[j] + A52 * k1[j] + A53 * k2[j] + A54 * k3[j]);
+        ytmp[j] = (y[j] + h * (A51 * k0[j] + A52 * k1[j] + A53 * k2[j])) + (h * A54) * k3[j];
     }
-    sys.rhs(t + C5 * h, ytmp, k4);
-    let k4 = &k4[..n];
+    sys.rhs(t + C5 * h, ytmp, k4.as_mut());
+    let k4 = &k4.as_ref()[..n];
     for j in 0..n {
-        ytmp[j] = y[j] + h * (A61 * k0[j] + A62 * k1[j] + A63 * k2[j] + A64 * k3[j] + A65 * k4[j]);
+        ytmp[j] = (y[j] + h * (A61 * k0[j] + A62 * k1[j] + A63 * k2[j] + A64 * k3[j]))
+            + (h * A65) * k4[j];
     }
-    sys.rhs(t + h, ytmp, k5);
-    let k5 = &k5[..n];
+    sys.rhs(t + h, ytmp, k5.as_mut());
+    let k5 = &k5.as_ref()[..n];
     for j in 0..n {
-        ynew[j] = y[j] + h * (A71 * k0[j] + A73 * k2[j] + A74 * k3[j] + A75 * k4[j] + A76 * k5[j]);
+        ynew[j] = (y[j] + h * (A71 * k0[j] + A73 * k2[j] + A74 * k3[j] + A75 * k4[j]))
+            + (h * A76) * k5[j];
     }
-    sys.rhs(t + h, ynew, k6);
+    sys.rhs(t + h, ynew, k6.as_mut());
 }
 
-/// The local error measure, scaled so that 1 is the acceptance limit: the max
-/// (ode45) or root-mean-square (DOPRI5, scipy) over j of
-/// |h Σ e_i k_ij| / max(rtol · max(|y_j|, |ynew_j|), atol).
-#[inline]
-fn error_norm(
+/// The local error measure over the first `ne` components, scaled so that 1 is the
+/// acceptance limit: with r_j = |h Σ e_i k_ij| / max(rtol · max(|y_j|, |ynew_j|), atol),
+/// max_j r_j (ode45) or the mean of r_j² (the square of DOPRI5's and scipy's RMS
+/// norm; kept squared, see [`integrate_on`]).
+///
+/// The scales and the terms of the first six stages do not wait for the last
+/// derivative; only `h e_7 k_7` does.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn error_measure<B: StateBuf>(
     norm: ErrorNorm,
     h: f64,
-    y: &[f64],
-    ynew: &[f64],
-    k: &[Vec<f64>; 7],
+    y: &B,
+    ynew: &B,
+    k: &[B; 7],
+    ne: usize,
     rtol: f64,
     atol: f64,
 ) -> f64 {
-    let mut err = 0.0_f64;
-    for j in 0..y.len() {
-        let e = h
-            * (E1 * k[0][j]
-                + E3 * k[2][j]
-                + E4 * k[3][j]
-                + E5 * k[4][j]
-                + E6 * k[5][j]
-                + E7 * k[6][j]);
-        let scale = (rtol * y[j].abs().max(ynew[j].abs())).max(atol);
-        let r = (e / scale).abs();
+    let (y, ynew) = (&y.as_ref()[..ne], &ynew.as_ref()[..ne]);
+    let [k0, _, k2, k3, k4, k5, k6] = k;
+    let (k0, k2, k3, k4, k5, k6) = (
+        &k0.as_ref()[..ne],
+        &k2.as_ref()[..ne],
+        &k3.as_ref()[..ne],
+        &k4.as_ref()[..ne],
+        &k5.as_ref()[..ne],
+        &k6.as_ref()[..ne],
+    );
+    // Four partial accumulators: a short dependency chain, in a fixed order.
+    let mut acc = [0.0_f64; 4];
+    for j in 0..ne {
+        let inv_scale = 1.0 / (rtol * y[j].abs().max(ynew[j].abs())).max(atol);
+        let e =
+            h * (E1 * k0[j] + E3 * k2[j] + E4 * k3[j] + E5 * k4[j] + E6 * k5[j]) + (h * E7) * k6[j];
+        let r = (e * inv_scale).abs();
+        let a = &mut acc[j % 4];
         match norm {
-            // f64::max drops a NaN; adding 0·(r + err) keeps it sticky (NaN rejects).
-            ErrorNorm::Max => err = err.max(r) + 0.0 * (r + err),
-            ErrorNorm::Rms => err += r * r,
+            // f64::max drops a NaN; adding 0·(r + a) keeps it sticky (NaN rejects).
+            ErrorNorm::Max => *a = a.max(r) + 0.0 * (r + *a),
+            ErrorNorm::Rms => *a += r * r,
         }
     }
     match norm {
-        ErrorNorm::Max => err,
-        ErrorNorm::Rms => (err / y.len() as f64).sqrt(),
+        ErrorNorm::Max => {
+            let m = acc[0].max(acc[1]).max(acc[2].max(acc[3]));
+            m + 0.0 * (acc[0] + acc[1] + acc[2] + acc[3])
+        }
+        ErrorNorm::Rms => ((acc[0] + acc[1]) + (acc[2] + acc[3])) / ne as f64,
     }
 }
 

@@ -35,7 +35,9 @@ impl Atmosphere {
             Atmosphere::Exponential {
                 rho_sea_level_kg_m3,
                 scale_height_km,
-            } => rho_sea_level_kg_m3 * (-alt_km / scale_height_km).exp(),
+                // -1/H does not wait for the altitude: one division off the
+                // evaluation's critical path.
+            } => rho_sea_level_kg_m3 * (alt_km * (-1.0 / scale_height_km)).exp(),
             Atmosphere::Vacuum => 0.0,
             Atmosphere::Us76 => super::us76::us76_density_kg_m3(alt_km),
         }

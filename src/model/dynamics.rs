@@ -137,9 +137,14 @@ impl EntryDynamics {
         let g = self.earth.gravity.accel_km_s2(r);
         let (h_air, _) = self.earth.air_altitude_km(h, sl, cl);
         let k = self.k_per_rho * self.earth.atmosphere.density_kg_m3(h_air);
+        // Four reciprocals that start together (1/r and 1/v before the sines are
+        // known): the evaluation is latency-bound, and chained divisions were a
+        // third of it.
+        let (inv_r, inv_v, inv_cg, inv_cl) = (1.0 / r, 1.0 / v, 1.0 / cg, 1.0 / cl);
         let kv = k * v;
-        let v_r = v / r;
+        let v_r = v * inv_r;
         let ground = v * cg;
+        let ground_r = ground * inv_r;
         let mut rates = Rates {
             sg,
             cg,
@@ -151,12 +156,13 @@ impl EntryDynamics {
             g,
             k,
             dv: -kv * v * self.cd - g * sg,
-            dgamma: kv * self.cl_cos_bank + (v_r - g / v) * cg,
-            dpsi: kv * self.cl_sin_bank / cg + self.heading_sign * v_r * cg * sp * sl / cl,
+            dgamma: kv * self.cl_cos_bank + (v_r - g * inv_v) * cg,
+            dpsi: kv * self.cl_sin_bank * inv_cg
+                + (self.heading_sign * v_r) * (cg * sp) * (sl * inv_cl),
             dh: v * sg,
             ground,
-            dlat: ground * cp / r,
-            dlon: ground * sp / (r * cl),
+            dlat: ground_r * cp,
+            dlon: ground_r * (sp * inv_cl),
         };
         if self.earth.rotation_rad_s != 0.0 {
             let w = self.earth.rotation_rad_s;
@@ -190,7 +196,7 @@ impl OdeSystem for EntryDynamics {
         super::state::DIM
     }
 
-    #[inline]
+    #[inline(always)]
     fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
         let f = self.rates(
             y[idx::V],
