@@ -342,17 +342,16 @@ impl DenseOutput {
     }
 }
 
-/// The system size that runs on fixed-size arrays: the nine-state flight of SPEC §2.
-const FIXED_DIM: usize = 9;
-
 /// One state vector's storage inside the stepper.
 ///
-/// The nine-state flight runs on `[f64; 9]`: with the size known at compile time
+/// The bare states of this crate's two systems run on arrays, `[f64; 9]` (the flight
+/// of SPEC §2) and `[f64; 6]` (the fit's model without sensitivities: its central
+/// differences and its Monte-Carlo impact flights). With the size known at compile time
 /// every stage loop is unrolled and vectorized, the bounds checks vanish and the
 /// right-hand side is inlined between them, so each stage starts as soon as its
 /// inputs are ready (the integration is latency-bound: every stage waits for the
-/// previous derivative). Any other size (the variational runs, 9 + 9·p) runs on
-/// `Vec<f64>`: the same code, monomorphized twice.
+/// previous derivative). Any other size (the variational runs, 6 + 6·p) runs on
+/// `Vec<f64>`: the same code, monomorphized three times.
 trait StateBuf: Clone + AsRef<[f64]> + AsMut<[f64]> {
     fn zeros(n: usize) -> Self;
 }
@@ -401,10 +400,10 @@ pub fn integrate<S: OdeSystem + ?Sized>(
         "dense output size must equal the system size"
     );
     assert!(t_end > t0, "integration must go forward in time");
-    if n == FIXED_DIM {
-        integrate_on::<S, [f64; FIXED_DIM]>(sys, t0, y, t_end, settings, event, dense, stats)
-    } else {
-        integrate_on::<S, Vec<f64>>(sys, t0, y, t_end, settings, event, dense, stats)
+    match n {
+        9 => integrate_on::<S, [f64; 9]>(sys, t0, y, t_end, settings, event, dense, stats),
+        6 => integrate_on::<S, [f64; 6]>(sys, t0, y, t_end, settings, event, dense, stats),
+        _ => integrate_on::<S, Vec<f64>>(sys, t0, y, t_end, settings, event, dense, stats),
     }
 }
 
