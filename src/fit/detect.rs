@@ -469,6 +469,7 @@ struct WindowFit {
     rows: usize,
 }
 
+#[allow(clippy::too_many_arguments)]
 fn fit_window(
     model: &FitModel,
     obs: &[Observation],

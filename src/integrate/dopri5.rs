@@ -268,7 +268,11 @@ impl DenseOutput {
         let part =
             |k: usize| -> &[f64; N] { c[k * n..k * n + N].try_into().expect("slice of length N") };
         let (r1, r2, r3, r4, r5) = (part(0), part(1), part(2), part(3), part(4));
-        std::array::from_fn(|j| r1[j] + th * (r2[j] + th1 * (r3[j] + th * (r4[j] + th1 * r5[j]))))
+        let mut out = [0.0; N];
+        for j in 0..N {
+            out[j] = r1[j] + th * (r2[j] + th1 * (r3[j] + th * (r4[j] + th1 * r5[j])));
+        }
+        out
     }
 
     /// The step holding `t`, searched forward from `hint` (binary search when `t`

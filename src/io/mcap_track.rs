@@ -126,9 +126,12 @@ pub fn find_damage(buf: &[u8]) -> Option<Damage> {
     }
 }
 
+/// Messages by topic: topic → (log time ns, JSON payload), in file order.
+pub type TopicMessages = BTreeMap<String, Vec<(u64, Vec<u8>)>>;
+
 /// The messages of every topic that can be read, in file order, up to the first
-/// damage: topic → (log time ns, JSON payload); and the damage if reading stopped.
-pub fn read_all(buf: &[u8]) -> (BTreeMap<String, Vec<(u64, Vec<u8>)>>, Option<Damage>) {
+/// damage; and the damage if reading stopped.
+pub fn read_all(buf: &[u8]) -> (TopicMessages, Option<Damage>) {
     let mut damage = find_damage(buf);
     // Read only the bytes before the damage: every record there is whole.
     let good = match &damage {

@@ -211,13 +211,13 @@ impl OdeSystem for VariationalDynamics {
                     + row[5] * s[5];
             }
             if c == self.cl_col {
-                for i in 0..CORE_DIM {
-                    ds[i] += lin.b_cl[i];
+                for (d, b) in ds.iter_mut().zip(&lin.b_cl) {
+                    *d += b;
                 }
             }
             if c == self.cd_col {
-                for i in 0..CORE_DIM {
-                    ds[i] += lin.b_cd[i];
+                for (d, b) in ds.iter_mut().zip(&lin.b_cd) {
+                    *d += b;
                 }
             }
         }
