@@ -20,6 +20,24 @@ use crate::trajectory::Trajectory;
 
 /// Topic of the observed track.
 pub const OBSERVED: &str = "/track/observed";
+/// Topic of a radar track's measurements (one `reentry.RadarMeasurement` per point,
+/// at the same log time as its implied position on `/track/observed`).
+pub const RADAR: &str = "/track/radar";
+/// Fields of a `reentry.RadarMeasurement` (degrees, km, km/s; a range-rate field
+/// is null when the point has no range rate, a sigma null when it is unbounded).
+pub const RADAR_FIELDS: [&str; 11] = [
+    "site_lat_deg",
+    "site_lon_deg",
+    "site_alt_km",
+    "range_km",
+    "az_deg",
+    "el_deg",
+    "range_rate_km_s",
+    "sigma_range_km",
+    "sigma_az_deg",
+    "sigma_el_deg",
+    "sigma_range_rate_km_s",
+];
 /// Topic of the run's messages.
 pub const LOG: &str = "/log";
 /// Topic of the detected maneuvers.
@@ -100,9 +118,41 @@ pub fn declare(
 }
 
 /// One `foxglove.LocationFix` per observed point, log time = observation time;
-/// the covariance is the point's sigmas (ENU, m²) when it has them.
+/// the covariance is the point's sigmas (ENU, m²) when it has them. A radar track
+/// also gets its measurements on [`RADAR`], so that a refit of the log fits them
+/// and not the positions they imply.
 pub fn log_track(log: &mut McapLog, track: &Track) -> Result<(), Error> {
+    if track.is_radar() {
+        log.channel(
+            RADAR,
+            "reentry.RadarMeasurement",
+            &numeric_schema("reentry.RadarMeasurement", &RADAR_FIELDS),
+        )?;
+    }
     for o in &track.points {
+        if let Some(r) = &o.radar {
+            let finite = |x: f64| if x.is_finite() { json!(x) } else { Value::Null };
+            let [sr, sa, se, srr] = r.sigma;
+            let values = [
+                json!(r.site.lat_rad.to_degrees()),
+                json!(r.site.lon_rad.to_degrees()),
+                json!(r.site.alt_km),
+                json!(r.range_km),
+                json!(r.az_rad.to_degrees()),
+                json!(r.el_rad.to_degrees()),
+                r.range_rate_km_s.map_or(Value::Null, |x| json!(x)),
+                finite(sr),
+                finite(sa.to_degrees()),
+                finite(se.to_degrees()),
+                finite(srr),
+            ];
+            let msg: serde_json::Map<String, Value> = RADAR_FIELDS
+                .iter()
+                .map(|f| (*f).to_string())
+                .zip(values)
+                .collect();
+            log.message(RADAR, o.t_s, &Value::Object(msg))?;
+        }
         let (cov, kind) = match (o.sigma_h_km, o.sigma_v_km) {
             (Some(h), Some(v)) => {
                 let (h2, v2) = ((h * 1e3).powi(2), (v * 1e3).powi(2));

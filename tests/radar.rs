@@ -230,6 +230,58 @@ fn radar_csv_with_utc_round_trips_through_the_cli() {
     ] {
         assert!(dir.path().join("out").join(f).exists(), "{f}");
     }
+
+    // The run's own log refits to the same radar fit: its /track/radar carries the
+    // measurements and their sigmas, not only the positions they imply.
+    let logged = reentry_fit::io::mcap_track::read_track(&dir.path().join("out/run.mcap")).unwrap();
+    assert_eq!(logged.points.len(), t.points.len());
+    for (a, b) in logged.points.iter().zip(&t.points) {
+        let (ra, rb) = (a.radar.unwrap(), b.radar.unwrap());
+        assert!((ra.range_km - rb.range_km).abs() < 1e-12);
+        assert!((ra.az_rad - rb.az_rad).abs() < 1e-14 && (ra.el_rad - rb.el_rad).abs() < 1e-14);
+        assert_eq!(ra.range_rate_km_s, rb.range_rate_km_s);
+        for k in 0..4 {
+            assert!(
+                (ra.sigma[k] - rb.sigma[k]).abs() <= 1e-12 * rb.sigma[k],
+                "{k}"
+            );
+        }
+        assert!((ra.site.ecef_km()[0] - rb.site.ecef_km()[0]).abs() < 1e-9);
+    }
+    let o = run_in(
+        dir.path(),
+        &[
+            "fit",
+            "out/run.mcap",
+            "--heading-rate",
+            "thesis",
+            "--json",
+            "r2.json",
+        ],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r2: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("r2.json")).unwrap())
+            .unwrap();
+    assert!(r2["measurements"].as_str().unwrap().contains("range rate"));
+    let m2 = r2["maneuvers"].as_array().unwrap();
+    assert_eq!(m2.len(), 3);
+    for (a, b) in m.iter().zip(m2) {
+        let (ta, tb) = (a["t_s"].as_f64().unwrap(), b["t_s"].as_f64().unwrap());
+        assert!((ta - tb).abs() < 1e-6, "{ta} vs {tb}");
+    }
+    let chi = |r: &serde_json::Value| r["fit"]["chi2_reduced"].as_f64().unwrap();
+    assert!(
+        (chi(&r) - chi(&r2)).abs() < 1e-6 * chi(&r),
+        "{} vs {}",
+        chi(&r),
+        chi(&r2)
+    );
 }
 
 /// UTC times are SI seconds apart across a leap second (2016-12-31T23:59:60).

@@ -367,3 +367,70 @@ fn predicted_impact_reaches_the_report_plots_log_and_replay() {
         assert!(paths.iter().any(|p| p == e), "no entity {e} in {paths:?}");
     }
 }
+
+/// A radar log whose `/track/radar` does not match its positions, or misses a field,
+/// is refused with exit code 2, naming the channel, the message and the field.
+#[test]
+fn bad_radar_channels_are_refused_naming_the_message() {
+    use reentry_fit::io::mcap_log::McapLog;
+    use reentry_fit::runlog::{self, RADAR, RADAR_FIELDS};
+    use reentry_fit::track::{Observation, Track};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let points: Vec<Observation> = (0..3)
+        .map(|i| Observation {
+            t_s: i as f64,
+            lat_rad: 0.4,
+            lon_rad: -2.4,
+            alt_km: 100.0 - i as f64,
+            sigma_h_km: None,
+            sigma_v_km: None,
+            line: i + 1,
+            radar: None,
+        })
+        .collect();
+    let track = Track::new(d.join("t.csv"), points);
+    let good = |i: usize| -> serde_json::Value {
+        let mut m = serde_json::Map::new();
+        for (f, v) in RADAR_FIELDS.iter().zip([
+            25.0, -150.0, 0.0, 900.0, 45.0, 5.0, 0.0, 0.03, 0.02, 0.02, 0.001,
+        ]) {
+            m.insert((*f).into(), serde_json::json!(v + i as f64 * 1e-3));
+        }
+        serde_json::Value::Object(m)
+    };
+    let cases: [(&str, usize, Option<&str>, &str); 2] = [
+        ("short.mcap", 2, None, "has 2 messages for the 3"),
+        (
+            "field.mcap",
+            3,
+            Some("range_km"),
+            "message 1 (log time 1 s): field `range_km` missing",
+        ),
+    ];
+    for (name, n, drop, expect) in cases {
+        let path = d.join(name);
+        let mut l = McapLog::create(&path).unwrap();
+        runlog::declare(&mut l, "/truth", true, false).unwrap();
+        runlog::log_track(&mut l, &track).unwrap();
+        l.channel(RADAR, "reentry.RadarMeasurement", "{}").unwrap();
+        for i in 0..n {
+            let mut m = good(i);
+            if i == 1 {
+                if let Some(f) = drop {
+                    m.as_object_mut().unwrap().remove(f);
+                }
+            }
+            l.message(RADAR, i as f64, &m).unwrap();
+        }
+        l.finish().unwrap();
+        let o = bin(d, &[name]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(
+            err.contains(name) && err.contains("/track/radar"),
+            "{name}: {err}"
+        );
+        assert!(err.contains(expect), "{name}: {err}");
+    }
+}

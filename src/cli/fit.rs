@@ -22,7 +22,7 @@ pub struct FitArgs {
     /// (lat_deg, lon_deg, alt_km [, sigma_km | sigma_h_km, sigma_v_km]) or radar
     /// measurements (range_km, az_deg, el_deg [, range_rate_km_s], their sigma_*
     /// columns or options, site_lat_deg, site_lon_deg, site_alt_km or --site); or an
-    /// MCAP log (.mcap) with a /track/observed channel (positions only).
+    /// MCAP log (.mcap) with a /track/observed channel (and /track/radar for a radar track).
     track: PathBuf,
     /// Position sigma on every axis (km); overrides the file's. Without it and
     /// without sigma columns, a common sigma is estimated from the residuals (a

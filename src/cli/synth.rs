@@ -62,8 +62,8 @@ pub struct SynthArgs {
     /// The track file to write; the truth goes to the same name with .truth.json.
     #[arg(long, value_name = "TRACK.csv")]
     out: PathBuf,
-    /// Also log the track and the true flight as MCAP (`/track/observed` is then an
-    /// input the fit reads like the CSV).
+    /// Also log the track and the true flight as MCAP (`/track/observed`, and
+    /// `/track/radar` for a radar track, are then an input the fit reads like the CSV).
     #[arg(long, value_name = "FILE.mcap")]
     log: Option<PathBuf>,
 }

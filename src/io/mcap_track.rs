@@ -1,5 +1,6 @@
 //! Reading MCAP logs: where a file is damaged (byte offset), and the observed track
-//! of a `/track/observed` channel of `foxglove.LocationFix` messages.
+//! of a `/track/observed` channel of `foxglove.LocationFix` messages, with the radar
+//! measurements of `/track/radar` when the track is a radar track.
 //!
 //! The mcap crate reads records but its errors carry no file offset, so the damage
 //! locator walks the top-level records itself: each is an opcode byte, a u64 length
@@ -174,8 +175,9 @@ pub fn read_all(buf: &[u8]) -> (TopicMessages, Option<Damage>) {
 }
 
 /// Reads the observed track of an MCAP log (`/track/observed`, foxglove.LocationFix:
-/// degrees, altitude in metres, covariance in m² ENU). Time is the log time. A
-/// damaged file is an error naming the byte offset.
+/// degrees, altitude in metres, covariance in m² ENU), with the radar measurements
+/// of `/track/radar` when the log has them. Time is the log time. A damaged file is
+/// an error naming the byte offset.
 pub fn read_track(path: &Path) -> Result<Track, InputError> {
     let buf =
         std::fs::read(path).map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
@@ -259,5 +261,102 @@ pub fn read_track(path: &Path) -> Result<Track, InputError> {
             radar: None,
         });
     }
+    let radar = all.remove(crate::runlog::RADAR).unwrap_or_default();
+    if !radar.is_empty() {
+        attach_radar(path, &radar, &mut points)?;
+    }
     Ok(Track::new(path.to_path_buf(), points))
+}
+
+/// Gives each point of `points` the radar measurement logged with it on
+/// `/track/radar` (message i at the log time of point i).
+fn attach_radar(
+    path: &Path,
+    msgs: &[(u64, Vec<u8>)],
+    points: &mut [Observation],
+) -> Result<(), InputError> {
+    use crate::runlog::RADAR;
+    if msgs.len() != points.len() {
+        return Err(InputError::file(
+            path,
+            format!(
+                "{RADAR} has {} messages for the {} of {}: a radar log has one per point",
+                msgs.len(),
+                points.len(),
+                crate::runlog::OBSERVED
+            ),
+        ));
+    }
+    for (i, ((t_ns, data), p)) in msgs.iter().zip(points.iter_mut()).enumerate() {
+        let t_s = *t_ns as f64 * 1e-9;
+        let bad = |what: String| {
+            InputError::file(
+                path,
+                format!("{RADAR} message {i} (log time {t_s} s): {what}"),
+            )
+        };
+        if (t_s - p.t_s).abs() > 1e-9 {
+            return Err(bad(format!(
+                "its log time is not that of {} message {i} ({} s)",
+                crate::runlog::OBSERVED,
+                p.t_s
+            )));
+        }
+        let v: serde_json::Value =
+            serde_json::from_slice(data).map_err(|e| bad(format!("not JSON: {e}")))?;
+        // A number, or None for null / absent (an optional field).
+        let opt = |k: &str| -> Result<Option<f64>, InputError> {
+            match v.get(k) {
+                None | Some(serde_json::Value::Null) => Ok(None),
+                Some(x) => x
+                    .as_f64()
+                    .filter(|x| x.is_finite())
+                    .map(Some)
+                    .ok_or_else(|| bad(format!("field `{k}` is not a finite number"))),
+            }
+        };
+        let num = |k: &str| -> Result<f64, InputError> {
+            opt(k)?.ok_or_else(|| bad(format!("field `{k}` missing")))
+        };
+        let sigma = |k: &str| -> Result<f64, InputError> {
+            match opt(k)? {
+                Some(s) if s <= 0.0 => Err(bad(format!("field `{k}`: {s} is not positive"))),
+                Some(s) => Ok(s),
+                None => Ok(f64::INFINITY),
+            }
+        };
+        let (lat, el) = (num("site_lat_deg")?, num("el_deg")?);
+        if lat.abs() > 90.0 || el.abs() > 90.0 {
+            return Err(bad(format!(
+                "site latitude {lat} or elevation {el} is outside -90..90"
+            )));
+        }
+        let range_km = num("range_km")?;
+        if range_km <= 0.0 {
+            return Err(bad(format!("range {range_km} km is not positive")));
+        }
+        let range_rate_km_s = opt("range_rate_km_s")?;
+        let mut s = [
+            sigma("sigma_range_km")?,
+            sigma("sigma_az_deg")?.to_radians(),
+            sigma("sigma_el_deg")?.to_radians(),
+            sigma("sigma_range_rate_km_s")?,
+        ];
+        if range_rate_km_s.is_none() {
+            s[3] = f64::INFINITY;
+        }
+        p.radar = Some(crate::track::RadarObs {
+            site: crate::geodesy::Site::wgs84(
+                lat.to_radians(),
+                num("site_lon_deg")?.to_radians(),
+                num("site_alt_km")?,
+            ),
+            range_km,
+            az_rad: num("az_deg")?.to_radians(),
+            el_rad: el.to_radians(),
+            range_rate_km_s,
+            sigma: s,
+        });
+    }
+    Ok(())
 }
