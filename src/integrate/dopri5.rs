@@ -246,7 +246,7 @@ impl DenseOutput {
         // state alone of a run that carries sensitivities costs a sixth as much.
         let m = out.len().min(n);
         for j in 0..m {
-            out[j] = r1[j] + th * (r2[j] + th1 * (r3[j] + th * (r4[j] + th1 * r5[j])));
+            out[j] = contd5([r1[j], r2[j], r3[j], r4[j], r5[j]], th, th1);
         }
     }
 
@@ -270,7 +270,7 @@ impl DenseOutput {
         let (r1, r2, r3, r4, r5) = (part(0), part(1), part(2), part(3), part(4));
         let mut out = [0.0; N];
         for j in 0..N {
-            out[j] = r1[j] + th * (r2[j] + th1 * (r3[j] + th * (r4[j] + th1 * r5[j])));
+            out[j] = contd5([r1[j], r2[j], r3[j], r4[j], r5[j]], th, th1);
         }
         out
     }
@@ -298,7 +298,7 @@ impl DenseOutput {
         let n = self.dim;
         let b = i * NCOEF * n;
         let c = |k: usize| self.coeffs[b + k * n + j];
-        c(0) + th * (c(1) + th1 * (c(2) + th * (c(3) + th1 * c(4))))
+        contd5([c(0), c(1), c(2), c(3), c(4)], th, th1)
     }
 
     /// Appends one accepted step from `t` to `t + h`: Hairer's `contd5` coefficients,
@@ -373,6 +373,13 @@ impl StateBuf for Vec<f64> {
     fn zeros(n: usize) -> Self {
         vec![0.0; n]
     }
+}
+
+/// Hairer's continuous extension at θ (θ1 = 1 − θ) from one component's five
+/// coefficients: r1 + θ (r2 + θ1 (r3 + θ (r4 + θ1 r5))).
+#[inline(always)]
+fn contd5(r: [f64; NCOEF], th: f64, th1: f64) -> f64 {
+    r[0] + th * (r[1] + th1 * (r[2] + th * (r[3] + th1 * r[4])))
 }
 
 /// Integrates `sys` from `t0` with state `y` (overwritten with the final state) until
