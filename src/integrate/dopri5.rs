@@ -232,10 +232,7 @@ impl DenseOutput {
     /// As [`DenseOutput::eval`], starting the search for the step at `*hint` (updated):
     /// evaluating at increasing times costs O(1) per call instead of a binary search.
     pub fn eval_with_hint(&self, t: f64, hint: &mut usize, out: &mut [f64]) {
-        let t = t.clamp(self.t_start(), self.t_end);
-        let i = self.step_near(t, *hint);
-        *hint = i;
-        let (th, th1) = self.theta(i, t);
+        let (i, th, th1) = self.locate(t, hint);
         let n = self.dim;
         let c = &self.coeffs[i * NCOEF * n..(i + 1) * NCOEF * n];
         let (r1, rest) = c.split_at(n);
@@ -259,10 +256,7 @@ impl DenseOutput {
     #[inline]
     pub fn eval_array<const N: usize>(&self, t: f64, hint: &mut usize) -> [f64; N] {
         assert!(N <= self.dim, "more components than the system has");
-        let t = t.clamp(self.t_start(), self.t_end);
-        let i = self.step_near(t, *hint);
-        *hint = i;
-        let (th, th1) = self.theta(i, t);
+        let (i, th, th1) = self.locate(t, hint);
         let n = self.dim;
         let c = &self.coeffs[i * NCOEF * n..(i + 1) * NCOEF * n];
         let part =
@@ -273,6 +267,17 @@ impl DenseOutput {
             out[j] = contd5([r1[j], r2[j], r3[j], r4[j], r5[j]], th, th1);
         }
         out
+    }
+
+    /// The step holding `t` (clamped to the covered interval), found from `*hint`
+    /// (updated), and θ, 1 − θ there.
+    #[inline]
+    fn locate(&self, t: f64, hint: &mut usize) -> (usize, f64, f64) {
+        let t = t.clamp(self.t_start(), self.t_end);
+        let i = self.step_near(t, *hint);
+        *hint = i;
+        let (th, th1) = self.theta(i, t);
+        (i, th, th1)
     }
 
     /// The step holding `t`, searched forward from `hint` (binary search when `t`
