@@ -36,13 +36,7 @@ pub const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
 /// WGS-84 second eccentricity squared e'² = e² / (1 - e²).
 pub const WGS84_EP2: f64 = WGS84_E2 / (1.0 - WGS84_E2);
 
-// Indices into the fitted state (same as `model::variational::core_idx`).
-const V: usize = 0;
-const GAMMA: usize = 1;
-const PSI: usize = 2;
-const H: usize = 3;
-const LAT: usize = 4;
-const LON: usize = 5;
+use crate::model::state::idx::{GAMMA, H, LAT, LON, PSI, V};
 
 #[inline]
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {

@@ -11,7 +11,7 @@ use reentry_fit::fit::lm::IterationRecord;
 use reentry_fit::fit::report::FitReport;
 use reentry_fit::fit::{fit_track_observed, FitObserver, FitOptions, Fixed};
 use reentry_fit::io::{residuals_csv, trajectory_csv, write_atomically};
-use reentry_fit::model::variational::core_idx;
+use reentry_fit::model::state::idx;
 use reentry_fit::track;
 
 use super::{positive, HeadingArg};
@@ -158,7 +158,7 @@ fn parse_fix(s: &str) -> Result<Fixed, Error> {
                 value.trim()
             ))
         })?;
-    use core_idx::*;
+    use idx::*;
     Ok(match name.trim() {
         "v_km_s" => Fixed::State(V, positive("--fix v_km_s", v)?),
         "gamma_deg" => Fixed::State(GAMMA, v.to_radians()),

@@ -254,15 +254,7 @@ impl FitResult {
         end_t_s: f64,
         stop_at_ground: bool,
     ) -> Result<crate::trajectory::Trajectory, crate::integrate::IntegrateError> {
-        use crate::model::state::{idx, DIM};
-        use crate::model::variational::core_idx;
-        let mut y0 = [0.0; DIM];
-        y0[idx::V] = p.x0[core_idx::V];
-        y0[idx::GAMMA] = p.x0[core_idx::GAMMA];
-        y0[idx::PSI] = p.x0[core_idx::PSI];
-        y0[idx::H] = p.x0[core_idx::H];
-        y0[idx::LAT] = p.x0[core_idx::LAT];
-        y0[idx::LON] = p.x0[core_idx::LON];
+        let y0 = crate::model::state::from_core(&p.x0);
         let schedule = crate::model::Schedule {
             segments: p
                 .aero

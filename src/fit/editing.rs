@@ -74,7 +74,7 @@ pub fn scores(model: &FitModel, run: &ModelRun, obs: &[Observation], base: &[Sig
         return vec![0.0; n];
     }
     let mut z = vec![[0.0; MAX_ROWS]; n];
-    let mut buf = [0.0; crate::model::variational::CORE_DIM];
+    let mut buf = [0.0; crate::model::state::CORE_DIM];
     let mut hint = 0;
     for (i, o) in obs.iter().enumerate() {
         run.eval_state(o.t_s, &mut hint, &mut buf);

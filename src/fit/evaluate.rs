@@ -8,7 +8,8 @@ use nalgebra::{DMatrix, DVector};
 
 use super::params::ModelParams;
 use crate::integrate::{integrate, DenseOutput, IntegrateError, Settings};
-use crate::model::variational::{core_idx, VariationalDynamics, CORE_DIM};
+use crate::model::state::{idx, CORE_DIM};
+use crate::model::variational::VariationalDynamics;
 use crate::model::{Aero, Earth, HeadingRate, Vehicle};
 use crate::track::Observation;
 
@@ -140,9 +141,9 @@ pub fn measurement_rows(o: &Observation, x: &[f64], radius_km: f64) -> Rows {
         None => {
             let (res, d) = residual_km(o, x, radius_km);
             rows.res[..3].copy_from_slice(&res);
-            rows.h[0][core_idx::LAT] = d[0];
-            rows.h[1][core_idx::LON] = d[1];
-            rows.h[2][core_idx::H] = d[2];
+            rows.h[0][idx::LAT] = d[0];
+            rows.h[1][idx::LON] = d[1];
+            rows.h[2][idx::H] = d[2];
         }
         Some(m) => {
             let mut x6 = [0.0; CORE_DIM];
@@ -167,16 +168,15 @@ pub fn measurement_rows(o: &Observation, x: &[f64], radius_km: f64) -> Rows {
 #[inline]
 pub fn residual_km(o: &Observation, x: &[f64], radius_km: f64) -> ([f64; 3], [f64; 3]) {
     let r = radius_km + o.alt_km;
-    let dlon = (x[core_idx::LON] - o.lon_rad + std::f64::consts::PI)
-        .rem_euclid(std::f64::consts::TAU)
+    let dlon = (x[idx::LON] - o.lon_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
         - std::f64::consts::PI;
     let dn_dlat = r;
     let de_dlon = r * o.lat_rad.cos();
     (
         [
-            (x[core_idx::LAT] - o.lat_rad) * dn_dlat,
+            (x[idx::LAT] - o.lat_rad) * dn_dlat,
             dlon * de_dlon,
-            x[core_idx::H] - o.alt_km,
+            x[idx::H] - o.alt_km,
         ],
         [dn_dlat, de_dlon, 1.0],
     )
@@ -341,9 +341,9 @@ impl FitModel {
                 if let Some(j) = jac.as_mut() {
                     for (k, (&c, &s)) in cols.iter().zip(scales).enumerate() {
                         let sc = &buf[CORE_DIM * (1 + c)..CORE_DIM * (2 + c)];
-                        j[(m * i, k)] = d[0] * sc[core_idx::LAT] * w[0] * s;
-                        j[(m * i + 1, k)] = d[1] * sc[core_idx::LON] * w[1] * s;
-                        j[(m * i + 2, k)] = d[2] * sc[core_idx::H] * w[2] * s;
+                        j[(m * i, k)] = d[0] * sc[idx::LAT] * w[0] * s;
+                        j[(m * i + 1, k)] = d[1] * sc[idx::LON] * w[1] * s;
+                        j[(m * i + 2, k)] = d[2] * sc[idx::H] * w[2] * s;
                     }
                 }
                 continue;

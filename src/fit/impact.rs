@@ -33,7 +33,6 @@ use super::params::{scale, ModelParams};
 use crate::geodesy::wrap_angle_rad;
 use crate::integrate::{IntegrateError, Settings};
 use crate::model::state::idx;
-use crate::model::variational::core_idx;
 use crate::trajectory::EndReason;
 
 /// The 95 % quantile of the chi-square distribution with 2 degrees of freedom,
@@ -369,7 +368,7 @@ fn reject_reason(p: &ModelParams) -> Option<&'static str> {
     if p.aero.iter().any(|a| a[1] <= 0.0) {
         return Some("a drag coefficient CD <= 0");
     }
-    if p.x0[core_idx::V] <= 0.0 {
+    if p.x0[idx::V] <= 0.0 {
         return Some("a speed <= 0");
     }
     let mut prev = p.t0_s;

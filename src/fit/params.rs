@@ -6,7 +6,7 @@
 //! (v, gamma, psi, h, lat, lon at the first track time), then CL and CD of each
 //! segment, then the switch times.
 
-use crate::model::variational::CORE_DIM;
+use crate::model::state::CORE_DIM;
 
 /// Names of the initial-state drivers, in column order, with their units.
 pub const STATE_NAMES: [&str; CORE_DIM] = [

@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use super::detect::{FitOptions, FitResult, SigmaSource};
 use super::params::ModelParams;
-use crate::model::variational::core_idx;
+use crate::model::state::idx;
 
 /// 1-sigma uncertainties of a segment.
 #[derive(Clone, Debug, Serialize)]
@@ -384,10 +384,10 @@ impl FitReport {
                         .and_then(|e| crate::track::utc_at(e, t)),
                     sigma_s: res.sigma_of(p.col_switch(k)),
                     alt_km: {
-                        let (sl, cl) = buf[core_idx::LAT].sin_cos();
-                        res.earth.air_altitude_km(buf[core_idx::H], sl, cl).0
+                        let (sl, cl) = buf[idx::LAT].sin_cos();
+                        res.earth.air_altitude_km(buf[idx::H], sl, cl).0
                     },
-                    v_km_s: buf[core_idx::V],
+                    v_km_s: buf[idx::V],
                     lift_to_drag_before: before.lift_to_drag,
                     lift_to_drag_after: after.lift_to_drag,
                     lift_to_drag_change_rel: e1 / e0 - 1.0,
@@ -422,22 +422,22 @@ impl FitReport {
         let s = |i: usize| res.sigma_of(i);
         let initial_state = StateReport {
             t_s: p.t0_s,
-            v_km_s: x[core_idx::V],
-            gamma_rad: x[core_idx::GAMMA],
-            psi_deg: x[core_idx::PSI].to_degrees(),
+            v_km_s: x[idx::V],
+            gamma_rad: x[idx::GAMMA],
+            psi_deg: x[idx::PSI].to_degrees(),
             alt_km: {
-                let (sl, cl) = x[core_idx::LAT].sin_cos();
-                res.earth.air_altitude_km(x[core_idx::H], sl, cl).0
+                let (sl, cl) = x[idx::LAT].sin_cos();
+                res.earth.air_altitude_km(x[idx::H], sl, cl).0
             },
-            lat_deg: x[core_idx::LAT].to_degrees(),
-            lon_deg: x[core_idx::LON].to_degrees(),
+            lat_deg: x[idx::LAT].to_degrees(),
+            lon_deg: x[idx::LON].to_degrees(),
             sigma: StateSigma {
-                v_km_s: s(core_idx::V),
-                gamma_rad: s(core_idx::GAMMA),
-                psi_deg: s(core_idx::PSI).to_degrees(),
-                alt_km: s(core_idx::H),
-                lat_deg: s(core_idx::LAT).to_degrees(),
-                lon_deg: s(core_idx::LON).to_degrees(),
+                v_km_s: s(idx::V),
+                gamma_rad: s(idx::GAMMA),
+                psi_deg: s(idx::PSI).to_degrees(),
+                alt_km: s(idx::H),
+                lat_deg: s(idx::LAT).to_degrees(),
+                lon_deg: s(idx::LON).to_degrees(),
             },
         };
         let n = res.residuals_km.len();

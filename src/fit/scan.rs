@@ -30,7 +30,7 @@ use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
 use super::evaluate::{measurement_rows, FitModel, ModelRun, Sigma, MAX_ROWS};
 use super::params::ModelParams;
-use crate::model::variational::CORE_DIM;
+use crate::model::state::CORE_DIM;
 use crate::track::Observation;
 
 type M2 = SMatrix<f64, 2, 2>;

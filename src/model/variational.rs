@@ -9,24 +9,8 @@
 use super::{dynamics::EntryDynamics, Aero, Earth, HeadingRate, Vehicle};
 use crate::integrate::OdeSystem;
 
-/// Size of the fitted state.
-pub const CORE_DIM: usize = 6;
-
-/// Indices into the six-state vector.
-pub mod core_idx {
-    /// Speed (km/s).
-    pub const V: usize = 0;
-    /// Flight-path angle (rad).
-    pub const GAMMA: usize = 1;
-    /// Heading (rad).
-    pub const PSI: usize = 2;
-    /// Altitude (km).
-    pub const H: usize = 3;
-    /// Latitude (rad).
-    pub const LAT: usize = 4;
-    /// Longitude (rad).
-    pub const LON: usize = 5;
-}
+use super::state::idx;
+pub use super::state::CORE_DIM;
 
 /// The six-state equations of one segment with their sensitivities to `n_params`
 /// parameters; `cl_col` / `cd_col` are the columns of this segment's CL and CD.
@@ -80,7 +64,7 @@ impl VariationalDynamics {
     /// f(x) of the six-state model (SPEC §2 without s, n, e).
     #[inline]
     pub fn rates(&self, x: &[f64]) -> [f64; CORE_DIM] {
-        use core_idx::*;
+        use idx::*;
         let f = self.eq.rates(x[V], x[GAMMA], x[PSI], x[H], x[LAT]);
         [f.dv, f.dgamma, f.dpsi, f.dh, f.dlat, f.dlon]
     }
@@ -88,7 +72,7 @@ impl VariationalDynamics {
     /// f, A and B at `x`: the partial derivatives of the equations of SPEC §2.
     #[inline]
     pub fn linearize(&self, x: &[f64]) -> Linearization {
-        use core_idx::*;
+        use idx::*;
         let v = x[V];
         let f = self.eq.rates(v, x[GAMMA], x[PSI], x[H], x[LAT]);
         let earth: &Earth = self.eq.earth();
