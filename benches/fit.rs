@@ -35,13 +35,13 @@ fn bench(c: &mut Criterion) {
         let r = fit_track(&track, &opts).expect("fit runs");
         eprintln!(
             "fit/{id}: converged {}, {} maneuvers at {:?}, {} iterations, {} model evaluations, {} integrations, {} RHS evaluations",
-            r.converged,
-            r.params.switches_s.len(),
-            r.params.switches_s,
-            r.iterations,
-            r.model_evaluations,
-            r.integrations,
-            r.rhs_evaluations
+            r.converged(),
+            r.params.switches_s().len(),
+            r.params.switches_s(),
+            r.work.iterations,
+            r.work.model_evaluations,
+            r.work.integrations,
+            r.work.rhs_evaluations
         );
         group.bench_function(id, |b| {
             b.iter(|| std::hint::black_box(fit_track(&track, &opts).expect("fit runs")))
@@ -91,8 +91,8 @@ fn bench(c: &mut Criterion) {
     eprintln!(
         "fit/radar_marv_1hz: {} points, {} maneuvers, {} integrations",
         radar.points.len(),
-        r.params.switches_s.len(),
-        r.integrations
+        r.params.switches_s().len(),
+        r.work.integrations
     );
     group.bench_function("radar_marv_1hz", |b| {
         b.iter(|| std::hint::black_box(fit_track(&radar, &opts).expect("fit runs")))
@@ -109,8 +109,7 @@ fn bench(c: &mut Criterion) {
     group.bench_function("thesis_marv_900s", |b| {
         b.iter(|| {
             std::hint::black_box(
-                reentry_fit::fit::impact::predict_impact(&res, &opts.settings, 500, 1)
-                    .expect("predicts"),
+                reentry_fit::fit::impact::predict_impact(&res, 500, 1).expect("predicts"),
             )
         })
     });

@@ -20,3 +20,4 @@ pub mod summary;
 pub mod synth;
 pub mod track;
 pub mod trajectory;
+pub mod views;

@@ -6,14 +6,32 @@ mod cli;
 use clap::Parser;
 
 fn main() {
-    // `reentry-fit TRACK.csv ...` is `reentry-fit fit TRACK.csv ...`.
+    // `reentry-fit [-v] TRACK.csv ...` is `reentry-fit [-v] fit TRACK.csv ...`.
     let mut argv: Vec<std::ffi::OsString> = std::env::args_os().collect();
-    if let Some(first) = argv.get(1).and_then(|a| a.to_str()) {
-        if !first.starts_with('-') && !cli::SUBCOMMANDS.contains(&first) {
-            argv.insert(1, "fit".into());
+    let is_verbose = |a: &str| {
+        a == "--verbose" || (a.len() > 1 && a[1..].bytes().all(|b| b == b'v') && a.starts_with('-'))
+    };
+    let first = (1..argv.len()).find(|&i| !argv[i].to_str().is_some_and(is_verbose));
+    if let Some(i) = first {
+        if let Some(arg) = argv[i].to_str() {
+            if !arg.starts_with('-') && !cli::SUBCOMMANDS.contains(&arg) {
+                argv.insert(i, "fit".into());
+            }
         }
     }
     let args = cli::Cli::parse_from(argv);
+    // The library logs its diagnostics (target `reentry_fit`); -v shows them.
+    let level = match args.verbose {
+        0 => log::LevelFilter::Warn,
+        1 => log::LevelFilter::Debug,
+        _ => log::LevelFilter::Trace,
+    };
+    env_logger::Builder::new()
+        .filter_module("reentry_fit", level)
+        .format_timestamp(None)
+        .format_target(false)
+        .format_level(false)
+        .init();
     let code = match cli::run(args) {
         Ok(code) => code,
         Err(e) => {

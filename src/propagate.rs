@@ -1,5 +1,11 @@
 //! Flies a schedule: one integration per segment, restarted at every switch time,
 //! stopped at the ground event or at an end time.
+//!
+//! There is one per-segment loop ([`Propagator::propagate`]), generic over what it
+//! carries ([`SegmentedSystem`]): the bare nine states of a simulation
+//! ([`Propagator::fly`], which returns a [`Trajectory`]), or the fit's six states with
+//! their sensitivities (`fit::evaluate`). Both go through the same restarts, the same
+//! ground and pole events and the same dense output.
 
 use crate::integrate::{integrate, DenseOutput, EventFn, IntegrateError, Outcome, Settings, Stats};
 use crate::model::{
@@ -12,8 +18,48 @@ use crate::trajectory::{EndReason, Trajectory};
 /// are singular at the poles (rad, 89.9 deg).
 pub const POLE_LIMIT_RAD: f64 = 89.9 * std::f64::consts::PI / 180.0;
 
+/// A model flown one schedule segment at a time: the equations in force on each
+/// segment, and what jumps at a switch. Its integrated vector starts with the core
+/// state (v, gamma, psi, h, lat, lon, indexed by [`idx`]), which the ground and pole
+/// events read.
+pub trait SegmentedSystem {
+    /// The equations of one segment.
+    type Segment: crate::integrate::OdeSystem;
+    /// Length of the integrated vector.
+    fn dim(&self) -> usize;
+    /// The equations in force on segment `j`.
+    fn segment(&self, j: usize) -> Self::Segment;
+    /// What changes discontinuously in `y` at switch `k` (segment `k` ends, `k + 1`
+    /// begins). The state itself is continuous (docs/model.md, "Aerodynamic
+    /// schedule"); the default changes nothing.
+    fn at_switch(&self, _k: usize, _y: &mut [f64]) {}
+}
+
+/// The bare nine-state equations of a schedule's segments.
+struct NineState<'a> {
+    prop: &'a Propagator,
+    schedule: &'a Schedule,
+}
+
+impl SegmentedSystem for NineState<'_> {
+    type Segment = EntryDynamics;
+
+    fn dim(&self) -> usize {
+        DIM
+    }
+
+    fn segment(&self, j: usize) -> EntryDynamics {
+        EntryDynamics::new(
+            &self.prop.earth,
+            &self.prop.vehicle,
+            &self.schedule.segments[j],
+            self.prop.heading_rate,
+        )
+    }
+}
+
 /// A reusable propagator configuration: models and integrator settings.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Propagator {
     /// Planet.
     pub earth: Earth,
@@ -39,15 +85,57 @@ impl Propagator {
         end_t_s: f64,
         stop_at_ground: bool,
     ) -> Result<Trajectory, IntegrateError> {
-        let mut dense = DenseOutput::new(DIM);
         let mut stats = Stats::default();
-        let mut y = *y0;
+        let (dense, end) = self.propagate(
+            &NineState {
+                prop: self,
+                schedule,
+            },
+            &schedule.switch_times_s,
+            t0_s,
+            y0,
+            end_t_s,
+            stop_at_ground,
+            &mut stats,
+        )?;
+        Ok(Trajectory {
+            earth: self.earth,
+            vehicle: self.vehicle,
+            heading_rate: self.heading_rate,
+            schedule: schedule.clone(),
+            end,
+            stats,
+            dense,
+        })
+    }
+
+    /// The per-segment loop: flies `system` from `y0` at `t0_s`, one integration per
+    /// segment between the `switch_times_s`, calling
+    /// [`SegmentedSystem::at_switch`] at each switch reached, until the ground (if
+    /// `stop_at_ground`) or `end_t_s`. A flight that reaches the pole margin
+    /// ([`POLE_LIMIT_RAD`]) is an error: the equations are singular there
+    /// (docs/model.md, "Ground and pole events"). Returns the dense output of the
+    /// whole flight and how it ended; the work is added to `stats`, also when the
+    /// flight fails.
+    #[allow(clippy::too_many_arguments)]
+    pub fn propagate<M: SegmentedSystem>(
+        &self,
+        system: &M,
+        switch_times_s: &[f64],
+        t0_s: f64,
+        y0: &[f64],
+        end_t_s: f64,
+        stop_at_ground: bool,
+        stats: &mut Stats,
+    ) -> Result<(DenseOutput, EndReason), IntegrateError> {
+        let mut dense = DenseOutput::new(system.dim());
+        let mut y = y0.to_vec();
         let mut t = t0_s;
         let mut end = EndReason::EndTime;
-        let mut seg = schedule.segment_index(t0_s);
+        let mut seg = switch_times_s.partition_point(|&ts| ts <= t0_s);
         // The ground (h = 0), and a pole: the heading and longitude rates hold
-        // tan(lat) and 1/cos(lat), singular there (SPEC §2). Both stop the
-        // integration; only the ground ends the flight.
+        // tan(lat) and 1/cos(lat), singular there. Both stop the integration; only
+        // the ground ends the flight.
         let radius = self.earth.radius_km;
         let earth = self.earth;
         let pole_margin = |y: &[f64]| (POLE_LIMIT_RAD - y[idx::LAT].abs()) * radius;
@@ -68,57 +156,42 @@ impl Propagator {
             }
         };
         loop {
-            let t_next = schedule
-                .switch_times_s
+            let t_next = switch_times_s
                 .get(seg)
                 .copied()
                 .unwrap_or(f64::INFINITY)
                 .min(end_t_s);
-            let sys = EntryDynamics::new(
-                &self.earth,
-                &self.vehicle,
-                &schedule.segments[seg],
-                self.heading_rate,
-            );
-            let event: Option<EventFn> = if stop_at_ground {
-                Some(&mut ground)
-            } else {
-                None
-            };
-            let out = integrate(
-                &sys,
-                t,
-                &mut y,
-                t_next,
-                &self.settings,
-                event,
-                &mut dense,
-                &mut stats,
-            )?;
-            if let Outcome::Event { t } = out {
-                if pole_margin(&y) <= 1e-6 {
-                    return Err(IntegrateError::Singular {
-                        t_s: t,
-                        what: "a pole (|lat| = 89.9 deg)",
-                    });
+            if t_next > t {
+                let sys = system.segment(seg);
+                let event: Option<EventFn> = Some(&mut ground);
+                let out = integrate(
+                    &sys,
+                    t,
+                    &mut y,
+                    t_next,
+                    &self.settings,
+                    event,
+                    &mut dense,
+                    stats,
+                )?;
+                if let Outcome::Event { t } = out {
+                    if pole_margin(&y) <= 1e-6 {
+                        return Err(IntegrateError::Singular {
+                            t_s: t,
+                            what: "a pole (|lat| = 89.9 deg)",
+                        });
+                    }
+                    end = EndReason::Ground;
+                    break;
                 }
-                end = EndReason::Ground;
-                break;
+                t = t_next;
             }
-            t = t_next;
             if t >= end_t_s {
                 break;
             }
+            system.at_switch(seg, &mut y);
             seg += 1;
         }
-        Ok(Trajectory {
-            earth: self.earth,
-            vehicle: self.vehicle,
-            heading_rate: self.heading_rate,
-            schedule: schedule.clone(),
-            end,
-            stats,
-            dense,
-        })
+        Ok((dense, end))
     }
 }

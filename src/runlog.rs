@@ -275,7 +275,7 @@ pub fn write_fit_log(
     if let Some(imp) = &report.impact {
         log.channel(IMPACT, "reentry.Impact", &json!({"title": "reentry.Impact", "type": "object", "description": "The predicted impact: the report's impact object, and the 95 % ellipses as [lat_deg, lon_deg] outlines"}).to_string())?;
         let mut v = serde_json::to_value(imp).expect("impact serializes");
-        let r = res.earth.radius_km;
+        let r = res.propagator.earth.radius_km;
         let outline = |s: &crate::fit::impact::ImpactSpread| -> Vec<[f64; 2]> {
             let (lat, lon) = crate::fit::impact::point_at_offset(
                 imp.lat_deg,

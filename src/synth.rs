@@ -7,9 +7,10 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
 use crate::geodesy::{self, Site};
-use crate::model::state::idx;
+use crate::model::state::{core_of, idx};
 use crate::track::{Observation, RadarObs, Track};
 use crate::trajectory::Trajectory;
+use crate::views::{SegmentView, StateView, TimedState};
 
 /// How to sample and perturb.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -155,44 +156,6 @@ pub fn synthesize_radar(traj: &Trajectory, o: &SynthOptions, radar: &RadarSynth)
     Track::new("<synth>".into(), points)
 }
 
-/// One segment of the truth.
-#[derive(Clone, Debug, Serialize)]
-pub struct TruthSegment {
-    /// Start (s).
-    pub start_s: f64,
-    /// End (s).
-    pub end_s: f64,
-    /// Lift coefficient.
-    pub cl: f64,
-    /// Drag coefficient.
-    pub cd: f64,
-    /// Bank angle (deg).
-    pub bank_deg: f64,
-    /// CL / CD.
-    pub lift_to_drag: f64,
-    /// m / (CD S) (kg/m²).
-    pub ballistic_coefficient_kg_m2: f64,
-}
-
-/// The state at the first sample.
-#[derive(Clone, Debug, Serialize)]
-pub struct TruthState {
-    /// Time (s).
-    pub t_s: f64,
-    /// Speed (km/s).
-    pub v_km_s: f64,
-    /// Flight-path angle (rad).
-    pub gamma_rad: f64,
-    /// Heading (deg).
-    pub psi_deg: f64,
-    /// Altitude (km).
-    pub alt_km: f64,
-    /// Latitude (deg).
-    pub lat_deg: f64,
-    /// Longitude (deg).
-    pub lon_deg: f64,
-}
-
 /// What a synthetic track was made from (`TRACK.truth.json`).
 #[derive(Clone, Debug, Serialize)]
 pub struct Truth {
@@ -207,9 +170,9 @@ pub struct Truth {
     /// Switch times inside the sampled span (s).
     pub switch_times_s: Vec<f64>,
     /// Segments flown inside the sampled span.
-    pub segments: Vec<TruthSegment>,
-    /// True state at the first sample.
-    pub initial_state: TruthState,
+    pub segments: Vec<SegmentView>,
+    /// True state at the first sample (altitude above the sphere).
+    pub initial_state: TimedState,
     /// When the flight ended (s).
     pub flight_end_s: f64,
     /// Noise and sampling.
@@ -237,21 +200,16 @@ pub fn truth(name: &str, file: &str, traj: &Trajectory, track: &Track, o: &Synth
     let last = sch.segment_index(t1);
     let segments = (first..=last)
         .map(|j| {
-            let a = &sch.segments[j];
-            TruthSegment {
-                start_s: if j == first {
+            SegmentView::new(
+                if j == first {
                     t0
                 } else {
                     sch.switch_times_s[j - 1]
                 },
-                end_s: if j == last { t1 } else { sch.switch_times_s[j] },
-                cl: a.cl,
-                cd: a.cd,
-                bank_deg: a.bank_rad.to_degrees(),
-                lift_to_drag: a.lift_to_drag(),
-                ballistic_coefficient_kg_m2: a
-                    .ballistic_coefficient_kg_m2(traj.vehicle.mass_per_area_kg_m2),
-            }
+                if j == last { t1 } else { sch.switch_times_s[j] },
+                &sch.segments[j],
+                traj.vehicle.mass_per_area_kg_m2,
+            )
         })
         .collect();
     let y = traj.state_at(t0);
@@ -265,14 +223,9 @@ pub fn truth(name: &str, file: &str, traj: &Trajectory, track: &Track, o: &Synth
         mass_per_area_kg_m2: traj.vehicle.mass_per_area_kg_m2,
         switch_times_s: sch.switch_times_s[first..last].to_vec(),
         segments,
-        initial_state: TruthState {
+        initial_state: TimedState {
             t_s: t0,
-            v_km_s: y[idx::V],
-            gamma_rad: y[idx::GAMMA],
-            psi_deg: y[idx::PSI].to_degrees(),
-            alt_km: y[idx::H],
-            lat_deg: y[idx::LAT].to_degrees(),
-            lon_deg: y[idx::LON].to_degrees(),
+            state: StateView::of(&core_of(&y), y[idx::H]),
         },
         flight_end_s: traj.t_end_s(),
         sampling: TruthSampling {

@@ -134,6 +134,44 @@ impl Default for ReadOptions {
     }
 }
 
+impl ReadOptions {
+    /// Refuses options that would not act on `track`, read with them: a site or
+    /// radar sigmas for a position track, a site for a track whose `site_*` columns
+    /// name other sites, a range-rate sigma for a track without range rate. (The
+    /// messages name the command-line options that set the fields.)
+    pub fn check_against(&self, track: &Track) -> Result<(), crate::error::Error> {
+        use crate::error::Error;
+        let radar_sigma = self.radar_sigma.iter().any(Option::is_some);
+        if !track.is_radar() {
+            if self.site.is_some() || radar_sigma {
+                return Err(Error::Usage(format!(
+                    "--site and the radar sigma options apply to radar tracks; {} gives positions",
+                    track.source.display()
+                )));
+            }
+            return Ok(());
+        }
+        let site_used = self.site.is_some_and(|s| {
+            track
+                .points
+                .iter()
+                .all(|p| p.radar.is_none_or(|r| r.site == s))
+        });
+        if self.site.is_some() && !site_used {
+            return Err(Error::Usage(format!(
+                "--site: {} gives its sites in site_lat_deg/site_lon_deg/site_alt_km columns; remove the option or the columns",
+                track.source.display()
+            )));
+        }
+        if self.radar_sigma[3].is_some() && !track.has_range_rate() {
+            return Err(Error::Usage(
+                "--sigma-range-rate-km-s: the track has no range_rate_km_s column".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The ISO-8601 UTC time (`…Z`) `t_s` SI seconds after the epoch `epoch_utc`
 /// (leap seconds counted, through TAI), or None if the epoch does not parse.
 pub fn utc_at(epoch_utc: &str, t_s: f64) -> Option<String> {

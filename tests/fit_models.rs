@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use reentry_fit::fit::{fit_track, FitOptions};
-use reentry_fit::model::{constants, Earth, Gravity};
+use reentry_fit::model::{constants, Aero, Earth, Gravity};
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize, SynthOptions};
 
@@ -61,17 +61,27 @@ fn rotating_inverse_square_track_is_recovered_with_its_own_model() {
             },
         )
         .unwrap();
-        assert!(right.converged, "seed {seed}: {}", right.termination);
+        assert!(
+            right.converged(),
+            "seed {seed}: {}",
+            right.convergence.termination
+        );
         let p = &right.params;
-        assert_eq!(p.switches_s.len(), 3, "seed {seed}: {:?}", p.switches_s);
-        for (k, (&t, &t0)) in p.switches_s.iter().zip(truth).enumerate() {
+        assert_eq!(p.switches_s().len(), 3, "seed {seed}: {:?}", p.switches_s());
+        for (k, (&t, &t0)) in p.switches_s().iter().zip(truth).enumerate() {
             let sig = right.sigma_of(p.col_switch(k));
             assert!(
                 (t - t0).abs() <= 3.0 * sig + 0.5,
                 "seed {seed}: {t} ± {sig} vs {t0}"
             );
         }
-        for (j, (&[cl, cd], a)) in p.aero.iter().zip(&traj.schedule.segments).enumerate() {
+        for (j, (&Aero { cl, cd, .. }, a)) in p
+            .schedule
+            .segments
+            .iter()
+            .zip(&traj.schedule.segments)
+            .enumerate()
+        {
             assert!(
                 ((cl / cd) / a.lift_to_drag() - 1.0).abs() < 0.01,
                 "seed {seed}: segment {j} L/D {} vs {}",
@@ -88,10 +98,10 @@ fn rotating_inverse_square_track_is_recovered_with_its_own_model() {
             eprintln!(
                 "reduced chi2: own model {chi2:.3}, thesis model {:.3} with {} switches",
                 wrong.chi2_reduced(),
-                wrong.params.switches_s.len()
+                wrong.params.switches_s().len()
             );
             assert!(
-                wrong.chi2_reduced() > 2.0 || wrong.params.switches_s.len() != 3,
+                wrong.chi2_reduced() > 2.0 || wrong.params.switches_s().len() != 3,
                 "the thesis model fits a rotating-Earth track as well: {}",
                 wrong.chi2_reduced()
             );
@@ -133,13 +143,13 @@ fn us76_track_is_recovered_with_us76() {
         },
     )
     .unwrap();
-    assert!(r.converged, "{}", r.termination);
+    assert!(r.converged(), "{}", r.convergence.termination);
     let p = &r.params;
-    assert_eq!(p.switches_s.len(), 3, "{:?}", p.switches_s);
-    for (&t, &t0) in p.switches_s.iter().zip(&traj.schedule.switch_times_s) {
+    assert_eq!(p.switches_s().len(), 3, "{:?}", p.switches_s());
+    for (&t, &t0) in p.switches_s().iter().zip(&traj.schedule.switch_times_s) {
         assert!((t - t0).abs() < 1.0, "switch {t} vs {t0}");
     }
-    for (&[cl, cd], a) in p.aero.iter().zip(&traj.schedule.segments) {
+    for (&Aero { cl, cd, .. }, a) in p.schedule.segments.iter().zip(&traj.schedule.segments) {
         assert!(((cl / cd) / a.lift_to_drag() - 1.0).abs() < 0.01);
         // With the density model right, the scale m/(CD S) is recovered too.
         assert!((cd / a.cd - 1.0).abs() < 0.01, "CD {cd} vs {}", a.cd);
@@ -215,22 +225,33 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
         },
     )
     .unwrap();
-    assert!(r.converged, "{}", r.termination);
-    assert_eq!(r.params.switches_s.len(), 3, "{:?}", r.params.switches_s);
-    for (&[cl, cd], a) in r.params.aero.iter().zip(&traj.schedule.segments) {
+    assert!(r.converged(), "{}", r.convergence.termination);
+    assert_eq!(
+        r.params.switches_s().len(),
+        3,
+        "{:?}",
+        r.params.switches_s()
+    );
+    for (&Aero { cl, cd, .. }, a) in r
+        .params
+        .schedule
+        .segments
+        .iter()
+        .zip(&traj.schedule.segments)
+    {
         assert!(((cl / cd) / a.lift_to_drag() - 1.0).abs() < 0.01);
         assert!((cd / a.cd - 1.0).abs() < 0.01, "CD {cd} vs {}", a.cd);
     }
     assert!((r.chi2_reduced() - 1.0).abs() < 0.1, "{}", r.chi2_reduced());
     // The thesis's sphere, reading the geodetic numbers as if they were its own.
     let naive = fit_track(&read(Geodetic::Sphere), &FitOptions::default()).unwrap();
-    let cd0 = naive.params.aero[0][1];
+    let cd0 = naive.params.aero(0).cd;
     eprintln!(
         "WGS-84 track: own model CD {:.4} (true 1.3), chi2/dof {:.3}; as sphere coordinates CD {cd0:.4}, chi2/dof {:.1}, {} switches",
-        r.params.aero[0][1],
+        r.params.aero(0).cd,
         r.chi2_reduced(),
         naive.chi2_reduced(),
-        naive.params.switches_s.len()
+        naive.params.switches_s().len()
     );
     assert!(
         (cd0 / 1.3 - 1.0).abs() > 0.2 || naive.chi2_reduced() > 2.0,

@@ -1,6 +1,7 @@
 //! Recovery of planted truths from noisy synthetic tracks (issue 3). Every track is
 //! made here from a seed; nothing is tuned to a fixture.
 
+use reentry_fit::model::Aero;
 use std::path::Path;
 
 use rayon::prelude::*;
@@ -62,20 +63,23 @@ fn marv_1hz_ten_seeds_three_maneuvers_within_half_a_second_and_one_percent() {
         .filter_map(|seed| {
             let r = fit(&traj, 1.0, 0.05, seed, None);
             let p = &r.params;
-            if !r.converged || p.switches_s.len() != 3 {
+            if !r.converged() || p.switches_s().len() != 3 {
                 return Some(format!(
                     "seed {seed}: converged {}, switches {:?}",
-                    r.converged, p.switches_s
+                    r.converged(),
+                    p.switches_s()
                 ));
             }
-            for (k, (&t, &t0)) in p.switches_s.iter().zip(&MARV_SWITCHES).enumerate() {
+            for (k, (&t, &t0)) in p.switches_s().iter().zip(&MARV_SWITCHES).enumerate() {
                 if (t - t0).abs() > 0.5 {
                     return Some(format!("seed {seed}: switch {k} at {t}"));
                 }
             }
-            for (j, (&[cl, cd], &(ld, beta))) in p.aero.iter().zip(&truth).enumerate() {
+            for (j, (&Aero { cl, cd, .. }, &(ld, beta))) in
+                p.schedule.segments.iter().zip(&truth).enumerate()
+            {
                 let ld_fit = cl / cd;
-                let beta_fit = r.vehicle.mass_per_area_kg_m2 / cd;
+                let beta_fit = r.propagator.vehicle.mass_per_area_kg_m2 / cd;
                 if ((ld_fit - ld) / ld).abs() > 0.01 || ((beta_fit - beta) / beta).abs() > 0.01 {
                     return Some(format!(
                         "seed {seed}: segment {j} L/D {ld_fit} beta {beta_fit}"
@@ -95,8 +99,8 @@ fn constant_1hz_twenty_seeds_no_false_maneuver_in_nineteen() {
         .into_par_iter()
         .filter(|&seed| {
             let r = fit(&traj, 1.0, 0.05, seed, None);
-            assert!(r.converged, "seed {seed} did not converge");
-            !r.params.switches_s.is_empty()
+            assert!(r.converged(), "seed {seed} did not converge");
+            !r.params.switches_s().is_empty()
         })
         .collect();
     eprintln!("false maneuvers in seeds {with_maneuver:?}");
@@ -112,9 +116,9 @@ fn marv_sparse_5s_noisy_partial_track_finds_three_maneuvers_within_3s() {
     for seed in 1..=3u64 {
         let r = fit(&traj, 5.0, 0.2, seed, Some(100.0));
         let p = &r.params;
-        assert!(r.converged, "seed {seed}");
-        assert_eq!(p.switches_s.len(), 3, "seed {seed}: {:?}", p.switches_s);
-        for (&t, &t0) in p.switches_s.iter().zip(&MARV_SWITCHES) {
+        assert!(r.converged(), "seed {seed}");
+        assert_eq!(p.switches_s().len(), 3, "seed {seed}: {:?}", p.switches_s());
+        for (&t, &t0) in p.switches_s().iter().zip(&MARV_SWITCHES) {
             assert!(
                 (t - t0).abs() < 3.0,
                 "seed {seed}: switch at {t}, true {t0}"
@@ -130,9 +134,9 @@ fn first_switch_sigma_is_calibrated_over_forty_seeds() {
         .into_par_iter()
         .map(|seed| {
             let r = fit(&traj, 1.0, 0.05, seed, None);
-            assert_eq!(r.params.switches_s.len(), 3, "seed {seed}");
+            assert_eq!(r.params.switches_s().len(), 3, "seed {seed}");
             let k = r.params.col_switch(0);
-            (r.params.switches_s[0] - 400.0) / r.sigma_of(k)
+            (r.params.switches_s()[0] - 400.0) / r.sigma_of(k)
         })
         .collect();
     let inside = z.iter().filter(|v| v.abs() <= 2.0).count();
@@ -162,9 +166,9 @@ fn sigma_is_estimated_when_the_track_gives_none() {
         p.sigma_v_km = None;
     }
     let r = fit_track(&track, &FitOptions::default()).unwrap();
-    let est = r.sigma_estimate_km.expect("an estimate");
+    let est = r.goodness.sigma_estimate_km.expect("an estimate");
     assert!((est - 0.08).abs() < 0.004, "estimated sigma {est}");
-    assert!(r.params.switches_s.is_empty());
+    assert!(r.params.switches_s().is_empty());
     // The covariance is scaled by the estimate: L/D sigma as with the true sigma.
     let with_sigma = fit_track(
         &track,

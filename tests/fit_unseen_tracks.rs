@@ -2,6 +2,7 @@
 //! entry points and headings, switch times off any grid, many maneuvers, a 0.5 %
 //! L/D change. Each is written here, flown, sampled with a seed and fitted.
 
+use reentry_fit::model::Aero;
 use std::path::Path;
 
 use reentry_fit::fit::{fit_track, FitOptions};
@@ -41,21 +42,23 @@ fn check(s: &Scenario, dt_s: f64, sigma_km: f64, seed: u64, slack_s: f64, rel: f
     let r = fit_track(&track, &FitOptions::default()).unwrap();
     let p = &r.params;
     let truth = &traj.schedule;
-    assert!(r.converged, "seed {seed}: {}", r.termination);
+    assert!(r.converged(), "seed {seed}: {}", r.convergence.termination);
     assert_eq!(
-        p.switches_s.len(),
+        p.switches_s().len(),
         truth.switch_times_s.len(),
         "seed {seed}: {:?}",
-        p.switches_s
+        p.switches_s()
     );
-    for (k, (&t, &t0)) in p.switches_s.iter().zip(&truth.switch_times_s).enumerate() {
+    for (k, (&t, &t0)) in p.switches_s().iter().zip(&truth.switch_times_s).enumerate() {
         let sig = r.sigma_of(p.col_switch(k));
         assert!(
             (t - t0).abs() <= 3.0 * sig + slack_s,
             "seed {seed}: switch {k} at {t} ± {sig}, true {t0}"
         );
     }
-    for (j, (&[cl, cd], a)) in p.aero.iter().zip(&truth.segments).enumerate() {
+    for (j, (&Aero { cl, cd, .. }, a)) in
+        p.schedule.segments.iter().zip(&truth.segments).enumerate()
+    {
         let (ld, ld0) = (cl / cd, a.lift_to_drag());
         let cols = [p.col_cl(j), p.col_cd(j)];
         let sig = r.sigma_of_function(&cols, &[1.0 / cd, -cl / (cd * cd)]);

@@ -9,7 +9,6 @@ use reentry_fit::fit::impact::{
     impact_jacobian, predict_impact, Ellipse, ImpactPrediction, CHI2_2DOF_95, DEFAULT_STEP_FRACTION,
 };
 use reentry_fit::fit::{fit_track, FitOptions, FitResult};
-use reentry_fit::integrate::Settings;
 use reentry_fit::model::state::idx;
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize, SynthOptions};
@@ -86,8 +85,8 @@ fn cases(s: &Scenario) -> Vec<Case> {
         .into_par_iter()
         .map(|seed| {
             let r = fit_partial(s, &truth, seed);
-            let pred = predict_impact(&r, &Settings::default(), SAMPLES, seed).unwrap();
-            let truth_ne_km = pred.offset_km(lat, lon, r.earth.radius_km);
+            let pred = predict_impact(&r, SAMPLES, seed).unwrap();
+            let truth_ne_km = pred.offset_km(lat, lon, r.propagator.earth.radius_km);
             Case {
                 seed,
                 dt_true_s: truth.t_end_s() - pred.t_s,
@@ -194,8 +193,7 @@ fn linearized_and_monte_carlo_agree_and_the_map_is_linear() {
     let s = marv_no_late_switch();
     let truth = s.fly().unwrap();
     let r = fit_partial(&s, &truth, 3);
-    let set = Settings::default();
-    let p = predict_impact(&r, &set, 400, 7).unwrap();
+    let p = predict_impact(&r, 400, 7).unwrap();
     let (l, m) = (&p.linearized, p.monte_carlo.as_ref().unwrap());
     eprintln!(
         "seed 3, 400 draws: sigma north {:.4} / {:.4} km, east {:.4} / {:.4} km, t {:.4} / {:.4} s, \
@@ -220,8 +218,8 @@ fn linearized_and_monte_carlo_agree_and_the_map_is_linear() {
     }
     // Central differences with the default step and twice it agree: the map is
     // linear at the scale of the step.
-    let j1 = impact_jacobian(&r, &set, DEFAULT_STEP_FRACTION).unwrap();
-    let j2 = impact_jacobian(&r, &set, 2.0 * DEFAULT_STEP_FRACTION).unwrap();
+    let j1 = impact_jacobian(&r, DEFAULT_STEP_FRACTION).unwrap();
+    let j2 = impact_jacobian(&r, 2.0 * DEFAULT_STEP_FRACTION).unwrap();
     let sig: Vec<f64> = r.free.iter().map(|&c| r.sigma_of(c)).collect();
     for i in 0..3 {
         // Compare in 1-sigma effects, relative to the largest of the row.
@@ -246,21 +244,20 @@ fn same_seed_same_prediction_bit_for_bit() {
     let s = marv();
     let truth = s.fly().unwrap();
     let r = fit_partial(&s, &truth, 5);
-    let set = Settings::default();
-    let a = serde_json::to_string(&predict_impact(&r, &set, 64, 11).unwrap()).unwrap();
-    let b = serde_json::to_string(&predict_impact(&r, &set, 64, 11).unwrap()).unwrap();
+    let a = serde_json::to_string(&predict_impact(&r, 64, 11).unwrap()).unwrap();
+    let b = serde_json::to_string(&predict_impact(&r, 64, 11).unwrap()).unwrap();
     assert_eq!(a, b);
     // Another thread count gives the same bits.
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .unwrap();
-    let c = pool.install(|| serde_json::to_string(&predict_impact(&r, &set, 64, 11).unwrap()));
+    let c = pool.install(|| serde_json::to_string(&predict_impact(&r, 64, 11).unwrap()));
     assert_eq!(a, c.unwrap());
-    let d = serde_json::to_string(&predict_impact(&r, &set, 64, 12).unwrap()).unwrap();
+    let d = serde_json::to_string(&predict_impact(&r, 64, 12).unwrap()).unwrap();
     assert_ne!(a, d, "another seed, other draws");
     // No draws: no Monte-Carlo spread.
-    let none = predict_impact(&r, &set, 0, 11).unwrap();
+    let none = predict_impact(&r, 0, 11).unwrap();
     assert!(none.monte_carlo.is_none());
     assert_eq!(none.failed_samples, 0);
 }
@@ -270,25 +267,24 @@ fn bad_inputs_are_errors_not_panics() {
     let s = marv();
     let truth = s.fly().unwrap();
     let r = fit_partial(&s, &truth, 2);
-    let set = Settings::default();
     let mut bad = r.clone();
-    bad.covariance = nalgebra::DMatrix::zeros(2, 2);
-    assert!(predict_impact(&bad, &set, 10, 1).is_err());
+    bad.covariance.matrix = nalgebra::DMatrix::zeros(2, 2);
+    assert!(predict_impact(&bad, 10, 1).is_err());
     let mut bad = r.clone();
-    bad.params.aero[0][1] = -1.0;
-    assert!(predict_impact(&bad, &set, 10, 1).is_err());
+    bad.params.schedule.segments[0].cd = -1.0;
+    assert!(predict_impact(&bad, 10, 1).is_err());
     let mut bad = r.clone();
     bad.params.x0[0] = f64::NAN;
-    assert!(predict_impact(&bad, &set, 10, 1).is_err());
+    assert!(predict_impact(&bad, 10, 1).is_err());
     let mut bad = r.clone();
-    bad.covariance[(0, 0)] = f64::INFINITY;
-    assert!(predict_impact(&bad, &set, 10, 1).is_err());
-    assert!(impact_jacobian(&r, &set, 0.0).is_err());
+    bad.covariance.matrix[(0, 0)] = f64::INFINITY;
+    assert!(predict_impact(&bad, 10, 1).is_err());
+    assert!(impact_jacobian(&r, 0.0).is_err());
     // A covariance that is not positive definite still samples (eigen-decomposition
     // with negative eigenvalues clipped).
     let mut indef = r.clone();
-    indef.covariance[(0, 0)] = -indef.covariance[(0, 0)];
-    let p = predict_impact(&indef, &set, 20, 1).unwrap();
+    indef.covariance.matrix[(0, 0)] = -indef.covariance.matrix[(0, 0)];
+    let p = predict_impact(&indef, 20, 1).unwrap();
     assert!(p.monte_carlo.is_some());
 }
 

@@ -1,6 +1,7 @@
 //! Real sensors (issue 6): radar tracks from WGS-84 sites fitted on the measurements
 //! themselves, UTC epochs, WGS-84 geodetic positions, and their input errors.
 
+use reentry_fit::model::Aero;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -84,17 +85,23 @@ fn radar_round_trip_recovers_the_maneuvers() {
             },
         )
         .unwrap();
-        assert!(r.converged, "seed {seed}: {}", r.termination);
+        assert!(r.converged(), "seed {seed}: {}", r.convergence.termination);
         let p = &r.params;
-        assert_eq!(p.switches_s.len(), 3, "seed {seed}: {:?}", p.switches_s);
-        for (k, (&t, &t0)) in p.switches_s.iter().zip(truth).enumerate() {
+        assert_eq!(p.switches_s().len(), 3, "seed {seed}: {:?}", p.switches_s());
+        for (k, (&t, &t0)) in p.switches_s().iter().zip(truth).enumerate() {
             let sig = r.sigma_of(p.col_switch(k));
             assert!(
                 (t - t0).abs() <= 3.0 * sig + 0.5,
                 "seed {seed}: switch {t} ± {sig} vs {t0}"
             );
         }
-        for (j, (&[cl, cd], a)) in p.aero.iter().zip(&traj.schedule.segments).enumerate() {
+        for (j, (&Aero { cl, cd, .. }, a)) in p
+            .schedule
+            .segments
+            .iter()
+            .zip(&traj.schedule.segments)
+            .enumerate()
+        {
             let rel = (cl / cd) / a.lift_to_drag() - 1.0;
             assert!(
                 rel.abs() < 0.01,
@@ -104,7 +111,7 @@ fn radar_round_trip_recovers_the_maneuvers() {
         // The sigmas are right: chi2 per degree of freedom near 1 (4 or 3 rows per
         // point, the unmeasured range rate not counted).
         let rows = if range_rate { 4 } else { 3 };
-        assert_eq!(r.dof, rows * track.points.len() - r.free.len());
+        assert_eq!(r.goodness.dof, rows * track.points.len() - r.free.len());
         assert!(
             (r.chi2_reduced() - 1.0).abs() < 0.1,
             "seed {seed}: {}",
@@ -432,8 +439,8 @@ fn wgs84_positions_convert_exactly_to_the_model_sphere() {
         fit_track(&sphere, &opts).unwrap(),
         fit_track(&wgs, &opts).unwrap(),
     );
-    assert_eq!(a.params.switches_s.len(), b.params.switches_s.len());
-    for (x, y) in a.params.switches_s.iter().zip(&b.params.switches_s) {
+    assert_eq!(a.params.switches_s().len(), b.params.switches_s().len());
+    for (x, y) in a.params.switches_s().iter().zip(b.params.switches_s()) {
         assert!((x - y).abs() < 1e-3, "{x} vs {y}");
     }
 }

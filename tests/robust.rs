@@ -65,7 +65,7 @@ fn options(s: &Scenario) -> FitOptions {
 }
 
 fn edited(r: &FitResult) -> Vec<usize> {
-    r.edited.iter().map(|e| e.index).collect()
+    r.residuals.edited.iter().map(|e| e.index).collect()
 }
 
 #[test]
@@ -77,7 +77,7 @@ fn one_percent_gross_outliers_change_no_maneuver() {
         let planted = corrupt(&mut dirty, seed);
         let a = fit_track(&clean, &options(&s)).unwrap();
         let b = fit_track(&dirty, &options(&s)).unwrap();
-        assert!(a.converged && b.converged, "seed {seed}");
+        assert!(a.converged() && b.converged(), "seed {seed}");
         assert!(
             edited(&a).is_empty(),
             "seed {seed}: clean track edited {:?}",
@@ -94,17 +94,17 @@ fn one_percent_gross_outliers_change_no_maneuver() {
         );
         // The same maneuvers, at the same times within their sigmas.
         assert_eq!(
-            a.params.switches_s.len(),
-            b.params.switches_s.len(),
+            a.params.switches_s().len(),
+            b.params.switches_s().len(),
             "seed {seed}: {:?} vs {:?}",
-            a.params.switches_s,
-            b.params.switches_s
+            a.params.switches_s(),
+            b.params.switches_s()
         );
         for (k, (&ta, &tb)) in a
             .params
-            .switches_s
+            .switches_s()
             .iter()
-            .zip(&b.params.switches_s)
+            .zip(b.params.switches_s())
             .enumerate()
         {
             let sig = a.sigma_of(a.params.col_switch(k));
@@ -113,8 +113,15 @@ fn one_percent_gross_outliers_change_no_maneuver() {
                 "seed {seed}: switch {k}: {ta} vs {tb} (sigma {sig})"
             );
         }
-        for (j, (x, y)) in a.params.aero.iter().zip(&b.params.aero).enumerate() {
-            let rel = (x[0] / x[1]) / (y[0] / y[1]) - 1.0;
+        for (j, (x, y)) in a
+            .params
+            .schedule
+            .segments
+            .iter()
+            .zip(&b.params.schedule.segments)
+            .enumerate()
+        {
+            let rel = x.lift_to_drag() / y.lift_to_drag() - 1.0;
             assert!(
                 rel.abs() < 1e-3,
                 "seed {seed}: segment {j} L/D differs by {rel}"
@@ -130,7 +137,7 @@ fn one_percent_gross_outliers_change_no_maneuver() {
             "seed {seed}: {} planted, {} edited, switches {:?}",
             planted.len(),
             got.len(),
-            b.params.switches_s
+            b.params.switches_s()
         );
     }
 }
@@ -148,14 +155,18 @@ fn outliers_are_what_the_editing_removes() {
     }
     let planted = corrupt(&mut t, 11);
     let r = fit_track(&t, &options(&s)).unwrap();
-    assert!(r.converged);
+    assert!(r.converged());
     assert_eq!(edited(&r), planted);
-    assert!(r.params.switches_s.is_empty(), "{:?}", r.params.switches_s);
+    assert!(
+        r.params.switches_s().is_empty(),
+        "{:?}",
+        r.params.switches_s()
+    );
     // Sigma estimated from the kept points: the true 0.05 km, where 16 points 5 km
     // off among 1400 would make it 0.5 km.
-    let est = r.sigma_estimate_km.unwrap();
+    let est = r.goodness.sigma_estimate_km.unwrap();
     assert!((est / 0.05 - 1.0).abs() < 0.05, "sigma estimate {est}");
-    for e in &r.edited {
+    for e in &r.residuals.edited {
         assert!(e.score > reentry_fit::fit::editing::THRESHOLD_SIGMA);
     }
 }
@@ -168,8 +179,8 @@ fn clean_tracks_lose_no_point() {
     let mut edits = 0;
     for seed in 100..110 {
         let r = fit_track(&track(&s, seed), &options(&s)).unwrap();
-        edits += r.edited.len();
-        assert!(r.params.switches_s.is_empty(), "seed {seed}");
+        edits += r.residuals.edited.len();
+        assert!(r.params.switches_s().is_empty(), "seed {seed}");
     }
     assert_eq!(edits, 0, "{edits} clean points edited over 10 tracks");
 }
@@ -197,12 +208,17 @@ fn an_outlier_at_a_window_end_seeds_no_false_switch() {
     }
     let r = fit_track(&t, &options(&s)).unwrap();
     assert!(edited(&r).contains(&148), "{:?}", edited(&r));
-    assert_eq!(r.params.switches_s.len(), 3, "{:?}", r.params.switches_s);
+    assert_eq!(
+        r.params.switches_s().len(),
+        3,
+        "{:?}",
+        r.params.switches_s()
+    );
     let first = r.detections[0].expect("detected, not given");
     assert!(
-        (first.scan.t_s - 400.0).abs() < 10.0,
+        (first.scan_t_s - 400.0).abs() < 10.0,
         "the first switch was found at {} s (window end {} s)",
-        first.scan.t_s,
+        first.scan_t_s,
         first.window_end_s
     );
 }

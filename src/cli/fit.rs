@@ -14,7 +14,8 @@ use reentry_fit::io::{residuals_csv, trajectory_csv, write_atomically};
 use reentry_fit::model::state::idx;
 use reentry_fit::track;
 
-use super::{positive, HeadingArg};
+use super::HeadingArg;
+use reentry_fit::fit::options::positive;
 
 #[derive(Debug, Args)]
 pub struct FitArgs {
@@ -114,16 +115,6 @@ const MAX_SAMPLES: usize = 1_000_000;
 /// Default draws.
 const DEFAULT_SAMPLES: usize = 500;
 
-/// Whether every radar point of `track` has the site given by the option.
-fn site_from_option(track: &track::Track, site: Option<reentry_fit::geodesy::Site>) -> bool {
-    site.is_some_and(|s| {
-        track
-            .points
-            .iter()
-            .all(|p| p.radar.is_none_or(|r| r.site == s))
-    })
-}
-
 /// Datum of geodetic positions.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum GeodeticArg {
@@ -142,6 +133,8 @@ pub enum JacobianArg {
     CentralDifferences,
 }
 
+/// Parses `NAME=VALUE` into a held driver (degrees turned into radians); the
+/// value's range is checked by `FitOptions::validate`, like a value from any caller.
 fn parse_fix(s: &str) -> Result<Fixed, Error> {
     let bad = || {
         Error::Usage(format!("--fix {s}: expected NAME=VALUE with NAME one of v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad, alt_km, lat_deg, lat_rad, lon_deg, lon_rad, cl, cd"))
@@ -160,7 +153,7 @@ fn parse_fix(s: &str) -> Result<Fixed, Error> {
         })?;
     use idx::*;
     Ok(match name.trim() {
-        "v_km_s" => Fixed::State(V, positive("--fix v_km_s", v)?),
+        "v_km_s" => Fixed::State(V, v),
         "gamma_deg" => Fixed::State(GAMMA, v.to_radians()),
         "gamma_rad" => Fixed::State(GAMMA, v),
         "psi_deg" => Fixed::State(PSI, v.to_radians()),
@@ -171,7 +164,7 @@ fn parse_fix(s: &str) -> Result<Fixed, Error> {
         "lon_deg" => Fixed::State(LON, v.to_radians()),
         "lon_rad" => Fixed::State(LON, v),
         "cl" => Fixed::Cl(v),
-        "cd" => Fixed::Cd(positive("--fix cd", v)?),
+        "cd" => Fixed::Cd(v),
         _ => return Err(bad()),
     })
 }
@@ -197,144 +190,127 @@ impl FitObserver for Progress {
     }
 }
 
+impl FitArgs {
+    /// The fit options these arguments give (checked by the fit itself).
+    fn options(&self) -> Result<FitOptions, Error> {
+        let mut earth = self.model.earth();
+        if self.geodetic == GeodeticArg::Wgs84 {
+            earth.altitude_datum = reentry_fit::model::AltitudeDatum::Wgs84;
+        }
+        Ok(FitOptions {
+            mass_per_area_kg_m2: self.mass_per_area,
+            sigma_km: self.sigma_km,
+            max_maneuvers: self.max_maneuvers,
+            false_alarm: self.false_alarm,
+            heading: self.heading_rate.into(),
+            earth,
+            fixed: self
+                .fix
+                .iter()
+                .map(|s| parse_fix(s))
+                .collect::<Result<_, _>>()?,
+            known_switches_s: self.switch.clone(),
+            max_iterations: self.max_iterations,
+            jacobian: match self.jacobian {
+                JacobianArg::Variational => reentry_fit::fit::JacobianMethod::Variational,
+                JacobianArg::CentralDifferences => {
+                    reentry_fit::fit::JacobianMethod::CentralDifference
+                }
+            },
+            ..FitOptions::default()
+        })
+    }
+
+    /// How the track file is to be read.
+    fn read_options(&self, radius_km: f64) -> Result<track::ReadOptions, Error> {
+        let angle = self
+            .sigma_angle_deg
+            .map(|s| positive("--sigma-angle-deg", s).map(f64::to_radians))
+            .transpose()?;
+        Ok(track::ReadOptions {
+            radius_km,
+            geodetic: match self.geodetic {
+                GeodeticArg::Sphere => track::Geodetic::Sphere,
+                GeodeticArg::Wgs84 => track::Geodetic::Wgs84,
+            },
+            site: self
+                .site
+                .as_deref()
+                .map(|s| super::parse_site("--site", s))
+                .transpose()?,
+            radar_sigma: [
+                self.sigma_range_km
+                    .map(|s| positive("--sigma-range-km", s))
+                    .transpose()?,
+                angle,
+                angle,
+                self.sigma_range_rate_km_s
+                    .map(|s| positive("--sigma-range-rate-km-s", s))
+                    .transpose()?,
+            ],
+        })
+    }
+
+    /// `--samples` and `--seed` belong to `--predict-impact`; the draws are 0
+    /// (linearized only) or enough for a covariance, and few enough to hold.
+    fn check_impact_options(&self) -> Result<(), Error> {
+        if self.predict_impact {
+            if self.samples != 0 && !(MIN_SAMPLES..=MAX_SAMPLES).contains(&self.samples) {
+                return Err(Error::Usage(format!(
+                    "--samples {}: give 0 (linearized only) or {MIN_SAMPLES} to {MAX_SAMPLES} Monte-Carlo draws",
+                    self.samples
+                )));
+            }
+        } else if self.samples != DEFAULT_SAMPLES || self.seed != 1 {
+            return Err(Error::Usage(
+                "--samples and --seed set the Monte-Carlo draws of --predict-impact; give it too"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The track: a CSV read with `read`, or the observed track of an MCAP log.
+    fn read_track(&self, read: &track::ReadOptions) -> Result<track::Track, Error> {
+        let is_mcap = self
+            .track
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+        let track = if is_mcap {
+            reentry_fit::io::mcap_track::read_track(&self.track)?
+        } else {
+            track::read_csv_with(&self.track, read)?
+        };
+        read.check_against(&track)?;
+        Ok(track)
+    }
+}
+
+/// The progress spinner, when standard error is a terminal.
+fn progress() -> Option<Arc<dyn FitObserver>> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let pb = indicatif::ProgressBar::new_spinner();
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {prefix} {msg} [{elapsed}]")
+            .expect("valid template"),
+    );
+    Some(Arc::new(Progress(pb)))
+}
+
 pub fn run(a: &FitArgs) -> Result<i32, Error> {
-    let mut opts = FitOptions {
-        mass_per_area_kg_m2: positive("--mass-per-area", a.mass_per_area)?,
-        sigma_km: a.sigma_km.map(|s| positive("--sigma-km", s)).transpose()?,
-        max_maneuvers: a.max_maneuvers,
-        heading: a.heading_rate.into(),
-        earth: a.model.earth(),
-        known_switches_s: a.switch.clone(),
-        max_iterations: a.max_iterations.max(1),
-        jacobian: match a.jacobian {
-            JacobianArg::Variational => reentry_fit::fit::JacobianMethod::Variational,
-            JacobianArg::CentralDifferences => reentry_fit::fit::JacobianMethod::CentralDifference,
-        },
-        ..FitOptions::default()
-    };
-    if !(a.false_alarm > 0.0 && a.false_alarm < 1.0) {
-        return Err(Error::Usage(format!(
-            "--false-alarm must lie in (0, 1) (got {})",
-            a.false_alarm
-        )));
-    }
-    opts.false_alarm = a.false_alarm;
-    opts.fixed = a
-        .fix
-        .iter()
-        .map(|s| parse_fix(s))
-        .collect::<Result<_, _>>()?;
-    let is_mcap = a
-        .track
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
-    if a.geodetic == GeodeticArg::Wgs84 {
-        opts.earth.altitude_datum = reentry_fit::model::AltitudeDatum::Wgs84;
-    }
-    let angle = a
-        .sigma_angle_deg
-        .map(|s| positive("--sigma-angle-deg", s).map(f64::to_radians))
-        .transpose()?;
-    let read = track::ReadOptions {
-        radius_km: opts.earth.radius_km,
-        geodetic: match a.geodetic {
-            GeodeticArg::Sphere => track::Geodetic::Sphere,
-            GeodeticArg::Wgs84 => track::Geodetic::Wgs84,
-        },
-        site: a
-            .site
-            .as_deref()
-            .map(|s| super::parse_site("--site", s))
-            .transpose()?,
-        radar_sigma: [
-            a.sigma_range_km
-                .map(|s| positive("--sigma-range-km", s))
-                .transpose()?,
-            angle,
-            angle,
-            a.sigma_range_rate_km_s
-                .map(|s| positive("--sigma-range-rate-km-s", s))
-                .transpose()?,
-        ],
-    };
-    if a.predict_impact {
-        // 0 (linearized only), or enough draws for a covariance; and a bound that
-        // keeps the draws (p normals each) in memory.
-        if a.samples != 0 && !(MIN_SAMPLES..=MAX_SAMPLES).contains(&a.samples) {
-            return Err(Error::Usage(format!(
-                "--samples {}: give 0 (linearized only) or {MIN_SAMPLES} to {MAX_SAMPLES} Monte-Carlo draws",
-                a.samples
-            )));
-        }
-    } else if a.samples != DEFAULT_SAMPLES || a.seed != 1 {
-        return Err(Error::Usage(
-            "--samples and --seed set the Monte-Carlo draws of --predict-impact; give it too"
-                .into(),
-        ));
-    }
-    let track = if is_mcap {
-        reentry_fit::io::mcap_track::read_track(&a.track)?
-    } else {
-        track::read_csv_with(&a.track, &read)?
-    };
-    // Options that would not act on this track are refused, not ignored.
-    let radar_opts = read.radar_sigma.iter().any(Option::is_some);
-    if track.is_radar() {
-        if opts.sigma_km.is_some() {
-            return Err(Error::Usage(
-                "--sigma-km sets the sigma of positions; a radar track takes --sigma-range-km, --sigma-angle-deg, --sigma-range-rate-km-s".into(),
-            ));
-        }
-        if a.site.is_some() && !site_from_option(&track, read.site) {
-            return Err(Error::Usage(format!(
-                "--site: {} gives its sites in site_lat_deg/site_lon_deg/site_alt_km columns; remove the option or the columns",
-                a.track.display()
-            )));
-        }
-        if a.sigma_range_rate_km_s.is_some() && !track.has_range_rate() {
-            return Err(Error::Usage(
-                "--sigma-range-rate-km-s: the track has no range_rate_km_s column".into(),
-            ));
-        }
-    } else if a.site.is_some() || radar_opts {
-        return Err(Error::Usage(format!(
-            "--site and the radar sigma options apply to radar tracks; {} gives positions",
-            a.track.display()
-        )));
-    }
-    // Known switch times: inside the track, apart, in order.
-    let (t0, t1) = track.span_s();
-    let mut known = a.switch.clone();
-    known.sort_by(f64::total_cmp);
-    for (i, &t) in known.iter().enumerate() {
-        if !(t.is_finite() && t > t0 && t < t1) {
-            return Err(Error::Usage(format!(
-                "--switch {t}: not inside the track ({t0} to {t1} s)"
-            )));
-        }
-        if i > 0 && t - known[i - 1] < 1e-6 {
-            return Err(Error::Usage(format!("--switch {t} is given twice")));
-        }
-    }
-    opts.known_switches_s = known;
-    let observer: Option<Arc<dyn FitObserver>> = if std::io::stderr().is_terminal() {
-        let pb = indicatif::ProgressBar::new_spinner();
-        pb.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} {prefix} {msg} [{elapsed}]")
-                .expect("valid template"),
-        );
-        Some(Arc::new(Progress(pb)))
-    } else {
-        None
-    };
-    let res = fit_track_observed(&track, &opts, observer.clone())?;
-    drop(observer);
+    let opts = a.options()?;
+    let read = a.read_options(opts.earth.radius_km)?;
+    a.check_impact_options()?;
+    let track = a.read_track(&read)?;
+    let res = fit_track_observed(&track, &opts, progress())?;
     let mut report = FitReport::new(&res, &opts, &a.track.display().to_string());
-    if radar_opts {
+    if read.radar_sigma.iter().any(Option::is_some) {
         report.sigma.source = "command line (radar options) and file".into();
     }
     if a.predict_impact {
-        match reentry_fit::fit::impact::predict_impact(&res, &opts.settings, a.samples, a.seed) {
+        match reentry_fit::fit::impact::predict_impact(&res, a.samples, a.seed) {
             Ok(mut p) => {
                 p.time_utc = res
                     .epoch_utc
@@ -345,42 +321,54 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
             Err(e) => report.impact_error = Some(e.to_string()),
         }
     }
+    write_outputs(a, &opts, &track, &res, &report)?;
+    print!("{}", report.summary());
+    Ok(if report.converged {
+        EXIT_OK
+    } else {
+        EXIT_NOT_CONVERGED
+    })
+}
+
+/// Writes what the arguments ask for: the JSON report, the `--out-dir` files and
+/// figures, the MCAP log.
+fn write_outputs(
+    a: &FitArgs,
+    opts: &FitOptions,
+    track: &track::Track,
+    res: &reentry_fit::fit::FitResult,
+    report: &FitReport,
+) -> Result<(), Error> {
     let json = |w: &mut dyn Write| {
-        serde_json::to_writer_pretty(&mut *w, &report).map_err(std::io::Error::other)?;
+        serde_json::to_writer_pretty(&mut *w, report).map_err(std::io::Error::other)?;
         writeln!(w)
     };
     if let Some(path) = &a.json {
         write_atomically(path, json)?;
     }
-    // The nine-state fitted flight, integrated only for the outputs that show it.
-    let traj = if a.out_dir.is_some() || a.log.is_some() {
-        Some(res.trajectory(&opts.settings)?)
-    } else {
-        None
-    };
-    let traj = traj.as_ref();
     let log_path = a
         .log
         .clone()
         .or_else(|| a.out_dir.as_ref().map(|d| d.join("run.mcap")));
+    if a.out_dir.is_none() && log_path.is_none() {
+        return Ok(());
+    }
+    // The nine-state fitted flight, integrated only for the outputs that show it.
+    let traj = res.trajectory()?;
     if let Some(dir) = &a.out_dir {
         std::fs::create_dir_all(dir).map_err(|source| Error::Output {
             path: dir.clone(),
             source,
         })?;
         write_atomically(&dir.join("fit.csv"), |w| {
-            trajectory_csv::write(traj.expect("integrated for --out-dir"), 1.0, w)
+            trajectory_csv::write(&traj, 1.0, w)
         })?;
         write_atomically(&dir.join("residuals.csv"), |w| {
-            residuals_csv::write(&track, &res, w)
+            residuals_csv::write(track, res, w)
         })?;
         write_atomically(&dir.join("report.json"), json)?;
-        let figures = reentry_fit::plot::fit_plots::figures(
-            &track,
-            &res,
-            traj.expect("integrated for --out-dir"),
-            report.impact.as_ref(),
-        );
+        let figures =
+            reentry_fit::plot::fit_plots::figures(track, res, &traj, report.impact.as_ref());
         super::plot::write_all(&figures, &dir.join("plots"), reentry_fit::plot::Format::Png)?;
     }
     if let Some(path) = &log_path {
@@ -389,26 +377,21 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
                 "solver",
                 "Levenberg-Marquardt (argmin Executor)".to_string(),
             ),
-            ("jacobian", "variational equations".to_string()),
+            (
+                "jacobian",
+                match opts.jacobian {
+                    reentry_fit::fit::JacobianMethod::Variational => "variational equations",
+                    reentry_fit::fit::JacobianMethod::CentralDifference => "central differences",
+                }
+                .to_string(),
+            ),
             ("rel_tol", opts.settings.tol.rel.to_string()),
             ("abs_tol", opts.settings.tol.abs.to_string()),
             ("false_alarm", opts.false_alarm.to_string()),
             ("max_maneuvers", opts.max_maneuvers.to_string()),
             ("mass_per_area_kg_m2", opts.mass_per_area_kg_m2.to_string()),
         ];
-        reentry_fit::runlog::write_fit_log(
-            path,
-            &track,
-            &res,
-            traj.expect("integrated for a log"),
-            &report,
-            &settings,
-        )?;
+        reentry_fit::runlog::write_fit_log(path, track, res, &traj, report, &settings)?;
     }
-    print!("{}", report.summary());
-    Ok(if report.converged {
-        EXIT_OK
-    } else {
-        EXIT_NOT_CONVERGED
-    })
+    Ok(())
 }

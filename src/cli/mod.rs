@@ -19,6 +19,10 @@ use reentry_fit::model::HeadingRate;
 #[derive(Debug, Parser)]
 #[command(name = "reentry-fit", version, about, long_about = None)]
 pub struct Cli {
+    /// Show the fit's trace on standard error: each least-squares run, each
+    /// candidate tried and why it was kept or withdrawn (-v); more detail (-vv).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
     #[command(subcommand)]
     command: Command,
 }
@@ -176,13 +180,4 @@ pub fn run(cli: Cli) -> Result<i32, Error> {
 /// The names of the subcommands, for `reentry-fit TRACK.csv` (an implicit `fit`).
 pub const SUBCOMMANDS: [&str; 7] = ["simulate", "synth", "fit", "plot", "vinh", "replay", "help"];
 
-/// A positive finite option value, or a usage error naming the option.
-pub fn positive(name: &str, x: f64) -> Result<f64, Error> {
-    if x.is_finite() && x > 0.0 {
-        Ok(x)
-    } else {
-        Err(Error::Usage(format!(
-            "{name} must be a positive number (got {x})"
-        )))
-    }
-}
+pub use reentry_fit::fit::options::positive;

@@ -24,10 +24,11 @@ pub const THRESHOLD_SIGMA: f64 = 6.0;
 /// Fewest observations the filter works on (below it nothing is edited).
 pub const MIN_POINTS: usize = 2 * HALF_WINDOW + 1;
 
-/// One edited observation, for the report.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// One edited observation (the report's `edited_points[]`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct EditedPoint {
     /// Index in the track.
+    #[serde(skip)]
     pub index: usize,
     /// Its time (s).
     pub t_s: f64,
@@ -78,7 +79,7 @@ pub fn scores(model: &FitModel, run: &ModelRun, obs: &[Observation], base: &[Sig
     let mut hint = 0;
     for (i, o) in obs.iter().enumerate() {
         run.eval_state(o.t_s, &mut hint, &mut buf);
-        let rows = measurement_rows(o, &buf, model.earth.radius_km);
+        let rows = measurement_rows(o, &buf, model.propagator.earth.radius_km);
         for a in 0..m {
             z[i][a] = if base[i][a].is_finite() {
                 rows.res[a] / base[i][a]

@@ -7,10 +7,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use nalgebra::{DMatrix, DVector};
 
 use super::params::ModelParams;
-use crate::integrate::{integrate, DenseOutput, IntegrateError, Settings};
+use crate::integrate::{DenseOutput, IntegrateError};
 use crate::model::state::{idx, CORE_DIM};
 use crate::model::variational::VariationalDynamics;
-use crate::model::{Aero, Earth, HeadingRate, Vehicle};
+use crate::propagate::{Propagator, SegmentedSystem};
 use crate::track::Observation;
 
 /// How the sensitivities (the Jacobian) are computed.
@@ -28,24 +28,65 @@ pub enum JacobianMethod {
 /// Models and integrator settings of a fit, and its work counters.
 #[derive(Debug, Default)]
 pub struct FitModel {
+    /// The models (planet, vehicle, heading convention) and integrator settings.
+    pub propagator: Propagator,
     /// How sensitivities are computed.
     pub jacobian: JacobianMethod,
-    /// Planet.
-    pub earth: Earth,
-    /// Vehicle (only m/S matters).
-    pub vehicle: Vehicle,
-    /// Heading-rate convention of the model.
-    pub heading: HeadingRate,
-    /// Integrator settings.
-    pub settings: Settings,
+    /// Whether observations carry a range rate: 4 residual rows each instead of 3.
+    pub with_range_rate: bool,
     /// Integrations run.
     pub integrations: AtomicUsize,
     /// Right-hand-side evaluations, all integrations together.
     pub rhs_evaluations: AtomicUsize,
-    /// Every least-squares iteration, for logs.
-    pub solver_log: std::sync::Mutex<Vec<super::detect::SolverLogEntry>>,
-    /// Whether observations carry a range rate: 4 residual rows each instead of 3.
-    pub with_range_rate: bool,
+}
+
+/// The six-state equations of each segment of `p` with their sensitivities to the
+/// first `n_cols` columns of `p` (all of them, or none): the system the fit flies
+/// through [`Propagator::propagate`].
+struct Sensitivities<'a> {
+    model: &'a FitModel,
+    p: &'a ModelParams,
+    n_cols: usize,
+}
+
+impl SegmentedSystem for Sensitivities<'_> {
+    type Segment = VariationalDynamics;
+
+    fn dim(&self) -> usize {
+        CORE_DIM * (1 + self.n_cols)
+    }
+
+    fn segment(&self, j: usize) -> VariationalDynamics {
+        let (cl_col, cd_col) = if self.n_cols > 0 {
+            (self.p.col_cl(j), self.p.col_cd(j))
+        } else {
+            (usize::MAX, usize::MAX)
+        };
+        let prop = &self.model.propagator;
+        VariationalDynamics::new(
+            &prop.earth,
+            &prop.vehicle,
+            self.p.aero(j),
+            prop.heading_rate,
+            self.n_cols,
+            cl_col,
+            cd_col,
+        )
+    }
+
+    /// The sensitivity to switch time k starts there as f_before − f_after
+    /// (docs/model.md, "Variational equations").
+    fn at_switch(&self, k: usize, y: &mut [f64]) {
+        if self.n_cols == 0 {
+            return;
+        }
+        let before = self.segment(k).rates(&y[..CORE_DIM]);
+        let after = self.segment(k + 1).rates(&y[..CORE_DIM]);
+        let c = self.p.col_switch(k);
+        for i in 0..CORE_DIM {
+            y[CORE_DIM * (1 + c) + i] = before[i] - after[i];
+        }
+    }
 }
 
 /// One model run: the state and (if asked) its sensitivities to every column.
@@ -205,77 +246,35 @@ impl FitModel {
         if sensitivities && self.jacobian == JacobianMethod::CentralDifference {
             return self.integrate_differences(p, t_end_s);
         }
-        let nc = if sensitivities { p.n_columns() } else { 0 };
-        let dim = CORE_DIM * (1 + nc);
-        let mut y = vec![0.0; dim];
+        let system = Sensitivities {
+            model: self,
+            p,
+            n_cols: if sensitivities { p.n_columns() } else { 0 },
+        };
+        let mut y = vec![0.0; system.dim()];
         y[..CORE_DIM].copy_from_slice(&p.x0);
         if sensitivities {
             for i in 0..CORE_DIM {
                 y[CORE_DIM + CORE_DIM * i + i] = 1.0;
             }
         }
-        let mut dense = DenseOutput::new(dim);
         let mut stats = crate::integrate::Stats::default();
-        let system = |j: usize| {
-            let aero = Aero {
-                cl: p.aero[j][0],
-                cd: p.aero[j][1],
-                bank_rad: 0.0,
-            };
-            let (cl_col, cd_col) = if sensitivities {
-                (p.col_cl(j), p.col_cd(j))
-            } else {
-                (usize::MAX, usize::MAX)
-            };
-            VariationalDynamics::new(
-                &self.earth,
-                &self.vehicle,
-                &aero,
-                self.heading,
-                nc,
-                cl_col,
-                cd_col,
-            )
-        };
-        let mut t = p.t0_s;
-        let result = (|| {
-            for j in 0..p.n_segments() {
-                let sys = system(j);
-                let t_next = p.switches_s.get(j).copied().unwrap_or(t_end_s).min(t_end_s);
-                if t_next > t {
-                    integrate(
-                        &sys,
-                        t,
-                        &mut y,
-                        t_next,
-                        &self.settings,
-                        None,
-                        &mut dense,
-                        &mut stats,
-                    )?;
-                    t = t_next;
-                }
-                if t >= t_end_s {
-                    break;
-                }
-                if sensitivities && j + 1 < p.n_segments() {
-                    let before = sys.rates(&y[..CORE_DIM]);
-                    let after = system(j + 1).rates(&y[..CORE_DIM]);
-                    let c = p.col_switch(j);
-                    for i in 0..CORE_DIM {
-                        y[CORE_DIM * (1 + c) + i] = before[i] - after[i];
-                    }
-                }
-            }
-            Ok(())
-        })();
+        let result = self.propagator.propagate(
+            &system,
+            p.switches_s(),
+            p.t0_s,
+            &y,
+            t_end_s,
+            false,
+            &mut stats,
+        );
         self.integrations.fetch_add(1, Ordering::Relaxed);
         self.rhs_evaluations
             .fetch_add(stats.rhs_evaluations, Ordering::Relaxed);
-        result.map(|()| ModelRun {
+        result.map(|(dense, _)| ModelRun {
             dense,
             differences: Vec::new(),
-            n_cols: nc,
+            n_cols: system.n_cols,
         })
     }
 
@@ -334,7 +333,7 @@ impl FitModel {
             let w = sigma[i].map(|s| 1.0 / s);
             if o.radar.is_none() {
                 // A position: each row depends on one state (the fast path).
-                let (res, d) = residual_km(o, &buf, self.earth.radius_km);
+                let (res, d) = residual_km(o, &buf, self.propagator.earth.radius_km);
                 for a in 0..3 {
                     r[m * i + a] = res[a] * w[a];
                 }
@@ -348,7 +347,7 @@ impl FitModel {
                 }
                 continue;
             }
-            let rows = measurement_rows(o, &buf, self.earth.radius_km);
+            let rows = measurement_rows(o, &buf, self.propagator.earth.radius_km);
             for a in 0..m {
                 r[m * i + a] = rows.res[a] * w[a];
             }

@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use super::evaluate::{FitModel, Sigma};
 use super::params::ModelParams;
+use crate::model::Aero;
 use crate::track::Observation;
 
 /// Least-squares polynomial of degree `deg` through (t, y); returns the value and the
@@ -75,24 +76,21 @@ pub fn aero_by_scan(
     x0: [f64; 6],
     obs: &[Observation],
     sigma: &[Sigma],
-) -> [f64; 2] {
+) -> Aero {
     let t_end = obs.last().map_or(t0_s + 1.0, |o| o.t_s);
-    let grid: Vec<[f64; 2]> = BETAS_KG_M2
+    let grid: Vec<Aero> = BETAS_KG_M2
         .iter()
         .flat_map(|&beta| {
-            let cd = model.vehicle.mass_per_area_kg_m2 / beta;
-            LIFT_TO_DRAG.iter().map(move |&e| [e * cd, cd])
+            let cd = model.propagator.vehicle.mass_per_area_kg_m2 / beta;
+            LIFT_TO_DRAG
+                .iter()
+                .map(move |&e| Aero::unbanked(e * cd, cd))
         })
         .collect();
     let costs: Vec<f64> = grid
         .par_iter()
         .map(|&aero| {
-            let p = ModelParams {
-                t0_s,
-                x0,
-                aero: vec![aero],
-                switches_s: Vec::new(),
-            };
+            let p = ModelParams::new(t0_s, x0, aero);
             match model.integrate(&p, t_end, false) {
                 Ok(run) => model.residuals(&run, obs, sigma, &[], &[]).0.norm_squared(),
                 Err(_) => f64::INFINITY,

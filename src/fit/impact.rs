@@ -28,10 +28,10 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 
-use super::detect::FitResult;
 use super::params::{scale, ModelParams};
+use super::result::FitResult;
 use crate::geodesy::wrap_angle_rad;
-use crate::integrate::{IntegrateError, Settings};
+use crate::integrate::IntegrateError;
 use crate::model::state::idx;
 use crate::trajectory::EndReason;
 
@@ -339,12 +339,8 @@ impl ImpactPrediction {
 
 /// Where a flight of `p` reaches the ground: (t_s, lat_rad, lon_rad), None if it
 /// is still aloft [`IMPACT_HORIZON_S`] after `p.t0_s`.
-fn impact_of(
-    res: &FitResult,
-    p: &ModelParams,
-    settings: &Settings,
-) -> Result<Option<(f64, f64, f64)>, IntegrateError> {
-    let traj = res.fly(p, settings, p.t0_s + IMPACT_HORIZON_S, true)?;
+fn impact_of(res: &FitResult, p: &ModelParams) -> Result<Option<(f64, f64, f64)>, IntegrateError> {
+    let traj = res.fly(p, p.t0_s + IMPACT_HORIZON_S, true)?;
     if traj.end != EndReason::Ground {
         return Ok(None);
     }
@@ -357,22 +353,25 @@ fn impact_of(
 fn reject_reason(p: &ModelParams) -> Option<&'static str> {
     if !p.t0_s.is_finite()
         || p.x0.iter().any(|v| !v.is_finite())
-        || p.aero.iter().flatten().any(|v| !v.is_finite())
-        || p.switches_s.iter().any(|v| !v.is_finite())
+        || p.schedule
+            .segments
+            .iter()
+            .any(|a| !(a.cl.is_finite() && a.cd.is_finite() && a.bank_rad.is_finite()))
+        || p.switches_s().iter().any(|v| !v.is_finite())
     {
         return Some("a parameter that is not finite");
     }
-    if p.aero.is_empty() || p.switches_s.len() + 1 != p.aero.len() {
+    if p.n_segments() == 0 || p.switches_s().len() + 1 != p.n_segments() {
         return Some("a schedule whose switch count does not match its segments");
     }
-    if p.aero.iter().any(|a| a[1] <= 0.0) {
+    if p.schedule.segments.iter().any(|a| a.cd <= 0.0) {
         return Some("a drag coefficient CD <= 0");
     }
     if p.x0[idx::V] <= 0.0 {
         return Some("a speed <= 0");
     }
     let mut prev = p.t0_s;
-    for &s in &p.switches_s {
+    for &s in p.switches_s() {
         if s <= prev {
             return Some("switch times out of order (or before the first track time)");
         }
@@ -427,13 +426,12 @@ fn bad_input(t_s: f64, what: impl Into<String>) -> ImpactError {
 /// impact.
 fn jacobian_at(
     res: &FitResult,
-    settings: &Settings,
     nominal: (f64, f64, f64),
     step_fraction: f64,
 ) -> Result<DMatrix<f64>, ImpactError> {
     let p = &res.params;
     let (t0, lat0, lon0) = nominal;
-    let r = res.earth.radius_km;
+    let r = res.propagator.earth.radius_km;
     let cols: Vec<(usize, f64)> = res
         .free
         .iter()
@@ -448,7 +446,7 @@ fn jacobian_at(
             if let Some(why) = reject_reason(&q) {
                 return Err(bad_input(q.t0_s, why));
             }
-            match impact_of(res, &q, settings)? {
+            match impact_of(res, &q)? {
                 Some((t, lat, lon)) => {
                     let (n, e) = north_east_rad(lat0, lon0, lat, lon, r);
                     Ok([t - t0, n, e])
@@ -472,15 +470,15 @@ fn jacobian_at(
 }
 
 /// The nominal impact (t_s, lat_rad, lon_rad) of `res`, checking its inputs.
-fn nominal_impact(res: &FitResult, settings: &Settings) -> Result<(f64, f64, f64), ImpactError> {
+fn nominal_impact(res: &FitResult) -> Result<(f64, f64, f64), ImpactError> {
     let p = &res.params;
     let t0 = p.t0_s;
     if let Some(why) = reject_reason(p) {
         return Err(bad_input(t0, why));
     }
     let n = res.free.len();
-    if res.covariance.nrows() != n
-        || res.covariance.ncols() != n
+    if res.covariance.matrix.nrows() != n
+        || res.covariance.matrix.ncols() != n
         || res.free.iter().any(|&c| c >= p.n_columns())
     {
         return Err(bad_input(
@@ -488,13 +486,13 @@ fn nominal_impact(res: &FitResult, settings: &Settings) -> Result<(f64, f64, f64
             "a fit whose covariance does not match its free columns",
         ));
     }
-    if res.covariance.iter().any(|v| !v.is_finite()) {
+    if res.covariance.matrix.iter().any(|v| !v.is_finite()) {
         return Err(bad_input(t0, "a covariance that is not finite"));
     }
-    if !(res.earth.radius_km > 0.0 && res.earth.radius_km.is_finite()) {
+    if !(res.propagator.earth.radius_km > 0.0 && res.propagator.earth.radius_km.is_finite()) {
         return Err(bad_input(t0, "an Earth radius that is not positive"));
     }
-    impact_of(res, p, settings)?.ok_or_else(|| {
+    impact_of(res, p)?.ok_or_else(|| {
         bad_input(
             t0 + IMPACT_HORIZON_S,
             "no ground within a day of the track (the fitted flight skips out)",
@@ -506,19 +504,15 @@ fn nominal_impact(res: &FitResult, settings: &Settings) -> Result<(f64, f64, f64
 /// in the order of `res.free`, physical units) by central differences with step
 /// `step_fraction ×` [`scale`] per column ([`DEFAULT_STEP_FRACTION`] in
 /// [`predict_impact`]); for checking the linearity of the map.
-pub fn impact_jacobian(
-    res: &FitResult,
-    settings: &Settings,
-    step_fraction: f64,
-) -> Result<DMatrix<f64>, ImpactError> {
+pub fn impact_jacobian(res: &FitResult, step_fraction: f64) -> Result<DMatrix<f64>, ImpactError> {
     if !(step_fraction > 0.0 && step_fraction.is_finite()) {
         return Err(bad_input(
             res.params.t0_s,
             "a difference step that is not positive",
         ));
     }
-    let nominal = nominal_impact(res, settings)?;
-    jacobian_at(res, settings, nominal, step_fraction)
+    let nominal = nominal_impact(res)?;
+    jacobian_at(res, nominal, step_fraction)
 }
 
 /// A square-root factor L with L Lᵀ = C: Cholesky, or V √max(Λ, 0) from the
@@ -547,23 +541,22 @@ fn sqrt_factor(c: &DMatrix<f64>) -> DMatrix<f64> {
 /// fail are counted in `failed_samples`, not errors.
 pub fn predict_impact(
     res: &FitResult,
-    settings: &Settings,
     samples: usize,
     seed: u64,
 ) -> Result<ImpactPrediction, ImpactError> {
-    let nominal = nominal_impact(res, settings)?;
+    let nominal = nominal_impact(res)?;
     let (t_nom, lat0, lon0) = nominal;
-    let r = res.earth.radius_km;
-    let c = &res.covariance;
+    let r = res.propagator.earth.radius_km;
+    let c = &res.covariance.matrix;
     let n = res.free.len();
 
     // Linearized: J C Jᵀ.
-    let j = jacobian_at(res, settings, nominal, DEFAULT_STEP_FRACTION)?;
+    let j = jacobian_at(res, nominal, DEFAULT_STEP_FRACTION)?;
     // A driver the data do not determine has no bounded variance (the fit's
     // covariance is a pseudo-inverse there): an impact that depends on it has no
     // honest spread.
     for (k, &c) in res.free.iter().enumerate() {
-        if res.unobservable.contains(&c) && j.column(k).norm() > 0.0 {
+        if res.covariance.unobservable.contains(&c) && j.column(k).norm() > 0.0 {
             return Err(bad_input(
                 nominal.0,
                 format!(
@@ -608,10 +601,10 @@ pub fn predict_impact(
                 }
                 // Switch times must also stay inside the track (the last fitted
                 // segment is the one that holds to the ground).
-                if q.switches_s.last().is_some_and(|&t| t >= res.run.t_end()) {
+                if q.switches_s().last().is_some_and(|&t| t >= res.run.t_end()) {
                     return None;
                 }
-                match impact_of(res, &q, settings) {
+                match impact_of(res, &q) {
                     Ok(Some((t, lat, lon))) => {
                         let (dn, de) = north_east_rad(lat0, lon0, lat, lon, r);
                         let v = [t - t_nom, dn, de];
@@ -653,15 +646,15 @@ pub fn predict_impact(
         time_utc: None,
         lat_deg: lat0.to_degrees(),
         lon_deg: wrap_angle_rad(lon0).to_degrees(),
-        lat_geodetic_deg: (res.earth.altitude_datum == crate::model::AltitudeDatum::Wgs84).then(
-            || {
+        lat_geodetic_deg: (res.propagator.earth.altitude_datum
+            == crate::model::AltitudeDatum::Wgs84)
+            .then(|| {
                 // On the ground h_air = 0: the state's altitude is R_ell(lat) − Re.
                 let (sl, cl) = lat0.sin_cos();
-                let h_km = -res.earth.air_altitude_km(0.0, sl, cl).0;
+                let h_km = -res.propagator.earth.air_altitude_km(0.0, sl, cl).0;
                 let p = crate::geodesy::spherical_to_ecef_km(lat0, lon0, h_km, r);
                 crate::geodesy::ecef_to_wgs84(p).0.to_degrees()
-            },
-        ),
+            }),
         linearized,
         monte_carlo,
         samples,

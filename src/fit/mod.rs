@@ -1,18 +1,24 @@
 //! Fitting an observed track: parameter drivers, the model with sensitivities, the
-//! Levenberg–Marquardt solver, the maneuver scan and the report.
+//! Levenberg–Marquardt solver, the maneuver scan and its tests, the detector that
+//! drives them, the result and the report.
 
-pub mod detect;
+pub mod detector;
 pub mod editing;
 pub mod evaluate;
 pub mod guess;
 pub mod impact;
 pub mod lm;
+pub mod observer;
+pub mod options;
 pub mod params;
 pub mod report;
+pub mod result;
 pub mod scan;
+pub mod significance;
+pub(crate) mod window;
 
-pub use detect::{
-    fit_track, fit_track_observed, Detection, FitObserver, FitOptions, FitResult, Fixed,
-    SigmaSource,
-};
+pub use detector::{fit_track, fit_track_observed};
 pub use evaluate::JacobianMethod;
+pub use observer::{FitObserver, SolverLogEntry};
+pub use options::{FitOptions, Fixed, SigmaSource};
+pub use result::{Detection, FitResult};

@@ -6,7 +6,8 @@
 //! (v, gamma, psi, h, lat, lon at the first track time), then CL and CD of each
 //! segment, then the switch times.
 
-use crate::model::state::CORE_DIM;
+use crate::model::state::{from_core, CoreState, State, CORE_DIM};
+use crate::model::{Aero, Schedule};
 
 /// Names of the initial-state drivers, in column order, with their units.
 pub const STATE_NAMES: [&str; CORE_DIM] = [
@@ -18,17 +19,17 @@ pub const STATE_NAMES: [&str; CORE_DIM] = [
     "lon_rad",
 ];
 
-/// The model's parameters: initial state, aerodynamic schedule, switch times.
+/// The model's parameters: the initial state and the aerodynamic schedule (its
+/// coefficients and switch times).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelParams {
     /// Time of the initial state (the first track time) (s).
     pub t0_s: f64,
-    /// Initial state (v, gamma, psi, h, lat, lon) in km/s, rad, rad, km, rad, rad.
-    pub x0: [f64; CORE_DIM],
-    /// (CL, CD) of each segment.
-    pub aero: Vec<[f64; 2]>,
-    /// Switch times, increasing, one fewer than segments (s).
-    pub switches_s: Vec<f64>,
+    /// Initial core state (v, gamma, psi, h, lat, lon) in km/s, rad, rad, km, rad,
+    /// rad, indexed by `model::state::idx`.
+    pub x0: CoreState,
+    /// The segments (CL, CD and bank of each) and the switch times between them.
+    pub schedule: Schedule,
 }
 
 /// What a column holds.
@@ -45,14 +46,38 @@ pub enum Column {
 }
 
 impl ModelParams {
+    /// One segment of coefficients `aero` from state `x0` at `t0_s`.
+    pub fn new(t0_s: f64, x0: CoreState, aero: Aero) -> Self {
+        ModelParams {
+            t0_s,
+            x0,
+            schedule: Schedule::constant(aero),
+        }
+    }
+
+    /// The nine-state initial state (s, n, e from zero at `t0_s`).
+    pub fn initial_state(&self) -> State {
+        from_core(&self.x0)
+    }
+
+    /// The switch times (s), increasing.
+    pub fn switches_s(&self) -> &[f64] {
+        &self.schedule.switch_times_s
+    }
+
+    /// The coefficients of segment `j`.
+    pub fn aero(&self, j: usize) -> &Aero {
+        &self.schedule.segments[j]
+    }
+
     /// Number of segments.
     pub fn n_segments(&self) -> usize {
-        self.aero.len()
+        self.schedule.segments.len()
     }
 
     /// Total number of columns.
     pub fn n_columns(&self) -> usize {
-        CORE_DIM + 2 * self.aero.len() + self.switches_s.len()
+        CORE_DIM + 2 * self.n_segments() + self.switches_s().len()
     }
 
     /// Column of CL of segment `j`.
@@ -67,12 +92,12 @@ impl ModelParams {
 
     /// Column of switch `k`.
     pub fn col_switch(&self, k: usize) -> usize {
-        CORE_DIM + 2 * self.aero.len() + k
+        CORE_DIM + 2 * self.n_segments() + k
     }
 
     /// What column `c` holds.
     pub fn column(&self, c: usize) -> Column {
-        let na = 2 * self.aero.len();
+        let na = 2 * self.n_segments();
         if c < CORE_DIM {
             Column::State(c)
         } else if c < CORE_DIM + na {
@@ -91,9 +116,9 @@ impl ModelParams {
     pub fn get(&self, c: usize) -> f64 {
         match self.column(c) {
             Column::State(i) => self.x0[i],
-            Column::Cl(j) => self.aero[j][0],
-            Column::Cd(j) => self.aero[j][1],
-            Column::Switch(k) => self.switches_s[k],
+            Column::Cl(j) => self.schedule.segments[j].cl,
+            Column::Cd(j) => self.schedule.segments[j].cd,
+            Column::Switch(k) => self.schedule.switch_times_s[k],
         }
     }
 
@@ -101,9 +126,9 @@ impl ModelParams {
     pub fn set(&mut self, c: usize, v: f64) {
         match self.column(c) {
             Column::State(i) => self.x0[i] = v,
-            Column::Cl(j) => self.aero[j][0] = v,
-            Column::Cd(j) => self.aero[j][1] = v,
-            Column::Switch(k) => self.switches_s[k] = v,
+            Column::Cl(j) => self.schedule.segments[j].cl = v,
+            Column::Cd(j) => self.schedule.segments[j].cd = v,
+            Column::Switch(k) => self.schedule.switch_times_s[k] = v,
         }
     }
 
@@ -117,34 +142,33 @@ impl ModelParams {
         }
     }
 
-    /// Index of the segment in force at `t_s` (right-continuous).
-    pub fn segment_at(&self, t_s: f64) -> usize {
-        self.switches_s.partition_point(|&s| s <= t_s)
+    /// Start and end (s) of segment `j`, the last one closed by `t_end_s`.
+    pub fn segment_span_s(&self, j: usize, t_end_s: f64) -> (f64, f64) {
+        let sw = self.switches_s();
+        (
+            if j == 0 { self.t0_s } else { sw[j - 1] },
+            sw.get(j).copied().unwrap_or(t_end_s),
+        )
     }
 
     /// Removes switch `k`, merging segments `k` and `k + 1` into one with the
     /// coefficients of the longer of the two (`t_end_s` closes the last segment).
     pub fn merge(&mut self, k: usize, t_end_s: f64) {
-        let start = if k == 0 {
-            self.t0_s
-        } else {
-            self.switches_s[k - 1]
-        };
-        let end = self.switches_s.get(k + 1).copied().unwrap_or(t_end_s);
-        let t = self.switches_s[k];
+        let (start, t) = self.segment_span_s(k, t_end_s);
+        let (_, end) = self.segment_span_s(k + 1, t_end_s);
         let keep = if t - start >= end - t { k } else { k + 1 };
-        let aero = self.aero[keep];
-        self.aero[k] = aero;
-        self.aero.remove(k + 1);
-        self.switches_s.remove(k);
+        let s = &mut self.schedule;
+        s.segments[k] = s.segments[keep];
+        s.segments.remove(k + 1);
+        s.switch_times_s.remove(k);
     }
 
-    /// Splits segment `j` at `t_s`: the new segment `j + 1` starts there with
-    /// coefficients `after`. Returns the new switch's index.
-    pub fn split(&mut self, t_s: f64, after: [f64; 2]) -> usize {
-        let j = self.segment_at(t_s);
-        self.aero.insert(j + 1, after);
-        self.switches_s.insert(j, t_s);
+    /// Splits the segment in force at `t_s` there: the new segment starts at `t_s`
+    /// with coefficients `after`. Returns the new switch's index.
+    pub fn split(&mut self, t_s: f64, after: Aero) -> usize {
+        let j = self.schedule.segment_index(t_s);
+        self.schedule.segments.insert(j + 1, after);
+        self.schedule.switch_times_s.insert(j, t_s);
         j
     }
 }
@@ -157,7 +181,7 @@ pub fn scale(p: &ModelParams, c: usize) -> f64 {
         Column::State(1) | Column::State(2) => 1e-4, // gamma, psi: 0.1 mrad
         Column::State(3) => 0.05,                    // h: 50 m
         Column::State(_) => 1e-5,                    // lat, lon: ~64 m
-        Column::Cl(j) | Column::Cd(j) => 1e-2 * p.aero[j][1].abs().max(0.05),
+        Column::Cl(j) | Column::Cd(j) => 1e-2 * p.aero(j).cd.abs().max(0.05),
         Column::Switch(_) => 1.0,
     }
 }
@@ -176,9 +200,9 @@ pub fn bounds(p: &ModelParams, c: usize, t_end_s: f64, min_gap_s: f64) -> (f64, 
         Column::Cl(_) => (-20.0, 20.0),
         Column::Cd(_) => (1e-4, 50.0),
         Column::Switch(k) => {
-            let lo = if k == 0 { p.t0_s } else { p.switches_s[k - 1] } + min_gap_s;
-            let hi = p.switches_s.get(k + 1).copied().unwrap_or(t_end_s) - min_gap_s;
-            (lo, hi)
+            let (lo, _) = p.segment_span_s(k, t_end_s);
+            let (_, hi) = p.segment_span_s(k + 1, t_end_s);
+            (lo + min_gap_s, hi - min_gap_s)
         }
     }
 }

@@ -1,12 +1,19 @@
-//! The fit report (SPEC §6 "Fit report"): what the vehicle is, the maneuvers with
-//! their uncertainties, the schedule, the initial state and how the fit went. The
-//! field names listed in SPEC §6 are stable; the rest may grow.
+//! The fit report (docs/formats.md, "Fit report JSON"): what the vehicle is, the
+//! maneuvers with their uncertainties, the schedule, the initial state and how the
+//! fit went. The field names documented there are stable; new fields may be added.
+//!
+//! The report is a view of a [`FitResult`]: where the result has a type for a
+//! thing (a detection, an edited point, a scan, the work), the report serializes it.
 
 use serde::Serialize;
 
-use super::detect::{FitOptions, FitResult, SigmaSource};
+use super::editing::EditedPoint;
+use super::options::{FitOptions, SigmaSource};
 use super::params::ModelParams;
+use super::result::{Detection, FitResult, Work};
+use super::scan::ScanResult;
 use crate::model::state::idx;
+use crate::views::{SegmentView, StateView, TimedState};
 
 /// 1-sigma uncertainties of a segment.
 #[derive(Clone, Debug, Serialize)]
@@ -21,46 +28,15 @@ pub struct SegmentSigma {
     pub ballistic_coefficient_kg_m2: f64,
 }
 
-/// One segment of the fitted schedule.
+/// One segment of the fitted schedule (CL and CD at the fixed m/S; L/D and the
+/// ballistic coefficient independent of it), with its 1-sigma.
 #[derive(Clone, Debug, Serialize)]
 pub struct SegmentReport {
-    /// Start (s).
-    pub start_s: f64,
-    /// End (s).
-    pub end_s: f64,
-    /// Lift coefficient at the fixed m/S.
-    pub cl: f64,
-    /// Drag coefficient at the fixed m/S.
-    pub cd: f64,
-    /// CL/CD (independent of m/S).
-    pub lift_to_drag: f64,
-    /// m/(CD S) (independent of m/S) (kg/m²).
-    pub ballistic_coefficient_kg_m2: f64,
+    /// The segment.
+    #[serde(flatten)]
+    pub segment: SegmentView,
     /// 1-sigma.
     pub sigma: SegmentSigma,
-}
-
-/// The test that accepted a maneuver.
-#[derive(Clone, Debug, Serialize)]
-pub struct Statistic {
-    /// F ratio of the refit with the switch against the fit without it.
-    pub f_ratio: f64,
-    /// χ² decrease of that refit.
-    pub delta_chi2: f64,
-    /// Bonferroni bound on the probability of a false alarm this large.
-    pub p_false_alarm: f64,
-    /// Candidate times scanned.
-    pub candidates: usize,
-    /// The linearized scan's F ratio at its best candidate.
-    pub scan_f_ratio: f64,
-    /// The scan's best candidate time (s).
-    pub scan_t_s: f64,
-    /// End of the track window in which it was found (s).
-    pub window_end_s: f64,
-    /// Wald F ratio of the (CL, CD) change across the switch in the final fit.
-    pub final_f_ratio: f64,
-    /// Its Bonferroni bound on the false-alarm probability.
-    pub final_p_false_alarm: f64,
 }
 
 /// 1-sigma of a maneuver's quantities.
@@ -72,7 +48,7 @@ pub struct ManeuverSigma {
     pub lift_to_drag_before: f64,
     /// L/D after.
     pub lift_to_drag_after: f64,
-    /// Change of L/D.
+    /// Change of L/D (absolute, after − before).
     pub lift_to_drag_change: f64,
     /// Ballistic coefficient before (kg/m²).
     pub ballistic_coefficient_before_kg_m2: f64,
@@ -105,46 +81,19 @@ pub struct ManeuverReport {
     pub ballistic_coefficient_after_kg_m2: f64,
     /// 1-sigma.
     pub sigma: ManeuverSigma,
-    /// The test that accepted it; absent for a switch given on the command line.
-    pub statistic: Option<Statistic>,
+    /// The tests that accepted it; absent for a switch given on the command line.
+    pub statistic: Option<Detection>,
 }
 
-/// 1-sigma of the initial state.
-#[derive(Clone, Debug, Serialize)]
-pub struct StateSigma {
-    /// Speed (km/s).
-    pub v_km_s: f64,
-    /// Flight-path angle (rad).
-    pub gamma_rad: f64,
-    /// Heading (deg).
-    pub psi_deg: f64,
-    /// Altitude (km).
-    pub alt_km: f64,
-    /// Latitude (deg).
-    pub lat_deg: f64,
-    /// Longitude (deg).
-    pub lon_deg: f64,
-}
-
-/// The fitted state at the first track time.
+/// The fitted state at the first track time (altitude above the model's datum),
+/// with its 1-sigma.
 #[derive(Clone, Debug, Serialize)]
 pub struct StateReport {
-    /// Time (s).
-    pub t_s: f64,
-    /// Speed (km/s).
-    pub v_km_s: f64,
-    /// Flight-path angle (rad).
-    pub gamma_rad: f64,
-    /// Heading (deg).
-    pub psi_deg: f64,
-    /// Altitude (km).
-    pub alt_km: f64,
-    /// Latitude (deg).
-    pub lat_deg: f64,
-    /// Longitude (deg).
-    pub lon_deg: f64,
+    /// Time and state.
+    #[serde(flatten)]
+    pub at: TimedState,
     /// 1-sigma.
-    pub sigma: StateSigma,
+    pub sigma: StateView,
 }
 
 /// How the fit went.
@@ -164,14 +113,9 @@ pub struct FitStats {
     pub free_parameters: usize,
     /// Rank of the Jacobian at the solution.
     pub jacobian_rank: usize,
-    /// Least-squares iterations (all runs).
-    pub iterations: u64,
-    /// Model evaluations of the least squares (trial points).
-    pub model_evaluations: u64,
-    /// Integrations of the model, all together.
-    pub integrations: usize,
-    /// Right-hand-side evaluations, all together.
-    pub rhs_evaluations: usize,
+    /// The work done.
+    #[serde(flatten)]
+    pub work: Work,
     /// argmin's termination reason of the last run.
     pub termination: String,
     /// Drivers a bound stopped in the last run.
@@ -181,23 +125,11 @@ pub struct FitStats {
 /// The sigmas the fit used.
 #[derive(Clone, Debug, Serialize)]
 pub struct SigmaReport {
-    /// "file", "command line" or "estimated".
+    /// "file", "command line", "command line (radar options) and file" or
+    /// "estimated".
     pub source: String,
     /// The estimated common sigma when none was given (km).
     pub estimated_km: Option<f64>,
-}
-
-/// The last scan, the one that found no further maneuver.
-#[derive(Clone, Debug, Serialize)]
-pub struct FinalScan {
-    /// Its best candidate time (s).
-    pub t_s: f64,
-    /// F ratio there.
-    pub f_ratio: f64,
-    /// Bonferroni bound on the false-alarm probability (above the threshold).
-    pub p_false_alarm: f64,
-    /// Candidates scanned.
-    pub candidates: usize,
 }
 
 /// The detection test and its settings.
@@ -209,9 +141,9 @@ pub struct DetectionReport {
     pub false_alarm: f64,
     /// Most maneuvers allowed.
     pub max_maneuvers: usize,
-    /// The statistic that stopped the detection (absent if the maximum was reached
-    /// or no candidate could be tested).
-    pub final_scan: Option<FinalScan>,
+    /// The last scan's best candidate, the one that stopped the detection (absent
+    /// if the maximum was reached or no candidate could be tested).
+    pub final_scan: Option<ScanResult>,
 }
 
 /// A parameter driver at the solution.
@@ -262,24 +194,14 @@ pub struct FitReport {
     pub impact: Option<crate::fit::impact::ImpactPrediction>,
     /// Why no impact was predicted, when one was asked for and none could be.
     pub impact_error: Option<String>,
-    /// Observations edited out as outliers (robust editing, see `fit::editing`).
-    pub edited_points: Vec<EditedReport>,
+    /// Observations edited out as outliers (robust editing, see `fit::editing`):
+    /// time, line in the track file (0 if not from a file) and score
+    /// (|residual − neighbours' median| in robust standard deviations).
+    pub edited_points: Vec<EditedPoint>,
     /// Every driver.
     pub drivers: Vec<DriverReport>,
     /// Things the analyst should know.
     pub notes: Vec<String>,
-}
-
-/// One observation the fit left out as an outlier.
-#[derive(Clone, Debug, Serialize)]
-pub struct EditedReport {
-    /// Its time (s).
-    pub t_s: f64,
-    /// Its line in the track file (0 if not from a file).
-    pub line: usize,
-    /// |residual − neighbours' median| in robust standard deviations (edit above
-    /// `fit::editing::THRESHOLD_SIGMA`).
-    pub score: f64,
 }
 
 /// The planet of the fit's model.
@@ -328,228 +250,222 @@ impl ModelReport {
     }
 }
 
+/// L/D of segment `j` and its gradient with respect to (CL, CD).
 fn ld_and_grad(p: &ModelParams, j: usize) -> (f64, [f64; 2]) {
-    let [cl, cd] = p.aero[j];
-    (cl / cd, [1.0 / cd, -cl / (cd * cd)])
+    let a = p.aero(j);
+    (a.cl / a.cd, [1.0 / a.cd, -a.cl / (a.cd * a.cd)])
+}
+
+/// The fitted schedule's segments with their sigmas.
+fn segments(res: &FitResult) -> Vec<SegmentReport> {
+    let p = &res.params;
+    let ms = res.propagator.vehicle.mass_per_area_kg_m2;
+    (0..p.n_segments())
+        .map(|j| {
+            let (start, end) = p.segment_span_s(j, res.run.t_end());
+            let cols = [p.col_cl(j), p.col_cd(j)];
+            let (_, g) = ld_and_grad(p, j);
+            let cd = p.aero(j).cd;
+            SegmentReport {
+                segment: SegmentView::new(start, end, p.aero(j), ms),
+                sigma: SegmentSigma {
+                    cl: res.sigma_of(cols[0]),
+                    cd: res.sigma_of(cols[1]),
+                    lift_to_drag: res.sigma_of_function(&cols, &g),
+                    ballistic_coefficient_kg_m2: res
+                        .sigma_of_function(&cols, &[0.0, -ms / (cd * cd)]),
+                },
+            }
+        })
+        .collect()
+}
+
+/// Each switch as a maneuver: where the flight was, the change of L/D and beta
+/// across it, their sigmas and the tests that accepted it.
+fn maneuvers(res: &FitResult, segments: &[SegmentReport]) -> Vec<ManeuverReport> {
+    let p = &res.params;
+    let earth = &res.propagator.earth;
+    let mut buf = vec![0.0; res.run.dim()];
+    p.switches_s()
+        .iter()
+        .enumerate()
+        .map(|(k, &t)| {
+            let mut hint = 0;
+            res.run.eval(t, &mut hint, &mut buf);
+            let (before, after) = (&segments[k], &segments[k + 1]);
+            let cols = [p.col_cl(k), p.col_cd(k), p.col_cl(k + 1), p.col_cd(k + 1)];
+            let (e0, g0) = ld_and_grad(p, k);
+            let (e1, g1) = ld_and_grad(p, k + 1);
+            let (sl, cl) = buf[idx::LAT].sin_cos();
+            ManeuverReport {
+                t_s: t,
+                time_utc: res
+                    .epoch_utc
+                    .as_deref()
+                    .and_then(|e| crate::track::utc_at(e, t)),
+                sigma_s: res.sigma_of(p.col_switch(k)),
+                alt_km: earth.air_altitude_km(buf[idx::H], sl, cl).0,
+                v_km_s: buf[idx::V],
+                lift_to_drag_before: before.segment.lift_to_drag,
+                lift_to_drag_after: after.segment.lift_to_drag,
+                lift_to_drag_change_rel: e1 / e0 - 1.0,
+                ballistic_coefficient_before_kg_m2: before.segment.ballistic_coefficient_kg_m2,
+                ballistic_coefficient_after_kg_m2: after.segment.ballistic_coefficient_kg_m2,
+                sigma: ManeuverSigma {
+                    t_s: res.sigma_of(p.col_switch(k)),
+                    lift_to_drag_before: before.sigma.lift_to_drag,
+                    lift_to_drag_after: after.sigma.lift_to_drag,
+                    lift_to_drag_change: res
+                        .sigma_of_function(&cols, &[-g0[0], -g0[1], g1[0], g1[1]]),
+                    ballistic_coefficient_before_kg_m2: before.sigma.ballistic_coefficient_kg_m2,
+                    ballistic_coefficient_after_kg_m2: after.sigma.ballistic_coefficient_kg_m2,
+                },
+                statistic: res.detections[k],
+            }
+        })
+        .collect()
+}
+
+/// The fitted state at the first track time, its altitude above the datum.
+fn initial_state(res: &FitResult) -> StateReport {
+    let p = &res.params;
+    let x = &p.x0;
+    let (sl, cl) = x[idx::LAT].sin_cos();
+    let alt_km = res.propagator.earth.air_altitude_km(x[idx::H], sl, cl).0;
+    let sigma: [f64; 6] = std::array::from_fn(|i| res.sigma_of(i));
+    StateReport {
+        at: TimedState {
+            t_s: p.t0_s,
+            state: StateView::of(x, alt_km),
+        },
+        sigma: StateView::of(&sigma, sigma[idx::H]),
+    }
+}
+
+/// RMS of the position residuals over all axes and the points the fit kept (not
+/// the edited outliers) (km).
+fn rms_km(res: &FitResult) -> f64 {
+    let edited = res.residuals.edited_mask();
+    let kept: Vec<&[f64; 3]> = res
+        .residuals
+        .km
+        .iter()
+        .zip(&edited)
+        .filter(|(_, &e)| !e)
+        .map(|(r, _)| r)
+        .collect();
+    (kept.iter().copied().flatten().map(|v| v * v).sum::<f64>() / (3 * kept.len()).max(1) as f64)
+        .sqrt()
+}
+
+/// What the analyst should know about this fit.
+fn notes(res: &FitResult, rms_km: f64) -> Vec<String> {
+    let p = &res.params;
+    let ms = res.propagator.vehicle.mass_per_area_kg_m2;
+    let g = &res.goodness;
+    let mut notes = vec![format!(
+        "Only CD S/m and CL S/m are observable: CL and CD are given at m/S = {ms} kg/m²; L/D and the ballistic coefficient do not depend on that choice."
+    )];
+    if g.sigma_source == SigmaSource::Estimated {
+        notes.push(format!(
+            "No measurement sigma was given (file or --sigma-km): a common sigma of {:.4} km was estimated from the residuals.",
+            g.sigma_estimate_km.unwrap_or(f64::NAN)
+        ));
+    }
+    let chi2r = g.chi2_reduced();
+    if g.sigma_source != SigmaSource::Estimated && !(0.5..=1.5).contains(&chi2r) {
+        notes.push(format!(
+            "WARNING: chi2/dof = {chi2r:.3} is far from 1: the sigmas given do not describe the residuals (rms {rms_km:.4} km), or the model does not fit this track. The uncertainties are scaled by sqrt(chi2/dof), but a poor fit makes them unreliable."
+        ));
+    }
+    let cov = &res.covariance;
+    if cov.jacobian_rank < res.free.len() {
+        let names: Vec<String> = cov.unobservable.iter().map(|&c| p.name(c)).collect();
+        notes.push(format!(
+            "The Jacobian has rank {} for {} free drivers: the data do not determine {}; their sigmas (and those of L/D, beta or maneuvers that depend on them) are reported as unbounded (null in JSON, inf in this summary).",
+            cov.jacobian_rank,
+            res.free.len(),
+            if names.is_empty() {
+                "some combination of drivers".to_string()
+            } else {
+                names.join(", ")
+            }
+        ));
+    }
+    let conv = &res.convergence;
+    if !conv.at_bound.is_empty() {
+        notes.push(format!(
+            "Drivers stopped at a bound: {}.",
+            conv.at_bound.join(", ")
+        ));
+    }
+    if !conv.converged {
+        notes.push(format!("The fit did not converge: {}.", conv.termination));
+    }
+    notes
+}
+
+/// What the detection test is, in words.
+const DETECTION_TEST: &str = "generalized likelihood-ratio scan over every observation time for a step in (CL, CD), linearized on the variational equations; F(2, d) tail with a Bonferroni bound over the candidates; confirmed by a joint refit of every driver";
+
+impl SigmaSource {
+    /// How the report names it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SigmaSource::File => "file",
+            SigmaSource::CommandLine => "command line",
+            SigmaSource::Estimated => "estimated",
+        }
+    }
 }
 
 impl FitReport {
     /// Builds the report of `res`.
     pub fn new(res: &FitResult, opts: &FitOptions, track_file: &str) -> Self {
         let p = &res.params;
-        let ms = res.vehicle.mass_per_area_kg_m2;
-        let (t_first, t_last) = (p.t0_s, res.run.t_end());
-        let seg_sigma = |j: usize| {
-            let cols = [p.col_cl(j), p.col_cd(j)];
-            let (_, g) = ld_and_grad(p, j);
-            let cd = p.aero[j][1];
-            SegmentSigma {
-                cl: res.sigma_of(cols[0]),
-                cd: res.sigma_of(cols[1]),
-                lift_to_drag: res.sigma_of_function(&cols, &g),
-                ballistic_coefficient_kg_m2: res.sigma_of_function(&cols, &[0.0, -ms / (cd * cd)]),
-            }
-        };
-        let segments: Vec<SegmentReport> = (0..p.n_segments())
-            .map(|j| {
-                let [cl, cd] = p.aero[j];
-                SegmentReport {
-                    start_s: if j == 0 { t_first } else { p.switches_s[j - 1] },
-                    end_s: p.switches_s.get(j).copied().unwrap_or(t_last),
-                    cl,
-                    cd,
-                    lift_to_drag: cl / cd,
-                    ballistic_coefficient_kg_m2: ms / cd,
-                    sigma: seg_sigma(j),
-                }
-            })
-            .collect();
-        let mut buf = vec![0.0; res.run.dim()];
-        let maneuvers = p
-            .switches_s
-            .iter()
-            .enumerate()
-            .map(|(k, &t)| {
-                let mut hint = 0;
-                res.run.eval(t, &mut hint, &mut buf);
-                let (before, after) = (&segments[k], &segments[k + 1]);
-                let cols = [p.col_cl(k), p.col_cd(k), p.col_cl(k + 1), p.col_cd(k + 1)];
-                let (e0, g0) = ld_and_grad(p, k);
-                let (e1, g1) = ld_and_grad(p, k + 1);
-                ManeuverReport {
-                    t_s: t,
-                    time_utc: res
-                        .epoch_utc
-                        .as_deref()
-                        .and_then(|e| crate::track::utc_at(e, t)),
-                    sigma_s: res.sigma_of(p.col_switch(k)),
-                    alt_km: {
-                        let (sl, cl) = buf[idx::LAT].sin_cos();
-                        res.earth.air_altitude_km(buf[idx::H], sl, cl).0
-                    },
-                    v_km_s: buf[idx::V],
-                    lift_to_drag_before: before.lift_to_drag,
-                    lift_to_drag_after: after.lift_to_drag,
-                    lift_to_drag_change_rel: e1 / e0 - 1.0,
-                    ballistic_coefficient_before_kg_m2: before.ballistic_coefficient_kg_m2,
-                    ballistic_coefficient_after_kg_m2: after.ballistic_coefficient_kg_m2,
-                    sigma: ManeuverSigma {
-                        t_s: res.sigma_of(p.col_switch(k)),
-                        lift_to_drag_before: before.sigma.lift_to_drag,
-                        lift_to_drag_after: after.sigma.lift_to_drag,
-                        lift_to_drag_change: res
-                            .sigma_of_function(&cols, &[-g0[0], -g0[1], g1[0], g1[1]]),
-                        ballistic_coefficient_before_kg_m2: before
-                            .sigma
-                            .ballistic_coefficient_kg_m2,
-                        ballistic_coefficient_after_kg_m2: after.sigma.ballistic_coefficient_kg_m2,
-                    },
-                    statistic: res.detections[k].map(|d| Statistic {
-                        f_ratio: d.f_ratio,
-                        delta_chi2: d.delta_chi2,
-                        p_false_alarm: d.p_family,
-                        candidates: d.scan.candidates,
-                        scan_f_ratio: d.scan.f_ratio,
-                        scan_t_s: d.scan.t_s,
-                        window_end_s: d.window_end_s,
-                        final_f_ratio: d.final_f_ratio,
-                        final_p_false_alarm: d.final_p_family,
-                    }),
-                }
-            })
-            .collect();
-        let x = &p.x0;
-        let s = |i: usize| res.sigma_of(i);
-        let initial_state = StateReport {
-            t_s: p.t0_s,
-            v_km_s: x[idx::V],
-            gamma_rad: x[idx::GAMMA],
-            psi_deg: x[idx::PSI].to_degrees(),
-            alt_km: {
-                let (sl, cl) = x[idx::LAT].sin_cos();
-                res.earth.air_altitude_km(x[idx::H], sl, cl).0
-            },
-            lat_deg: x[idx::LAT].to_degrees(),
-            lon_deg: x[idx::LON].to_degrees(),
-            sigma: StateSigma {
-                v_km_s: s(idx::V),
-                gamma_rad: s(idx::GAMMA),
-                psi_deg: s(idx::PSI).to_degrees(),
-                alt_km: s(idx::H),
-                lat_deg: s(idx::LAT).to_degrees(),
-                lon_deg: s(idx::LON).to_degrees(),
-            },
-        };
-        let n = res.residuals_km.len();
-        // Over the points the fit kept (not the edited outliers).
-        let kept: Vec<&[f64; 3]> = res
-            .residuals_km
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| !res.edited.iter().any(|e| e.index == *i))
-            .map(|(_, r)| r)
-            .collect();
-        let rms_km = (kept.iter().copied().flatten().map(|v| v * v).sum::<f64>()
-            / (3 * kept.len()).max(1) as f64)
-            .sqrt();
-        let mut notes = vec![format!(
-            "Only CD S/m and CL S/m are observable: CL and CD are given at m/S = {ms} kg/m²; L/D and the ballistic coefficient do not depend on that choice."
-        )];
-        if res.sigma_source == SigmaSource::Estimated {
-            notes.push(format!(
-                "No measurement sigma was given (file or --sigma-km): a common sigma of {:.4} km was estimated from the residuals.",
-                res.sigma_estimate_km.unwrap_or(f64::NAN)
-            ));
-        }
-        let chi2r = res.chi2_reduced();
-        if res.sigma_source != SigmaSource::Estimated && !(0.5..=1.5).contains(&chi2r) {
-            notes.push(format!(
-                "WARNING: chi2/dof = {chi2r:.3} is far from 1: the sigmas given do not describe the residuals (rms {rms_km:.4} km), or the model does not fit this track. The uncertainties are scaled by sqrt(chi2/dof), but a poor fit makes them unreliable."
-            ));
-        }
-        if res.jacobian_rank < res.free.len() {
-            let names: Vec<String> = res.unobservable.iter().map(|&c| p.name(c)).collect();
-            notes.push(format!(
-                "The Jacobian has rank {} for {} free drivers: the data do not determine {}; their sigmas (and those of L/D, beta or maneuvers that depend on them) are reported as unbounded (null in JSON, inf in this summary).",
-                res.jacobian_rank,
-                res.free.len(),
-                if names.is_empty() {
-                    "some combination of drivers".to_string()
-                } else {
-                    names.join(", ")
-                }
-            ));
-        }
-        if !res.at_bound.is_empty() {
-            notes.push(format!(
-                "Drivers stopped at a bound: {}.",
-                res.at_bound.join(", ")
-            ));
-        }
-        if !res.converged {
-            notes.push(format!("The fit did not converge: {}.", res.termination));
-        }
+        let segments = segments(res);
+        let rms_km = rms_km(res);
+        let g = &res.goodness;
         FitReport {
             tool: format!("reentry-fit {}", env!("CARGO_PKG_VERSION")),
             track_file: track_file.to_string(),
             measurements: res.measurements.clone(),
             epoch_utc: res.epoch_utc.clone(),
-            converged: res.converged,
-            maneuvers,
+            converged: res.converged(),
+            maneuvers: maneuvers(res, &segments),
             segments,
-            initial_state,
+            initial_state: initial_state(res),
             fit: FitStats {
                 rms_km,
-                chi2: res.chi2,
-                chi2_reduced: res.chi2_reduced(),
-                dof: res.dof,
-                points: n,
+                chi2: g.chi2,
+                chi2_reduced: g.chi2_reduced(),
+                dof: g.dof,
+                points: res.residuals.km.len(),
                 free_parameters: res.free.len(),
-                jacobian_rank: res.jacobian_rank,
-                iterations: res.iterations,
-                model_evaluations: res.model_evaluations,
-                integrations: res.integrations,
-                rhs_evaluations: res.rhs_evaluations,
-                termination: res.termination.clone(),
-                at_bound: res.at_bound.clone(),
+                jacobian_rank: res.covariance.jacobian_rank,
+                work: res.work,
+                termination: res.convergence.termination.clone(),
+                at_bound: res.convergence.at_bound.clone(),
             },
             sigma: SigmaReport {
-                source: match res.sigma_source {
-                    SigmaSource::File => "file",
-                    SigmaSource::CommandLine => "command line",
-                    SigmaSource::Estimated => "estimated",
-                }
-                .into(),
-                estimated_km: res.sigma_estimate_km,
+                source: g.sigma_source.as_str().into(),
+                estimated_km: g.sigma_estimate_km,
             },
             detection: DetectionReport {
-                test: "generalized likelihood-ratio scan over every observation time for a step in (CL, CD), linearized on the variational equations; F(2, d) tail with a Bonferroni bound over the candidates; confirmed by a joint refit of every driver".into(),
+                test: DETECTION_TEST.into(),
                 false_alarm: opts.false_alarm,
                 max_maneuvers: opts.max_maneuvers,
-                final_scan: res.final_scan.map(|s| FinalScan {
-                    t_s: s.t_s,
-                    f_ratio: s.f_ratio,
-                    p_false_alarm: s.p_family,
-                    candidates: s.candidates,
-                }),
+                final_scan: res.final_scan,
             },
-            mass_per_area_kg_m2: ms,
-            heading_rate: match res.heading {
+            mass_per_area_kg_m2: res.propagator.vehicle.mass_per_area_kg_m2,
+            heading_rate: match res.propagator.heading_rate {
                 crate::model::HeadingRate::Correct => "correct".into(),
                 crate::model::HeadingRate::Thesis => "thesis".into(),
             },
-            model: ModelReport::of(&res.earth),
+            model: ModelReport::of(&res.propagator.earth),
             impact: None,
             impact_error: None,
-            edited_points: res
-                .edited
-                .iter()
-                .map(|e| EditedReport {
-                    t_s: e.t_s,
-                    line: e.line,
-                    score: e.score,
-                })
-                .collect(),
+            edited_points: res.residuals.edited.clone(),
             drivers: (0..p.n_columns())
                 .map(|c| DriverReport {
                     name: p.name(c),
@@ -558,7 +474,7 @@ impl FitReport {
                     free: res.free.contains(&c),
                 })
                 .collect(),
-            notes,
+            notes: notes(res, rms_km),
         }
     }
 
@@ -594,8 +510,8 @@ impl FitReport {
             self.fit.rms_km,
             self.fit.chi2_reduced,
             self.fit.dof,
-            self.fit.iterations,
-            self.fit.integrations
+            self.fit.work.iterations,
+            self.fit.work.integrations
         );
         if let Some(e) = self.sigma.estimated_km {
             let _ = writeln!(
@@ -632,17 +548,18 @@ impl FitReport {
         if let Some(e) = &self.epoch_utc {
             let _ = writeln!(s, "  t = 0 s is {e}");
         }
-        let x = &self.initial_state;
+        let (x, t_s) = (&self.initial_state.at.state, self.initial_state.at.t_s);
+        let xs = &self.initial_state.sigma;
         let _ = writeln!(
             s,
             "  state at t = {:.3} s: v {} km/s, gamma {} deg, psi {} deg, h {} km, lat {} deg, lon {} deg",
-            x.t_s,
-            pm(x.v_km_s, x.sigma.v_km_s),
-            pm(x.gamma_rad.to_degrees(), x.sigma.gamma_rad.to_degrees()),
-            pm(x.psi_deg, x.sigma.psi_deg),
-            pm(x.alt_km, x.sigma.alt_km),
-            pm(x.lat_deg, x.sigma.lat_deg),
-            pm(x.lon_deg, x.sigma.lon_deg)
+            t_s,
+            pm(x.v_km_s, xs.v_km_s),
+            pm(x.gamma_rad.to_degrees(), xs.gamma_rad.to_degrees()),
+            pm(x.psi_deg, xs.psi_deg),
+            pm(x.alt_km, xs.alt_km),
+            pm(x.lat_deg, xs.lat_deg),
+            pm(x.lon_deg, xs.lon_deg)
         );
         let _ = writeln!(s, "  maneuvers: {}", self.maneuvers.len());
         for (k, m) in self.maneuvers.iter().enumerate() {
@@ -714,7 +631,7 @@ impl FitReport {
             let _ = writeln!(
                 s,
                 "  no further maneuver: best candidate t = {:.1} s, F = {:.2}, p(false alarm) {} (threshold {})",
-                f.t_s, f.f_ratio, pfa(f.p_false_alarm), self.detection.false_alarm
+                f.t_s, f.f_ratio, pfa(f.p_family), self.detection.false_alarm
             );
         }
         let _ = writeln!(s, "  segments:");
@@ -722,15 +639,15 @@ impl FitReport {
             let _ = writeln!(
                 s,
                 "   {:8.2} .. {:8.2} s: L/D {}, beta {} kg/m2 (CL {:.5}, CD {:.5})",
-                g.start_s,
-                g.end_s,
-                pm(g.lift_to_drag, g.sigma.lift_to_drag),
+                g.segment.start_s,
+                g.segment.end_s,
+                pm(g.segment.lift_to_drag, g.sigma.lift_to_drag),
                 pm(
-                    g.ballistic_coefficient_kg_m2,
+                    g.segment.ballistic_coefficient_kg_m2,
                     g.sigma.ballistic_coefficient_kg_m2
                 ),
-                g.cl,
-                g.cd
+                g.segment.cl,
+                g.segment.cd
             );
         }
         for n in &self.notes {

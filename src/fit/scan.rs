@@ -30,6 +30,7 @@ use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
 use super::evaluate::{measurement_rows, FitModel, ModelRun, Sigma, MAX_ROWS};
 use super::params::ModelParams;
+use super::significance::f2_tail;
 use crate::model::state::CORE_DIM;
 use crate::track::Observation;
 
@@ -42,32 +43,34 @@ type M62 = SMatrix<f64, 6, 2>;
 type M32 = SMatrix<f64, MAX_ROWS, 2>;
 type M36 = SMatrix<f64, MAX_ROWS, 6>;
 
-/// The best candidate of one scan.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// One candidate of a scan (the report's `detection.final_scan` is the last scan's
+/// best).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ScanResult {
     /// Candidate switch time (an observation time) (s).
     pub t_s: f64,
     /// Index of the observation there.
+    #[serde(skip)]
     pub obs_index: usize,
     /// Segment it splits.
+    #[serde(skip)]
     pub segment: usize,
     /// Linearized χ² decrease.
+    #[serde(skip)]
     pub delta_chi2: f64,
     /// The F ratio of the nested models.
     pub f_ratio: f64,
     /// Single-candidate tail probability P(F(2, d) > f).
+    #[serde(skip)]
     pub p_single: f64,
     /// Bonferroni bound on the family-wise false-alarm probability.
+    #[serde(rename = "p_false_alarm")]
     pub p_family: f64,
     /// Candidates scanned.
     pub candidates: usize,
     /// Linearized (δCL, δCD) of the new segment.
+    #[serde(skip)]
     pub delta_aero: [f64; 2],
-}
-
-/// F(2, d) upper tail.
-pub fn f2_tail(f: f64, d: f64) -> f64 {
-    (1.0 + 2.0 * f / d).powf(-0.5 * d)
 }
 
 /// Scans every observation time with at least `min_side` observations between it and
@@ -113,7 +116,7 @@ pub fn scan(
     };
     for (i, o) in obs.iter().enumerate() {
         run.eval(o.t_s, &mut hint, &mut buf);
-        let meas = measurement_rows(o, &buf, model.earth.radius_km);
+        let meas = measurement_rows(o, &buf, model.propagator.earth.radius_km);
         let mut hw = M36::zeros();
         for a in 0..m_rows {
             let w = 1.0 / sigma[i][a];
@@ -139,7 +142,10 @@ pub fn scan(
     }
 
     // Candidates: far enough (in observations) from switches and ends.
-    let seg_of: Vec<usize> = obs.iter().map(|o| p.segment_at(o.t_s)).collect();
+    let seg_of: Vec<usize> = obs
+        .iter()
+        .map(|o| p.schedule.segment_index(o.t_s))
+        .collect();
     let mut seg_first = vec![usize::MAX; nseg];
     let mut seg_last = vec![0usize; nseg];
     for (i, &s) in seg_of.iter().enumerate() {

@@ -65,12 +65,12 @@ pub fn columns(track: &Track) -> Vec<&'static str> {
 /// The values of [`columns`] for each observation.
 pub fn rows(track: &Track, res: &FitResult) -> Vec<Vec<f64>> {
     let rr = track.has_range_rate();
-    let edited = res.edited_mask(track.points.len());
+    let edited = res.residuals.edited_mask();
     track
         .points
         .iter()
-        .zip(&res.residuals_km)
-        .zip(&res.normalized)
+        .zip(&res.residuals.km)
+        .zip(&res.residuals.normalized)
         .zip(edited)
         .map(|(((o, r), z), e)| {
             let mut row = vec![o.t_s, r[0], r[1], r[2], z[0], z[1], z[2]];

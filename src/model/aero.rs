@@ -12,6 +12,16 @@ pub struct Aero {
 }
 
 impl Aero {
+    /// Coefficients CL and CD with the lift in the vertical plane (no bank), as
+    /// the fit's segments are.
+    pub const fn unbanked(cl: f64, cd: f64) -> Self {
+        Aero {
+            cl,
+            cd,
+            bank_rad: 0.0,
+        }
+    }
+
     /// Lift-to-drag ratio CL / CD.
     pub fn lift_to_drag(&self) -> f64 {
         self.cl / self.cd

@@ -29,9 +29,9 @@ pub fn figures(
     let samples = traj.sample(1.0);
     let obs = &track.points;
     let p = &res.params;
-    let switch_lines: Vec<f64> = p.switches_s.clone();
+    let switch_lines: Vec<f64> = p.switches_s().to_vec();
     let switch_bands: Vec<[f64; 2]> = p
-        .switches_s
+        .switches_s()
         .iter()
         .enumerate()
         .map(|(k, &t)| {
@@ -97,22 +97,26 @@ pub fn figures(
             ..Panel::default()
         }],
     };
-    let is_edited = res.edited_mask(obs.len());
+    let is_edited = res.residuals.edited_mask();
     let axis = |a: usize, name: &str| {
         let pick = |edited: bool| -> Vec<(f64, f64)> {
             obs.iter()
-                .zip(&res.normalized)
+                .zip(&res.residuals.normalized)
                 .zip(&is_edited)
                 .filter(|(_, &e)| e == edited)
                 .map(|((o, z), _)| (o.t_s, z[a]))
                 .collect()
         };
         let mut series = vec![Series::markers(
-            if res.edited.is_empty() { "" } else { "kept" },
+            if res.residuals.edited.is_empty() {
+                ""
+            } else {
+                "kept"
+            },
             pick(false),
             a,
         )];
-        if !res.edited.is_empty() {
+        if !res.residuals.edited.is_empty() {
             series.push(Series::markers("edited out", pick(true), 3));
         }
         let mut panel = marked(series, &format!("{name} residual / sigma"));
@@ -137,13 +141,13 @@ pub fn figures(
         },
     };
     let t_end = res.run.t_end();
-    let ms = res.vehicle.mass_per_area_kg_m2;
+    let ms = res.propagator.vehicle.mass_per_area_kg_m2;
     let mut ld_steps = Vec::new();
     let mut beta_steps = Vec::new();
     let (mut ld_mid, mut ld_bars, mut beta_mid, mut beta_bars) = (vec![], vec![], vec![], vec![]);
-    for (j, &[cl, cd]) in p.aero.iter().enumerate() {
-        let a = if j == 0 { p.t0_s } else { p.switches_s[j - 1] };
-        let b = p.switches_s.get(j).copied().unwrap_or(t_end);
+    for j in 0..p.n_segments() {
+        let (cl, cd) = (p.aero(j).cl, p.aero(j).cd);
+        let (a, b) = p.segment_span_s(j, t_end);
         let cols = [p.col_cl(j), p.col_cd(j)];
         let (ld, beta) = (cl / cd, ms / cd);
         let s_ld = res.sigma_of_function(&cols, &[1.0 / cd, -cl / (cd * cd)]);

@@ -1,0 +1,725 @@
+//! The fit and the maneuver detection, end to end (docs/model.md, "The estimator").
+//!
+//! 1. Start from the track alone ([`super::guess`]): the state from the first
+//!    points, the aerodynamics from a coarse scan over the first window; one segment
+//!    (plus the known switches).
+//! 2. Fit over a growing window of the track (the first 150 s or 20 points, then
+//!    ×1.35 each time, then all of it), warm-started from the previous window: the
+//!    model is never linearized far from data it has already been fitted to.
+//! 3. In each window, two phases: the first holds the switches found so far (a
+//!    maneuver in the new data cannot drag an old switch to itself), the second
+//!    frees them. After each fit, edit outliers until stable, then scan for a new
+//!    switch ([`super::scan`]); a candidate whose family-wise false-alarm bound is
+//!    below `false_alarm` splits its segment, and a joint refit must confirm it.
+//! 4. On the whole track: test every switch again and merge away those that fail,
+//!    then the covariance from the Jacobian at the solution, scaled by the reduced
+//!    χ².
+//!
+//! [`Detector`] holds the fit's state; each method is one of these steps.
+
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+
+use nalgebra::{DMatrix, DVector};
+
+use super::editing::{self, EditedPoint};
+use super::evaluate::{
+    measurement_rows, position_sigma, residual_km, weighted_rows, FitModel, Sigma,
+};
+use super::guess;
+use super::observer::{FitObserver, SolverLogEntry};
+use super::options::{FitOptions, SigmaSource};
+use super::params::ModelParams;
+use super::result::{Convergence, Covariance, Detection, FitResult, Goodness, Residuals, Work};
+use super::scan::{scan, ScanResult};
+use super::significance::{nested_f_test, wald_switch_test};
+use super::window::{apply_fixed, free_columns, Solver, WindowFit};
+use crate::error::{Error, InputError};
+use crate::model::{Aero, Vehicle};
+use crate::propagate::Propagator;
+use crate::track::{Observation, Track};
+
+/// Candidates of one scan tried by a refit, at most.
+const CANDIDATES_TRIED: usize = 2;
+
+/// Rounds of editing and refitting of one window, at most.
+const EDIT_ROUNDS: usize = 4;
+
+/// A new window's χ² per row over this many times the last window's means the new
+/// data do not follow the old switches: phase 1 then scans too.
+const PHASE1_SCAN_RATIO: f64 = 1.5;
+
+/// Fits `track`: the vehicle, its L/D schedule and its switch times, detecting the
+/// maneuvers. Errors are bad options or input (too few points) or a fit that cannot
+/// start.
+pub fn fit_track(track: &Track, opts: &FitOptions) -> Result<FitResult, Error> {
+    fit_track_observed(track, opts, None)
+}
+
+/// [`fit_track`], reporting progress to `observer`.
+pub fn fit_track_observed(
+    track: &Track,
+    opts: &FitOptions,
+    observer: Option<Arc<dyn FitObserver>>,
+) -> Result<FitResult, Error> {
+    Detector::new(track, opts, observer)?.run()
+}
+
+/// The outcome of the candidate trials after one scan.
+enum Trial {
+    /// A candidate passed its refit: the new switch `k`, its detection and the
+    /// refit with it.
+    Accepted(usize, Detection, WindowFit),
+    /// None did; the best candidate seen (scanned or refitted), for the report.
+    Rejected(Option<ScanResult>),
+}
+
+/// The fit of one track in progress: its inputs, the weights in force, the
+/// detections so far and the work done.
+pub(crate) struct Detector<'a> {
+    track: &'a Track,
+    /// The model, options and observer every least-squares run shares.
+    solver: Solver<'a>,
+    /// The sigmas of the observations as given (or assumed).
+    base_sigma: Vec<Sigma>,
+    sigma_source: SigmaSource,
+    /// The weights in force: the base sigmas with edited outliers removed.
+    sigma: Vec<Sigma>,
+    /// `edited[i]`: observation i is edited out.
+    edited: Vec<bool>,
+    /// The score each point's edit was last decided on.
+    decided_score: Vec<f64>,
+    /// Per switch of the current drivers, the detection that added it (None for
+    /// a known switch).
+    detections: Vec<Option<Detection>>,
+    /// The last scan's best rejected candidate.
+    final_scan: Option<ScanResult>,
+    /// Iterations and evaluations of the least-squares runs.
+    work: Work,
+    /// Every iteration of every least-squares run.
+    solver_log: Vec<SolverLogEntry>,
+}
+
+impl<'a> Detector<'a> {
+    /// Validates the options against the track, sets the sigmas and the model, and
+    /// checks that the track can determine the free drivers.
+    pub(crate) fn new(
+        track: &'a Track,
+        opts: &'a FitOptions,
+        observer: Option<Arc<dyn FitObserver>>,
+    ) -> Result<Self, Error> {
+        opts.validate(track)?;
+        let obs = &track.points;
+        let (base_sigma, sigma_source) = base_sigmas(track, opts);
+        let model = FitModel {
+            propagator: Propagator {
+                earth: opts.earth,
+                vehicle: Vehicle {
+                    mass_per_area_kg_m2: opts.mass_per_area_kg_m2,
+                    ..Vehicle::default()
+                },
+                heading_rate: opts.heading,
+                settings: opts.settings,
+            },
+            jacobian: opts.jacobian,
+            with_range_rate: track.has_range_rate(),
+            ..FitModel::default()
+        };
+        let one_segment = ModelParams::new(obs[0].t_s, [0.0; 6], Aero::unbanked(0.5, 1.0));
+        let n_free0 = free_columns(&one_segment, opts).len() + 3 * opts.known_switches_s.len();
+        if obs.len() < n_free0 || weighted_rows(&base_sigma, model.rows()) <= n_free0 + 2 {
+            return Err(InputError::file(
+                &track.source,
+                format!(
+                    "{} points are fewer than the {} free parameters of the fit (at least {} needed)",
+                    obs.len(),
+                    n_free0,
+                    n_free0.max(n_free0 / 3 + 2)
+                ),
+            )
+            .into());
+        }
+        Ok(Detector {
+            track,
+            solver: Solver {
+                model,
+                opts,
+                min_gap_s: 2.0 * median_spacing_s(obs),
+                observer,
+            },
+            sigma: base_sigma.clone(),
+            base_sigma,
+            sigma_source,
+            edited: vec![false; obs.len()],
+            decided_score: vec![0.0; obs.len()],
+            detections: Vec::new(),
+            final_scan: None,
+            work: Work::default(),
+            solver_log: Vec::new(),
+        })
+    }
+
+    fn obs(&self) -> &'a [Observation] {
+        &self.track.points
+    }
+
+    fn opts(&self) -> &'a FitOptions {
+        self.solver.opts
+    }
+
+    /// Runs the fit: the growing windows, then the covariance and the result.
+    pub(crate) fn run(mut self) -> Result<FitResult, Error> {
+        let n = self.obs().len();
+        let ends = window_ends(self.obs());
+        let mut p = self.starting_point(ends[0]);
+        let mut last: Option<WindowFit> = None;
+        for &n_w in &ends {
+            // Known switches beyond the window wait for it to reach them.
+            let t_end = self.obs()[n_w - 1].t_s;
+            let mut wp = p.clone();
+            while wp
+                .switches_s()
+                .last()
+                .is_some_and(|&s| s >= t_end - self.solver.min_gap_s)
+            {
+                wp.schedule.switch_times_s.pop();
+                wp.schedule.segments.pop();
+            }
+            let hidden = p.switches_s().len() - wp.switches_s().len();
+            let prev_chi2_row = last.as_ref().map(WindowFit::chi2_per_row);
+            let mut fit = self.fit_window_phases(n_w, &wp, prev_chi2_row)?;
+            if n_w == n {
+                fit = self.eliminate(n_w, fit)?;
+            }
+            // Carry the window's solution, and the switches it did not reach yet.
+            let tail = p.switches_s().len() - hidden;
+            let mut next = fit.params.clone();
+            next.schedule
+                .switch_times_s
+                .extend_from_slice(&p.switches_s()[tail..]);
+            next.schedule
+                .segments
+                .extend_from_slice(&p.schedule.segments[tail + 1..]);
+            p = next;
+            last = Some(fit);
+        }
+        Ok(self.finish(last.expect("at least one window")))
+    }
+
+    /// The starting point from the track alone: the state from the first points,
+    /// the aerodynamics from a coarse scan over the first `first_window`
+    /// observations, the fixed drivers at their values, and the known switches.
+    fn starting_point(&mut self, first_window: usize) -> ModelParams {
+        let obs = self.obs();
+        let opts = self.opts();
+        let model = &self.solver.model;
+        let t0 = obs[0].t_s;
+        let x0 = guess::initial_state(obs, model.propagator.earth.radius_km);
+        let mut p = ModelParams::new(t0, x0, Aero::unbanked(0.5, 1.0));
+        apply_fixed(&mut p, opts);
+        p.schedule.segments[0] = guess::aero_by_scan(
+            model,
+            t0,
+            p.x0,
+            &obs[..first_window],
+            &self.sigma[..first_window],
+        );
+        apply_fixed(&mut p, opts);
+        let t_last = obs[obs.len() - 1].t_s;
+        for ts in opts.known_switches_sorted() {
+            if ts > t0 && ts < t_last {
+                let after = *p.schedule.at(ts);
+                let k = p.split(ts, after);
+                self.detections.insert(k, None);
+            }
+        }
+        p
+    }
+
+    /// One least-squares run on the first `n_w` observations from `p0`, with the
+    /// switches at `hold` held; its work is counted here, and only here.
+    fn fit(&mut self, n_w: usize, p0: &ModelParams, hold: &[f64]) -> Result<WindowFit, Error> {
+        let mut f = self
+            .solver
+            .solve(&self.obs()[..n_w], &self.sigma[..n_w], p0, hold)?;
+        self.work.iterations += f.iterations;
+        self.work.model_evaluations += f.evaluations;
+        let run = self.solver_log.last().map_or(0, |e| e.run + 1);
+        self.solver_log
+            .extend(f.log.drain(..).map(|e| SolverLogEntry { run, ..e }));
+        Ok(f)
+    }
+
+    /// Robust editing of the window before anything looks at its residuals:
+    /// outliers out (and points a better fit explains back in), then a refit, until
+    /// the edits are stable (at most [`EDIT_ROUNDS`] refits).
+    fn edit_until_stable(
+        &mut self,
+        n_w: usize,
+        mut current: WindowFit,
+        hold: &[f64],
+    ) -> Result<WindowFit, Error> {
+        for _ in 0..EDIT_ROUNDS {
+            let sc = editing::scores(
+                &self.solver.model,
+                &current.run,
+                &self.obs()[..n_w],
+                &self.base_sigma[..n_w],
+            );
+            self.decided_score[..n_w].copy_from_slice(&sc);
+            if editing::update(&sc, &mut self.edited[..n_w]) == 0 {
+                break;
+            }
+            self.sigma = editing::effective_sigma(&self.base_sigma, &self.edited);
+            log::debug!(
+                "  window {n_w}: {} edited {:?}",
+                self.edited[..n_w].iter().filter(|&&e| e).count(),
+                (0..n_w).filter(|&i| self.edited[i]).collect::<Vec<_>>()
+            );
+            current = self.fit(n_w, &current.params, hold)?;
+        }
+        Ok(current)
+    }
+
+    /// The two phases of a window: with the old switches held (when there are any),
+    /// then all free; in each, editing and then the detection loop.
+    fn fit_window_phases(
+        &mut self,
+        n_w: usize,
+        wp: &ModelParams,
+        prev_chi2_row: Option<f64>,
+    ) -> Result<WindowFit, Error> {
+        let mut fit: Option<WindowFit> = None;
+        // The free fit without a phase-1 candidate, when one was computed: phase 2
+        // starts from it.
+        let mut free_alt: Option<WindowFit> = None;
+        for phase in [1, 2] {
+            let hold: Vec<f64> = if phase == 1 {
+                wp.switches_s().to_vec()
+            } else {
+                Vec::new()
+            };
+            if phase == 1 && hold.is_empty() {
+                continue;
+            }
+            if let Some(o) = &self.solver.observer {
+                o.window(self.obs()[n_w - 1].t_s, n_w, self.obs().len());
+            }
+            let current = match (phase, free_alt.take()) {
+                (2, Some(f)) => f,
+                _ => {
+                    let start = fit.take().map_or_else(|| wp.clone(), |f| f.params);
+                    self.fit(n_w, &start, &hold)?
+                }
+            };
+            let current = self.edit_until_stable(n_w, current, &hold)?;
+            // Phase 1 scans only where the new data do not follow the old switches
+            // (a new maneuver that a free refit would bend the old switches to).
+            // Otherwise phase 2 does.
+            let scan_here = phase == 2
+                || prev_chi2_row
+                    .is_some_and(|prev| current.chi2_per_row() > PHASE1_SCAN_RATIO * prev);
+            fit = Some(self.detect_in_window(n_w, current, &hold, scan_here, &mut free_alt)?);
+        }
+        Ok(fit.expect("phase 2 always runs"))
+    }
+
+    /// Scans the window's fit for a new switch and tries the candidates, until the
+    /// scan finds none that passes (or the maximum is reached). Returns the fit with
+    /// the switches found.
+    fn detect_in_window(
+        &mut self,
+        n_w: usize,
+        mut current: WindowFit,
+        hold: &[f64],
+        scan_here: bool,
+        free_alt: &mut Option<WindowFit>,
+    ) -> Result<WindowFit, Error> {
+        loop {
+            log::debug!(
+                "window {n_w} ({:.0} s): {} its, {}, chi2/rows {:.3}, switches {:?}",
+                self.obs()[n_w - 1].t_s,
+                current.iterations,
+                current.termination,
+                current.chi2_per_row(),
+                current.params.switches_s()
+            );
+            let detected = self.detections.iter().filter(|d| d.is_some()).count();
+            let candidates = if detected < self.opts().max_maneuvers && scan_here {
+                scan(
+                    &self.solver.model,
+                    &current.run,
+                    &current.params,
+                    &self.obs()[..n_w],
+                    &self.sigma[..n_w],
+                    &current.r,
+                    &current.jac,
+                    self.opts().min_side_points,
+                )
+            } else {
+                Vec::new()
+            };
+            match self.try_candidates(n_w, &current, &candidates, hold, free_alt)? {
+                Trial::Accepted(k, detection, refit) => {
+                    *free_alt = None;
+                    self.detections.insert(k, Some(detection));
+                    current = refit;
+                }
+                Trial::Rejected(best) => {
+                    self.final_scan = best;
+                    return Ok(current);
+                }
+            }
+        }
+    }
+
+    /// Tries the best candidates of a scan in turn: split the segment there, refit
+    /// with the new switch held (the smooth part of the problem), then with it free.
+    /// The refit's own χ² decrease must pass the same test, or the candidate is
+    /// withdrawn.
+    fn try_candidates(
+        &mut self,
+        n_w: usize,
+        current: &WindowFit,
+        candidates: &[ScanResult],
+        hold: &[f64],
+        free_alt: &mut Option<WindowFit>,
+    ) -> Result<Trial, Error> {
+        let false_alarm = self.opts().false_alarm;
+        let mut chi2_old = current.chi2();
+        let mut best_rejected: Option<ScanResult> = candidates.first().copied();
+        for s in candidates
+            .iter()
+            .filter(|s| s.p_family < false_alarm)
+            .take(CANDIDATES_TRIED)
+        {
+            if let Some(o) = &self.solver.observer {
+                o.candidate(s.t_s);
+            }
+            // With old switches held, a misfit may only be an old switch not yet at
+            // its place: the candidate must also beat the fit in which they are free.
+            if !hold.is_empty() && free_alt.is_none() {
+                let f = self.fit(n_w, &current.params, &[])?;
+                chi2_old = chi2_old.min(f.chi2());
+                log::debug!(
+                    "  free alternative: {} its, chi2/rows {:.3}",
+                    f.iterations,
+                    f.chi2_per_row()
+                );
+                *free_alt = Some(f);
+            }
+            // Skip, without refitting, a candidate whose predicted χ² does not beat
+            // the free alternative by the test's margin.
+            if let Some(alt) = free_alt.as_ref() {
+                let predicted = current.chi2() - s.delta_chi2;
+                let d = (alt.rows as f64 - alt.free.len() as f64 - 2.0).max(1.0);
+                let (_, p) = nested_f_test(alt.chi2(), predicted, d, s.candidates);
+                if p >= false_alarm {
+                    continue;
+                }
+            }
+            let mut trial = current.params.clone();
+            let a = *trial.aero(s.segment);
+            let after = Aero {
+                cl: a.cl + s.delta_aero[0],
+                cd: (a.cd + s.delta_aero[1]).max(0.05 * a.cd),
+                ..a
+            };
+            let k = trial.split(s.t_s, after);
+            apply_fixed(&mut trial, self.opts());
+            let mut hold_new = hold.to_vec();
+            hold_new.push(s.t_s);
+            let held = self.fit(n_w, &trial, &hold_new)?;
+            let refit = self.fit(n_w, &held.params, hold)?;
+            log::debug!(
+                "  candidate {:.1} (F {:.1}): held {} its ({}), refit {} its ({}), chi2/rows {:.3} -> {:.3}",
+                s.t_s,
+                s.f_ratio,
+                held.iterations,
+                held.termination,
+                refit.iterations,
+                refit.termination,
+                chi2_old / refit.rows as f64,
+                refit.chi2_per_row()
+            );
+            let chi2_new = refit.chi2();
+            let (f, p_family) = nested_f_test(chi2_old, chi2_new, refit.dof(), s.candidates);
+            if p_family < false_alarm {
+                let detection = Detection {
+                    f_ratio: f,
+                    delta_chi2: chi2_old - chi2_new,
+                    p_false_alarm: p_family,
+                    candidates: s.candidates,
+                    scan_f_ratio: s.f_ratio,
+                    scan_t_s: s.t_s,
+                    window_end_s: self.obs()[n_w - 1].t_s,
+                    final_f_ratio: f64::NAN,
+                    final_p_false_alarm: f64::NAN,
+                };
+                return Ok(Trial::Accepted(k, detection, refit));
+            }
+            let tried = ScanResult {
+                f_ratio: f,
+                p_family,
+                ..*s
+            };
+            if best_rejected.is_none_or(|b| b.p_family < false_alarm || tried.f_ratio > b.f_ratio) {
+                best_rejected = Some(tried);
+            }
+        }
+        Ok(Trial::Rejected(best_rejected))
+    }
+
+    /// Backward elimination on the whole track: every detected switch must still be
+    /// significant in the final model, all drivers free. The test is Wald's on the
+    /// change of (CL, CD) across the switch, with the same Bonferroni bound; where
+    /// it doubts (a short segment between close switches: Wald's test linearizes),
+    /// the likelihood ratio of a refit without the switch decides. A switch that
+    /// fails both is merged away and the track refitted, and the tests start over.
+    fn eliminate(&mut self, n_w: usize, mut fit: WindowFit) -> Result<WindowFit, Error> {
+        let false_alarm = self.opts().false_alarm;
+        let t_end = self.obs()[n_w - 1].t_s;
+        'restart: loop {
+            for k in 0..fit.params.switches_s().len() {
+                let Some(det) = self.detections[k] else {
+                    continue;
+                };
+                let (mut f, mut p) = wald_switch_test(&fit, k, det.candidates);
+                if p >= false_alarm {
+                    let mut trial = fit.params.clone();
+                    trial.merge(k, t_end);
+                    let without = self.fit(n_w, &trial, &[])?;
+                    (f, p) = nested_f_test(without.chi2(), fit.chi2(), fit.dof(), det.candidates);
+                    if p >= false_alarm {
+                        log::debug!(
+                            "  switch at {:.1} s removed (F {f:.2})",
+                            fit.params.switches_s()[k]
+                        );
+                        self.detections.remove(k);
+                        fit = without;
+                        continue 'restart;
+                    }
+                }
+                if let Some(dk) = self.detections[k].as_mut() {
+                    dk.final_f_ratio = f;
+                    dk.final_p_false_alarm = p;
+                }
+            }
+            return Ok(fit);
+        }
+    }
+
+    /// The result: the covariance of the free drivers at the solution `fit` of the
+    /// whole track, the residuals and the work.
+    fn finish(self, fit: WindowFit) -> FitResult {
+        let obs = self.obs();
+        let model = &self.solver.model;
+        let dof = weighted_rows(&self.sigma, model.rows()).saturating_sub(fit.free.len());
+        let chi2 = fit.chi2();
+        let s2 = chi2 / dof.max(1) as f64;
+        let covariance = covariance(&fit, s2);
+        let scale_est = if self.sigma_source == SigmaSource::Estimated {
+            s2.sqrt()
+        } else {
+            1.0
+        };
+        let residuals = Residuals {
+            km: Vec::with_capacity(obs.len()),
+            normalized: Vec::with_capacity(obs.len()),
+            edited: (0..obs.len())
+                .filter(|&i| self.edited[i])
+                .map(|i| EditedPoint {
+                    index: i,
+                    t_s: obs[i].t_s,
+                    line: obs[i].line,
+                    score: self.decided_score[i],
+                })
+                .collect(),
+        };
+        let residuals = fill_residuals(residuals, &fit, model, obs, &self.base_sigma, scale_est);
+        let estimated = self.sigma_source == SigmaSource::Estimated;
+        FitResult {
+            params: fit.params,
+            free: fit.free,
+            detections: self.detections,
+            final_scan: self.final_scan,
+            convergence: Convergence {
+                converged: fit.converged,
+                termination: fit.termination,
+                at_bound: fit.at_bound,
+                history: fit.history,
+            },
+            covariance,
+            goodness: Goodness {
+                // With the sigma estimated from these residuals, χ² is dof by
+                // construction.
+                chi2: if estimated { chi2 / s2 } else { chi2 },
+                dof,
+                sigma_source: self.sigma_source,
+                sigma_estimate_km: estimated.then(|| s2.sqrt()),
+            },
+            residuals,
+            work: Work {
+                integrations: model.integrations.load(Ordering::Relaxed),
+                rhs_evaluations: model.rhs_evaluations.load(Ordering::Relaxed),
+                ..self.work
+            },
+            solver_log: self.solver_log,
+            run: fit.run,
+            propagator: model.propagator,
+            epoch_utc: self.track.epoch_utc.clone(),
+            measurements: describe_measurements(self.track),
+        }
+    }
+}
+
+/// The sigmas of the observations and where they came from: `--sigma-km` for every
+/// position, else the file's columns, else 1 km on every axis (to be scaled by the
+/// estimate). A radar measurement always carries its own sigmas (the reader
+/// requires them).
+fn base_sigmas(track: &Track, opts: &FitOptions) -> (Vec<Sigma>, SigmaSource) {
+    let obs = &track.points;
+    match (opts.sigma_km, track.has_sigmas()) {
+        (Some(s), _) => (
+            obs.iter()
+                .map(|o| o.radar.map_or(position_sigma(s, s), |m| m.sigma))
+                .collect(),
+            SigmaSource::CommandLine,
+        ),
+        (None, true) => (
+            obs.iter()
+                .map(|o| match o.radar {
+                    Some(m) => m.sigma,
+                    None => {
+                        position_sigma(o.sigma_h_km.unwrap_or(1.0), o.sigma_v_km.unwrap_or(1.0))
+                    }
+                })
+                .collect(),
+            SigmaSource::File,
+        ),
+        (None, false) => (
+            vec![position_sigma(1.0, 1.0); obs.len()],
+            SigmaSource::Estimated,
+        ),
+    }
+}
+
+/// Covariance (JᵀJ)⁻¹ of the free drivers in normalized units (a pseudo-inverse if
+/// rank-deficient), scaled back to physical units and by `s2`, the reduced χ²; the
+/// drivers with a share in the null space of JᵀJ are named unobservable (the
+/// pseudo-inverse's small variance for them would be a false precision).
+fn covariance(fit: &WindowFit, s2: f64) -> Covariance {
+    let jtj = fit.jac.tr_mul(&fit.jac);
+    let svd = jtj.clone().svd(true, true);
+    let tol = 1e-12 * svd.singular_values.max();
+    let rank = svd.singular_values.iter().filter(|&&s| s > tol).count();
+    let unobservable: Vec<usize> = match &svd.v_t {
+        Some(vt) => (0..fit.free.len())
+            .filter(|&k| {
+                let share: f64 = (0..vt.nrows())
+                    .filter(|&j| svd.singular_values[j] <= tol)
+                    .map(|j| vt[(j, k)].powi(2))
+                    .sum();
+                share > 1e-3
+            })
+            .map(|k| fit.free[k])
+            .collect(),
+        None => Vec::new(),
+    };
+    let inv = svd
+        .pseudo_inverse(tol)
+        .unwrap_or_else(|_| DMatrix::zeros(jtj.nrows(), jtj.ncols()));
+    let sc = DMatrix::from_diagonal(&DVector::from_vec(fit.scales.clone()));
+    Covariance {
+        matrix: &sc * inv * &sc * s2,
+        jacobian_rank: rank,
+        unobservable,
+    }
+}
+
+/// Position residuals observed − model (north, east, up; for a radar point, of the
+/// position its measurement implies), and the normalized residuals
+/// (observed − model)/sigma of the first three measured rows (north, east, up or
+/// range, azimuth, elevation; an edited point's with its own sigma), divided by
+/// `scale_est` (the estimated common sigma, or 1).
+fn fill_residuals(
+    mut out: Residuals,
+    fit: &WindowFit,
+    model: &FitModel,
+    obs: &[Observation],
+    base_sigma: &[Sigma],
+    scale_est: f64,
+) -> Residuals {
+    let radius = model.propagator.earth.radius_km;
+    let mut buf = vec![0.0; fit.run.dim()];
+    let mut hint = 0;
+    for (i, o) in obs.iter().enumerate() {
+        fit.run.eval(o.t_s, &mut hint, &mut buf);
+        let (res, _) = residual_km(o, &buf, radius);
+        out.km.push([-res[0], -res[1], -res[2]]);
+        let rows = measurement_rows(o, &buf, radius);
+        out.normalized.push(std::array::from_fn(|a| {
+            let s = base_sigma[i][a];
+            if s.is_finite() {
+                -rows.res[a] / (s * scale_est)
+            } else {
+                0.0
+            }
+        }));
+    }
+    out
+}
+
+/// "positions" or "radar range, azimuth, elevation [and range rate] from N sites".
+fn describe_measurements(track: &Track) -> String {
+    if !track.is_radar() {
+        return "positions (latitude, longitude, altitude)".into();
+    }
+    let mut sites: Vec<[f64; 3]> = Vec::new();
+    for p in &track.points {
+        if let Some(r) = &p.radar {
+            let s = [r.site.lat_rad, r.site.lon_rad, r.site.alt_km];
+            if !sites.contains(&s) {
+                sites.push(s);
+            }
+        }
+    }
+    format!(
+        "radar range, azimuth, elevation{} from {} site(s)",
+        if track.has_range_rate() {
+            " and range rate"
+        } else {
+            ""
+        },
+        sites.len()
+    )
+}
+
+/// Observation counts at which the growing windows end.
+fn window_ends(obs: &[Observation]) -> Vec<usize> {
+    let t0 = obs[0].t_s;
+    let t_last = obs[obs.len() - 1].t_s;
+    let first = 150.0_f64.max(obs.get(19).map_or(0.0, |o| o.t_s - t0));
+    let mut ends = Vec::new();
+    let mut w = first;
+    while t0 + w < t_last {
+        let n = obs.partition_point(|o| o.t_s <= t0 + w);
+        if ends.last() != Some(&n) && n > 0 {
+            ends.push(n);
+        }
+        w *= 1.35;
+    }
+    if ends.last() != Some(&obs.len()) {
+        ends.push(obs.len());
+    }
+    ends
+}
+
+fn median_spacing_s(obs: &[Observation]) -> f64 {
+    let mut d: Vec<f64> = obs.windows(2).map(|w| w[1].t_s - w[0].t_s).collect();
+    if d.is_empty() {
+        return 1.0;
+    }
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2]
+}

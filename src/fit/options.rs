@@ -1,0 +1,211 @@
+//! How to fit: the options of a fit and their validation.
+//!
+//! Every check the command line makes of a fit option is made here, so that a
+//! library caller gets the same checks and the same messages (which name the
+//! command-line option that sets each field).
+
+use crate::error::Error;
+use crate::fit::evaluate::JacobianMethod;
+use crate::integrate::Settings;
+use crate::model::state::idx;
+use crate::model::{Earth, HeadingRate};
+use crate::track::Track;
+
+/// A driver held at a value instead of fitted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Fixed {
+    /// Initial-state component `idx::*` (v, gamma, psi, h, lat, lon), in the
+    /// state's units: km/s, rad, km.
+    State(usize, f64),
+    /// CL of every segment.
+    Cl(f64),
+    /// CD of every segment.
+    Cd(f64),
+}
+
+impl Fixed {
+    /// The driver's name as `--fix` spells it (`v_km_s`, `gamma_rad`, ..., `cl`, `cd`).
+    pub fn name(&self) -> &'static str {
+        match *self {
+            Fixed::State(i, _) => crate::fit::params::STATE_NAMES
+                .get(i)
+                .copied()
+                .unwrap_or("state"),
+            Fixed::Cl(_) => "cl",
+            Fixed::Cd(_) => "cd",
+        }
+    }
+
+    /// The same driver (whatever the value).
+    fn same_driver(&self, other: &Fixed) -> bool {
+        match (self, other) {
+            (Fixed::State(a, _), Fixed::State(b, _)) => a == b,
+            (Fixed::Cl(_), Fixed::Cl(_)) | (Fixed::Cd(_), Fixed::Cd(_)) => true,
+            _ => false,
+        }
+    }
+
+    /// Whether the value is one the model can fly (the bounds of
+    /// `fit::params::bounds`, and a latitude off the poles).
+    fn check(&self) -> Result<(), String> {
+        use std::f64::consts::FRAC_PI_2;
+        let (value, ok, range) = match *self {
+            Fixed::State(idx::V, v) => (v, v > 0.0 && v <= 30.0, "in (0, 30] km/s"),
+            Fixed::State(idx::GAMMA, v) => (v, v.abs() < FRAC_PI_2, "inside (-90, 90) deg"),
+            Fixed::State(idx::H, v) => (v, (-5.0..=2000.0).contains(&v), "in [-5, 2000] km"),
+            Fixed::State(idx::LAT, v) => (
+                v,
+                v.abs() < crate::propagate::POLE_LIMIT_RAD,
+                "inside (-89.9, 89.9) deg (the equations are singular at the poles)",
+            ),
+            Fixed::State(i, v) => (v, i < idx::S, "a state component"),
+            Fixed::Cl(v) => (v, v.abs() <= 20.0, "in [-20, 20]"),
+            Fixed::Cd(v) => (v, v > 0.0 && v <= 50.0, "in (0, 50]"),
+        };
+        if value.is_finite() && ok {
+            Ok(())
+        } else {
+            Err(format!("--fix {}: {value} is not {range}", self.name()))
+        }
+    }
+}
+
+/// Where the measurement sigmas came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SigmaSource {
+    /// Per-point columns of the track file.
+    File,
+    /// `--sigma-km`.
+    CommandLine,
+    /// Neither: a common sigma estimated from the residuals.
+    Estimated,
+}
+
+/// How to fit. Each field is set by the command-line option named in its doc.
+#[derive(Clone, Debug)]
+pub struct FitOptions {
+    /// Mass per area m/S that fixes the scale of CL and CD (kg/m²)
+    /// (`--mass-per-area`).
+    pub mass_per_area_kg_m2: f64,
+    /// Common sigma on every axis of a position track, overriding the file (km)
+    /// (`--sigma-km`).
+    pub sigma_km: Option<f64>,
+    /// Most maneuvers to detect (`--max-maneuvers`).
+    pub max_maneuvers: usize,
+    /// Family-wise false-alarm probability of each detection scan (`--false-alarm`).
+    pub false_alarm: f64,
+    /// Heading-rate convention of the model (`--heading-rate`).
+    pub heading: HeadingRate,
+    /// The planet the model flies over (radius, gravity, atmosphere, rotation,
+    /// datum) (`--gravity`, `--rotating`, `--atmosphere`, `--geodetic`).
+    pub earth: Earth,
+    /// Drivers held fixed (`--fix`), each at most once.
+    pub fixed: Vec<Fixed>,
+    /// Known switch times (s), held fixed (`--switch`): inside the track, each once.
+    pub known_switches_s: Vec<f64>,
+    /// Integrator settings.
+    pub settings: Settings,
+    /// Iteration limit of each least-squares run (`--max-iterations`), at least 1.
+    pub max_iterations: u64,
+    /// How the Jacobian is computed (`--jacobian`).
+    pub jacobian: JacobianMethod,
+    /// Observations required between a candidate switch and its neighbours.
+    pub min_side_points: usize,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            mass_per_area_kg_m2: crate::model::constants::THESIS_MASS_PER_AREA_KG_M2,
+            sigma_km: None,
+            max_maneuvers: 6,
+            false_alarm: 1e-3,
+            heading: HeadingRate::Correct,
+            earth: Earth::default(),
+            fixed: Vec::new(),
+            known_switches_s: Vec::new(),
+            settings: Settings::default(),
+            max_iterations: 60,
+            jacobian: JacobianMethod::Variational,
+            min_side_points: 5,
+        }
+    }
+}
+
+/// A positive finite value, or a usage error naming the option.
+pub fn positive(option: &str, x: f64) -> Result<f64, Error> {
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(Error::Usage(format!(
+            "{option} must be a positive number (got {x})"
+        )))
+    }
+}
+
+impl FitOptions {
+    /// Checks every option, alone and against `track`: the same checks, with the
+    /// same messages, as the command line. The fit calls it before anything else,
+    /// so no fit runs on options the command line would refuse.
+    pub fn validate(&self, track: &Track) -> Result<(), Error> {
+        positive("--mass-per-area", self.mass_per_area_kg_m2)?;
+        if let Some(s) = self.sigma_km {
+            positive("--sigma-km", s)?;
+            if track.is_radar() {
+                return Err(Error::Usage(
+                    "--sigma-km sets the sigma of positions; a radar track takes --sigma-range-km, --sigma-angle-deg, --sigma-range-rate-km-s".into(),
+                ));
+            }
+        }
+        if !(self.false_alarm > 0.0 && self.false_alarm < 1.0) {
+            return Err(Error::Usage(format!(
+                "--false-alarm must lie in (0, 1) (got {})",
+                self.false_alarm
+            )));
+        }
+        if self.max_iterations == 0 {
+            return Err(Error::Usage("--max-iterations must be at least 1".into()));
+        }
+        if self.min_side_points == 0 {
+            return Err(Error::Usage("min_side_points must be at least 1".into()));
+        }
+        let tol = self.settings.tol;
+        if !(tol.rel > 0.0 && tol.rel.is_finite() && tol.abs > 0.0 && tol.abs.is_finite()) {
+            return Err(Error::Usage(format!(
+                "integrator tolerances must be positive (got rel {}, abs {})",
+                tol.rel, tol.abs
+            )));
+        }
+        for (i, f) in self.fixed.iter().enumerate() {
+            f.check().map_err(Error::Usage)?;
+            if self.fixed[..i].iter().any(|g| g.same_driver(f)) {
+                return Err(Error::Usage(format!(
+                    "--fix {} is given more than once",
+                    f.name()
+                )));
+            }
+        }
+        let (t0, t1) = track.span_s();
+        let mut known = self.known_switches_s.clone();
+        known.sort_by(f64::total_cmp);
+        for (i, &t) in known.iter().enumerate() {
+            if !(t.is_finite() && t > t0 && t < t1) {
+                return Err(Error::Usage(format!(
+                    "--switch {t}: not inside the track ({t0} to {t1} s)"
+                )));
+            }
+            if i > 0 && t - known[i - 1] < 1e-6 {
+                return Err(Error::Usage(format!("--switch {t} is given twice")));
+            }
+        }
+        Ok(())
+    }
+
+    /// The known switch times in increasing order.
+    pub fn known_switches_sorted(&self) -> Vec<f64> {
+        let mut known = self.known_switches_s.clone();
+        known.sort_by(f64::total_cmp);
+        known
+    }
+}

@@ -1,0 +1,237 @@
+//! The outcome of a fit: the drivers and their covariance, the detections, how the
+//! least squares went, the residuals and the work done. The report serializes these
+//! types (or thin views of them); it does not copy them.
+
+use nalgebra::DMatrix;
+use serde::Serialize;
+
+use super::editing::EditedPoint;
+use super::evaluate::{ModelRun, MAX_ROWS};
+use super::lm::IterationRecord;
+use super::observer::SolverLogEntry;
+use super::options::SigmaSource;
+use super::params::ModelParams;
+use super::scan::ScanResult;
+use crate::integrate::IntegrateError;
+use crate::propagate::Propagator;
+use crate::trajectory::Trajectory;
+
+/// A detected switch: the scan that proposed it, the refit that accepted it and the
+/// final test it passed on the whole track (the report's `maneuvers[].statistic`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Detection {
+    /// F ratio of the refit with the switch against the fit without it.
+    pub f_ratio: f64,
+    /// χ² decrease of that refit.
+    pub delta_chi2: f64,
+    /// Bonferroni bound on the probability of a false alarm this large.
+    pub p_false_alarm: f64,
+    /// Candidate times scanned.
+    pub candidates: usize,
+    /// The linearized scan's F ratio at its best candidate.
+    pub scan_f_ratio: f64,
+    /// The scan's best candidate time (s).
+    pub scan_t_s: f64,
+    /// End of the track window in which it was found (s).
+    pub window_end_s: f64,
+    /// F ratio of the switch in the final fit of the whole track (Wald's test of
+    /// the change of CL and CD across it, or the likelihood ratio of a refit
+    /// without it where Wald's test doubts).
+    pub final_f_ratio: f64,
+    /// Its Bonferroni bound on the false-alarm probability.
+    pub final_p_false_alarm: f64,
+}
+
+/// How the last least-squares run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Convergence {
+    /// Whether it converged.
+    pub converged: bool,
+    /// argmin's termination reason.
+    pub termination: String,
+    /// Drivers a bound stopped.
+    pub at_bound: Vec<String>,
+    /// Its iterations.
+    pub history: Vec<IterationRecord>,
+}
+
+/// The covariance of the free drivers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Covariance {
+    /// Covariance of the free columns (physical units, in the order of
+    /// `FitResult::free`), scaled by the reduced χ².
+    pub matrix: DMatrix<f64>,
+    /// Rank of the Jacobian (less than the free count: some drivers unobservable).
+    pub jacobian_rank: usize,
+    /// Free columns the data do not determine (a share of the Jacobian's null
+    /// space): their sigma, and that of anything depending on them, is infinite.
+    pub unobservable: Vec<usize>,
+}
+
+/// How well the model fits: χ² and where the sigmas came from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Goodness {
+    /// χ² with the sigmas used.
+    pub chi2: f64,
+    /// Degrees of freedom: weighted residual rows less free drivers.
+    pub dof: usize,
+    /// Where the sigmas came from.
+    pub sigma_source: SigmaSource,
+    /// The common sigma estimated from the residuals when none was given (km).
+    pub sigma_estimate_km: Option<f64>,
+}
+
+impl Goodness {
+    /// Reduced χ².
+    pub fn chi2_reduced(&self) -> f64 {
+        self.chi2 / self.dof.max(1) as f64
+    }
+}
+
+/// The residuals of the fitted model, one entry per observation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Residuals {
+    /// Observed − model, north/east/up (km); for a radar point, of the position its
+    /// measurement implies.
+    pub km: Vec<[f64; 3]>,
+    /// Observed − model divided by the sigmas: north, east, up, 0 for a position;
+    /// range, azimuth, elevation, range rate (0 if not measured) for radar.
+    pub normalized: Vec<[f64; MAX_ROWS]>,
+    /// Observations edited out of the fit as outliers.
+    pub edited: Vec<EditedPoint>,
+}
+
+impl Residuals {
+    /// `mask[i]`: whether observation i was edited out as an outlier.
+    pub fn edited_mask(&self) -> Vec<bool> {
+        let mut m = vec![false; self.km.len()];
+        for e in &self.edited {
+            if e.index < m.len() {
+                m[e.index] = true;
+            }
+        }
+        m
+    }
+}
+
+/// The work a fit did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct Work {
+    /// Least-squares iterations, all runs together.
+    pub iterations: u64,
+    /// Model evaluations (trial points) of the least-squares runs.
+    pub model_evaluations: u64,
+    /// Integrations, including the guess and the scans' evaluations.
+    pub integrations: usize,
+    /// Right-hand-side evaluations of all integrations.
+    pub rhs_evaluations: usize,
+}
+
+/// The outcome of a fit.
+#[derive(Clone, Debug)]
+pub struct FitResult {
+    /// Fitted parameters.
+    pub params: ModelParams,
+    /// Free columns.
+    pub free: Vec<usize>,
+    /// Per switch, the detection that added it (None for a known switch).
+    pub detections: Vec<Option<Detection>>,
+    /// The last scan on the whole track (the one that said "no more"), if any.
+    pub final_scan: Option<ScanResult>,
+    /// How the last least-squares run ended.
+    pub convergence: Convergence,
+    /// Covariance of the free drivers.
+    pub covariance: Covariance,
+    /// χ², degrees of freedom and sigmas.
+    pub goodness: Goodness,
+    /// The residuals and the edited points.
+    pub residuals: Residuals,
+    /// The work done.
+    pub work: Work,
+    /// Every iteration of every least-squares run, with driver values.
+    pub solver_log: Vec<SolverLogEntry>,
+    /// The fitted model on the whole track, with sensitivities.
+    pub run: ModelRun,
+    /// The models the track was fitted with, and the integrator settings.
+    pub propagator: Propagator,
+    /// UTC of t = 0 when the track gave UTC times.
+    pub epoch_utc: Option<String>,
+    /// What was measured, in words.
+    pub measurements: String,
+}
+
+impl FitResult {
+    /// Whether the last least-squares run converged.
+    pub fn converged(&self) -> bool {
+        self.convergence.converged
+    }
+
+    /// Reduced χ².
+    pub fn chi2_reduced(&self) -> f64 {
+        self.goodness.chi2_reduced()
+    }
+
+    /// The fitted flight as a nine-state trajectory (s, n, e from zero at the first
+    /// track time) over the span of the track, for output and plots.
+    pub fn trajectory(&self) -> Result<Trajectory, IntegrateError> {
+        self.fly(&self.params, self.run.t_end(), false)
+    }
+
+    /// Flies the drivers `p` (these fitted ones, or a perturbation of them) with the
+    /// fit's models as a nine-state trajectory from `p.t0_s` to `end_t_s` or, if
+    /// `stop_at_ground`, the ground.
+    pub fn fly(
+        &self,
+        p: &ModelParams,
+        end_t_s: f64,
+        stop_at_ground: bool,
+    ) -> Result<Trajectory, IntegrateError> {
+        self.propagator.fly(
+            p.t0_s,
+            &p.initial_state(),
+            &p.schedule,
+            end_t_s,
+            stop_at_ground,
+        )
+    }
+
+    /// 1-sigma of column `c` (0 if fixed, infinite if not observable).
+    pub fn sigma_of(&self, c: usize) -> f64 {
+        if self.covariance.unobservable.contains(&c) {
+            return f64::INFINITY;
+        }
+        self.free
+            .iter()
+            .position(|&f| f == c)
+            .map_or(0.0, |k| self.covariance.matrix[(k, k)].max(0.0).sqrt())
+    }
+
+    /// Covariance between columns `a` and `b` (0 if either is fixed).
+    pub fn cov(&self, a: usize, b: usize) -> f64 {
+        match (
+            self.free.iter().position(|&f| f == a),
+            self.free.iter().position(|&f| f == b),
+        ) {
+            (Some(i), Some(j)) => self.covariance.matrix[(i, j)],
+            _ => 0.0,
+        }
+    }
+
+    /// 1-sigma of a function of the columns `cols`, given its gradient `grad`.
+    pub fn sigma_of_function(&self, cols: &[usize], grad: &[f64]) -> f64 {
+        if cols
+            .iter()
+            .zip(grad)
+            .any(|(c, &g)| g != 0.0 && self.covariance.unobservable.contains(c))
+        {
+            return f64::INFINITY;
+        }
+        let mut v = 0.0;
+        for (i, &a) in cols.iter().enumerate() {
+            for (j, &b) in cols.iter().enumerate() {
+                v += grad[i] * grad[j] * self.cov(a, b);
+            }
+        }
+        v.max(0.0).sqrt()
+    }
+}

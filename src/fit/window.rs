@@ -1,0 +1,275 @@
+//! One least-squares run: the fit of the drivers to the first observations of a
+//! track (a *window*), by Levenberg–Marquardt under argmin's `Executor`, in the
+//! drivers' normalized units (docs/model.md, "Levenberg–Marquardt").
+
+use std::cell::RefCell;
+use std::sync::Arc;
+
+use argmin::core::observers::ObserverMode;
+use argmin::core::{Executor, State, TerminationReason};
+use nalgebra::{DMatrix, DVector};
+
+use super::evaluate::{weighted_rows, FitModel, ModelRun, Sigma};
+use super::lm::{IterationRecord, LeastSquares, LevenbergMarquardt};
+use super::observer::{ArgminObserver, FitObserver, SolverLogEntry};
+use super::options::{FitOptions, Fixed};
+use super::params::{bounds, scale, Column, ModelParams};
+use crate::error::Error;
+use crate::track::Observation;
+
+/// What every least-squares run of one fit shares: the model, the options, the
+/// switch spacing and the observer.
+pub(crate) struct Solver<'a> {
+    /// The model with its work counters.
+    pub model: FitModel,
+    /// The options.
+    pub opts: &'a FitOptions,
+    /// Least spacing of switch times from each other and the window's ends (s).
+    pub min_gap_s: f64,
+    /// Who watches.
+    pub observer: Option<Arc<dyn FitObserver>>,
+}
+
+/// One least-squares run on a window.
+pub(crate) struct WindowFit {
+    /// The drivers at the solution.
+    pub params: ModelParams,
+    /// Free columns.
+    pub free: Vec<usize>,
+    /// Their scales (one normalized unit).
+    pub scales: Vec<f64>,
+    /// Whether the run converged.
+    pub converged: bool,
+    /// argmin's termination reason.
+    pub termination: String,
+    /// Iterations.
+    pub iterations: u64,
+    /// Model evaluations with Jacobian (trial points).
+    pub evaluations: u64,
+    /// The run's iterations.
+    pub history: Vec<IterationRecord>,
+    /// The run's iterations for the log (its `run` index set by the caller).
+    pub log: Vec<SolverLogEntry>,
+    /// Drivers a bound stopped.
+    pub at_bound: Vec<String>,
+    /// The model at the solution, with sensitivities to every column.
+    pub run: ModelRun,
+    /// Whitened residuals at the solution.
+    pub r: DVector<f64>,
+    /// Whitened Jacobian of the free columns (normalized units).
+    pub jac: DMatrix<f64>,
+    /// Residual rows that carry weight (`weighted_rows`): the rows the degrees of
+    /// freedom and χ² per row count, without edited points' zero rows.
+    pub rows: usize,
+}
+
+impl WindowFit {
+    /// χ² at the solution.
+    pub fn chi2(&self) -> f64 {
+        self.r.norm_squared()
+    }
+
+    /// χ² per weighted row.
+    pub fn chi2_per_row(&self) -> f64 {
+        self.chi2() / self.rows as f64
+    }
+
+    /// Degrees of freedom of the window: weighted rows less free drivers (at least 1).
+    pub fn dof(&self) -> f64 {
+        (self.rows as f64 - self.free.len() as f64).max(1.0)
+    }
+}
+
+/// The columns of `p` that the fit moves: all but the drivers `opts` fixes and the
+/// known switches.
+pub(crate) fn free_columns(p: &ModelParams, opts: &FitOptions) -> Vec<usize> {
+    let fixed = |pred: &dyn Fn(&Fixed) -> bool| opts.fixed.iter().any(pred);
+    (0..p.n_columns())
+        .filter(|&c| match p.column(c) {
+            Column::State(i) => !fixed(&|f| matches!(f, Fixed::State(k, _) if *k == i)),
+            Column::Cl(_) => !fixed(&|f| matches!(f, Fixed::Cl(_))),
+            Column::Cd(_) => !fixed(&|f| matches!(f, Fixed::Cd(_))),
+            Column::Switch(k) => !opts.known_switches_s.contains(&p.switches_s()[k]),
+        })
+        .collect()
+}
+
+/// Sets the drivers `opts` fixes to their values.
+pub(crate) fn apply_fixed(p: &mut ModelParams, opts: &FitOptions) {
+    for f in &opts.fixed {
+        match *f {
+            Fixed::State(i, v) => p.x0[i] = v,
+            Fixed::Cl(v) => p.schedule.segments.iter_mut().for_each(|a| a.cl = v),
+            Fixed::Cd(v) => p.schedule.segments.iter_mut().for_each(|a| a.cd = v),
+        }
+    }
+}
+
+/// The least-squares problem over one window, in normalized units around `base`.
+struct WindowProblem<'a> {
+    model: &'a FitModel,
+    obs: &'a [Observation],
+    sigma: &'a [Sigma],
+    base: ModelParams,
+    free: Vec<usize>,
+    scales: Vec<f64>,
+    lo: DVector<f64>,
+    hi: DVector<f64>,
+    t_end_s: f64,
+    /// The last evaluation with sensitivities: the accepted point's run, which the
+    /// scan and the covariance need, is then not integrated a second time.
+    last: RefCell<Option<Evaluated>>,
+}
+
+/// A point, its run and its whitened residuals and Jacobian.
+type Evaluated = (DVector<f64>, ModelRun, DVector<f64>, DMatrix<f64>);
+
+impl WindowProblem<'_> {
+    fn params(&self, x: &DVector<f64>) -> ModelParams {
+        let mut p = self.base.clone();
+        for (k, &c) in self.free.iter().enumerate() {
+            p.set(c, self.base.get(c) + self.scales[k] * x[k]);
+        }
+        p
+    }
+}
+
+impl LeastSquares for WindowProblem<'_> {
+    fn evaluate(
+        &self,
+        x: &DVector<f64>,
+        jacobian: bool,
+    ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), argmin::core::Error> {
+        let p = self.params(x);
+        let run = self.model.integrate(&p, self.t_end_s, jacobian)?;
+        let (r, j) = self
+            .model
+            .residuals(&run, self.obs, self.sigma, &self.free, &self.scales);
+        if let Some(jm) = &j {
+            *self.last.borrow_mut() = Some((x.clone(), run, r.clone(), jm.clone()));
+        }
+        Ok((r, j))
+    }
+
+    fn bounds(&self) -> (DVector<f64>, DVector<f64>) {
+        (self.lo.clone(), self.hi.clone())
+    }
+}
+
+impl Solver<'_> {
+    /// Fits the drivers of `p0` to `obs` weighted by `sigma`, every driver free but
+    /// the fixed ones, the known switches and the switches at `hold_switches_s`.
+    pub fn solve(
+        &self,
+        obs: &[Observation],
+        sigma: &[Sigma],
+        p0: &ModelParams,
+        hold_switches_s: &[f64],
+    ) -> Result<WindowFit, Error> {
+        let model = &self.model;
+        let t_end_s = obs.last().expect("a window has points").t_s;
+        let mut free = free_columns(p0, self.opts);
+        free.retain(|&c| {
+            !matches!(p0.column(c), Column::Switch(k) if hold_switches_s.contains(&p0.switches_s()[k]))
+        });
+        let scales: Vec<f64> = free.iter().map(|&c| scale(p0, c)).collect();
+        let (mut lo, mut hi) = (DVector::zeros(free.len()), DVector::zeros(free.len()));
+        for (k, &c) in free.iter().enumerate() {
+            let (a, b) = bounds(p0, c, t_end_s, self.min_gap_s);
+            lo[k] = (a - p0.get(c)) / scales[k];
+            hi[k] = (b - p0.get(c)) / scales[k];
+        }
+        let problem = WindowProblem {
+            model,
+            obs,
+            sigma,
+            base: p0.clone(),
+            free: free.clone(),
+            scales: scales.clone(),
+            lo,
+            hi,
+            t_end_s,
+            last: RefCell::new(None),
+        };
+        let mut exec = Executor::new(problem, LevenbergMarquardt::default())
+            .configure(|s| {
+                s.param(DVector::zeros(free.len()))
+                    .max_iters(self.opts.max_iterations)
+            })
+            .timer(false);
+        if let Some(o) = &self.observer {
+            exec = exec.add_observer(ArgminObserver(o.clone()), ObserverMode::Always);
+        }
+        let res = exec
+            .run()
+            .map_err(|e| Error::Fit(format!("least squares failed: {e}")))?;
+        let reason = res.state.get_termination_reason().cloned();
+        let converged = reason == Some(TerminationReason::SolverConverged);
+        let termination = reason.map_or("unknown".into(), |r| r.text().to_string());
+        let x = res
+            .state
+            .get_best_param()
+            .or(res.state.get_param())
+            .cloned()
+            .unwrap_or_else(|| DVector::zeros(free.len()));
+        let evaluations = res
+            .problem
+            .counts
+            .get("evaluate_with_jacobian")
+            .copied()
+            .unwrap_or(0);
+        let problem = res.problem.problem.as_ref().expect("problem returned");
+        let params = problem.params(&x);
+        let at_bound = res
+            .solver
+            .at_bound
+            .iter()
+            .zip(&free)
+            .filter(|(b, _)| **b)
+            .map(|(_, &c)| params.name(c))
+            .collect();
+        let log = res
+            .solver
+            .history
+            .iter()
+            .map(|rec| {
+                let p = problem.params(&DVector::from_column_slice(&rec.x));
+                SolverLogEntry {
+                    run: 0,
+                    window_end_s: t_end_s,
+                    iteration: rec.iter,
+                    cost: rec.cost,
+                    lambda: rec.lambda,
+                    step_inf: rec.step_inf,
+                    drivers: free.iter().map(|&c| (p.name(c), p.get(c))).collect(),
+                }
+            })
+            .collect();
+        let (run, r, jac) = match problem.last.borrow_mut().take() {
+            Some((xl, run, r, jac)) if xl == x => (run, r, Some(jac)),
+            _ => {
+                let run = model.integrate(&params, t_end_s, true).map_err(|e| {
+                    Error::Fit(format!("the fitted model cannot be integrated: {e}"))
+                })?;
+                let (r, jac) = model.residuals(&run, obs, sigma, &free, &scales);
+                (run, r, jac)
+            }
+        };
+        Ok(WindowFit {
+            params,
+            free,
+            scales,
+            converged,
+            termination,
+            iterations: res.state.get_iter(),
+            evaluations,
+            history: res.solver.history.clone(),
+            log,
+            at_bound,
+            run,
+            r,
+            jac: jac.expect("run has sensitivities"),
+            rows: weighted_rows(sigma, model.rows()).max(1),
+        })
+    }
+}
