@@ -69,7 +69,7 @@ pub fn fit_track_observed(
 enum Trial {
     /// A candidate passed its refit: the new switch `k`, its detection and the
     /// refit with it.
-    Accepted(usize, Detection, WindowFit),
+    Accepted(usize, Detection, Box<WindowFit>),
     /// None did; the best candidate seen (scanned or refitted), for the report.
     Rejected(Option<ScanResult>),
 }
@@ -363,7 +363,7 @@ impl<'a> Detector<'a> {
                 Trial::Accepted(k, detection, refit) => {
                     *free_alt = None;
                     self.detections.insert(k, Some(detection));
-                    current = refit;
+                    current = *refit;
                 }
                 Trial::Rejected(best) => {
                     self.final_scan = best;
@@ -456,7 +456,7 @@ impl<'a> Detector<'a> {
                     final_f_ratio: f64::NAN,
                     final_p_false_alarm: f64::NAN,
                 };
-                return Ok(Trial::Accepted(k, detection, refit));
+                return Ok(Trial::Accepted(k, detection, Box::new(refit)));
             }
             let tried = ScanResult {
                 f_ratio: f,

@@ -5,6 +5,8 @@
 //! The report is a view of a [`FitResult`]: where the result has a type for a
 //! thing (a detection, an edited point, a scan, the work), the report serializes it.
 
+use std::fmt::Write;
+
 use serde::Serialize;
 
 use super::editing::EditedPoint;
@@ -480,30 +482,19 @@ impl FitReport {
 
     /// A readable summary for the terminal.
     pub fn summary(&self) -> String {
-        use std::fmt::Write;
-        // value ± sigma with the sigma to two significant digits.
-        let pm = |v: f64, s: f64| {
-            if s == 0.0 {
-                return format!("{v} (fixed)");
-            }
-            let dec = if s > 0.0 && s.is_finite() {
-                (1.0 - s.log10().floor()).clamp(0.0, 12.0) as usize
-            } else {
-                4
-            };
-            format!("{v:.dec$} ± {s:.dec$}")
-        };
-        let pfa = |p: f64| {
-            if p < 1e-300 {
-                "< 1e-300".to_string()
-            } else {
-                format!("<= {p:.2e}")
-            }
-        };
         let mut s = String::new();
-        let _ = writeln!(s, "reentry-fit: {}", self.track_file);
+        self.write_fit(&mut s);
+        self.write_maneuvers(&mut s);
+        self.write_impact(&mut s);
+        self.write_schedule(&mut s);
+        s
+    }
+
+    /// The fit's outcome, the data and the initial state.
+    fn write_fit(&self, s: &mut String) {
+        let _ = writeln!(*s, "reentry-fit: {}", self.track_file);
         let _ = writeln!(
-            s,
+            *s,
             "  fit {}: {} points, rms {:.4} km, chi2/dof {:.3} ({} dof), {} iterations, {} integrations",
             if self.converged { "converged" } else { "DID NOT CONVERGE" },
             self.fit.points,
@@ -515,11 +506,11 @@ impl FitReport {
         );
         if let Some(e) = self.sigma.estimated_km {
             let _ = writeln!(
-                s,
+                *s,
                 "  sigma estimated from the residuals: {e:.4} km (none given)"
             );
         }
-        let _ = writeln!(s, "  measurements: {}", self.measurements);
+        let _ = writeln!(*s, "  measurements: {}", self.measurements);
         if !self.edited_points.is_empty() {
             let lines: Vec<String> = self
                 .edited_points
@@ -534,7 +525,7 @@ impl FitReport {
                 })
                 .collect();
             let _ = writeln!(
-                s,
+                *s,
                 "  edited out as outliers: {} point(s): {}{}",
                 self.edited_points.len(),
                 lines.join(", "),
@@ -546,12 +537,12 @@ impl FitReport {
             );
         }
         if let Some(e) = &self.epoch_utc {
-            let _ = writeln!(s, "  t = 0 s is {e}");
+            let _ = writeln!(*s, "  t = 0 s is {e}");
         }
         let (x, t_s) = (&self.initial_state.at.state, self.initial_state.at.t_s);
         let xs = &self.initial_state.sigma;
         let _ = writeln!(
-            s,
+            *s,
             "  state at t = {:.3} s: v {} km/s, gamma {} deg, psi {} deg, h {} km, lat {} deg, lon {} deg",
             t_s,
             pm(x.v_km_s, xs.v_km_s),
@@ -561,7 +552,11 @@ impl FitReport {
             pm(x.lat_deg, xs.lat_deg),
             pm(x.lon_deg, xs.lon_deg)
         );
-        let _ = writeln!(s, "  maneuvers: {}", self.maneuvers.len());
+    }
+
+    /// The maneuvers with their sigmas and tests.
+    fn write_maneuvers(&self, s: &mut String) {
+        let _ = writeln!(*s, "  maneuvers: {}", self.maneuvers.len());
         for (k, m) in self.maneuvers.iter().enumerate() {
             let stat = m
                 .statistic
@@ -574,7 +569,7 @@ impl FitReport {
                     )
                 });
             let _ = writeln!(
-                s,
+                *s,
                 "   {}. t = {} s at h = {:.2} km, v = {:.3} km/s: L/D {} -> {} ({:+.3} %), beta {:.1} -> {:.1} kg/m2; {stat}",
                 k + 1,
                 pm(m.t_s, m.sigma_s),
@@ -587,13 +582,17 @@ impl FitReport {
                 m.ballistic_coefficient_after_kg_m2
             );
             if let Some(u) = &m.time_utc {
-                let _ = writeln!(s, "      at {u}");
+                let _ = writeln!(*s, "      at {u}");
             }
         }
+    }
+
+    /// The predicted impact, or why there is none.
+    fn write_impact(&self, s: &mut String) {
         if let Some(imp) = &self.impact {
             let l = &imp.linearized;
             let _ = writeln!(
-                s,
+                *s,
                 "  impact (assuming no further maneuver): t = {:.2} ± {:.2} s at lat {:.5} deg, lon {:.5} deg; 1 sigma {:.3} km north, {:.3} km east; 95 % ellipse {:.3} x {:.3} km, major axis at {:.1} deg",
                 imp.t_s,
                 l.sigma_t_s,
@@ -606,11 +605,11 @@ impl FitReport {
                 l.ellipse_95.major_axis_azimuth_deg
             );
             if let Some(u) = &imp.time_utc {
-                let _ = writeln!(s, "    impact at {u}");
+                let _ = writeln!(*s, "    impact at {u}");
             }
             if let Some(mc) = &imp.monte_carlo {
                 let _ = writeln!(
-                    s,
+                    *s,
                     "    Monte-Carlo ({} draws, {} failed): mean offset {:+.3} km north {:+.3} km east, 1 sigma {:.3} km north, {:.3} km east, {:.2} s; 95 % ellipse {:.3} x {:.3} km",
                     imp.samples,
                     imp.failed_samples,
@@ -625,19 +624,23 @@ impl FitReport {
             }
         }
         if let Some(e) = &self.impact_error {
-            let _ = writeln!(s, "  impact: {e}");
+            let _ = writeln!(*s, "  impact: {e}");
         }
+    }
+
+    /// Why no further maneuver, the segments and the notes.
+    fn write_schedule(&self, s: &mut String) {
         if let Some(f) = &self.detection.final_scan {
             let _ = writeln!(
-                s,
+                *s,
                 "  no further maneuver: best candidate t = {:.1} s, F = {:.2}, p(false alarm) {} (threshold {})",
                 f.t_s, f.f_ratio, pfa(f.p_family), self.detection.false_alarm
             );
         }
-        let _ = writeln!(s, "  segments:");
+        let _ = writeln!(*s, "  segments:");
         for g in &self.segments {
             let _ = writeln!(
-                s,
+                *s,
                 "   {:8.2} .. {:8.2} s: L/D {}, beta {} kg/m2 (CL {:.5}, CD {:.5})",
                 g.segment.start_s,
                 g.segment.end_s,
@@ -651,8 +654,30 @@ impl FitReport {
             );
         }
         for n in &self.notes {
-            let _ = writeln!(s, "  note: {n}");
+            let _ = writeln!(*s, "  note: {n}");
         }
-        s
+    }
+}
+
+/// `value ± sigma` with the sigma to two significant digits ("(fixed)" for a
+/// sigma of 0).
+fn pm(v: f64, s: f64) -> String {
+    if s == 0.0 {
+        return format!("{v} (fixed)");
+    }
+    let dec = if s > 0.0 && s.is_finite() {
+        (1.0 - s.log10().floor()).clamp(0.0, 12.0) as usize
+    } else {
+        4
+    };
+    format!("{v:.dec$} ± {s:.dec$}")
+}
+
+/// A false-alarm bound as the summary shows it.
+fn pfa(p: f64) -> String {
+    if p < 1e-300 {
+        "< 1e-300".to_string()
+    } else {
+        format!("<= {p:.2e}")
     }
 }

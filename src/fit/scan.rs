@@ -73,6 +73,108 @@ pub struct ScanResult {
     pub delta_aero: [f64; 2],
 }
 
+/// The whitened observation partials of a run, per observation i: V = W H Φ
+/// (rows × 6) and, per segment j, U_j = W H G_j (rows × 2), with Φ = ∂x/∂x₀ and
+/// G_j = ∂x/∂(CL_j, CD_j) themselves. Rows beyond the model's count are zero.
+struct Partials {
+    v: Vec<M36>,
+    u: Vec<Vec<M32>>,
+    phi: Vec<M6>,
+    g: Vec<Vec<M62>>,
+}
+
+impl Partials {
+    fn of(
+        model: &FitModel,
+        run: &ModelRun,
+        p: &ModelParams,
+        obs: &[Observation],
+        sigma: &[Sigma],
+    ) -> Partials {
+        let n = obs.len();
+        let nseg = p.n_segments();
+        let m_rows = model.rows();
+        let mut out = Partials {
+            v: Vec::with_capacity(n),
+            u: vec![Vec::with_capacity(n); nseg],
+            phi: Vec::with_capacity(n),
+            g: vec![Vec::with_capacity(n); nseg],
+        };
+        let mut buf = vec![0.0; run.dim()];
+        let mut hint = 0;
+        let col = |buf: &[f64], c: usize| -> SVector<f64, 6> {
+            SVector::<f64, 6>::from_column_slice(&buf[CORE_DIM * (1 + c)..CORE_DIM * (2 + c)])
+        };
+        for (i, o) in obs.iter().enumerate() {
+            run.eval(o.t_s, &mut hint, &mut buf);
+            let meas = measurement_rows(o, &buf, model.propagator.earth.radius_km);
+            let mut hw = M36::zeros();
+            for a in 0..m_rows {
+                let w = 1.0 / sigma[i][a];
+                for k in 0..CORE_DIM {
+                    hw[(a, k)] = meas.h[a][k] * w;
+                }
+            }
+            let mut phi = M6::zeros();
+            for c in 0..CORE_DIM {
+                phi.set_column(c, &col(&buf, c));
+            }
+            out.v.push(hw * phi);
+            out.phi.push(phi);
+            for j in 0..nseg {
+                let mut g = M62::zeros();
+                g.set_column(0, &col(&buf, p.col_cl(j)));
+                g.set_column(1, &col(&buf, p.col_cd(j)));
+                out.u[j].push(hw * g);
+                out.g[j].push(g);
+            }
+        }
+        out
+    }
+}
+
+/// Where a new switch may go: each observation's segment, and the first and last
+/// observation of each segment.
+struct Candidates {
+    seg_of: Vec<usize>,
+    first: Vec<usize>,
+    last: Vec<usize>,
+    min_side: usize,
+}
+
+impl Candidates {
+    fn of(p: &ModelParams, obs: &[Observation], min_side: usize) -> Candidates {
+        let nseg = p.n_segments();
+        let seg_of: Vec<usize> = obs
+            .iter()
+            .map(|o| p.schedule.segment_index(o.t_s))
+            .collect();
+        let mut first = vec![usize::MAX; nseg];
+        let mut last = vec![0usize; nseg];
+        for (i, &s) in seg_of.iter().enumerate() {
+            first[s] = first[s].min(i);
+            last[s] = last[s].max(i);
+        }
+        Candidates {
+            seg_of,
+            first,
+            last,
+            min_side,
+        }
+    }
+
+    /// Whether observation `m` is at least `min_side` observations from the ends of
+    /// its segment.
+    fn contains(&self, m: usize) -> bool {
+        let s = self.seg_of[m];
+        m >= self.first[s] + self.min_side && m + self.min_side <= self.last[s]
+    }
+
+    fn count(&self) -> usize {
+        (0..self.seg_of.len()).filter(|&m| self.contains(m)).count()
+    }
+}
+
 /// Scans every observation time with at least `min_side` observations between it and
 /// the neighbouring switches or ends. `run` must carry sensitivities to every column
 /// of `p`; `jac` is the whitened Jacobian of the free columns, `r` the whitened
@@ -89,95 +191,67 @@ pub fn scan(
     jac: &DMatrix<f64>,
     min_side: usize,
 ) -> Vec<ScanResult> {
-    let n = obs.len();
-    let n_free = jac.ncols();
-    let m_rows = model.rows();
     // Rows that carry weight (an edited point or an unmeasured range rate does not).
-    let rows = super::evaluate::weighted_rows(sigma, m_rows);
-    let d = rows as f64 - n_free as f64 - 2.0;
+    let rows = super::evaluate::weighted_rows(sigma, model.rows());
+    let d = rows as f64 - jac.ncols() as f64 - 2.0;
     if d < 1.0 {
         return Vec::new();
     }
-    let q = jac.clone().qr().q();
-    let qr_vec = q.tr_mul(r);
-    let chi2 = r.norm_squared();
-
-    // Observation partials, whitened: per obs, U_j (3×2 per segment) and V (3×6).
-    let dim = run.dim();
-    let mut buf = vec![0.0; dim];
-    let mut hint = 0;
-    let nseg = p.n_segments();
-    let mut v_rows: Vec<M36> = Vec::with_capacity(n);
-    let mut u_rows: Vec<Vec<M32>> = vec![Vec::with_capacity(n); nseg];
-    let mut phi_at: Vec<M6> = Vec::with_capacity(n);
-    let mut g_at: Vec<Vec<M62>> = vec![Vec::with_capacity(n); nseg];
-    let col = |buf: &[f64], c: usize| -> SVector<f64, 6> {
-        SVector::<f64, 6>::from_column_slice(&buf[CORE_DIM * (1 + c)..CORE_DIM * (2 + c)])
-    };
-    for (i, o) in obs.iter().enumerate() {
-        run.eval(o.t_s, &mut hint, &mut buf);
-        let meas = measurement_rows(o, &buf, model.propagator.earth.radius_km);
-        let mut hw = M36::zeros();
-        for a in 0..m_rows {
-            let w = 1.0 / sigma[i][a];
-            for k in 0..CORE_DIM {
-                hw[(a, k)] = meas.h[a][k] * w;
-            }
-        }
-        let mut phi = M6::zeros();
-        for c in 0..CORE_DIM {
-            phi.set_column(c, &col(&buf, c));
-        }
-        let v: M36 = hw * phi;
-        v_rows.push(v);
-        phi_at.push(phi);
-        for j in 0..nseg {
-            let mut g = M62::zeros();
-            g.set_column(0, &col(&buf, p.col_cl(j)));
-            g.set_column(1, &col(&buf, p.col_cd(j)));
-            let u: M32 = hw * g;
-            u_rows[j].push(u);
-            g_at[j].push(g);
-        }
-    }
-
-    // Candidates: far enough (in observations) from switches and ends.
-    let seg_of: Vec<usize> = obs
-        .iter()
-        .map(|o| p.schedule.segment_index(o.t_s))
-        .collect();
-    let mut seg_first = vec![usize::MAX; nseg];
-    let mut seg_last = vec![0usize; nseg];
-    for (i, &s) in seg_of.iter().enumerate() {
-        seg_first[s] = seg_first[s].min(i);
-        seg_last[s] = seg_last[s].max(i);
-    }
-    let is_candidate = |m: usize| {
-        let s = seg_of[m];
-        m >= seg_first[s] + min_side && m + min_side <= seg_last[s]
-    };
-    let candidates = (0..n).filter(|&m| is_candidate(m)).count();
-    if candidates == 0 {
+    let cands = Candidates::of(p, obs, min_side);
+    if cands.count() == 0 {
         return Vec::new();
     }
+    let partials = Partials::of(model, run, p, obs, sigma);
+    let sweep = Sweep {
+        q: jac.clone().qr().q(),
+        r,
+        d,
+        rows_per_obs: model.rows(),
+        obs,
+        partials: &partials,
+        cands: &cands,
+    };
+    let all: Vec<ScanResult> = (0..p.n_segments())
+        .filter(|&j| cands.first[j] != usize::MAX)
+        .flat_map(|j| sweep.segment(j))
+        .collect();
+    local_maxima(all, min_side)
+}
 
-    let mut all: Vec<ScanResult> = Vec::new();
-    for j in 0..nseg {
-        if seg_first[j] == usize::MAX {
-            continue;
-        }
+/// One backward pass over the observations of the scan: what it needs.
+struct Sweep<'a> {
+    /// An orthonormal basis of the current Jacobian.
+    q: DMatrix<f64>,
+    r: &'a DVector<f64>,
+    /// Degrees of freedom of the test.
+    d: f64,
+    rows_per_obs: usize,
+    obs: &'a [Observation],
+    partials: &'a Partials,
+    cands: &'a Candidates,
+}
+
+impl Sweep<'_> {
+    /// The candidates of segment `j`: from the last observation back to the
+    /// segment's first, the suffix sums of UᵀU, UᵀV, VᵀV, Uᵀr, Vᵀr, QᵀU, QᵀV, and at
+    /// each candidate τ the linearized χ² decrease of a new switch there.
+    fn segment(&self, j: usize) -> Vec<ScanResult> {
+        let (n, m_rows, n_free) = (self.obs.len(), self.rows_per_obs, self.q.ncols());
+        let chi2 = self.r.norm_squared();
+        let qr_vec = self.q.tr_mul(self.r);
+        let candidates = self.cands.count();
+        let pt = self.partials;
+        let mut out = Vec::new();
         let (mut suu, mut suv, mut svv) = (M2::zeros(), M26::zeros(), M6::zeros());
         let (mut sur, mut svr) = (SVector::<f64, 2>::zeros(), SVector::<f64, 6>::zeros());
         let mut squ = DMatrix::<f64>::zeros(n_free, 2);
         let mut sqv = DMatrix::<f64>::zeros(n_free, 6);
-        for i in (seg_first[j]..n).rev() {
-            if seg_of[i] == j && is_candidate(i) {
-                if let Some(lu) = phi_at[i].lu().solve(&g_at[j][i]) {
-                    let m = lu;
+        for i in (self.cands.first[j]..n).rev() {
+            if self.cands.seg_of[i] == j && self.cands.contains(i) {
+                if let Some(m) = pt.phi[i].lu().solve(&pt.g[j][i]) {
                     let ctc = suu - suv * m - (suv * m).transpose() + m.transpose() * svv * m;
                     let ctr = sur - m.transpose() * svr;
-                    let qtc =
-                        &squ - &sqv * nalgebra::DMatrix::from_column_slice(6, 2, m.as_slice());
+                    let qtc = &squ - &sqv * DMatrix::from_column_slice(6, 2, m.as_slice());
                     let qtc_t_qr = qtc.tr_mul(&qr_vec);
                     let a = ctr - SVector::<f64, 2>::new(qtc_t_qr[0], qtc_t_qr[1]);
                     let qq = qtc.tr_mul(&qtc);
@@ -189,48 +263,50 @@ pub fn scan(
                     let clear = b[(0, 0)] > 1e-6 * ctc[(0, 0)]
                         && b[(1, 1)] > 1e-6 * ctc[(1, 1)]
                         && b.determinant() > 1e-6 * b[(0, 0)] * b[(1, 1)];
-                    if clear {
-                        if let Some(binv) = b.try_inverse() {
-                            let dchi2 = (a.transpose() * binv * a)[0].clamp(0.0, chi2);
-                            let f = 0.5 * dchi2 / ((chi2 - dchi2).max(f64::MIN_POSITIVE) / d);
-                            {
-                                let delta = -(binv * a);
-                                let p1 = f2_tail(f, d);
-                                all.push(ScanResult {
-                                    t_s: obs[i].t_s,
-                                    obs_index: i,
-                                    segment: j,
-                                    delta_chi2: dchi2,
-                                    f_ratio: f,
-                                    p_single: p1,
-                                    p_family: (p1 * candidates as f64).min(1.0),
-                                    candidates,
-                                    delta_aero: [delta[0], delta[1]],
-                                });
-                            }
-                        }
+                    if let Some(binv) = b.try_inverse().filter(|_| clear) {
+                        let dchi2 = (a.transpose() * binv * a)[0].clamp(0.0, chi2);
+                        let f = 0.5 * dchi2 / ((chi2 - dchi2).max(f64::MIN_POSITIVE) / self.d);
+                        let delta = -(binv * a);
+                        let p1 = f2_tail(f, self.d);
+                        out.push(ScanResult {
+                            t_s: self.obs[i].t_s,
+                            obs_index: i,
+                            segment: j,
+                            delta_chi2: dchi2,
+                            f_ratio: f,
+                            p_single: p1,
+                            p_family: (p1 * candidates as f64).min(1.0),
+                            candidates,
+                            delta_aero: [delta[0], delta[1]],
+                        });
                     }
                 }
             }
             // Add row i to the suffix sums.
-            let u = &u_rows[j][i];
-            let v = &v_rows[i];
+            let u = &pt.u[j][i];
+            let v = &pt.v[i];
             let mut ri = SVector::<f64, MAX_ROWS>::zeros();
             for a in 0..m_rows {
-                ri[a] = r[m_rows * i + a];
+                ri[a] = self.r[m_rows * i + a];
             }
             suu += u.transpose() * u;
             suv += u.transpose() * v;
             svv += v.transpose() * v;
             sur += u.transpose() * ri;
             svr += v.transpose() * ri;
-            let qi = q.rows(m_rows * i, m_rows);
+            let qi = self.q.rows(m_rows * i, m_rows);
             let ud = DMatrix::from_fn(m_rows, 2, |a, b| u[(a, b)]);
             let vd = DMatrix::from_fn(m_rows, 6, |a, b| v[(a, b)]);
             squ += qi.tr_mul(&ud);
             sqv += qi.tr_mul(&vd);
         }
+        out
     }
+}
+
+/// The candidates best first, each at least `2 min_side` observations from every
+/// better one, at most five.
+fn local_maxima(mut all: Vec<ScanResult>, min_side: usize) -> Vec<ScanResult> {
     all.sort_by(|a, b| b.f_ratio.total_cmp(&a.f_ratio));
     let mut picked: Vec<ScanResult> = Vec::new();
     for c in all {
