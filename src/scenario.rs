@@ -1,4 +1,4 @@
-//! Scenario files (TOML, SPEC §6): initial state, vehicle, aerodynamic schedule,
+//! Scenario files (TOML, docs/formats.md, "Scenario TOML"): initial state, vehicle, aerodynamic schedule,
 //! models, tolerances, output step and end. Unknown keys and invalid values are
 //! errors naming the file, line, column and key. The schema is documented by the
 //! commented files under `data/scenarios/`.

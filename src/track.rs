@@ -1,5 +1,5 @@
 //! Observed tracks: time-stamped geodetic positions with optional per-point sigmas
-//! (SPEC §6), read from CSV.
+//! (docs/formats.md, "Track CSV"), read from CSV.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -211,7 +211,7 @@ pub fn read_csv(path: &Path) -> Result<Track, InputError> {
     read_csv_with(path, &ReadOptions::default())
 }
 
-/// Reads a track CSV (SPEC §6 and its radar extension): time as `t_s` or
+/// Reads a track CSV (docs/formats.md, "Track CSV"): time as `t_s` or
 /// `time_utc` (ISO-8601, parsed with hifitime; t = 0 at the first row, leap seconds
 /// counted); either positions `lat_deg, lon_deg, alt_km` (optional `sigma_km` or
 /// `sigma_h_km` + `sigma_v_km`) or radar measurements `range_km, az_deg, el_deg`

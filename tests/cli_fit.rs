@@ -1,23 +1,8 @@
 //! The fit and synth commands through the real binary (issue 3).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_reentry-fit"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
+use common::{json, root, run_in};
 
 #[test]
 fn fixtures_regenerate_bit_for_bit() {
@@ -177,6 +162,7 @@ fn fit_subcommand_and_implicit_fit_agree() {
 fn fit_that_does_not_converge_still_writes_its_report_and_exits_3() {
     let dir = tempfile::tempdir().unwrap();
     let report = dir.path().join("r.json");
+    let out = dir.path().join("out");
     let track = root().join("fixtures/thesis-marv-1hz.csv");
     let o = run_in(
         dir.path(),
@@ -186,6 +172,8 @@ fn fit_that_does_not_converge_still_writes_its_report_and_exits_3() {
             "1",
             "--json",
             report.to_str().unwrap(),
+            "--out-dir",
+            out.to_str().unwrap(),
         ],
     );
     assert_eq!(
@@ -196,6 +184,17 @@ fn fit_that_does_not_converge_still_writes_its_report_and_exits_3() {
     );
     assert_eq!(json(&report)["converged"], false);
     assert!(String::from_utf8_lossy(&o.stdout).contains("DID NOT CONVERGE"));
+    // Every output is written, flagged: the out-dir's files, figures and log.
+    assert_eq!(json(&out.join("report.json"))["converged"], false);
+    for f in [
+        "fit.csv",
+        "residuals.csv",
+        "run.mcap",
+        "plots/fit-residuals.png",
+    ] {
+        let len = std::fs::metadata(out.join(f)).map(|m| m.len()).unwrap_or(0);
+        assert!(len > 0, "{f} missing or empty");
+    }
 }
 
 const GOOD_HEAD: &str = "t_s,lat_deg,lon_deg,alt_km\n";

@@ -1,11 +1,11 @@
 //! The `simulate` command through the real binary (issue 2).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_reentry-fit"))
-}
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+use common::bin;
 
 fn scenario(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("data/scenarios/{name}.toml"))

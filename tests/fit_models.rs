@@ -1,12 +1,14 @@
 //! The fit's model options (issue 6): a track flown over a rotating Earth with
 //! inverse-square gravity is fitted with the same model and with the thesis's.
 
+mod common;
+
 use std::path::Path;
 
 use reentry_fit::fit::{fit_track, FitOptions};
 use reentry_fit::model::{constants, Aero, Earth, Gravity};
 use reentry_fit::scenario::Scenario;
-use reentry_fit::synth::{synthesize, SynthOptions};
+use reentry_fit::synth::synthesize;
 
 /// thesis-marv with the correct heading sign, entering at 7.3 km/s and −0.02 rad
 /// (at the thesis's 7.6 km/s and −0.01 rad a lifting vehicle over a rotating Earth
@@ -43,16 +45,7 @@ fn rotating_inverse_square_track_is_recovered_with_its_own_model() {
     assert!(traj.t_end_s() < 2000.0, "landed at {}", traj.t_end_s());
     let truth = &traj.schedule.switch_times_s;
     for seed in [1, 2, 3] {
-        let track = synthesize(
-            &traj,
-            &SynthOptions {
-                dt_s: 1.0,
-                sigma_km: 0.05,
-                seed,
-                t_start_s: None,
-                t_end_s: None,
-            },
-        );
+        let track = synthesize(&traj, &common::sampling(1.0, 0.05, seed));
         let right = fit_track(
             &track,
             &FitOptions {
@@ -100,8 +93,9 @@ fn rotating_inverse_square_track_is_recovered_with_its_own_model() {
                 wrong.chi2_reduced(),
                 wrong.params.switches_s().len()
             );
+            // The README's number: chi2/dof 152 298.
             assert!(
-                wrong.chi2_reduced() > 2.0 || wrong.params.switches_s().len() != 3,
+                wrong.chi2_reduced() > 1e5,
                 "the thesis model fits a rotating-Earth track as well: {}",
                 wrong.chi2_reduced()
             );
@@ -121,16 +115,7 @@ fn us76_track_is_recovered_with_us76() {
     let s = Scenario::parse(&path, &text).unwrap();
     assert_eq!(s.propagator.earth.atmosphere, Atmosphere::Us76);
     let traj = s.fly().unwrap();
-    let track = synthesize(
-        &traj,
-        &SynthOptions {
-            dt_s: 1.0,
-            sigma_km: 0.05,
-            seed: 7,
-            t_start_s: None,
-            t_end_s: None,
-        },
-    );
+    let track = synthesize(&traj, &common::sampling(1.0, 0.05, 7));
     let earth = Earth {
         atmosphere: Atmosphere::Us76,
         ..Earth::default()
@@ -180,16 +165,7 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
     // It lands on the ellipsoid: the sphere altitude at the end is negative.
     let end = traj.state_at(traj.t_end_s());
     assert!(end[reentry_fit::model::state::idx::H] < -5.0);
-    let track = synthesize(
-        &traj,
-        &SynthOptions {
-            dt_s: 1.0,
-            sigma_km: 0.05,
-            seed: 21,
-            t_start_s: None,
-            t_end_s: None,
-        },
-    );
+    let track = synthesize(&traj, &common::sampling(1.0, 0.05, 21));
     let mut csv = String::from("t_s,lat_deg,lon_deg,alt_km,sigma_km\n");
     for p in &track.points {
         let e = geodesy::spherical_to_ecef_km(p.lat_rad, p.lon_rad, p.alt_km, 6378.0);
@@ -253,9 +229,16 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
         naive.chi2_reduced(),
         naive.params.switches_s().len()
     );
+    // The README's numbers: CD 1.299 with the datum, 3.56 and six false
+    // maneuvers without it.
     assert!(
-        (cd0 / 1.3 - 1.0).abs() > 0.2 || naive.chi2_reduced() > 2.0,
-        "the datum made no difference: CD {cd0}, chi2/dof {}",
-        naive.chi2_reduced()
+        (r.params.aero(0).cd - 1.299).abs() < 5e-4,
+        "CD {}",
+        r.params.aero(0).cd
     );
+    assert!(
+        (cd0 - 3.56).abs() < 0.01,
+        "the datum made no difference: CD {cd0}"
+    );
+    assert_eq!(naive.params.switches_s().len(), 6, "false switches");
 }

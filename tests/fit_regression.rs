@@ -1,22 +1,13 @@
 //! Recovery of planted truths from noisy synthetic tracks (issue 3). Every track is
 //! made here from a seed; nothing is tuned to a fixture.
 
-use reentry_fit::model::Aero;
-use std::path::Path;
+mod common;
 
+use common::{flight, recovery_misses, sampling};
 use rayon::prelude::*;
 use reentry_fit::fit::{fit_track, FitOptions, FitResult};
-use reentry_fit::model::HeadingRate;
-use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize, SynthOptions};
 use reentry_fit::trajectory::Trajectory;
-
-fn flight(name: &str) -> Trajectory {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("data/scenarios/{name}.toml"));
-    let mut s = Scenario::load(&path).unwrap();
-    s.propagator.heading_rate = HeadingRate::Correct;
-    s.fly().unwrap()
-}
 
 fn fit(
     traj: &Trajectory,
@@ -28,72 +19,48 @@ fn fit(
     let track = synthesize(
         traj,
         &SynthOptions {
-            dt_s,
-            sigma_km,
-            seed,
             t_start_s,
-            t_end_s: None,
+            ..sampling(dt_s, sigma_km, seed)
         },
     );
     fit_track(&track, &FitOptions::default()).unwrap()
 }
 
-const MARV_SWITCHES: [f64; 3] = [400.0, 800.0, 1200.0];
-
-/// (L/D, beta) of each true segment of a flight.
-fn true_segments(traj: &Trajectory) -> Vec<(f64, f64)> {
-    traj.schedule
-        .segments
-        .iter()
-        .map(|a| {
-            (
-                a.lift_to_drag(),
-                a.ballistic_coefficient_kg_m2(traj.vehicle.mass_per_area_kg_m2),
-            )
-        })
-        .collect()
-}
-
 #[test]
 fn marv_1hz_ten_seeds_three_maneuvers_within_half_a_second_and_one_percent() {
     let traj = flight("thesis-marv");
-    let truth = true_segments(&traj);
+    let ms = traj.vehicle.mass_per_area_kg_m2;
     let fails: Vec<String> = (1..=10u64)
         .into_par_iter()
-        .filter_map(|seed| {
+        .flat_map_iter(|seed| {
             let r = fit(&traj, 1.0, 0.05, seed, None);
-            let p = &r.params;
-            if !r.converged() || p.switches_s().len() != 3 {
-                return Some(format!(
-                    "seed {seed}: converged {}, switches {:?}",
-                    r.converged(),
-                    p.switches_s()
-                ));
-            }
-            for (k, (&t, &t0)) in p.switches_s().iter().zip(&MARV_SWITCHES).enumerate() {
-                if (t - t0).abs() > 0.5 {
-                    return Some(format!("seed {seed}: switch {k} at {t}"));
-                }
-            }
-            for (j, (&Aero { cl, cd, .. }, &(ld, beta))) in
-                p.schedule.segments.iter().zip(&truth).enumerate()
+            let mut misses = recovery_misses(&r, &traj, 0.5, 0.0, 0.01);
+            for (j, a) in traj
+                .schedule
+                .segments
+                .iter()
+                .enumerate()
+                .take(r.params.n_segments())
             {
-                let ld_fit = cl / cd;
-                let beta_fit = r.propagator.vehicle.mass_per_area_kg_m2 / cd;
-                if ((ld_fit - ld) / ld).abs() > 0.01 || ((beta_fit - beta) / beta).abs() > 0.01 {
-                    return Some(format!(
-                        "seed {seed}: segment {j} L/D {ld_fit} beta {beta_fit}"
-                    ));
+                let (beta, fitted) = (
+                    a.ballistic_coefficient_kg_m2(ms),
+                    r.params
+                        .aero(j)
+                        .ballistic_coefficient_kg_m2(r.propagator.vehicle.mass_per_area_kg_m2),
+                );
+                if (fitted / beta - 1.0).abs() > 0.01 {
+                    misses.push(format!("segment {j}: beta {fitted}, true {beta}"));
                 }
             }
-            None
+            misses.into_iter().map(move |m| format!("seed {seed}: {m}"))
         })
         .collect();
     assert!(fails.is_empty(), "{fails:#?}");
 }
 
+/// The README's claim: no false maneuver in 20 seeds of the quiet vehicle.
 #[test]
-fn constant_1hz_twenty_seeds_no_false_maneuver_in_nineteen() {
+fn constant_1hz_twenty_seeds_no_false_maneuver() {
     let traj = flight("thesis-constant");
     let with_maneuver: Vec<u64> = (1..=20u64)
         .into_par_iter()
@@ -103,9 +70,8 @@ fn constant_1hz_twenty_seeds_no_false_maneuver_in_nineteen() {
             !r.params.switches_s().is_empty()
         })
         .collect();
-    eprintln!("false maneuvers in seeds {with_maneuver:?}");
     assert!(
-        with_maneuver.len() <= 1,
+        with_maneuver.is_empty(),
         "false maneuvers in seeds {with_maneuver:?}"
     );
 }
@@ -115,36 +81,40 @@ fn marv_sparse_5s_noisy_partial_track_finds_three_maneuvers_within_3s() {
     let traj = flight("thesis-marv");
     for seed in 1..=3u64 {
         let r = fit(&traj, 5.0, 0.2, seed, Some(100.0));
-        let p = &r.params;
-        assert!(r.converged(), "seed {seed}");
-        assert_eq!(p.switches_s().len(), 3, "seed {seed}: {:?}", p.switches_s());
-        for (&t, &t0) in p.switches_s().iter().zip(&MARV_SWITCHES) {
-            assert!(
-                (t - t0).abs() < 3.0,
-                "seed {seed}: switch at {t}, true {t0}"
-            );
-        }
+        let misses = recovery_misses(&r, &traj, 3.0, 0.0, 0.05);
+        assert!(misses.is_empty(), "seed {seed}: {misses:?}");
     }
 }
 
+/// The switch times' sigmas are honest, from both sides: over 100 seeds and the
+/// three switches, the rms of error/sigma lies in [0.8, 1.25] and the 2-sigma
+/// interval covers the truth in 90 to 99 % of the cases (a sigma too large fails as
+/// surely as one too small).
 #[test]
-fn first_switch_sigma_is_calibrated_over_forty_seeds() {
+fn switch_sigmas_are_calibrated_over_a_hundred_seeds() {
     let traj = flight("thesis-marv");
-    let z: Vec<f64> = (1..=40u64)
+    let truth = traj.schedule.switch_times_s.clone();
+    let z: Vec<f64> = (1..=100u64)
         .into_par_iter()
-        .map(|seed| {
+        .flat_map_iter(|seed| {
             let r = fit(&traj, 1.0, 0.05, seed, None);
             assert_eq!(r.params.switches_s().len(), 3, "seed {seed}");
-            let k = r.params.col_switch(0);
-            (r.params.switches_s()[0] - 400.0) / r.sigma_of(k)
+            let p = r.params.clone();
+            let truth = truth.clone();
+            (0..3).map(move |k| (p.switches_s()[k] - truth[k]) / r.sigma_of(p.col_switch(k)))
         })
         .collect();
-    let inside = z.iter().filter(|v| v.abs() <= 2.0).count();
+    let inside = z.iter().filter(|v| v.abs() <= 2.0).count() as f64 / z.len() as f64;
     let rms = (z.iter().map(|v| v * v).sum::<f64>() / z.len() as f64).sqrt();
-    eprintln!("first switch: {inside}/40 within 2 sigma, rms of error/sigma {rms:.3}");
+    eprintln!(
+        "switch times: {:.1} % within 2 sigma, rms of error/sigma {rms:.3} ({} cases)",
+        100.0 * inside,
+        z.len()
+    );
+    assert!((0.8..=1.25).contains(&rms), "rms of error/sigma {rms}");
     assert!(
-        (34..=40).contains(&inside),
-        "{inside}/40 within 2 sigma: {z:?}"
+        (0.90..=0.99).contains(&inside),
+        "coverage of 2 sigma {inside}"
     );
 }
 

@@ -2,6 +2,8 @@
 //! entry points and headings, switch times off any grid, many maneuvers, a 0.5 %
 //! L/D change. Each is written here, flown, sampled with a seed and fitted.
 
+mod common;
+
 use reentry_fit::model::Aero;
 use std::path::Path;
 

@@ -2,6 +2,8 @@
 //! seeds on a partial track, linearized against Monte-Carlo, determinism, ellipse
 //! geometry. Every track is made here from a seed.
 
+mod common;
+
 use std::path::Path;
 
 use rayon::prelude::*;
@@ -49,11 +51,8 @@ fn fit_partial(s: &Scenario, truth: &Trajectory, seed: u64) -> FitResult {
     let track = synthesize(
         truth,
         &SynthOptions {
-            dt_s: 1.0,
-            sigma_km: 0.05,
-            seed,
-            t_start_s: None,
             t_end_s: Some(TRACK_END_S),
+            ..common::sampling(1.0, 0.05, seed)
         },
     );
     let opts = FitOptions {
@@ -157,7 +156,6 @@ fn true_impact_inside_the_95_ellipses_over_twenty_seeds_of_a_900s_track() {
     let (lin, mc) = summarize("marv without the 1200-s switch", &held);
     // The real marv switches at 1200 s, after the track: the prediction is biased.
     let marv = cases(&marv());
-    summarize("thesis-marv (maneuver at 1200 s, after the track)", &marv);
     for c in held.iter().chain(&marv) {
         let p = &c.pred;
         let m = p.monte_carlo.as_ref().expect("Monte-Carlo spread");
@@ -184,8 +182,16 @@ fn true_impact_inside_the_95_ellipses_over_twenty_seeds_of_a_900s_track() {
         );
         assert!(p.failed_samples < SAMPLES / 10, "seed {}", c.seed);
     }
-    assert!(lin >= 17, "linearized ellipse covers the truth in {lin}/20");
-    assert!(mc >= 17, "Monte-Carlo ellipse covers the truth in {mc}/20");
+    // The README's numbers: 19 of 20 for both, and 0 of 20 when the assumption
+    // fails.
+    assert!(lin >= 19, "linearized ellipse covers the truth in {lin}/20");
+    assert!(mc >= 19, "Monte-Carlo ellipse covers the truth in {mc}/20");
+    let (lin_b, mc_b) = summarize("thesis-marv", &marv);
+    assert_eq!(
+        (lin_b, mc_b),
+        (0, 0),
+        "a maneuver after the track is not covered"
+    );
 }
 
 #[test]
@@ -214,7 +220,7 @@ fn linearized_and_monte_carlo_agree_and_the_map_is_linear() {
         (l.sigma_east_km, m.sigma_east_km, "east"),
         (l.sigma_t_s, m.sigma_t_s, "time"),
     ] {
-        assert!((b / a - 1.0).abs() < 0.2, "{what}: linearized {a}, MC {b}");
+        assert!((b / a - 1.0).abs() < 0.03, "{what}: linearized {a}, MC {b}");
     }
     // Central differences with the default step and twice it agree: the map is
     // linear at the scale of the step.

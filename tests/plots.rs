@@ -1,26 +1,19 @@
 //! Pictures (issue 5): every image decodes, has the stated size, is not blank, and
 //! shows the input's data; the Vinh CSV matches the closed forms.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+
+use common::root;
+use std::path::Path;
 
 use reentry_fit::io::trajectory_csv;
 use reentry_fit::plot::figure::SIZE_PX;
 use reentry_fit::plot::{trajectory_plots, vinh_plots};
 
 fn bin(dir: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_reentry-fit"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap()
+    common::run_in(dir, args)
 }
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// Decodes a PNG; returns (width, height, variance of the pixel luminance).
 fn png_stats(path: &Path) -> (u32, u32, f64) {
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
     let mut reader = decoder.read_info().unwrap();
@@ -183,7 +176,7 @@ fn vinh_csv_matches_the_closed_forms_and_five_figures_are_drawn() {
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
         .collect();
     assert_eq!(rows.len(), 3 * 199);
-    // The closed forms of SPEC §5, written out here independently.
+    // The closed forms of docs/model.md ("Vinh shallow-glide relations"), written out here independently.
     let (beta, re, h0, mu) = (0.14_f64, 6378.0_f64, 122.0_f64, 398600.4418_f64);
     let r0 = re + h0;
     let g0 = mu / (r0 * r0);

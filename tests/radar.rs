@@ -1,59 +1,24 @@
 //! Real sensors (issue 6): radar tracks from WGS-84 sites fitted on the measurements
 //! themselves, UTC epochs, WGS-84 geodetic positions, and their input errors.
 
+mod common;
+
+use common::{marv_sites, root, run_in};
 use reentry_fit::model::Aero;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
 use reentry_fit::fit::{fit_track, FitOptions};
-use reentry_fit::geodesy::{self, Site};
+use reentry_fit::geodesy;
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize, synthesize_radar, RadarSynth, SynthOptions};
 use reentry_fit::track::{self, Geodetic, ReadOptions};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_reentry-fit"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-/// Nine sites under the thesis-marv ground track (as flown with the thesis's
-/// heading sign), about 800 km apart: every second of the flight is seen above 1°.
-fn marv_sites() -> Vec<Site> {
-    [
-        (28.0, -134.0),
-        (33.0, -127.0),
-        (38.0, -120.0),
-        (44.0, -112.0),
-        (50.0, -104.0),
-        (56.0, -97.0),
-        (62.0, -91.0),
-        (67.0, -86.0),
-        (70.5, -84.0),
-    ]
-    .iter()
-    .map(|&(lat, lon): &(f64, f64)| Site::wgs84(lat.to_radians(), lon.to_radians(), 0.0))
-    .collect()
-}
-
 fn marv() -> Scenario {
-    Scenario::load(&root().join("data/scenarios/thesis-marv.toml")).unwrap()
+    common::scenario("thesis-marv")
 }
 
 fn synth(seed: u64) -> SynthOptions {
-    SynthOptions {
-        dt_s: 1.0,
-        sigma_km: 0.0,
-        seed,
-        t_start_s: None,
-        t_end_s: None,
-    }
+    common::sampling(1.0, 0.0, seed)
 }
 
 /// synth radar → fit on range, azimuth, elevation (with and without range rate)

@@ -2,33 +2,18 @@
 //! detected maneuvers; the fit names the points it edited out; a clean track loses
 //! no point.
 
-use std::path::Path;
+mod common;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use reentry_fit::fit::{fit_track, FitOptions, FitResult};
 use reentry_fit::scenario::Scenario;
-use reentry_fit::synth::{synthesize, SynthOptions};
 use reentry_fit::track::Track;
 
-fn scenario(name: &str) -> Scenario {
-    Scenario::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("data/scenarios/{name}.toml")),
-    )
-    .unwrap()
-}
+use common::scenario;
 
 fn track(s: &Scenario, seed: u64) -> Track {
-    synthesize(
-        &s.fly().unwrap(),
-        &SynthOptions {
-            dt_s: 1.0,
-            sigma_km: 0.05,
-            seed,
-            t_start_s: None,
-            t_end_s: None,
-        },
-    )
+    common::track(&s.fly().unwrap(), 1.0, 0.05, seed)
 }
 
 /// Moves 1 % of the points (chosen with `seed`) 5 km in a random direction; returns
@@ -83,13 +68,13 @@ fn one_percent_gross_outliers_change_no_maneuver() {
             "seed {seed}: clean track edited {:?}",
             edited(&a)
         );
-        // Every planted outlier is edited out, and (almost) nothing else.
+        // Every planted outlier is edited out, and nothing else.
         let got = edited(&b);
         let missed: Vec<_> = planted.iter().filter(|i| !got.contains(i)).collect();
         let extra: Vec<_> = got.iter().filter(|i| !planted.contains(i)).collect();
         assert!(missed.is_empty(), "seed {seed}: outliers kept {missed:?}");
         assert!(
-            extra.len() <= 1,
+            extra.is_empty(),
             "seed {seed}: good points edited {extra:?}"
         );
         // The same maneuvers, at the same times within their sigmas.
@@ -162,10 +147,18 @@ fn outliers_are_what_the_editing_removes() {
         "{:?}",
         r.params.switches_s()
     );
-    // Sigma estimated from the kept points: the true 0.05 km, where 16 points 5 km
-    // off among 1400 would make it 0.5 km.
+    // Sigma estimated from the kept points: the true 0.05 km within 5 %, where the
+    // same residuals with the 14 outliers (5 km off among 1413 points) kept would
+    // make it about 0.29 km.
     let est = r.goodness.sigma_estimate_km.unwrap();
     assert!((est / 0.05 - 1.0).abs() < 0.05, "sigma estimate {est}");
+    let all: f64 = r.residuals.km.iter().flatten().map(|v| v * v).sum();
+    let with_outliers = (all / (3 * r.residuals.km.len() - r.free.len()) as f64).sqrt();
+    eprintln!("sigma estimate {est} km; with the outliers kept {with_outliers} km");
+    assert!(
+        (0.27..0.31).contains(&with_outliers),
+        "with the outliers {with_outliers} km"
+    );
     for e in &r.residuals.edited {
         assert!(e.score > reentry_fit::fit::editing::THRESHOLD_SIGMA);
     }

@@ -187,7 +187,8 @@ fn rotating_vacuum_conserves_inertial_energy_and_angular_momentum() {
         lon_span = lon_span.max((smp.state[idx::LON] - traj.state_at(0.0)[idx::LON]).abs());
     }
     eprintln!("rotating: inertial energy drift {de:e}, angular momentum drift {dh:e}");
-    assert!(de < 1e-8, "inertial energy drift {de:e}");
+    // The README's numbers: 3.8e-10 and 4.6e-9.
+    assert!(de < 1e-9, "inertial energy drift {de:e}");
     assert!(dh < 1e-8, "inertial angular momentum drift {dh:e}");
     // In the Earth-fixed frame the Jacobi integral v²/2 − mu/r − omega² (r cos lat)²/2
     // is conserved, while the Earth-relative energy v²/2 − mu/r (the invariant of the
@@ -201,13 +202,14 @@ fn rotating_vacuum_conserves_inertial_energy_and_angular_momentum() {
         jacobi_drift = jacobi_drift.max(((jacobi(&smp.state) - jacobi(&y0)) / jacobi(&y0)).abs());
     }
     eprintln!("Jacobi integral drift {jacobi_drift:e}, relative energy change {rel_change:e}");
+    // The README's numbers: 2.6e-11 and 7.4e-4.
     assert!(
-        jacobi_drift < 1e-8,
+        jacobi_drift < 1e-10,
         "Jacobi integral drift {jacobi_drift:e}"
     );
     assert!(
-        rel_change > 1e-4,
-        "relative energy changed only {rel_change:e}"
+        (5e-4..1e-3).contains(&rel_change),
+        "relative energy changed by {rel_change:e}"
     );
     assert!(
         lon_span > 0.5,
@@ -324,10 +326,15 @@ fn ground_event_is_exact_and_thesis_constant_lands_at_1412_26() {
         .unwrap()
         .fly()
         .unwrap();
+    // The README's number: 1412.2600 s (scipy's RK45 gives the same).
     assert!(
-        (traj.t_end_s() - 1412.26).abs() < 0.005,
+        (traj.t_end_s() - 1412.26).abs() < 5e-5,
         "thesis-constant lands at {} s",
         traj.t_end_s()
+    );
+    assert_eq!(
+        traj.stats.rhs_evaluations, 1579,
+        "the README's evaluation count"
     );
 }
 
@@ -387,6 +394,18 @@ fn validation_scenario_with_and_without_rotation() {
         "thesis-validation, rotating minus non-rotating: flight time {dt_s:+.4} s, impact {north_km:+.3} km north {east_km:+.3} km east ({shift_km:.3} km), speed at impact {:+.4} km/s",
         b[idx::V] - a[idx::V]
     );
-    assert!((0.2..3.0).contains(&shift_km), "impact shift {shift_km} km");
-    assert!(dt_s.abs() < 0.5, "flight time changed by {dt_s} s");
+    // The README's numbers: 0.0139 s later, 0.675 km away (0.106 km south,
+    // 0.667 km east), 6.3 m/s slower.
+    assert!(
+        (0.0135..0.0145).contains(&dt_s),
+        "flight time changed by {dt_s} s"
+    );
+    assert!(
+        (0.670..0.680).contains(&shift_km),
+        "impact shift {shift_km} km"
+    );
+    assert!((-0.110..-0.100).contains(&north_km), "north {north_km} km");
+    assert!((0.662..0.672).contains(&east_km), "east {east_km} km");
+    let dv_m_s = 1e3 * (b[idx::V] - a[idx::V]);
+    assert!((-6.5..-6.1).contains(&dv_m_s), "speed change {dv_m_s} m/s");
 }

@@ -133,7 +133,7 @@ impl ModelArgs {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Fly a scenario and write its trajectory CSV (SPEC §6).
+    /// Fly a scenario and write its trajectory CSV (docs/formats.md, "Trajectory CSV").
     Simulate {
         /// Scenario file (TOML).
         scenario: PathBuf,

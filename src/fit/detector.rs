@@ -723,3 +723,71 @@ fn median_spacing_s(obs: &[Observation]) -> f64 {
     d.sort_by(f64::total_cmp);
     d[d.len() / 2]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::state::core_of;
+    use crate::model::HeadingRate;
+
+    /// The final elimination merges away a switch planted where the vehicle did
+    /// not maneuver, and keeps a real one.
+    #[test]
+    fn elimination_removes_a_planted_spurious_switch() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("data/scenarios/thesis-marv.toml");
+        let mut s = crate::scenario::Scenario::load(&path).unwrap();
+        s.propagator.heading_rate = HeadingRate::Correct;
+        let traj = s.fly().unwrap();
+        let mut track = crate::synth::synthesize(
+            &traj,
+            &crate::synth::SynthOptions {
+                dt_s: 1.0,
+                sigma_km: 0.05,
+                seed: 3,
+                t_start_s: None,
+                t_end_s: Some(700.0),
+            },
+        );
+        track.source = "planted.csv".into();
+        let opts = FitOptions::default();
+        let mut d = Detector::new(&track, &opts, None).unwrap();
+        let n = track.points.len();
+        // The truth's first switch (400 s), and a spurious one at 550 s with the
+        // same coefficients on both sides.
+        let mut p = ModelParams::new(0.0, core_of(&s.initial), s.schedule.segments[0]);
+        p.split(400.0, s.schedule.segments[1]);
+        p.split(550.0, s.schedule.segments[1]);
+        let planted = Detection {
+            f_ratio: f64::NAN,
+            delta_chi2: f64::NAN,
+            p_false_alarm: 0.0,
+            candidates: n,
+            scan_f_ratio: f64::NAN,
+            scan_t_s: 550.0,
+            window_end_s: 700.0,
+            final_f_ratio: f64::NAN,
+            final_p_false_alarm: f64::NAN,
+        };
+        d.detections = vec![
+            Some(Detection {
+                scan_t_s: 400.0,
+                ..planted
+            }),
+            Some(planted),
+        ];
+        let fit = d.fit(n, &p, &[]).unwrap();
+        assert_eq!(fit.params.switches_s().len(), 2);
+        let kept = d.eliminate(n, fit).unwrap();
+        assert_eq!(
+            kept.params.switches_s().len(),
+            1,
+            "{:?}",
+            kept.params.switches_s()
+        );
+        assert!((kept.params.switches_s()[0] - 400.0).abs() < 1.0);
+        assert_eq!(d.detections.len(), 1);
+        let det = d.detections[0].unwrap();
+        assert!(det.final_p_false_alarm < opts.false_alarm, "{det:?}");
+    }
+}

@@ -354,7 +354,7 @@ impl DenseOutput {
 /// One state vector's storage inside the stepper.
 ///
 /// The bare states of this crate's two systems run on arrays, `[f64; 9]` (the flight
-/// of SPEC §2) and `[f64; 6]` (the fit's model without sensitivities: its central
+/// of docs/model.md) and `[f64; 6]` (the fit's model without sensitivities: its central
 /// differences and its Monte-Carlo impact flights). With the size known at compile time
 /// every stage loop is unrolled and vectorized, the bounds checks vanish and the
 /// right-hand side is inlined between them, so each stage starts as soon as its

@@ -1,4 +1,4 @@
-//! The trajectory CSV of SPEC §6.
+//! The trajectory CSV (docs/formats.md, "Trajectory CSV").
 
 use std::io::Write;
 

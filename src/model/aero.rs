@@ -1,4 +1,4 @@
-//! The piecewise-constant aerodynamic schedule (SPEC §2).
+//! The piecewise-constant aerodynamic schedule (docs/model.md, "Aerodynamic schedule").
 
 /// Aerodynamic coefficients and bank angle of one segment.
 #[derive(Clone, Copy, Debug, PartialEq)]

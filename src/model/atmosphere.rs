@@ -5,7 +5,7 @@ use super::constants::{RHO_SEA_LEVEL_THESIS_KG_M3, SCALE_HEIGHT_THESIS_KM};
 /// Density as a function of altitude.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Atmosphere {
-    /// rho = rho_s exp(-h / H) (SPEC §3; thesis: rho_s = 1.752 kg/m³, H = 6.7 km).
+    /// rho = rho_s exp(-h / H) (docs/model.md, "Exponential atmosphere"; thesis: rho_s = 1.752 kg/m³, H = 6.7 km).
     Exponential {
         /// Sea-level density rho_s (kg/m³).
         rho_sea_level_kg_m3: f64,

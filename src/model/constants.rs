@@ -1,4 +1,4 @@
-//! Constants of the thesis's model (SPEC §3) and of the optional models.
+//! Constants of the thesis's model (docs/model.md, "Constants") and of the optional models.
 
 /// Earth radius of the thesis's spherical Earth (km).
 pub const EARTH_RADIUS_KM: f64 = 6378.0;

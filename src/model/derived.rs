@@ -1,4 +1,4 @@
-//! Quantities derived from the state for output (SPEC §3).
+//! Quantities derived from the state for output (docs/model.md, "Derived quantities").
 
 use super::{
     constants::{G0_M_S2, SUTTON_GRAVES_K},

@@ -1,4 +1,4 @@
-//! The 3-DOF point-mass equations of motion over a spherical Earth (SPEC §2, after
+//! The 3-DOF point-mass equations of motion over a spherical Earth (docs/model.md, "Equations of motion", after
 //! Vinh, "Hypersonic and Planetary Entry Flight Mechanics", ch. 2, non-rotating).
 
 use super::{state::idx, trig::sin_cos_n, Aero, Earth};
@@ -44,7 +44,7 @@ impl Default for Vehicle {
     }
 }
 
-/// The nine-state equations of SPEC §2 for one segment of the schedule:
+/// The nine-state equations of docs/model.md ("Nine-state equations") for one segment of the schedule:
 ///
 /// ```text
 /// v'     = -k CD v² - g sin(gamma)
@@ -128,7 +128,7 @@ pub(crate) struct Rates {
 }
 
 impl EntryDynamics {
-    /// The equations of SPEC §2 at (v, gamma, psi, h, lat): the one place they are
+    /// The equations of docs/model.md ("Nine-state equations") at (v, gamma, psi, h, lat): the one place they are
     /// written, shared by the nine-state system and the variational equations.
     #[inline(always)]
     pub(crate) fn rates(&self, v: f64, gamma: f64, psi: f64, h: f64, lat: f64) -> Rates {

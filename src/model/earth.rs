@@ -2,7 +2,7 @@
 
 use super::{constants::EARTH_RADIUS_KM, Atmosphere, Gravity};
 
-/// A spherical Earth (SPEC §2–§3), non-rotating unless `rotation_rad_s` is set.
+/// A spherical Earth (docs/model.md, "Altitude datum", "Rotating Earth"), non-rotating unless `rotation_rad_s` is set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Earth {
     /// Radius Re (km); altitude is measured above this sphere.

@@ -5,7 +5,7 @@ use super::constants::G_THESIS_KM_S2;
 /// Gravitational acceleration as a function of radius.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Gravity {
-    /// Constant g (SPEC §3; the thesis's 9.81e-3 km/s²).
+    /// Constant g (docs/model.md, "Gravity"; the thesis's 9.81e-3 km/s²).
     Constant {
         /// g (km/s²).
         g_km_s2: f64,

@@ -1,4 +1,4 @@
-//! The physics of SPEC §2–§3: equations of motion, Earth, atmosphere, gravity, the
+//! The physics of docs/model.md: equations of motion, Earth, atmosphere, gravity, the
 //! aerodynamic schedule and the derived quantities. No I/O, no CLI, no integrator.
 
 pub mod aero;

@@ -61,7 +61,7 @@ impl VariationalDynamics {
         }
     }
 
-    /// f(x) of the six-state model (SPEC §2 without s, n, e).
+    /// f(x) of the six-state model (docs/model.md, "Six-state model").
     #[inline]
     pub fn rates(&self, x: &[f64]) -> [f64; CORE_DIM] {
         use idx::*;
@@ -69,7 +69,7 @@ impl VariationalDynamics {
         [f.dv, f.dgamma, f.dpsi, f.dh, f.dlat, f.dlon]
     }
 
-    /// f, A and B at `x`: the partial derivatives of the equations of SPEC §2.
+    /// f, A and B at `x`: the partial derivatives of the equations of docs/model.md, "Nine-state equations".
     #[inline]
     pub fn linearize(&self, x: &[f64]) -> Linearization {
         use idx::*;

@@ -1,4 +1,4 @@
-//! Vinh's first-order relations for a shallow equilibrium glide (SPEC §5; Vinh,
+//! Vinh's first-order relations for a shallow equilibrium glide (docs/model.md, "Vinh shallow-glide relations"; Vinh,
 //! Busemann & Culp, "Hypersonic and Planetary Entry Flight Mechanics", ch. 7):
 //!
 //! ```text
