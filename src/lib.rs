@@ -5,6 +5,7 @@
 //! knows only physics; [`propagate`] flies a schedule and yields a [`trajectory`];
 //! [`scenario`] reads a scenario file; [`io`] writes files. The binary is a thin CLI.
 
+pub mod ccsds;
 pub mod error;
 pub mod fit;
 pub mod geodesy;

@@ -75,9 +75,12 @@ pub struct FitArgs {
     jacobian: JacobianArg,
     #[command(flatten)]
     model: super::ModelArgs,
-    /// Radar site of a track without site columns: LAT_DEG,LON_DEG,ALT_KM (WGS-84).
-    #[arg(long, value_name = "LAT,LON,ALT", allow_negative_numbers = true)]
-    site: Option<String>,
+    /// Radar site of a track without site columns: LAT_DEG,LON_DEG,ALT_KM (WGS-84);
+    /// for a TDM, a named station NAME=LAT,LON,ALT (repeatable).
+    #[arg(long, value_name = "[NAME=]LAT,LON,ALT", allow_negative_numbers = true)]
+    site: Vec<String>,
+    #[command(flatten)]
+    ccsds: super::ccsds::CcsdsFitArgs,
     /// The Earth's shape: the model sphere (default, the thesis's) or WGS-84: a
     /// position track's lat_deg/alt_km are then geodetic (converted exactly to the
     /// sphere), and the air's altitude and the ground (of any track) are measured
@@ -241,11 +244,7 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
             GeodeticArg::Sphere => track::Geodetic::Sphere,
             GeodeticArg::Wgs84 => track::Geodetic::Wgs84,
         },
-        site: a
-            .site
-            .as_deref()
-            .map(|s| super::parse_site("--site", s))
-            .transpose()?,
+        site: super::ccsds::split_sites(&a.site)?.0,
         radar_sigma: [
             a.sigma_range_km
                 .map(|s| positive("--sigma-range-km", s))
@@ -274,6 +273,8 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
     }
     let track = if is_mcap {
         reentry_fit::io::mcap_track::read_track(&a.track)?
+    } else if let Some(t) = super::ccsds::read_track(&a.track, &a.ccsds, &a.site, &read)? {
+        t
     } else {
         track::read_csv_with(&a.track, &read)?
     };
@@ -285,7 +286,7 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
                 "--sigma-km sets the sigma of positions; a radar track takes --sigma-range-km, --sigma-angle-deg, --sigma-range-rate-km-s".into(),
             ));
         }
-        if a.site.is_some() && !site_from_option(&track, read.site) {
+        if read.site.is_some() && !site_from_option(&track, read.site) {
             return Err(Error::Usage(format!(
                 "--site: {} gives its sites in site_lat_deg/site_lon_deg/site_alt_km columns; remove the option or the columns",
                 a.track.display()
@@ -296,7 +297,7 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
                 "--sigma-range-rate-km-s: the track has no range_rate_km_s column".into(),
             ));
         }
-    } else if a.site.is_some() || radar_opts {
+    } else if !a.site.is_empty() || radar_opts {
         return Err(Error::Usage(format!(
             "--site and the radar sigma options apply to radar tracks; {} gives positions",
             a.track.display()
@@ -317,6 +318,7 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
         }
     }
     opts.known_switches_s = known;
+    super::ccsds::check_fit_args(&a.ccsds, &track, a.predict_impact)?;
     let observer: Option<Arc<dyn FitObserver>> = if std::io::stderr().is_terminal() {
         let pb = indicatif::ProgressBar::new_spinner();
         pb.set_style(
@@ -352,6 +354,7 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
     if let Some(path) = &a.json {
         write_atomically(path, json)?;
     }
+    super::ccsds::write_fit_outputs(&a.ccsds, &track, &res, &opts.settings, &report)?;
     // The nine-state fitted flight, integrated only for the outputs that show it.
     let traj = if a.out_dir.is_some() || a.log.is_some() {
         Some(res.trajectory(&opts.settings)?)

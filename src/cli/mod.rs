@@ -1,6 +1,7 @@
 //! Command-line interface: argument definitions and one module per command. The
 //! library knows nothing of this layer.
 
+mod ccsds;
 mod fit;
 mod plot;
 mod replay;

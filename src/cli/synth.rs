@@ -66,6 +66,8 @@ pub struct SynthArgs {
     /// `/track/radar` for a radar track, are then an input the fit reads like the CSV).
     #[arg(long, value_name = "FILE.mcap")]
     log: Option<PathBuf>,
+    #[command(flatten)]
+    ccsds: super::ccsds::CcsdsSynthArgs,
 }
 
 pub fn run(a: &SynthArgs) -> Result<i32, Error> {
@@ -86,6 +88,7 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
             )));
         }
     }
+    super::ccsds::check_synth_args(&a.ccsds, !a.radar.is_empty(), a.epoch.is_some())?;
     let mut scenario = Scenario::load(&a.scenario)?;
 
     if let Some(h) = a.heading_rate {
@@ -198,6 +201,7 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
     }
     let truth_path = a.out.with_extension("truth.json");
     write_atomically(&a.out, |w| track::write_csv(&track, &comments, w))?;
+    super::ccsds::write_synth_outputs(&a.ccsds, &track, &traj, &comments)?;
     write_atomically(&truth_path, |w| {
         serde_json::to_writer_pretty(&mut *w, &t).map_err(std::io::Error::other)?;
         writeln!(w)

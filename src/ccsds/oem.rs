@@ -1,0 +1,499 @@
+//! Orbit Ephemeris Message (CCSDS 502.0-B-3) in and out.
+//!
+//! **Out**: a trajectory as states `X Y Z X_DOT Y_DOT Z_DOT` (km, km/s) in
+//! `REF_FRAME = ITRF` about `CENTER_NAME = EARTH`, `TIME_SYSTEM = UTC`, and optionally
+//! the 6×6 covariance of the first state (`COV_REF_FRAME = ITRF`). The model's
+//! positions over its sphere convert exactly to Earth-fixed Cartesian coordinates
+//! (`geodesy::spherical_to_ecef_km`, `state_velocity_ecef_km_s`: the state is
+//! Earth-relative in every model, so its velocity is the ITRF velocity);
+//! [`ecef_jacobian`] is the exact Jacobian of that conversion, through which a
+//! covariance of (v, gamma, psi, h, lat, lon) becomes one of (x, y, z, ẋ, ẏ, ż):
+//! P = J C Jᵀ.
+//!
+//! **In**: an ephemeris from another tracker as a position track. Earth-fixed frames
+//! only (`ITRF`, `ITRF-93`, `ITRF-97`, `ITRF2000`, ..., `ITRF2020`, `EFG`); an inertial
+//! frame (EME2000, GCRF, ICRF, TOD, MOD, TEME, ...) is refused: converting it needs the
+//! Earth's orientation (precession, nutation, UT1 − UTC, polar motion), which this tool
+//! does not have. Velocities are not used. A covariance block gives the per-point
+//! sigmas of the states nearest it in time: its 3×3 position part, rotated into the
+//! local (east, north, up) frame of the model sphere at the point
+//! (`COV_REF_FRAME` Earth-fixed, or `RTN`/`RSW`/`RIC` and `TNW` from that state's
+//! position and velocity), gives `sigma_v = sqrt(P_uu)` and
+//! `sigma_h = sqrt((P_ee + P_nn) / 2)`. The fit weighs north and east with one sigma
+//! and no correlation: this keeps each point's expected chi-square (3) and its
+//! vertical weight exactly, and replaces the horizontal error ellipse by a circle of
+//! the same mean variance (an elongated ellipse's long axis gets too much weight, its
+//! short axis too little) and drops the horizontal-vertical correlations.
+
+use std::path::Path;
+
+use ccsds_ndm::common::{OdmHeader, StateVectorAcc};
+use ccsds_ndm::messages::oem::{
+    Oem, OemBody, OemCovarianceMatrix, OemData, OemMetadata, OemSegment,
+};
+use ccsds_ndm::traits::Ndm;
+use ccsds_ndm::types::{
+    PositionCovariance, PositionVelocityCovariance, Position, Velocity, VelocityCovariance,
+};
+use hifitime::{Epoch, TimeScale};
+use nalgebra::{Matrix3, Matrix6, Vector3};
+
+use super::{
+    check_xml_syntax, encoding_of, format_epoch, ndm_error, parse_epoch, time_scale,
+    with_xml_root_attributes, Encoding, Lines,
+};
+use crate::error::InputError;
+use crate::geodesy;
+use crate::model::variational::core_idx;
+use crate::track::{Observation, Track};
+
+/// One state of an ephemeris: time after the epoch, Earth-fixed position and velocity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EcefState {
+    /// Seconds after the message's epoch.
+    pub t_s: f64,
+    /// ITRF position (km).
+    pub p_km: [f64; 3],
+    /// ITRF velocity (km/s).
+    pub v_km_s: [f64; 3],
+}
+
+/// The Earth-fixed position and velocity of the model state
+/// `x = [v, gamma, psi, h, lat, lon]` (core_idx order) over a sphere of radius
+/// `radius_km`.
+pub fn ecef_of_state(x: &[f64; 6], radius_km: f64) -> ([f64; 3], [f64; 3]) {
+    (
+        geodesy::state_position_ecef_km(x, radius_km),
+        geodesy::state_velocity_ecef_km_s(x),
+    )
+}
+
+/// The exact Jacobian ∂(x, y, z, ẋ, ẏ, ż) / ∂(v, gamma, psi, h, lat, lon) of
+/// [`ecef_of_state`] (columns in core_idx order; km, km/s over km/s, rad, km).
+///
+/// With the sphere's local frame e, n, u at (lat, lon) (`geodesy::enu_rows`),
+/// p = (R + h) u and v_ecef = v cos γ sin ψ e + v cos γ cos ψ n + v sin γ u:
+/// ∂p/∂h = u, ∂p/∂lat = (R + h) n, ∂p/∂lon = (R + h) cos lat e; ∂u/∂lat = n,
+/// ∂n/∂lat = −u, ∂e/∂lat = 0, ∂e/∂lon = sin lat n − cos lat u, ∂n/∂lon = −sin lat e,
+/// ∂u/∂lon = cos lat e.
+pub fn ecef_jacobian(x: &[f64; 6], radius_km: f64) -> Matrix6<f64> {
+    use core_idx::*;
+    let (sl, cl) = x[LAT].sin_cos();
+    let (sg, cg) = x[GAMMA].sin_cos();
+    let (sp, cp) = x[PSI].sin_cos();
+    let rows = geodesy::enu_rows(x[LAT], x[LON]);
+    let e = Vector3::from(rows[0]);
+    let n = Vector3::from(rows[1]);
+    let u = Vector3::from(rows[2]);
+    let r = radius_km + x[H];
+    let v = x[V];
+    let (ve, vn, vu) = (v * cg * sp, v * cg * cp, v * sg);
+    let mut j = Matrix6::zeros();
+    let mut set = |col: usize, dp: Vector3<f64>, dv: Vector3<f64>| {
+        for i in 0..3 {
+            j[(i, col)] = dp[i];
+            j[(3 + i, col)] = dv[i];
+        }
+    };
+    let zero = Vector3::zeros();
+    set(V, zero, e * (cg * sp) + n * (cg * cp) + u * sg);
+    set(GAMMA, zero, e * (-v * sg * sp) + n * (-v * sg * cp) + u * (v * cg));
+    set(PSI, zero, e * (v * cg * cp) + n * (-v * cg * sp));
+    set(H, u, zero);
+    set(LAT, n * r, n * vu - u * vn);
+    set(LON, e * (r * cl), n * (ve * sl) - u * (ve * cl) + e * (vu * cl - vn * sl));
+    j
+}
+
+/// How to write an OEM.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OemWriteOptions {
+    /// `OBJECT_NAME`.
+    pub object_name: String,
+    /// `OBJECT_ID` (an international designator where known).
+    pub object_id: String,
+    /// `ORIGINATOR`.
+    pub originator: String,
+    /// `CREATION_DATE` (UTC).
+    pub creation: Epoch,
+    /// Header comments.
+    pub comments: Vec<String>,
+    /// KVN or XML.
+    pub encoding: Encoding,
+}
+
+/// The 21 lower-triangular entries of a 6×6 matrix, row by row (502.0-B-3 §5.2.5:
+/// CX_X; CY_X CY_Y; CZ_X CZ_Y CZ_Z; CX_DOT_X ... CX_DOT_X_DOT; ...).
+pub fn lower_triangle(m: &Matrix6<f64>) -> [f64; 21] {
+    let mut out = [0.0; 21];
+    let mut k = 0;
+    for i in 0..6 {
+        for j in 0..=i {
+            out[k] = 0.5 * (m[(i, j)] + m[(j, i)]);
+            k += 1;
+        }
+    }
+    out
+}
+
+/// The covariance block of the crate's OEM model from a 6×6 matrix (km², km²/s,
+/// km²/s²).
+fn oem_covariance(
+    epoch: ccsds_ndm::types::Epoch,
+    frame: &str,
+    m: &Matrix6<f64>,
+    comment: Vec<String>,
+) -> OemCovarianceMatrix {
+    let c = lower_triangle(m);
+    let p = |x: f64| PositionCovariance::new(x, None);
+    let pv = |x: f64| PositionVelocityCovariance::new(x, None);
+    let vv = |x: f64| VelocityCovariance::new(x, None);
+    OemCovarianceMatrix {
+        comment,
+        epoch,
+        cov_ref_frame: Some(frame.to_string()),
+        cx_x: p(c[0]),
+        cy_x: p(c[1]),
+        cy_y: p(c[2]),
+        cz_x: p(c[3]),
+        cz_y: p(c[4]),
+        cz_z: p(c[5]),
+        cx_dot_x: pv(c[6]),
+        cx_dot_y: pv(c[7]),
+        cx_dot_z: pv(c[8]),
+        cx_dot_x_dot: vv(c[9]),
+        cy_dot_x: pv(c[10]),
+        cy_dot_y: pv(c[11]),
+        cy_dot_z: pv(c[12]),
+        cy_dot_x_dot: vv(c[13]),
+        cy_dot_y_dot: vv(c[14]),
+        cz_dot_x: pv(c[15]),
+        cz_dot_y: pv(c[16]),
+        cz_dot_z: pv(c[17]),
+        cz_dot_x_dot: vv(c[18]),
+        cz_dot_y_dot: vv(c[19]),
+        cz_dot_z_dot: vv(c[20]),
+    }
+}
+
+/// Writes `states` (at `t_s` after `epoch0`) as a one-segment OEM in ITRF, UTC, with
+/// `covariance` (ITRF, km and km/s) at the first state's epoch if given.
+pub fn write_oem(
+    epoch0: Epoch,
+    states: &[EcefState],
+    covariance: Option<(&Matrix6<f64>, Vec<String>)>,
+    o: &OemWriteOptions,
+    out: &mut dyn std::io::Write,
+) -> std::io::Result<()> {
+    let other = |m: String| std::io::Error::other(m);
+    if states.is_empty() {
+        return Err(other("an OEM needs at least one state".into()));
+    }
+    let ep = |t_s: f64| -> std::io::Result<ccsds_ndm::types::Epoch> {
+        format_epoch(super::epoch_plus(epoch0, t_s), TimeScale::UTC)
+            .parse()
+            .map_err(|e| other(format!("{e}")))
+    };
+    let (t_first, t_last) = (states[0].t_s, states[states.len() - 1].t_s);
+    let metadata = OemMetadata::builder()
+        .object_name(o.object_name.clone())
+        .object_id(o.object_id.clone())
+        .center_name("EARTH")
+        .ref_frame("ITRF")
+        .time_system("UTC")
+        .start_time(ep(t_first)?)
+        .useable_start_time(ep(t_first)?)
+        .useable_stop_time(ep(t_last)?)
+        .stop_time(ep(t_last)?)
+        .build();
+    let mut state_vector = Vec::with_capacity(states.len());
+    for s in states {
+        state_vector.push(StateVectorAcc {
+            epoch: ep(s.t_s)?,
+            x: Position::new(s.p_km[0], None),
+            y: Position::new(s.p_km[1], None),
+            z: Position::new(s.p_km[2], None),
+            x_dot: Velocity::new(s.v_km_s[0], None),
+            y_dot: Velocity::new(s.v_km_s[1], None),
+            z_dot: Velocity::new(s.v_km_s[2], None),
+            x_ddot: None,
+            y_ddot: None,
+            z_ddot: None,
+        });
+    }
+    let covariance_matrix = match covariance {
+        Some((m, comment)) => vec![oem_covariance(ep(t_first)?, "ITRF", m, comment)],
+        None => Vec::new(),
+    };
+    let oem = Oem::builder()
+        .header(
+            OdmHeader::builder()
+                .comment(o.comments.clone())
+                .creation_date(ep_abs(o.creation)?)
+                .originator(o.originator.clone())
+                .build(),
+        )
+        .body(
+            OemBody::builder()
+                .segment(vec![OemSegment {
+                    metadata,
+                    data: OemData::builder()
+                        .state_vector(state_vector)
+                        .covariance_matrix(covariance_matrix)
+                        .build(),
+                }])
+                .build(),
+        )
+        .build();
+    let text = match o.encoding {
+        Encoding::Kvn => oem.to_kvn(),
+        Encoding::Xml => oem.to_xml().map(|x| with_xml_root_attributes(&x, "oem")),
+    }
+    .map_err(|e| other(e.to_string()))?;
+    out.write_all(text.as_bytes())
+}
+
+/// A UTC epoch as the crate's epoch text.
+pub(crate) fn ep_abs(e: Epoch) -> std::io::Result<ccsds_ndm::types::Epoch> {
+    format_epoch(e, TimeScale::UTC)
+        .parse()
+        .map_err(|e| std::io::Error::other(format!("{e}")))
+}
+
+/// Whether `frame` is an Earth-fixed frame this reader takes (ITRF realizations, EFG).
+fn earth_fixed(frame: &str) -> bool {
+    let f = frame.trim().to_ascii_uppercase();
+    f.starts_with("ITRF") || f == "EFG"
+}
+
+/// A position track read from an OEM, and notes for the user.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OemTrack {
+    /// The track (t = 0 at the first state).
+    pub track: Track,
+    /// What the reader did that the user should know.
+    pub notes: Vec<String>,
+}
+
+/// Reads an OEM file (KVN or XML) as a position track; see the module documentation.
+/// `radius_km` is the model sphere's.
+pub fn read_oem(path: &Path, radius_km: f64) -> Result<OemTrack, InputError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError::file(path, format!("cannot read orbit ephemeris message: {e}")))?;
+    parse_oem(path, &text, radius_km)
+}
+
+/// Parses the OEM `text`; `path` names it in errors.
+pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, InputError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let oem = match encoding_of(text) {
+        Encoding::Xml => {
+            check_xml_syntax(path, text)?;
+            Oem::from_xml(text)
+        }
+        Encoding::Kvn => Oem::from_kvn(text),
+    }
+    .map_err(|e| ndm_error(path, &e))?;
+    let lines = Lines::index(text);
+    let mut notes = Vec::new();
+    struct Pt {
+        epoch: Epoch,
+        p: [f64; 3],
+        v: [f64; 3],
+        line: usize,
+        cov: Option<usize>,
+    }
+    let mut pts: Vec<Pt> = Vec::new();
+    let mut covs: Vec<(Epoch, Matrix3<f64>, String, usize, usize)> = Vec::new(); // epoch, P, frame, line, seg
+    for (k, seg) in oem.body.segment.iter().enumerate() {
+        let m = &seg.metadata;
+        let at = |key: &str, msg: String| InputError::at_line(path, lines.meta(k, key), None, msg);
+        if !m.center_name.trim().eq_ignore_ascii_case("EARTH") {
+            return Err(at("CENTER_NAME", format!("CENTER_NAME = {}: only EARTH is read", m.center_name)));
+        }
+        if !earth_fixed(&m.ref_frame) {
+            return Err(at(
+                "REF_FRAME",
+                format!("REF_FRAME = {}: only Earth-fixed frames (ITRF, ITRF2014, ..., EFG) are read; an inertial ephemeris needs the Earth's orientation (precession, nutation, UT1, polar motion) to convert, which reentry-fit does not have", m.ref_frame),
+            ));
+        }
+        if m.ref_frame_epoch.is_some() {
+            notes.push(format!("segment {}: REF_FRAME_EPOCH ignored (an Earth-fixed frame)", k + 1));
+        }
+        let scale = time_scale(&m.time_system).ok_or_else(|| {
+            at("TIME_SYSTEM", format!("TIME_SYSTEM = {}: only UTC, TAI, GPS and TT are read", m.time_system))
+        })?;
+        for (j, s) in seg.data.state_vector.iter().enumerate() {
+            let line = lines.data(k, j);
+            let epoch = parse_epoch(s.epoch.as_str(), scale)
+                .map_err(|e| InputError::at_line(path, line, None, e))?;
+            let p = [s.x.value, s.y.value, s.z.value];
+            let v = [s.x_dot.value, s.y_dot.value, s.z_dot.value];
+            if !p.iter().chain(&v).all(|x| x.is_finite()) {
+                return Err(InputError::at_line(path, line, None, "a state value is not finite"));
+            }
+            if (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() < 1000.0 {
+                return Err(InputError::at_line(path, line, None, "a position less than 1000 km from the Earth's centre: not an Earth-fixed position in km"));
+            }
+            pts.push(Pt { epoch, p, v, line, cov: None });
+        }
+        for (j, c) in seg.data.covariance_matrix.iter().enumerate() {
+            let line = lines.segments.get(k).and_then(|s| s.covariance.get(j)).copied().unwrap_or(0);
+            let epoch = parse_epoch(c.epoch.as_str(), scale)
+                .map_err(|e| InputError::at_line(path, line, None, e))?;
+            let frame = c.cov_ref_frame.clone().unwrap_or_else(|| m.ref_frame.clone());
+            let pm = Matrix3::new(
+                c.cx_x.value, c.cy_x.value, c.cz_x.value,
+                c.cy_x.value, c.cy_y.value, c.cz_y.value,
+                c.cz_x.value, c.cz_y.value, c.cz_z.value,
+            );
+            covs.push((epoch, pm, frame, line, k));
+        }
+    }
+    if pts.is_empty() {
+        return Err(InputError::file(path, "the ephemeris has no states"));
+    }
+    // Merge the segments in time; a state repeated at a segment boundary (same epoch
+    // and position) is kept once.
+    pts.sort_by(|a, b| super::seconds_between(b.epoch, a.epoch).total_cmp(&0.0));
+    let before = pts.len();
+    pts.dedup_by(|b, a| super::seconds_between(a.epoch, b.epoch) == 0.0 && a.p == b.p);
+    if pts.len() < before {
+        notes.push(format!("{} state(s) repeated at segment boundaries read once", before - pts.len()));
+    }
+    // Each covariance goes to the states nearest it in time.
+    if !covs.is_empty() {
+        for (i, pt) in pts.iter_mut().enumerate() {
+            let nearest = covs
+                .iter()
+                .enumerate()
+                .min_by(|a, b| {
+                    super::seconds_between(a.1 .0, pt.epoch)
+                        .abs()
+                        .total_cmp(&super::seconds_between(b.1 .0, pt.epoch).abs())
+                })
+                .map(|(c, _)| c);
+            pt.cov = nearest;
+            let _ = i;
+        }
+        let exact = pts
+            .iter()
+            .filter(|p| p.cov.is_some_and(|c| super::seconds_between(covs[c].0, p.epoch) == 0.0))
+            .count();
+        if exact < pts.len() {
+            notes.push(format!(
+                "{} of {} states have no covariance at their own epoch: they take the sigmas of the covariance nearest in time",
+                pts.len() - exact,
+                pts.len()
+            ));
+        }
+        notes.push("per-point sigmas from the covariance: sigma_v = sqrt(P_up,up), sigma_h = sqrt((P_east,east + P_north,north)/2) in the model sphere's local frame (docs/ccsds.md)".into());
+    }
+    let e0 = pts[0].epoch;
+    let mut points = Vec::with_capacity(pts.len());
+    for pt in &pts {
+        let (lat, lon, alt) = geodesy::ecef_to_spherical(pt.p, radius_km);
+        let (sigma_h_km, sigma_v_km) = match pt.cov {
+            None => (None, None),
+            Some(c) => {
+                let (_, pm, frame, line, _) = &covs[c];
+                let rot = frame_to_ecef(frame, pt.p, pt.v).ok_or_else(|| {
+                    InputError::at_line(path, *line, None, format!("COV_REF_FRAME = {frame}: only Earth-fixed frames and RTN (RSW, RIC) or TNW are read"))
+                })?;
+                let enu = Matrix3::from_row_slice(&geodesy::enu_rows(lat, lon).concat());
+                let r = enu * rot;
+                let local = r * pm * r.transpose();
+                let (pe, pn, pu) = (local[(0, 0)], local[(1, 1)], local[(2, 2)]);
+                if !(pe > 0.0 && pn > 0.0 && pu > 0.0 && pe.is_finite() && pn.is_finite() && pu.is_finite()) {
+                    return Err(InputError::at_line(path, *line, None, "the position covariance is not positive (a variance <= 0 or not finite)"));
+                }
+                (Some((0.5 * (pe + pn)).sqrt()), Some(pu.sqrt()))
+            }
+        };
+        points.push(Observation {
+            t_s: super::seconds_between(e0, pt.epoch),
+            lat_rad: lat,
+            lon_rad: lon,
+            alt_km: alt,
+            sigma_h_km,
+            sigma_v_km,
+            line: pt.line,
+            radar: None,
+        });
+    }
+    let with = points.iter().filter(|p| p.sigma_h_km.is_some()).count();
+    debug_assert!(with == 0 || with == points.len());
+    Ok(OemTrack {
+        track: Track {
+            source: path.to_path_buf(),
+            points,
+            epoch_utc: Some(super::track_epoch_text(e0)),
+        },
+        notes,
+    })
+}
+
+/// The rotation from covariance frame `frame` to ECEF at a state (p, v): identity for
+/// Earth-fixed frames; RTN (= RSW = RIC: R = p̂, N = (p × v)^, T = N × R) and TNW
+/// (T = v̂, W = (p × v)^, N = W × T) from the state, columns the frame's axes in ECEF.
+fn frame_to_ecef(frame: &str, p: [f64; 3], v: [f64; 3]) -> Option<Matrix3<f64>> {
+    let f = frame.trim().to_ascii_uppercase();
+    if earth_fixed(&f) {
+        return Some(Matrix3::identity());
+    }
+    let (p, v) = (Vector3::from(p), Vector3::from(v));
+    let w = p.cross(&v).normalize();
+    match f.as_str() {
+        "RTN" | "RSW" | "RIC" => {
+            let r = p.normalize();
+            let t = w.cross(&r);
+            Some(Matrix3::from_columns(&[r, t, w]))
+        }
+        "TNW" => {
+            let t = v.normalize();
+            let n = w.cross(&t);
+            Some(Matrix3::from_columns(&[t, n, w]))
+        }
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ecef_jacobian_matches_central_differences() {
+        let r = 6378.0;
+        let x = [6.9, -0.02, 1.1, 85.0, 0.6, -2.3];
+        let j = ecef_jacobian(&x, r);
+        let steps = [1e-5, 1e-7, 1e-7, 1e-4, 1e-8, 1e-8];
+        for c in 0..6 {
+            let f = |s: f64| {
+                let mut y = x;
+                y[c] += s * steps[c];
+                let (p, v) = ecef_of_state(&y, r);
+                [p[0], p[1], p[2], v[0], v[1], v[2]]
+            };
+            let (a, b) = (f(1.0), f(-1.0));
+            for i in 0..6 {
+                let fd = (a[i] - b[i]) / (2.0 * steps[c]);
+                assert!(
+                    (fd - j[(i, c)]).abs() <= 1e-6 * (1.0 + fd.abs()),
+                    "d[{i}]/d[{c}]: analytic {} fd {fd}",
+                    j[(i, c)]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn lower_triangle_is_row_by_row() {
+        let m = Matrix6::from_fn(|i, j| (10 * i.max(j) + i.min(j)) as f64);
+        let t = lower_triangle(&m);
+        assert_eq!(t[0], 0.0);
+        assert_eq!(t[1], 10.0);
+        assert_eq!(t[2], 11.0);
+        assert_eq!(t[20], 55.0);
+    }
+}

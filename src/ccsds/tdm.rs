@@ -1,0 +1,612 @@
+//! Tracking Data Message (CCSDS 503.0-B-2) in and out: radar range, azimuth and
+//! elevation (`ANGLE_TYPE = AZEL`) and range rate (`DOPPLER_INSTANTANEOUS`) from
+//! ground stations, as a [`Track`].
+//!
+//! **What the numbers mean (our ICD, 503.0-B-2 §3.5.2.2 and §3.5.2.7 leave it to
+//! one):** for a two-way path `RANGE` is half the round-trip light time times c (km),
+//! `DOPPLER_INSTANTANEOUS` its rate of change with respect to the time tag (km/s, what
+//! a radar gets from the Doppler shift as (c/2)(1 − f_r/f_t)); for a one-way path
+//! (vehicle → station) the one-way range and its rate. Angles are the direction of the
+//! received signal, azimuth clockwise from the station's geodetic north, elevation
+//! above its geodetic horizontal (deg).
+//!
+//! **Light time.** Time tags are reception times (`TIMETAG_REF = RECEIVE`, the
+//! default of §3.3 for received data) unless `TIMETAG_REF = TRANSMIT`. Every
+//! measurement of one tag refers to the instant the signal left the vehicle, the
+//! *bounce* time
+//!
+//! ```text
+//! t_b = t_r − ρ/c          (RECEIVE, one- or two-way)
+//! t_b = t_t + ρ/c          (TRANSMIT, two-way: the tag is the station's emission)
+//! t_b = t_t                (TRANSMIT, one-way: the vehicle emitted at the tag)
+//! ```
+//!
+//! with ρ the message's own `RANGE` at that tag. The measurement is then the model's
+//! instantaneous Earth-fixed geometry at t_b: range |p(t_b) − s|, its azimuth and
+//! elevation, and range rate ρ̇ = (p − s)·v/ρ, with the reported rate converted from
+//! the tag's time scale: ρ̇ = m / (1 − m/c) (RECEIVE), m / (1 + m/c) (TRANSMIT,
+//! two-way), m (TRANSMIT, one-way), since dt_b/dt_r = 1/(1 + ρ̇/c). What this leaves
+//! out, all far below the measurement noise of a skin-tracking radar: the station
+//! moves with the Earth during the signal's flight (≤ 0.47 km/s, so up- and down-leg
+//! differ by ≤ 2 ω R ρ/c ≈ 3 m at 1000 km; in two-way range and in the bounce time the
+//! first-order terms cancel, leaving ≤ 5 ns in t_b (0.04 mm of flight) and ~1e-9 m in
+//! range; in one-way range a Sagnac bias ≤ 1.6 m is not modelled); the aberration of the
+//! angles (v_station/c ≤ 1.6e-6 rad); relativity (v²/c² ~ 1e-9); the troposphere and
+//! ionosphere (corrections come through `CORRECTION_*`). Ignoring the light time
+//! instead would misplace a 1000-km measurement by 3.3 ms, 25 m of flight at 7.5 km/s.
+//!
+//! **Several stations.** Each segment is one station's session; segments may
+//! interleave in time. The observations of all segments are merged into one track
+//! sorted by bounce time; equal bounce times (possible only with equal ranges, or
+//! one-way TRANSMIT tags) keep the message's order (segment, then line) and both
+//! observations stay in the track, each with its own residual rows.
+
+use std::path::Path;
+
+use ccsds_ndm::messages::tdm::{
+    Tdm, TdmBody, TdmData, TdmHeader, TdmMetadata, TdmObservation, TdmObservationData,
+    TdmSegment,
+};
+use ccsds_ndm::traits::Ndm;
+use ccsds_ndm::types::{TdmAngleType, TdmMode, TdmPath, TdmRangeUnits, TdmTimetagRef, YesNo};
+use hifitime::{Epoch, TimeScale};
+
+use super::sites::{self, NamedSite};
+use super::{
+    check_xml_syntax, encoding_of, format_epoch, ndm_error, parse_epoch, time_scale,
+    with_xml_root_attributes, Encoding, Lines, SPEED_OF_LIGHT_KM_S as C_KM_S,
+};
+use crate::error::InputError;
+use crate::geodesy::{self, Site};
+use crate::track::{Observation, RadarObs, Track};
+
+/// What a TDM does not say: where the stations stand, the sigmas, the model sphere.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdmReadOptions {
+    /// The stations, by participant name (from `--site NAME=...` and `--sites`).
+    pub sites: Vec<NamedSite>,
+    /// Command-line 1-sigmas (range km, azimuth and elevation rad, range rate km/s):
+    /// they override a station's own from the sites file.
+    pub radar_sigma: [Option<f64>; 4],
+    /// Radius of the model sphere (km), for the positions the measurements imply.
+    pub radius_km: f64,
+}
+
+/// A track read from a TDM, and what the reader did that the user should know
+/// (corrections applied, keywords ignored, the light-time model).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdmTrack {
+    /// The merged, time-ordered track (t = 0 at the earliest bounce time).
+    pub track: Track,
+    /// Notes for the user, one sentence each.
+    pub notes: Vec<String>,
+}
+
+/// Data keywords read as measurements.
+const MEASURED: [&str; 4] = ["RANGE", "ANGLE_1", "ANGLE_2", "DOPPLER_INSTANTANEOUS"];
+
+/// Data keywords that carry nothing the fit uses and are skipped (signal strength,
+/// radar cross-section, weather, media delays).
+const SKIPPED: [&str; 11] = [
+    "CARRIER_POWER",
+    "MAG",
+    "PC_N0",
+    "PR_N0",
+    "RCS",
+    "PRESSURE",
+    "RHUMIDITY",
+    "TEMPERATURE",
+    "TROPO_DRY",
+    "TROPO_WET",
+    "STEC",
+];
+
+/// `RANGE_RATE` is not a data keyword of 503.0-B-2 (table 3-5); some tools write it
+/// for `DOPPLER_INSTANTANEOUS`, and it is read as that (with a note). The crate
+/// refuses it, so it is renamed in the text before parsing.
+fn rename_range_rate(text: &str, enc: Encoding) -> (String, bool) {
+    match enc {
+        Encoding::Xml => {
+            if text.contains("<RANGE_RATE>") {
+                (
+                    text.replace("<RANGE_RATE>", "<DOPPLER_INSTANTANEOUS>")
+                        .replace("</RANGE_RATE>", "</DOPPLER_INSTANTANEOUS>"),
+                    true,
+                )
+            } else {
+                (text.to_string(), false)
+            }
+        }
+        Encoding::Kvn => {
+            let mut renamed = false;
+            let mut out = String::with_capacity(text.len() + 64);
+            for line in text.split_inclusive('\n') {
+                let body = line.trim_start();
+                let is_rr = body
+                    .strip_prefix("RANGE_RATE")
+                    .is_some_and(|rest| rest.trim_start().starts_with('='));
+                if is_rr {
+                    renamed = true;
+                    out.push_str(&line.replacen("RANGE_RATE", "DOPPLER_INSTANTANEOUS", 1));
+                } else {
+                    out.push_str(line);
+                }
+            }
+            (out, renamed)
+        }
+    }
+}
+
+/// Reads a TDM file (KVN or XML) as a radar track; see the module documentation.
+pub fn read_tdm(path: &Path, o: &TdmReadOptions) -> Result<TdmTrack, InputError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError::file(path, format!("cannot read tracking data message: {e}")))?;
+    parse_tdm(path, &text, o)
+}
+
+/// Parses the TDM `text`; `path` names it in errors.
+pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack, InputError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let enc = encoding_of(text);
+    let (text, renamed) = rename_range_rate(text, enc);
+    let text = text.as_str();
+    let tdm = match enc {
+        Encoding::Xml => {
+            check_xml_syntax(path, text)?;
+            Tdm::from_xml(text)
+        }
+        Encoding::Kvn => Tdm::from_kvn(text),
+    }
+    .map_err(|e| ndm_error(path, &e))?;
+    let lines = Lines::index(text);
+    let mut notes = vec![format!(
+        "light time: each measurement refers to the time the signal left the vehicle, t_tag ∓ RANGE/c (docs/ccsds.md)"
+    )];
+    if renamed {
+        notes.push("RANGE_RATE (not a 503.0-B-2 keyword) was read as DOPPLER_INSTANTANEOUS".into());
+    }
+
+    struct Pending {
+        t_s: f64,
+        seg: usize,
+        order: usize,
+        obs: Observation,
+    }
+    let mut pending: Vec<Pending> = Vec::new();
+    let mut reference: Option<Epoch> = None;
+    for (k, seg) in tdm.body.segments.iter().enumerate() {
+        let m = &seg.metadata;
+        let at = |key: &str, msg: String| InputError::at_line(path, lines.meta(k, key), None, msg);
+        let scale = time_scale(&m.time_system).ok_or_else(|| {
+            at(
+                "TIME_SYSTEM",
+                format!(
+                    "TIME_SYSTEM = {}: only UTC, TAI, GPS and TT are read",
+                    m.time_system
+                ),
+            )
+        })?;
+        if m.mode == Some(TdmMode::SingleDiff) {
+            return Err(at(
+                "MODE",
+                "MODE = SINGLE_DIFF: differenced data are not read (only MODE = SEQUENTIAL)".into(),
+            ));
+        }
+        let path_text = m.path.as_ref().map(|p| p.0.trim().to_string()).ok_or_else(|| {
+            InputError::at_line(
+                path,
+                lines.segments.get(k).map_or(0, |s| s.start),
+                None,
+                "missing PATH: a segment needs its signal path (e.g. PATH = 1,2,1)".to_string(),
+            )
+        })?;
+        let participants = [
+            Some(&m.participant_1),
+            m.participant_2.as_ref(),
+            m.participant_3.as_ref(),
+            m.participant_4.as_ref(),
+            m.participant_5.as_ref(),
+        ];
+        let idx: Vec<usize> = path_text
+            .split(',')
+            .map(|s| s.trim().parse::<usize>().ok().filter(|&i| (1..=5).contains(&i)))
+            .collect::<Option<_>>()
+            .ok_or_else(|| at("PATH", format!("PATH = {path_text}: not a list of participant indices 1 to 5")))?;
+        for &i in &idx {
+            if participants[i - 1].is_none() {
+                return Err(at(
+                    "PATH",
+                    format!("PATH = {path_text} names participant {i}, but there is no PARTICIPANT_{i}"),
+                ));
+            }
+        }
+        let two_way = match idx.as_slice() {
+            [a, b] if a != b => false,
+            [a, b, c] if a == c && a != b => true,
+            _ => {
+                return Err(at(
+                    "PATH",
+                    format!("PATH = {path_text}: only one-way (vehicle to station, e.g. 2,1) and two-way (station, vehicle, station, e.g. 1,2,1) paths are read"),
+                ))
+            }
+        };
+        let receiver = *idx.last().expect("two or three entries");
+        let vehicle = if two_way { idx[1] } else { idx[0] };
+        let station_name = participants[receiver - 1].expect("checked");
+        let pkey = |i: usize| format!("PARTICIPANT_{i}");
+        let station = sites::find(&o.sites, station_name).ok_or_else(|| {
+            at(
+                &pkey(receiver),
+                format!(
+                    "PARTICIPANT_{receiver} = {station_name} receives the signal (PATH = {path_text}) but has no coordinates: give --site {station_name}=LAT,LON,ALT or a [[site]] named {station_name:?} in --sites FILE.toml"
+                ),
+            )
+        })?;
+        let vehicle_name = participants[vehicle - 1].expect("checked");
+        if sites::find(&o.sites, vehicle_name).is_some() {
+            return Err(at(
+                &pkey(vehicle),
+                format!("PARTICIPANT_{vehicle} = {vehicle_name} is a station of the sites list, but PATH = {path_text} makes it the vehicle"),
+            ));
+        }
+        let transmit = m.timetag_ref == Some(TdmTimetagRef::Transmit);
+        match &m.range_units {
+            None | Some(TdmRangeUnits::Km) => {}
+            Some(u) => {
+                return Err(at(
+                    "RANGE_UNITS",
+                    format!("RANGE_UNITS = {u}: only km is read (a range in seconds or range units needs the ICD's conversion)"),
+                ))
+            }
+        }
+        if m.range_modulus.is_some_and(|x| x != 0.0) {
+            return Err(at(
+                "RANGE_MODULUS",
+                "RANGE_MODULUS: ambiguous range is not read (the modulus must be 0)".into(),
+            ));
+        }
+        for (key, v) in [
+            ("TRANSMIT_DELAY", [m.transmit_delay_1, m.transmit_delay_2, m.transmit_delay_3, m.transmit_delay_4, m.transmit_delay_5]),
+            ("RECEIVE_DELAY", [m.receive_delay_1, m.receive_delay_2, m.receive_delay_3, m.receive_delay_4, m.receive_delay_5]),
+        ] {
+            for (i, d) in v.iter().enumerate() {
+                if d.is_some_and(|d| d != 0.0) {
+                    let key = format!("{key}_{}", i + 1);
+                    return Err(at(&key, format!("{key}: station delays are not applied by reentry-fit; give data corrected for them")));
+                }
+            }
+        }
+        // Corrections: added to the data when CORRECTIONS_APPLIED = NO (503.0-B-2
+        // table 3-3: "corrections that have been added to the data or should be added").
+        let applied = m.corrections_applied.as_ref().is_some_and(|y| matches!(y, YesNo::Yes | YesNo::YesLower));
+        let mut add = [0.0f64; 4]; // range km, angle_1 deg, angle_2 deg, doppler km/s
+        let corrections = [
+            ("CORRECTION_RANGE", m.correction_range, Some(0)),
+            ("CORRECTION_ANGLE_1", m.correction_angle_1, Some(1)),
+            ("CORRECTION_ANGLE_2", m.correction_angle_2, Some(2)),
+            ("CORRECTION_DOPPLER", m.correction_doppler, Some(3)),
+            ("CORRECTION_ABERRATION_YEARLY", m.correction_aberration_yearly, None),
+            ("CORRECTION_ABERRATION_DIURNAL", m.correction_aberration_diurnal, None),
+        ];
+        for (key, value, slot) in corrections {
+            let Some(v) = value else { continue };
+            if applied {
+                notes.push(format!("segment {} ({station_name}): {key} = {v} was already applied by the sender (CORRECTIONS_APPLIED = YES)", k + 1));
+                continue;
+            }
+            match slot {
+                Some(s) => {
+                    add[s] = v;
+                    notes.push(format!("segment {} ({station_name}): {key} = {v} added to the data (CORRECTIONS_APPLIED = NO)", k + 1));
+                }
+                None if v != 0.0 => {
+                    return Err(at(key, format!("{key} = {v} not applied (CORRECTIONS_APPLIED = NO): aberration corrections of AZEL angles are not applied by reentry-fit; give corrected angles")));
+                }
+                None => {}
+            }
+        }
+        if m.integration_ref.is_some() || m.integration_interval.is_some() {
+            notes.push(format!("segment {} ({station_name}): INTEGRATION_INTERVAL/INTEGRATION_REF qualify integrated data only; RANGE, angles and DOPPLER_INSTANTANEOUS are instantaneous and are read at their tags", k + 1));
+        }
+
+        // Group the observations by epoch, in the order of first appearance.
+        struct Slot {
+            epoch: Epoch,
+            line: usize,
+            values: [Option<f64>; 4],
+        }
+        let mut groups: Vec<Slot> = Vec::new();
+        let mut has_angles = false;
+        for (j, ob) in seg.data.observations.iter().enumerate() {
+            let line = lines.data(k, j);
+            let at_line = |msg: String| InputError::at_line(path, line, None, msg);
+            let key = ob.data.key();
+            let slot = MEASURED.iter().position(|&m| m == key);
+            if slot.is_none() {
+                if SKIPPED.contains(&key) {
+                    continue;
+                }
+                return Err(at_line(format!(
+                    "data keyword {key} is not read by reentry-fit (it reads RANGE, ANGLE_1, ANGLE_2, DOPPLER_INSTANTANEOUS)"
+                )));
+            }
+            let slot = slot.expect("checked");
+            let epoch = parse_epoch(ob.epoch.as_str(), scale).map_err(&at_line)?;
+            let value = match ob.data {
+                TdmObservationData::Range(v)
+                | TdmObservationData::Angle1(v)
+                | TdmObservationData::Angle2(v)
+                | TdmObservationData::DopplerInstantaneous(v) => v,
+                _ => unreachable!("only measured keywords reach here"),
+            };
+            if !value.is_finite() {
+                return Err(at_line(format!("{key}: {value} is not finite")));
+            }
+            if slot == 1 || slot == 2 {
+                has_angles = true;
+            }
+            let g = match groups.iter().rposition(|g| g.epoch == epoch) {
+                Some(i) => &mut groups[i],
+                None => {
+                    groups.push(Slot {
+                        epoch,
+                        line,
+                        values: [None; 4],
+                    });
+                    groups.last_mut().expect("pushed")
+                }
+            };
+            if g.values[slot].is_some() {
+                return Err(at_line(format!(
+                    "{key} at {} is given twice in this segment",
+                    ob.epoch.as_str()
+                )));
+            }
+            g.values[slot] = Some(value + add[slot]);
+        }
+        if has_angles && m.angle_type != Some(TdmAngleType::Azel) {
+            let found = m.angle_type.as_ref().map_or("none".to_string(), |a| a.to_string());
+            return Err(at(
+                "ANGLE_TYPE",
+                format!("ANGLE_TYPE = {found}: ANGLE_1/ANGLE_2 are read as azimuth/elevation, which needs ANGLE_TYPE = AZEL"),
+            ));
+        }
+        // Sigmas: the command line's, else the station's own.
+        let has_doppler = groups.iter().any(|g| g.values[3].is_some());
+        let mut sigma = [f64::INFINITY; 4];
+        let names = [
+            "range (--sigma-range-km or sigma_range_km)",
+            "azimuth (--sigma-angle-deg or sigma_angle_deg)",
+            "elevation (--sigma-angle-deg or sigma_angle_deg)",
+            "range rate (--sigma-range-rate-km-s or sigma_range_rate_km_s)",
+        ];
+        for (i, s) in sigma.iter_mut().enumerate() {
+            if i == 3 && !has_doppler {
+                continue;
+            }
+            *s = o.radar_sigma[i].or(station.sigma[i]).ok_or_else(|| {
+                at(
+                    &pkey(receiver),
+                    format!("station {station_name} has no 1-sigma for {}: give the option, or the key in its [[site]] of --sites", names[i]),
+                )
+            })?;
+        }
+        for (order, g) in groups.iter().enumerate() {
+            let at_line = |msg: String| InputError::at_line(path, g.line, None, msg);
+            let [Some(range_km), Some(az_deg), Some(el_deg)] = [g.values[0], g.values[1], g.values[2]] else {
+                let missing: Vec<&str> = (0..3).filter(|&i| g.values[i].is_none()).map(|i| MEASURED[i]).collect();
+                return Err(at_line(format!(
+                    "at {}: every time needs RANGE, ANGLE_1 and ANGLE_2 (missing {})",
+                    format_epoch(g.epoch, scale),
+                    missing.join(", ")
+                )));
+            };
+            if range_km <= 0.0 {
+                return Err(at_line(format!("RANGE: a range must be > 0 km (got {range_km})")));
+            }
+            if !(-360.0..=360.0).contains(&az_deg) {
+                return Err(at_line(format!("ANGLE_1 (azimuth): {az_deg} deg is outside -360..360")));
+            }
+            if el_deg.abs() > 90.0 {
+                return Err(at_line(format!("ANGLE_2 (elevation): {el_deg} deg is outside -90..90")));
+            }
+            let r0 = *reference.get_or_insert(g.epoch);
+            let tag_s = super::seconds_between(r0, g.epoch);
+            let lt = range_km / C_KM_S;
+            let (t_s, rate) = match (transmit, two_way) {
+                (false, _) => (tag_s - lt, g.values[3].map(|m| m / (1.0 - m / C_KM_S))),
+                (true, true) => (tag_s + lt, g.values[3].map(|m| m / (1.0 + m / C_KM_S))),
+                (true, false) => (tag_s, g.values[3]),
+            };
+            let (az_rad, el_rad) = (az_deg.to_radians(), el_deg.to_radians());
+            let p = geodesy::radar_to_ecef_km(&station.site, range_km, az_rad, el_rad);
+            let (lat, lon, alt) = geodesy::ecef_to_spherical(p, o.radius_km);
+            let mut s = sigma;
+            if rate.is_none() {
+                s[3] = f64::INFINITY;
+            }
+            pending.push(Pending {
+                t_s,
+                seg: k,
+                order,
+                obs: Observation {
+                    t_s,
+                    lat_rad: lat,
+                    lon_rad: lon,
+                    alt_km: alt,
+                    sigma_h_km: None,
+                    sigma_v_km: None,
+                    line: g.line,
+                    radar: Some(RadarObs {
+                        site: station.site,
+                        range_km,
+                        az_rad,
+                        el_rad,
+                        range_rate_km_s: rate,
+                        sigma: s,
+                    }),
+                },
+            });
+        }
+    }
+    if pending.is_empty() {
+        return Err(InputError::file(path, "the message has no RANGE/ANGLE_1/ANGLE_2 observations"));
+    }
+    if pending.iter().any(|p| p.obs.radar.is_some_and(|r| r.range_rate_km_s.is_some()))
+        && pending.iter().any(|p| p.obs.radar.is_some_and(|r| r.range_rate_km_s.is_none()))
+    {
+        notes.push("some observations have no DOPPLER_INSTANTANEOUS: their range-rate rows carry no weight".into());
+    }
+    pending.sort_by(|a, b| {
+        a.t_s
+            .total_cmp(&b.t_s)
+            .then(a.seg.cmp(&b.seg))
+            .then(a.order.cmp(&b.order))
+    });
+    let t0 = pending[0].t_s;
+    let epoch0 = super::epoch_plus(reference.expect("set with the first observation"), t0);
+    let points = pending
+        .into_iter()
+        .map(|p| Observation {
+            t_s: p.t_s - t0,
+            ..p.obs
+        })
+        .collect();
+    Ok(TdmTrack {
+        track: Track {
+            source: path.to_path_buf(),
+            points,
+            epoch_utc: Some(super::track_epoch_text(epoch0)),
+        },
+        notes,
+    })
+}
+
+/// How to write a track as a TDM.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdmWriteOptions {
+    /// Name of the vehicle participant (PARTICIPANT_2).
+    pub vehicle: String,
+    /// `ORIGINATOR` of the header.
+    pub originator: String,
+    /// `CREATION_DATE` (UTC).
+    pub creation: Epoch,
+    /// Header comments.
+    pub comments: Vec<String>,
+    /// KVN or XML.
+    pub encoding: Encoding,
+}
+
+/// Writes the radar `track` (its points measure at `t_s` after its `epoch_utc`, the
+/// bounce time) as a two-way TDM (`PATH = 1,2,1`, station first): one segment per
+/// station named `names[i]` for `stations[i]`, time tags the reception times
+/// `t_b + light_time_s[i]` (None: `RANGE/c` of the written range, which the reader
+/// inverts exactly), range rates written as the rate with respect to the reception
+/// time, m = ρ̇ / (1 + ρ̇/c). Fails (as an I/O error) for a track without an epoch or
+/// with a point that is not a radar measurement from one of `stations`.
+pub fn write_tdm(
+    track: &Track,
+    stations: &[(String, Site)],
+    light_time_s: Option<&[f64]>,
+    o: &TdmWriteOptions,
+    out: &mut dyn std::io::Write,
+) -> std::io::Result<()> {
+    let other = |m: String| std::io::Error::other(m);
+    let epoch0 = super::epoch_from_track(
+        track
+            .epoch_utc
+            .as_deref()
+            .ok_or_else(|| other("a TDM needs calendar time tags: the track has no UTC epoch".into()))?,
+    )
+    .map_err(other)?;
+    let ep = |e: Epoch| -> std::io::Result<ccsds_ndm::types::Epoch> {
+        format_epoch(e, TimeScale::UTC)
+            .parse()
+            .map_err(|e| other(format!("{e}")))
+    };
+    let mut segments = Vec::new();
+    for (name, site) in stations {
+        let mut obs = Vec::new();
+        let (mut first, mut last) = (None, None);
+        for (i, p) in track.points.iter().enumerate() {
+            let Some(r) = p.radar.filter(|r| r.site == *site) else {
+                continue;
+            };
+            let lt = light_time_s.map_or(r.range_km / C_KM_S, |l| l[i]);
+            let tag = super::epoch_plus(epoch0, p.t_s + lt);
+            first.get_or_insert(tag);
+            last = Some(tag);
+            let e = ep(tag)?;
+            let mut push = |d: TdmObservationData| {
+                obs.push(TdmObservation { epoch: e, data: d });
+            };
+            push(TdmObservationData::Range(r.range_km));
+            push(TdmObservationData::Angle1(r.az_rad.to_degrees()));
+            push(TdmObservationData::Angle2(r.el_rad.to_degrees()));
+            if let Some(rr) = r.range_rate_km_s {
+                push(TdmObservationData::DopplerInstantaneous(rr / (1.0 + rr / C_KM_S)));
+            }
+        }
+        let (Some(first), Some(last)) = (first, last) else {
+            continue;
+        };
+        let metadata = TdmMetadata::builder()
+            .time_system("UTC")
+            .start_time(ep(first)?)
+            .stop_time(ep(last)?)
+            .participant_1(name.clone())
+            .participant_2(o.vehicle.clone())
+            .mode(TdmMode::Sequential)
+            .path(TdmPath("1,2,1".into()))
+            .timetag_ref(TdmTimetagRef::Receive)
+            .range_units(TdmRangeUnits::Km)
+            .angle_type(TdmAngleType::Azel)
+            .comment(vec![
+                "RANGE: half the round-trip light time times c (km); DOPPLER_INSTANTANEOUS: its rate with respect to the reception time tag (km/s)".to_string(),
+            ])
+            .build();
+        segments.push(TdmSegment {
+            metadata,
+            data: TdmData {
+                comment: Vec::new(),
+                observations: obs,
+            },
+        });
+    }
+    if track.points.iter().any(|p| {
+        p.radar
+            .is_none_or(|r| !stations.iter().any(|(_, s)| *s == r.site))
+    }) {
+        return Err(other("every point of a TDM must be a radar measurement from a named station".into()));
+    }
+    let tdm = Tdm::builder()
+        .header(
+            TdmHeader::builder()
+                .comment(o.comments.clone())
+                .creation_date(ep(o.creation)?)
+                .originator(o.originator.clone())
+                .build(),
+        )
+        .body(TdmBody::builder().segments(segments).build())
+        .build();
+    let text = match o.encoding {
+        Encoding::Kvn => tdm.to_kvn(),
+        Encoding::Xml => tdm.to_xml().map(|x| with_xml_root_attributes(&x, "tdm")),
+    }
+    .map_err(|e| other(e.to_string()))?;
+    out.write_all(text.as_bytes())
+}
+
+/// Names for the distinct sites of a radar track, in order of first appearance:
+/// `SITE_1`, `SITE_2`, ...
+pub fn station_names(track: &Track) -> Vec<(String, Site)> {
+    let mut out: Vec<(String, Site)> = Vec::new();
+    for p in &track.points {
+        if let Some(r) = p.radar {
+            if !out.iter().any(|(_, s)| *s == r.site) {
+                out.push((format!("SITE_{}", out.len() + 1), r.site));
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,537 @@
+//! CLI glue of the CCSDS messages (docs/ccsds.md): reading a TDM or OEM track, the
+//! `--oem`/`--rdm` outputs of a fit, and synth's `--tdm`/`--oem`. The library's
+//! `reentry_fit::ccsds` writers take plain values; the one place that takes them out
+//! of a fit's result is [`fit_values`].
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use hifitime::{Epoch, TimeScale};
+use nalgebra::{DMatrix, Matrix6};
+use reentry_fit::ccsds::oem::{self, EcefState, OemWriteOptions};
+use reentry_fit::ccsds::rdm::{self, RdmInputs};
+use reentry_fit::ccsds::sites::{self, NamedSite};
+use reentry_fit::ccsds::tdm::{self, TdmReadOptions, TdmWriteOptions};
+use reentry_fit::ccsds::{self as msg, Encoding, Kind};
+use reentry_fit::error::Error;
+use reentry_fit::fit::report::FitReport;
+use reentry_fit::fit::FitResult;
+use reentry_fit::geodesy::{self, Site};
+use reentry_fit::integrate::Settings;
+use reentry_fit::io::write_atomically;
+use reentry_fit::model::state::idx;
+use reentry_fit::model::variational::{core_idx, CORE_DIM};
+use reentry_fit::track::{ReadOptions, Track};
+
+/// The fit's CCSDS options (flattened into `FitArgs`).
+#[derive(Debug, Args)]
+pub struct CcsdsFitArgs {
+    /// Stations of a TDM track: `[[site]]` tables with name, lat_deg, lon_deg, alt_km
+    /// (WGS-84) and optional sigma_range_km, sigma_angle_deg, sigma_range_rate_km_s.
+    #[arg(long, value_name = "FILE.toml")]
+    pub sites: Option<PathBuf>,
+    /// Write the fitted trajectory as a CCSDS OEM (502.0-B-3, ITRF, UTC; 1-s grid,
+    /// covariance at the first epoch); XML if the name ends in .xml.
+    #[arg(long, value_name = "FILE.oem")]
+    pub oem: Option<PathBuf>,
+    /// Write the impact prediction as a CCSDS RDM (508.1-B-1; needs --predict-impact);
+    /// XML if the name ends in .xml.
+    #[arg(long, value_name = "FILE.rdm")]
+    pub rdm: Option<PathBuf>,
+    /// UTC of t_s = 0 for a track given in t_s only (for --oem and --rdm).
+    #[arg(long, value_name = "UTC")]
+    pub epoch: Option<String>,
+    /// OBJECT_NAME of the OEM and RDM.
+    #[arg(long, value_name = "NAME", default_value = "REENTRY VEHICLE")]
+    pub object_name: String,
+    /// OBJECT_ID of the OEM and INTERNATIONAL_DESIGNATOR of the RDM.
+    #[arg(long, value_name = "ID", default_value = "UNKNOWN")]
+    pub object_id: String,
+    /// ORIGINATOR of the messages written.
+    #[arg(long, value_name = "NAME", default_value = "REENTRY-FIT")]
+    pub originator: String,
+}
+
+/// synth's CCSDS options (flattened into `SynthArgs`).
+#[derive(Debug, Args)]
+pub struct CcsdsSynthArgs {
+    /// Also write the radar track as a CCSDS TDM (503.0-B-2, two-way, reception time
+    /// tags with the true light time; needs --radar and --epoch); XML if .xml.
+    #[arg(long, value_name = "FILE.tdm")]
+    pub tdm: Option<PathBuf>,
+    /// Also write the true flight, sampled like the track, as a CCSDS OEM (ITRF, UTC;
+    /// needs --epoch); XML if .xml.
+    #[arg(long = "oem", value_name = "FILE.oem")]
+    pub truth_oem: Option<PathBuf>,
+}
+
+/// KVN, or XML for a name ending in `.xml`.
+fn encoding_for(path: &Path) -> Encoding {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml"))
+    {
+        Encoding::Xml
+    } else {
+        Encoding::Kvn
+    }
+}
+
+/// Splits the `--site` values into one plain `LAT,LON,ALT` site (for a CSV track)
+/// and named `NAME=LAT,LON,ALT` stations (for a TDM).
+pub fn split_sites(values: &[String]) -> Result<(Option<Site>, Vec<NamedSite>), Error> {
+    let mut plain = None;
+    let mut named = Vec::new();
+    for v in values {
+        match v.split_once('=') {
+            Some((name, coords)) => {
+                let name = name.trim();
+                if name.is_empty() {
+                    return Err(Error::Usage(format!("--site {v}: empty station name")));
+                }
+                if sites::find(&named, name).is_some() {
+                    return Err(Error::Usage(format!("--site {name}: given twice")));
+                }
+                named.push(NamedSite {
+                    name: name.to_string(),
+                    site: super::parse_site("--site", coords)?,
+                    sigma: [None; 4],
+                });
+            }
+            None => {
+                if plain.is_some() {
+                    return Err(Error::Usage(
+                        "--site LAT,LON,ALT is given twice: a CSV track has one site without columns (name stations NAME=LAT,LON,ALT for a TDM)".into(),
+                    ));
+                }
+                plain = Some(super::parse_site("--site", v)?);
+            }
+        }
+    }
+    Ok((plain, named))
+}
+
+/// Reads `path` as a CCSDS track if it is one (TDM or OEM by extension or content),
+/// printing the reader's notes on standard error; None for other files.
+pub fn read_track(
+    path: &Path,
+    a: &CcsdsFitArgs,
+    site_args: &[String],
+    read: &ReadOptions,
+) -> Result<Option<Track>, Error> {
+    let Some(kind) = msg::kind_of(path) else {
+        if a.sites.is_some() {
+            return Err(Error::Usage(
+                "--sites names the stations of a CCSDS TDM track".into(),
+            ));
+        }
+        return Ok(None);
+    };
+    let (plain, named) = split_sites(site_args)?;
+    let (track, notes) = match kind {
+        Kind::Tdm => {
+            if plain.is_some() {
+                return Err(Error::Usage(format!(
+                    "--site LAT,LON,ALT: {} names its stations (PARTICIPANT_n); give --site NAME=LAT,LON,ALT or --sites FILE.toml",
+                    path.display()
+                )));
+            }
+            let mut stations = match &a.sites {
+                Some(f) => sites::read_sites_toml(f)?,
+                None => Vec::new(),
+            };
+            for s in named {
+                match stations.iter_mut().find(|t| t.name.eq_ignore_ascii_case(&s.name)) {
+                    // The command line moves a station of the file, keeping its sigmas.
+                    Some(t) => t.site = s.site,
+                    None => stations.push(s),
+                }
+            }
+            let t = tdm::read_tdm(
+                path,
+                &TdmReadOptions {
+                    sites: stations,
+                    radar_sigma: read.radar_sigma,
+                    radius_km: read.radius_km,
+                },
+            )?;
+            (t.track, t.notes)
+        }
+        Kind::Oem => {
+            if !site_args.is_empty() || a.sites.is_some() || read.radar_sigma.iter().any(Option::is_some) {
+                return Err(Error::Usage(format!(
+                    "--site, --sites and the radar sigma options apply to radar tracks; {} is an ephemeris (positions)",
+                    path.display()
+                )));
+            }
+            let t = oem::read_oem(path, read.radius_km)?;
+            (t.track, t.notes)
+        }
+    };
+    for n in notes {
+        eprintln!("reentry-fit: {}: {n}", path.display());
+    }
+    Ok(Some(track))
+}
+
+/// The UTC epoch of t_s = 0 for the outputs: the track's, or `--epoch`.
+fn output_epoch(a: &CcsdsFitArgs, epoch_utc: Option<&str>) -> Result<Option<Epoch>, Error> {
+    match (epoch_utc, &a.epoch) {
+        (Some(_), Some(_)) => Err(Error::Usage(
+            "--epoch: the track gives its own UTC times".into(),
+        )),
+        (Some(e), None) => msg::epoch_from_track(e).map(Some).map_err(Error::Usage),
+        (None, Some(e)) => {
+            let text = reentry_fit::track::parse_utc(e).map_err(|m| Error::Usage(format!("--epoch: {m}")))?;
+            msg::epoch_from_track(&text).map(Some).map_err(Error::Usage)
+        }
+        (None, None) => Ok(None),
+    }
+}
+
+/// CREATION_DATE of the messages: `SOURCE_DATE_EPOCH` (Unix seconds) when set, so
+/// that a run can be reproduced byte for byte, else the current time (UTC).
+pub fn creation_date() -> Epoch {
+    let unix_s = std::env::var("SOURCE_DATE_EPOCH")
+        .ok()
+        .and_then(|s| s.trim().parse::<f64>().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0.0, |d| d.as_secs() as f64)
+        });
+    Epoch::from_unix_seconds(unix_s.floor()).to_time_scale(TimeScale::UTC)
+}
+
+/// Refuses, before the fit runs, CCSDS output options that cannot act.
+pub fn check_fit_args(a: &CcsdsFitArgs, track: &Track, predict_impact: bool) -> Result<(), Error> {
+    if a.rdm.is_some() && !predict_impact {
+        return Err(Error::Usage("--rdm writes the impact prediction: give --predict-impact too".into()));
+    }
+    if a.epoch.is_some() && a.oem.is_none() && a.rdm.is_none() {
+        return Err(Error::Usage("--epoch sets the UTC of t_s = 0 for --oem and --rdm".into()));
+    }
+    let e = output_epoch(a, track.epoch_utc.as_deref())?;
+    if e.is_none() && (a.oem.is_some() || a.rdm.is_some()) {
+        return Err(Error::Usage(
+            "--oem and --rdm need calendar times: the track gives t_s only; give --epoch UTC (the UTC of t_s = 0)".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// What the OEM and RDM writers take from a fit: plain values.
+struct FitValues {
+    /// The fitted flight on the 1-s grid of fit.csv (t_s of the track).
+    states: Vec<EcefState>,
+    /// Covariance of the first state in ITRF (None if a state driver is unbounded).
+    cov_first: Option<Matrix6<f64>>,
+    /// State and covariance at the last track point.
+    last: EcefState,
+    cov_last: Option<Matrix6<f64>>,
+}
+
+/// Takes the fitted trajectory and the state covariances out of `res` (the one place
+/// that knows `FitResult`'s fields).
+fn fit_values(res: &FitResult, settings: &Settings, t_last: f64) -> Result<FitValues, Error> {
+    let r = res.earth.radius_km;
+    let traj = res.trajectory(settings)?;
+    let x6 = |y: &reentry_fit::model::state::State| {
+        let mut x = [0.0; CORE_DIM];
+        x[core_idx::V] = y[idx::V];
+        x[core_idx::GAMMA] = y[idx::GAMMA];
+        x[core_idx::PSI] = y[idx::PSI];
+        x[core_idx::H] = y[idx::H];
+        x[core_idx::LAT] = y[idx::LAT];
+        x[core_idx::LON] = y[idx::LON];
+        x
+    };
+    let states: Vec<EcefState> = traj
+        .sample(1.0)
+        .iter()
+        .map(|s| {
+            let (p, v) = oem::ecef_of_state(&x6(&s.state), r);
+            EcefState { t_s: s.t_s, p_km: p, v_km_s: v }
+        })
+        .collect();
+    // Sensitivities of the six states to the free columns at time t, from the fit's
+    // own run (at the first track time they are [I 0]: the CL/CD and switch columns
+    // do not enter the first state's covariance).
+    let n = res.free.len();
+    let unbounded = |cols: &[usize]| cols.iter().any(|c| res.unobservable.contains(c));
+    let cov_state_at = |t: f64| -> Option<([f64; CORE_DIM], Matrix6<f64>)> {
+        let mut buf = vec![0.0; res.run.dim()];
+        let mut hint = 0;
+        res.run.eval(t, &mut hint, &mut buf);
+        let mut x = [0.0; CORE_DIM];
+        x.copy_from_slice(&buf[..CORE_DIM]);
+        if res.run.n_cols == 0 {
+            return None;
+        }
+        let s = DMatrix::from_fn(CORE_DIM, n, |i, k| buf[CORE_DIM * (1 + res.free[k]) + i]);
+        let used: Vec<usize> = (0..n)
+            .filter(|&k| s.column(k).norm() > 0.0)
+            .map(|k| res.free[k])
+            .collect();
+        if unbounded(&used) {
+            return Some((x, Matrix6::from_element(f64::NAN)));
+        }
+        let c = &s * &res.covariance * s.transpose();
+        let j = oem::ecef_jacobian(&x, r);
+        let c6 = Matrix6::from_fn(|i, k| c[(i, k)]);
+        Some((x, j * c6 * j.transpose()))
+    };
+    let (_, first) = cov_state_at(res.params.t0_s).unzip();
+    let (x_last, last) = cov_state_at(t_last).unzip();
+    let x_last = x_last.unwrap_or_else(|| x6(&traj.state_at(t_last)));
+    let (p, v) = oem::ecef_of_state(&x_last, r);
+    let finite = |m: Option<Matrix6<f64>>| m.filter(|m| m.iter().all(|v| v.is_finite()));
+    Ok(FitValues {
+        states,
+        cov_first: finite(first),
+        last: EcefState { t_s: t_last, p_km: p, v_km_s: v },
+        cov_last: finite(last),
+    })
+}
+
+/// Writes the fit's `--oem` and `--rdm` outputs.
+pub fn write_fit_outputs(
+    a: &CcsdsFitArgs,
+    track: &Track,
+    res: &FitResult,
+    settings: &Settings,
+    report: &FitReport,
+) -> Result<(), Error> {
+    if a.oem.is_none() && a.rdm.is_none() {
+        return Ok(());
+    }
+    let epoch0 = output_epoch(a, track.epoch_utc.as_deref())?
+        .expect("checked by check_fit_args");
+    let creation = creation_date();
+    let (t_first, t_last) = track.span_s();
+    let v = fit_values(res, settings, t_last)?;
+    let models = format!(
+        "models: 3-DOF point mass over a sphere of {} km, gravity {}, atmosphere {}, rotation {} rad/s, altitude datum {}; piecewise-constant CL/CD fitted by weighted least squares (reentry-fit {})",
+        report.model.earth_radius_km,
+        report.model.gravity,
+        report.model.atmosphere,
+        report.model.rotation_rad_s,
+        report.model.altitude_datum,
+        env!("CARGO_PKG_VERSION")
+    );
+    if let Some(path) = &a.oem {
+        let cov = v.cov_first.as_ref().map(|m| {
+            (
+                m,
+                vec!["covariance of the fitted initial state (v, gamma, psi, h, lat, lon drivers) through the exact Jacobian of the sphere-to-ITRF conversion".to_string()],
+            )
+        });
+        let mut comments = vec![
+            format!("fitted trajectory of {} on a 1-s grid", track.source.display()),
+            models.clone(),
+        ];
+        if v.cov_first.is_none() {
+            comments.push("no covariance: an initial-state driver is not determined by the data".into());
+        }
+        let o = OemWriteOptions {
+            object_name: a.object_name.clone(),
+            object_id: a.object_id.clone(),
+            originator: a.originator.clone(),
+            creation,
+            comments,
+            encoding: encoding_for(path),
+        };
+        write_atomically(path, |w| oem::write_oem(epoch0, &v.states, cov, &o, w))?;
+    }
+    if let Some(path) = &a.rdm {
+        let Some(p) = report.impact.as_ref() else {
+            return Err(Error::Fit(format!(
+                "--rdm: no impact prediction ({})",
+                report.impact_error.as_deref().unwrap_or("none was made")
+            )));
+        };
+        let mc = p.monte_carlo.as_ref();
+        let spread = mc.unwrap_or(&p.linearized);
+        let r = res.earth.radius_km;
+        // The impact point in ITRF, then WGS-84 geodetic.
+        let lat0 = p.lat_deg.to_radians();
+        let (sl, cl) = lat0.sin_cos();
+        let h_ground = -res.earth.air_altitude_km(0.0, sl, cl).0;
+        let to_geodetic = |lat_deg: f64, lon_deg: f64| {
+            let (s, c) = lat_deg.to_radians().sin_cos();
+            let h = -res.earth.air_altitude_km(0.0, s, c).0;
+            let q = geodesy::spherical_to_ecef_km(lat_deg.to_radians(), lon_deg.to_radians(), h, r);
+            let (la, lo, al) = geodesy::ecef_to_wgs84(q);
+            (la.to_degrees(), geodesy::wrap_angle_rad(lo).to_degrees(), al)
+        };
+        let (lat_gd, lon_gd, alt_km) = {
+            let q = geodesy::spherical_to_ecef_km(lat0, p.lon_deg.to_radians(), h_ground, r);
+            let (la, lo, al) = geodesy::ecef_to_wgs84(q);
+            (la.to_degrees(), geodesy::wrap_angle_rad(lo).to_degrees(), al)
+        };
+        // Ends of the 95 % ellipse's major axis, uprange first by the last heading.
+        let el = &spread.ellipse_95;
+        let az = el.major_axis_azimuth_deg.to_radians();
+        let heading = {
+            let rows = geodesy::enu_rows(lat0, p.lon_deg.to_radians());
+            let vv = v.last.v_km_s;
+            let ve: f64 = (0..3).map(|i| rows[0][i] * vv[i]).sum();
+            let vn: f64 = (0..3).map(|i| rows[1][i] * vv[i]).sum();
+            ve.atan2(vn)
+        };
+        let sign = if (az - heading).cos() >= 0.0 { 1.0 } else { -1.0 };
+        let (cn, ce) = (spread.mean_north_km, spread.mean_east_km);
+        let end = |s: f64| {
+            let (la, lo) = reentry_fit::fit::impact::point_at_offset(
+                p.lat_deg,
+                p.lon_deg,
+                cn + s * el.semi_major_km * az.cos(),
+                ce + s * el.semi_major_km * az.sin(),
+                r,
+            );
+            to_geodetic(la, lo)
+        };
+        let (a0, a1) = (end(-sign), end(sign));
+        let last_seg = report.segments.last().expect("a fit has a segment");
+        let kept = track.points.len() - res.edited.len();
+        let mut impact_comments = vec![
+            format!("assumption: {}", p.assumption),
+            format!(
+                "95 % ellipse ({}): semi-axes {} km x {} km, major axis at azimuth {} deg; the impact window is nominal + mean +/- 1.96 sigma of the impact time",
+                if mc.is_some() { format!("Monte-Carlo, {} draws, seed {}", p.samples, p.seed) } else { "linearized".to_string() },
+                el.semi_major_km,
+                el.semi_minor_km,
+                el.major_axis_azimuth_deg
+            ),
+        ];
+        let alt_m = alt_km * 1000.0;
+        if !(-430.5..=8848.0).contains(&alt_m) {
+            impact_comments.push(format!(
+                "the fit's ground is the model sphere, {} m from the WGS-84 ellipsoid here: NOMINAL_IMPACT_ALT is left out (use --geodetic wgs84 for an impact on the ellipsoid); latitudes are geodetic, of the impact's Earth-fixed point",
+                alt_m
+            ));
+        }
+        let inputs = RdmInputs {
+            object_name: a.object_name.clone(),
+            international_designator: a.object_id.clone(),
+            originator: a.originator.clone(),
+            message_id: format!(
+                "{}-{}",
+                a.originator,
+                msg::format_epoch(creation, TimeScale::UTC)
+                    .replace(['-', ':'], "")
+                    .split('.')
+                    .next()
+                    .unwrap_or("")
+            ),
+            creation,
+            epoch_tzero: msg::epoch_plus(epoch0, t_last),
+            impact_epoch: msg::epoch_plus(epoch0, p.t_s),
+            impact_sigma_t_s: spread.sigma_t_s,
+            impact_mean_t_s: spread.mean_t_s,
+            impact_lat_deg: lat_gd,
+            impact_lon_deg: lon_gd,
+            impact_alt_m: alt_m,
+            ellipse_ends_deg: [(a0.0, a0.1), (a1.0, a1.1)],
+            cross_track_km: 2.0 * el.semi_minor_km,
+            stochastic: mc.is_some(),
+            state: v.last,
+            covariance: v.cov_last,
+            ballistic_kg_m2: (last_seg.ballistic_coefficient_kg_m2, last_seg.sigma.ballistic_coefficient_kg_m2),
+            gravity_model: report.model.gravity.clone(),
+            atmospheric_model: report.model.atmosphere.clone(),
+            obs_span: (msg::epoch_plus(epoch0, t_first), msg::epoch_plus(epoch0, t_last)),
+            obs: (track.points.len() as u32, kept as u32),
+            weighted_rms: (res.chi2 / res.dof.max(1) as f64).sqrt(),
+            comments: vec![
+                format!("re-entry prediction from a fit of {}", track.source.display()),
+                format!("assumption: {}", p.assumption),
+                models,
+            ],
+            impact_comments,
+        };
+        write_atomically(path, |w| rdm::write_rdm(&inputs, encoding_for(path), w))?;
+    }
+    Ok(())
+}
+
+/// Refuses synth's CCSDS options that cannot act, before anything is written.
+pub fn check_synth_args(a: &CcsdsSynthArgs, radar: bool, epoch: bool) -> Result<(), Error> {
+    if a.tdm.is_some() && !radar {
+        return Err(Error::Usage("--tdm writes radar measurements: give --radar too".into()));
+    }
+    if (a.tdm.is_some() || a.truth_oem.is_some()) && !epoch {
+        return Err(Error::Usage("--tdm and --oem need calendar times: give --epoch UTC".into()));
+    }
+    Ok(())
+}
+
+/// Writes synth's `--tdm` (the track, reception tags with the true light time) and
+/// `--oem` (the true flight at the track's sample times).
+pub fn write_synth_outputs(
+    a: &CcsdsSynthArgs,
+    track: &Track,
+    traj: &reentry_fit::trajectory::Trajectory,
+    comments: &[String],
+) -> Result<(), Error> {
+    if a.tdm.is_none() && a.truth_oem.is_none() {
+        return Ok(());
+    }
+    let epoch0 = msg::epoch_from_track(track.epoch_utc.as_deref().expect("checked: --epoch"))
+        .map_err(Error::Usage)?;
+    let creation = creation_date();
+    let r = traj.earth.radius_km;
+    let x6 = |t: f64| {
+        let y = traj.state_at(t);
+        let mut x = [0.0; CORE_DIM];
+        x[core_idx::V] = y[idx::V];
+        x[core_idx::GAMMA] = y[idx::GAMMA];
+        x[core_idx::PSI] = y[idx::PSI];
+        x[core_idx::H] = y[idx::H];
+        x[core_idx::LAT] = y[idx::LAT];
+        x[core_idx::LON] = y[idx::LON];
+        x
+    };
+    if let Some(path) = &a.tdm {
+        let stations = tdm::station_names(track);
+        // The true down-leg light time of each measurement: range at the bounce / c.
+        let light: Vec<f64> = track
+            .points
+            .iter()
+            .map(|p| {
+                let site = p.radar.expect("a radar track").site;
+                geodesy::radar_predict(&site, &x6(p.t_s), r).range_km / msg::SPEED_OF_LIGHT_KM_S
+            })
+            .collect();
+        let mut c = comments.to_vec();
+        c.push("sites: ".to_string() + &stations.iter().map(|(n, s)| format!("{n} = {},{},{} (lat_deg, lon_deg, alt_km, WGS-84)", s.lat_rad.to_degrees(), s.lon_rad.to_degrees(), s.alt_km)).collect::<Vec<_>>().join("; "));
+        let o = TdmWriteOptions {
+            vehicle: "VEHICLE".into(),
+            originator: "REENTRY-FIT".into(),
+            creation,
+            comments: c,
+            encoding: encoding_for(path),
+        };
+        write_atomically(path, |w| tdm::write_tdm(track, &stations, Some(&light), &o, w))?;
+    }
+    if let Some(path) = &a.truth_oem {
+        let states: Vec<EcefState> = track
+            .points
+            .iter()
+            .map(|p| {
+                let (pp, vv) = oem::ecef_of_state(&x6(p.t_s), r);
+                EcefState { t_s: p.t_s, p_km: pp, v_km_s: vv }
+            })
+            .collect();
+        let o = OemWriteOptions {
+            object_name: "REENTRY VEHICLE".into(),
+            object_id: "UNKNOWN".into(),
+            originator: "REENTRY-FIT".into(),
+            creation,
+            comments: vec!["true flight of a synthetic track, at its sample times".into()],
+            encoding: encoding_for(path),
+        };
+        write_atomically(path, |w| oem::write_oem(epoch0, &states, None, &o, w))?;
+    }
+    Ok(())
+}
