@@ -110,6 +110,85 @@ pub struct RdmInputs {
     pub impact_comments: Vec<String>,
 }
 
+/// Units of the RDM's numeric keywords (508.1-B-1 table 3-3), written in brackets
+/// after each value in KVN. `ccsds-ndm` writes KVN values without units, but the
+/// standard's "units required" keywords (`ORBIT_LIFETIME`, `REENTRY_ALTITUDE`,
+/// `ORBIT_LIFETIME_WINDOW_*`, the confidence levels; schema types `…TypeUR`) need
+/// them: an independent reader (python `ccsds-ndm`) refuses `ORBIT_LIFETIME` without
+/// `[d]`. Every unit-bearing keyword gets its unit, so nothing is left to a default.
+const KVN_UNITS: [(&str, &str); 50] = [
+    ("ORBIT_LIFETIME", "d"),
+    ("REENTRY_ALTITUDE", "km"),
+    ("ORBIT_LIFETIME_WINDOW_START", "d"),
+    ("ORBIT_LIFETIME_WINDOW_END", "d"),
+    ("ORBIT_LIFETIME_CONFIDENCE_LEVEL", "%"),
+    ("NOMINAL_IMPACT_LON", "deg"),
+    ("NOMINAL_IMPACT_LAT", "deg"),
+    ("NOMINAL_IMPACT_ALT", "m"),
+    ("IMPACT_1_CONFIDENCE", "%"),
+    ("IMPACT_1_START_LON", "deg"),
+    ("IMPACT_1_START_LAT", "deg"),
+    ("IMPACT_1_STOP_LON", "deg"),
+    ("IMPACT_1_STOP_LAT", "deg"),
+    ("IMPACT_1_CROSS_TRACK", "km"),
+    ("X", "km"),
+    ("Y", "km"),
+    ("Z", "km"),
+    ("X_DOT", "km/s"),
+    ("Y_DOT", "km/s"),
+    ("Z_DOT", "km/s"),
+    ("CX_X", "km**2"),
+    ("CY_X", "km**2"),
+    ("CY_Y", "km**2"),
+    ("CZ_X", "km**2"),
+    ("CZ_Y", "km**2"),
+    ("CZ_Z", "km**2"),
+    ("CX_DOT_X", "km**2/s"),
+    ("CX_DOT_Y", "km**2/s"),
+    ("CX_DOT_Z", "km**2/s"),
+    ("CX_DOT_X_DOT", "km**2/s**2"),
+    ("CY_DOT_X", "km**2/s"),
+    ("CY_DOT_Y", "km**2/s"),
+    ("CY_DOT_Z", "km**2/s"),
+    ("CY_DOT_X_DOT", "km**2/s**2"),
+    ("CY_DOT_Y_DOT", "km**2/s**2"),
+    ("CZ_DOT_X", "km**2/s"),
+    ("CZ_DOT_Y", "km**2/s"),
+    ("CZ_DOT_Z", "km**2/s"),
+    ("CZ_DOT_X_DOT", "km**2/s**2"),
+    ("CZ_DOT_Y_DOT", "km**2/s**2"),
+    ("CZ_DOT_Z_DOT", "km**2/s**2"),
+    ("BALLISTIC_COEFF", "kg/m**2"),
+    ("ACTUAL_OD_SPAN", "d"),
+    ("RESIDUALS_ACCEPTED", "%"),
+    ("DRAG_PARAMETERS_ALTITUDE", "km"),
+    ("WET_MASS", "kg"),
+    ("DRY_MASS", "kg"),
+    ("DRAG_AREA", "m**2"),
+    ("SOLAR_RAD_AREA", "m**2"),
+    ("RCS", "m**2"),
+];
+
+/// Appends `[unit]` to every KVN line whose keyword has one in [`KVN_UNITS`].
+pub fn with_kvn_units(kvn: &str) -> String {
+    let mut out = String::with_capacity(kvn.len() + kvn.len() / 10);
+    for line in kvn.lines() {
+        out.push_str(line);
+        if let Some((key, value)) = line.split_once('=') {
+            let key = key.trim();
+            if !value.contains('[') {
+                if let Some((_, unit)) = KVN_UNITS.iter().find(|(k, _)| *k == key) {
+                    out.push_str(" [");
+                    out.push_str(unit);
+                    out.push(']');
+                }
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
 /// The 95 % two-sided normal quantile.
 pub const Z_95: f64 = 1.959_963_984_540_054;
 
@@ -280,7 +359,7 @@ pub fn write_rdm(r: &RdmInputs, encoding: Encoding, out: &mut dyn std::io::Write
         })
         .build();
     let text = match encoding {
-        Encoding::Kvn => rdm.to_kvn(),
+        Encoding::Kvn => rdm.to_kvn().map(|t| with_kvn_units(&t)),
         Encoding::Xml => rdm.to_xml().map(|x| with_xml_root_attributes(&x, "rdm")),
     }
     .map_err(io)?;
