@@ -54,7 +54,11 @@ pub enum Encoding {
 
 /// The encoding of a message: XML when its first non-blank character is `<`.
 pub fn encoding_of(text: &str) -> Encoding {
-    if text.trim_start_matches('\u{feff}').trim_start().starts_with('<') {
+    if text
+        .trim_start_matches('\u{feff}')
+        .trim_start()
+        .starts_with('<')
+    {
         Encoding::Xml
     } else {
         Encoding::Kvn
@@ -80,7 +84,11 @@ pub fn kind_of(path: &Path) -> Option<Kind> {
         "oem" => Some(Kind::Oem),
         "xml" | "kvn" => {
             let text = std::fs::read_to_string(path).ok()?;
-            let head: String = text.chars().take(4096).collect::<String>().to_ascii_lowercase();
+            let head: String = text
+                .chars()
+                .take(4096)
+                .collect::<String>()
+                .to_ascii_lowercase();
             if head.contains("<tdm") || head.contains("ccsds_tdm_vers") {
                 Some(Kind::Tdm)
             } else if head.contains("<oem") || head.contains("ccsds_oem_vers") {
@@ -293,7 +301,7 @@ pub fn with_xml_root_attributes(xml: &str, root: &str) -> String {
 
 /// An error of the `ccsds-ndm` parser as an [`InputError`] naming the file and, where
 /// it knows it (KVN syntax) or our index finds it, the line.
-pub fn ndm_error(path: &Path, e: &ccsds_ndm::error::CcsdsNdmError) -> InputError {
+pub fn ndm_error(path: &Path, text: &str, e: &ccsds_ndm::error::CcsdsNdmError) -> InputError {
     if let Some(k) = e.as_kvn_parse_error() {
         let what = if k.message.is_empty() {
             k.contexts.join(": ")
@@ -304,7 +312,25 @@ pub fn ndm_error(path: &Path, e: &ccsds_ndm::error::CcsdsNdmError) -> InputError
         };
         return InputError::at_line(path, k.line, Some(k.column), what);
     }
-    InputError::file(path, e.to_string())
+    // Its value and validation errors name the keyword ("... for field 'KEY'",
+    // "Missing required field: KEY ..."): point at the keyword's first line.
+    let msg = e.to_string();
+    let key = msg
+        .split_once("field '")
+        .and_then(|(_, rest)| rest.split_once('\''))
+        .map(|(k, _)| k.to_string());
+    if let Some(key) = key {
+        let found = text.lines().position(|l| {
+            let l = l.trim_start();
+            l.strip_prefix(key.as_str())
+                .is_some_and(|r| r.starts_with([' ', '=', '\t']))
+                || l.starts_with(&format!("<{key}>"))
+        });
+        if let Some(i) = found {
+            return InputError::at_line(path, i + 1, None, msg);
+        }
+    }
+    InputError::file(path, msg)
 }
 
 /// Lines of one segment of a message: where each metadata keyword stands, and the
@@ -525,11 +551,20 @@ mod tests {
         let a = parse_epoch("2026-12-13T11:15:38.250", TimeScale::UTC).unwrap();
         let b = parse_epoch("2026-347T11:15:38.25Z", TimeScale::UTC).unwrap();
         assert_eq!(a, b);
-        assert_eq!(format_epoch(a, TimeScale::UTC), "2026-12-13T11:15:38.250000000");
+        assert_eq!(
+            format_epoch(a, TimeScale::UTC),
+            "2026-12-13T11:15:38.250000000"
+        );
         let c = parse_epoch("2026-12-13T11:15:38.1234567894", TimeScale::TAI).unwrap();
-        assert_eq!(format_epoch(c, TimeScale::TAI), "2026-12-13T11:15:38.123456789");
+        assert_eq!(
+            format_epoch(c, TimeScale::TAI),
+            "2026-12-13T11:15:38.123456789"
+        );
         let d = parse_epoch("2026-12-13T11:15:38.1234567895", TimeScale::TAI).unwrap();
-        assert_eq!(format_epoch(d, TimeScale::TAI), "2026-12-13T11:15:38.123456790");
+        assert_eq!(
+            format_epoch(d, TimeScale::TAI),
+            "2026-12-13T11:15:38.123456790"
+        );
         // UTC and TAI differ by the leap seconds (37 s since 2017).
         let u = parse_epoch("2020-01-01T00:00:00", TimeScale::UTC).unwrap();
         let t = parse_epoch("2020-01-01T00:00:37", TimeScale::TAI).unwrap();

@@ -33,7 +33,7 @@ use ccsds_ndm::messages::oem::{
 };
 use ccsds_ndm::traits::Ndm;
 use ccsds_ndm::types::{
-    PositionCovariance, PositionVelocityCovariance, Position, Velocity, VelocityCovariance,
+    Position, PositionCovariance, PositionVelocityCovariance, Velocity, VelocityCovariance,
 };
 use hifitime::{Epoch, TimeScale};
 use nalgebra::{Matrix3, Matrix6, Vector3};
@@ -97,11 +97,19 @@ pub fn ecef_jacobian(x: &[f64; 6], radius_km: f64) -> Matrix6<f64> {
     };
     let zero = Vector3::zeros();
     set(V, zero, e * (cg * sp) + n * (cg * cp) + u * sg);
-    set(GAMMA, zero, e * (-v * sg * sp) + n * (-v * sg * cp) + u * (v * cg));
+    set(
+        GAMMA,
+        zero,
+        e * (-v * sg * sp) + n * (-v * sg * cp) + u * (v * cg),
+    );
     set(PSI, zero, e * (v * cg * cp) + n * (-v * cg * sp));
     set(H, u, zero);
     set(LAT, n * r, n * vu - u * vn);
-    set(LON, e * (r * cl), n * (ve * sl) - u * (ve * cl) + e * (vu * cl - vn * sl));
+    set(
+        LON,
+        e * (r * cl),
+        n * (ve * sl) - u * (ve * cl) + e * (vu * cl - vn * sl),
+    );
     j
 }
 
@@ -293,7 +301,7 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
         }
         Encoding::Kvn => Oem::from_kvn(text),
     }
-    .map_err(|e| ndm_error(path, &e))?;
+    .map_err(|e| ndm_error(path, text, &e))?;
     let lines = Lines::index(text);
     let mut notes = Vec::new();
     struct Pt {
@@ -309,7 +317,10 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
         let m = &seg.metadata;
         let at = |key: &str, msg: String| InputError::at_line(path, lines.meta(k, key), None, msg);
         if !m.center_name.trim().eq_ignore_ascii_case("EARTH") {
-            return Err(at("CENTER_NAME", format!("CENTER_NAME = {}: only EARTH is read", m.center_name)));
+            return Err(at(
+                "CENTER_NAME",
+                format!("CENTER_NAME = {}: only EARTH is read", m.center_name),
+            ));
         }
         if !earth_fixed(&m.ref_frame) {
             return Err(at(
@@ -318,10 +329,19 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
             ));
         }
         if m.ref_frame_epoch.is_some() {
-            notes.push(format!("segment {}: REF_FRAME_EPOCH ignored (an Earth-fixed frame)", k + 1));
+            notes.push(format!(
+                "segment {}: REF_FRAME_EPOCH ignored (an Earth-fixed frame)",
+                k + 1
+            ));
         }
         let scale = time_scale(&m.time_system).ok_or_else(|| {
-            at("TIME_SYSTEM", format!("TIME_SYSTEM = {}: only UTC, TAI, GPS and TT are read", m.time_system))
+            at(
+                "TIME_SYSTEM",
+                format!(
+                    "TIME_SYSTEM = {}: only UTC, TAI, GPS and TT are read",
+                    m.time_system
+                ),
+            )
         })?;
         for (j, s) in seg.data.state_vector.iter().enumerate() {
             let line = lines.data(k, j);
@@ -330,22 +350,47 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
             let p = [s.x.value, s.y.value, s.z.value];
             let v = [s.x_dot.value, s.y_dot.value, s.z_dot.value];
             if !p.iter().chain(&v).all(|x| x.is_finite()) {
-                return Err(InputError::at_line(path, line, None, "a state value is not finite"));
+                return Err(InputError::at_line(
+                    path,
+                    line,
+                    None,
+                    "a state value is not finite",
+                ));
             }
             if (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() < 1000.0 {
                 return Err(InputError::at_line(path, line, None, "a position less than 1000 km from the Earth's centre: not an Earth-fixed position in km"));
             }
-            pts.push(Pt { epoch, p, v, line, cov: None });
+            pts.push(Pt {
+                epoch,
+                p,
+                v,
+                line,
+                cov: None,
+            });
         }
         for (j, c) in seg.data.covariance_matrix.iter().enumerate() {
-            let line = lines.segments.get(k).and_then(|s| s.covariance.get(j)).copied().unwrap_or(0);
+            let line = lines
+                .segments
+                .get(k)
+                .and_then(|s| s.covariance.get(j))
+                .copied()
+                .unwrap_or(0);
             let epoch = parse_epoch(c.epoch.as_str(), scale)
                 .map_err(|e| InputError::at_line(path, line, None, e))?;
-            let frame = c.cov_ref_frame.clone().unwrap_or_else(|| m.ref_frame.clone());
+            let frame = c
+                .cov_ref_frame
+                .clone()
+                .unwrap_or_else(|| m.ref_frame.clone());
             let pm = Matrix3::new(
-                c.cx_x.value, c.cy_x.value, c.cz_x.value,
-                c.cy_x.value, c.cy_y.value, c.cz_y.value,
-                c.cz_x.value, c.cz_y.value, c.cz_z.value,
+                c.cx_x.value,
+                c.cy_x.value,
+                c.cz_x.value,
+                c.cy_x.value,
+                c.cy_y.value,
+                c.cz_y.value,
+                c.cz_x.value,
+                c.cz_y.value,
+                c.cz_z.value,
             );
             covs.push((epoch, pm, frame, line, k));
         }
@@ -359,7 +404,10 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
     let before = pts.len();
     pts.dedup_by(|b, a| super::seconds_between(a.epoch, b.epoch) == 0.0 && a.p == b.p);
     if pts.len() < before {
-        notes.push(format!("{} state(s) repeated at segment boundaries read once", before - pts.len()));
+        notes.push(format!(
+            "{} state(s) repeated at segment boundaries read once",
+            before - pts.len()
+        ));
     }
     // Each covariance goes to the states nearest it in time.
     if !covs.is_empty() {
@@ -378,7 +426,10 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
         }
         let exact = pts
             .iter()
-            .filter(|p| p.cov.is_some_and(|c| super::seconds_between(covs[c].0, p.epoch) == 0.0))
+            .filter(|p| {
+                p.cov
+                    .is_some_and(|c| super::seconds_between(covs[c].0, p.epoch) == 0.0)
+            })
             .count();
         if exact < pts.len() {
             notes.push(format!(
@@ -404,8 +455,19 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
                 let r = enu * rot;
                 let local = r * pm * r.transpose();
                 let (pe, pn, pu) = (local[(0, 0)], local[(1, 1)], local[(2, 2)]);
-                if !(pe > 0.0 && pn > 0.0 && pu > 0.0 && pe.is_finite() && pn.is_finite() && pu.is_finite()) {
-                    return Err(InputError::at_line(path, *line, None, "the position covariance is not positive (a variance <= 0 or not finite)"));
+                if !(pe > 0.0
+                    && pn > 0.0
+                    && pu > 0.0
+                    && pe.is_finite()
+                    && pn.is_finite()
+                    && pu.is_finite())
+                {
+                    return Err(InputError::at_line(
+                        path,
+                        *line,
+                        None,
+                        "the position covariance is not positive (a variance <= 0 or not finite)",
+                    ));
                 }
                 (Some((0.5 * (pe + pn)).sqrt()), Some(pu.sqrt()))
             }

@@ -44,9 +44,8 @@ use ccsds_ndm::traits::Ndm;
 use ccsds_ndm::types::{
     BallisticCoeff, ControlledType, DayInterval, DayIntervalRequired, DisintegrationType,
     ImpactUncertaintyType, LatitudeRequired, LongitudeRequired, NonNegativeDouble, Percentage,
-    PercentageRequired, Position, PositionCovariance, PositionRequired,
-    PositionVelocityCovariance, PositiveInteger, ReentryUncertaintyMethodType, Velocity,
-    VelocityCovariance, YesNo,
+    PercentageRequired, Position, PositionCovariance, PositionRequired, PositionVelocityCovariance,
+    PositiveInteger, ReentryUncertaintyMethodType, Velocity, VelocityCovariance, YesNo,
 };
 use hifitime::Epoch;
 use nalgebra::Matrix6;
@@ -197,7 +196,11 @@ fn io(e: impl std::fmt::Display) -> std::io::Error {
 }
 
 /// Writes the RDM of `r` in `encoding`.
-pub fn write_rdm(r: &RdmInputs, encoding: Encoding, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+pub fn write_rdm(
+    r: &RdmInputs,
+    encoding: Encoding,
+    out: &mut dyn std::io::Write,
+) -> std::io::Result<()> {
     let days = |s: f64| s / 86_400.0;
     let dt = |e: Epoch| super::seconds_between(r.epoch_tzero, e);
     let centre = super::epoch_plus(r.impact_epoch, r.impact_mean_t_s);
@@ -253,7 +256,9 @@ pub fn write_rdm(r: &RdmInputs, encoding: Encoding, out: &mut dyn std::io::Write
         .x_dot(Velocity::new(s.v_km_s[0], None))
         .y_dot(Velocity::new(s.v_km_s[1], None))
         .z_dot(Velocity::new(s.v_km_s[2], None))
-        .comment(vec!["fitted state at the last track point (ITRF)".to_string()])
+        .comment(vec![
+            "fitted state at the last track point (ITRF)".to_string()
+        ])
         .build();
     let covariance = r.covariance.as_ref().map(|m| {
         let c = lower_triangle(m);
@@ -305,7 +310,8 @@ pub fn write_rdm(r: &RdmInputs, encoding: Encoding, out: &mut dyn std::io::Write
         obs_used: PositiveInteger::new(r.obs.1).ok(),
         tracks_available: None,
         tracks_used: None,
-        residuals_accepted: Percentage::new(100.0 * r.obs.1 as f64 / r.obs.0.max(1) as f64, None).ok(),
+        residuals_accepted: Percentage::new(100.0 * r.obs.1 as f64 / r.obs.0.max(1) as f64, None)
+            .ok(),
         weighted_rms: NonNegativeDouble::new(r.weighted_rms).ok(),
     };
     let metadata = RdmMetadata::builder()

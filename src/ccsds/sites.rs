@@ -96,7 +96,10 @@ pub fn parse_sites_toml(path: &Path, text: &str) -> Result<Vec<NamedSite>, Input
             if x.is_finite() {
                 Ok(x)
             } else {
-                Err(at(v.span().start, format!("{key} must be finite (got {x})")))
+                Err(at(
+                    v.span().start,
+                    format!("{key} must be finite (got {x})"),
+                ))
             }
         };
         let lat = finite(&s.lat_deg, "lat_deg")?;

@@ -44,8 +44,7 @@
 use std::path::Path;
 
 use ccsds_ndm::messages::tdm::{
-    Tdm, TdmBody, TdmData, TdmHeader, TdmMetadata, TdmObservation, TdmObservationData,
-    TdmSegment,
+    Tdm, TdmBody, TdmData, TdmHeader, TdmMetadata, TdmObservation, TdmObservationData, TdmSegment,
 };
 use ccsds_ndm::traits::Ndm;
 use ccsds_ndm::types::{TdmAngleType, TdmMode, TdmPath, TdmRangeUnits, TdmTimetagRef, YesNo};
@@ -157,7 +156,7 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
         }
         Encoding::Kvn => Tdm::from_kvn(text),
     }
-    .map_err(|e| ndm_error(path, &e))?;
+    .map_err(|e| ndm_error(path, text, &e))?;
     let lines = Lines::index(text);
     let mut notes = vec![format!(
         "light time: each measurement refers to the time the signal left the vehicle, t_tag ∓ RANGE/c (docs/ccsds.md)"
@@ -192,14 +191,18 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
                 "MODE = SINGLE_DIFF: differenced data are not read (only MODE = SEQUENTIAL)".into(),
             ));
         }
-        let path_text = m.path.as_ref().map(|p| p.0.trim().to_string()).ok_or_else(|| {
-            InputError::at_line(
-                path,
-                lines.segments.get(k).map_or(0, |s| s.start),
-                None,
-                "missing PATH: a segment needs its signal path (e.g. PATH = 1,2,1)".to_string(),
-            )
-        })?;
+        let path_text = m
+            .path
+            .as_ref()
+            .map(|p| p.0.trim().to_string())
+            .ok_or_else(|| {
+                InputError::at_line(
+                    path,
+                    lines.segments.get(k).map_or(0, |s| s.start),
+                    None,
+                    "missing PATH: a segment needs its signal path (e.g. PATH = 1,2,1)".to_string(),
+                )
+            })?;
         let participants = [
             Some(&m.participant_1),
             m.participant_2.as_ref(),
@@ -209,14 +212,26 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
         ];
         let idx: Vec<usize> = path_text
             .split(',')
-            .map(|s| s.trim().parse::<usize>().ok().filter(|&i| (1..=5).contains(&i)))
+            .map(|s| {
+                s.trim()
+                    .parse::<usize>()
+                    .ok()
+                    .filter(|&i| (1..=5).contains(&i))
+            })
             .collect::<Option<_>>()
-            .ok_or_else(|| at("PATH", format!("PATH = {path_text}: not a list of participant indices 1 to 5")))?;
+            .ok_or_else(|| {
+                at(
+                    "PATH",
+                    format!("PATH = {path_text}: not a list of participant indices 1 to 5"),
+                )
+            })?;
         for &i in &idx {
             if participants[i - 1].is_none() {
                 return Err(at(
                     "PATH",
-                    format!("PATH = {path_text} names participant {i}, but there is no PARTICIPANT_{i}"),
+                    format!(
+                        "PATH = {path_text} names participant {i}, but there is no PARTICIPANT_{i}"
+                    ),
                 ));
             }
         }
@@ -266,8 +281,26 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
             ));
         }
         for (key, v) in [
-            ("TRANSMIT_DELAY", [m.transmit_delay_1, m.transmit_delay_2, m.transmit_delay_3, m.transmit_delay_4, m.transmit_delay_5]),
-            ("RECEIVE_DELAY", [m.receive_delay_1, m.receive_delay_2, m.receive_delay_3, m.receive_delay_4, m.receive_delay_5]),
+            (
+                "TRANSMIT_DELAY",
+                [
+                    m.transmit_delay_1,
+                    m.transmit_delay_2,
+                    m.transmit_delay_3,
+                    m.transmit_delay_4,
+                    m.transmit_delay_5,
+                ],
+            ),
+            (
+                "RECEIVE_DELAY",
+                [
+                    m.receive_delay_1,
+                    m.receive_delay_2,
+                    m.receive_delay_3,
+                    m.receive_delay_4,
+                    m.receive_delay_5,
+                ],
+            ),
         ] {
             for (i, d) in v.iter().enumerate() {
                 if d.is_some_and(|d| d != 0.0) {
@@ -278,15 +311,26 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
         }
         // Corrections: added to the data when CORRECTIONS_APPLIED = NO (503.0-B-2
         // table 3-3: "corrections that have been added to the data or should be added").
-        let applied = m.corrections_applied.as_ref().is_some_and(|y| matches!(y, YesNo::Yes | YesNo::YesLower));
+        let applied = m
+            .corrections_applied
+            .as_ref()
+            .is_some_and(|y| matches!(y, YesNo::Yes | YesNo::YesLower));
         let mut add = [0.0f64; 4]; // range km, angle_1 deg, angle_2 deg, doppler km/s
         let corrections = [
             ("CORRECTION_RANGE", m.correction_range, Some(0)),
             ("CORRECTION_ANGLE_1", m.correction_angle_1, Some(1)),
             ("CORRECTION_ANGLE_2", m.correction_angle_2, Some(2)),
             ("CORRECTION_DOPPLER", m.correction_doppler, Some(3)),
-            ("CORRECTION_ABERRATION_YEARLY", m.correction_aberration_yearly, None),
-            ("CORRECTION_ABERRATION_DIURNAL", m.correction_aberration_diurnal, None),
+            (
+                "CORRECTION_ABERRATION_YEARLY",
+                m.correction_aberration_yearly,
+                None,
+            ),
+            (
+                "CORRECTION_ABERRATION_DIURNAL",
+                m.correction_aberration_diurnal,
+                None,
+            ),
         ];
         for (key, value, slot) in corrections {
             let Some(v) = value else { continue };
@@ -365,7 +409,10 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
             g.values[slot] = Some(value + add[slot]);
         }
         if has_angles && m.angle_type != Some(TdmAngleType::Azel) {
-            let found = m.angle_type.as_ref().map_or("none".to_string(), |a| a.to_string());
+            let found = m
+                .angle_type
+                .as_ref()
+                .map_or("none".to_string(), |a| a.to_string());
             return Err(at(
                 "ANGLE_TYPE",
                 format!("ANGLE_TYPE = {found}: ANGLE_1/ANGLE_2 are read as azimuth/elevation, which needs ANGLE_TYPE = AZEL"),
@@ -393,8 +440,13 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
         }
         for (order, g) in groups.iter().enumerate() {
             let at_line = |msg: String| InputError::at_line(path, g.line, None, msg);
-            let [Some(range_km), Some(az_deg), Some(el_deg)] = [g.values[0], g.values[1], g.values[2]] else {
-                let missing: Vec<&str> = (0..3).filter(|&i| g.values[i].is_none()).map(|i| MEASURED[i]).collect();
+            let [Some(range_km), Some(az_deg), Some(el_deg)] =
+                [g.values[0], g.values[1], g.values[2]]
+            else {
+                let missing: Vec<&str> = (0..3)
+                    .filter(|&i| g.values[i].is_none())
+                    .map(|i| MEASURED[i])
+                    .collect();
                 return Err(at_line(format!(
                     "at {}: every time needs RANGE, ANGLE_1 and ANGLE_2 (missing {})",
                     format_epoch(g.epoch, scale),
@@ -402,13 +454,19 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
                 )));
             };
             if range_km <= 0.0 {
-                return Err(at_line(format!("RANGE: a range must be > 0 km (got {range_km})")));
+                return Err(at_line(format!(
+                    "RANGE: a range must be > 0 km (got {range_km})"
+                )));
             }
             if !(-360.0..=360.0).contains(&az_deg) {
-                return Err(at_line(format!("ANGLE_1 (azimuth): {az_deg} deg is outside -360..360")));
+                return Err(at_line(format!(
+                    "ANGLE_1 (azimuth): {az_deg} deg is outside -360..360"
+                )));
             }
             if el_deg.abs() > 90.0 {
-                return Err(at_line(format!("ANGLE_2 (elevation): {el_deg} deg is outside -90..90")));
+                return Err(at_line(format!(
+                    "ANGLE_2 (elevation): {el_deg} deg is outside -90..90"
+                )));
             }
             let r0 = *reference.get_or_insert(g.epoch);
             let tag_s = super::seconds_between(r0, g.epoch);
@@ -450,10 +508,17 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
         }
     }
     if pending.is_empty() {
-        return Err(InputError::file(path, "the message has no RANGE/ANGLE_1/ANGLE_2 observations"));
+        return Err(InputError::file(
+            path,
+            "the message has no RANGE/ANGLE_1/ANGLE_2 observations",
+        ));
     }
-    if pending.iter().any(|p| p.obs.radar.is_some_and(|r| r.range_rate_km_s.is_some()))
-        && pending.iter().any(|p| p.obs.radar.is_some_and(|r| r.range_rate_km_s.is_none()))
+    if pending
+        .iter()
+        .any(|p| p.obs.radar.is_some_and(|r| r.range_rate_km_s.is_some()))
+        && pending
+            .iter()
+            .any(|p| p.obs.radar.is_some_and(|r| r.range_rate_km_s.is_none()))
     {
         notes.push("some observations have no DOPPLER_INSTANTANEOUS: their range-rate rows carry no weight".into());
     }
@@ -512,12 +577,9 @@ pub fn write_tdm(
     out: &mut dyn std::io::Write,
 ) -> std::io::Result<()> {
     let other = |m: String| std::io::Error::other(m);
-    let epoch0 = super::epoch_from_track(
-        track
-            .epoch_utc
-            .as_deref()
-            .ok_or_else(|| other("a TDM needs calendar time tags: the track has no UTC epoch".into()))?,
-    )
+    let epoch0 = super::epoch_from_track(track.epoch_utc.as_deref().ok_or_else(|| {
+        other("a TDM needs calendar time tags: the track has no UTC epoch".into())
+    })?)
     .map_err(other)?;
     let ep = |e: Epoch| -> std::io::Result<ccsds_ndm::types::Epoch> {
         format_epoch(e, TimeScale::UTC)
@@ -544,7 +606,9 @@ pub fn write_tdm(
             push(TdmObservationData::Angle1(r.az_rad.to_degrees()));
             push(TdmObservationData::Angle2(r.el_rad.to_degrees()));
             if let Some(rr) = r.range_rate_km_s {
-                push(TdmObservationData::DopplerInstantaneous(rr / (1.0 + rr / C_KM_S)));
+                push(TdmObservationData::DopplerInstantaneous(
+                    rr / (1.0 + rr / C_KM_S),
+                ));
             }
         }
         let (Some(first), Some(last)) = (first, last) else {
@@ -577,7 +641,9 @@ pub fn write_tdm(
         p.radar
             .is_none_or(|r| !stations.iter().any(|(_, s)| *s == r.site))
     }) {
-        return Err(other("every point of a TDM must be a radar measurement from a named station".into()));
+        return Err(other(
+            "every point of a TDM must be a radar measurement from a named station".into(),
+        ));
     }
     let tdm = Tdm::builder()
         .header(

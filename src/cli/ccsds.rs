@@ -141,7 +141,10 @@ pub fn read_track(
                 None => Vec::new(),
             };
             for s in named {
-                match stations.iter_mut().find(|t| t.name.eq_ignore_ascii_case(&s.name)) {
+                match stations
+                    .iter_mut()
+                    .find(|t| t.name.eq_ignore_ascii_case(&s.name))
+                {
                     // The command line moves a station of the file, keeping its sigmas.
                     Some(t) => t.site = s.site,
                     None => stations.push(s),
@@ -158,7 +161,10 @@ pub fn read_track(
             (t.track, t.notes)
         }
         Kind::Oem => {
-            if !site_args.is_empty() || a.sites.is_some() || read.radar_sigma.iter().any(Option::is_some) {
+            if !site_args.is_empty()
+                || a.sites.is_some()
+                || read.radar_sigma.iter().any(Option::is_some)
+            {
                 return Err(Error::Usage(format!(
                     "--site, --sites and the radar sigma options apply to radar tracks; {} is an ephemeris (positions)",
                     path.display()
@@ -182,7 +188,8 @@ fn output_epoch(a: &CcsdsFitArgs, epoch_utc: Option<&str>) -> Result<Option<Epoc
         )),
         (Some(e), None) => msg::epoch_from_track(e).map(Some).map_err(Error::Usage),
         (None, Some(e)) => {
-            let text = reentry_fit::track::parse_utc(e).map_err(|m| Error::Usage(format!("--epoch: {m}")))?;
+            let text = reentry_fit::track::parse_utc(e)
+                .map_err(|m| Error::Usage(format!("--epoch: {m}")))?;
             msg::epoch_from_track(&text).map(Some).map_err(Error::Usage)
         }
         (None, None) => Ok(None),
@@ -206,10 +213,14 @@ pub fn creation_date() -> Epoch {
 /// Refuses, before the fit runs, CCSDS output options that cannot act.
 pub fn check_fit_args(a: &CcsdsFitArgs, track: &Track, predict_impact: bool) -> Result<(), Error> {
     if a.rdm.is_some() && !predict_impact {
-        return Err(Error::Usage("--rdm writes the impact prediction: give --predict-impact too".into()));
+        return Err(Error::Usage(
+            "--rdm writes the impact prediction: give --predict-impact too".into(),
+        ));
     }
     if a.epoch.is_some() && a.oem.is_none() && a.rdm.is_none() {
-        return Err(Error::Usage("--epoch sets the UTC of t_s = 0 for --oem and --rdm".into()));
+        return Err(Error::Usage(
+            "--epoch sets the UTC of t_s = 0 for --oem and --rdm".into(),
+        ));
     }
     let e = output_epoch(a, track.epoch_utc.as_deref())?;
     if e.is_none() && (a.oem.is_some() || a.rdm.is_some()) {
@@ -251,7 +262,11 @@ fn fit_values(res: &FitResult, settings: &Settings, t_last: f64) -> Result<FitVa
         .iter()
         .map(|s| {
             let (p, v) = oem::ecef_of_state(&x6(&s.state), r);
-            EcefState { t_s: s.t_s, p_km: p, v_km_s: v }
+            EcefState {
+                t_s: s.t_s,
+                p_km: p,
+                v_km_s: v,
+            }
         })
         .collect();
     // Sensitivities of the six states to the free columns at time t, from the fit's
@@ -289,7 +304,11 @@ fn fit_values(res: &FitResult, settings: &Settings, t_last: f64) -> Result<FitVa
     Ok(FitValues {
         states,
         cov_first: finite(first),
-        last: EcefState { t_s: t_last, p_km: p, v_km_s: v },
+        last: EcefState {
+            t_s: t_last,
+            p_km: p,
+            v_km_s: v,
+        },
         cov_last: finite(last),
     })
 }
@@ -305,8 +324,7 @@ pub fn write_fit_outputs(
     if a.oem.is_none() && a.rdm.is_none() {
         return Ok(());
     }
-    let epoch0 = output_epoch(a, track.epoch_utc.as_deref())?
-        .expect("checked by check_fit_args");
+    let epoch0 = output_epoch(a, track.epoch_utc.as_deref())?.expect("checked by check_fit_args");
     let creation = creation_date();
     let (t_first, t_last) = track.span_s();
     let v = fit_values(res, settings, t_last)?;
@@ -327,11 +345,16 @@ pub fn write_fit_outputs(
             )
         });
         let mut comments = vec![
-            format!("fitted trajectory of {} on a 1-s grid", track.source.display()),
+            format!(
+                "fitted trajectory of {} on a 1-s grid",
+                track.source.display()
+            ),
             models.clone(),
         ];
         if v.cov_first.is_none() {
-            comments.push("no covariance: an initial-state driver is not determined by the data".into());
+            comments.push(
+                "no covariance: an initial-state driver is not determined by the data".into(),
+            );
         }
         let o = OemWriteOptions {
             object_name: a.object_name.clone(),
@@ -362,12 +385,20 @@ pub fn write_fit_outputs(
             let h = -res.earth.air_altitude_km(0.0, s, c).0;
             let q = geodesy::spherical_to_ecef_km(lat_deg.to_radians(), lon_deg.to_radians(), h, r);
             let (la, lo, al) = geodesy::ecef_to_wgs84(q);
-            (la.to_degrees(), geodesy::wrap_angle_rad(lo).to_degrees(), al)
+            (
+                la.to_degrees(),
+                geodesy::wrap_angle_rad(lo).to_degrees(),
+                al,
+            )
         };
         let (lat_gd, lon_gd, alt_km) = {
             let q = geodesy::spherical_to_ecef_km(lat0, p.lon_deg.to_radians(), h_ground, r);
             let (la, lo, al) = geodesy::ecef_to_wgs84(q);
-            (la.to_degrees(), geodesy::wrap_angle_rad(lo).to_degrees(), al)
+            (
+                la.to_degrees(),
+                geodesy::wrap_angle_rad(lo).to_degrees(),
+                al,
+            )
         };
         // Ends of the 95 % ellipse's major axis, uprange first by the last heading.
         let el = &spread.ellipse_95;
@@ -379,7 +410,11 @@ pub fn write_fit_outputs(
             let vn: f64 = (0..3).map(|i| rows[1][i] * vv[i]).sum();
             ve.atan2(vn)
         };
-        let sign = if (az - heading).cos() >= 0.0 { 1.0 } else { -1.0 };
+        let sign = if (az - heading).cos() >= 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
         let (cn, ce) = (spread.mean_north_km, spread.mean_east_km);
         let end = |s: f64| {
             let (la, lo) = reentry_fit::fit::impact::point_at_offset(
@@ -437,14 +472,23 @@ pub fn write_fit_outputs(
             stochastic: mc.is_some(),
             state: v.last,
             covariance: v.cov_last,
-            ballistic_kg_m2: (last_seg.ballistic_coefficient_kg_m2, last_seg.sigma.ballistic_coefficient_kg_m2),
+            ballistic_kg_m2: (
+                last_seg.ballistic_coefficient_kg_m2,
+                last_seg.sigma.ballistic_coefficient_kg_m2,
+            ),
             gravity_model: report.model.gravity.clone(),
             atmospheric_model: report.model.atmosphere.clone(),
-            obs_span: (msg::epoch_plus(epoch0, t_first), msg::epoch_plus(epoch0, t_last)),
+            obs_span: (
+                msg::epoch_plus(epoch0, t_first),
+                msg::epoch_plus(epoch0, t_last),
+            ),
             obs: (track.points.len() as u32, kept as u32),
             weighted_rms: (res.chi2 / res.dof.max(1) as f64).sqrt(),
             comments: vec![
-                format!("re-entry prediction from a fit of {}", track.source.display()),
+                format!(
+                    "re-entry prediction from a fit of {}",
+                    track.source.display()
+                ),
                 format!("assumption: {}", p.assumption),
                 models,
             ],
@@ -458,10 +502,14 @@ pub fn write_fit_outputs(
 /// Refuses synth's CCSDS options that cannot act, before anything is written.
 pub fn check_synth_args(a: &CcsdsSynthArgs, radar: bool, epoch: bool) -> Result<(), Error> {
     if a.tdm.is_some() && !radar {
-        return Err(Error::Usage("--tdm writes radar measurements: give --radar too".into()));
+        return Err(Error::Usage(
+            "--tdm writes radar measurements: give --radar too".into(),
+        ));
     }
     if (a.tdm.is_some() || a.truth_oem.is_some()) && !epoch {
-        return Err(Error::Usage("--tdm and --oem need calendar times: give --epoch UTC".into()));
+        return Err(Error::Usage(
+            "--tdm and --oem need calendar times: give --epoch UTC".into(),
+        ));
     }
     Ok(())
 }
@@ -504,7 +552,21 @@ pub fn write_synth_outputs(
             })
             .collect();
         let mut c = comments.to_vec();
-        c.push("sites: ".to_string() + &stations.iter().map(|(n, s)| format!("{n} = {},{},{} (lat_deg, lon_deg, alt_km, WGS-84)", s.lat_rad.to_degrees(), s.lon_rad.to_degrees(), s.alt_km)).collect::<Vec<_>>().join("; "));
+        c.push(
+            "sites: ".to_string()
+                + &stations
+                    .iter()
+                    .map(|(n, s)| {
+                        format!(
+                            "{n} = {},{},{} (lat_deg, lon_deg, alt_km, WGS-84)",
+                            s.lat_rad.to_degrees(),
+                            s.lon_rad.to_degrees(),
+                            s.alt_km
+                        )
+                    })
+                    .collect::<Vec<_>>()
+                    .join("; "),
+        );
         let o = TdmWriteOptions {
             vehicle: "VEHICLE".into(),
             originator: "REENTRY-FIT".into(),
@@ -512,7 +574,9 @@ pub fn write_synth_outputs(
             comments: c,
             encoding: encoding_for(path),
         };
-        write_atomically(path, |w| tdm::write_tdm(track, &stations, Some(&light), &o, w))?;
+        write_atomically(path, |w| {
+            tdm::write_tdm(track, &stations, Some(&light), &o, w)
+        })?;
     }
     if let Some(path) = &a.truth_oem {
         let states: Vec<EcefState> = track
@@ -520,7 +584,11 @@ pub fn write_synth_outputs(
             .iter()
             .map(|p| {
                 let (pp, vv) = oem::ecef_of_state(&x6(p.t_s), r);
-                EcefState { t_s: p.t_s, p_km: pp, v_km_s: vv }
+                EcefState {
+                    t_s: p.t_s,
+                    p_km: pp,
+                    v_km_s: vv,
+                }
             })
             .collect();
         let o = OemWriteOptions {
