@@ -322,9 +322,7 @@ fn rdm_has_every_mandatory_keyword_in_the_standard_order() {
         "50",
         "--rdm",
         "fit.rdm",
-        "--rdm",
     ];
-    args.pop();
     args.extend_from_slice(&RADAR_SIGMAS);
     let r = fit_json(d, "radar.tdm", "r.json", &args);
     let text = std::fs::read_to_string(d.join("fit.rdm")).unwrap();
@@ -622,12 +620,6 @@ fn bad_messages_exit_2_with_the_line() {
         let o = run_in(d, &args);
         let err = String::from_utf8_lossy(&o.stderr).to_string();
         assert_eq!(o.status.code(), Some(2), "{name}: {err}");
-        let want_line = if key.is_empty() {
-            line_of(text, "ANGLE_") // the changed value is on an angle line
-        } else {
-            line_of(text, key)
-        };
-        let _ = want_line;
         assert!(err.contains(&format!("{name}:")), "{name}: {err}");
         assert!(err.contains(what), "{name}: {err}");
         assert!(!d.join("out.json").exists(), "{name}: output written");
@@ -695,9 +687,6 @@ fn bad_messages_exit_2_with_the_line() {
         "{err}"
     );
     // --oem for a track in t_s only, without --epoch.
-    let mut args = vec!["synth", "--dt", "1"];
-    args.clear();
-    let _ = args;
     let fixture = root().join("fixtures/thesis-constant-1hz.csv");
     let o = run_in(d, &[fixture.to_str().unwrap(), "--oem", "x.oem"]);
     assert_eq!(o.status.code(), Some(2));

@@ -411,7 +411,7 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
     }
     // Each covariance goes to the states nearest it in time.
     if !covs.is_empty() {
-        for (i, pt) in pts.iter_mut().enumerate() {
+        for pt in pts.iter_mut() {
             let nearest = covs
                 .iter()
                 .enumerate()
@@ -422,7 +422,6 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
                 })
                 .map(|(c, _)| c);
             pt.cov = nearest;
-            let _ = i;
         }
         let exact = pts
             .iter()

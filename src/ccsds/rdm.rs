@@ -208,7 +208,7 @@ pub fn write_rdm(
     let w0 = super::epoch_plus(centre, -half);
     let w1 = super::epoch_plus(centre, half);
     let life = dt(r.impact_epoch);
-    if !(life > 0.0) {
+    if life.is_nan() || life <= 0.0 {
         return Err(io("the impact is not after the last track point"));
     }
     let lat = |x: f64| LatitudeRequired::new(x).map_err(io);
