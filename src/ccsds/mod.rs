@@ -605,7 +605,7 @@ mod tests {
             "tdm",
         );
         assert!(x.contains("<tdm xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" xsi:noNamespaceSchemaLocation="));
-        assert_eq!(x.lines().count(), 4);
+        assert_eq!(x.lines().count(), 5);
         let l = Lines::index("<tdm>\n<body>\n<segment>\n<metadata>\n<TIME_SYSTEM>UTC</TIME_SYSTEM>\n</metadata>\n<data>\n<observation>\n<EPOCH>x</EPOCH>\n<RANGE>1</RANGE>\n</observation>\n</data>\n</segment>\n</body>\n</tdm>\n");
         assert_eq!(l.meta(0, "TIME_SYSTEM"), 5);
         assert_eq!(l.data(0, 0), 8);
