@@ -76,9 +76,12 @@ pub struct FitArgs {
     jacobian: JacobianArg,
     #[command(flatten)]
     model: super::ModelArgs,
-    /// Radar site of a track without site columns: LAT_DEG,LON_DEG,ALT_KM (WGS-84).
-    #[arg(long, value_name = "LAT,LON,ALT", allow_negative_numbers = true)]
-    site: Option<String>,
+    /// Radar site of a track without site columns: LAT_DEG,LON_DEG,ALT_KM (WGS-84);
+    /// for a TDM, a named station NAME=LAT,LON,ALT (repeatable).
+    #[arg(long, value_name = "[NAME=]LAT,LON,ALT", allow_negative_numbers = true)]
+    site: Vec<String>,
+    #[command(flatten)]
+    ccsds: super::ccsds::CcsdsFitArgs,
     /// The Earth's shape: the model sphere (default, the thesis's) or WGS-84: a
     /// position track's lat_deg/alt_km are then geodetic (converted exactly to the
     /// sphere), and the air's altitude and the ground (of any track) are measured
@@ -233,11 +236,7 @@ impl FitArgs {
                 GeodeticArg::Sphere => track::Geodetic::Sphere,
                 GeodeticArg::Wgs84 => track::Geodetic::Wgs84,
             },
-            site: self
-                .site
-                .as_deref()
-                .map(|s| super::parse_site("--site", s))
-                .transpose()?,
+            site: super::ccsds::split_sites(&self.site)?.0,
             radar_sigma: [
                 self.sigma_range_km
                     .map(|s| positive("--sigma-range-km", s))
@@ -278,6 +277,10 @@ impl FitArgs {
             .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
         let track = if is_mcap {
             reentry_fit::io::mcap_track::read_track(&self.track)?
+        } else if let Some(t) =
+            super::ccsds::read_track(&self.track, &self.ccsds, &self.site, read)?
+        {
+            t
         } else {
             track::read_csv_with(&self.track, read)?
         };
@@ -304,6 +307,7 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
     let read = a.read_options(opts.earth.radius_km)?;
     a.check_impact_options()?;
     let track = a.read_track(&read)?;
+    super::ccsds::check_fit_args(&a.ccsds, &track, a.predict_impact)?;
     let res = fit_track_observed(&track, &opts, progress())?;
     let mut report = FitReport::new(&res, &opts, &a.track.display().to_string());
     if read.radar_sigma.iter().any(Option::is_some) {
@@ -346,6 +350,7 @@ fn write_outputs(
     if let Some(path) = &a.json {
         write_atomically(path, json)?;
     }
+    super::ccsds::write_fit_outputs(&a.ccsds, track, res, report)?;
     let log_path = a
         .log
         .clone()
