@@ -59,7 +59,7 @@ impl SegmentedSystem for NineState<'_> {
 }
 
 /// A reusable propagator configuration: models and integrator settings.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Propagator {
     /// Planet.
     pub earth: Earth,
@@ -99,7 +99,7 @@ impl Propagator {
             &mut stats,
         )?;
         Ok(Trajectory {
-            earth: self.earth,
+            earth: self.earth.clone(),
             vehicle: self.vehicle,
             heading_rate: self.heading_rate,
             schedule: schedule.clone(),
@@ -137,7 +137,7 @@ impl Propagator {
         // tan(lat) and 1/cos(lat), singular there. Both stop the integration; only
         // the ground ends the flight.
         let radius = self.earth.radius_km;
-        let earth = self.earth;
+        let earth = &self.earth;
         let pole_margin = |y: &[f64]| (POLE_LIMIT_RAD - y[idx::LAT].abs()) * radius;
         let mut ground = |_t: f64, y: &[f64]| {
             let pole = pole_margin(y);

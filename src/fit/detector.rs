@@ -113,7 +113,7 @@ impl<'a> Detector<'a> {
         let (base_sigma, sigma_source) = base_sigmas(track, opts);
         let model = FitModel {
             propagator: Propagator {
-                earth: opts.earth,
+                earth: opts.earth.clone(),
                 vehicle: Vehicle {
                     mass_per_area_kg_m2: opts.mass_per_area_kg_m2,
                     ..Vehicle::default()
@@ -566,7 +566,7 @@ impl<'a> Detector<'a> {
             },
             solver_log: self.solver_log,
             run: fit.run,
-            propagator: model.propagator,
+            propagator: model.propagator.clone(),
             epoch_utc: self.track.epoch_utc.clone(),
             measurements: describe_measurements(self.track),
         }

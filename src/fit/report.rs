@@ -224,7 +224,7 @@ pub struct ModelReport {
 impl ModelReport {
     /// Describes `earth`.
     pub fn of(earth: &crate::model::Earth) -> Self {
-        use crate::model::{Atmosphere, Gravity};
+        use crate::model::Gravity;
         ModelReport {
             earth_radius_km: earth.radius_km,
             gravity: match earth.gravity {
@@ -233,16 +233,7 @@ impl ModelReport {
                     format!("inverse-square mu = {mu_km3_s2} km^3/s^2")
                 }
             },
-            atmosphere: match earth.atmosphere {
-                Atmosphere::Exponential {
-                    rho_sea_level_kg_m3,
-                    scale_height_km,
-                } => format!(
-                    "exponential rho_s = {rho_sea_level_kg_m3} kg/m^3, H = {scale_height_km} km"
-                ),
-                Atmosphere::Vacuum => "vacuum".into(),
-                Atmosphere::Us76 => "U.S. Standard Atmosphere 1976".into(),
-            },
+            atmosphere: earth.atmosphere.describe(),
             rotation_rad_s: earth.rotation_rad_s,
             altitude_datum: match earth.altitude_datum {
                 crate::model::AltitudeDatum::Sphere => "sphere".into(),

@@ -72,7 +72,7 @@ impl Default for Vehicle {
 /// psi'   += −2 omega (tan(gamma) cos(psi) cos(lat) − sin(lat))
 ///         + (omega² r / (v cos(gamma))) sin(psi) sin(lat) cos(lat)
 /// ```
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct EntryDynamics {
     earth: Earth,
     heading_sign: f64,
@@ -88,7 +88,7 @@ impl EntryDynamics {
     pub fn new(earth: &Earth, vehicle: &Vehicle, aero: &Aero, heading: HeadingRate) -> Self {
         let (sb, cb) = aero.bank_rad.sin_cos();
         EntryDynamics {
-            earth: *earth,
+            earth: earth.clone(),
             heading_sign: heading.sign(),
             k_per_rho: 1e3 / (2.0 * vehicle.mass_per_area_kg_m2),
             cd: aero.cd,
@@ -136,7 +136,7 @@ impl EntryDynamics {
         let r = self.earth.radius_km + h;
         let g = self.earth.gravity.accel_km_s2(r);
         let (h_air, _) = self.earth.air_altitude_km(h, sl, cl);
-        let k = self.k_per_rho * self.earth.atmosphere.density_kg_m3(h_air);
+        let k = self.k_per_rho * self.earth.density_kg_m3(h_air);
         // Four reciprocals that start together (1/r and 1/v before the sines are
         // known): the evaluation is latency-bound, and chained divisions were a
         // third of it.

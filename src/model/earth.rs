@@ -1,9 +1,9 @@
 //! The planet: its radius, gravity and atmosphere.
 
-use super::{constants::EARTH_RADIUS_KM, Atmosphere, Gravity};
+use super::{constants::EARTH_RADIUS_KM, Atmosphere, DensityCorrection, Gravity};
 
 /// A spherical Earth (docs/model.md, "Altitude datum", "Rotating Earth"), non-rotating unless `rotation_rad_s` is set.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Earth {
     /// Radius Re (km); altitude is measured above this sphere.
     pub radius_km: f64,
@@ -17,6 +17,9 @@ pub struct Earth {
     pub rotation_rad_s: f64,
     /// What altitude the air and the ground are measured in.
     pub altitude_datum: AltitudeDatum,
+    /// A smooth correction of the atmosphere's density with altitude, rho =
+    /// rho_model exp(delta(h)) (none unless a fit estimates it).
+    pub density_correction: DensityCorrection,
 }
 
 /// The surface the atmosphere's altitude and the ground (h = 0) refer to. The
@@ -54,6 +57,30 @@ impl Earth {
     }
 }
 
+impl Earth {
+    /// The air's density (kg/m³) at air altitude `h_air_km`: the atmosphere's,
+    /// times exp(delta(h)) of the density correction.
+    #[inline]
+    pub fn density_kg_m3(&self, h_air_km: f64) -> f64 {
+        let (delta, _) = self.density_correction.value_and_slope(h_air_km);
+        self.atmosphere.density_times_exp(h_air_km, delta)
+    }
+
+    /// The air's density (kg/m³) and its altitude derivative (kg/m³ per km) at air
+    /// altitude `h_air_km`, the correction included:
+    /// d/dh [rho_m e^delta] = (rho_m' + rho_m delta') e^delta.
+    #[inline]
+    pub fn density_and_slope(&self, h_air_km: f64) -> (f64, f64) {
+        let (rho, slope) = self.atmosphere.density_and_slope(h_air_km);
+        if self.density_correction.is_empty() {
+            return (rho, slope);
+        }
+        let (delta, d_delta) = self.density_correction.value_and_slope(h_air_km);
+        let e = delta.exp();
+        (rho * e, (slope + rho * d_delta) * e)
+    }
+}
+
 impl Default for Earth {
     /// The thesis's Earth: Re = 6378 km, constant g, exponential atmosphere.
     fn default() -> Self {
@@ -63,6 +90,7 @@ impl Default for Earth {
             atmosphere: Atmosphere::default(),
             rotation_rad_s: 0.0,
             altitude_datum: AltitudeDatum::Sphere,
+            density_correction: DensityCorrection::none(),
         }
     }
 }

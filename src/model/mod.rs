@@ -3,7 +3,9 @@
 
 pub mod aero;
 pub mod atmosphere;
+pub mod atmosphere_table;
 pub mod constants;
+pub mod density_correction;
 pub mod derived;
 pub mod dynamics;
 pub mod earth;
@@ -16,6 +18,8 @@ pub mod vinh;
 
 pub use aero::{Aero, Schedule};
 pub use atmosphere::Atmosphere;
+pub use atmosphere_table::AtmosphereTable;
+pub use density_correction::DensityCorrection;
 pub use derived::Derived;
 pub use dynamics::{EntryDynamics, HeadingRate, Vehicle};
 pub use earth::{AltitudeDatum, Earth};

@@ -14,7 +14,7 @@ pub use super::state::CORE_DIM;
 
 /// The six-state equations of one segment with their sensitivities to `n_params`
 /// parameters; `cl_col` / `cd_col` are the columns of this segment's CL and CD.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct VariationalDynamics {
     eq: EntryDynamics,
     cd: f64,
@@ -77,7 +77,7 @@ impl VariationalDynamics {
         let f = self.eq.rates(v, x[GAMMA], x[PSI], x[H], x[LAT]);
         let earth: &Earth = self.eq.earth();
         let (h_air, dhair_dlat) = earth.air_altitude_km(x[H], f.sl, f.cl);
-        let (_, drho_dh) = earth.atmosphere.density_and_slope(h_air);
+        let (_, drho_dh) = earth.density_and_slope(h_air);
         let (_, dg_dr) = earth.gravity.accel_and_slope(f.r);
         let dk_dh = self.eq.k_per_rho() * drho_dh;
         let (sg, cg, sp, cp, sl, cl, r, g, k) = (f.sg, f.cg, f.sp, f.cp, f.sl, f.cl, f.r, f.g, f.k);

@@ -1,0 +1,329 @@
+//! A tabulated atmosphere (docs/model.md, "Table atmospheres"): density (and
+//! optionally temperature) at given altitudes, for example an NRLMSIS 2.0 profile.
+//!
+//! ln(rho) is interpolated by a natural cubic spline in altitude (C², so the density
+//! slope the variational equations need is continuous), and continued outside the
+//! table as a straight line in ln(rho) with the spline's end slope: above the top, an
+//! exponential with the last scale height; below the bottom likewise. Temperature,
+//! when given, is interpolated linearly (clamped at the ends); it sets the speed of
+//! sound, sqrt(gamma R T / M0), for the Mach number.
+//!
+//! Hand-written: the spline is a tridiagonal solve of a few dozen lines, and the
+//! interpolation crates we looked at give no derivative, or need allocation per call.
+
+/// Ratio of specific heats of air, gamma (US76 eq. 50).
+pub const GAMMA_AIR: f64 = 1.4;
+/// Specific gas constant of air at sea-level composition, R* / M0 (J/(kg K)), from
+/// US76's R* = 8314.32 J/(kmol K) and M0 = 28.9644 kg/kmol.
+pub const R_AIR_J_KG_K: f64 = 8314.32 / 28.9644;
+
+/// Fewest rows a table may have.
+pub const MIN_ROWS: usize = 4;
+
+/// A bad table: which row (0-based among the data rows) and what is wrong.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TableError {
+    /// Data row (0-based) the problem is on.
+    pub row: usize,
+    /// Which column (`alt_km`, `density_kg_m3`, `temperature_k`), if one.
+    pub column: Option<&'static str>,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// A tabulated atmosphere, ready to evaluate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AtmosphereTable {
+    /// Where it came from (a file name and its first comment line), for reports.
+    pub label: String,
+    alt_km: Vec<f64>,
+    ln_rho: Vec<f64>,
+    /// Second derivative of the spline of ln(rho) at the knots (1/km²).
+    m2: Vec<f64>,
+    temperature_k: Option<Vec<f64>>,
+    /// `(h0, 1/dh)` when the altitudes are evenly spaced: a row is found by a
+    /// multiplication instead of a binary search.
+    uniform: Option<(f64, f64)>,
+    /// d ln(rho)/dh at the bottom and top (1/km), the extrapolation slopes.
+    end_slopes: (f64, f64),
+}
+
+impl AtmosphereTable {
+    /// Builds the table from its columns, checking them: at least [`MIN_ROWS`] rows,
+    /// altitudes finite and strictly increasing, densities and temperatures finite
+    /// and positive.
+    pub fn new(
+        label: String,
+        alt_km: Vec<f64>,
+        density_kg_m3: Vec<f64>,
+        temperature_k: Option<Vec<f64>>,
+    ) -> Result<Self, TableError> {
+        let n = alt_km.len();
+        if n < MIN_ROWS {
+            return Err(TableError {
+                row: n.saturating_sub(1),
+                column: None,
+                message: format!("a table atmosphere needs at least {MIN_ROWS} rows (it has {n})"),
+            });
+        }
+        for i in 0..n {
+            if !alt_km[i].is_finite() {
+                return Err(bad(i, "alt_km", "is not a finite number"));
+            }
+            if i > 0 && alt_km[i] <= alt_km[i - 1] {
+                return Err(bad(
+                    i,
+                    "alt_km",
+                    &format!(
+                        "altitudes must increase strictly ({} after {})",
+                        alt_km[i],
+                        alt_km[i - 1]
+                    ),
+                ));
+            }
+            if !(density_kg_m3[i].is_finite() && density_kg_m3[i] > 0.0) {
+                return Err(bad(i, "density_kg_m3", "must be a positive number"));
+            }
+            if let Some(t) = &temperature_k {
+                if !(t[i].is_finite() && t[i] > 0.0) {
+                    return Err(bad(i, "temperature_k", "must be a positive number"));
+                }
+            }
+        }
+        let ln_rho: Vec<f64> = density_kg_m3.iter().map(|r| r.ln()).collect();
+        let m2 = natural_spline_second_derivatives(&alt_km, &ln_rho);
+        let dh0 = alt_km[1] - alt_km[0];
+        let uniform = alt_km
+            .windows(2)
+            .all(|w| ((w[1] - w[0]) - dh0).abs() <= 1e-9 * dh0.max(1.0))
+            .then_some((alt_km[0], 1.0 / dh0));
+        let mut t = AtmosphereTable {
+            label,
+            alt_km,
+            ln_rho,
+            m2,
+            temperature_k,
+            uniform,
+            end_slopes: (0.0, 0.0),
+        };
+        t.end_slopes = (t.spline(0, t.alt_km[0]).1, {
+            let last = t.alt_km.len() - 2;
+            t.spline(last, t.alt_km[last + 1]).1
+        });
+        Ok(t)
+    }
+
+    /// Lowest and highest tabulated altitudes (km).
+    pub fn span_km(&self) -> (f64, f64) {
+        (self.alt_km[0], self.alt_km[self.alt_km.len() - 1])
+    }
+
+    /// Whether the table gives temperatures.
+    pub fn has_temperature(&self) -> bool {
+        self.temperature_k.is_some()
+    }
+
+    /// Index i of the interval [h_i, h_{i+1}] holding `h` (clamped to the table).
+    #[inline]
+    fn interval(&self, h: f64) -> usize {
+        let last = self.alt_km.len() - 2;
+        match self.uniform {
+            Some((h0, inv)) => {
+                let x = ((h - h0) * inv).floor();
+                if x.is_nan() || x <= 0.0 {
+                    0
+                } else {
+                    (x as usize).min(last)
+                }
+            }
+            None => self
+                .alt_km
+                .partition_point(|&a| a <= h)
+                .saturating_sub(1)
+                .min(last),
+        }
+    }
+
+    /// The spline of ln(rho) on interval `i` at `h`: value and slope.
+    #[inline]
+    fn spline(&self, i: usize, h: f64) -> (f64, f64) {
+        let (x0, x1) = (self.alt_km[i], self.alt_km[i + 1]);
+        let (y0, y1) = (self.ln_rho[i], self.ln_rho[i + 1]);
+        let (m0, m1) = (self.m2[i], self.m2[i + 1]);
+        let d = x1 - x0;
+        let a = (x1 - h) / d;
+        let b = 1.0 - a;
+        let value = a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * d * d / 6.0;
+        let slope = (y1 - y0) / d + ((1.0 - 3.0 * a * a) * m0 + (3.0 * b * b - 1.0) * m1) * d / 6.0;
+        (value, slope)
+    }
+
+    /// ln(rho) (rho in kg/m³) and its altitude derivative (1/km) at `alt_km`.
+    #[inline]
+    pub fn ln_density_and_slope(&self, alt_km: f64) -> (f64, f64) {
+        let (lo, hi) = self.span_km();
+        if alt_km > hi {
+            let n = self.ln_rho.len() - 1;
+            (
+                self.ln_rho[n] + self.end_slopes.1 * (alt_km - hi),
+                self.end_slopes.1,
+            )
+        } else if alt_km < lo {
+            (
+                self.ln_rho[0] + self.end_slopes.0 * (alt_km - lo),
+                self.end_slopes.0,
+            )
+        } else {
+            self.spline(self.interval(alt_km), alt_km)
+        }
+    }
+
+    /// Density (kg/m³) at `alt_km`.
+    #[inline]
+    pub fn density_kg_m3(&self, alt_km: f64) -> f64 {
+        self.ln_density_and_slope(alt_km).0.exp()
+    }
+
+    /// Temperature (K) at `alt_km`, linear between rows and clamped at the ends;
+    /// None when the table gives none.
+    pub fn temperature_k(&self, alt_km: f64) -> Option<f64> {
+        let t = self.temperature_k.as_ref()?;
+        let (lo, hi) = self.span_km();
+        let h = alt_km.clamp(lo, hi);
+        let i = self.interval(h);
+        let w = (h - self.alt_km[i]) / (self.alt_km[i + 1] - self.alt_km[i]);
+        Some(t[i] + w * (t[i + 1] - t[i]))
+    }
+
+    /// Speed of sound (m/s) at `alt_km` from the table's temperature,
+    /// sqrt(gamma R T / M0); None when the table gives no temperature.
+    pub fn speed_of_sound_m_s(&self, alt_km: f64) -> Option<f64> {
+        self.temperature_k(alt_km)
+            .map(|t| (GAMMA_AIR * R_AIR_J_KG_K * t).sqrt())
+    }
+}
+
+fn bad(row: usize, column: &'static str, what: &str) -> TableError {
+    TableError {
+        row,
+        column: Some(column),
+        message: format!("{column} {what}"),
+    }
+}
+
+/// Second derivatives of the natural cubic spline through (x, y): the tridiagonal
+/// system of the C² conditions with zero second derivative at both ends (Thomas
+/// algorithm).
+fn natural_spline_second_derivatives(x: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let mut m = vec![0.0; n];
+    if n < 3 {
+        return m;
+    }
+    // Interior equations i = 1..n-2:
+    // h_{i-1} m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_i m_{i+1} = 6 (s_i − s_{i-1}).
+    let mut c_prime = vec![0.0; n];
+    let mut d_prime = vec![0.0; n];
+    for i in 1..n - 1 {
+        let h0 = x[i] - x[i - 1];
+        let h1 = x[i + 1] - x[i];
+        let rhs = 6.0 * ((y[i + 1] - y[i]) / h1 - (y[i] - y[i - 1]) / h0);
+        let diag = 2.0 * (h0 + h1) - h0 * c_prime[i - 1];
+        c_prime[i] = h1 / diag;
+        d_prime[i] = (rhs - h0 * d_prime[i - 1]) / diag;
+    }
+    for i in (1..n - 1).rev() {
+        m[i] = d_prime[i] - c_prime[i] * m[i + 1];
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn exponential_table(h_step: f64) -> AtmosphereTable {
+        let alt: Vec<f64> = (0..=40).map(|i| i as f64 * h_step).collect();
+        let rho: Vec<f64> = alt.iter().map(|h| 1.2 * (-h / 7.0_f64).exp()).collect();
+        AtmosphereTable::new("test".into(), alt, rho, None).unwrap()
+    }
+
+    /// An exponential atmosphere tabulated is reproduced exactly (ln rho is linear,
+    /// which a natural cubic spline interpolates without error), and so is its
+    /// slope, inside and outside the table.
+    #[test]
+    fn a_tabulated_exponential_is_exact() {
+        let t = exponential_table(2.5);
+        for h in [-3.0, 0.0, 1.3, 49.99, 50.0, 77.7, 100.0, 140.0] {
+            let (ln_rho, slope) = t.ln_density_and_slope(h);
+            assert!((ln_rho - (1.2f64.ln() - h / 7.0)).abs() < 1e-12, "{h}");
+            assert!((slope + 1.0 / 7.0).abs() < 1e-12, "{h}");
+        }
+    }
+
+    /// The slope is the derivative of the value (differences), and both are
+    /// continuous at the knots, on a curved profile.
+    #[test]
+    fn slope_is_the_derivative_and_continuous() {
+        let alt: Vec<f64> = (0..30)
+            .map(|i| 3.0 * i as f64 + 0.1 * (i * i) as f64)
+            .collect();
+        let rho: Vec<f64> = alt
+            .iter()
+            .map(|h| (-(h / 7.0) - 0.002 * h * h + 0.3 * (h / 9.0).sin()).exp())
+            .collect();
+        let t = AtmosphereTable::new("curved".into(), alt.clone(), rho, None).unwrap();
+        for k in 1..alt.len() - 1 {
+            let h = alt[k];
+            let (a, sa) = t.ln_density_and_slope(h - 1e-9);
+            let (b, sb) = t.ln_density_and_slope(h + 1e-9);
+            assert!((a - b).abs() < 1e-8 && (sa - sb).abs() < 1e-6, "knot {k}");
+        }
+        for i in 0..200 {
+            let h = 0.5 + i as f64 * 0.77;
+            let step = 1e-5;
+            let fd = (t.ln_density_and_slope(h + step).0 - t.ln_density_and_slope(h - step).0)
+                / (2.0 * step);
+            let (_, s) = t.ln_density_and_slope(h);
+            assert!((fd - s).abs() < 1e-6, "h {h}: {fd} vs {s}");
+        }
+    }
+
+    #[test]
+    fn bad_tables_are_refused_naming_the_row() {
+        let e = AtmosphereTable::new("x".into(), vec![0.0, 1.0, 1.0, 2.0], vec![1.0; 4], None)
+            .unwrap_err();
+        assert_eq!((e.row, e.column), (2, Some("alt_km")));
+        let e = AtmosphereTable::new(
+            "x".into(),
+            vec![0.0, 1.0, 2.0, 3.0],
+            vec![1.0, 0.5, 0.0, 0.1],
+            None,
+        )
+        .unwrap_err();
+        assert_eq!((e.row, e.column), (2, Some("density_kg_m3")));
+        assert!(AtmosphereTable::new("x".into(), vec![0.0, 1.0, 2.0], vec![1.0; 3], None).is_err());
+        let e = AtmosphereTable::new(
+            "x".into(),
+            vec![0.0, 1.0, 2.0, 3.0],
+            vec![1.0; 4],
+            Some(vec![280.0, -1.0, 270.0, 260.0]),
+        )
+        .unwrap_err();
+        assert_eq!((e.row, e.column), (1, Some("temperature_k")));
+    }
+
+    #[test]
+    fn speed_of_sound_from_the_temperature() {
+        let t = AtmosphereTable::new(
+            "x".into(),
+            vec![0.0, 1.0, 2.0, 3.0],
+            vec![1.2, 1.1, 1.0, 0.9],
+            Some(vec![288.15, 281.65, 275.15, 268.65]),
+        )
+        .unwrap();
+        // US76 at sea level: 340.294 m/s.
+        assert!((t.speed_of_sound_m_s(0.0).unwrap() - 340.294).abs() < 1e-3);
+        assert!((t.temperature_k(1.5).unwrap() - 278.4).abs() < 1e-9);
+    }
+}
