@@ -10,6 +10,7 @@ pub mod fit;
 pub mod geodesy;
 pub mod integrate;
 pub mod io;
+pub mod messages;
 pub mod model;
 pub mod plot;
 pub mod propagate;

@@ -4,28 +4,23 @@
 //! Earth-centred: the viewer's 32-bit floats would lose metres at 6e6 m); time
 //! series of altitude, speed, flight-path angle, dynamic pressure and residuals; the
 //! maneuvers as TextLog entries and marked points; and a blueprint laying it out.
-
-use std::collections::BTreeMap;
+//!
+//! Every channel is read as its message type (`crate::messages`). A channel with a
+//! message that does not read (a missing field, a wrong type) is not converted, and
+//! [`replay`] names it (channel, message, log time, field) in what it returns; the
+//! others are converted all the same, as the readable part of a damaged log is.
 
 use rerun::blueprint::{
     Blueprint, Horizontal, MapView, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
 };
 use rerun::{RecordingStream, TimeColumn};
-use serde_json::Value;
 
-use crate::io::mcap_track::Damage;
+use crate::io::mcap_track::{read_channel, TopicMessages};
+use crate::messages::foxglove::LogLevel;
+use crate::messages::{BadMessage, Channel, Message, IMPACT, LOG, MANEUVERS, OBSERVED, RESIDUALS};
 
 /// The timeline of every entity.
 pub const TIMELINE: &str = "flight_time";
-
-/// What was converted.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct ReplayStats {
-    /// Messages read, by topic.
-    pub messages: BTreeMap<String, usize>,
-    /// Where reading stopped, if the log is damaged.
-    pub damage: Option<Damage>,
-}
 
 /// The layout: map and 3-D view side by side over the time series and the log.
 pub fn blueprint() -> Blueprint {
@@ -51,20 +46,6 @@ pub fn blueprint() -> Blueprint {
         .into(),
     ]))
     .with_auto_views(false)
-}
-
-fn parse(msgs: &[(u64, Vec<u8>)]) -> Vec<(f64, Value)> {
-    msgs.iter()
-        .filter_map(|(t, d)| {
-            serde_json::from_slice(d)
-                .ok()
-                .map(|v| (*t as f64 * 1e-9, v))
-        })
-        .collect()
-}
-
-fn num(v: &Value, k: &str) -> f64 {
-    v.get(k).and_then(|x| x.as_f64()).unwrap_or(f64::NAN)
 }
 
 /// Local east/north/up (m) of (lat, lon [deg], alt [m]) about an origin, on the
@@ -130,33 +111,53 @@ fn scalar_series(
     )
 }
 
+/// The messages of `channel`, or none (and the reason added to `bad`) when one of
+/// them does not read.
+fn typed<M: Message>(
+    topics: &TopicMessages,
+    channel: &Channel<M>,
+    bad: &mut Vec<BadMessage>,
+) -> Vec<(f64, M)> {
+    read_channel(topics, channel).unwrap_or_else(|e| {
+        bad.push(e);
+        Vec::new()
+    })
+}
+
+/// "1.234" with `decimals`, or "unbounded" for a value the log has as null.
+fn or_unbounded(x: Option<f64>, decimals: usize) -> String {
+    x.map_or("unbounded".into(), |v| format!("{v:.decimals$}"))
+}
+
 /// Logs the readable part of `topics` (as `io::mcap_track::read_all` gives) into
-/// `rec`. The state topic may be `/fit/state`, `/sim/state` or `/truth/state`.
+/// `rec`; the state channel may be `/fit/state`, `/sim/state` or `/truth/state`.
+/// Returns the channels not converted because a message did not read.
 pub fn replay(
     rec: &RecordingStream,
-    topics: &BTreeMap<String, Vec<(u64, Vec<u8>)>>,
-) -> Result<(), rerun::RecordingStreamError> {
-    let get = |t: &str| topics.get(t).map(|m| parse(m)).unwrap_or_default();
-    let observed = get(crate::runlog::OBSERVED);
-    let (state_prefix, states) = ["/fit", "/sim", "/truth"]
+    topics: &TopicMessages,
+) -> Result<Vec<BadMessage>, rerun::RecordingStreamError> {
+    let mut bad = Vec::new();
+    let observed = typed(topics, &OBSERVED, &mut bad);
+    let (state_prefix, states) = crate::messages::TRAJECTORY_PREFIXES
         .iter()
-        .map(|p| (*p, get(&format!("{p}/state"))))
+        .map(|p| (*p, typed(topics, &crate::messages::state(p), &mut bad)))
         .find(|(_, s)| !s.is_empty())
         .unwrap_or(("/fit", Vec::new()));
-    let residuals = get(crate::runlog::RESIDUALS);
-    let maneuvers = get(crate::runlog::MANEUVERS);
-    let logs = get(crate::runlog::LOG);
+    let residuals = typed(topics, &RESIDUALS, &mut bad);
+    let maneuvers = typed(topics, &MANEUVERS, &mut bad);
+    let impacts = typed(topics, &IMPACT, &mut bad);
+    let logs = typed(topics, &LOG, &mut bad);
     let re_m = crate::model::constants::EARTH_RADIUS_KM * 1e3;
     let origin = observed
         .first()
-        .map(|(_, v)| (num(v, "latitude"), num(v, "longitude"), num(v, "altitude")))
+        .map(|(_, f)| (f.latitude, f.longitude, f.altitude))
         .or_else(|| {
             states
                 .first()
-                .map(|(_, v)| (num(v, "lat_deg"), num(v, "lon_deg"), num(v, "alt_km") * 1e3))
+                .map(|(_, s)| (s.lat_deg, s.lon_deg, s.alt_km * 1e3))
         });
     let Some((lat0, lon0, alt0)) = origin else {
-        return Ok(());
+        return Ok(bad);
     };
     let enu = Enu::new(lat0, lon0, alt0, re_m);
 
@@ -164,7 +165,7 @@ pub fn replay(
         let times = || TimeColumn::new_duration_secs(TIMELINE, observed.iter().map(|p| p.0));
         let latlon: Vec<(f64, f64)> = observed
             .iter()
-            .map(|(_, v)| (num(v, "latitude"), num(v, "longitude")))
+            .map(|(_, f)| (f.latitude, f.longitude))
             .collect();
         let n = latlon.len();
         rec.send_columns(
@@ -176,7 +177,7 @@ pub fn replay(
         )?;
         let xyz: Vec<[f32; 3]> = observed
             .iter()
-            .map(|(_, v)| enu.of(num(v, "latitude"), num(v, "longitude"), num(v, "altitude")))
+            .map(|(_, f)| enu.of(f.latitude, f.longitude, f.altitude))
             .collect();
         rec.send_columns(
             "world/observed",
@@ -184,69 +185,80 @@ pub fn replay(
             rerun::Points3D::new(xyz).columns_of_unit_batches()?,
         )?;
     }
+    let color = |c: crate::messages::foxglove::Color| {
+        let byte = |x: f64| (x.clamp(0.0, 1.0) * 255.0).round() as u32;
+        (byte(c.r) << 24) | (byte(c.g) << 16) | (byte(c.b) << 8) | byte(c.a)
+    };
+    let path_color = color(crate::runlog::TRAJECTORY_COLOR);
     if !states.is_empty() {
-        let latlon: Vec<(f64, f64)> = states
-            .iter()
-            .map(|(_, v)| (num(v, "lat_deg"), num(v, "lon_deg")))
-            .collect();
+        let latlon: Vec<(f64, f64)> = states.iter().map(|(_, s)| (s.lat_deg, s.lon_deg)).collect();
         let xyz: Vec<[f32; 3]> = states
             .iter()
-            .map(|(_, v)| enu.of(num(v, "lat_deg"), num(v, "lon_deg"), num(v, "alt_km") * 1e3))
+            .map(|(_, s)| enu.of(s.lat_deg, s.lon_deg, s.alt_km * 1e3))
             .collect();
         let name = &state_prefix[1..];
         rec.log_static(
             format!("map/{name}"),
-            &rerun::GeoLineStrings::from_lat_lon([latlon]).with_colors([0xFF8800FF]),
+            &rerun::GeoLineStrings::from_lat_lon([latlon]).with_colors([path_color]),
         )?;
         rec.log_static(
             format!("world/{name}"),
-            &rerun::LineStrips3D::new([xyz]).with_colors([0xFF8800FF]),
+            &rerun::LineStrips3D::new([xyz]).with_colors([path_color]),
         )?;
-        let series = |k: &str, f: f64| -> Vec<(f64, f64)> {
-            states.iter().map(|(t, v)| (*t, num(v, k) * f)).collect()
+        let series = |f: fn(&crate::messages::State) -> f64| -> Vec<(f64, f64)> {
+            states.iter().map(|(t, s)| (*t, f(s))).collect()
         };
-        scalar_series(rec, "plots/flight/altitude_km", &series("alt_km", 1.0))?;
-        scalar_series(rec, "plots/flight/speed_km_s", &series("v_km_s", 1.0))?;
+        scalar_series(rec, "plots/flight/altitude_km", &series(|s| s.alt_km))?;
+        scalar_series(rec, "plots/flight/speed_km_s", &series(|s| s.v_km_s))?;
         scalar_series(
             rec,
             "plots/flight/flight_path_angle_deg",
-            &series("gamma_rad", 180.0 / std::f64::consts::PI),
+            &series(|s| s.gamma_rad.to_degrees()),
         )?;
         scalar_series(
             rec,
             "plots/flight/dynamic_pressure_kpa",
-            &series("q_pa", 1e-3),
+            &series(|s| s.q_pa * 1e-3),
         )?;
     }
     // North/east/up for a position track; range/az/el (and range rate) for radar.
-    for axis in ["north", "east", "up", "range", "az", "el", "range_rate"] {
-        let key = format!("{axis}_norm");
-        if !residuals.iter().any(|(_, v)| v.get(&key).is_some()) {
-            continue;
-        }
-        let pts: Vec<(f64, f64)> = residuals.iter().map(|(t, v)| (*t, num(v, &key))).collect();
+    type Axis = (&'static str, fn(&crate::messages::Residual) -> Option<f64>);
+    let axes: [Axis; 7] = [
+        ("north", |r| r.north_norm),
+        ("east", |r| r.east_norm),
+        ("up", |r| r.up_norm),
+        ("range", |r| r.range_norm),
+        ("az", |r| r.az_norm),
+        ("el", |r| r.el_norm),
+        ("range_rate", |r| r.range_rate_norm),
+    ];
+    for (axis, get) in axes {
+        let pts: Vec<(f64, f64)> = residuals
+            .iter()
+            .filter_map(|(t, r)| get(r).map(|z| (*t, z)))
+            .collect();
         scalar_series(rec, &format!("plots/residuals/{axis}"), &pts)?;
     }
     for (t, m) in &maneuvers {
         rec.set_duration_secs(TIMELINE, *t);
         let text = format!(
-            "maneuver at t = {:.3} ± {:.3} s, h = {:.2} km: L/D {:.4} -> {:.4}",
-            num(m, "t_s"),
-            num(m, "sigma_s"),
-            num(m, "alt_km"),
-            num(m, "lift_to_drag_before"),
-            num(m, "lift_to_drag_after")
+            "maneuver at t = {:.3} ± {} s, h = {:.2} km: L/D {:.4} -> {:.4}",
+            m.t_s,
+            or_unbounded(m.sigma_s, 3),
+            m.alt_km,
+            m.lift_to_drag_before,
+            m.lift_to_drag_after
         );
         rec.log(
             "log/maneuvers",
             &rerun::TextLog::new(text).with_level(rerun::TextLogLevel::WARN),
         )?;
         // Mark it on the fitted path: the state nearest in time.
-        if let Some((_, v)) = states
+        if let Some((_, s)) = states
             .iter()
             .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
         {
-            let (lat, lon, alt) = (num(v, "lat_deg"), num(v, "lon_deg"), num(v, "alt_km") * 1e3);
+            let (lat, lon, alt) = (s.lat_deg, s.lon_deg, s.alt_km * 1e3);
             rec.log(
                 "map/maneuvers",
                 &rerun::GeoPoints::from_lat_lon([(lat, lon)])
@@ -262,45 +274,47 @@ pub fn replay(
         }
     }
     // The predicted impact: its point and 95 % ellipses on the map, and a log line.
-    for (t, imp) in &get(crate::runlog::IMPACT) {
+    for (t, imp) in &impacts {
         rec.set_duration_secs(TIMELINE, *t);
-        let (lat, lon) = (num(imp, "lat_deg"), num(imp, "lon_deg"));
         rec.log(
             "map/impact/nominal",
-            &rerun::GeoPoints::from_lat_lon([(lat, lon)])
+            &rerun::GeoPoints::from_lat_lon([(imp.lat_deg, imp.lon_deg)])
                 .with_radii([rerun::Radius::new_ui_points(8.0)])
                 .with_colors([0x00AAFFFF]),
         )?;
-        for (key, color) in [
-            ("ellipse_95_linearized_outline", 0x00AAFFFF_u32),
-            ("ellipse_95_monte_carlo_outline", 0xAA00FFFF_u32),
+        for (name, ring, color) in [
+            (
+                "ellipse_95_linearized",
+                Some(&imp.ellipse_95_linearized_outline),
+                0x00AAFFFF_u32,
+            ),
+            (
+                "ellipse_95_monte_carlo",
+                imp.ellipse_95_monte_carlo_outline.as_ref(),
+                0xAA00FFFF_u32,
+            ),
         ] {
-            let ring: Vec<(f64, f64)> = imp
-                .get(key)
-                .and_then(|v| v.as_array())
-                .map(|a| {
-                    a.iter()
-                        .filter_map(|p| Some((p.get(0)?.as_f64()?, p.get(1)?.as_f64()?)))
-                        .collect()
-                })
-                .unwrap_or_default();
-            if ring.len() > 2 {
-                let mut closed = ring.clone();
-                closed.push(ring[0]);
-                rec.log(
-                    format!("map/impact/{}", key.trim_end_matches("_outline")),
-                    &rerun::GeoLineStrings::from_lat_lon([closed]).with_colors([color]),
-                )?;
-            }
+            let Some(ring) = ring.filter(|r| r.len() > 2) else {
+                continue;
+            };
+            let closed: Vec<(f64, f64)> = ring
+                .iter()
+                .chain(ring.first())
+                .map(|p| (p[0], p[1]))
+                .collect();
+            rec.log(
+                format!("map/impact/{name}"),
+                &rerun::GeoLineStrings::from_lat_lon([closed]).with_colors([color]),
+            )?;
         }
-        let lin = imp.get("linearized");
+        let e = &imp.linearized.ellipse_95;
         let text = format!(
-            "predicted impact (no further maneuver): t = {:.2} s, lat {:.5}, lon {:.5} deg; 95 % ellipse {:.3} x {:.3} km",
-            num(imp, "t_s"),
-            lat,
-            lon,
-            lin.and_then(|l| l.get("ellipse_95")).map_or(f64::NAN, |e| num(e, "semi_major_km")),
-            lin.and_then(|l| l.get("ellipse_95")).map_or(f64::NAN, |e| num(e, "semi_minor_km")),
+            "predicted impact (no further maneuver): t = {:.2} s, lat {:.5}, lon {:.5} deg; 95 % ellipse {} x {} km",
+            imp.t_s,
+            imp.lat_deg,
+            imp.lon_deg,
+            or_unbounded(e.semi_major_km, 3),
+            or_unbounded(e.semi_minor_km, 3),
         );
         rec.log(
             "log/impact",
@@ -309,13 +323,16 @@ pub fn replay(
     }
     for (t, l) in &logs {
         rec.set_duration_secs(TIMELINE, *t);
-        let level = match l.get("level").and_then(|x| x.as_u64()) {
-            Some(3) => rerun::TextLogLevel::WARN,
-            Some(4) | Some(5) => rerun::TextLogLevel::ERROR,
-            _ => rerun::TextLogLevel::INFO,
+        let level = match l.level {
+            LogLevel::Warning => rerun::TextLogLevel::WARN,
+            LogLevel::Error | LogLevel::Fatal => rerun::TextLogLevel::ERROR,
+            LogLevel::Debug => rerun::TextLogLevel::DEBUG,
+            LogLevel::Info | LogLevel::Unknown => rerun::TextLogLevel::INFO,
         };
-        let msg = l.get("message").and_then(|x| x.as_str()).unwrap_or("");
-        rec.log("log/run", &rerun::TextLog::new(msg).with_level(level))?;
+        rec.log(
+            "log/run",
+            &rerun::TextLog::new(l.message.as_str()).with_level(level),
+        )?;
     }
-    Ok(())
+    Ok(bad)
 }

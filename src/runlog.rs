@@ -1,74 +1,53 @@
 //! What a run logs to MCAP (issue 4): the observed track, the fitted trajectory and
-//! states, the residuals, the maneuvers, the run's messages, its metadata and its
-//! report and solver iterations. Functions here only turn values into messages;
+//! states, the residuals, the maneuvers, the predicted impact, the run's messages,
+//! its metadata and its report and solver iterations. Functions here only turn
+//! finished values into the typed messages of [`crate::messages`];
 //! [`crate::io::mcap_log`] writes them.
+//!
+//! What is read of a fit (`FitResult`, `FitReport`) is read in
+//! [`messages_from_fit`] (and, for the attachments and summary lines, in
+//! [`write_fit_log`]) only.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use serde_json::{json, Value};
 use sha2::{Digest, Sha256};
 
 use crate::error::Error;
 use crate::fit::report::FitReport;
 use crate::fit::FitResult;
-use crate::io::mcap_log::{numeric_schema, stamp, McapLog, LOCATION_FIX_SCHEMA, LOG_SCHEMA};
-use crate::io::trajectory_csv::COLUMNS as STATE_COLUMNS;
+use crate::io::mcap_log::McapLog;
+use crate::messages::foxglove::{Color, LocationFix, Log, PositionCovarianceType, Time, Vector3};
+use crate::messages::{
+    finite, Impact, ImpactEllipse, ImpactSpread, Maneuver, ManeuverSigma, ManeuverStatistic,
+    RadarMeasurement, Residual, State, IMPACT, LOG, MANEUVERS, OBSERVED, RADAR, RESIDUALS,
+};
 use crate::model::state::idx;
-use crate::track::Track;
+use crate::track::{Observation, Track};
 use crate::trajectory::Trajectory;
 
-/// Topic of the observed track.
-pub const OBSERVED: &str = "/track/observed";
-/// Topic of a radar track's measurements (one `reentry.RadarMeasurement` per point,
-/// at the same log time as its implied position on `/track/observed`).
-pub const RADAR: &str = "/track/radar";
-/// Fields of a `reentry.RadarMeasurement` (degrees, km, km/s; a range-rate field
-/// is null when the point has no range rate, a sigma null when it is unbounded).
-pub const RADAR_FIELDS: [&str; 11] = [
-    "site_lat_deg",
-    "site_lon_deg",
-    "site_alt_km",
-    "range_km",
-    "az_deg",
-    "el_deg",
-    "range_rate_km_s",
-    "sigma_range_km",
-    "sigma_az_deg",
-    "sigma_el_deg",
-    "sigma_range_rate_km_s",
-];
-/// Topic of the run's messages.
-pub const LOG: &str = "/log";
-/// Topic of the detected maneuvers.
-pub const MANEUVERS: &str = "/maneuvers";
-/// Topic of the predicted impact (one `reentry.Impact` at the impact time).
-pub const IMPACT: &str = "/impact";
-/// Topic of the residuals.
-pub const RESIDUALS: &str = "/fit/residuals";
-/// Schema of the residual messages.
-/// Schema of the residual messages: every field a position or a radar track's
-/// residuals may carry (each message has those of `residuals_csv::columns`).
-pub const RESIDUAL_FIELDS: [&str; 12] = crate::io::residuals_csv::ALL_COLUMNS;
+/// Severity of a `/log` message: Foxglove's log levels.
+pub use crate::messages::foxglove::LogLevel as Level;
 
-/// Severity of a `/log` message (foxglove.Log levels).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Level {
-    /// 2.
-    Info,
-    /// 3.
-    Warning,
-}
+/// The colour of a flown trajectory's fixes (and of its line in the replay).
+pub const TRAJECTORY_COLOR: Color = Color {
+    r: 1.0,
+    g: 0x88 as f64 / 255.0,
+    b: 0.0,
+    a: 1.0,
+};
 
-/// The `reentry.run` metadata: version, command line, input file and its SHA-256.
-pub fn run_metadata(input: Option<&Path>, settings: &[(&str, String)]) -> BTreeMap<String, String> {
+/// The `reentry.run` metadata: version, the command line (`args`, as the CLI was
+/// called), input file and its SHA-256, and `settings`.
+pub fn run_metadata(
+    args: &[String],
+    input: Option<&Path>,
+    settings: &[(&str, String)],
+) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
     m.insert("tool".into(), "reentry-fit".into());
     m.insert("version".into(), env!("CARGO_PKG_VERSION").into());
-    m.insert(
-        "command_line".into(),
-        std::env::args().collect::<Vec<_>>().join(" "),
-    );
+    m.insert("command_line".into(), args.join(" "));
     if let Some(p) = input {
         m.insert("input_file".into(), p.display().to_string());
         if let Ok(bytes) = std::fs::read(p) {
@@ -85,7 +64,10 @@ pub fn run_metadata(input: Option<&Path>, settings: &[(&str, String)]) -> BTreeM
     m
 }
 
-/// Declares the standard channels this crate writes.
+/// Declares the standard channels up front, so that a reader sees them even when
+/// they stay empty: the observed track (`with_track`), `PREFIX/trajectory` and
+/// `PREFIX/state`, the residuals and maneuvers (`with_fit`), and the log. (Writing
+/// declares a channel too.)
 pub fn declare(
     log: &mut McapLog,
     prefix: &str,
@@ -93,189 +75,247 @@ pub fn declare(
     with_fit: bool,
 ) -> Result<(), Error> {
     if with_track {
-        log.channel(OBSERVED, "foxglove.LocationFix", LOCATION_FIX_SCHEMA)?;
+        log.declare(&OBSERVED)?;
     }
-    log.channel(
-        &format!("{prefix}/trajectory"),
-        "foxglove.LocationFix",
-        LOCATION_FIX_SCHEMA,
-    )?;
-    log.channel(
-        &format!("{prefix}/state"),
-        "reentry.State",
-        &numeric_schema("reentry.State", &STATE_COLUMNS),
-    )?;
+    log.declare(&crate::messages::trajectory(prefix))?;
+    log.declare(&crate::messages::state(prefix))?;
     if with_fit {
-        log.channel(
-            RESIDUALS,
-            "reentry.Residual",
-            &numeric_schema("reentry.Residual", &RESIDUAL_FIELDS),
-        )?;
-        log.channel(MANEUVERS, "reentry.Maneuver", &json!({"title": "reentry.Maneuver", "type": "object", "description": "A detected maneuver: the fields of the report's maneuvers[] entries"}).to_string())?;
+        log.declare(&RESIDUALS)?;
+        log.declare(&MANEUVERS)?;
     }
-    log.channel(LOG, "foxglove.Log", LOG_SCHEMA)?;
-    Ok(())
+    log.declare(&LOG)
 }
 
-/// One `foxglove.LocationFix` per observed point, log time = observation time;
-/// the covariance is the point's sigmas (ENU, m²) when it has them. A radar track
-/// also gets its measurements on [`RADAR`], so that a refit of the log fits them
-/// and not the positions they imply.
+/// A fix at `t_s` on the model sphere (frame `sphere`): degrees and metres, no
+/// covariance.
+fn fix(t_s: f64, lat_rad: f64, lon_rad: f64, alt_km: f64) -> LocationFix {
+    LocationFix {
+        timestamp: Time::from_seconds(t_s),
+        frame_id: "sphere".into(),
+        latitude: lat_rad.to_degrees(),
+        longitude: lon_rad.to_degrees(),
+        altitude: alt_km * 1e3,
+        position_covariance: [0.0; 9],
+        position_covariance_type: PositionCovarianceType::Unknown,
+        heading: None,
+        velocity: None,
+        color: None,
+        metadata: Vec::new(),
+    }
+}
+
+/// The fix of an observation: its covariance is its sigmas (ENU, m², diagonal) when
+/// it has them.
+pub fn observed_fix(o: &Observation) -> LocationFix {
+    let mut f = fix(o.t_s, o.lat_rad, o.lon_rad, o.alt_km);
+    if let (Some(h), Some(v)) = (o.sigma_h_km, o.sigma_v_km) {
+        let (h2, v2) = ((h * 1e3).powi(2), (v * 1e3).powi(2));
+        f.position_covariance = [h2, 0.0, 0.0, 0.0, h2, 0.0, 0.0, 0.0, v2];
+        f.position_covariance_type = PositionCovarianceType::DiagonalKnown;
+    }
+    f
+}
+
+/// The radar measurement of an observation, if it is one (a sigma that is not
+/// finite is null: unbounded).
+pub fn radar_measurement(o: &Observation) -> Option<RadarMeasurement> {
+    let r = o.radar.as_ref()?;
+    let [sr, sa, se, srr] = r.sigma;
+    Some(RadarMeasurement {
+        site_lat_deg: r.site.lat_rad.to_degrees(),
+        site_lon_deg: r.site.lon_rad.to_degrees(),
+        site_alt_km: r.site.alt_km,
+        range_km: r.range_km,
+        az_deg: r.az_rad.to_degrees(),
+        el_deg: r.el_rad.to_degrees(),
+        range_rate_km_s: r.range_rate_km_s,
+        sigma_range_km: finite(sr),
+        sigma_az_deg: finite(sa.to_degrees()),
+        sigma_el_deg: finite(se.to_degrees()),
+        sigma_range_rate_km_s: r.range_rate_km_s.and(finite(srr)),
+    })
+}
+
+/// One `foxglove.LocationFix` per observed point on [`OBSERVED`], log time =
+/// observation time. A radar track also gets its measurements on [`RADAR`], so that
+/// a refit of the log fits them and not the positions they imply.
 pub fn log_track(log: &mut McapLog, track: &Track) -> Result<(), Error> {
-    if track.is_radar() {
-        log.channel(
-            RADAR,
-            "reentry.RadarMeasurement",
-            &numeric_schema("reentry.RadarMeasurement", &RADAR_FIELDS),
-        )?;
-    }
     for o in &track.points {
-        if let Some(r) = &o.radar {
-            let finite = |x: f64| if x.is_finite() { json!(x) } else { Value::Null };
-            let [sr, sa, se, srr] = r.sigma;
-            let values = [
-                json!(r.site.lat_rad.to_degrees()),
-                json!(r.site.lon_rad.to_degrees()),
-                json!(r.site.alt_km),
-                json!(r.range_km),
-                json!(r.az_rad.to_degrees()),
-                json!(r.el_rad.to_degrees()),
-                r.range_rate_km_s.map_or(Value::Null, |x| json!(x)),
-                finite(sr),
-                finite(sa.to_degrees()),
-                finite(se.to_degrees()),
-                finite(srr),
-            ];
-            let msg: serde_json::Map<String, Value> = RADAR_FIELDS
-                .iter()
-                .map(|f| (*f).to_string())
-                .zip(values)
-                .collect();
-            log.message(RADAR, o.t_s, &Value::Object(msg))?;
+        if let Some(m) = radar_measurement(o) {
+            log.write(&RADAR, o.t_s, &m)?;
         }
-        let (cov, kind) = match (o.sigma_h_km, o.sigma_v_km) {
-            (Some(h), Some(v)) => {
-                let (h2, v2) = ((h * 1e3).powi(2), (v * 1e3).powi(2));
-                (vec![h2, 0.0, 0.0, 0.0, h2, 0.0, 0.0, 0.0, v2], 2)
-            }
-            _ => (vec![0.0; 9], 0),
-        };
-        log.message(
-            OBSERVED,
-            o.t_s,
-            &json!({
-                "timestamp": stamp(o.t_s),
-                "frame_id": "sphere",
-                "latitude": o.lat_rad.to_degrees(),
-                "longitude": o.lon_rad.to_degrees(),
-                "altitude": o.alt_km * 1e3,
-                "position_covariance": cov,
-                "position_covariance_type": kind,
-            }),
-        )?;
+        log.write(&OBSERVED, o.t_s, &observed_fix(o))?;
     }
     Ok(())
 }
 
-/// The trajectory on a `step_s` grid: `PREFIX/trajectory` (LocationFix with
-/// velocity) and `PREFIX/state` (every trajectory column).
+/// The trajectory on a `step_s` grid: `PREFIX/trajectory` (fixes with the
+/// Earth-relative velocity) and `PREFIX/state` (every trajectory column).
 pub fn log_trajectory(
     log: &mut McapLog,
     prefix: &str,
     traj: &Trajectory,
     step_s: f64,
 ) -> Result<(), Error> {
-    let (topic_fix, topic_state) = (format!("{prefix}/trajectory"), format!("{prefix}/state"));
+    let (fixes, states) = (
+        crate::messages::trajectory(prefix),
+        crate::messages::state(prefix),
+    );
     for s in traj.sample(step_s) {
         let y = &s.state;
         let (sg, cg) = y[idx::GAMMA].sin_cos();
         let (sp, cp) = y[idx::PSI].sin_cos();
-        let v = y[idx::V] * 1e3;
-        log.message(
-            &topic_fix,
-            s.t_s,
-            &json!({
-                "timestamp": stamp(s.t_s),
-                "frame_id": "sphere",
-                "latitude": y[idx::LAT].to_degrees(),
-                "longitude": y[idx::LON].to_degrees(),
-                "altitude": y[idx::H] * 1e3,
-                "position_covariance": vec![0.0; 9],
-                "position_covariance_type": 0,
-                "velocity_enu_m_s": [v * cg * sp, v * cg * cp, v * sg],
-            }),
-        )?;
-        let vals = crate::io::trajectory_csv::row(traj, &s);
-        let obj: serde_json::Map<String, Value> = STATE_COLUMNS
-            .iter()
-            .zip(vals)
-            .map(|(k, v)| ((*k).to_string(), json!(v)))
-            .collect();
-        log.message(&topic_state, s.t_s, &Value::Object(obj))?;
+        let v_m_s = y[idx::V] * 1e3;
+        let mut f = fix(s.t_s, y[idx::LAT], y[idx::LON], y[idx::H]);
+        f.velocity = Some(Vector3 {
+            x: v_m_s * cg * sp,
+            y: v_m_s * cg * cp,
+            z: v_m_s * sg,
+        });
+        f.color = Some(TRAJECTORY_COLOR);
+        log.write(&fixes, s.t_s, &f)?;
+        log.write(&states, s.t_s, &state_message(traj, &s))?;
     }
     Ok(())
 }
 
-/// One `reentry.Residual` per observation.
-pub fn log_residuals(log: &mut McapLog, track: &Track, res: &FitResult) -> Result<(), Error> {
-    let names = crate::io::residuals_csv::columns(track);
-    for row in crate::io::residuals_csv::rows(track, res) {
-        let obj: serde_json::Map<String, Value> = names
-            .iter()
-            .zip(&row)
-            .map(|(k, v)| ((*k).to_string(), json!(v)))
-            .collect();
-        log.message(RESIDUALS, row[0], &Value::Object(obj))?;
+/// The `reentry.State` of a sample: the trajectory CSV's row, field for column
+/// (test `state_messages_carry_the_trajectory_columns`).
+pub fn state_message(traj: &Trajectory, s: &crate::trajectory::Sample) -> State {
+    let [t_s, v_km_s, gamma_rad, psi_deg, alt_km, s_km, n_km, e_km, lat_deg, lon_deg, q_pa, load_g, cl, cd, heat_w_m2, mach] =
+        crate::io::trajectory_csv::row(traj, s);
+    State {
+        t_s,
+        v_km_s,
+        gamma_rad,
+        psi_deg,
+        alt_km,
+        s_km,
+        n_km,
+        e_km,
+        lat_deg,
+        lon_deg,
+        q_pa,
+        load_g,
+        cl,
+        cd,
+        heat_w_m2,
+        mach,
     }
-    Ok(())
-}
-
-/// One `reentry.Maneuver` per detection, at its time.
-pub fn log_maneuvers(log: &mut McapLog, report: &FitReport) -> Result<(), Error> {
-    for m in &report.maneuvers {
-        log.message(
-            MANEUVERS,
-            m.t_s,
-            &serde_json::to_value(m).expect("report serializes"),
-        )?;
-    }
-    Ok(())
 }
 
 /// A `/log` line at `t_s`.
 pub fn log_line(log: &mut McapLog, t_s: f64, level: Level, message: &str) -> Result<(), Error> {
-    log.message(
-        LOG,
+    log.write(
+        &LOG,
         t_s,
-        &json!({
-            "timestamp": stamp(t_s),
-            "level": match level { Level::Info => 2, Level::Warning => 3 },
-            "message": message,
-            "name": "reentry-fit",
-            "file": "",
-            "line": 0,
-        }),
+        &Log {
+            timestamp: Time::from_seconds(t_s),
+            level,
+            message: message.to_string(),
+            name: "reentry-fit".into(),
+            file: String::new(),
+            line: 0,
+        },
     )
 }
 
-/// Everything a fit logs: track, fitted trajectory and states on the 1-s grid,
-/// residuals, maneuvers, the summary lines, metadata, and the report and solver
-/// iterations as attachments.
-#[allow(clippy::too_many_arguments)]
-pub fn write_fit_log(
-    path: &Path,
-    track: &Track,
-    res: &FitResult,
-    traj: &Trajectory,
-    report: &FitReport,
-    settings: &[(&str, String)],
-) -> Result<(), Error> {
-    let mut log = McapLog::create(path)?;
-    declare(&mut log, "/fit", true, true)?;
-    if let Some(imp) = &report.impact {
-        log.channel(IMPACT, "reentry.Impact", &json!({"title": "reentry.Impact", "type": "object", "description": "The predicted impact: the report's impact object, and the 95 % ellipses as [lat_deg, lon_deg] outlines"}).to_string())?;
-        let mut v = serde_json::to_value(imp).expect("impact serializes");
+/// The messages of a fit: one residual per observation, the maneuvers (each with its
+/// time) and the predicted impact.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FitMessages {
+    /// One per observation, in track order.
+    pub residuals: Vec<Residual>,
+    /// By time.
+    pub maneuvers: Vec<Maneuver>,
+    /// When the impact was predicted.
+    pub impact: Option<Impact>,
+}
+
+/// The messages of a fit of `track` (every read of the fit's result and report that
+/// the log needs is here).
+pub fn messages_from_fit(track: &Track, res: &FitResult, report: &FitReport) -> FitMessages {
+    let edited = res.edited_mask(track.points.len());
+    let residuals = track
+        .points
+        .iter()
+        .zip(&res.residuals_km)
+        .zip(&res.normalized)
+        .zip(edited)
+        .map(|(((o, r), z), edited)| {
+            let (pos, radar) = (o.radar.is_none().then_some(()), o.radar.as_ref());
+            let rate_measured =
+                radar.is_some_and(|m| m.range_rate_km_s.is_some() && m.sigma[3].is_finite());
+            Residual {
+                t_s: o.t_s,
+                north_km: r[0],
+                east_km: r[1],
+                up_km: r[2],
+                north_norm: pos.and(finite(z[0])),
+                east_norm: pos.and(finite(z[1])),
+                up_norm: pos.and(finite(z[2])),
+                range_norm: radar.and(finite(z[0])),
+                az_norm: radar.and(finite(z[1])),
+                el_norm: radar.and(finite(z[2])),
+                range_rate_norm: if rate_measured { finite(z[3]) } else { None },
+                edited,
+            }
+        })
+        .collect();
+    let maneuvers = report
+        .maneuvers
+        .iter()
+        .map(|m| Maneuver {
+            t_s: m.t_s,
+            time_utc: m.time_utc.clone(),
+            sigma_s: finite(m.sigma_s),
+            alt_km: m.alt_km,
+            v_km_s: m.v_km_s,
+            lift_to_drag_before: m.lift_to_drag_before,
+            lift_to_drag_after: m.lift_to_drag_after,
+            lift_to_drag_change_rel: finite(m.lift_to_drag_change_rel),
+            ballistic_coefficient_before_kg_m2: m.ballistic_coefficient_before_kg_m2,
+            ballistic_coefficient_after_kg_m2: m.ballistic_coefficient_after_kg_m2,
+            sigma: ManeuverSigma {
+                t_s: finite(m.sigma.t_s),
+                lift_to_drag_before: finite(m.sigma.lift_to_drag_before),
+                lift_to_drag_after: finite(m.sigma.lift_to_drag_after),
+                lift_to_drag_change: finite(m.sigma.lift_to_drag_change),
+                ballistic_coefficient_before_kg_m2: finite(
+                    m.sigma.ballistic_coefficient_before_kg_m2,
+                ),
+                ballistic_coefficient_after_kg_m2: finite(m.sigma.ballistic_coefficient_after_kg_m2),
+            },
+            statistic: m.statistic.as_ref().map(|s| ManeuverStatistic {
+                f_ratio: finite(s.f_ratio),
+                delta_chi2: finite(s.delta_chi2),
+                p_false_alarm: finite(s.p_false_alarm),
+                candidates: s.candidates as u64,
+                scan_f_ratio: finite(s.scan_f_ratio),
+                scan_t_s: s.scan_t_s,
+                window_end_s: s.window_end_s,
+                final_f_ratio: finite(s.final_f_ratio),
+                final_p_false_alarm: finite(s.final_p_false_alarm),
+            }),
+        })
+        .collect();
+    let impact = report.impact.as_ref().map(|imp| {
         let r = res.earth.radius_km;
+        let spread = |s: &crate::fit::impact::ImpactSpread| ImpactSpread {
+            sigma_t_s: s.sigma_t_s,
+            sigma_north_km: s.sigma_north_km,
+            sigma_east_km: s.sigma_east_km,
+            corr_north_east: s.corr_north_east,
+            mean_north_km: s.mean_north_km,
+            mean_east_km: s.mean_east_km,
+            mean_t_s: s.mean_t_s,
+            ellipse_95: ImpactEllipse {
+                semi_major_km: finite(s.ellipse_95.semi_major_km),
+                semi_minor_km: finite(s.ellipse_95.semi_minor_km),
+                major_axis_azimuth_deg: finite(s.ellipse_95.major_axis_azimuth_deg),
+            },
+        };
+        // The ellipse's vertices (72) around its centre; none when not finite.
         let outline = |s: &crate::fit::impact::ImpactSpread| -> Vec<[f64; 2]> {
             let (lat, lon) = crate::fit::impact::point_at_offset(
                 imp.lat_deg,
@@ -284,22 +324,68 @@ pub fn write_fit_log(
                 s.mean_east_km,
                 r,
             );
-            s.ellipse_95
+            let ring: Vec<[f64; 2]> = s
+                .ellipse_95
                 .outline(lat, lon, r, 72)
                 .into_iter()
                 .map(|(a, b)| [a, b])
-                .collect()
+                .collect();
+            if ring.iter().flatten().all(|x| x.is_finite()) {
+                ring
+            } else {
+                Vec::new()
+            }
         };
-        v["ellipse_95_linearized_outline"] = json!(outline(&imp.linearized));
-        if let Some(mc) = &imp.monte_carlo {
-            v["ellipse_95_monte_carlo_outline"] = json!(outline(mc));
+        Impact {
+            assumption: imp.assumption.clone(),
+            t_s: imp.t_s,
+            time_utc: imp.time_utc.clone(),
+            lat_deg: imp.lat_deg,
+            lon_deg: imp.lon_deg,
+            lat_geodetic_deg: imp.lat_geodetic_deg,
+            linearized: spread(&imp.linearized),
+            monte_carlo: imp.monte_carlo.as_ref().map(spread),
+            samples: imp.samples as u64,
+            seed: imp.seed,
+            failed_samples: imp.failed_samples as u64,
+            ellipse_95_linearized_outline: outline(&imp.linearized),
+            ellipse_95_monte_carlo_outline: imp.monte_carlo.as_ref().map(outline),
         }
-        log.message(IMPACT, imp.t_s, &v)?;
+    });
+    FitMessages {
+        residuals,
+        maneuvers,
+        impact,
+    }
+}
+
+/// Everything a fit logs: track, fitted trajectory and states on the 1-s grid,
+/// residuals, maneuvers, impact, the summary lines, metadata (with `args`, the
+/// command line), and the report and solver iterations as attachments.
+#[allow(clippy::too_many_arguments)]
+pub fn write_fit_log(
+    path: &Path,
+    track: &Track,
+    res: &FitResult,
+    traj: &Trajectory,
+    report: &FitReport,
+    args: &[String],
+    settings: &[(&str, String)],
+) -> Result<(), Error> {
+    let msgs = messages_from_fit(track, res, report);
+    let mut log = McapLog::create(path)?;
+    declare(&mut log, "/fit", true, true)?;
+    if let Some(imp) = &msgs.impact {
+        log.write(&IMPACT, imp.t_s, imp)?;
     }
     log_track(&mut log, track)?;
     log_trajectory(&mut log, "/fit", traj, 1.0)?;
-    log_residuals(&mut log, track, res)?;
-    log_maneuvers(&mut log, report)?;
+    for r in &msgs.residuals {
+        log.write(&RESIDUALS, r.t_s, r)?;
+    }
+    for m in &msgs.maneuvers {
+        log.write(&MANEUVERS, m.t_s, m)?;
+    }
     let t_end = track.span_s().1;
     for line in report.summary().lines() {
         let level = if line.contains("WARNING") || line.contains("NOT CONVERGE") {
@@ -309,18 +395,22 @@ pub fn write_fit_log(
         };
         log_line(&mut log, t_end, level, line.trim())?;
     }
-    for m in &report.maneuvers {
+    for m in &msgs.maneuvers {
+        let sigma = m.sigma_s.map_or("unbounded".into(), |s| format!("{s:.3}"));
         log_line(
             &mut log,
             m.t_s,
             Level::Info,
             &format!(
-                "maneuver at t = {:.3} ± {:.3} s: L/D {:.4} -> {:.4}",
-                m.t_s, m.sigma_s, m.lift_to_drag_before, m.lift_to_drag_after
+                "maneuver at t = {:.3} ± {sigma} s: L/D {:.4} -> {:.4}",
+                m.t_s, m.lift_to_drag_before, m.lift_to_drag_after
             ),
         )?;
     }
-    log.metadata("reentry.run", run_metadata(Some(&track.source), settings))?;
+    log.metadata(
+        "reentry.run",
+        run_metadata(args, Some(&track.source), settings),
+    )?;
     log.attachment(
         "report.json",
         "application/json",
@@ -332,4 +422,28 @@ pub fn write_fit_log(
         serde_json::to_vec(&res.solver_log).expect("log serializes"),
     )?;
     log.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn state_messages_carry_the_trajectory_columns() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("data/scenarios/thesis-marv.toml");
+        let scenario = crate::scenario::Scenario::load(&path).unwrap();
+        let traj = scenario.fly().unwrap();
+        let samples = traj.sample(100.0);
+        assert!(samples.len() > 10);
+        for s in &samples {
+            let row = crate::io::trajectory_csv::row(&traj, s);
+            let msg = serde_json::to_value(state_message(&traj, s)).unwrap();
+            let obj = msg.as_object().unwrap();
+            assert_eq!(obj.len(), crate::io::trajectory_csv::COLUMNS.len());
+            for (name, x) in crate::io::trajectory_csv::COLUMNS.iter().zip(row) {
+                assert_eq!(obj[*name].as_f64(), Some(x), "{name}");
+            }
+        }
+    }
 }

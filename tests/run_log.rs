@@ -1,6 +1,8 @@
-//! Run logs (issue 4): the fit's MCAP read back with the mcap crate, MCAP tracks as
-//! input, damaged logs, and the replay into Rerun read back with its dataframe query
-//! engine. No network.
+//! Run logs (issues 4 and 11): the fit's MCAP read back with the mcap crate, every
+//! message of real logs validated against the schema it carries (jsonschema), MCAP
+//! tracks as input, damaged logs and bad messages, and the replay into Rerun read
+//! back with Rerun's chunk store (the SDK's own .rrd decoder: no feature beyond the
+//! binary's). No network.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -196,26 +198,27 @@ fn damaged_logs_exit_2_naming_the_byte_offset() {
     assert!(!err.contains("panicked"));
 }
 
+/// The entity paths of the recording in an .rrd file, and the rows `entity` has on
+/// the `flight_time` timeline.
 fn rrd_rows(path: &Path, entity: &str) -> (Vec<String>, u64) {
-    use rerun::dataframe::{
-        ChunkStoreConfig, EntityPath, EntityPathFilter, QueryEngine, QueryExpression,
-    };
-    let engines = QueryEngine::from_rrd_filepath(&ChunkStoreConfig::DEFAULT, path).unwrap();
-    let (_, engine) = engines
+    let mut file = std::fs::File::open(path).unwrap();
+    let stores =
+        rerun::ChunkStore::from_rrd_reader(&rerun::ChunkStoreConfig::DEFAULT, &mut file).unwrap();
+    let (_, store) = stores
         .iter()
         .find(|(id, _)| id.is_recording())
         .expect("a recording store");
-    let paths: Vec<String> = engine
-        .iter_entity_paths_sorted(&EntityPathFilter::all())
-        .map(|p| p.to_string())
+    let paths: std::collections::BTreeSet<String> = store
+        .physical_chunks()
+        .map(|c| c.entity_path().to_string())
         .collect();
-    let query = QueryExpression {
-        filtered_index: Some("flight_time".into()),
-        view_contents: Some([(EntityPath::from(entity), None)].into_iter().collect()),
-        ..Default::default()
-    };
-    let handle = engine.query(query);
-    (paths, handle.num_rows())
+    let rows = store
+        .physical_chunks()
+        .filter(|c| c.entity_path().to_string() == entity)
+        .filter(|c| c.timelines().keys().any(|k| k.as_str() == "flight_time"))
+        .map(|c| c.num_rows() as u64)
+        .sum();
+    (paths.into_iter().collect(), rows)
 }
 
 #[test]
@@ -368,17 +371,37 @@ fn predicted_impact_reaches_the_report_plots_log_and_replay() {
     }
 }
 
-/// A radar log whose `/track/radar` does not match its positions, or misses a field,
-/// is refused with exit code 2, naming the channel, the message and the field.
-#[test]
-fn bad_radar_channels_are_refused_naming_the_message() {
-    use reentry_fit::io::mcap_log::McapLog;
-    use reentry_fit::runlog::{self, RADAR, RADAR_FIELDS};
-    use reentry_fit::track::{Observation, Track};
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let points: Vec<Observation> = (0..3)
-        .map(|i| Observation {
+/// Writes an MCAP log as another recorder would: `channels` of (topic, schema name,
+/// JSON schema), and messages (channel index, log time s, JSON).
+fn write_raw_log(path: &Path, channels: &[(&str, &str, String)], msgs: &[(usize, f64, serde_json::Value)]) {
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(path).unwrap())).unwrap();
+    let ids: Vec<u16> = channels
+        .iter()
+        .map(|(topic, name, schema)| {
+            let sid = w.add_schema(name, "jsonschema", schema.as_bytes()).unwrap();
+            w.add_channel(sid, topic, "json", &Default::default()).unwrap()
+        })
+        .collect();
+    for (seq, (c, t_s, v)) in msgs.iter().enumerate() {
+        let t = (t_s * 1e9).round() as u64;
+        let header = mcap::records::MessageHeader {
+            channel_id: ids[*c],
+            sequence: seq as u32,
+            log_time: t,
+            publish_time: t,
+        };
+        w.write_to_known_channel(&header, &serde_json::to_vec(v).unwrap()).unwrap();
+    }
+    w.finish().unwrap();
+}
+
+/// Three observed fixes (at 0, 1, 2 s) and their radar measurements, as JSON.
+fn radar_log_messages() -> Vec<(usize, f64, serde_json::Value)> {
+    use reentry_fit::messages::RadarMeasurement;
+    use reentry_fit::track::Observation;
+    let mut msgs = Vec::new();
+    for i in 0..3 {
+        let o = Observation {
             t_s: i as f64,
             lat_rad: 0.4,
             lon_rad: -2.4,
@@ -387,43 +410,73 @@ fn bad_radar_channels_are_refused_naming_the_message() {
             sigma_v_km: None,
             line: i + 1,
             radar: None,
-        })
-        .collect();
-    let track = Track::new(d.join("t.csv"), points);
-    let good = |i: usize| -> serde_json::Value {
-        let mut m = serde_json::Map::new();
-        for (f, v) in RADAR_FIELDS.iter().zip([
-            25.0, -150.0, 0.0, 900.0, 45.0, 5.0, 0.0, 0.03, 0.02, 0.02, 0.001,
-        ]) {
-            m.insert((*f).into(), serde_json::json!(v + i as f64 * 1e-3));
-        }
-        serde_json::Value::Object(m)
-    };
-    let cases: [(&str, usize, Option<&str>, &str); 2] = [
-        ("short.mcap", 2, None, "has 2 messages for the 3"),
+        };
+        let fix = reentry_fit::runlog::observed_fix(&o);
+        msgs.push((0, o.t_s, serde_json::to_value(fix).unwrap()));
+        let m = RadarMeasurement {
+            site_lat_deg: 25.0,
+            site_lon_deg: -150.0,
+            site_alt_km: 0.0,
+            range_km: 900.0 + i as f64,
+            az_deg: 45.0,
+            el_deg: 5.0,
+            range_rate_km_s: Some(0.1),
+            sigma_range_km: Some(0.03),
+            sigma_az_deg: Some(0.02),
+            sigma_el_deg: Some(0.02),
+            sigma_range_rate_km_s: None,
+        };
+        msgs.push((1, o.t_s, serde_json::to_value(m).unwrap()));
+    }
+    msgs
+}
+
+/// A radar log whose `/track/radar` does not match its positions, misses a field or
+/// has a null where a number is required is refused with exit code 2, naming the
+/// channel, the message, its log time and the field.
+#[test]
+fn bad_radar_channels_are_refused_naming_the_message_and_field() {
+    use reentry_fit::messages::{schema, foxglove::LocationFix, RadarMeasurement};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let channels = [
+        ("/track/observed", "foxglove.LocationFix", schema::<LocationFix>().to_string()),
+        ("/track/radar", "reentry.RadarMeasurement", schema::<RadarMeasurement>().to_string()),
+    ];
+    type Edit = fn(&mut Vec<(usize, f64, serde_json::Value)>);
+    let cases: [(&str, Edit, &str); 5] = [
+        ("good.mcap", |_| {}, ""),
+        ("short.mcap", |m| { m.pop(); }, "has 2 messages for the 3"),
         (
-            "field.mcap",
-            3,
-            Some("range_km"),
-            "message 1 (log time 1 s): field `range_km` missing",
+            "missing.mcap",
+            |m| { m[3].2.as_object_mut().unwrap().remove("range_km"); },
+            "/track/radar message 1 (log time 1 s): missing field `range_km`",
+        ),
+        (
+            "null.mcap",
+            |m| { m[3].2["el_deg"] = serde_json::Value::Null; },
+            "/track/radar message 1 (log time 1 s): field `el_deg`: invalid type: null",
+        ),
+        (
+            "nullable-left-out.mcap",
+            |m| { m[5].2.as_object_mut().unwrap().remove("sigma_range_rate_km_s"); },
+            "/track/radar message 2 (log time 2 s): missing field `sigma_range_rate_km_s`",
         ),
     ];
-    for (name, n, drop, expect) in cases {
-        let path = d.join(name);
-        let mut l = McapLog::create(&path).unwrap();
-        runlog::declare(&mut l, "/truth", true, false).unwrap();
-        runlog::log_track(&mut l, &track).unwrap();
-        l.channel(RADAR, "reentry.RadarMeasurement", "{}").unwrap();
-        for i in 0..n {
-            let mut m = good(i);
-            if i == 1 {
-                if let Some(f) = drop {
-                    m.as_object_mut().unwrap().remove(f);
-                }
-            }
-            l.message(RADAR, i as f64, &m).unwrap();
+    for (name, edit, expect) in cases {
+        let mut msgs = radar_log_messages();
+        edit(&mut msgs);
+        write_raw_log(&d.join(name), &channels, &msgs);
+        if expect.is_empty() {
+            // The good log reads.
+            let t = reentry_fit::io::mcap_track::read_track(&d.join(name)).unwrap();
+            assert_eq!(t.points.len(), 3);
+            let r = t.points[1].radar.unwrap();
+            assert_eq!(r.range_km, 901.0);
+            assert_eq!(r.range_rate_km_s, Some(0.1));
+            assert!(r.sigma[3].is_infinite(), "a null sigma is unbounded");
+            continue;
         }
-        l.finish().unwrap();
         let o = bin(d, &[name]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{name}: {err}");
@@ -432,5 +485,413 @@ fn bad_radar_channels_are_refused_naming_the_message() {
             "{name}: {err}"
         );
         assert!(err.contains(expect), "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
     }
+}
+
+/// The derived schema of every message type, by schema name.
+fn derived_schemas() -> Vec<(&'static str, serde_json::Value)> {
+    use reentry_fit::messages::{self as m, foxglove, schema, Message};
+    fn one<M: Message>() -> (&'static str, serde_json::Value) {
+        (M::SCHEMA_NAME, schema::<M>())
+    }
+    vec![
+        one::<foxglove::LocationFix>(),
+        one::<foxglove::Log>(),
+        one::<m::State>(),
+        one::<m::RadarMeasurement>(),
+        one::<m::Residual>(),
+        one::<m::Maneuver>(),
+        one::<m::Impact>(),
+    ]
+}
+
+/// Validates every message of the MCAP log at `path` against the JSON schema its
+/// channel carries; checks that schema is the one derived from the message type.
+/// Returns the message count by topic.
+fn validate_log(path: &Path) -> std::collections::BTreeMap<String, usize> {
+    let buf = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&buf).unwrap().expect("a summary");
+    let derived = derived_schemas();
+    let mut validators = std::collections::BTreeMap::new();
+    for ch in summary.channels.values() {
+        let s = ch.schema.as_ref().expect("every channel has a schema");
+        assert_eq!(s.encoding, "jsonschema", "{}", ch.topic);
+        assert_eq!(ch.message_encoding, "json", "{}", ch.topic);
+        let carried: serde_json::Value = serde_json::from_slice(&s.data).unwrap();
+        let (_, ours) = derived
+            .iter()
+            .find(|(name, _)| *name == s.name)
+            .unwrap_or_else(|| panic!("{}: schema {} is no message type", ch.topic, s.name));
+        assert_eq!(&carried, ours, "{}: the log carries the derived schema", ch.topic);
+        assert_eq!(carried["title"], s.name.as_str());
+        jsonschema::meta::validate(&carried)
+            .unwrap_or_else(|e| panic!("{}: not a valid JSON Schema: {e}", s.name));
+        validators.insert(ch.topic.clone(), jsonschema::validator_for(&carried).unwrap());
+    }
+    let mut counts = std::collections::BTreeMap::new();
+    for (i, m) in mcap::MessageStream::new(&buf).unwrap().enumerate() {
+        let m = m.unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        if let Err(e) = validators[&m.channel.topic].validate(&v) {
+            panic!(
+                "{}: {} message {i} does not match its schema: {e} at {}: {v}",
+                path.display(),
+                m.channel.topic,
+                e.instance_path()
+            );
+        }
+        *counts.entry(m.channel.topic.clone()).or_insert(0) += 1;
+    }
+    counts
+}
+
+/// Every message of real logs (a fit with a predicted impact; a synthesized radar
+/// track; the fit of that radar track; a simulation) matches the JSON schema its
+/// channel carries, and every schema is the one derived from the message type.
+#[test]
+fn every_message_of_real_logs_matches_the_schema_it_carries() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fixture = root().join("fixtures/thesis-marv-1hz.csv");
+    let scenario = root().join("data/scenarios/thesis-marv.toml");
+    let run = |args: &[&str]| {
+        let o = bin(d, args);
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&[
+        fixture.to_str().unwrap(),
+        "--predict-impact",
+        "--samples",
+        "20",
+        "--log",
+        "fit.mcap",
+    ]);
+    let mut args = vec![
+        "synth",
+        scenario.to_str().unwrap(),
+        "--dt",
+        "2",
+        "--seed",
+        "3",
+        "--t-end",
+        "700",
+        "--sigma-range-rate-km-s",
+        "0.001",
+        "--out",
+        "radar.csv",
+        "--log",
+        "radar.mcap",
+    ];
+    let sites = ["28,-134,0", "33,-127,0", "38,-120,0", "44,-112,0"];
+    for s in &sites {
+        args.extend(["--radar", s]);
+    }
+    run(&args);
+    run(&["radar.mcap", "--heading-rate", "thesis", "--log", "radar-fit.mcap"]);
+    run(&[
+        "simulate",
+        scenario.to_str().unwrap(),
+        "--out",
+        "sim.csv",
+        "--log",
+        "sim.mcap",
+    ]);
+    let fit = validate_log(&d.join("fit.mcap"));
+    for topic in [
+        "/track/observed",
+        "/fit/trajectory",
+        "/fit/state",
+        "/fit/residuals",
+        "/maneuvers",
+        "/impact",
+        "/log",
+    ] {
+        assert!(fit.get(topic).copied().unwrap_or(0) > 0, "{topic}: {fit:?}");
+    }
+    let radar = validate_log(&d.join("radar.mcap"));
+    assert_eq!(radar["/track/radar"], radar["/track/observed"]);
+    assert!(radar["/truth/state"] > 0);
+    let radar_fit = validate_log(&d.join("radar-fit.mcap"));
+    assert_eq!(radar_fit["/fit/residuals"], radar["/track/radar"]);
+    // The radar fit's residuals are the measurements' own, range rate included.
+    let buf = std::fs::read(d.join("radar-fit.mcap")).unwrap();
+    let first = mcap::MessageStream::new(&buf)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .find(|m| m.channel.topic == "/fit/residuals")
+        .unwrap();
+    let r: reentry_fit::messages::Residual = serde_json::from_slice(&first.data).unwrap();
+    assert!(r.range_norm.is_some() && r.range_rate_norm.is_some() && r.north_norm.is_none());
+    let sim = validate_log(&d.join("sim.mcap"));
+    assert!(sim["/sim/state"] > 0 && sim["/sim/trajectory"] == sim["/sim/state"]);
+}
+
+/// The schemas published as `foxglove.*` are Foxglove's (foxglove-sdk
+/// `schemas/jsonschema/LocationFix.json`, `Log.json`): the same properties, types,
+/// required fields and enum constants, nested types inline and titled as Foxglove
+/// titles them, and nothing of ours.
+#[test]
+fn foxglove_schemas_are_exactly_foxglove_s() {
+    use reentry_fit::messages::{foxglove, schema};
+    use serde_json::{json, Value};
+    fn keys(v: &Value) -> Vec<&str> {
+        let mut k: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+        k.sort();
+        k
+    }
+    fn sorted(v: &Value) -> Vec<&str> {
+        let mut k: Vec<&str> = v.as_array().unwrap().iter().map(|x| x.as_str().unwrap()).collect();
+        k.sort();
+        k
+    }
+    fn walk(v: &Value, f: &mut dyn FnMut(&serde_json::Map<String, Value>)) {
+        match v {
+            Value::Object(m) => {
+                f(m);
+                m.values().for_each(|x| walk(x, f));
+            }
+            Value::Array(a) => a.iter().for_each(|x| walk(x, f)),
+            _ => {}
+        }
+    }
+    let time = json!({"type": "object", "title": "time", "properties": {
+        "sec": {"type": "integer", "minimum": 0},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}}});
+    let number = json!({"type": "number"});
+    let without_descriptions = |v: &Value| -> Value {
+        let mut v = v.clone();
+        fn strip(v: &mut Value) {
+            match v {
+                Value::Object(m) => {
+                    m.remove("description");
+                    m.values_mut().for_each(strip);
+                }
+                Value::Array(a) => a.iter_mut().for_each(strip),
+                _ => {}
+            }
+        }
+        strip(&mut v);
+        v
+    };
+
+    let fix = schema::<foxglove::LocationFix>();
+    assert_eq!(fix["title"], "foxglove.LocationFix");
+    assert_eq!(fix["type"], "object");
+    assert_eq!(
+        fix["description"],
+        "A navigation satellite fix for any Global Navigation Satellite System"
+    );
+    let p = &fix["properties"];
+    assert_eq!(
+        keys(p),
+        [
+            "altitude",
+            "color",
+            "frame_id",
+            "heading",
+            "latitude",
+            "longitude",
+            "metadata",
+            "position_covariance",
+            "position_covariance_type",
+            "timestamp",
+            "velocity"
+        ]
+    );
+    assert_eq!(
+        sorted(&fix["required"]),
+        [
+            "altitude",
+            "frame_id",
+            "latitude",
+            "longitude",
+            "position_covariance",
+            "position_covariance_type",
+            "timestamp"
+        ]
+    );
+    assert_eq!(without_descriptions(&p["timestamp"]), time);
+    for f in ["latitude", "longitude", "altitude", "heading"] {
+        assert_eq!(without_descriptions(&p[f]), number, "{f}");
+    }
+    assert_eq!(p["altitude"]["description"], "Altitude in meters");
+    assert_eq!(without_descriptions(&p["frame_id"]), json!({"type": "string"}));
+    assert_eq!(
+        without_descriptions(&p["position_covariance"]),
+        json!({"type": "array", "items": {"type": "number"}, "minItems": 9, "maxItems": 9})
+    );
+    assert_eq!(
+        without_descriptions(&p["position_covariance_type"]),
+        json!({"title": "foxglove.PositionCovarianceType", "oneOf": [
+            {"title": "UNKNOWN", "const": 0}, {"title": "APPROXIMATED", "const": 1},
+            {"title": "DIAGONAL_KNOWN", "const": 2}, {"title": "KNOWN", "const": 3}]})
+    );
+    let xyz = json!({"type": "number"});
+    assert_eq!(
+        without_descriptions(&p["velocity"]),
+        json!({"title": "foxglove.Vector3", "type": "object",
+               "properties": {"x": xyz, "y": xyz, "z": xyz}, "required": ["x", "y", "z"]})
+    );
+    assert_eq!(
+        p["velocity"]["description"],
+        "Velocity in local East-North-Up (ENU) frame in m/s"
+    );
+    assert_eq!(
+        without_descriptions(&p["color"]),
+        json!({"title": "foxglove.Color", "type": "object",
+               "properties": {"r": xyz, "g": xyz, "b": xyz, "a": xyz},
+               "required": ["r", "g", "b", "a"]})
+    );
+    let text = json!({"type": "string"});
+    assert_eq!(
+        without_descriptions(&p["metadata"]),
+        json!({"type": "array", "items": {"title": "foxglove.KeyValuePair", "type": "object",
+               "properties": {"key": text, "value": text}, "required": ["key", "value"]}})
+    );
+
+    let log = schema::<foxglove::Log>();
+    assert_eq!(log["title"], "foxglove.Log");
+    assert_eq!(log["description"], "A log message");
+    let p = &log["properties"];
+    assert_eq!(keys(p), ["file", "level", "line", "message", "name", "timestamp"]);
+    assert_eq!(
+        sorted(&log["required"]),
+        ["file", "level", "line", "message", "name", "timestamp"]
+    );
+    assert_eq!(without_descriptions(&p["timestamp"]), time);
+    assert_eq!(p["timestamp"]["description"], "Timestamp of log message");
+    let consts: Vec<(String, u64)> = p["level"]["oneOf"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| (c["title"].as_str().unwrap().to_string(), c["const"].as_u64().unwrap()))
+        .collect();
+    let names = ["UNKNOWN", "DEBUG", "INFO", "WARNING", "ERROR", "FATAL"];
+    assert_eq!(consts.len(), 6);
+    for (i, (name, c)) in consts.iter().enumerate() {
+        assert_eq!((name.as_str(), *c), (names[i], i as u64));
+    }
+    assert_eq!(p["level"]["title"], "foxglove.LogLevel");
+    assert_eq!(
+        without_descriptions(&p["line"]),
+        json!({"type": "integer", "minimum": 0})
+    );
+    for f in ["message", "name", "file"] {
+        assert_eq!(without_descriptions(&p[f]), text, "{f}");
+    }
+
+    // Nothing of ours in either: no references, meta-schema, formats, defaults or
+    // closed objects.
+    for s in [&fix, &log] {
+        walk(s, &mut |m| {
+            for k in ["$ref", "$defs", "$schema", "format", "default", "additionalProperties"] {
+                assert!(!m.contains_key(k), "{k} in {}", s["title"]);
+            }
+        });
+    }
+}
+
+/// A channel whose messages do not read is named in the replay's warning and not
+/// converted; the rest of the log is.
+#[test]
+fn replay_names_a_channel_it_cannot_read_and_converts_the_others() {
+    use reentry_fit::messages::{schema, foxglove::LocationFix, Maneuver};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut msgs: Vec<_> = radar_log_messages()
+        .into_iter()
+        .filter(|(c, _, _)| *c == 0)
+        .collect();
+    msgs.push((1, 1.0, serde_json::json!({"t_s": 1.0, "sigma_s": 0.1})));
+    let channels = [
+        ("/track/observed", "foxglove.LocationFix", schema::<LocationFix>().to_string()),
+        ("/maneuvers", "reentry.Maneuver", schema::<Maneuver>().to_string()),
+    ];
+    write_raw_log(&d.join("bad.mcap"), &channels, &msgs);
+    let o = bin(d, &["replay", "bad.mcap"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("/maneuvers message 0 (log time 1 s): missing field `time_utc`")
+            && err.contains("/maneuvers not converted"),
+        "{err}"
+    );
+    let (paths, rows) = rrd_rows(&d.join("bad.rrd"), "/map/observed");
+    assert_eq!(rows, 3);
+    assert!(!paths.iter().any(|p| p.starts_with("/log/maneuvers")), "{paths:?}");
+}
+
+/// A log of the previous version (hand-typed schemas; `velocity_enu_m_s` on the
+/// trajectory's fixes; residuals with `edited` as 0/1 and only their track's axes;
+/// an impact without the Monte-Carlo outline key) still reads as a track and
+/// replays every channel.
+#[test]
+fn a_log_of_the_previous_version_still_reads_and_replays() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut msgs = Vec::new();
+    for (i, (_, t, mut fix)) in radar_log_messages()
+        .into_iter()
+        .filter(|(c, _, _)| *c == 0)
+        .enumerate()
+    {
+        msgs.push((0, t, fix.clone()));
+        fix.as_object_mut().unwrap().insert("velocity_enu_m_s".into(), serde_json::json!([1.0, 2.0, 3.0]));
+        msgs.push((1, t, fix));
+        msgs.push((
+            2,
+            t,
+            serde_json::json!({"t_s": t, "north_km": 0.1, "east_km": 0.0, "up_km": 0.0,
+                "north_norm": 1.0, "east_norm": 0.0, "up_norm": 0.0, "edited": (i == 1) as u8 as f64}),
+        ));
+    }
+    let old_schema = |name: &str| format!(r#"{{"title": "{name}", "type": "object"}}"#);
+    let channels = [
+        ("/track/observed", "foxglove.LocationFix", old_schema("foxglove.LocationFix")),
+        ("/fit/trajectory", "foxglove.LocationFix", old_schema("foxglove.LocationFix")),
+        ("/fit/residuals", "reentry.Residual", old_schema("reentry.Residual")),
+    ];
+    write_raw_log(&d.join("old.mcap"), &channels, &msgs);
+    let t = reentry_fit::io::mcap_track::read_track(&d.join("old.mcap")).unwrap();
+    assert_eq!(t.points.len(), 3);
+    let o = bin(d, &["replay", "old.mcap"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && !err.contains("warning"), "{err}");
+    assert_eq!(rrd_rows(&d.join("old.rrd"), "/plots/residuals/north").1, 3);
+}
+
+/// A message that would not read back (a NaN where a number is required: JSON has
+/// no NaN and writes null) is refused when written, naming the channel and the
+/// field, and no log file is left behind.
+#[test]
+fn a_message_that_would_not_read_back_is_refused_and_no_log_is_left() {
+    use reentry_fit::io::mcap_log::McapLog;
+    use reentry_fit::messages::{state, State};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("nan.mcap");
+    let mut log = McapLog::create(&path).unwrap();
+    let s = State {
+        t_s: 0.0,
+        v_km_s: 7.0,
+        gamma_rad: -0.1,
+        psi_deg: 45.0,
+        alt_km: 120.0,
+        s_km: 0.0,
+        n_km: 0.0,
+        e_km: 0.0,
+        lat_deg: 20.0,
+        lon_deg: -150.0,
+        q_pa: f64::NAN,
+        load_g: 0.0,
+        cl: 0.0,
+        cd: 1.0,
+        heat_w_m2: 0.0,
+        mach: 20.0,
+    };
+    let e = log.write(&state("/sim"), 0.0, &s).unwrap_err().to_string();
+    assert!(e.contains("/sim/state") && e.contains("`q_pa`"), "{e}");
+    drop(log);
+    assert!(!path.exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no temporary file left");
 }

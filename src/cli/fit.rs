@@ -402,6 +402,7 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
             &res,
             traj.expect("integrated for a log"),
             &report,
+            &std::env::args().collect::<Vec<_>>(),
             &settings,
         )?;
     }

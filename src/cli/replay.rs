@@ -55,7 +55,7 @@ pub fn run(a: &ReplayArgs) -> Result<i32, Error> {
             eprintln!("note: --save and --connect: saving only ({url} ignored)");
         }
     }
-    replay(&rec, &topics).map_err(rerun_err)?;
+    let unread = replay(&rec, &topics).map_err(rerun_err)?;
     rec.flush_blocking().map_err(rerun_err)?;
     drop(rec);
     if let (Some(t), Some(p)) = (&tmp, &save) {
@@ -65,7 +65,19 @@ pub fn run(a: &ReplayArgs) -> Result<i32, Error> {
         })?;
         eprintln!("{} written", p.display());
     }
-    let n: usize = topics.values().map(|v| v.len()).sum();
+    for e in &unread {
+        eprintln!(
+            "warning: {}: {e}; {} not converted",
+            a.log.display(),
+            e.topic
+        );
+    }
+    let converted: Vec<&Vec<(u64, Vec<u8>)>> = topics
+        .iter()
+        .filter(|(topic, _)| !unread.iter().any(|e| &e.topic == *topic))
+        .map(|(_, msgs)| msgs)
+        .collect();
+    let n: usize = converted.iter().map(|v| v.len()).sum();
     match damage {
         Some(d) => eprintln!(
             "warning: {} is damaged at byte {}: {}; converted the {n} messages before it",
@@ -73,7 +85,7 @@ pub fn run(a: &ReplayArgs) -> Result<i32, Error> {
             d.offset,
             d.what
         ),
-        None => eprintln!("converted {n} messages on {} topics", topics.len()),
+        None => eprintln!("converted {n} messages on {} topics", converted.len()),
     }
     Ok(EXIT_OK)
 }

@@ -219,6 +219,7 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
         l.metadata(
             "reentry.run",
             runlog::run_metadata(
+                &std::env::args().collect::<Vec<_>>(),
                 Some(&a.scenario),
                 &[
                     ("dt_s", o.dt_s.to_string()),

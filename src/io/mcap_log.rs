@@ -1,7 +1,9 @@
-//! Run logs as MCAP: JSON messages with `jsonschema` schemas (Foxglove's well-known
-//! ones under their exact names `foxglove.X`, ours as `reentry.X`), metadata and
-//! attachments, with the summary, chunk indexes and statistics. The file is written
-//! under a temporary name beside its target and renamed when complete.
+//! Run logs as MCAP: JSON messages with `jsonschema` schemas, metadata and
+//! attachments, with the summary, chunk indexes and statistics. Every message is a
+//! [`Message`] on a typed [`Channel`] (`crate::messages`): its schema is the one
+//! derived from its type, and a message that would not read back as that type is
+//! refused before anything is written. The file is written under a temporary name
+//! beside its target and renamed when complete.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -10,55 +12,9 @@ use std::path::{Path, PathBuf};
 
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions, Writer};
-use serde_json::{json, Value};
 
 use crate::error::Error;
-
-/// JSON Schema of Foxglove's `foxglove.LocationFix`, with our optional velocity.
-pub const LOCATION_FIX_SCHEMA: &str = r#"{
-  "title": "foxglove.LocationFix",
-  "description": "A navigation satellite fix for any Global Navigation Satellite System",
-  "type": "object",
-  "properties": {
-    "timestamp": {"type": "object", "title": "time", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}},
-    "frame_id": {"type": "string"},
-    "latitude": {"type": "number", "description": "Latitude in degrees"},
-    "longitude": {"type": "number", "description": "Longitude in degrees"},
-    "altitude": {"type": "number", "description": "Altitude in meters"},
-    "position_covariance": {"type": "array", "items": {"type": "number"}, "minItems": 9, "maxItems": 9, "description": "Position covariance (m^2) in the ENU frame, row-major 3x3"},
-    "position_covariance_type": {"type": "integer", "oneOf": [{"title": "UNKNOWN", "const": 0}, {"title": "APPROXIMATED", "const": 1}, {"title": "DIAGONAL_KNOWN", "const": 2}, {"title": "KNOWN", "const": 3}]},
-    "velocity_enu_m_s": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3, "description": "reentry-fit extension: Earth-relative velocity east, north, up (m/s)"}
-  }
-}"#;
-
-/// JSON Schema of Foxglove's `foxglove.Log`.
-pub const LOG_SCHEMA: &str = r#"{
-  "title": "foxglove.Log",
-  "type": "object",
-  "properties": {
-    "timestamp": {"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}},
-    "level": {"type": "integer", "oneOf": [{"title": "UNKNOWN", "const": 0}, {"title": "DEBUG", "const": 1}, {"title": "INFO", "const": 2}, {"title": "WARNING", "const": 3}, {"title": "ERROR", "const": 4}, {"title": "FATAL", "const": 5}]},
-    "message": {"type": "string"},
-    "name": {"type": "string"},
-    "file": {"type": "string"},
-    "line": {"type": "integer", "minimum": 0}
-  }
-}"#;
-
-/// A schema of our own: every listed field a number.
-pub fn numeric_schema(title: &str, fields: &[&str]) -> String {
-    let props: serde_json::Map<String, Value> = fields
-        .iter()
-        .map(|f| ((*f).to_string(), json!({"type": "number"})))
-        .collect();
-    json!({"title": title, "type": "object", "properties": props}).to_string()
-}
-
-/// Foxglove time of `t_s` seconds (negative times clamp to zero).
-pub fn stamp(t_s: f64) -> Value {
-    let ns = time_ns(t_s);
-    json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
-}
+use crate::messages::{Channel, Message};
 
 /// Nanoseconds of `t_s` seconds, the MCAP log time (negative times clamp to zero).
 pub fn time_ns(t_s: f64) -> u64 {
@@ -70,8 +26,10 @@ pub struct McapLog {
     writer: Writer<BufWriter<File>>,
     tmp: tempfile::TempPath,
     path: PathBuf,
-    channels: HashMap<String, (u16, u32)>,
-    schemas: HashMap<String, u16>,
+    /// Topic → (channel id, next sequence number, schema name).
+    channels: HashMap<String, (u16, u32, &'static str)>,
+    /// Schema name → schema id.
+    schemas: HashMap<&'static str, u16>,
     /// Messages held until `finish`, which writes them in log-time order (as a
     /// recorder would): a truncated log then holds the start of the flight.
     pending: Vec<(MessageHeader, Vec<u8>)>,
@@ -114,16 +72,29 @@ impl McapLog {
         }
     }
 
-    /// Declares `topic` with the schema `schema_name` (JSON Schema text).
-    pub fn channel(&mut self, topic: &str, schema_name: &str, schema: &str) -> Result<(), Error> {
-        let sid = match self.schemas.get(schema_name) {
+    /// Declares `channel` with its message's schema (once; declaring it again is a
+    /// no-op). A topic declared with another message type is an error.
+    pub fn declare<M: Message>(&mut self, channel: &Channel<M>) -> Result<(), Error> {
+        let topic = channel.topic();
+        if let Some(&(_, _, name)) = self.channels.get(topic) {
+            return if name == M::SCHEMA_NAME {
+                Ok(())
+            } else {
+                Err(self.misuse(format!(
+                    "{topic} is a {name} channel, not {}",
+                    M::SCHEMA_NAME
+                )))
+            };
+        }
+        let sid = match self.schemas.get(M::SCHEMA_NAME) {
             Some(&id) => id,
             None => {
+                let text = crate::messages::schema::<M>().to_string();
                 let id = self
                     .writer
-                    .add_schema(schema_name, "jsonschema", schema.as_bytes())
+                    .add_schema(M::SCHEMA_NAME, "jsonschema", text.as_bytes())
                     .map_err(|e| self.err(e))?;
-                self.schemas.insert(schema_name.to_string(), id);
+                self.schemas.insert(M::SCHEMA_NAME, id);
                 id
             }
         };
@@ -131,27 +102,45 @@ impl McapLog {
             .writer
             .add_channel(sid, topic, "json", &BTreeMap::new())
             .map_err(|e| self.err(e))?;
-        self.channels.insert(topic.to_string(), (cid, 0));
+        self.channels
+            .insert(topic.to_string(), (cid, 0, M::SCHEMA_NAME));
         Ok(())
     }
 
-    /// Writes one JSON message on `topic` (declared first) at `t_s`.
-    pub fn message(&mut self, topic: &str, t_s: f64, msg: &Value) -> Result<(), Error> {
-        let (cid, seq) = *self
-            .channels
-            .get(topic)
-            .unwrap_or_else(|| panic!("channel {topic} not declared"));
-        let data = serde_json::to_vec(msg).expect("JSON values serialize");
+    /// Writes `msg` on `channel` (declared on first use) at `t_s`. A message that
+    /// would not read back as `M` (a NaN where a number is required: JSON writes
+    /// it as null) is an error naming the channel and the field.
+    pub fn write<M: Message>(&mut self, channel: &Channel<M>, t_s: f64, msg: &M) -> Result<(), Error> {
+        self.declare(channel)?;
+        let topic = channel.topic();
+        let value = serde_json::to_value(msg)
+            .map_err(|e| self.misuse(format!("{topic} message at {t_s} s: {e}")))?;
+        if let Err(e) = serde_path_to_error::deserialize::<_, M>(&value) {
+            return Err(self.misuse(format!(
+                "{topic} message at {t_s} s would not read back: field `{}`: {}",
+                e.path(),
+                e.inner()
+            )));
+        }
+        let data = serde_json::to_vec(&value).expect("JSON values serialize");
+        let entry = self.channels.get_mut(topic).expect("declared above");
         let t = time_ns(t_s);
         let header = MessageHeader {
-            channel_id: cid,
-            sequence: seq,
+            channel_id: entry.0,
+            sequence: entry.1,
             log_time: t,
             publish_time: t,
         };
+        entry.1 += 1;
         self.pending.push((header, data));
-        self.channels.insert(topic.to_string(), (cid, seq + 1));
         Ok(())
+    }
+
+    fn misuse(&self, what: String) -> Error {
+        Error::Output {
+            path: self.path.clone(),
+            source: std::io::Error::other(what),
+        }
     }
 
     /// A metadata record.

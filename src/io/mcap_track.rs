@@ -1,6 +1,7 @@
-//! Reading MCAP logs: where a file is damaged (byte offset), and the observed track
-//! of a `/track/observed` channel of `foxglove.LocationFix` messages, with the radar
-//! measurements of `/track/radar` when the track is a radar track.
+//! Reading MCAP logs: where a file is damaged (byte offset), the messages of a typed
+//! channel (`crate::messages`), and the observed track of a `/track/observed`
+//! channel of `foxglove.LocationFix` messages, with the radar measurements of
+//! `/track/radar` when the track is a radar track.
 //!
 //! The mcap crate reads records but its errors carry no file offset, so the damage
 //! locator walks the top-level records itself: each is an opcode byte, a u64 length
@@ -13,6 +14,10 @@ use std::path::Path;
 use mcap::MessageStream;
 
 use crate::error::InputError;
+use crate::messages::foxglove::PositionCovarianceType;
+use crate::messages::{
+    decode_all, BadMessage, Channel, Message, RadarMeasurement, OBSERVED, RADAR,
+};
 use crate::track::{Observation, Track};
 
 /// The MCAP magic that opens and closes a file.
@@ -174,10 +179,23 @@ pub fn read_all(buf: &[u8]) -> (TopicMessages, Option<Damage>) {
     (out, damage)
 }
 
-/// Reads the observed track of an MCAP log (`/track/observed`, foxglove.LocationFix:
+/// The messages of `channel` in `topics` (none if the log has no such channel),
+/// decoded as its type: (log time s, message), in file order. A message that does
+/// not read is an error naming the channel, the message, its log time and the field.
+pub fn read_channel<M: Message>(
+    topics: &TopicMessages,
+    channel: &Channel<M>,
+) -> Result<Vec<(f64, M)>, BadMessage> {
+    topics
+        .get(channel.topic())
+        .map_or(Ok(Vec::new()), |msgs| decode_all(channel, msgs))
+}
+
+/// Reads the observed track of an MCAP log ([`OBSERVED`], `foxglove.LocationFix`:
 /// degrees, altitude in metres, covariance in m² ENU), with the radar measurements
-/// of `/track/radar` when the log has them. Time is the log time. A damaged file is
-/// an error naming the byte offset.
+/// of [`RADAR`] when the log has them. Time is the log time. A damaged file is an
+/// error naming the byte offset; a bad message one naming the channel, the message,
+/// its log time and the field.
 pub fn read_track(path: &Path) -> Result<Track, InputError> {
     let buf =
         std::fs::read(path).map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
@@ -187,174 +205,149 @@ pub fn read_track(path: &Path) -> Result<Track, InputError> {
             format!("byte {}: {}", d.offset, d.what),
         ));
     }
-    let (mut all, damage) = read_all(&buf);
+    let (all, damage) = read_all(&buf);
     if let Some(d) = damage {
         return Err(InputError::file(
             path,
             format!("byte {}: {}", d.offset, d.what),
         ));
     }
-    let msgs = all.remove(crate::runlog::OBSERVED).unwrap_or_default();
-    if msgs.is_empty() {
+    let bad_message = |e: BadMessage| InputError::file(path, e.to_string());
+    let fixes = read_channel(&all, &OBSERVED).map_err(bad_message)?;
+    if fixes.is_empty() {
         return Err(InputError::file(
             path,
-            format!("no messages on {}", crate::runlog::OBSERVED),
+            format!("no messages on {}", OBSERVED.topic()),
         ));
     }
-    let mut points: Vec<Observation> = Vec::with_capacity(msgs.len());
-    for (i, (t_ns, data)) in msgs.iter().enumerate() {
+    let mut points: Vec<Observation> = Vec::with_capacity(fixes.len());
+    for (i, (t_s, f)) in fixes.iter().enumerate() {
         let bad = |what: String| {
             InputError::file(
                 path,
-                format!(
-                    "{} message {i} (log time {} s): {what}",
-                    crate::runlog::OBSERVED,
-                    *t_ns as f64 * 1e-9
-                ),
+                format!("{} message {i} (log time {t_s} s): {what}", OBSERVED.topic()),
             )
         };
-        let v: serde_json::Value =
-            serde_json::from_slice(data).map_err(|e| bad(format!("not JSON: {e}")))?;
-        let num = |k: &str| -> Result<f64, InputError> {
-            v.get(k)
-                .and_then(|x| x.as_f64())
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| bad(format!("field `{k}` missing or not a finite number")))
-        };
-        let (lat, lon, alt_m) = (num("latitude")?, num("longitude")?, num("altitude")?);
-        if lat.abs() >= 90.0 {
+        if f.latitude.abs() >= 90.0 {
             return Err(bad(format!(
-                "latitude {lat} is not strictly between -90 and 90"
+                "field `latitude`: {} is not strictly between -90 and 90",
+                f.latitude
             )));
         }
-        let t_s = *t_ns as f64 * 1e-9;
         if let Some(prev) = points.last() {
-            if t_s <= prev.t_s {
+            if *t_s <= prev.t_s {
                 return Err(bad(format!(
                     "time {t_s} s is not after the previous message's {} s",
                     prev.t_s
                 )));
             }
         }
-        let kind = v
-            .get("position_covariance_type")
-            .and_then(|x| x.as_u64())
-            .unwrap_or(0);
-        let cov: Vec<f64> = v
-            .get("position_covariance")
-            .and_then(|c| c.as_array())
-            .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
-            .unwrap_or_default();
-        let (sh, sv) = if kind > 0 && cov.len() == 9 && cov[0] > 0.0 && cov[8] > 0.0 {
+        // Sigmas from the covariance's diagonal (east = north, up), when given.
+        let cov = &f.position_covariance;
+        let (sh, sv) = if f.position_covariance_type != PositionCovarianceType::Unknown
+            && cov[0] > 0.0
+            && cov[8] > 0.0
+        {
             (Some(cov[0].sqrt() * 1e-3), Some(cov[8].sqrt() * 1e-3))
         } else {
             (None, None)
         };
         points.push(Observation {
-            t_s,
-            lat_rad: lat.to_radians(),
-            lon_rad: lon.to_radians(),
-            alt_km: alt_m * 1e-3,
+            t_s: *t_s,
+            lat_rad: f.latitude.to_radians(),
+            lon_rad: f.longitude.to_radians(),
+            alt_km: f.altitude * 1e-3,
             sigma_h_km: sh,
             sigma_v_km: sv,
             line: i + 1,
             radar: None,
         });
     }
-    let radar = all.remove(crate::runlog::RADAR).unwrap_or_default();
+    let radar = read_channel(&all, &RADAR).map_err(bad_message)?;
     if !radar.is_empty() {
         attach_radar(path, &radar, &mut points)?;
     }
     Ok(Track::new(path.to_path_buf(), points))
 }
 
-/// Gives each point of `points` the radar measurement logged with it on
-/// `/track/radar` (message i at the log time of point i).
+/// Gives each point of `points` the radar measurement logged with it on [`RADAR`]
+/// (message i at the log time of point i). A null sigma is unbounded (the row is
+/// not fitted); a null range rate is not measured.
 fn attach_radar(
     path: &Path,
-    msgs: &[(u64, Vec<u8>)],
+    msgs: &[(f64, RadarMeasurement)],
     points: &mut [Observation],
 ) -> Result<(), InputError> {
-    use crate::runlog::RADAR;
     if msgs.len() != points.len() {
         return Err(InputError::file(
             path,
             format!(
-                "{RADAR} has {} messages for the {} of {}: a radar log has one per point",
+                "{} has {} messages for the {} of {}: a radar log has one per point",
+                RADAR.topic(),
                 msgs.len(),
                 points.len(),
-                crate::runlog::OBSERVED
+                OBSERVED.topic()
             ),
         ));
     }
-    for (i, ((t_ns, data), p)) in msgs.iter().zip(points.iter_mut()).enumerate() {
-        let t_s = *t_ns as f64 * 1e-9;
+    for (i, ((t_s, m), p)) in msgs.iter().zip(points.iter_mut()).enumerate() {
         let bad = |what: String| {
             InputError::file(
                 path,
-                format!("{RADAR} message {i} (log time {t_s} s): {what}"),
+                format!("{} message {i} (log time {t_s} s): {what}", RADAR.topic()),
             )
         };
         if (t_s - p.t_s).abs() > 1e-9 {
             return Err(bad(format!(
                 "its log time is not that of {} message {i} ({} s)",
-                crate::runlog::OBSERVED,
+                OBSERVED.topic(),
                 p.t_s
             )));
         }
-        let v: serde_json::Value =
-            serde_json::from_slice(data).map_err(|e| bad(format!("not JSON: {e}")))?;
-        // A number, or None for null / absent (an optional field).
-        let opt = |k: &str| -> Result<Option<f64>, InputError> {
-            match v.get(k) {
-                None | Some(serde_json::Value::Null) => Ok(None),
-                Some(x) => x
-                    .as_f64()
-                    .filter(|x| x.is_finite())
-                    .map(Some)
-                    .ok_or_else(|| bad(format!("field `{k}` is not a finite number"))),
-            }
-        };
-        let num = |k: &str| -> Result<f64, InputError> {
-            opt(k)?.ok_or_else(|| bad(format!("field `{k}` missing")))
-        };
-        let sigma = |k: &str| -> Result<f64, InputError> {
-            match opt(k)? {
-                Some(s) if s <= 0.0 => Err(bad(format!("field `{k}`: {s} is not positive"))),
+        let sigma = |name: &str, s: Option<f64>| -> Result<f64, InputError> {
+            match s {
+                Some(s) if s <= 0.0 => Err(bad(format!("field `{name}`: {s} is not positive"))),
                 Some(s) => Ok(s),
                 None => Ok(f64::INFINITY),
             }
         };
-        let (lat, el) = (num("site_lat_deg")?, num("el_deg")?);
-        if lat.abs() > 90.0 || el.abs() > 90.0 {
+        if m.site_lat_deg.abs() > 90.0 {
             return Err(bad(format!(
-                "site latitude {lat} or elevation {el} is outside -90..90"
+                "field `site_lat_deg`: {} is outside -90..90",
+                m.site_lat_deg
             )));
         }
-        let range_km = num("range_km")?;
-        if range_km <= 0.0 {
-            return Err(bad(format!("range {range_km} km is not positive")));
+        if m.el_deg.abs() > 90.0 {
+            return Err(bad(format!(
+                "field `el_deg`: {} is outside -90..90",
+                m.el_deg
+            )));
         }
-        let range_rate_km_s = opt("range_rate_km_s")?;
+        if m.range_km <= 0.0 {
+            return Err(bad(format!(
+                "field `range_km`: {} km is not positive",
+                m.range_km
+            )));
+        }
         let mut s = [
-            sigma("sigma_range_km")?,
-            sigma("sigma_az_deg")?.to_radians(),
-            sigma("sigma_el_deg")?.to_radians(),
-            sigma("sigma_range_rate_km_s")?,
+            sigma("sigma_range_km", m.sigma_range_km)?,
+            sigma("sigma_az_deg", m.sigma_az_deg)?.to_radians(),
+            sigma("sigma_el_deg", m.sigma_el_deg)?.to_radians(),
+            sigma("sigma_range_rate_km_s", m.sigma_range_rate_km_s)?,
         ];
-        if range_rate_km_s.is_none() {
+        if m.range_rate_km_s.is_none() {
             s[3] = f64::INFINITY;
         }
         p.radar = Some(crate::track::RadarObs {
             site: crate::geodesy::Site::wgs84(
-                lat.to_radians(),
-                num("site_lon_deg")?.to_radians(),
-                num("site_alt_km")?,
+                m.site_lat_deg.to_radians(),
+                m.site_lon_deg.to_radians(),
+                m.site_alt_km,
             ),
-            range_km,
-            az_rad: num("az_deg")?.to_radians(),
-            el_rad: el.to_radians(),
-            range_rate_km_s,
+            range_km: m.range_km,
+            az_rad: m.az_deg.to_radians(),
+            el_rad: m.el_deg.to_radians(),
+            range_rate_km_s: m.range_rate_km_s,
             sigma: s,
         });
     }
