@@ -271,7 +271,7 @@ pub mod foxglove {
     // Foxglove's `time`: seconds and nanoseconds, neither required (protobuf
     // defaults: absent is zero).
     #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-    #[schemars(title = "time")]
+    #[schemars(title = "time", transform = without_defaults)]
     pub struct Time {
         /// Seconds.
         #[serde(default)]
@@ -281,6 +281,18 @@ pub mod foxglove {
         #[serde(default)]
         #[schemars(range(max = 999_999_999), description = "")]
         pub nsec: u32,
+    }
+
+    /// Drops the `default` annotations schemars gives `#[serde(default)]` fields:
+    /// Foxglove's `time` has none.
+    fn without_defaults(schema: &mut Schema) {
+        if let Some(props) = schema.get_mut("properties").and_then(|p| p.as_object_mut()) {
+            for p in props.values_mut() {
+                if let Some(p) = p.as_object_mut() {
+                    p.remove("default");
+                }
+            }
+        }
     }
 
     impl Time {
@@ -835,7 +847,11 @@ mod tests {
         assert_eq!(e.index, 4);
         assert_eq!(e.log_time_s, 4.0);
         assert!(e.what.contains("range_rate_km_s"), "{e}");
-        assert!(e.to_string().starts_with("/track/radar message 4 (log time 4 s): "), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("/track/radar message 4 (log time 4 s): "),
+            "{e}"
+        );
     }
 
     #[test]
@@ -849,7 +865,11 @@ mod tests {
             position_covariance: [0.0; 9],
             position_covariance_type: foxglove::PositionCovarianceType::Unknown,
             heading: None,
-            velocity: Some(foxglove::Vector3 { x: 1.0, y: 2.0, z: 3.0 }),
+            velocity: Some(foxglove::Vector3 {
+                x: 1.0,
+                y: 2.0,
+                z: 3.0,
+            }),
             color: None,
             metadata: Vec::new(),
         };
@@ -860,7 +880,13 @@ mod tests {
         let back: foxglove::LocationFix =
             decode(&OBSERVED, 0, 0, &serde_json::to_vec(&fix).unwrap()).unwrap();
         assert_eq!(back, fix);
-        assert_eq!(fix.timestamp, foxglove::Time { sec: 1, nsec: 500_000_000 });
+        assert_eq!(
+            fix.timestamp,
+            foxglove::Time {
+                sec: 1,
+                nsec: 500_000_000
+            }
+        );
     }
 
     #[test]
@@ -873,7 +899,12 @@ mod tests {
             .iter()
             .map(|v| v.as_str().unwrap())
             .collect();
-        for f in ["range_km", "range_rate_km_s", "sigma_range_km", "sigma_range_rate_km_s"] {
+        for f in [
+            "range_km",
+            "range_rate_km_s",
+            "sigma_range_km",
+            "sigma_range_rate_km_s",
+        ] {
             assert!(required.contains(&f), "{f} not required: {s}");
         }
         assert_eq!(

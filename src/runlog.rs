@@ -284,7 +284,9 @@ pub fn messages_from_fit(track: &Track, res: &FitResult, report: &FitReport) -> 
                 ballistic_coefficient_before_kg_m2: finite(
                     m.sigma.ballistic_coefficient_before_kg_m2,
                 ),
-                ballistic_coefficient_after_kg_m2: finite(m.sigma.ballistic_coefficient_after_kg_m2),
+                ballistic_coefficient_after_kg_m2: finite(
+                    m.sigma.ballistic_coefficient_after_kg_m2,
+                ),
             },
             statistic: m.statistic.as_ref().map(|s| ManeuverStatistic {
                 f_ratio: finite(s.f_ratio),

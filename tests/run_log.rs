@@ -373,13 +373,21 @@ fn predicted_impact_reaches_the_report_plots_log_and_replay() {
 
 /// Writes an MCAP log as another recorder would: `channels` of (topic, schema name,
 /// JSON schema), and messages (channel index, log time s, JSON).
-fn write_raw_log(path: &Path, channels: &[(&str, &str, String)], msgs: &[(usize, f64, serde_json::Value)]) {
-    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(path).unwrap())).unwrap();
+fn write_raw_log(
+    path: &Path,
+    channels: &[(&str, &str, String)],
+    msgs: &[(usize, f64, serde_json::Value)],
+) {
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(path).unwrap(),
+    ))
+    .unwrap();
     let ids: Vec<u16> = channels
         .iter()
         .map(|(topic, name, schema)| {
             let sid = w.add_schema(name, "jsonschema", schema.as_bytes()).unwrap();
-            w.add_channel(sid, topic, "json", &Default::default()).unwrap()
+            w.add_channel(sid, topic, "json", &Default::default())
+                .unwrap()
         })
         .collect();
     for (seq, (c, t_s, v)) in msgs.iter().enumerate() {
@@ -390,7 +398,8 @@ fn write_raw_log(path: &Path, channels: &[(&str, &str, String)], msgs: &[(usize,
             log_time: t,
             publish_time: t,
         };
-        w.write_to_known_channel(&header, &serde_json::to_vec(v).unwrap()).unwrap();
+        w.write_to_known_channel(&header, &serde_json::to_vec(v).unwrap())
+            .unwrap();
     }
     w.finish().unwrap();
 }
@@ -436,30 +445,53 @@ fn radar_log_messages() -> Vec<(usize, f64, serde_json::Value)> {
 /// channel, the message, its log time and the field.
 #[test]
 fn bad_radar_channels_are_refused_naming_the_message_and_field() {
-    use reentry_fit::messages::{schema, foxglove::LocationFix, RadarMeasurement};
+    use reentry_fit::messages::{foxglove::LocationFix, schema, RadarMeasurement};
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let channels = [
-        ("/track/observed", "foxglove.LocationFix", schema::<LocationFix>().to_string()),
-        ("/track/radar", "reentry.RadarMeasurement", schema::<RadarMeasurement>().to_string()),
+        (
+            "/track/observed",
+            "foxglove.LocationFix",
+            schema::<LocationFix>().to_string(),
+        ),
+        (
+            "/track/radar",
+            "reentry.RadarMeasurement",
+            schema::<RadarMeasurement>().to_string(),
+        ),
     ];
     type Edit = fn(&mut Vec<(usize, f64, serde_json::Value)>);
     let cases: [(&str, Edit, &str); 5] = [
         ("good.mcap", |_| {}, ""),
-        ("short.mcap", |m| { m.pop(); }, "has 2 messages for the 3"),
+        (
+            "short.mcap",
+            |m| {
+                m.pop();
+            },
+            "has 2 messages for the 3",
+        ),
         (
             "missing.mcap",
-            |m| { m[3].2.as_object_mut().unwrap().remove("range_km"); },
+            |m| {
+                m[3].2.as_object_mut().unwrap().remove("range_km");
+            },
             "/track/radar message 1 (log time 1 s): missing field `range_km`",
         ),
         (
             "null.mcap",
-            |m| { m[3].2["el_deg"] = serde_json::Value::Null; },
+            |m| {
+                m[3].2["el_deg"] = serde_json::Value::Null;
+            },
             "/track/radar message 1 (log time 1 s): field `el_deg`: invalid type: null",
         ),
         (
             "nullable-left-out.mcap",
-            |m| { m[5].2.as_object_mut().unwrap().remove("sigma_range_rate_km_s"); },
+            |m| {
+                m[5].2
+                    .as_object_mut()
+                    .unwrap()
+                    .remove("sigma_range_rate_km_s");
+            },
             "/track/radar message 2 (log time 2 s): missing field `sigma_range_rate_km_s`",
         ),
     ];
@@ -523,11 +555,18 @@ fn validate_log(path: &Path) -> std::collections::BTreeMap<String, usize> {
             .iter()
             .find(|(name, _)| *name == s.name)
             .unwrap_or_else(|| panic!("{}: schema {} is no message type", ch.topic, s.name));
-        assert_eq!(&carried, ours, "{}: the log carries the derived schema", ch.topic);
+        assert_eq!(
+            &carried, ours,
+            "{}: the log carries the derived schema",
+            ch.topic
+        );
         assert_eq!(carried["title"], s.name.as_str());
         jsonschema::meta::validate(&carried)
             .unwrap_or_else(|e| panic!("{}: not a valid JSON Schema: {e}", s.name));
-        validators.insert(ch.topic.clone(), jsonschema::validator_for(&carried).unwrap());
+        validators.insert(
+            ch.topic.clone(),
+            jsonschema::validator_for(&carried).unwrap(),
+        );
     }
     let mut counts = std::collections::BTreeMap::new();
     for (i, m) in mcap::MessageStream::new(&buf).unwrap().enumerate() {
@@ -557,7 +596,11 @@ fn every_message_of_real_logs_matches_the_schema_it_carries() {
     let scenario = root().join("data/scenarios/thesis-marv.toml");
     let run = |args: &[&str]| {
         let o = bin(d, args);
-        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     };
     run(&[
         fixture.to_str().unwrap(),
@@ -588,7 +631,13 @@ fn every_message_of_real_logs_matches_the_schema_it_carries() {
         args.extend(["--radar", s]);
     }
     run(&args);
-    run(&["radar.mcap", "--heading-rate", "thesis", "--log", "radar-fit.mcap"]);
+    run(&[
+        "radar.mcap",
+        "--heading-rate",
+        "thesis",
+        "--log",
+        "radar-fit.mcap",
+    ]);
     run(&[
         "simulate",
         scenario.to_str().unwrap(),
@@ -641,7 +690,12 @@ fn foxglove_schemas_are_exactly_foxglove_s() {
         k
     }
     fn sorted(v: &Value) -> Vec<&str> {
-        let mut k: Vec<&str> = v.as_array().unwrap().iter().map(|x| x.as_str().unwrap()).collect();
+        let mut k: Vec<&str> = v
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_str().unwrap())
+            .collect();
         k.sort();
         k
     }
@@ -716,7 +770,10 @@ fn foxglove_schemas_are_exactly_foxglove_s() {
         assert_eq!(without_descriptions(&p[f]), number, "{f}");
     }
     assert_eq!(p["altitude"]["description"], "Altitude in meters");
-    assert_eq!(without_descriptions(&p["frame_id"]), json!({"type": "string"}));
+    assert_eq!(
+        without_descriptions(&p["frame_id"]),
+        json!({"type": "string"})
+    );
     assert_eq!(
         without_descriptions(&p["position_covariance"]),
         json!({"type": "array", "items": {"type": "number"}, "minItems": 9, "maxItems": 9})
@@ -754,7 +811,10 @@ fn foxglove_schemas_are_exactly_foxglove_s() {
     assert_eq!(log["title"], "foxglove.Log");
     assert_eq!(log["description"], "A log message");
     let p = &log["properties"];
-    assert_eq!(keys(p), ["file", "level", "line", "message", "name", "timestamp"]);
+    assert_eq!(
+        keys(p),
+        ["file", "level", "line", "message", "name", "timestamp"]
+    );
     assert_eq!(
         sorted(&log["required"]),
         ["file", "level", "line", "message", "name", "timestamp"]
@@ -765,7 +825,12 @@ fn foxglove_schemas_are_exactly_foxglove_s() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|c| (c["title"].as_str().unwrap().to_string(), c["const"].as_u64().unwrap()))
+        .map(|c| {
+            (
+                c["title"].as_str().unwrap().to_string(),
+                c["const"].as_u64().unwrap(),
+            )
+        })
         .collect();
     let names = ["UNKNOWN", "DEBUG", "INFO", "WARNING", "ERROR", "FATAL"];
     assert_eq!(consts.len(), 6);
@@ -785,7 +850,14 @@ fn foxglove_schemas_are_exactly_foxglove_s() {
     // closed objects.
     for s in [&fix, &log] {
         walk(s, &mut |m| {
-            for k in ["$ref", "$defs", "$schema", "format", "default", "additionalProperties"] {
+            for k in [
+                "$ref",
+                "$defs",
+                "$schema",
+                "format",
+                "default",
+                "additionalProperties",
+            ] {
                 assert!(!m.contains_key(k), "{k} in {}", s["title"]);
             }
         });
@@ -796,7 +868,7 @@ fn foxglove_schemas_are_exactly_foxglove_s() {
 /// converted; the rest of the log is.
 #[test]
 fn replay_names_a_channel_it_cannot_read_and_converts_the_others() {
-    use reentry_fit::messages::{schema, foxglove::LocationFix, Maneuver};
+    use reentry_fit::messages::{foxglove::LocationFix, schema, Maneuver};
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let mut msgs: Vec<_> = radar_log_messages()
@@ -805,8 +877,16 @@ fn replay_names_a_channel_it_cannot_read_and_converts_the_others() {
         .collect();
     msgs.push((1, 1.0, serde_json::json!({"t_s": 1.0, "sigma_s": 0.1})));
     let channels = [
-        ("/track/observed", "foxglove.LocationFix", schema::<LocationFix>().to_string()),
-        ("/maneuvers", "reentry.Maneuver", schema::<Maneuver>().to_string()),
+        (
+            "/track/observed",
+            "foxglove.LocationFix",
+            schema::<LocationFix>().to_string(),
+        ),
+        (
+            "/maneuvers",
+            "reentry.Maneuver",
+            schema::<Maneuver>().to_string(),
+        ),
     ];
     write_raw_log(&d.join("bad.mcap"), &channels, &msgs);
     let o = bin(d, &["replay", "bad.mcap"]);
@@ -819,7 +899,10 @@ fn replay_names_a_channel_it_cannot_read_and_converts_the_others() {
     );
     let (paths, rows) = rrd_rows(&d.join("bad.rrd"), "/map/observed");
     assert_eq!(rows, 3);
-    assert!(!paths.iter().any(|p| p.starts_with("/log/maneuvers")), "{paths:?}");
+    assert!(
+        !paths.iter().any(|p| p.starts_with("/log/maneuvers")),
+        "{paths:?}"
+    );
 }
 
 /// A log of the previous version (hand-typed schemas; `velocity_enu_m_s` on the
@@ -837,7 +920,10 @@ fn a_log_of_the_previous_version_still_reads_and_replays() {
         .enumerate()
     {
         msgs.push((0, t, fix.clone()));
-        fix.as_object_mut().unwrap().insert("velocity_enu_m_s".into(), serde_json::json!([1.0, 2.0, 3.0]));
+        fix.as_object_mut().unwrap().insert(
+            "velocity_enu_m_s".into(),
+            serde_json::json!([1.0, 2.0, 3.0]),
+        );
         msgs.push((1, t, fix));
         msgs.push((
             2,
@@ -848,9 +934,21 @@ fn a_log_of_the_previous_version_still_reads_and_replays() {
     }
     let old_schema = |name: &str| format!(r#"{{"title": "{name}", "type": "object"}}"#);
     let channels = [
-        ("/track/observed", "foxglove.LocationFix", old_schema("foxglove.LocationFix")),
-        ("/fit/trajectory", "foxglove.LocationFix", old_schema("foxglove.LocationFix")),
-        ("/fit/residuals", "reentry.Residual", old_schema("reentry.Residual")),
+        (
+            "/track/observed",
+            "foxglove.LocationFix",
+            old_schema("foxglove.LocationFix"),
+        ),
+        (
+            "/fit/trajectory",
+            "foxglove.LocationFix",
+            old_schema("foxglove.LocationFix"),
+        ),
+        (
+            "/fit/residuals",
+            "reentry.Residual",
+            old_schema("reentry.Residual"),
+        ),
     ];
     write_raw_log(&d.join("old.mcap"), &channels, &msgs);
     let t = reentry_fit::io::mcap_track::read_track(&d.join("old.mcap")).unwrap();
@@ -893,5 +991,9 @@ fn a_message_that_would_not_read_back_is_refused_and_no_log_is_left() {
     assert!(e.contains("/sim/state") && e.contains("`q_pa`"), "{e}");
     drop(log);
     assert!(!path.exists());
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no temporary file left");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "no temporary file left"
+    );
 }

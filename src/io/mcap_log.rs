@@ -110,7 +110,12 @@ impl McapLog {
     /// Writes `msg` on `channel` (declared on first use) at `t_s`. A message that
     /// would not read back as `M` (a NaN where a number is required: JSON writes
     /// it as null) is an error naming the channel and the field.
-    pub fn write<M: Message>(&mut self, channel: &Channel<M>, t_s: f64, msg: &M) -> Result<(), Error> {
+    pub fn write<M: Message>(
+        &mut self,
+        channel: &Channel<M>,
+        t_s: f64,
+        msg: &M,
+    ) -> Result<(), Error> {
         self.declare(channel)?;
         let topic = channel.topic();
         let value = serde_json::to_value(msg)

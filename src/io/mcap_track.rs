@@ -225,7 +225,10 @@ pub fn read_track(path: &Path) -> Result<Track, InputError> {
         let bad = |what: String| {
             InputError::file(
                 path,
-                format!("{} message {i} (log time {t_s} s): {what}", OBSERVED.topic()),
+                format!(
+                    "{} message {i} (log time {t_s} s): {what}",
+                    OBSERVED.topic()
+                ),
             )
         };
         if f.latitude.abs() >= 90.0 {
