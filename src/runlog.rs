@@ -5,8 +5,8 @@
 //! [`crate::io::mcap_log`] writes them.
 //!
 //! What is read of a fit (`FitResult`, `FitReport`) is read in
-//! [`messages_from_fit`] (and, for the attachments and summary lines, in
-//! [`write_fit_log`]) only.
+//! [`messages_from_fit`] and the three functions it calls (and, for the
+//! attachments and the summary lines, in [`write_fit_log`]) only.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -150,7 +150,8 @@ pub fn log_track(log: &mut McapLog, track: &Track) -> Result<(), Error> {
 }
 
 /// The trajectory on a `step_s` grid: `PREFIX/trajectory` (fixes with the
-/// Earth-relative velocity) and `PREFIX/state` (every trajectory column).
+/// heading and the Earth-relative velocity, east/north/up in m/s, in Foxglove's own
+/// optional fields) and `PREFIX/state` (every trajectory column).
 pub fn log_trajectory(
     log: &mut McapLog,
     prefix: &str,
@@ -167,6 +168,7 @@ pub fn log_trajectory(
         let (sp, cp) = y[idx::PSI].sin_cos();
         let v_m_s = y[idx::V] * 1e3;
         let mut f = fix(s.t_s, y[idx::LAT], y[idx::LON], y[idx::H]);
+        f.heading = Some(y[idx::PSI]);
         f.velocity = Some(Vector3 {
             x: v_m_s * cg * sp,
             y: v_m_s * cg * cp,
@@ -232,11 +234,20 @@ pub struct FitMessages {
     pub impact: Option<Impact>,
 }
 
-/// The messages of a fit of `track` (every read of the fit's result and report that
-/// the log needs is here).
+/// The messages of a fit of `track`. Every read of the fit's result and report
+/// that the log needs is here and in the three functions below.
 pub fn messages_from_fit(track: &Track, res: &FitResult, report: &FitReport) -> FitMessages {
+    FitMessages {
+        residuals: residual_messages(track, res),
+        maneuvers: maneuver_messages(report),
+        impact: impact_message(report, res.earth.radius_km),
+    }
+}
+
+/// One `reentry.Residual` per observation of `track`.
+fn residual_messages(track: &Track, res: &FitResult) -> Vec<Residual> {
     let edited = res.edited_mask(track.points.len());
-    let residuals = track
+    track
         .points
         .iter()
         .zip(&res.residuals_km)
@@ -261,8 +272,12 @@ pub fn messages_from_fit(track: &Track, res: &FitResult, report: &FitReport) -> 
                 edited,
             }
         })
-        .collect();
-    let maneuvers = report
+        .collect()
+}
+
+/// One `reentry.Maneuver` per detection of the report.
+fn maneuver_messages(report: &FitReport) -> Vec<Maneuver> {
+    report
         .maneuvers
         .iter()
         .map(|m| Maneuver {
@@ -300,9 +315,14 @@ pub fn messages_from_fit(track: &Track, res: &FitResult, report: &FitReport) -> 
                 final_p_false_alarm: finite(s.final_p_false_alarm),
             }),
         })
-        .collect();
-    let impact = report.impact.as_ref().map(|imp| {
-        let r = res.earth.radius_km;
+        .collect()
+}
+
+/// The report's impact (if predicted) with its ellipses' outlines on the sphere of
+/// `earth_radius_km`.
+fn impact_message(report: &FitReport, earth_radius_km: f64) -> Option<Impact> {
+    let r = earth_radius_km;
+    report.impact.as_ref().map(|imp| {
         let spread = |s: &crate::fit::impact::ImpactSpread| ImpactSpread {
             sigma_t_s: s.sigma_t_s,
             sigma_north_km: s.sigma_north_km,
@@ -353,12 +373,7 @@ pub fn messages_from_fit(track: &Track, res: &FitResult, report: &FitReport) -> 
             ellipse_95_linearized_outline: outline(&imp.linearized),
             ellipse_95_monte_carlo_outline: imp.monte_carlo.as_ref().map(outline),
         }
-    });
-    FitMessages {
-        residuals,
-        maneuvers,
-        impact,
-    }
+    })
 }
 
 /// Everything a fit logs: track, fitted trajectory and states on the 1-s grid,

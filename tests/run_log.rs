@@ -71,6 +71,25 @@ fn fit_log_has_the_channels_schemas_counts_metadata_and_attachments() {
     let v: serde_json::Value = serde_json::from_slice(&first.data).unwrap();
     assert_eq!(first.log_time, 0);
     assert!((v["altitude"].as_f64().unwrap() - 122_000.0).abs() < 500.0);
+    // A fitted fix carries the velocity (east, north, up) in Foxglove's own field,
+    // consistent with the state logged beside it.
+    let at = |topic: &str| {
+        mcap::MessageStream::new(&buf)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .find(|m| m.channel.topic == topic && m.log_time == 100_000_000_000)
+            .unwrap()
+    };
+    use reentry_fit::messages::{decode, state, trajectory};
+    let fix = decode(&trajectory("/fit"), 0, 0, &at("/fit/trajectory").data).unwrap();
+    let s = decode(&state("/fit"), 0, 0, &at("/fit/state").data).unwrap();
+    let vel = fix.velocity.expect("a velocity");
+    let speed_m_s = (vel.x * vel.x + vel.y * vel.y + vel.z * vel.z).sqrt();
+    assert!((speed_m_s - s.v_km_s * 1e3).abs() < 1e-6 * speed_m_s);
+    assert!((vel.z / speed_m_s - s.gamma_rad.sin()).abs() < 1e-9);
+    assert!((fix.heading.unwrap().to_degrees() - s.psi_deg).abs() < 1e-9);
+    assert!((fix.altitude - s.alt_km * 1e3).abs() < 1e-6);
+    assert!(v.get("velocity").is_none(), "observed fixes have none");
     // Metadata: version, command line, input and its hash, solver settings.
     let md = summary
         .metadata_indexes
