@@ -396,7 +396,15 @@ fn write_outputs(
             ("max_maneuvers", opts.max_maneuvers.to_string()),
             ("mass_per_area_kg_m2", opts.mass_per_area_kg_m2.to_string()),
         ];
-        reentry_fit::runlog::write_fit_log(path, track, res, &traj, report, &settings)?;
+        reentry_fit::runlog::write_fit_log(
+            path,
+            track,
+            res,
+            &traj,
+            report,
+            &std::env::args().collect::<Vec<_>>(),
+            &settings,
+        )?;
     }
     Ok(())
 }

@@ -184,6 +184,7 @@ fn write_log(
     l.metadata(
         "reentry.run",
         runlog::run_metadata(
+            &std::env::args().collect::<Vec<_>>(),
             Some(&a.scenario),
             &[
                 ("dt_s", o.dt_s.to_string()),
