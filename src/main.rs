@@ -23,8 +23,10 @@ fn main() {
     // The library logs its diagnostics (target `reentry_fit`); -v shows them.
     let level = match args.verbose {
         0 => log::LevelFilter::Warn,
-        1 => log::LevelFilter::Debug,
-        _ => log::LevelFilter::Trace,
+        // (A dependency compiles `log` with release_max_level_debug: debug is the
+        // finest level a release build keeps.)
+        1 => log::LevelFilter::Info,
+        _ => log::LevelFilter::Debug,
     };
     env_logger::Builder::new()
         .filter_module("reentry_fit", level)

@@ -12,7 +12,7 @@ use crate::error::InputError;
 use crate::integrate::{Settings, Tolerances};
 use crate::model::{
     state::{idx, DIM},
-    Aero, Atmosphere, Earth, Gravity, HeadingRate, Schedule, State, Vehicle,
+    Aero, Atmosphere, Earth, Gravity, HeadingRate, MachFactors, Schedule, State, Vehicle,
 };
 use crate::propagate::Propagator;
 use crate::trajectory::Trajectory;
@@ -75,6 +75,8 @@ struct RawSegment {
     cd: Num,
     bank_deg: Option<Num>,
     bank_rad: Option<Num>,
+    cl_mach: Option<Spanned<Vec<(f64, f64)>>>,
+    cd_mach: Option<Spanned<Vec<(f64, f64)>>>,
 }
 
 #[derive(Deserialize)]
@@ -95,6 +97,7 @@ struct RawAtmosphere {
     model: Option<Spanned<String>>,
     rho_sea_level_kg_m3: Option<Num>,
     scale_height_km: Option<Num>,
+    file: Option<Spanned<String>>,
 }
 
 #[derive(Deserialize)]
@@ -148,6 +151,43 @@ struct Checker<'a> {
 impl Checker<'_> {
     fn err(&self, offset: usize, msg: String) -> InputError {
         InputError::at_offset(self.path, self.text, offset, msg)
+    }
+
+    /// A factor table against Mach: at least two `[mach, factor]` pairs, Mach
+    /// numbers positive and strictly increasing, factors positive.
+    fn mach_table(
+        &self,
+        t: &Spanned<Vec<(f64, f64)>>,
+        key: &str,
+    ) -> Result<crate::model::spline::NaturalSpline, InputError> {
+        let at = t.span().start;
+        let rows = t.get_ref();
+        if rows.len() < 2 {
+            return Err(self.err(at, format!("{key} needs at least two [mach, factor] pairs")));
+        }
+        for (i, &(m, f)) in rows.iter().enumerate() {
+            if !(m.is_finite() && m > 0.0 && f.is_finite() && f > 0.0) {
+                return Err(self.err(
+                    at,
+                    format!(
+                        "{key}[{i}] = [{m}, {f}]: the Mach number and the factor must be positive"
+                    ),
+                ));
+            }
+            if i > 0 && m <= rows[i - 1].0 {
+                return Err(self.err(
+                    at,
+                    format!(
+                        "{key}[{i}]: Mach numbers must increase strictly ({m} after {})",
+                        rows[i - 1].0
+                    ),
+                ));
+            }
+        }
+        Ok(crate::model::spline::NaturalSpline::new(
+            rows.iter().map(|r| r.0).collect(),
+            rows.iter().map(|r| r.1).collect(),
+        ))
     }
 
     fn finite(&self, v: &Num, key: &str) -> Result<f64, InputError> {
@@ -426,6 +466,12 @@ impl Scenario {
                 .model
                 .as_ref()
                 .map(|s| (s.get_ref().as_str(), s.span().start));
+            if let (Some(f), false) = (&a.file, matches!(kind, Some(("table", _)))) {
+                return Err(c.err(
+                    f.span().start,
+                    "atmosphere.file gives the densities of model = \"table\"; set model = \"table\" or remove it".into(),
+                ));
+            }
             earth.atmosphere = match kind {
                 None | Some(("exponential", _)) => {
                     let Atmosphere::Exponential {
@@ -443,6 +489,22 @@ impl Scenario {
                             c.positive(x, "atmosphere.scale_height_km")
                         })?,
                     }
+                }
+                Some(("table", at)) => {
+                    if a.rho_sea_level_kg_m3.is_some() || a.scale_height_km.is_some() {
+                        return Err(c.err(
+                            at,
+                            "atmosphere: model = \"table\" takes its densities from `file`, no density parameters".into(),
+                        ));
+                    }
+                    let Some(file) = &a.file else {
+                        return Err(c.err(
+                            at,
+                            "atmosphere: model = \"table\" needs `file = \"...\"` (a CSV of alt_km, density_kg_m3[, temperature_k]; relative to this scenario)".into(),
+                        ));
+                    };
+                    let dir = path.parent().unwrap_or(Path::new("."));
+                    Atmosphere::Table(crate::io::atmosphere_csv::read(&dir.join(file.get_ref()))?)
                 }
                 Some(("us76", at)) => {
                     if a.rho_sea_level_kg_m3.is_some() || a.scale_height_km.is_some() {
@@ -466,7 +528,7 @@ impl Scenario {
                     return Err(c.err(
                         at,
                         format!(
-                        "atmosphere.model must be \"exponential\", \"us76\" or \"vacuum\" (got \"{other}\")"
+                        "atmosphere.model must be \"exponential\", \"us76\", \"table\" or \"vacuum\" (got \"{other}\")"
                     ),
                     ))
                 }
@@ -587,7 +649,25 @@ impl Scenario {
                     switch_offsets.push(st.span().start);
                 }
             }
-            segments.push(Aero { cl, cd, bank_rad });
+            let mach = match (&s.cl_mach, &s.cd_mach) {
+                (None, None) => None,
+                (l, d) => Some(std::sync::Arc::new(MachFactors {
+                    cl: l
+                        .as_ref()
+                        .map(|t| c.mach_table(t, &key("cl_mach")))
+                        .transpose()?,
+                    cd: d
+                        .as_ref()
+                        .map(|t| c.mach_table(t, &key("cd_mach")))
+                        .transpose()?,
+                })),
+            };
+            segments.push(Aero {
+                cl,
+                cd,
+                bank_rad,
+                mach,
+            });
         }
 
         let name = raw.name.clone().unwrap_or_else(|| {

@@ -22,6 +22,7 @@ use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVector};
 
+use super::density_prior::{default_sigma_ln, DensityPrior};
 use super::editing::{self, EditedPoint};
 use super::evaluate::{
     measurement_rows, position_sigma, residual_km, weighted_rows, FitModel, Sigma,
@@ -35,7 +36,7 @@ use super::scan::{scan, ScanResult};
 use super::significance::{nested_f_test, wald_switch_test};
 use super::window::{apply_fixed, free_columns, Solver, WindowFit};
 use crate::error::{Error, InputError};
-use crate::model::{Aero, Vehicle};
+use crate::model::{Aero, DensityCorrection, Vehicle};
 use crate::propagate::Propagator;
 use crate::track::{Observation, Track};
 
@@ -78,6 +79,9 @@ enum Trial {
 /// detections so far and the work done.
 pub(crate) struct Detector<'a> {
     track: &'a Track,
+    /// The grid of the density correction, its coefficients zero (none when the
+    /// correction is off).
+    density_grid: DensityCorrection,
     /// The model, options and observer every least-squares run shares.
     solver: Solver<'a>,
     /// The sigmas of the observations as given (or assumed).
@@ -111,6 +115,7 @@ impl<'a> Detector<'a> {
         opts.validate(track)?;
         let obs = &track.points;
         let (base_sigma, sigma_source) = base_sigmas(track, opts);
+        let density_grid = density_grid(track, opts);
         let model = FitModel {
             propagator: Propagator {
                 earth: opts.earth.clone(),
@@ -123,6 +128,15 @@ impl<'a> Detector<'a> {
             },
             jacobian: opts.jacobian,
             with_range_rate: track.has_range_rate(),
+            density_prior: (!density_grid.is_empty()).then(|| {
+                let dc = &opts.density_correction;
+                DensityPrior::new(
+                    &density_grid,
+                    dc.sigma_ln
+                        .unwrap_or_else(|| default_sigma_ln(&opts.earth.atmosphere)),
+                    dc.correlation_km,
+                )
+            }),
             ..FitModel::default()
         };
         let one_segment = ModelParams::new(obs[0].t_s, [0.0; 6], Aero::unbanked(0.5, 1.0));
@@ -141,6 +155,7 @@ impl<'a> Detector<'a> {
         }
         Ok(Detector {
             track,
+            density_grid,
             solver: Solver {
                 model,
                 opts,
@@ -216,6 +231,7 @@ impl<'a> Detector<'a> {
         let t0 = obs[0].t_s;
         let x0 = guess::initial_state(obs, model.propagator.earth.radius_km);
         let mut p = ModelParams::new(t0, x0, Aero::unbanked(0.5, 1.0));
+        p.density = self.density_grid;
         apply_fixed(&mut p, opts);
         p.schedule.segments[0] = guess::aero_by_scan(
             model,
@@ -228,7 +244,7 @@ impl<'a> Detector<'a> {
         let t_last = obs[obs.len() - 1].t_s;
         for ts in opts.known_switches_sorted() {
             if ts > t0 && ts < t_last {
-                let after = *p.schedule.at(ts);
+                let after = p.schedule.at(ts).clone();
                 let k = p.split(ts, after);
                 self.detections.insert(k, None);
             }
@@ -271,7 +287,7 @@ impl<'a> Detector<'a> {
                 break;
             }
             self.sigma = editing::effective_sigma(&self.base_sigma, &self.edited);
-            log::debug!(
+            log::info!(
                 "  window {n_w}: {} edited {:?}",
                 self.edited[..n_w].iter().filter(|&&e| e).count(),
                 (0..n_w).filter(|&i| self.edited[i]).collect::<Vec<_>>()
@@ -336,7 +352,7 @@ impl<'a> Detector<'a> {
         free_alt: &mut Option<WindowFit>,
     ) -> Result<WindowFit, Error> {
         loop {
-            log::debug!(
+            log::info!(
                 "window {n_w} ({:.0} s): {} its, {}, chi2/rows {:.3}, switches {:?}",
                 self.obs()[n_w - 1].t_s,
                 current.iterations,
@@ -401,7 +417,7 @@ impl<'a> Detector<'a> {
             if !hold.is_empty() && free_alt.is_none() {
                 let f = self.fit(n_w, &current.params, &[])?;
                 chi2_old = chi2_old.min(f.chi2());
-                log::debug!(
+                log::info!(
                     "  free alternative: {} its, chi2/rows {:.3}",
                     f.iterations,
                     f.chi2_per_row()
@@ -419,7 +435,7 @@ impl<'a> Detector<'a> {
                 }
             }
             let mut trial = current.params.clone();
-            let a = *trial.aero(s.segment);
+            let a = trial.aero(s.segment).clone();
             let after = Aero {
                 cl: a.cl + s.delta_aero[0],
                 cd: (a.cd + s.delta_aero[1]).max(0.05 * a.cd),
@@ -431,7 +447,7 @@ impl<'a> Detector<'a> {
             hold_new.push(s.t_s);
             let held = self.fit(n_w, &trial, &hold_new)?;
             let refit = self.fit(n_w, &held.params, hold)?;
-            log::debug!(
+            log::info!(
                 "  candidate {:.1} (F {:.1}): held {} its ({}), refit {} its ({}), chi2/rows {:.3} -> {:.3}",
                 s.t_s,
                 s.f_ratio,
@@ -491,7 +507,7 @@ impl<'a> Detector<'a> {
                     let without = self.fit(n_w, &trial, &[])?;
                     (f, p) = nested_f_test(without.chi2(), fit.chi2(), fit.dof(), det.candidates);
                     if p >= false_alarm {
-                        log::debug!(
+                        log::info!(
                             "  switch at {:.1} s removed (F {f:.2})",
                             fit.params.switches_s()[k]
                         );
@@ -514,7 +530,9 @@ impl<'a> Detector<'a> {
     fn finish(self, fit: WindowFit) -> FitResult {
         let obs = self.obs();
         let model = &self.solver.model;
-        let dof = weighted_rows(&self.sigma, model.rows()).saturating_sub(fit.free.len());
+        let dof = model
+            .weighted_rows(&self.sigma)
+            .saturating_sub(fit.free.len());
         let chi2 = fit.chi2();
         let s2 = chi2 / dof.max(1) as f64;
         let covariance = covariance(&fit, s2);
@@ -573,6 +591,31 @@ impl<'a> Detector<'a> {
     }
 }
 
+/// The grid of the density correction of a fit of `track`: knots
+/// `knot_spacing_km` apart from the ground (or the track's lowest air altitude, if
+/// lower) to the track's highest, so that the air below the track, which an impact
+/// flight crosses, carries the prior's uncertainty. Empty when the correction is
+/// off.
+fn density_grid(track: &Track, opts: &FitOptions) -> DensityCorrection {
+    let dc = &opts.density_correction;
+    if !dc.enabled || matches!(opts.earth.atmosphere, crate::model::Atmosphere::Vacuum) {
+        return DensityCorrection::none();
+    }
+    let (mut lo, mut hi) = (0.0_f64, f64::NEG_INFINITY);
+    for o in &track.points {
+        let (sl, cl) = o.lat_rad.sin_cos();
+        let h = opts.earth.air_altitude_km(o.alt_km, sl, cl).0;
+        if h.is_finite() {
+            lo = lo.min(h);
+            hi = hi.max(h);
+        }
+    }
+    if !hi.is_finite() {
+        return DensityCorrection::none();
+    }
+    DensityCorrection::grid_over(lo, hi.max(lo + dc.knot_spacing_km), dc.knot_spacing_km)
+}
+
 /// The sigmas of the observations and where they came from: `--sigma-km` for every
 /// position, else the file's columns, else 1 km on every axis (to be scaled by the
 /// estimate). A radar measurement always carries its own sigmas (the reader
@@ -609,26 +652,33 @@ fn base_sigmas(track: &Track, opts: &FitOptions) -> (Vec<Sigma>, SigmaSource) {
 /// drivers with a share in the null space of JᵀJ are named unobservable (the
 /// pseudo-inverse's small variance for them would be a false precision).
 fn covariance(fit: &WindowFit, s2: f64) -> Covariance {
-    let jtj = fit.jac.tr_mul(&fit.jac);
-    let svd = jtj.clone().svd(true, true);
-    let tol = 1e-12 * svd.singular_values.max();
+    // The singular values of J are those of R in J = QR: the SVD of the small
+    // triangle, not of JᵀJ, whose squared condition would lose the directions a
+    // prior alone holds (the density correction's).
+    let n = fit.jac.ncols();
+    let r = fit.jac.clone().qr().r();
+    let svd = r.svd(false, true);
+    let tol = 1e-10 * svd.singular_values.max();
     let rank = svd.singular_values.iter().filter(|&&s| s > tol).count();
-    let unobservable: Vec<usize> = match &svd.v_t {
-        Some(vt) => (0..fit.free.len())
-            .filter(|&k| {
-                let share: f64 = (0..vt.nrows())
-                    .filter(|&j| svd.singular_values[j] <= tol)
-                    .map(|j| vt[(j, k)].powi(2))
-                    .sum();
-                share > 1e-3
-            })
-            .map(|k| fit.free[k])
-            .collect(),
-        None => Vec::new(),
-    };
-    let inv = svd
-        .pseudo_inverse(tol)
-        .unwrap_or_else(|_| DMatrix::zeros(jtj.nrows(), jtj.ncols()));
+    let vt = svd.v_t.as_ref().expect("V requested");
+    let unobservable: Vec<usize> = (0..n)
+        .filter(|&k| {
+            let share: f64 = (0..vt.nrows())
+                .filter(|&j| svd.singular_values[j] <= tol)
+                .map(|j| vt[(j, k)].powi(2))
+                .sum();
+            share > 1e-3
+        })
+        .map(|k| fit.free[k])
+        .collect();
+    // (JᵀJ)⁺ = V Σ⁻² Vᵀ over the singular values above the tolerance.
+    let inv_s2 = DVector::from_iterator(
+        vt.nrows(),
+        svd.singular_values
+            .iter()
+            .map(|&s| if s > tol { 1.0 / (s * s) } else { 0.0 }),
+    );
+    let inv = vt.transpose() * DMatrix::from_diagonal(&inv_s2) * vt;
     let sc = DMatrix::from_diagonal(&DVector::from_vec(fit.scales.clone()));
     Covariance {
         matrix: &sc * inv * &sc * s2,
@@ -755,9 +805,9 @@ mod tests {
         let n = track.points.len();
         // The truth's first switch (400 s), and a spurious one at 550 s with the
         // same coefficients on both sides.
-        let mut p = ModelParams::new(0.0, core_of(&s.initial), s.schedule.segments[0]);
-        p.split(400.0, s.schedule.segments[1]);
-        p.split(550.0, s.schedule.segments[1]);
+        let mut p = ModelParams::new(0.0, core_of(&s.initial), s.schedule.segments[0].clone());
+        p.split(400.0, s.schedule.segments[1].clone());
+        p.split(550.0, s.schedule.segments[1].clone());
         let planted = Detection {
             f_ratio: f64::NAN,
             delta_chi2: f64::NAN,

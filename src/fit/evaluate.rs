@@ -10,6 +10,7 @@ use super::params::ModelParams;
 use crate::integrate::{DenseOutput, IntegrateError};
 use crate::model::state::{idx, CORE_DIM};
 use crate::model::variational::VariationalDynamics;
+use crate::model::Earth;
 use crate::propagate::{Propagator, SegmentedSystem};
 use crate::track::Observation;
 
@@ -38,6 +39,9 @@ pub struct FitModel {
     pub integrations: AtomicUsize,
     /// Right-hand-side evaluations, all integrations together.
     pub rhs_evaluations: AtomicUsize,
+    /// The prior of the density correction, when the drivers have one: its
+    /// pseudo-observations follow the observations' rows.
+    pub density_prior: Option<super::density_prior::DensityPrior>,
 }
 
 /// The six-state equations of each segment of `p` with their sensitivities to the
@@ -47,6 +51,8 @@ struct Sensitivities<'a> {
     model: &'a FitModel,
     p: &'a ModelParams,
     n_cols: usize,
+    /// The model's Earth with `p`'s density correction.
+    earth: Earth,
 }
 
 impl SegmentedSystem for Sensitivities<'_> {
@@ -64,13 +70,18 @@ impl SegmentedSystem for Sensitivities<'_> {
         };
         let prop = &self.model.propagator;
         VariationalDynamics::new(
-            &prop.earth,
+            &self.earth,
             &prop.vehicle,
             self.p.aero(j),
             prop.heading_rate,
             self.n_cols,
             cl_col,
             cd_col,
+            if self.n_cols > 0 {
+                self.p.col_density(0)
+            } else {
+                usize::MAX
+            },
         )
     }
 
@@ -234,6 +245,44 @@ impl FitModel {
         }
     }
 
+    /// Rows of the density prior's pseudo-observations (0 without a prior).
+    pub fn prior_rows(&self) -> usize {
+        self.density_prior.as_ref().map_or(0, |p| p.rows())
+    }
+
+    /// Residual rows that carry weight: the observations' (`weighted_rows`) and the
+    /// prior's pseudo-observations. The degrees of freedom count these.
+    pub fn weighted_rows(&self, sigma: &[Sigma]) -> usize {
+        weighted_rows(sigma, self.rows()) + self.prior_rows()
+    }
+
+    /// [`FitModel::residuals`] with the prior's pseudo-observations of `p`'s
+    /// density coefficients appended (rows and Jacobian).
+    pub fn residuals_with_prior(
+        &self,
+        run: &ModelRun,
+        p: &ModelParams,
+        obs: &[Observation],
+        sigma: &[Sigma],
+        cols: &[usize],
+        scales: &[f64],
+    ) -> (DVector<f64>, Option<DMatrix<f64>>) {
+        let (r, j) = self.residuals(run, obs, sigma, cols, scales);
+        let Some(prior) = &self.density_prior else {
+            return (r, j);
+        };
+        let (rp, jp) = prior.residuals(p, cols, scales, j.is_some());
+        let n = r.len();
+        let r = DVector::from_iterator(n + rp.len(), r.iter().chain(rp.iter()).copied());
+        let j = j.zip(jp).map(|(j, jp)| {
+            let mut out = DMatrix::zeros(n + jp.nrows(), j.ncols());
+            out.rows_mut(0, n).copy_from(&j);
+            out.rows_mut(n, jp.nrows()).copy_from(&jp);
+            out
+        });
+        (r, j)
+    }
+
     /// Integrates the model of `p` from `p.t0_s` to `t_end_s`, with sensitivities
     /// to every column if `sensitivities`. The integrator restarts at each switch;
     /// there the sensitivity to the switch time starts as f_before − f_after.
@@ -250,6 +299,10 @@ impl FitModel {
             model: self,
             p,
             n_cols: if sensitivities { p.n_columns() } else { 0 },
+            earth: Earth {
+                density_correction: p.density,
+                ..self.propagator.earth.clone()
+            },
         };
         let mut y = vec![0.0; system.dim()];
         y[..CORE_DIM].copy_from_slice(&p.x0);

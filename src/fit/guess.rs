@@ -89,8 +89,8 @@ pub fn aero_by_scan(
         .collect();
     let costs: Vec<f64> = grid
         .par_iter()
-        .map(|&aero| {
-            let p = ModelParams::new(t0_s, x0, aero);
+        .map(|aero| {
+            let p = ModelParams::new(t0_s, x0, aero.clone());
             match model.integrate(&p, t_end, false) {
                 Ok(run) => model.residuals(&run, obs, sigma, &[], &[]).0.norm_squared(),
                 Err(_) => f64::INFINITY,
@@ -102,5 +102,5 @@ pub fn aero_by_scan(
         .enumerate()
         .min_by(|a, b| a.1.total_cmp(b.1))
         .map_or(0, |(i, _)| i);
-    grid[best]
+    grid[best].clone()
 }

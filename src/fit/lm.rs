@@ -221,6 +221,7 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
                 let active_n = active_set(&xn, &jn.tr_mul(&rn), &lo, &hi);
                 self.converged =
                     gauss_newton_decrease(&jn, &rn, &active_n) <= self.cost_tol * cost_n;
+                log::debug!("    lm {}: cost {cost_n:.6e} (rho {rho:.3}, lambda {:.2e}, trials {trial}, step {:.3e})", state.get_iter() + 1, self.lambda, step.amax());
                 self.history.push(IterationRecord {
                     iter: state.get_iter() + 1,
                     cost: cost_n,

@@ -2,6 +2,7 @@
 //! Levenberg–Marquardt solver, the maneuver scan and its tests, the detector that
 //! drives them, the result and the report.
 
+pub mod density_prior;
 pub mod detector;
 pub mod editing;
 pub mod evaluate;
@@ -20,5 +21,5 @@ pub(crate) mod window;
 pub use detector::{fit_track, fit_track_observed};
 pub use evaluate::JacobianMethod;
 pub use observer::{FitObserver, SolverLogEntry};
-pub use options::{FitOptions, Fixed, SigmaSource};
+pub use options::{DensityCorrectionOptions, FitOptions, Fixed, SigmaSource};
 pub use result::{Detection, FitResult};

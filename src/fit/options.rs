@@ -70,6 +70,44 @@ impl Fixed {
     }
 }
 
+/// The density correction a fit estimates with the vehicle (docs/model.md,
+/// "Density correction"): delta(h) = ln(rho/rho_model) as cubic B-splines over the
+/// altitudes from the ground to the track's top, with a Gaussian prior.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DensityCorrectionOptions {
+    /// Whether the correction is fitted (`--density-correction on`, the default) or
+    /// the base model's air is taken as it is (`off`: the thesis's pure model).
+    pub enabled: bool,
+    /// Prior sd of delta; None: the base model's (0.5 for the exponential, 0.3 for
+    /// US76 or a table).
+    pub sigma_ln: Option<f64>,
+    /// Correlation length of the prior in altitude (km).
+    pub correlation_km: f64,
+    /// Knot spacing (km).
+    pub knot_spacing_km: f64,
+}
+
+impl Default for DensityCorrectionOptions {
+    fn default() -> Self {
+        DensityCorrectionOptions {
+            enabled: true,
+            sigma_ln: None,
+            correlation_km: super::density_prior::CORRELATION_KM,
+            knot_spacing_km: super::density_prior::KNOT_SPACING_KM,
+        }
+    }
+}
+
+impl DensityCorrectionOptions {
+    /// Off: the model's air as it is.
+    pub fn off() -> Self {
+        DensityCorrectionOptions {
+            enabled: false,
+            ..Self::default()
+        }
+    }
+}
+
 /// Where the measurement sigmas came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -112,6 +150,8 @@ pub struct FitOptions {
     pub jacobian: JacobianMethod,
     /// Observations required between a candidate switch and its neighbours.
     pub min_side_points: usize,
+    /// The density correction (`--density-correction`).
+    pub density_correction: DensityCorrectionOptions,
 }
 
 impl Default for FitOptions {
@@ -129,6 +169,7 @@ impl Default for FitOptions {
             max_iterations: 60,
             jacobian: JacobianMethod::Variational,
             min_side_points: 5,
+            density_correction: DensityCorrectionOptions::default(),
         }
     }
 }
@@ -177,6 +218,12 @@ impl FitOptions {
                 tol.rel, tol.abs
             )));
         }
+        let dc = &self.density_correction;
+        if let Some(s) = dc.sigma_ln {
+            positive("the density prior's sigma", s)?;
+        }
+        positive("the density prior's correlation length", dc.correlation_km)?;
+        positive("the density correction's knot spacing", dc.knot_spacing_km)?;
         for (i, f) in self.fixed.iter().enumerate() {
             f.check().map_err(Error::Usage)?;
             if self.fixed[..i].iter().any(|g| g.same_driver(f)) {

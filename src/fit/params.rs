@@ -4,10 +4,11 @@
 //!
 //! Column layout of the full parameter vector: the six initial-state components
 //! (v, gamma, psi, h, lat, lon at the first track time), then CL and CD of each
-//! segment, then the switch times.
+//! segment, then the switch times, then the coefficients of the density correction
+//! (docs/model.md, "Density correction").
 
 use crate::model::state::{from_core, CoreState, State, CORE_DIM};
-use crate::model::{Aero, Schedule};
+use crate::model::{Aero, DensityCorrection, Schedule};
 
 /// Names of the initial-state drivers, in column order, with their units.
 pub const STATE_NAMES: [&str; CORE_DIM] = [
@@ -30,6 +31,9 @@ pub struct ModelParams {
     pub x0: CoreState,
     /// The segments (CL, CD and bank of each) and the switch times between them.
     pub schedule: Schedule,
+    /// The density correction delta(h) = ln(rho / rho_model): its grid and
+    /// coefficients (none: the model's air).
+    pub density: DensityCorrection,
 }
 
 /// What a column holds.
@@ -43,6 +47,8 @@ pub enum Column {
     Cd(usize),
     /// Switch time `k`.
     Switch(usize),
+    /// Coefficient `m` of the density correction.
+    Density(usize),
 }
 
 impl ModelParams {
@@ -52,6 +58,7 @@ impl ModelParams {
             t0_s,
             x0,
             schedule: Schedule::constant(aero),
+            density: DensityCorrection::none(),
         }
     }
 
@@ -77,7 +84,7 @@ impl ModelParams {
 
     /// Total number of columns.
     pub fn n_columns(&self) -> usize {
-        CORE_DIM + 2 * self.n_segments() + self.switches_s().len()
+        self.col_density(0) + self.density.len()
     }
 
     /// Column of CL of segment `j`.
@@ -95,6 +102,11 @@ impl ModelParams {
         CORE_DIM + 2 * self.n_segments() + k
     }
 
+    /// Column of density coefficient `m`.
+    pub fn col_density(&self, m: usize) -> usize {
+        CORE_DIM + 2 * self.n_segments() + self.switches_s().len() + m
+    }
+
     /// What column `c` holds.
     pub fn column(&self, c: usize) -> Column {
         let na = 2 * self.n_segments();
@@ -107,8 +119,10 @@ impl ModelParams {
             } else {
                 Column::Cd(j)
             }
-        } else {
+        } else if c < self.col_density(0) {
             Column::Switch(c - CORE_DIM - na)
+        } else {
+            Column::Density(c - self.col_density(0))
         }
     }
 
@@ -119,6 +133,7 @@ impl ModelParams {
             Column::Cl(j) => self.schedule.segments[j].cl,
             Column::Cd(j) => self.schedule.segments[j].cd,
             Column::Switch(k) => self.schedule.switch_times_s[k],
+            Column::Density(m) => self.density.coefficients()[m],
         }
     }
 
@@ -129,6 +144,7 @@ impl ModelParams {
             Column::Cl(j) => self.schedule.segments[j].cl = v,
             Column::Cd(j) => self.schedule.segments[j].cd = v,
             Column::Switch(k) => self.schedule.switch_times_s[k] = v,
+            Column::Density(m) => self.density.coefficients_mut()[m] = v,
         }
     }
 
@@ -139,6 +155,7 @@ impl ModelParams {
             Column::Cl(j) => format!("cl[{j}]"),
             Column::Cd(j) => format!("cd[{j}]"),
             Column::Switch(k) => format!("switch[{k}]_s"),
+            Column::Density(m) => format!("density[{m}]"),
         }
     }
 
@@ -158,7 +175,7 @@ impl ModelParams {
         let (_, end) = self.segment_span_s(k + 1, t_end_s);
         let keep = if t - start >= end - t { k } else { k + 1 };
         let s = &mut self.schedule;
-        s.segments[k] = s.segments[keep];
+        s.segments[k] = s.segments[keep].clone();
         s.segments.remove(k + 1);
         s.switch_times_s.remove(k);
     }
@@ -183,6 +200,9 @@ pub fn scale(p: &ModelParams, c: usize) -> f64 {
         Column::State(_) => 1e-5,                    // lat, lon: ~64 m
         Column::Cl(j) | Column::Cd(j) => 1e-2 * p.aero(j).cd.abs().max(0.05),
         Column::Switch(_) => 1.0,
+        // 10 % of the density: a fifth to a third of the prior's sd, so that the
+        // directions only the prior holds are as well scaled as the others.
+        Column::Density(_) => 0.1,
     }
 }
 
@@ -204,5 +224,7 @@ pub fn bounds(p: &ModelParams, c: usize, t_end_s: f64, min_gap_s: f64) -> (f64, 
             let (_, hi) = p.segment_span_s(k + 1, t_end_s);
             (lo + min_gap_s, hi - min_gap_s)
         }
+        // ln(rho / rho_model) within ±5: a factor of 150 either way.
+        Column::Density(_) => (-5.0, 5.0),
     }
 }

@@ -186,7 +186,9 @@ impl FitResult {
         end_t_s: f64,
         stop_at_ground: bool,
     ) -> Result<Trajectory, IntegrateError> {
-        self.propagator.fly(
+        let mut propagator = self.propagator.clone();
+        propagator.earth.density_correction = p.density;
+        propagator.fly(
             p.t0_s,
             &p.initial_state(),
             &p.schedule,

@@ -192,7 +192,7 @@ pub fn scan(
     min_side: usize,
 ) -> Vec<ScanResult> {
     // Rows that carry weight (an edited point or an unmeasured range rate does not).
-    let rows = super::evaluate::weighted_rows(sigma, model.rows());
+    let rows = model.weighted_rows(sigma);
     let d = rows as f64 - jac.ncols() as f64 - 2.0;
     if d < 1.0 {
         return Vec::new();

@@ -9,7 +9,7 @@ use argmin::core::observers::ObserverMode;
 use argmin::core::{Executor, State, TerminationReason};
 use nalgebra::{DMatrix, DVector};
 
-use super::evaluate::{weighted_rows, FitModel, ModelRun, Sigma};
+use super::evaluate::{FitModel, ModelRun, Sigma};
 use super::lm::{IterationRecord, LeastSquares, LevenbergMarquardt};
 use super::observer::{ArgminObserver, FitObserver, SolverLogEntry};
 use super::options::{FitOptions, Fixed};
@@ -90,6 +90,7 @@ pub(crate) fn free_columns(p: &ModelParams, opts: &FitOptions) -> Vec<usize> {
             Column::Cl(_) => !fixed(&|f| matches!(f, Fixed::Cl(_))),
             Column::Cd(_) => !fixed(&|f| matches!(f, Fixed::Cd(_))),
             Column::Switch(k) => !opts.known_switches_s.contains(&p.switches_s()[k]),
+            Column::Density(_) => true,
         })
         .collect()
 }
@@ -142,9 +143,14 @@ impl LeastSquares for WindowProblem<'_> {
     ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), argmin::core::Error> {
         let p = self.params(x);
         let run = self.model.integrate(&p, self.t_end_s, jacobian)?;
-        let (r, j) = self
-            .model
-            .residuals(&run, self.obs, self.sigma, &self.free, &self.scales);
+        let (r, j) = self.model.residuals_with_prior(
+            &run,
+            &p,
+            self.obs,
+            self.sigma,
+            &self.free,
+            &self.scales,
+        );
         if let Some(jm) = &j {
             *self.last.borrow_mut() = Some((x.clone(), run, r.clone(), jm.clone()));
         }
@@ -251,7 +257,8 @@ impl Solver<'_> {
                 let run = model.integrate(&params, t_end_s, true).map_err(|e| {
                     Error::Fit(format!("the fitted model cannot be integrated: {e}"))
                 })?;
-                let (r, jac) = model.residuals(&run, obs, sigma, &free, &scales);
+                let (r, jac) =
+                    model.residuals_with_prior(&run, &params, obs, sigma, &free, &scales);
                 (run, r, jac)
             }
         };
@@ -269,7 +276,7 @@ impl Solver<'_> {
             run,
             r,
             jac: jac.expect("run has sensitivities"),
-            rows: weighted_rows(sigma, model.rows()).max(1),
+            rows: model.weighted_rows(sigma).max(1),
         })
     }
 }

@@ -1,6 +1,7 @@
 //! File output. Every file is written under a temporary name beside its target and
 //! renamed on success, so a failed run never leaves a half-written file.
 
+pub mod atmosphere_csv;
 pub mod atomic;
 pub mod mcap_log;
 pub mod mcap_track;

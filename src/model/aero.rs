@@ -1,14 +1,42 @@
 //! The piecewise-constant aerodynamic schedule (docs/model.md, "Aerodynamic schedule").
 
+use std::sync::Arc;
+
+use super::spline::NaturalSpline;
+
 /// Aerodynamic coefficients and bank angle of one segment.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Aero {
-    /// Lift coefficient CL.
+    /// Lift coefficient CL (at the reference Mach number, where the factors are 1).
     pub cl: f64,
-    /// Drag coefficient CD.
+    /// Drag coefficient CD (likewise).
     pub cd: f64,
     /// Bank angle sigma (rad); 0 keeps the lift in the vertical plane.
     pub bank_rad: f64,
+    /// How CL and CD drift with Mach (a vehicle's aerodynamic database), if they
+    /// do: the coefficients in force are CL f_L(M) and CD f_D(M).
+    pub mach: Option<Arc<MachFactors>>,
+}
+
+/// Factors of CL and CD against the Mach number: natural cubic splines through
+/// tabulated (Mach, factor) points, held at their end values outside them
+/// (docs/model.md, "Aerodynamics against Mach"). Only the simulator flies them; the
+/// fit's segments have none.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MachFactors {
+    /// f_L(M); None: 1.
+    pub cl: Option<NaturalSpline>,
+    /// f_D(M); None: 1.
+    pub cd: Option<NaturalSpline>,
+}
+
+impl MachFactors {
+    /// (f_L, f_D) at Mach number `mach`.
+    #[inline]
+    pub fn at(&self, mach: f64) -> (f64, f64) {
+        let f = |s: &Option<NaturalSpline>| s.as_ref().map_or(1.0, |s| s.eval_clamped(mach).0);
+        (f(&self.cl), f(&self.cd))
+    }
 }
 
 impl Aero {
@@ -19,6 +47,7 @@ impl Aero {
             cl,
             cd,
             bank_rad: 0.0,
+            mach: None,
         }
     }
 

@@ -8,8 +8,8 @@
 //! when given, is interpolated linearly (clamped at the ends); it sets the speed of
 //! sound, sqrt(gamma R T / M0), for the Mach number.
 //!
-//! Hand-written: the spline is a tridiagonal solve of a few dozen lines, and the
-//! interpolation crates we looked at give no derivative, or need allocation per call.
+
+use super::spline::NaturalSpline;
 
 /// Ratio of specific heats of air, gamma (US76 eq. 50).
 pub const GAMMA_AIR: f64 = 1.4;
@@ -36,16 +36,9 @@ pub struct TableError {
 pub struct AtmosphereTable {
     /// Where it came from (a file name and its first comment line), for reports.
     pub label: String,
-    alt_km: Vec<f64>,
-    ln_rho: Vec<f64>,
-    /// Second derivative of the spline of ln(rho) at the knots (1/km²).
-    m2: Vec<f64>,
+    /// ln(rho) against altitude (km).
+    ln_rho: NaturalSpline,
     temperature_k: Option<Vec<f64>>,
-    /// `(h0, 1/dh)` when the altitudes are evenly spaced: a row is found by a
-    /// multiplication instead of a binary search.
-    uniform: Option<(f64, f64)>,
-    /// d ln(rho)/dh at the bottom and top (1/km), the extrapolation slopes.
-    end_slopes: (f64, f64),
 }
 
 impl AtmosphereTable {
@@ -91,31 +84,16 @@ impl AtmosphereTable {
             }
         }
         let ln_rho: Vec<f64> = density_kg_m3.iter().map(|r| r.ln()).collect();
-        let m2 = natural_spline_second_derivatives(&alt_km, &ln_rho);
-        let dh0 = alt_km[1] - alt_km[0];
-        let uniform = alt_km
-            .windows(2)
-            .all(|w| ((w[1] - w[0]) - dh0).abs() <= 1e-9 * dh0.max(1.0))
-            .then_some((alt_km[0], 1.0 / dh0));
-        let mut t = AtmosphereTable {
+        Ok(AtmosphereTable {
             label,
-            alt_km,
-            ln_rho,
-            m2,
+            ln_rho: NaturalSpline::new(alt_km, ln_rho),
             temperature_k,
-            uniform,
-            end_slopes: (0.0, 0.0),
-        };
-        t.end_slopes = (t.spline(0, t.alt_km[0]).1, {
-            let last = t.alt_km.len() - 2;
-            t.spline(last, t.alt_km[last + 1]).1
-        });
-        Ok(t)
+        })
     }
 
     /// Lowest and highest tabulated altitudes (km).
     pub fn span_km(&self) -> (f64, f64) {
-        (self.alt_km[0], self.alt_km[self.alt_km.len() - 1])
+        self.ln_rho.span()
     }
 
     /// Whether the table gives temperatures.
@@ -123,59 +101,10 @@ impl AtmosphereTable {
         self.temperature_k.is_some()
     }
 
-    /// Index i of the interval [h_i, h_{i+1}] holding `h` (clamped to the table).
-    #[inline]
-    fn interval(&self, h: f64) -> usize {
-        let last = self.alt_km.len() - 2;
-        match self.uniform {
-            Some((h0, inv)) => {
-                let x = ((h - h0) * inv).floor();
-                if x.is_nan() || x <= 0.0 {
-                    0
-                } else {
-                    (x as usize).min(last)
-                }
-            }
-            None => self
-                .alt_km
-                .partition_point(|&a| a <= h)
-                .saturating_sub(1)
-                .min(last),
-        }
-    }
-
-    /// The spline of ln(rho) on interval `i` at `h`: value and slope.
-    #[inline]
-    fn spline(&self, i: usize, h: f64) -> (f64, f64) {
-        let (x0, x1) = (self.alt_km[i], self.alt_km[i + 1]);
-        let (y0, y1) = (self.ln_rho[i], self.ln_rho[i + 1]);
-        let (m0, m1) = (self.m2[i], self.m2[i + 1]);
-        let d = x1 - x0;
-        let a = (x1 - h) / d;
-        let b = 1.0 - a;
-        let value = a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * d * d / 6.0;
-        let slope = (y1 - y0) / d + ((1.0 - 3.0 * a * a) * m0 + (3.0 * b * b - 1.0) * m1) * d / 6.0;
-        (value, slope)
-    }
-
     /// ln(rho) (rho in kg/m³) and its altitude derivative (1/km) at `alt_km`.
     #[inline]
     pub fn ln_density_and_slope(&self, alt_km: f64) -> (f64, f64) {
-        let (lo, hi) = self.span_km();
-        if alt_km > hi {
-            let n = self.ln_rho.len() - 1;
-            (
-                self.ln_rho[n] + self.end_slopes.1 * (alt_km - hi),
-                self.end_slopes.1,
-            )
-        } else if alt_km < lo {
-            (
-                self.ln_rho[0] + self.end_slopes.0 * (alt_km - lo),
-                self.end_slopes.0,
-            )
-        } else {
-            self.spline(self.interval(alt_km), alt_km)
-        }
+        self.ln_rho.eval_extended(alt_km)
     }
 
     /// Density (kg/m³) at `alt_km`.
@@ -190,8 +119,9 @@ impl AtmosphereTable {
         let t = self.temperature_k.as_ref()?;
         let (lo, hi) = self.span_km();
         let h = alt_km.clamp(lo, hi);
-        let i = self.interval(h);
-        let w = (h - self.alt_km[i]) / (self.alt_km[i + 1] - self.alt_km[i]);
+        let i = self.ln_rho.interval(h);
+        let x = self.ln_rho.knots();
+        let w = (h - x[i]) / (x[i + 1] - x[i]);
         Some(t[i] + w * (t[i + 1] - t[i]))
     }
 
@@ -209,33 +139,6 @@ fn bad(row: usize, column: &'static str, what: &str) -> TableError {
         column: Some(column),
         message: format!("{column} {what}"),
     }
-}
-
-/// Second derivatives of the natural cubic spline through (x, y): the tridiagonal
-/// system of the C² conditions with zero second derivative at both ends (Thomas
-/// algorithm).
-fn natural_spline_second_derivatives(x: &[f64], y: &[f64]) -> Vec<f64> {
-    let n = x.len();
-    let mut m = vec![0.0; n];
-    if n < 3 {
-        return m;
-    }
-    // Interior equations i = 1..n-2:
-    // h_{i-1} m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_i m_{i+1} = 6 (s_i − s_{i-1}).
-    let mut c_prime = vec![0.0; n];
-    let mut d_prime = vec![0.0; n];
-    for i in 1..n - 1 {
-        let h0 = x[i] - x[i - 1];
-        let h1 = x[i + 1] - x[i];
-        let rhs = 6.0 * ((y[i + 1] - y[i]) / h1 - (y[i] - y[i - 1]) / h0);
-        let diag = 2.0 * (h0 + h1) - h0 * c_prime[i - 1];
-        c_prime[i] = h1 / diag;
-        d_prime[i] = (rhs - h0 * d_prime[i - 1]) / diag;
-    }
-    for i in (1..n - 1).rev() {
-        m[i] = d_prime[i] - c_prime[i] * m[i + 1];
-    }
-    m
 }
 
 #[cfg(test)]

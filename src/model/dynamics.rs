@@ -81,6 +81,8 @@ pub struct EntryDynamics {
     cd: f64,
     cl_cos_bank: f64,
     cl_sin_bank: f64,
+    /// The segment's CL and CD factors against Mach, if any.
+    mach: Option<std::sync::Arc<super::MachFactors>>,
 }
 
 impl EntryDynamics {
@@ -94,6 +96,7 @@ impl EntryDynamics {
             cd: aero.cd,
             cl_cos_bank: aero.cl * cb,
             cl_sin_bank: aero.cl * sb,
+            mach: aero.mach.clone(),
         }
     }
 }
@@ -142,6 +145,16 @@ impl EntryDynamics {
         // third of it.
         let (inv_r, inv_v, inv_cg, inv_cl) = (1.0 / r, 1.0 / v, 1.0 / cg, 1.0 / cl);
         let kv = k * v;
+        // CL and CD in force: the segment's, times their factors at the Mach
+        // number when the vehicle has them.
+        let (cd, clc, cls) = match &self.mach {
+            None => (self.cd, self.cl_cos_bank, self.cl_sin_bank),
+            Some(m) => {
+                let mach = v * 1e3 / self.earth.atmosphere.speed_of_sound_m_s(h_air);
+                let (fl, fd) = m.at(mach);
+                (self.cd * fd, self.cl_cos_bank * fl, self.cl_sin_bank * fl)
+            }
+        };
         let v_r = v * inv_r;
         let ground = v * cg;
         let ground_r = ground * inv_r;
@@ -155,10 +168,9 @@ impl EntryDynamics {
             r,
             g,
             k,
-            dv: -kv * v * self.cd - g * sg,
-            dgamma: kv * self.cl_cos_bank + (v_r - g * inv_v) * cg,
-            dpsi: kv * self.cl_sin_bank * inv_cg
-                + (self.heading_sign * v_r) * (cg * sp) * (sl * inv_cl),
+            dv: -kv * v * cd - g * sg,
+            dgamma: kv * clc + (v_r - g * inv_v) * cg,
+            dpsi: kv * cls * inv_cg + (self.heading_sign * v_r) * (cg * sp) * (sl * inv_cl),
             dh: v * sg,
             ground,
             dlat: ground_r * cp,

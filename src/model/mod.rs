@@ -10,13 +10,14 @@ pub mod derived;
 pub mod dynamics;
 pub mod earth;
 pub mod gravity;
+pub mod spline;
 pub mod state;
 pub mod trig;
 pub mod us76;
 pub mod variational;
 pub mod vinh;
 
-pub use aero::{Aero, Schedule};
+pub use aero::{Aero, MachFactors, Schedule};
 pub use atmosphere::Atmosphere;
 pub use atmosphere_table::AtmosphereTable;
 pub use density_correction::DensityCorrection;

@@ -13,7 +13,9 @@ use super::state::idx;
 pub use super::state::CORE_DIM;
 
 /// The six-state equations of one segment with their sensitivities to `n_params`
-/// parameters; `cl_col` / `cd_col` are the columns of this segment's CL and CD.
+/// parameters; `cl_col` / `cd_col` are the columns of this segment's CL and CD,
+/// `density_col` the column of the first coefficient of the Earth's density
+/// correction (its others follow), when they are among the parameters.
 #[derive(Clone, Debug)]
 pub struct VariationalDynamics {
     eq: EntryDynamics,
@@ -23,6 +25,7 @@ pub struct VariationalDynamics {
     n_params: usize,
     cl_col: usize,
     cd_col: usize,
+    density_col: usize,
 }
 
 /// f, A = ∂f/∂x and the B columns ∂f/∂CL, ∂f/∂CD at one state.
@@ -36,6 +39,12 @@ pub struct Linearization {
     pub b_cl: [f64; CORE_DIM],
     /// ∂f/∂CD.
     pub b_cd: [f64; CORE_DIM],
+    /// ∂f/∂ln(rho): what a density factor does (−k CD v², k CL cos(sigma) v,
+    /// k CL sin(sigma) v / cos(gamma)); the column of a density-correction
+    /// coefficient c_k is this times its basis function N_k(h).
+    pub b_ln_rho: [f64; CORE_DIM],
+    /// The density correction's basis functions acting at this altitude.
+    pub basis: crate::model::density_correction::Basis,
 }
 
 impl VariationalDynamics {
@@ -48,7 +57,12 @@ impl VariationalDynamics {
         n_params: usize,
         cl_col: usize,
         cd_col: usize,
+        density_col: usize,
     ) -> Self {
+        debug_assert!(
+            aero.mach.is_none(),
+            "the variational equations have no terms for CL/CD factors against Mach"
+        );
         let (sin_bank, cos_bank) = aero.bank_rad.sin_cos();
         VariationalDynamics {
             eq: EntryDynamics::new(earth, vehicle, aero, heading),
@@ -58,6 +72,7 @@ impl VariationalDynamics {
             n_params,
             cl_col,
             cd_col,
+            density_col,
         }
     }
 
@@ -159,11 +174,17 @@ impl VariationalDynamics {
         b_cl[PSI] = k * v * self.sin_bank / cg;
         let mut b_cd = [0.0; CORE_DIM];
         b_cd[V] = -k * v * v;
+        let mut b_ln_rho = [0.0; CORE_DIM];
+        b_ln_rho[V] = b_cd[V] * cd;
+        b_ln_rho[GAMMA] = k * clc * v;
+        b_ln_rho[PSI] = k * cls * v / cg;
         Linearization {
             f: [f.dv, f.dgamma, f.dpsi, f.dh, f.dlat, f.dlon],
             a,
             b_cl,
             b_cd,
+            b_ln_rho,
+            basis: earth.density_correction.basis(h_air),
         }
     }
 }
@@ -202,6 +223,21 @@ impl OdeSystem for VariationalDynamics {
             if c == self.cd_col {
                 for (d, b) in ds.iter_mut().zip(&lin.b_cd) {
                     *d += b;
+                }
+            }
+        }
+        // The density coefficients acting at this altitude (at most four).
+        let n_density = self.eq.earth().density_correction.len();
+        if self.density_col < self.n_params && n_density > 0 {
+            for (i, &w) in lin.basis.value.iter().enumerate() {
+                let k = lin.basis.first + i as isize;
+                if k < 0 || k as usize >= n_density || w == 0.0 {
+                    continue;
+                }
+                let c = self.density_col + k as usize;
+                let ds = &mut d[CORE_DIM * (c + 1)..CORE_DIM * (c + 2)];
+                for (d, b) in ds.iter_mut().zip(&lin.b_ln_rho) {
+                    *d += w * b;
                 }
             }
         }
@@ -244,13 +280,20 @@ mod tests {
                 ..Earth::default()
             };
             let aero = Aero {
-                cl: 0.6,
-                cd: 1.1,
                 bank_rad: bank,
+                ..Aero::unbanked(0.6, 1.1)
             };
             for heading in [HeadingRate::Correct, HeadingRate::Thesis] {
-                let sys =
-                    VariationalDynamics::new(&earth, &Vehicle::default(), &aero, heading, 0, 0, 0);
+                let sys = VariationalDynamics::new(
+                    &earth,
+                    &Vehicle::default(),
+                    &aero,
+                    heading,
+                    0,
+                    0,
+                    0,
+                    usize::MAX,
+                );
                 let x = [6.5, -0.03, 0.9, 60.0, 0.6, -2.3];
                 let lin = sys.linearize(&x);
                 for j in 0..CORE_DIM {
@@ -271,8 +314,8 @@ mod tests {
                 }
                 for (col, b) in [(0, lin.b_cl), (1, lin.b_cd)] {
                     let d = 1e-6;
-                    let mut ap = aero;
-                    let mut am = aero;
+                    let mut ap = aero.clone();
+                    let mut am = aero.clone();
                     if col == 0 {
                         ap.cl += d;
                         am.cl -= d;
@@ -288,6 +331,7 @@ mod tests {
                         0,
                         0,
                         0,
+                        usize::MAX,
                     )
                     .rates(&x);
                     let fm = VariationalDynamics::new(
@@ -298,6 +342,7 @@ mod tests {
                         0,
                         0,
                         0,
+                        usize::MAX,
                     )
                     .rates(&x);
                     for i in 0..CORE_DIM {

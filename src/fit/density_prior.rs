@@ -1,0 +1,159 @@
+//! The prior of the density correction (docs/model.md, "Density correction"): how
+//! far the real air may be from the model's, as a Gaussian on the correction's
+//! coefficients, entered in the least squares as pseudo-observations.
+//!
+//! delta(h) = ln(rho_true / rho_model) is a smooth function of altitude. Its
+//! coefficients c_k (one per knot h_k of the cubic B-spline) have the prior
+//!
+//! ```text
+//! c ~ N(0, K),  K_ij = sigma² exp(−(h_i − h_j)² / (2 l²)) (+ 1e-6 sigma² on the diagonal)
+//! ```
+//!
+//! a squared-exponential Gaussian process sampled at the knots, with sigma the
+//! typical error of the base model in ln(rho) and l its correlation length in
+//! altitude. With K = L Lᵀ (Cholesky) the pseudo-observations are r = L⁻¹ c: they
+//! add cᵀ K⁻¹ c to the χ², one row per coefficient, and their Jacobian L⁻¹ to the
+//! fit's, so that the covariance, the χ² and the tests all carry the prior.
+//! (The prior is on the coefficients; the B-spline's value at a knot,
+//! (c_{k−1} + 4 c_k + c_{k+1}) / 6, then has a prior sd within 7 % of sigma.)
+
+use nalgebra::{DMatrix, DVector};
+
+use super::params::{Column, ModelParams};
+use crate::model::{Atmosphere, DensityCorrection};
+
+/// Prior sd of ln(rho/rho_model) for the thesis's exponential model: its own
+/// departure from the U.S. Standard Atmosphere 1976 over 0–120 km (up to 0.48 in
+/// ln rho, at 80 km; docs/model.md) and the real air's from the standard (below),
+/// in quadrature, rounded: 0.5.
+pub const SIGMA_LN_EXPONENTIAL: f64 = 0.5;
+
+/// Prior sd of ln(rho/rho_model) for a standard atmosphere (US76) or a table: the
+/// real air departs from a standard by 10 to 40 % with season, latitude, local time
+/// and solar activity (docs/model.md, "Real air"): 0.3 in ln rho.
+pub const SIGMA_LN_STANDARD: f64 = 0.3;
+
+/// Correlation length of the density error in altitude (km): the vertical scale of
+/// the real air's departures (a few scale heights).
+pub const CORRELATION_KM: f64 = 10.0;
+
+/// Knot spacing of the correction (km): about one scale height.
+pub const KNOT_SPACING_KM: f64 = 7.0;
+
+/// The prior sd for a base model.
+pub fn default_sigma_ln(base: &Atmosphere) -> f64 {
+    match base {
+        Atmosphere::Exponential { .. } => SIGMA_LN_EXPONENTIAL,
+        _ => SIGMA_LN_STANDARD,
+    }
+}
+
+/// The Gaussian prior of the coefficients of one grid, ready to whiten.
+#[derive(Clone, Debug)]
+pub struct DensityPrior {
+    /// Prior sd of delta (ln rho).
+    pub sigma_ln: f64,
+    /// Correlation length (km).
+    pub correlation_km: f64,
+    /// L⁻¹, with K = L Lᵀ the prior covariance of the coefficients.
+    whitening: DMatrix<f64>,
+}
+
+impl DensityPrior {
+    /// The prior of the coefficients of `grid`.
+    pub fn new(grid: &DensityCorrection, sigma_ln: f64, correlation_km: f64) -> Self {
+        let n = grid.len();
+        let s2 = sigma_ln * sigma_ln;
+        let k = DMatrix::from_fn(n, n, |i, j| {
+            let d = grid.knot_km(i) - grid.knot_km(j);
+            s2 * (-(d * d) / (2.0 * correlation_km * correlation_km)).exp()
+                + if i == j { 1e-6 * s2 } else { 0.0 }
+        });
+        let l = k
+            .cholesky()
+            .expect("a squared-exponential kernel with a jitter is positive definite")
+            .l();
+        let whitening = l
+            .solve_lower_triangular(&DMatrix::identity(n, n))
+            .expect("L is triangular with a positive diagonal");
+        DensityPrior {
+            sigma_ln,
+            correlation_km,
+            whitening,
+        }
+    }
+
+    /// Number of pseudo-observation rows (one per coefficient).
+    pub fn rows(&self) -> usize {
+        self.whitening.nrows()
+    }
+
+    /// The prior sd of delta at a knot (for reports).
+    pub fn sigma_at_knots(&self) -> f64 {
+        self.sigma_ln
+    }
+
+    /// The pseudo-observations r = L⁻¹ c of `p`'s coefficients, and (if `jacobian`)
+    /// their Jacobian with respect to the columns `cols` in normalized units
+    /// (`scales`): L⁻¹'s columns for the density columns among them, zero for the
+    /// others.
+    pub fn residuals(
+        &self,
+        p: &ModelParams,
+        cols: &[usize],
+        scales: &[f64],
+        jacobian: bool,
+    ) -> (DVector<f64>, Option<DMatrix<f64>>) {
+        let c = DVector::from_column_slice(p.density.coefficients());
+        let r = &self.whitening * c;
+        let j = jacobian.then(|| {
+            let mut j = DMatrix::zeros(self.rows(), cols.len());
+            for (k, (&col, &s)) in cols.iter().zip(scales).enumerate() {
+                if let Column::Density(m) = p.column(col) {
+                    for i in 0..self.rows() {
+                        j[(i, k)] = self.whitening[(i, m)] * s;
+                    }
+                }
+            }
+            j
+        });
+        (r, j)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Aero;
+
+    /// The pseudo-observations' χ² is cᵀ K⁻¹ c: for coefficients drawn as the
+    /// prior says it averages one per coefficient.
+    #[test]
+    fn whitened_prior_has_unit_chi2_per_coefficient() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let grid = DensityCorrection::grid_over(0.0, 120.0, KNOT_SPACING_KM);
+        let prior = DensityPrior::new(&grid, 0.3, CORRELATION_KM);
+        let n = grid.len();
+        let s2 = 0.09;
+        let k = DMatrix::from_fn(n, n, |i, j| {
+            let d = grid.knot_km(i) - grid.knot_km(j);
+            s2 * (-(d * d) / 200.0).exp() + if i == j { 1e-6 * s2 } else { 0.0 }
+        });
+        let l = k.cholesky().unwrap().l();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut total = 0.0;
+        let draws = 400;
+        for _ in 0..draws {
+            let z = DVector::from_fn(n, |_, _| StandardNormal.sample(&mut rng));
+            let mut p = ModelParams::new(0.0, [0.0; 6], Aero::unbanked(0.5, 1.0));
+            p.density = grid;
+            p.density
+                .coefficients_mut()
+                .copy_from_slice((&l * z).as_slice());
+            total += prior.residuals(&p, &[], &[], false).0.norm_squared();
+        }
+        let per = total / (draws * n) as f64;
+        assert!((per - 1.0).abs() < 0.05, "chi2 per coefficient {per}");
+    }
+}
