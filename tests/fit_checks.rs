@@ -128,12 +128,20 @@ fn scan_predicts_the_chi2_decrease_of_an_explicit_refit() {
     let r0 = fit_track(&track, &no_switch).unwrap();
     assert!(r0.params.switches_s().is_empty());
     let model = FitModel {
-        propagator: r0.propagator,
+        propagator: r0.propagator.clone(),
+        density_prior: r0.density_prior.clone(),
         ..FitModel::default()
     };
     let sigma = vec![position_sigma(0.05, 0.05); track.points.len()];
     let scales: Vec<f64> = r0.free.iter().map(|&c| scale(&r0.params, c)).collect();
-    let (r, jac) = model.residuals(&r0.run, &track.points, &sigma, &r0.free, &scales);
+    let (r, jac) = model.residuals_with_prior(
+        &r0.run,
+        &r0.params,
+        &track.points,
+        &sigma,
+        &r0.free,
+        &scales,
+    );
     let found = reentry_fit::fit::scan::scan(
         &model,
         &r0.run,
@@ -144,7 +152,7 @@ fn scan_predicts_the_chi2_decrease_of_an_explicit_refit() {
         &jac.unwrap(),
         5,
     );
-    let best = found[0];
+    let best = found[0].scan;
     assert!(
         (best.t_s - 650.0).abs() < 30.0,
         "best candidate at {} s",
@@ -197,7 +205,7 @@ fn fix_switch_and_max_maneuvers_do_what_they_say() {
     assert_eq!(r["initial_state"]["sigma"]["v_km_s"], 0.0);
     for d in r["drivers"].as_array().unwrap() {
         let name = d["name"].as_str().unwrap();
-        if name.starts_with("cd[") || name == "v_km_s" {
+        if name.starts_with("ln_cd[") || name == "v_km_s" {
             assert_eq!(d["free"], false, "{name}");
         }
     }

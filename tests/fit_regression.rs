@@ -149,8 +149,8 @@ fn sigma_is_estimated_when_the_track_gives_none() {
     )
     .unwrap();
     let (a, b) = (
-        r.sigma_of(r.params.col_cd(0)),
-        with_sigma.sigma_of(with_sigma.params.col_cd(0)),
+        r.sigma_of(r.params.col_ln_cd(0)),
+        with_sigma.sigma_of(with_sigma.params.col_ln_cd(0)),
     );
     assert!((a / b - 1.0).abs() < 0.05, "cd sigma {a} vs {b}");
 }

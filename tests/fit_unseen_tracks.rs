@@ -62,8 +62,7 @@ fn check(s: &Scenario, dt_s: f64, sigma_km: f64, seed: u64, slack_s: f64, rel: f
         p.schedule.segments.iter().zip(&truth.segments).enumerate()
     {
         let (ld, ld0) = (cl / cd, a.lift_to_drag());
-        let cols = [p.col_cl(j), p.col_cd(j)];
-        let sig = r.sigma_of_function(&cols, &[1.0 / cd, -cl / (cd * cd)]);
+        let sig = r.segment_sigmas(j).lift_to_drag;
         assert!(
             (ld - ld0).abs() <= 3.0 * sig || (ld / ld0 - 1.0).abs() <= rel,
             "seed {seed}: segment {j} L/D {ld} ± {sig}, true {ld0}"

@@ -56,8 +56,8 @@ pub struct FitArgs {
     #[arg(long, value_name = "DIR")]
     out_dir: Option<PathBuf>,
     /// Hold a driver at a value: v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad,
-    /// alt_km, lat_deg, lat_rad, lon_deg, lon_rad (initial state), cl, cd (every
-    /// segment). Repeatable.
+    /// alt_km, lat_deg, lat_rad, lon_deg, lon_rad (initial state), lift_to_drag, cd
+    /// (every segment). Repeatable, each driver once.
     #[arg(long = "fix", value_name = "NAME=VALUE")]
     fix: Vec<String>,
     /// A known switch time (s), held fixed. Repeatable.
@@ -97,6 +97,11 @@ pub struct FitArgs {
     /// Radar range-rate 1-sigma (km/s); overrides sigma_range_rate_km_s.
     #[arg(long, value_name = "KM_S", allow_negative_numbers = true)]
     sigma_range_rate_km_s: Option<f64>,
+    /// Fit a smooth correction of the air's density with altitude together with the
+    /// vehicle (on, the default: real air departs from any standard model by 10 to
+    /// 40 %), or take the model's air as it is (off: the thesis's pure model).
+    #[arg(long, value_enum, default_value = "on")]
+    density_correction: OnOff,
     /// Predict the impact point and time with their 1 sigma and 95 % ellipse
     /// (linearized from the covariance and by Monte-Carlo), assuming no further
     /// maneuver after the track.
@@ -127,6 +132,15 @@ pub enum GeodeticArg {
     Wgs84,
 }
 
+/// A switch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnOff {
+    /// On.
+    On,
+    /// Off.
+    Off,
+}
+
 /// Jacobian method.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 pub enum JacobianArg {
@@ -140,7 +154,7 @@ pub enum JacobianArg {
 /// value's range is checked by `FitOptions::validate`, like a value from any caller.
 fn parse_fix(s: &str) -> Result<Fixed, Error> {
     let bad = || {
-        Error::Usage(format!("--fix {s}: expected NAME=VALUE with NAME one of v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad, alt_km, lat_deg, lat_rad, lon_deg, lon_rad, cl, cd"))
+        Error::Usage(format!("--fix {s}: expected NAME=VALUE with NAME one of v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad, alt_km, lat_deg, lat_rad, lon_deg, lon_rad, lift_to_drag, cd"))
     };
     let (name, value) = s.split_once('=').ok_or_else(bad)?;
     let v: f64 = value
@@ -166,7 +180,12 @@ fn parse_fix(s: &str) -> Result<Fixed, Error> {
         "lat_rad" => Fixed::State(LAT, v),
         "lon_deg" => Fixed::State(LON, v.to_radians()),
         "lon_rad" => Fixed::State(LON, v),
-        "cl" => Fixed::Cl(v),
+        "lift_to_drag" => Fixed::LiftToDrag(v),
+        "cl" => {
+            return Err(Error::Usage(format!(
+                "--fix {s}: the fit's drivers of a segment are L/D and CD (CL = L/D x CD); hold lift_to_drag, cd, or both"
+            )))
+        }
         "cd" => Fixed::Cd(v),
         _ => return Err(bad()),
     })
@@ -219,6 +238,10 @@ impl FitArgs {
                 JacobianArg::CentralDifferences => {
                     reentry_fit::fit::JacobianMethod::CentralDifference
                 }
+            },
+            density_correction: match self.density_correction {
+                OnOff::On => reentry_fit::fit::DensityCorrectionOptions::default(),
+                OnOff::Off => reentry_fit::fit::DensityCorrectionOptions::off(),
             },
             ..FitOptions::default()
         })

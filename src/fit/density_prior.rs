@@ -104,6 +104,11 @@ impl DensityPrior {
         scales: &[f64],
         jacobian: bool,
     ) -> (DVector<f64>, Option<DMatrix<f64>>) {
+        assert_eq!(
+            p.density.len(),
+            self.rows(),
+            "the drivers' density grid is the prior's"
+        );
         let c = DVector::from_column_slice(p.density.coefficients());
         let r = &self.whitening * c;
         let j = jacobian.then(|| {

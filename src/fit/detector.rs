@@ -32,9 +32,9 @@ use super::observer::{FitObserver, SolverLogEntry};
 use super::options::{FitOptions, SigmaSource};
 use super::params::ModelParams;
 use super::result::{Convergence, Covariance, Detection, FitResult, Goodness, Residuals, Work};
-use super::scan::{scan, ScanResult};
+use super::scan::{scan, Candidate, ScanResult};
 use super::significance::{nested_f_test, wald_switch_test};
-use super::window::{apply_fixed, free_columns, Solver, WindowFit};
+use super::window::{apply_fixed, free_columns, RunOptions, Solver, WindowFit};
 use crate::error::{Error, InputError};
 use crate::model::{Aero, DensityCorrection, Vehicle};
 use crate::propagate::Propagator;
@@ -45,6 +45,10 @@ const CANDIDATES_TRIED: usize = 2;
 
 /// Rounds of editing and refitting of one window, at most.
 const EDIT_ROUNDS: usize = 4;
+
+/// A run whose χ² per row stays over this many times the last window's (after a
+/// few iterations) stops: the model lacks a maneuver, which the scan will find.
+const MISFIT_RATIO: f64 = 10.0;
 
 /// A new window's χ² per row over this many times the last window's means the new
 /// data do not follow the old switches: phase 1 then scans too.
@@ -58,12 +62,55 @@ pub fn fit_track(track: &Track, opts: &FitOptions) -> Result<FitResult, Error> {
 }
 
 /// [`fit_track`], reporting progress to `observer`.
+///
+/// A track without sigmas (none in the file, none given) has its common sigma
+/// estimated from the residuals. With the density correction fitted, the prior's
+/// weight against the data depends on that sigma, so it is estimated first, by a
+/// fit without the correction; the fit proper then uses it, and the reported
+/// estimate is it times sqrt(chi2/dof) of the fit proper.
 pub fn fit_track_observed(
     track: &Track,
     opts: &FitOptions,
     observer: Option<Arc<dyn FitObserver>>,
 ) -> Result<FitResult, Error> {
-    Detector::new(track, opts, observer)?.run()
+    let needs_estimate = opts.sigma_km.is_none()
+        && !track.has_sigmas()
+        && !track.is_radar()
+        && opts.density_correction.enabled;
+    if !needs_estimate {
+        return Detector::new(track, opts, observer)?.run();
+    }
+    opts.validate(track)?;
+    let without = FitOptions {
+        density_correction: super::options::DensityCorrectionOptions::off(),
+        ..opts.clone()
+    };
+    let first = Detector::new(track, &without, observer.clone())?.run()?;
+    let sigma_km = first
+        .goodness
+        .sigma_estimate_km
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .ok_or_else(|| Error::Fit("the sigma of the track cannot be estimated".into()))?;
+    let with_sigma = FitOptions {
+        sigma_km: Some(sigma_km),
+        ..opts.clone()
+    };
+    let mut res = Detector::new(track, &with_sigma, observer)?.run()?;
+    let s2 = res.chi2_reduced();
+    let g = &mut res.goodness;
+    g.sigma_source = SigmaSource::Estimated;
+    g.sigma_estimate_km = Some(sigma_km * s2.sqrt());
+    // With the sigma estimated from these residuals, χ² is dof by construction.
+    g.chi2 = g.dof as f64;
+    for z in res.residuals.normalized.iter_mut().flatten() {
+        *z /= s2.sqrt();
+    }
+    let (a, b) = (&mut res.work, first.work);
+    a.iterations += b.iterations;
+    a.model_evaluations += b.model_evaluations;
+    a.integrations += b.integrations;
+    a.rhs_evaluations += b.rhs_evaluations;
+    Ok(res)
 }
 
 /// The outcome of the candidate trials after one scan.
@@ -79,6 +126,9 @@ enum Trial {
 /// detections so far and the work done.
 pub(crate) struct Detector<'a> {
     track: &'a Track,
+    /// The last window's solution: the drivers (air included) the data agreed on
+    /// before the newest window's.
+    settled: Option<ModelParams>,
     /// The grid of the density correction, its coefficients zero (none when the
     /// correction is off).
     density_grid: DensityCorrection,
@@ -102,6 +152,8 @@ pub(crate) struct Detector<'a> {
     work: Work,
     /// Every iteration of every least-squares run.
     solver_log: Vec<SolverLogEntry>,
+    /// χ² per row of the last window's solution.
+    last_chi2_per_row: Option<f64>,
 }
 
 impl<'a> Detector<'a> {
@@ -155,6 +207,7 @@ impl<'a> Detector<'a> {
         }
         Ok(Detector {
             track,
+            settled: None,
             density_grid,
             solver: Solver {
                 model,
@@ -171,6 +224,7 @@ impl<'a> Detector<'a> {
             final_scan: None,
             work: Work::default(),
             solver_log: Vec::new(),
+            last_chi2_per_row: None,
         })
     }
 
@@ -216,6 +270,8 @@ impl<'a> Detector<'a> {
                 .segments
                 .extend_from_slice(&p.schedule.segments[tail + 1..]);
             p = next;
+            self.settled = Some(fit.params.clone());
+            self.last_chi2_per_row = Some(fit.chi2_per_row());
             last = Some(fit);
         }
         Ok(self.finish(last.expect("at least one window")))
@@ -252,18 +308,34 @@ impl<'a> Detector<'a> {
         p
     }
 
-    /// One least-squares run on the first `n_w` observations from `p0`, with the
-    /// switches at `hold` held; its work is counted here, and only here.
-    fn fit(&mut self, n_w: usize, p0: &ModelParams, hold: &[f64]) -> Result<WindowFit, Error> {
+    /// One least-squares run on the first `n_w` observations from `p0`, holding what
+    /// `run` holds; its work is counted here, and only here.
+    fn fit(
+        &mut self,
+        n_w: usize,
+        p0: &ModelParams,
+        run: RunOptions<'_>,
+    ) -> Result<WindowFit, Error> {
         let mut f = self
             .solver
-            .solve(&self.obs()[..n_w], &self.sigma[..n_w], p0, hold)?;
+            .solve(&self.obs()[..n_w], &self.sigma[..n_w], p0, run)?;
         self.work.iterations += f.iterations;
         self.work.model_evaluations += f.evaluations;
         let run = self.solver_log.last().map_or(0, |e| e.run + 1);
         self.solver_log
             .extend(f.log.drain(..).map(|e| SolverLogEntry { run, ..e }));
         Ok(f)
+    }
+
+    /// The options of a run that may stop early on a gross misfit (χ² per row ten
+    /// times the last window's: a maneuver in the new data, which the scan, not the
+    /// refinement, will find), holding the switches at `hold`.
+    fn misfit_run<'h>(&self, hold: &'h [f64]) -> RunOptions<'h> {
+        RunOptions {
+            hold_switches_s: hold,
+            hold_density: false,
+            misfit_chi2_per_row: self.last_chi2_per_row.map(|c| MISFIT_RATIO * c.max(1.0)),
+        }
     }
 
     /// Robust editing of the window before anything looks at its residuals:
@@ -292,7 +364,7 @@ impl<'a> Detector<'a> {
                 self.edited[..n_w].iter().filter(|&&e| e).count(),
                 (0..n_w).filter(|&i| self.edited[i]).collect::<Vec<_>>()
             );
-            current = self.fit(n_w, &current.params, hold)?;
+            current = self.fit(n_w, &current.params, self.misfit_run(hold))?;
         }
         Ok(current)
     }
@@ -325,7 +397,7 @@ impl<'a> Detector<'a> {
                 (2, Some(f)) => f,
                 _ => {
                     let start = fit.take().map_or_else(|| wp.clone(), |f| f.params);
-                    self.fit(n_w, &start, &hold)?
+                    self.fit(n_w, &start, self.misfit_run(&hold))?
                 }
             };
             let current = self.edit_until_stable(n_w, current, &hold)?;
@@ -353,12 +425,18 @@ impl<'a> Detector<'a> {
     ) -> Result<WindowFit, Error> {
         loop {
             log::info!(
-                "window {n_w} ({:.0} s): {} its, {}, chi2/rows {:.3}, switches {:?}",
+                "window {n_w} ({:.0} s): {} its, {}, chi2/rows {:.3}, switches {:?}, largest |delta| {:.3}",
                 self.obs()[n_w - 1].t_s,
                 current.iterations,
                 current.termination,
                 current.chi2_per_row(),
-                current.params.switches_s()
+                current.params.switches_s(),
+                current
+                    .params
+                    .density
+                    .coefficients()
+                    .iter()
+                    .fold(0.0_f64, |m, c| m.max(c.abs()))
             );
             let detected = self.detections.iter().filter(|d| d.is_some()).count();
             let candidates = if detected < self.opts().max_maneuvers && scan_here {
@@ -397,25 +475,26 @@ impl<'a> Detector<'a> {
         &mut self,
         n_w: usize,
         current: &WindowFit,
-        candidates: &[ScanResult],
+        candidates: &[Candidate],
         hold: &[f64],
         free_alt: &mut Option<WindowFit>,
     ) -> Result<Trial, Error> {
         let false_alarm = self.opts().false_alarm;
         let mut chi2_old = current.chi2();
-        let mut best_rejected: Option<ScanResult> = candidates.first().copied();
-        for s in candidates
+        let mut best_rejected: Option<ScanResult> = candidates.first().map(|c| c.scan);
+        for cand in candidates
             .iter()
-            .filter(|s| s.p_family < false_alarm)
+            .filter(|c| c.scan.p_family < false_alarm)
             .take(CANDIDATES_TRIED)
         {
+            let s = &cand.scan;
             if let Some(o) = &self.solver.observer {
                 o.candidate(s.t_s);
             }
             // With old switches held, a misfit may only be an old switch not yet at
             // its place: the candidate must also beat the fit in which they are free.
             if !hold.is_empty() && free_alt.is_none() {
-                let f = self.fit(n_w, &current.params, &[])?;
+                let f = self.fit(n_w, &current.params, self.misfit_run(&[]))?;
                 chi2_old = chi2_old.min(f.chi2());
                 log::info!(
                     "  free alternative: {} its, chi2/rows {:.3}",
@@ -434,19 +513,58 @@ impl<'a> Detector<'a> {
                     continue;
                 }
             }
+            // Start from the last window's solution when it has the same switches
+            // (a misfit bends the air and the coefficients to absorb the maneuver
+            // not found yet), else from the current drivers with the last window's
+            // air; the new segment's (δ L/D, δ ln CD) on top, the drag change at
+            // most a factor 20.
             let mut trial = current.params.clone();
+            if let Some(settled) = &self.settled {
+                if settled.switches_s().len() == trial.switches_s().len()
+                    && settled.schedule.segment_index(s.t_s) == s.segment
+                {
+                    trial = settled.clone();
+                } else {
+                    trial.density = settled.density;
+                }
+            }
             let a = trial.aero(s.segment).clone();
+            let cd = a.cd * s.delta_aero[1].max(0.05_f64.ln()).exp();
             let after = Aero {
-                cl: a.cl + s.delta_aero[0],
-                cd: (a.cd + s.delta_aero[1]).max(0.05 * a.cd),
+                cl: (a.lift_to_drag() + s.delta_aero[0]) * cd,
+                cd,
                 ..a
             };
             let k = trial.split(s.t_s, after);
             apply_fixed(&mut trial, self.opts());
             let mut hold_new = hold.to_vec();
             hold_new.push(s.t_s);
-            let held = self.fit(n_w, &trial, &hold_new)?;
-            let refit = self.fit(n_w, &held.params, hold)?;
+            // The held fit is the smooth part of the problem: the air held too (a
+            // switch held off its place would bend it), then all free.
+            // A candidate whose flight cannot be integrated (it skips out, or
+            // reaches a singularity) is withdrawn, not the fit's end.
+            let held = self.fit(
+                n_w,
+                &trial,
+                RunOptions {
+                    hold_switches_s: &hold_new,
+                    hold_density: true,
+                    ..RunOptions::default()
+                },
+            );
+            let (held, refit) = match held
+                .and_then(|h| Ok((self.fit(n_w, &h.params, RunOptions::holding(hold))?, h)))
+            {
+                Ok((refit, held)) => (held, refit),
+                Err(e) => {
+                    log::info!(
+                        "  candidate {:.1} (F {:.1}) withdrawn: {e}",
+                        s.t_s,
+                        s.f_ratio
+                    );
+                    continue;
+                }
+            };
             log::info!(
                 "  candidate {:.1} (F {:.1}): held {} its ({}), refit {} its ({}), chi2/rows {:.3} -> {:.3}",
                 s.t_s,
@@ -504,7 +622,7 @@ impl<'a> Detector<'a> {
                 if p >= false_alarm {
                     let mut trial = fit.params.clone();
                     trial.merge(k, t_end);
-                    let without = self.fit(n_w, &trial, &[])?;
+                    let without = self.fit(n_w, &trial, RunOptions::default())?;
                     (f, p) = nested_f_test(without.chi2(), fit.chi2(), fit.dof(), det.candidates);
                     if p >= false_alarm {
                         log::info!(
@@ -585,6 +703,7 @@ impl<'a> Detector<'a> {
             solver_log: self.solver_log,
             run: fit.run,
             propagator: model.propagator.clone(),
+            density_prior: model.density_prior.clone(),
             epoch_utc: self.track.epoch_utc.clone(),
             measurements: describe_measurements(self.track),
         }
@@ -808,6 +927,7 @@ mod tests {
         let mut p = ModelParams::new(0.0, core_of(&s.initial), s.schedule.segments[0].clone());
         p.split(400.0, s.schedule.segments[1].clone());
         p.split(550.0, s.schedule.segments[1].clone());
+        p.density = d.density_grid;
         let planted = Detection {
             f_ratio: f64::NAN,
             delta_chi2: f64::NAN,
@@ -826,7 +946,7 @@ mod tests {
             }),
             Some(planted),
         ];
-        let fit = d.fit(n, &p, &[]).unwrap();
+        let fit = d.fit(n, &p, RunOptions::default()).unwrap();
         assert_eq!(fit.params.switches_s().len(), 2);
         let kept = d.eliminate(n, fit).unwrap();
         assert_eq!(

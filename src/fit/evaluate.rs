@@ -63,8 +63,8 @@ impl SegmentedSystem for Sensitivities<'_> {
     }
 
     fn segment(&self, j: usize) -> VariationalDynamics {
-        let (cl_col, cd_col) = if self.n_cols > 0 {
-            (self.p.col_cl(j), self.p.col_cd(j))
+        let (ld_col, ln_cd_col) = if self.n_cols > 0 {
+            (self.p.col_ld(j), self.p.col_ln_cd(j))
         } else {
             (usize::MAX, usize::MAX)
         };
@@ -75,8 +75,8 @@ impl SegmentedSystem for Sensitivities<'_> {
             self.p.aero(j),
             prop.heading_rate,
             self.n_cols,
-            cl_col,
-            cd_col,
+            ld_col,
+            ln_cd_col,
             if self.n_cols > 0 {
                 self.p.col_density(0)
             } else {

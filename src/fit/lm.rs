@@ -57,6 +57,13 @@ pub struct LevenbergMarquardt {
     pub cost_tol: f64,
     converged: bool,
     stuck: bool,
+    /// Stop after [`MISFIT_ITERATIONS`] iterations while the cost is above this:
+    /// the model plainly lacks something (a maneuver not found yet) that no
+    /// refinement of its drivers will give, and the caller looks for it instead.
+    pub misfit_cost: Option<f64>,
+    misfit: bool,
+    /// JᵀJ and Jᵀr at the current point, computed when it was accepted.
+    normal: Option<(DMatrix<f64>, DVector<f64>)>,
     /// Components that a bound stopped during the run.
     pub at_bound: Vec<bool>,
     /// History.
@@ -71,6 +78,9 @@ impl Default for LevenbergMarquardt {
             cost_tol: 1e-7,
             converged: false,
             stuck: false,
+            misfit_cost: None,
+            misfit: false,
+            normal: None,
             at_bound: Vec::new(),
             history: Vec::new(),
         }
@@ -78,6 +88,17 @@ impl Default for LevenbergMarquardt {
 }
 
 const MAX_TRIALS: usize = 25;
+
+/// Iterations a run whose cost stays above `misfit_cost` is given.
+pub const MISFIT_ITERATIONS: u64 = 8;
+
+/// JᵀJ of a tall Jacobian through a transposed copy and the blocked matrix product
+/// (matrixmultiply's kernels), several times faster than `tr_mul`'s dot products
+/// on the thousands of rows of a track.
+pub fn gram(j: &DMatrix<f64>) -> DMatrix<f64> {
+    let jt = j.transpose();
+    &jt * j
+}
 
 /// Components held by a bound: at it, with the descent direction −g pointing out.
 fn active_set(
@@ -109,8 +130,8 @@ fn reduce(
 /// The decrease of ½ rᵀr that the undamped Gauss–Newton step over the components no
 /// bound holds promises, ½ gᵀ (JᵀJ)⁻¹ g with g = Jᵀr (regularized where JᵀJ is
 /// singular).
-fn gauss_newton_decrease(j: &DMatrix<f64>, r: &DVector<f64>, active: &[bool]) -> f64 {
-    let (mut jtj, g, _) = reduce(&j.tr_mul(j), &j.tr_mul(r), active);
+fn gauss_newton_decrease(jtj: &DMatrix<f64>, g: &DVector<f64>, active: &[bool]) -> f64 {
+    let (mut jtj, g, _) = reduce(jtj, g, active);
     if g.is_empty() {
         return 0.0;
     }
@@ -144,8 +165,10 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
         self.at_bound = vec![false; x.len()];
         let cost = 0.5 * r.norm_squared();
         let (lo, hi) = problem.problem("bounds", |p| Ok(p.bounds()))?;
-        let active = active_set(&x, &j.tr_mul(&r), &lo, &hi);
-        self.converged = gauss_newton_decrease(&j, &r, &active) <= self.cost_tol * cost;
+        let (jtj, g) = (gram(&j), j.tr_mul(&r));
+        let active = active_set(&x, &g, &lo, &hi);
+        self.converged = gauss_newton_decrease(&jtj, &g, &active) <= self.cost_tol * cost;
+        self.normal = Some((jtj, g));
         self.history.push(IterationRecord {
             iter: 0,
             cost,
@@ -172,8 +195,11 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
             .take_residuals()
             .ok_or_else(|| Error::msg("no residuals in state"))?;
         let cost = state.get_cost();
-        let jtj = j.tr_mul(&j);
-        let g = j.tr_mul(&r);
+        // JᵀJ and Jᵀr at x: computed when x was accepted.
+        let (jtj, g) = self
+            .normal
+            .take()
+            .unwrap_or_else(|| (gram(&j), j.tr_mul(&r)));
         let (lo, hi) = problem.problem("bounds", |p| Ok(p.bounds()))?;
         // Projected step: components a bound holds do not move; the others solve the
         // damped normal equations among themselves.
@@ -218,9 +244,11 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
                 self.lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
                 self.nu = 2.0;
                 let step_inf = step.amax();
-                let active_n = active_set(&xn, &jn.tr_mul(&rn), &lo, &hi);
+                let (jtj_n, g_n) = (gram(&jn), jn.tr_mul(&rn));
+                let active_n = active_set(&xn, &g_n, &lo, &hi);
                 self.converged =
-                    gauss_newton_decrease(&jn, &rn, &active_n) <= self.cost_tol * cost_n;
+                    gauss_newton_decrease(&jtj_n, &g_n, &active_n) <= self.cost_tol * cost_n;
+                self.normal = Some((jtj_n, g_n));
                 log::debug!("    lm {}: cost {cost_n:.6e} (rho {rho:.3}, lambda {:.2e}, trials {trial}, step {:.3e})", state.get_iter() + 1, self.lambda, step.amax());
                 self.history.push(IterationRecord {
                     iter: state.get_iter() + 1,
@@ -240,7 +268,7 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
         }
         // No step lowers the cost: converged if the linear model promises nothing
         // worth having either (the minimum, to the integrator's resolution).
-        if gauss_newton_decrease(&j, &r, &active) <= 1e3 * self.cost_tol * cost.max(1.0) {
+        if gauss_newton_decrease(&jtj, &g, &active) <= 1e3 * self.cost_tol * cost.max(1.0) {
             self.converged = true;
         } else {
             self.stuck = true;
@@ -253,15 +281,26 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
             trials: MAX_TRIALS,
             x: x.as_slice().to_vec(),
         });
+        self.normal = Some((jtj, g));
         Ok((state.param(x).cost(cost).jacobian(j).residuals(r), None))
     }
 
-    fn terminate(&mut self, _state: &LmState) -> TerminationStatus {
+    fn terminate(&mut self, state: &LmState) -> TerminationStatus {
+        if !self.converged
+            && state.get_iter() >= MISFIT_ITERATIONS
+            && self.misfit_cost.is_some_and(|m| state.get_cost() > m)
+        {
+            self.misfit = true;
+        }
         if self.converged {
             TerminationStatus::Terminated(TerminationReason::SolverConverged)
         } else if self.stuck {
             TerminationStatus::Terminated(TerminationReason::SolverExit(
                 "no step lowers the cost (damping exhausted)".into(),
+            ))
+        } else if self.misfit {
+            TerminationStatus::Terminated(TerminationReason::SolverExit(
+                "misfit: the model lacks something its drivers cannot give".into(),
             ))
         } else {
             TerminationStatus::NotTerminated

@@ -22,4 +22,4 @@ pub use detector::{fit_track, fit_track_observed};
 pub use evaluate::JacobianMethod;
 pub use observer::{FitObserver, SolverLogEntry};
 pub use options::{DensityCorrectionOptions, FitOptions, Fixed, SigmaSource};
-pub use result::{Detection, FitResult};
+pub use result::{Detection, FitResult, SegmentSigmas};

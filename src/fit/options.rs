@@ -17,9 +17,9 @@ pub enum Fixed {
     /// Initial-state component `idx::*` (v, gamma, psi, h, lat, lon), in the
     /// state's units: km/s, rad, km.
     State(usize, f64),
-    /// CL of every segment.
-    Cl(f64),
-    /// CD of every segment.
+    /// L/D of every segment.
+    LiftToDrag(f64),
+    /// CD of every segment (its L/D free).
     Cd(f64),
 }
 
@@ -31,7 +31,7 @@ impl Fixed {
                 .get(i)
                 .copied()
                 .unwrap_or("state"),
-            Fixed::Cl(_) => "cl",
+            Fixed::LiftToDrag(_) => "lift_to_drag",
             Fixed::Cd(_) => "cd",
         }
     }
@@ -40,7 +40,7 @@ impl Fixed {
     fn same_driver(&self, other: &Fixed) -> bool {
         match (self, other) {
             (Fixed::State(a, _), Fixed::State(b, _)) => a == b,
-            (Fixed::Cl(_), Fixed::Cl(_)) | (Fixed::Cd(_), Fixed::Cd(_)) => true,
+            (Fixed::LiftToDrag(_), Fixed::LiftToDrag(_)) | (Fixed::Cd(_), Fixed::Cd(_)) => true,
             _ => false,
         }
     }
@@ -59,7 +59,7 @@ impl Fixed {
                 "inside (-89.9, 89.9) deg (the equations are singular at the poles)",
             ),
             Fixed::State(i, v) => (v, i < idx::S, "a state component"),
-            Fixed::Cl(v) => (v, v.abs() <= 20.0, "in [-20, 20]"),
+            Fixed::LiftToDrag(v) => (v, v.abs() <= 50.0, "in [-50, 50]"),
             Fixed::Cd(v) => (v, v > 0.0 && v <= 50.0, "in (0, 50]"),
         };
         if value.is_finite() && ok {

@@ -3,9 +3,15 @@
 //! in, bounds, and a free/fixed flag.
 //!
 //! Column layout of the full parameter vector: the six initial-state components
-//! (v, gamma, psi, h, lat, lon at the first track time), then CL and CD of each
-//! segment, then the switch times, then the coefficients of the density correction
-//! (docs/model.md, "Density correction").
+//! (v, gamma, psi, h, lat, lon at the first track time), then the L/D and ln(CD) of
+//! each segment, then the switch times, then the coefficients of the density
+//! correction (docs/model.md, "Density correction").
+//!
+//! A segment's aerodynamics are driven as L/D and ln(CD) (CL = L/D · CD), not as CL
+//! and CD: L/D is what a track determines best, and a density error delta
+//! multiplies lift and drag alike, so that its trade with the coefficients is the
+//! straight line ln(CD) + delta = const instead of a curved valley the optimizer
+//! would crawl along.
 
 use crate::model::state::{from_core, CoreState, State, CORE_DIM};
 use crate::model::{Aero, DensityCorrection, Schedule};
@@ -41,10 +47,10 @@ pub struct ModelParams {
 pub enum Column {
     /// Initial-state component `i`.
     State(usize),
-    /// CL of segment `j`.
-    Cl(usize),
-    /// CD of segment `j`.
-    Cd(usize),
+    /// L/D = CL/CD of segment `j`.
+    LiftToDrag(usize),
+    /// ln(CD) of segment `j` (its L/D held when it moves).
+    LnCd(usize),
     /// Switch time `k`.
     Switch(usize),
     /// Coefficient `m` of the density correction.
@@ -87,13 +93,13 @@ impl ModelParams {
         self.col_density(0) + self.density.len()
     }
 
-    /// Column of CL of segment `j`.
-    pub fn col_cl(&self, j: usize) -> usize {
+    /// Column of L/D of segment `j`.
+    pub fn col_ld(&self, j: usize) -> usize {
         CORE_DIM + 2 * j
     }
 
-    /// Column of CD of segment `j`.
-    pub fn col_cd(&self, j: usize) -> usize {
+    /// Column of ln(CD) of segment `j`.
+    pub fn col_ln_cd(&self, j: usize) -> usize {
         CORE_DIM + 2 * j + 1
     }
 
@@ -115,9 +121,9 @@ impl ModelParams {
         } else if c < CORE_DIM + na {
             let j = (c - CORE_DIM) / 2;
             if (c - CORE_DIM) % 2 == 0 {
-                Column::Cl(j)
+                Column::LiftToDrag(j)
             } else {
-                Column::Cd(j)
+                Column::LnCd(j)
             }
         } else if c < self.col_density(0) {
             Column::Switch(c - CORE_DIM - na)
@@ -130,8 +136,8 @@ impl ModelParams {
     pub fn get(&self, c: usize) -> f64 {
         match self.column(c) {
             Column::State(i) => self.x0[i],
-            Column::Cl(j) => self.schedule.segments[j].cl,
-            Column::Cd(j) => self.schedule.segments[j].cd,
+            Column::LiftToDrag(j) => self.schedule.segments[j].lift_to_drag(),
+            Column::LnCd(j) => self.schedule.segments[j].cd.ln(),
             Column::Switch(k) => self.schedule.switch_times_s[k],
             Column::Density(m) => self.density.coefficients()[m],
         }
@@ -141,8 +147,16 @@ impl ModelParams {
     pub fn set(&mut self, c: usize, v: f64) {
         match self.column(c) {
             Column::State(i) => self.x0[i] = v,
-            Column::Cl(j) => self.schedule.segments[j].cl = v,
-            Column::Cd(j) => self.schedule.segments[j].cd = v,
+            Column::LiftToDrag(j) => {
+                let a = &mut self.schedule.segments[j];
+                a.cl = v * a.cd;
+            }
+            Column::LnCd(j) => {
+                let a = &mut self.schedule.segments[j];
+                let e = a.lift_to_drag();
+                a.cd = v.exp();
+                a.cl = e * a.cd;
+            }
             Column::Switch(k) => self.schedule.switch_times_s[k] = v,
             Column::Density(m) => self.density.coefficients_mut()[m] = v,
         }
@@ -152,8 +166,8 @@ impl ModelParams {
     pub fn name(&self, c: usize) -> String {
         match self.column(c) {
             Column::State(i) => STATE_NAMES[i].to_string(),
-            Column::Cl(j) => format!("cl[{j}]"),
-            Column::Cd(j) => format!("cd[{j}]"),
+            Column::LiftToDrag(j) => format!("lift_to_drag[{j}]"),
+            Column::LnCd(j) => format!("ln_cd[{j}]"),
             Column::Switch(k) => format!("switch[{k}]_s"),
             Column::Density(m) => format!("density[{m}]"),
         }
@@ -198,7 +212,8 @@ pub fn scale(p: &ModelParams, c: usize) -> f64 {
         Column::State(1) | Column::State(2) => 1e-4, // gamma, psi: 0.1 mrad
         Column::State(3) => 0.05,                    // h: 50 m
         Column::State(_) => 1e-5,                    // lat, lon: ~64 m
-        Column::Cl(j) | Column::Cd(j) => 1e-2 * p.aero(j).cd.abs().max(0.05),
+        Column::LiftToDrag(_) => 1e-2,               // 0.01 in L/D
+        Column::LnCd(_) => 1e-2,                     // 1 % of CD
         Column::Switch(_) => 1.0,
         // 10 % of the density: a fifth to a third of the prior's sd, so that the
         // directions only the prior holds are as well scaled as the others.
@@ -217,14 +232,16 @@ pub fn bounds(p: &ModelParams, c: usize, t_end_s: f64, min_gap_s: f64) -> (f64, 
         Column::State(3) => (-5.0, 2000.0),
         Column::State(4) => (-FRAC_PI_2 + 1e-3, FRAC_PI_2 - 1e-3),
         Column::State(_) => (f64::NEG_INFINITY, f64::INFINITY),
-        Column::Cl(_) => (-20.0, 20.0),
-        Column::Cd(_) => (1e-4, 50.0),
+        Column::LiftToDrag(_) => (-50.0, 50.0),
+        Column::LnCd(_) => (1e-4_f64.ln(), 50.0_f64.ln()),
         Column::Switch(k) => {
             let (lo, _) = p.segment_span_s(k, t_end_s);
             let (_, hi) = p.segment_span_s(k + 1, t_end_s);
             (lo + min_gap_s, hi - min_gap_s)
         }
-        // ln(rho / rho_model) within ±5: a factor of 150 either way.
-        Column::Density(_) => (-5.0, 5.0),
+        // ln(rho / rho_model) within ±1.5, a factor of 4.5 either way: three
+        // times the largest prior sd (the exponential model's 0.5); a base model
+        // further off than that is the wrong model, not an error to correct.
+        Column::Density(_) => (-1.5, 1.5),
     }
 }

@@ -11,24 +11,10 @@ use serde::Serialize;
 
 use super::editing::EditedPoint;
 use super::options::{FitOptions, SigmaSource};
-use super::params::ModelParams;
-use super::result::{Detection, FitResult, Work};
+use super::result::{Detection, FitResult, SegmentSigmas, Work};
 use super::scan::ScanResult;
 use crate::model::state::idx;
 use crate::views::{SegmentView, StateView, TimedState};
-
-/// 1-sigma uncertainties of a segment.
-#[derive(Clone, Debug, Serialize)]
-pub struct SegmentSigma {
-    /// CL.
-    pub cl: f64,
-    /// CD.
-    pub cd: f64,
-    /// L/D.
-    pub lift_to_drag: f64,
-    /// Ballistic coefficient (kg/m²).
-    pub ballistic_coefficient_kg_m2: f64,
-}
 
 /// One segment of the fitted schedule (CL and CD at the fixed m/S; L/D and the
 /// ballistic coefficient independent of it), with its 1-sigma.
@@ -38,7 +24,7 @@ pub struct SegmentReport {
     #[serde(flatten)]
     pub segment: SegmentView,
     /// 1-sigma.
-    pub sigma: SegmentSigma,
+    pub sigma: SegmentSigmas,
 }
 
 /// 1-sigma of a maneuver's quantities.
@@ -243,12 +229,6 @@ impl ModelReport {
     }
 }
 
-/// L/D of segment `j` and its gradient with respect to (CL, CD).
-fn ld_and_grad(p: &ModelParams, j: usize) -> (f64, [f64; 2]) {
-    let a = p.aero(j);
-    (a.cl / a.cd, [1.0 / a.cd, -a.cl / (a.cd * a.cd)])
-}
-
 /// The fitted schedule's segments with their sigmas.
 fn segments(res: &FitResult) -> Vec<SegmentReport> {
     let p = &res.params;
@@ -256,18 +236,9 @@ fn segments(res: &FitResult) -> Vec<SegmentReport> {
     (0..p.n_segments())
         .map(|j| {
             let (start, end) = p.segment_span_s(j, res.run.t_end());
-            let cols = [p.col_cl(j), p.col_cd(j)];
-            let (_, g) = ld_and_grad(p, j);
-            let cd = p.aero(j).cd;
             SegmentReport {
                 segment: SegmentView::new(start, end, p.aero(j), ms),
-                sigma: SegmentSigma {
-                    cl: res.sigma_of(cols[0]),
-                    cd: res.sigma_of(cols[1]),
-                    lift_to_drag: res.sigma_of_function(&cols, &g),
-                    ballistic_coefficient_kg_m2: res
-                        .sigma_of_function(&cols, &[0.0, -ms / (cd * cd)]),
-                },
+                sigma: res.segment_sigmas(j),
             }
         })
         .collect()
@@ -286,9 +257,7 @@ fn maneuvers(res: &FitResult, segments: &[SegmentReport]) -> Vec<ManeuverReport>
             let mut hint = 0;
             res.run.eval(t, &mut hint, &mut buf);
             let (before, after) = (&segments[k], &segments[k + 1]);
-            let cols = [p.col_cl(k), p.col_cd(k), p.col_cl(k + 1), p.col_cd(k + 1)];
-            let (e0, g0) = ld_and_grad(p, k);
-            let (e1, g1) = ld_and_grad(p, k + 1);
+            let (e0, e1) = (p.aero(k).lift_to_drag(), p.aero(k + 1).lift_to_drag());
             let (sl, cl) = buf[idx::LAT].sin_cos();
             ManeuverReport {
                 t_s: t,
@@ -308,8 +277,7 @@ fn maneuvers(res: &FitResult, segments: &[SegmentReport]) -> Vec<ManeuverReport>
                     t_s: res.sigma_of(p.col_switch(k)),
                     lift_to_drag_before: before.sigma.lift_to_drag,
                     lift_to_drag_after: after.sigma.lift_to_drag,
-                    lift_to_drag_change: res
-                        .sigma_of_function(&cols, &[-g0[0], -g0[1], g1[0], g1[1]]),
+                    lift_to_drag_change: res.sigma_lift_to_drag_change(k),
                     ballistic_coefficient_before_kg_m2: before.sigma.ballistic_coefficient_kg_m2,
                     ballistic_coefficient_after_kg_m2: after.sigma.ballistic_coefficient_kg_m2,
                 },

@@ -127,6 +127,20 @@ pub struct Work {
     pub rhs_evaluations: usize,
 }
 
+/// The 1-sigma uncertainties of a segment's aerodynamics (the report's
+/// `segments[].sigma`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SegmentSigmas {
+    /// CL.
+    pub cl: f64,
+    /// CD.
+    pub cd: f64,
+    /// L/D.
+    pub lift_to_drag: f64,
+    /// Ballistic coefficient (kg/m²).
+    pub ballistic_coefficient_kg_m2: f64,
+}
+
 /// The outcome of a fit.
 #[derive(Clone, Debug)]
 pub struct FitResult {
@@ -152,8 +166,11 @@ pub struct FitResult {
     pub solver_log: Vec<SolverLogEntry>,
     /// The fitted model on the whole track, with sensitivities.
     pub run: ModelRun,
-    /// The models the track was fitted with, and the integrator settings.
+    /// The models the track was fitted with, and the integrator settings (the base
+    /// air: the fitted density correction is `params.density`).
     pub propagator: Propagator,
+    /// The prior of the density correction, when it was fitted.
+    pub density_prior: Option<super::density_prior::DensityPrior>,
     /// UTC of t = 0 when the track gave UTC times.
     pub epoch_utc: Option<String>,
     /// What was measured, in words.
@@ -217,6 +234,28 @@ impl FitResult {
             (Some(i), Some(j)) => self.covariance.matrix[(i, j)],
             _ => 0.0,
         }
+    }
+
+    /// The 1-sigma of segment `j`'s aerodynamics, from its drivers L/D and ln(CD):
+    /// CL = L/D · CD has the gradient (CD, CL), CD (0, CD), beta = m/(CD S)
+    /// (0, −beta).
+    pub fn segment_sigmas(&self, j: usize) -> SegmentSigmas {
+        let p = &self.params;
+        let cols = [p.col_ld(j), p.col_ln_cd(j)];
+        let a = p.aero(j);
+        let beta = a.ballistic_coefficient_kg_m2(self.propagator.vehicle.mass_per_area_kg_m2);
+        SegmentSigmas {
+            cl: self.sigma_of_function(&cols, &[a.cd, a.cl]),
+            cd: self.sigma_of_function(&cols, &[0.0, a.cd]),
+            lift_to_drag: self.sigma_of(cols[0]),
+            ballistic_coefficient_kg_m2: self.sigma_of_function(&cols, &[0.0, -beta]),
+        }
+    }
+
+    /// The 1-sigma of the change of L/D across switch `k`, L/D_{k+1} − L/D_k.
+    pub fn sigma_lift_to_drag_change(&self, k: usize) -> f64 {
+        let p = &self.params;
+        self.sigma_of_function(&[p.col_ld(k), p.col_ld(k + 1)], &[-1.0, 1.0])
     }
 
     /// 1-sigma of a function of the columns `cols`, given its gradient `grad`.

@@ -1,9 +1,9 @@
 //! The maneuver test: a generalized likelihood-ratio scan over candidate switch
 //! times, done with linear algebra on the sensitivities of the current fit.
 //!
-//! A new switch at τ inside segment j, with coefficient changes δ = (δCL, δCD) from τ
-//! to the end of segment j, moves the state at a later time t by
-//! `[G_j(t) − Φ(t) Φ(τ)⁻¹ G_j(τ)] δ`, where G_j = ∂x/∂(CL_j, CD_j) and Φ = ∂x/∂x₀ come
+//! A new switch at τ inside segment j, with coefficient changes δ = (δ L/D, δ ln CD)
+//! from τ to the end of segment j, moves the state at a later time t by
+//! `[G_j(t) − Φ(t) Φ(τ)⁻¹ G_j(τ)] δ`, where G_j = ∂x/∂(L/D_j, ln CD_j) and Φ = ∂x/∂x₀ come
 //! from the one integration of the variational equations. With U = W H G_j and
 //! V = W H Φ (whitened observation partials), the new Jacobian columns are
 //! C(τ) = D_τ (U − V M(τ)), M(τ) = Φ(τ)⁻¹ G_j(τ), D_τ keeping the rows after τ. The
@@ -68,14 +68,14 @@ pub struct ScanResult {
     pub p_family: f64,
     /// Candidates scanned.
     pub candidates: usize,
-    /// Linearized (δCL, δCD) of the new segment.
+    /// Linearized (δ(L/D), δln(CD)) of the new segment.
     #[serde(skip)]
     pub delta_aero: [f64; 2],
 }
 
 /// The whitened observation partials of a run, per observation i: V = W H Φ
 /// (rows × 6) and, per segment j, U_j = W H G_j (rows × 2), with Φ = ∂x/∂x₀ and
-/// G_j = ∂x/∂(CL_j, CD_j) themselves. Rows beyond the model's count are zero.
+/// G_j = ∂x/∂(L/D_j, ln CD_j) themselves. Rows beyond the model's count are zero.
 struct Partials {
     v: Vec<M36>,
     u: Vec<Vec<M32>>,
@@ -123,8 +123,8 @@ impl Partials {
             out.phi.push(phi);
             for j in 0..nseg {
                 let mut g = M62::zeros();
-                g.set_column(0, &col(&buf, p.col_cl(j)));
-                g.set_column(1, &col(&buf, p.col_cd(j)));
+                g.set_column(0, &col(&buf, p.col_ld(j)));
+                g.set_column(1, &col(&buf, p.col_ln_cd(j)));
                 out.u[j].push(hw * g);
                 out.g[j].push(g);
             }
@@ -175,6 +175,18 @@ impl Candidates {
     }
 }
 
+/// A candidate with the linearized joint refit it predicts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Candidate {
+    /// The candidate and its test.
+    pub scan: ScanResult,
+    /// The change of the old free drivers (normalized units, in the order of the
+    /// Jacobian's columns) that the joint linearized refit with the new switch
+    /// makes: Δθ = −R⁻¹ (Qᵀr + QᵀC δ), with J = QR. A refit started from it starts
+    /// near its solution.
+    pub joint_step: DVector<f64>,
+}
+
 /// Scans every observation time with at least `min_side` observations between it and
 /// the neighbouring switches or ends. `run` must carry sensitivities to every column
 /// of `p`; `jac` is the whitened Jacobian of the free columns, `r` the whitened
@@ -190,7 +202,7 @@ pub fn scan(
     r: &DVector<f64>,
     jac: &DMatrix<f64>,
     min_side: usize,
-) -> Vec<ScanResult> {
+) -> Vec<Candidate> {
     // Rows that carry weight (an edited point or an unmeasured range rate does not).
     let rows = model.weighted_rows(sigma);
     let d = rows as f64 - jac.ncols() as f64 - 2.0;
@@ -202,8 +214,9 @@ pub fn scan(
         return Vec::new();
     }
     let partials = Partials::of(model, run, p, obs, sigma);
+    let qr = jac.clone().qr();
     let sweep = Sweep {
-        q: jac.clone().qr().q(),
+        q: qr.q(),
         r,
         d,
         rows_per_obs: model.rows(),
@@ -211,11 +224,20 @@ pub fn scan(
         partials: &partials,
         cands: &cands,
     };
-    let all: Vec<ScanResult> = (0..p.n_segments())
+    let all: Vec<(ScanResult, DVector<f64>)> = (0..p.n_segments())
         .filter(|&j| cands.first[j] != usize::MAX)
         .flat_map(|j| sweep.segment(j))
         .collect();
+    let r_tri = qr.r();
     local_maxima(all, min_side)
+        .into_iter()
+        .map(|(scan, w)| Candidate {
+            scan,
+            joint_step: -r_tri
+                .solve_upper_triangular(&w)
+                .unwrap_or_else(|| DVector::zeros(w.len())),
+        })
+        .collect()
 }
 
 /// One backward pass over the observations of the scan: what it needs.
@@ -235,7 +257,10 @@ impl Sweep<'_> {
     /// The candidates of segment `j`: from the last observation back to the
     /// segment's first, the suffix sums of UᵀU, UᵀV, VᵀV, Uᵀr, Vᵀr, QᵀU, QᵀV, and at
     /// each candidate τ the linearized χ² decrease of a new switch there.
-    fn segment(&self, j: usize) -> Vec<ScanResult> {
+    ///
+    /// Each candidate comes with Qᵀr + QᵀC δ, from which the joint refit's change of
+    /// the old drivers follows.
+    fn segment(&self, j: usize) -> Vec<(ScanResult, DVector<f64>)> {
         let (n, m_rows, n_free) = (self.obs.len(), self.rows_per_obs, self.q.ncols());
         let chi2 = self.r.norm_squared();
         let qr_vec = self.q.tr_mul(self.r);
@@ -268,17 +293,21 @@ impl Sweep<'_> {
                         let f = 0.5 * dchi2 / ((chi2 - dchi2).max(f64::MIN_POSITIVE) / self.d);
                         let delta = -(binv * a);
                         let p1 = f2_tail(f, self.d);
-                        out.push(ScanResult {
-                            t_s: self.obs[i].t_s,
-                            obs_index: i,
-                            segment: j,
-                            delta_chi2: dchi2,
-                            f_ratio: f,
-                            p_single: p1,
-                            p_family: (p1 * candidates as f64).min(1.0),
-                            candidates,
-                            delta_aero: [delta[0], delta[1]],
-                        });
+                        let w = &qr_vec + &qtc * DVector::from_column_slice(delta.as_slice());
+                        out.push((
+                            ScanResult {
+                                t_s: self.obs[i].t_s,
+                                obs_index: i,
+                                segment: j,
+                                delta_chi2: dchi2,
+                                f_ratio: f,
+                                p_single: p1,
+                                p_family: (p1 * candidates as f64).min(1.0),
+                                candidates,
+                                delta_aero: [delta[0], delta[1]],
+                            },
+                            w,
+                        ));
                     }
                 }
             }
@@ -306,13 +335,13 @@ impl Sweep<'_> {
 
 /// The candidates best first, each at least `2 min_side` observations from every
 /// better one, at most five.
-fn local_maxima(mut all: Vec<ScanResult>, min_side: usize) -> Vec<ScanResult> {
-    all.sort_by(|a, b| b.f_ratio.total_cmp(&a.f_ratio));
-    let mut picked: Vec<ScanResult> = Vec::new();
+fn local_maxima<T>(mut all: Vec<(ScanResult, T)>, min_side: usize) -> Vec<(ScanResult, T)> {
+    all.sort_by(|a, b| b.0.f_ratio.total_cmp(&a.0.f_ratio));
+    let mut picked: Vec<(ScanResult, T)> = Vec::new();
     for c in all {
         if picked
             .iter()
-            .all(|p| p.obs_index.abs_diff(c.obs_index) >= 2 * min_side)
+            .all(|p| p.0.obs_index.abs_diff(c.0.obs_index) >= 2 * min_side)
         {
             picked.push(c);
             if picked.len() == 5 {

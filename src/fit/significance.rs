@@ -27,14 +27,14 @@ pub fn bonferroni(f: f64, d: f64, candidates: usize) -> f64 {
 }
 
 /// Wald's test of switch `k` of a fit: is the change of the free ones of
-/// (CL, CD) across it significant? F = Δᵀ Cov(Δ)⁻¹ Δ / m with m the number of free
+/// (L/D, ln CD) across it significant? F = Δᵀ Cov(Δ)⁻¹ Δ / m with m the number of free
 /// differences, against the F(2, d) tail. Returns the F ratio and its Bonferroni
 /// bound over `candidates`.
 pub(crate) fn wald_switch_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) {
     let p = &fit.params;
     let pairs = [
-        (p.col_cl(k), p.col_cl(k + 1)),
-        (p.col_cd(k), p.col_cd(k + 1)),
+        (p.col_ld(k), p.col_ld(k + 1)),
+        (p.col_ln_cd(k), p.col_ln_cd(k + 1)),
     ];
     let idx = |c: usize| fit.free.iter().position(|&f| f == c);
     // Rows of A (the difference, in normalized units) and Δ (physical).
@@ -59,7 +59,7 @@ pub(crate) fn wald_switch_test(fit: &WindowFit, k: usize, candidates: usize) -> 
     let m = rows.len();
     let d = fit.dof();
     let s2 = fit.chi2() / d;
-    let jtj = fit.jac.tr_mul(&fit.jac);
+    let jtj = super::lm::gram(&fit.jac);
     let Some(chol) = jtj.cholesky() else {
         return (f64::INFINITY, 0.0);
     };

@@ -30,6 +30,19 @@ pub(crate) struct Solver<'a> {
     pub observer: Option<Arc<dyn FitObserver>>,
 }
 
+/// What a least-squares run holds beyond the fixed drivers, and when it may stop
+/// early.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct RunOptions<'h> {
+    /// Switch times held where they are.
+    pub hold_switches_s: &'h [f64],
+    /// Hold the density correction where it is.
+    pub hold_density: bool,
+    /// χ² per weighted row above which, after a few iterations, the run stops: a
+    /// misfit that refining the drivers will not cure.
+    pub misfit_chi2_per_row: Option<f64>,
+}
+
 /// One least-squares run on a window.
 pub(crate) struct WindowFit {
     /// The drivers at the solution.
@@ -63,6 +76,16 @@ pub(crate) struct WindowFit {
     pub rows: usize,
 }
 
+impl<'h> RunOptions<'h> {
+    /// Everything free but the switches at `hold`.
+    pub fn holding(hold: &'h [f64]) -> Self {
+        RunOptions {
+            hold_switches_s: hold,
+            ..RunOptions::default()
+        }
+    }
+}
+
 impl WindowFit {
     /// χ² at the solution.
     pub fn chi2(&self) -> f64 {
@@ -87,8 +110,8 @@ pub(crate) fn free_columns(p: &ModelParams, opts: &FitOptions) -> Vec<usize> {
     (0..p.n_columns())
         .filter(|&c| match p.column(c) {
             Column::State(i) => !fixed(&|f| matches!(f, Fixed::State(k, _) if *k == i)),
-            Column::Cl(_) => !fixed(&|f| matches!(f, Fixed::Cl(_))),
-            Column::Cd(_) => !fixed(&|f| matches!(f, Fixed::Cd(_))),
+            Column::LiftToDrag(_) => !fixed(&|f| matches!(f, Fixed::LiftToDrag(_))),
+            Column::LnCd(_) => !fixed(&|f| matches!(f, Fixed::Cd(_))),
             Column::Switch(k) => !opts.known_switches_s.contains(&p.switches_s()[k]),
             Column::Density(_) => true,
         })
@@ -100,8 +123,11 @@ pub(crate) fn apply_fixed(p: &mut ModelParams, opts: &FitOptions) {
     for f in &opts.fixed {
         match *f {
             Fixed::State(i, v) => p.x0[i] = v,
-            Fixed::Cl(v) => p.schedule.segments.iter_mut().for_each(|a| a.cl = v),
-            Fixed::Cd(v) => p.schedule.segments.iter_mut().for_each(|a| a.cd = v),
+            Fixed::LiftToDrag(v) => p.schedule.segments.iter_mut().for_each(|a| a.cl = v * a.cd),
+            Fixed::Cd(v) => p.schedule.segments.iter_mut().for_each(|a| {
+                a.cl *= v / a.cd;
+                a.cd = v;
+            }),
         }
     }
 }
@@ -164,19 +190,21 @@ impl LeastSquares for WindowProblem<'_> {
 
 impl Solver<'_> {
     /// Fits the drivers of `p0` to `obs` weighted by `sigma`, every driver free but
-    /// the fixed ones, the known switches and the switches at `hold_switches_s`.
+    /// the fixed ones, the known switches and what `run` holds.
     pub fn solve(
         &self,
         obs: &[Observation],
         sigma: &[Sigma],
         p0: &ModelParams,
-        hold_switches_s: &[f64],
+        run: RunOptions<'_>,
     ) -> Result<WindowFit, Error> {
         let model = &self.model;
         let t_end_s = obs.last().expect("a window has points").t_s;
         let mut free = free_columns(p0, self.opts);
-        free.retain(|&c| {
-            !matches!(p0.column(c), Column::Switch(k) if hold_switches_s.contains(&p0.switches_s()[k]))
+        free.retain(|&c| match p0.column(c) {
+            Column::Switch(k) => !run.hold_switches_s.contains(&p0.switches_s()[k]),
+            Column::Density(_) => !run.hold_density,
+            _ => true,
         });
         let scales: Vec<f64> = free.iter().map(|&c| scale(p0, c)).collect();
         let (mut lo, mut hi) = (DVector::zeros(free.len()), DVector::zeros(free.len()));
@@ -197,7 +225,10 @@ impl Solver<'_> {
             t_end_s,
             last: RefCell::new(None),
         };
-        let mut exec = Executor::new(problem, LevenbergMarquardt::default())
+        let rows = model.weighted_rows(sigma).max(1) as f64;
+        let mut solver = LevenbergMarquardt::default();
+        solver.misfit_cost = run.misfit_chi2_per_row.map(|c| 0.5 * c * rows);
+        let mut exec = Executor::new(problem, solver)
             .configure(|s| {
                 s.param(DVector::zeros(free.len()))
                     .max_iters(self.opts.max_iterations)

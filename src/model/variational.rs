@@ -13,9 +13,11 @@ use super::state::idx;
 pub use super::state::CORE_DIM;
 
 /// The six-state equations of one segment with their sensitivities to `n_params`
-/// parameters; `cl_col` / `cd_col` are the columns of this segment's CL and CD,
-/// `density_col` the column of the first coefficient of the Earth's density
-/// correction (its others follow), when they are among the parameters.
+/// parameters; `ld_col` / `ln_cd_col` are the columns of this segment's L/D and
+/// ln(CD) (CL = L/D · CD), `density_col` the column of the first coefficient of the
+/// Earth's density correction (its others follow), when they are among the
+/// parameters. Their B columns: ∂f/∂(L/D) = CD ∂f/∂CL, ∂f/∂ln(CD) = CD ∂f/∂CD +
+/// CL ∂f/∂CL (= ∂f/∂ln rho), ∂f/∂c_k = N_k(h) ∂f/∂ln rho.
 #[derive(Clone, Debug)]
 pub struct VariationalDynamics {
     eq: EntryDynamics,
@@ -23,8 +25,8 @@ pub struct VariationalDynamics {
     cos_bank: f64,
     sin_bank: f64,
     n_params: usize,
-    cl_col: usize,
-    cd_col: usize,
+    ld_col: usize,
+    ln_cd_col: usize,
     density_col: usize,
 }
 
@@ -55,8 +57,8 @@ impl VariationalDynamics {
         aero: &Aero,
         heading: HeadingRate,
         n_params: usize,
-        cl_col: usize,
-        cd_col: usize,
+        ld_col: usize,
+        ln_cd_col: usize,
         density_col: usize,
     ) -> Self {
         debug_assert!(
@@ -70,8 +72,8 @@ impl VariationalDynamics {
             cos_bank,
             sin_bank,
             n_params,
-            cl_col,
-            cd_col,
+            ld_col,
+            ln_cd_col,
             density_col,
         }
     }
@@ -206,22 +208,29 @@ impl OdeSystem for VariationalDynamics {
         for c in 0..self.n_params {
             let s = &y[CORE_DIM * (c + 1)..CORE_DIM * (c + 2)];
             let ds = &mut d[CORE_DIM * (c + 1)..CORE_DIM * (c + 2)];
-            for i in 0..CORE_DIM {
-                let row = &a[i];
-                ds[i] = row[0] * s[0]
-                    + row[1] * s[1]
-                    + row[2] * s[2]
-                    + row[3] * s[3]
-                    + row[4] * s[4]
-                    + row[5] * s[5];
-            }
-            if c == self.cl_col {
-                for (d, b) in ds.iter_mut().zip(&lin.b_cl) {
-                    *d += b;
+            // A sensitivity still exactly zero (a segment, switch or density knot
+            // the flight has not reached yet) has A s = 0: exact, and most of the
+            // columns for most of a flight.
+            if s.iter().all(|&x| x == 0.0) {
+                ds.fill(0.0);
+            } else {
+                for i in 0..CORE_DIM {
+                    let row = &a[i];
+                    ds[i] = row[0] * s[0]
+                        + row[1] * s[1]
+                        + row[2] * s[2]
+                        + row[3] * s[3]
+                        + row[4] * s[4]
+                        + row[5] * s[5];
                 }
             }
-            if c == self.cd_col {
-                for (d, b) in ds.iter_mut().zip(&lin.b_cd) {
+            if c == self.ld_col {
+                for (d, b) in ds.iter_mut().zip(&lin.b_cl) {
+                    *d += self.cd * b;
+                }
+            }
+            if c == self.ln_cd_col {
+                for (d, b) in ds.iter_mut().zip(&lin.b_ln_rho) {
                     *d += b;
                 }
             }

@@ -148,10 +148,9 @@ pub fn figures(
     for j in 0..p.n_segments() {
         let (cl, cd) = (p.aero(j).cl, p.aero(j).cd);
         let (a, b) = p.segment_span_s(j, t_end);
-        let cols = [p.col_cl(j), p.col_cd(j)];
         let (ld, beta) = (cl / cd, ms / cd);
-        let s_ld = res.sigma_of_function(&cols, &[1.0 / cd, -cl / (cd * cd)]);
-        let s_beta = res.sigma_of_function(&cols, &[0.0, -ms / (cd * cd)]);
+        let sig = res.segment_sigmas(j);
+        let (s_ld, s_beta) = (sig.lift_to_drag, sig.ballistic_coefficient_kg_m2);
         ld_steps.extend([(a, ld), (b, ld)]);
         beta_steps.extend([(a, beta), (b, beta)]);
         let mid = 0.5 * (a + b);
