@@ -102,6 +102,16 @@ pub struct FitArgs {
     /// 40 %), or take the model's air as it is (off: the thesis's pure model).
     #[arg(long, value_enum, default_value = "on")]
     density_correction: OnOff,
+    /// Prior sd of the density correction, in ln(rho) (default 0.5 for the
+    /// exponential model, 0.3 for US76 or a table).
+    #[arg(long, value_name = "SIGMA")]
+    density_sigma: Option<f64>,
+    /// Correlation length of the density correction's prior (km).
+    #[arg(long, value_name = "KM", default_value_t = reentry_fit::fit::density_prior::CORRELATION_KM)]
+    density_correlation_km: f64,
+    /// Knot spacing of the density correction (km).
+    #[arg(long, value_name = "KM", default_value_t = reentry_fit::fit::density_prior::KNOT_SPACING_KM)]
+    density_knot_spacing_km: f64,
     /// Predict the impact point and time with their 1 sigma and 95 % ellipse
     /// (linearized from the covariance and by Monte-Carlo), assuming no further
     /// maneuver after the track.
@@ -215,7 +225,7 @@ impl FitObserver for Progress {
 impl FitArgs {
     /// The fit options these arguments give (checked by the fit itself).
     fn options(&self) -> Result<FitOptions, Error> {
-        let mut earth = self.model.earth();
+        let mut earth = self.model.earth()?;
         if self.geodetic == GeodeticArg::Wgs84 {
             earth.altitude_datum = reentry_fit::model::AltitudeDatum::Wgs84;
         }
@@ -239,9 +249,11 @@ impl FitArgs {
                     reentry_fit::fit::JacobianMethod::CentralDifference
                 }
             },
-            density_correction: match self.density_correction {
-                OnOff::On => reentry_fit::fit::DensityCorrectionOptions::default(),
-                OnOff::Off => reentry_fit::fit::DensityCorrectionOptions::off(),
+            density_correction: reentry_fit::fit::DensityCorrectionOptions {
+                enabled: self.density_correction == OnOff::On,
+                sigma_ln: self.density_sigma,
+                correlation_km: self.density_correlation_km,
+                knot_spacing_km: self.density_knot_spacing_km,
             },
             ..FitOptions::default()
         })

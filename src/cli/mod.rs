@@ -83,19 +83,12 @@ pub struct ModelArgs {
     /// with the Coriolis and transport terms; the state stays Earth-relative).
     #[arg(long)]
     pub rotating: bool,
-    /// Atmosphere model: the thesis's exponential (1.752 kg/m³, H = 6.7 km) or the
-    /// U.S. Standard Atmosphere 1976.
-    #[arg(long, value_enum, default_value = "exponential")]
-    pub atmosphere: AtmosphereArg,
-}
-
-/// Atmosphere model.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum AtmosphereArg {
-    /// rho = 1.752 exp(-h / 6.7 km) kg/m³ (the thesis).
-    Exponential,
-    /// The U.S. Standard Atmosphere 1976, 0-1000 km.
-    Us76,
+    /// The model's atmosphere: `exponential` (the thesis's, 1.752 kg/m³ with
+    /// H = 6.7 km), `us76` (the U.S. Standard Atmosphere 1976) or `table:FILE` (a CSV
+    /// of alt_km, density_kg_m3[, temperature_k]; docs/formats.md). The fit corrects
+    /// it with altitude unless --density-correction off.
+    #[arg(long, value_name = "MODEL", default_value = "exponential")]
+    pub atmosphere: String,
 }
 
 /// Gravity model.
@@ -108,27 +101,38 @@ pub enum GravityArg {
 }
 
 impl ModelArgs {
-    /// The Earth these options describe.
-    pub fn earth(&self) -> reentry_fit::model::Earth {
-        use reentry_fit::model::{constants, Earth, Gravity};
-        Earth {
+    /// The Earth these options describe (reading a table atmosphere's file).
+    pub fn earth(&self) -> Result<reentry_fit::model::Earth, Error> {
+        use reentry_fit::model::{constants, Atmosphere, Earth, Gravity};
+        let atmosphere = match self.atmosphere.as_str() {
+            "exponential" => Atmosphere::default(),
+            "us76" => Atmosphere::Us76,
+            other => match other.strip_prefix("table:") {
+                Some(file) if !file.is_empty() => Atmosphere::Table(
+                    reentry_fit::io::atmosphere_csv::read(std::path::Path::new(file))?,
+                ),
+                _ => {
+                    return Err(Error::Usage(format!(
+                        "--atmosphere {other}: expected exponential, us76 or table:FILE"
+                    )))
+                }
+            },
+        };
+        Ok(Earth {
             gravity: match self.gravity {
                 GravityArg::Constant => Gravity::default(),
                 GravityArg::InverseSquare => Gravity::InverseSquare {
                     mu_km3_s2: constants::MU_EARTH_KM3_S2,
                 },
             },
-            atmosphere: match self.atmosphere {
-                AtmosphereArg::Exponential => reentry_fit::model::Atmosphere::default(),
-                AtmosphereArg::Us76 => reentry_fit::model::Atmosphere::Us76,
-            },
+            atmosphere,
             rotation_rad_s: if self.rotating {
                 constants::EARTH_ROTATION_RAD_S
             } else {
                 0.0
             },
             ..Earth::default()
-        }
+        })
     }
 }
 

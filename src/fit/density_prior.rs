@@ -35,10 +35,10 @@ pub const SIGMA_LN_STANDARD: f64 = 0.3;
 
 /// Correlation length of the density error in altitude (km): the vertical scale of
 /// the real air's departures (a few scale heights).
-pub const CORRELATION_KM: f64 = 10.0;
+pub const CORRELATION_KM: f64 = 7.0;
 
 /// Knot spacing of the correction (km): about one scale height.
-pub const KNOT_SPACING_KM: f64 = 7.0;
+pub const KNOT_SPACING_KM: f64 = 5.0;
 
 /// The prior sd for a base model.
 pub fn default_sigma_ln(base: &Atmosphere) -> f64 {

@@ -33,7 +33,7 @@ use super::options::{FitOptions, SigmaSource};
 use super::params::ModelParams;
 use super::result::{Convergence, Covariance, Detection, FitResult, Goodness, Residuals, Work};
 use super::scan::{scan, Candidate, ScanResult};
-use super::significance::{nested_f_test, wald_switch_test};
+use super::significance::{nested_f_test, wald_lift_to_drag_test, wald_switch_test};
 use super::window::{apply_fixed, free_columns, RunOptions, Solver, WindowFit};
 use crate::error::{Error, InputError};
 use crate::model::{Aero, DensityCorrection, Vehicle};
@@ -45,6 +45,11 @@ const CANDIDATES_TRIED: usize = 2;
 
 /// Rounds of editing and refitting of one window, at most.
 const EDIT_ROUNDS: usize = 4;
+
+/// The windows before the last are converged when the Gauss–Newton step would
+/// lower ½χ² by less than this: within about 0.14 standard deviations of their
+/// minimum, as close as the next, longer window needs to start from.
+const WINDOW_DECREASE_TOL: f64 = 0.01;
 
 /// A run whose χ² per row stays over this many times the last window's (after a
 /// few iterations) stops: the model lacks a maneuver, which the scan will find.
@@ -180,6 +185,11 @@ impl<'a> Detector<'a> {
             },
             jacobian: opts.jacobian,
             with_range_rate: track.has_range_rate(),
+            lift_to_drag_test: !density_grid.is_empty()
+                && !opts
+                    .fixed
+                    .iter()
+                    .any(|f| matches!(f, super::options::Fixed::LiftToDrag(_))),
             density_prior: (!density_grid.is_empty()).then(|| {
                 let dc = &opts.density_correction;
                 DensityPrior::new(
@@ -314,8 +324,11 @@ impl<'a> Detector<'a> {
         &mut self,
         n_w: usize,
         p0: &ModelParams,
-        run: RunOptions<'_>,
+        mut run: RunOptions<'_>,
     ) -> Result<WindowFit, Error> {
+        if n_w < self.obs().len() {
+            run.decrease_tol = WINDOW_DECREASE_TOL;
+        }
         let mut f = self
             .solver
             .solve(&self.obs()[..n_w], &self.sigma[..n_w], p0, run)?;
@@ -335,6 +348,7 @@ impl<'a> Detector<'a> {
             hold_switches_s: hold,
             hold_density: false,
             misfit_chi2_per_row: self.last_chi2_per_row.map(|c| MISFIT_RATIO * c.max(1.0)),
+            ..RunOptions::default()
         }
     }
 
@@ -578,12 +592,22 @@ impl<'a> Detector<'a> {
             );
             let chi2_new = refit.chi2();
             let (f, p_family) = nested_f_test(chi2_old, chi2_new, refit.dof(), s.candidates);
-            if p_family < false_alarm {
+            // With the air free, the switch must also change L/D (see
+            // `fit::significance`).
+            let ld_test = self.solver.model.lift_to_drag_test;
+            let (f_ld, p_ld) = if ld_test {
+                wald_lift_to_drag_test(&refit, k, s.candidates)
+            } else {
+                (f64::NAN, 0.0)
+            };
+            if p_family < false_alarm && p_ld < false_alarm {
                 let detection = Detection {
                     f_ratio: f,
                     delta_chi2: chi2_old - chi2_new,
                     p_false_alarm: p_family,
                     candidates: s.candidates,
+                    lift_to_drag_f_ratio: f_ld,
+                    lift_to_drag_p_false_alarm: if ld_test { p_ld } else { f64::NAN },
                     scan_f_ratio: s.f_ratio,
                     scan_t_s: s.t_s,
                     window_end_s: self.obs()[n_w - 1].t_s,
@@ -592,10 +616,18 @@ impl<'a> Detector<'a> {
                 };
                 return Ok(Trial::Accepted(k, detection, Box::new(refit)));
             }
-            let tried = ScanResult {
-                f_ratio: f,
-                p_family,
-                ..*s
+            let tried = if ld_test {
+                ScanResult {
+                    f_ratio: f_ld,
+                    p_family: p_ld.max(p_family),
+                    ..*s
+                }
+            } else {
+                ScanResult {
+                    f_ratio: f,
+                    p_family,
+                    ..*s
+                }
             };
             if best_rejected.is_none_or(|b| b.p_family < false_alarm || tried.f_ratio > b.f_ratio) {
                 best_rejected = Some(tried);
@@ -618,22 +650,41 @@ impl<'a> Detector<'a> {
                 let Some(det) = self.detections[k] else {
                     continue;
                 };
-                let (mut f, mut p) = wald_switch_test(&fit, k, det.candidates);
-                if p >= false_alarm {
-                    let mut trial = fit.params.clone();
-                    trial.merge(k, t_end);
-                    let without = self.fit(n_w, &trial, RunOptions::default())?;
-                    (f, p) = nested_f_test(without.chi2(), fit.chi2(), fit.dof(), det.candidates);
+                let (f, p) = if self.solver.model.lift_to_drag_test {
+                    // With the air free, a switch stays if its L/D change does.
+                    let (f, p) = wald_lift_to_drag_test(&fit, k, det.candidates);
                     if p >= false_alarm {
+                        let mut trial = fit.params.clone();
+                        trial.merge(k, t_end);
                         log::info!(
-                            "  switch at {:.1} s removed (F {f:.2})",
+                            "  switch at {:.1} s removed (L/D F {f:.2})",
                             fit.params.switches_s()[k]
                         );
+                        fit = self.fit(n_w, &trial, RunOptions::default())?;
                         self.detections.remove(k);
-                        fit = without;
                         continue 'restart;
                     }
-                }
+                    (f, p)
+                } else {
+                    let (mut f, mut p) = wald_switch_test(&fit, k, det.candidates);
+                    if p >= false_alarm {
+                        let mut trial = fit.params.clone();
+                        trial.merge(k, t_end);
+                        let without = self.fit(n_w, &trial, RunOptions::default())?;
+                        (f, p) =
+                            nested_f_test(without.chi2(), fit.chi2(), fit.dof(), det.candidates);
+                        if p >= false_alarm {
+                            log::info!(
+                                "  switch at {:.1} s removed (F {f:.2})",
+                                fit.params.switches_s()[k]
+                            );
+                            self.detections.remove(k);
+                            fit = without;
+                            continue 'restart;
+                        }
+                    }
+                    (f, p)
+                };
                 if let Some(dk) = self.detections[k].as_mut() {
                     dk.final_f_ratio = f;
                     dk.final_p_false_alarm = p;

@@ -42,6 +42,10 @@ pub struct FitModel {
     /// The prior of the density correction, when the drivers have one: its
     /// pseudo-observations follow the observations' rows.
     pub density_prior: Option<super::density_prior::DensityPrior>,
+    /// Whether a switch is a maneuver by its L/D change (the density correction is
+    /// fitted and L/D is free: see `fit::significance`), or by its change of L/D and
+    /// CD together.
+    pub lift_to_drag_test: bool,
 }
 
 /// The six-state equations of each segment of `p` with their sensitivities to the
@@ -126,6 +130,19 @@ impl ModelRun {
     /// The six states alone at `t_s` (cheaper than [`ModelRun::eval`]).
     pub fn eval_state(&self, t_s: f64, hint: &mut usize, buf: &mut [f64; CORE_DIM]) {
         self.dense.eval_with_hint(t_s, hint, buf);
+    }
+
+    /// As [`ModelRun::eval`], but only the altitude, latitude and longitude of the
+    /// state and of every sensitivity (what a position observation needs); the
+    /// other components of `buf` are left as they are.
+    pub fn eval_position_components(&self, t_s: f64, hint: &mut usize, buf: &mut [f64]) {
+        const _: () = assert!(idx::H + 1 == idx::LAT && idx::LAT + 1 == idx::LON);
+        if self.differences.is_empty() {
+            self.dense
+                .eval_strided(t_s, hint, buf, CORE_DIM, idx::H, idx::LON + 1);
+        } else {
+            self.eval(t_s, hint, buf);
+        }
     }
 
     /// State and sensitivities at `t_s` into `buf` (length `dim()`):
@@ -382,7 +399,13 @@ impl FitModel {
         let mut buf = vec![0.0; run.dim()];
         let mut hint = 0;
         for (i, o) in obs.iter().enumerate() {
-            run.eval(o.t_s, &mut hint, &mut buf);
+            if o.radar.is_none() {
+                // A position's rows read h, lat and lon of the state and of each
+                // sensitivity: half of every block of six.
+                run.eval_position_components(o.t_s, &mut hint, &mut buf);
+            } else {
+                run.eval(o.t_s, &mut hint, &mut buf);
+            }
             let w = sigma[i].map(|s| 1.0 / s);
             if o.radar.is_none() {
                 // A position: each row depends on one state (the fast path).

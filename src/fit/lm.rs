@@ -55,6 +55,10 @@ pub struct LevenbergMarquardt {
     /// Converged when the full Gauss–Newton step would lower the cost by less than
     /// this fraction of it: the linear model has nothing left to give.
     pub cost_tol: f64,
+    /// Converged also when that decrease is below this, absolutely (½χ² units: a
+    /// solution within sqrt(2 · this) standard deviations of the minimum): for runs
+    /// that need no more (0 for none).
+    pub decrease_tol: f64,
     converged: bool,
     stuck: bool,
     /// Stop after [`MISFIT_ITERATIONS`] iterations while the cost is above this:
@@ -76,6 +80,7 @@ impl Default for LevenbergMarquardt {
             lambda: 0.0,
             nu: 2.0,
             cost_tol: 1e-7,
+            decrease_tol: 0.0,
             converged: false,
             stuck: false,
             misfit_cost: None,
@@ -167,7 +172,8 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
         let (lo, hi) = problem.problem("bounds", |p| Ok(p.bounds()))?;
         let (jtj, g) = (gram(&j), j.tr_mul(&r));
         let active = active_set(&x, &g, &lo, &hi);
-        self.converged = gauss_newton_decrease(&jtj, &g, &active) <= self.cost_tol * cost;
+        self.converged =
+            gauss_newton_decrease(&jtj, &g, &active) <= (self.cost_tol * cost).max(self.decrease_tol);
         self.normal = Some((jtj, g));
         self.history.push(IterationRecord {
             iter: 0,
@@ -247,7 +253,8 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
                 let (jtj_n, g_n) = (gram(&jn), jn.tr_mul(&rn));
                 let active_n = active_set(&xn, &g_n, &lo, &hi);
                 self.converged =
-                    gauss_newton_decrease(&jtj_n, &g_n, &active_n) <= self.cost_tol * cost_n;
+                    gauss_newton_decrease(&jtj_n, &g_n, &active_n)
+                        <= (self.cost_tol * cost_n).max(self.decrease_tol);
                 self.normal = Some((jtj_n, g_n));
                 log::debug!("    lm {}: cost {cost_n:.6e} (rho {rho:.3}, lambda {:.2e}, trials {trial}, step {:.3e})", state.get_iter() + 1, self.lambda, step.amax());
                 self.history.push(IterationRecord {

@@ -28,15 +28,22 @@ pub struct Detection {
     pub p_false_alarm: f64,
     /// Candidate times scanned.
     pub candidates: usize,
+    /// F ratio of the L/D change across the switch in that refit (Wald, F(1, d)),
+    /// the test that tells a maneuver from the air when the density correction is
+    /// fitted (NaN when it is not).
+    pub lift_to_drag_f_ratio: f64,
+    /// Its Bonferroni bound on the false-alarm probability.
+    pub lift_to_drag_p_false_alarm: f64,
     /// The linearized scan's F ratio at its best candidate.
     pub scan_f_ratio: f64,
     /// The scan's best candidate time (s).
     pub scan_t_s: f64,
     /// End of the track window in which it was found (s).
     pub window_end_s: f64,
-    /// F ratio of the switch in the final fit of the whole track (Wald's test of
-    /// the change of CL and CD across it, or the likelihood ratio of a refit
-    /// without it where Wald's test doubts).
+    /// F ratio of the switch in the final fit of the whole track: with the density
+    /// correction, Wald's test of its L/D change; without, Wald's test of the
+    /// change of L/D and CD, or the likelihood ratio of a refit without it where
+    /// Wald's test doubts.
     pub final_f_ratio: f64,
     /// Its Bonferroni bound on the false-alarm probability.
     pub final_p_false_alarm: f64,

@@ -30,7 +30,7 @@ use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
 use super::evaluate::{measurement_rows, FitModel, ModelRun, Sigma, MAX_ROWS};
 use super::params::ModelParams;
-use super::significance::f2_tail;
+use super::significance::f_tail;
 use crate::model::state::CORE_DIM;
 use crate::track::Observation;
 
@@ -58,9 +58,10 @@ pub struct ScanResult {
     /// Linearized χ² decrease.
     #[serde(skip)]
     pub delta_chi2: f64,
-    /// The F ratio of the nested models.
+    /// The F ratio of the test: of the L/D change, F(1, d), when the density
+    /// correction is fitted; of the whole step, F(2, d), when not.
     pub f_ratio: f64,
-    /// Single-candidate tail probability P(F(2, d) > f).
+    /// Single-candidate tail probability P(F > f).
     #[serde(skip)]
     pub p_single: f64,
     /// Bonferroni bound on the family-wise false-alarm probability.
@@ -216,6 +217,7 @@ pub fn scan(
     let partials = Partials::of(model, run, p, obs, sigma);
     let qr = jac.clone().qr();
     let sweep = Sweep {
+        lift_to_drag_test: model.lift_to_drag_test,
         q: qr.q(),
         r,
         d,
@@ -242,6 +244,8 @@ pub fn scan(
 
 /// One backward pass over the observations of the scan: what it needs.
 struct Sweep<'a> {
+    /// Test the L/D part of the step (1 dof) rather than the whole (2 dof).
+    lift_to_drag_test: bool,
     /// An orthonormal basis of the current Jacobian.
     q: DMatrix<f64>,
     r: &'a DVector<f64>,
@@ -290,9 +294,17 @@ impl Sweep<'_> {
                         && b.determinant() > 1e-6 * b[(0, 0)] * b[(1, 1)];
                     if let Some(binv) = b.try_inverse().filter(|_| clear) {
                         let dchi2 = (a.transpose() * binv * a)[0].clamp(0.0, chi2);
-                        let f = 0.5 * dchi2 / ((chi2 - dchi2).max(f64::MIN_POSITIVE) / self.d);
+                        let s2 = (chi2 - dchi2).max(f64::MIN_POSITIVE) / self.d;
+                        // The L/D part: the decrease beyond a step of ln CD alone
+                        // (a_u² / B_uu), 1 dof; or the whole step, 2 dof.
+                        let (f, m) = if self.lift_to_drag_test {
+                            let du = (a[1] * a[1] / b[(1, 1)]).clamp(0.0, dchi2);
+                            ((dchi2 - du) / s2, 1.0)
+                        } else {
+                            (0.5 * dchi2 / s2, 2.0)
+                        };
                         let delta = -(binv * a);
-                        let p1 = f2_tail(f, self.d);
+                        let p1 = f_tail(m, f, self.d);
                         let w = &qr_vec + &qtc * DVector::from_column_slice(delta.as_slice());
                         out.push((
                             ScanResult {

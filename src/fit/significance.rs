@@ -1,9 +1,19 @@
 //! The significance tests of a switch (docs/model.md, "GLR scan", "Final
-//! elimination"): the F ratio of nested least-squares fits with its F(2, d) tail,
-//! and Wald's test of the change of (CL, CD) across a switch, each with the
-//! Bonferroni bound over the candidate times a scan looked at.
+//! elimination"): the F ratio of nested least-squares fits, Wald's test of the
+//! change of the aerodynamic drivers across a switch, and the test of its L/D
+//! change alone, each with the Bonferroni bound over the candidate times a scan
+//! looked at.
+//!
+//! Why an L/D test: a density error multiplies lift and drag alike, so it can
+//! change the apparent ballistic coefficient but never L/D. With the density
+//! correction free, a step of the ballistic coefficient alone at constant L/D is
+//! what the air itself does where the flight descends through a feature of the
+//! density profile sharper than the prior's correlation length; an aerodynamic
+//! maneuver (a change of the angle of attack, a flap) changes L/D. So a switch is a
+//! maneuver when its L/D change is significant: a 1-dof test, F(1, d).
 
 use nalgebra::{DMatrix, DVector};
+use statrs::distribution::{ContinuousCDF, FisherSnedecor};
 
 use super::window::WindowFit;
 
@@ -12,47 +22,40 @@ pub fn f2_tail(f: f64, d: f64) -> f64 {
     (1.0 + 2.0 * f / d).powf(-0.5 * d)
 }
 
+/// F(m, d) upper tail P(F > f): the closed form for m = 2, statrs's regularized
+/// incomplete beta otherwise.
+pub fn f_tail(m: f64, f: f64, d: f64) -> f64 {
+    if m == 2.0 {
+        return f2_tail(f, d);
+    }
+    if !(f > 0.0) {
+        return 1.0;
+    }
+    match FisherSnedecor::new(m, d) {
+        Ok(dist) => dist.sf(f),
+        Err(_) => f64::NAN,
+    }
+}
+
 /// The F ratio of two nested fits that differ by a switch (two parameters),
 /// F = (Δχ²/2) / (χ²_with / d), and its Bonferroni bound over `candidates`:
 /// min(candidates · P(F(2, d) > F), 1). `chi2_without` is the χ² of the fit
 /// without the switch, `chi2_with` the one with it (or its prediction).
 pub fn nested_f_test(chi2_without: f64, chi2_with: f64, d: f64, candidates: usize) -> (f64, f64) {
     let f = 0.5 * (chi2_without - chi2_with) / (chi2_with.max(f64::MIN_POSITIVE) / d);
-    (f, bonferroni(f, d, candidates))
+    (f, bonferroni(2.0, f, d, candidates))
 }
 
-/// min(candidates · P(F(2, d) > f), 1), with f floored at 0.
-pub fn bonferroni(f: f64, d: f64, candidates: usize) -> f64 {
-    (f2_tail(f.max(0.0), d) * candidates as f64).min(1.0)
+/// min(candidates · P(F(m, d) > f), 1), with f floored at 0.
+pub fn bonferroni(m: f64, f: f64, d: f64, candidates: usize) -> f64 {
+    (f_tail(m, f.max(0.0), d) * candidates as f64).min(1.0)
 }
 
-/// Wald's test of switch `k` of a fit: is the change of the free ones of
-/// (L/D, ln CD) across it significant? F = Δᵀ Cov(Δ)⁻¹ Δ / m with m the number of free
-/// differences, against the F(2, d) tail. Returns the F ratio and its Bonferroni
-/// bound over `candidates`.
-pub(crate) fn wald_switch_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) {
-    let p = &fit.params;
-    let pairs = [
-        (p.col_ld(k), p.col_ld(k + 1)),
-        (p.col_ln_cd(k), p.col_ln_cd(k + 1)),
-    ];
-    let idx = |c: usize| fit.free.iter().position(|&f| f == c);
-    // Rows of A (the difference, in normalized units) and Δ (physical).
-    let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
-    for (a, b) in pairs {
-        let (ia, ib) = (idx(a), idx(b));
-        if ia.is_none() && ib.is_none() {
-            continue;
-        }
-        let mut row = vec![0.0; fit.free.len()];
-        if let Some(i) = ia {
-            row[i] = -fit.scales[i];
-        }
-        if let Some(i) = ib {
-            row[i] = fit.scales[i];
-        }
-        rows.push((row, p.get(b) - p.get(a)));
-    }
+/// Wald's test of a linear function of the free drivers of a fit: the rows of `a`
+/// (normalized units) and the values `delta` (physical) of m differences.
+/// F = δᵀ Cov(δ)⁻¹ δ / m against F(m, d), with Cov from the fit's Jacobian scaled by
+/// its reduced χ². Returns F and the Bonferroni bound over `candidates`.
+fn wald(fit: &WindowFit, rows: &[(Vec<f64>, f64)], candidates: usize) -> (f64, f64) {
     if rows.is_empty() {
         return (0.0, 1.0);
     }
@@ -71,9 +74,49 @@ pub(crate) fn wald_switch_test(fit: &WindowFit, k: usize, candidates: usize) -> 
     };
     let w = (delta.transpose() * cinv * &delta)[0];
     let f = w / m as f64;
-    // TODO(issue 12): for m = 1 (CL or CD fixed) the F(2, d) tail is not an upper
-    // bound of the F(1, d) one.
-    (f, (f2_tail(f, d) * candidates as f64).min(1.0))
+    (f, bonferroni(m as f64, f, d, candidates))
+}
+
+/// The row of the difference "column `b` − column `a`" in normalized units, and its
+/// value, when either is free.
+fn difference(fit: &WindowFit, a: usize, b: usize) -> Option<(Vec<f64>, f64)> {
+    let idx = |c: usize| fit.free.iter().position(|&f| f == c);
+    let (ia, ib) = (idx(a), idx(b));
+    if ia.is_none() && ib.is_none() {
+        return None;
+    }
+    let mut row = vec![0.0; fit.free.len()];
+    if let Some(i) = ia {
+        row[i] = -fit.scales[i];
+    }
+    if let Some(i) = ib {
+        row[i] = fit.scales[i];
+    }
+    Some((row, fit.params.get(b) - fit.params.get(a)))
+}
+
+/// Wald's test of switch `k` of a fit: is the change of the free ones of
+/// (L/D, ln CD) across it significant (F(m, d), m of them free)?
+pub(crate) fn wald_switch_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) {
+    let p = &fit.params;
+    let rows: Vec<(Vec<f64>, f64)> = [
+        (p.col_ld(k), p.col_ld(k + 1)),
+        (p.col_ln_cd(k), p.col_ln_cd(k + 1)),
+    ]
+    .iter()
+    .filter_map(|&(a, b)| difference(fit, a, b))
+    .collect();
+    wald(fit, &rows, candidates)
+}
+
+/// Wald's test of the L/D change across switch k of a fit, F(1, d): what tells a
+/// maneuver from the air (see the module's doc).
+pub(crate) fn wald_lift_to_drag_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) {
+    let p = &fit.params;
+    let rows: Vec<(Vec<f64>, f64)> = difference(fit, p.col_ld(k), p.col_ld(k + 1))
+        .into_iter()
+        .collect();
+    wald(fit, &rows, candidates)
 }
 
 #[cfg(test)]
@@ -87,5 +130,16 @@ mod tests {
             let t = f2_tail(f, 1e9);
             assert!((t - (-f).exp()).abs() < 1e-6 * (-f).exp(), "{f}: {t}");
         }
+    }
+
+    /// F(1, d) is the square of Student's t: P(F(1, d) > t²) = P(|T_d| > t); at
+    /// large d the two-sided normal tail (1.96 → 0.05), and the closed form agrees
+    /// with the general one at m = 2.
+    #[test]
+    fn f1_tail_is_the_two_sided_normal_tail_at_large_d() {
+        assert!((f_tail(1.0, 1.959964f64.powi(2), 1e6) - 0.05).abs() < 1e-4);
+        assert!((f_tail(1.0, 3.290527f64.powi(2), 1e6) - 0.001).abs() < 1e-5);
+        let general = FisherSnedecor::new(2.0, 50.0).unwrap().sf(3.0);
+        assert!((f2_tail(3.0, 50.0) - general).abs() < 1e-12);
     }
 }

@@ -41,6 +41,10 @@ pub(crate) struct RunOptions<'h> {
     /// χ² per weighted row above which, after a few iterations, the run stops: a
     /// misfit that refining the drivers will not cure.
     pub misfit_chi2_per_row: Option<f64>,
+    /// Converged as soon as the Gauss–Newton step would lower ½χ² by less than this
+    /// (beside the relative tolerance): a window that more data will refit needs
+    /// no more.
+    pub decrease_tol: f64,
 }
 
 /// One least-squares run on a window.
@@ -228,6 +232,7 @@ impl Solver<'_> {
         let rows = model.weighted_rows(sigma).max(1) as f64;
         let mut solver = LevenbergMarquardt::default();
         solver.misfit_cost = run.misfit_chi2_per_row.map(|c| 0.5 * c * rows);
+        solver.decrease_tol = run.decrease_tol;
         let mut exec = Executor::new(problem, solver)
             .configure(|s| {
                 s.param(DVector::zeros(free.len()))

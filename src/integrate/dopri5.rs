@@ -247,6 +247,32 @@ impl DenseOutput {
         }
     }
 
+    /// As [`DenseOutput::eval_with_hint`], but only the components j with
+    /// `j % period` in `lo..hi` (the others of `out` are left as they are): the
+    /// position rows of a fit need three of each six components of every
+    /// sensitivity.
+    pub fn eval_strided(
+        &self,
+        t: f64,
+        hint: &mut usize,
+        out: &mut [f64],
+        period: usize,
+        lo: usize,
+        hi: usize,
+    ) {
+        let (i, th, th1) = self.locate(t, hint);
+        let n = self.dim;
+        let c = &self.coeffs[i * NCOEF * n..(i + 1) * NCOEF * n];
+        let m = out.len().min(n);
+        let mut base = 0;
+        while base < m {
+            for j in base + lo..(base + hi).min(m) {
+                out[j] = contd5([c[j], c[n + j], c[2 * n + j], c[3 * n + j], c[4 * n + j]], th, th1);
+            }
+            base += period;
+        }
+    }
+
     /// The first `N` components of the state at `t` (clamped to the covered
     /// interval), as [`DenseOutput::eval_with_hint`]; the fixed size lets the
     /// compiler unroll and vectorize the polynomial.
