@@ -75,7 +75,11 @@ fn write_sites(dir: &Path, n: usize) -> PathBuf {
 /// synth thesis-marv radar (nine sites, range rate) to `out` (CSV) and the CCSDS
 /// files of `extra`.
 fn synth_marv(dir: &Path, out: &str, t_end: Option<&str>, extra: &[&str]) {
-    let scen = root().join("data/scenarios/thesis-marv.toml");
+    synth_scenario(&root().join("data/scenarios/thesis-marv.toml"), dir, out, t_end, extra);
+}
+
+/// synth of the scenario at `scen`, as [`synth_marv`].
+fn synth_scenario(scen: &Path, dir: &Path, out: &str, t_end: Option<&str>, extra: &[&str]) {
     let mut args: Vec<String> = vec![
         "synth".into(),
         scen.display().to_string(),
@@ -153,7 +157,9 @@ fn tdm_and_csv_give_the_same_fit() {
         chi2(&csv),
         chi2(&tdm)
     );
-    assert!(worst < 1e-6, "maneuvers differ by {worst} s");
+    // The solver's own tolerance moves the switch times by ~1e-6 s (their sigma is
+    // ~0.02 s): the bound is 1e-5 s, and the control below moves them far more.
+    assert!(worst < 1e-5, "maneuvers differ by {worst} s");
     assert!(rel < 1e-5, "chi2 differs by {rel} (relative)");
     assert_eq!(csv["fit"]["points"], tdm["fit"]["points"]);
 
@@ -310,7 +316,16 @@ fn oem_out_then_oem_in_recovers_the_fitted_trajectory() {
 fn rdm_has_every_mandatory_keyword_in_the_standard_order() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    synth_marv(d, "radar.csv", Some("900"), &["--tdm", "radar.tdm"]);
+    // The air of the flight is over the WGS-84 ellipsoid, as the fit's
+    // `--geodetic wgs84` model (an impact on the ellipsoid for NOMINAL_IMPACT_ALT).
+    let scen = d.join("marv-wgs84.toml");
+    std::fs::write(
+        &scen,
+        std::fs::read_to_string(root().join("data/scenarios/thesis-marv.toml")).unwrap()
+            + "\n[earth]\naltitude_datum = \"wgs84\"\n",
+    )
+    .unwrap();
+    synth_scenario(&scen, d, "radar.csv", Some("900"), &["--tdm", "radar.tdm"]);
     let sites = write_sites(d, 9);
     let mut args = vec![
         "--sites",

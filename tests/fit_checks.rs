@@ -259,11 +259,16 @@ fn results_do_not_depend_on_the_mass_per_area() {
         .zip(b["segments"].as_array().unwrap())
     {
         close(&x["lift_to_drag"], &y["lift_to_drag"], 1e-7, "L/D");
-        close(
-            &x["ballistic_coefficient_kg_m2"],
-            &y["ballistic_coefficient_kg_m2"],
-            1e-7,
-            "beta",
+        // beta is known only up to the air's prior (issue 12): the fits agree to
+        // a thousandth of its sigma, the solver's tolerance along that direction.
+        let sigma_beta = x["sigma"]["ballistic_coefficient_kg_m2"].as_f64().unwrap();
+        let (ba, bb) = (
+            x["ballistic_coefficient_kg_m2"].as_f64().unwrap(),
+            y["ballistic_coefficient_kg_m2"].as_f64().unwrap(),
+        );
+        assert!(
+            (ba - bb).abs() <= 1e-3 * sigma_beta,
+            "beta: {ba} vs {bb} (sigma {sigma_beta})"
         );
         close(
             &x["sigma"]["lift_to_drag"],
@@ -272,11 +277,13 @@ fn results_do_not_depend_on_the_mass_per_area() {
             "L/D sigma",
         );
         let cd_a = x["cd"].as_f64().unwrap() * ratio;
-        close(
-            &serde_json::json!(cd_a),
-            &y["cd"],
-            1e-7,
-            "CD scales with m/S",
+        let (cd_b, sigma_cd) = (
+            y["cd"].as_f64().unwrap(),
+            y["sigma"]["cd"].as_f64().unwrap(),
+        );
+        assert!(
+            (cd_a - cd_b).abs() <= 1e-3 * sigma_cd,
+            "CD scales with m/S: {cd_a} vs {cd_b} (sigma {sigma_cd})"
         );
     }
     close(&a["fit"]["chi2"], &b["fit"]["chi2"], 1e-7, "chi2");

@@ -5,10 +5,11 @@ mod common;
 
 use std::path::Path;
 
-use reentry_fit::fit::{fit_track, FitOptions};
+use reentry_fit::fit::{fit_track, DensityCorrectionOptions, FitOptions, FitResult};
 use reentry_fit::model::{constants, Aero, Earth, Gravity};
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::synthesize;
+use reentry_fit::trajectory::Trajectory;
 
 /// thesis-marv with the correct heading sign, entering at 7.3 km/s and −0.02 rad
 /// (at the thesis's 7.6 km/s and −0.01 rad a lifting vehicle over a rotating Earth
@@ -120,26 +121,59 @@ fn us76_track_is_recovered_with_us76() {
         atmosphere: Atmosphere::Us76,
         ..Earth::default()
     };
-    let r = fit_track(
-        &track,
-        &FitOptions {
-            earth,
-            ..FitOptions::default()
-        },
-    )
-    .unwrap();
-    assert!(r.converged(), "{}", r.convergence.termination);
-    let p = &r.params;
-    assert_eq!(p.switches_s().len(), 3, "{:?}", p.switches_s());
-    for (&t, &t0) in p.switches_s().iter().zip(&traj.schedule.switch_times_s) {
-        assert!((t - t0).abs() < 1.0, "switch {t} vs {t0}");
+    for correction in [true, false] {
+        let r = fit_track(
+            &track,
+            &FitOptions {
+                earth: earth.clone(),
+                density_correction: correction_options(correction),
+                ..FitOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(r.converged(), "{}", r.convergence.termination);
+        let p = &r.params;
+        assert_eq!(p.switches_s().len(), 3, "{:?}", p.switches_s());
+        for (&t, &t0) in p.switches_s().iter().zip(&traj.schedule.switch_times_s) {
+            assert!((t - t0).abs() < 1.0, "switch {t} vs {t0}");
+        }
+        assert_scale_recovered(&r, &traj, correction);
+        assert!((r.chi2_reduced() - 1.0).abs() < 0.1, "{}", r.chi2_reduced());
     }
-    for (&Aero { cl, cd, .. }, a) in p.schedule.segments.iter().zip(&traj.schedule.segments) {
+}
+
+fn correction_options(on: bool) -> DensityCorrectionOptions {
+    if on {
+        DensityCorrectionOptions::default()
+    } else {
+        DensityCorrectionOptions::off()
+    }
+}
+
+/// L/D within 1 % always. The scale m/(CD S): with the density model right and the
+/// correction off, CD within 1 %; with the correction on, within 3 of its reported
+/// sigma, which carries the air's prior (issue 12, item 4).
+fn assert_scale_recovered(r: &FitResult, traj: &Trajectory, correction: bool) {
+    for (j, a) in traj
+        .schedule
+        .segments
+        .iter()
+        .enumerate()
+        .take(r.params.n_segments())
+    {
+        let Aero { cl, cd, .. } = *r.params.aero(j);
         assert!(((cl / cd) / a.lift_to_drag() - 1.0).abs() < 0.01);
-        // With the density model right, the scale m/(CD S) is recovered too.
-        assert!((cd / a.cd - 1.0).abs() < 0.01, "CD {cd} vs {}", a.cd);
+        let sigma = r.segment_sigmas(j).cd;
+        if correction {
+            assert!(
+                (cd - a.cd).abs() < 3.0 * sigma,
+                "CD {cd} +- {sigma} vs {}",
+                a.cd
+            );
+        } else {
+            assert!((cd / a.cd - 1.0).abs() < 0.01, "CD {cd} vs {}", a.cd);
+        }
     }
-    assert!((r.chi2_reduced() - 1.0).abs() < 0.1, "{}", r.chi2_reduced());
 }
 
 /// A flight whose air and ground are WGS-84 (the real Earth's shape: along this
@@ -193,34 +227,45 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
         altitude_datum: AltitudeDatum::Wgs84,
         ..Earth::default()
     };
+    for correction in [true, false] {
+        let r = fit_track(
+            &read(Geodetic::Wgs84),
+            &FitOptions {
+                earth: earth.clone(),
+                density_correction: correction_options(correction),
+                ..FitOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(r.converged(), "{}", r.convergence.termination);
+        assert_eq!(
+            r.params.switches_s().len(),
+            3,
+            "{:?}",
+            r.params.switches_s()
+        );
+        assert_scale_recovered(&r, &traj, correction);
+        assert!((r.chi2_reduced() - 1.0).abs() < 0.1, "{}", r.chi2_reduced());
+    }
     let r = fit_track(
         &read(Geodetic::Wgs84),
         &FitOptions {
             earth,
+            density_correction: DensityCorrectionOptions::off(),
             ..FitOptions::default()
         },
     )
     .unwrap();
-    assert!(r.converged(), "{}", r.convergence.termination);
-    assert_eq!(
-        r.params.switches_s().len(),
-        3,
-        "{:?}",
-        r.params.switches_s()
-    );
-    for (&Aero { cl, cd, .. }, a) in r
-        .params
-        .schedule
-        .segments
-        .iter()
-        .zip(&traj.schedule.segments)
-    {
-        assert!(((cl / cd) / a.lift_to_drag() - 1.0).abs() < 0.01);
-        assert!((cd / a.cd - 1.0).abs() < 0.01, "CD {cd} vs {}", a.cd);
-    }
-    assert!((r.chi2_reduced() - 1.0).abs() < 0.1, "{}", r.chi2_reduced());
-    // The thesis's sphere, reading the geodetic numbers as if they were its own.
-    let naive = fit_track(&read(Geodetic::Sphere), &FitOptions::default()).unwrap();
+    // The thesis's sphere, reading the geodetic numbers as if they were its own
+    // (the pure model, as the README's numbers).
+    let naive = fit_track(
+        &read(Geodetic::Sphere),
+        &FitOptions {
+            density_correction: DensityCorrectionOptions::off(),
+            ..FitOptions::default()
+        },
+    )
+    .unwrap();
     let cd0 = naive.params.aero(0).cd;
     eprintln!(
         "WGS-84 track: own model CD {:.4} (true 1.3), chi2/dof {:.3}; as sphere coordinates CD {cd0:.4}, chi2/dof {:.1}, {} switches",

@@ -5,7 +5,7 @@ mod common;
 
 use common::{flight, recovery_misses, sampling};
 use rayon::prelude::*;
-use reentry_fit::fit::{fit_track, FitOptions, FitResult};
+use reentry_fit::fit::{fit_track, DensityCorrectionOptions, FitOptions, FitResult};
 use reentry_fit::synth::{synthesize, SynthOptions};
 use reentry_fit::trajectory::Trajectory;
 
@@ -26,6 +26,10 @@ fn fit(
     fit_track(&track, &FitOptions::default()).unwrap()
 }
 
+/// With the density correction on (the default), L/D and the switch times are
+/// what the data say, and beta is known only as well as the air's prior allows
+/// (issue 12, item 4): within 3 of its reported sigma. With the correction off
+/// (the thesis's pure model, whose air the flight is), beta within 1 %.
 #[test]
 fn marv_1hz_ten_seeds_three_maneuvers_within_half_a_second_and_one_percent() {
     let traj = flight("thesis-marv");
@@ -33,29 +37,56 @@ fn marv_1hz_ten_seeds_three_maneuvers_within_half_a_second_and_one_percent() {
     let fails: Vec<String> = (1..=10u64)
         .into_par_iter()
         .flat_map_iter(|seed| {
-            let r = fit(&traj, 1.0, 0.05, seed, None);
-            let mut misses = recovery_misses(&r, &traj, 0.5, 0.0, 0.01);
-            for (j, a) in traj
-                .schedule
-                .segments
-                .iter()
-                .enumerate()
-                .take(r.params.n_segments())
-            {
-                let (beta, fitted) = (
-                    a.ballistic_coefficient_kg_m2(ms),
-                    r.params
-                        .aero(j)
-                        .ballistic_coefficient_kg_m2(r.propagator.vehicle.mass_per_area_kg_m2),
+            let mut misses = Vec::new();
+            for correction in [true, false] {
+                let opts = FitOptions {
+                    density_correction: if correction {
+                        DensityCorrectionOptions::default()
+                    } else {
+                        DensityCorrectionOptions::off()
+                    },
+                    ..FitOptions::default()
+                };
+                let r = fit_with(&traj, seed, &opts);
+                let tag = if correction { "on" } else { "off" };
+                misses.extend(
+                    recovery_misses(&r, &traj, 0.5, 0.0, 0.01)
+                        .into_iter()
+                        .map(|m| format!("correction {tag}: {m}")),
                 );
-                if (fitted / beta - 1.0).abs() > 0.01 {
-                    misses.push(format!("segment {j}: beta {fitted}, true {beta}"));
+                for (j, a) in traj
+                    .schedule
+                    .segments
+                    .iter()
+                    .enumerate()
+                    .take(r.params.n_segments())
+                {
+                    let beta = a.ballistic_coefficient_kg_m2(ms);
+                    let fitted = r
+                        .params
+                        .aero(j)
+                        .ballistic_coefficient_kg_m2(r.propagator.vehicle.mass_per_area_kg_m2);
+                    let sigma = r.segment_sigmas(j).ballistic_coefficient_kg_m2;
+                    let bad = if correction {
+                        (fitted - beta).abs() > 3.0 * sigma
+                    } else {
+                        (fitted / beta - 1.0).abs() > 0.01
+                    };
+                    if bad {
+                        misses.push(format!(
+                            "correction {tag}: segment {j}: beta {fitted} +- {sigma}, true {beta}"
+                        ));
+                    }
                 }
             }
             misses.into_iter().map(move |m| format!("seed {seed}: {m}"))
         })
         .collect();
     assert!(fails.is_empty(), "{fails:#?}");
+}
+
+fn fit_with(traj: &Trajectory, seed: u64, opts: &FitOptions) -> FitResult {
+    fit_track(&synthesize(traj, &sampling(1.0, 0.05, seed)), opts).unwrap()
 }
 
 /// The README's claim: no false maneuver in 20 seeds of the quiet vehicle.

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use reentry_fit::fit::impact::{
     impact_jacobian, predict_impact, Ellipse, ImpactPrediction, CHI2_2DOF_95, DEFAULT_STEP_FRACTION,
 };
-use reentry_fit::fit::{fit_track, FitOptions, FitResult};
+use reentry_fit::fit::{fit_track, DensityCorrectionOptions, FitOptions, FitResult};
 use reentry_fit::model::state::idx;
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize, SynthOptions};
@@ -47,7 +47,18 @@ fn marv_no_late_switch() -> Scenario {
     s
 }
 
+/// The fit of the first 900 s of `truth` with the thesis's pure model (no density
+/// correction): the flight's air is the model's, the claims of the same-model tests.
 fn fit_partial(s: &Scenario, truth: &Trajectory, seed: u64) -> FitResult {
+    fit_partial_with(s, truth, seed, DensityCorrectionOptions::off())
+}
+
+fn fit_partial_with(
+    s: &Scenario,
+    truth: &Trajectory,
+    seed: u64,
+    density_correction: DensityCorrectionOptions,
+) -> FitResult {
     let track = synthesize(
         truth,
         &SynthOptions {
@@ -57,6 +68,7 @@ fn fit_partial(s: &Scenario, truth: &Trajectory, seed: u64) -> FitResult {
     );
     let opts = FitOptions {
         heading: s.propagator.heading_rate,
+        density_correction,
         ..FitOptions::default()
     };
     fit_track(&track, &opts).unwrap()
@@ -78,12 +90,16 @@ struct Case {
 }
 
 fn cases(s: &Scenario) -> Vec<Case> {
+    cases_with(s, DensityCorrectionOptions::off())
+}
+
+fn cases_with(s: &Scenario, density: DensityCorrectionOptions) -> Vec<Case> {
     let truth = s.fly().unwrap();
     let (lat, lon) = true_impact_deg(&truth);
     (1..=20u64)
         .into_par_iter()
         .map(|seed| {
-            let r = fit_partial(s, &truth, seed);
+            let r = fit_partial_with(s, &truth, seed, density.clone());
             let pred = predict_impact(&r, SAMPLES, seed).unwrap();
             let truth_ne_km = pred.offset_km(lat, lon, r.propagator.earth.radius_km);
             Case {
@@ -194,15 +210,58 @@ fn true_impact_inside_the_95_ellipses_over_twenty_seeds_of_a_900s_track() {
     );
 }
 
+/// thesis-marv without its late switch, flown through a bundled NRLMSIS 2.0
+/// profile, tracked to 900 s and fitted with the default model (exponential air
+/// plus its correction) knowing nothing of the table (issue 12, item 8).
+#[test]
+fn real_air_impact_is_inside_the_95_ellipses_and_the_ellipses_are_honest() {
+    let table = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data/atmospheres/msis2-2025-04-15-lat+30-lon-150-f130-ap12.csv");
+    let base = marv_no_late_switch();
+    let path = scenario_path();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let start = text.rfind("[[segments]]").unwrap();
+    let rest = &text[start..];
+    let end = rest.find("\n\n").map_or(text.len(), |i| start + i);
+    let edited = format!(
+        "{}{}\n[atmosphere]\nmodel = \"table\"\nfile = \"{}\"\n",
+        &text[..start],
+        &text[end..],
+        table.display()
+    );
+    let s = Scenario::parse(&path, &edited).unwrap();
+    assert_eq!(s.schedule.switch_times_s, base.schedule.switch_times_s);
+    let cs = cases_with(&s, DensityCorrectionOptions::default());
+    let (lin, mc) = summarize("real air (NRLMSIS table), correction on", &cs);
+    let m2: Vec<(f64, f64)> = cs
+        .iter()
+        .map(|c| {
+            let (n, e) = c.truth_ne_km;
+            (
+                c.pred.linearized.mahalanobis2(n, e),
+                c.pred.monte_carlo.as_ref().unwrap().mahalanobis2(n, e),
+            )
+        })
+        .collect();
+    let mean_lin = m2.iter().map(|m| m.0).sum::<f64>() / m2.len() as f64;
+    let mean_mc = m2.iter().map(|m| m.1).sum::<f64>() / m2.len() as f64;
+    eprintln!("mean squared Mahalanobis distance: linearized {mean_lin:.3}, Monte-Carlo {mean_mc:.3} (2 is honest); {m2:.2?}");
+    assert!(lin >= 18, "linearized ellipse covers the truth in {lin}/20");
+    assert!(mc >= 18, "Monte-Carlo ellipse covers the truth in {mc}/20");
+    for m in [mean_lin, mean_mc] {
+        assert!((1.0..=3.0).contains(&m), "mean squared Mahalanobis distance {m}");
+    }
+}
+
 #[test]
 fn linearized_and_monte_carlo_agree_and_the_map_is_linear() {
     let s = marv_no_late_switch();
     let truth = s.fly().unwrap();
     let r = fit_partial(&s, &truth, 3);
-    let p = predict_impact(&r, 400, 7).unwrap();
+    let p = predict_impact(&r, 4000, 7).unwrap();
     let (l, m) = (&p.linearized, p.monte_carlo.as_ref().unwrap());
     eprintln!(
-        "seed 3, 400 draws: sigma north {:.4} / {:.4} km, east {:.4} / {:.4} km, t {:.4} / {:.4} s, \
+        "seed 3, 4000 draws: sigma north {:.4} / {:.4} km, east {:.4} / {:.4} km, t {:.4} / {:.4} s, \
          corr {:.3} / {:.3} (linearized / Monte-Carlo); MC mean offset ({:.4}, {:.4}) km",
         l.sigma_north_km,
         m.sigma_north_km,

@@ -74,9 +74,15 @@ fn radar_round_trip_recovers_the_maneuvers() {
             );
         }
         // The sigmas are right: chi2 per degree of freedom near 1 (4 or 3 rows per
-        // point, the unmeasured range rate not counted).
+        // point, the unmeasured range rate not counted, and one pseudo-observation
+        // per coefficient of the density correction).
         let rows = if range_rate { 4 } else { 3 };
-        assert_eq!(r.goodness.dof, rows * track.points.len() - r.free.len());
+        let prior_rows = r.density_prior.as_ref().map_or(0, |p| p.rows());
+        assert!(prior_rows > 0, "the correction is on by default");
+        assert_eq!(
+            r.goodness.dof,
+            rows * track.points.len() + prior_rows - r.free.len()
+        );
         assert!(
             (r.chi2_reduced() - 1.0).abs() < 0.1,
             "seed {seed}: {}",

@@ -143,7 +143,7 @@ mod tests {
         let s2 = 0.09;
         let k = DMatrix::from_fn(n, n, |i, j| {
             let d = grid.knot_km(i) - grid.knot_km(j);
-            s2 * (-(d * d) / 200.0).exp() + if i == j { 1e-6 * s2 } else { 0.0 }
+            s2 * (-(d * d) / (2.0 * CORRELATION_KM * CORRELATION_KM)).exp() + if i == j { 1e-6 * s2 } else { 0.0 }
         });
         let l = k.cholesky().unwrap().l();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);

@@ -268,7 +268,16 @@ impl<'a> Detector<'a> {
             let prev_chi2_row = last.as_ref().map(WindowFit::chi2_per_row);
             let mut fit = self.fit_window_phases(n_w, &wp, prev_chi2_row)?;
             if n_w == n {
-                fit = self.eliminate(n_w, fit)?;
+                let found = self.detections.iter().flatten().count();
+                if found < self.opts().max_maneuvers {
+                    fit = self.eliminate(n_w, fit)?;
+                } else {
+                    // At the cap the model lacks the maneuvers it was not allowed:
+                    // the misfit inflates every sigma, and the elimination's test
+                    // would drop the strongest switches along with any spurious
+                    // one. The K strongest are kept as found.
+                    log::info!("  maneuver cap {found} reached: no elimination");
+                }
             }
             // Carry the window's solution, and the switches it did not reach yet.
             let tail = p.switches_s().len() - hidden;
@@ -989,6 +998,8 @@ mod tests {
             window_end_s: 700.0,
             final_f_ratio: f64::NAN,
             final_p_false_alarm: f64::NAN,
+            lift_to_drag_f_ratio: f64::NAN,
+            lift_to_drag_p_false_alarm: f64::NAN,
         };
         d.detections = vec![
             Some(Detection {

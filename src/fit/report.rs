@@ -320,7 +320,7 @@ fn rms_km(res: &FitResult) -> f64 {
 }
 
 /// What the analyst should know about this fit.
-fn notes(res: &FitResult, rms_km: f64) -> Vec<String> {
+fn notes(res: &FitResult, rms_km: f64, max_maneuvers: usize) -> Vec<String> {
     let p = &res.params;
     let ms = res.propagator.vehicle.mass_per_area_kg_m2;
     let g = &res.goodness;
@@ -362,6 +362,12 @@ fn notes(res: &FitResult, rms_km: f64) -> Vec<String> {
     }
     if !conv.converged {
         notes.push(format!("The fit did not converge: {}.", conv.termination));
+    }
+    let found = res.detections.iter().flatten().count();
+    if found >= max_maneuvers {
+        notes.push(format!(
+            "The maneuver cap (--max-maneuvers {max_maneuvers}) was reached: the {found} strongest maneuvers are kept as found, without the final elimination; the track may hold more."
+        ));
     }
     notes
 }
@@ -435,7 +441,7 @@ impl FitReport {
                     free: res.free.contains(&c),
                 })
                 .collect(),
-            notes: notes(res, rms_km),
+            notes: notes(res, rms_km, opts.max_maneuvers),
         }
     }
 
