@@ -36,6 +36,23 @@ impl InputError {
         }
     }
 
+    /// An error about the file as a whole, which says so ("the whole file: ..."):
+    /// an empty file, one too short, one that cannot be read. An error without a
+    /// line is either this, or names its own place in the message (a byte offset,
+    /// a message number).
+    pub fn whole_file(file: &Path, message: impl Into<String>) -> Self {
+        InputError::file(file, format!("the whole file: {}", message.into()))
+    }
+
+    /// Whether the error names where it is: a line, or in its message the whole
+    /// file, a byte offset or a message of a log.
+    pub fn is_located(&self) -> bool {
+        self.line.is_some()
+            || self.message.starts_with("the whole file")
+            || self.message.starts_with("byte ")
+            || self.message.contains(" message ")
+    }
+
     /// An error at a byte offset of the file's text.
     pub fn at_offset(file: &Path, text: &str, offset: usize, message: impl Into<String>) -> Self {
         let (line, column) = line_column(text, offset);

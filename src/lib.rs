@@ -11,10 +11,12 @@ pub mod fit;
 pub mod geodesy;
 pub mod integrate;
 pub mod io;
+pub mod limits;
 pub mod messages;
 pub mod model;
 pub mod plot;
 pub mod propagate;
+#[cfg(feature = "replay")]
 pub mod replay;
 pub mod runlog;
 pub mod scenario;

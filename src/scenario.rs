@@ -241,8 +241,7 @@ fn key_path_at(text: &str, offset: usize) -> Option<String> {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, InputError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| InputError::file(path, format!("cannot read scenario: {e}")))?;
+        let text = crate::io::text::read_utf8(path, "scenario")?;
         Self::parse(path, &text)
     }
 
@@ -280,7 +279,10 @@ impl Scenario {
         // Initial state.
         let ini = &raw.initial;
         let ini_at = ini.v_km_s.span().start;
-        let t0_s = c.opt(&ini.t_s, 0.0, |v| c.finite(v, "initial.t_s"))?;
+        let t0_s = c.opt(&ini.t_s, 0.0, |v| {
+            crate::limits::time_s("initial.t_s", c.finite(v, "initial.t_s")?)
+                .map_err(|m| c.err(v.span().start, m))
+        })?;
         let v = c.positive(&ini.v_km_s, "initial.v_km_s")?;
         let alt = c.positive(&ini.alt_km, "initial.alt_km")?;
         let (gamma, gamma_at) = c.angle(
@@ -302,10 +304,10 @@ impl Scenario {
         }
         let (psi, _) = c.angle(&ini.psi_deg, &ini.psi_rad, "psi", "initial", ini_at, None)?;
         let (lat, lat_at) = c.angle(&ini.lat_deg, &ini.lat_rad, "lat", "initial", ini_at, None)?;
-        if lat.abs() >= std::f64::consts::FRAC_PI_2 {
+        if lat.abs() >= crate::propagate::POLE_LIMIT_RAD {
             return Err(c.err(
                 lat_at.unwrap_or(ini_at),
-                format!("initial.lat must lie strictly between -90 and 90 deg (the heading equation is singular at the poles; got {} deg)", lat.to_degrees()),
+                format!("initial.lat must lie strictly between -89.9 and 89.9 deg (the pole limit: the heading equation is singular at the poles; got {} deg)", lat.to_degrees()),
             ));
         }
         let (lon, _) = c.angle(&ini.lon_deg, &ini.lon_rad, "lon", "initial", ini_at, None)?;
@@ -508,17 +510,22 @@ impl Scenario {
             None => None,
             Some(e) => {
                 let x = c.finite(e, "end_t_s")?;
-                if x <= t0_s {
+                if x <= t0_s || x - t0_s > crate::limits::MAX_FLIGHT_S {
                     return Err(c.err(
                         e.span().start,
-                        format!("end_t_s must be after initial.t_s = {t0_s} (got {x})"),
+                        format!(
+                            "end_t_s must be after initial.t_s = {t0_s}, by at most {} s (got {x})",
+                            crate::limits::MAX_FLIGHT_S
+                        ),
                     ));
                 }
                 Some(x)
             }
         };
         let max_flight_s = c.opt(&raw.max_flight_s, DEFAULT_MAX_FLIGHT_S, |x| {
-            c.positive(x, "max_flight_s")
+            let v = c.positive(x, "max_flight_s")?;
+            crate::limits::in_range("max_flight_s", v, 0.0, crate::limits::MAX_FLIGHT_S, "s")
+                .map_err(|m| c.err(x.span().start, m))
         })?;
 
         // Schedule.

@@ -66,7 +66,21 @@ pub fn synthesize(traj: &Trajectory, o: &SynthOptions) -> Track {
         });
         i += 1;
     }
-    Track::new("<synth>".into(), points)
+    synthetic_track(traj, points)
+}
+
+/// A synthetic track of `points` that says what made it: the datum of its flight's
+/// air and ground (the `# datum:` line `write_csv` writes; positions are written in
+/// it) and the heading-rate sign it was flown with (the `# heading_rate:` line).
+fn synthetic_track(traj: &Trajectory, points: Vec<Observation>) -> Track {
+    Track {
+        datum: Some(match traj.earth.altitude_datum {
+            crate::model::AltitudeDatum::Sphere => crate::track::Geodetic::Sphere,
+            crate::model::AltitudeDatum::Wgs84 => crate::track::Geodetic::Wgs84,
+        }),
+        heading_rate: Some(traj.heading_rate),
+        ..Track::new("<synth>".into(), points)
+    }
 }
 
 /// Radar sites and their noise, for [`synthesize_radar`].
@@ -153,7 +167,7 @@ pub fn synthesize_radar(traj: &Trajectory, o: &SynthOptions, radar: &RadarSynth)
             }),
         });
     }
-    Track::new("<synth>".into(), points)
+    synthetic_track(traj, points)
 }
 
 /// What a synthetic track was made from (`TRACK.truth.json`).

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::InputError;
 use crate::geodesy::{self, Site};
+use crate::limits;
 
 /// One radar measurement: range, azimuth and elevation (and optionally range rate)
 /// from a site, with their 1-sigmas.
@@ -57,6 +58,14 @@ pub struct Track {
     /// The UTC epoch of t = 0 when the file gave `time_utc` (its first time), as
     /// ISO-8601.
     pub epoch_utc: Option<String>,
+    /// The datum the file says its positions are in (its `# datum:` line; an MCAP
+    /// log's `frame_id`), None when it does not say. The points are on the sphere
+    /// whatever it is (the reader converts, see [`ReadOptions::geodetic`]);
+    /// `write_csv` writes the positions in it (sphere when None).
+    pub datum: Option<Geodetic>,
+    /// What the file's `# heading_rate:` line says the track was made with (synth
+    /// writes it for a scenario flown with the thesis's sign), if it has one.
+    pub heading_rate: Option<crate::model::HeadingRate>,
 }
 
 impl Track {
@@ -66,6 +75,8 @@ impl Track {
             source,
             points,
             epoch_utc: None,
+            datum: None,
+            heading_rate: None,
         }
     }
 
@@ -101,21 +112,39 @@ impl Track {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Geodetic {
     /// Latitude and altitude on the model sphere (the thesis's model).
-    #[default]
     Sphere,
     /// WGS-84 geodetic latitude and height above the ellipsoid, converted exactly
     /// (through Earth-fixed Cartesian coordinates) to the model sphere's
-    /// geocentric latitude and altitude.
+    /// geocentric latitude and altitude. What a sensor writes, and so what a track
+    /// that does not say is read as.
+    #[default]
     Wgs84,
 }
+
+impl Geodetic {
+    /// The name a `# datum:` line and `--geodetic` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Geodetic::Sphere => "sphere",
+            Geodetic::Wgs84 => "wgs84",
+        }
+    }
+}
+
+/// The `# datum:` comment line that says in which datum a track's positions are.
+pub const DATUM_COMMENT: &str = "datum:";
+/// The `# heading_rate:` comment line that says which heading-rate sign made a
+/// synthetic track.
+pub const HEADING_RATE_COMMENT: &str = "heading_rate:";
 
 /// What the file itself may not say: the radar site, sigmas, the geodetic datum.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReadOptions {
     /// Radius of the model sphere (km).
     pub radius_km: f64,
-    /// Datum of geodetic positions.
-    pub geodetic: Geodetic,
+    /// Datum of geodetic positions; None: as the file's `# datum:` line says, and
+    /// WGS-84 when it says nothing (what a sensor writes). `--geodetic` sets it.
+    pub geodetic: Option<Geodetic>,
     /// Radar site for files without `site_*` columns.
     pub site: Option<Site>,
     /// Radar 1-sigmas overriding the file's: range (km), azimuth and elevation
@@ -127,7 +156,7 @@ impl Default for ReadOptions {
     fn default() -> Self {
         ReadOptions {
             radius_km: crate::model::constants::EARTH_RADIUS_KM,
-            geodetic: Geodetic::Sphere,
+            geodetic: None,
             site: None,
             radar_sigma: [None; 4],
         }
@@ -234,6 +263,9 @@ pub fn parse_csv(path: &Path, bytes: &[u8]) -> Result<Track, InputError> {
 pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Track, InputError> {
     use std::str::FromStr;
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    crate::io::text::utf8(path, bytes)?;
+    let (file_datum, heading_rate) = read_comment_lines(path, bytes)?;
+    let datum = o.geodetic.or(file_datum).unwrap_or_default();
     // Physical lines, numbered as in the file, without comments and blank lines.
     // Each line is split by the csv crate on its own: its record positions do not
     // count the blank lines it skips, and messages must give the file's line.
@@ -264,7 +296,7 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
         });
     let (header_line, header_bytes) = lines
         .next()
-        .ok_or_else(|| InputError::file(path, "the track is empty (no header line)"))?;
+        .ok_or_else(|| InputError::whole_file(path, "the track is empty (no header line)"))?;
     let headers = split(header_line, header_bytes)?;
     let found = || headers.iter().collect::<Vec<_>>().join(", ");
     let header_err = |msg: String| InputError::at_line(path, header_line, None, msg);
@@ -429,6 +461,16 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
     for (line, text) in lines {
         let rec = split(line, text)?;
         let at = |c: usize, msg: String| InputError::at_line(path, line, Some(c + 1), msg);
+        if rec.len() > headers.len() {
+            return Err(at(
+                headers.len(),
+                format!(
+                    "{} fields, the header (line {header_line}) has {}: a field too many (a decimal comma, or a column without a name?)",
+                    rec.len(),
+                    headers.len()
+                ),
+            ));
+        }
         let raw = |c: usize| -> Result<&str, InputError> {
             rec.get(c).ok_or_else(|| {
                 at(
@@ -472,6 +514,16 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
                 ))
             }
         };
+        // A value within [lo, hi] (the ranges of `crate::limits`).
+        let ranged = |c: usize, lo: f64, hi: f64, unit: &str| -> Result<f64, InputError> {
+            let x = field(c)?;
+            limits::in_range(&format!("column `{}`", &headers[c]), x, lo, hi, unit)
+                .map_err(|m| at(c, m))
+        };
+        let sigma_in = |c: usize, lo: f64, hi: f64, unit: &str| -> Result<f64, InputError> {
+            positive(c)?;
+            ranged(c, lo, hi, unit)
+        };
         let latitude = |c: usize| -> Result<f64, InputError> {
             let d = field(c)?;
             if d.abs() >= 90.0 {
@@ -510,9 +562,11 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
             })?;
             let e = e.to_time_scale(hifitime::TimeScale::TAI);
             let e0 = *epoch0.get_or_insert(e);
-            (e - e0).to_seconds()
+            let t = (e - e0).to_seconds();
+            limits::time_s("column `time_utc`: seconds after the first row", t)
+                .map_err(|m| at(ct, m))?
         } else {
-            field(ct)?
+            limits::time_s("column `t_s`", field(ct)?).map_err(|m| at(ct, m))?
         };
         if let Some(prev) = points.last() {
             if t_s <= prev.t_s {
@@ -525,18 +579,23 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
         let obs = if let Some(pc) = &pos {
             let (sigma_h_km, sigma_v_km) = match (pc.s, pc.sh, pc.sv) {
                 (Some(c), _, _) => {
-                    let s = positive(c)?;
+                    let s = sigma_in(c, limits::MIN_SIGMA_KM, limits::MAX_SIGMA_KM, "km")?;
                     (Some(s), Some(s))
                 }
-                (None, Some(h), Some(v)) => (Some(positive(h)?), Some(positive(v)?)),
+                (None, Some(h), Some(v)) => (
+                    Some(sigma_in(h, limits::MIN_SIGMA_KM, limits::MAX_SIGMA_KM, "km")?),
+                    Some(sigma_in(v, limits::MIN_SIGMA_KM, limits::MAX_SIGMA_KM, "km")?),
+                ),
                 _ => (None, None),
             };
+            let (lon_lo, lon_hi) = limits::LON_RANGE_DEG;
+            let (alt_lo, alt_hi) = limits::ALT_RANGE_KM;
             let (mut lat, mut lon, mut alt) = (
                 latitude(pc.lat)?,
-                field(pc.lon)?.to_radians(),
-                field(pc.alt)?,
+                ranged(pc.lon, lon_lo, lon_hi, "deg")?.to_radians(),
+                ranged(pc.alt, alt_lo, alt_hi, "km")?,
             );
-            if o.geodetic == Geodetic::Wgs84 {
+            if datum == Geodetic::Wgs84 {
                 let p = geodesy::wgs84_to_ecef_km(lat, lon, alt);
                 (lat, lon, alt) = geodesy::ecef_to_spherical(p, o.radius_km);
             }
@@ -555,16 +614,22 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
                 .as_ref()
                 .expect("radar columns when no position columns");
             let site = match rc.site {
-                Some([a, b, c]) => Site::wgs84(latitude(a)?, field(b)?.to_radians(), field(c)?),
+                Some([a, b, c]) => Site::wgs84(
+                    latitude(a)?,
+                    ranged(b, limits::LON_RANGE_DEG.0, limits::LON_RANGE_DEG.1, "deg")?
+                        .to_radians(),
+                    ranged(c, limits::ALT_RANGE_KM.0, limits::ALT_RANGE_KM.1, "km")?,
+                ),
                 None => o.site.expect("checked at the header"),
             };
             let range_km = field(rc.range)?;
-            if range_km <= 0.0 {
+            if range_km <= 0.0 || range_km > limits::MAX_RANGE_KM {
                 return Err(at(
                     rc.range,
                     format!(
-                        "column `range_km` (field {}): a range must be > 0 (got {range_km})",
-                        rc.range + 1
+                        "column `range_km` (field {}): a range must be > 0 km and at most {} km (got {range_km})",
+                        rc.range + 1,
+                        limits::MAX_RANGE_KM
                     ),
                 ));
             }
@@ -590,13 +655,34 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
                 ));
             }
             let el_rad = el.to_radians();
-            let range_rate_km_s = rc.rr.map(field).transpose()?;
+            let range_rate_km_s = rc
+                .rr
+                .map(|c| {
+                    let m = limits::MAX_RANGE_RATE_KM_S;
+                    ranged(c, -m, m, "km/s")
+                })
+                .transpose()?;
             let mut sigma = [f64::INFINITY; 4];
             for (k, slot) in sigma.iter_mut().enumerate() {
                 if k == 3 && rc.rr.is_none() {
                     continue;
                 }
-                let from_file = rc.sigma[k].map(positive).transpose()?;
+                let (lo, hi, unit) = match k {
+                    0 => (limits::MIN_SIGMA_KM, limits::MAX_SIGMA_KM, "km"),
+                    1 | 2 => (
+                        limits::MIN_SIGMA_ANGLE_DEG,
+                        limits::MAX_SIGMA_ANGLE_DEG,
+                        "deg",
+                    ),
+                    _ => (
+                        limits::MIN_SIGMA_RANGE_RATE_KM_S,
+                        limits::MAX_SIGMA_RANGE_RATE_KM_S,
+                        "km/s",
+                    ),
+                };
+                let from_file = rc.sigma[k]
+                    .map(|c| sigma_in(c, lo, hi, unit))
+                    .transpose()?;
                 let s = o.radar_sigma[k].or(from_file.map(|s| {
                     if k == 1 || k == 2 {
                         s.to_radians()
@@ -629,7 +715,12 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
         points.push(obs);
     }
     if points.is_empty() {
-        return Err(InputError::file(path, "the track has no points"));
+        return Err(InputError::at_line(
+            path,
+            header_line,
+            None,
+            "the track has a header but no data row after it",
+        ));
     }
     Ok(Track {
         source: path.to_path_buf(),
@@ -639,17 +730,96 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
                 .to_string()
                 .replace(" UTC", "Z")
         }),
+        datum: file_datum,
+        heading_rate,
     })
+}
+
+/// The `# datum: sphere|wgs84` and `# heading_rate: correct|thesis` comment lines
+/// of a track file (each at most once), with errors at their lines.
+fn read_comment_lines(
+    path: &Path,
+    bytes: &[u8],
+) -> Result<(Option<Geodetic>, Option<crate::model::HeadingRate>), InputError> {
+    use crate::model::HeadingRate;
+    let (mut datum, mut heading) = (None, None);
+    let (mut datum_line, mut heading_line) = (0, 0);
+    for (i, l) in bytes.split(|&b| b == b'\n').enumerate() {
+        let text = String::from_utf8_lossy(l);
+        let Some(body) = text.trim().strip_prefix('#') else {
+            continue;
+        };
+        let body = body.trim();
+        let line = i + 1;
+        let twice = |key: &str, first: usize| {
+            InputError::at_line(
+                path,
+                line,
+                None,
+                format!("a second `# {key}` line (the first is line {first})"),
+            )
+        };
+        if let Some(v) = body.strip_prefix(DATUM_COMMENT) {
+            if datum.is_some() {
+                return Err(twice(DATUM_COMMENT, datum_line));
+            }
+            datum = Some(match v.trim() {
+                "sphere" => Geodetic::Sphere,
+                "wgs84" => Geodetic::Wgs84,
+                other => {
+                    return Err(InputError::at_line(
+                        path,
+                        line,
+                        None,
+                        format!("`# datum: {other}`: the datum is `sphere` (geocentric on the model sphere) or `wgs84` (WGS-84 geodetic)"),
+                    ))
+                }
+            });
+            datum_line = line;
+        } else if let Some(v) = body.strip_prefix(HEADING_RATE_COMMENT) {
+            if heading.is_some() {
+                return Err(twice(HEADING_RATE_COMMENT, heading_line));
+            }
+            heading = Some(match v.trim() {
+                "correct" => HeadingRate::Correct,
+                "thesis" => HeadingRate::Thesis,
+                other => {
+                    return Err(InputError::at_line(
+                        path,
+                        line,
+                        None,
+                        format!("`# heading_rate: {other}`: the sign is `correct` or `thesis`"),
+                    ))
+                }
+            });
+            heading_line = line;
+        }
+    }
+    Ok((datum, heading))
 }
 
 /// Writes a track as CSV (`t_s,lat_deg,lon_deg,alt_km[,sigma_km]`) after `#` comment
 /// lines, values in shortest round-trip form.
+///
+/// After `comments` come the `# datum:` line (the track's [`Track::datum`], sphere
+/// if it has none: positions are written in it, WGS-84 geodetic converted exactly
+/// from the sphere) and, when the track says, the `# heading_rate:` line. Longitudes
+/// are written in [-180, 180].
 ///
 /// A radar track is written as `t_s,range_km,az_deg,el_deg[,range_rate_km_s]`, its
 /// sigmas and the site of every row (`site_lat_deg,site_lon_deg,site_alt_km`).
 pub fn write_csv(track: &Track, comments: &[String], out: &mut dyn Write) -> std::io::Result<()> {
     for c in comments {
         writeln!(out, "# {c}")?;
+    }
+    let datum = track.datum.unwrap_or(Geodetic::Sphere);
+    writeln!(out, "# {DATUM_COMMENT} {}", datum.name())?;
+    if let Some(h) = track.heading_rate {
+        let name = match h {
+            crate::model::HeadingRate::Correct => "correct",
+            crate::model::HeadingRate::Thesis => "thesis",
+        };
+        writeln!(out, "# {HEADING_RATE_COMMENT} {name}")?;
     }
     if track.is_radar() {
         return write_radar_csv(track, out);
@@ -673,11 +843,20 @@ pub fn write_csv(track: &Track, comments: &[String], out: &mut dyn Write) -> std
     let mut b: [ryu::Buffer; 6] = std::array::from_fn(|_| ryu::Buffer::new());
     for p in &track.points {
         let [b0, b1, b2, b3, b4, b5] = &mut b;
+        let (lat, lon, alt) = match datum {
+            Geodetic::Sphere => (p.lat_rad, wrap_lon_rad(p.lon_rad), p.alt_km),
+            Geodetic::Wgs84 => geodesy::ecef_to_wgs84(geodesy::spherical_to_ecef_km(
+                p.lat_rad,
+                p.lon_rad,
+                p.alt_km,
+                crate::model::constants::EARTH_RADIUS_KM,
+            )),
+        };
         let mut rec = vec![
             crate::io::fmt_f64(b0, p.t_s).to_string(),
-            crate::io::fmt_f64(b1, p.lat_rad.to_degrees()).to_string(),
-            crate::io::fmt_f64(b2, p.lon_rad.to_degrees()).to_string(),
-            crate::io::fmt_f64(b3, p.alt_km).to_string(),
+            crate::io::fmt_f64(b1, lat.to_degrees()).to_string(),
+            crate::io::fmt_f64(b2, lon.to_degrees()).to_string(),
+            crate::io::fmt_f64(b3, alt).to_string(),
         ];
         if with_sigma {
             rec.push(crate::io::fmt_f64(b4, p.sigma_h_km.unwrap_or(f64::NAN)).to_string());
@@ -691,6 +870,22 @@ pub fn write_csv(track: &Track, comments: &[String], out: &mut dyn Write) -> std
         w.write_record(&rec)?;
     }
     w.flush()
+}
+
+/// A longitude (rad) in [-pi, pi]; one already there is returned unchanged, to the
+/// bit.
+pub fn wrap_lon_rad(lon: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    if (-PI..=PI).contains(&lon) {
+        lon
+    } else {
+        let w = (lon + PI).rem_euclid(TAU) - PI;
+        if w < -PI {
+            w + TAU
+        } else {
+            w
+        }
+    }
 }
 
 fn write_radar_csv(track: &Track, out: &mut dyn Write) -> std::io::Result<()> {
@@ -734,7 +929,7 @@ fn write_radar_csv(track: &Track, out: &mut dyn Write) -> std::io::Result<()> {
         }
         values.extend([
             m.site.lat_rad.to_degrees(),
-            m.site.lon_rad.to_degrees(),
+            wrap_lon_rad(m.site.lon_rad).to_degrees(),
             m.site.alt_km,
         ]);
         let mut rec: Vec<String> = values

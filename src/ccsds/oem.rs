@@ -489,6 +489,8 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
             source: path.to_path_buf(),
             points,
             epoch_utc: Some(super::track_epoch_text(e0)),
+            datum: None,
+            heading_rate: None,
         },
         notes,
     })

@@ -542,6 +542,8 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
             source: path.to_path_buf(),
             points,
             epoch_utc: Some(super::track_epoch_text(epoch0)),
+            datum: None,
+            heading_rate: None,
         },
         notes,
     })

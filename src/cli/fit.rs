@@ -82,12 +82,22 @@ pub struct FitArgs {
     site: Vec<String>,
     #[command(flatten)]
     ccsds: super::ccsds::CcsdsFitArgs,
-    /// The Earth's shape: the model sphere (default, the thesis's) or WGS-84: a
-    /// position track's lat_deg/alt_km are then geodetic (converted exactly to the
-    /// sphere), and the air's altitude and the ground (of any track) are measured
-    /// above the ellipsoid.
-    #[arg(long, value_enum, default_value = "sphere")]
-    geodetic: GeodeticArg,
+    /// The datum of the track's positions and of the model's air and ground,
+    /// overriding the track's own `# datum:` line (an MCAP log's `frame_id`): the
+    /// model sphere (the thesis's) or WGS-84 (a position track's lat_deg/alt_km are
+    /// then geodetic, converted exactly to the sphere, and the air's altitude and
+    /// the ground are measured above the ellipsoid). A CSV or MCAP track that does
+    /// not say is read as WGS-84, what a sensor writes; a TDM or OEM flies on the
+    /// sphere unless this says otherwise.
+    #[arg(long, value_enum)]
+    geodetic: Option<GeodeticArg>,
+    /// The most model integrations the fit may do, all least-squares runs together;
+    /// past it the fit stops with its last solution, not converged (exit code 3).
+    #[arg(long, value_name = "N", default_value_t = reentry_fit::fit::budget::DEFAULT_MAX_INTEGRATIONS)]
+    max_work: usize,
+    /// The most wall time of the fit (s); past it the fit stops like --max-work.
+    #[arg(long, value_name = "S", default_value_t = reentry_fit::fit::budget::DEFAULT_TIME_LIMIT_S, allow_negative_numbers = true)]
+    time_limit: f64,
     /// Radar range 1-sigma (km); overrides the file's sigma_range_km.
     #[arg(long, value_name = "KM", allow_negative_numbers = true)]
     sigma_range_km: Option<f64>,
@@ -196,10 +206,7 @@ impl FitObserver for Progress {
 impl FitArgs {
     /// The fit options these arguments give (checked by the fit itself).
     fn options(&self) -> Result<FitOptions, Error> {
-        let mut earth = self.model.earth();
-        if self.geodetic == GeodeticArg::Wgs84 {
-            earth.altitude_datum = reentry_fit::model::AltitudeDatum::Wgs84;
-        }
+        let earth = self.model.earth();
         Ok(FitOptions {
             mass_per_area_kg_m2: self.mass_per_area,
             sigma_km: self.sigma_km,
@@ -214,6 +221,10 @@ impl FitArgs {
                 .collect::<Result<_, _>>()?,
             known_switches_s: self.switch.clone(),
             max_iterations: self.max_iterations,
+            work_limit: reentry_fit::fit::budget::WorkLimit {
+                max_integrations: self.max_work,
+                time_limit_s: self.time_limit,
+            },
             jacobian: match self.jacobian {
                 JacobianArg::Variational => reentry_fit::fit::JacobianMethod::Variational,
                 JacobianArg::CentralDifferences => {
@@ -232,10 +243,10 @@ impl FitArgs {
             .transpose()?;
         Ok(track::ReadOptions {
             radius_km,
-            geodetic: match self.geodetic {
+            geodetic: self.geodetic.map(|g| match g {
                 GeodeticArg::Sphere => track::Geodetic::Sphere,
                 GeodeticArg::Wgs84 => track::Geodetic::Wgs84,
-            },
+            }),
             site: super::ccsds::split_sites(&self.site)?.0,
             radar_sigma: [
                 self.sigma_range_km
@@ -270,22 +281,49 @@ impl FitArgs {
     }
 
     /// The track: a CSV read with `read`, or the observed track of an MCAP log.
-    fn read_track(&self, read: &track::ReadOptions) -> Result<track::Track, Error> {
+    /// The track: a CSV read with `read`, the observed track of an MCAP log, or a
+    /// CCSDS message; and the datum in force with why (`--geodetic`, else what the
+    /// file says, else WGS-84 for a CSV or MCAP track and the sphere for a CCSDS
+    /// one, whose positions are not geodetic).
+    fn read_track(
+        &self,
+        read: &track::ReadOptions,
+    ) -> Result<(track::Track, track::Geodetic, String), Error> {
         let is_mcap = self
             .track
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
-        let track = if is_mcap {
-            reentry_fit::io::mcap_track::read_track(&self.track)?
+        let (track, silent_default, kind) = if is_mcap {
+            let t = reentry_fit::io::mcap_track::read_track_with(&self.track, read)?;
+            (t, track::Geodetic::Wgs84, "MCAP")
         } else if let Some(t) =
             super::ccsds::read_track(&self.track, &self.ccsds, &self.site, read)?
         {
-            t
+            (t, track::Geodetic::Sphere, "CCSDS")
         } else {
-            track::read_csv_with(&self.track, read)?
+            let t = track::read_csv_with(&self.track, read)?;
+            (t, track::Geodetic::Wgs84, "CSV")
         };
         read.check_against(&track)?;
-        Ok(track)
+        let (datum, why) = match (read.geodetic, track.datum) {
+            (Some(g), _) => (g, "given by --geodetic".to_string()),
+            (None, Some(g)) => (
+                g,
+                match kind {
+                    "MCAP" => format!("the log's frame_id \"{}\"", g.name()),
+                    _ => format!("the track's `# datum: {}` line", g.name()),
+                },
+            ),
+            (None, None) => (
+                silent_default,
+                match kind {
+                    "CCSDS" => "a CCSDS message's positions are not geodetic: the air and ground on the model sphere (--geodetic wgs84 for the ellipsoid)".to_string(),
+                    "MCAP" => "the log's frame_id does not name a datum: read as WGS-84, what a sensor writes (--geodetic sphere for positions on the model sphere)".to_string(),
+                    _ => "the track has no `# datum:` line: read as WGS-84, what a sensor writes (--geodetic sphere for positions on the model sphere)".to_string(),
+                },
+            ),
+        };
+        Ok((track, datum, why))
     }
 }
 
@@ -303,15 +341,32 @@ fn progress() -> Option<Arc<dyn FitObserver>> {
 }
 
 pub fn run(a: &FitArgs) -> Result<i32, Error> {
-    let opts = a.options()?;
+    let mut opts = a.options()?;
     let read = a.read_options(opts.earth.radius_km)?;
     a.check_impact_options()?;
-    let track = a.read_track(&read)?;
+    let (track, datum, datum_why) = a.read_track(&read)?;
+    opts.earth.altitude_datum = match datum {
+        track::Geodetic::Sphere => reentry_fit::model::AltitudeDatum::Sphere,
+        track::Geodetic::Wgs84 => reentry_fit::model::AltitudeDatum::Wgs84,
+    };
     super::ccsds::check_fit_args(&a.ccsds, &track, a.predict_impact)?;
     let res = fit_track_observed(&track, &opts, progress())?;
     let mut report = FitReport::new(&res, &opts, &a.track.display().to_string());
     if read.radar_sigma.iter().any(Option::is_some) {
         report.sigma.source = "command line (radar options) and file".into();
+    }
+    report.notes.push(format!("Datum: {} ({datum_why}).", datum.name()));
+    if let Some(made) = track.heading_rate.filter(|&h| h != opts.heading) {
+        let name = |h| match h {
+            reentry_fit::model::HeadingRate::Correct => "correct",
+            reentry_fit::model::HeadingRate::Thesis => "thesis",
+        };
+        report.notes.push(format!(
+            "WARNING: the track says it was made with the {} heading-rate sign (its `# heading_rate:` line) and the fit flies the {} one: give --heading-rate {}.",
+            name(made),
+            name(opts.heading),
+            name(made)
+        ));
     }
     if a.predict_impact {
         match reentry_fit::fit::impact::predict_impact(&res, a.samples, a.seed) {

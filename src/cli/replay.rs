@@ -22,6 +22,15 @@ pub struct ReplayArgs {
     spawn: bool,
 }
 
+/// Removes a temporary recording unless it was renamed (then it is gone already).
+struct RemoveOnDrop(PathBuf);
+
+impl Drop for RemoveOnDrop {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
 fn rerun_err(e: impl std::fmt::Display) -> Error {
     Error::Replay(format!("rerun: {e}"))
 }
@@ -41,8 +50,29 @@ pub fn run(a: &ReplayArgs) -> Result<i32, Error> {
         .save
         .clone()
         .or_else(|| (a.connect.is_none() && !a.spawn).then(|| a.log.with_extension("rrd")));
-    // Saved under a temporary name, renamed when complete.
+    if let Some(p) = &save {
+        use reentry_fit::io::atomic::{target, Target};
+        match target(p) {
+            Target::Directory => {
+                return Err(Error::Usage(format!(
+                    "--save {}: is a directory; give the recording's file name (e.g. {})",
+                    p.display(),
+                    p.join("run.rrd").display()
+                )))
+            }
+            Target::Special => {
+                return Err(Error::Usage(format!(
+                    "--save {}: not a regular file (a device or a FIFO); Rerun writes recordings to files",
+                    p.display()
+                )))
+            }
+            Target::Regular => {}
+        }
+    }
+    // Saved under a temporary name, renamed when complete; removed if the replay
+    // fails.
     let tmp = save.as_ref().map(|p| p.with_extension("rrd.tmp"));
+    let _cleanup = tmp.as_ref().map(|t| RemoveOnDrop(t.clone()));
     let rec = if let Some(t) = &tmp {
         builder.save(t).map_err(rerun_err)?
     } else if let Some(url) = &a.connect {
@@ -78,6 +108,14 @@ pub fn run(a: &ReplayArgs) -> Result<i32, Error> {
         .map(|(_, msgs)| msgs)
         .collect();
     let n: usize = converted.iter().map(|v| v.len()).sum();
+    if let Some(d) = reentry_fit::io::mcap_track::find_index_damage(&buf) {
+        eprintln!(
+            "warning: {}: byte {}: {}; the messages were read from the data section, whose CRC holds",
+            a.log.display(),
+            d.offset,
+            d.what
+        );
+    }
     match damage {
         Some(d) => eprintln!(
             "warning: {} is damaged at byte {}: {}; converted the {n} messages before it",

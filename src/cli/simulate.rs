@@ -26,6 +26,14 @@ pub fn run(
         None => scenario.output_step_s,
     };
     let traj = scenario.fly()?;
+    let rows = (traj.t_end_s() - traj.t_start_s()) / step_s;
+    if rows > reentry_fit::limits::MAX_OUTPUT_ROWS {
+        return Err(Error::Usage(format!(
+            "a step of {step_s} s would make {rows:.3e} rows over the {} s flight, more than the {:e} a trajectory may have: give a larger --step (or output.step_s)",
+            traj.t_end_s() - traj.t_start_s(),
+            reentry_fit::limits::MAX_OUTPUT_ROWS
+        )));
+    }
     match out {
         Some(path) => write_atomically(path, |w| trajectory_csv::write(&traj, step_s, w))?,
         None => {

@@ -233,7 +233,7 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
     let traj = scenario.fly()?;
     let span = a.t_end.unwrap_or(traj.t_end_s()).min(traj.t_end_s())
         - a.t_start.unwrap_or(traj.t_start_s()).max(traj.t_start_s());
-    if span / o.dt_s > 1e7 {
+    if span / o.dt_s > reentry_fit::limits::MAX_OUTPUT_ROWS {
         return Err(Error::Usage(format!(
             "--dt {} would make more than 10 million points over {span} s",
             o.dt_s

@@ -123,12 +123,13 @@ impl<'a> Detector<'a> {
             },
             jacobian: opts.jacobian,
             with_range_rate: track.has_range_rate(),
+            budget: super::budget::Budget::start(opts.work_limit),
             ..FitModel::default()
         };
         let one_segment = ModelParams::new(obs[0].t_s, [0.0; 6], Aero::unbanked(0.5, 1.0));
         let n_free0 = free_columns(&one_segment, opts).len() + 3 * opts.known_switches_s.len();
         if obs.len() < n_free0 || weighted_rows(&base_sigma, model.rows()) <= n_free0 + 2 {
-            return Err(InputError::file(
+            return Err(InputError::whole_file(
                 &track.source,
                 format!(
                     "{} points are fewer than the {} free parameters of the fit (at least {} needed)",
@@ -172,7 +173,9 @@ impl<'a> Detector<'a> {
         let n = self.obs().len();
         let ends = window_ends(self.obs());
         let mut p = self.starting_point(ends[0]);
+        let start = p.clone();
         let mut last: Option<WindowFit> = None;
+        let mut stopped: Option<String> = None;
         for &n_w in &ends {
             // Known switches beyond the window wait for it to reach them.
             let t_end = self.obs()[n_w - 1].t_s;
@@ -187,10 +190,18 @@ impl<'a> Detector<'a> {
             }
             let hidden = p.switches_s().len() - wp.switches_s().len();
             let prev_chi2_row = last.as_ref().map(WindowFit::chi2_per_row);
-            let mut fit = self.fit_window_phases(n_w, &wp, prev_chi2_row)?;
-            if n_w == n {
-                fit = self.eliminate(n_w, fit)?;
-            }
+            let outcome = self
+                .fit_window_phases(n_w, &wp, prev_chi2_row)
+                .and_then(|f| if n_w == n { self.eliminate(n_w, f) } else { Ok(f) });
+            // A run that fails inside, or the work limit, stops the fit (fit::budget).
+            let fit = match outcome {
+                Ok(f) => f,
+                Err(Error::Fit(why)) => {
+                    stopped = Some(self.solver.model.budget.exceeded().map_or(why, String::from));
+                    break;
+                }
+                Err(e) => return Err(e),
+            };
             // Carry the window's solution, and the switches it did not reach yet.
             let tail = p.switches_s().len() - hidden;
             let mut next = fit.params.clone();
@@ -203,7 +214,43 @@ impl<'a> Detector<'a> {
             p = next;
             last = Some(fit);
         }
-        Ok(self.finish(last.expect("at least one window")))
+        let fit = match stopped {
+            None => last.expect("at least one window"),
+            Some(why) => self.stopped(last, &start, ends[0], why)?,
+        };
+        Ok(self.finish(fit))
+    }
+
+    /// The solution of a fit stopped early (`why`): the last complete window's (or
+    /// the starting point, if none), evaluated over the whole track when the model
+    /// reaches its end, flagged not converged with the reason.
+    fn stopped(
+        &mut self,
+        last: Option<WindowFit>,
+        start: &ModelParams,
+        first_window: usize,
+        why: String,
+    ) -> Result<WindowFit, Error> {
+        self.solver.model.budget.release();
+        let obs = self.obs();
+        let mut fit = match last {
+            Some(f) => f,
+            None => self.solver.evaluate(
+                &obs[..first_window],
+                &self.sigma[..first_window],
+                start,
+            )?,
+        };
+        let covered = fit.run.t_end();
+        if let Ok(whole) = self.solver.evaluate(obs, &self.sigma, &fit.params) {
+            fit = WindowFit { iterations: fit.iterations, at_bound: fit.at_bound, history: fit.history, ..whole };
+        }
+        log::debug!("fit stopped: {why}");
+        fit.converged = false;
+        fit.termination = format!(
+            "stopped: {why}; the solution is that of the data to t = {covered} s"
+        );
+        Ok(fit)
     }
 
     /// The starting point from the track alone: the state from the first points,
@@ -239,6 +286,11 @@ impl<'a> Detector<'a> {
     /// One least-squares run on the first `n_w` observations from `p0`, with the
     /// switches at `hold` held; its work is counted here, and only here.
     fn fit(&mut self, n_w: usize, p0: &ModelParams, hold: &[f64]) -> Result<WindowFit, Error> {
+        let model = &self.solver.model;
+        model
+            .budget
+            .check(model.integrations.load(Ordering::Relaxed))
+            .map_err(Error::Fit)?;
         let mut f = self
             .solver
             .solve(&self.obs()[..n_w], &self.sigma[..n_w], p0, hold)?;

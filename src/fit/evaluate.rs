@@ -38,6 +38,8 @@ pub struct FitModel {
     pub integrations: AtomicUsize,
     /// Right-hand-side evaluations, all integrations together.
     pub rhs_evaluations: AtomicUsize,
+    /// The fit's work limit, counted against `integrations` (`fit::budget`).
+    pub budget: super::budget::Budget,
 }
 
 /// The six-state equations of each segment of `p` with their sensitivities to the
@@ -243,6 +245,9 @@ impl FitModel {
         t_end_s: f64,
         sensitivities: bool,
     ) -> Result<ModelRun, IntegrateError> {
+        if self.budget.check(self.integrations.load(Ordering::Relaxed)).is_err() {
+            return Err(IntegrateError::WorkLimit);
+        }
         if sensitivities && self.jacobian == JacobianMethod::CentralDifference {
             return self.integrate_differences(p, t_end_s);
         }

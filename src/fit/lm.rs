@@ -143,6 +143,14 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
         self.lambda = 1e-3;
         self.at_bound = vec![false; x.len()];
         let cost = 0.5 * r.norm_squared();
+        // A cost that is not finite at the start (residuals that overflow: absurd
+        // sigmas or measurements) cannot be lowered by any step: every trial would
+        // be rejected, 25 integrations per iteration, for nothing.
+        if !(cost.is_finite() && j.iter().all(|v| v.is_finite())) {
+            return Err(Error::msg(format!(
+                "the cost at the starting point is not finite ({cost}): residuals or partials overflow (sigmas far too small, or measurements no flight can make)"
+            )));
+        }
         let (lo, hi) = problem.problem("bounds", |p| Ok(p.bounds()))?;
         let active = active_set(&x, &j.tr_mul(&r), &lo, &hi);
         self.converged = gauss_newton_decrease(&j, &r, &active) <= self.cost_tol * cost;

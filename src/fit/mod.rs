@@ -2,6 +2,7 @@
 //! Levenberg–Marquardt solver, the maneuver scan and its tests, the detector that
 //! drives them, the result and the report.
 
+pub mod budget;
 pub mod detector;
 pub mod editing;
 pub mod evaluate;

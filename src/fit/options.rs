@@ -112,6 +112,9 @@ pub struct FitOptions {
     pub jacobian: JacobianMethod,
     /// Observations required between a candidate switch and its neighbours.
     pub min_side_points: usize,
+    /// The most work the fit may do (`--max-work`, `--time-limit`): past it the fit
+    /// stops with its last complete solution, not converged.
+    pub work_limit: crate::fit::budget::WorkLimit,
 }
 
 impl Default for FitOptions {
@@ -129,6 +132,7 @@ impl Default for FitOptions {
             max_iterations: 60,
             jacobian: JacobianMethod::Variational,
             min_side_points: 5,
+            work_limit: crate::fit::budget::WorkLimit::default(),
         }
     }
 }
@@ -150,8 +154,10 @@ impl FitOptions {
     /// so no fit runs on options the command line would refuse.
     pub fn validate(&self, track: &Track) -> Result<(), Error> {
         positive("--mass-per-area", self.mass_per_area_kg_m2)?;
+        self.work_limit.validate().map_err(Error::Usage)?;
         if let Some(s) = self.sigma_km {
             positive("--sigma-km", s)?;
+            crate::limits::sigma_km("--sigma-km", s).map_err(Error::Usage)?;
             if track.is_radar() {
                 return Err(Error::Usage(
                     "--sigma-km sets the sigma of positions; a radar track takes --sigma-range-km, --sigma-angle-deg, --sigma-range-rate-km-s".into(),

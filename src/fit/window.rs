@@ -157,6 +157,41 @@ impl LeastSquares for WindowProblem<'_> {
 }
 
 impl Solver<'_> {
+    /// The model at `p` over `obs`, without iterating: one integration with
+    /// sensitivities, its whitened residuals and the Jacobian of the drivers a run
+    /// would free (a stopped fit's solution, `Detector::stopped`).
+    pub fn evaluate(
+        &self,
+        obs: &[Observation],
+        sigma: &[Sigma],
+        p: &ModelParams,
+    ) -> Result<WindowFit, Error> {
+        let t_end_s = obs.last().expect("a window has points").t_s;
+        let free = free_columns(p, self.opts);
+        let scales: Vec<f64> = free.iter().map(|&c| scale(p, c)).collect();
+        let run = self
+            .model
+            .integrate(p, t_end_s, true)
+            .map_err(|e| Error::Fit(format!("the model cannot be integrated: {e}")))?;
+        let (r, jac) = self.model.residuals(&run, obs, sigma, &free, &scales);
+        Ok(WindowFit {
+            params: p.clone(),
+            free,
+            scales,
+            converged: false,
+            termination: "not iterated".into(),
+            iterations: 0,
+            evaluations: 1,
+            history: Vec::new(),
+            log: Vec::new(),
+            at_bound: Vec::new(),
+            run,
+            r,
+            jac: jac.expect("run has sensitivities"),
+            rows: weighted_rows(sigma, self.model.rows()).max(1),
+        })
+    }
+
     /// Fits the drivers of `p0` to `obs` weighted by `sigma`, every driver free but
     /// the fixed ones, the known switches and the switches at `hold_switches_s`.
     pub fn solve(

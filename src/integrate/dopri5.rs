@@ -146,6 +146,18 @@ pub enum IntegrateError {
         /// Where it happened.
         t_s: f64,
     },
+    /// The span asked for is empty, backwards or not finite (`t_end <= t0`, e.g. a
+    /// start so far out that adding the flight's length does not change it).
+    #[error("cannot integrate from t = {t0_s} s to t = {t_end_s} s: the end must be after the start, both finite")]
+    BadSpan {
+        /// Start.
+        t0_s: f64,
+        /// End.
+        t_end_s: f64,
+    },
+    /// The caller's work limit refused the integration (a fit's `Budget`).
+    #[error("the work limit was reached")]
+    WorkLimit,
 }
 
 /// An event function g(t, y): the integration stops where it crosses from positive to
@@ -415,7 +427,12 @@ pub fn integrate<S: OdeSystem + ?Sized>(
         n,
         "dense output size must equal the system size"
     );
-    assert!(t_end > t0, "integration must go forward in time");
+    if !(t0.is_finite() && t_end.is_finite() && t_end > t0) {
+        return Err(IntegrateError::BadSpan {
+            t0_s: t0,
+            t_end_s: t_end,
+        });
+    }
     match n {
         9 => integrate_on::<S, [f64; 9]>(sys, t0, y, t_end, settings, event, dense, stats),
         6 => integrate_on::<S, [f64; 6]>(sys, t0, y, t_end, settings, event, dense, stats),

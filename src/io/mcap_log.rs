@@ -16,15 +16,54 @@ use mcap::{Attachment, WriteOptions, Writer};
 use crate::error::Error;
 use crate::messages::{Channel, Message};
 
-/// Nanoseconds of `t_s` seconds, the MCAP log time (negative times clamp to zero).
+/// Nanoseconds of `t_s` seconds, the MCAP log time (negative times clamp to zero:
+/// [`McapLog`] shifts a log whose first time is negative, see [`LOG_TIME_ORIGIN`]).
 pub fn time_ns(t_s: f64) -> u64 {
     (t_s.max(0.0) * 1e9).round() as u64
 }
 
+/// The metadata record of a log whose times were shifted because some were
+/// negative (MCAP log times are unsigned): key `origin_s`, the time (s, a whole
+/// number, < 0) that log time 0 stands for. A reader adds it to every log time.
+pub const LOG_TIME_ORIGIN: &str = "reentry.log_time";
+
+/// Where a log's bytes go: a temporary file beside the target (renamed at the
+/// end), or memory for a special-file target (a device, a FIFO: not seekable, and
+/// never replaced), copied to it at the end.
+enum Sink {
+    File(BufWriter<File>),
+    Memory(std::io::Cursor<Vec<u8>>),
+}
+
+impl Write for Sink {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self {
+            Sink::File(f) => f.write(buf),
+            Sink::Memory(m) => m.write(buf),
+        }
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self {
+            Sink::File(f) => f.flush(),
+            Sink::Memory(m) => m.flush(),
+        }
+    }
+}
+
+impl std::io::Seek for Sink {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        match self {
+            Sink::File(f) => f.seek(pos),
+            Sink::Memory(m) => m.seek(pos),
+        }
+    }
+}
+
 /// An MCAP file being written.
 pub struct McapLog {
-    writer: Writer<BufWriter<File>>,
-    tmp: tempfile::TempPath,
+    writer: Writer<Sink>,
+    /// The temporary file (None for a special-file target).
+    tmp: Option<tempfile::TempPath>,
     path: PathBuf,
     /// Topic → (channel id, next sequence number, schema name).
     channels: HashMap<String, (u16, u32, &'static str)>,
@@ -32,7 +71,7 @@ pub struct McapLog {
     schemas: HashMap<&'static str, u16>,
     /// Messages held until `finish`, which writes them in log-time order (as a
     /// recorder would): a truncated log then holds the start of the flight.
-    pending: Vec<(MessageHeader, Vec<u8>)>,
+    pending: Vec<(MessageHeader, Vec<u8>, f64)>,
 }
 
 impl McapLog {
@@ -42,8 +81,24 @@ impl McapLog {
             path: path.to_path_buf(),
             source,
         };
-        let tmp = super::atomic::temp_beside(path).map_err(out_err)?;
-        let (file, tmp) = tmp.into_parts();
+        let (sink, tmp) = match super::atomic::target(path) {
+            super::atomic::Target::Directory => {
+                return Err(out_err(std::io::Error::other(
+                    "is a directory: give a file name",
+                )))
+            }
+            super::atomic::Target::Special => {
+                // Opened now, so that a FIFO without a reader fails before the run.
+                drop(super::atomic::open_special(path).map_err(out_err)?);
+                (Sink::Memory(std::io::Cursor::new(Vec::new())), None)
+            }
+            super::atomic::Target::Regular => {
+                let (file, tmp) = super::atomic::temp_beside(path)
+                    .map_err(out_err)?
+                    .into_parts();
+                (Sink::File(BufWriter::new(file)), Some(tmp))
+            }
+        };
         let writer = WriteOptions::new()
             .profile("")
             .use_chunks(true)
@@ -53,7 +108,7 @@ impl McapLog {
             .emit_chunk_indexes(true)
             .emit_metadata_indexes(true)
             .emit_attachment_indexes(true)
-            .create(BufWriter::new(file))
+            .create(sink)
             .map_err(|e| out_err(std::io::Error::other(e)))?;
         Ok(McapLog {
             writer,
@@ -137,7 +192,7 @@ impl McapLog {
             publish_time: t,
         };
         entry.1 += 1;
-        self.pending.push((header, data));
+        self.pending.push((header, data, t_s));
         Ok(())
     }
 
@@ -175,8 +230,22 @@ impl McapLog {
     /// renames the file to its final name.
     pub fn finish(mut self) -> Result<(), Error> {
         let mut pending = std::mem::take(&mut self.pending);
-        pending.sort_by_key(|(h, _)| h.log_time);
-        for (header, data) in &pending {
+        // Times before 0 cannot be log times: shift the whole log by a whole number
+        // of seconds and say so (a reader adds it back).
+        let first = pending.iter().map(|p| p.2).fold(f64::INFINITY, f64::min);
+        if first < 0.0 {
+            let origin = first.floor();
+            for (h, _, t_s) in &mut pending {
+                h.log_time = time_ns(*t_s - origin);
+                h.publish_time = h.log_time;
+            }
+            self.metadata(
+                LOG_TIME_ORIGIN,
+                BTreeMap::from([("origin_s".to_string(), origin.to_string())]),
+            )?;
+        }
+        pending.sort_by_key(|(h, _, _)| h.log_time);
+        for (header, data, _) in &pending {
             self.writer
                 .write_to_known_channel(header, data)
                 .map_err(|e| self.err(e))?;
@@ -185,12 +254,21 @@ impl McapLog {
         let McapLog {
             writer, tmp, path, ..
         } = self;
-        let mut inner = writer.into_inner();
-        inner.flush().map_err(|source| Error::Output {
+        let out_err = |source| Error::Output {
             path: path.clone(),
             source,
-        })?;
-        drop(inner);
+        };
+        let mut inner = writer.into_inner();
+        inner.flush().map_err(out_err)?;
+        let tmp = match (inner, tmp) {
+            (Sink::Memory(bytes), None) => {
+                return super::atomic::open_special(&path)
+                    .and_then(|mut f| f.write_all(bytes.get_ref()))
+                    .map_err(out_err);
+            }
+            (_, Some(tmp)) => tmp,
+            (Sink::File(_), None) => unreachable!("a file sink has its temporary path"),
+        };
         tmp.persist(&path).map_err(|e| Error::Output {
             path: path.clone(),
             source: e.error,

@@ -6,7 +6,13 @@
 //! The mcap crate reads records but its errors carry no file offset, so the damage
 //! locator walks the top-level records itself: each is an opcode byte, a u64 length
 //! and a body (MCAP spec, "Records"); a chunk's body carries the CRC-32 of its
-//! records, checked here for uncompressed chunks (the ones this crate writes).
+//! records, checked here for uncompressed chunks (the ones this crate writes). The
+//! Data End record carries the CRC-32 of the whole data section and the Footer that
+//! of the summary section (MCAP spec, "Data End", "Footer"): both are checked too
+//! (a stored 0 means "not computed"). Damage in the data section stops reading
+//! there; damage in the summary section (the index: schemas and channels repeated,
+//! chunk indexes, statistics) is reported as such, since the messages themselves are
+//! read from the data section, which its own CRC vouches for.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -18,12 +24,14 @@ use crate::messages::foxglove::PositionCovarianceType;
 use crate::messages::{
     decode_all, BadMessage, Channel, Message, RadarMeasurement, OBSERVED, RADAR,
 };
-use crate::track::{Observation, Track};
+use crate::limits;
+use crate::track::{Geodetic, Observation, ReadOptions, Track};
 
 /// The MCAP magic that opens and closes a file.
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 const OP_FOOTER: u8 = 0x02;
 const OP_CHUNK: u8 = 0x06;
+const OP_DATA_END: u8 = 0x0F;
 
 /// Where and how a file is damaged.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -69,11 +77,63 @@ fn check_chunk(body: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
-/// The first damage of an MCAP file, if any: bad magic, a record running past the
-/// end (a truncated file), a chunk whose CRC does not match, a missing footer.
+/// The first damage of an MCAP file's data, if any: bad magic, a record running
+/// past the end (a truncated file), a chunk whose CRC does not match, a data
+/// section whose CRC does not match, a missing footer. (Damage of the index alone
+/// is [`find_index_damage`]'s.)
 pub fn find_damage(buf: &[u8]) -> Option<Damage> {
+    check(buf).0
+}
+
+/// Damage of the summary section (the index), in a file whose data are whole: its
+/// CRC in the Footer does not match, or the Footer points outside the file.
+pub fn find_index_damage(buf: &[u8]) -> Option<Damage> {
+    check(buf).1
+}
+
+/// The data section's damage and the summary section's.
+fn check(buf: &[u8]) -> (Option<Damage>, Option<Damage>) {
+    match walk(buf) {
+        Err(d) => (Some(d), None),
+        Ok(footer_at) => (None, check_summary(buf, footer_at)),
+    }
+}
+
+/// Checks the Footer's summary CRC: over the bytes from the summary's start up to
+/// the CRC field itself (MCAP spec, "Footer").
+fn check_summary(buf: &[u8], footer_at: usize) -> Option<Damage> {
+    let body = footer_at + 9;
+    let (summary_start, crc) = (u64_at(buf, body)?, u32_at(buf, body + 16)?);
+    if summary_start == 0 {
+        return None; // no summary section
+    }
+    let bad = |what: String| {
+        Some(Damage {
+            offset: summary_start.min(footer_at as u64),
+            what,
+        })
+    };
+    if summary_start < 8 || summary_start > footer_at as u64 {
+        return bad(format!(
+            "the index (summary section) is damaged: the footer puts it at byte {summary_start}, outside the file's records"
+        ));
+    }
+    if crc != 0 {
+        let got = crc32fast::hash(&buf[summary_start as usize..body + 16]);
+        if got != crc {
+            return bad(format!(
+                "the index (summary section, from byte {summary_start}) is damaged: CRC mismatch (stored {crc:08x}, computed {got:08x})"
+            ));
+        }
+    }
+    None
+}
+
+/// Walks the top-level records: the first damage of the data, or the Footer's
+/// offset.
+fn walk(buf: &[u8]) -> Result<usize, Damage> {
     if buf.len() < 8 || &buf[..8] != MAGIC {
-        return Some(Damage {
+        return Err(Damage {
             offset: 0,
             what: "not an MCAP file (bad magic)".into(),
         });
@@ -81,7 +141,7 @@ pub fn find_damage(buf: &[u8]) -> Option<Damage> {
     let mut at = 8usize;
     loop {
         let Some(op) = buf.get(at).copied() else {
-            return Some(Damage {
+            return Err(Damage {
                 offset: at as u64,
                 what: format!(
                     "the file ends at byte {} before its footer (truncated)",
@@ -90,7 +150,7 @@ pub fn find_damage(buf: &[u8]) -> Option<Damage> {
             });
         };
         let Some(len) = u64_at(buf, at + 1) else {
-            return Some(Damage {
+            return Err(Damage {
                 offset: at as u64,
                 what: format!(
                     "record header cut short: the file ends at byte {} (truncated)",
@@ -101,7 +161,7 @@ pub fn find_damage(buf: &[u8]) -> Option<Damage> {
         let body_start = at + 9;
         let end = (body_start as u64).saturating_add(len);
         if end > buf.len() as u64 {
-            return Some(Damage {
+            return Err(Damage {
                 offset: at as u64,
                 what: format!(
                     "record (opcode {op:#04x}) of {len} bytes runs past the end of the file at byte {} (truncated or corrupted)",
@@ -112,18 +172,34 @@ pub fn find_damage(buf: &[u8]) -> Option<Damage> {
         let body = &buf[body_start..end as usize];
         if op == OP_CHUNK {
             if let Err(e) = check_chunk(body) {
-                return Some(Damage {
+                return Err(Damage {
                     offset: at as u64,
                     what: e,
                 });
             }
         }
+        if op == OP_DATA_END {
+            // data_section_crc: of every byte before this record.
+            let stored = u32_at(body, 0).unwrap_or(0);
+            if stored != 0 {
+                let got = crc32fast::hash(&buf[..at]);
+                if got != stored {
+                    return Err(Damage {
+                        offset: at as u64,
+                        what: format!(
+                            "data section CRC mismatch (stored {stored:08x}, computed {got:08x}): a record before byte {at} is damaged"
+                        ),
+                    });
+                }
+            }
+        }
+        let record_at = at;
         at = end as usize;
         if op == OP_FOOTER {
             return if buf.get(at..at + 8) == Some(&MAGIC[..]) {
-                None
+                Ok(record_at)
             } else {
-                Some(Damage {
+                Err(Damage {
                     offset: at as u64,
                     what: "no closing magic after the footer".into(),
                 })
@@ -179,6 +255,39 @@ pub fn read_all(buf: &[u8]) -> (TopicMessages, Option<Damage>) {
     (out, damage)
 }
 
+/// The time (s) that log time 0 stands for: the `origin_s` of a
+/// [`LOG_TIME_ORIGIN`](super::mcap_log::LOG_TIME_ORIGIN) metadata record (a log
+/// whose times were negative), else 0. Reads the records before the damage only.
+pub fn log_time_origin_s(buf: &[u8]) -> f64 {
+    let good = match find_damage(buf) {
+        Some(d) => &buf[..(d.offset as usize).max(8).min(buf.len())],
+        None => buf,
+    };
+    let Ok(reader) = mcap::read::LinearReader::new_with_options(
+        good,
+        mcap::read::Options::IgnoreEndMagic.into(),
+    ) else {
+        return 0.0;
+    };
+    for r in reader {
+        match r {
+            Ok(mcap::records::Record::Metadata(m))
+                if m.name == super::mcap_log::LOG_TIME_ORIGIN =>
+            {
+                return m
+                    .metadata
+                    .get("origin_s")
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .filter(|v| v.is_finite())
+                    .unwrap_or(0.0);
+            }
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    0.0
+}
+
 /// The messages of `channel` in `topics` (none if the log has no such channel),
 /// decoded as its type: (log time s, message), in file order. A message that does
 /// not read is an error naming the channel, the message, its log time and the field.
@@ -191,14 +300,35 @@ pub fn read_channel<M: Message>(
         .map_or(Ok(Vec::new()), |msgs| decode_all(channel, msgs))
 }
 
+/// Reads the observed track of an MCAP log with the default options: see
+/// [`read_track_with`].
+pub fn read_track(path: &Path) -> Result<Track, InputError> {
+    read_track_with(path, &ReadOptions::default())
+}
+
 /// Reads the observed track of an MCAP log ([`OBSERVED`], `foxglove.LocationFix`:
 /// degrees, altitude in metres, covariance in m² ENU), with the radar measurements
 /// of [`RADAR`] when the log has them. Time is the log time. A damaged file is an
 /// error naming the byte offset; a bad message one naming the channel, the message,
-/// its log time and the field.
-pub fn read_track(path: &Path) -> Result<Track, InputError> {
-    let buf =
-        std::fs::read(path).map_err(|e| InputError::file(path, format!("cannot read: {e}")))?;
+/// its log time and the field. A damaged index (summary section) over whole data
+/// is a warning (the `log` crate), and the track is read.
+///
+/// The positions' datum: `o.geodetic` when given, else the messages' `frame_id`
+/// (`"sphere"`, what this tool writes, or `"wgs84"`), else WGS-84 (Foxglove's
+/// definition of a `LocationFix`). The radar sigmas of `o` override the logged ones,
+/// as they do a CSV's columns; `o.site` is checked against the logged sites by
+/// [`ReadOptions::check_against`].
+pub fn read_track_with(path: &Path, o: &ReadOptions) -> Result<Track, InputError> {
+    let buf = std::fs::read(path)
+        .map_err(|e| InputError::whole_file(path, format!("cannot read: {e}")))?;
+    if let Some(d) = find_index_damage(&buf) {
+        log::warn!(
+            "{}: byte {}: {}; the messages are read from the data section, whose CRC holds",
+            path.display(),
+            d.offset,
+            d.what
+        );
+    }
     if let Some(d) = find_damage(&buf) {
         return Err(InputError::file(
             path,
@@ -213,13 +343,21 @@ pub fn read_track(path: &Path) -> Result<Track, InputError> {
         ));
     }
     let bad_message = |e: BadMessage| InputError::file(path, e.to_string());
-    let fixes = read_channel(&all, &OBSERVED).map_err(bad_message)?;
+    let origin = log_time_origin_s(&buf);
+    let shift = |v: Vec<(f64, _)>| v.into_iter().map(|(t, m)| (t + origin, m)).collect();
+    let fixes: Vec<_> = shift(read_channel(&all, &OBSERVED).map_err(bad_message)?);
     if fixes.is_empty() {
-        return Err(InputError::file(
+        return Err(InputError::whole_file(
             path,
             format!("no messages on {}", OBSERVED.topic()),
         ));
     }
+    let said = match fixes[0].1.frame_id.as_str() {
+        "sphere" => Some(Geodetic::Sphere),
+        "wgs84" => Some(Geodetic::Wgs84),
+        _ => None,
+    };
+    let datum = o.geodetic.or(said).unwrap_or(Geodetic::Wgs84);
     let mut points: Vec<Observation> = Vec::with_capacity(fixes.len());
     for (i, (t_s, f)) in fixes.iter().enumerate() {
         let bad = |what: String| {
@@ -237,6 +375,12 @@ pub fn read_track(path: &Path) -> Result<Track, InputError> {
                 f.latitude
             )));
         }
+        let (lon_lo, lon_hi) = limits::LON_RANGE_DEG;
+        let (alt_lo, alt_hi) = limits::ALT_RANGE_KM;
+        limits::in_range("field `longitude`", f.longitude, lon_lo, lon_hi, "deg").map_err(bad)?;
+        limits::in_range("field `altitude`", f.altitude * 1e-3, alt_lo, alt_hi, "km")
+            .map_err(bad)?;
+        limits::time_s("log time", *t_s).map_err(bad)?;
         if let Some(prev) = points.last() {
             if *t_s <= prev.t_s {
                 return Err(bad(format!(
@@ -251,26 +395,46 @@ pub fn read_track(path: &Path) -> Result<Track, InputError> {
             && cov[0] > 0.0
             && cov[8] > 0.0
         {
-            (Some(cov[0].sqrt() * 1e-3), Some(cov[8].sqrt() * 1e-3))
+            let sigma = |name: &str, var_m2: f64| {
+                limits::sigma_km(&format!("field `position_covariance` ({name})"), var_m2.sqrt() * 1e-3)
+                    .map_err(bad)
+            };
+            (Some(sigma("east")?), Some(sigma("up")?))
         } else {
             (None, None)
         };
+        let (mut lat, mut lon, mut alt) = (
+            f.latitude.to_radians(),
+            f.longitude.to_radians(),
+            f.altitude * 1e-3,
+        );
+        if datum == Geodetic::Wgs84 {
+            let p = crate::geodesy::wgs84_to_ecef_km(lat, lon, alt);
+            (lat, lon, alt) = crate::geodesy::ecef_to_spherical(p, o.radius_km);
+        }
         points.push(Observation {
             t_s: *t_s,
-            lat_rad: f.latitude.to_radians(),
-            lon_rad: f.longitude.to_radians(),
-            alt_km: f.altitude * 1e-3,
+            lat_rad: lat,
+            lon_rad: lon,
+            alt_km: alt,
             sigma_h_km: sh,
             sigma_v_km: sv,
             line: i + 1,
             radar: None,
         });
     }
-    let radar = read_channel(&all, &RADAR).map_err(bad_message)?;
+    let radar: Vec<_> = read_channel(&all, &RADAR)
+        .map_err(bad_message)?
+        .into_iter()
+        .map(|(t, m)| (t + origin, m))
+        .collect();
     if !radar.is_empty() {
-        attach_radar(path, &radar, &mut points)?;
+        attach_radar(path, &radar, &mut points, o)?;
     }
-    Ok(Track::new(path.to_path_buf(), points))
+    Ok(Track {
+        datum: said,
+        ..Track::new(path.to_path_buf(), points)
+    })
 }
 
 /// Gives each point of `points` the radar measurement logged with it on [`RADAR`]
@@ -280,6 +444,7 @@ fn attach_radar(
     path: &Path,
     msgs: &[(f64, RadarMeasurement)],
     points: &mut [Observation],
+    o: &ReadOptions,
 ) -> Result<(), InputError> {
     if msgs.len() != points.len() {
         return Err(InputError::file(
@@ -307,13 +472,24 @@ fn attach_radar(
                 p.t_s
             )));
         }
-        let sigma = |name: &str, s: Option<f64>| -> Result<f64, InputError> {
+        let sigma = |name: &str, s: Option<f64>, lo: f64, hi: f64| -> Result<f64, InputError> {
             match s {
                 Some(s) if s <= 0.0 => Err(bad(format!("field `{name}`: {s} is not positive"))),
-                Some(s) => Ok(s),
+                Some(s) => limits::in_range(&format!("field `{name}`"), s, lo, hi, "").map_err(bad),
                 None => Ok(f64::INFINITY),
             }
         };
+        if let Some(rr) = m.range_rate_km_s {
+            let mx = limits::MAX_RANGE_RATE_KM_S;
+            limits::in_range("field `range_rate_km_s`", rr, -mx, mx, "km/s").map_err(bad)?;
+        }
+        limits::in_range("field `az_deg`", m.az_deg, -360.0, 360.0, "deg").map_err(bad)?;
+        let (lon_lo, lon_hi) = limits::LON_RANGE_DEG;
+        limits::in_range("field `site_lon_deg`", m.site_lon_deg, lon_lo, lon_hi, "deg")
+            .map_err(bad)?;
+        let (alt_lo, alt_hi) = limits::ALT_RANGE_KM;
+        limits::in_range("field `site_alt_km`", m.site_alt_km, alt_lo, alt_hi, "km")
+            .map_err(bad)?;
         if m.site_lat_deg.abs() > 90.0 {
             return Err(bad(format!(
                 "field `site_lat_deg`: {} is outside -90..90",
@@ -326,18 +502,26 @@ fn attach_radar(
                 m.el_deg
             )));
         }
-        if m.range_km <= 0.0 {
+        if m.range_km <= 0.0 || m.range_km > limits::MAX_RANGE_KM {
             return Err(bad(format!(
                 "field `range_km`: {} km is not positive",
                 m.range_km
             )));
         }
-        let mut s = [
-            sigma("sigma_range_km", m.sigma_range_km)?,
-            sigma("sigma_az_deg", m.sigma_az_deg)?.to_radians(),
-            sigma("sigma_el_deg", m.sigma_el_deg)?.to_radians(),
-            sigma("sigma_range_rate_km_s", m.sigma_range_rate_km_s)?,
+        let (ad, an) = (limits::MIN_SIGMA_ANGLE_DEG, limits::MAX_SIGMA_ANGLE_DEG);
+        let logged = [
+            sigma("sigma_range_km", m.sigma_range_km, limits::MIN_SIGMA_KM, limits::MAX_SIGMA_KM)?,
+            sigma("sigma_az_deg", m.sigma_az_deg, ad, an)?.to_radians(),
+            sigma("sigma_el_deg", m.sigma_el_deg, ad, an)?.to_radians(),
+            sigma(
+                "sigma_range_rate_km_s",
+                m.sigma_range_rate_km_s,
+                limits::MIN_SIGMA_RANGE_RATE_KM_S,
+                limits::MAX_SIGMA_RANGE_RATE_KM_S,
+            )?,
         ];
+        // The command line's radar sigmas override the logged ones.
+        let mut s: [f64; 4] = std::array::from_fn(|k| o.radar_sigma[k].unwrap_or(logged[k]));
         if m.range_rate_km_s.is_none() {
             s[3] = f64::INFINITY;
         }

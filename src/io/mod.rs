@@ -5,6 +5,7 @@ pub mod atomic;
 pub mod mcap_log;
 pub mod mcap_track;
 pub mod residuals_csv;
+pub mod text;
 pub mod trajectory_csv;
 pub mod vinh_csv;
 

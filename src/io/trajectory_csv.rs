@@ -63,6 +63,30 @@ pub fn write(traj: &Trajectory, step_s: f64, out: &mut dyn Write) -> std::io::Re
     Ok(())
 }
 
+/// Refuses a row whose needed columns are not finite, or whose speed or altitude no
+/// flight has.
+fn check_row(
+    path: &std::path::Path,
+    line: usize,
+    names: &[String],
+    row: &[f64],
+) -> Result<(), crate::error::InputError> {
+    use crate::limits::{in_range, ALT_RANGE_KM, SPEED_RANGE_KM_S};
+    for (c, name) in names.iter().enumerate() {
+        let x = row[c];
+        let checked = match name.as_str() {
+            "v_km_s" => in_range("column `v_km_s`", x, SPEED_RANGE_KM_S.0, SPEED_RANGE_KM_S.1, "km/s"),
+            "alt_km" => in_range("column `alt_km`", x, ALT_RANGE_KM.0, ALT_RANGE_KM.1, "km"),
+            n if PLOT_COLUMNS.contains(&n) && !x.is_finite() => {
+                Err(format!("column `{n}`: {x} is not finite"))
+            }
+            _ => Ok(x),
+        };
+        checked.map_err(|m| crate::error::InputError::at_line(path, line, Some(c + 1), m))?;
+    }
+    Ok(())
+}
+
 /// A trajectory CSV read back: named columns of numbers.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrajectoryTable {
@@ -82,12 +106,18 @@ impl TrajectoryTable {
     }
 }
 
-/// Reads a trajectory CSV (the columns of [`COLUMNS`] needed by the plots must be
-/// there; others are kept). Errors name the file, line and column.
+/// The columns `plot` needs.
+pub const PLOT_COLUMNS: [&str; 10] = [
+    "t_s", "v_km_s", "gamma_rad", "alt_km", "s_km", "n_km", "e_km", "lat_deg", "lon_deg", "q_pa",
+];
+
+/// Reads a trajectory CSV (the columns of [`PLOT_COLUMNS`] must be there; others are
+/// kept). Errors name the file, line and column. The needed columns must be
+/// finite, the speed in [`crate::limits::SPEED_RANGE_KM_S`] and the altitude in
+/// [`crate::limits::ALT_RANGE_KM`]: a table no flight makes is refused, not drawn.
 pub fn read(path: &std::path::Path) -> Result<TrajectoryTable, crate::error::InputError> {
     use crate::error::InputError;
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::file(path, format!("cannot read trajectory: {e}")))?;
+    let text = crate::io::text::read_utf8(path, "trajectory")?;
     let mut lines = text
         .lines()
         .enumerate()
@@ -95,23 +125,12 @@ pub fn read(path: &std::path::Path) -> Result<TrajectoryTable, crate::error::Inp
         .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
     let (hl, header) = lines
         .next()
-        .ok_or_else(|| InputError::file(path, "the trajectory is empty"))?;
+        .ok_or_else(|| InputError::whole_file(path, "the trajectory is empty"))?;
     let names: Vec<String> = header
         .split(',')
         .map(|s| s.trim().trim_start_matches('\u{feff}').to_string())
         .collect();
-    for need in [
-        "t_s",
-        "v_km_s",
-        "gamma_rad",
-        "alt_km",
-        "s_km",
-        "n_km",
-        "e_km",
-        "lat_deg",
-        "lon_deg",
-        "q_pa",
-    ] {
+    for need in PLOT_COLUMNS {
         if !names.iter().any(|n| n == need) {
             return Err(InputError::at_line(
                 path,
@@ -146,10 +165,16 @@ pub fn read(path: &std::path::Path) -> Result<TrajectoryTable, crate::error::Inp
                 })
             })
             .collect::<Result<Vec<f64>, _>>()?;
+        check_row(path, ln, &names, &row)?;
         rows.push(row);
     }
     if rows.is_empty() {
-        return Err(InputError::file(path, "the trajectory has no rows"));
+        return Err(InputError::at_line(
+            path,
+            hl,
+            None,
+            "the trajectory has a header but no rows after it",
+        ));
     }
     Ok(TrajectoryTable {
         source: path.to_path_buf(),

@@ -1,0 +1,39 @@
+//! The fit on small tracks: a track CSV the reader accepts (at most 60 points) is
+//! fitted under a work limit of 150 integrations, which must hold (a few
+//! integrations after the stop make the result), and the fit must end: `Ok`
+//! (converged or flagged), or an error that is not a panic.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+use reentry_fit::fit::budget::WorkLimit;
+use reentry_fit::fit::{fit_track, FitOptions};
+use reentry_fit::track::{parse_csv_with, ReadOptions};
+
+/// Integrations the fit may do past the limit: the stopped solution over the
+/// window and over the whole track.
+const AFTER_STOP: usize = 2;
+const LIMIT: usize = 150;
+
+fuzz_target!(|data: &[u8]| {
+    let path = std::path::Path::new("fuzz.csv");
+    let Ok(track) = parse_csv_with(path, data, &ReadOptions::default()) else {
+        return;
+    };
+    if track.points.len() > 60 || track.is_radar() {
+        return;
+    }
+    let opts = FitOptions {
+        work_limit: WorkLimit {
+            max_integrations: LIMIT,
+            time_limit_s: 60.0,
+        },
+        max_maneuvers: 2,
+        ..FitOptions::default()
+    };
+    if let Ok(r) = fit_track(&track, &opts) {
+        assert!(
+            r.work.integrations <= LIMIT + AFTER_STOP,
+            "{} integrations past the limit of {LIMIT}",
+            r.work.integrations
+        );
+    }
+});

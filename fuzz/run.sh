@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Builds the fuzz targets and runs each for SECONDS (default 30) on its seed corpus.
+# Usage: fuzz/run.sh SECONDS [TARGET...]  (needs cargo-fuzz; stable Rust through
+# RUSTC_BOOTSTRAP=1, which lets cargo-fuzz pass its -Z sanitizer flags).
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")"
+secs=${1:-30}
+shift || true
+targets=("$@")
+[ ${#targets[@]} -gt 0 ] || targets=(track_csv scenario_toml mcap_track trajectory_csv tdm oem fit_small)
+export RUSTC_BOOTSTRAP=1
+cargo fuzz build --sanitizer none --release
+for t in "${targets[@]}"; do
+    mkdir -p corpus/$t artifacts/$t
+    case $t in
+        mcap_track) len=131072 ;;
+        tdm|oem) len=65536 ;;
+        *) len=8192 ;;
+    esac
+    echo "== $t: $secs s"
+    cargo fuzz run --sanitizer none --release "$t" corpus/$t -- \
+        -max_total_time="$secs" -max_len=$len -timeout=30 -rss_limit_mb=4096 \
+        -artifact_prefix=artifacts/$t/ -print_final_stats=1 2>&1 | \
+        grep -E "^(stat::|#[0-9]+ +DONE|==|SUMMARY|.*panicked|Done)" || true
+    if ls artifacts/$t/crash-* artifacts/$t/timeout-* artifacts/$t/oom-* >/dev/null 2>&1; then
+        echo "FUZZ FINDING in $t:"; ls artifacts/$t
+        exit 1
+    fi
+done
