@@ -52,10 +52,13 @@ pub fn in_range(what: &str, x: f64, lo: f64, hi: f64, unit: &str) -> Result<f64,
     if x.is_finite() && x >= lo && x <= hi {
         Ok(x)
     } else {
-        Err(format!("{what}: {x} {unit} is outside {lo} to {hi} {unit}")
-            .replace("  ", " ")
-            .trim_end()
-            .to_string())
+        // Debug: shortest round trip, in exponent form for the tiny and the huge.
+        let u = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {unit}")
+        };
+        Err(format!("{what}: {x:?}{u} is outside {lo:?} to {hi:?}{u}"))
     }
 }
 
@@ -77,7 +80,10 @@ mod tests {
     fn ranges_name_the_value_and_the_bounds() {
         assert_eq!(sigma_km("sigma_km", 0.05), Ok(0.05));
         let e = sigma_km("sigma_km", 1e-300).unwrap_err();
-        assert!(e.contains("1e-300") && e.contains("0.000001"), "{e}");
+        assert!(
+            e.contains("1e-300 km") && e.contains("1e-6 to 10000.0 km"),
+            "{e}"
+        );
         assert!(time_s("t_s", f64::NAN).is_err());
         assert!(time_s("t_s", 1e300).is_err());
         assert_eq!(time_s("t_s", -5.0), Ok(-5.0));

@@ -583,8 +583,18 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
                     (Some(s), Some(s))
                 }
                 (None, Some(h), Some(v)) => (
-                    Some(sigma_in(h, limits::MIN_SIGMA_KM, limits::MAX_SIGMA_KM, "km")?),
-                    Some(sigma_in(v, limits::MIN_SIGMA_KM, limits::MAX_SIGMA_KM, "km")?),
+                    Some(sigma_in(
+                        h,
+                        limits::MIN_SIGMA_KM,
+                        limits::MAX_SIGMA_KM,
+                        "km",
+                    )?),
+                    Some(sigma_in(
+                        v,
+                        limits::MIN_SIGMA_KM,
+                        limits::MAX_SIGMA_KM,
+                        "km",
+                    )?),
                 ),
                 _ => (None, None),
             };
@@ -680,9 +690,7 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
                         "km/s",
                     ),
                 };
-                let from_file = rc.sigma[k]
-                    .map(|c| sigma_in(c, lo, hi, unit))
-                    .transpose()?;
+                let from_file = rc.sigma[k].map(|c| sigma_in(c, lo, hi, unit)).transpose()?;
                 let s = o.radar_sigma[k].or(from_file.map(|s| {
                     if k == 1 || k == 2 {
                         s.to_radians()
@@ -954,13 +962,18 @@ mod tests {
 
     #[test]
     fn columns_by_name_comments_crlf_and_bom() {
-        let t = parse("\u{feff}# a comment\r\nalt_km,t_s,lon_deg,lat_deg\r\n# another\r\n100,0,-140,25\r\n99.5,1,-139.9,25.1\r\n").unwrap();
+        let t = parse("\u{feff}# a comment\r\nalt_km,t_s,lon_deg,lat_deg\r\n# datum: sphere\r\n100,0,-140,25\r\n99.5,1,-139.9,25.1\r\n").unwrap();
         assert_eq!(t.points.len(), 2);
         assert_eq!(t.points[1].t_s, 1.0);
         assert_eq!(t.points[1].alt_km, 99.5);
         assert!((t.points[1].lat_rad.to_degrees() - 25.1).abs() < 1e-12);
         assert_eq!(t.points[1].line, 5);
         assert!(!t.has_sigmas());
+        assert_eq!(t.datum, Some(Geodetic::Sphere));
+        // Without the line the same numbers are WGS-84 geodetic.
+        let w = parse("t_s,lat_deg,lon_deg,alt_km\n0,25,-140,100\n").unwrap();
+        assert_eq!(w.datum, None);
+        assert!((w.points[0].alt_km - 100.0).abs() > 1.0);
     }
 
     #[test]

@@ -75,7 +75,7 @@ fn write_sites(dir: &Path, n: usize) -> PathBuf {
 /// synth thesis-marv radar (nine sites, range rate) to `out` (CSV) and the CCSDS
 /// files of `extra`.
 fn synth_marv(dir: &Path, out: &str, t_end: Option<&str>, extra: &[&str]) {
-    let scen = root().join("data/scenarios/thesis-marv.toml");
+    let scen = root().join("data/scenarios/thesis-marv-as-published.toml");
     let mut args: Vec<String> = vec![
         "synth".into(),
         scen.display().to_string(),
@@ -417,7 +417,8 @@ fn rdm_has_every_mandatory_keyword_in_the_standard_order() {
 /// order.
 #[test]
 fn interleaved_station_segments_merge_into_one_time_ordered_track() {
-    let scen = Scenario::load(&root().join("data/scenarios/thesis-marv.toml")).unwrap();
+    let scen =
+        Scenario::load(&root().join("data/scenarios/thesis-marv-as-published.toml")).unwrap();
     let traj = scen.fly().unwrap();
     let a = Site::wgs84(28f64.to_radians(), (-134f64).to_radians(), 0.0);
     let b = Site::wgs84(33f64.to_radians(), (-127f64).to_radians(), 0.1);

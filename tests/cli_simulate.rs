@@ -124,7 +124,7 @@ const BAD: &[(&str, &str, &str)] = &[
         "segments[3].start_s",
     ),
     (
-        "heading_rate = \"thesis\"",
+        "heading_rate = \"correct\"",
         "heading_rate = \"backwards\"",
         "heading_rate",
     ),

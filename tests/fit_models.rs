@@ -194,7 +194,7 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
         ..Earth::default()
     };
     let r = fit_track(
-        &read(Geodetic::Wgs84),
+        &read(Some(Geodetic::Wgs84)),
         &FitOptions {
             earth,
             ..FitOptions::default()
@@ -220,7 +220,7 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
     }
     assert!((r.chi2_reduced() - 1.0).abs() < 0.1, "{}", r.chi2_reduced());
     // The thesis's sphere, reading the geodetic numbers as if they were its own.
-    let naive = fit_track(&read(Geodetic::Sphere), &FitOptions::default()).unwrap();
+    let naive = fit_track(&read(Some(Geodetic::Sphere)), &FitOptions::default()).unwrap();
     let cd0 = naive.params.aero(0).cd;
     eprintln!(
         "WGS-84 track: own model CD {:.4} (true 1.3), chi2/dof {:.3}; as sphere coordinates CD {cd0:.4}, chi2/dof {:.1}, {} switches",

@@ -14,7 +14,7 @@ use reentry_fit::synth::{synthesize, synthesize_radar, RadarSynth, SynthOptions}
 use reentry_fit::track::{self, Geodetic, ReadOptions};
 
 fn marv() -> Scenario {
-    common::scenario("thesis-marv")
+    common::scenario("thesis-marv-as-published")
 }
 
 fn synth(seed: u64) -> SynthOptions {
@@ -94,7 +94,7 @@ fn radar_csv_with_utc_round_trips_through_the_cli() {
     let mut args = vec![
         "synth".to_string(),
         root()
-            .join("data/scenarios/thesis-marv.toml")
+            .join("data/scenarios/thesis-marv-as-published.toml")
             .display()
             .to_string(),
         "--dt".into(),
@@ -381,8 +381,8 @@ fn wgs84_positions_convert_exactly_to_the_model_sphere() {
         )
         .unwrap()
     };
-    let wgs = read(Geodetic::Wgs84);
-    let naive = read(Geodetic::Sphere);
+    let wgs = read(Some(Geodetic::Wgs84));
+    let naive = read(Some(Geodetic::Sphere));
     let (mut worst, mut naive_worst) = (0.0_f64, 0.0_f64);
     for ((a, b), c) in sphere.points.iter().zip(&wgs.points).zip(&naive.points) {
         let d = |q: &reentry_fit::track::Observation| {

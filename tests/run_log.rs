@@ -305,7 +305,7 @@ fn replay_of_a_truncated_log_converts_what_is_valid_and_says_where_it_stopped() 
 #[test]
 fn predicted_impact_reaches_the_report_plots_log_and_replay() {
     let dir = tempfile::tempdir().unwrap();
-    let scenario = root().join("data/scenarios/thesis-marv.toml");
+    let scenario = root().join("data/scenarios/thesis-marv-as-published.toml");
     let o = bin(
         dir.path(),
         &[

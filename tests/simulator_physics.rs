@@ -59,15 +59,15 @@ fn cross_track_rad(traj: &Trajectory) -> f64 {
 
 #[test]
 fn ground_track_is_great_circle_with_correct_sign() {
-    // thesis-marv without the thesis's sign: lift in the vertical plane only.
-    let correct = edited("thesis-marv", &[("heading_rate = \"thesis\"", "")]);
+    // thesis-marv flies the correct sign: lift in the vertical plane only.
+    let correct = Scenario::load(&scenario_path("thesis-marv")).unwrap();
     let traj = correct.fly().unwrap();
     let dev = cross_track_rad(&traj);
     eprintln!("cross-track deviation {dev:e} rad");
     assert!(dev < 1e-9, "cross-track deviation {dev:e} rad");
     // The thesis's sign bends the track away from the great circle (a test that can
     // fail: the same measure is large there).
-    let thesis = Scenario::load(&scenario_path("thesis-marv"))
+    let thesis = Scenario::load(&scenario_path("thesis-marv-as-published"))
         .unwrap()
         .fly()
         .unwrap();
@@ -80,7 +80,7 @@ fn vacuum_inverse_square_conserves_energy_and_angular_momentum() {
     let s = edited(
         "thesis-constant",
         &[
-            ("heading_rate = \"thesis\"", ""),
+            ("heading_rate = \"correct\"", ""),
             ("v_km_s = 7.6", "v_km_s = 7.9"),
             ("gamma_rad = -0.01", "gamma_rad = 0.0"),
             ("gravity = \"constant\"", "gravity = \"inverse-square\""),
@@ -132,7 +132,7 @@ fn rotating_vacuum_conserves_inertial_energy_and_angular_momentum() {
     let s = edited(
         "thesis-constant",
         &[
-            ("heading_rate = \"thesis\"", ""),
+            ("heading_rate = \"correct\"", ""),
             ("v_km_s = 7.6", "v_km_s = 7.5"),
             ("gamma_rad = -0.01", "gamma_rad = 0.0"),
             ("gravity = \"constant\"", "gravity = \"inverse-square\""),
@@ -340,11 +340,12 @@ fn ground_event_is_exact_and_thesis_constant_lands_at_1412_26() {
 
 #[test]
 fn heading_sign_leaves_v_gamma_h_unchanged() {
-    let thesis = Scenario::load(&scenario_path("thesis-constant"))
+    let thesis = Scenario::load(&scenario_path("thesis-constant-as-published"))
         .unwrap()
         .fly()
         .unwrap();
-    let correct = edited("thesis-constant", &[("heading_rate = \"thesis\"", "")])
+    let correct = Scenario::load(&scenario_path("thesis-constant"))
+        .unwrap()
         .fly()
         .unwrap();
     // The equations for v, gamma, h do not involve psi; the numerical solutions differ

@@ -355,7 +355,9 @@ pub fn run(a: &FitArgs) -> Result<i32, Error> {
     if read.radar_sigma.iter().any(Option::is_some) {
         report.sigma.source = "command line (radar options) and file".into();
     }
-    report.notes.push(format!("Datum: {} ({datum_why}).", datum.name()));
+    report
+        .notes
+        .push(format!("Datum: {} ({datum_why}).", datum.name()));
     if let Some(made) = track.heading_rate.filter(|&h| h != opts.heading) {
         let name = |h| match h {
             reentry_fit::model::HeadingRate::Correct => "correct",

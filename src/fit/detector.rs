@@ -192,12 +192,24 @@ impl<'a> Detector<'a> {
             let prev_chi2_row = last.as_ref().map(WindowFit::chi2_per_row);
             let outcome = self
                 .fit_window_phases(n_w, &wp, prev_chi2_row)
-                .and_then(|f| if n_w == n { self.eliminate(n_w, f) } else { Ok(f) });
+                .and_then(|f| {
+                    if n_w == n {
+                        self.eliminate(n_w, f)
+                    } else {
+                        Ok(f)
+                    }
+                });
             // A run that fails inside, or the work limit, stops the fit (fit::budget).
             let fit = match outcome {
                 Ok(f) => f,
                 Err(Error::Fit(why)) => {
-                    stopped = Some(self.solver.model.budget.exceeded().map_or(why, String::from));
+                    stopped = Some(
+                        self.solver
+                            .model
+                            .budget
+                            .exceeded()
+                            .map_or(why, String::from),
+                    );
                     break;
                 }
                 Err(e) => return Err(e),
@@ -235,21 +247,24 @@ impl<'a> Detector<'a> {
         let obs = self.obs();
         let mut fit = match last {
             Some(f) => f,
-            None => self.solver.evaluate(
-                &obs[..first_window],
-                &self.sigma[..first_window],
-                start,
-            )?,
+            None => {
+                self.solver
+                    .evaluate(&obs[..first_window], &self.sigma[..first_window], start)?
+            }
         };
         let covered = fit.run.t_end();
         if let Ok(whole) = self.solver.evaluate(obs, &self.sigma, &fit.params) {
-            fit = WindowFit { iterations: fit.iterations, at_bound: fit.at_bound, history: fit.history, ..whole };
+            fit = WindowFit {
+                iterations: fit.iterations,
+                at_bound: fit.at_bound,
+                history: fit.history,
+                ..whole
+            };
         }
         log::debug!("fit stopped: {why}");
         fit.converged = false;
-        fit.termination = format!(
-            "stopped: {why}; the solution is that of the data to t = {covered} s"
-        );
+        fit.termination =
+            format!("stopped: {why}; the solution is that of the data to t = {covered} s");
         Ok(fit)
     }
 

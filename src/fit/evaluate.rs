@@ -245,7 +245,11 @@ impl FitModel {
         t_end_s: f64,
         sensitivities: bool,
     ) -> Result<ModelRun, IntegrateError> {
-        if self.budget.check(self.integrations.load(Ordering::Relaxed)).is_err() {
+        if self
+            .budget
+            .check(self.integrations.load(Ordering::Relaxed))
+            .is_err()
+        {
             return Err(IntegrateError::WorkLimit);
         }
         if sensitivities && self.jacobian == JacobianMethod::CentralDifference {

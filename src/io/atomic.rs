@@ -154,8 +154,8 @@ mod tests {
     #[cfg(target_os = "linux")]
     #[test]
     fn write_to_dev_full_fails_and_leaves_the_device() {
-        let e = write_atomically(Path::new("/dev/full"), |w| w.write_all(&[0u8; 100_000]))
-            .unwrap_err();
+        let e =
+            write_atomically(Path::new("/dev/full"), |w| w.write_all(&[0u8; 100_000])).unwrap_err();
         assert!(e.to_string().contains("/dev/full"), "{e}");
         assert_eq!(target(Path::new("/dev/full")), Target::Special);
         write_atomically(Path::new("/dev/null"), |w| w.write_all(b"x")).unwrap();

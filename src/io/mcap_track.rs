@@ -20,11 +20,11 @@ use std::path::Path;
 use mcap::MessageStream;
 
 use crate::error::InputError;
+use crate::limits;
 use crate::messages::foxglove::PositionCovarianceType;
 use crate::messages::{
     decode_all, BadMessage, Channel, Message, RadarMeasurement, OBSERVED, RADAR,
 };
-use crate::limits;
 use crate::track::{Geodetic, Observation, ReadOptions, Track};
 
 /// The MCAP magic that opens and closes a file.
@@ -396,10 +396,13 @@ pub fn read_track_with(path: &Path, o: &ReadOptions) -> Result<Track, InputError
             && cov[8] > 0.0
         {
             let sigma = |name: &str, var_m2: f64| {
-                limits::sigma_km(&format!("field `position_covariance` ({name})"), var_m2.sqrt() * 1e-3)
-                    .map_err(bad)
+                limits::sigma_km(
+                    &format!("field `position_covariance` ({name})"),
+                    var_m2.sqrt() * 1e-3,
+                )
+                .map_err(bad)
             };
-            (Some(sigma("east")?), Some(sigma("up")?))
+            (Some(sigma("east", cov[0])?), Some(sigma("up", cov[8])?))
         } else {
             (None, None)
         };
@@ -485,8 +488,14 @@ fn attach_radar(
         }
         limits::in_range("field `az_deg`", m.az_deg, -360.0, 360.0, "deg").map_err(bad)?;
         let (lon_lo, lon_hi) = limits::LON_RANGE_DEG;
-        limits::in_range("field `site_lon_deg`", m.site_lon_deg, lon_lo, lon_hi, "deg")
-            .map_err(bad)?;
+        limits::in_range(
+            "field `site_lon_deg`",
+            m.site_lon_deg,
+            lon_lo,
+            lon_hi,
+            "deg",
+        )
+        .map_err(bad)?;
         let (alt_lo, alt_hi) = limits::ALT_RANGE_KM;
         limits::in_range("field `site_alt_km`", m.site_alt_km, alt_lo, alt_hi, "km")
             .map_err(bad)?;
@@ -510,7 +519,12 @@ fn attach_radar(
         }
         let (ad, an) = (limits::MIN_SIGMA_ANGLE_DEG, limits::MAX_SIGMA_ANGLE_DEG);
         let logged = [
-            sigma("sigma_range_km", m.sigma_range_km, limits::MIN_SIGMA_KM, limits::MAX_SIGMA_KM)?,
+            sigma(
+                "sigma_range_km",
+                m.sigma_range_km,
+                limits::MIN_SIGMA_KM,
+                limits::MAX_SIGMA_KM,
+            )?,
             sigma("sigma_az_deg", m.sigma_az_deg, ad, an)?.to_radians(),
             sigma("sigma_el_deg", m.sigma_el_deg, ad, an)?.to_radians(),
             sigma(

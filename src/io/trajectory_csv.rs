@@ -75,7 +75,13 @@ fn check_row(
     for (c, name) in names.iter().enumerate() {
         let x = row[c];
         let checked = match name.as_str() {
-            "v_km_s" => in_range("column `v_km_s`", x, SPEED_RANGE_KM_S.0, SPEED_RANGE_KM_S.1, "km/s"),
+            "v_km_s" => in_range(
+                "column `v_km_s`",
+                x,
+                SPEED_RANGE_KM_S.0,
+                SPEED_RANGE_KM_S.1,
+                "km/s",
+            ),
             "alt_km" => in_range("column `alt_km`", x, ALT_RANGE_KM.0, ALT_RANGE_KM.1, "km"),
             n if PLOT_COLUMNS.contains(&n) && !x.is_finite() => {
                 Err(format!("column `{n}`: {x} is not finite"))
@@ -108,7 +114,16 @@ impl TrajectoryTable {
 
 /// The columns `plot` needs.
 pub const PLOT_COLUMNS: [&str; 10] = [
-    "t_s", "v_km_s", "gamma_rad", "alt_km", "s_km", "n_km", "e_km", "lat_deg", "lon_deg", "q_pa",
+    "t_s",
+    "v_km_s",
+    "gamma_rad",
+    "alt_km",
+    "s_km",
+    "n_km",
+    "e_km",
+    "lat_deg",
+    "lon_deg",
+    "q_pa",
 ];
 
 /// Reads a trajectory CSV (the columns of [`PLOT_COLUMNS`] must be there; others are
