@@ -22,7 +22,7 @@ for t in "${targets[@]}"; do
         -max_total_time="$secs" -max_len=$len -timeout=30 -rss_limit_mb=4096 \
         -artifact_prefix=artifacts/$t/ -print_final_stats=1 2>&1 | \
         grep -E "^(stat::|#[0-9]+ +DONE|==|SUMMARY|.*panicked|Done)" || true
-    if ls artifacts/$t/crash-* artifacts/$t/timeout-* artifacts/$t/oom-* >/dev/null 2>&1; then
+    if [ -n "$(find artifacts/$t -type f)" ]; then
         echo "FUZZ FINDING in $t:"; ls artifacts/$t
         exit 1
     fi

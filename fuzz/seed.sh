@@ -21,10 +21,12 @@ done
     --epoch 2026-12-13T11:15:38.250Z --tdm "$tmp/radar.tdm" --oem "$tmp/truth.oem" 2>/dev/null
 head -30 "$tmp/radar.csv" > $c/track_csv/radar.csv
 head -c 60000 "$tmp/radar.tdm" > $c/tdm/radar.tdm
-"$bin" synth $root/data/scenarios/thesis-marv.toml --dt 1 --seed 3 --t-end 40 \
-    --out "$tmp/radar2.csv" --radar 28,-134,0 --tdm "$tmp/radar.xml" 2>/dev/null
+"$bin" synth $root/data/scenarios/thesis-marv-as-published.toml --dt 1 --seed 4 --t-end 40 \
+    --out "$tmp/radar2.csv" --radar 28,-134,0 --epoch 2026-12-13T11:15:38.250Z \
+    --tdm "$tmp/radar.xml" --oem "$tmp/truth.xml" 2>/dev/null
 head -c 60000 "$tmp/radar.xml" > $c/tdm/radar.xml
 head -c 60000 "$tmp/truth.oem" > $c/oem/truth.oem
+head -c 60000 "$tmp/truth.xml" > $c/oem/truth.xml
 # Scenarios.
 cp $root/data/scenarios/*.toml $c/scenario_toml/
 # A trajectory for plot: the first rows of a simulation.
@@ -33,7 +35,4 @@ head -30 "$tmp/traj.csv" > $c/trajectory_csv/thesis-marv.csv
 # An MCAP log: the fit of 25 points (its track, trajectory, residuals, report).
 head -28 $root/fixtures/thesis-constant-1hz.csv > "$tmp/short.csv"
 "$bin" "$tmp/short.csv" --log $c/mcap_track/fit.mcap >/dev/null 2>&1 || true
-"$bin" synth $root/data/scenarios/thesis-constant.toml --dt 5 --sigma-km 0.05 --seed 1 --t-end 60 \
-    --out "$tmp/s.csv" --log "$tmp/synth.mcap" 2>/dev/null
-cp "$tmp/synth.mcap" $c/mcap_track/synth.mcap
 echo "seeded $(find $c -type f | wc -l) files in fuzz/$c"

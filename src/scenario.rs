@@ -257,7 +257,7 @@ impl Scenario {
                     };
                     InputError::at_offset(path, text, span.start, msg)
                 }
-                None => InputError::file(path, msg),
+                None => InputError::whole_file(path, msg),
             }
         })?;
         let c = Checker { path, text };

@@ -250,7 +250,7 @@ pub fn read_csv(path: &Path) -> Result<Track, InputError> {
 /// `#` comment lines, CRLF line ends and a UTF-8 byte-order mark are accepted.
 pub fn read_csv_with(path: &Path, o: &ReadOptions) -> Result<Track, InputError> {
     let bytes = std::fs::read(path)
-        .map_err(|e| InputError::file(path, format!("cannot read track: {e}")))?;
+        .map_err(|e| InputError::whole_file(path, format!("cannot read track: {e}")))?;
     parse_csv_with(path, &bytes, o)
 }
 

@@ -330,7 +330,19 @@ pub fn ndm_error(path: &Path, text: &str, e: &ccsds_ndm::error::CcsdsNdmError) -
             return InputError::at_line(path, i + 1, None, msg);
         }
     }
-    InputError::file(path, msg)
+    // Other errors quote the value that failed ('...' or "..."): the first line
+    // holding it (found by the fuzzer: an epoch or a number without a line).
+    for quote in ['\'', '"'] {
+        for value in msg.split(quote).skip(1).step_by(2) {
+            if value.trim().is_empty() {
+                continue;
+            }
+            if let Some(i) = text.lines().position(|l| l.contains(value)) {
+                return InputError::at_line(path, i + 1, None, msg);
+            }
+        }
+    }
+    InputError::whole_file(path, format!("{msg} (the parser does not say where)"))
 }
 
 /// Lines of one segment of a message: where each metadata keyword stands, and the

@@ -287,7 +287,7 @@ pub struct OemTrack {
 /// `radius_km` is the model sphere's.
 pub fn read_oem(path: &Path, radius_km: f64) -> Result<OemTrack, InputError> {
     let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::file(path, format!("cannot read orbit ephemeris message: {e}")))?;
+        .map_err(|e| InputError::whole_file(path, format!("cannot read orbit ephemeris message: {e}")))?;
     parse_oem(path, &text, radius_km)
 }
 
@@ -396,7 +396,7 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
         }
     }
     if pts.is_empty() {
-        return Err(InputError::file(path, "the ephemeris has no states"));
+        return Err(InputError::whole_file(path, "the ephemeris has no states"));
     }
     // Merge the segments in time; a state repeated at a segment boundary (same epoch
     // and position) is kept once.

@@ -68,7 +68,7 @@ struct RawSite {
 /// values not finite, sigmas not > 0, a name given twice.
 pub fn read_sites_toml(path: &Path) -> Result<Vec<NamedSite>, InputError> {
     let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::file(path, format!("cannot read sites file: {e}")))?;
+        .map_err(|e| InputError::whole_file(path, format!("cannot read sites file: {e}")))?;
     parse_sites_toml(path, &text)
 }
 
@@ -76,7 +76,7 @@ pub fn read_sites_toml(path: &Path) -> Result<Vec<NamedSite>, InputError> {
 pub fn parse_sites_toml(path: &Path, text: &str) -> Result<Vec<NamedSite>, InputError> {
     let raw: RawFile = toml::from_str(text).map_err(|e| match e.span() {
         Some(span) => InputError::at_offset(path, text, span.start, e.message().to_string()),
-        None => InputError::file(path, e.message().to_string()),
+        None => InputError::whole_file(path, e.message().to_string()),
     })?;
     let at = |offset: usize, msg: String| InputError::at_offset(path, text, offset, msg);
     let mut out: Vec<NamedSite> = Vec::new();

@@ -139,7 +139,7 @@ fn rename_range_rate(text: &str, enc: Encoding) -> (String, bool) {
 /// Reads a TDM file (KVN or XML) as a radar track; see the module documentation.
 pub fn read_tdm(path: &Path, o: &TdmReadOptions) -> Result<TdmTrack, InputError> {
     let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::file(path, format!("cannot read tracking data message: {e}")))?;
+        .map_err(|e| InputError::whole_file(path, format!("cannot read tracking data message: {e}")))?;
     parse_tdm(path, &text, o)
 }
 
@@ -508,7 +508,7 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
         }
     }
     if pending.is_empty() {
-        return Err(InputError::file(
+        return Err(InputError::whole_file(
             path,
             "the message has no RANGE/ANGLE_1/ANGLE_2 observations",
         ));

@@ -58,7 +58,7 @@ impl WorkLimit {
         if self.max_integrations == 0 {
             return Err("--max-work must be at least 1 integration".into());
         }
-        if !(self.time_limit_s > 0.0) {
+        if self.time_limit_s.is_nan() || self.time_limit_s <= 0.0 {
             return Err(format!(
                 "--time-limit must be a positive number of seconds (got {})",
                 self.time_limit_s

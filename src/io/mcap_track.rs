@@ -450,7 +450,7 @@ fn attach_radar(
     o: &ReadOptions,
 ) -> Result<(), InputError> {
     if msgs.len() != points.len() {
-        return Err(InputError::file(
+        return Err(InputError::whole_file(
             path,
             format!(
                 "{} has {} messages for the {} of {}: a radar log has one per point",
