@@ -766,6 +766,14 @@ fn mcap_bit_flips_near_the_end_are_never_silent() {
         if !said {
             silent.push(at);
         }
+        if k % 8 == 0 {
+            let o = run_in(dir.path(), &["replay", "flip.mcap", "--save", "flip.rrd"]);
+            let err = stderr(&o);
+            assert!(!err.contains("panicked"), "replay, byte {at}: {err}");
+            if !(code(&o) == Some(2) || err.contains("damaged")) {
+                silent.push(at);
+            }
+        }
     }
     assert!(
         silent.is_empty(),

@@ -286,8 +286,9 @@ pub struct OemTrack {
 /// Reads an OEM file (KVN or XML) as a position track; see the module documentation.
 /// `radius_km` is the model sphere's.
 pub fn read_oem(path: &Path, radius_km: f64) -> Result<OemTrack, InputError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::whole_file(path, format!("cannot read orbit ephemeris message: {e}")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        InputError::whole_file(path, format!("cannot read orbit ephemeris message: {e}"))
+    })?;
     parse_oem(path, &text, radius_km)
 }
 

@@ -138,8 +138,9 @@ fn rename_range_rate(text: &str, enc: Encoding) -> (String, bool) {
 
 /// Reads a TDM file (KVN or XML) as a radar track; see the module documentation.
 pub fn read_tdm(path: &Path, o: &TdmReadOptions) -> Result<TdmTrack, InputError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::whole_file(path, format!("cannot read tracking data message: {e}")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        InputError::whole_file(path, format!("cannot read tracking data message: {e}"))
+    })?;
     parse_tdm(path, &text, o)
 }
 

@@ -36,8 +36,8 @@ fn rerun_err(e: impl std::fmt::Display) -> Error {
 }
 
 pub fn run(a: &ReplayArgs) -> Result<i32, Error> {
-    let buf =
-        std::fs::read(&a.log).map_err(|e| InputError::whole_file(&a.log, format!("cannot read: {e}")))?;
+    let buf = std::fs::read(&a.log)
+        .map_err(|e| InputError::whole_file(&a.log, format!("cannot read: {e}")))?;
     let (topics, damage) = read_all(&buf);
     if topics.is_empty() {
         let why = damage.map_or("the whole file: no messages".to_string(), |d| {

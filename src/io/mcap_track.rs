@@ -95,8 +95,14 @@ pub fn find_index_damage(buf: &[u8]) -> Option<Damage> {
 fn check(buf: &[u8]) -> (Option<Damage>, Option<Damage>) {
     match walk(buf) {
         Err(d) => (Some(d), None),
-        Ok(footer_at) => (None, check_summary(buf, footer_at)),
+        Ok((footer_at, _)) => (None, check_summary(buf, footer_at)),
     }
+}
+
+/// The bytes of a whole file that hold its messages: up to the end of the Data End
+/// record (the summary section after it only repeats and indexes them).
+fn data_section(buf: &[u8]) -> Option<&[u8]> {
+    walk(buf).ok().map(|(_, data_end)| &buf[..data_end])
 }
 
 /// Checks the Footer's summary CRC: over the bytes from the summary's start up to
@@ -130,8 +136,10 @@ fn check_summary(buf: &[u8], footer_at: usize) -> Option<Damage> {
 }
 
 /// Walks the top-level records: the first damage of the data, or the Footer's
-/// offset.
-fn walk(buf: &[u8]) -> Result<usize, Damage> {
+/// offset and the end of the data section (after the Data End record; the
+/// Footer's offset when there is none).
+fn walk(buf: &[u8]) -> Result<(usize, usize), Damage> {
+    let mut data_end: Option<usize> = None;
     if buf.len() < 8 || &buf[..8] != MAGIC {
         return Err(Damage {
             offset: 0,
@@ -179,6 +187,7 @@ fn walk(buf: &[u8]) -> Result<usize, Damage> {
             }
         }
         if op == OP_DATA_END {
+            data_end.get_or_insert(end as usize);
             // data_section_crc: of every byte before this record.
             let stored = u32_at(body, 0).unwrap_or(0);
             if stored != 0 {
@@ -197,7 +206,7 @@ fn walk(buf: &[u8]) -> Result<usize, Damage> {
         at = end as usize;
         if op == OP_FOOTER {
             return if buf.get(at..at + 8) == Some(&MAGIC[..]) {
-                Ok(record_at)
+                Ok((record_at, data_end.unwrap_or(record_at)))
             } else {
                 Err(Damage {
                     offset: at as u64,
@@ -218,7 +227,8 @@ pub fn read_all(buf: &[u8]) -> (TopicMessages, Option<Damage>) {
     // Read only the bytes before the damage: every record there is whole.
     let good = match &damage {
         Some(d) => &buf[..(d.offset as usize).max(8).min(buf.len())],
-        None => buf,
+        // Only the data section: a damaged index must not stop the reading.
+        None => data_section(buf).unwrap_or(buf),
     };
     let mut out: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
     let opts = mcap::read::Options::IgnoreEndMagic.into();
@@ -231,14 +241,11 @@ pub fn read_all(buf: &[u8]) -> (TopicMessages, Option<Damage>) {
                         .or_default()
                         .push((m.log_time, m.data.into_owned())),
                     Err(e) => {
-                        // Only a compressed chunk can fail here (the walk checked the
-                        // rest); the crate does not say where.
+                        // A compressed chunk, or records whose CRCs hold but whose
+                        // content does not read; the crate does not say where.
                         damage.get_or_insert(Damage {
                             offset: good.len() as u64,
-                            what: format!(
-                                "reading stopped in a compressed chunk before byte {}: {e}",
-                                good.len()
-                            ),
+                            what: format!("reading stopped before byte {}: {e}", good.len()),
                         });
                         break;
                     }
