@@ -874,3 +874,39 @@ fn negative_track_times_survive_the_mcap_log() {
         t.points[29].t_s
     );
 }
+
+/// Found by the fuzzer (targets `tdm` and `oem`): the CCSDS parser's errors that
+/// carry no line (a malformed epoch, a number that is not one in XML) are located at
+/// the first line holding the value they quote.
+#[test]
+fn ccsds_parser_errors_are_located_by_the_value_they_quote() {
+    use reentry_fit::ccsds::{oem, sites, tdm};
+    let dir = tempfile::tempdir().unwrap();
+    marv_radar(
+        dir.path(),
+        &["--t-end", "30", "--epoch", "2026-12-13T11:15:38.250Z", "--tdm", "r.tdm", "--oem", "t.xml"],
+    );
+    let text = std::fs::read_to_string(dir.path().join("r.tdm")).unwrap();
+    let first = text.lines().position(|l| l.starts_with("RANGE ")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[first] = "RANGE                = 2026-12-13T11:15:45T11:15:55.25 693.97".into();
+    let sites = sites::parse_sites_toml(
+        Path::new("s.toml"),
+        &std::fs::read_to_string(root().join("fixtures/ccsds/sites-marv.toml")).unwrap(),
+    )
+    .unwrap();
+    let o = tdm::TdmReadOptions {
+        sites,
+        radar_sigma: [Some(0.03), Some(3e-4), Some(3e-4), Some(1e-3)],
+        radius_km: 6378.0,
+    };
+    let e = tdm::parse_tdm(Path::new("r.tdm"), &lines.join("\n"), &o).unwrap_err();
+    assert!(e.is_located(), "{e}");
+    let xml = std::fs::read_to_string(dir.path().join("t.xml")).unwrap();
+    let at = xml.find("<X>").unwrap() + 3;
+    let bad = format!("{}m{}", &xml[..at], &xml[at..]);
+    let e = oem::parse_oem(Path::new("t.xml"), &bad, 6378.0).unwrap_err();
+    assert!(e.is_located(), "{e}");
+    let line = bad[..at].matches('\n').count() + 1;
+    assert_eq!(e.line, Some(line), "{e}");
+}
