@@ -469,6 +469,7 @@ fn fix_values_are_checked_like_file_values_and_given_once() {
         (vec!["--fix", "lat_deg=89.95"], "lat"),
         (vec!["--fix", "cd=1", "--fix", "cd=2"], "more than once"),
         (vec!["--fix", "v_km_s=1e9"], "v_km_s"),
+        (vec!["--fix", "lon_deg=720"], "lon"),
     ] {
         let mut all = vec![track.to_str().unwrap()];
         all.extend(args.iter());
@@ -884,7 +885,16 @@ fn ccsds_parser_errors_are_located_by_the_value_they_quote() {
     let dir = tempfile::tempdir().unwrap();
     marv_radar(
         dir.path(),
-        &["--t-end", "30", "--epoch", "2026-12-13T11:15:38.250Z", "--tdm", "r.tdm", "--oem", "t.xml"],
+        &[
+            "--t-end",
+            "30",
+            "--epoch",
+            "2026-12-13T11:15:38.250Z",
+            "--tdm",
+            "r.tdm",
+            "--oem",
+            "t.xml",
+        ],
     );
     let text = std::fs::read_to_string(dir.path().join("r.tdm")).unwrap();
     let first = text.lines().position(|l| l.starts_with("RANGE ")).unwrap();

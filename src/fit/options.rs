@@ -58,6 +58,11 @@ impl Fixed {
                 v.abs() < crate::propagate::POLE_LIMIT_RAD,
                 "inside (-89.9, 89.9) deg (the equations are singular at the poles)",
             ),
+            Fixed::State(idx::LON, v) => (
+                v,
+                v.abs() <= std::f64::consts::PI,
+                "inside [-180, 180] deg (as in a track file)",
+            ),
             Fixed::State(i, v) => (v, i < idx::S, "a state component"),
             Fixed::Cl(v) => (v, v.abs() <= 20.0, "in [-20, 20]"),
             Fixed::Cd(v) => (v, v > 0.0 && v <= 50.0, "in (0, 50]"),
