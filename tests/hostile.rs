@@ -920,3 +920,16 @@ fn ccsds_parser_errors_are_located_by_the_value_they_quote() {
     let line = bad[..at].matches('\n').count() + 1;
     assert_eq!(e.line, Some(line), "{e}");
 }
+
+/// Found by the fuzzer (target `mcap_track`): a chunk without a CRC whose inner
+/// record claims a length past the chunk made the mcap crate's reader overflow. The
+/// damage walk now checks every record inside an uncompressed chunk.
+#[test]
+fn mcap_chunk_records_longer_than_their_chunk_are_damage() {
+    use reentry_fit::io::mcap_track::{find_damage, read_all};
+    let buf = std::fs::read(root().join("fuzz/regressions/mcap_track/chunk-record-length-overflow.mcap")).unwrap();
+    let d = find_damage(&buf).expect("damage found");
+    assert!(d.what.contains("runs past") || d.what.contains("cut short"), "{d:?}");
+    let (_, damage) = read_all(&buf);
+    assert!(damage.is_some());
+}

@@ -74,6 +74,22 @@ fn check_chunk(body: &[u8]) -> Result<(), String> {
             ));
         }
     }
+    if compression.is_empty() {
+        // Each record inside must fit in the chunk: a chunk without a CRC (stored 0)
+        // is not vouched for, and the mcap crate's reader overflows on a length
+        // that does not fit (found by the fuzzer).
+        let mut r = 0usize;
+        while r < records.len() {
+            let len = u64_at(records, r + 1)
+                .ok_or_else(|| format!("chunk record at offset {r} cut short"))?;
+            let end = (r as u64 + 9)
+                .checked_add(len)
+                .filter(|&e| e <= records.len() as u64);
+            r = end.ok_or_else(|| {
+                format!("chunk record at offset {r} of {len} bytes runs past the chunk")
+            })? as usize;
+        }
+    }
     Ok(())
 }
 
