@@ -1,7 +1,11 @@
 #!/usr/bin/env bash
 # Builds the fuzz targets and runs each for SECONDS (default 30) on its seed corpus.
 # Usage: fuzz/run.sh SECONDS [TARGET...]  (needs cargo-fuzz; stable Rust through
-# RUSTC_BOOTSTRAP=1, which lets cargo-fuzz pass its -Z sanitizer flags).
+# RUSTC_BOOTSTRAP=1, which lets cargo-fuzz pass its -Z flags: checked on 1.95, where
+# without it rustc refuses `-Z`). No sanitizer by default (FUZZ_SANITIZER=address
+# for AddressSanitizer, which also works): the code is safe Rust, the findings are
+# panics, overflows (checked in fuzz builds), located errors and the work limit, and
+# without ASan the targets run about twice as fast.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")"
 secs=${1:-30}
@@ -9,7 +13,8 @@ shift || true
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(track_csv scenario_toml mcap_track trajectory_csv tdm oem fit_small)
 export RUSTC_BOOTSTRAP=1
-cargo fuzz build --sanitizer none --release
+san=${FUZZ_SANITIZER:-none}
+cargo fuzz build --sanitizer "$san" --release
 for t in "${targets[@]}"; do
     mkdir -p corpus/$t artifacts/$t
     case $t in
@@ -18,7 +23,7 @@ for t in "${targets[@]}"; do
         *) len=8192 ;;
     esac
     echo "== $t: $secs s"
-    cargo fuzz run --sanitizer none --release "$t" corpus/$t -- \
+    cargo fuzz run --sanitizer "$san" --release "$t" corpus/$t -- \
         -max_total_time="$secs" -max_len=$len -timeout=30 -rss_limit_mb=4096 \
         -artifact_prefix=artifacts/$t/ -print_final_stats=1 2>&1 | \
         grep -E "^(stat::|#[0-9]+ +DONE|==|SUMMARY|.*panicked|Done)" || true

@@ -35,4 +35,9 @@ head -30 "$tmp/traj.csv" > $c/trajectory_csv/thesis-marv.csv
 # An MCAP log: the fit of 25 points (its track, trajectory, residuals, report).
 head -28 $root/fixtures/thesis-constant-1hz.csv > "$tmp/short.csv"
 "$bin" "$tmp/short.csv" --log $c/mcap_track/fit.mcap >/dev/null 2>&1 || true
+# Inputs that once found a bug, kept as regressions (tests/hostile.rs reads them too).
+for d in regressions/*/; do
+    t=$(basename "$d")
+    cp "$d"* "$c/$t/"
+done
 echo "seeded $(find $c -type f | wc -l) files in fuzz/$c"
