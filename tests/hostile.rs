@@ -927,9 +927,37 @@ fn ccsds_parser_errors_are_located_by_the_value_they_quote() {
 #[test]
 fn mcap_chunk_records_longer_than_their_chunk_are_damage() {
     use reentry_fit::io::mcap_track::{find_damage, read_all};
-    let buf = std::fs::read(root().join("fuzz/regressions/mcap_track/chunk-record-length-overflow.mcap")).unwrap();
+    let buf =
+        std::fs::read(root().join("fuzz/regressions/mcap_track/chunk-record-length-overflow.mcap"))
+            .unwrap();
     let d = find_damage(&buf).expect("damage found");
-    assert!(d.what.contains("runs past") || d.what.contains("cut short"), "{d:?}");
+    assert!(
+        d.what.contains("runs past") || d.what.contains("cut short"),
+        "{d:?}"
+    );
     let (_, damage) = read_all(&buf);
     assert!(damage.is_some());
+}
+
+/// Found by the fuzzer (target `tdm`): a KVN parse error the parser gives no words
+/// for ("FILE:8:6: " and nothing) now says what was expected.
+#[test]
+fn ccsds_kvn_errors_always_say_something() {
+    use reentry_fit::ccsds::{sites, tdm};
+    let text =
+        std::fs::read_to_string(root().join("fuzz/regressions/tdm/kvn-error-without-message.tdm"))
+            .unwrap();
+    let sites = sites::parse_sites_toml(
+        Path::new("s.toml"),
+        &std::fs::read_to_string(root().join("fixtures/ccsds/sites-marv.toml")).unwrap(),
+    )
+    .unwrap();
+    let o = tdm::TdmReadOptions {
+        sites,
+        radar_sigma: [Some(0.03), Some(3e-4), Some(3e-4), Some(1e-3)],
+        radius_km: 6378.0,
+    };
+    let e = tdm::parse_tdm(Path::new("r.tdm"), &text, &o).unwrap_err();
+    assert!(e.is_located(), "{e}");
+    assert!(!e.message.trim().is_empty(), "{e}");
 }

@@ -310,6 +310,13 @@ pub fn ndm_error(path: &Path, text: &str, e: &ccsds_ndm::error::CcsdsNdmError) -
         } else {
             format!("{} ({})", k.message, k.contexts.join(": "))
         };
+        // The parser may say nothing about what it expected (found by the fuzzer).
+        let what = if what.trim().is_empty() {
+            "the message does not parse here (expected KEYWORD = value, in the standard's order)"
+                .to_string()
+        } else {
+            what
+        };
         return InputError::at_line(path, k.line, Some(k.column), what);
     }
     // Its value and validation errors name the keyword ("... for field 'KEY'",
