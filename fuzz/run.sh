@@ -22,9 +22,12 @@ for t in "${targets[@]}"; do
         tdm|oem) len=65536 ;;
         *) len=8192 ;;
     esac
+    # A fit may take its whole 10-s time limit and a little more.
+    timeout=30
+    [ "$t" = fit_small ] && timeout=20
     echo "== $t: $secs s"
     cargo fuzz run --sanitizer "$san" --release "$t" corpus/$t -- \
-        -max_total_time="$secs" -max_len=$len -timeout=30 -rss_limit_mb=4096 \
+        -max_total_time="$secs" -max_len=$len -timeout=$timeout -rss_limit_mb=4096 \
         -artifact_prefix=artifacts/$t/ -print_final_stats=1 2>&1 | \
         grep -E "^(stat::|#[0-9]+ +DONE|==|SUMMARY|.*panicked|Done)" || true
     if [ -n "$(find artifacts/$t -type f)" ]; then

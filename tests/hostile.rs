@@ -961,3 +961,40 @@ fn ccsds_kvn_errors_always_say_something() {
     assert!(e.is_located(), "{e}");
     assert!(!e.message.trim().is_empty(), "{e}");
 }
+
+/// Found by the fuzzer (target `oem`): the same KVN error without words, in an OEM.
+#[test]
+fn ccsds_oem_kvn_errors_always_say_something() {
+    let text =
+        std::fs::read_to_string(root().join("fuzz/regressions/oem/kvn-error-without-message.oem"))
+            .unwrap();
+    let e = reentry_fit::ccsds::oem::parse_oem(Path::new("t.oem"), &text, 6378.0).unwrap_err();
+    assert!(e.is_located(), "{e}");
+    assert!(!e.message.trim().is_empty(), "{e}");
+}
+
+/// Found by the fuzzer (target `fit_small`): one point 4000 km up among the first
+/// made the starting guess fly at thousands of km/s, and each flight of the
+/// aerodynamic scan crawled through a million steps (30 s for 14 points). The guess
+/// is now kept inside the drivers' bounds, and a fit's integration has at most
+/// `FIT_MAX_STEPS` steps.
+#[test]
+fn a_wild_first_point_does_not_make_the_fit_crawl() {
+    use reentry_fit::fit::{fit_track, guess, FitOptions};
+    let path = root().join("fuzz/regressions/fit_small/outlier-makes-a-slow-guess.csv");
+    let track = reentry_fit::track::read_csv(&path).unwrap();
+    let x0 = guess::initial_state(&track.points, 6378.0);
+    assert!(x0[0] > 0.0 && x0[0] <= 30.0, "guessed speed {} km/s", x0[0]);
+    assert!(x0[3] <= 2000.0, "guessed altitude {} km", x0[3]);
+    let started = Instant::now();
+    let r = fit_track(&track, &FitOptions::default());
+    assert!(
+        started.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        started.elapsed()
+    );
+    if let Ok(r) = r {
+        assert!(r.work.integrations < 1000);
+    }
+    assert!(FitOptions::default().settings.max_steps <= reentry_fit::fit::options::FIT_MAX_STEPS);
+}

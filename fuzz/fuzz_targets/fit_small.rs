@@ -1,7 +1,8 @@
 //! The fit on small tracks: a track CSV the reader accepts (at most 60 points) is
-//! fitted under a work limit of 150 integrations, which must hold (a few
-//! integrations after the stop make the result), and the fit must end: `Ok`
-//! (converged or flagged), or an error that is not a panic.
+//! fitted under a work limit of 150 integrations and 10 s, which must hold (a few
+//! integrations after the stop make the result; libFuzzer's -timeout catches a fit
+//! that overruns the time), and the fit must end: `Ok` (converged or flagged), or
+//! an error that is not a panic.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use reentry_fit::fit::budget::WorkLimit;
@@ -24,7 +25,7 @@ fuzz_target!(|data: &[u8]| {
     let opts = FitOptions {
         work_limit: WorkLimit {
             max_integrations: LIMIT,
-            time_limit_s: 60.0,
+            time_limit_s: 10.0,
         },
         max_maneuvers: 2,
         ..FitOptions::default()

@@ -55,13 +55,19 @@ pub fn initial_state(obs: &[Observation], radius_km: f64) -> [f64; 6] {
     let r = radius_km + h;
     let (vn, ve, vu) = (r * dlat, r * lat.cos() * dlon, dh);
     let vh = vn.hypot(ve);
+    // Inside the drivers' bounds (`params::bounds`): a wild first point (an outlier
+    // thousands of km off, found by the fuzzer) must not start the fit at 1000 km/s
+    // straight up, where every flight of the aerodynamic scan crawls through a
+    // million tiny steps. A guess inside the bounds is unchanged.
+    let pole = crate::propagate::POLE_LIMIT_RAD - 1e-3;
+    let finite_or = |x: f64, d: f64| if x.is_finite() { x } else { d };
     [
-        (vh * vh + vu * vu).sqrt().max(0.1),
-        vu.atan2(vh),
-        ve.atan2(vn),
-        h,
-        lat,
-        lon0,
+        finite_or((vh * vh + vu * vu).sqrt(), 0.1).clamp(0.1, 30.0),
+        finite_or(vu.atan2(vh), 0.0).clamp(-1.5, 1.5),
+        finite_or(ve.atan2(vn), 0.0),
+        finite_or(h, 0.0).clamp(-5.0, 2000.0),
+        finite_or(lat, 0.0).clamp(-pole, pole),
+        finite_or(lon0, 0.0),
     ]
 }
 

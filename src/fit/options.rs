@@ -75,6 +75,12 @@ impl Fixed {
     }
 }
 
+/// Most integrator steps of one of the fit's integrations (the simulator's default
+/// is 1e6): a 1-Hz thesis-marv fit takes about 300 per integration, a day-long
+/// flight some 20 000; with at most `work_limit.max_integrations` integrations this
+/// bounds the work of a fit whatever its input (docs/model.md, "Work limit").
+pub const FIT_MAX_STEPS: usize = 100_000;
+
 /// Where the measurement sigmas came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -133,7 +139,10 @@ impl Default for FitOptions {
             earth: Earth::default(),
             fixed: Vec::new(),
             known_switches_s: Vec::new(),
-            settings: Settings::default(),
+            settings: Settings {
+                max_steps: FIT_MAX_STEPS,
+                ..Settings::default()
+            },
             max_iterations: 60,
             jacobian: JacobianMethod::Variational,
             min_side_points: 5,
