@@ -229,7 +229,7 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
     };
     for correction in [true, false] {
         let r = fit_track(
-            &read(Geodetic::Wgs84),
+            &read(Some(Geodetic::Wgs84)),
             &FitOptions {
                 earth: earth.clone(),
                 density_correction: correction_options(correction),
@@ -248,7 +248,7 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
         assert!((r.chi2_reduced() - 1.0).abs() < 0.1, "{}", r.chi2_reduced());
     }
     let r = fit_track(
-        &read(Geodetic::Wgs84),
+        &read(Some(Geodetic::Wgs84)),
         &FitOptions {
             earth,
             density_correction: DensityCorrectionOptions::off(),
@@ -259,7 +259,7 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
     // The thesis's sphere, reading the geodetic numbers as if they were its own
     // (the pure model, as the README's numbers).
     let naive = fit_track(
-        &read(Geodetic::Sphere),
+        &read(Some(Geodetic::Sphere)),
         &FitOptions {
             density_correction: DensityCorrectionOptions::off(),
             ..FitOptions::default()

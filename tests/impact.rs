@@ -249,7 +249,10 @@ fn real_air_impact_is_inside_the_95_ellipses_and_the_ellipses_are_honest() {
     assert!(lin >= 18, "linearized ellipse covers the truth in {lin}/20");
     assert!(mc >= 18, "Monte-Carlo ellipse covers the truth in {mc}/20");
     for m in [mean_lin, mean_mc] {
-        assert!((1.0..=3.0).contains(&m), "mean squared Mahalanobis distance {m}");
+        assert!(
+            (1.0..=3.0).contains(&m),
+            "mean squared Mahalanobis distance {m}"
+        );
     }
 }
 

@@ -305,7 +305,7 @@ fn replay_of_a_truncated_log_converts_what_is_valid_and_says_where_it_stopped() 
 #[test]
 fn predicted_impact_reaches_the_report_plots_log_and_replay() {
     let dir = tempfile::tempdir().unwrap();
-    let scenario = root().join("data/scenarios/thesis-marv.toml");
+    let scenario = root().join("data/scenarios/thesis-marv-as-published.toml");
     let o = bin(
         dir.path(),
         &[
@@ -650,13 +650,7 @@ fn every_message_of_real_logs_matches_the_schema_it_carries() {
         args.extend(["--radar", s]);
     }
     run(&args);
-    run(&[
-        "radar.mcap",
-        "--heading-rate",
-        "thesis",
-        "--log",
-        "radar-fit.mcap",
-    ]);
+    run(&["radar.mcap", "--log", "radar-fit.mcap"]);
     run(&[
         "simulate",
         scenario.to_str().unwrap(),

@@ -310,6 +310,13 @@ pub fn ndm_error(path: &Path, text: &str, e: &ccsds_ndm::error::CcsdsNdmError) -
         } else {
             format!("{} ({})", k.message, k.contexts.join(": "))
         };
+        // The parser may say nothing about what it expected (found by the fuzzer).
+        let what = if what.trim().is_empty() {
+            "the message does not parse here (expected KEYWORD = value, in the standard's order)"
+                .to_string()
+        } else {
+            what
+        };
         return InputError::at_line(path, k.line, Some(k.column), what);
     }
     // Its value and validation errors name the keyword ("... for field 'KEY'",
@@ -330,7 +337,19 @@ pub fn ndm_error(path: &Path, text: &str, e: &ccsds_ndm::error::CcsdsNdmError) -
             return InputError::at_line(path, i + 1, None, msg);
         }
     }
-    InputError::file(path, msg)
+    // Other errors quote the value that failed ('...' or "..."): the first line
+    // holding it (found by the fuzzer: an epoch or a number without a line).
+    for quote in ['\'', '"'] {
+        for value in msg.split(quote).skip(1).step_by(2) {
+            if value.trim().is_empty() {
+                continue;
+            }
+            if let Some(i) = text.lines().position(|l| l.contains(value)) {
+                return InputError::at_line(path, i + 1, None, msg);
+            }
+        }
+    }
+    InputError::whole_file(path, format!("{msg} (the parser does not say where)"))
 }
 
 /// Lines of one segment of a message: where each metadata keyword stands, and the

@@ -138,8 +138,9 @@ fn rename_range_rate(text: &str, enc: Encoding) -> (String, bool) {
 
 /// Reads a TDM file (KVN or XML) as a radar track; see the module documentation.
 pub fn read_tdm(path: &Path, o: &TdmReadOptions) -> Result<TdmTrack, InputError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::file(path, format!("cannot read tracking data message: {e}")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        InputError::whole_file(path, format!("cannot read tracking data message: {e}"))
+    })?;
     parse_tdm(path, &text, o)
 }
 
@@ -508,7 +509,7 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
         }
     }
     if pending.is_empty() {
-        return Err(InputError::file(
+        return Err(InputError::whole_file(
             path,
             "the message has no RANGE/ANGLE_1/ANGLE_2 observations",
         ));
@@ -542,6 +543,8 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
             source: path.to_path_buf(),
             points,
             epoch_utc: Some(super::track_epoch_text(epoch0)),
+            datum: None,
+            heading_rate: None,
         },
         notes,
     })

@@ -46,6 +46,8 @@ pub struct FitModel {
     /// fitted and L/D is free: see `fit::significance`), or by its change of L/D and
     /// CD together.
     pub lift_to_drag_test: bool,
+    /// The fit's work limit, counted against `integrations` (`fit::budget`).
+    pub budget: super::budget::Budget,
 }
 
 /// The six-state equations of each segment of `p` with their sensitivities to the
@@ -309,6 +311,13 @@ impl FitModel {
         t_end_s: f64,
         sensitivities: bool,
     ) -> Result<ModelRun, IntegrateError> {
+        if self
+            .budget
+            .check(self.integrations.load(Ordering::Relaxed))
+            .is_err()
+        {
+            return Err(IntegrateError::WorkLimit);
+        }
         if sensitivities && self.jacobian == JacobianMethod::CentralDifference {
             return self.integrate_differences(p, t_end_s);
         }

@@ -169,11 +169,19 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
         self.lambda = 1e-3;
         self.at_bound = vec![false; x.len()];
         let cost = 0.5 * r.norm_squared();
+        // A cost that is not finite at the start (residuals that overflow: absurd
+        // sigmas or measurements) cannot be lowered by any step: every trial would
+        // be rejected, 25 integrations per iteration, for nothing.
+        if !(cost.is_finite() && j.iter().all(|v| v.is_finite())) {
+            return Err(Error::msg(format!(
+                "the cost at the starting point is not finite ({cost}): residuals or partials overflow (sigmas far too small, or measurements no flight can make)"
+            )));
+        }
         let (lo, hi) = problem.problem("bounds", |p| Ok(p.bounds()))?;
         let (jtj, g) = (gram(&j), j.tr_mul(&r));
         let active = active_set(&x, &g, &lo, &hi);
-        self.converged =
-            gauss_newton_decrease(&jtj, &g, &active) <= (self.cost_tol * cost).max(self.decrease_tol);
+        self.converged = gauss_newton_decrease(&jtj, &g, &active)
+            <= (self.cost_tol * cost).max(self.decrease_tol);
         self.normal = Some((jtj, g));
         self.history.push(IterationRecord {
             iter: 0,
@@ -252,9 +260,8 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
                 let step_inf = step.amax();
                 let (jtj_n, g_n) = (gram(&jn), jn.tr_mul(&rn));
                 let active_n = active_set(&xn, &g_n, &lo, &hi);
-                self.converged =
-                    gauss_newton_decrease(&jtj_n, &g_n, &active_n)
-                        <= (self.cost_tol * cost_n).max(self.decrease_tol);
+                self.converged = gauss_newton_decrease(&jtj_n, &g_n, &active_n)
+                    <= (self.cost_tol * cost_n).max(self.decrease_tol);
                 self.normal = Some((jtj_n, g_n));
                 log::debug!("    lm {}: cost {cost_n:.6e} (rho {rho:.3}, lambda {:.2e}, trials {trial}, step {:.3e})", state.get_iter() + 1, self.lambda, step.amax());
                 self.history.push(IterationRecord {

@@ -58,6 +58,11 @@ impl Fixed {
                 v.abs() < crate::propagate::POLE_LIMIT_RAD,
                 "inside (-89.9, 89.9) deg (the equations are singular at the poles)",
             ),
+            Fixed::State(idx::LON, v) => (
+                v,
+                v.abs() <= std::f64::consts::PI,
+                "inside [-180, 180] deg (as in a track file)",
+            ),
             Fixed::State(i, v) => (v, i < idx::S, "a state component"),
             Fixed::LiftToDrag(v) => (v, v.abs() <= 50.0, "in [-50, 50]"),
             Fixed::Cd(v) => (v, v > 0.0 && v <= 50.0, "in (0, 50]"),
@@ -107,6 +112,11 @@ impl DensityCorrectionOptions {
         }
     }
 }
+/// Most integrator steps of one of the fit's integrations (the simulator's default
+/// is 1e6): a 1-Hz thesis-marv fit takes about 300 per integration, a day-long
+/// flight some 20 000; with at most `work_limit.max_integrations` integrations this
+/// bounds the work of a fit whatever its input (docs/model.md, "Work limit").
+pub const FIT_MAX_STEPS: usize = 100_000;
 
 /// Where the measurement sigmas came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -152,6 +162,9 @@ pub struct FitOptions {
     pub min_side_points: usize,
     /// The density correction (`--density-correction`).
     pub density_correction: DensityCorrectionOptions,
+    /// The most work the fit may do (`--max-work`, `--time-limit`): past it the fit
+    /// stops with its last complete solution, not converged.
+    pub work_limit: crate::fit::budget::WorkLimit,
 }
 
 impl Default for FitOptions {
@@ -165,11 +178,15 @@ impl Default for FitOptions {
             earth: Earth::default(),
             fixed: Vec::new(),
             known_switches_s: Vec::new(),
-            settings: Settings::default(),
+            settings: Settings {
+                max_steps: FIT_MAX_STEPS,
+                ..Settings::default()
+            },
             max_iterations: 60,
             jacobian: JacobianMethod::Variational,
             min_side_points: 5,
             density_correction: DensityCorrectionOptions::default(),
+            work_limit: crate::fit::budget::WorkLimit::default(),
         }
     }
 }
@@ -191,8 +208,10 @@ impl FitOptions {
     /// so no fit runs on options the command line would refuse.
     pub fn validate(&self, track: &Track) -> Result<(), Error> {
         positive("--mass-per-area", self.mass_per_area_kg_m2)?;
+        self.work_limit.validate().map_err(Error::Usage)?;
         if let Some(s) = self.sigma_km {
             positive("--sigma-km", s)?;
+            crate::limits::sigma_km("--sigma-km", s).map_err(Error::Usage)?;
             if track.is_radar() {
                 return Err(Error::Usage(
                     "--sigma-km sets the sigma of positions; a radar track takes --sigma-range-km, --sigma-angle-deg, --sigma-range-rate-km-s".into(),
