@@ -164,6 +164,8 @@ pub const RESIDUALS: Channel<Residual> = Channel::new("/fit/residuals");
 pub const MANEUVERS: Channel<Maneuver> = Channel::new("/maneuvers");
 /// The predicted impact, at the impact time.
 pub const IMPACT: Channel<Impact> = Channel::new("/impact");
+/// The fitted density factor along the fitted flight (with the density correction).
+pub const ATMOSPHERE: Channel<AirFactor> = Channel::new("/fit/atmosphere");
 /// The run's messages.
 pub const LOG: Channel<foxglove::Log> = Channel::new("/log");
 
@@ -539,6 +541,31 @@ pub struct State {
 
 impl Message for State {
     const SCHEMA_NAME: &'static str = "reentry.State";
+}
+
+/// The fitted air where the fitted flight is at one grid time (`fit::air`): the
+/// density factor rho/rho_model = exp(delta(h)) with its 1-sigma band, and the
+/// prior's band.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct AirFactor {
+    /// Time (s).
+    pub t_s: f64,
+    /// Air altitude of the fitted flight (km, above the model's altitude datum).
+    pub alt_km: f64,
+    /// rho/rho_model.
+    pub factor: f64,
+    /// exp(delta − sigma), the fit's 1-sigma band's low end.
+    pub factor_lo_1sigma: f64,
+    /// exp(delta + sigma).
+    pub factor_hi_1sigma: f64,
+    /// exp(−sigma_prior), the prior's band's low end.
+    pub prior_lo_1sigma: f64,
+    /// exp(+sigma_prior).
+    pub prior_hi_1sigma: f64,
+}
+
+impl Message for AirFactor {
+    const SCHEMA_NAME: &'static str = "reentry.AirFactor";
 }
 
 /// One radar measurement of a track point (WGS-84 site; degrees, km, km/s).

@@ -39,6 +39,9 @@ pub fn blueprint() -> Blueprint {
             TimeSeriesView::new("Residuals / sigma")
                 .with_origin("/plots/residuals")
                 .into(),
+            TimeSeriesView::new("Air: rho / rho_model")
+                .with_origin("/plots/atmosphere")
+                .into(),
             TextLogView::new("Maneuvers and log")
                 .with_origin("/log")
                 .into(),
@@ -147,6 +150,7 @@ pub fn replay(
     let maneuvers = typed(topics, &MANEUVERS, &mut bad);
     let impacts = typed(topics, &IMPACT, &mut bad);
     let logs = typed(topics, &LOG, &mut bad);
+    let air = typed(topics, &crate::messages::ATMOSPHERE, &mut bad);
     let re_m = crate::model::constants::EARTH_RADIUS_KM * 1e3;
     let origin = observed
         .first()
@@ -220,6 +224,19 @@ pub fn replay(
             "plots/flight/dynamic_pressure_kpa",
             &series(|s| s.q_pa * 1e-3),
         )?;
+    }
+    // The fitted air along the flight: the factor, its 1-sigma band and the prior's.
+    type AirSeries = (&'static str, fn(&crate::messages::AirFactor) -> f64);
+    let air_series: [AirSeries; 5] = [
+        ("factor", |a| a.factor),
+        ("factor_lo_1sigma", |a| a.factor_lo_1sigma),
+        ("factor_hi_1sigma", |a| a.factor_hi_1sigma),
+        ("prior_lo_1sigma", |a| a.prior_lo_1sigma),
+        ("prior_hi_1sigma", |a| a.prior_hi_1sigma),
+    ];
+    for (name, get) in air_series {
+        let pts: Vec<(f64, f64)> = air.iter().map(|(t, a)| (*t, get(a))).collect();
+        scalar_series(rec, &format!("plots/atmosphere/{name}"), &pts)?;
     }
     // North/east/up for a position track; range/az/el (and range rate) for radar.
     type Axis = (&'static str, fn(&crate::messages::Residual) -> Option<f64>);

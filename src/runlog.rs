@@ -232,16 +232,39 @@ pub struct FitMessages {
     pub maneuvers: Vec<Maneuver>,
     /// When the impact was predicted.
     pub impact: Option<Impact>,
+    /// The fitted density factor on the 1-s grid (with the density correction).
+    pub atmosphere: Vec<crate::messages::AirFactor>,
 }
 
 /// The messages of a fit of `track`. Every read of the fit's result and report
-/// that the log needs is here and in the three functions below.
+/// that the log needs is here and in the four functions below.
 pub fn messages_from_fit(track: &Track, res: &FitResult, report: &FitReport) -> FitMessages {
     FitMessages {
         residuals: residual_messages(track, res),
         maneuvers: maneuver_messages(report),
         impact: impact_message(report, res.propagator.earth.radius_km),
+        atmosphere: air_messages(res),
     }
+}
+
+/// One `reentry.AirFactor` per second of the fitted flight (none without the
+/// density correction).
+fn air_messages(res: &FitResult) -> Vec<crate::messages::AirFactor> {
+    crate::fit::air::flown_altitudes(res, 1.0)
+        .into_iter()
+        .filter_map(|(t_s, h)| {
+            let f = crate::fit::air::factor_at(res, h)?;
+            Some(crate::messages::AirFactor {
+                t_s,
+                alt_km: h,
+                factor: f.factor,
+                factor_lo_1sigma: f.band_1sigma[0],
+                factor_hi_1sigma: f.band_1sigma[1],
+                prior_lo_1sigma: (-f.prior_sigma_ln).exp(),
+                prior_hi_1sigma: f.prior_sigma_ln.exp(),
+            })
+        })
+        .collect()
 }
 
 /// One `reentry.Residual` per observation of `track`.
@@ -402,6 +425,9 @@ pub fn write_fit_log(
     }
     for m in &msgs.maneuvers {
         log.write(&MANEUVERS, m.t_s, m)?;
+    }
+    for a in &msgs.atmosphere {
+        log.write(&crate::messages::ATMOSPHERE, a.t_s, a)?;
     }
     let t_end = track.span_s().1;
     for line in report.summary().lines() {

@@ -135,11 +135,25 @@ fn fit_writes_its_diagnostic_plots() {
     let o = bin(dir.path(), &[track.to_str().unwrap(), "--out-dir", "out"]);
     assert!(o.status.success());
     let names = reentry_fit::plot::fit_plots::NAMES;
-    for name in &names[..4] {
+    for name in names.iter().filter(|n| **n != "fit-impact") {
         assert_image(&dir.path().join(format!("out/plots/{name}.png")));
     }
     // The impact figure only with a prediction.
     assert!(!dir.path().join("out/plots/fit-impact.png").exists());
+    // The air's figure only with the density correction.
+    let o = bin(
+        dir.path(),
+        &[
+            track.to_str().unwrap(),
+            "--density-correction",
+            "off",
+            "--out-dir",
+            "pure",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_image(&dir.path().join("pure/plots/fit-schedule.png"));
+    assert!(!dir.path().join("pure/plots/fit-atmosphere.png").exists());
     let o = bin(
         dir.path(),
         &[

@@ -554,6 +554,7 @@ fn derived_schemas() -> Vec<(&'static str, serde_json::Value)> {
         one::<m::Residual>(),
         one::<m::Maneuver>(),
         one::<m::Impact>(),
+        one::<m::AirFactor>(),
     ]
 }
 
@@ -667,6 +668,7 @@ fn every_message_of_real_logs_matches_the_schema_it_carries() {
         "/fit/residuals",
         "/maneuvers",
         "/impact",
+        "/fit/atmosphere",
         "/log",
     ] {
         assert!(fit.get(topic).copied().unwrap_or(0) > 0, "{topic}: {fit:?}");

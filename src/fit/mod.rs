@@ -2,6 +2,7 @@
 //! Levenberg–Marquardt solver, the maneuver scan and its tests, the detector that
 //! drives them, the result and the report.
 
+pub mod air;
 pub mod budget;
 pub mod density_prior;
 pub mod detector;

@@ -178,6 +178,8 @@ pub struct FitReport {
     pub heading_rate: String,
     /// The models the track was fitted with.
     pub model: ModelReport,
+    /// The air: base model, the density correction and what the fit made of it.
+    pub atmosphere: super::air::AtmosphereReport,
     /// The predicted impact (with `--predict-impact`), assuming no further maneuver.
     pub impact: Option<crate::fit::impact::ImpactPrediction>,
     /// Why no impact was predicted, when one was asked for and none could be.
@@ -363,6 +365,12 @@ fn notes(res: &FitResult, rms_km: f64, max_maneuvers: usize) -> Vec<String> {
     if !conv.converged {
         notes.push(format!("The fit did not converge: {}.", conv.termination));
     }
+    if let Some(prior) = &res.density_prior {
+        notes.push(format!(
+            "The density correction is fitted (prior sd {:.2} in ln rho, correlation {:.0} km): a density error scales lift and drag alike, so the absolute ballistic coefficient is known only as well as the air is, and its sigma includes the prior's; L/D is not affected, and maneuvers are tested by their L/D change.",
+            prior.sigma_ln, prior.correlation_km
+        ));
+    }
     let found = res.detections.iter().flatten().count();
     if found >= max_maneuvers {
         notes.push(format!(
@@ -371,6 +379,19 @@ fn notes(res: &FitResult, rms_km: f64, max_maneuvers: usize) -> Vec<String> {
     }
     notes
 }
+
+/// Whether the fit tested switches by their L/D change (the density correction
+/// fitted and L/D free; `fit::significance`).
+fn lift_to_drag_test(res: &FitResult, opts: &FitOptions) -> bool {
+    res.density_prior.is_some()
+        && !opts
+            .fixed
+            .iter()
+            .any(|f| matches!(f, super::options::Fixed::LiftToDrag(_)))
+}
+
+/// The detection test with the density correction free, in words.
+const DETECTION_TEST_LIFT_TO_DRAG: &str = "generalized likelihood-ratio scan over every observation time for a step in L/D (the density correction free: a step of the ballistic coefficient alone is what the air does), linearized on the variational equations; F(1, d) tail with a Bonferroni bound over the candidates; confirmed by a joint refit of every driver, the density correction included, and Wald's F(1, d) test of the L/D change; d = weighted rows (observations and the prior's pseudo-observations) minus free drivers";
 
 /// What the detection test is, in words.
 const DETECTION_TEST: &str = "generalized likelihood-ratio scan over every observation time for a step in (CL, CD), linearized on the variational equations; F(2, d) tail with a Bonferroni bound over the candidates; confirmed by a joint refit of every driver";
@@ -419,7 +440,12 @@ impl FitReport {
                 estimated_km: g.sigma_estimate_km,
             },
             detection: DetectionReport {
-                test: DETECTION_TEST.into(),
+                test: if lift_to_drag_test(res, opts) {
+                    DETECTION_TEST_LIFT_TO_DRAG
+                } else {
+                    DETECTION_TEST
+                }
+                .into(),
                 false_alarm: opts.false_alarm,
                 max_maneuvers: opts.max_maneuvers,
                 final_scan: res.final_scan,
@@ -430,6 +456,7 @@ impl FitReport {
                 crate::model::HeadingRate::Thesis => "thesis".into(),
             },
             model: ModelReport::of(&res.propagator.earth),
+            atmosphere: super::air::AtmosphereReport::of(res),
             impact: None,
             impact_error: None,
             edited_points: res.residuals.edited.clone(),
@@ -476,6 +503,7 @@ impl FitReport {
             );
         }
         let _ = writeln!(*s, "  measurements: {}", self.measurements);
+        let _ = writeln!(*s, "  {}", self.atmosphere.summary_line());
         if !self.edited_points.is_empty() {
             let lines: Vec<String> = self
                 .edited_points

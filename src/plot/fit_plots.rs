@@ -9,13 +9,15 @@ use crate::model::state::idx;
 use crate::track::Track;
 use crate::trajectory::Trajectory;
 
-/// File names of the diagnostics (the last only with an impact prediction).
-pub const NAMES: [&str; 5] = [
+/// File names of the diagnostics (`fit-atmosphere` only with the density
+/// correction, `fit-impact` only with an impact prediction).
+pub const NAMES: [&str; 6] = [
     "fit-altitude-vs-time",
     "fit-ground-track",
     "fit-residuals",
     "fit-schedule",
     "fit-impact",
+    "fit-atmosphere",
 ];
 
 /// The diagnostic figures of a fit of `track` whose fitted flight is `traj`: four,
@@ -184,6 +186,7 @@ pub fn figures(
         ],
     };
     let mut out = vec![altitude, ground, residuals, schedule];
+    out.extend(atmosphere_figure(res));
     if let Some(imp) = impact {
         if let Some(panel) = out[1].panels.first_mut() {
             panel.series.push(Series::markers(
@@ -195,6 +198,45 @@ pub fn figures(
         out.push(impact_figure(imp));
     }
     out
+}
+
+/// The fitted density factor rho/rho_model against altitude over the flown
+/// altitudes, with its 1-sigma band (error bars) and the prior's 1-sigma band
+/// (`fit::air`); None without the density correction.
+fn atmosphere_figure(res: &FitResult) -> Option<Figure> {
+    let rep = crate::fit::air::AtmosphereReport::of(res);
+    if rep.profile.is_empty() {
+        return None;
+    }
+    let pr = &rep.profile;
+    let line = |f: fn(&crate::fit::air::AirFactor) -> f64| -> Vec<(f64, f64)> {
+        pr.iter().map(|a| (a.alt_km, f(a))).collect()
+    };
+    Some(Figure {
+        name: NAMES[5].into(),
+        title: format!("Fitted air: rho / rho_model ({})", rep.base_model),
+        x_label: "air altitude (km)".into(),
+        panels: vec![Panel {
+            y_label: "rho / rho_model".into(),
+            series: vec![
+                Series::line("fitted", line(|a| a.factor), 0),
+                Series {
+                    label: "±1 sigma".into(),
+                    points: line(|a| a.factor),
+                    style: Style::ErrorBars(
+                        pr.iter()
+                            .map(|a| (a.band_1sigma[0], a.band_1sigma[1]))
+                            .collect(),
+                    ),
+                    color: 0,
+                },
+                Series::line("prior ±1 sigma", line(|a| (-a.prior_sigma_ln).exp()), 3),
+                Series::line("", line(|a| a.prior_sigma_ln.exp()), 3),
+            ],
+            hlines: vec![1.0],
+            ..Panel::default()
+        }],
+    })
 }
 
 /// The 95 % impact ellipses (linearized and Monte-Carlo) in local east/north km

@@ -1,0 +1,210 @@
+//! Real air (issue 12, item 7): tracks flown through the bundled NRLMSIS 2.0 tables
+//! (data/atmospheres/), fitted with the default model (exponential air plus its
+//! fitted density correction) knowing nothing of the table. The truth is another
+//! atmosphere than the fit's: the density error is the real one of a standard
+//! model, 10 to 60 % and structured in altitude.
+
+mod common;
+
+use std::path::PathBuf;
+
+use common::{recovery_misses, root, sampling};
+use reentry_fit::fit::air::AtmosphereReport;
+use reentry_fit::fit::{fit_track, DensityCorrectionOptions, FitOptions, FitResult};
+use reentry_fit::scenario::Scenario;
+use reentry_fit::synth::synthesize;
+use reentry_fit::trajectory::Trajectory;
+
+/// The bundled profiles (file stems in data/atmospheres/).
+const PROFILES: [&str; 6] = [
+    "msis2-2025-04-15-lat+30-lon-150-f130-ap12",
+    "msis2-2025-10-05-lat-45-lon-70-f160-ap20",
+    "msis2-2025-12-01-lat+60-lon+30-f90-ap6",
+    "msis2-2026-07-30-lat+5-lon-60-f110-ap9",
+    "msis2-2024-05-11-lat-20-lon+100-f250-ap150",
+    "msis2-2026-02-14-lat+75-lon+160-f75-ap5",
+];
+
+fn table(profile: &str) -> PathBuf {
+    root().join(format!("data/atmospheres/{profile}.csv"))
+}
+
+/// The scenario text `text` flown through `profile`'s air.
+fn through(text: &str, profile: &str) -> Scenario {
+    let path = root().join("data/scenarios/real-air.toml");
+    // The scenario's own [atmosphere] table, if any, gives way to the profile's.
+    let mut kept = String::new();
+    let mut skipping = false;
+    for line in text.lines() {
+        if line.trim_start().starts_with('[') {
+            skipping = line.trim() == "[atmosphere]";
+        }
+        if !skipping {
+            kept += line;
+            kept.push('\n');
+        }
+    }
+    let text = format!(
+        "{kept}\n[atmosphere]\nmodel = \"table\"\nfile = \"{}\"\n",
+        table(profile).display()
+    );
+    Scenario::parse(&path, &text).unwrap()
+}
+
+fn bundled(name: &str) -> String {
+    std::fs::read_to_string(root().join(format!("data/scenarios/{name}.toml"))).unwrap()
+}
+
+/// A three-maneuver vehicle off the bundled grid: other switch times, other L/D.
+const OFF_GRID: &str = r#"
+name = "off-grid"
+heading_rate = "correct"
+[initial]
+t_s = 0.0
+alt_km = 121.0
+v_km_s = 7.5
+gamma_rad = -0.012
+psi_deg = 40.0
+lat_deg = -30.0
+lon_deg = -80.0
+[vehicle]
+mass_per_area_kg_m2 = 300.0
+[[segments]]
+cl = 0.5
+cd = 1.0
+[[segments]]
+start_s = 333.0
+cl = 0.45
+cd = 0.5
+[[segments]]
+start_s = 777.0
+cl = 0.3
+cd = 0.75
+[[segments]]
+start_s = 1111.0
+cl = 0.6
+cd = 0.8
+"#;
+
+fn fit(traj: &Trajectory, seed: u64) -> FitResult {
+    fit_track(
+        &synthesize(traj, &sampling(1.0, 0.05, seed)),
+        &FitOptions::default(),
+    )
+    .unwrap()
+}
+
+/// The quiet thesis vehicle through four profiles, five seeds each: no false
+/// maneuver in at least 19 of 20.
+#[test]
+fn a_quiet_vehicle_in_real_air_makes_no_false_maneuver() {
+    let mut false_fits = Vec::new();
+    for profile in &PROFILES[..4] {
+        let traj = through(&bundled("thesis-constant"), profile).fly().unwrap();
+        for seed in 1..=5 {
+            let r = fit(&traj, seed);
+            assert!(r.converged(), "{profile} seed {seed}");
+            let sw = r.params.switches_s().to_vec();
+            eprintln!(
+                "{profile} seed {seed}: switches {sw:?}, chi2/dof {:.3}",
+                r.chi2_reduced()
+            );
+            if !sw.is_empty() {
+                false_fits.push((profile, seed, sw));
+            }
+        }
+    }
+    assert!(false_fits.len() <= 1, "false maneuvers: {false_fits:?}");
+}
+
+/// Every switch found within 1 s and within 4 of its sigmas; L/D of every segment
+/// within 1 %.
+fn assert_recovered(r: &FitResult, truth: &Trajectory, what: &str) {
+    let misses = recovery_misses(r, truth, 1.0, 0.0, 0.01);
+    assert!(misses.is_empty(), "{what}: {misses:?}");
+    let misses = recovery_misses(r, truth, 0.0, 4.0, 0.01);
+    assert!(misses.is_empty(), "{what}: {misses:?}");
+}
+
+/// The fitted factor rho/rho_model against the table's over the constrained
+/// altitudes: within 3 sigma. Returns the largest |z|.
+fn assert_factor_matches(r: &FitResult, truth: &Scenario, what: &str) -> f64 {
+    let air = AtmosphereReport::of(r);
+    let model = &r.propagator.earth;
+    let real = &truth.propagator.earth;
+    let mut worst: f64 = 0.0;
+    let constrained: Vec<_> = air.profile.iter().filter(|f| f.constrained).collect();
+    assert!(
+        constrained.len() > 20,
+        "{what}: {} constrained",
+        constrained.len()
+    );
+    for f in constrained {
+        let true_ln = (real.density_kg_m3(f.alt_km) / model.density_kg_m3(f.alt_km)).ln();
+        let z = (f.factor.ln() - true_ln) / f.sigma_ln;
+        worst = worst.max(z.abs());
+        assert!(
+            z.abs() < 3.0,
+            "{what}: at {} km fitted {:.3} ± {:.3} (ln), true ln {:.3}",
+            f.alt_km,
+            f.factor.ln(),
+            f.sigma_ln,
+            true_ln
+        );
+    }
+    worst
+}
+
+/// thesis-marv through three profiles: exactly its three maneuvers, each within 1 s
+/// and 4 sigma, L/D within 1 %, and the fitted air matches the table.
+#[test]
+fn thesis_marv_in_real_air_finds_its_three_maneuvers_and_the_air() {
+    for (i, profile) in PROFILES[..3].iter().enumerate() {
+        let s = through(&bundled("thesis-marv"), profile);
+        let traj = s.fly().unwrap();
+        let r = fit(&traj, 11 + i as u64);
+        assert_recovered(&r, &traj, profile);
+        let z = assert_factor_matches(&r, &s, profile);
+        eprintln!(
+            "{profile}: switches {:?} ± {:?}, worst |z| of the air {z:.2}",
+            r.params.switches_s(),
+            (0..3)
+                .map(|k| r.sigma_of(r.params.col_switch(k)))
+                .collect::<Vec<_>>()
+        );
+    }
+}
+
+/// Another vehicle (other switch times, other L/D, other m/S and entry) through
+/// another profile: the same criteria.
+#[test]
+fn an_off_grid_vehicle_in_real_air_is_recovered() {
+    let s = through(OFF_GRID, PROFILES[3]);
+    let traj = s.fly().unwrap();
+    let r = fit(&traj, 5);
+    assert_recovered(&r, &traj, "off-grid");
+    assert_factor_matches(&r, &s, "off-grid");
+}
+
+/// The same flight through real air with the correction off reports maneuvers that
+/// never happened: what the correction is for (the README's table).
+#[test]
+fn without_the_correction_real_air_makes_false_maneuvers() {
+    let traj = through(&bundled("thesis-constant"), PROFILES[0])
+        .fly()
+        .unwrap();
+    let track = synthesize(&traj, &sampling(1.0, 0.05, 1));
+    let r = fit_track(
+        &track,
+        &FitOptions {
+            density_correction: DensityCorrectionOptions::off(),
+            ..FitOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        !r.params.switches_s().is_empty(),
+        "the pure model fitted real air without a false switch: chi2/dof {}",
+        r.chi2_reduced()
+    );
+}
