@@ -2,6 +2,9 @@
 //! growing windows, scans, refits, covariance). Target: median <= 0.2 s.
 //! `fit/thesis_marv_1hz_central_differences`: the same with the Jacobian by central
 //! differences (rayon) instead of the variational equations, for comparison.
+//! `fit/thesis_marv_real_air_1hz`: thesis-marv flown through a bundled NRLMSIS 2.0
+//! profile (data/atmospheres/), 1 Hz, sigma 0.05 km, fitted with the default model
+//! (exponential air and its density correction). Target: median <= 0.4 s.
 //! `fit/radar_marv_1hz`: thesis-marv seen by nine radar sites (range, azimuth,
 //! elevation, range rate), fitted on the measurements.
 //! `impact/thesis_marv_900s`: the impact prediction (linearized and 500 Monte-Carlo
@@ -47,11 +50,42 @@ fn bench(c: &mut Criterion) {
             b.iter(|| std::hint::black_box(fit_track(&track, &opts).expect("fit runs")))
         });
     }
-    // Radar: nine sites under the thesis's ground track (as in the README).
-    let scenario = Scenario::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/thesis-marv.toml"),
-    )
-    .expect("bundled scenario loads");
+    // Real air: thesis-marv through an NRLMSIS profile.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("data/scenarios/thesis-marv.toml"))
+        .expect("bundled scenario reads");
+    let text = format!(
+        "{text}\n[atmosphere]\nmodel = \"table\"\nfile = \"{}\"\n",
+        root.join("data/atmospheres/msis2-2025-04-15-lat+30-lon-150-f130-ap12.csv")
+            .display()
+    );
+    let real = Scenario::parse(&root.join("data/scenarios/thesis-marv.toml"), &text)
+        .expect("scenario with a table parses");
+    let real_track = reentry_fit::synth::synthesize(
+        &real.fly().expect("flies"),
+        &SynthOptions {
+            dt_s: 1.0,
+            sigma_km: 0.05,
+            seed: 1,
+            t_start_s: None,
+            t_end_s: None,
+        },
+    );
+    let opts = FitOptions::default();
+    let r = fit_track(&real_track, &opts).expect("fit runs");
+    eprintln!(
+        "fit/thesis_marv_real_air_1hz: {} maneuvers at {:?}, {} integrations",
+        r.params.switches_s().len(),
+        r.params.switches_s(),
+        r.work.integrations
+    );
+    group.bench_function("thesis_marv_real_air_1hz", |b| {
+        b.iter(|| std::hint::black_box(fit_track(&real_track, &opts).expect("fit runs")))
+    });
+    // Radar: nine sites under the thesis's ground track as published (its heading
+    // sign; as in the README).
+    let scenario = Scenario::load(&root.join("data/scenarios/thesis-marv-as-published.toml"))
+        .expect("bundled scenario loads");
     let truth = scenario.fly().expect("flies");
     let sites: Vec<Site> = [
         (28.0_f64, -134.0_f64),
