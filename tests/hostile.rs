@@ -1001,3 +1001,28 @@ fn a_wild_first_point_does_not_make_the_fit_crawl() {
     }
     assert!(FitOptions::default().settings.max_steps <= reentry_fit::fit::options::FIT_MAX_STEPS);
 }
+
+/// Found by the fuzzer (target `mcap_track`): an Attachment record too short for the
+/// lengths its header gives made the mcap crate's reader panic (`replay` exited
+/// 101). The damage walk checks every attachment's layout, at the top level and in
+/// uncompressed chunks; the fit and the replay both refuse the file, located.
+#[test]
+fn mcap_attachments_shorter_than_their_header_are_damage() {
+    use reentry_fit::io::mcap_track::{find_damage, read_all};
+    let path = root().join("fuzz/regressions/mcap_track/attachment-shorter-than-its-header.mcap");
+    let buf = std::fs::read(&path).unwrap();
+    let d = find_damage(&buf).expect("damage found");
+    assert!(d.what.contains("attachment"), "{d:?}");
+    let (_, damage) = read_all(&buf);
+    assert!(damage.is_some());
+    let dir = tempfile::tempdir().unwrap();
+    for args in [
+        vec![path.to_str().unwrap()],
+        vec!["replay", path.to_str().unwrap(), "--save", "x.rrd"],
+    ] {
+        let o = run_in(dir.path(), &args);
+        assert_eq!(code(&o), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("byte "), "{}", stderr(&o));
+    }
+    assert!(entries(dir.path()).is_empty(), "{:?}", entries(dir.path()));
+}

@@ -31,6 +31,7 @@ use crate::track::{Geodetic, Observation, ReadOptions, Track};
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 const OP_FOOTER: u8 = 0x02;
 const OP_CHUNK: u8 = 0x06;
+const OP_ATTACHMENT: u8 = 0x09;
 const OP_DATA_END: u8 = 0x0F;
 
 /// Where and how a file is damaged.
@@ -50,6 +51,31 @@ fn u64_at(buf: &[u8], at: usize) -> Option<u64> {
 fn u32_at(buf: &[u8], at: usize) -> Option<u32> {
     buf.get(at..at + 4)
         .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")))
+}
+
+/// Checks an Attachment record's body holds what its header says: log_time,
+/// create_time (2 × u64), name and media_type (u32-prefixed strings), data (u64-
+/// prefixed), crc (u32). The mcap crate slices the body by these lengths and
+/// panics on an attachment too short for its header (found by the fuzzer).
+fn check_attachment(body: &[u8]) -> Result<(), String> {
+    let cut = || "attachment record cut short".to_string();
+    let mut at = 16usize;
+    for _ in 0..2 {
+        let n = u32_at(body, at).ok_or_else(cut)? as usize;
+        at = at.checked_add(4 + n).ok_or_else(cut)?;
+    }
+    let data_len = u64_at(body, at).ok_or_else(cut)?;
+    let end = (at as u64 + 8)
+        .checked_add(data_len)
+        .and_then(|e| e.checked_add(4))
+        .ok_or_else(cut)?;
+    if end > body.len() as u64 {
+        return Err(format!(
+            "attachment of {data_len} bytes runs past its record of {} bytes",
+            body.len()
+        ));
+    }
+    Ok(())
 }
 
 /// Checks a chunk body: its layout and, if uncompressed, the CRC of its records.
@@ -85,9 +111,14 @@ fn check_chunk(body: &[u8]) -> Result<(), String> {
             let end = (r as u64 + 9)
                 .checked_add(len)
                 .filter(|&e| e <= records.len() as u64);
-            r = end.ok_or_else(|| {
+            let end = end.ok_or_else(|| {
                 format!("chunk record at offset {r} of {len} bytes runs past the chunk")
             })? as usize;
+            if records[r] == OP_ATTACHMENT {
+                check_attachment(&records[r + 9..end])
+                    .map_err(|e| format!("chunk record at offset {r}: {e}"))?;
+            }
+            r = end;
         }
     }
     Ok(())
@@ -194,6 +225,14 @@ fn walk(buf: &[u8]) -> Result<(usize, usize), Damage> {
             });
         }
         let body = &buf[body_start..end as usize];
+        if op == OP_ATTACHMENT {
+            if let Err(e) = check_attachment(body) {
+                return Err(Damage {
+                    offset: at as u64,
+                    what: e,
+                });
+            }
+        }
         if op == OP_CHUNK {
             if let Err(e) = check_chunk(body) {
                 return Err(Damage {
