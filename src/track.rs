@@ -270,6 +270,15 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &ReadOptions) -> Result<Trac
     // Each line is split by the csv crate on its own: its record positions do not
     // count the blank lines it skips, and messages must give the file's line.
     let split = |line_no: usize, line: &[u8]| -> Result<csv::StringRecord, InputError> {
+        // A line without quotes splits on its commas exactly as the csv crate
+        // would (its Trim::All trims Unicode whitespace, as str::trim does), and
+        // building a csv reader per line was a tenth of a fit's time; a quoted line
+        // goes to the crate.
+        if !line.contains(&b'"') {
+            if let Ok(text) = std::str::from_utf8(line) {
+                return Ok(text.split(',').map(str::trim).collect());
+            }
+        }
         let mut rdr = csv::ReaderBuilder::new()
             .has_headers(false)
             .trim(csv::Trim::All)
