@@ -554,10 +554,14 @@ pub struct AirFactor {
     pub alt_km: f64,
     /// rho/rho_model.
     pub factor: f64,
-    /// exp(delta − sigma), the fit's 1-sigma band's low end.
-    pub factor_lo_1sigma: f64,
-    /// exp(delta + sigma).
-    pub factor_hi_1sigma: f64,
+    /// exp(delta − sigma), the fit's 1-sigma band's low end; null when unbounded.
+    #[serde(deserialize_with = "present")]
+    #[schemars(with = "Nullable<f64>")]
+    pub factor_lo_1sigma: Option<f64>,
+    /// exp(delta + sigma); null when unbounded.
+    #[serde(deserialize_with = "present")]
+    #[schemars(with = "Nullable<f64>")]
+    pub factor_hi_1sigma: Option<f64>,
     /// exp(−sigma_prior), the prior's band's low end.
     pub prior_lo_1sigma: f64,
     /// exp(+sigma_prior).

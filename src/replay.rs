@@ -226,16 +226,19 @@ pub fn replay(
         )?;
     }
     // The fitted air along the flight: the factor, its 1-sigma band and the prior's.
-    type AirSeries = (&'static str, fn(&crate::messages::AirFactor) -> f64);
+    type AirSeries = (&'static str, fn(&crate::messages::AirFactor) -> Option<f64>);
     let air_series: [AirSeries; 5] = [
-        ("factor", |a| a.factor),
+        ("factor", |a| Some(a.factor)),
         ("factor_lo_1sigma", |a| a.factor_lo_1sigma),
         ("factor_hi_1sigma", |a| a.factor_hi_1sigma),
-        ("prior_lo_1sigma", |a| a.prior_lo_1sigma),
-        ("prior_hi_1sigma", |a| a.prior_hi_1sigma),
+        ("prior_lo_1sigma", |a| Some(a.prior_lo_1sigma)),
+        ("prior_hi_1sigma", |a| Some(a.prior_hi_1sigma)),
     ];
     for (name, get) in air_series {
-        let pts: Vec<(f64, f64)> = air.iter().map(|(t, a)| (*t, get(a))).collect();
+        let pts: Vec<(f64, f64)> = air
+            .iter()
+            .filter_map(|(t, a)| get(a).map(|v| (*t, v)))
+            .collect();
         scalar_series(rec, &format!("plots/atmosphere/{name}"), &pts)?;
     }
     // North/east/up for a position track; range/az/el (and range rate) for radar.

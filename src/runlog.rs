@@ -254,12 +254,14 @@ fn air_messages(res: &FitResult) -> Vec<crate::messages::AirFactor> {
         .into_iter()
         .filter_map(|(t_s, h)| {
             let f = crate::fit::air::factor_at(res, h)?;
+            f.factor.is_finite().then_some(())?;
+            let bounded = f.sigma_ln.is_finite();
             Some(crate::messages::AirFactor {
                 t_s,
                 alt_km: h,
                 factor: f.factor,
-                factor_lo_1sigma: f.band_1sigma[0],
-                factor_hi_1sigma: f.band_1sigma[1],
+                factor_lo_1sigma: bounded.then(|| finite(f.band_1sigma[0])).flatten(),
+                factor_hi_1sigma: bounded.then(|| finite(f.band_1sigma[1])).flatten(),
                 prior_lo_1sigma: (-f.prior_sigma_ln).exp(),
                 prior_hi_1sigma: f.prior_sigma_ln.exp(),
             })
