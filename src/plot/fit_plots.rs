@@ -225,7 +225,11 @@ fn atmosphere_figure(res: &FitResult) -> Option<Figure> {
                     points: line(|a| a.factor),
                     style: Style::ErrorBars(
                         pr.iter()
-                            .map(|a| (a.band_1sigma[0], a.band_1sigma[1]))
+                            .map(|a| match a.band_1sigma {
+                                [lo, hi] if lo.is_finite() && hi.is_finite() => (lo, hi),
+                                // Unbounded (a driver the data do not determine).
+                                _ => (a.factor, a.factor),
+                            })
                             .collect(),
                     ),
                     color: 0,
