@@ -208,3 +208,50 @@ fn without_the_correction_real_air_makes_false_maneuvers() {
         r.chi2_reduced()
     );
 }
+
+/// A track without sigmas (the sigma estimated from the residuals) has the same
+/// uncertainties as the same track with that sigma given: the prior's share of the
+/// covariance (the absolute beta, the air) is not scaled by the observations'
+/// chi-square (it was: an estimate inflated by the first, uncorrected fit shrank
+/// beta's sigma from 33 to 9 kg/m²).
+#[test]
+fn an_estimated_sigma_does_not_shrink_what_the_prior_holds() {
+    let traj = through(&bundled("thesis-constant"), PROFILES[0])
+        .fly()
+        .unwrap();
+    let given = synthesize(&traj, &sampling(1.0, 0.05, 3));
+    let mut bare = given.clone();
+    for p in &mut bare.points {
+        p.sigma_h_km = None;
+        p.sigma_v_km = None;
+    }
+    let a = fit_track(&bare, &FitOptions::default()).unwrap();
+    let est = a.goodness.sigma_estimate_km.unwrap();
+    assert!((est / 0.05 - 1.0).abs() < 0.05, "sigma estimate {est}");
+    let b = fit_track(
+        &given,
+        &FitOptions {
+            sigma_km: Some(est),
+            ..FitOptions::default()
+        },
+    )
+    .unwrap();
+    let beta = |r: &FitResult| r.segment_sigmas(0).ballistic_coefficient_kg_m2;
+    let air = |r: &FitResult| {
+        AtmosphereReport::of(r)
+            .profile
+            .iter()
+            .find(|f| (f.alt_km - 74.0).abs() < 1.1)
+            .unwrap()
+            .sigma_ln
+    };
+    for (what, x, y) in [
+        ("beta", beta(&a), beta(&b)),
+        ("air at 74 km", air(&a), air(&b)),
+    ] {
+        assert!(
+            (x / y - 1.0).abs() < 0.05,
+            "{what}: sigma {x} estimated vs {y} given"
+        );
+    }
+}

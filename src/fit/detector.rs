@@ -780,7 +780,7 @@ impl<'a> Detector<'a> {
             .saturating_sub(fit.free.len());
         let chi2 = fit.chi2();
         let s2 = chi2 / dof.max(1) as f64;
-        let covariance = covariance(&fit, s2);
+        let covariance = covariance(&fit, s2, model.prior_rows());
         let scale_est = if self.sigma_source == SigmaSource::Estimated {
             s2.sqrt()
         } else {
@@ -894,15 +894,24 @@ fn base_sigmas(track: &Track, opts: &FitOptions) -> (Vec<Sigma>, SigmaSource) {
 }
 
 /// Covariance (JᵀJ)⁻¹ of the free drivers in normalized units (a pseudo-inverse if
-/// rank-deficient), scaled back to physical units and by `s2`, the reduced χ²; the
+/// rank-deficient), scaled back to physical units, with the observations' rows of
+/// J divided by sqrt(`s2`), the reduced χ², and the last `prior_rows` (the prior's
+/// pseudo-observations) as they are: the common scale of the measurement sigmas is
+/// what χ² estimates, while the prior's sd is absolute (without a prior this is
+/// s2 · (JᵀJ)⁻¹). Scaling the prior too would shrink what only the prior holds (the
+/// absolute ballistic coefficient, the air below the track) whenever χ²/dof < 1. The
 /// drivers with a share in the null space of JᵀJ are named unobservable (the
 /// pseudo-inverse's small variance for them would be a false precision).
-fn covariance(fit: &WindowFit, s2: f64) -> Covariance {
+fn covariance(fit: &WindowFit, s2: f64, prior_rows: usize) -> Covariance {
     // The singular values of J are those of R in J = QR: the SVD of the small
     // triangle, not of JᵀJ, whose squared condition would lose the directions a
     // prior alone holds (the density correction's).
     let n = fit.jac.ncols();
-    let r = fit.jac.clone().qr().r();
+    let mut jac = fit.jac.clone();
+    let obs_rows = jac.nrows().saturating_sub(prior_rows);
+    let s2 = if s2.is_finite() && s2 > 0.0 { s2 } else { 1.0 };
+    jac.rows_mut(0, obs_rows).scale_mut(1.0 / s2.sqrt());
+    let r = jac.qr().r();
     let svd = r.svd(false, true);
     let tol = 1e-10 * svd.singular_values.max();
     let rank = svd.singular_values.iter().filter(|&&s| s > tol).count();
@@ -927,7 +936,7 @@ fn covariance(fit: &WindowFit, s2: f64) -> Covariance {
     let inv = vt.transpose() * DMatrix::from_diagonal(&inv_s2) * vt;
     let sc = DMatrix::from_diagonal(&DVector::from_vec(fit.scales.clone()));
     Covariance {
-        matrix: &sc * inv * &sc * s2,
+        matrix: &sc * inv * &sc,
         jacobian_rank: rank,
         unobservable,
     }
