@@ -1026,3 +1026,35 @@ fn mcap_attachments_shorter_than_their_header_are_damage() {
     }
     assert!(entries(dir.path()).is_empty(), "{:?}", entries(dir.path()));
 }
+
+/// Found by the fuzzer (target `fit_small`): a track without sigmas is fitted twice
+/// (the sigma estimated by a fit without the density correction, then the fit
+/// proper), and each fit had the whole work limit: 285 integrations under a limit of
+/// 150. The two now share one limit.
+#[test]
+fn a_fit_that_estimates_its_sigma_keeps_one_work_limit() {
+    use reentry_fit::fit::budget::WorkLimit;
+    use reentry_fit::fit::{fit_track, FitOptions};
+    let path = root().join("fuzz/regressions/fit_small/no-sigma-two-stage-fit-work-limit.csv");
+    let track = reentry_fit::track::read_csv(&path).unwrap();
+    assert!(!track.has_sigmas());
+    let limit = 150;
+    let r = fit_track(
+        &track,
+        &FitOptions {
+            work_limit: WorkLimit {
+                max_integrations: limit,
+                time_limit_s: 10.0,
+            },
+            max_maneuvers: 2,
+            ..FitOptions::default()
+        },
+    );
+    if let Ok(r) = r {
+        assert!(
+            r.work.integrations <= limit + 2,
+            "{} integrations under a limit of {limit}",
+            r.work.integrations
+        );
+    }
+}

@@ -487,6 +487,27 @@ fn write_outputs(
             ("false_alarm", opts.false_alarm.to_string()),
             ("max_maneuvers", opts.max_maneuvers.to_string()),
             ("mass_per_area_kg_m2", opts.mass_per_area_kg_m2.to_string()),
+            ("atmosphere", opts.earth.atmosphere.describe()),
+            (
+                "density_correction",
+                if opts.density_correction.enabled {
+                    let dc = &opts.density_correction;
+                    format!(
+                        "on: prior sd {} in ln rho, correlation {} km, knots every {} km",
+                        dc.sigma_ln.map_or_else(
+                            || reentry_fit::fit::density_prior::default_sigma_ln(
+                                &opts.earth.atmosphere
+                            )
+                            .to_string(),
+                            |x| x.to_string()
+                        ),
+                        dc.correlation_km,
+                        dc.knot_spacing_km
+                    )
+                } else {
+                    "off".to_string()
+                },
+            ),
         ];
         reentry_fit::runlog::write_fit_log(
             path,

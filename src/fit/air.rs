@@ -145,12 +145,20 @@ impl AtmosphereReport {
             knot_spacing_km: grid.dh_km,
             knots_km: [grid.knot_km(0), grid.knot_km(grid.len().saturating_sub(1))],
         });
+        // The flown span's ends and the multiples of the step between them (none
+        // within half a step of an end).
         let mut profile = Vec::new();
         if lo.is_finite() {
-            let mut h = (lo / GRID_STEP_KM).floor() * GRID_STEP_KM;
-            while h <= hi + 1e-9 {
-                profile.extend(factor_at(res, h.max(lo).min(hi)));
+            profile.extend(factor_at(res, lo));
+            let mut h = (lo / GRID_STEP_KM).ceil() * GRID_STEP_KM;
+            while h < hi - 0.5 * GRID_STEP_KM {
+                if h > lo + 0.5 * GRID_STEP_KM {
+                    profile.extend(factor_at(res, h));
+                }
                 h += GRID_STEP_KM;
+            }
+            if hi > lo {
+                profile.extend(factor_at(res, hi));
             }
         }
         let largest_departure = profile
@@ -181,9 +189,11 @@ impl AtmosphereReport {
                 100.0 * prior.sigma_ln
             );
         };
+        // Altitudes as shown: a flight ending a few metres below the datum reads 0.
+        let shown = |h: f64| if h.abs() < 0.5 { 0.0 } else { h };
         let (a, b) = (
-            constrained[0].alt_km,
-            constrained[constrained.len() - 1].alt_km,
+            shown(constrained[0].alt_km),
+            shown(constrained[constrained.len() - 1].alt_km),
         );
         let (fmin, fmax) = constrained
             .iter()

@@ -24,8 +24,11 @@ use crate::model::{Atmosphere, DensityCorrection};
 
 /// Prior sd of ln(rho/rho_model) for the thesis's exponential model: its own
 /// departure from the U.S. Standard Atmosphere 1976 over 0–120 km (up to 0.48 in
-/// ln rho, at 80 km; docs/model.md) and the real air's from the standard (below),
-/// in quadrature, rounded: 0.5.
+/// ln rho, at 80 km; docs/model.md) and the spread of real air about a standard
+/// (the bundled NRLMSIS profiles' sd about their mean: 0.05 to 0.18 in ln rho, the
+/// largest at 60 km) in quadrature, sqrt(0.48² + 0.18²) = 0.51, rounded: 0.5. (The
+/// profiles' own departures from the exponential model have an rms of 0.26 and
+/// reach 0.45 to 0.64.)
 pub const SIGMA_LN_EXPONENTIAL: f64 = 0.5;
 
 /// Prior sd of ln(rho/rho_model) for a standard atmosphere (US76) or a table: the

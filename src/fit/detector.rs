@@ -86,6 +86,7 @@ pub fn fit_track_observed(
         return Detector::new(track, opts, observer)?.run();
     }
     opts.validate(track)?;
+    let started = std::time::Instant::now();
     let without = FitOptions {
         density_correction: super::options::DensityCorrectionOptions::off(),
         ..opts.clone()
@@ -96,8 +97,18 @@ pub fn fit_track_observed(
         .sigma_estimate_km
         .filter(|s| s.is_finite() && *s > 0.0)
         .ok_or_else(|| Error::Fit("the sigma of the track cannot be estimated".into()))?;
+    // One work limit for both fits: the second gets what the first left (at least
+    // one integration, so that it stops with a flagged solution rather than fails).
+    let limit = opts.work_limit;
     let with_sigma = FitOptions {
         sigma_km: Some(sigma_km),
+        work_limit: super::budget::WorkLimit {
+            max_integrations: limit
+                .max_integrations
+                .saturating_sub(first.work.integrations)
+                .max(1),
+            time_limit_s: (limit.time_limit_s - started.elapsed().as_secs_f64()).max(1e-3),
+        },
         ..opts.clone()
     };
     let mut res = Detector::new(track, &with_sigma, observer)?.run()?;

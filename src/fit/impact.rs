@@ -3,7 +3,7 @@
 //!
 //! The fitted parameters are flown to the ground of the fit's altitude datum (the
 //! model's sphere, or the WGS-84 ellipsoid) with the last fitted
-//! segment's CL/CD held to the ground. The spread of the impact (time, local north,
+//! segment's L/D and CD held to the ground. The spread of the impact (time, local north,
 //! local east) is propagated from the fit's covariance two ways:
 //!
 //! - **linearized**: the Jacobian J of (t, north, east) with respect to the free
@@ -50,7 +50,7 @@ pub const DEFAULT_STEP_FRACTION: f64 = 1e-1;
 
 /// The assumption every prediction makes, as reported.
 pub const ASSUMPTION: &str =
-    "no further maneuver after the last track time: the last fitted segment's CL/CD hold to the ground";
+    "no further maneuver after the last track time: the last fitted segment's L/D and CD hold to the ground";
 
 /// A predicted impact: the nominal point and time, and their spread.
 #[derive(Clone, Debug, serde::Serialize)]

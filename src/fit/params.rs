@@ -162,7 +162,7 @@ impl ModelParams {
         }
     }
 
-    /// The driver name of column `c` (e.g. `cd[2]`, `switch[0]_s`).
+    /// The driver name of column `c` (e.g. `ln_cd[2]`, `switch[0]_s`).
     pub fn name(&self, c: usize) -> String {
         match self.column(c) {
             Column::State(i) => STATE_NAMES[i].to_string(),

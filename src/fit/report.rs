@@ -137,7 +137,7 @@ pub struct DetectionReport {
 /// A parameter driver at the solution.
 #[derive(Clone, Debug, Serialize)]
 pub struct DriverReport {
-    /// Name (`v_km_s`, `cd[2]`, `switch[0]_s`, ...).
+    /// Name (`v_km_s`, `lift_to_drag[1]`, `ln_cd[2]`, `switch[0]_s`, `density[4]`, ...).
     pub name: String,
     /// Value (units in the name; CL and CD dimensionless).
     pub value: f64,

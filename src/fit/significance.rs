@@ -53,8 +53,10 @@ pub fn bonferroni(m: f64, f: f64, d: f64, candidates: usize) -> f64 {
 
 /// Wald's test of a linear function of the free drivers of a fit: the rows of `a`
 /// (normalized units) and the values `delta` (physical) of m differences.
-/// F = δᵀ Cov(δ)⁻¹ δ / m against F(m, d), with Cov from the fit's Jacobian scaled by
-/// its reduced χ². Returns F and the Bonferroni bound over `candidates`.
+/// F = δᵀ Cov(δ)⁻¹ δ / m against F(m, d), with Cov from the fit's Jacobian, its
+/// observations' rows scaled by the reduced χ² and the prior's not (as the
+/// covariance, `Detector::finish`). Returns F and the Bonferroni bound over
+/// `candidates`.
 fn wald(fit: &WindowFit, rows: &[(Vec<f64>, f64)], candidates: usize) -> (f64, f64) {
     if rows.is_empty() {
         return (0.0, 1.0);
@@ -62,12 +64,16 @@ fn wald(fit: &WindowFit, rows: &[(Vec<f64>, f64)], candidates: usize) -> (f64, f
     let m = rows.len();
     let d = fit.dof();
     let s2 = fit.chi2() / d;
-    let jtj = super::lm::gram(&fit.jac);
+    let s2 = if s2.is_finite() && s2 > 0.0 { s2 } else { 1.0 };
+    let mut jac = fit.jac.clone();
+    let obs_rows = jac.nrows().saturating_sub(fit.prior_rows);
+    jac.rows_mut(0, obs_rows).scale_mut(1.0 / s2.sqrt());
+    let jtj = super::lm::gram(&jac);
     let Some(chol) = jtj.cholesky() else {
         return (f64::INFINITY, 0.0);
     };
     let a = DMatrix::from_fn(m, fit.free.len(), |i, j| rows[i].0[j]);
-    let cov = &a * chol.solve(&a.transpose()) * s2;
+    let cov = &a * chol.solve(&a.transpose());
     let delta = DVector::from_fn(m, |i, _| rows[i].1);
     let Some(cinv) = cov.try_inverse() else {
         return (f64::INFINITY, 0.0);

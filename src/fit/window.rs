@@ -78,6 +78,8 @@ pub(crate) struct WindowFit {
     /// Residual rows that carry weight (`weighted_rows`): the rows the degrees of
     /// freedom and χ² per row count, without edited points' zero rows.
     pub rows: usize,
+    /// The last rows of `r` and `jac` that are the prior's pseudo-observations.
+    pub prior_rows: usize,
 }
 
 impl<'h> RunOptions<'h> {
@@ -227,6 +229,7 @@ impl Solver<'_> {
             r,
             jac: jac.expect("run has sensitivities"),
             rows: self.model.weighted_rows(sigma).max(1),
+            prior_rows: self.model.prior_rows(),
         })
     }
 
@@ -350,6 +353,7 @@ impl Solver<'_> {
             r,
             jac: jac.expect("run has sensitivities"),
             rows: model.weighted_rows(sigma).max(1),
+            prior_rows: model.prior_rows(),
         })
     }
 }

@@ -1,7 +1,8 @@
 //! The six-state model the fit integrates (v, gamma, psi, h, lat, lon: the along-track
 //! and north/east distances are not observed) together with its forward-sensitivity
 //! (variational) equations S' = A S + B, where A = ∂f/∂x and B = ∂f/∂θ for the
-//! aerodynamic parameters θ = (CL, CD) of the segment in force.
+//! parameters θ: the L/D and ln(CD) of the segment in force and the density
+//! correction's coefficients (a switch time's sensitivity starts at the switch).
 //!
 //! Layout of the augmented state: the six states, then one six-vector per parameter
 //! column, `y[6 + 6 c + i] = ∂x_i / ∂θ_c`.
