@@ -99,7 +99,7 @@ fn cases_with(s: &Scenario, density: DensityCorrectionOptions) -> Vec<Case> {
     (1..=20u64)
         .into_par_iter()
         .map(|seed| {
-            let r = fit_partial_with(s, &truth, seed, density.clone());
+            let r = fit_partial_with(s, &truth, seed, density);
             let pred = predict_impact(&r, SAMPLES, seed).unwrap();
             let truth_ne_km = pred.offset_km(lat, lon, r.propagator.earth.radius_km);
             Case {

@@ -314,176 +314,212 @@ pub fn write_fit_outputs(
     }
     let epoch0 = output_epoch(a, track.epoch_utc.as_deref())?.expect("checked by check_fit_args");
     let creation = creation_date();
-    let (t_first, t_last) = track.span_s();
+    let t_last = track.span_s().1;
     let v = fit_values(res, t_last)?;
     let models = format!(
-        "models: 3-DOF point mass over a sphere of {} km, gravity {}, atmosphere {}, rotation {} rad/s, altitude datum {}; piecewise-constant CL/CD fitted by weighted least squares (reentry-fit {})",
+        "models: 3-DOF point mass over a sphere of {} km, gravity {}, atmosphere {}, rotation {} rad/s, altitude datum {}; {}; piecewise-constant L/D and CD fitted by weighted least squares (reentry-fit {})",
         report.model.earth_radius_km,
         report.model.gravity,
         report.model.atmosphere,
         report.model.rotation_rad_s,
         report.model.altitude_datum,
+        if report.atmosphere.correction {
+            "the air's density corrected by a smooth fitted factor of altitude"
+        } else {
+            "no density correction"
+        },
         env!("CARGO_PKG_VERSION")
     );
     if let Some(path) = &a.oem {
-        let cov = v.cov_first.as_ref().map(|m| {
-            (
-                m,
-                vec!["covariance of the fitted initial state (v, gamma, psi, h, lat, lon drivers) through the exact Jacobian of the sphere-to-ITRF conversion".to_string()],
-            )
-        });
-        let mut comments = vec![
-            format!(
-                "fitted trajectory of {} on a 1-s grid",
-                track.source.display()
-            ),
-            models.clone(),
-        ];
-        if v.cov_first.is_none() {
-            comments.push(
-                "no covariance: an initial-state driver is not determined by the data".into(),
-            );
-        }
-        let o = OemWriteOptions {
-            object_name: a.object_name.clone(),
-            object_id: a.object_id.clone(),
-            originator: a.originator.clone(),
-            creation,
-            comments,
-            encoding: encoding_for(path),
-        };
-        write_atomically(path, |w| oem::write_oem(epoch0, &v.states, cov, &o, w))?;
+        write_oem_output(a, track, &v, (epoch0, creation), &models, path)?;
     }
     if let Some(path) = &a.rdm {
-        let Some(p) = report.impact.as_ref() else {
-            return Err(Error::Fit(format!(
-                "--rdm: no impact prediction ({})",
-                report.impact_error.as_deref().unwrap_or("none was made")
-            )));
-        };
-        let mc = p.monte_carlo.as_ref();
-        let spread = mc.unwrap_or(&p.linearized);
-        let r = res.propagator.earth.radius_km;
-        // The impact point in ITRF, then WGS-84 geodetic.
-        let lat0 = p.lat_deg.to_radians();
-        let (sl, cl) = lat0.sin_cos();
-        let h_ground = -res.propagator.earth.air_altitude_km(0.0, sl, cl).0;
-        let to_geodetic = |lat_deg: f64, lon_deg: f64| {
-            let (s, c) = lat_deg.to_radians().sin_cos();
-            let h = -res.propagator.earth.air_altitude_km(0.0, s, c).0;
-            let q = geodesy::spherical_to_ecef_km(lat_deg.to_radians(), lon_deg.to_radians(), h, r);
-            let (la, lo, al) = geodesy::ecef_to_wgs84(q);
-            (
-                la.to_degrees(),
-                geodesy::wrap_angle_rad(lo).to_degrees(),
-                al,
-            )
-        };
-        let (lat_gd, lon_gd, alt_km) = {
-            let q = geodesy::spherical_to_ecef_km(lat0, p.lon_deg.to_radians(), h_ground, r);
-            let (la, lo, al) = geodesy::ecef_to_wgs84(q);
-            (
-                la.to_degrees(),
-                geodesy::wrap_angle_rad(lo).to_degrees(),
-                al,
-            )
-        };
-        // Ends of the 95 % ellipse's major axis, uprange first by the last heading.
-        let el = &spread.ellipse_95;
-        let az = el.major_axis_azimuth_deg.to_radians();
-        let heading = {
-            let rows = geodesy::enu_rows(lat0, p.lon_deg.to_radians());
-            let vv = v.last.v_km_s;
-            let ve: f64 = (0..3).map(|i| rows[0][i] * vv[i]).sum();
-            let vn: f64 = (0..3).map(|i| rows[1][i] * vv[i]).sum();
-            ve.atan2(vn)
-        };
-        let sign = if (az - heading).cos() >= 0.0 {
-            1.0
-        } else {
-            -1.0
-        };
-        let (cn, ce) = (spread.mean_north_km, spread.mean_east_km);
-        let end = |s: f64| {
-            let (la, lo) = reentry_fit::fit::impact::point_at_offset(
-                p.lat_deg,
-                p.lon_deg,
-                cn + s * el.semi_major_km * az.cos(),
-                ce + s * el.semi_major_km * az.sin(),
-                r,
-            );
-            to_geodetic(la, lo)
-        };
-        let (a0, a1) = (end(-sign), end(sign));
-        let last_seg = report.segments.last().expect("a fit has a segment");
-        let kept = track.points.len() - res.residuals.edited.len();
-        let mut impact_comments = vec![
-            format!("assumption: {}", p.assumption),
-            format!(
-                "95 % ellipse ({}): semi-axes {} km x {} km, major axis at azimuth {} deg; the impact window is nominal + mean +/- 1.96 sigma of the impact time",
-                if mc.is_some() { format!("Monte-Carlo, {} draws, seed {}", p.samples, p.seed) } else { "linearized".to_string() },
-                el.semi_major_km,
-                el.semi_minor_km,
-                el.major_axis_azimuth_deg
-            ),
-        ];
-        let alt_m = alt_km * 1000.0;
-        if !(-430.5..=8848.0).contains(&alt_m) {
-            impact_comments.push(format!(
-                "the fit's ground is the model sphere, {} m from the WGS-84 ellipsoid here: NOMINAL_IMPACT_ALT is left out (use --geodetic wgs84 for an impact on the ellipsoid); latitudes are geodetic, of the impact's Earth-fixed point",
-                alt_m
-            ));
-        }
-        let inputs = RdmInputs {
-            object_name: a.object_name.clone(),
-            international_designator: a.object_id.clone(),
-            originator: a.originator.clone(),
-            message_id: format!(
-                "{}-{}",
-                a.originator,
-                msg::format_epoch(creation, TimeScale::UTC)
-                    .replace(['-', ':'], "")
-                    .split('.')
-                    .next()
-                    .unwrap_or("")
-            ),
-            creation,
-            epoch_tzero: msg::epoch_plus(epoch0, t_last),
-            impact_epoch: msg::epoch_plus(epoch0, p.t_s),
-            impact_sigma_t_s: spread.sigma_t_s,
-            impact_mean_t_s: spread.mean_t_s,
-            impact_lat_deg: lat_gd,
-            impact_lon_deg: lon_gd,
-            impact_alt_m: alt_m,
-            ellipse_ends_deg: [(a0.0, a0.1), (a1.0, a1.1)],
-            cross_track_km: 2.0 * el.semi_minor_km,
-            stochastic: mc.is_some(),
-            state: v.last,
-            covariance: v.cov_last,
-            ballistic_kg_m2: (
-                last_seg.segment.ballistic_coefficient_kg_m2,
-                last_seg.sigma.ballistic_coefficient_kg_m2,
-            ),
-            gravity_model: report.model.gravity.clone(),
-            atmospheric_model: report.model.atmosphere.clone(),
-            obs_span: (
-                msg::epoch_plus(epoch0, t_first),
-                msg::epoch_plus(epoch0, t_last),
-            ),
-            obs: (track.points.len() as u32, kept as u32),
-            weighted_rms: res.chi2_reduced().sqrt(),
-            comments: vec![
-                format!(
-                    "re-entry prediction from a fit of {}",
-                    track.source.display()
-                ),
-                format!("assumption: {}", p.assumption),
-                models,
-            ],
-            impact_comments,
-        };
-        write_atomically(path, |w| rdm::write_rdm(&inputs, encoding_for(path), w))?;
+        write_rdm_output(a, track, res, report, &v, (epoch0, creation), models, path)?;
     }
+    Ok(())
+}
+
+/// `--oem`: the fitted trajectory on the 1-s grid, with the initial state's
+/// covariance.
+fn write_oem_output(
+    a: &CcsdsFitArgs,
+    track: &Track,
+    v: &FitValues,
+    (epoch0, creation): (Epoch, Epoch),
+    models: &str,
+    path: &std::path::Path,
+) -> Result<(), Error> {
+    let cov = v.cov_first.as_ref().map(|m| {
+        (
+            m,
+            vec!["covariance of the fitted initial state (v, gamma, psi, h, lat, lon drivers) through the exact Jacobian of the sphere-to-ITRF conversion".to_string()],
+        )
+    });
+    let mut comments = vec![
+        format!(
+            "fitted trajectory of {} on a 1-s grid",
+            track.source.display()
+        ),
+        models.to_string(),
+    ];
+    if v.cov_first.is_none() {
+        comments
+            .push("no covariance: an initial-state driver is not determined by the data".into());
+    }
+    let o = OemWriteOptions {
+        object_name: a.object_name.clone(),
+        object_id: a.object_id.clone(),
+        originator: a.originator.clone(),
+        creation,
+        comments,
+        encoding: encoding_for(path),
+    };
+    write_atomically(path, |w| oem::write_oem(epoch0, &v.states, cov, &o, w))?;
+    Ok(())
+}
+
+/// `--rdm`: the re-entry prediction (impact epoch, point, ellipse, window), the
+/// ballistic coefficient, and the state and covariance at the last track point.
+#[allow(clippy::too_many_arguments)]
+fn write_rdm_output(
+    a: &CcsdsFitArgs,
+    track: &Track,
+    res: &FitResult,
+    report: &FitReport,
+    v: &FitValues,
+    (epoch0, creation): (Epoch, Epoch),
+    models: String,
+    path: &std::path::Path,
+) -> Result<(), Error> {
+    let (t_first, t_last) = track.span_s();
+    let Some(p) = report.impact.as_ref() else {
+        return Err(Error::Fit(format!(
+            "--rdm: no impact prediction ({})",
+            report.impact_error.as_deref().unwrap_or("none was made")
+        )));
+    };
+    let mc = p.monte_carlo.as_ref();
+    let spread = mc.unwrap_or(&p.linearized);
+    let r = res.propagator.earth.radius_km;
+    // The impact point in ITRF, then WGS-84 geodetic.
+    let lat0 = p.lat_deg.to_radians();
+    let (sl, cl) = lat0.sin_cos();
+    let h_ground = -res.propagator.earth.air_altitude_km(0.0, sl, cl).0;
+    let to_geodetic = |lat_deg: f64, lon_deg: f64| {
+        let (s, c) = lat_deg.to_radians().sin_cos();
+        let h = -res.propagator.earth.air_altitude_km(0.0, s, c).0;
+        let q = geodesy::spherical_to_ecef_km(lat_deg.to_radians(), lon_deg.to_radians(), h, r);
+        let (la, lo, al) = geodesy::ecef_to_wgs84(q);
+        (
+            la.to_degrees(),
+            geodesy::wrap_angle_rad(lo).to_degrees(),
+            al,
+        )
+    };
+    let (lat_gd, lon_gd, alt_km) = {
+        let q = geodesy::spherical_to_ecef_km(lat0, p.lon_deg.to_radians(), h_ground, r);
+        let (la, lo, al) = geodesy::ecef_to_wgs84(q);
+        (
+            la.to_degrees(),
+            geodesy::wrap_angle_rad(lo).to_degrees(),
+            al,
+        )
+    };
+    // Ends of the 95 % ellipse's major axis, uprange first by the last heading.
+    let el = &spread.ellipse_95;
+    let az = el.major_axis_azimuth_deg.to_radians();
+    let heading = {
+        let rows = geodesy::enu_rows(lat0, p.lon_deg.to_radians());
+        let vv = v.last.v_km_s;
+        let ve: f64 = (0..3).map(|i| rows[0][i] * vv[i]).sum();
+        let vn: f64 = (0..3).map(|i| rows[1][i] * vv[i]).sum();
+        ve.atan2(vn)
+    };
+    let sign = if (az - heading).cos() >= 0.0 {
+        1.0
+    } else {
+        -1.0
+    };
+    let (cn, ce) = (spread.mean_north_km, spread.mean_east_km);
+    let end = |s: f64| {
+        let (la, lo) = reentry_fit::fit::impact::point_at_offset(
+            p.lat_deg,
+            p.lon_deg,
+            cn + s * el.semi_major_km * az.cos(),
+            ce + s * el.semi_major_km * az.sin(),
+            r,
+        );
+        to_geodetic(la, lo)
+    };
+    let (a0, a1) = (end(-sign), end(sign));
+    let last_seg = report.segments.last().expect("a fit has a segment");
+    let kept = track.points.len() - res.residuals.edited.len();
+    let mut impact_comments = vec![
+        format!("assumption: {}", p.assumption),
+        format!(
+            "95 % ellipse ({}): semi-axes {} km x {} km, major axis at azimuth {} deg; the impact window is nominal + mean +/- 1.96 sigma of the impact time",
+            if mc.is_some() { format!("Monte-Carlo, {} draws, seed {}", p.samples, p.seed) } else { "linearized".to_string() },
+            el.semi_major_km,
+            el.semi_minor_km,
+            el.major_axis_azimuth_deg
+        ),
+    ];
+    let alt_m = alt_km * 1000.0;
+    if !(-430.5..=8848.0).contains(&alt_m) {
+        impact_comments.push(format!(
+            "the fit's ground is the model sphere, {} m from the WGS-84 ellipsoid here: NOMINAL_IMPACT_ALT is left out (use --geodetic wgs84 for an impact on the ellipsoid); latitudes are geodetic, of the impact's Earth-fixed point",
+            alt_m
+        ));
+    }
+    let inputs = RdmInputs {
+        object_name: a.object_name.clone(),
+        international_designator: a.object_id.clone(),
+        originator: a.originator.clone(),
+        message_id: format!(
+            "{}-{}",
+            a.originator,
+            msg::format_epoch(creation, TimeScale::UTC)
+                .replace(['-', ':'], "")
+                .split('.')
+                .next()
+                .unwrap_or("")
+        ),
+        creation,
+        epoch_tzero: msg::epoch_plus(epoch0, t_last),
+        impact_epoch: msg::epoch_plus(epoch0, p.t_s),
+        impact_sigma_t_s: spread.sigma_t_s,
+        impact_mean_t_s: spread.mean_t_s,
+        impact_lat_deg: lat_gd,
+        impact_lon_deg: lon_gd,
+        impact_alt_m: alt_m,
+        ellipse_ends_deg: [(a0.0, a0.1), (a1.0, a1.1)],
+        cross_track_km: 2.0 * el.semi_minor_km,
+        stochastic: mc.is_some(),
+        state: v.last,
+        covariance: v.cov_last,
+        ballistic_kg_m2: (
+            last_seg.segment.ballistic_coefficient_kg_m2,
+            last_seg.sigma.ballistic_coefficient_kg_m2,
+        ),
+        gravity_model: report.model.gravity.clone(),
+        atmospheric_model: report.model.atmosphere.clone(),
+        obs_span: (
+            msg::epoch_plus(epoch0, t_first),
+            msg::epoch_plus(epoch0, t_last),
+        ),
+        obs: (track.points.len() as u32, kept as u32),
+        weighted_rms: res.chi2_reduced().sqrt(),
+        comments: vec![
+            format!(
+                "re-entry prediction from a fit of {}",
+                track.source.display()
+            ),
+            format!("assumption: {}", p.assumption),
+            models,
+        ],
+        impact_comments,
+    };
+    write_atomically(path, |w| rdm::write_rdm(&inputs, encoding_for(path), w))?;
     Ok(())
 }
 

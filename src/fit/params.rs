@@ -120,7 +120,7 @@ impl ModelParams {
             Column::State(c)
         } else if c < CORE_DIM + na {
             let j = (c - CORE_DIM) / 2;
-            if (c - CORE_DIM) % 2 == 0 {
+            if (c - CORE_DIM).is_multiple_of(2) {
                 Column::LiftToDrag(j)
             } else {
                 Column::LnCd(j)

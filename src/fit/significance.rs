@@ -28,7 +28,7 @@ pub fn f_tail(m: f64, f: f64, d: f64) -> f64 {
     if m == 2.0 {
         return f2_tail(f, d);
     }
-    if !(f > 0.0) {
+    if f.is_nan() || f <= 0.0 {
         return 1.0;
     }
     match FisherSnedecor::new(m, d) {

@@ -176,8 +176,7 @@ mod tests {
             .map(|h| (-(h / 7.0) - 0.002 * h * h + 0.3 * (h / 9.0).sin()).exp())
             .collect();
         let t = AtmosphereTable::new("curved".into(), alt.clone(), rho, None).unwrap();
-        for k in 1..alt.len() - 1 {
-            let h = alt[k];
+        for (k, &h) in alt.iter().enumerate().take(alt.len() - 1).skip(1) {
             let (a, sa) = t.ln_density_and_slope(h - 1e-9);
             let (b, sb) = t.ln_density_and_slope(h + 1e-9);
             assert!((a - b).abs() < 1e-8 && (sa - sb).abs() < 1e-6, "knot {k}");

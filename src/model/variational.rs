@@ -51,7 +51,9 @@ pub struct Linearization {
 }
 
 impl VariationalDynamics {
-    /// The system for one segment.
+    /// The system for one segment. (The columns are separate arguments because
+    /// the two callers, the fit's model and the tests, name each.)
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         earth: &Earth,
         vehicle: &Vehicle,
