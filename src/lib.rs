@@ -3,9 +3,15 @@
 //!
 //! Layers, bottom up (see ARCHITECTURE.md): [`integrate`] knows only ODEs; [`model`]
 //! knows only physics; [`propagate`] flies a schedule and yields a [`trajectory`];
-//! [`scenario`] reads a scenario file; [`io`] writes files. The binary is a thin CLI.
+//! [`scenario`] reads a scenario file; [`io`] writes files. [`cli`] is the front end
+//! (the command line's argument types and commands), shared by the binary, `batch` and
+//! the Python bindings; it is the one module that prints.
+
+// The front end names the library `reentry_fit::…`, as it did inside the binary.
+extern crate self as reentry_fit;
 
 pub mod ccsds;
+pub mod cli;
 pub mod error;
 pub mod fit;
 pub mod geodesy;

@@ -1,9 +1,8 @@
 //! The `reentry-fit` binary: parse the command line, run, map errors to exit codes
 //! (0 ok, 1 failure, 2 bad input, 3 fit not converged).
 
-mod cli;
-
 use clap::Parser;
+use reentry_fit::cli;
 
 fn main() {
     // `reentry-fit [-v] TRACK.csv ...` is `reentry-fit [-v] fit TRACK.csv ...`.

@@ -22,7 +22,7 @@ use reentry_fit::model::state::{core_of, CORE_DIM};
 use reentry_fit::track::{ReadOptions, Track};
 
 /// The fit's CCSDS options (flattened into `FitArgs`).
-#[derive(Debug, Args)]
+#[derive(Clone, Debug, Args)]
 pub struct CcsdsFitArgs {
     /// Stations of a TDM track: `[[site]]` tables with name, lat_deg, lon_deg, alt_km
     /// (WGS-84) and optional sigma_range_km, sigma_angle_deg, sigma_range_rate_km_s.

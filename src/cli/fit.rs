@@ -2,7 +2,7 @@
 //! [--false-alarm P] [--json FILE] [--out-dir DIR] [--fix NAME=VALUE] [--switch T]`.
 
 use std::io::{IsTerminal, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use clap::Args;
@@ -17,6 +17,7 @@ use reentry_fit::track;
 use super::HeadingArg;
 use reentry_fit::fit::options::positive;
 
+/// `reentry-fit fit`: the track, what to write, and the fit's options.
 #[derive(Debug, Args)]
 pub struct FitArgs {
     /// Track file: CSV with t_s or time_utc (ISO-8601) and either positions
@@ -24,7 +25,26 @@ pub struct FitArgs {
     /// measurements (range_km, az_deg, el_deg [, range_rate_km_s], their sigma_*
     /// columns or options, site_lat_deg, site_lon_deg, site_alt_km or --site); or an
     /// MCAP log (.mcap) with a /track/observed channel (and /track/radar for a radar track).
-    track: PathBuf,
+    pub track: PathBuf,
+    /// Write the JSON report here.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// Log the run as MCAP here (default with --out-dir: DIR/run.mcap).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub log: Option<PathBuf>,
+    /// Write fit.csv (fitted trajectory, 1-s grid), residuals.csv, report.json,
+    /// run.mcap (the run log) and plots/ (diagnostic figures) here.
+    #[arg(long, value_name = "DIR")]
+    pub out_dir: Option<PathBuf>,
+    #[command(flatten)]
+    pub options: FitOptionArgs,
+}
+
+/// The options of a fit: everything of `fit` but the track and the files to write.
+/// `batch` and the Python bindings flatten this same struct, so an option added
+/// here works everywhere, parsed and checked the same way.
+#[derive(Clone, Debug, Args)]
+pub struct FitOptionArgs {
     /// Position sigma on every axis (km); overrides the file's. Without it and
     /// without sigma columns, a common sigma is estimated from the residuals (a
     /// radar track always needs its sigmas).
@@ -45,16 +65,6 @@ pub struct FitArgs {
         allow_negative_numbers = true
     )]
     false_alarm: f64,
-    /// Write the JSON report here.
-    #[arg(long, value_name = "FILE")]
-    json: Option<PathBuf>,
-    /// Log the run as MCAP here (default with --out-dir: DIR/run.mcap).
-    #[arg(long, value_name = "FILE.mcap")]
-    log: Option<PathBuf>,
-    /// Write fit.csv (fitted trajectory, 1-s grid), residuals.csv, report.json,
-    /// run.mcap (the run log) and plots/ (diagnostic figures) here.
-    #[arg(long, value_name = "DIR")]
-    out_dir: Option<PathBuf>,
     /// Hold a driver at a value: v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad,
     /// alt_km, lat_deg, lat_rad, lon_deg, lon_rad (initial state), lift_to_drag, cd
     /// (every segment). Repeatable, each driver once.
@@ -81,7 +91,7 @@ pub struct FitArgs {
     #[arg(long, value_name = "[NAME=]LAT,LON,ALT", allow_negative_numbers = true)]
     site: Vec<String>,
     #[command(flatten)]
-    ccsds: super::ccsds::CcsdsFitArgs,
+    pub ccsds: super::ccsds::CcsdsFitArgs,
     /// The datum of the track's positions and of the model's air and ground,
     /// overriding the track's own `# datum:` line (an MCAP log's `frame_id`): the
     /// model sphere (the thesis's) or WGS-84 (a position track's lat_deg/alt_km are
@@ -232,9 +242,19 @@ impl FitObserver for Progress {
     }
 }
 
-impl FitArgs {
+impl FitOptionArgs {
+    /// The files these options name and read (a table atmosphere, a TDM's sites).
+    pub fn named_files(&self) -> Vec<PathBuf> {
+        let table = self
+            .model
+            .atmosphere
+            .strip_prefix("table:")
+            .map(PathBuf::from);
+        table.into_iter().chain(self.ccsds.sites.clone()).collect()
+    }
+
     /// The fit options these arguments give (checked by the fit itself).
-    fn options(&self) -> Result<FitOptions, Error> {
+    pub fn options(&self) -> Result<FitOptions, Error> {
         let earth = self.model.earth()?;
         Ok(FitOptions {
             mass_per_area_kg_m2: self.mass_per_area,
@@ -298,7 +318,7 @@ impl FitArgs {
 
     /// `--samples` and `--seed` belong to `--predict-impact`; the draws are 0
     /// (linearized only) or enough for a covariance, and few enough to hold.
-    fn check_impact_options(&self) -> Result<(), Error> {
+    pub fn check_impact_options(&self) -> Result<(), Error> {
         if self.predict_impact {
             if self.samples != 0 && !(MIN_SAMPLES..=MAX_SAMPLES).contains(&self.samples) {
                 return Err(Error::Usage(format!(
@@ -322,21 +342,21 @@ impl FitArgs {
     /// one, whose positions are not geodetic).
     fn read_track(
         &self,
+        path: &Path,
         read: &track::ReadOptions,
     ) -> Result<(track::Track, track::Geodetic, String), Error> {
-        let is_mcap = self
-            .track
+        let is_mcap = path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
         let (track, silent_default, kind) = if is_mcap {
-            let t = reentry_fit::io::mcap_track::read_track_with(&self.track, read)?;
+            let t = reentry_fit::io::mcap_track::read_track_with(path, read)?;
             (t, track::Geodetic::Wgs84, "MCAP")
         } else if let Some(t) =
-            super::ccsds::read_track(&self.track, &self.ccsds, &self.site, read)?
+            super::ccsds::read_track(path, &self.ccsds, &self.site, read)?
         {
             (t, track::Geodetic::Sphere, "CCSDS")
         } else {
-            let t = track::read_csv_with(&self.track, read)?;
+            let t = track::read_csv_with(path, read)?;
             (t, track::Geodetic::Wgs84, "CSV")
         };
         read.check_against(&track)?;
@@ -375,74 +395,130 @@ fn progress() -> Option<Arc<dyn FitObserver>> {
     Some(Arc::new(Progress(pb)))
 }
 
-pub fn run(a: &FitArgs) -> Result<i32, Error> {
-    let mut opts = a.options()?;
-    let read = a.read_options(opts.earth.radius_km)?;
-    a.check_impact_options()?;
-    let (track, datum, datum_why) = a.read_track(&read)?;
-    opts.earth.altitude_datum = match datum {
-        track::Geodetic::Sphere => reentry_fit::model::AltitudeDatum::Sphere,
-        track::Geodetic::Wgs84 => reentry_fit::model::AltitudeDatum::Wgs84,
-    };
-    super::ccsds::check_fit_args(&a.ccsds, &track, a.predict_impact)?;
-    let res = fit_track_observed(&track, &opts, progress())?;
-    let mut report = FitReport::new(&res, &opts, &a.track.display().to_string());
-    if read.radar_sigma.iter().any(Option::is_some) {
-        report.sigma.source = "command line (radar options) and file".into();
-    }
-    report
-        .notes
-        .push(format!("Datum: {} ({datum_why}).", datum.name()));
-    if let Some(made) = track.heading_rate.filter(|&h| h != opts.heading) {
-        let name = |h| match h {
-            reentry_fit::model::HeadingRate::Correct => "correct",
-            reentry_fit::model::HeadingRate::Thesis => "thesis",
-        };
-        report.notes.push(format!(
-            "WARNING: the track says it was made with the {} heading-rate sign (its `# heading_rate:` line) and the fit flies the {} one: give --heading-rate {}.",
-            name(made),
-            name(opts.heading),
-            name(made)
-        ));
-    }
-    if a.predict_impact {
-        match reentry_fit::fit::impact::predict_impact(&res, a.samples, a.seed) {
-            Ok(mut p) => {
-                p.time_utc = res
-                    .epoch_utc
-                    .as_deref()
-                    .and_then(|e| track::utc_at(e, p.t_s));
-                report.impact = Some(p);
-            }
-            Err(e) => report.impact_error = Some(e.to_string()),
+/// A finished fit: the track read, the options it was fitted with, the result and
+/// its report (impact prediction and notes included), nothing written yet.
+pub struct FitOutcome {
+    /// The track as read.
+    pub track: track::Track,
+    /// The options of the fit (the datum of the track in force).
+    pub options: FitOptions,
+    /// The fit.
+    pub result: reentry_fit::fit::FitResult,
+    /// Its report, as `--json` writes it.
+    pub report: FitReport,
+}
+
+impl FitOutcome {
+    /// The exit code of the fit: 0 converged, 3 not.
+    pub fn exit_code(&self) -> i32 {
+        if self.report.converged {
+            EXIT_OK
+        } else {
+            EXIT_NOT_CONVERGED
         }
     }
-    write_outputs(a, &opts, &track, &res, &report)?;
-    print!("{}", report.summary());
-    Ok(if report.converged {
-        EXIT_OK
-    } else {
-        EXIT_NOT_CONVERGED
-    })
+}
+
+impl FitOptionArgs {
+    /// Reads the track at `path` and fits it with these options: what `fit` does
+    /// before it writes anything (every check of the options and of the file
+    /// included). `observer` sees the fit's progress.
+    pub fn fit(
+        &self,
+        path: &Path,
+        observer: Option<Arc<dyn FitObserver>>,
+    ) -> Result<FitOutcome, Error> {
+        let mut opts = self.options()?;
+        let read = self.read_options(opts.earth.radius_km)?;
+        self.check_impact_options()?;
+        let (track, datum, datum_why) = self.read_track(path, &read)?;
+        opts.earth.altitude_datum = match datum {
+            track::Geodetic::Sphere => reentry_fit::model::AltitudeDatum::Sphere,
+            track::Geodetic::Wgs84 => reentry_fit::model::AltitudeDatum::Wgs84,
+        };
+        super::ccsds::check_fit_args(&self.ccsds, &track, self.predict_impact)?;
+        let res = fit_track_observed(&track, &opts, observer)?;
+        let mut report = FitReport::new(&res, &opts, &path.display().to_string());
+        if read.radar_sigma.iter().any(Option::is_some) {
+            report.sigma.source = "command line (radar options) and file".into();
+        }
+        report
+            .notes
+            .push(format!("Datum: {} ({datum_why}).", datum.name()));
+        if let Some(made) = track.heading_rate.filter(|&h| h != opts.heading) {
+            let name = |h| match h {
+                reentry_fit::model::HeadingRate::Correct => "correct",
+                reentry_fit::model::HeadingRate::Thesis => "thesis",
+            };
+            report.notes.push(format!(
+                "WARNING: the track says it was made with the {} heading-rate sign (its `# heading_rate:` line) and the fit flies the {} one: give --heading-rate {}.",
+                name(made),
+                name(opts.heading),
+                name(made)
+            ));
+        }
+        if self.predict_impact {
+            match reentry_fit::fit::impact::predict_impact(&res, self.samples, self.seed) {
+                Ok(mut p) => {
+                    p.time_utc = res
+                        .epoch_utc
+                        .as_deref()
+                        .and_then(|e| track::utc_at(e, p.t_s));
+                    report.impact = Some(p);
+                }
+                Err(e) => report.impact_error = Some(e.to_string()),
+            }
+        }
+        Ok(FitOutcome {
+            track,
+            options: opts,
+            result: res,
+            report,
+        })
+    }
+}
+
+/// Writes `report` as `--json` does (pretty JSON and a final newline).
+pub fn write_report_json(report: &FitReport, w: &mut dyn Write) -> std::io::Result<()> {
+    serde_json::to_writer_pretty(&mut *w, report).map_err(std::io::Error::other)?;
+    writeln!(w)
+}
+
+/// `reentry-fit fit`: fits, writes what the arguments ask for, prints the summary;
+/// returns the exit code (0 converged, 3 not).
+pub fn run(a: &FitArgs) -> Result<i32, Error> {
+    run_with(a, progress())
+}
+
+/// What [`run`] does without the progress spinner and the summary on standard
+/// output (the Python bindings): fits, writes what the arguments ask for.
+pub fn run_silent(a: &FitArgs) -> Result<FitOutcome, Error> {
+    let outcome = a.options.fit(&a.track, None)?;
+    write_outputs(a, &outcome)?;
+    Ok(outcome)
+}
+
+fn run_with(a: &FitArgs, observer: Option<Arc<dyn FitObserver>>) -> Result<i32, Error> {
+    let outcome = a.options.fit(&a.track, observer)?;
+    write_outputs(a, &outcome)?;
+    print!("{}", outcome.report.summary());
+    Ok(outcome.exit_code())
 }
 
 /// Writes what the arguments ask for: the JSON report, the `--out-dir` files and
 /// figures, the MCAP log.
-fn write_outputs(
-    a: &FitArgs,
-    opts: &FitOptions,
-    track: &track::Track,
-    res: &reentry_fit::fit::FitResult,
-    report: &FitReport,
-) -> Result<(), Error> {
-    let json = |w: &mut dyn Write| {
-        serde_json::to_writer_pretty(&mut *w, report).map_err(std::io::Error::other)?;
-        writeln!(w)
-    };
+fn write_outputs(a: &FitArgs, outcome: &FitOutcome) -> Result<(), Error> {
+    let FitOutcome {
+        track,
+        options: opts,
+        result: res,
+        report,
+    } = outcome;
+    let json = |w: &mut dyn Write| write_report_json(report, w);
     if let Some(path) = &a.json {
         write_atomically(path, json)?;
     }
-    super::ccsds::write_fit_outputs(&a.ccsds, track, res, report)?;
+    super::ccsds::write_fit_outputs(&a.options.ccsds, track, res, report)?;
     let log_path = a
         .log
         .clone()

@@ -1,12 +1,14 @@
 //! Command-line interface: argument definitions and one module per command. The
 //! library knows nothing of this layer.
 
-mod ccsds;
-mod fit;
-mod plot;
-mod replay;
-mod simulate;
-mod synth;
+pub mod batch;
+pub mod ccsds;
+pub mod fit;
+pub mod plot;
+#[cfg(feature = "replay")]
+pub mod replay;
+pub mod simulate;
+pub mod synth;
 
 use std::path::PathBuf;
 
@@ -137,7 +139,7 @@ impl ModelArgs {
 }
 
 #[derive(Debug, Subcommand)]
-enum Command {
+pub enum Command {
     /// Fly a scenario and write its trajectory CSV (docs/formats.md, "Trajectory CSV").
     Simulate {
         /// Scenario file (TOML).
@@ -161,7 +163,10 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Tabulate and draw the first-order (Vinh) shallow-glide relations.
     Vinh(plot::VinhArgs),
+    /// Fit many tracks in parallel: one report per track and a summary table.
+    Batch(batch::BatchArgs),
     /// Replay an MCAP run log into a Rerun recording.
+    #[cfg(feature = "replay")]
     Replay(replay::ReplayArgs),
 }
 
@@ -178,11 +183,15 @@ pub fn run(cli: Cli) -> Result<i32, Error> {
         Command::Fit(a) => fit::run(&a),
         Command::Plot(a) => plot::run_plot(&a),
         Command::Vinh(a) => plot::run_vinh(&a),
+        Command::Batch(a) => batch::run(&a),
+        #[cfg(feature = "replay")]
         Command::Replay(a) => replay::run(&a),
     }
 }
 
 /// The names of the subcommands, for `reentry-fit TRACK.csv` (an implicit `fit`).
-pub const SUBCOMMANDS: [&str; 7] = ["simulate", "synth", "fit", "plot", "vinh", "replay", "help"];
+pub const SUBCOMMANDS: [&str; 8] = [
+    "simulate", "synth", "fit", "batch", "plot", "vinh", "replay", "help",
+];
 
 pub use reentry_fit::fit::options::positive;
