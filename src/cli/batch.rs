@@ -128,7 +128,13 @@ pub const SUMMARY_COLUMNS: [&str; 15] = [
 
 impl SummaryRow {
     /// The row of a fitted track.
-    pub fn of_report(file: &str, name: &str, sha256: &str, report: &FitReport, wall_s: f64) -> Self {
+    pub fn of_report(
+        file: &str,
+        name: &str,
+        sha256: &str,
+        report: &FitReport,
+        wall_s: f64,
+    ) -> Self {
         SummaryRow {
             file: file.to_string(),
             name: name.to_string(),
@@ -269,9 +275,8 @@ pub fn expand_inputs(specs: &[String], out_dir: &Path) -> Result<Vec<Input>, Err
         let path = Path::new(spec);
         if path.is_dir() {
             for entry in walkdir::WalkDir::new(path).sort_by_file_name() {
-                let entry = entry.map_err(|e| {
-                    Error::Usage(format!("{spec}: cannot list the directory: {e}"))
-                })?;
+                let entry = entry
+                    .map_err(|e| Error::Usage(format!("{spec}: cannot list the directory: {e}")))?;
                 if entry.file_type().is_file() && is_track_file(entry.path()) {
                     files.push(entry.into_path());
                 }
@@ -381,7 +386,12 @@ fn done(dir: &Path, sha256: &str, options_sha256: &str) -> Option<SummaryRow> {
 }
 
 /// Fits one track (or finds it done), writes its report and record; its row.
-fn process(input: &Input, out_dir: &Path, options: &FitOptionArgs, options_sha256: &str) -> SummaryRow {
+fn process(
+    input: &Input,
+    out_dir: &Path,
+    options: &FitOptionArgs,
+    options_sha256: &str,
+) -> SummaryRow {
     let start = Instant::now();
     let file = input.path.display().to_string();
     let dir = out_dir.join(&input.name);
@@ -428,7 +438,6 @@ fn process(input: &Input, out_dir: &Path, options: &FitOptionArgs, options_sha25
     }
     record.row
 }
-
 
 /// Writes `summary.csv` and `summary.jsonl` of `rows` into `out_dir`.
 pub fn write_summary(out_dir: &Path, rows: &[SummaryRow]) -> Result<(), Error> {

@@ -351,9 +351,7 @@ impl FitOptionArgs {
         let (track, silent_default, kind) = if is_mcap {
             let t = reentry_fit::io::mcap_track::read_track_with(path, read)?;
             (t, track::Geodetic::Wgs84, "MCAP")
-        } else if let Some(t) =
-            super::ccsds::read_track(path, &self.ccsds, &self.site, read)?
-        {
+        } else if let Some(t) = super::ccsds::read_track(path, &self.ccsds, &self.site, read)? {
             (t, track::Geodetic::Sphere, "CCSDS")
         } else {
             let t = track::read_csv_with(path, read)?;
