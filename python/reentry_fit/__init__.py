@@ -51,6 +51,11 @@ try:  # pandas is optional: tables are DataFrames when it is present.
 except ImportError:  # pragma: no cover - exercised only without pandas
     _pd = None
 
+#: read_csv's option that reads every float back to the bit (pandas 3's default).
+_ROUND_TRIP: Dict[str, str] = (
+    {"float_precision": "round_trip"} if _pd is not None and int(_pd.__version__.split(".")[0]) < 3 else {}
+)
+
 Table = Any  # a pandas DataFrame, or a dict of column name -> numpy array
 
 #: Columns a position track may carry (docs/formats.md, "Track CSV").
@@ -336,7 +341,7 @@ class SynthResult:
 
 def _read_track_csv(path: Path, datum: Optional[str]) -> Table:
     if _pd is not None:
-        df = _pd.read_csv(path, comment="#", float_precision="round_trip")
+        df = _pd.read_csv(path, comment="#", **_ROUND_TRIP)
         df.attrs["datum"] = datum
         return df
     import csv

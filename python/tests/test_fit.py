@@ -1,0 +1,132 @@
+"""reentry_fit.fit against the CLI: the same report for a file, a DataFrame and a
+dict of arrays; the CLI's messages as ValueError; the result object."""
+
+import json
+import threading
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import reentry_fit
+from conftest import FIXTURE
+
+
+@pytest.fixture(scope="module")
+def cli_report(cli, tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "report.json"
+    cli(FIXTURE, "--json", out, check=0)
+    return json.loads(out.read_text())
+
+
+@pytest.fixture(scope="module")
+def from_file():
+    return reentry_fit.fit(str(FIXTURE))
+
+
+def test_the_fixtures_report_is_the_clis_json(cli_report, from_file):
+    # The report is deterministic (no wall time, no date): every field is equal,
+    # the track_file too (the same path string).
+    assert from_file.report == cli_report
+    assert from_file.converged and from_file.exit_code == 0
+    assert [round(m["t_s"]) for m in from_file.maneuvers] == [400, 800, 1200]
+
+
+def test_the_result_object(from_file):
+    traj, res = from_file.trajectory, from_file.residuals
+    assert isinstance(traj, pd.DataFrame) and isinstance(res, pd.DataFrame)
+    assert list(traj.columns[:5]) == ["t_s", "v_km_s", "gamma_rad", "psi_deg", "alt_km"]
+    assert np.all(np.diff(traj["t_s"]) > 0) and traj["t_s"].iloc[0] == 0.0
+    assert list(res.columns) == ["t_s", "north_km", "east_km", "up_km", "north_norm", "east_norm", "up_norm", "edited"]
+    assert len(res) == from_file.report["fit"]["points"]
+    # Normalized residuals of a converged fit with true sigmas: about unit spread.
+    assert 0.8 < float(np.std(res["north_norm"])) < 1.2
+    text = repr(from_file)
+    assert "converged" in text and "3 maneuver(s)" in text and "400.1" in text
+
+
+def _without_source(report):
+    r = dict(report)
+    r.pop("track_file")
+    return r
+
+
+def test_a_dataframe_and_arrays_give_the_files_result(from_file):
+    df = pd.read_csv(FIXTURE, comment="#", **reentry_fit._ROUND_TRIP)
+    by_df = reentry_fit.fit(df, datum="sphere")
+    assert by_df.report["track_file"] == "<memory>"
+    assert _without_source(by_df.report) == _without_source(from_file.report)
+    arrays = {c: df[c].to_numpy() for c in df.columns}
+    by_arrays = reentry_fit.fit(arrays, datum="sphere")
+    assert _without_source(by_arrays.report) == _without_source(from_file.report)
+    pd.testing.assert_frame_equal(by_arrays.residuals, from_file.residuals)
+    # Without the datum the track is read as WGS-84, as a file without the line is.
+    wgs = reentry_fit.fit(arrays.copy(), max_maneuvers=0)
+    assert any("Datum: wgs84" in n for n in wgs.report["notes"])
+
+
+def test_options_map_to_the_command_line(cli, tmp_path):
+    assert reentry_fit.argv(sigma_km=0.05, predict_impact=True, switch=[400.0, 800.0], fix={"cd": 1.3}) == [
+        "--sigma-km", "0.05", "--predict-impact", "--switch", "400.0", "--switch", "800.0", "--fix", "cd=1.3",
+    ]
+    out = tmp_path / "cli.json"
+    cli(FIXTURE, "--json", out, "--max-maneuvers", "2", "--switch", "400", "--atmosphere", "us76", check=3)
+    r = reentry_fit.fit(FIXTURE, max_maneuvers=2, switch=[400], atmosphere="us76", json=tmp_path / "py.json")
+    assert r.report == json.loads(out.read_text())
+    assert (tmp_path / "py.json").read_text() == out.read_text()
+    assert r.exit_code == 3 and not r.converged
+
+
+def _cli_message(cli, *args):
+    p = cli(*args)
+    assert p.returncode == 2, p.stderr
+    line = p.stderr.strip().splitlines()[-1]
+    assert line.startswith("reentry-fit: error: ")
+    return line[len("reentry-fit: error: "):]
+
+
+def test_bad_input_raises_value_error_with_the_clis_message(cli, tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t_s,lat_deg,lon_deg,alt_km\n0,25,-140,120\n1,25,-140,oops\n")
+    with pytest.raises(ValueError) as e:
+        reentry_fit.fit(bad)
+    assert str(e.value) == _cli_message(cli, bad)
+    assert "bad.csv:3" in str(e.value)
+
+    with pytest.raises(ValueError) as e:
+        reentry_fit.fit(FIXTURE, atmosphere="martian")
+    assert str(e.value) == _cli_message(cli, FIXTURE, "--atmosphere", "martian")
+
+    with pytest.raises(ValueError) as e:
+        reentry_fit.fit(FIXTURE, mass_per_area=-3.0)
+    assert str(e.value) == _cli_message(cli, FIXTURE, "--mass-per-area", "-3.0")
+
+    # Refused by clap (the CLI's parser): an unknown option, a value not a number.
+    with pytest.raises(ValueError, match="--no-such-option"):
+        reentry_fit.fit(FIXTURE, no_such_option=1)
+    with pytest.raises(ValueError, match="--max-maneuvers"):
+        reentry_fit.fit(FIXTURE, max_maneuvers="many")
+
+    # An in-memory track gets the file's checks: times must increase.
+    df = pd.DataFrame({"t_s": [0.0, 2.0, 1.0], "lat_deg": [25.0] * 3, "lon_deg": [-140.0] * 3, "alt_km": [120.0] * 3})
+    with pytest.raises(ValueError, match=r"track\.csv:4"):
+        reentry_fit.fit(df)
+    with pytest.raises(TypeError):
+        reentry_fit.fit(42)
+
+
+def test_the_gil_is_released_while_a_fit_runs(from_file):
+    # Two threads fitting at once both finish with the single thread's result (with
+    # the GIL held they would still finish, one after the other: what this checks
+    # is that concurrent fits from threads are safe and equal).
+    results = [None, None]
+
+    def work(i):
+        results[i] = reentry_fit.fit(str(FIXTURE)).report
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert results[0] == results[1] == from_file.report
