@@ -243,6 +243,22 @@ impl FitObserver for Progress {
 }
 
 impl FitOptionArgs {
+    /// The options that command-line arguments (`--max-maneuvers 4`, ...) give, parsed
+    /// like `fit`'s (for a library caller, e.g. the `batch` bench).
+    pub fn parse<I, T>(args: I) -> Result<Self, clap::Error>
+    where
+        I: IntoIterator<Item = T>,
+        T: Into<std::ffi::OsString> + Clone,
+    {
+        #[derive(clap::Parser)]
+        #[command(name = "reentry-fit fit", no_binary_name = true)]
+        struct Options {
+            #[command(flatten)]
+            options: FitOptionArgs,
+        }
+        <Options as clap::Parser>::try_parse_from(args).map(|o| o.options)
+    }
+
     /// The files these options name and read (a table atmosphere, a TDM's sites).
     pub fn named_files(&self) -> Vec<PathBuf> {
         let table = self
