@@ -32,8 +32,9 @@ def test_a_bad_scenario_raises_value_error():
 
 
 def test_simulate_synth_fit_recovers_the_switch_times(tmp_path):
-    truth_switches = [400.0, 800.0]
     s = reentry_fit.synth(SCENARIO, dt=1.0, seed=11, sigma_km=0.05, t_end=1000.0, out=tmp_path / "t.csv")
+    truth_switches = [t for t in s.truth["switch_times_s"] if t < 1000.0]
+    assert truth_switches == [400.0, 800.0]
     assert s.path == tmp_path / "t.csv" and s.datum == "sphere"
     assert s.track["t_s"].iloc[-1] <= 1000.0
     r = reentry_fit.fit(s.path)
