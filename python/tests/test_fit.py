@@ -130,3 +130,16 @@ def test_the_gil_is_released_while_a_fit_runs(from_file):
     for t in threads:
         t.join()
     assert results[0] == results[1] == from_file.report
+
+
+def test_radar_columns_in_memory_give_the_files_result(tmp_path):
+    from conftest import SCENARIO
+
+    s = reentry_fit.synth(SCENARIO, dt=2.0, seed=3, t_end=600.0, radar=[(28, -134, 0), (33, -127, 0)], out=tmp_path / "radar.csv")
+    assert {"range_km", "az_deg", "el_deg", "site_lat_deg"} <= set(s.track.columns)
+    by_file = reentry_fit.fit(s.path)
+    arrays = {c: s.track[c].to_numpy() for c in s.track.columns}
+    by_arrays = reentry_fit.fit(arrays, datum=s.datum)
+    assert by_file.converged
+    assert _without_source(by_arrays.report) == _without_source(by_file.report)
+    assert "range_norm" in by_arrays.residuals.columns
