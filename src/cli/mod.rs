@@ -1,5 +1,7 @@
 //! Command-line interface: argument definitions and one module per command. The
-//! library knows nothing of this layer.
+//! rest of the library knows nothing of this layer; it is part of the library so
+//! that the binary, `batch` and the Python bindings (python/) share one definition
+//! of every option (`fit::FitOptionArgs`).
 
 pub mod batch;
 pub mod ccsds;
@@ -139,7 +141,7 @@ impl ModelArgs {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {
+enum Command {
     /// Fly a scenario and write its trajectory CSV (docs/formats.md, "Trajectory CSV").
     Simulate {
         /// Scenario file (TOML).
