@@ -116,20 +116,25 @@ def test_bad_input_raises_value_error_with_the_clis_message(cli, tmp_path):
 
 
 def test_the_gil_is_released_while_a_fit_runs(from_file):
-    # Two threads fitting at once both finish with the single thread's result (with
-    # the GIL held they would still finish, one after the other: what this checks
-    # is that concurrent fits from threads are safe and equal).
-    results = [None, None]
+    # While a fit runs in another thread, this thread keeps running Python: with
+    # the GIL held through the fit, its loop would stop for the whole fit.
+    import time
+    from reentry_fit import _native
 
-    def work(i):
-        results[i] = reentry_fit.fit(str(FIXTURE)).report
-
-    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    assert results[0] == results[1] == from_file.report
+    result = {}
+    t = threading.Thread(target=lambda: result.setdefault("native", _native.fit([str(FIXTURE)])))
+    start = last = time.perf_counter()
+    longest_pause = 0.0
+    t.start()
+    while t.is_alive():
+        now = time.perf_counter()
+        longest_pause = max(longest_pause, now - last)
+        last = now
+    elapsed = time.perf_counter() - start
+    t.join()
+    assert json.loads(result["native"]["report_json"]) == from_file.report
+    assert elapsed > 0.1, elapsed
+    assert longest_pause < elapsed / 4, (longest_pause, elapsed)
 
 
 def test_radar_columns_in_memory_give_the_files_result(tmp_path):
