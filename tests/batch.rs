@@ -257,3 +257,70 @@ fn the_exit_code_is_the_worst_tracks() {
     assert_eq!(exit_code([3, 2, 0]), 2);
     assert_eq!(exit_code([2, 1, 3]), 1);
 }
+
+#[test]
+fn csv_mcap_and_oem_tracks_are_fitted_as_fit_does() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path().join("tracks");
+    std::fs::create_dir_all(&t).unwrap();
+    let scenario = manifest().join("data/scenarios/thesis-constant.toml");
+    let o = run(&[
+        "synth",
+        scenario.to_str().unwrap(),
+        "--dt",
+        "1",
+        "--sigma-km",
+        "0.05",
+        "--seed",
+        "2",
+        "--t-end",
+        "300",
+        "--epoch",
+        "2026-12-13T11:15:38.250Z",
+        "--out",
+        t.join("c.csv").to_str().unwrap(),
+        "--log",
+        t.join("c.mcap").to_str().unwrap(),
+        "--oem",
+        t.join("truth.oem").to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    std::fs::remove_file(t.join("c.truth.json")).unwrap();
+    let out = tmp.path().join("out");
+    let o = run(&[
+        "batch",
+        t.to_str().unwrap(),
+        "--out-dir",
+        out.to_str().unwrap(),
+        "--sigma-km",
+        "0.05",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let rows = summary(&out);
+    let files: Vec<&str> = rows.iter().map(|r| r["file"].as_str().unwrap()).collect();
+    assert_eq!(files.len(), 3, "{files:?}");
+    for r in &rows {
+        let file = r["file"].as_str().unwrap();
+        let json = tmp.path().join("single.json");
+        let o = run(&[file, "--json", json.to_str().unwrap(), "--sigma-km", "0.05"]);
+        assert_eq!(o.status.code(), Some(0), "{file}");
+        assert_eq!(
+            std::fs::read_to_string(out.join(r["name"].as_str().unwrap()).join("report.json"))
+                .unwrap(),
+            std::fs::read_to_string(&json).unwrap(),
+            "{file}"
+        );
+    }
+    // c.csv and c.mcap share a stem: two folders.
+    assert_ne!(rows[0]["name"], rows[1]["name"]);
+}
