@@ -21,8 +21,10 @@ digit kept). The options are parsed by the CLI's own clap definitions.
 Errors
 ------
 Bad input (a file, a value, an option) raises ``ValueError`` with the message the
-CLI prints after ``reentry-fit: error:`` (a bad file names its line); a failure for
-another reason raises ``RuntimeError``. A fit that does not converge returns its
+CLI prints after ``reentry-fit: error:`` (a bad file names its line); an option the
+CLI's parser refuses (unknown, or a value of the wrong type) gives the first line of
+the CLI's message without its ``error:`` prefix. A failure for another reason raises
+``RuntimeError``. A fit that does not converge returns its
 result, flagged (``converged`` is False), as the CLI writes its report and exits 3.
 
 The GIL is released while a flight is simulated or a track fitted, so threads (or a
