@@ -351,7 +351,6 @@ impl FitOptionArgs {
         Ok(())
     }
 
-    /// The track: a CSV read with `read`, or the observed track of an MCAP log.
     /// The track: a CSV read with `read`, the observed track of an MCAP log, or a
     /// CCSDS message; and the datum in force with why (`--geodetic`, else what the
     /// file says, else WGS-84 for a CSV or MCAP track and the sphere for a CCSDS
