@@ -53,7 +53,11 @@ const WINDOW_DECREASE_TOL: f64 = 0.01;
 
 /// A run whose χ² per row stays over this many times the last window's (after a
 /// few iterations) stops: the model lacks a maneuver, which the scan will find.
-const MISFIT_RATIO: f64 = 10.0;
+/// (With the density correction free, a run with a maneuver it does not have yet
+/// spends tens of iterations bending the air toward it, chi2/rows 8 at the end: a
+/// third of the marv fit's iterations. If the scan then finds nothing, the window
+/// is refitted to convergence, `detect_in_window`.)
+const MISFIT_RATIO: f64 = 3.0;
 
 /// A new window's χ² per row over this many times the last window's means the new
 /// data do not follow the old switches: phase 1 then scans too.
@@ -559,6 +563,17 @@ impl<'a> Detector<'a> {
                     *free_alt = None;
                     self.detections.insert(k, Some(detection));
                     current = *refit;
+                }
+                Trial::Rejected(best) if current.stopped_on_misfit() => {
+                    // No maneuver explains the misfit: the run that stopped for it
+                    // is finished after all, and scanned again.
+                    log::info!("  window {n_w}: no candidate; the stopped run refitted");
+                    self.final_scan = best;
+                    let run = RunOptions {
+                        hold_switches_s: hold,
+                        ..RunOptions::default()
+                    };
+                    current = self.fit(n_w, &current.params, run)?;
                 }
                 Trial::Rejected(best) => {
                     self.final_scan = best;

@@ -93,6 +93,11 @@ impl<'h> RunOptions<'h> {
 }
 
 impl WindowFit {
+    /// Whether the run stopped early on a gross misfit (`RunOptions::misfit_chi2_per_row`).
+    pub fn stopped_on_misfit(&self) -> bool {
+        self.termination.starts_with("misfit")
+    }
+
     /// χ² at the solution.
     pub fn chi2(&self) -> f64 {
         self.r.norm_squared()
