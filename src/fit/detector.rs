@@ -101,17 +101,22 @@ pub fn fit_track_observed(
         .sigma_estimate_km
         .filter(|s| s.is_finite() && *s > 0.0)
         .ok_or_else(|| Error::Fit("the sigma of the track cannot be estimated".into()))?;
-    // One work limit for both fits: the second gets what the first left (at least
-    // one integration, so that it stops with a flagged solution rather than fails).
+    // One work limit for both fits: the second gets what the first left. When the
+    // first used it all, its result (stopped, flagged, without the correction: the
+    // report says so) is the fit's.
     let limit = opts.work_limit;
+    let remaining = limit
+        .max_integrations
+        .saturating_sub(first.work.integrations);
+    let time_left_s = limit.time_limit_s - started.elapsed().as_secs_f64();
+    if remaining == 0 || time_left_s <= 0.0 {
+        return Ok(first);
+    }
     let with_sigma = FitOptions {
         sigma_km: Some(sigma_km),
         work_limit: super::budget::WorkLimit {
-            max_integrations: limit
-                .max_integrations
-                .saturating_sub(first.work.integrations)
-                .max(1),
-            time_limit_s: (limit.time_limit_s - started.elapsed().as_secs_f64()).max(1e-3),
+            max_integrations: remaining,
+            time_limit_s: time_left_s,
         },
         ..opts.clone()
     };

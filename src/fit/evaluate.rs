@@ -147,6 +147,24 @@ impl ModelRun {
         }
     }
 
+    /// As [`ModelRun::eval_position_components`], for the state and the
+    /// sensitivities of the columns `cols` only (the others of `buf` are left as
+    /// they are): a run that holds the air or some switches needs fewer.
+    pub fn eval_position_columns(
+        &self,
+        t_s: f64,
+        hint: &mut usize,
+        buf: &mut [f64],
+        cols: &[usize],
+    ) {
+        if self.differences.is_empty() && self.n_cols > 0 {
+            self.dense
+                .eval_blocks(t_s, hint, buf, CORE_DIM, idx::H, idx::LON + 1, cols);
+        } else {
+            self.eval_position_components(t_s, hint, buf);
+        }
+    }
+
     /// State and sensitivities at `t_s` into `buf` (length `dim()`):
     /// `buf[6 + 6 c + i] = ∂x_i/∂θ_c`.
     pub fn eval(&self, t_s: f64, hint: &mut usize, buf: &mut [f64]) {
@@ -411,7 +429,11 @@ impl FitModel {
             if o.radar.is_none() {
                 // A position's rows read h, lat and lon of the state and of each
                 // sensitivity: half of every block of six.
-                run.eval_position_components(o.t_s, &mut hint, &mut buf);
+                if with_j {
+                    run.eval_position_columns(o.t_s, &mut hint, &mut buf, cols);
+                } else {
+                    run.eval_position_components(o.t_s, &mut hint, &mut buf);
+                }
             } else {
                 run.eval(o.t_s, &mut hint, &mut buf);
             }

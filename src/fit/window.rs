@@ -238,6 +238,22 @@ impl Solver<'_> {
         })
     }
 
+    /// The air altitudes (km) the observations span, if they have any.
+    fn reached_altitudes_km(&self, obs: &[Observation]) -> Option<(f64, f64)> {
+        let earth = &self.model.propagator.earth;
+        let (lo, hi) = obs
+            .iter()
+            .map(|o| {
+                let (sl, cl) = o.lat_rad.sin_cos();
+                earth.air_altitude_km(o.alt_km, sl, cl).0
+            })
+            .filter(|h| h.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), h| {
+                (a.min(h), b.max(h))
+            });
+        (lo <= hi).then_some((lo, hi))
+    }
+
     /// Fits the drivers of `p0` to `obs` weighted by `sigma`, every driver free but
     /// the fixed ones, the known switches and what `run` holds.
     pub fn solve(
@@ -250,9 +266,21 @@ impl Solver<'_> {
         let model = &self.model;
         let t_end_s = obs.last().expect("a window has points").t_s;
         let mut free = free_columns(p0, self.opts);
+        let reached = self.reached_altitudes_km(obs);
+        let grid = &p0.density;
         free.retain(|&c| match p0.column(c) {
             Column::Switch(k) => !run.hold_switches_s.contains(&p0.switches_s()[k]),
-            Column::Density(_) => !run.hold_density,
+            // A coefficient whose B-spline the window's flight has not reached (its
+            // support, ±2 knot spacings, more than a spacing away from the
+            // altitudes observed) has no sensitivity yet: held at its value, its
+            // column would be zero in the Jacobian. A later window frees it.
+            Column::Density(m) => {
+                !run.hold_density
+                    && reached.is_none_or(|(lo, hi)| {
+                        let h = grid.knot_km(m);
+                        h + 3.0 * grid.dh_km > lo && h - 3.0 * grid.dh_km < hi
+                    })
+            }
             _ => true,
         });
         let scales: Vec<f64> = free.iter().map(|&c| scale(p0, c)).collect();

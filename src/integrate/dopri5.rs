@@ -289,6 +289,35 @@ impl DenseOutput {
         }
     }
 
+    /// As [`DenseOutput::eval_strided`], but only in the blocks of `period`
+    /// components numbered 0 and 1 + c for c in `blocks` (a fit's state and the
+    /// sensitivities of the columns its Jacobian needs).
+    #[allow(clippy::too_many_arguments)]
+    pub fn eval_blocks(
+        &self,
+        t: f64,
+        hint: &mut usize,
+        out: &mut [f64],
+        period: usize,
+        lo: usize,
+        hi: usize,
+        blocks: &[usize],
+    ) {
+        let (i, th, th1) = self.locate(t, hint);
+        let n = self.dim;
+        let c = &self.coeffs[i * NCOEF * n..(i + 1) * NCOEF * n];
+        let m = out.len().min(n);
+        for base in std::iter::once(0).chain(blocks.iter().map(|&b| (b + 1) * period)) {
+            for j in base + lo..(base + hi).min(m) {
+                out[j] = contd5(
+                    [c[j], c[n + j], c[2 * n + j], c[3 * n + j], c[4 * n + j]],
+                    th,
+                    th1,
+                );
+            }
+        }
+    }
+
     /// The first `N` components of the state at `t` (clamped to the covered
     /// interval), as [`DenseOutput::eval_with_hint`]; the fixed size lets the
     /// compiler unroll and vectorize the polynomial.
