@@ -1035,26 +1035,39 @@ fn mcap_attachments_shorter_than_their_header_are_damage() {
 fn a_fit_that_estimates_its_sigma_keeps_one_work_limit() {
     use reentry_fit::fit::budget::WorkLimit;
     use reentry_fit::fit::{fit_track, FitOptions};
-    let path = root().join("fuzz/regressions/fit_small/no-sigma-two-stage-fit-work-limit.csv");
-    let track = reentry_fit::track::read_csv(&path).unwrap();
-    assert!(!track.has_sigmas());
-    let limit = 150;
-    let r = fit_track(
-        &track,
-        &FitOptions {
-            work_limit: WorkLimit {
-                max_integrations: limit,
-                time_limit_s: 10.0,
+    for name in [
+        "no-sigma-two-stage-fit-work-limit.csv",
+        "no-sigma-two-stage-limit-overshoot.csv",
+    ] {
+        let path = root().join("fuzz/regressions/fit_small").join(name);
+        let track = reentry_fit::track::read_csv(&path).unwrap();
+        assert!(!track.has_sigmas());
+        let limit = 150;
+        let r = fit_track(
+            &track,
+            &FitOptions {
+                work_limit: WorkLimit {
+                    max_integrations: limit,
+                    time_limit_s: 10.0,
+                },
+                max_maneuvers: 2,
+                ..FitOptions::default()
             },
-            max_maneuvers: 2,
-            ..FitOptions::default()
-        },
-    );
-    if let Ok(r) = r {
-        assert!(
-            r.work.integrations <= limit + 2,
-            "{} integrations under a limit of {limit}",
-            r.work.integrations
         );
+        if let Ok(r) = r {
+            assert!(
+                r.work.integrations <= limit + 2,
+                "{name}: {} integrations under a limit of {limit}",
+                r.work.integrations
+            );
+            if !r.converged() {
+                assert!(
+                    !r.convergence.termination.contains("work limit")
+                        || r.convergence.termination.contains("limit of 150 "),
+                    "{name}: {}",
+                    r.convergence.termination
+                );
+            }
+        }
     }
 }

@@ -121,6 +121,14 @@ pub fn fit_track_observed(
         ..opts.clone()
     };
     let mut res = Detector::new(track, &with_sigma, observer)?.run()?;
+    // A stop by the limit names the user's limit, not the second fit's share.
+    res.convergence.termination = res.convergence.termination.replace(
+        &format!("the work limit of {remaining} model integrations"),
+        &format!(
+            "the work limit of {} model integrations (the sigma's estimate and the fit together)",
+            limit.max_integrations
+        ),
+    );
     let s2 = res.chi2_reduced();
     let g = &mut res.goodness;
     g.sigma_source = SigmaSource::Estimated;
