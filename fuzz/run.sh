@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds the fuzz targets and runs each for SECONDS (default 30) on its seed corpus.
-# Usage: fuzz/run.sh SECONDS [TARGET...]  (needs cargo-fuzz; stable Rust through
+# Usage: fuzz/run.sh SECONDS [TARGET...]  (FUZZ_SEED: libFuzzer's seed, 1 by default,
+# so that a run is reproducible; needs cargo-fuzz; stable Rust through
 # RUSTC_BOOTSTRAP=1, which lets cargo-fuzz pass its -Z flags: checked on 1.95, where
 # without it rustc refuses `-Z`). No sanitizer by default (FUZZ_SANITIZER=address
 # for AddressSanitizer, which also works): the code is safe Rust, the findings are
@@ -27,7 +28,7 @@ for t in "${targets[@]}"; do
     [ "$t" = fit_small ] && timeout=20
     echo "== $t: $secs s"
     cargo fuzz run --sanitizer "$san" --release "$t" corpus/$t -- \
-        -max_total_time="$secs" -max_len=$len -timeout=$timeout -rss_limit_mb=4096 \
+        -seed="${FUZZ_SEED:-1}" -max_total_time="$secs" -max_len=$len -timeout=$timeout -rss_limit_mb=4096 \
         -artifact_prefix=artifacts/$t/ -print_final_stats=1 2>&1 | \
         grep -E "^(stat::|#[0-9]+ +DONE|==|SUMMARY|.*panicked|Done)" || true
     if [ -n "$(find artifacts/$t -type f)" ]; then

@@ -1038,6 +1038,7 @@ fn a_fit_that_estimates_its_sigma_keeps_one_work_limit() {
     for name in [
         "no-sigma-two-stage-fit-work-limit.csv",
         "no-sigma-two-stage-limit-overshoot.csv",
+        "parallel-scan-passes-the-limit-together.csv",
     ] {
         let path = root().join("fuzz/regressions/fit_small").join(name);
         let track = reentry_fit::track::read_csv(&path).unwrap();
@@ -1054,9 +1055,12 @@ fn a_fit_that_estimates_its_sigma_keeps_one_work_limit() {
                 ..FitOptions::default()
             },
         );
+        // Past the limit: the stopped solution (2 integrations), and one per
+        // thread of a parallel part whose threads passed the check together.
+        let slack = 2 + std::thread::available_parallelism().map_or(1, |n| n.get());
         if let Ok(r) = r {
             assert!(
-                r.work.integrations <= limit + 2,
+                r.work.integrations <= limit + slack,
                 "{name}: {} integrations under a limit of {limit}",
                 r.work.integrations
             );

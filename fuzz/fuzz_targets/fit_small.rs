@@ -10,8 +10,11 @@ use reentry_fit::fit::{fit_track, FitOptions};
 use reentry_fit::track::{parse_csv_with, ReadOptions};
 
 /// Integrations the fit may do past the limit: the stopped solution over the
-/// window and over the whole track.
-const AFTER_STOP: usize = 2;
+/// window and over the whole track, and one per thread for the parallel parts
+/// (the starting point's scan), whose threads may pass the check together.
+fn after_stop() -> usize {
+    2 + std::thread::available_parallelism().map_or(1, |n| n.get())
+}
 const LIMIT: usize = 150;
 
 fuzz_target!(|data: &[u8]| {
@@ -32,7 +35,7 @@ fuzz_target!(|data: &[u8]| {
     };
     if let Ok(r) = fit_track(&track, &opts) {
         assert!(
-            r.work.integrations <= LIMIT + AFTER_STOP,
+            r.work.integrations <= LIMIT + after_stop(),
             "{} integrations past the limit of {LIMIT}",
             r.work.integrations
         );
