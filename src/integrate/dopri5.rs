@@ -272,21 +272,8 @@ impl DenseOutput {
         lo: usize,
         hi: usize,
     ) {
-        let (i, th, th1) = self.locate(t, hint);
-        let n = self.dim;
-        let c = &self.coeffs[i * NCOEF * n..(i + 1) * NCOEF * n];
-        let m = out.len().min(n);
-        let mut base = 0;
-        while base < m {
-            for j in base + lo..(base + hi).min(m) {
-                out[j] = contd5(
-                    [c[j], c[n + j], c[2 * n + j], c[3 * n + j], c[4 * n + j]],
-                    th,
-                    th1,
-                );
-            }
-            base += period;
-        }
+        let m = out.len().min(self.dim);
+        self.eval_at_bases(t, hint, out, lo, hi, (0..m).step_by(period.max(1)));
     }
 
     /// As [`DenseOutput::eval_strided`], but only in the blocks of `period`
@@ -303,11 +290,27 @@ impl DenseOutput {
         hi: usize,
         blocks: &[usize],
     ) {
+        let bases = std::iter::once(0).chain(blocks.iter().map(|&b| (b + 1) * period));
+        self.eval_at_bases(t, hint, out, lo, hi, bases);
+    }
+
+    /// Components `base + lo .. base + hi` for each of `bases` (those below the
+    /// system size and `out`'s length), the others of `out` left as they are: the
+    /// one loop behind [`DenseOutput::eval_strided`] and [`DenseOutput::eval_blocks`].
+    fn eval_at_bases(
+        &self,
+        t: f64,
+        hint: &mut usize,
+        out: &mut [f64],
+        lo: usize,
+        hi: usize,
+        bases: impl Iterator<Item = usize>,
+    ) {
         let (i, th, th1) = self.locate(t, hint);
         let n = self.dim;
         let c = &self.coeffs[i * NCOEF * n..(i + 1) * NCOEF * n];
         let m = out.len().min(n);
-        for base in std::iter::once(0).chain(blocks.iter().map(|&b| (b + 1) * period)) {
+        for base in bases {
             for j in base + lo..(base + hi).min(m) {
                 out[j] = contd5(
                     [c[j], c[n + j], c[2 * n + j], c[3 * n + j], c[4 * n + j]],
