@@ -13,7 +13,8 @@
 //!    below `false_alarm` splits its segment, and a joint refit must confirm it.
 //! 4. On the whole track: test every switch again and merge away those that fail,
 //!    then the covariance from the Jacobian at the solution, scaled by the reduced
-//!    χ².
+//!    χ², and the profile-likelihood interval of every detected switch time
+//!    ([`super::profile`]): refits of the whole track with the switch held.
 //!
 //! [`Detector`] holds the fit's state; each method is one of these steps.
 
@@ -31,8 +32,9 @@ use super::guess;
 use super::observer::{FitObserver, SolverLogEntry};
 use super::options::{FitOptions, SigmaSource};
 use super::params::ModelParams;
+use super::profile::{search_side, ChangeInterval, IntervalEnd, Shape, ShapeSource, SwitchProfile};
 use super::result::{Convergence, Covariance, Detection, FitResult, Goodness, Residuals, Work};
-use super::scan::{scan, Candidate, ScanResult};
+use super::scan::{scan, segment_curve, Candidate, ScanResult};
 use super::significance::{nested_f_test, wald_lift_to_drag_test, wald_switch_test};
 use super::window::{apply_fixed, free_columns, RunOptions, Solver, WindowFit};
 use crate::error::{Error, InputError};
@@ -58,6 +60,16 @@ const WINDOW_DECREASE_TOL: f64 = 0.01;
 /// third of the marv fit's iterations. If the scan then finds nothing, the window
 /// is refitted to convergence, `detect_in_window`.)
 const MISFIT_RATIO: f64 = 3.0;
+
+/// A refit held at a trial end of a switch time's interval has converged when the
+/// Gauss–Newton step would lower ½χ² by less than this: its χ² within 0.04 of the
+/// minimum, a hundredth of the 95 % level.
+const PROFILE_DECREASE_TOL: f64 = 0.02;
+
+/// A switch whose curvature interval (± 1.96 sigma) is wider than this many
+/// sampling intervals takes its profile's shape from the linearized scan of the
+/// fit without it; a narrower one from the curvature (fit::profile).
+const SCAN_SHAPE_SAMPLES: f64 = 3.0;
 
 /// A new window's χ² per row over this many times the last window's means the new
 /// data do not follow the old switches: phase 1 then scans too.
@@ -344,11 +356,165 @@ impl<'a> Detector<'a> {
             self.last_chi2_per_row = Some(fit.chi2_per_row());
             last = Some(fit);
         }
+        let whole = stopped.is_none();
         let fit = match stopped {
             None => last.expect("at least one window"),
             Some(why) => self.stopped(last, &start, ends[0], why)?,
         };
-        Ok(self.finish(fit))
+        let chi2_min = fit.chi2();
+        let mut res = self.finish(fit);
+        if whole && res.converged() {
+            res.switch_profiles = self.profile_switches(&res, chi2_min);
+        }
+        res.work = Work {
+            integrations: self.solver.model.integrations.load(Ordering::Relaxed),
+            rhs_evaluations: self.solver.model.rhs_evaluations.load(Ordering::Relaxed),
+            ..self.work
+        };
+        res.solver_log = std::mem::take(&mut self.solver_log);
+        Ok(res)
+    }
+
+    /// The profile-likelihood interval of every detected switch time (fit::profile)
+    /// of the converged whole-track solution `res` (its χ² `chi2_min`, unscaled).
+    /// A switch whose refits fail (the work limit, a flight that cannot be flown)
+    /// has none, said in the log.
+    fn profile_switches(&mut self, res: &FitResult, chi2_min: f64) -> Vec<Option<SwitchProfile>> {
+        let s2 = chi2_min / res.goodness.dof.max(1) as f64;
+        let s2 = if s2.is_finite() && s2 > 0.0 { s2 } else { 1.0 };
+        (0..res.params.switches_s().len())
+            .map(|k| {
+                res.detections[k]?;
+                match self.profile_switch(res, k, chi2_min, s2) {
+                    Ok(p) => Some(p),
+                    Err(e) => {
+                        log::info!("  switch {k}: no profile interval: {e}");
+                        None
+                    }
+                }
+            })
+            .collect()
+    }
+
+    /// The profile of switch `k`: the shape, both sides searched by held refits, and
+    /// the L/D and ballistic-coefficient changes over the interval.
+    fn profile_switch(
+        &mut self,
+        res: &FitResult,
+        k: usize,
+        chi2_min: f64,
+        s2: f64,
+    ) -> Result<SwitchProfile, Error> {
+        let p = &res.params;
+        let obs = self.obs();
+        let n = obs.len();
+        let (sw, gap) = (p.switches_s(), self.solver.min_gap_s);
+        let t_hat = sw[k];
+        let sigma = res.sigma_of(p.col_switch(k));
+        let (lo, lo_end) = match k.checked_sub(1) {
+            Some(j) => (sw[j] + gap, IntervalEnd::PreviousSwitch),
+            None => (obs[0].t_s + gap, IntervalEnd::TrackStart),
+        };
+        let (hi, hi_end) = match sw.get(k + 1) {
+            Some(&t) => (t - gap, IntervalEnd::NextSwitch),
+            None => (obs[n - 1].t_s - gap, IntervalEnd::TrackEnd),
+        };
+        let quadratic = Shape::Quadratic {
+            t_hat,
+            sigma: if sigma.is_finite() && sigma > 0.0 { sigma } else { gap },
+        };
+        let (shape, source) = if !(1.96 * sigma <= SCAN_SHAPE_SAMPLES * 0.5 * gap) {
+            match self.scan_shape(res, k, s2)? {
+                Some(s) => (s, ShapeSource::Scan),
+                None => (quadratic, ShapeSource::Curvature),
+            }
+        } else {
+            (quadratic, ShapeSource::Curvature)
+        };
+        let mut refits: Vec<(f64, ModelParams)> = Vec::new();
+        let mut real = |tau: f64| -> Result<f64, Error> {
+            let mut q = p.clone();
+            q.schedule.switch_times_s[k] = tau;
+            let hold = [tau];
+            let run = RunOptions {
+                hold_switches_s: &hold,
+                decrease_tol: PROFILE_DECREASE_TOL,
+                ..RunOptions::default()
+            };
+            let f = self.fit(n, &q, run)?;
+            let rise = (f.chi2() - chi2_min) / s2;
+            log::debug!("  switch {k} held at {tau:.3} s: rise {rise:.3}");
+            refits.push((tau, f.params));
+            Ok(rise)
+        };
+        let below = search_side(&shape, t_hat, lo, &mut real)?;
+        let above = search_side(&shape, t_hat, hi, &mut real)?;
+        let nearest = |t: f64| {
+            refits
+                .iter()
+                .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+                .map(|r| &r.1)
+        };
+        let at_ends: Vec<&ModelParams> = [below.end_95_s, above.end_95_s]
+            .iter()
+            .filter_map(|&t| nearest(t))
+            .collect();
+        let half = 1.96 * sigma;
+        let profile = SwitchProfile {
+            t_s: t_hat,
+            interval_95_s: [below.end_95_s, above.end_95_s],
+            interval_68_s: [below.end_68_s, above.end_68_s],
+            limited_by: [
+                if below.at_bound { lo_end } else { IntervalEnd::Profile },
+                if above.at_bound { hi_end } else { IntervalEnd::Profile },
+            ],
+            rise_at_ends: [below.rise, above.rise],
+            curvature_sigma_s: sigma,
+            width_over_curvature: [(t_hat - below.end_95_s) / half, (above.end_95_s - t_hat) / half],
+            shape: source,
+            refits: below.refits + above.refits,
+            lift_to_drag_change: change_interval(res, k, &at_ends, Change::LiftToDrag),
+            ballistic_coefficient_change_kg_m2: change_interval(
+                res,
+                k,
+                &at_ends,
+                Change::BallisticCoefficient,
+            ),
+        };
+        log::info!(
+            "  switch {k} at {t_hat:.3} s: 95 % [{:.3}, {:.3}] ({:?}), curvature ±{:.3}, {} refits",
+            profile.interval_95_s[0],
+            profile.interval_95_s[1],
+            profile.limited_by,
+            half,
+            profile.refits
+        );
+        Ok(profile)
+    }
+
+    /// The shape of switch `k`'s profile from the linearized scan of the whole
+    /// track refitted without it (None when the scan has too few candidates).
+    fn scan_shape(&mut self, res: &FitResult, k: usize, s2: f64) -> Result<Option<Shape>, Error> {
+        let n = self.obs().len();
+        let mut trial = res.params.clone();
+        trial.merge(k, self.obs()[n - 1].t_s);
+        let run = RunOptions {
+            decrease_tol: PROFILE_DECREASE_TOL,
+            ..RunOptions::default()
+        };
+        let without = self.fit(n, &trial, run)?;
+        let curve = segment_curve(
+            &self.solver.model,
+            &without.run,
+            &without.params,
+            self.obs(),
+            &self.sigma,
+            &without.r,
+            &without.jac,
+            k,
+            self.opts().min_side_points,
+        );
+        Ok(Shape::from_scan(&curve, res.params.switches_s()[k], s2))
     }
 
     /// The solution of a fit stopped early (`why`): the last complete window's (or
@@ -811,7 +977,7 @@ impl<'a> Detector<'a> {
 
     /// The result: the covariance of the free drivers at the solution `fit` of the
     /// whole track, the residuals and the work.
-    fn finish(self, fit: WindowFit) -> FitResult {
+    fn finish(&mut self, fit: WindowFit) -> FitResult {
         let obs = self.obs();
         let model = &self.solver.model;
         let dof = model
@@ -843,7 +1009,8 @@ impl<'a> Detector<'a> {
         FitResult {
             params: fit.params,
             free: fit.free,
-            detections: self.detections,
+            detections: std::mem::take(&mut self.detections),
+            switch_profiles: Vec::new(),
             final_scan: self.final_scan,
             convergence: Convergence {
                 converged: fit.converged,
@@ -861,12 +1028,9 @@ impl<'a> Detector<'a> {
                 sigma_estimate_km: estimated.then(|| s2.sqrt()),
             },
             residuals,
-            work: Work {
-                integrations: model.integrations.load(Ordering::Relaxed),
-                rhs_evaluations: model.rhs_evaluations.load(Ordering::Relaxed),
-                ..self.work
-            },
-            solver_log: self.solver_log,
+            // Filled by `run` once the profiles' refits are done.
+            work: Work::default(),
+            solver_log: Vec::new(),
             run: fit.run,
             propagator: model.propagator.clone(),
             density_prior: model.density_prior.clone(),
@@ -979,6 +1143,55 @@ fn covariance(fit: &WindowFit, s2: f64, prior_rows: usize) -> Covariance {
         jacobian_rank: rank,
         unobservable,
     }
+}
+
+/// A change across a switch whose profile is checked against the curvature.
+#[derive(Clone, Copy)]
+enum Change {
+    LiftToDrag,
+    BallisticCoefficient,
+}
+
+/// The 95 % interval of a change across switch `k` over the switch time's 95 %
+/// interval (`fit::profile::ChangeInterval`): its values at the solution and at
+/// the refits held at the interval's ends (`at_ends`), widened by its sigma with the
+/// switch time held. None when a sigma is not finite and positive.
+fn change_interval(
+    res: &FitResult,
+    k: usize,
+    at_ends: &[&ModelParams],
+    what: Change,
+) -> Option<ChangeInterval> {
+    let p = &res.params;
+    let ms = res.propagator.vehicle.mass_per_area_kg_m2;
+    let value = |q: &ModelParams| match what {
+        Change::LiftToDrag => q.aero(k + 1).lift_to_drag() - q.aero(k).lift_to_drag(),
+        Change::BallisticCoefficient => {
+            q.aero(k + 1).ballistic_coefficient_kg_m2(ms)
+                - q.aero(k).ballistic_coefficient_kg_m2(ms)
+        }
+    };
+    // The change's gradient in the drivers (L/D, or ln CD with dβ/dln CD = −β).
+    let (cols, grad) = match what {
+        Change::LiftToDrag => ([p.col_ld(k), p.col_ld(k + 1)], [-1.0, 1.0]),
+        Change::BallisticCoefficient => (
+            [p.col_ln_cd(k), p.col_ln_cd(k + 1)],
+            [
+                p.aero(k).ballistic_coefficient_kg_m2(ms),
+                -p.aero(k + 1).ballistic_coefficient_kg_m2(ms),
+            ],
+        ),
+    };
+    let sigma = res.sigma_of_function(&cols, &grad);
+    let ts = p.col_switch(k);
+    let sigma_t = res.sigma_of(ts);
+    if !(sigma.is_finite() && sigma > 0.0 && sigma_t.is_finite() && sigma_t > 0.0) {
+        return None;
+    }
+    let cov_t = grad[0] * res.cov(cols[0], ts) + grad[1] * res.cov(cols[1], ts);
+    let rho = (cov_t / (sigma * sigma_t)).clamp(-1.0, 1.0);
+    let at_ends: Vec<f64> = at_ends.iter().map(|q| value(q)).collect();
+    Some(ChangeInterval::new(value(p), &at_ends, sigma, rho))
 }
 
 /// Position residuals observed − model (north, east, up; for a radar point, of the

@@ -12,7 +12,12 @@
 //! - **Monte-Carlo**: `samples` parameter vectors θ̂ + L z, with L the Cholesky factor
 //!   of C (or V √max(Λ, 0) from its eigen-decomposition when C is not positive
 //!   definite) and z ~ N(0, I) from `ChaCha8Rng::seed_from_u64(seed)`, each flown to
-//!   the ground; the sample mean and covariance (n − 1 denominator).
+//!   the ground; the sample mean and covariance (n − 1 denominator). A switch time
+//!   whose profile-likelihood interval (`fit::profile`) differs from the curvature's
+//!   by more than 30 % is drawn from the profile instead: the draw's deviate
+//!   u = (θ_k − θ̂_k)/σ_k becomes θ̂_k + u σ₋ (u < 0) or θ̂_k + u σ₊, the split
+//!   normal with the profile's 95 % ends, so that the other drivers keep their
+//!   correlation with it.
 //!
 //! Every random number is drawn sequentially before the parallel part and every sum
 //! is taken in sample order, so the result is the same, bit for bit, whatever the
@@ -531,7 +536,28 @@ fn sqrt_factor(c: &DMatrix<f64>) -> DMatrix<f64> {
 /// (the end of the flight of `res.params` from its first track time with
 /// `stop_at_ground`, up to [`IMPACT_HORIZON_S`]), the linearized spread J C Jᵀ
 /// (central differences, step [`DEFAULT_STEP_FRACTION`] × [`scale`]), and, if
-/// `samples` > 0, a Monte-Carlo spread of `samples` draws θ̂ + L z seeded by `seed`.
+/// The switch times the Monte-Carlo draws from their profile likelihood rather than
+/// the covariance's Gaussian: those whose profile interval differs from the
+/// curvature's by more than `profile::DISAGREEMENT` (`SwitchProfile::disagrees`).
+/// Per switch: its index among the free columns, its curvature sigma and the split
+/// normal's sigmas below and above (`SwitchProfile::split_sigmas_s`).
+fn profile_switch_sigmas(res: &FitResult) -> Vec<(usize, f64, [f64; 2])> {
+    let p = &res.params;
+    res.switch_profiles
+        .iter()
+        .enumerate()
+        .filter_map(|(k, q)| {
+            let q = q.filter(|q| q.disagrees())?;
+            let i = res.free.iter().position(|&c| c == p.col_switch(k))?;
+            let sigma = res.covariance.matrix[(i, i)].sqrt();
+            (sigma.is_finite() && sigma > 0.0).then(|| (i, sigma, q.split_sigmas_s()))
+        })
+        .collect()
+}
+
+/// `samples` > 0, a Monte-Carlo spread of `samples` draws θ̂ + L z seeded by `seed`
+/// (a switch time whose profile likelihood disagrees with the curvature drawn from
+/// the profile's split normal, `profile_switch_sigmas`).
 ///
 /// Errors: [`ImpactError::Integrate`] when the nominal or a difference flight fails
 /// to integrate; [`ImpactError::Unusable`], saying which, for non-finite parameters
@@ -583,10 +609,19 @@ pub fn predict_impact(
         let l = sqrt_factor(c);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let theta_hat = DVector::from_iterator(n, res.free.iter().map(|&k| res.params.get(k)));
+        let split = profile_switch_sigmas(res);
         let draws: Vec<DVector<f64>> = (0..samples)
             .map(|_| {
                 let z = DVector::from_fn(n, |_, _| StandardNormal.sample(&mut rng));
-                &theta_hat + &l * z
+                let mut theta = &theta_hat + &l * z;
+                for &(i, sigma, [below, above]) in &split {
+                    // The draw's standard normal deviate in the switch time, mapped
+                    // onto the profile's split normal: the other drivers keep their
+                    // correlation with it.
+                    let u = (theta[i] - theta_hat[i]) / sigma;
+                    theta[i] = theta_hat[i] + u * if u < 0.0 { below } else { above };
+                }
+                theta
             })
             .collect();
         let results: Vec<Option<[f64; 3]>> = draws

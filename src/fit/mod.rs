@@ -14,6 +14,7 @@ pub mod lm;
 pub mod observer;
 pub mod options;
 pub mod params;
+pub mod profile;
 pub mod report;
 pub mod result;
 pub mod scan;

@@ -11,6 +11,7 @@ use serde::Serialize;
 
 use super::editing::EditedPoint;
 use super::options::{FitOptions, SigmaSource};
+use super::profile::{ChangeInterval, IntervalEnd, SwitchProfile};
 use super::result::{Detection, FitResult, SegmentSigmas, Work};
 use super::scan::ScanResult;
 use crate::model::state::idx;
@@ -51,8 +52,19 @@ pub struct ManeuverReport {
     pub t_s: f64,
     /// The switch time in UTC, when the track gave UTC times.
     pub time_utc: Option<String>,
-    /// Its 1-sigma (s).
+    /// Its 1-sigma (s), from the curvature of χ² at the solution (the covariance).
     pub sigma_s: f64,
+    /// The profile-likelihood 95 % interval of the switch time (s): where χ² with
+    /// the switch held there and every other driver refitted rises by 3.84
+    /// (fit::profile). May be asymmetric; `profile.limited_by` says when a
+    /// neighbouring switch or the track's end stops it. None for a switch given on
+    /// the command line, or when the fit did not converge.
+    pub interval_95_s: Option<[f64; 2]>,
+    /// The 68 % interval (a rise of 1) (s).
+    pub interval_68_s: Option<[f64; 2]>,
+    /// How the intervals were found, and the L/D and ballistic-coefficient changes
+    /// over the switch time's interval.
+    pub profile: Option<SwitchProfile>,
     /// Altitude there (km, above the model's altitude datum: the sphere or WGS-84).
     pub alt_km: f64,
     /// Speed there (km/s).
@@ -261,6 +273,7 @@ fn maneuvers(res: &FitResult, segments: &[SegmentReport]) -> Vec<ManeuverReport>
             let (before, after) = (&segments[k], &segments[k + 1]);
             let (e0, e1) = (p.aero(k).lift_to_drag(), p.aero(k + 1).lift_to_drag());
             let (sl, cl) = buf[idx::LAT].sin_cos();
+            let profile = res.switch_profiles.get(k).copied().flatten();
             ManeuverReport {
                 t_s: t,
                 time_utc: res
@@ -268,6 +281,9 @@ fn maneuvers(res: &FitResult, segments: &[SegmentReport]) -> Vec<ManeuverReport>
                     .as_deref()
                     .and_then(|e| crate::track::utc_at(e, t)),
                 sigma_s: res.sigma_of(p.col_switch(k)),
+                interval_95_s: profile.map(|q| q.interval_95_s),
+                interval_68_s: profile.map(|q| q.interval_68_s),
+                profile,
                 alt_km: earth.air_altitude_km(buf[idx::H], sl, cl).0,
                 v_km_s: buf[idx::V],
                 lift_to_drag_before: before.segment.lift_to_drag,
@@ -371,11 +387,61 @@ fn notes(res: &FitResult, rms_km: f64, max_maneuvers: usize) -> Vec<String> {
             prior.sigma_ln, prior.correlation_km
         ));
     }
+    notes.extend(profile_notes(res));
     let found = res.detections.iter().flatten().count();
     if found >= max_maneuvers {
         notes.push(format!(
             "The maneuver cap (--max-maneuvers {max_maneuvers}) was reached: the {found} strongest maneuvers are kept as found, without the final elimination; the track may hold more."
         ));
+    }
+    notes
+}
+
+/// A note per maneuver whose profile interval differs from the curvature's by more
+/// than `profile::DISAGREEMENT`, or reaches a neighbouring switch or the track's
+/// end, and per L/D or ballistic-coefficient change whose interval does.
+fn profile_notes(res: &FitResult) -> Vec<String> {
+    let mut notes = Vec::new();
+    for (k, prof) in res.switch_profiles.iter().enumerate() {
+        let Some(q) = prof else { continue };
+        let [lo, hi] = q.interval_95_s;
+        let mut why = Vec::new();
+        if q.disagrees() {
+            why.push(format!(
+                "its profile-likelihood 95 % interval [{lo:.2}, {hi:.2}] s is {:.2} and {:.2} times the curvature's ±{:.2} s below and above: sigma_s understates (or overstates) how far the truth may be; use interval_95_s",
+                q.width_over_curvature[0],
+                q.width_over_curvature[1],
+                1.96 * q.curvature_sigma_s
+            ));
+        }
+        for (side, end) in ["below", "above"].iter().zip(q.limited_by) {
+            if end != IntervalEnd::Profile {
+                why.push(format!(
+                    "the interval reaches {} {side} (the profile there is still below the 95 % level: the data do not bound the time on that side)",
+                    end.as_str()
+                ));
+            }
+        }
+        let changes = [
+            ("L/D change", q.lift_to_drag_change),
+            ("ballistic-coefficient change", q.ballistic_coefficient_change_kg_m2),
+        ];
+        for (name, c) in changes {
+            if let Some(c) = c.filter(ChangeInterval::disagrees) {
+                why.push(format!(
+                    "the {name}'s 95 % interval over the switch time's, [{:.4}, {:.4}], is {:.2} times as wide as its sigma says",
+                    c.interval_95[0], c.interval_95[1], c.width_over_curvature
+                ));
+            }
+        }
+        if !why.is_empty() {
+            notes.push(format!(
+                "Maneuver {} (t = {:.2} s): {}.",
+                k + 1,
+                q.t_s,
+                why.join("; ")
+            ));
+        }
     }
     notes
 }
@@ -574,6 +640,19 @@ impl FitReport {
                 m.ballistic_coefficient_before_kg_m2,
                 m.ballistic_coefficient_after_kg_m2
             );
+            if let Some([lo, hi]) = m.interval_95_s {
+                let dec = if m.sigma_s > 0.0 && m.sigma_s.is_finite() {
+                    (1.0 - m.sigma_s.log10().floor()).clamp(0.0, 12.0) as usize
+                } else {
+                    3
+                };
+                let _ = writeln!(
+                    *s,
+                    "      95 % interval (profile likelihood) [{lo:.dec$}, {hi:.dec$}] s: {:+.dec$} / {:+.dec$} s",
+                    lo - m.t_s,
+                    hi - m.t_s
+                );
+            }
             if let Some(u) = &m.time_utc {
                 let _ = writeln!(*s, "      at {u}");
             }

@@ -157,6 +157,10 @@ pub struct FitResult {
     pub free: Vec<usize>,
     /// Per switch, the detection that added it (None for a known switch).
     pub detections: Vec<Option<Detection>>,
+    /// Per switch, the profile-likelihood intervals of its time (fit::profile):
+    /// None for a known switch, or when its refits failed; empty when the fit did
+    /// not converge on the whole track.
+    pub switch_profiles: Vec<Option<super::profile::SwitchProfile>>,
     /// The last scan on the whole track (the one that said "no more"), if any.
     pub final_scan: Option<ScanResult>,
     /// How the last least-squares run ended.

@@ -242,6 +242,49 @@ pub fn scan(
         .collect()
 }
 
+/// The linearized χ² decrease of a new switch at every candidate time of segment
+/// `j`, (t_s, Δχ²) in time order: the whole step (both coefficients) fitted with
+/// all the old drivers. With the fit without a switch as `run`, this is that
+/// switch's profile likelihood, linearized: the profile rises by
+/// max Δχ² − Δχ²(τ) (`fit::profile`). Arguments as for [`scan`].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn segment_curve(
+    model: &FitModel,
+    run: &ModelRun,
+    p: &ModelParams,
+    obs: &[Observation],
+    sigma: &[Sigma],
+    r: &DVector<f64>,
+    jac: &DMatrix<f64>,
+    j: usize,
+    min_side: usize,
+) -> Vec<(f64, f64)> {
+    let rows = model.weighted_rows(sigma);
+    let d = rows as f64 - jac.ncols() as f64 - 2.0;
+    let cands = Candidates::of(p, obs, min_side);
+    if d < 1.0 || j >= p.n_segments() || cands.first[j] == usize::MAX {
+        return Vec::new();
+    }
+    let partials = Partials::of(model, run, p, obs, sigma);
+    let sweep = Sweep {
+        lift_to_drag_test: model.lift_to_drag_test,
+        q: jac.clone().qr().q(),
+        r,
+        d,
+        rows_per_obs: model.rows(),
+        obs,
+        partials: &partials,
+        cands: &cands,
+    };
+    let mut curve: Vec<(f64, f64)> = sweep
+        .segment(j)
+        .into_iter()
+        .map(|(s, _)| (s.t_s, s.delta_chi2))
+        .collect();
+    curve.reverse();
+    curve
+}
+
 /// One backward pass over the observations of the scan: what it needs.
 struct Sweep<'a> {
     /// Test the L/D part of the step (1 dof) rather than the whole (2 dof).

@@ -1,5 +1,6 @@
 //! Fit diagnostics: observed and fitted altitude and ground track, normalized
-//! residuals with the switch times and their ±1 sigma bands, and the L/D and
+//! residuals with the switch times and their 95 % intervals as bands (the profile
+//! likelihood's, `fit::profile`), and the L/D and
 //! ballistic-coefficient schedule with error bars.
 
 use super::{Figure, Panel, Series, Style};
@@ -32,13 +33,18 @@ pub fn figures(
     let obs = &track.points;
     let p = &res.params;
     let switch_lines: Vec<f64> = p.switches_s().to_vec();
+    // Each switch's 95 % interval: the profile likelihood's (asymmetric, possibly
+    // reaching a neighbour or the track's end), else the curvature's ±1.96 sigma.
     let switch_bands: Vec<[f64; 2]> = p
         .switches_s()
         .iter()
         .enumerate()
-        .map(|(k, &t)| {
-            let s = res.sigma_of(p.col_switch(k));
-            [t - s, t + s]
+        .map(|(k, &t)| match res.switch_profiles.get(k).copied().flatten() {
+            Some(q) => q.interval_95_s,
+            None => {
+                let s = 1.96 * res.sigma_of(p.col_switch(k));
+                [t - s, t + s]
+            }
         })
         .collect();
     let marked = |series: Vec<Series>, y_label: &str| Panel {
@@ -132,7 +138,7 @@ pub fn figures(
     };
     let residuals = Figure {
         name: NAMES[2].into(),
-        title: "Normalized residuals (observed - fitted); switch times with ±1 sigma".into(),
+        title: "Normalized residuals (observed - fitted); switch times with their 95 % intervals".into(),
         x_label: "time (s)".into(),
         panels: {
             let mut p = vec![axis(0, axes[0]), axis(1, axes[1]), axis(2, axes[2])];
@@ -169,7 +175,7 @@ pub fn figures(
     };
     let schedule = Figure {
         name: NAMES[3].into(),
-        title: "Fitted schedule: L/D and ballistic coefficient per segment (±1 sigma)".into(),
+        title: "Fitted schedule: L/D and ballistic coefficient per segment (±1 sigma); switch times with their 95 % intervals (profile likelihood)".into(),
         x_label: "time (s)".into(),
         panels: vec![
             marked(

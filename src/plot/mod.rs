@@ -2,6 +2,7 @@
 //! figures. Plots only read data (trajectory tables, a fit result, closed forms);
 //! they never run a simulation.
 
+pub mod detection_plots;
 pub mod figure;
 pub mod fit_plots;
 pub mod trajectory_plots;

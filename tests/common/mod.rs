@@ -3,6 +3,8 @@
 //! recovery check of a fitted schedule against its truth.
 #![allow(dead_code)]
 
+pub mod cartesian;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

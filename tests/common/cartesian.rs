@@ -1,0 +1,173 @@
+//! A truth the fit did not make: the thesis vehicle flown as a point mass in
+//! inertial Cartesian coordinates (position and velocity vectors about the centre of
+//! a non-rotating spherical Earth) with classic fixed-step Runge–Kutta 4, sharing
+//! no code with the tool's nine-state equations or its Dormand–Prince integrator.
+//!
+//! The forces, written from the physics and not from docs/model.md's equations:
+//! gravity g toward the centre (constant magnitude, as the thesis's Earth), drag
+//! along −v̂ of magnitude ρ v² S CD / (2m), and lift of magnitude ρ v² S CL / (2m)
+//! perpendicular to v in the vertical plane through v, upward (bank zero). Density
+//! ρ = ρ_s exp(−h/H) on the 6378-km sphere. CL may step at given times (a
+//! maneuver); the RK4 grid has a node at every step time and every output time.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use reentry_fit::track::{Geodetic, Observation, Track};
+
+type V3 = [f64; 3];
+
+fn add(a: V3, b: V3, s: f64) -> V3 {
+    [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]]
+}
+fn dot(a: V3, b: V3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn norm(a: V3) -> f64 {
+    dot(a, a).sqrt()
+}
+fn scale(a: V3, s: f64) -> V3 {
+    [s * a[0], s * a[1], s * a[2]]
+}
+
+/// The thesis's Earth and vehicle (docs/model.md, "Reference scenarios"), as plain
+/// numbers.
+#[derive(Clone, Debug)]
+pub struct CartesianVehicle {
+    pub radius_km: f64,
+    pub g_km_s2: f64,
+    pub rho_sea_level_kg_m3: f64,
+    pub scale_height_km: f64,
+    pub mass_per_area_kg_m2: f64,
+    pub cd: f64,
+    /// CL from the start, then `(t_s, cl)` from each time on.
+    pub cl: f64,
+    pub cl_steps: Vec<(f64, f64)>,
+}
+
+impl CartesianVehicle {
+    /// The thesis-constant vehicle (CL 0.8, CD 1.3, m/S 4536/18.73).
+    pub fn thesis_constant() -> Self {
+        CartesianVehicle {
+            radius_km: 6378.0,
+            g_km_s2: 9.81e-3,
+            rho_sea_level_kg_m3: 1.752,
+            scale_height_km: 6.7,
+            mass_per_area_kg_m2: 4536.0 / 18.73,
+            cd: 1.3,
+            cl: 0.8,
+            cl_steps: Vec::new(),
+        }
+    }
+
+    fn cl_at(&self, t: f64) -> f64 {
+        self.cl_steps
+            .iter()
+            .filter(|(ts, _)| t >= *ts)
+            .last()
+            .map_or(self.cl, |s| s.1)
+    }
+
+    /// d(r, v)/dt at time `t` (km, km/s), with `cl` in force.
+    fn rate(&self, r: V3, v: V3, cl: f64) -> (V3, V3) {
+        let rn = norm(r);
+        let up = scale(r, 1.0 / rn);
+        let speed = norm(v);
+        let vhat = scale(v, 1.0 / speed);
+        let rho = self.rho_sea_level_kg_m3 * (-(rn - self.radius_km) / self.scale_height_km).exp();
+        // ρ (kg/m³) v² (m²/s²) / (2 m/S) in m/s², then km/s².
+        let q_over_ms = rho * (speed * 1e3).powi(2) / (2.0 * self.mass_per_area_kg_m2) * 1e-3;
+        let lift_dir = add(up, vhat, -dot(up, vhat));
+        let lift_dir = scale(lift_dir, 1.0 / norm(lift_dir));
+        let mut a = scale(up, -self.g_km_s2);
+        a = add(a, vhat, -q_over_ms * self.cd);
+        a = add(a, lift_dir, q_over_ms * cl);
+        (v, a)
+    }
+
+    /// Flies from `alt_km`, `v_km_s`, flight-path angle `gamma_rad`, heading `psi_deg`
+    /// (clockwise from north) at `lat_deg`, `lon_deg`, with RK4 steps of `dt_s`,
+    /// returning (t, lat, lon, alt) every `out_s` until the ground or `t_end_s`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn fly(
+        &self,
+        alt_km: f64,
+        v_km_s: f64,
+        gamma_rad: f64,
+        psi_deg: f64,
+        lat_deg: f64,
+        lon_deg: f64,
+        dt_s: f64,
+        out_s: f64,
+        t_end_s: f64,
+    ) -> Vec<[f64; 4]> {
+        let (lat, lon, psi) = (lat_deg.to_radians(), lon_deg.to_radians(), psi_deg.to_radians());
+        let up = [lat.cos() * lon.cos(), lat.cos() * lon.sin(), lat.sin()];
+        let east = [-lon.sin(), lon.cos(), 0.0];
+        let north = [-lat.sin() * lon.cos(), -lat.sin() * lon.sin(), lat.cos()];
+        let mut r = scale(up, self.radius_km + alt_km);
+        let horiz = add(scale(north, psi.cos()), east, psi.sin());
+        let mut v = add(scale(horiz, v_km_s * gamma_rad.cos()), up, v_km_s * gamma_rad.sin());
+        let steps_per_out = (out_s / dt_s).round() as usize;
+        let mut out = vec![geo(0.0, r, self.radius_km)];
+        let mut step = 0usize;
+        loop {
+            let t = step as f64 * dt_s;
+            if t >= t_end_s - 1e-9 {
+                break;
+            }
+            // A CL step inside this RK4 step? The grid must have a node there.
+            let cl = self.cl_at(t + 0.5 * dt_s);
+            let (k1r, k1v) = self.rate(r, v, cl);
+            let (k2r, k2v) = self.rate(add(r, k1r, 0.5 * dt_s), add(v, k1v, 0.5 * dt_s), cl);
+            let (k3r, k3v) = self.rate(add(r, k2r, 0.5 * dt_s), add(v, k2v, 0.5 * dt_s), cl);
+            let (k4r, k4v) = self.rate(add(r, k3r, dt_s), add(v, k3v, dt_s), cl);
+            for i in 0..3 {
+                r[i] += dt_s / 6.0 * (k1r[i] + 2.0 * k2r[i] + 2.0 * k3r[i] + k4r[i]);
+                v[i] += dt_s / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
+            }
+            step += 1;
+            if norm(r) <= self.radius_km {
+                break;
+            }
+            if step % steps_per_out == 0 {
+                out.push(geo(step as f64 * dt_s, r, self.radius_km));
+            }
+        }
+        out
+    }
+}
+
+/// (t, lat rad, lon rad, alt km) of an inertial position on the sphere.
+fn geo(t: f64, r: V3, radius_km: f64) -> [f64; 4] {
+    let rn = norm(r);
+    [t, (r[2] / rn).asin(), r[1].atan2(r[0]), rn - radius_km]
+}
+
+/// A position track of the samples `truth` with seeded Gaussian noise of `sigma_km`
+/// on north, east and up, on the sphere.
+pub fn noisy_track(truth: &[[f64; 4]], sigma_km: f64, seed: u64, radius_km: f64) -> Track {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let points = truth
+        .iter()
+        .map(|&[t, lat, lon, alt]| {
+            let mut n = || -> f64 { StandardNormal.sample(&mut rng) };
+            let (dn, de, du) = (sigma_km * n(), sigma_km * n(), sigma_km * n());
+            let r = radius_km + alt;
+            Observation {
+                t_s: t,
+                lat_rad: lat + dn / r,
+                lon_rad: lon + de / (r * lat.cos()),
+                alt_km: alt + du,
+                sigma_h_km: Some(sigma_km),
+                sigma_v_km: Some(sigma_km),
+                line: 0,
+                radar: None,
+            }
+        })
+        .collect();
+    Track {
+        datum: Some(Geodetic::Sphere),
+        ..Track::new("<cartesian truth>".into(), points)
+    }
+}
