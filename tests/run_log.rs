@@ -193,9 +193,11 @@ fn damaged_logs_exit_2_naming_the_byte_offset() {
         err.contains("truncated.mcap") && err.contains("byte ") && err.contains("truncated"),
         "{err}"
     );
-    // Garbage in the middle of the data section: a chunk whose CRC fails.
+    // Garbage in the middle of the data section: inside the first chunk from a third
+    // of the file on, so that its CRC fails (a message index, between chunks, has
+    // none: the data section's CRC at its end would be the first to fail).
     let mut bad = buf.clone();
-    let mid = buf.len() / 3;
+    let mid = chunk_body_after(&buf, buf.len() / 3);
     for b in &mut bad[mid..mid + 64] {
         *b ^= 0x5A;
     }
@@ -215,6 +217,23 @@ fn damaged_logs_exit_2_naming_the_byte_offset() {
         "damage reported at {offset}, garbage starts at {mid}"
     );
     assert!(!err.contains("panicked"));
+}
+
+/// An offset 64 bytes into the records of the first Chunk record (opcode 0x06)
+/// that starts at or after `from`, walking the top-level records of an MCAP file
+/// (8 magic bytes, then opcode u8, length u64 LE, body).
+fn chunk_body_after(buf: &[u8], from: usize) -> usize {
+    let mut pos = 8;
+    while pos + 9 <= buf.len() {
+        let len = u64::from_le_bytes(buf[pos + 1..pos + 9].try_into().unwrap()) as usize;
+        // A chunk's body: start and end times, uncompressed size, CRC, then the
+        // compression string and the records (well past 64 bytes in).
+        if buf[pos] == 0x06 && pos >= from && len > 256 {
+            return pos + 9 + 64;
+        }
+        pos += 9 + len;
+    }
+    panic!("no chunk after byte {from}");
 }
 
 /// The entity paths of the recording in an .rrd file, and the rows `entity` has on

@@ -431,9 +431,27 @@ impl<'a> Detector<'a> {
         } else {
             (quadratic, ShapeSource::Curvature)
         };
+        // The linearized conditional solution with the switch at τ, where each held
+        // refit starts: θ̂ + C[·, t] / C[t, t] (τ − t̂) (a refit from θ̂ itself spends
+        // its first iterations finding it).
+        let it = res.free.iter().position(|&c| c == p.col_switch(k));
+        let shift: Vec<(usize, f64)> = it
+            .map(|it| {
+                let c = &res.covariance.matrix;
+                res.free
+                    .iter()
+                    .enumerate()
+                    .filter(|&(i, _)| i != it && c[(it, it)] > 0.0)
+                    .map(|(i, &col)| (col, c[(i, it)] / c[(it, it)]))
+                    .collect()
+            })
+            .unwrap_or_default();
         let mut refits: Vec<(f64, ModelParams)> = Vec::new();
         let mut real = |tau: f64| -> Result<f64, Error> {
             let mut q = p.clone();
+            for &(col, g) in &shift {
+                q.set(col, p.get(col) + g * (tau - t_hat));
+            }
             q.schedule.switch_times_s[k] = tau;
             let hold = [tau];
             let run = RunOptions {
@@ -443,7 +461,12 @@ impl<'a> Detector<'a> {
             };
             let f = self.fit(n, &q, run)?;
             let rise = (f.chi2() - chi2_min) / s2;
-            log::debug!("  switch {k} held at {tau:.3} s: rise {rise:.3}");
+            log::debug!(
+                "  switch {k} held at {tau:.3} s: rise {rise:.3}, {} its, {} evaluations ({})",
+                f.iterations,
+                f.evaluations,
+                f.termination
+            );
             refits.push((tau, f.params));
             Ok(rise)
         };
