@@ -62,6 +62,13 @@ fn bundled_marv_fixture_through_the_binary() {
     );
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("maneuvers: 3"), "{stdout}");
+    assert_eq!(
+        stdout
+            .matches("95 % interval (profile likelihood) [")
+            .count(),
+        3,
+        "{stdout}"
+    );
     let r = json(&report);
     let truth = json(&root().join("fixtures/thesis-marv-1hz.truth.json"));
     assert_eq!(r["converged"], true);
@@ -78,6 +85,20 @@ fn bundled_marv_fixture_through_the_binary() {
             "maneuver {k}: {t} ± {s}"
         );
         assert!(man["statistic"]["p_false_alarm"].as_f64().unwrap() < 1e-3);
+        // The profile's 95 % interval holds the truth, its ends confirmed by refits.
+        let i95 = &man["interval_95_s"];
+        let (lo, hi) = (i95[0].as_f64().unwrap(), i95[1].as_f64().unwrap());
+        assert!(
+            lo < t && t < hi && lo <= t0 && t0 <= hi,
+            "maneuver {k}: [{lo}, {hi}] vs {t0}"
+        );
+        for rise in man["profile"]["rise_at_ends"].as_array().unwrap() {
+            let rise = rise.as_f64().unwrap();
+            assert!(
+                (rise.sqrt() / 3.8415_f64.sqrt() - 1.0).abs() <= 0.05,
+                "rise {rise}"
+            );
+        }
         for key in [
             "alt_km",
             "v_km_s",

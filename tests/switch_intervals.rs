@@ -41,15 +41,30 @@ fn fit_seeds(step_rel: f64, seeds: std::ops::RangeInclusive<u64>) -> Vec<Found> 
     seeds
         .into_par_iter()
         .map(|seed| {
-            let r = fit_track(&noisy_track(&t, SIGMA_KM, seed, 6378.0), &FitOptions::default())
-                .unwrap();
-            assert!(r.converged(), "step {step_rel} seed {seed}: {}", r.convergence.termination);
+            let r = fit_track(
+                &noisy_track(&t, SIGMA_KM, seed, 6378.0),
+                &FitOptions::default(),
+            )
+            .unwrap();
+            assert!(
+                r.converged(),
+                "step {step_rel} seed {seed}: {}",
+                r.convergence.termination
+            );
             let p = &r.params;
             let sw = p.switches_s();
             let Some(k) = (0..sw.len()).min_by(|&a, &b| {
-                (sw[a] - T_SWITCH_S).abs().total_cmp(&(sw[b] - T_SWITCH_S).abs())
+                (sw[a] - T_SWITCH_S)
+                    .abs()
+                    .total_cmp(&(sw[b] - T_SWITCH_S).abs())
             }) else {
-                return Found { switches: 0, t_s: f64::NAN, sigma_s: f64::NAN, i95: [0.0; 2], i68: [0.0; 2] };
+                return Found {
+                    switches: 0,
+                    t_s: f64::NAN,
+                    sigma_s: f64::NAN,
+                    i95: [0.0; 2],
+                    i68: [0.0; 2],
+                };
             };
             let q = r.switch_profiles[k].expect("a detected switch has a profile");
             assert!(q.interval_95_s[0] <= q.interval_68_s[0] && q.interval_68_s[0] <= sw[k]);
@@ -102,14 +117,26 @@ fn switch_time_intervals_are_calibrated_at_every_size_and_detection_probability(
         let seeds = if calibrate { CALIBRATION_SEEDS } else { 40 };
         let found = fit_seeds(step, 1..=seeds);
         let det: Vec<&Found> = found.iter().filter(|f| f.switches > 0).collect();
-        rates.push(DetectionRate { size: 100.0 * step, found: det.len(), tracks: found.len() });
+        rates.push(DetectionRate {
+            size: 100.0 * step,
+            found: det.len(),
+            tracks: found.len(),
+        });
         if step == 0.0 {
             // The documented false-alarm rate: 1e-3 per track (family-wise).
-            assert!(det.len() <= 1, "{} false maneuvers in 40 quiet tracks", det.len());
+            assert!(
+                det.len() <= 1,
+                "{} false maneuvers in 40 quiet tracks",
+                det.len()
+            );
             continue;
         }
         if det.is_empty() {
-            rows.push(format!("| {:.3} % | 0/{} | | | | | |", 100.0 * step, found.len()));
+            rows.push(format!(
+                "| {:.3} % | 0/{} | | | | | |",
+                100.0 * step,
+                found.len()
+            ));
             continue;
         }
         let extra = det.iter().filter(|f| f.switches > 1).count();
@@ -122,7 +149,12 @@ fn switch_time_intervals_are_calibrated_at_every_size_and_detection_probability(
             .filter(|f| (f.t_s - T_SWITCH_S).abs() <= 1.96 * f.sigma_s)
             .count() as f64
             / n;
-        let rms = (det.iter().map(|f| (f.t_s - T_SWITCH_S).powi(2)).sum::<f64>() / n).sqrt();
+        let rms = (det
+            .iter()
+            .map(|f| (f.t_s - T_SWITCH_S).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt();
         let half95 = det.iter().map(|f| 0.5 * (f.i95[1] - f.i95[0])).sum::<f64>() / n;
         let row = format!(
             "| {:.3} % | {}/{} | {rms:.1} s | {:.0} % | {:.0} % | {:.0} % | {half95:.1} s |",
@@ -168,7 +200,8 @@ fn switch_time_intervals_are_calibrated_at_every_size_and_detection_probability(
     assert!(std::fs::metadata(&written[0]).unwrap().len() > 10_000);
     std::fs::write(out.join("calibration.md"), rows.join("\n") + "\n").unwrap();
     if std::env::var_os("REENTRY_FIT_WRITE_DOCS").is_some() {
-        fig.write(&common::root().join("docs"), Format::Png).unwrap();
+        fig.write(&common::root().join("docs"), Format::Png)
+            .unwrap();
     }
     assert!(misses.is_empty(), "{misses:?}");
 }

@@ -131,7 +131,9 @@ class FitResult:
         The residuals of ``residuals.csv``: t_s, observed - model north/east/up (km),
         the normalized residuals, ``edited`` (1 for an outlier left out).
     maneuvers : list of dict
-        ``report["maneuvers"]``: switch time ``t_s`` and its ``sigma_s``, L/D and
+        ``report["maneuvers"]``: switch time ``t_s``, its curvature ``sigma_s`` and
+        its profile-likelihood ``interval_95_s`` and ``interval_68_s`` (``[lo, hi]``,
+        possibly asymmetric; ``profile`` says how they were found), L/D and
         ballistic coefficient before and after, the test that accepted it.
     converged : bool
         Whether the fit converged (the CLI's exit code 0; else 3).

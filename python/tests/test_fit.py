@@ -32,6 +32,17 @@ def test_the_fixtures_report_is_the_clis_json(cli_report, from_file):
     assert [round(m["t_s"]) for m in from_file.maneuvers] == [400, 800, 1200]
 
 
+def test_every_maneuver_carries_its_profile_intervals(from_file):
+    for m in from_file.maneuvers:
+        lo95, hi95 = m["interval_95_s"]
+        lo68, hi68 = m["interval_68_s"]
+        assert lo95 < lo68 < m["t_s"] < hi68 < hi95
+        # Strong maneuvers: the profile is the curvature's within 30 %.
+        half = 0.5 * (hi95 - lo95)
+        assert abs(half / (1.96 * m["sigma_s"]) - 1.0) < 0.3
+        assert m["profile"]["limited_by"] == ["profile", "profile"]
+
+
 def test_the_result_object(from_file):
     traj, res = from_file.trajectory, from_file.residuals
     assert isinstance(traj, pd.DataFrame) and isinstance(res, pd.DataFrame)

@@ -421,9 +421,15 @@ impl<'a> Detector<'a> {
         };
         let quadratic = Shape::Quadratic {
             t_hat,
-            sigma: if sigma.is_finite() && sigma > 0.0 { sigma } else { gap },
+            sigma: if sigma.is_finite() && sigma > 0.0 {
+                sigma
+            } else {
+                gap
+            },
         };
-        let (shape, source) = if !(1.96 * sigma <= SCAN_SHAPE_SAMPLES * 0.5 * gap) {
+        // A weak switch (or one without a finite curvature sigma) takes the scan's.
+        let weak = !sigma.is_finite() || 1.96 * sigma > SCAN_SHAPE_SAMPLES * 0.5 * gap;
+        let (shape, source) = if weak {
             match self.scan_shape(res, k, s2)? {
                 Some(s) => (s, ShapeSource::Scan),
                 None => (quadratic, ShapeSource::Curvature),
@@ -488,12 +494,23 @@ impl<'a> Detector<'a> {
             interval_95_s: [below.end_95_s, above.end_95_s],
             interval_68_s: [below.end_68_s, above.end_68_s],
             limited_by: [
-                if below.at_bound { lo_end } else { IntervalEnd::Profile },
-                if above.at_bound { hi_end } else { IntervalEnd::Profile },
+                if below.at_bound {
+                    lo_end
+                } else {
+                    IntervalEnd::Profile
+                },
+                if above.at_bound {
+                    hi_end
+                } else {
+                    IntervalEnd::Profile
+                },
             ],
             rise_at_ends: [below.rise, above.rise],
             curvature_sigma_s: sigma,
-            width_over_curvature: [(t_hat - below.end_95_s) / half, (above.end_95_s - t_hat) / half],
+            width_over_curvature: [
+                (t_hat - below.end_95_s) / half,
+                (above.end_95_s - t_hat) / half,
+            ],
             shape: source,
             refits: below.refits + above.refits,
             lift_to_drag_change: change_interval(res, k, &at_ends, Change::LiftToDrag),

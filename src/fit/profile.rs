@@ -353,7 +353,11 @@ fn end_68(shape: &Shape, t_hat: f64, end_95_s: f64, points: &[(f64, f64)]) -> f6
     else {
         return end_95_s;
     };
-    let limit = if dist(ta) < dist(end_95_s) { ta } else { end_95_s };
+    let limit = if dist(ta) < dist(end_95_s) {
+        ta
+    } else {
+        end_95_s
+    };
     let s = shape.value(ta);
     let from_shape = (s > 0.0)
         .then(|| shape.crossing(t_hat, limit, LEVEL_68 * s / pa))
@@ -420,7 +424,10 @@ mod tests {
         let truth = |t: f64| ((t - 100.0).abs() / 5.0).powf(1.5);
         let side = search_side(&quad(100.0, 3.0), 100.0, 300.0, |t| Ok::<_, ()>(truth(t))).unwrap();
         let p = truth(side.end_95_s);
-        assert!((p.sqrt() - LEVEL_95.sqrt()).abs() < 2.0 * SQRT_TOL * LEVEL_95.sqrt(), "{side:?} P {p}");
+        assert!(
+            (p.sqrt() - LEVEL_95.sqrt()).abs() < 2.0 * SQRT_TOL * LEVEL_95.sqrt(),
+            "{side:?} P {p}"
+        );
     }
 
     #[test]
@@ -447,7 +454,10 @@ mod tests {
         let s = Shape::from_scan(&curve, 100.0, 1.0).unwrap();
         let up = s.crossing(100.0, 200.0, 1.0).unwrap();
         let down = s.crossing(100.0, 0.0, 1.0).unwrap();
-        assert!((up - 103.0).abs() < 1e-9 && (down - 97.0).abs() < 1e-9, "{up} {down}");
+        assert!(
+            (up - 103.0).abs() < 1e-9 && (down - 97.0).abs() < 1e-9,
+            "{up} {down}"
+        );
         // Beyond the table's end the shape is constant: no crossing above its top.
         assert!(s.crossing(100.0, 200.0, 1e3).is_none());
         // The bound inside a piece.
@@ -477,11 +487,22 @@ mod tests {
     fn a_change_interval_is_the_curvatures_for_a_gaussian_and_wider_when_skewed() {
         // Gaussian: the ends move the change by ±1.96 rho sigma.
         let (sigma, rho) = (0.1, 0.6);
-        let g = ChangeInterval::new(1.0, &[1.0 - 1.96 * rho * sigma, 1.0 + 1.96 * rho * sigma], sigma, rho);
-        assert!((g.width_over_curvature - 1.0).abs() < 1e-12 && !g.disagrees(), "{g:?}");
+        let g = ChangeInterval::new(
+            1.0,
+            &[1.0 - 1.96 * rho * sigma, 1.0 + 1.96 * rho * sigma],
+            sigma,
+            rho,
+        );
+        assert!(
+            (g.width_over_curvature - 1.0).abs() < 1e-12 && !g.disagrees(),
+            "{g:?}"
+        );
         assert!((g.interval_95[0] - (1.0 - 0.196)).abs() < 1e-12);
         // A flat time profile that moves the change three times as far above.
         let w = ChangeInterval::new(1.0, &[1.0 - 0.1176, 1.0 + 3.0 * 0.1176], sigma, rho);
-        assert!(w.disagrees() && w.interval_95[1] > 1.0 + 3.0 * 0.1176, "{w:?}");
+        assert!(
+            w.disagrees() && w.interval_95[1] > 1.0 + 3.0 * 0.1176,
+            "{w:?}"
+        );
     }
 }

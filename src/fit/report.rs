@@ -424,7 +424,10 @@ fn profile_notes(res: &FitResult) -> Vec<String> {
         }
         let changes = [
             ("L/D change", q.lift_to_drag_change),
-            ("ballistic-coefficient change", q.ballistic_coefficient_change_kg_m2),
+            (
+                "ballistic-coefficient change",
+                q.ballistic_coefficient_change_kg_m2,
+            ),
         ];
         for (name, c) in changes {
             if let Some(c) = c.filter(ChangeInterval::disagrees) {

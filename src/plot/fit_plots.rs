@@ -39,13 +39,15 @@ pub fn figures(
         .switches_s()
         .iter()
         .enumerate()
-        .map(|(k, &t)| match res.switch_profiles.get(k).copied().flatten() {
-            Some(q) => q.interval_95_s,
-            None => {
-                let s = 1.96 * res.sigma_of(p.col_switch(k));
-                [t - s, t + s]
-            }
-        })
+        .map(
+            |(k, &t)| match res.switch_profiles.get(k).copied().flatten() {
+                Some(q) => q.interval_95_s,
+                None => {
+                    let s = 1.96 * res.sigma_of(p.col_switch(k));
+                    [t - s, t + s]
+                }
+            },
+        )
         .collect();
     let marked = |series: Vec<Series>, y_label: &str| Panel {
         y_label: y_label.into(),
@@ -138,7 +140,8 @@ pub fn figures(
     };
     let residuals = Figure {
         name: NAMES[2].into(),
-        title: "Normalized residuals (observed - fitted); switch times with their 95 % intervals".into(),
+        title: "Normalized residuals (observed - fitted); switch times with their 95 % intervals"
+            .into(),
         x_label: "time (s)".into(),
         panels: {
             let mut p = vec![axis(0, axes[0]), axis(1, axes[1]), axis(2, axes[2])];

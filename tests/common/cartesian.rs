@@ -63,8 +63,7 @@ impl CartesianVehicle {
     fn cl_at(&self, t: f64) -> f64 {
         self.cl_steps
             .iter()
-            .filter(|(ts, _)| t >= *ts)
-            .last()
+            .rfind(|(ts, _)| t >= *ts)
             .map_or(self.cl, |s| s.1)
     }
 
@@ -101,13 +100,21 @@ impl CartesianVehicle {
         out_s: f64,
         t_end_s: f64,
     ) -> Vec<[f64; 4]> {
-        let (lat, lon, psi) = (lat_deg.to_radians(), lon_deg.to_radians(), psi_deg.to_radians());
+        let (lat, lon, psi) = (
+            lat_deg.to_radians(),
+            lon_deg.to_radians(),
+            psi_deg.to_radians(),
+        );
         let up = [lat.cos() * lon.cos(), lat.cos() * lon.sin(), lat.sin()];
         let east = [-lon.sin(), lon.cos(), 0.0];
         let north = [-lat.sin() * lon.cos(), -lat.sin() * lon.sin(), lat.cos()];
         let mut r = scale(up, self.radius_km + alt_km);
         let horiz = add(scale(north, psi.cos()), east, psi.sin());
-        let mut v = add(scale(horiz, v_km_s * gamma_rad.cos()), up, v_km_s * gamma_rad.sin());
+        let mut v = add(
+            scale(horiz, v_km_s * gamma_rad.cos()),
+            up,
+            v_km_s * gamma_rad.sin(),
+        );
         let steps_per_out = (out_s / dt_s).round() as usize;
         let mut out = vec![geo(0.0, r, self.radius_km)];
         let mut step = 0usize;
@@ -130,7 +137,7 @@ impl CartesianVehicle {
             if norm(r) <= self.radius_km {
                 break;
             }
-            if step % steps_per_out == 0 {
+            if step.is_multiple_of(steps_per_out) {
                 out.push(geo(step as f64 * dt_s, r, self.radius_km));
             }
         }
