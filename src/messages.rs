@@ -18,7 +18,7 @@
 //!   be present all the same: a message that leaves out any field is refused. The
 //!   only exceptions are the fields a log of the previous version did not write
 //!   ([`Residual`]'s axes of the other kind of track, [`Impact`]'s Monte-Carlo
-//!   outline): they are optional (`#[serde(default)]`) and their schemas say so.
+//!   outline, [`Maneuver`]'s intervals): they are optional (`#[serde(default)]`) and their schemas say so.
 //! - A message that does not read is a [`BadMessage`]: the channel, the message's
 //!   index on it and its log time, and the field (its path, e.g.
 //!   `linearized.ellipse_95.semi_major_km`). There is no NaN for a missing number.
@@ -754,6 +754,13 @@ pub struct Maneuver {
     #[serde(deserialize_with = "present")]
     #[schemars(with = "Nullable<f64>")]
     pub sigma_s: Option<f64>,
+    /// The profile-likelihood 95 % interval of the switch time [lo, hi] (s); null
+    /// without one (a `--switch` time; and absent in logs of the previous version).
+    #[serde(default)]
+    pub interval_95_s: Option<[f64; 2]>,
+    /// The 68 % interval likewise.
+    #[serde(default)]
+    pub interval_68_s: Option<[f64; 2]>,
     /// Altitude there (km, above the model's altitude datum).
     pub alt_km: f64,
     /// Speed there (km/s).

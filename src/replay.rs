@@ -262,9 +262,12 @@ pub fn replay(
     for (t, m) in &maneuvers {
         rec.set_duration_secs(TIMELINE, *t);
         let text = format!(
-            "maneuver at t = {:.3} ± {} s, h = {:.2} km: L/D {:.4} -> {:.4}",
+            "maneuver at t = {:.3} ± {} s{}, h = {:.2} km: L/D {:.4} -> {:.4}",
             m.t_s,
             or_unbounded(m.sigma_s, 3),
+            m.interval_95_s.map_or(String::new(), |[lo, hi]| format!(
+                " (95 % [{lo:.3}, {hi:.3}])"
+            )),
             m.alt_km,
             m.lift_to_drag_before,
             m.lift_to_drag_after

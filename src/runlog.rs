@@ -309,6 +309,8 @@ fn maneuver_messages(report: &FitReport) -> Vec<Maneuver> {
             t_s: m.t_s,
             time_utc: m.time_utc.clone(),
             sigma_s: finite(m.sigma_s),
+            interval_95_s: m.interval_95_s,
+            interval_68_s: m.interval_68_s,
             alt_km: m.alt_km,
             v_km_s: m.v_km_s,
             lift_to_drag_before: m.lift_to_drag_before,
@@ -442,12 +444,15 @@ pub fn write_fit_log(
     }
     for m in &msgs.maneuvers {
         let sigma = m.sigma_s.map_or("unbounded".into(), |s| format!("{s:.3}"));
+        let interval = m.interval_95_s.map_or(String::new(), |[lo, hi]| {
+            format!(" (95 % [{lo:.3}, {hi:.3}])")
+        });
         log_line(
             &mut log,
             m.t_s,
             Level::Info,
             &format!(
-                "maneuver at t = {:.3} ± {sigma} s: L/D {:.4} -> {:.4}",
+                "maneuver at t = {:.3} ± {sigma} s{interval}: L/D {:.4} -> {:.4}",
                 m.t_s, m.lift_to_drag_before, m.lift_to_drag_after
             ),
         )?;

@@ -245,8 +245,9 @@ pub fn scan(
 /// The linearized χ² decrease of a new switch at every candidate time of segment
 /// `j`, (t_s, Δχ²) in time order: the whole step (both coefficients) fitted with
 /// all the old drivers. With the fit without a switch as `run`, this is that
-/// switch's profile likelihood, linearized: the profile rises by
-/// max Δχ² − Δχ²(τ) (`fit::profile`). Arguments as for [`scan`].
+/// switch's profile likelihood, linearized: the profile at τ is above its value at
+/// the best time t̂ by Δχ²(t̂) − Δχ²(τ) (`fit::profile::Shape::from_scan`).
+/// Arguments as for [`scan`].
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn segment_curve(
     model: &FitModel,
