@@ -124,11 +124,7 @@ fn switch_time_intervals_are_calibrated_at_every_size_and_detection_probability(
         });
         if step == 0.0 {
             // The documented false-alarm rate: 1e-3 per track (family-wise).
-            assert!(
-                det.len() <= 1,
-                "{} false maneuvers in 40 quiet tracks",
-                det.len()
-            );
+            assert_eq!(det.len(), 0, "false maneuvers in 40 quiet tracks");
             continue;
         }
         if det.is_empty() {
@@ -187,6 +183,24 @@ fn switch_time_intervals_are_calibrated_at_every_size_and_detection_probability(
         );
     }
     assert_eq!(rates.last().unwrap().probability(), 1.0, "{rates:?}");
+    // The README's reading of the curve: 0.014 % never found, 0.028 % about two
+    // times in three, 0.04 % and more every time.
+    let pd = |size: f64| {
+        rates
+            .iter()
+            .find(|r| (r.size - size).abs() < 1e-9)
+            .map(DetectionRate::probability)
+            .unwrap()
+    };
+    assert_eq!(pd(0.014), 0.0, "{rates:?}");
+    assert!((0.5..=0.8).contains(&pd(0.028)), "{rates:?}");
+    assert!(
+        rates
+            .iter()
+            .filter(|r| r.size >= 0.04 - 1e-9)
+            .all(|r| r.probability() == 1.0),
+        "{rates:?}"
+    );
     let fig = detection_probability(
         "detection-probability",
         "Thesis vehicle, 1 Hz positions, sigma 0.05 km: a CL step at 650 s (p(false alarm) 1e-3)",

@@ -419,6 +419,8 @@ impl<'a> Detector<'a> {
             Some(&t) => (t - gap, IntervalEnd::NextSwitch),
             None => (obs[n - 1].t_s - gap, IntervalEnd::TrackEnd),
         };
+        // A switch closer to a bound than the spacing has no room on that side.
+        let (lo, hi) = (lo.min(t_hat), hi.max(t_hat));
         let quadratic = Shape::Quadratic {
             t_hat,
             sigma: if sigma.is_finite() && sigma > 0.0 {

@@ -286,6 +286,16 @@ pub fn search_side<E>(
     bound: f64,
     mut real: impl FnMut(f64) -> Result<f64, E>,
 ) -> Result<Side, E> {
+    if bound == t_hat || bound.is_nan() {
+        // No room on this side (the switch at its bound): the interval ends here.
+        return Ok(Side {
+            end_95_s: t_hat,
+            end_68_s: t_hat,
+            at_bound: true,
+            rise: 0.0,
+            refits: 0,
+        });
+    }
     let dist = |t: f64| (t - t_hat).abs();
     let mut scale = 1.0;
     // Every refit (τ, P), the farthest below the level and the nearest above it.
@@ -441,6 +451,15 @@ mod tests {
         assert!(side.rise < LEVEL_95);
         // The 68 % end, from the rescaled shape: 40 s of sigma reach past the bound.
         assert_eq!(side.end_68_s, 130.0);
+    }
+
+    #[test]
+    fn a_side_without_room_ends_at_the_switch_without_a_refit() {
+        let side = search_side(&quad(100.0, 2.0), 100.0, 100.0, |_| -> Result<f64, ()> {
+            panic!("no refit")
+        })
+        .unwrap();
+        assert!(side.at_bound && side.end_95_s == 100.0 && side.refits == 0);
     }
 
     #[test]

@@ -403,7 +403,15 @@ fn notes(res: &FitResult, rms_km: f64, max_maneuvers: usize) -> Vec<String> {
 fn profile_notes(res: &FitResult) -> Vec<String> {
     let mut notes = Vec::new();
     for (k, prof) in res.switch_profiles.iter().enumerate() {
-        let Some(q) = prof else { continue };
+        let Some(q) = prof else {
+            if res.detections.get(k).is_some_and(Option::is_some) {
+                notes.push(format!(
+                    "Maneuver {}: no profile-likelihood interval (its refits failed: the work limit, or a flight that could not be flown); only sigma_s is given.",
+                    k + 1
+                ));
+            }
+            continue;
+        };
         let [lo, hi] = q.interval_95_s;
         let mut why = Vec::new();
         if q.disagrees() {
