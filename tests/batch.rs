@@ -94,6 +94,12 @@ fn a_bad_track_is_recorded_and_the_batch_goes_on_then_resumes() {
     }
     assert_eq!(marv["lift_to_drag"].as_array().unwrap().len(), 4);
     assert_eq!(marv["maneuver_sigma_s"].as_array().unwrap().len(), 3);
+    // Each maneuver's 95 % interval holds its time.
+    for (k, t) in times.iter().enumerate() {
+        let lo = marv["maneuver_lo95_s"][k].as_f64().unwrap();
+        let hi = marv["maneuver_hi95_s"][k].as_f64().unwrap();
+        assert!(lo < *t && *t < hi, "maneuver {k}: {t} outside [{lo}, {hi}]");
+    }
     assert_eq!(marv["sha256"].as_str().unwrap().len(), 64);
     assert!(marv["error"].is_null());
     assert!(out.join("thesis-marv-1hz/report.json").is_file());

@@ -38,6 +38,8 @@ COLUMNS = [
     "maneuvers",
     "maneuver_t_s",
     "maneuver_sigma_s",
+    "maneuver_lo95_s",
+    "maneuver_hi95_s",
     "lift_to_drag",
     "ballistic_coefficient_kg_m2",
     "chi2_reduced",
@@ -93,6 +95,8 @@ def fit_one(path: str, name: str, options: List[str]) -> Dict[str, Any]:
             maneuvers=len(report["maneuvers"]),
             maneuver_t_s=[m["t_s"] for m in report["maneuvers"]],
             maneuver_sigma_s=[m["sigma_s"] for m in report["maneuvers"]],
+            maneuver_lo95_s=[(m["interval_95_s"] or [None, None])[0] for m in report["maneuvers"]],
+            maneuver_hi95_s=[(m["interval_95_s"] or [None, None])[1] for m in report["maneuvers"]],
             lift_to_drag=[s["lift_to_drag"] for s in report["segments"]],
             ballistic_coefficient_kg_m2=[s["ballistic_coefficient_kg_m2"] for s in report["segments"]],
             chi2_reduced=report["fit"]["chi2_reduced"],
@@ -107,6 +111,8 @@ def fit_one(path: str, name: str, options: List[str]) -> Dict[str, Any]:
             maneuvers=0,
             maneuver_t_s=[],
             maneuver_sigma_s=[],
+            maneuver_lo95_s=[],
+            maneuver_hi95_s=[],
             lift_to_drag=[],
             ballistic_coefficient_kg_m2=[],
             chi2_reduced=None,
@@ -129,7 +135,7 @@ def _num(x: float) -> str:
 
 def csv_fields(row: Dict[str, Any]) -> List[str]:
     """The row as summary.csv's text fields (lists joined by ';')."""
-    lst = lambda v: ";".join(_num(x) for x in v)  # noqa: E731
+    lst = lambda v: ";".join("" if x is None else _num(x) for x in v)  # noqa: E731
     return [
         row["file"],
         row["name"],
@@ -140,6 +146,8 @@ def csv_fields(row: Dict[str, Any]) -> List[str]:
         str(row["maneuvers"]),
         lst(row["maneuver_t_s"]),
         lst(row["maneuver_sigma_s"]),
+        lst(row["maneuver_lo95_s"]),
+        lst(row["maneuver_hi95_s"]),
         lst(row["lift_to_drag"]),
         lst(row["ballistic_coefficient_kg_m2"]),
         "" if row["chi2_reduced"] is None else _num(row["chi2_reduced"]),

@@ -92,6 +92,13 @@ pub struct SummaryRow {
     pub maneuver_t_s: Vec<f64>,
     /// Their 1-sigmas (s).
     pub maneuver_sigma_s: Vec<f64>,
+    /// The lower and upper ends of their profile-likelihood 95 % intervals (s);
+    /// null for a maneuver without one (and absent in records before them).
+    #[serde(default)]
+    pub maneuver_lo95_s: Vec<Option<f64>>,
+    /// Upper ends likewise.
+    #[serde(default)]
+    pub maneuver_hi95_s: Vec<Option<f64>>,
     /// L/D of each segment.
     pub lift_to_drag: Vec<f64>,
     /// Ballistic coefficient beta = m/(CD S) of each segment (kg/m²).
@@ -108,7 +115,7 @@ pub struct SummaryRow {
 }
 
 /// Columns of `summary.csv` (lists are `;`-separated).
-pub const SUMMARY_COLUMNS: [&str; 15] = [
+pub const SUMMARY_COLUMNS: [&str; 17] = [
     "file",
     "name",
     "sha256",
@@ -118,6 +125,8 @@ pub const SUMMARY_COLUMNS: [&str; 15] = [
     "maneuvers",
     "maneuver_t_s",
     "maneuver_sigma_s",
+    "maneuver_lo95_s",
+    "maneuver_hi95_s",
     "lift_to_drag",
     "ballistic_coefficient_kg_m2",
     "chi2_reduced",
@@ -153,6 +162,16 @@ impl SummaryRow {
             maneuvers: report.maneuvers.len(),
             maneuver_t_s: report.maneuvers.iter().map(|m| m.t_s).collect(),
             maneuver_sigma_s: report.maneuvers.iter().map(|m| m.sigma_s).collect(),
+            maneuver_lo95_s: report
+                .maneuvers
+                .iter()
+                .map(|m| m.interval_95_s.map(|i| i[0]))
+                .collect(),
+            maneuver_hi95_s: report
+                .maneuvers
+                .iter()
+                .map(|m| m.interval_95_s.map(|i| i[1]))
+                .collect(),
             lift_to_drag: report
                 .segments
                 .iter()
@@ -187,6 +206,8 @@ impl SummaryRow {
             maneuvers: 0,
             maneuver_t_s: Vec::new(),
             maneuver_sigma_s: Vec::new(),
+            maneuver_lo95_s: Vec::new(),
+            maneuver_hi95_s: Vec::new(),
             lift_to_drag: Vec::new(),
             ballistic_coefficient_kg_m2: Vec::new(),
             chi2_reduced: None,
@@ -207,6 +228,18 @@ impl SummaryRow {
                 .collect::<Vec<_>>()
                 .join(";")
         };
+        // A list with gaps: an element without a value is empty.
+        let list_opt = |v: &[Option<f64>]| {
+            let mut b = ryu::Buffer::new();
+            v.iter()
+                .map(|x| {
+                    x.map_or(String::new(), |x| {
+                        reentry_fit::io::fmt_f64(&mut b, x).to_string()
+                    })
+                })
+                .collect::<Vec<_>>()
+                .join(";")
+        };
         vec![
             self.file.clone(),
             self.name.clone(),
@@ -220,6 +253,8 @@ impl SummaryRow {
             self.maneuvers.to_string(),
             list(&self.maneuver_t_s),
             list(&self.maneuver_sigma_s),
+            list_opt(&self.maneuver_lo95_s),
+            list_opt(&self.maneuver_hi95_s),
             list(&self.lift_to_drag),
             list(&self.ballistic_coefficient_kg_m2),
             self.chi2_reduced.map(&mut num).unwrap_or_default(),
