@@ -532,10 +532,6 @@ fn sqrt_factor(c: &DMatrix<f64>) -> DMatrix<f64> {
     &eig.eigenvectors * DMatrix::from_diagonal(&d)
 }
 
-/// Predicts the impact of the fitted flight `res` under [`ASSUMPTION`]: the nominal
-/// (the end of the flight of `res.params` from its first track time with
-/// `stop_at_ground`, up to [`IMPACT_HORIZON_S`]), the linearized spread J C Jᵀ
-/// (central differences, step [`DEFAULT_STEP_FRACTION`] × [`scale`]), and, if
 /// The switch times the Monte-Carlo draws from their profile likelihood rather than
 /// the covariance's Gaussian: those whose profile interval differs from the
 /// curvature's by more than `profile::DISAGREEMENT` (`SwitchProfile::disagrees`).
@@ -555,6 +551,10 @@ fn profile_switch_sigmas(res: &FitResult) -> Vec<(usize, f64, [f64; 2])> {
         .collect()
 }
 
+/// Predicts the impact of the fitted flight `res` under [`ASSUMPTION`]: the nominal
+/// (the end of the flight of `res.params` from its first track time with
+/// `stop_at_ground`, up to [`IMPACT_HORIZON_S`]), the linearized spread J C Jᵀ
+/// (central differences, step [`DEFAULT_STEP_FRACTION`] × [`scale`]), and, if
 /// `samples` > 0, a Monte-Carlo spread of `samples` draws θ̂ + L z seeded by `seed`
 /// (a switch time whose profile likelihood disagrees with the curvature drawn from
 /// the profile's split normal, `profile_switch_sigmas`).

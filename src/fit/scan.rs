@@ -174,6 +174,30 @@ impl Candidates {
     fn count(&self) -> usize {
         (0..self.seg_of.len()).filter(|&m| self.contains(m)).count()
     }
+
+    /// The candidates of a scan, or None when none can be tested: no candidate, or
+    /// fewer than one degree of freedom left for the test (weighted rows less the
+    /// free drivers and the step's two; an edited point or an unmeasured range rate
+    /// carries no weight).
+    fn testable(
+        model: &FitModel,
+        p: &ModelParams,
+        obs: &[Observation],
+        sigma: &[Sigma],
+        jac: &DMatrix<f64>,
+        min_side: usize,
+    ) -> Option<Candidates> {
+        if test_dof(model, sigma, jac) < 1.0 {
+            return None;
+        }
+        Some(Candidates::of(p, obs, min_side)).filter(|c| c.count() > 0)
+    }
+}
+
+/// Degrees of freedom of the scan's test: weighted rows less the free drivers and
+/// the new step's two.
+fn test_dof(model: &FitModel, sigma: &[Sigma], jac: &DMatrix<f64>) -> f64 {
+    model.weighted_rows(sigma) as f64 - jac.ncols() as f64 - 2.0
 }
 
 /// A candidate with the linearized joint refit it predicts.
@@ -204,28 +228,12 @@ pub fn scan(
     jac: &DMatrix<f64>,
     min_side: usize,
 ) -> Vec<Candidate> {
-    // Rows that carry weight (an edited point or an unmeasured range rate does not).
-    let rows = model.weighted_rows(sigma);
-    let d = rows as f64 - jac.ncols() as f64 - 2.0;
-    if d < 1.0 {
+    let Some(cands) = Candidates::testable(model, p, obs, sigma, jac, min_side) else {
         return Vec::new();
-    }
-    let cands = Candidates::of(p, obs, min_side);
-    if cands.count() == 0 {
-        return Vec::new();
-    }
+    };
     let partials = Partials::of(model, run, p, obs, sigma);
     let qr = jac.clone().qr();
-    let sweep = Sweep {
-        lift_to_drag_test: model.lift_to_drag_test,
-        q: qr.q(),
-        r,
-        d,
-        rows_per_obs: model.rows(),
-        obs,
-        partials: &partials,
-        cands: &cands,
-    };
+    let sweep = Sweep::new(model, qr.q(), r, jac, sigma, obs, &partials, &cands);
     let all: Vec<(ScanResult, DVector<f64>)> = (0..p.n_segments())
         .filter(|&j| cands.first[j] != usize::MAX)
         .flat_map(|j| sweep.segment(j))
@@ -260,23 +268,14 @@ pub(crate) fn segment_curve(
     j: usize,
     min_side: usize,
 ) -> Vec<(f64, f64)> {
-    let rows = model.weighted_rows(sigma);
-    let d = rows as f64 - jac.ncols() as f64 - 2.0;
-    let cands = Candidates::of(p, obs, min_side);
-    if d < 1.0 || j >= p.n_segments() || cands.first[j] == usize::MAX {
+    let Some(cands) = Candidates::testable(model, p, obs, sigma, jac, min_side)
+        .filter(|c| j < p.n_segments() && c.first[j] != usize::MAX)
+    else {
         return Vec::new();
-    }
-    let partials = Partials::of(model, run, p, obs, sigma);
-    let sweep = Sweep {
-        lift_to_drag_test: model.lift_to_drag_test,
-        q: jac.clone().qr().q(),
-        r,
-        d,
-        rows_per_obs: model.rows(),
-        obs,
-        partials: &partials,
-        cands: &cands,
     };
+    let partials = Partials::of(model, run, p, obs, sigma);
+    let q = jac.clone().qr().q();
+    let sweep = Sweep::new(model, q, r, jac, sigma, obs, &partials, &cands);
     let mut curve: Vec<(f64, f64)> = sweep
         .segment(j)
         .into_iter()
@@ -301,7 +300,31 @@ struct Sweep<'a> {
     cands: &'a Candidates,
 }
 
-impl Sweep<'_> {
+impl<'a> Sweep<'a> {
+    /// The sweep over the residuals `r` with `q` an orthonormal basis of `jac`.
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        model: &FitModel,
+        q: DMatrix<f64>,
+        r: &'a DVector<f64>,
+        jac: &DMatrix<f64>,
+        sigma: &[Sigma],
+        obs: &'a [Observation],
+        partials: &'a Partials,
+        cands: &'a Candidates,
+    ) -> Self {
+        Sweep {
+            lift_to_drag_test: model.lift_to_drag_test,
+            q,
+            r,
+            d: test_dof(model, sigma, jac),
+            rows_per_obs: model.rows(),
+            obs,
+            partials,
+            cands,
+        }
+    }
+
     /// The candidates of segment `j`: from the last observation back to the
     /// segment's first, the suffix sums of UᵀU, UᵀV, VᵀV, Uᵀr, Vᵀr, QᵀU, QᵀV, and at
     /// each candidate τ the linearized χ² decrease of a new switch there.

@@ -151,6 +151,26 @@ pub fn figures(
             p
         },
     };
+    let schedule = schedule_figure(res, &marked);
+    let mut out = vec![altitude, ground, residuals, schedule];
+    out.extend(atmosphere_figure(res));
+    if let Some(imp) = impact {
+        if let Some(panel) = out[1].panels.first_mut() {
+            panel.series.push(Series::markers(
+                "predicted impact",
+                vec![(imp.lon_deg, imp.lat_deg)],
+                3,
+            ));
+        }
+        out.push(impact_figure(imp));
+    }
+    out
+}
+
+/// The fitted schedule: L/D and the ballistic coefficient per segment as steps with
+/// ±1-sigma error bars, in panels `marked` with the switch times and their bands.
+fn schedule_figure(res: &FitResult, marked: &dyn Fn(Vec<Series>, &str) -> Panel) -> Figure {
+    let p = &res.params;
     let t_end = res.run.t_end();
     let ms = res.propagator.vehicle.mass_per_area_kg_m2;
     let mut ld_steps = Vec::new();
@@ -176,7 +196,7 @@ pub fn figures(
         style: Style::ErrorBars(b),
         color: 1,
     };
-    let schedule = Figure {
+    Figure {
         name: NAMES[3].into(),
         title: "Fitted schedule: L/D and ballistic coefficient per segment (±1 sigma); switch times with their 95 % intervals (profile likelihood)".into(),
         x_label: "time (s)".into(),
@@ -193,20 +213,7 @@ pub fn figures(
                 "ballistic coefficient (kg/m2)",
             ),
         ],
-    };
-    let mut out = vec![altitude, ground, residuals, schedule];
-    out.extend(atmosphere_figure(res));
-    if let Some(imp) = impact {
-        if let Some(panel) = out[1].panels.first_mut() {
-            panel.series.push(Series::markers(
-                "predicted impact",
-                vec![(imp.lon_deg, imp.lat_deg)],
-                3,
-            ));
-        }
-        out.push(impact_figure(imp));
     }
-    out
 }
 
 /// The fitted density factor rho/rho_model against altitude over the flown
