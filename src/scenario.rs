@@ -387,6 +387,7 @@ impl Scenario {
             nose_radius_m: c.opt(&veh.nose_radius_m, 1.0, |x| {
                 c.positive(x, "vehicle.nose_radius_m")
             })?,
+            ..Vehicle::default()
         };
 
         // Models.

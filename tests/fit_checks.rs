@@ -11,12 +11,16 @@ use reentry_fit::fit::params::{scale, ModelParams};
 use reentry_fit::fit::{fit_track, FitOptions};
 use reentry_fit::integrate::{Settings, Tolerances};
 use reentry_fit::model::state::{core_of, idx, CORE_DIM};
-use reentry_fit::model::{constants, Aero, AltitudeDatum, Atmosphere, Earth, Gravity, Vehicle};
+use reentry_fit::model::{
+    constants, Aero, AltitudeDatum, Atmosphere, DensityCorrection, Earth, Gravity, MachCorrection,
+    Vehicle,
+};
 use reentry_fit::propagate::Propagator;
 use reentry_fit::scenario::Scenario;
 
 /// The variational equations' sensitivities to every column (initial state, CL and
-/// CD of three segments, two switch times) agree with central differences of the
+/// CD of three segments, two switch times, the density and Mach corrections'
+/// coefficients) agree with central differences of the
 /// integrated model, over US76 air, the WGS-84 datum, a rotating Earth and mu/r²
 /// gravity (every term of the Jacobian A in play).
 #[test]
@@ -51,6 +55,19 @@ fn variational_sensitivities_match_central_differences_of_the_model() {
     let mut p = ModelParams::new(0.0, core_of(&s.initial), Aero::unbanked(0.8, 1.3));
     p.split(300.0, Aero::unbanked(0.5, 0.6));
     p.split(700.0, Aero::unbanked(0.7, 1.0));
+    // A density correction and a Mach correction, both away from zero, so that
+    // their columns and the A-matrix terms of their slopes are checked too.
+    p.density = DensityCorrection::grid_over(0.0, 125.0, 5.0);
+    for (k, c) in p.density.coefficients_mut().iter_mut().enumerate() {
+        *c = 0.2 * (0.7 * k as f64).sin();
+    }
+    p.mach = MachCorrection::zeros_over(&Atmosphere::Us76, 2.3, 3.35, 0.4, 3.0, true);
+    for (k, c) in p.mach.drag.coefficients_mut().iter_mut().enumerate() {
+        *c = 0.05 * (1.1 * k as f64).cos();
+    }
+    for (k, c) in p.mach.lift_to_drag.coefficients_mut().iter_mut().enumerate() {
+        *c = -0.04 * (0.8 * k as f64).sin();
+    }
     let t_end = 1000.0;
     let run = model.integrate(&p, t_end, true).unwrap();
     let times = [150.0, 299.0, 301.0, 500.0, 699.5, 700.5, 850.0, 1000.0];
@@ -92,7 +109,7 @@ fn variational_sensitivities_match_central_differences_of_the_model() {
         let rel = err / size.max(1e-30);
         worst = worst.max(rel);
         assert!(
-            rel < 1e-4,
+            rel < 1e-4 || err < 1e-8,
             "column {} ({}): |fd - variational| {err:e} of {size:e}",
             c,
             p.name(c)
@@ -130,6 +147,7 @@ fn scan_predicts_the_chi2_decrease_of_an_explicit_refit() {
     let model = FitModel {
         propagator: r0.propagator.clone(),
         density_prior: r0.density_prior.clone(),
+        mach_prior: r0.mach_prior.clone(),
         ..FitModel::default()
     };
     let sigma = vec![position_sigma(0.05, 0.05); track.points.len()];

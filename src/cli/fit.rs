@@ -122,6 +122,22 @@ pub struct FitOptionArgs {
     /// 40 %), or take the model's air as it is (off: the thesis's pure model).
     #[arg(long, value_enum, default_value = "on")]
     density_correction: OnOff,
+    /// Fit a smooth correction of CL and CD with Mach number together with the
+    /// vehicle (on: real aerodynamics drift with Mach by several per cent over a
+    /// flight, which the fit would otherwise take for maneuvers), or hold every
+    /// segment's coefficients at every Mach number (off, the default: the
+    /// thesis's model, and the lower detection limit for small L/D steps).
+    #[arg(long, value_enum, default_value = "off")]
+    mach_correction: OnOff,
+    /// Prior sd of the Mach correction's ln factors of CD and of L/D.
+    #[arg(long, value_name = "SIGMA", default_value_t = reentry_fit::fit::mach_prior::SIGMA_LN)]
+    mach_sigma: f64,
+    /// Correlation length of the Mach correction's prior, in ln(Mach).
+    #[arg(long, value_name = "LN_MACH", default_value_t = reentry_fit::fit::mach_prior::CORRELATION_LN_MACH)]
+    mach_correlation: f64,
+    /// Knot spacing of the Mach correction, in ln(Mach).
+    #[arg(long, value_name = "LN_MACH", default_value_t = reentry_fit::fit::mach_prior::KNOT_SPACING_LN_MACH)]
+    mach_knot_spacing: f64,
     /// Prior sd of the density correction, in ln(rho) (default 0.5 for the
     /// exponential model, 0.3 for US76 or a table).
     #[arg(long, value_name = "SIGMA")]
@@ -301,6 +317,12 @@ impl FitOptionArgs {
                 sigma_ln: self.density_sigma,
                 correlation_km: self.density_correlation_km,
                 knot_spacing_km: self.density_knot_spacing_km,
+            },
+            mach_correction: reentry_fit::fit::MachCorrectionOptions {
+                enabled: self.mach_correction == OnOff::On,
+                sigma_ln: self.mach_sigma,
+                correlation_ln_mach: self.mach_correlation,
+                knot_spacing_ln_mach: self.mach_knot_spacing,
             },
             ..FitOptions::default()
         })
@@ -592,6 +614,18 @@ fn write_outputs(a: &FitArgs, outcome: &FitOutcome) -> Result<(), Error> {
                         ),
                         dc.correlation_km,
                         dc.knot_spacing_km
+                    )
+                } else {
+                    "off".to_string()
+                },
+            ),
+            (
+                "mach_correction",
+                if opts.mach_correction.enabled {
+                    let mc = &opts.mach_correction;
+                    format!(
+                        "on: prior sd {} in ln CD and ln L/D, correlation {} in ln Mach, knots every {}",
+                        mc.sigma_ln, mc.correlation_ln_mach, mc.knot_spacing_ln_mach
                     )
                 } else {
                     "off".to_string()

@@ -84,7 +84,7 @@ pub fn factor_at(res: &FitResult, alt_km: f64) -> Option<AirFactor> {
         if k >= 0 && (k as usize) < grid.len() && b.value[i] != 0.0 {
             cols.push(res.params.col_density(k as usize));
             values.push(b.value[i]);
-            knots.push(grid.knot_km(k as usize));
+            knots.push(grid.knot(k as usize));
         }
     }
     let (delta, _) = grid.value_and_slope(alt_km);
@@ -142,8 +142,8 @@ impl AtmosphereReport {
         let prior = res.density_prior.as_ref().map(|p| PriorReport {
             sigma_ln: p.sigma_ln,
             correlation_km: p.correlation_km,
-            knot_spacing_km: grid.dh_km,
-            knots_km: [grid.knot_km(0), grid.knot_km(grid.len().saturating_sub(1))],
+            knot_spacing_km: grid.dx,
+            knots_km: [grid.knot(0), grid.knot(grid.len().saturating_sub(1))],
         });
         // The flown span's ends and the multiples of the step between them (none
         // within half a step of an end).

@@ -51,25 +51,24 @@ pub fn default_sigma_ln(base: &Atmosphere) -> f64 {
     }
 }
 
-/// The Gaussian prior of the coefficients of one grid, ready to whiten.
+/// A squared-exponential Gaussian prior on the coefficients of one B-spline grid,
+/// ready to whiten: what the density correction's prior and the Mach
+/// correction's (`fit::mach_prior`) are made of.
 #[derive(Clone, Debug)]
-pub struct DensityPrior {
-    /// Prior sd of delta (ln rho).
-    pub sigma_ln: f64,
-    /// Correlation length (km).
-    pub correlation_km: f64,
+pub struct KernelPrior {
     /// L⁻¹, with K = L Lᵀ the prior covariance of the coefficients.
     whitening: DMatrix<f64>,
 }
 
-impl DensityPrior {
-    /// The prior of the coefficients of `grid`.
-    pub fn new(grid: &DensityCorrection, sigma_ln: f64, correlation_km: f64) -> Self {
-        let n = grid.len();
-        let s2 = sigma_ln * sigma_ln;
+impl KernelPrior {
+    /// K_ij = sigma² exp(−(x_i − x_j)² / (2 l²)) (+ 1e-6 sigma² on the diagonal)
+    /// over the knots `knots`, l = `correlation` (units of the knots).
+    pub fn new(knots: &[f64], sigma: f64, correlation: f64) -> Self {
+        let n = knots.len();
+        let s2 = sigma * sigma;
         let k = DMatrix::from_fn(n, n, |i, j| {
-            let d = grid.knot_km(i) - grid.knot_km(j);
-            s2 * (-(d * d) / (2.0 * correlation_km * correlation_km)).exp()
+            let d = knots[i] - knots[j];
+            s2 * (-(d * d) / (2.0 * correlation * correlation)).exp()
                 + if i == j { 1e-6 * s2 } else { 0.0 }
         });
         let l = k
@@ -79,16 +78,72 @@ impl DensityPrior {
         let whitening = l
             .solve_lower_triangular(&DMatrix::identity(n, n))
             .expect("L is triangular with a positive diagonal");
-        DensityPrior {
-            sigma_ln,
-            correlation_km,
-            whitening,
-        }
+        KernelPrior { whitening }
     }
 
     /// Number of pseudo-observation rows (one per coefficient).
     pub fn rows(&self) -> usize {
         self.whitening.nrows()
+    }
+
+    /// The pseudo-observations r = L⁻¹ c of `coefficients`, and (if `jacobian`)
+    /// their Jacobian with respect to the columns `cols` of `p` in normalized units
+    /// (`scales`): L⁻¹'s column m for a column that `index` maps to coefficient
+    /// m, zero for the others.
+    pub fn residuals(
+        &self,
+        coefficients: &[f64],
+        index: impl Fn(Column) -> Option<usize>,
+        p: &ModelParams,
+        cols: &[usize],
+        scales: &[f64],
+        jacobian: bool,
+    ) -> (DVector<f64>, Option<DMatrix<f64>>) {
+        assert_eq!(
+            coefficients.len(),
+            self.rows(),
+            "the drivers' grid is the prior's"
+        );
+        let r = &self.whitening * DVector::from_column_slice(coefficients);
+        let j = jacobian.then(|| {
+            let mut j = DMatrix::zeros(self.rows(), cols.len());
+            for (k, (&col, &s)) in cols.iter().zip(scales).enumerate() {
+                if let Some(m) = index(p.column(col)) {
+                    for i in 0..self.rows() {
+                        j[(i, k)] = self.whitening[(i, m)] * s;
+                    }
+                }
+            }
+            j
+        });
+        (r, j)
+    }
+}
+
+/// The Gaussian prior of the density correction's coefficients.
+#[derive(Clone, Debug)]
+pub struct DensityPrior {
+    /// Prior sd of delta (ln rho).
+    pub sigma_ln: f64,
+    /// Correlation length (km).
+    pub correlation_km: f64,
+    kernel: KernelPrior,
+}
+
+impl DensityPrior {
+    /// The prior of the coefficients of `grid`.
+    pub fn new(grid: &DensityCorrection, sigma_ln: f64, correlation_km: f64) -> Self {
+        let knots: Vec<f64> = (0..grid.len()).map(|k| grid.knot(k)).collect();
+        DensityPrior {
+            sigma_ln,
+            correlation_km,
+            kernel: KernelPrior::new(&knots, sigma_ln, correlation_km),
+        }
+    }
+
+    /// Number of pseudo-observation rows (one per coefficient).
+    pub fn rows(&self) -> usize {
+        self.kernel.rows()
     }
 
     /// The prior sd of delta at a knot (for reports).
@@ -107,25 +162,12 @@ impl DensityPrior {
         scales: &[f64],
         jacobian: bool,
     ) -> (DVector<f64>, Option<DMatrix<f64>>) {
-        assert_eq!(
-            p.density.len(),
-            self.rows(),
-            "the drivers' density grid is the prior's"
-        );
-        let c = DVector::from_column_slice(p.density.coefficients());
-        let r = &self.whitening * c;
-        let j = jacobian.then(|| {
-            let mut j = DMatrix::zeros(self.rows(), cols.len());
-            for (k, (&col, &s)) in cols.iter().zip(scales).enumerate() {
-                if let Column::Density(m) = p.column(col) {
-                    for i in 0..self.rows() {
-                        j[(i, k)] = self.whitening[(i, m)] * s;
-                    }
-                }
-            }
-            j
-        });
-        (r, j)
+        let index = |c| match c {
+            Column::Density(m) => Some(m),
+            _ => None,
+        };
+        self.kernel
+            .residuals(p.density.coefficients(), index, p, cols, scales, jacobian)
     }
 }
 
@@ -145,7 +187,7 @@ mod tests {
         let n = grid.len();
         let s2 = 0.09;
         let k = DMatrix::from_fn(n, n, |i, j| {
-            let d = grid.knot_km(i) - grid.knot_km(j);
+            let d = grid.knot(i) - grid.knot(j);
             s2 * (-(d * d) / (2.0 * CORRELATION_KM * CORRELATION_KM)).exp()
                 + if i == j { 1e-6 * s2 } else { 0.0 }
         });

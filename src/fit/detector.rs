@@ -24,6 +24,7 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, DVector};
 
 use super::density_prior::{default_sigma_ln, DensityPrior};
+use super::mach_prior::{track_ln_mach, MachPrior};
 use super::editing::{self, EditedPoint};
 use super::evaluate::{
     measurement_rows, position_sigma, residual_km, weighted_rows, FitModel, Sigma,
@@ -38,7 +39,7 @@ use super::scan::{scan, segment_curve, Candidate, ScanResult};
 use super::significance::{nested_f_test, wald_lift_to_drag_test, wald_switch_test};
 use super::window::{apply_fixed, free_columns, RunOptions, Solver, WindowFit};
 use crate::error::{Error, InputError};
-use crate::model::{Aero, DensityCorrection, Vehicle};
+use crate::model::{Aero, DensityCorrection, MachCorrection, Vehicle};
 use crate::propagate::Propagator;
 use crate::track::{Observation, Track};
 
@@ -105,6 +106,7 @@ pub fn fit_track_observed(
     let started = std::time::Instant::now();
     let without = FitOptions {
         density_correction: super::options::DensityCorrectionOptions::off(),
+        mach_correction: super::options::MachCorrectionOptions::off(),
         ..opts.clone()
     };
     let first = Detector::new(track, &without, observer.clone())?.run()?;
@@ -177,6 +179,9 @@ pub(crate) struct Detector<'a> {
     /// The grid of the density correction, its coefficients zero (none when the
     /// correction is off).
     density_grid: DensityCorrection,
+    /// The grid and anchor of the Mach correction, its coefficients zero (none
+    /// when the correction is off).
+    mach_grid: MachCorrection,
     /// The model, options and observer every least-squares run shares.
     solver: Solver<'a>,
     /// The sigmas of the observations as given (or assumed).
@@ -213,6 +218,7 @@ impl<'a> Detector<'a> {
         let obs = &track.points;
         let (base_sigma, sigma_source) = base_sigmas(track, opts);
         let density_grid = density_grid(track, opts);
+        let mach_grid = mach_grid(track, opts);
         let model = FitModel {
             propagator: Propagator {
                 earth: opts.earth.clone(),
@@ -225,7 +231,7 @@ impl<'a> Detector<'a> {
             },
             jacobian: opts.jacobian,
             with_range_rate: track.has_range_rate(),
-            lift_to_drag_test: !density_grid.is_empty()
+            lift_to_drag_test: (!density_grid.is_empty() || !mach_grid.is_empty())
                 && !opts
                     .fixed
                     .iter()
@@ -238,6 +244,10 @@ impl<'a> Detector<'a> {
                         .unwrap_or_else(|| default_sigma_ln(&opts.earth.atmosphere)),
                     dc.correlation_km,
                 )
+            }),
+            mach_prior: (!mach_grid.is_empty()).then(|| {
+                let mc = &opts.mach_correction;
+                MachPrior::new(&mach_grid, mc.sigma_ln, mc.correlation_ln_mach)
             }),
             budget: super::budget::Budget::start(opts.work_limit),
             ..FitModel::default()
@@ -260,6 +270,7 @@ impl<'a> Detector<'a> {
             track,
             settled: None,
             density_grid,
+            mach_grid,
             solver: Solver {
                 model,
                 opts,
@@ -605,6 +616,7 @@ impl<'a> Detector<'a> {
         let x0 = guess::initial_state(obs, model.propagator.earth.radius_km);
         let mut p = ModelParams::new(t0, x0, Aero::unbanked(0.5, 1.0));
         p.density = self.density_grid;
+        p.mach = self.mach_grid;
         apply_fixed(&mut p, opts);
         p.schedule.segments[0] = guess::aero_by_scan(
             model,
@@ -640,6 +652,7 @@ impl<'a> Detector<'a> {
             .map_err(Error::Fit)?;
         if n_w < self.obs().len() {
             run.decrease_tol = WINDOW_DECREASE_TOL;
+            run.window = true;
         }
         let mut f = self
             .solver
@@ -863,6 +876,7 @@ impl<'a> Detector<'a> {
                     trial = settled.clone();
                 } else {
                     trial.density = settled.density;
+                    trial.mach = settled.mach;
                 }
             }
             let a = trial.aero(s.segment).clone();
@@ -1076,6 +1090,7 @@ impl<'a> Detector<'a> {
             run: fit.run,
             propagator: model.propagator.clone(),
             density_prior: model.density_prior.clone(),
+            mach_prior: model.mach_prior.clone(),
             epoch_utc: self.track.epoch_utc.clone(),
             measurements: describe_measurements(self.track),
         }
@@ -1105,6 +1120,35 @@ fn density_grid(track: &Track, opts: &FitOptions) -> DensityCorrection {
         return DensityCorrection::none();
     }
     DensityCorrection::grid_over(lo, hi.max(lo + dc.knot_spacing_km), dc.knot_spacing_km)
+}
+
+/// The grid of the Mach correction of a fit of `track`: knots
+/// `knot_spacing_ln_mach` apart over the Mach numbers the track flies (from its
+/// chord speeds, `mach_prior::track_ln_mach`), anchored at the first ones' (the
+/// mean of the first five). Empty when the correction is off or there is no air.
+fn mach_grid(track: &Track, opts: &FitOptions) -> MachCorrection {
+    let mc = &opts.mach_correction;
+    if !mc.enabled || matches!(opts.earth.atmosphere, crate::model::Atmosphere::Vacuum) {
+        return MachCorrection::none();
+    }
+    let sound = MachCorrection::zeros_over(&opts.earth.atmosphere, 0.0, 1.0, 1.0, 0.0, false);
+    let u = track_ln_mach(&track.points, &opts.earth, &sound);
+    let (lo, hi) = u
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    if u.is_empty() || hi < lo {
+        return MachCorrection::none();
+    }
+    let first = &u[..u.len().min(5)];
+    let anchor = first.iter().sum::<f64>() / first.len() as f64;
+    MachCorrection::zeros_over(
+        &opts.earth.atmosphere,
+        lo,
+        hi.max(lo + mc.knot_spacing_ln_mach),
+        mc.knot_spacing_ln_mach,
+        anchor,
+        true,
+    )
 }
 
 /// The sigmas of the observations and where they came from: `--sigma-km` for every
@@ -1358,6 +1402,7 @@ mod tests {
         p.split(400.0, s.schedule.segments[1].clone());
         p.split(550.0, s.schedule.segments[1].clone());
         p.density = d.density_grid;
+        p.mach = d.mach_grid;
         let planted = Detection {
             f_ratio: f64::NAN,
             delta_chi2: f64::NAN,

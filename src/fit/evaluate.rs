@@ -10,7 +10,7 @@ use super::params::ModelParams;
 use crate::integrate::{DenseOutput, IntegrateError};
 use crate::model::state::{idx, CORE_DIM};
 use crate::model::variational::VariationalDynamics;
-use crate::model::Earth;
+use crate::model::{Earth, Vehicle};
 use crate::propagate::{Propagator, SegmentedSystem};
 use crate::track::Observation;
 
@@ -42,6 +42,9 @@ pub struct FitModel {
     /// The prior of the density correction, when the drivers have one: its
     /// pseudo-observations follow the observations' rows.
     pub density_prior: Option<super::density_prior::DensityPrior>,
+    /// The prior of the Mach correction, when the drivers have one: its
+    /// pseudo-observations follow the density prior's.
+    pub mach_prior: Option<super::mach_prior::MachPrior>,
     /// Whether a switch is a maneuver by its L/D change (the density correction is
     /// fitted and L/D is free: see `fit::significance`), or by its change of L/D and
     /// CD together.
@@ -59,6 +62,8 @@ struct Sensitivities<'a> {
     n_cols: usize,
     /// The model's Earth with `p`'s density correction.
     earth: Earth,
+    /// The model's vehicle with `p`'s Mach correction.
+    vehicle: Vehicle,
 }
 
 impl SegmentedSystem for Sensitivities<'_> {
@@ -77,7 +82,7 @@ impl SegmentedSystem for Sensitivities<'_> {
         let prop = &self.model.propagator;
         VariationalDynamics::new(
             &self.earth,
-            &prop.vehicle,
+            &self.vehicle,
             self.p.aero(j),
             prop.heading_rate,
             self.n_cols,
@@ -85,6 +90,11 @@ impl SegmentedSystem for Sensitivities<'_> {
             ln_cd_col,
             if self.n_cols > 0 {
                 self.p.col_density(0)
+            } else {
+                usize::MAX
+            },
+            if self.n_cols > 0 {
+                self.p.col_mach(0)
             } else {
                 usize::MAX
             },
@@ -285,6 +295,7 @@ impl FitModel {
     /// Rows of the density prior's pseudo-observations (0 without a prior).
     pub fn prior_rows(&self) -> usize {
         self.density_prior.as_ref().map_or(0, |p| p.rows())
+            + self.mach_prior.as_ref().map_or(0, |p| p.rows())
     }
 
     /// Residual rows that carry weight: the observations' (`weighted_rows`) and the
@@ -304,19 +315,26 @@ impl FitModel {
         cols: &[usize],
         scales: &[f64],
     ) -> (DVector<f64>, Option<DMatrix<f64>>) {
-        let (r, j) = self.residuals(run, obs, sigma, cols, scales);
-        let Some(prior) = &self.density_prior else {
-            return (r, j);
-        };
-        let (rp, jp) = prior.residuals(p, cols, scales, j.is_some());
-        let n = r.len();
-        let r = DVector::from_iterator(n + rp.len(), r.iter().chain(rp.iter()).copied());
-        let j = j.zip(jp).map(|(j, jp)| {
-            let mut out = DMatrix::zeros(n + jp.nrows(), j.ncols());
-            out.rows_mut(0, n).copy_from(&j);
-            out.rows_mut(n, jp.nrows()).copy_from(&jp);
-            out
-        });
+        let (mut r, mut j) = self.residuals(run, obs, sigma, cols, scales);
+        let want = j.is_some();
+        let priors = [
+            self.density_prior
+                .as_ref()
+                .map(|prior| prior.residuals(p, cols, scales, want)),
+            self.mach_prior
+                .as_ref()
+                .map(|prior| prior.residuals(p, cols, scales, want)),
+        ];
+        for (rp, jp) in priors.into_iter().flatten() {
+            let n = r.len();
+            r = DVector::from_iterator(n + rp.len(), r.iter().chain(rp.iter()).copied());
+            j = j.zip(jp).map(|(j, jp)| {
+                let mut out = DMatrix::zeros(n + jp.nrows(), j.ncols());
+                out.rows_mut(0, n).copy_from(&j);
+                out.rows_mut(n, jp.nrows()).copy_from(&jp);
+                out
+            });
+        }
         (r, j)
     }
 
@@ -346,6 +364,10 @@ impl FitModel {
             earth: Earth {
                 density_correction: p.density,
                 ..self.propagator.earth.clone()
+            },
+            vehicle: Vehicle {
+                mach_correction: p.mach,
+                ..self.propagator.vehicle
             },
         };
         let mut y = vec![0.0; system.dim()];

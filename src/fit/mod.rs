@@ -2,6 +2,7 @@
 //! Levenberg–Marquardt solver, the maneuver scan and its tests, the detector that
 //! drives them, the result and the report.
 
+pub mod aero;
 pub mod air;
 pub mod budget;
 pub mod density_prior;
@@ -11,6 +12,7 @@ pub mod evaluate;
 pub mod guess;
 pub mod impact;
 pub mod lm;
+pub mod mach_prior;
 pub mod observer;
 pub mod options;
 pub mod params;
@@ -24,5 +26,5 @@ pub(crate) mod window;
 pub use detector::{fit_track, fit_track_observed};
 pub use evaluate::JacobianMethod;
 pub use observer::{FitObserver, SolverLogEntry};
-pub use options::{DensityCorrectionOptions, FitOptions, Fixed, SigmaSource};
+pub use options::{DensityCorrectionOptions, FitOptions, Fixed, MachCorrectionOptions, SigmaSource};
 pub use result::{Detection, FitResult, SegmentSigmas};

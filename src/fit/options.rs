@@ -103,6 +103,48 @@ impl Default for DensityCorrectionOptions {
     }
 }
 
+/// The Mach correction a fit estimates with the vehicle (docs/model.md, "Mach
+/// correction"): the ln factors d (of CD, and of CL alike) and l (of L/D) as cubic
+/// B-splines in ln(Mach) over the Mach numbers the track flies, one at the first
+/// tracked Mach number, with a Gaussian prior.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MachCorrectionOptions {
+    /// Whether the correction is fitted (`--mach-correction on`) or every
+    /// segment's coefficients hold at every Mach number (`off`, the default: the
+    /// thesis's model). Off by default because a free smooth L/D drift also takes
+    /// up part of a small L/D step: docs/model.md, "Mach correction", gives the
+    /// detection limits with and without it.
+    pub enabled: bool,
+    /// Prior sd of d and of l.
+    pub sigma_ln: f64,
+    /// Correlation length of the prior in ln(Mach).
+    pub correlation_ln_mach: f64,
+    /// Knot spacing in ln(Mach).
+    pub knot_spacing_ln_mach: f64,
+}
+
+impl Default for MachCorrectionOptions {
+    fn default() -> Self {
+        use super::mach_prior as m;
+        MachCorrectionOptions {
+            enabled: false,
+            sigma_ln: m::SIGMA_LN,
+            correlation_ln_mach: m::CORRELATION_LN_MACH,
+            knot_spacing_ln_mach: m::KNOT_SPACING_LN_MACH,
+        }
+    }
+}
+
+impl MachCorrectionOptions {
+    /// Off: the segments' coefficients at every Mach number.
+    pub fn off() -> Self {
+        MachCorrectionOptions {
+            enabled: false,
+            ..Self::default()
+        }
+    }
+}
+
 impl DensityCorrectionOptions {
     /// Off: the model's air as it is.
     pub fn off() -> Self {
@@ -162,6 +204,8 @@ pub struct FitOptions {
     pub min_side_points: usize,
     /// The density correction (`--density-correction`).
     pub density_correction: DensityCorrectionOptions,
+    /// The Mach correction of the aerodynamics (on by default).
+    pub mach_correction: MachCorrectionOptions,
     /// The most work the fit may do (`--max-work`, `--time-limit`): past it the fit
     /// stops with its last complete solution, not converged.
     pub work_limit: crate::fit::budget::WorkLimit,
@@ -186,6 +230,7 @@ impl Default for FitOptions {
             jacobian: JacobianMethod::Variational,
             min_side_points: 5,
             density_correction: DensityCorrectionOptions::default(),
+            mach_correction: MachCorrectionOptions::default(),
             work_limit: crate::fit::budget::WorkLimit::default(),
         }
     }
@@ -243,6 +288,10 @@ impl FitOptions {
         }
         positive("the density prior's correlation length", dc.correlation_km)?;
         positive("the density correction's knot spacing", dc.knot_spacing_km)?;
+        let mc = &self.mach_correction;
+        positive("the Mach prior's sigma", mc.sigma_ln)?;
+        positive("the Mach prior's correlation length", mc.correlation_ln_mach)?;
+        positive("the Mach correction's knot spacing", mc.knot_spacing_ln_mach)?;
         for (i, f) in self.fixed.iter().enumerate() {
             f.check().map_err(Error::Usage)?;
             if self.fixed[..i].iter().any(|g| g.same_driver(f)) {

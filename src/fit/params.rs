@@ -5,7 +5,9 @@
 //! Column layout of the full parameter vector: the six initial-state components
 //! (v, gamma, psi, h, lat, lon at the first track time), then the L/D and ln(CD) of
 //! each segment, then the switch times, then the coefficients of the density
-//! correction (docs/model.md, "Density correction").
+//! correction (docs/model.md, "Density correction"), then those of the Mach
+//! correction: its d (ln CD factor) coefficients, then its l (ln L/D factor) ones
+//! (docs/model.md, "Mach correction").
 //!
 //! A segment's aerodynamics are driven as L/D and ln(CD) (CL = L/D · CD), not as CL
 //! and CD: L/D is what a track determines best, and a density error delta
@@ -14,7 +16,7 @@
 //! would crawl along.
 
 use crate::model::state::{from_core, CoreState, State, CORE_DIM};
-use crate::model::{Aero, DensityCorrection, Schedule};
+use crate::model::{Aero, DensityCorrection, MachCorrection, Schedule};
 
 /// Names of the initial-state drivers, in column order, with their units.
 pub const STATE_NAMES: [&str; CORE_DIM] = [
@@ -40,6 +42,9 @@ pub struct ModelParams {
     /// The density correction delta(h) = ln(rho / rho_model): its grid and
     /// coefficients (none: the model's air).
     pub density: DensityCorrection,
+    /// The Mach correction of CL and CD: its grid, anchor and coefficients (none:
+    /// the segments' coefficients at every Mach number).
+    pub mach: MachCorrection,
 }
 
 /// What a column holds.
@@ -55,6 +60,10 @@ pub enum Column {
     Switch(usize),
     /// Coefficient `m` of the density correction.
     Density(usize),
+    /// Coefficient `m` of the Mach correction's d (ln CD factor).
+    MachCd(usize),
+    /// Coefficient `m` of the Mach correction's l (ln L/D factor).
+    MachLd(usize),
 }
 
 impl ModelParams {
@@ -65,6 +74,7 @@ impl ModelParams {
             x0,
             schedule: Schedule::constant(aero),
             density: DensityCorrection::none(),
+            mach: MachCorrection::none(),
         }
     }
 
@@ -90,7 +100,7 @@ impl ModelParams {
 
     /// Total number of columns.
     pub fn n_columns(&self) -> usize {
-        self.col_density(0) + self.density.len()
+        self.col_mach(0) + self.mach.len()
     }
 
     /// Column of L/D of segment `j`.
@@ -113,6 +123,12 @@ impl ModelParams {
         CORE_DIM + 2 * self.n_segments() + self.switches_s().len() + m
     }
 
+    /// Column of the Mach correction's coefficient `m`: d's for `m` below
+    /// `mach.drag.len()`, then l's.
+    pub fn col_mach(&self, m: usize) -> usize {
+        self.col_density(0) + self.density.len() + m
+    }
+
     /// What column `c` holds.
     pub fn column(&self, c: usize) -> Column {
         let na = 2 * self.n_segments();
@@ -127,8 +143,12 @@ impl ModelParams {
             }
         } else if c < self.col_density(0) {
             Column::Switch(c - CORE_DIM - na)
-        } else {
+        } else if c < self.col_mach(0) {
             Column::Density(c - self.col_density(0))
+        } else if c < self.col_mach(self.mach.drag.len()) {
+            Column::MachCd(c - self.col_mach(0))
+        } else {
+            Column::MachLd(c - self.col_mach(self.mach.drag.len()))
         }
     }
 
@@ -140,6 +160,8 @@ impl ModelParams {
             Column::LnCd(j) => self.schedule.segments[j].cd.ln(),
             Column::Switch(k) => self.schedule.switch_times_s[k],
             Column::Density(m) => self.density.coefficients()[m],
+            Column::MachCd(m) => self.mach.drag.coefficients()[m],
+            Column::MachLd(m) => self.mach.lift_to_drag.coefficients()[m],
         }
     }
 
@@ -159,6 +181,8 @@ impl ModelParams {
             }
             Column::Switch(k) => self.schedule.switch_times_s[k] = v,
             Column::Density(m) => self.density.coefficients_mut()[m] = v,
+            Column::MachCd(m) => self.mach.drag.coefficients_mut()[m] = v,
+            Column::MachLd(m) => self.mach.lift_to_drag.coefficients_mut()[m] = v,
         }
     }
 
@@ -170,6 +194,8 @@ impl ModelParams {
             Column::LnCd(j) => format!("ln_cd[{j}]"),
             Column::Switch(k) => format!("switch[{k}]_s"),
             Column::Density(m) => format!("density[{m}]"),
+            Column::MachCd(m) => format!("mach_ln_cd[{m}]"),
+            Column::MachLd(m) => format!("mach_ln_ld[{m}]"),
         }
     }
 
@@ -218,6 +244,8 @@ pub fn scale(p: &ModelParams, c: usize) -> f64 {
         // 10 % of the density: a fifth to a third of the prior's sd, so that the
         // directions only the prior holds are as well scaled as the others.
         Column::Density(_) => 0.1,
+        // 1 % of CD or of L/D: about what a track pins a smooth drift to.
+        Column::MachCd(_) | Column::MachLd(_) => 1e-2,
     }
 }
 
@@ -243,5 +271,8 @@ pub fn bounds(p: &ModelParams, c: usize, t_end_s: f64, min_gap_s: f64) -> (f64, 
         // times the largest prior sd (the exponential model's 0.5); a base model
         // further off than that is the wrong model, not an error to correct.
         Column::Density(_) => (-1.5, 1.5),
+        // A factor of 1.65 either way: five times the prior's sd; an aerodynamic
+        // drift larger than that is a different vehicle, not a drift.
+        Column::MachCd(_) | Column::MachLd(_) => (-0.5, 0.5),
     }
 }

@@ -26,6 +26,12 @@ pub struct SegmentReport {
     pub segment: SegmentView,
     /// 1-sigma.
     pub sigma: SegmentSigmas,
+    /// The L/D the segment flew: the mean over its span of its L/D times the
+    /// Mach correction's factor (its `lift_to_drag` without the correction, which
+    /// with it is the L/D at the anchor's Mach number; `fit::aero`).
+    pub flown_lift_to_drag: f64,
+    /// Its 1-sigma.
+    pub sigma_flown_lift_to_drag: f64,
 }
 
 /// 1-sigma of a maneuver's quantities.
@@ -192,6 +198,8 @@ pub struct FitReport {
     pub model: ModelReport,
     /// The air: base model, the density correction and what the fit made of it.
     pub atmosphere: super::air::AtmosphereReport,
+    /// The Mach correction of the aerodynamics: its factors against Mach.
+    pub aerodynamics: super::aero::AerodynamicsReport,
     /// The predicted impact (with `--predict-impact`), assuming no further maneuver.
     pub impact: Option<crate::fit::impact::ImpactPrediction>,
     /// Why no impact was predicted, when one was asked for and none could be.
@@ -250,9 +258,12 @@ fn segments(res: &FitResult) -> Vec<SegmentReport> {
     (0..p.n_segments())
         .map(|j| {
             let (start, end) = p.segment_span_s(j, res.run.t_end());
+            let (flown, sigma_flown) = super::aero::flown_lift_to_drag(res, j);
             SegmentReport {
                 segment: SegmentView::new(start, end, p.aero(j), ms),
                 sigma: res.segment_sigmas(j),
+                flown_lift_to_drag: flown,
+                sigma_flown_lift_to_drag: sigma_flown,
             }
         })
         .collect()
@@ -385,6 +396,14 @@ fn notes(res: &FitResult, rms_km: f64, max_maneuvers: usize) -> Vec<String> {
         notes.push(format!(
             "The density correction is fitted (prior sd {:.2} in ln rho, correlation {:.0} km): a density error scales lift and drag alike, so the absolute ballistic coefficient is known only as well as the air is, and its sigma includes the prior's; L/D is not affected, and maneuvers are tested by their L/D change.",
             prior.sigma_ln, prior.correlation_km
+        ));
+    }
+    if let Some(prior) = &res.mach_prior {
+        notes.push(format!(
+            "The Mach correction is fitted (prior sd {:.2} in ln CD and ln L/D, correlation {} in ln Mach): each segment's CL, CD and L/D are its coefficients at Mach {:.1}, where the factors are one; a segment flown far from that Mach number knows them only through the fitted drift, so its flown L/D (the mean of what it flew) is the one to read. A free smooth L/D drift also takes up part of a small L/D step: maneuvers are tested against every drift the prior allows.",
+            prior.sigma_ln,
+            prior.correlation_ln_mach,
+            res.params.mach.anchor_ln_mach.exp()
         ));
     }
     notes.extend(profile_notes(res));
@@ -534,6 +553,7 @@ impl FitReport {
             },
             model: ModelReport::of(&res.propagator.earth),
             atmosphere: super::air::AtmosphereReport::of(res),
+            aerodynamics: super::aero::AerodynamicsReport::of(res),
             impact: None,
             impact_error: None,
             edited_points: res.residuals.edited.clone(),
@@ -581,6 +601,9 @@ impl FitReport {
         }
         let _ = writeln!(*s, "  measurements: {}", self.measurements);
         let _ = writeln!(*s, "  {}", self.atmosphere.summary_line());
+        if let Some(line) = self.aerodynamics.summary_line() {
+            let _ = writeln!(*s, "  {line}");
+        }
         if !self.edited_points.is_empty() {
             let lines: Vec<String> = self
                 .edited_points
@@ -722,9 +745,17 @@ impl FitReport {
         }
         let _ = writeln!(*s, "  segments:");
         for g in &self.segments {
+            let flown = if self.aerodynamics.mach_correction {
+                format!(
+                    ", flown L/D {}",
+                    pm(g.flown_lift_to_drag, g.sigma_flown_lift_to_drag)
+                )
+            } else {
+                String::new()
+            };
             let _ = writeln!(
                 *s,
-                "   {:8.2} .. {:8.2} s: L/D {}, beta {} kg/m2 (CL {:.5}, CD {:.5})",
+                "   {:8.2} .. {:8.2} s: L/D {}, beta {} kg/m2 (CL {:.5}, CD {:.5}){flown}",
                 g.segment.start_s,
                 g.segment.end_s,
                 pm(g.segment.lift_to_drag, g.sigma.lift_to_drag),

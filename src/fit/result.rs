@@ -182,6 +182,8 @@ pub struct FitResult {
     pub propagator: Propagator,
     /// The prior of the density correction, when it was fitted.
     pub density_prior: Option<super::density_prior::DensityPrior>,
+    /// The prior of the Mach correction, if it was fitted.
+    pub mach_prior: Option<super::mach_prior::MachPrior>,
     /// UTC of t = 0 when the track gave UTC times.
     pub epoch_utc: Option<String>,
     /// What was measured, in words.
@@ -216,6 +218,7 @@ impl FitResult {
     ) -> Result<Trajectory, IntegrateError> {
         let mut propagator = self.propagator.clone();
         propagator.earth.density_correction = p.density;
+        propagator.vehicle.mach_correction = p.mach;
         propagator.fly(
             p.t0_s,
             &p.initial_state(),

@@ -36,8 +36,10 @@ pub(crate) struct Solver<'a> {
 pub(crate) struct RunOptions<'h> {
     /// Switch times held where they are.
     pub hold_switches_s: &'h [f64],
-    /// Hold the density correction where it is.
+    /// Hold the density and Mach corrections where they are.
     pub hold_density: bool,
+    /// Whether the run fits a window short of the whole track.
+    pub window: bool,
     /// χ² per weighted row above which, after a few iterations, the run stops: a
     /// misfit that refining the drivers will not cure.
     pub misfit_chi2_per_row: Option<f64>,
@@ -124,7 +126,7 @@ pub(crate) fn free_columns(p: &ModelParams, opts: &FitOptions) -> Vec<usize> {
             Column::LiftToDrag(_) => !fixed(&|f| matches!(f, Fixed::LiftToDrag(_))),
             Column::LnCd(_) => !fixed(&|f| matches!(f, Fixed::Cd(_))),
             Column::Switch(k) => !opts.known_switches_s.contains(&p.switches_s()[k]),
-            Column::Density(_) => true,
+            Column::Density(_) | Column::MachCd(_) | Column::MachLd(_) => true,
         })
         .collect()
 }
@@ -268,6 +270,16 @@ impl Solver<'_> {
         let mut free = free_columns(p0, self.opts);
         let reached = self.reached_altitudes_km(obs);
         let grid = &p0.density;
+        let reached_mach = (!p0.mach.is_empty())
+            .then(|| {
+                super::mach_prior::track_ln_mach(obs, &model.propagator.earth, &p0.mach)
+                    .into_iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), u| {
+                        (a.min(u), b.max(u))
+                    })
+            })
+            .filter(|(a, b)| a <= b);
+        let mach_grid = &p0.mach.lift_to_drag;
         free.retain(|&c| match p0.column(c) {
             Column::Switch(k) => !run.hold_switches_s.contains(&p0.switches_s()[k]),
             // A coefficient whose B-spline the window's flight has not reached (its
@@ -277,8 +289,23 @@ impl Solver<'_> {
             Column::Density(m) => {
                 !run.hold_density
                     && reached.is_none_or(|(lo, hi)| {
-                        let h = grid.knot_km(m);
-                        h + 3.0 * grid.dh_km > lo && h - 3.0 * grid.dh_km < hi
+                        let h = grid.knot(m);
+                        h + 3.0 * grid.dx > lo && h - 3.0 * grid.dx < hi
+                    })
+            }
+            // The Mach correction's likewise, in ln(Mach), and held with the
+            // density; but a window (not the whole track) frees only the knots
+            // within half a spacing of the Mach numbers it has flown: one just
+            // beyond its newest data would bend the drift there as a step of the
+            // newest L/D would, and hide a maneuver at the window's end from the
+            // scan. The anchor's knot is the gauge, always held (at zero).
+            Column::MachCd(m) | Column::MachLd(m) => {
+                let reach = if run.window { 0.5 } else { 3.0 } * mach_grid.dx;
+                !run.hold_density
+                    && m != p0.mach.anchor_knot()
+                    && reached_mach.is_none_or(|(lo, hi)| {
+                        let u = mach_grid.knot(m);
+                        u + reach > lo && u - reach < hi
                     })
             }
             _ => true,

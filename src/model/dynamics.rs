@@ -32,6 +32,9 @@ pub struct Vehicle {
     pub mass_per_area_kg_m2: f64,
     /// Nose radius for the Sutton–Graves heating rate (m).
     pub nose_radius_m: f64,
+    /// The fit's smooth correction of CL and CD with Mach, common to every
+    /// segment (none unless a fit estimates it; `model::mach_correction`).
+    pub mach_correction: super::MachCorrection,
 }
 
 impl Default for Vehicle {
@@ -40,6 +43,7 @@ impl Default for Vehicle {
         Vehicle {
             mass_per_area_kg_m2: super::constants::THESIS_MASS_PER_AREA_KG_M2,
             nose_radius_m: 1.0,
+            mach_correction: super::MachCorrection::none(),
         }
     }
 }
@@ -83,6 +87,9 @@ pub struct EntryDynamics {
     cl_sin_bank: f64,
     /// The segment's CL and CD factors against Mach, if any.
     mach: Option<std::sync::Arc<super::MachFactors>>,
+    /// The fit's Mach correction (empty: none) and its values at its anchor.
+    mach_correction: super::MachCorrection,
+    mach_anchor: (f64, f64),
 }
 
 impl EntryDynamics {
@@ -97,6 +104,8 @@ impl EntryDynamics {
             cl_cos_bank: aero.cl * cb,
             cl_sin_bank: aero.cl * sb,
             mach: aero.mach.clone(),
+            mach_correction: vehicle.mach_correction,
+            mach_anchor: vehicle.mach_correction.anchor_values(),
         }
     }
 }
@@ -155,6 +164,13 @@ impl EntryDynamics {
                 (self.cd * fd, self.cl_cos_bank * fl, self.cl_sin_bank * fl)
             }
         };
+        // The fit's Mach correction, when it has one: CD e^d, CL e^(d + l).
+        let (cd, clc, cls) = if self.mach_correction.is_empty() {
+            (cd, clc, cls)
+        } else {
+            let (fd, fl) = self.mach_factors(v, h_air);
+            (cd * fd, clc * fl, cls * fl)
+        };
         let v_r = v * inv_r;
         let ground = v * cg;
         let ground_r = ground * inv_r;
@@ -184,6 +200,30 @@ impl EntryDynamics {
             rates.dpsi += -2.0 * w * (sg / cg * cp * cl - sl) + w2r / (v * cg) * sp * sl * cl;
         }
         rates
+    }
+
+    /// The Mach correction's factors (of CD, of CL) at speed `v` and air altitude
+    /// `h_air` (docs/model.md, "Mach correction").
+    #[inline]
+    pub(crate) fn mach_factors(&self, v: f64, h_air: f64) -> (f64, f64) {
+        let (_, _, f) = self.mach_at(v, h_air);
+        (f.ln_cd.exp(), (f.ln_cd + f.ln_ld).exp())
+    }
+
+    /// u = ln(M), ∂u/∂h and the Mach correction's d, l and slopes at speed `v`
+    /// and air altitude `h_air`.
+    #[inline]
+    pub(crate) fn mach_at(
+        &self,
+        v: f64,
+        h_air: f64,
+    ) -> (f64, f64, super::mach_correction::MachFactorsAt) {
+        let (u, du_dh) = self.mach_correction.ln_mach(v, h_air);
+        (u, du_dh, self.mach_correction.at_relative(u, self.mach_anchor))
+    }
+
+    pub(crate) fn mach_correction(&self) -> &super::MachCorrection {
+        &self.mach_correction
     }
 
     pub(crate) fn earth(&self) -> &Earth {

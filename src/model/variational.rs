@@ -1,12 +1,14 @@
 //! The six-state model the fit integrates (v, gamma, psi, h, lat, lon: the along-track
 //! and north/east distances are not observed) together with its forward-sensitivity
 //! (variational) equations S' = A S + B, where A = ∂f/∂x and B = ∂f/∂θ for the
-//! parameters θ: the L/D and ln(CD) of the segment in force and the density
-//! correction's coefficients (a switch time's sensitivity starts at the switch).
+//! parameters θ: the L/D and ln(CD) of the segment in force, the density
+//! correction's coefficients and the Mach correction's (a switch time's
+//! sensitivity starts at the switch).
 //!
 //! Layout of the augmented state: the six states, then one six-vector per parameter
 //! column, `y[6 + 6 c + i] = ∂x_i / ∂θ_c`.
 
+use super::bspline::Basis;
 use super::{dynamics::EntryDynamics, Aero, Earth, HeadingRate, Vehicle};
 use crate::integrate::OdeSystem;
 
@@ -16,9 +18,13 @@ pub use super::state::CORE_DIM;
 /// The six-state equations of one segment with their sensitivities to `n_params`
 /// parameters; `ld_col` / `ln_cd_col` are the columns of this segment's L/D and
 /// ln(CD) (CL = L/D · CD), `density_col` the column of the first coefficient of the
-/// Earth's density correction (its others follow), when they are among the
-/// parameters. Their B columns: ∂f/∂(L/D) = CD ∂f/∂CL, ∂f/∂ln(CD) = CD ∂f/∂CD +
-/// CL ∂f/∂CL (= ∂f/∂ln rho), ∂f/∂c_k = N_k(h) ∂f/∂ln rho.
+/// Earth's density correction (its others follow) and `mach_col` that of the
+/// vehicle's Mach correction (its d coefficients, then its l coefficients), when
+/// they are among the parameters. Their B columns, with CD and CL the
+/// coefficients in force (the segment's times the Mach factors e^d, e^(d+l)):
+/// ∂f/∂(L/D) = CD_j e^(d+l) ∂f/∂CL, ∂f/∂ln(CD) = CD ∂f/∂CD + CL ∂f/∂CL
+/// (= ∂f/∂ln rho), ∂f/∂c_k = N_k(h) ∂f/∂ln rho, and for the Mach coefficients
+/// (N_k(u) − N_k(u_a)) times ∂f/∂ln rho (d) or CL ∂f/∂CL (l).
 #[derive(Clone, Debug)]
 pub struct VariationalDynamics {
     eq: EntryDynamics,
@@ -29,6 +35,7 @@ pub struct VariationalDynamics {
     ld_col: usize,
     ln_cd_col: usize,
     density_col: usize,
+    mach_col: usize,
 }
 
 /// f, A = ∂f/∂x and the B columns ∂f/∂CL, ∂f/∂CD at one state.
@@ -48,6 +55,14 @@ pub struct Linearization {
     pub b_ln_rho: [f64; CORE_DIM],
     /// The density correction's basis functions acting at this altitude.
     pub basis: crate::model::density_correction::Basis,
+    /// CL ∂f/∂CL: what the Mach correction's l does (the column of an l
+    /// coefficient is this times its weight).
+    pub b_lift: [f64; CORE_DIM],
+    /// e^(d+l), the Mach correction's factor of CL (1 without one).
+    pub cl_factor: f64,
+    /// The Mach correction's basis functions at this Mach number and at its
+    /// anchor (a coefficient weighs their difference), if it has one.
+    pub mach_basis: Option<(Basis, Basis)>,
 }
 
 impl VariationalDynamics {
@@ -63,6 +78,7 @@ impl VariationalDynamics {
         ld_col: usize,
         ln_cd_col: usize,
         density_col: usize,
+        mach_col: usize,
     ) -> Self {
         debug_assert!(
             aero.mach.is_none(),
@@ -78,6 +94,7 @@ impl VariationalDynamics {
             ld_col,
             ln_cd_col,
             density_col,
+            mach_col,
         }
     }
 
@@ -101,9 +118,22 @@ impl VariationalDynamics {
         let (_, dg_dr) = earth.gravity.accel_and_slope(f.r);
         let dk_dh = self.eq.k_per_rho() * drho_dh;
         let (sg, cg, sp, cp, sl, cl, r, g, k) = (f.sg, f.cg, f.sp, f.cp, f.sl, f.cl, f.r, f.g, f.k);
-        let cd = self.cd;
-        let clc = self.eq.cl_cos_bank();
-        let cls = self.eq.cl_sin_bank();
+        // The coefficients in force: the segment's, times the Mach correction's
+        // factors when there is one (u = ln M, ∂u/∂h, the factors, e^(d+l)).
+        let mc = self.eq.mach_correction();
+        let (cd, clc, cls, mach) = if mc.is_empty() {
+            (self.cd, self.eq.cl_cos_bank(), self.eq.cl_sin_bank(), None)
+        } else {
+            let (u, du_dh, fa) = self.eq.mach_at(v, h_air);
+            let (fd, fl) = (fa.ln_cd.exp(), (fa.ln_cd + fa.ln_ld).exp());
+            let m = (u, du_dh, fa, fl);
+            (
+                self.cd * fd,
+                self.eq.cl_cos_bank() * fl,
+                self.eq.cl_sin_bank() * fl,
+                Some(m),
+            )
+        };
         let sgn = self.eq.heading_sign();
         let tl = sl / cl;
         let r2 = r * r;
@@ -174,6 +204,21 @@ impl VariationalDynamics {
             a[GAMMA][LAT] += dk_dlat * clc * v;
             a[PSI][LAT] += dk_dlat * cls * v / cg;
         }
+        if let Some((_, du_dh, fa, _)) = mach {
+            // The coefficients in force depend on the state through u = ln(v/a(h)):
+            // ∂f/∂u = (−k v² CD d', k v CL cosσ (d' + l'), k v CL sinσ (d' + l') / cos γ),
+            // ∂u/∂v = 1/v, ∂u/∂h = −a'/a, ∂u/∂lat = ∂u/∂h ∂h_air/∂lat.
+            let dl = fa.dln_cd + fa.dln_ld;
+            for (i, fu) in [
+                (V, -k * v * v * cd * fa.dln_cd),
+                (GAMMA, k * v * clc * dl),
+                (PSI, k * v * cls / cg * dl),
+            ] {
+                a[i][V] += fu / v;
+                a[i][H] += fu * du_dh;
+                a[i][LAT] += fu * du_dh * dhair_dlat;
+            }
+        }
         let mut b_cl = [0.0; CORE_DIM];
         b_cl[GAMMA] = k * v * self.cos_bank;
         b_cl[PSI] = k * v * self.sin_bank / cg;
@@ -183,6 +228,9 @@ impl VariationalDynamics {
         b_ln_rho[V] = b_cd[V] * cd;
         b_ln_rho[GAMMA] = k * clc * v;
         b_ln_rho[PSI] = k * cls * v / cg;
+        let mut b_lift = [0.0; CORE_DIM];
+        b_lift[GAMMA] = b_ln_rho[GAMMA];
+        b_lift[PSI] = b_ln_rho[PSI];
         Linearization {
             f: [f.dv, f.dgamma, f.dpsi, f.dh, f.dlat, f.dlon],
             a,
@@ -190,6 +238,9 @@ impl VariationalDynamics {
             b_cd,
             b_ln_rho,
             basis: earth.density_correction.basis(h_air),
+            b_lift,
+            cl_factor: mach.map_or(1.0, |m| m.3),
+            mach_basis: mach.map(|m| mc.basis(m.0)),
         }
     }
 }
@@ -228,8 +279,9 @@ impl OdeSystem for VariationalDynamics {
                 }
             }
             if c == self.ld_col {
+                let w = self.cd * lin.cl_factor;
                 for (d, b) in ds.iter_mut().zip(&lin.b_cl) {
-                    *d += self.cd * b;
+                    *d += w * b;
                 }
             }
             if c == self.ln_cd_col {
@@ -252,6 +304,31 @@ impl OdeSystem for VariationalDynamics {
                     *d += w * b;
                 }
             }
+        }
+        // The Mach coefficients acting at this Mach number and at the anchor (at
+        // most eight of each of d and l).
+        let mc = self.eq.mach_correction();
+        let (n_drag, n_ld) = (mc.drag.len(), mc.lift_to_drag.len());
+        if let (true, Some((at, anchor))) = (self.mach_col < self.n_params, lin.mach_basis) {
+            let mut add = |first: isize, values: &[f64; 4], sign: f64| {
+                for (i, &w) in values.iter().enumerate() {
+                    let k = first + i as isize;
+                    if k < 0 || k as usize >= n_ld || w == 0.0 {
+                        continue;
+                    }
+                    let (k, w) = (k as usize, sign * w);
+                    let drag = (k < n_drag).then_some((self.mach_col + k, &lin.b_ln_rho));
+                    let lift = Some((self.mach_col + n_drag + k, &lin.b_lift));
+                    for (col, b) in drag.into_iter().chain(lift) {
+                        let ds = &mut d[CORE_DIM * (col + 1)..CORE_DIM * (col + 2)];
+                        for (d, b) in ds.iter_mut().zip(b) {
+                            *d += w * b;
+                        }
+                    }
+                }
+            };
+            add(at.first, &at.value, 1.0);
+            add(anchor.first, &anchor.value, -1.0);
         }
     }
 }
@@ -305,6 +382,7 @@ mod tests {
                     0,
                     0,
                     usize::MAX,
+                    usize::MAX,
                 );
                 let x = [6.5, -0.03, 0.9, 60.0, 0.6, -2.3];
                 let lin = sys.linearize(&x);
@@ -344,6 +422,7 @@ mod tests {
                         0,
                         0,
                         usize::MAX,
+                        usize::MAX,
                     )
                     .rates(&x);
                     let fm = VariationalDynamics::new(
@@ -354,6 +433,7 @@ mod tests {
                         0,
                         0,
                         0,
+                        usize::MAX,
                         usize::MAX,
                     )
                     .rates(&x);

@@ -129,7 +129,8 @@ pub fn recovery_misses(
         }
     }
     for (j, a) in sch.segments[first..=last].iter().enumerate() {
-        let ld = p.aero(j).lift_to_drag();
+        // The L/D the segment flew (its own without a Mach correction).
+        let ld = reentry_fit::fit::aero::flown_lift_to_drag(r, j).0;
         if (ld / a.lift_to_drag() - 1.0).abs() > rel {
             misses.push(format!("segment {j}: L/D {ld}, true {}", a.lift_to_drag()));
         }

@@ -1,0 +1,184 @@
+//! Smooth aerodynamics (issue 12, item 5): vehicles whose CD drifts by ±5 % with
+//! Mach number over the flight (`cd_mach` tables, flown by the simulator with the
+//! exact US76 speed of sound), fitted with and without the Mach correction. The
+//! truth's drift is a natural cubic spline in Mach through four points; the fit's
+//! is cubic B-splines in ln(Mach) on its own grid: another function family.
+
+mod common;
+
+use common::{recovery_misses, root, sampling};
+use reentry_fit::fit::aero::{factor_at, flown_lift_to_drag};
+use reentry_fit::fit::{fit_track, FitOptions, FitResult, MachCorrectionOptions};
+use reentry_fit::model::state::idx;
+use reentry_fit::scenario::Scenario;
+use reentry_fit::synth::synthesize;
+use reentry_fit::trajectory::Trajectory;
+
+/// The drift of issue 12: CD 5 % up at Mach 1, 5 % down at Mach 26.
+const CD_MACH: &str = "cd_mach = [[1.0, 1.05], [8.0, 1.0], [16.0, 0.97], [26.0, 0.95]]";
+
+/// A bundled scenario whose every segment carries [`CD_MACH`].
+fn drifting(name: &str) -> Scenario {
+    let path = root().join(format!("data/scenarios/{name}.toml"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut out = String::new();
+    for line in text.lines() {
+        out += line;
+        out.push('\n');
+        if line.trim_start().starts_with("cd =") {
+            out += CD_MACH;
+            out.push('\n');
+        }
+    }
+    Scenario::parse(&path, &out).unwrap()
+}
+
+fn fit(traj: &Trajectory, seed: u64, mach: bool) -> FitResult {
+    let track = synthesize(traj, &sampling(1.0, 0.05, seed));
+    let opts = FitOptions {
+        mach_correction: MachCorrectionOptions {
+            enabled: mach,
+            ..MachCorrectionOptions::default()
+        },
+        ..FitOptions::default()
+    };
+    fit_track(&track, &opts).unwrap()
+}
+
+/// The truth's Mach number at `t_s` (the simulator's: US76 speed of sound).
+fn true_mach(traj: &Trajectory, t_s: f64) -> f64 {
+    let x = traj.state_at(t_s);
+    x[idx::V] * 1e3 / traj.earth.atmosphere.speed_of_sound_m_s(x[idx::H])
+}
+
+/// The truth's CD factor at Mach `mach`.
+fn true_cd_factor(traj: &Trajectory, mach: f64) -> f64 {
+    traj.schedule.segments[0].mach.as_ref().unwrap().at(mach).1
+}
+
+/// The mean over segment `j`'s span of the L/D the truth flew.
+fn true_flown_lift_to_drag(traj: &Trajectory, t0_s: f64, t1_s: f64) -> f64 {
+    let n = 200;
+    (0..n)
+        .map(|i| {
+            let t = t0_s + (i as f64 + 0.5) * (t1_s - t0_s) / n as f64;
+            traj.aero_at(t).lift_to_drag() / true_cd_factor(traj, true_mach(traj, t))
+        })
+        .sum::<f64>()
+        / n as f64
+}
+
+/// A vehicle that never maneuvers but whose CD drifts ±5 % with Mach: without the
+/// Mach correction the fit reports a staircase of L/D steps; with it, none.
+#[test]
+fn a_drifting_quiet_vehicle_makes_no_false_maneuver_with_the_mach_correction() {
+    let traj = drifting("thesis-constant").fly().unwrap();
+    let mut without = Vec::new();
+    for seed in 1..=5 {
+        let on = fit(&traj, seed, true);
+        assert!(on.converged(), "seed {seed}");
+        assert!(
+            on.params.switches_s().is_empty(),
+            "seed {seed}: false maneuvers at {:?} with the Mach correction",
+            on.params.switches_s()
+        );
+        assert!(on.chi2_reduced() < 1.1, "seed {seed}: {}", on.chi2_reduced());
+        let off = fit(&traj, seed, false);
+        eprintln!(
+            "seed {seed}: with the correction chi2/dof {:.3}, 0 switches; without {:.3}, {} switches",
+            on.chi2_reduced(),
+            off.chi2_reduced(),
+            off.params.switches_s().len()
+        );
+        without.push(off.params.switches_s().len());
+    }
+    // What the correction is for: without it every seed has false maneuvers.
+    assert!(without.iter().all(|&n| n >= 2), "without: {without:?}");
+}
+
+/// The fitted L/D factor against Mach is the truth's, relative to the anchor,
+/// within 3 sigma wherever the data constrain it (the CD factor alone is not
+/// observable: its common part with the density correction is a trade).
+#[test]
+fn the_fitted_lift_to_drag_drift_is_the_vehicles() {
+    let traj = drifting("thesis-constant").fly().unwrap();
+    let r = fit(&traj, 7, true);
+    let anchor = r.params.mach.anchor_ln_mach.exp();
+    let (lo, hi) = (6.0_f64, 26.0_f64);
+    let mut checked = 0;
+    let mut worst: f64 = 0.0;
+    for i in 0..=40 {
+        let mach = lo * (hi / lo).powf(i as f64 / 40.0);
+        let f = factor_at(&r, mach).unwrap();
+        if f.sigma_ln_lift_to_drag > 0.5 * f.prior_sigma_ln {
+            continue;
+        }
+        let truth = (true_cd_factor(&traj, anchor) / true_cd_factor(&traj, mach)).ln();
+        let z = (f.lift_to_drag_factor.ln() - truth) / f.sigma_ln_lift_to_drag;
+        worst = worst.max(z.abs());
+        checked += 1;
+        assert!(
+            z.abs() < 3.0,
+            "Mach {mach:.2}: fitted ln factor {:.4} ± {:.4}, true {truth:.4}",
+            f.lift_to_drag_factor.ln(),
+            f.sigma_ln_lift_to_drag
+        );
+    }
+    eprintln!("{checked} Mach numbers checked, worst |z| {worst:.2}");
+    assert!(checked >= 20, "{checked} constrained Mach numbers");
+}
+
+/// thesis-marv with the drift: its three maneuvers within 1 s and 4 sigma, and
+/// every segment's flown L/D within 1 % of the truth's.
+#[test]
+fn a_drifting_marv_is_recovered_with_its_flown_lift_to_drag() {
+    let traj = drifting("thesis-marv").fly().unwrap();
+    for seed in 1..=3 {
+        let r = fit(&traj, seed, true);
+        // The switches (the truth's constant-L/D segments do not apply here).
+        let misses: Vec<String> = recovery_misses(&r, &traj, 1.0, 0.0, f64::INFINITY)
+            .into_iter()
+            .chain(recovery_misses(&r, &traj, 0.0, 4.0, f64::INFINITY))
+            .collect();
+        assert!(misses.is_empty(), "seed {seed}: {misses:?}");
+        for j in 0..r.params.n_segments() {
+            let (t0, t1) = r.params.segment_span_s(j, r.run.t_end());
+            let truth = true_flown_lift_to_drag(&traj, t0, t1);
+            let (ld, sd) = flown_lift_to_drag(&r, j);
+            assert!(
+                (ld / truth - 1.0).abs() < 0.01,
+                "seed {seed} segment {j}: flown L/D {ld} ± {sd}, true {truth}"
+            );
+        }
+        eprintln!("seed {seed}: switches {:?}", r.params.switches_s());
+    }
+}
+
+/// The price of the correction (README, docs/model.md "Mach correction"): a free
+/// smooth L/D drift takes up a small step. A 0.5 % CL step at 650 s is found
+/// without the correction and not with it; a 2 % step both ways, on time within
+/// 1 sigma.
+#[test]
+fn the_mach_correction_raises_the_detection_limit() {
+    let step = |rel: f64| {
+        let text = format!(
+            "[initial]\nalt_km = 122.0\nv_km_s = 7.6\ngamma_rad = -0.01\npsi_deg = 57.0\nlat_deg = 25.0\nlon_deg = -140.0\n[vehicle]\nmass_kg = 4536.0\narea_m2 = 18.73\n[[segments]]\ncl = 0.8\ncd = 1.3\n[[segments]]\nstart_s = 650.0\ncl = {}\ncd = 1.3\n",
+            0.8 * (1.0 + rel)
+        );
+        Scenario::parse(std::path::Path::new("step.toml"), &text)
+            .unwrap()
+            .fly()
+            .unwrap()
+    };
+    let small = step(0.005);
+    assert_eq!(fit(&small, 1, false).params.switches_s().len(), 1);
+    assert!(fit(&small, 1, true).params.switches_s().is_empty());
+    let large = step(0.02);
+    for mach in [false, true] {
+        let r = fit(&large, 1, mach);
+        let sw = r.params.switches_s();
+        assert_eq!(sw.len(), 1, "Mach correction {mach}: {sw:?}");
+        let sigma = r.sigma_of(r.params.col_switch(0));
+        assert!((sw[0] - 650.0).abs() < sigma, "{} ± {sigma}", sw[0]);
+    }
+}
