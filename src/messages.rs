@@ -166,6 +166,9 @@ pub const MANEUVERS: Channel<Maneuver> = Channel::new("/maneuvers");
 pub const IMPACT: Channel<Impact> = Channel::new("/impact");
 /// The fitted density factor along the fitted flight (with the density correction).
 pub const ATMOSPHERE: Channel<AirFactor> = Channel::new("/fit/atmosphere");
+/// The fitted aerodynamic factors along the fitted flight (with the Mach
+/// correction).
+pub const AERODYNAMICS: Channel<AeroFactor> = Channel::new("/fit/aerodynamics");
 /// The run's messages.
 pub const LOG: Channel<foxglove::Log> = Channel::new("/log");
 
@@ -570,6 +573,33 @@ pub struct AirFactor {
 
 impl Message for AirFactor {
     const SCHEMA_NAME: &'static str = "reentry.AirFactor";
+}
+
+/// The fitted aerodynamics where the fitted flight is at one grid time
+/// (`fit::aero`): its Mach number and the Mach correction's factors of L/D and
+/// CD, the L/D factor's 1-sigma band.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct AeroFactor {
+    /// Time (s).
+    pub t_s: f64,
+    /// Mach number of the fitted flight.
+    pub mach: f64,
+    /// (L/D) / (L/D)_segment = exp(l).
+    pub lift_to_drag_factor: f64,
+    /// exp(l − sigma); null when unbounded.
+    #[serde(deserialize_with = "present")]
+    #[schemars(with = "Nullable<f64>")]
+    pub lift_to_drag_lo_1sigma: Option<f64>,
+    /// exp(l + sigma); null when unbounded.
+    #[serde(deserialize_with = "present")]
+    #[schemars(with = "Nullable<f64>")]
+    pub lift_to_drag_hi_1sigma: Option<f64>,
+    /// CD / CD_segment = exp(d).
+    pub cd_factor: f64,
+}
+
+impl Message for AeroFactor {
+    const SCHEMA_NAME: &'static str = "reentry.AeroFactor";
 }
 
 /// One radar measurement of a track point (WGS-84 site; degrees, km, km/s).

@@ -42,6 +42,9 @@ pub fn blueprint() -> Blueprint {
             TimeSeriesView::new("Air: rho / rho_model")
                 .with_origin("/plots/atmosphere")
                 .into(),
+            TimeSeriesView::new("Aerodynamics: factors against Mach")
+                .with_origin("/plots/aerodynamics")
+                .into(),
             TextLogView::new("Maneuvers and log")
                 .with_origin("/log")
                 .into(),
@@ -151,6 +154,7 @@ pub fn replay(
     let impacts = typed(topics, &IMPACT, &mut bad);
     let logs = typed(topics, &LOG, &mut bad);
     let air = typed(topics, &crate::messages::ATMOSPHERE, &mut bad);
+    let aero = typed(topics, &crate::messages::AERODYNAMICS, &mut bad);
     let re_m = crate::model::constants::EARTH_RADIUS_KM * 1e3;
     let origin = observed
         .first()
@@ -240,6 +244,23 @@ pub fn replay(
             .filter_map(|(t, a)| get(a).map(|v| (*t, v)))
             .collect();
         scalar_series(rec, &format!("plots/atmosphere/{name}"), &pts)?;
+    }
+    // The fitted aerodynamics along the flight: the L/D factor with its band, the
+    // CD factor, and the Mach number they are at.
+    type AeroSeries = (&'static str, fn(&crate::messages::AeroFactor) -> Option<f64>);
+    let aero_series: [AeroSeries; 5] = [
+        ("lift_to_drag_factor", |a| Some(a.lift_to_drag_factor)),
+        ("lift_to_drag_lo_1sigma", |a| a.lift_to_drag_lo_1sigma),
+        ("lift_to_drag_hi_1sigma", |a| a.lift_to_drag_hi_1sigma),
+        ("cd_factor", |a| Some(a.cd_factor)),
+        ("mach", |a| Some(a.mach)),
+    ];
+    for (name, get) in aero_series {
+        let pts: Vec<(f64, f64)> = aero
+            .iter()
+            .filter_map(|(t, a)| get(a).map(|v| (*t, v)))
+            .collect();
+        scalar_series(rec, &format!("plots/aerodynamics/{name}"), &pts)?;
     }
     // North/east/up for a position track; range/az/el (and range rate) for radar.
     type Axis = (&'static str, fn(&crate::messages::Residual) -> Option<f64>);

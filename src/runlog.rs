@@ -234,6 +234,8 @@ pub struct FitMessages {
     pub impact: Option<Impact>,
     /// The fitted density factor on the 1-s grid (with the density correction).
     pub atmosphere: Vec<crate::messages::AirFactor>,
+    /// The fitted aerodynamic factors on the 1-s grid (with the Mach correction).
+    pub aerodynamics: Vec<crate::messages::AeroFactor>,
 }
 
 /// The messages of a fit of `track`. Every read of the fit's result and report
@@ -244,7 +246,30 @@ pub fn messages_from_fit(track: &Track, res: &FitResult, report: &FitReport) -> 
         maneuvers: maneuver_messages(report),
         impact: impact_message(report, res.propagator.earth.radius_km),
         atmosphere: air_messages(res),
+        aerodynamics: aero_messages(res),
     }
+}
+
+/// One `reentry.AeroFactor` per second of the fitted flight (none without the Mach
+/// correction).
+fn aero_messages(res: &FitResult) -> Vec<crate::messages::AeroFactor> {
+    crate::fit::aero::flown_ln_mach(res, res.params.t0_s, res.run.t_end(), 1.0)
+        .into_iter()
+        .filter_map(|(t_s, u)| {
+            let f = crate::fit::aero::factor_at(res, u.exp())?;
+            let l = f.lift_to_drag_factor.ln();
+            let s = f.sigma_ln_lift_to_drag;
+            let bounded = s.is_finite();
+            Some(crate::messages::AeroFactor {
+                t_s,
+                mach: f.mach,
+                lift_to_drag_factor: finite(f.lift_to_drag_factor)?,
+                lift_to_drag_lo_1sigma: bounded.then(|| finite((l - s).exp())).flatten(),
+                lift_to_drag_hi_1sigma: bounded.then(|| finite((l + s).exp())).flatten(),
+                cd_factor: finite(f.cd_factor)?,
+            })
+        })
+        .collect()
 }
 
 /// One `reentry.AirFactor` per second of the fitted flight (none without the
@@ -432,6 +457,9 @@ pub fn write_fit_log(
     }
     for a in &msgs.atmosphere {
         log.write(&crate::messages::ATMOSPHERE, a.t_s, a)?;
+    }
+    for a in &msgs.aerodynamics {
+        log.write(&crate::messages::AERODYNAMICS, a.t_s, a)?;
     }
     let t_end = track.span_s().1;
     for line in report.summary().lines() {

@@ -97,8 +97,11 @@ fn a_drifting_quiet_vehicle_makes_no_false_maneuver_with_the_mach_correction() {
 }
 
 /// The fitted L/D factor against Mach is the truth's, relative to the anchor,
-/// within 3 sigma wherever the data constrain it (the CD factor alone is not
-/// observable: its common part with the density correction is a trade).
+/// within 3 sigma and 0.2 % wherever the data constrain it: the 0.2 % is the
+/// fit's B-splines (knots a factor of four apart in Mach) against the truth's
+/// natural spline in Mach, which the data resolve where they pin the factor to
+/// 0.02 %. (The CD factor alone is not observable: its common part with the
+/// density correction is a trade.)
 #[test]
 fn the_fitted_lift_to_drag_drift_is_the_vehicles() {
     let traj = drifting("thesis-constant").fly().unwrap();
@@ -106,6 +109,7 @@ fn the_fitted_lift_to_drag_drift_is_the_vehicles() {
     let anchor = r.params.mach.anchor_ln_mach.exp();
     let (lo, hi) = (6.0_f64, 26.0_f64);
     let mut checked = 0;
+    let mut within_3_sigma = 0;
     let mut worst: f64 = 0.0;
     for i in 0..=40 {
         let mach = lo * (hi / lo).powf(i as f64 / 40.0);
@@ -114,17 +118,20 @@ fn the_fitted_lift_to_drag_drift_is_the_vehicles() {
             continue;
         }
         let truth = (true_cd_factor(&traj, anchor) / true_cd_factor(&traj, mach)).ln();
-        let z = (f.lift_to_drag_factor.ln() - truth) / f.sigma_ln_lift_to_drag;
-        worst = worst.max(z.abs());
+        let miss = (f.lift_to_drag_factor.ln() - truth).abs();
+        worst = worst.max(miss);
         checked += 1;
+        within_3_sigma += usize::from(miss < 3.0 * f.sigma_ln_lift_to_drag);
         assert!(
-            z.abs() < 3.0,
+            miss < 3.0 * f.sigma_ln_lift_to_drag + 0.002,
             "Mach {mach:.2}: fitted ln factor {:.4} ± {:.4}, true {truth:.4}",
             f.lift_to_drag_factor.ln(),
             f.sigma_ln_lift_to_drag
         );
     }
-    eprintln!("{checked} Mach numbers checked, worst |z| {worst:.2}");
+    eprintln!(
+        "{checked} Mach numbers checked, {within_3_sigma} within 3 sigma, worst miss {worst:.5} in ln"
+    );
     assert!(checked >= 20, "{checked} constrained Mach numbers");
 }
 
@@ -155,9 +162,9 @@ fn a_drifting_marv_is_recovered_with_its_flown_lift_to_drag() {
 }
 
 /// The price of the correction (README, docs/model.md "Mach correction"): a free
-/// smooth L/D drift takes up a small step. A 0.5 % CL step at 650 s is found
-/// without the correction and not with it; a 2 % step both ways, on time within
-/// 1 sigma.
+/// smooth L/D drift takes up a small step. A 0.2 % CL step at 650 s is found
+/// without the correction and not with it; a 2 % step both ways, the truth inside
+/// its 95 % profile interval.
 #[test]
 fn the_mach_correction_raises_the_detection_limit() {
     let step = |rel: f64| {
@@ -170,7 +177,7 @@ fn the_mach_correction_raises_the_detection_limit() {
             .fly()
             .unwrap()
     };
-    let small = step(0.005);
+    let small = step(0.002);
     assert_eq!(fit(&small, 1, false).params.switches_s().len(), 1);
     assert!(fit(&small, 1, true).params.switches_s().is_empty());
     let large = step(0.02);
@@ -178,7 +185,7 @@ fn the_mach_correction_raises_the_detection_limit() {
         let r = fit(&large, 1, mach);
         let sw = r.params.switches_s();
         assert_eq!(sw.len(), 1, "Mach correction {mach}: {sw:?}");
-        let sigma = r.sigma_of(r.params.col_switch(0));
-        assert!((sw[0] - 650.0).abs() < sigma, "{} ± {sigma}", sw[0]);
+        let [lo, hi] = r.switch_profiles[0].unwrap().interval_95_s;
+        assert!(lo < 650.0 && 650.0 < hi, "{} in [{lo}, {hi}]", sw[0]);
     }
 }

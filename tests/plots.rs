@@ -135,9 +135,26 @@ fn fit_writes_its_diagnostic_plots() {
     let o = bin(dir.path(), &[track.to_str().unwrap(), "--out-dir", "out"]);
     assert!(o.status.success());
     let names = reentry_fit::plot::fit_plots::NAMES;
-    for name in names.iter().filter(|n| **n != "fit-impact") {
+    for name in names
+        .iter()
+        .filter(|n| **n != "fit-impact" && **n != "fit-aerodynamics")
+    {
         assert_image(&dir.path().join(format!("out/plots/{name}.png")));
     }
+    // The aerodynamics' figure only with the Mach correction.
+    assert!(!dir.path().join("out/plots/fit-aerodynamics.png").exists());
+    let o = bin(
+        dir.path(),
+        &[
+            track.to_str().unwrap(),
+            "--mach-correction",
+            "on",
+            "--out-dir",
+            "mach",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_image(&dir.path().join("mach/plots/fit-aerodynamics.png"));
     // The impact figure only with a prediction.
     assert!(!dir.path().join("out/plots/fit-impact.png").exists());
     // The air's figure only with the density correction.
@@ -166,7 +183,7 @@ fn fit_writes_its_diagnostic_plots() {
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for name in names {
+    for name in names.iter().filter(|n| **n != "fit-aerodynamics") {
         assert_image(&dir.path().join(format!("imp/plots/{name}.png")));
     }
 }

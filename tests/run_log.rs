@@ -298,6 +298,26 @@ fn replay_writes_an_rrd_with_the_expected_entities_and_rows() {
         "one row per observed point"
     );
     assert_eq!(rrd_rows(&rrd, "/log/maneuvers").1, 3);
+    // With the Mach correction: its factors along the flight, one row a second.
+    let track = root().join("fixtures/thesis-marv-1hz.csv");
+    let o = bin(
+        dir.path(),
+        &[
+            track.to_str().unwrap(),
+            "--mach-correction",
+            "on",
+            "--log",
+            "mach.mcap",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = bin(dir.path(), &["replay", "mach.mcap"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rrd = dir.path().join("mach.rrd");
+    for e in ["lift_to_drag_factor", "cd_factor", "mach"] {
+        let (_, rows) = rrd_rows(&rrd, &format!("/plots/aerodynamics/{e}"));
+        assert_eq!(rows, 1653, "{e}: one row a second of the fitted flight");
+    }
 }
 
 #[test]
@@ -574,6 +594,7 @@ fn derived_schemas() -> Vec<(&'static str, serde_json::Value)> {
         one::<m::Maneuver>(),
         one::<m::Impact>(),
         one::<m::AirFactor>(),
+        one::<m::AeroFactor>(),
     ]
 }
 
@@ -646,6 +667,8 @@ fn every_message_of_real_logs_matches_the_schema_it_carries() {
         "--predict-impact",
         "--samples",
         "20",
+        "--mach-correction",
+        "on",
         "--log",
         "fit.mcap",
     ]);
@@ -688,6 +711,7 @@ fn every_message_of_real_logs_matches_the_schema_it_carries() {
         "/maneuvers",
         "/impact",
         "/fit/atmosphere",
+        "/fit/aerodynamics",
         "/log",
     ] {
         assert!(fit.get(topic).copied().unwrap_or(0) > 0, "{topic}: {fit:?}");

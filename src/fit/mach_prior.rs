@@ -26,15 +26,19 @@ use crate::track::Observation;
 /// of the issue that asked for this, and enough for the 10 % of a database.
 pub const SIGMA_LN: f64 = 0.1;
 
-/// Correlation length in ln(Mach): 0.7, a factor of two in Mach (a database's
-/// coefficients vary on the scale of its Mach breakpoints, 2-4-8-16-...).
-pub const CORRELATION_LN_MACH: f64 = 0.7;
+/// Correlation length in ln(Mach): 1.4, a factor of four in Mach. The smoother the
+/// drift the prior allows, the less of a step it takes up: on thesis-constant (a
+/// CL step at 650 s, 1 Hz, 0.05 km, seeds 1–3) a 0.5 % step is found in 0 of 3
+/// with 0.7 (knots alike), 1 of 3 with 1.0 and 3 of 3 with 1.4 or 2.0, while the
+/// ±5 % CD drift of `tests/mach_drift.rs` gives no false maneuver with any of
+/// them. A database's coefficients change between breakpoints a factor of two
+/// apart, but above Mach 5 smoothly and mostly one way.
+pub const CORRELATION_LN_MACH: f64 = 1.4;
 
-/// Knot spacing in ln(Mach): 0.7, the correlation length (a factor of two in
-/// Mach). Finer knots change nothing the data see (the thesis-marv fixture's
-/// switches move by under 0.05 s between 0.5 and 1.0) and cost columns: each
-/// knot adds two sensitivities to every integration.
-pub const KNOT_SPACING_LN_MACH: f64 = 0.7;
+/// Knot spacing in ln(Mach): 1.4, the correlation length. Knots finer than the
+/// correlation length add columns (each knot two sensitivities in every
+/// integration) for shapes the prior all but forbids.
+pub const KNOT_SPACING_LN_MACH: f64 = 1.4;
 
 /// The Gaussian prior of the Mach correction's coefficients (d's and l's, the
 /// same kernel).

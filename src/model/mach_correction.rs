@@ -20,7 +20,8 @@
 //! the U.S. Standard Atmosphere 1976's), sampled once on a cubic B-spline in
 //! altitude by the quasi-interpolant c_k = (−y_{k−1} + 8 y_k − y_{k+1}) / 6 of
 //! y = ln a (exact for cubics), so that ∂u/∂h is continuous for the variational
-//! equations: US76's temperature has corners, its ln a is within 0.5 % of this.
+//! equations: US76's temperature has corners; its ln a is within 0.7 % of this
+//! (at the tropopause's, 11 km; within 0.3 % away from the corners).
 
 use super::bspline::{Basis, CubicBSpline};
 use super::Atmosphere;
@@ -260,7 +261,7 @@ mod tests {
         assert_eq!(m.at(hi + 1.0).dln_cd, 0.0);
     }
 
-    /// The speed of sound's spline follows US76's to 0.5 % (its corners
+    /// The speed of sound's spline follows US76's to 1 % (its corners
     /// smoothed), and its slope is the derivative of its value.
     #[test]
     fn sound_speed_follows_the_atmosphere() {
@@ -269,7 +270,7 @@ mod tests {
             let h = 0.25 + i as f64 * 0.45;
             let a = Atmosphere::Us76.speed_of_sound_m_s(h).ln();
             let (y, s) = m.ln_sound_speed(h);
-            assert!((y - a).abs() < 5e-3, "{h}: {y} vs {a}");
+            assert!((y - a).abs() < 1e-2, "{h}: {y} vs {a}");
             let e = 1e-5;
             let fd = (m.ln_sound_speed(h + e).0 - m.ln_sound_speed(h - e).0) / (2.0 * e);
             assert!((fd - s).abs() < 1e-6, "{h}");

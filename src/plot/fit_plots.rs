@@ -11,14 +11,16 @@ use crate::track::Track;
 use crate::trajectory::Trajectory;
 
 /// File names of the diagnostics (`fit-atmosphere` only with the density
-/// correction, `fit-impact` only with an impact prediction).
-pub const NAMES: [&str; 6] = [
+/// correction, `fit-aerodynamics` only with the Mach correction, `fit-impact` only
+/// with an impact prediction).
+pub const NAMES: [&str; 7] = [
     "fit-altitude-vs-time",
     "fit-ground-track",
     "fit-residuals",
     "fit-schedule",
     "fit-impact",
     "fit-atmosphere",
+    "fit-aerodynamics",
 ];
 
 /// The diagnostic figures of a fit of `track` whose fitted flight is `traj`: four,
@@ -154,6 +156,7 @@ pub fn figures(
     let schedule = schedule_figure(res, &marked);
     let mut out = vec![altitude, ground, residuals, schedule];
     out.extend(atmosphere_figure(res));
+    out.extend(aerodynamics_figure(res));
     if let Some(imp) = impact {
         if let Some(panel) = out[1].panels.first_mut() {
             panel.series.push(Series::markers(
@@ -256,6 +259,67 @@ fn atmosphere_figure(res: &FitResult) -> Option<Figure> {
             hlines: vec![1.0],
             ..Panel::default()
         }],
+    })
+}
+
+/// The Mach correction's fitted factors of L/D and of CD against Mach over the
+/// flown Mach numbers, with their 1-sigma bands (error bars) and the prior's
+/// (`fit::aero`); None without the correction.
+fn aerodynamics_figure(res: &FitResult) -> Option<Figure> {
+    use crate::fit::aero::{AerodynamicsReport, MachFactor};
+    let rep = AerodynamicsReport::of(res);
+    if rep.profile.is_empty() {
+        return None;
+    }
+    let pr = &rep.profile;
+    let panel = |label: &str, value: fn(&MachFactor) -> f64, sigma: fn(&MachFactor) -> f64| {
+        let line = |f: &dyn Fn(&MachFactor) -> f64| -> Vec<(f64, f64)> {
+            pr.iter().map(|m| (m.mach, f(m))).collect()
+        };
+        let band = pr
+            .iter()
+            .map(|m| {
+                let (v, s) = (value(m).ln(), sigma(m));
+                if s.is_finite() {
+                    ((v - s).exp(), (v + s).exp())
+                } else {
+                    (value(m), value(m))
+                }
+            })
+            .collect();
+        Panel {
+            y_label: label.into(),
+            series: vec![
+                Series::line("fitted", line(&|m| value(m)), 0),
+                Series {
+                    label: "±1 sigma".into(),
+                    points: line(&|m| value(m)),
+                    style: Style::ErrorBars(band),
+                    color: 0,
+                },
+                Series::line("prior ±1 sigma", line(&|m| (-m.prior_sigma_ln).exp()), 3),
+                Series::line("", line(&|m| m.prior_sigma_ln.exp()), 3),
+            ],
+            hlines: vec![1.0],
+            vlines: rep.anchor_mach.into_iter().collect(),
+            ..Panel::default()
+        }
+    };
+    Some(Figure {
+        name: NAMES[6].into(),
+        title: format!(
+            "Fitted aerodynamics against Mach (factors 1 at Mach {:.1})",
+            rep.anchor_mach.unwrap_or(f64::NAN)
+        ),
+        x_label: "Mach number".into(),
+        panels: vec![
+            panel(
+                "L/D / (L/D)_segment",
+                |m| m.lift_to_drag_factor,
+                |m| m.sigma_ln_lift_to_drag,
+            ),
+            panel("CD / CD_segment", |m| m.cd_factor, |m| m.sigma_ln_cd),
+        ],
     })
 }
 
