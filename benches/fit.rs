@@ -2,6 +2,8 @@
 //! growing windows, scans, refits, covariance). Target: median <= 0.2 s.
 //! `fit/thesis_marv_1hz_central_differences`: the same with the Jacobian by central
 //! differences (rayon) instead of the variational equations, for comparison.
+//! `fit/thesis_marv_mach_1hz`: the same fixture with the Mach correction on
+//! (`--mach-correction on`), for its cost.
 //! `fit/thesis_marv_real_air_1hz`: thesis-marv flown through a bundled NRLMSIS 2.0
 //! profile (data/atmospheres/), 1 Hz, sigma 0.05 km, fitted with the default model
 //! (exponential air and its density correction). Target: median <= 0.4 s.
@@ -13,7 +15,7 @@
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use reentry_fit::fit::{fit_track, FitOptions, JacobianMethod};
+use reentry_fit::fit::{fit_track, FitOptions, JacobianMethod, MachCorrectionOptions};
 use reentry_fit::geodesy::Site;
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize_radar, RadarSynth, SynthOptions};
@@ -24,15 +26,21 @@ fn bench(c: &mut Criterion) {
     let track = track::read_csv(&path).expect("fixture reads");
     let mut group = c.benchmark_group("fit");
     group.sample_size(10);
-    for (id, jacobian) in [
-        ("thesis_marv_1hz", JacobianMethod::Variational),
+    for (id, jacobian, mach) in [
+        ("thesis_marv_1hz", JacobianMethod::Variational, false),
         (
             "thesis_marv_1hz_central_differences",
             JacobianMethod::CentralDifference,
+            false,
         ),
+        ("thesis_marv_mach_1hz", JacobianMethod::Variational, true),
     ] {
         let opts = FitOptions {
             jacobian,
+            mach_correction: MachCorrectionOptions {
+                enabled: mach,
+                ..MachCorrectionOptions::default()
+            },
             ..FitOptions::default()
         };
         let r = fit_track(&track, &opts).expect("fit runs");

@@ -117,6 +117,24 @@ fn scalar_series(
     )
 }
 
+/// One scalar series `prefix/NAME` per (NAME, field) of `fields`, over the
+/// messages that have the field (a null one is left out).
+fn field_series<M>(
+    rec: &RecordingStream,
+    prefix: &str,
+    messages: &[(f64, M)],
+    fields: &[(&str, fn(&M) -> Option<f64>)],
+) -> Result<(), rerun::RecordingStreamError> {
+    for (name, get) in fields {
+        let pts: Vec<(f64, f64)> = messages
+            .iter()
+            .filter_map(|(t, m)| get(m).map(|v| (*t, v)))
+            .collect();
+        scalar_series(rec, &format!("{prefix}/{name}"), &pts)?;
+    }
+    Ok(())
+}
+
 /// The messages of `channel`, or none (and the reason added to `bad`) when one of
 /// them does not read.
 fn typed<M: Message>(
@@ -238,13 +256,7 @@ pub fn replay(
         ("prior_lo_1sigma", |a| Some(a.prior_lo_1sigma)),
         ("prior_hi_1sigma", |a| Some(a.prior_hi_1sigma)),
     ];
-    for (name, get) in air_series {
-        let pts: Vec<(f64, f64)> = air
-            .iter()
-            .filter_map(|(t, a)| get(a).map(|v| (*t, v)))
-            .collect();
-        scalar_series(rec, &format!("plots/atmosphere/{name}"), &pts)?;
-    }
+    field_series(rec, "plots/atmosphere", &air, &air_series)?;
     // The fitted aerodynamics along the flight: the L/D factor with its band, the
     // CD factor, and the Mach number they are at.
     type AeroSeries = (&'static str, fn(&crate::messages::AeroFactor) -> Option<f64>);
@@ -255,13 +267,7 @@ pub fn replay(
         ("cd_factor", |a| Some(a.cd_factor)),
         ("mach", |a| Some(a.mach)),
     ];
-    for (name, get) in aero_series {
-        let pts: Vec<(f64, f64)> = aero
-            .iter()
-            .filter_map(|(t, a)| get(a).map(|v| (*t, v)))
-            .collect();
-        scalar_series(rec, &format!("plots/aerodynamics/{name}"), &pts)?;
-    }
+    field_series(rec, "plots/aerodynamics", &aero, &aero_series)?;
     // North/east/up for a position track; range/az/el (and range rate) for radar.
     type Axis = (&'static str, fn(&crate::messages::Residual) -> Option<f64>);
     let axes: [Axis; 7] = [
@@ -273,13 +279,7 @@ pub fn replay(
         ("el", |r| r.el_norm),
         ("range_rate", |r| r.range_rate_norm),
     ];
-    for (axis, get) in axes {
-        let pts: Vec<(f64, f64)> = residuals
-            .iter()
-            .filter_map(|(t, r)| get(r).map(|z| (*t, z)))
-            .collect();
-        scalar_series(rec, &format!("plots/residuals/{axis}"), &pts)?;
-    }
+    field_series(rec, "plots/residuals", &residuals, &axes)?;
     for (t, m) in &maneuvers {
         rec.set_duration_secs(TIMELINE, *t);
         let text = format!(

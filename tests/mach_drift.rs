@@ -19,16 +19,33 @@ const CD_MACH: &str = "cd_mach = [[1.0, 1.05], [8.0, 1.0], [16.0, 0.97], [26.0, 
 
 /// A bundled scenario whose every segment carries [`CD_MACH`].
 fn drifting(name: &str) -> Scenario {
+    drifting_through(name, None)
+}
+
+/// [`drifting`], flown through the bundled table atmosphere `profile` if given
+/// (its temperature gives the truth's speed of sound; the fit's is US76's).
+fn drifting_through(name: &str, profile: Option<&str>) -> Scenario {
     let path = root().join(format!("data/scenarios/{name}.toml"));
     let text = std::fs::read_to_string(&path).unwrap();
     let mut out = String::new();
+    let mut skipping = false;
     for line in text.lines() {
+        if line.trim_start().starts_with('[') {
+            skipping = profile.is_some() && line.trim() == "[atmosphere]";
+        }
+        if skipping {
+            continue;
+        }
         out += line;
         out.push('\n');
         if line.trim_start().starts_with("cd =") {
             out += CD_MACH;
             out.push('\n');
         }
+    }
+    if let Some(p) = profile {
+        let file = root().join(format!("data/atmospheres/{p}.csv"));
+        out += &format!("[atmosphere]\nmodel = \"table\"\nfile = \"{}\"\n", file.display());
     }
     Scenario::parse(&path, &out).unwrap()
 }
@@ -94,6 +111,28 @@ fn a_drifting_quiet_vehicle_makes_no_false_maneuver_with_the_mach_correction() {
     }
     // What the correction is for: without it every seed has false maneuvers.
     assert!(without.iter().all(|&n| n >= 2), "without: {without:?}");
+}
+
+/// The drift in real air: the drifting quiet vehicle flown through an NRLMSIS
+/// profile, fitted with both corrections (exponential air with its density
+/// correction, the Mach correction on a speed of sound that is not the truth's):
+/// no false maneuver in 3 of 3 seeds (without the Mach correction, 5 each).
+#[test]
+fn a_drifting_vehicle_in_real_air_makes_no_false_maneuver() {
+    let s = drifting_through(
+        "thesis-constant",
+        Some("msis2-2025-10-05-lat-45-lon-70-f160-ap20"),
+    );
+    let traj = s.fly().unwrap();
+    for seed in 1..=3 {
+        let r = fit(&traj, seed, true);
+        assert!(r.converged(), "seed {seed}");
+        assert!(
+            r.params.switches_s().is_empty(),
+            "seed {seed}: false maneuvers at {:?}",
+            r.params.switches_s()
+        );
+    }
 }
 
 /// The fitted L/D factor against Mach is the truth's, relative to the anchor,

@@ -159,3 +159,16 @@ def test_radar_columns_in_memory_give_the_files_result(tmp_path):
     assert by_file.converged
     assert _without_source(by_arrays.report) == _without_source(by_file.report)
     assert "range_norm" in by_arrays.residuals.columns
+
+
+def test_the_mach_correction_through_python_is_the_clis(cli, tmp_path):
+    out = tmp_path / "cli.json"
+    cli(FIXTURE, "--json", out, "--mach-correction", "on", check=0)
+    r = reentry_fit.fit(FIXTURE, mach_correction="on")
+    assert r.report == json.loads(out.read_text())
+    aero = r.report["aerodynamics"]
+    assert aero["mach_correction"] and aero["profile"]
+    # Every segment's flown L/D within 1 % of the fixture's truth.
+    truth = [0.8 / 1.3, 0.336 / 0.244, 0.655 / 0.892, 0.8 / 1.3]
+    for seg, ld in zip(r.report["segments"], truth):
+        assert abs(seg["flown_lift_to_drag"] / ld - 1) < 0.01
