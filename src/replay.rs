@@ -117,13 +117,16 @@ fn scalar_series(
     )
 }
 
+/// A named scalar field of a message (None: null in this one).
+type Field<M> = (&'static str, fn(&M) -> Option<f64>);
+
 /// One scalar series `prefix/NAME` per (NAME, field) of `fields`, over the
 /// messages that have the field (a null one is left out).
 fn field_series<M>(
     rec: &RecordingStream,
     prefix: &str,
     messages: &[(f64, M)],
-    fields: &[(&str, fn(&M) -> Option<f64>)],
+    fields: &[Field<M>],
 ) -> Result<(), rerun::RecordingStreamError> {
     for (name, get) in fields {
         let pts: Vec<(f64, f64)> = messages
@@ -248,8 +251,7 @@ pub fn replay(
         )?;
     }
     // The fitted air along the flight: the factor, its 1-sigma band and the prior's.
-    type AirSeries = (&'static str, fn(&crate::messages::AirFactor) -> Option<f64>);
-    let air_series: [AirSeries; 5] = [
+    let air_series: [Field<crate::messages::AirFactor>; 5] = [
         ("factor", |a| Some(a.factor)),
         ("factor_lo_1sigma", |a| a.factor_lo_1sigma),
         ("factor_hi_1sigma", |a| a.factor_hi_1sigma),
@@ -259,8 +261,7 @@ pub fn replay(
     field_series(rec, "plots/atmosphere", &air, &air_series)?;
     // The fitted aerodynamics along the flight: the L/D factor with its band, the
     // CD factor, and the Mach number they are at.
-    type AeroSeries = (&'static str, fn(&crate::messages::AeroFactor) -> Option<f64>);
-    let aero_series: [AeroSeries; 5] = [
+    let aero_series: [Field<crate::messages::AeroFactor>; 5] = [
         ("lift_to_drag_factor", |a| Some(a.lift_to_drag_factor)),
         ("lift_to_drag_lo_1sigma", |a| a.lift_to_drag_lo_1sigma),
         ("lift_to_drag_hi_1sigma", |a| a.lift_to_drag_hi_1sigma),
@@ -269,8 +270,7 @@ pub fn replay(
     ];
     field_series(rec, "plots/aerodynamics", &aero, &aero_series)?;
     // North/east/up for a position track; range/az/el (and range rate) for radar.
-    type Axis = (&'static str, fn(&crate::messages::Residual) -> Option<f64>);
-    let axes: [Axis; 7] = [
+    let axes: [Field<crate::messages::Residual>; 7] = [
         ("north", |r| r.north_norm),
         ("east", |r| r.east_norm),
         ("up", |r| r.up_norm),
