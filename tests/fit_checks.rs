@@ -65,7 +65,13 @@ fn variational_sensitivities_match_central_differences_of_the_model() {
     for (k, c) in p.mach.drag.coefficients_mut().iter_mut().enumerate() {
         *c = 0.05 * (1.1 * k as f64).cos();
     }
-    for (k, c) in p.mach.lift_to_drag.coefficients_mut().iter_mut().enumerate() {
+    for (k, c) in p
+        .mach
+        .lift_to_drag
+        .coefficients_mut()
+        .iter_mut()
+        .enumerate()
+    {
         *c = -0.04 * (0.8 * k as f64).sin();
     }
     let t_end = 1000.0;

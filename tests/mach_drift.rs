@@ -45,7 +45,10 @@ fn drifting_through(name: &str, profile: Option<&str>) -> Scenario {
     }
     if let Some(p) = profile {
         let file = root().join(format!("data/atmospheres/{p}.csv"));
-        out += &format!("[atmosphere]\nmodel = \"table\"\nfile = \"{}\"\n", file.display());
+        out += &format!(
+            "[atmosphere]\nmodel = \"table\"\nfile = \"{}\"\n",
+            file.display()
+        );
     }
     Scenario::parse(&path, &out).unwrap()
 }
@@ -99,7 +102,11 @@ fn a_drifting_quiet_vehicle_makes_no_false_maneuver_with_the_mach_correction() {
             "seed {seed}: false maneuvers at {:?} with the Mach correction",
             on.params.switches_s()
         );
-        assert!(on.chi2_reduced() < 1.1, "seed {seed}: {}", on.chi2_reduced());
+        assert!(
+            on.chi2_reduced() < 1.1,
+            "seed {seed}: {}",
+            on.chi2_reduced()
+        );
         let off = fit(&traj, seed, false);
         eprintln!(
             "seed {seed}: with the correction chi2/dof {:.3}, 0 switches; without {:.3}, {} switches",

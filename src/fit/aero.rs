@@ -211,7 +211,9 @@ impl AerodynamicsReport {
             self.profile
                 .iter()
                 .map(f)
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                    (a.min(x), b.max(x))
+                })
         };
         let (c0, c1) = range(&|m| m.cd_factor);
         let (l0, l1) = range(&|m| m.lift_to_drag_factor);

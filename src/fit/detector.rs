@@ -24,12 +24,12 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, DVector};
 
 use super::density_prior::{default_sigma_ln, DensityPrior};
-use super::mach_prior::{track_ln_mach, MachPrior};
 use super::editing::{self, EditedPoint};
 use super::evaluate::{
     measurement_rows, position_sigma, residual_km, weighted_rows, FitModel, Sigma,
 };
 use super::guess;
+use super::mach_prior::{track_ln_mach, MachPrior};
 use super::observer::{FitObserver, SolverLogEntry};
 use super::options::{FitOptions, SigmaSource};
 use super::params::ModelParams;
@@ -1135,7 +1135,9 @@ fn mach_grid(track: &Track, opts: &FitOptions) -> MachCorrection {
     let u = track_ln_mach(&track.points, &opts.earth, &sound);
     let (lo, hi) = u
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     if u.is_empty() || hi < lo {
         return MachCorrection::none();
     }

@@ -26,5 +26,7 @@ pub(crate) mod window;
 pub use detector::{fit_track, fit_track_observed};
 pub use evaluate::JacobianMethod;
 pub use observer::{FitObserver, SolverLogEntry};
-pub use options::{DensityCorrectionOptions, FitOptions, Fixed, MachCorrectionOptions, SigmaSource};
+pub use options::{
+    DensityCorrectionOptions, FitOptions, Fixed, MachCorrectionOptions, SigmaSource,
+};
 pub use result::{Detection, FitResult, SegmentSigmas};

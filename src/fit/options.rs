@@ -290,8 +290,14 @@ impl FitOptions {
         positive("the density correction's knot spacing", dc.knot_spacing_km)?;
         let mc = &self.mach_correction;
         positive("the Mach prior's sigma", mc.sigma_ln)?;
-        positive("the Mach prior's correlation length", mc.correlation_ln_mach)?;
-        positive("the Mach correction's knot spacing", mc.knot_spacing_ln_mach)?;
+        positive(
+            "the Mach prior's correlation length",
+            mc.correlation_ln_mach,
+        )?;
+        positive(
+            "the Mach correction's knot spacing",
+            mc.knot_spacing_ln_mach,
+        )?;
         for (i, f) in self.fixed.iter().enumerate() {
             f.check().map_err(Error::Usage)?;
             if self.fixed[..i].iter().any(|g| g.same_driver(f)) {

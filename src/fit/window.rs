@@ -256,17 +256,16 @@ impl Solver<'_> {
         (lo <= hi).then_some((lo, hi))
     }
 
-    /// Fits the drivers of `p0` to `obs` weighted by `sigma`, every driver free but
-    /// the fixed ones, the known switches and what `run` holds.
-    pub fn solve(
+    /// The columns a run on the window `obs` moves: [`free_columns`] less what
+    /// `run` holds and the correction coefficients the window's flight has not
+    /// reached.
+    fn window_free_columns(
         &self,
         obs: &[Observation],
-        sigma: &[Sigma],
         p0: &ModelParams,
-        run: RunOptions<'_>,
-    ) -> Result<WindowFit, Error> {
+        run: &RunOptions<'_>,
+    ) -> Vec<usize> {
         let model = &self.model;
-        let t_end_s = obs.last().expect("a window has points").t_s;
         let mut free = free_columns(p0, self.opts);
         let reached = self.reached_altitudes_km(obs);
         let grid = &p0.density;
@@ -310,6 +309,21 @@ impl Solver<'_> {
             }
             _ => true,
         });
+        free
+    }
+
+    /// Fits the drivers of `p0` to `obs` weighted by `sigma`, every driver free but
+    /// the fixed ones, the known switches and what `run` holds.
+    pub fn solve(
+        &self,
+        obs: &[Observation],
+        sigma: &[Sigma],
+        p0: &ModelParams,
+        run: RunOptions<'_>,
+    ) -> Result<WindowFit, Error> {
+        let model = &self.model;
+        let t_end_s = obs.last().expect("a window has points").t_s;
+        let free = self.window_free_columns(obs, p0, &run);
         let scales: Vec<f64> = free.iter().map(|&c| scale(p0, c)).collect();
         let (mut lo, mut hi) = (DVector::zeros(free.len()), DVector::zeros(free.len()));
         for (k, &c) in free.iter().enumerate() {

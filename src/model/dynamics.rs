@@ -219,7 +219,11 @@ impl EntryDynamics {
         h_air: f64,
     ) -> (f64, f64, super::mach_correction::MachFactorsAt) {
         let (u, du_dh) = self.mach_correction.ln_mach(v, h_air);
-        (u, du_dh, self.mach_correction.at_relative(u, self.mach_anchor))
+        (
+            u,
+            du_dh,
+            self.mach_correction.at_relative(u, self.mach_anchor),
+        )
     }
 
     pub(crate) fn mach_correction(&self) -> &super::MachCorrection {

@@ -251,8 +251,14 @@ mod tests {
             let e = 1e-6;
             let (p, q) = (m.at(u + e), m.at(u - e));
             let f = m.at(u);
-            assert!(((p.ln_cd - q.ln_cd) / (2.0 * e) - f.dln_cd).abs() < 1e-7, "{u}");
-            assert!(((p.ln_ld - q.ln_ld) / (2.0 * e) - f.dln_ld).abs() < 1e-7, "{u}");
+            assert!(
+                ((p.ln_cd - q.ln_cd) / (2.0 * e) - f.dln_cd).abs() < 1e-7,
+                "{u}"
+            );
+            assert!(
+                ((p.ln_ld - q.ln_ld) / (2.0 * e) - f.dln_ld).abs() < 1e-7,
+                "{u}"
+            );
         }
         let (lo, hi) = m.lift_to_drag.covered_span();
         assert!(lo <= 1.5 && hi >= 3.4);

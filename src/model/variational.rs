@@ -9,6 +9,7 @@
 //! column, `y[6 + 6 c + i] = ∂x_i / ∂θ_c`.
 
 use super::bspline::Basis;
+use super::mach_correction::MachFactorsAt;
 use super::{dynamics::EntryDynamics, Aero, Earth, HeadingRate, Vehicle};
 use crate::integrate::OdeSystem;
 
@@ -106,6 +107,25 @@ impl VariationalDynamics {
         [f.dv, f.dgamma, f.dpsi, f.dh, f.dlat, f.dlon]
     }
 
+    /// The coefficients in force, CD, CL cos(sigma) and CL sin(sigma): the
+    /// segment's, times the Mach correction's factors when there is one, with
+    /// (u = ln M, ∂u/∂h, d and l with their slopes, e^(d+l)).
+    #[inline]
+    #[allow(clippy::type_complexity)]
+    fn in_force(
+        &self,
+        v: f64,
+        h_air: f64,
+    ) -> (f64, f64, f64, Option<(f64, f64, MachFactorsAt, f64)>) {
+        let (clc, cls) = (self.eq.cl_cos_bank(), self.eq.cl_sin_bank());
+        if self.eq.mach_correction().is_empty() {
+            return (self.cd, clc, cls, None);
+        }
+        let (u, du_dh, fa) = self.eq.mach_at(v, h_air);
+        let (fd, fl) = (fa.ln_cd.exp(), (fa.ln_cd + fa.ln_ld).exp());
+        (self.cd * fd, clc * fl, cls * fl, Some((u, du_dh, fa, fl)))
+    }
+
     /// f, A and B at `x`: the partial derivatives of the equations of docs/model.md, "Nine-state equations".
     #[inline]
     pub fn linearize(&self, x: &[f64]) -> Linearization {
@@ -118,22 +138,8 @@ impl VariationalDynamics {
         let (_, dg_dr) = earth.gravity.accel_and_slope(f.r);
         let dk_dh = self.eq.k_per_rho() * drho_dh;
         let (sg, cg, sp, cp, sl, cl, r, g, k) = (f.sg, f.cg, f.sp, f.cp, f.sl, f.cl, f.r, f.g, f.k);
-        // The coefficients in force: the segment's, times the Mach correction's
-        // factors when there is one (u = ln M, ∂u/∂h, the factors, e^(d+l)).
         let mc = self.eq.mach_correction();
-        let (cd, clc, cls, mach) = if mc.is_empty() {
-            (self.cd, self.eq.cl_cos_bank(), self.eq.cl_sin_bank(), None)
-        } else {
-            let (u, du_dh, fa) = self.eq.mach_at(v, h_air);
-            let (fd, fl) = (fa.ln_cd.exp(), (fa.ln_cd + fa.ln_ld).exp());
-            let m = (u, du_dh, fa, fl);
-            (
-                self.cd * fd,
-                self.eq.cl_cos_bank() * fl,
-                self.eq.cl_sin_bank() * fl,
-                Some(m),
-            )
-        };
+        let (cd, clc, cls, mach) = self.in_force(v, h_air);
         let sgn = self.eq.heading_sign();
         let tl = sl / cl;
         let r2 = r * r;
