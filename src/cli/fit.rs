@@ -124,11 +124,13 @@ pub struct FitOptionArgs {
     density_correction: OnOff,
     /// Fit a smooth correction of CL and CD with Mach number together with the
     /// vehicle (on: real aerodynamics drift with Mach by several per cent over a
-    /// flight, which the fit would otherwise take for maneuvers), or hold every
+    /// flight, which the fit would otherwise take for maneuvers), hold every
     /// segment's coefficients at every Mach number (off, the default: the
-    /// thesis's model, and the lower detection limit for small L/D steps).
+    /// thesis's model, and the lower detection limit for small L/D steps), or let
+    /// the data choose (auto: without it, and when that finds maneuvers with it
+    /// too, keeping the fit with the lower AIC).
     #[arg(long, value_enum, default_value = "off")]
-    mach_correction: OnOff,
+    mach_correction: OnOffAuto,
     /// Prior sd of the Mach correction's ln factors of CD and of L/D.
     #[arg(long, value_name = "SIGMA", default_value_t = reentry_fit::fit::mach_prior::SIGMA_LN)]
     mach_sigma: f64,
@@ -185,6 +187,17 @@ pub enum OnOff {
     On,
     /// Off.
     Off,
+}
+
+/// A switch that may be left to the data.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnOffAuto {
+    /// On.
+    On,
+    /// Off.
+    Off,
+    /// Chosen by the data.
+    Auto,
 }
 
 /// Jacobian method.
@@ -319,7 +332,8 @@ impl FitOptionArgs {
                 knot_spacing_km: self.density_knot_spacing_km,
             },
             mach_correction: reentry_fit::fit::MachCorrectionOptions {
-                enabled: self.mach_correction == OnOff::On,
+                enabled: self.mach_correction == OnOffAuto::On,
+                auto: self.mach_correction == OnOffAuto::Auto,
                 sigma_ln: self.mach_sigma,
                 correlation_ln_mach: self.mach_correlation,
                 knot_spacing_ln_mach: self.mach_knot_spacing,
@@ -621,11 +635,14 @@ fn write_outputs(a: &FitArgs, outcome: &FitOutcome) -> Result<(), Error> {
             ),
             (
                 "mach_correction",
-                if opts.mach_correction.enabled {
+                if opts.mach_correction.enabled || opts.mach_correction.auto {
                     let mc = &opts.mach_correction;
                     format!(
-                        "on: prior sd {} in ln CD and ln L/D, correlation {} in ln Mach, knots every {}",
-                        mc.sigma_ln, mc.correlation_ln_mach, mc.knot_spacing_ln_mach
+                        "{}: prior sd {} in ln CD and ln L/D, correlation {} in ln Mach, knots every {}",
+                        if mc.auto { "auto" } else { "on" },
+                        mc.sigma_ln,
+                        mc.correlation_ln_mach,
+                        mc.knot_spacing_ln_mach
                     )
                 } else {
                     "off".to_string()

@@ -61,6 +61,8 @@ pub struct AerodynamicsReport {
     /// The fitted factors every [`GRID_STEP_LN_MACH`] in ln(Mach) over the flown
     /// Mach numbers (empty without the correction).
     pub profile: Vec<MachFactor>,
+    /// With `--mach-correction auto`: the two fits compared and the one kept.
+    pub choice: Option<super::mach_choice::MachChoice>,
 }
 
 /// (t, ln Mach) of the fitted flight every `step_s` from `t0_s` to `t1_s`, with
@@ -201,12 +203,32 @@ impl AerodynamicsReport {
                 [f64::NAN, f64::NAN]
             },
             profile,
+            choice: res.mach_choice.clone(),
         }
     }
 
-    /// The summary's line (None without the correction).
+    /// The summary's line (None without the correction, unless it was left to
+    /// the data).
     pub fn summary_line(&self) -> Option<String> {
-        let q = self.prior?;
+        let auto = self.choice.as_ref().map(|c| {
+            format!(
+                "Mach correction auto: kept the fit {} it ({})",
+                if c.mach_correction { "with" } else { "without" },
+                c.reason
+            )
+        });
+        let Some(q) = self.prior else {
+            return auto.map(|a| format!("aerodynamics: {a}"));
+        };
+        let fitted = self.fitted_line(q);
+        Some(match auto {
+            Some(a) => format!("aerodynamics: {a}; {fitted}"),
+            None => format!("aerodynamics: {fitted}"),
+        })
+    }
+
+    /// What the fitted factors were, for the summary.
+    fn fitted_line(&self, q: MachPriorReport) -> String {
         let range = |f: &dyn Fn(&MachFactor) -> f64| {
             self.profile
                 .iter()
@@ -217,8 +239,8 @@ impl AerodynamicsReport {
         };
         let (c0, c1) = range(&|m| m.cd_factor);
         let (l0, l1) = range(&|m| m.lift_to_drag_factor);
-        Some(format!(
-            "aerodynamics: Mach correction fitted over Mach {:.1} to {:.1} (factors 1 at Mach {:.1}): CD x {:.3} to {:.3}, L/D x {:.3} to {:.3} (prior sd {:.0} % in ln, correlation {} in ln Mach)",
+        format!(
+            "Mach correction fitted over Mach {:.1} to {:.1} (factors 1 at Mach {:.1}): CD x {:.3} to {:.3}, L/D x {:.3} to {:.3} (prior sd {:.0} % in ln, correlation {} in ln Mach)",
             self.flown_mach[0],
             self.flown_mach[1],
             self.anchor_mach.unwrap_or(f64::NAN),
@@ -228,6 +250,6 @@ impl AerodynamicsReport {
             l1,
             100.0 * q.sigma_ln,
             q.correlation_ln_mach
-        ))
+        )
     }
 }

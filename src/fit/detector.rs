@@ -95,6 +95,9 @@ pub fn fit_track_observed(
     opts: &FitOptions,
     observer: Option<Arc<dyn FitObserver>>,
 ) -> Result<FitResult, Error> {
+    if opts.mach_correction.auto {
+        return super::mach_choice::fit_choosing(track, opts, observer);
+    }
     let needs_estimate = opts.sigma_km.is_none()
         && !track.has_sigmas()
         && !track.is_radar()
@@ -145,6 +148,7 @@ pub fn fit_track_observed(
     );
     let s2 = res.chi2_reduced();
     let g = &mut res.goodness;
+    g.chi2_at_weights = g.chi2;
     g.sigma_source = SigmaSource::Estimated;
     g.sigma_estimate_km = Some(sigma_km * s2.sqrt());
     // With the sigma estimated from these residuals, χ² is dof by construction.
@@ -1082,6 +1086,7 @@ impl<'a> Detector<'a> {
                 dof,
                 sigma_source: self.sigma_source,
                 sigma_estimate_km: estimated.then(|| s2.sqrt()),
+                chi2_at_weights: chi2,
             },
             residuals,
             // Filled by `run` once the profiles' refits are done.
@@ -1091,6 +1096,7 @@ impl<'a> Detector<'a> {
             propagator: model.propagator.clone(),
             density_prior: model.density_prior.clone(),
             mach_prior: model.mach_prior.clone(),
+            mach_choice: None,
             epoch_utc: self.track.epoch_utc.clone(),
             measurements: describe_measurements(self.track),
         }

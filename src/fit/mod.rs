@@ -12,6 +12,7 @@ pub mod evaluate;
 pub mod guess;
 pub mod impact;
 pub mod lm;
+pub mod mach_choice;
 pub mod mach_prior;
 pub mod observer;
 pub mod options;

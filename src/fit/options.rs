@@ -121,6 +121,10 @@ pub struct MachCorrectionOptions {
     pub correlation_ln_mach: f64,
     /// Knot spacing in ln(Mach).
     pub knot_spacing_ln_mach: f64,
+    /// `--mach-correction auto`: fit without the correction and, when that finds
+    /// maneuvers, with it too, and keep the fit with the lower AIC
+    /// (`fit::mach_choice`); `enabled` is then ignored.
+    pub auto: bool,
 }
 
 impl Default for MachCorrectionOptions {
@@ -131,6 +135,7 @@ impl Default for MachCorrectionOptions {
             sigma_ln: m::SIGMA_LN,
             correlation_ln_mach: m::CORRELATION_LN_MACH,
             knot_spacing_ln_mach: m::KNOT_SPACING_LN_MACH,
+            auto: false,
         }
     }
 }

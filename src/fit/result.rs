@@ -86,6 +86,10 @@ pub struct Goodness {
     pub sigma_source: SigmaSource,
     /// The common sigma estimated from the residuals when none was given (km).
     pub sigma_estimate_km: Option<f64>,
+    /// χ² with the weights the fit used (`chi2` itself is dof when the sigma was
+    /// estimated from these residuals): what two fits of one track with the same
+    /// weights compare (`fit::mach_choice`).
+    pub chi2_at_weights: f64,
 }
 
 impl Goodness {
@@ -184,6 +188,8 @@ pub struct FitResult {
     pub density_prior: Option<super::density_prior::DensityPrior>,
     /// The prior of the Mach correction, if it was fitted.
     pub mach_prior: Option<super::mach_prior::MachPrior>,
+    /// With `--mach-correction auto`: the two fits' comparison that chose this one.
+    pub mach_choice: Option<super::mach_choice::MachChoice>,
     /// UTC of t = 0 when the track gave UTC times.
     pub epoch_utc: Option<String>,
     /// What was measured, in words.
