@@ -1,9 +1,10 @@
 //! `fit/thesis_marv_1hz`: the full detection on the bundled 1-Hz marv fixture (guess,
-//! growing windows, scans, refits, covariance). Target: median <= 0.2 s.
+//! growing windows, scans, refits, covariance). Target: median <= 0.25 s.
 //! `fit/thesis_marv_1hz_central_differences`: the same with the Jacobian by central
 //! differences (rayon) instead of the variational equations, for comparison.
 //! `fit/thesis_marv_mach_1hz`: the same fixture with the Mach correction on
-//! (`--mach-correction on`), for its cost.
+//! (`--mach-correction on`), for its cost; `fit/thesis_marv_mach_auto_1hz` with it
+//! left to the data (`auto`: two fits, since the track has maneuvers).
 //! `fit/thesis_marv_real_air_1hz`: thesis-marv flown through a bundled NRLMSIS 2.0
 //! profile (data/atmospheres/), 1 Hz, sigma 0.05 km, fitted with the default model
 //! (exponential air and its density correction). Target: median <= 0.4 s.
@@ -26,21 +27,35 @@ fn bench(c: &mut Criterion) {
     let track = track::read_csv(&path).expect("fixture reads");
     let mut group = c.benchmark_group("fit");
     group.sample_size(10);
-    for (id, jacobian, mach) in [
-        ("thesis_marv_1hz", JacobianMethod::Variational, false),
+    let mach = |enabled: bool| MachCorrectionOptions {
+        enabled,
+        auto: false,
+        ..MachCorrectionOptions::default()
+    };
+    for (id, jacobian, mach_correction) in [
+        ("thesis_marv_1hz", JacobianMethod::Variational, mach(false)),
         (
             "thesis_marv_1hz_central_differences",
             JacobianMethod::CentralDifference,
-            false,
+            mach(false),
         ),
-        ("thesis_marv_mach_1hz", JacobianMethod::Variational, true),
+        (
+            "thesis_marv_mach_1hz",
+            JacobianMethod::Variational,
+            mach(true),
+        ),
+        (
+            "thesis_marv_mach_auto_1hz",
+            JacobianMethod::Variational,
+            MachCorrectionOptions {
+                auto: true,
+                ..MachCorrectionOptions::default()
+            },
+        ),
     ] {
         let opts = FitOptions {
             jacobian,
-            mach_correction: MachCorrectionOptions {
-                enabled: mach,
-                ..MachCorrectionOptions::default()
-            },
+            mach_correction,
             ..FitOptions::default()
         };
         let r = fit_track(&track, &opts).expect("fit runs");

@@ -53,11 +53,22 @@ fn drifting_through(name: &str, profile: Option<&str>) -> Scenario {
     Scenario::parse(&path, &out).unwrap()
 }
 
-fn fit(traj: &Trajectory, seed: u64, mach: bool) -> FitResult {
+/// How a test fits the Mach correction.
+#[derive(Clone, Copy, Debug)]
+enum Mach {
+    Off,
+    On,
+    /// `--mach-correction auto`.
+    Auto,
+}
+
+/// A fit of `traj` sampled at 1 Hz with 0.05 km noise (`seed`).
+fn fit(traj: &Trajectory, seed: u64, mach: Mach) -> FitResult {
     let track = synthesize(traj, &sampling(1.0, 0.05, seed));
     let opts = FitOptions {
         mach_correction: MachCorrectionOptions {
-            enabled: mach,
+            enabled: matches!(mach, Mach::On),
+            auto: matches!(mach, Mach::Auto),
             ..MachCorrectionOptions::default()
         },
         ..FitOptions::default()
@@ -89,13 +100,15 @@ fn true_flown_lift_to_drag(traj: &Trajectory, t0_s: f64, t1_s: f64) -> f64 {
 }
 
 /// A vehicle that never maneuvers but whose CD drifts ±5 % with Mach: without the
-/// Mach correction the fit reports a staircase of L/D steps; with it, none.
+/// Mach correction the fit reports a staircase of L/D steps; with it, none (issue
+/// 12, item 5). `auto` fits both and keeps the one with the correction in 4 of the
+/// 5 seeds (in seed 4 the staircase's chi2 is lower).
 #[test]
 fn a_drifting_quiet_vehicle_makes_no_false_maneuver_with_the_mach_correction() {
     let traj = drifting("thesis-constant").fly().unwrap();
-    let mut without = Vec::new();
+    let mut auto_clean = 0;
     for seed in 1..=5 {
-        let on = fit(&traj, seed, true);
+        let on = fit(&traj, seed, Mach::On);
         assert!(on.converged(), "seed {seed}");
         assert!(
             on.params.switches_s().is_empty(),
@@ -107,23 +120,30 @@ fn a_drifting_quiet_vehicle_makes_no_false_maneuver_with_the_mach_correction() {
             "seed {seed}: {}",
             on.chi2_reduced()
         );
-        let off = fit(&traj, seed, false);
+        let auto = fit(&traj, seed, Mach::Auto);
+        let choice = auto.mach_choice.clone().expect("auto records its choice");
         eprintln!(
-            "seed {seed}: with the correction chi2/dof {:.3}, 0 switches; without {:.3}, {} switches",
+            "seed {seed}: with the correction chi2/dof {:.3}, 0 switches; auto: {} switches ({})",
             on.chi2_reduced(),
-            off.chi2_reduced(),
-            off.params.switches_s().len()
+            auto.params.switches_s().len(),
+            choice.reason
         );
-        without.push(off.params.switches_s().len());
+        // What the correction is for: without it, false maneuvers.
+        assert!(
+            choice.without.maneuvers >= 2,
+            "seed {seed}: {}",
+            choice.reason
+        );
+        auto_clean += usize::from(auto.params.switches_s().is_empty());
     }
-    // What the correction is for: without it every seed has false maneuvers.
-    assert!(without.iter().all(|&n| n >= 2), "without: {without:?}");
+    assert!(auto_clean >= 4, "auto clean in {auto_clean} of 5");
 }
 
 /// The drift in real air: the drifting quiet vehicle flown through an NRLMSIS
-/// profile, fitted with both corrections (exponential air with its density
-/// correction, the Mach correction on a speed of sound that is not the truth's):
-/// no false maneuver in 3 of 3 seeds (without the Mach correction, 5 each).
+/// profile, fitted with exponential air and its density correction, and the Mach
+/// correction on or left to the data (`auto`), on a speed of sound that is not the
+/// truth's: no false maneuver in 3 of 3 seeds either way (without the Mach
+/// correction, 5 each).
 #[test]
 fn a_drifting_vehicle_in_real_air_makes_no_false_maneuver() {
     let s = drifting_through(
@@ -132,13 +152,15 @@ fn a_drifting_vehicle_in_real_air_makes_no_false_maneuver() {
     );
     let traj = s.fly().unwrap();
     for seed in 1..=3 {
-        let r = fit(&traj, seed, true);
-        assert!(r.converged(), "seed {seed}");
-        assert!(
-            r.params.switches_s().is_empty(),
-            "seed {seed}: false maneuvers at {:?}",
-            r.params.switches_s()
-        );
+        for mach in [Mach::On, Mach::Auto] {
+            let r = fit(&traj, seed, mach);
+            assert!(r.converged(), "seed {seed} {mach:?}");
+            assert!(
+                r.params.switches_s().is_empty(),
+                "seed {seed} {mach:?}: false maneuvers at {:?}",
+                r.params.switches_s()
+            );
+        }
     }
 }
 
@@ -151,7 +173,7 @@ fn a_drifting_vehicle_in_real_air_makes_no_false_maneuver() {
 #[test]
 fn the_fitted_lift_to_drag_drift_is_the_vehicles() {
     let traj = drifting("thesis-constant").fly().unwrap();
-    let r = fit(&traj, 7, true);
+    let r = fit(&traj, 7, Mach::On);
     let anchor = r.params.mach.anchor_ln_mach.exp();
     let (lo, hi) = (6.0_f64, 26.0_f64);
     let mut checked = 0;
@@ -187,7 +209,7 @@ fn the_fitted_lift_to_drag_drift_is_the_vehicles() {
 fn a_drifting_marv_is_recovered_with_its_flown_lift_to_drag() {
     let traj = drifting("thesis-marv").fly().unwrap();
     for seed in 1..=3 {
-        let r = fit(&traj, seed, true);
+        let r = fit(&traj, seed, Mach::On);
         // The switches (the truth's constant-L/D segments do not apply here).
         let misses: Vec<String> = recovery_misses(&r, &traj, 1.0, 0.0, f64::INFINITY)
             .into_iter()
@@ -209,8 +231,8 @@ fn a_drifting_marv_is_recovered_with_its_flown_lift_to_drag() {
 
 /// The price of the correction (README, docs/model.md "Mach correction"): a free
 /// smooth L/D drift takes up a small step. A 0.2 % CL step at 650 s is found
-/// without the correction and not with it; a 2 % step both ways, the truth inside
-/// its 95 % profile interval.
+/// without the correction and not with it, and `auto` keeps the fit without it; a 2 % step is found both ways, the truth inside its 95 % profile
+/// interval.
 #[test]
 fn the_mach_correction_raises_the_detection_limit() {
     let step = |rel: f64| {
@@ -224,13 +246,17 @@ fn the_mach_correction_raises_the_detection_limit() {
             .unwrap()
     };
     let small = step(0.002);
-    assert_eq!(fit(&small, 1, false).params.switches_s().len(), 1);
-    assert!(fit(&small, 1, true).params.switches_s().is_empty());
+    assert_eq!(fit(&small, 1, Mach::Off).params.switches_s().len(), 1);
+    assert!(fit(&small, 1, Mach::On).params.switches_s().is_empty());
+    // `auto` keeps the fit without the correction: the step, not a drift.
+    let auto = fit(&small, 1, Mach::Auto);
+    assert_eq!(auto.params.switches_s().len(), 1);
+    assert!(!auto.mach_choice.unwrap().mach_correction);
     let large = step(0.02);
-    for mach in [false, true] {
+    for mach in [Mach::Off, Mach::On] {
         let r = fit(&large, 1, mach);
         let sw = r.params.switches_s();
-        assert_eq!(sw.len(), 1, "Mach correction {mach}: {sw:?}");
+        assert_eq!(sw.len(), 1, "Mach correction {mach:?}: {sw:?}");
         let [lo, hi] = r.switch_profiles[0].unwrap().interval_95_s;
         assert!(lo < 650.0 && 650.0 < hi, "{} in [{lo}, {hi}]", sw[0]);
     }

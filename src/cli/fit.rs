@@ -128,7 +128,7 @@ pub struct FitOptionArgs {
     /// segment's coefficients at every Mach number (off, the default: the
     /// thesis's model, and the lower detection limit for small L/D steps), or let
     /// the data choose (auto: without it, and when that finds maneuvers with it
-    /// too, keeping the fit with the lower AIC).
+    /// too, keeping the fit with the lower BIC).
     #[arg(long, value_enum, default_value = "off")]
     mach_correction: OnOffAuto,
     /// Prior sd of the Mach correction's ln factors of CD and of L/D.

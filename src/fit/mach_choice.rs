@@ -6,13 +6,17 @@
 //! limit is ten times lower), but takes a drift for a staircase of steps; the fit
 //! with it takes up part of a small step into the drift. So the track is fitted
 //! without the correction first; when that finds maneuvers it is fitted with it
-//! too, with the same weights, and the fit with the lower Akaike information
-//! criterion AIC = χ² + 2 k is kept (χ² at the common weights, the prior's
+//! too, with the same weights, and the fit with the lower Bayesian information
+//! criterion BIC = χ² + k ln(n) is kept (χ² at the common weights, the prior's
 //! pseudo-observations included; k the free drivers, every coefficient of the
-//! drift counted although its prior holds it: the count favours the steps). A
-//! staircase of n false steps costs 3 n drivers (time, L/D, CD each) and still
-//! misfits the drift between them; a real step that the drift would take up
-//! costs the drift's 14 to 16 coefficients and a worse χ².
+//! drift counted although its prior holds it; n the weighted rows). A staircase
+//! of m false steps costs 3 m drivers (time, L/D, CD each) and still misfits the
+//! drift between them; a real step that the drift would take up costs the
+//! drift's 14 to 16 coefficients, ln(n) ≈ 8.5 each on a 1-Hz track, and a worse
+//! χ². (With Akaike's 2 per driver instead, a 0.056 % CL step was lost to the
+//! drift in 3 of 100 seeds, `tests/switch_intervals.rs`; a drift whose fit
+//! without the correction makes only one or two false steps keeps them either
+//! way.)
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -35,8 +39,8 @@ pub struct ChoiceFit {
     pub free_parameters: usize,
     /// χ² at the common weights.
     pub chi2: f64,
-    /// χ² + 2 k.
-    pub aic: f64,
+    /// χ² + k ln(n), n the weighted rows.
+    pub bic: f64,
 }
 
 /// What `--mach-correction auto` compared and chose.
@@ -56,11 +60,12 @@ impl ChoiceFit {
     fn of(r: &FitResult) -> Self {
         let k = r.free.len();
         let chi2 = r.goodness.chi2_at_weights;
+        let rows = (r.goodness.dof + k).max(2) as f64;
         ChoiceFit {
             maneuvers: r.detections.iter().flatten().count(),
             free_parameters: k,
             chi2,
-            aic: chi2 + 2.0 * k as f64,
+            bic: chi2 + k as f64 * rows.ln(),
         }
     }
 }
@@ -95,7 +100,10 @@ pub fn fit_choosing(
         off
     };
     if without.maneuvers == 0 {
-        return Ok(keep_off(off, "no maneuver without it: nothing a drift could explain"));
+        return Ok(keep_off(
+            off,
+            "no maneuver without it: nothing a drift could explain",
+        ));
     }
     if !off.converged() {
         return Ok(keep_off(off, "the fit without it did not converge"));
@@ -118,13 +126,13 @@ pub fn fit_choosing(
         }
     };
     let with = ChoiceFit::of(&on);
-    let take_on = on.converged() && with.aic < without.aic;
+    let take_on = on.converged() && with.bic < without.bic;
     let reason = format!(
-        "AIC {:.1} with it ({} maneuvers, {} drivers) against {:.1} without ({} maneuvers, {} drivers){}",
-        with.aic,
+        "BIC {:.1} with it ({} maneuvers, {} drivers) against {:.1} without ({} maneuvers, {} drivers){}",
+        with.bic,
         with.maneuvers,
         with.free_parameters,
-        without.aic,
+        without.bic,
         without.maneuvers,
         without.free_parameters,
         if on.converged() {

@@ -113,7 +113,7 @@ pub struct MachCorrectionOptions {
     /// segment's coefficients hold at every Mach number (`off`, the default: the
     /// thesis's model). Off by default because a free smooth L/D drift also takes
     /// up part of a small L/D step: docs/model.md, "Mach correction", gives the
-    /// detection limits with and without it.
+    /// detection limits with and without it, and how `auto` chooses.
     pub enabled: bool,
     /// Prior sd of d and of l.
     pub sigma_ln: f64,
@@ -122,7 +122,7 @@ pub struct MachCorrectionOptions {
     /// Knot spacing in ln(Mach).
     pub knot_spacing_ln_mach: f64,
     /// `--mach-correction auto`: fit without the correction and, when that finds
-    /// maneuvers, with it too, and keep the fit with the lower AIC
+    /// maneuvers, with it too, and keep the fit with the lower BIC
     /// (`fit::mach_choice`); `enabled` is then ignored.
     pub auto: bool,
 }
