@@ -128,9 +128,9 @@ fn a_drifting_quiet_vehicle_makes_no_false_maneuver_with_the_mach_correction() {
             auto.params.switches_s().len(),
             choice.reason
         );
-        // What the correction is for: without it, false maneuvers.
+        // What the correction is for: without it, a staircase of 5 (README).
         assert!(
-            choice.without.maneuvers >= 2,
+            choice.without.maneuvers >= 5,
             "seed {seed}: {}",
             choice.reason
         );
