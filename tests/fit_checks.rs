@@ -56,12 +56,15 @@ fn variational_sensitivities_match_central_differences_of_the_model() {
     p.split(300.0, Aero::unbanked(0.5, 0.6));
     p.split(700.0, Aero::unbanked(0.7, 1.0));
     // A density correction and a Mach correction, both away from zero, so that
-    // their columns and the A-matrix terms of their slopes are checked too.
+    // their columns and the A-matrix terms of their slopes are checked too. The
+    // Mach grid (Mach 16 to 27) is narrower than the flight's Mach numbers, so the
+    // held factors below it are flown as well, and every knot that acts has an
+    // effect well above the differences' noise.
     p.density = DensityCorrection::grid_over(0.0, 125.0, 5.0);
     for (k, c) in p.density.coefficients_mut().iter_mut().enumerate() {
         *c = 0.2 * (0.7 * k as f64).sin();
     }
-    p.mach = MachCorrection::zeros_over(&Atmosphere::Us76, 2.3, 3.35, 0.4, 3.0, true);
+    p.mach = MachCorrection::zeros_over(&Atmosphere::Us76, 2.8, 3.3, 0.25, 3.0);
     for (k, c) in p.mach.drag.coefficients_mut().iter_mut().enumerate() {
         *c = 0.05 * (1.1 * k as f64).cos();
     }
@@ -115,7 +118,7 @@ fn variational_sensitivities_match_central_differences_of_the_model() {
         let rel = err / size.max(1e-30);
         worst = worst.max(rel);
         assert!(
-            rel < 1e-4 || err < 1e-8,
+            rel < 1e-4,
             "column {} ({}): |fd - variational| {err:e} of {size:e}",
             c,
             p.name(c)

@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use super::params::ModelParams;
 use super::FitResult;
-use crate::model::state::{idx, CORE_DIM};
+use crate::model::state::idx;
 
 /// ln(Mach) step of the report's grid.
 pub const GRID_STEP_LN_MACH: f64 = 0.1;
@@ -73,13 +73,9 @@ pub fn flown_ln_mach(res: &FitResult, t0_s: f64, t1_s: f64, step_s: f64) -> Vec<
         return Vec::new();
     }
     let earth = &res.propagator.earth;
-    let n = (((t1_s - t0_s) / step_s).ceil() as usize).max(1);
-    let mut hint = 0;
-    let mut x = [0.0; CORE_DIM];
-    (0..=n)
-        .map(|i| {
-            let t = (t0_s + i as f64 * step_s).min(t1_s);
-            res.run.eval_state(t, &mut hint, &mut x);
+    res.sample_states(t0_s, t1_s, step_s)
+        .into_iter()
+        .map(|(t, x)| {
             let (sl, cl) = x[idx::LAT].sin_cos();
             let h_air = earth.air_altitude_km(x[idx::H], sl, cl).0;
             (t, mach.ln_mach(x[idx::V], h_air).0)

@@ -10,7 +10,7 @@
 use serde::Serialize;
 
 use super::FitResult;
-use crate::model::state::{idx, CORE_DIM};
+use crate::model::state::idx;
 
 /// Altitude step of the report's grid (km).
 pub const GRID_STEP_KM: f64 = 2.0;
@@ -115,14 +115,9 @@ pub fn factor_at(res: &FitResult, alt_km: f64) -> Option<AirFactor> {
 /// (t, air altitude) of the fitted flight every `step_s` over the track.
 pub fn flown_altitudes(res: &FitResult, step_s: f64) -> Vec<(f64, f64)> {
     let earth = &res.propagator.earth;
-    let (t0, t1) = (res.params.t0_s, res.run.t_end());
-    let n = (((t1 - t0) / step_s).ceil() as usize).max(1);
-    let mut hint = 0;
-    let mut x = [0.0; CORE_DIM];
-    (0..=n)
-        .map(|i| {
-            let t = (t0 + i as f64 * step_s).min(t1);
-            res.run.eval_state(t, &mut hint, &mut x);
+    res.sample_states(res.params.t0_s, res.run.t_end(), step_s)
+        .into_iter()
+        .map(|(t, x)| {
             let (sl, cl) = x[idx::LAT].sin_cos();
             (t, earth.air_altitude_km(x[idx::H], sl, cl).0)
         })

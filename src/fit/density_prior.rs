@@ -58,6 +58,10 @@ pub fn default_sigma_ln(base: &Atmosphere) -> f64 {
 pub struct KernelPrior {
     /// L⁻¹, with K = L Lᵀ the prior covariance of the coefficients.
     whitening: DMatrix<f64>,
+    /// Independent functions on the same knots sharing the kernel (their
+    /// coefficients one after the other): 1 for the density, 2 for the Mach
+    /// correction's d and l.
+    blocks: usize,
 }
 
 impl KernelPrior {
@@ -78,18 +82,26 @@ impl KernelPrior {
         let whitening = l
             .solve_lower_triangular(&DMatrix::identity(n, n))
             .expect("L is triangular with a positive diagonal");
-        KernelPrior { whitening }
+        KernelPrior {
+            whitening,
+            blocks: 1,
+        }
+    }
+
+    /// The same prior on `blocks` independent functions of the same knots.
+    pub fn repeated(self, blocks: usize) -> Self {
+        KernelPrior { blocks, ..self }
     }
 
     /// Number of pseudo-observation rows (one per coefficient).
     pub fn rows(&self) -> usize {
-        self.whitening.nrows()
+        self.blocks * self.whitening.nrows()
     }
 
-    /// The pseudo-observations r = L⁻¹ c of `coefficients`, and (if `jacobian`)
-    /// their Jacobian with respect to the columns `cols` of `p` in normalized units
-    /// (`scales`): L⁻¹'s column m for a column that `index` maps to coefficient
-    /// m, zero for the others.
+    /// The pseudo-observations r = L⁻¹ c of `coefficients` (block by block), and
+    /// (if `jacobian`) their Jacobian with respect to the columns `cols` of `p` in
+    /// normalized units (`scales`): L⁻¹'s column m within its block for a column
+    /// that `index` maps to coefficient m, zero for the others.
     pub fn residuals(
         &self,
         coefficients: &[f64],
@@ -104,13 +116,23 @@ impl KernelPrior {
             self.rows(),
             "the drivers' grid is the prior's"
         );
-        let r = &self.whitening * DVector::from_column_slice(coefficients);
+        let n = self.whitening.nrows();
+        let r = DVector::from_iterator(
+            self.rows(),
+            coefficients.chunks(n).flat_map(|c| {
+                (&self.whitening * DVector::from_column_slice(c))
+                    .data
+                    .as_vec()
+                    .clone()
+            }),
+        );
         let j = jacobian.then(|| {
             let mut j = DMatrix::zeros(self.rows(), cols.len());
             for (k, (&col, &s)) in cols.iter().zip(scales).enumerate() {
                 if let Some(m) = index(p.column(col)) {
-                    for i in 0..self.rows() {
-                        j[(i, k)] = self.whitening[(i, m)] * s;
+                    let (block, m) = (m / n, m % n);
+                    for i in 0..n {
+                        j[(block * n + i, k)] = self.whitening[(i, m)] * s;
                     }
                 }
             }

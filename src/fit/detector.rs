@@ -675,7 +675,7 @@ impl<'a> Detector<'a> {
     fn misfit_run<'h>(&self, hold: &'h [f64]) -> RunOptions<'h> {
         RunOptions {
             hold_switches_s: hold,
-            hold_density: false,
+            hold_corrections: false,
             misfit_chi2_per_row: self.last_chi2_per_row.map(|c| MISFIT_RATIO * c.max(1.0)),
             ..RunOptions::default()
         }
@@ -879,8 +879,7 @@ impl<'a> Detector<'a> {
                 {
                     trial = settled.clone();
                 } else {
-                    trial.density = settled.density;
-                    trial.mach = settled.mach;
+                    trial.adopt_corrections(settled);
                 }
             }
             let a = trial.aero(s.segment).clone();
@@ -903,7 +902,7 @@ impl<'a> Detector<'a> {
                 &trial,
                 RunOptions {
                     hold_switches_s: &hold_new,
-                    hold_density: true,
+                    hold_corrections: true,
                     ..RunOptions::default()
                 },
             );
@@ -1137,7 +1136,7 @@ fn mach_grid(track: &Track, opts: &FitOptions) -> MachCorrection {
     if !mc.enabled || matches!(opts.earth.atmosphere, crate::model::Atmosphere::Vacuum) {
         return MachCorrection::none();
     }
-    let sound = MachCorrection::zeros_over(&opts.earth.atmosphere, 0.0, 1.0, 1.0, 0.0, false);
+    let sound = MachCorrection::zeros_over(&opts.earth.atmosphere, 0.0, 1.0, 1.0, 0.0);
     let u = track_ln_mach(&track.points, &opts.earth, &sound);
     let (lo, hi) = u
         .iter()
@@ -1155,7 +1154,6 @@ fn mach_grid(track: &Track, opts: &FitOptions) -> MachCorrection {
         hi.max(lo + mc.knot_spacing_ln_mach),
         mc.knot_spacing_ln_mach,
         anchor,
-        true,
     )
 }
 

@@ -88,7 +88,7 @@ pub fn fit_choosing(
         work_limit,
         ..opts.clone()
     };
-    let mut off = fit_track_observed(track, &with_mach(false, opts.work_limit), observer.clone())?;
+    let off = fit_track_observed(track, &with_mach(false, opts.work_limit), observer.clone())?;
     let without = ChoiceFit::of(&off);
     let keep_off = |mut off: FitResult, reason: &str| {
         off.mach_choice = Some(MachChoice {
@@ -120,10 +120,7 @@ pub fn fit_choosing(
     };
     let on = match fit_track_observed(track, &with_mach(true, share), observer) {
         Ok(on) => on,
-        Err(e) => {
-            off.mach_choice = None;
-            return Ok(keep_off(off, &format!("the fit with it failed: {e}")));
-        }
+        Err(e) => return Ok(keep_off(off, &format!("the fit with it failed: {e}"))),
     };
     let with = ChoiceFit::of(&on);
     let take_on = on.converged() && with.bic < without.bic;

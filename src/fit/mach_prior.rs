@@ -48,8 +48,6 @@ pub struct MachPrior {
     pub sigma_ln: f64,
     /// Correlation length (ln Mach).
     pub correlation_ln_mach: f64,
-    /// Whether d is fitted (else only l).
-    pub with_drag: bool,
     kernel: KernelPrior,
 }
 
@@ -61,18 +59,13 @@ impl MachPrior {
         MachPrior {
             sigma_ln,
             correlation_ln_mach,
-            with_drag: !grid.drag.is_empty(),
-            kernel: KernelPrior::new(&knots, sigma_ln, correlation_ln_mach),
+            kernel: KernelPrior::new(&knots, sigma_ln, correlation_ln_mach).repeated(2),
         }
     }
 
     /// Number of pseudo-observation rows (one per coefficient of d and of l).
     pub fn rows(&self) -> usize {
-        if self.with_drag {
-            2 * self.kernel.rows()
-        } else {
-            self.kernel.rows()
-        }
+        self.kernel.rows()
     }
 
     /// The pseudo-observations of `p`'s d and l coefficients (d's rows first),
@@ -85,40 +78,22 @@ impl MachPrior {
         scales: &[f64],
         jacobian: bool,
     ) -> (DVector<f64>, Option<DMatrix<f64>>) {
-        let (rl, jl) = self.kernel.residuals(
-            p.mach.lift_to_drag.coefficients(),
-            |c| match c {
-                Column::MachLd(m) => Some(m),
-                _ => None,
-            },
-            p,
-            cols,
-            scales,
-            jacobian,
-        );
-        if !self.with_drag {
-            return (rl, jl);
-        }
-        let (rd, jd) = self.kernel.residuals(
-            p.mach.drag.coefficients(),
-            |c| match c {
-                Column::MachCd(m) => Some(m),
-                _ => None,
-            },
-            p,
-            cols,
-            scales,
-            jacobian,
-        );
-        let n = rd.len();
-        let r = DVector::from_iterator(2 * n, rd.iter().chain(rl.iter()).copied());
-        let j = jd.zip(jl).map(|(a, b)| {
-            let mut j = DMatrix::zeros(2 * n, cols.len());
-            j.rows_mut(0, n).copy_from(&a);
-            j.rows_mut(n, n).copy_from(&b);
-            j
-        });
-        (r, j)
+        let m = &p.mach;
+        let n = m.drag.len();
+        let coefficients: Vec<f64> = m
+            .drag
+            .coefficients()
+            .iter()
+            .chain(m.lift_to_drag.coefficients())
+            .copied()
+            .collect();
+        let index = |c| match c {
+            Column::MachCd(k) => Some(k),
+            Column::MachLd(k) => Some(n + k),
+            _ => None,
+        };
+        self.kernel
+            .residuals(&coefficients, index, p, cols, scales, jacobian)
     }
 }
 

@@ -208,6 +208,13 @@ impl ModelParams {
         )
     }
 
+    /// Takes `other`'s density and Mach corrections (grids and coefficients):
+    /// what the air and the aerodynamics' drift were agreed to be.
+    pub fn adopt_corrections(&mut self, other: &ModelParams) {
+        self.density = other.density;
+        self.mach = other.mach;
+    }
+
     /// Removes switch `k`, merging segments `k` and `k + 1` into one with the
     /// coefficients of the longer of the two (`t_end_s` closes the last segment).
     pub fn merge(&mut self, k: usize, t_end_s: f64) {

@@ -234,6 +234,26 @@ impl FitResult {
         )
     }
 
+    /// The fitted six states every `step_s` from `t0_s` to `t1_s` (the last
+    /// sample at `t1_s`), from the run's dense output.
+    pub fn sample_states(
+        &self,
+        t0_s: f64,
+        t1_s: f64,
+        step_s: f64,
+    ) -> Vec<(f64, [f64; crate::model::state::CORE_DIM])> {
+        let n = (((t1_s - t0_s) / step_s).ceil() as usize).max(1);
+        let mut hint = 0;
+        (0..=n)
+            .map(|i| {
+                let t = (t0_s + i as f64 * step_s).min(t1_s);
+                let mut x = [0.0; crate::model::state::CORE_DIM];
+                self.run.eval_state(t, &mut hint, &mut x);
+                (t, x)
+            })
+            .collect()
+    }
+
     /// 1-sigma of column `c` (0 if fixed, infinite if not observable).
     pub fn sigma_of(&self, c: usize) -> f64 {
         if self.covariance.unobservable.contains(&c) {

@@ -37,7 +37,7 @@ pub(crate) struct RunOptions<'h> {
     /// Switch times held where they are.
     pub hold_switches_s: &'h [f64],
     /// Hold the density and Mach corrections where they are.
-    pub hold_density: bool,
+    pub hold_corrections: bool,
     /// Whether the run fits a window short of the whole track.
     pub window: bool,
     /// χ² per weighted row above which, after a few iterations, the run stops: a
@@ -286,7 +286,7 @@ impl Solver<'_> {
             // altitudes observed) has no sensitivity yet: held at its value, its
             // column would be zero in the Jacobian. A later window frees it.
             Column::Density(m) => {
-                !run.hold_density
+                !run.hold_corrections
                     && reached.is_none_or(|(lo, hi)| {
                         let h = grid.knot(m);
                         h + 3.0 * grid.dx > lo && h - 3.0 * grid.dx < hi
@@ -300,7 +300,7 @@ impl Solver<'_> {
             // scan. The anchor's knot is the gauge, always held (at zero).
             Column::MachCd(m) | Column::MachLd(m) => {
                 let reach = if run.window { 0.5 } else { 3.0 } * mach_grid.dx;
-                !run.hold_density
+                !run.hold_corrections
                     && m != p0.mach.anchor_knot()
                     && reached_mach.is_none_or(|(lo, hi)| {
                         let u = mach_grid.knot(m);

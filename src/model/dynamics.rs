@@ -137,6 +137,27 @@ pub(crate) struct Rates {
     pub dlat: f64,
     /// lon' (rad/s).
     pub dlon: f64,
+    /// The coefficients in force: CD, CL cos(sigma), CL sin(sigma) (the segment's
+    /// times its Mach factors, when it has any).
+    pub cd: f64,
+    pub clc: f64,
+    pub cls: f64,
+    /// With the fit's Mach correction: u = ln M, ∂u/∂h, d and l with their
+    /// slopes, and e^(d+l), for the variational equations.
+    pub mach: Option<MachTerms>,
+}
+
+/// The Mach correction where the equations were evaluated (`Rates::mach`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct MachTerms {
+    /// u = ln M.
+    pub ln_mach: f64,
+    /// ∂u/∂h (1/km).
+    pub dln_mach_dh: f64,
+    /// d, l and their slopes.
+    pub factors: super::mach_correction::MachFactorsAt,
+    /// e^(d+l), the factor of CL.
+    pub cl_factor: f64,
 }
 
 impl EntryDynamics {
@@ -165,11 +186,22 @@ impl EntryDynamics {
             }
         };
         // The fit's Mach correction, when it has one: CD e^d, CL e^(d + l).
-        let (cd, clc, cls) = if self.mach_correction.is_empty() {
-            (cd, clc, cls)
-        } else {
-            let (fd, fl) = self.mach_factors(v, h_air);
-            (cd * fd, clc * fl, cls * fl)
+        let mach = (!self.mach_correction.is_empty()).then(|| {
+            let (u, du_dh, f) = self.mach_at(v, h_air);
+            MachTerms {
+                ln_mach: u,
+                dln_mach_dh: du_dh,
+                factors: f,
+                cl_factor: (f.ln_cd + f.ln_ld).exp(),
+            }
+        });
+        let (cd, clc, cls) = match mach {
+            None => (cd, clc, cls),
+            Some(m) => (
+                cd * m.factors.ln_cd.exp(),
+                clc * m.cl_factor,
+                cls * m.cl_factor,
+            ),
         };
         let v_r = v * inv_r;
         let ground = v * cg;
@@ -191,6 +223,10 @@ impl EntryDynamics {
             ground,
             dlat: ground_r * cp,
             dlon: ground_r * (sp * inv_cl),
+            cd,
+            clc,
+            cls,
+            mach,
         };
         if self.earth.rotation_rad_s != 0.0 {
             let w = self.earth.rotation_rad_s;
@@ -200,14 +236,6 @@ impl EntryDynamics {
             rates.dpsi += -2.0 * w * (sg / cg * cp * cl - sl) + w2r / (v * cg) * sp * sl * cl;
         }
         rates
-    }
-
-    /// The Mach correction's factors (of CD, of CL) at speed `v` and air altitude
-    /// `h_air` (docs/model.md, "Mach correction").
-    #[inline]
-    pub(crate) fn mach_factors(&self, v: f64, h_air: f64) -> (f64, f64) {
-        let (_, _, f) = self.mach_at(v, h_air);
-        (f.ln_cd.exp(), (f.ln_cd + f.ln_ld).exp())
     }
 
     /// u = ln(M), ∂u/∂h and the Mach correction's d, l and slopes at speed `v`
@@ -238,12 +266,6 @@ impl EntryDynamics {
     }
     pub(crate) fn k_per_rho(&self) -> f64 {
         self.k_per_rho
-    }
-    pub(crate) fn cl_cos_bank(&self) -> f64 {
-        self.cl_cos_bank
-    }
-    pub(crate) fn cl_sin_bank(&self) -> f64 {
-        self.cl_sin_bank
     }
 }
 

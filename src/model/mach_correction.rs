@@ -81,16 +81,15 @@ impl MachCorrection {
         }
     }
 
-    /// Zero l (and d, if `with_drag`; else d = 0) on knots about `spacing` apart
-    /// in ln(Mach) covering `lo_ln_mach..hi_ln_mach`, anchored at
-    /// `anchor_ln_mach`, with the speed of sound of `atmosphere`.
+    /// Zero d and l on knots about `spacing` apart in ln(Mach) covering
+    /// `lo_ln_mach..hi_ln_mach`, anchored at `anchor_ln_mach`, with the speed of
+    /// sound of `atmosphere`.
     pub fn zeros_over(
         atmosphere: &Atmosphere,
         lo_ln_mach: f64,
         hi_ln_mach: f64,
         spacing: f64,
         anchor_ln_mach: f64,
-        with_drag: bool,
     ) -> Self {
         let grid = MachSpline::grid_over(lo_ln_mach, hi_ln_mach, spacing);
         let mut ln_sound = SoundSpline::grid_over(-5.0, 200.0, SOUND_SPACING_KM);
@@ -104,7 +103,7 @@ impl MachCorrection {
             *c = (-y(k - 1) + 8.0 * y(k) - y(k + 1)) / 6.0;
         }
         MachCorrection {
-            drag: if with_drag { grid } else { MachSpline::none() },
+            drag: grid,
             lift_to_drag: grid,
             anchor_ln_mach,
             ln_sound,
@@ -187,10 +186,8 @@ impl MachCorrection {
             let k = k as usize;
             l += cl[k] * b.value[i];
             sl += cl[k] * b.slope[i];
-            if let Some(&c) = cd.get(k) {
-                d += c * b.value[i];
-                sd += c * b.slope[i];
-            }
+            d += cd[k] * b.value[i];
+            sd += cd[k] * b.slope[i];
         }
         (d, l, sd, sl)
     }
@@ -229,7 +226,7 @@ mod tests {
     use super::*;
 
     fn corrected() -> MachCorrection {
-        let mut m = MachCorrection::zeros_over(&Atmosphere::Us76, 1.5, 3.4, 0.4, 3.0, true);
+        let mut m = MachCorrection::zeros_over(&Atmosphere::Us76, 1.5, 3.4, 0.4, 3.0);
         for (k, c) in m.drag.coefficients_mut().iter_mut().enumerate() {
             *c = 0.03 * (k as f64 * 0.9).sin();
         }
@@ -267,8 +264,8 @@ mod tests {
         assert_eq!(m.at(hi + 1.0).dln_cd, 0.0);
     }
 
-    /// The speed of sound's spline follows US76's to 1 % (its corners
-    /// smoothed), and its slope is the derivative of its value.
+    /// The speed of sound's spline follows US76's to 0.3 %, and to 0.75 % within
+    /// two knot spacings of its temperature's corners, and its slope is the derivative of its value.
     #[test]
     fn sound_speed_follows_the_atmosphere() {
         let m = corrected();
@@ -276,7 +273,14 @@ mod tests {
             let h = 0.25 + i as f64 * 0.45;
             let a = Atmosphere::Us76.speed_of_sound_m_s(h).ln();
             let (y, s) = m.ln_sound_speed(h);
-            assert!((y - a).abs() < 1e-2, "{h}: {y} vs {a}");
+            // US76's temperature corners (geopotential layer bases, 86 km):
+            // within a knot spacing of one the spline smooths it (to 0.7 %
+            // measured); elsewhere it follows to 0.3 %.
+            let corner = [11.0, 20.0, 32.2, 47.4, 51.4, 71.8, 86.0]
+                .iter()
+                .any(|c| (h - c).abs() < 2.0 * SOUND_SPACING_KM);
+            let tol = if corner { 7.5e-3 } else { 3e-3 };
+            assert!((y - a).abs() < tol, "{h}: {y} vs {a}");
             let e = 1e-5;
             let fd = (m.ln_sound_speed(h + e).0 - m.ln_sound_speed(h - e).0) / (2.0 * e);
             assert!((fd - s).abs() < 1e-6, "{h}");

@@ -9,7 +9,6 @@
 //! column, `y[6 + 6 c + i] = ∂x_i / ∂θ_c`.
 
 use super::bspline::Basis;
-use super::mach_correction::MachFactorsAt;
 use super::{dynamics::EntryDynamics, Aero, Earth, HeadingRate, Vehicle};
 use crate::integrate::OdeSystem;
 
@@ -107,25 +106,6 @@ impl VariationalDynamics {
         [f.dv, f.dgamma, f.dpsi, f.dh, f.dlat, f.dlon]
     }
 
-    /// The coefficients in force, CD, CL cos(sigma) and CL sin(sigma): the
-    /// segment's, times the Mach correction's factors when there is one, with
-    /// (u = ln M, ∂u/∂h, d and l with their slopes, e^(d+l)).
-    #[inline]
-    #[allow(clippy::type_complexity)]
-    fn in_force(
-        &self,
-        v: f64,
-        h_air: f64,
-    ) -> (f64, f64, f64, Option<(f64, f64, MachFactorsAt, f64)>) {
-        let (clc, cls) = (self.eq.cl_cos_bank(), self.eq.cl_sin_bank());
-        if self.eq.mach_correction().is_empty() {
-            return (self.cd, clc, cls, None);
-        }
-        let (u, du_dh, fa) = self.eq.mach_at(v, h_air);
-        let (fd, fl) = (fa.ln_cd.exp(), (fa.ln_cd + fa.ln_ld).exp());
-        (self.cd * fd, clc * fl, cls * fl, Some((u, du_dh, fa, fl)))
-    }
-
     /// f, A and B at `x`: the partial derivatives of the equations of docs/model.md, "Nine-state equations".
     #[inline]
     pub fn linearize(&self, x: &[f64]) -> Linearization {
@@ -139,7 +119,7 @@ impl VariationalDynamics {
         let dk_dh = self.eq.k_per_rho() * drho_dh;
         let (sg, cg, sp, cp, sl, cl, r, g, k) = (f.sg, f.cg, f.sp, f.cp, f.sl, f.cl, f.r, f.g, f.k);
         let mc = self.eq.mach_correction();
-        let (cd, clc, cls, mach) = self.in_force(v, h_air);
+        let (cd, clc, cls, mach) = (f.cd, f.clc, f.cls, f.mach);
         let sgn = self.eq.heading_sign();
         let tl = sl / cl;
         let r2 = r * r;
@@ -210,7 +190,8 @@ impl VariationalDynamics {
             a[GAMMA][LAT] += dk_dlat * clc * v;
             a[PSI][LAT] += dk_dlat * cls * v / cg;
         }
-        if let Some((_, du_dh, fa, _)) = mach {
+        if let Some(m) = mach {
+            let (du_dh, fa) = (m.dln_mach_dh, m.factors);
             // The coefficients in force depend on the state through u = ln(v/a(h)):
             // ∂f/∂u = (−k v² CD d', k v CL cosσ (d' + l'), k v CL sinσ (d' + l') / cos γ),
             // ∂u/∂v = 1/v, ∂u/∂h = −a'/a, ∂u/∂lat = ∂u/∂h ∂h_air/∂lat.
@@ -245,8 +226,8 @@ impl VariationalDynamics {
             b_ln_rho,
             basis: earth.density_correction.basis(h_air),
             b_lift,
-            cl_factor: mach.map_or(1.0, |m| m.3),
-            mach_basis: mach.map(|m| mc.basis(m.0)),
+            cl_factor: mach.map_or(1.0, |m| m.cl_factor),
+            mach_basis: mach.map(|m| mc.basis(m.ln_mach)),
         }
     }
 }
@@ -313,19 +294,20 @@ impl OdeSystem for VariationalDynamics {
         }
         // The Mach coefficients acting at this Mach number and at the anchor (at
         // most eight of each of d and l).
-        let mc = self.eq.mach_correction();
-        let (n_drag, n_ld) = (mc.drag.len(), mc.lift_to_drag.len());
+        // d's coefficients, then l's (as many: one grid).
+        let n = self.eq.mach_correction().lift_to_drag.len();
         if let (true, Some((at, anchor))) = (self.mach_col < self.n_params, lin.mach_basis) {
             let mut add = |first: isize, values: &[f64; 4], sign: f64| {
                 for (i, &w) in values.iter().enumerate() {
                     let k = first + i as isize;
-                    if k < 0 || k as usize >= n_ld || w == 0.0 {
+                    if k < 0 || k as usize >= n || w == 0.0 {
                         continue;
                     }
                     let (k, w) = (k as usize, sign * w);
-                    let drag = (k < n_drag).then_some((self.mach_col + k, &lin.b_ln_rho));
-                    let lift = Some((self.mach_col + n_drag + k, &lin.b_lift));
-                    for (col, b) in drag.into_iter().chain(lift) {
+                    for (col, b) in [
+                        (self.mach_col + k, &lin.b_ln_rho),
+                        (self.mach_col + n + k, &lin.b_lift),
+                    ] {
                         let ds = &mut d[CORE_DIM * (col + 1)..CORE_DIM * (col + 2)];
                         for (d, b) in ds.iter_mut().zip(b) {
                             *d += w * b;
