@@ -1,4 +1,5 @@
-//! `batch/20_tracks/jobs_1` and `batch/20_tracks/jobs_2`: `reentry-fit batch` over 20
+//! `batch/20_tracks/jobs_1` and `batch/20_tracks/jobs_2`: the library's batch
+//! (`reentry_fit::batch::fit_all`, what `reentry-fit batch` runs) over 20
 //! synthetic tracks (thesis-marv, 0 to 600 s at 1 Hz, one maneuver at 400 s, seeds 1
 //! to 20), with one and with two threads, into a fresh output directory each time
 //! (nothing resumed). Throughput in tracks per second; target: two jobs at least 1.8
@@ -8,8 +9,8 @@
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use reentry_fit::cli::batch::{fit_all, Input};
-use reentry_fit::cli::fit::FitOptionArgs;
+use reentry_fit::analysis::Analysis;
+use reentry_fit::batch::{fit_all, Input};
 use reentry_fit::io::write_atomically;
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize, SynthOptions};
@@ -33,7 +34,7 @@ fn bench(c: &mut Criterion) {
                 t_start_s: None,
                 t_end_s: Some(600.0),
             };
-            let t = synthesize(&traj, &o);
+            let t = synthesize(&traj, &o).expect("synthesizes");
             let path = dir.path().join(format!("marv-{seed:02}.csv"));
             write_atomically(&path, |w| track::write_csv(&t, &[], w)).expect("track written");
             Input {
@@ -42,7 +43,13 @@ fn bench(c: &mut Criterion) {
             }
         })
         .collect();
-    let options = FitOptionArgs::parse(["--geodetic", "sphere"]).expect("options parse");
+    let options = Analysis {
+        load: track::LoadOptions {
+            geodetic: Some(track::Geodetic::Sphere),
+            ..track::LoadOptions::default()
+        },
+        ..Analysis::default()
+    };
     let mut group = c.benchmark_group("batch/20_tracks");
     group.sample_size(10);
     group.throughput(Throughput::Elements(TRACKS as u64));

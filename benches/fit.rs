@@ -16,7 +16,7 @@
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use reentry_fit::fit::{fit_track, FitOptions, JacobianMethod, MachCorrectionOptions};
+use reentry_fit::fit::{fit, FitOptions, JacobianMethod, MachCorrectionOptions};
 use reentry_fit::geodesy::Site;
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize_radar, RadarSynth, SynthOptions};
@@ -58,7 +58,7 @@ fn bench(c: &mut Criterion) {
             mach_correction,
             ..FitOptions::default()
         };
-        let r = fit_track(&track, &opts).expect("fit runs");
+        let r = fit(&track, &opts).expect("fit runs");
         eprintln!(
             "fit/{id}: converged {}, {} maneuvers at {:?}, {} iterations, {} model evaluations, {} integrations, {} RHS evaluations",
             r.converged(),
@@ -70,7 +70,7 @@ fn bench(c: &mut Criterion) {
             r.work.rhs_evaluations
         );
         group.bench_function(id, |b| {
-            b.iter(|| std::hint::black_box(fit_track(&track, &opts).expect("fit runs")))
+            b.iter(|| std::hint::black_box(fit(&track, &opts).expect("fit runs")))
         });
     }
     // Real air: thesis-marv through an NRLMSIS profile.
@@ -93,9 +93,10 @@ fn bench(c: &mut Criterion) {
             t_start_s: None,
             t_end_s: None,
         },
-    );
+    )
+    .expect("synthesizes");
     let opts = FitOptions::default();
-    let r = fit_track(&real_track, &opts).expect("fit runs");
+    let r = fit(&real_track, &opts).expect("fit runs");
     eprintln!(
         "fit/thesis_marv_real_air_1hz: {} maneuvers at {:?}, {} integrations",
         r.params.switches_s().len(),
@@ -103,7 +104,7 @@ fn bench(c: &mut Criterion) {
         r.work.integrations
     );
     group.bench_function("thesis_marv_real_air_1hz", |b| {
-        b.iter(|| std::hint::black_box(fit_track(&real_track, &opts).expect("fit runs")))
+        b.iter(|| std::hint::black_box(fit(&real_track, &opts).expect("fit runs")))
     });
     // Radar: nine sites under the thesis's ground track as published (its heading
     // sign; as in the README).
@@ -139,12 +140,13 @@ fn bench(c: &mut Criterion) {
             range_rate: true,
             min_elevation_rad: 1.0_f64.to_radians(),
         },
-    );
+    )
+    .expect("synthesizes");
     let opts = FitOptions {
         heading: scenario.propagator.heading_rate,
         ..FitOptions::default()
     };
-    let r = fit_track(&radar, &opts).expect("fit runs");
+    let r = fit(&radar, &opts).expect("fit runs");
     eprintln!(
         "fit/radar_marv_1hz: {} points, {} maneuvers, {} integrations",
         radar.points.len(),
@@ -152,7 +154,7 @@ fn bench(c: &mut Criterion) {
         r.work.integrations
     );
     group.bench_function("radar_marv_1hz", |b| {
-        b.iter(|| std::hint::black_box(fit_track(&radar, &opts).expect("fit runs")))
+        b.iter(|| std::hint::black_box(fit(&radar, &opts).expect("fit runs")))
     });
     group.finish();
 
@@ -160,13 +162,20 @@ fn bench(c: &mut Criterion) {
     let mut first = track.clone();
     first.points.retain(|p| p.t_s <= 900.0);
     let opts = FitOptions::default();
-    let res = fit_track(&first, &opts).expect("fit runs");
+    let res = fit(&first, &opts).expect("fit runs");
     let mut group = c.benchmark_group("impact");
     group.sample_size(10);
     group.bench_function("thesis_marv_900s", |b| {
         b.iter(|| {
             std::hint::black_box(
-                reentry_fit::fit::impact::predict_impact(&res, 500, 1).expect("predicts"),
+                reentry_fit::fit::impact::predict_impact(
+                    &res,
+                    &reentry_fit::fit::ImpactOptions {
+                        samples: 500,
+                        seed: 1,
+                    },
+                )
+                .expect("predicts"),
             )
         })
     });

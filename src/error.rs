@@ -23,6 +23,9 @@ pub struct InputError {
     pub column: Option<usize>,
     /// What is wrong, naming the key or column.
     pub message: String,
+    /// Whether `line` counts the rows of an in-memory table (a DataFrame's, from
+    /// 1) rather than the lines of a file.
+    pub is_row: bool,
 }
 
 impl InputError {
@@ -33,6 +36,22 @@ impl InputError {
             line: None,
             column: None,
             message: message.into(),
+            is_row: false,
+        }
+    }
+
+    /// An error at row `row` (1-based) of an in-memory table named `source`
+    /// (`<memory>`), column `column` (1-based) if known; the message names the
+    /// column.
+    pub fn at_row(
+        source: &Path,
+        row: usize,
+        column: Option<usize>,
+        message: impl Into<String>,
+    ) -> Self {
+        InputError {
+            is_row: true,
+            ..InputError::at_line(source, row, column, message)
         }
     }
 
@@ -50,6 +69,7 @@ impl InputError {
         self.line.is_some()
             || self.message.starts_with("the whole file")
             || self.message.starts_with("byte ")
+            || self.message.starts_with("the columns")
             || self.message.contains(" message ")
     }
 
@@ -61,6 +81,7 @@ impl InputError {
             line: Some(line),
             column: Some(column),
             message: message.into(),
+            is_row: false,
         }
     }
 
@@ -76,6 +97,7 @@ impl InputError {
             line: Some(line),
             column,
             message: message.into(),
+            is_row: false,
         }
     }
 }
@@ -83,6 +105,9 @@ impl InputError {
 impl fmt::Display for InputError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}", self.file.display())?;
+        if let (true, Some(r)) = (self.is_row, self.line) {
+            return write!(f, ": row {r}: {}", self.message);
+        }
         if let Some(l) = self.line {
             write!(f, ":{l}")?;
             if let Some(c) = self.column {

@@ -10,6 +10,8 @@
 // The front end names the library `reentry_fit::…`, as it did inside the binary.
 extern crate self as reentry_fit;
 
+pub mod analysis;
+pub mod batch;
 pub mod ccsds;
 pub mod cli;
 pub mod error;
@@ -20,6 +22,7 @@ pub mod io;
 pub mod limits;
 pub mod messages;
 pub mod model;
+pub mod outputs;
 pub mod plot;
 pub mod propagate;
 #[cfg(feature = "replay")]

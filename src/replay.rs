@@ -156,6 +156,56 @@ fn or_unbounded(x: Option<f64>, decimals: usize) -> String {
     x.map_or("unbounded".into(), |v| format!("{v:.decimals$}"))
 }
 
+/// The channels a replay reads, each decoded as its message type.
+struct Log {
+    observed: Vec<(f64, crate::messages::foxglove::LocationFix)>,
+    /// The prefix of the flown trajectory's channels (`/fit`, `/sim`, `/truth`).
+    state_prefix: &'static str,
+    states: Vec<(f64, crate::messages::State)>,
+    residuals: Vec<(f64, crate::messages::Residual)>,
+    maneuvers: Vec<(f64, crate::messages::Maneuver)>,
+    impacts: Vec<(f64, crate::messages::Impact)>,
+    logs: Vec<(f64, crate::messages::foxglove::Log)>,
+    air: Vec<(f64, crate::messages::AirFactor)>,
+    aero: Vec<(f64, crate::messages::AeroFactor)>,
+}
+
+impl Log {
+    /// Every channel of `topics`; a channel whose messages do not read is empty,
+    /// and why is added to `bad`.
+    fn read(topics: &TopicMessages, bad: &mut Vec<BadMessage>) -> Self {
+        let observed = typed(topics, &OBSERVED, bad);
+        let (state_prefix, states) = crate::messages::TRAJECTORY_PREFIXES
+            .iter()
+            .map(|p| (*p, typed(topics, &crate::messages::state(p), bad)))
+            .find(|(_, s)| !s.is_empty())
+            .unwrap_or(("/fit", Vec::new()));
+        Log {
+            observed,
+            state_prefix,
+            states,
+            residuals: typed(topics, &RESIDUALS, bad),
+            maneuvers: typed(topics, &MANEUVERS, bad),
+            impacts: typed(topics, &IMPACT, bad),
+            logs: typed(topics, &LOG, bad),
+            air: typed(topics, &crate::messages::ATMOSPHERE, bad),
+            aero: typed(topics, &crate::messages::AERODYNAMICS, bad),
+        }
+    }
+
+    /// The local frame's origin: the first observed point, else the first state.
+    fn origin(&self) -> Option<(f64, f64, f64)> {
+        self.observed
+            .first()
+            .map(|(_, f)| (f.latitude, f.longitude, f.altitude))
+            .or_else(|| {
+                self.states
+                    .first()
+                    .map(|(_, s)| (s.lat_deg, s.lon_deg, s.alt_km * 1e3))
+            })
+    }
+}
+
 /// Logs the readable part of `topics` (as `io::mcap_track::read_all` gives) into
 /// `rec`; the state channel may be `/fit/state`, `/sim/state` or `/truth/state`.
 /// Returns the channels not converted because a message did not read.
@@ -164,92 +214,96 @@ pub fn replay(
     topics: &TopicMessages,
 ) -> Result<Vec<BadMessage>, rerun::RecordingStreamError> {
     let mut bad = Vec::new();
-    let observed = typed(topics, &OBSERVED, &mut bad);
-    let (state_prefix, states) = crate::messages::TRAJECTORY_PREFIXES
-        .iter()
-        .map(|p| (*p, typed(topics, &crate::messages::state(p), &mut bad)))
-        .find(|(_, s)| !s.is_empty())
-        .unwrap_or(("/fit", Vec::new()));
-    let residuals = typed(topics, &RESIDUALS, &mut bad);
-    let maneuvers = typed(topics, &MANEUVERS, &mut bad);
-    let impacts = typed(topics, &IMPACT, &mut bad);
-    let logs = typed(topics, &LOG, &mut bad);
-    let air = typed(topics, &crate::messages::ATMOSPHERE, &mut bad);
-    let aero = typed(topics, &crate::messages::AERODYNAMICS, &mut bad);
+    let log = Log::read(topics, &mut bad);
     let re_m = crate::model::constants::EARTH_RADIUS_KM * 1e3;
-    let origin = observed
-        .first()
-        .map(|(_, f)| (f.latitude, f.longitude, f.altitude))
-        .or_else(|| {
-            states
-                .first()
-                .map(|(_, s)| (s.lat_deg, s.lon_deg, s.alt_km * 1e3))
-        });
-    let Some((lat0, lon0, alt0)) = origin else {
+    let Some((lat0, lon0, alt0)) = log.origin() else {
         return Ok(bad);
     };
     let enu = Enu::new(lat0, lon0, alt0, re_m);
+    observed_points(rec, &enu, &log.observed)?;
+    flown_path(rec, &enu, log.state_prefix, &log.states)?;
+    fitted_series(rec, &log)?;
+    maneuver_marks(rec, &enu, &log.maneuvers, &log.states)?;
+    impact_marks(rec, &log.impacts)?;
+    log_lines(rec, &log.logs)?;
+    Ok(bad)
+}
 
-    if !observed.is_empty() {
-        let times = || TimeColumn::new_duration_secs(TIMELINE, observed.iter().map(|p| p.0));
-        let latlon: Vec<(f64, f64)> = observed
-            .iter()
-            .map(|(_, f)| (f.latitude, f.longitude))
-            .collect();
-        let n = latlon.len();
-        rec.send_columns(
-            "map/observed",
-            [times()],
-            rerun::GeoPoints::from_lat_lon(latlon)
-                .with_radii(vec![rerun::Radius::new_ui_points(2.0); n])
-                .columns_of_unit_batches()?,
-        )?;
-        let xyz: Vec<[f32; 3]> = observed
-            .iter()
-            .map(|(_, f)| enu.of(f.latitude, f.longitude, f.altitude))
-            .collect();
-        rec.send_columns(
-            "world/observed",
-            [times()],
-            rerun::Points3D::new(xyz).columns_of_unit_batches()?,
-        )?;
+/// The observed points on the map and in the local frame.
+fn observed_points(
+    rec: &RecordingStream,
+    enu: &Enu,
+    observed: &[(f64, crate::messages::foxglove::LocationFix)],
+) -> Result<(), rerun::RecordingStreamError> {
+    if observed.is_empty() {
+        return Ok(());
+    }
+    let times = || TimeColumn::new_duration_secs(TIMELINE, observed.iter().map(|p| p.0));
+    let latlon: Vec<(f64, f64)> = observed
+        .iter()
+        .map(|(_, f)| (f.latitude, f.longitude))
+        .collect();
+    let n = latlon.len();
+    rec.send_columns(
+        "map/observed",
+        [times()],
+        rerun::GeoPoints::from_lat_lon(latlon)
+            .with_radii(vec![rerun::Radius::new_ui_points(2.0); n])
+            .columns_of_unit_batches()?,
+    )?;
+    let xyz: Vec<[f32; 3]> = observed
+        .iter()
+        .map(|(_, f)| enu.of(f.latitude, f.longitude, f.altitude))
+        .collect();
+    rec.send_columns(
+        "world/observed",
+        [times()],
+        rerun::Points3D::new(xyz).columns_of_unit_batches()?,
+    )?;
+    Ok(())
+}
+
+/// The flown trajectory as a line on the map and in the local frame, and its
+/// altitude, speed, flight-path angle and dynamic pressure as time series.
+fn flown_path(
+    rec: &RecordingStream,
+    enu: &Enu,
+    state_prefix: &str,
+    states: &[(f64, crate::messages::State)],
+) -> Result<(), rerun::RecordingStreamError> {
+    if states.is_empty() {
+        return Ok(());
     }
     let color = |c: crate::messages::foxglove::Color| {
         let byte = |x: f64| (x.clamp(0.0, 1.0) * 255.0).round() as u32;
         (byte(c.r) << 24) | (byte(c.g) << 16) | (byte(c.b) << 8) | byte(c.a)
     };
     let path_color = color(crate::runlog::TRAJECTORY_COLOR);
-    if !states.is_empty() {
-        let latlon: Vec<(f64, f64)> = states.iter().map(|(_, s)| (s.lat_deg, s.lon_deg)).collect();
-        let xyz: Vec<[f32; 3]> = states
-            .iter()
-            .map(|(_, s)| enu.of(s.lat_deg, s.lon_deg, s.alt_km * 1e3))
-            .collect();
-        let name = &state_prefix[1..];
-        rec.log_static(
-            format!("map/{name}"),
-            &rerun::GeoLineStrings::from_lat_lon([latlon]).with_colors([path_color]),
-        )?;
-        rec.log_static(
-            format!("world/{name}"),
-            &rerun::LineStrips3D::new([xyz]).with_colors([path_color]),
-        )?;
-        let series = |f: fn(&crate::messages::State) -> f64| -> Vec<(f64, f64)> {
-            states.iter().map(|(t, s)| (*t, f(s))).collect()
-        };
-        scalar_series(rec, "plots/flight/altitude_km", &series(|s| s.alt_km))?;
-        scalar_series(rec, "plots/flight/speed_km_s", &series(|s| s.v_km_s))?;
-        scalar_series(
-            rec,
-            "plots/flight/flight_path_angle_deg",
-            &series(|s| s.gamma_rad.to_degrees()),
-        )?;
-        scalar_series(
-            rec,
-            "plots/flight/dynamic_pressure_kpa",
-            &series(|s| s.q_pa * 1e-3),
-        )?;
-    }
+    let latlon: Vec<(f64, f64)> = states.iter().map(|(_, s)| (s.lat_deg, s.lon_deg)).collect();
+    let xyz: Vec<[f32; 3]> = states
+        .iter()
+        .map(|(_, s)| enu.of(s.lat_deg, s.lon_deg, s.alt_km * 1e3))
+        .collect();
+    let name = &state_prefix[1..];
+    rec.log_static(
+        format!("map/{name}"),
+        &rerun::GeoLineStrings::from_lat_lon([latlon]).with_colors([path_color]),
+    )?;
+    rec.log_static(
+        format!("world/{name}"),
+        &rerun::LineStrips3D::new([xyz]).with_colors([path_color]),
+    )?;
+    let series: [Field<crate::messages::State>; 4] = [
+        ("altitude_km", |s| Some(s.alt_km)),
+        ("speed_km_s", |s| Some(s.v_km_s)),
+        ("flight_path_angle_deg", |s| Some(s.gamma_rad.to_degrees())),
+        ("dynamic_pressure_kpa", |s| Some(s.q_pa * 1e-3)),
+    ];
+    field_series(rec, "plots/flight", states, &series)
+}
+
+/// The fitted air and aerodynamics along the flight, and the normalized residuals.
+fn fitted_series(rec: &RecordingStream, log: &Log) -> Result<(), rerun::RecordingStreamError> {
     // The fitted air along the flight: the factor, its 1-sigma band and the prior's.
     let air_series: [Field<crate::messages::AirFactor>; 5] = [
         ("factor", |a| Some(a.factor)),
@@ -258,7 +312,7 @@ pub fn replay(
         ("prior_lo_1sigma", |a| Some(a.prior_lo_1sigma)),
         ("prior_hi_1sigma", |a| Some(a.prior_hi_1sigma)),
     ];
-    field_series(rec, "plots/atmosphere", &air, &air_series)?;
+    field_series(rec, "plots/atmosphere", &log.air, &air_series)?;
     // The fitted aerodynamics along the flight: the L/D factor with its band, the
     // CD factor, and the Mach number they are at.
     let aero_series: [Field<crate::messages::AeroFactor>; 5] = [
@@ -268,7 +322,7 @@ pub fn replay(
         ("cd_factor", |a| Some(a.cd_factor)),
         ("mach", |a| Some(a.mach)),
     ];
-    field_series(rec, "plots/aerodynamics", &aero, &aero_series)?;
+    field_series(rec, "plots/aerodynamics", &log.aero, &aero_series)?;
     // North/east/up for a position track; range/az/el (and range rate) for radar.
     let axes: [Field<crate::messages::Residual>; 7] = [
         ("north", |r| r.north_norm),
@@ -279,8 +333,18 @@ pub fn replay(
         ("el", |r| r.el_norm),
         ("range_rate", |r| r.range_rate_norm),
     ];
-    field_series(rec, "plots/residuals", &residuals, &axes)?;
-    for (t, m) in &maneuvers {
+    field_series(rec, "plots/residuals", &log.residuals, &axes)
+}
+
+/// Each maneuver as a log line and a mark on the fitted path (the state nearest
+/// in time).
+fn maneuver_marks(
+    rec: &RecordingStream,
+    enu: &Enu,
+    maneuvers: &[(f64, crate::messages::Maneuver)],
+    states: &[(f64, crate::messages::State)],
+) -> Result<(), rerun::RecordingStreamError> {
+    for (t, m) in maneuvers {
         rec.set_duration_secs(TIMELINE, *t);
         let text = format!(
             "maneuver at t = {:.3} ± {} s{}, h = {:.2} km: L/D {:.4} -> {:.4}",
@@ -297,28 +361,35 @@ pub fn replay(
             "log/maneuvers",
             &rerun::TextLog::new(text).with_level(rerun::TextLogLevel::WARN),
         )?;
-        // Mark it on the fitted path: the state nearest in time.
-        if let Some((_, s)) = states
+        let Some((_, s)) = states
             .iter()
             .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
-        {
-            let (lat, lon, alt) = (s.lat_deg, s.lon_deg, s.alt_km * 1e3);
-            rec.log(
-                "map/maneuvers",
-                &rerun::GeoPoints::from_lat_lon([(lat, lon)])
-                    .with_radii([rerun::Radius::new_ui_points(8.0)])
-                    .with_colors([0xFF0000FF]),
-            )?;
-            rec.log(
-                "world/maneuvers",
-                &rerun::Points3D::new([enu.of(lat, lon, alt)])
-                    .with_radii([rerun::Radius::new_ui_points(8.0)])
-                    .with_colors([0xFF0000FF]),
-            )?;
-        }
+        else {
+            continue;
+        };
+        let (lat, lon, alt) = (s.lat_deg, s.lon_deg, s.alt_km * 1e3);
+        rec.log(
+            "map/maneuvers",
+            &rerun::GeoPoints::from_lat_lon([(lat, lon)])
+                .with_radii([rerun::Radius::new_ui_points(8.0)])
+                .with_colors([0xFF0000FF]),
+        )?;
+        rec.log(
+            "world/maneuvers",
+            &rerun::Points3D::new([enu.of(lat, lon, alt)])
+                .with_radii([rerun::Radius::new_ui_points(8.0)])
+                .with_colors([0xFF0000FF]),
+        )?;
     }
-    // The predicted impact: its point and 95 % ellipses on the map, and a log line.
-    for (t, imp) in &impacts {
+    Ok(())
+}
+
+/// The predicted impact: its point and 95 % ellipses on the map, and a log line.
+fn impact_marks(
+    rec: &RecordingStream,
+    impacts: &[(f64, crate::messages::Impact)],
+) -> Result<(), rerun::RecordingStreamError> {
+    for (t, imp) in impacts {
         rec.set_duration_secs(TIMELINE, *t);
         rec.log(
             "map/impact/nominal",
@@ -365,7 +436,15 @@ pub fn replay(
             &rerun::TextLog::new(text).with_level(rerun::TextLogLevel::INFO),
         )?;
     }
-    for (t, l) in &logs {
+    Ok(())
+}
+
+/// The run's `/log` lines at their levels.
+fn log_lines(
+    rec: &RecordingStream,
+    logs: &[(f64, crate::messages::foxglove::Log)],
+) -> Result<(), rerun::RecordingStreamError> {
+    for (t, l) in logs {
         rec.set_duration_secs(TIMELINE, *t);
         let level = match l.level {
             LogLevel::Warning => rerun::TextLogLevel::WARN,
@@ -378,5 +457,5 @@ pub fn replay(
             &rerun::TextLog::new(l.message.as_str()).with_level(level),
         )?;
     }
-    Ok(bad)
+    Ok(())
 }

@@ -37,17 +37,20 @@ pub const TRAJECTORY_COLOR: Color = Color {
     a: 1.0,
 };
 
-/// The `reentry.run` metadata: version, the command line (`args`, as the CLI was
-/// called), input file and its SHA-256, and `settings`.
+/// The `reentry.run` metadata: version, the command line when the run had one
+/// (`command_line`, as the CLI was called), input file and its SHA-256, and
+/// `settings` (the options).
 pub fn run_metadata(
-    args: &[String],
+    command_line: Option<&str>,
     input: Option<&Path>,
     settings: &[(&str, String)],
 ) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
     m.insert("tool".into(), "reentry-fit".into());
     m.insert("version".into(), env!("CARGO_PKG_VERSION").into());
-    m.insert("command_line".into(), args.join(" "));
+    if let Some(c) = command_line {
+        m.insert("command_line".into(), c.to_string());
+    }
     if let Some(p) = input {
         m.insert("input_file".into(), p.display().to_string());
         if let Ok(bytes) = std::fs::read(p) {
@@ -62,6 +65,94 @@ pub fn run_metadata(
         m.insert((*k).to_string(), v.clone());
     }
     m
+}
+
+/// The options of a fit as the log's metadata records them: the solver, every
+/// option of [`FitOptions`](crate::fit::FitOptions) (defaults filled in), the
+/// models.
+pub fn fit_settings(opts: &crate::fit::FitOptions) -> Vec<(&'static str, String)> {
+    use crate::fit::JacobianMethod;
+    let dc = &opts.density_correction;
+    let mc = &opts.mach_correction;
+    vec![
+        (
+            "solver",
+            "Levenberg-Marquardt (argmin Executor)".to_string(),
+        ),
+        (
+            "jacobian",
+            match opts.jacobian {
+                JacobianMethod::Variational => "variational equations",
+                JacobianMethod::CentralDifference => "central differences",
+            }
+            .to_string(),
+        ),
+        ("rel_tol", opts.settings.tol.rel.to_string()),
+        ("abs_tol", opts.settings.tol.abs.to_string()),
+        ("false_alarm", opts.false_alarm.to_string()),
+        ("max_maneuvers", opts.max_maneuvers.to_string()),
+        ("mass_per_area_kg_m2", opts.mass_per_area_kg_m2.to_string()),
+        (
+            "sigma_km",
+            opts.sigma_km
+                .map_or("from the track".into(), |s| s.to_string()),
+        ),
+        (
+            "heading_rate",
+            match opts.heading {
+                crate::model::HeadingRate::Correct => "correct",
+                crate::model::HeadingRate::Thesis => "thesis",
+            }
+            .to_string(),
+        ),
+        ("max_iterations", opts.max_iterations.to_string()),
+        ("fixed", format!("{:?}", opts.fixed)),
+        ("known_switches_s", format!("{:?}", opts.known_switches_s)),
+        (
+            "max_integrations",
+            opts.work_limit.max_integrations.to_string(),
+        ),
+        ("time_limit_s", opts.work_limit.time_limit_s.to_string()),
+        ("atmosphere", opts.earth.atmosphere.describe()),
+        ("earth", {
+            let m = crate::fit::report::ModelReport::of(&opts.earth);
+            format!(
+                "sphere of {} km, gravity {}, rotation {} rad/s, altitude datum {}",
+                m.earth_radius_km, m.gravity, m.rotation_rad_s, m.altitude_datum
+            )
+        }),
+        (
+            "density_correction",
+            if dc.enabled {
+                format!(
+                    "on: prior sd {} in ln rho, correlation {} km, knots every {} km",
+                    dc.sigma_ln.map_or_else(
+                        || crate::fit::density_prior::default_sigma_ln(&opts.earth.atmosphere)
+                            .to_string(),
+                        |x| x.to_string()
+                    ),
+                    dc.correlation_km,
+                    dc.knot_spacing_km
+                )
+            } else {
+                "off".to_string()
+            },
+        ),
+        (
+            "mach_correction",
+            if mc.enabled || mc.auto {
+                format!(
+                    "{}: prior sd {} in ln CD and ln L/D, correlation {} in ln Mach, knots every {}",
+                    if mc.auto { "auto" } else { "on" },
+                    mc.sigma_ln,
+                    mc.correlation_ln_mach,
+                    mc.knot_spacing_ln_mach
+                )
+            } else {
+                "off".to_string()
+            },
+        ),
+    ]
 }
 
 /// Declares the standard channels up front, so that a reader sees them even when
@@ -429,17 +520,16 @@ fn impact_message(report: &FitReport, earth_radius_km: f64) -> Option<Impact> {
 }
 
 /// Everything a fit logs: track, fitted trajectory and states on the 1-s grid,
-/// residuals, maneuvers, impact, the summary lines, metadata (with `args`, the
-/// command line), and the report and solver iterations as attachments.
-#[allow(clippy::too_many_arguments)]
+/// residuals, maneuvers, impact, the summary lines, metadata (the options, and
+/// the command line when the run had one), and the report and solver iterations
+/// as attachments.
 pub fn write_fit_log(
     path: &Path,
     track: &Track,
     res: &FitResult,
     traj: &Trajectory,
     report: &FitReport,
-    args: &[String],
-    settings: &[(&str, String)],
+    command_line: Option<&str>,
 ) -> Result<(), Error> {
     let msgs = messages_from_fit(track, res, report);
     let mut log = McapLog::create(path)?;
@@ -487,7 +577,11 @@ pub fn write_fit_log(
     }
     log.metadata(
         "reentry.run",
-        run_metadata(args, Some(&track.source), settings),
+        run_metadata(
+            command_line,
+            Some(&track.source),
+            &fit_settings(&res.options),
+        ),
     )?;
     log.attachment(
         "report.json",

@@ -257,67 +257,28 @@ impl Checker<'_> {
     }
 }
 
-/// The dotted key (`table.key`) of the `key = value` line holding byte `offset`, for
-/// messages from the TOML parser, which name the value but not where it belongs.
-fn key_path_at(text: &str, offset: usize) -> Option<String> {
-    let offset = offset.min(text.len());
-    let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
-    let line = text[line_start..].lines().next()?;
-    let key = line.split_once('=')?.0.trim();
-    if key.is_empty() || key.starts_with('#') || key.starts_with('[') {
-        return None;
-    }
-    let table = text[..line_start].lines().rev().find_map(|l| {
-        let l = l.trim();
-        l.starts_with('[')
-            .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
-    });
-    Some(match table {
-        Some(t) => format!("{t}.{key}"),
-        None => key.to_string(),
-    })
-}
-
-impl Scenario {
-    /// Reads and validates a scenario file.
-    pub fn load(path: &Path) -> Result<Self, InputError> {
-        let text = crate::io::text::read_utf8(path, "scenario")?;
-        Self::parse(path, &text)
-    }
-
-    /// Parses and validates scenario text; `path` names it in errors.
-    pub fn parse(path: &Path, text: &str) -> Result<Self, InputError> {
-        let raw: RawScenario = toml::from_str(text).map_err(|e| {
-            let msg = e.message().trim().to_string();
-            match e.span() {
-                Some(span) => {
-                    let msg = match key_path_at(text, span.start) {
-                        Some(key) if !msg.contains(&key) => format!("{key}: {msg}"),
-                        _ => msg,
-                    };
-                    InputError::at_offset(path, text, span.start, msg)
-                }
-                None => InputError::whole_file(path, msg),
-            }
-        })?;
-        let c = Checker { path, text };
-
-        let heading_rate = match raw.heading_rate.as_ref() {
+/// The tables of a scenario, one method each (called by [`Scenario::parse`]).
+impl Checker<'_> {
+    /// `heading_rate`: "correct" (the default) or "thesis".
+    fn heading_rate(&self, h: Option<&Spanned<String>>) -> Result<HeadingRate, InputError> {
+        Ok(match h {
             None => HeadingRate::Correct,
             Some(s) => match s.get_ref().as_str() {
                 "correct" => HeadingRate::Correct,
                 "thesis" => HeadingRate::Thesis,
                 other => {
-                    return Err(c.err(
+                    return Err(self.err(
                         s.span().start,
                         format!("heading_rate must be \"correct\" or \"thesis\" (got \"{other}\")"),
                     ))
                 }
             },
-        };
+        })
+    }
 
-        // Initial state.
-        let ini = &raw.initial;
+    /// `[initial]`: the start time and the nine-state initial state.
+    fn initial(&self, ini: &RawInitial) -> Result<(f64, State), InputError> {
+        let c = self;
         let ini_at = ini.v_km_s.span().start;
         let t0_s = c.opt(&ini.t_s, 0.0, |v| {
             crate::limits::time_s("initial.t_s", c.finite(v, "initial.t_s")?)
@@ -361,9 +322,12 @@ impl Scenario {
         initial[idx::E] = c.opt(&ini.e_km, 0.0, |x| c.finite(x, "initial.e_km"))?;
         initial[idx::LAT] = lat;
         initial[idx::LON] = lon;
+        Ok((t0_s, initial))
+    }
 
-        // Vehicle.
-        let veh = &raw.vehicle;
+    /// `[vehicle]`: m/S from mass and area, or given; the nose radius.
+    fn vehicle(&self, veh: &RawVehicle, ini_at: usize) -> Result<Vehicle, InputError> {
+        let c = self;
         let mass_per_area_kg_m2 = match (&veh.mass_kg, &veh.area_m2, &veh.mass_per_area_kg_m2) {
             (Some(m), Some(a), None) => {
                 c.positive(m, "vehicle.mass_kg")? / c.positive(a, "vehicle.area_m2")?
@@ -377,198 +341,214 @@ impl Scenario {
             }
             _ => {
                 return Err(c.err(
-                    ini_at.min(text.find("[vehicle]").unwrap_or(0)),
+                    ini_at.min(self.text.find("[vehicle]").unwrap_or(0)),
                     "vehicle: give mass_kg and area_m2 (or mass_per_area_kg_m2)".into(),
                 ))
             }
         };
-        let vehicle = Vehicle {
+        Ok(Vehicle {
             mass_per_area_kg_m2,
             nose_radius_m: c.opt(&veh.nose_radius_m, 1.0, |x| {
                 c.positive(x, "vehicle.nose_radius_m")
             })?,
             ..Vehicle::default()
-        };
+        })
+    }
 
-        // Models.
+    /// `[earth]`: radius, altitude datum, rotation and gravity (the atmosphere is
+    /// its own table).
+    fn earth(&self, e: &RawEarth) -> Result<Earth, InputError> {
+        let c = self;
         let mut earth = Earth::default();
-        if let Some(e) = &raw.earth {
-            earth.radius_km = c.opt(&e.radius_km, earth.radius_km, |x| {
-                c.positive(x, "earth.radius_km")
-            })?;
-            let kind = e
-                .gravity
-                .as_ref()
-                .map(|s| (s.get_ref().as_str(), s.span().start));
-            earth.altitude_datum = match e
-                .altitude_datum
-                .as_ref()
-                .map(|s| (s.get_ref().as_str(), s.span().start))
-            {
-                None | Some(("sphere", _)) => crate::model::AltitudeDatum::Sphere,
-                Some(("wgs84", _)) => crate::model::AltitudeDatum::Wgs84,
-                Some((other, at)) => {
-                    return Err(c.err(
-                        at,
-                        format!(
+        earth.radius_km = c.opt(&e.radius_km, earth.radius_km, |x| {
+            c.positive(x, "earth.radius_km")
+        })?;
+        earth.altitude_datum = match e
+            .altitude_datum
+            .as_ref()
+            .map(|s| (s.get_ref().as_str(), s.span().start))
+        {
+            None | Some(("sphere", _)) => crate::model::AltitudeDatum::Sphere,
+            Some(("wgs84", _)) => crate::model::AltitudeDatum::Wgs84,
+            Some((other, at)) => {
+                return Err(c.err(
+                    at,
+                    format!(
                         "earth.altitude_datum must be \"sphere\" or \"wgs84\" (got \"{other}\")"
                     ),
-                    ))
-                }
-            };
-            earth.rotation_rad_s = match (e.rotating, &e.rotation_rad_s) {
-                (None | Some(false), None) => 0.0,
-                (Some(true), None) => crate::model::constants::EARTH_ROTATION_RAD_S,
-                (Some(true), Some(w)) => c.finite(w, "earth.rotation_rad_s")?,
-                (_, Some(w)) => {
-                    return Err(c.err(
-                        w.span().start,
-                        "earth.rotation_rad_s needs rotating = true".into(),
-                    ))
-                }
-            };
-            earth.gravity = match kind {
-                None | Some(("constant", _)) => {
-                    if let Some(mu) = &e.mu_km3_s2 {
-                        return Err(c.err(
-                            mu.span().start,
-                            "earth.mu_km3_s2 needs gravity = \"inverse-square\"".into(),
-                        ));
-                    }
-                    Gravity::Constant {
-                        g_km_s2: c.opt(&e.g_km_s2, crate::model::constants::G_THESIS_KM_S2, |x| {
-                            c.positive(x, "earth.g_km_s2")
-                        })?,
-                    }
-                }
-                Some(("inverse-square", _)) => {
-                    if let Some(g) = &e.g_km_s2 {
-                        return Err(c.err(
-                            g.span().start,
-                            "earth.g_km_s2 needs gravity = \"constant\"".into(),
-                        ));
-                    }
-                    Gravity::InverseSquare {
-                        mu_km3_s2: c.opt(
-                            &e.mu_km3_s2,
-                            crate::model::constants::MU_EARTH_KM3_S2,
-                            |x| c.positive(x, "earth.mu_km3_s2"),
-                        )?,
-                    }
-                }
-                Some((other, at)) => {
-                    return Err(c.err(
-                        at,
-                        format!("earth.gravity must be \"constant\" or \"inverse-square\" (got \"{other}\")"),
-                    ))
-                }
-            };
-        }
-        if let Some(a) = &raw.atmosphere {
-            let kind = a
-                .model
-                .as_ref()
-                .map(|s| (s.get_ref().as_str(), s.span().start));
-            if let (Some(f), false) = (&a.file, matches!(kind, Some(("table", _)))) {
-                return Err(c.err(
-                    f.span().start,
-                    "atmosphere.file gives the densities of model = \"table\"; set model = \"table\" or remove it".into(),
-                ));
+                ))
             }
-            earth.atmosphere = match kind {
-                None | Some(("exponential", _)) => {
-                    let Atmosphere::Exponential {
-                        rho_sea_level_kg_m3: rho0,
-                        scale_height_km: h0,
-                    } = Atmosphere::default()
-                    else {
-                        unreachable!("the default atmosphere is exponential")
-                    };
-                    Atmosphere::Exponential {
-                        rho_sea_level_kg_m3: c.opt(&a.rho_sea_level_kg_m3, rho0, |x| {
-                            c.positive(x, "atmosphere.rho_sea_level_kg_m3")
-                        })?,
-                        scale_height_km: c.opt(&a.scale_height_km, h0, |x| {
-                            c.positive(x, "atmosphere.scale_height_km")
-                        })?,
-                    }
-                }
-                Some(("table", at)) => {
-                    if a.rho_sea_level_kg_m3.is_some() || a.scale_height_km.is_some() {
-                        return Err(c.err(
-                            at,
-                            "atmosphere: model = \"table\" takes its densities from `file`, no density parameters".into(),
-                        ));
-                    }
-                    let Some(file) = &a.file else {
-                        return Err(c.err(
-                            at,
-                            "atmosphere: model = \"table\" needs `file = \"...\"` (a CSV of alt_km, density_kg_m3[, temperature_k]; relative to this scenario)".into(),
-                        ));
-                    };
-                    let dir = path.parent().unwrap_or(Path::new("."));
-                    Atmosphere::Table(crate::io::atmosphere_csv::read(&dir.join(file.get_ref()))?)
-                }
-                Some(("us76", at)) => {
-                    if a.rho_sea_level_kg_m3.is_some() || a.scale_height_km.is_some() {
-                        return Err(c.err(
-                            at,
-                            "atmosphere: model = \"us76\" takes no density parameters".into(),
-                        ));
-                    }
-                    Atmosphere::Us76
-                }
-                Some(("vacuum", at)) => {
-                    if a.rho_sea_level_kg_m3.is_some() || a.scale_height_km.is_some() {
-                        return Err(c.err(
-                            at,
-                            "atmosphere: model = \"vacuum\" takes no density parameters".into(),
-                        ));
-                    }
-                    Atmosphere::Vacuum
-                }
-                Some((other, at)) => {
-                    return Err(c.err(
-                        at,
-                        format!(
-                        "atmosphere.model must be \"exponential\", \"us76\", \"table\" or \"vacuum\" (got \"{other}\")"
-                    ),
-                    ))
-                }
-            };
-        }
+        };
+        earth.rotation_rad_s = match (e.rotating, &e.rotation_rad_s) {
+            (None | Some(false), None) => 0.0,
+            (Some(true), None) => crate::model::constants::EARTH_ROTATION_RAD_S,
+            (Some(true), Some(w)) => c.finite(w, "earth.rotation_rad_s")?,
+            (_, Some(w)) => {
+                return Err(c.err(
+                    w.span().start,
+                    "earth.rotation_rad_s needs rotating = true".into(),
+                ))
+            }
+        };
+        earth.gravity = c.gravity(e)?;
+        Ok(earth)
+    }
 
-        // Integrator and output.
-        let mut settings = Settings::default();
-        if let Some(i) = &raw.integrator {
-            settings.tol = Tolerances {
-                rel: c.opt(&i.rel_tol, settings.tol.rel, |x| {
-                    c.positive(x, "integrator.rel_tol")
-                })?,
-                abs: c.opt(&i.abs_tol, settings.tol.abs, |x| {
-                    c.positive(x, "integrator.abs_tol")
-                })?,
-            };
-            if let Some(r) = &i.rel_tol {
-                if settings.tol.rel >= 1.0 || settings.tol.rel < 1e-15 {
+    /// `earth.gravity` with its constant `g_km_s2` or `mu_km3_s2`.
+    fn gravity(&self, e: &RawEarth) -> Result<Gravity, InputError> {
+        let c = self;
+        let kind = e
+            .gravity
+            .as_ref()
+            .map(|s| (s.get_ref().as_str(), s.span().start));
+        Ok(match kind {
+            None | Some(("constant", _)) => {
+                if let Some(mu) = &e.mu_km3_s2 {
                     return Err(c.err(
-                        r.span().start,
-                        format!(
-                            "integrator.rel_tol must lie in [1e-15, 1) (got {})",
-                            settings.tol.rel
-                        ),
+                        mu.span().start,
+                        "earth.mu_km3_s2 needs gravity = \"inverse-square\"".into(),
                     ));
                 }
+                Gravity::Constant {
+                    g_km_s2: c.opt(&e.g_km_s2, crate::model::constants::G_THESIS_KM_S2, |x| {
+                        c.positive(x, "earth.g_km_s2")
+                    })?,
+                }
             }
-            settings.max_step_s = c.opt(&i.max_step_s, settings.max_step_s, |x| {
-                c.positive(x, "integrator.max_step_s")
-            })?;
-        }
-        let output_step_s = match raw.output.as_ref().and_then(|o| o.step_s.as_ref()) {
-            Some(s) => c.positive(s, "output.step_s")?,
-            None => 1.0,
-        };
+            Some(("inverse-square", _)) => {
+                if let Some(g) = &e.g_km_s2 {
+                    return Err(c.err(
+                        g.span().start,
+                        "earth.g_km_s2 needs gravity = \"constant\"".into(),
+                    ));
+                }
+                Gravity::InverseSquare {
+                    mu_km3_s2: c.opt(
+                        &e.mu_km3_s2,
+                        crate::model::constants::MU_EARTH_KM3_S2,
+                        |x| c.positive(x, "earth.mu_km3_s2"),
+                    )?,
+                }
+            }
+            Some((other, at)) => return Err(c.err(
+                at,
+                format!(
+                    "earth.gravity must be \"constant\" or \"inverse-square\" (got \"{other}\")"
+                ),
+            )),
+        })
+    }
 
+    /// `[atmosphere]`: the model and its parameters (a table's file relative to
+    /// the scenario).
+    fn atmosphere(&self, a: &RawAtmosphere) -> Result<Atmosphere, InputError> {
+        let c = self;
+        let kind = a
+            .model
+            .as_ref()
+            .map(|s| (s.get_ref().as_str(), s.span().start));
+        if let (Some(f), false) = (&a.file, matches!(kind, Some(("table", _)))) {
+            return Err(c.err(
+                f.span().start,
+                "atmosphere.file gives the densities of model = \"table\"; set model = \"table\" or remove it".into(),
+            ));
+        }
+        let no_parameters = |at: usize, model: &str| {
+            if a.rho_sea_level_kg_m3.is_some() || a.scale_height_km.is_some() {
+                Err(c.err(
+                    at,
+                    format!("atmosphere: model = \"{model}\" takes no density parameters"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        Ok(match kind {
+            None | Some(("exponential", _)) => {
+                let Atmosphere::Exponential {
+                    rho_sea_level_kg_m3: rho0,
+                    scale_height_km: h0,
+                } = Atmosphere::default()
+                else {
+                    unreachable!("the default atmosphere is exponential")
+                };
+                Atmosphere::Exponential {
+                    rho_sea_level_kg_m3: c.opt(&a.rho_sea_level_kg_m3, rho0, |x| {
+                        c.positive(x, "atmosphere.rho_sea_level_kg_m3")
+                    })?,
+                    scale_height_km: c.opt(&a.scale_height_km, h0, |x| {
+                        c.positive(x, "atmosphere.scale_height_km")
+                    })?,
+                }
+            }
+            Some(("table", at)) => {
+                if a.rho_sea_level_kg_m3.is_some() || a.scale_height_km.is_some() {
+                    return Err(c.err(
+                        at,
+                        "atmosphere: model = \"table\" takes its densities from `file`, no density parameters".into(),
+                    ));
+                }
+                let Some(file) = &a.file else {
+                    return Err(c.err(
+                        at,
+                        "atmosphere: model = \"table\" needs `file = \"...\"` (a CSV of alt_km, density_kg_m3[, temperature_k]; relative to this scenario)".into(),
+                    ));
+                };
+                let dir = self.path.parent().unwrap_or(Path::new("."));
+                Atmosphere::Table(crate::io::atmosphere_csv::read(&dir.join(file.get_ref()))?)
+            }
+            Some(("us76", at)) => {
+                no_parameters(at, "us76")?;
+                Atmosphere::Us76
+            }
+            Some(("vacuum", at)) => {
+                no_parameters(at, "vacuum")?;
+                Atmosphere::Vacuum
+            }
+            Some((other, at)) => {
+                return Err(c.err(
+                    at,
+                    format!(
+                        "atmosphere.model must be \"exponential\", \"us76\", \"table\" or \"vacuum\" (got \"{other}\")"
+                    ),
+                ))
+            }
+        })
+    }
+
+    /// `[integrator]`: tolerances and the largest step.
+    fn integrator(&self, i: &RawIntegrator) -> Result<Settings, InputError> {
+        let c = self;
+        let mut settings = Settings::default();
+        settings.tol = Tolerances {
+            rel: c.opt(&i.rel_tol, settings.tol.rel, |x| {
+                c.positive(x, "integrator.rel_tol")
+            })?,
+            abs: c.opt(&i.abs_tol, settings.tol.abs, |x| {
+                c.positive(x, "integrator.abs_tol")
+            })?,
+        };
+        if let Some(r) = &i.rel_tol {
+            if settings.tol.rel >= 1.0 || settings.tol.rel < 1e-15 {
+                return Err(c.err(
+                    r.span().start,
+                    format!(
+                        "integrator.rel_tol must lie in [1e-15, 1) (got {})",
+                        settings.tol.rel
+                    ),
+                ));
+            }
+        }
+        settings.max_step_s = c.opt(&i.max_step_s, settings.max_step_s, |x| {
+            c.positive(x, "integrator.max_step_s")
+        })?;
+        Ok(settings)
+    }
+
+    /// `end_t_s` (after the start, by at most the longest flight) and
+    /// `max_flight_s`.
+    fn flight_end(&self, raw: &RawScenario, t0_s: f64) -> Result<(Option<f64>, f64), InputError> {
+        let c = self;
         let end_t_s = match &raw.end_t_s {
             None => None,
             Some(e) => {
@@ -590,12 +570,20 @@ impl Scenario {
             crate::limits::in_range("max_flight_s", v, 0.0, crate::limits::MAX_FLIGHT_S, "s")
                 .map_err(|m| c.err(x.span().start, m))
         })?;
+        Ok((end_t_s, max_flight_s))
+    }
 
-        // Schedule.
-        let segs = raw.segments.get_ref();
+    /// `[[segments]]`: the schedule, and where each switch time stands in the file.
+    fn schedule(
+        &self,
+        raw: &Spanned<Vec<RawSegment>>,
+        t0_s: f64,
+        end_t_s: Option<f64>,
+    ) -> Result<(Schedule, Vec<usize>), InputError> {
+        let segs = raw.get_ref();
         if segs.is_empty() {
-            return Err(c.err(
-                raw.segments.span().start,
+            return Err(self.err(
+                raw.span().start,
                 "segments: at least one [[segments]] table is needed".into(),
             ));
         }
@@ -604,80 +592,177 @@ impl Scenario {
         let mut switch_offsets = Vec::new();
         let mut last = t0_s;
         for (i, s) in segs.iter().enumerate() {
-            let key = |k: &str| format!("segments[{i}].{k}");
-            let cl = c.finite(&s.cl, &key("cl"))?;
-            let cd = c.non_negative(&s.cd, &key("cd"))?;
-            let seg_at = s.cl.span().start;
-            let (bank_rad, _) = c.angle(
-                &s.bank_deg,
-                &s.bank_rad,
-                "bank",
-                &format!("segments[{i}]"),
-                seg_at,
-                Some(0.0),
-            )?;
-            match (&s.start_s, i) {
-                (Some(st), 0) => {
-                    let x = c.finite(st, &key("start_s"))?;
-                    if x != t0_s {
-                        return Err(c.err(
-                            st.span().start,
-                            format!("segments[0].start_s must equal initial.t_s = {t0_s} or be left out (got {x})"),
-                        ));
-                    }
-                }
-                (None, 0) => {}
-                (None, _) => {
-                    return Err(c.err(
-                        seg_at,
-                        format!("segments[{i}]: missing start_s (the switch time)"),
-                    ))
-                }
-                (Some(st), _) => {
-                    let x = c.finite(st, &key("start_s"))?;
-                    if x <= last {
-                        return Err(c.err(
-                            st.span().start,
-                            format!("{} = {x} must be after the previous switch or start ({last}): switch times out of order", key("start_s")),
-                        ));
-                    }
-                    if let Some(end) = end_t_s {
-                        if x >= end {
-                            return Err(c.err(
-                                st.span().start,
-                                format!(
-                                    "{} = {x} is not before end_t_s = {end}: outside the flight",
-                                    key("start_s")
-                                ),
-                            ));
-                        }
-                    }
-                    last = x;
-                    switch_times_s.push(x);
-                    switch_offsets.push(st.span().start);
-                }
+            let aero = self.segment(s, i)?;
+            if let Some((x, at)) = self.switch_time(s, i, t0_s, last, end_t_s)? {
+                last = x;
+                switch_times_s.push(x);
+                switch_offsets.push(at);
             }
-            let mach = match (&s.cl_mach, &s.cd_mach) {
-                (None, None) => None,
-                (l, d) => Some(std::sync::Arc::new(MachFactors {
-                    cl: l
-                        .as_ref()
-                        .map(|t| c.mach_table(t, &key("cl_mach")))
-                        .transpose()?,
-                    cd: d
-                        .as_ref()
-                        .map(|t| c.mach_table(t, &key("cd_mach")))
-                        .transpose()?,
-                })),
-            };
-            segments.push(Aero {
-                cl,
-                cd,
-                bank_rad,
-                mach,
-            });
+            segments.push(aero);
         }
+        Ok((
+            Schedule {
+                segments,
+                switch_times_s,
+            },
+            switch_offsets,
+        ))
+    }
 
+    /// `segments[i].start_s`: none for the first segment (or the start time
+    /// itself), after the previous switch and before the end for the others; the
+    /// time and its offset in the file.
+    fn switch_time(
+        &self,
+        s: &RawSegment,
+        i: usize,
+        t0_s: f64,
+        last: f64,
+        end_t_s: Option<f64>,
+    ) -> Result<Option<(f64, usize)>, InputError> {
+        let c = self;
+        let key = |k: &str| format!("segments[{i}].{k}");
+        match (&s.start_s, i) {
+            (Some(st), 0) => {
+                let x = c.finite(st, &key("start_s"))?;
+                if x != t0_s {
+                    return Err(c.err(
+                        st.span().start,
+                        format!("segments[0].start_s must equal initial.t_s = {t0_s} or be left out (got {x})"),
+                    ));
+                }
+                Ok(None)
+            }
+            (None, 0) => Ok(None),
+            (None, _) => Err(c.err(
+                s.cl.span().start,
+                format!("segments[{i}]: missing start_s (the switch time)"),
+            )),
+            (Some(st), _) => {
+                let x = c.finite(st, &key("start_s"))?;
+                if x <= last {
+                    return Err(c.err(
+                        st.span().start,
+                        format!("{} = {x} must be after the previous switch or start ({last}): switch times out of order", key("start_s")),
+                    ));
+                }
+                if let Some(end) = end_t_s {
+                    if x >= end {
+                        return Err(c.err(
+                            st.span().start,
+                            format!(
+                                "{} = {x} is not before end_t_s = {end}: outside the flight",
+                                key("start_s")
+                            ),
+                        ));
+                    }
+                }
+                Ok(Some((x, st.span().start)))
+            }
+        }
+    }
+
+    /// `segments[i]`'s coefficients, bank and Mach factor tables.
+    fn segment(&self, s: &RawSegment, i: usize) -> Result<Aero, InputError> {
+        let c = self;
+        let key = |k: &str| format!("segments[{i}].{k}");
+        let cl = c.finite(&s.cl, &key("cl"))?;
+        let cd = c.non_negative(&s.cd, &key("cd"))?;
+        let (bank_rad, _) = c.angle(
+            &s.bank_deg,
+            &s.bank_rad,
+            "bank",
+            &format!("segments[{i}]"),
+            s.cl.span().start,
+            Some(0.0),
+        )?;
+        let mach = match (&s.cl_mach, &s.cd_mach) {
+            (None, None) => None,
+            (l, d) => Some(std::sync::Arc::new(MachFactors {
+                cl: l
+                    .as_ref()
+                    .map(|t| c.mach_table(t, &key("cl_mach")))
+                    .transpose()?,
+                cd: d
+                    .as_ref()
+                    .map(|t| c.mach_table(t, &key("cd_mach")))
+                    .transpose()?,
+            })),
+        };
+        Ok(Aero {
+            cl,
+            cd,
+            bank_rad,
+            mach,
+        })
+    }
+}
+
+/// The dotted key (`table.key`) of the `key = value` line holding byte `offset`, for
+/// messages from the TOML parser, which name the value but not where it belongs.
+fn key_path_at(text: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(text.len());
+    let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next()?;
+    let key = line.split_once('=')?.0.trim();
+    if key.is_empty() || key.starts_with('#') || key.starts_with('[') {
+        return None;
+    }
+    let table = text[..line_start].lines().rev().find_map(|l| {
+        let l = l.trim();
+        l.starts_with('[')
+            .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
+    });
+    Some(match table {
+        Some(t) => format!("{t}.{key}"),
+        None => key.to_string(),
+    })
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, InputError> {
+        let text = crate::io::text::read_utf8(path, "scenario")?;
+        Self::parse(path, &text)
+    }
+
+    /// Parses and validates scenario text; `path` names it in errors. Each table
+    /// is checked by its own [`Checker`] method, in the order of the file.
+    pub fn parse(path: &Path, text: &str) -> Result<Self, InputError> {
+        let raw: RawScenario = toml::from_str(text).map_err(|e| {
+            let msg = e.message().trim().to_string();
+            match e.span() {
+                Some(span) => {
+                    let msg = match key_path_at(text, span.start) {
+                        Some(key) if !msg.contains(&key) => format!("{key}: {msg}"),
+                        _ => msg,
+                    };
+                    InputError::at_offset(path, text, span.start, msg)
+                }
+                None => InputError::whole_file(path, msg),
+            }
+        })?;
+        let c = Checker { path, text };
+        let heading_rate = c.heading_rate(raw.heading_rate.as_ref())?;
+        let (t0_s, initial) = c.initial(&raw.initial)?;
+        let vehicle = c.vehicle(&raw.vehicle, raw.initial.v_km_s.span().start)?;
+        let mut earth = match &raw.earth {
+            Some(e) => c.earth(e)?,
+            None => Earth::default(),
+        };
+        if let Some(a) = &raw.atmosphere {
+            earth.atmosphere = c.atmosphere(a)?;
+        }
+        let settings = match &raw.integrator {
+            Some(i) => c.integrator(i)?,
+            None => Settings::default(),
+        };
+        let output_step_s = match raw.output.as_ref().and_then(|o| o.step_s.as_ref()) {
+            Some(s) => c.positive(s, "output.step_s")?,
+            None => 1.0,
+        };
+        let (end_t_s, max_flight_s) = c.flight_end(&raw, t0_s)?;
+        let (schedule, switch_offsets) = c.schedule(&raw.segments, t0_s, end_t_s)?;
         let name = raw.name.clone().unwrap_or_else(|| {
             path.file_stem()
                 .map_or("scenario".into(), |s| s.to_string_lossy().into_owned())
@@ -694,10 +779,7 @@ impl Scenario {
             },
             t0_s,
             initial,
-            schedule: Schedule {
-                segments,
-                switch_times_s,
-            },
+            schedule,
             end_t_s,
             max_flight_s,
             output_step_s,

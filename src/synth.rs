@@ -6,9 +6,11 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
+use crate::error::Error;
 use crate::geodesy::{self, Site};
+use crate::limits::{self, PositionFix, RadarFix};
 use crate::model::state::{core_of, idx};
-use crate::track::{Observation, RadarObs, Track};
+use crate::track::{wrap_lon_rad, Geodetic, Observation, Track};
 use crate::trajectory::Trajectory;
 use crate::views::{SegmentView, StateView, TimedState};
 
@@ -39,7 +41,10 @@ fn sampled_span(traj: &Trajectory, o: &SynthOptions) -> (f64, f64) {
 /// Samples `traj` at `t_start + i dt` up to `t_end` and adds independent Gaussian
 /// errors of `sigma_km` on the local north, east and up axes (north and east turned
 /// into latitude and longitude at the sample's radius).
-pub fn synthesize(traj: &Trajectory, o: &SynthOptions) -> Track {
+///
+/// Every sample is made by `limits::position`, as a reader makes it: a sample a
+/// reader would refuse is an error.
+pub fn synthesize(traj: &Trajectory, o: &SynthOptions) -> Result<Track, Error> {
     let (t0, t1) = sampled_span(traj, o);
     let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
     let mut points = Vec::new();
@@ -54,19 +59,30 @@ pub fn synthesize(traj: &Trajectory, o: &SynthOptions) -> Track {
         let r = traj.earth.radius_km + y[idx::H];
         let mut n = || -> f64 { StandardNormal.sample(&mut rng) };
         let (dn, de, du) = (o.sigma_km * n(), o.sigma_km * n(), o.sigma_km * n());
-        points.push(Observation {
+        let fix = PositionFix {
             t_s: t,
             lat_rad: y[idx::LAT] + dn / r,
-            lon_rad: y[idx::LON] + de / (r * y[idx::LAT].cos()),
+            lon_rad: wrap_lon_rad(y[idx::LON] + de / (r * y[idx::LAT].cos())),
             alt_km: y[idx::H] + du,
             sigma_h_km: Some(o.sigma_km),
             sigma_v_km: Some(o.sigma_km),
             line: 0,
-            radar: None,
-        });
+        };
+        points.push(
+            limits::position(fix, Geodetic::Sphere, traj.earth.radius_km)
+                .map_err(|r| refused(t, r))?,
+        );
         i += 1;
     }
-    synthetic_track(traj, points)
+    Ok(synthetic_track(traj, points))
+}
+
+/// A sample the readers would refuse: synth writes no track they cannot read.
+fn refused(t_s: f64, r: limits::Refused) -> Error {
+    Error::Usage(format!(
+        "the sample at t = {t_s} s would be refused by a reader: {:?}: {}",
+        r.quantity, r.why
+    ))
 }
 
 /// A synthetic track of `points` that says what made it: the datum of its flight's
@@ -75,8 +91,8 @@ pub fn synthesize(traj: &Trajectory, o: &SynthOptions) -> Track {
 fn synthetic_track(traj: &Trajectory, points: Vec<Observation>) -> Track {
     Track {
         datum: Some(match traj.earth.altitude_datum {
-            crate::model::AltitudeDatum::Sphere => crate::track::Geodetic::Sphere,
-            crate::model::AltitudeDatum::Wgs84 => crate::track::Geodetic::Wgs84,
+            crate::model::AltitudeDatum::Sphere => Geodetic::Sphere,
+            crate::model::AltitudeDatum::Wgs84 => Geodetic::Wgs84,
         }),
         heading_rate: Some(traj.heading_rate),
         ..Track::new("<synth>".into(), points)
@@ -101,7 +117,14 @@ pub struct RadarSynth {
 /// with independent Gaussian noise. Four normal draws per grid time whether or not
 /// a site sees it, so one seed gives the same noise at the same times whatever the
 /// sites.
-pub fn synthesize_radar(traj: &Trajectory, o: &SynthOptions, radar: &RadarSynth) -> Track {
+///
+/// Every sample is made by `limits::radar`, as a reader makes it: a sample a reader
+/// would refuse is an error.
+pub fn synthesize_radar(
+    traj: &Trajectory,
+    o: &SynthOptions,
+    radar: &RadarSynth,
+) -> Result<Track, Error> {
     let (t0, t1) = sampled_span(traj, o);
     let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
     let radius = traj.earth.radius_km;
@@ -141,33 +164,25 @@ pub fn synthesize_radar(traj: &Trajectory, o: &SynthOptions, radar: &RadarSynth)
         if el_rad.abs() > std::f64::consts::FRAC_PI_2 {
             continue;
         }
-        let p = geodesy::radar_to_ecef_km(site, range_km, az_rad, el_rad);
-        let (lat, lon, alt) = geodesy::ecef_to_spherical(p, radius);
-        points.push(Observation {
+        let fix = RadarFix {
             t_s: t,
-            lat_rad: lat,
-            lon_rad: lon,
-            alt_km: alt,
-            sigma_h_km: None,
-            sigma_v_km: None,
+            site: *site,
+            range_km,
+            az_rad,
+            el_rad,
+            range_rate_km_s: radar
+                .range_rate
+                .then(|| m.range_rate_km_s + s[3] * noise[3]),
+            sigma: if radar.range_rate {
+                s
+            } else {
+                [s[0], s[1], s[2], f64::INFINITY]
+            },
             line: 0,
-            radar: Some(RadarObs {
-                site: *site,
-                range_km,
-                az_rad,
-                el_rad,
-                range_rate_km_s: radar
-                    .range_rate
-                    .then(|| m.range_rate_km_s + s[3] * noise[3]),
-                sigma: if radar.range_rate {
-                    s
-                } else {
-                    [s[0], s[1], s[2], f64::INFINITY]
-                },
-            }),
-        });
+        };
+        points.push(limits::radar(fix, radius).map_err(|r| refused(t, r))?);
     }
-    synthetic_track(traj, points)
+    Ok(synthetic_track(traj, points))
 }
 
 /// What a synthetic track was made from (`TRACK.truth.json`).

@@ -257,7 +257,7 @@ fn a_bad_option_or_no_track_is_refused_before_any_fit() {
 
 #[test]
 fn the_exit_code_is_the_worst_tracks() {
-    use reentry_fit::cli::batch::exit_code;
+    use reentry_fit::batch::exit_code;
     assert_eq!(exit_code([0, 0]), 0);
     assert_eq!(exit_code([0, 3]), 3);
     assert_eq!(exit_code([3, 2, 0]), 2);

@@ -461,6 +461,7 @@ fn interleaved_station_segments_merge_into_one_time_ordered_track() {
                 min_elevation_rad: -1.0,
             },
         )
+        .expect("synthesizes")
     };
     let (ta, tb) = (synth(a, 1), synth(b, 2));
     // Even seconds from A, odd from B.

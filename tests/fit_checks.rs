@@ -8,7 +8,7 @@ mod common;
 use common::{json, root, run_in, scenario_correct};
 use reentry_fit::fit::evaluate::{position_sigma, FitModel, JacobianMethod};
 use reentry_fit::fit::params::{scale, ModelParams};
-use reentry_fit::fit::{fit_track, FitOptions};
+use reentry_fit::fit::{fit, FitOptions};
 use reentry_fit::integrate::{Settings, Tolerances};
 use reentry_fit::model::state::{core_of, idx, CORE_DIM};
 use reentry_fit::model::{
@@ -151,7 +151,7 @@ fn scan_predicts_the_chi2_decrease_of_an_explicit_refit() {
         max_maneuvers: 0,
         ..FitOptions::default()
     };
-    let r0 = fit_track(&track, &no_switch).unwrap();
+    let r0 = fit(&track, &no_switch).unwrap();
     assert!(r0.params.switches_s().is_empty());
     let model = FitModel {
         propagator: r0.propagator.clone(),
@@ -185,7 +185,7 @@ fn scan_predicts_the_chi2_decrease_of_an_explicit_refit() {
         "best candidate at {} s",
         best.t_s
     );
-    let with = fit_track(
+    let with = fit(
         &track,
         &FitOptions {
             known_switches_s: vec![best.t_s],

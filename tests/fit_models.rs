@@ -5,7 +5,7 @@ mod common;
 
 use std::path::Path;
 
-use reentry_fit::fit::{fit_track, DensityCorrectionOptions, FitOptions, FitResult};
+use reentry_fit::fit::{fit, DensityCorrectionOptions, FitOptions, FitResult};
 use reentry_fit::model::{constants, Aero, Earth, Gravity};
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::synthesize;
@@ -46,8 +46,8 @@ fn rotating_inverse_square_track_is_recovered_with_its_own_model() {
     assert!(traj.t_end_s() < 2000.0, "landed at {}", traj.t_end_s());
     let truth = &traj.schedule.switch_times_s;
     for seed in [1, 2, 3] {
-        let track = synthesize(&traj, &common::sampling(1.0, 0.05, seed));
-        let right = fit_track(
+        let track = synthesize(&traj, &common::sampling(1.0, 0.05, seed)).expect("synthesizes");
+        let right = fit(
             &track,
             &FitOptions {
                 earth: real_earth(),
@@ -88,7 +88,7 @@ fn rotating_inverse_square_track_is_recovered_with_its_own_model() {
         if seed == 1 {
             // The thesis's model (constant g, no rotation) cannot follow this track:
             // with the file's sigmas its misfit is plain.
-            let wrong = fit_track(&track, &FitOptions::default()).unwrap();
+            let wrong = fit(&track, &FitOptions::default()).unwrap();
             eprintln!(
                 "reduced chi2: own model {chi2:.3}, thesis model {:.3} with {} switches",
                 wrong.chi2_reduced(),
@@ -116,13 +116,13 @@ fn us76_track_is_recovered_with_us76() {
     let s = Scenario::parse(&path, &text).unwrap();
     assert_eq!(s.propagator.earth.atmosphere, Atmosphere::Us76);
     let traj = s.fly().unwrap();
-    let track = synthesize(&traj, &common::sampling(1.0, 0.05, 7));
+    let track = synthesize(&traj, &common::sampling(1.0, 0.05, 7)).expect("synthesizes");
     let earth = Earth {
         atmosphere: Atmosphere::Us76,
         ..Earth::default()
     };
     for correction in [true, false] {
-        let r = fit_track(
+        let r = fit(
             &track,
             &FitOptions {
                 earth: earth.clone(),
@@ -187,7 +187,7 @@ fn assert_scale_recovered(r: &FitResult, traj: &Trajectory, correction: bool) {
 fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
     use reentry_fit::geodesy;
     use reentry_fit::model::AltitudeDatum;
-    use reentry_fit::track::{parse_csv_with, Geodetic, ReadOptions};
+    use reentry_fit::track::{parse_csv_with, Geodetic, LoadOptions};
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/thesis-marv.toml");
     let text = std::fs::read_to_string(&path)
         .unwrap()
@@ -199,7 +199,7 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
     // It lands on the ellipsoid: the sphere altitude at the end is negative.
     let end = traj.state_at(traj.t_end_s());
     assert!(end[reentry_fit::model::state::idx::H] < -5.0);
-    let track = synthesize(&traj, &common::sampling(1.0, 0.05, 21));
+    let track = synthesize(&traj, &common::sampling(1.0, 0.05, 21)).expect("synthesizes");
     let mut csv = String::from("t_s,lat_deg,lon_deg,alt_km,sigma_km\n");
     for p in &track.points {
         let e = geodesy::spherical_to_ecef_km(p.lat_rad, p.lon_rad, p.alt_km, 6378.0);
@@ -216,9 +216,9 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
         parse_csv_with(
             Path::new("wgs84.csv"),
             csv.as_bytes(),
-            &ReadOptions {
+            &LoadOptions {
                 geodetic,
-                ..ReadOptions::default()
+                ..LoadOptions::default()
             },
         )
         .unwrap()
@@ -228,7 +228,7 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
         ..Earth::default()
     };
     for correction in [true, false] {
-        let r = fit_track(
+        let r = fit(
             &read(Some(Geodetic::Wgs84)),
             &FitOptions {
                 earth: earth.clone(),
@@ -247,7 +247,7 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
         assert_scale_recovered(&r, &traj, correction);
         assert!((r.chi2_reduced() - 1.0).abs() < 0.1, "{}", r.chi2_reduced());
     }
-    let r = fit_track(
+    let r = fit(
         &read(Some(Geodetic::Wgs84)),
         &FitOptions {
             earth,
@@ -258,7 +258,7 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
     .unwrap();
     // The thesis's sphere, reading the geodetic numbers as if they were its own
     // (the pure model, as the README's numbers).
-    let naive = fit_track(
+    let naive = fit(
         &read(Some(Geodetic::Sphere)),
         &FitOptions {
             density_correction: DensityCorrectionOptions::off(),

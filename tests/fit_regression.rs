@@ -5,11 +5,11 @@ mod common;
 
 use common::{flight, recovery_misses, sampling};
 use rayon::prelude::*;
-use reentry_fit::fit::{fit_track, DensityCorrectionOptions, FitOptions, FitResult};
+use reentry_fit::fit::{fit, DensityCorrectionOptions, FitOptions, FitResult};
 use reentry_fit::synth::{synthesize, SynthOptions};
 use reentry_fit::trajectory::Trajectory;
 
-fn fit(
+fn fit_sampled(
     traj: &Trajectory,
     dt_s: f64,
     sigma_km: f64,
@@ -22,8 +22,9 @@ fn fit(
             t_start_s,
             ..sampling(dt_s, sigma_km, seed)
         },
-    );
-    fit_track(&track, &FitOptions::default()).unwrap()
+    )
+    .expect("synthesizes");
+    fit(&track, &FitOptions::default()).unwrap()
 }
 
 /// With the density correction on (the default), L/D and the switch times are
@@ -86,7 +87,11 @@ fn marv_1hz_ten_seeds_three_maneuvers_within_half_a_second_and_one_percent() {
 }
 
 fn fit_with(traj: &Trajectory, seed: u64, opts: &FitOptions) -> FitResult {
-    fit_track(&synthesize(traj, &sampling(1.0, 0.05, seed)), opts).unwrap()
+    fit(
+        &synthesize(traj, &sampling(1.0, 0.05, seed)).expect("synthesizes"),
+        opts,
+    )
+    .unwrap()
 }
 
 /// The README's claim: no false maneuver in 20 seeds of the quiet vehicle.
@@ -96,7 +101,7 @@ fn constant_1hz_twenty_seeds_no_false_maneuver() {
     let with_maneuver: Vec<u64> = (1..=20u64)
         .into_par_iter()
         .filter(|&seed| {
-            let r = fit(&traj, 1.0, 0.05, seed, None);
+            let r = fit_sampled(&traj, 1.0, 0.05, seed, None);
             assert!(r.converged(), "seed {seed} did not converge");
             !r.params.switches_s().is_empty()
         })
@@ -111,7 +116,7 @@ fn constant_1hz_twenty_seeds_no_false_maneuver() {
 fn marv_sparse_5s_noisy_partial_track_finds_three_maneuvers_within_3s() {
     let traj = flight("thesis-marv");
     for seed in 1..=3u64 {
-        let r = fit(&traj, 5.0, 0.2, seed, Some(100.0));
+        let r = fit_sampled(&traj, 5.0, 0.2, seed, Some(100.0));
         let misses = recovery_misses(&r, &traj, 3.0, 0.0, 0.05);
         assert!(misses.is_empty(), "seed {seed}: {misses:?}");
     }
@@ -128,7 +133,7 @@ fn switch_sigmas_are_calibrated_over_a_hundred_seeds() {
     let z: Vec<f64> = (1..=100u64)
         .into_par_iter()
         .flat_map_iter(|seed| {
-            let r = fit(&traj, 1.0, 0.05, seed, None);
+            let r = fit_sampled(&traj, 1.0, 0.05, seed, None);
             assert_eq!(r.params.switches_s().len(), 3, "seed {seed}");
             let p = r.params.clone();
             let truth = truth.clone();
@@ -161,17 +166,18 @@ fn sigma_is_estimated_when_the_track_gives_none() {
             t_start_s: None,
             t_end_s: None,
         },
-    );
+    )
+    .expect("synthesizes");
     for p in &mut track.points {
         p.sigma_h_km = None;
         p.sigma_v_km = None;
     }
-    let r = fit_track(&track, &FitOptions::default()).unwrap();
+    let r = fit(&track, &FitOptions::default()).unwrap();
     let est = r.goodness.sigma_estimate_km.expect("an estimate");
     assert!((est - 0.08).abs() < 0.004, "estimated sigma {est}");
     assert!(r.params.switches_s().is_empty());
     // The covariance is scaled by the estimate: L/D sigma as with the true sigma.
-    let with_sigma = fit_track(
+    let with_sigma = fit(
         &track,
         &FitOptions {
             sigma_km: Some(0.08),

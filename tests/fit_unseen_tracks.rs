@@ -7,7 +7,7 @@ mod common;
 use reentry_fit::model::Aero;
 use std::path::Path;
 
-use reentry_fit::fit::{fit_track, FitOptions};
+use reentry_fit::fit::{fit, FitOptions};
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize, SynthOptions};
 
@@ -40,8 +40,9 @@ fn check(s: &Scenario, dt_s: f64, sigma_km: f64, seed: u64, slack_s: f64, rel: f
             t_start_s: None,
             t_end_s: None,
         },
-    );
-    let r = fit_track(&track, &FitOptions::default()).unwrap();
+    )
+    .expect("synthesizes");
+    let r = fit(&track, &FitOptions::default()).unwrap();
     let p = &r.params;
     let truth = &traj.schedule;
     assert!(r.converged(), "seed {seed}: {}", r.convergence.termination);

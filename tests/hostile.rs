@@ -766,7 +766,8 @@ fn mcap_bit_flips_near_the_end_are_never_silent() {
         let o = run_in(dir.path(), &["flip.mcap"]);
         let err = stderr(&o);
         assert!(!err.contains("panicked"), "byte {at}: {err}");
-        let said = code(&o) == Some(2) || err.contains("damaged");
+        // Refused, or read with a note of the damage (in the summary and report).
+        let said = code(&o) == Some(2) || String::from_utf8_lossy(&o.stdout).contains("damaged");
         if !said {
             silent.push(at);
         }
@@ -788,7 +789,7 @@ fn mcap_bit_flips_near_the_end_are_never_silent() {
 #[test]
 fn mcap_track_takes_the_radar_sigma_options_and_the_datum() {
     use reentry_fit::io::mcap_track::read_track_with;
-    use reentry_fit::track::{Geodetic, ReadOptions};
+    use reentry_fit::track::{Geodetic, LoadOptions};
     let dir = tempfile::tempdir().unwrap();
     let scen = root().join("data/scenarios/thesis-marv-as-published.toml");
     let o = run_in(
@@ -814,10 +815,10 @@ fn mcap_track_takes_the_radar_sigma_options_and_the_datum() {
     );
     assert_eq!(code(&o), Some(0), "{}", stderr(&o));
     let path = dir.path().join("radar.mcap");
-    let logged = read_track_with(&path, &ReadOptions::default()).unwrap();
-    let o = ReadOptions {
+    let logged = read_track_with(&path, &LoadOptions::default()).unwrap();
+    let o = LoadOptions {
         radar_sigma: [Some(0.5), None, Some(0.001), None],
-        ..ReadOptions::default()
+        ..LoadOptions::default()
     };
     let over = read_track_with(&path, &o).unwrap();
     let (a, b) = (
@@ -831,13 +832,20 @@ fn mcap_track_takes_the_radar_sigma_options_and_the_datum() {
     assert_eq!(logged.datum, Some(Geodetic::Sphere));
     let wgs = read_track_with(
         &path,
-        &ReadOptions {
+        &LoadOptions {
             geodetic: Some(Geodetic::Wgs84),
-            ..ReadOptions::default()
+            ..LoadOptions::default()
         },
     )
     .unwrap();
-    assert!((wgs.points[0].alt_km - logged.points[0].alt_km).abs() > 1.0);
+    // A radar point's position is the one its measurement implies (as in a CSV),
+    // whatever the datum the fixes were logged in; the datum is the air's.
+    assert_eq!(wgs.points[0].alt_km, logged.points[0].alt_km);
+    let implied = reentry_fit::geodesy::ecef_to_spherical(
+        reentry_fit::geodesy::radar_to_ecef_km(&a.site, a.range_km, a.az_rad, a.el_rad),
+        6378.0,
+    );
+    assert_eq!(logged.points[3].alt_km, implied.2);
     // Through the CLI the option is taken (and reported) for an MCAP track.
     let o = run_in(
         dir.path(),
@@ -983,14 +991,14 @@ fn ccsds_oem_kvn_errors_always_say_something() {
 /// `FIT_MAX_STEPS` steps.
 #[test]
 fn a_wild_first_point_does_not_make_the_fit_crawl() {
-    use reentry_fit::fit::{fit_track, guess, FitOptions};
+    use reentry_fit::fit::{fit, guess, FitOptions};
     let path = root().join("fuzz/regressions/fit_small/outlier-makes-a-slow-guess.csv");
     let track = reentry_fit::track::read_csv(&path).unwrap();
     let x0 = guess::initial_state(&track.points, 6378.0);
     assert!(x0[0] > 0.0 && x0[0] <= 30.0, "guessed speed {} km/s", x0[0]);
     assert!(x0[3] <= 2000.0, "guessed altitude {} km", x0[3]);
     let started = Instant::now();
-    let r = fit_track(&track, &FitOptions::default());
+    let r = fit(&track, &FitOptions::default());
     assert!(
         started.elapsed() < Duration::from_secs(5),
         "{:?}",
@@ -1034,7 +1042,7 @@ fn mcap_attachments_shorter_than_their_header_are_damage() {
 #[test]
 fn a_fit_that_estimates_its_sigma_keeps_one_work_limit() {
     use reentry_fit::fit::budget::WorkLimit;
-    use reentry_fit::fit::{fit_track, FitOptions};
+    use reentry_fit::fit::{fit, FitOptions};
     for name in [
         "no-sigma-two-stage-fit-work-limit.csv",
         "no-sigma-two-stage-limit-overshoot.csv",
@@ -1044,7 +1052,7 @@ fn a_fit_that_estimates_its_sigma_keeps_one_work_limit() {
         let track = reentry_fit::track::read_csv(&path).unwrap();
         assert!(!track.has_sigmas());
         let limit = 150;
-        let r = fit_track(
+        let r = fit(
             &track,
             &FitOptions {
                 work_limit: WorkLimit {

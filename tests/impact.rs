@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use reentry_fit::fit::impact::{
     impact_jacobian, predict_impact, Ellipse, ImpactPrediction, CHI2_2DOF_95, DEFAULT_STEP_FRACTION,
 };
-use reentry_fit::fit::{fit_track, DensityCorrectionOptions, FitOptions, FitResult};
+use reentry_fit::fit::{fit, DensityCorrectionOptions, FitOptions, FitResult};
 use reentry_fit::model::state::idx;
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize, SynthOptions};
@@ -65,13 +65,14 @@ fn fit_partial_with(
             t_end_s: Some(TRACK_END_S),
             ..common::sampling(1.0, 0.05, seed)
         },
-    );
+    )
+    .expect("synthesizes");
     let opts = FitOptions {
         heading: s.propagator.heading_rate,
         density_correction,
         ..FitOptions::default()
     };
-    fit_track(&track, &opts).unwrap()
+    fit(&track, &opts).unwrap()
 }
 
 /// True impact (lat, lon) in degrees: the end of the truth trajectory.
@@ -100,7 +101,14 @@ fn cases_with(s: &Scenario, density: DensityCorrectionOptions) -> Vec<Case> {
         .into_par_iter()
         .map(|seed| {
             let r = fit_partial_with(s, &truth, seed, density);
-            let pred = predict_impact(&r, SAMPLES, seed).unwrap();
+            let pred = predict_impact(
+                &r,
+                &reentry_fit::fit::ImpactOptions {
+                    samples: SAMPLES,
+                    seed: seed,
+                },
+            )
+            .unwrap();
             let truth_ne_km = pred.offset_km(lat, lon, r.propagator.earth.radius_km);
             Case {
                 seed,
@@ -261,7 +269,14 @@ fn linearized_and_monte_carlo_agree_and_the_map_is_linear() {
     let s = marv_no_late_switch();
     let truth = s.fly().unwrap();
     let r = fit_partial(&s, &truth, 3);
-    let p = predict_impact(&r, 4000, 7).unwrap();
+    let p = predict_impact(
+        &r,
+        &reentry_fit::fit::ImpactOptions {
+            samples: 4000,
+            seed: 7,
+        },
+    )
+    .unwrap();
     let (l, m) = (&p.linearized, p.monte_carlo.as_ref().unwrap());
     eprintln!(
         "seed 3, 4000 draws: sigma north {:.4} / {:.4} km, east {:.4} / {:.4} km, t {:.4} / {:.4} s, \
@@ -312,20 +327,68 @@ fn same_seed_same_prediction_bit_for_bit() {
     let s = marv();
     let truth = s.fly().unwrap();
     let r = fit_partial(&s, &truth, 5);
-    let a = serde_json::to_string(&predict_impact(&r, 64, 11).unwrap()).unwrap();
-    let b = serde_json::to_string(&predict_impact(&r, 64, 11).unwrap()).unwrap();
+    let a = serde_json::to_string(
+        &predict_impact(
+            &r,
+            &reentry_fit::fit::ImpactOptions {
+                samples: 64,
+                seed: 11,
+            },
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let b = serde_json::to_string(
+        &predict_impact(
+            &r,
+            &reentry_fit::fit::ImpactOptions {
+                samples: 64,
+                seed: 11,
+            },
+        )
+        .unwrap(),
+    )
+    .unwrap();
     assert_eq!(a, b);
     // Another thread count gives the same bits.
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .unwrap();
-    let c = pool.install(|| serde_json::to_string(&predict_impact(&r, 64, 11).unwrap()));
+    let c = pool.install(|| {
+        serde_json::to_string(
+            &predict_impact(
+                &r,
+                &reentry_fit::fit::ImpactOptions {
+                    samples: 64,
+                    seed: 11,
+                },
+            )
+            .unwrap(),
+        )
+    });
     assert_eq!(a, c.unwrap());
-    let d = serde_json::to_string(&predict_impact(&r, 64, 12).unwrap()).unwrap();
+    let d = serde_json::to_string(
+        &predict_impact(
+            &r,
+            &reentry_fit::fit::ImpactOptions {
+                samples: 64,
+                seed: 12,
+            },
+        )
+        .unwrap(),
+    )
+    .unwrap();
     assert_ne!(a, d, "another seed, other draws");
     // No draws: no Monte-Carlo spread.
-    let none = predict_impact(&r, 0, 11).unwrap();
+    let none = predict_impact(
+        &r,
+        &reentry_fit::fit::ImpactOptions {
+            samples: 0,
+            seed: 11,
+        },
+    )
+    .unwrap();
     assert!(none.monte_carlo.is_none());
     assert_eq!(none.failed_samples, 0);
 }
@@ -337,22 +400,57 @@ fn bad_inputs_are_errors_not_panics() {
     let r = fit_partial(&s, &truth, 2);
     let mut bad = r.clone();
     bad.covariance.matrix = nalgebra::DMatrix::zeros(2, 2);
-    assert!(predict_impact(&bad, 10, 1).is_err());
+    assert!(predict_impact(
+        &bad,
+        &reentry_fit::fit::ImpactOptions {
+            samples: 10,
+            seed: 1
+        }
+    )
+    .is_err());
     let mut bad = r.clone();
     bad.params.schedule.segments[0].cd = -1.0;
-    assert!(predict_impact(&bad, 10, 1).is_err());
+    assert!(predict_impact(
+        &bad,
+        &reentry_fit::fit::ImpactOptions {
+            samples: 10,
+            seed: 1
+        }
+    )
+    .is_err());
     let mut bad = r.clone();
     bad.params.x0[0] = f64::NAN;
-    assert!(predict_impact(&bad, 10, 1).is_err());
+    assert!(predict_impact(
+        &bad,
+        &reentry_fit::fit::ImpactOptions {
+            samples: 10,
+            seed: 1
+        }
+    )
+    .is_err());
     let mut bad = r.clone();
     bad.covariance.matrix[(0, 0)] = f64::INFINITY;
-    assert!(predict_impact(&bad, 10, 1).is_err());
+    assert!(predict_impact(
+        &bad,
+        &reentry_fit::fit::ImpactOptions {
+            samples: 10,
+            seed: 1
+        }
+    )
+    .is_err());
     assert!(impact_jacobian(&r, 0.0).is_err());
     // A covariance that is not positive definite still samples (eigen-decomposition
     // with negative eigenvalues clipped).
     let mut indef = r.clone();
     indef.covariance.matrix[(0, 0)] = -indef.covariance.matrix[(0, 0)];
-    let p = predict_impact(&indef, 20, 1).unwrap();
+    let p = predict_impact(
+        &indef,
+        &reentry_fit::fit::ImpactOptions {
+            samples: 20,
+            seed: 1,
+        },
+    )
+    .unwrap();
     assert!(p.monte_carlo.is_some());
 }
 

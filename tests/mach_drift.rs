@@ -8,7 +8,7 @@ mod common;
 
 use common::{recovery_misses, root, sampling};
 use reentry_fit::fit::aero::{factor_at, flown_lift_to_drag};
-use reentry_fit::fit::{fit_track, FitOptions, FitResult, MachCorrectionOptions};
+use reentry_fit::fit::{fit, FitOptions, FitResult, MachCorrectionOptions};
 use reentry_fit::model::state::idx;
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::synthesize;
@@ -63,8 +63,8 @@ enum Mach {
 }
 
 /// A fit of `traj` sampled at 1 Hz with 0.05 km noise (`seed`).
-fn fit(traj: &Trajectory, seed: u64, mach: Mach) -> FitResult {
-    let track = synthesize(traj, &sampling(1.0, 0.05, seed));
+fn fit_seed(traj: &Trajectory, seed: u64, mach: Mach) -> FitResult {
+    let track = synthesize(traj, &sampling(1.0, 0.05, seed)).expect("synthesizes");
     let opts = FitOptions {
         mach_correction: MachCorrectionOptions {
             enabled: matches!(mach, Mach::On),
@@ -73,7 +73,7 @@ fn fit(traj: &Trajectory, seed: u64, mach: Mach) -> FitResult {
         },
         ..FitOptions::default()
     };
-    fit_track(&track, &opts).unwrap()
+    fit(&track, &opts).unwrap()
 }
 
 /// The truth's Mach number at `t_s` (the simulator's: US76 speed of sound).
@@ -108,7 +108,7 @@ fn a_drifting_quiet_vehicle_makes_no_false_maneuver_with_the_mach_correction() {
     let traj = drifting("thesis-constant").fly().unwrap();
     let mut auto_clean = 0;
     for seed in 1..=5 {
-        let on = fit(&traj, seed, Mach::On);
+        let on = fit_seed(&traj, seed, Mach::On);
         assert!(on.converged(), "seed {seed}");
         assert!(
             on.params.switches_s().is_empty(),
@@ -120,7 +120,7 @@ fn a_drifting_quiet_vehicle_makes_no_false_maneuver_with_the_mach_correction() {
             "seed {seed}: {}",
             on.chi2_reduced()
         );
-        let auto = fit(&traj, seed, Mach::Auto);
+        let auto = fit_seed(&traj, seed, Mach::Auto);
         let choice = auto.mach_choice.clone().expect("auto records its choice");
         eprintln!(
             "seed {seed}: with the correction chi2/dof {:.3}, 0 switches; auto: {} switches ({})",
@@ -153,7 +153,7 @@ fn a_drifting_vehicle_in_real_air_makes_no_false_maneuver() {
     let traj = s.fly().unwrap();
     for seed in 1..=3 {
         for mach in [Mach::On, Mach::Auto] {
-            let r = fit(&traj, seed, mach);
+            let r = fit_seed(&traj, seed, mach);
             assert!(r.converged(), "seed {seed} {mach:?}");
             assert!(
                 r.params.switches_s().is_empty(),
@@ -173,7 +173,7 @@ fn a_drifting_vehicle_in_real_air_makes_no_false_maneuver() {
 #[test]
 fn the_fitted_lift_to_drag_drift_is_the_vehicles() {
     let traj = drifting("thesis-constant").fly().unwrap();
-    let r = fit(&traj, 7, Mach::On);
+    let r = fit_seed(&traj, 7, Mach::On);
     let anchor = r.params.mach.anchor_ln_mach.exp();
     let (lo, hi) = (6.0_f64, 26.0_f64);
     let mut checked = 0;
@@ -209,7 +209,7 @@ fn the_fitted_lift_to_drag_drift_is_the_vehicles() {
 fn a_drifting_marv_is_recovered_with_its_flown_lift_to_drag() {
     let traj = drifting("thesis-marv").fly().unwrap();
     for seed in 1..=3 {
-        let r = fit(&traj, seed, Mach::On);
+        let r = fit_seed(&traj, seed, Mach::On);
         // The switches (the truth's constant-L/D segments do not apply here).
         let misses: Vec<String> = recovery_misses(&r, &traj, 1.0, 0.0, f64::INFINITY)
             .into_iter()
@@ -246,15 +246,15 @@ fn the_mach_correction_raises_the_detection_limit() {
             .unwrap()
     };
     let small = step(0.002);
-    assert_eq!(fit(&small, 1, Mach::Off).params.switches_s().len(), 1);
-    assert!(fit(&small, 1, Mach::On).params.switches_s().is_empty());
+    assert_eq!(fit_seed(&small, 1, Mach::Off).params.switches_s().len(), 1);
+    assert!(fit_seed(&small, 1, Mach::On).params.switches_s().is_empty());
     // `auto` keeps the fit without the correction: the step, not a drift.
-    let auto = fit(&small, 1, Mach::Auto);
+    let auto = fit_seed(&small, 1, Mach::Auto);
     assert_eq!(auto.params.switches_s().len(), 1);
     assert!(!auto.mach_choice.unwrap().mach_correction);
     let large = step(0.02);
     for mach in [Mach::Off, Mach::On] {
-        let r = fit(&large, 1, mach);
+        let r = fit_seed(&large, 1, mach);
         let sw = r.params.switches_s();
         assert_eq!(sw.len(), 1, "Mach correction {mach:?}: {sw:?}");
         let [lo, hi] = r.switch_profiles[0].unwrap().interval_95_s;

@@ -7,11 +7,11 @@ use common::{marv_sites, root, run_in};
 use reentry_fit::model::Aero;
 use std::path::Path;
 
-use reentry_fit::fit::{fit_track, FitOptions};
+use reentry_fit::fit::{fit, FitOptions};
 use reentry_fit::geodesy;
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize, synthesize_radar, RadarSynth, SynthOptions};
-use reentry_fit::track::{self, Geodetic, ReadOptions};
+use reentry_fit::track::{self, Geodetic, LoadOptions};
 
 fn marv() -> Scenario {
     common::scenario("thesis-marv-as-published")
@@ -35,14 +35,14 @@ fn radar_round_trip_recovers_the_maneuvers() {
             range_rate,
             min_elevation_rad: 1.0_f64.to_radians(),
         };
-        let track = synthesize_radar(&traj, &synth(seed), &radar);
+        let track = synthesize_radar(&traj, &synth(seed), &radar).expect("synthesizes");
         assert!(
             track.points.len() > 1500,
             "{} points seen",
             track.points.len()
         );
         assert_eq!(track.has_range_rate(), range_rate);
-        let r = fit_track(
+        let r = fit(
             &track,
             &FitOptions {
                 heading: s.propagator.heading_rate,
@@ -268,7 +268,7 @@ fn utc_times_count_the_leap_second() {
     let t = track::parse_csv_with(
         Path::new("leap.csv"),
         b"time_utc,lat_deg,lon_deg,alt_km\n2016-12-31T23:59:59Z,1,2,3\n2017-01-01T00:00:00Z,1,2,3\n",
-        &ReadOptions::default(),
+        &LoadOptions::default(),
     )
     .unwrap();
     assert_eq!(t.points[1].t_s, 2.0);
@@ -363,7 +363,8 @@ fn wgs84_positions_convert_exactly_to_the_model_sphere() {
             sigma_km: 0.05,
             ..synth(9)
         },
-    );
+    )
+    .expect("synthesizes");
     let mut text = String::from("t_s,lat_deg,lon_deg,alt_km,sigma_km\n");
     for p in &sphere.points {
         let e = geodesy::spherical_to_ecef_km(p.lat_rad, p.lon_rad, p.alt_km, 6378.0);
@@ -380,9 +381,9 @@ fn wgs84_positions_convert_exactly_to_the_model_sphere() {
         track::parse_csv_with(
             Path::new("w.csv"),
             text.as_bytes(),
-            &ReadOptions {
+            &LoadOptions {
                 geodetic,
-                ..ReadOptions::default()
+                ..LoadOptions::default()
             },
         )
         .unwrap()
@@ -406,10 +407,7 @@ fn wgs84_positions_convert_exactly_to_the_model_sphere() {
         heading: s.propagator.heading_rate,
         ..FitOptions::default()
     };
-    let (a, b) = (
-        fit_track(&sphere, &opts).unwrap(),
-        fit_track(&wgs, &opts).unwrap(),
-    );
+    let (a, b) = (fit(&sphere, &opts).unwrap(), fit(&wgs, &opts).unwrap());
     assert_eq!(a.params.switches_s().len(), b.params.switches_s().len());
     for (x, y) in a.params.switches_s().iter().zip(b.params.switches_s()) {
         assert!((x - y).abs() < 1e-3, "{x} vs {y}");

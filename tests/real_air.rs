@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use common::{recovery_misses, root, sampling};
 use reentry_fit::fit::air::AtmosphereReport;
-use reentry_fit::fit::{fit_track, DensityCorrectionOptions, FitOptions, FitResult};
+use reentry_fit::fit::{fit, DensityCorrectionOptions, FitOptions, FitResult};
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::synthesize;
 use reentry_fit::trajectory::Trajectory;
@@ -86,9 +86,9 @@ cl = 0.6
 cd = 0.8
 "#;
 
-fn fit(traj: &Trajectory, seed: u64) -> FitResult {
-    fit_track(
-        &synthesize(traj, &sampling(1.0, 0.05, seed)),
+fn fit_seed(traj: &Trajectory, seed: u64) -> FitResult {
+    fit(
+        &synthesize(traj, &sampling(1.0, 0.05, seed)).expect("synthesizes"),
         &FitOptions::default(),
     )
     .unwrap()
@@ -102,7 +102,7 @@ fn a_quiet_vehicle_in_real_air_makes_no_false_maneuver() {
     for profile in &PROFILES[..4] {
         let traj = through(&bundled("thesis-constant"), profile).fly().unwrap();
         for seed in 1..=5 {
-            let r = fit(&traj, seed);
+            let r = fit_seed(&traj, seed);
             assert!(r.converged(), "{profile} seed {seed}");
             let sw = r.params.switches_s().to_vec();
             eprintln!(
@@ -162,7 +162,7 @@ fn thesis_marv_in_real_air_finds_its_three_maneuvers_and_the_air() {
     for (i, profile) in PROFILES[..3].iter().enumerate() {
         let s = through(&bundled("thesis-marv"), profile);
         let traj = s.fly().unwrap();
-        let r = fit(&traj, 11 + i as u64);
+        let r = fit_seed(&traj, 11 + i as u64);
         assert_recovered(&r, &traj, profile);
         let z = assert_factor_matches(&r, &s, profile);
         eprintln!(
@@ -181,7 +181,7 @@ fn thesis_marv_in_real_air_finds_its_three_maneuvers_and_the_air() {
 fn an_off_grid_vehicle_in_real_air_is_recovered() {
     let s = through(OFF_GRID, PROFILES[3]);
     let traj = s.fly().unwrap();
-    let r = fit(&traj, 5);
+    let r = fit_seed(&traj, 5);
     assert_recovered(&r, &traj, "off-grid");
     assert_factor_matches(&r, &s, "off-grid");
 }
@@ -193,8 +193,8 @@ fn without_the_correction_real_air_makes_false_maneuvers() {
     let traj = through(&bundled("thesis-constant"), PROFILES[0])
         .fly()
         .unwrap();
-    let track = synthesize(&traj, &sampling(1.0, 0.05, 1));
-    let r = fit_track(
+    let track = synthesize(&traj, &sampling(1.0, 0.05, 1)).expect("synthesizes");
+    let r = fit(
         &track,
         &FitOptions {
             density_correction: DensityCorrectionOptions::off(),
@@ -219,16 +219,16 @@ fn an_estimated_sigma_does_not_shrink_what_the_prior_holds() {
     let traj = through(&bundled("thesis-constant"), PROFILES[0])
         .fly()
         .unwrap();
-    let given = synthesize(&traj, &sampling(1.0, 0.05, 3));
+    let given = synthesize(&traj, &sampling(1.0, 0.05, 3)).expect("synthesizes");
     let mut bare = given.clone();
     for p in &mut bare.points {
         p.sigma_h_km = None;
         p.sigma_v_km = None;
     }
-    let a = fit_track(&bare, &FitOptions::default()).unwrap();
+    let a = fit(&bare, &FitOptions::default()).unwrap();
     let est = a.goodness.sigma_estimate_km.unwrap();
     assert!((est / 0.05 - 1.0).abs() < 0.05, "sigma estimate {est}");
-    let b = fit_track(
+    let b = fit(
         &given,
         &FitOptions {
             sigma_km: Some(est),

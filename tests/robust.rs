@@ -6,7 +6,7 @@ mod common;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use reentry_fit::fit::{fit_track, FitOptions, FitResult};
+use reentry_fit::fit::{fit, FitOptions, FitResult};
 use reentry_fit::scenario::Scenario;
 use reentry_fit::track::Track;
 
@@ -60,8 +60,8 @@ fn one_percent_gross_outliers_change_no_maneuver() {
         let clean = track(&s, seed);
         let mut dirty = clean.clone();
         let planted = corrupt(&mut dirty, seed);
-        let a = fit_track(&clean, &options(&s)).unwrap();
-        let b = fit_track(&dirty, &options(&s)).unwrap();
+        let a = fit(&clean, &options(&s)).unwrap();
+        let b = fit(&dirty, &options(&s)).unwrap();
         assert!(a.converged() && b.converged(), "seed {seed}");
         assert!(
             edited(&a).is_empty(),
@@ -139,7 +139,7 @@ fn outliers_are_what_the_editing_removes() {
         p.sigma_v_km = None;
     }
     let planted = corrupt(&mut t, 11);
-    let r = fit_track(&t, &options(&s)).unwrap();
+    let r = fit(&t, &options(&s)).unwrap();
     assert!(r.converged());
     assert_eq!(edited(&r), planted);
     assert!(
@@ -171,7 +171,7 @@ fn clean_tracks_lose_no_point() {
     let s = scenario("thesis-constant");
     let mut edits = 0;
     for seed in 100..110 {
-        let r = fit_track(&track(&s, seed), &options(&s)).unwrap();
+        let r = fit(&track(&s, seed), &options(&s)).unwrap();
         edits += r.residuals.edited.len();
         assert!(r.params.switches_s().is_empty(), "seed {seed}");
     }
@@ -199,7 +199,7 @@ fn an_outlier_at_a_window_end_seeds_no_false_switch() {
         p.lon_rad += f64::to_radians(dlon);
         p.alt_km += dh;
     }
-    let r = fit_track(&t, &options(&s)).unwrap();
+    let r = fit(&t, &options(&s)).unwrap();
     assert!(edited(&r).contains(&148), "{:?}", edited(&r));
     assert_eq!(
         r.params.switches_s().len(),

@@ -6,7 +6,7 @@ mod common;
 
 use common::cartesian::{noisy_track, CartesianVehicle};
 use rayon::prelude::*;
-use reentry_fit::fit::{fit_track, FitOptions};
+use reentry_fit::fit::{fit, FitOptions};
 use reentry_fit::model::state::idx;
 use reentry_fit::plot::detection_plots::{detection_probability, DetectionRate};
 use reentry_fit::plot::Format;
@@ -41,7 +41,7 @@ fn fit_seeds(step_rel: f64, seeds: std::ops::RangeInclusive<u64>) -> Vec<Found> 
     seeds
         .into_par_iter()
         .map(|seed| {
-            let r = fit_track(
+            let r = fit(
                 &noisy_track(&t, SIGMA_KM, seed, 6378.0),
                 &FitOptions::default(),
             )

@@ -6,8 +6,8 @@
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use reentry_fit::fit::budget::WorkLimit;
-use reentry_fit::fit::{fit_track, FitOptions};
-use reentry_fit::track::{parse_csv_with, ReadOptions};
+use reentry_fit::fit::{fit, FitOptions};
+use reentry_fit::track::{parse_csv_with, LoadOptions};
 
 /// Integrations the fit may do past the limit: the stopped solution over the
 /// window and over the whole track, and one per thread for the parallel parts
@@ -19,7 +19,7 @@ const LIMIT: usize = 150;
 
 fuzz_target!(|data: &[u8]| {
     let path = std::path::Path::new("fuzz.csv");
-    let Ok(track) = parse_csv_with(path, data, &ReadOptions::default()) else {
+    let Ok(track) = parse_csv_with(path, data, &LoadOptions::default()) else {
         return;
     };
     if track.points.len() > 60 || track.is_radar() {
@@ -33,7 +33,7 @@ fuzz_target!(|data: &[u8]| {
         max_maneuvers: 2,
         ..FitOptions::default()
     };
-    if let Ok(r) = fit_track(&track, &opts) {
+    if let Ok(r) = fit(&track, &opts) {
         assert!(
             r.work.integrations <= LIMIT + after_stop(),
             "{} integrations past the limit of {LIMIT}",

@@ -4,17 +4,17 @@
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use reentry_fit::geodesy::Site;
-use reentry_fit::track::{parse_csv_with, Geodetic, ReadOptions};
+use reentry_fit::track::{parse_csv_with, Geodetic, LoadOptions};
 use reentry_fit_fuzz::check_located;
 
 fuzz_target!(|data: &[u8]| {
     let path = std::path::Path::new("fuzz.csv");
     let site = Site::wgs84(0.5, -2.0, 0.0);
     for (geodetic, site) in [(None, None), (Some(Geodetic::Sphere), Some(site))] {
-        let o = ReadOptions {
+        let o = LoadOptions {
             geodetic,
             site,
-            ..ReadOptions::default()
+            ..LoadOptions::default()
         };
         if let Some(t) = check_located(parse_csv_with(path, data, &o)) {
             assert!(!t.points.is_empty());

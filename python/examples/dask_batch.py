@@ -4,14 +4,15 @@ summary table as ``reentry-fit batch`` (summary.csv and summary.jsonl: the same
 columns, the same values but the wall time) and each track's report.json.
 
     python dask_batch.py TRACKS_DIR --out-dir OUT [--scheduler tcp://HOST:8786] \
-        [--workers 2] [-- FIT OPTIONS...]
+        [--workers 2] [--options '{"max_maneuvers": 4, "atmosphere": "us76"}']
 
 Without ``--scheduler`` it starts a LocalCluster of ``--workers`` processes (one
 thread each: a fit is one thread, and the GIL is released while it runs). Every
 worker needs ``reentry_fit`` installed (``pip install ./python``) and the track
 files at the same paths (a shared file system), as ``batch`` does on one machine.
-The fit options after ``--`` are the CLI's (``-- --max-maneuvers 4 --atmosphere
-us76``), parsed by the CLI's own code on the workers.
+The fit options are ``reentry_fit.fit``'s keyword options as a JSON object
+(``--options '{"max_maneuvers": 4}'``), read into the library's options on the
+workers.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ import time
 from pathlib import Path
 from typing import Any, Dict, List, Sequence
 
-#: summary.csv's columns, in batch's order (src/cli/batch.rs, SUMMARY_COLUMNS).
+#: summary.csv's columns, in batch's order (src/batch.rs, SUMMARY_COLUMNS).
 COLUMNS = [
     "file",
     "name",
@@ -74,7 +75,7 @@ def names(paths: Sequence[Path]) -> List[str]:
     return out
 
 
-def fit_one(path: str, name: str, options: List[str]) -> Dict[str, Any]:
+def fit_one(path: str, name: str, options: Dict[str, Any]) -> Dict[str, Any]:
     """Fits one track on a worker: its summary row and its report's JSON text."""
     from reentry_fit import _native
 
@@ -86,7 +87,7 @@ def fit_one(path: str, name: str, options: List[str]) -> Dict[str, Any]:
         sha = ""
     row: Dict[str, Any] = {"file": path, "name": name, "sha256": sha, "resumed": False}
     try:
-        native = _native.fit([path] + options)
+        native = _native.fit(path, None, dict(options))
         report = json.loads(native["report_json"])
         row.update(
             status="converged" if report["converged"] else "not_converged",
@@ -103,7 +104,7 @@ def fit_one(path: str, name: str, options: List[str]) -> Dict[str, Any]:
             error=None,
         )
         report_json = native["report_json"]
-    except (ValueError, RuntimeError) as e:
+    except (ValueError, TypeError, RuntimeError) as e:
         row.update(
             status="bad_input" if isinstance(e, ValueError) else "failed",
             exit_code=2 if isinstance(e, ValueError) else 1,
@@ -177,7 +178,7 @@ def write_summary(out_dir: Path, rows: List[Dict[str, Any]]) -> None:
     )
 
 
-def run(tracks_dir: Path, out_dir: Path, options: List[str], client: Any) -> List[Dict[str, Any]]:
+def run(tracks_dir: Path, out_dir: Path, options: Dict[str, Any], client: Any) -> List[Dict[str, Any]]:
     """Fits every track under ``tracks_dir`` on ``client``'s cluster into ``out_dir``;
     the summary rows in batch's order."""
     paths = find_tracks(tracks_dir)
@@ -200,16 +201,14 @@ def run(tracks_dir: Path, out_dir: Path, options: List[str], client: Any) -> Lis
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    fit_options: List[str] = []
-    if "--" in argv:
-        i = argv.index("--")
-        argv, fit_options = argv[:i], argv[i + 1 :]
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("tracks", type=Path, help="directory of track files")
     p.add_argument("--out-dir", type=Path, required=True)
     p.add_argument("--scheduler", help="address of a running scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--workers", type=int, default=2, help="LocalCluster workers (without --scheduler)")
+    p.add_argument("--options", default="{}", help="reentry_fit.fit's keyword options as a JSON object")
     a = p.parse_args(argv)
+    fit_options = json.loads(a.options)
 
     from dask.distributed import Client, LocalCluster
 

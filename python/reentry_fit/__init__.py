@@ -1,6 +1,6 @@
 """reentry_fit: fit tracks of atmospheric re-entry vehicles from Python.
 
-The same fit as the ``reentry-fit`` command line (the same Rust code, the same
+The same fit as the ``reentry-fit`` command line (the same Rust library, the same
 options, the same checks and messages)::
 
     import reentry_fit
@@ -12,20 +12,20 @@ options, the same checks and messages)::
 Options
 -------
 Every keyword option is the command line's option of the same name, ``_`` for
-``-``: ``sigma_km=0.05`` is ``--sigma-km 0.05``; ``True`` gives a flag
-(``predict_impact=True``); ``False`` and ``None`` leave the option out; a list or
-tuple repeats it (``switch=[400, 800]``); a dict gives ``NAME=VALUE`` pairs
-(``fix={"cd": 1.3}`` is ``--fix cd=1.3``). Floats are written with ``repr`` (every
-digit kept). The options are parsed by the CLI's own clap definitions.
+``-``, with a Python value: ``sigma_km=0.05`` is ``--sigma-km 0.05``;
+``predict_impact=True``; ``switch=[400, 800]``; ``fix={"cd": 1.3}``;
+``site=(28, -134, 0)``; ``density_correction=False`` (or ``"off"``);
+``atmosphere="us76"``. They are read into the library's own options (no command
+line in between): an unknown keyword raises ``TypeError``, as a Python function's
+would.
 
 Errors
 ------
 Bad input (a file, a value, an option) raises ``ValueError`` with the message the
-CLI prints after ``reentry-fit: error:`` (a bad file names its line); an option the
-CLI's parser refuses (unknown, or a value of the wrong type) gives the first line of
-the CLI's message without its ``error:`` prefix. A failure for another reason raises
-``RuntimeError``. A fit that does not converge returns its
-result, flagged (``converged`` is False), as the CLI writes its report and exits 3.
+CLI prints after ``reentry-fit: error:`` (a bad file names its line, an in-memory
+track its row). A failure for another reason raises ``RuntimeError``. A fit that
+does not converge returns its result, flagged (``converged`` is False), as the CLI
+writes its report and exits 3.
 
 The GIL is released while a flight is simulated or a track fitted, so threads (or a
 Dask cluster's workers with several threads) fit tracks in parallel.
@@ -141,10 +141,8 @@ class FitResult:
         The CLI's exit code for this fit (0 or 3).
     """
 
-    def __init__(self, native: Dict[str, Any], track_file: Optional[str] = None):
+    def __init__(self, native: Dict[str, Any]):
         self.report: Dict[str, Any] = json.loads(native["report_json"])
-        if track_file is not None:
-            self.report["track_file"] = track_file
         self.trajectory: Table = _table(native["trajectory"])
         self.residuals: Table = _table(native["residuals"])
         self.exit_code: int = int(native["exit_code"])
@@ -179,40 +177,25 @@ class FitResult:
         )
 
 
-def _write_track_csv(track: Any, path: Path, datum: Optional[str]) -> None:
-    """Writes an in-memory track (DataFrame or mapping of arrays) as a track CSV.
-
-    The fit then reads it with the CLI's own reader, so an in-memory track gets every
-    check (and every message) a file gets; line numbers in messages and in the
-    report's ``edited_points`` are those of this CSV (line 1 the header, after the
-    ``# datum:`` line when there is one).
-    """
+def _columns(track: Any) -> Dict[str, list]:
+    """An in-memory track (DataFrame or mapping of arrays) as columns for the
+    library's column reader: floats, or strings for ``time_utc``."""
     if _pd is not None and isinstance(track, _pd.DataFrame):
-        columns = [str(c) for c in track.columns]
-        data = [track[c].to_numpy() for c in track.columns]
+        items = [(str(c), track[c].to_numpy()) for c in track.columns]
     elif isinstance(track, Mapping):
-        columns = [str(c) for c in track.keys()]
-        data = [np.asarray(v) for v in track.values()]
+        items = [(str(k), np.asarray(v)) for k, v in track.items()]
     else:
         raise TypeError(
             "track: expected a path (str or os.PathLike), a pandas DataFrame or a dict of arrays, "
             f"got {type(track).__name__}"
         )
-    lengths = {len(c) for c in data}
-    if len(lengths) > 1:
-        raise ValueError(f"track: the columns differ in length ({sorted(lengths)})")
-
-    def cell(x: Any) -> str:
-        if isinstance(x, (float, np.floating)):
-            return repr(float(x)) if math.isfinite(x) else ("" if math.isnan(x) else repr(float(x)))
-        return str(x)
-
-    with open(path, "w", encoding="utf-8", newline="") as f:
-        if datum is not None:
-            f.write(f"# datum: {datum}\n")
-        f.write(",".join(columns) + "\n")
-        for row in zip(*data):
-            f.write(",".join(cell(x) for x in row) + "\n")
+    out: Dict[str, list] = {}
+    for name, values in items:
+        if values.dtype.kind in "fiub":
+            out[name] = values.astype(float).tolist()
+        else:
+            out[name] = [str(x) for x in values.tolist()]
+    return out
 
 
 def fit(track: Union[str, "os.PathLike[str]", Any], *, datum: Optional[str] = None, **options: Any) -> FitResult:
@@ -222,20 +205,21 @@ def fit(track: Union[str, "os.PathLike[str]", Any], *, datum: Optional[str] = No
     Parameters
     ----------
     track
-        A track file (CSV, MCAP, CCSDS TDM/OEM: whatever the CLI reads), or an
-        in-memory track: a pandas DataFrame or a dict of numpy arrays with the
-        columns of a track CSV: ``t_s`` (or ``time_utc``) and ``lat_deg, lon_deg,
-        alt_km`` (optional ``sigma_km`` or ``sigma_h_km, sigma_v_km``), or the radar
-        columns ``range_km, az_deg, el_deg`` [``range_rate_km_s``], their
-        ``sigma_*`` and ``site_*`` columns.
+        A track file (CSV, MCAP, CCSDS TDM/OEM: read by its content, whatever its
+        name), or an in-memory track: a pandas DataFrame or a dict of numpy arrays
+        with the columns of a track CSV: ``t_s`` (or ``time_utc``) and ``lat_deg,
+        lon_deg, alt_km`` (optional ``sigma_km`` or ``sigma_h_km, sigma_v_km``), or
+        the radar columns ``range_km, az_deg, el_deg`` [``range_rate_km_s``], their
+        ``sigma_*`` and ``site_*`` columns. An in-memory track is read by the same
+        reader as a file (every check, every message; rows counted from 1).
     datum
-        For an in-memory track only: the ``# datum:`` line of its CSV, ``"sphere"``
-        or ``"wgs84"`` (default: a DataFrame's ``attrs["datum"]``, which
-        :func:`synth` sets; else none, read as WGS-84 like a file without the line).
+        For an in-memory track only: the datum of its positions, ``"sphere"`` or
+        ``"wgs84"`` (default: a DataFrame's ``attrs["datum"]``, which :func:`synth`
+        sets; else none, read as WGS-84 like a file without its ``# datum:`` line).
         For a file, the option ``geodetic=`` overrides the file's line.
     **options
-        The CLI's fit options (see the module's doc for the mapping), e.g.
-        ``sigma_km=0.05, max_maneuvers=4, atmosphere="us76", predict_impact=True,
+        The CLI's fit options (see the module's doc), e.g. ``sigma_km=0.05,
+        max_maneuvers=4, atmosphere="us76", predict_impact=True,
         json="report.json", out_dir="fit-out"``.
 
     Returns
@@ -245,21 +229,20 @@ def fit(track: Union[str, "os.PathLike[str]", Any], *, datum: Optional[str] = No
     Raises
     ------
     ValueError
-        Bad input: the CLI's message (a bad file names its line; a bad option value
-        names the option).
+        Bad input: the CLI's message (a bad file names its line, an in-memory
+        track its row; a bad option value names the option).
+    TypeError
+        An unknown keyword, or a track of another type.
     RuntimeError
         A failure for another reason.
     """
     if isinstance(track, (str, os.PathLike)):
         if datum is not None:
             raise ValueError("datum= is for an in-memory track; give geodetic='sphere' or 'wgs84' for a file")
-        return FitResult(_native.fit([os.fspath(track)] + argv(**options)))
+        return FitResult(_native.fit(os.fspath(track), None, options))
     if datum is None:
         datum = getattr(track, "attrs", {}).get("datum") if hasattr(track, "attrs") else None
-    with tempfile.TemporaryDirectory(prefix="reentry-fit-") as tmp:
-        path = Path(tmp) / "track.csv"
-        _write_track_csv(track, path, datum)
-        return FitResult(_native.fit([str(path)] + argv(**options)), track_file="<memory>")
+    return FitResult(_native.fit(_columns(track), datum, options))
 
 
 def _scenario_text(scenario: Union[str, "os.PathLike[str]", Mapping[str, Any]]) -> Tuple[str, str]:

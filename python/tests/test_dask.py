@@ -42,7 +42,7 @@ def test_dask_batch_matches_the_cli_batch(cli, tmp_path):
     client = distributed.Client(cluster)
     try:
         assert len(client.scheduler_info()["workers"]) == 2
-        rows = example.run(tracks, dask_out, ["--max-maneuvers", "4"], client)
+        rows = example.run(tracks, dask_out, {"max_maneuvers": 4}, client)
     finally:
         client.close()
         cluster.close()

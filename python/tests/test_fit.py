@@ -57,8 +57,11 @@ def test_the_result_object(from_file):
 
 
 def _without_source(report):
+    """The report without what names the source: the track file, and the datum
+    note's reason (a file's `# datum:` line, or the columns' datum=)."""
     r = dict(report)
     r.pop("track_file")
+    r["notes"] = [n.split(" (")[0] if n.startswith("Datum:") else n for n in r["notes"]]
     return r
 
 
@@ -112,16 +115,21 @@ def test_bad_input_raises_value_error_with_the_clis_message(cli, tmp_path):
         reentry_fit.fit(FIXTURE, mass_per_area=-3.0)
     assert str(e.value) == _cli_message(cli, FIXTURE, "--mass-per-area", "-3.0")
 
-    # Refused by clap (the CLI's parser): an unknown option, a value not a number.
-    with pytest.raises(ValueError, match="--no-such-option"):
+    # An unknown keyword is a TypeError, as a Python function's; a value of the
+    # wrong type a ValueError naming the keyword.
+    with pytest.raises(TypeError, match="no_such_option"):
         reentry_fit.fit(FIXTURE, no_such_option=1)
-    with pytest.raises(ValueError, match="--max-maneuvers"):
+    with pytest.raises(ValueError, match="max_maneuvers"):
         reentry_fit.fit(FIXTURE, max_maneuvers="many")
 
-    # An in-memory track gets the file's checks: times must increase.
+    # An in-memory track gets the file's checks, and the message names its row:
+    # times must increase.
     df = pd.DataFrame({"t_s": [0.0, 2.0, 1.0], "lat_deg": [25.0] * 3, "lon_deg": [-140.0] * 3, "alt_km": [120.0] * 3})
-    with pytest.raises(ValueError, match=r"track\.csv:4"):
+    with pytest.raises(ValueError, match=r"<memory>: row 3: column `t_s`"):
         reentry_fit.fit(df)
+    bad_value = df.assign(t_s=[0.0, 1.0, 2.0], alt_km=[120.0, float("nan"), 119.0])
+    with pytest.raises(ValueError, match=r"row 2: column `alt_km`: NaN is not finite"):
+        reentry_fit.fit(bad_value)
     with pytest.raises(TypeError):
         reentry_fit.fit(42)
 
@@ -133,7 +141,7 @@ def test_the_gil_is_released_while_a_fit_runs(from_file):
     from reentry_fit import _native
 
     result = {}
-    t = threading.Thread(target=lambda: result.setdefault("native", _native.fit([str(FIXTURE)])))
+    t = threading.Thread(target=lambda: result.setdefault("native", _native.fit(str(FIXTURE), None, {})))
     start = last = time.perf_counter()
     longest_pause = 0.0
     t.start()

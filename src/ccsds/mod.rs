@@ -23,6 +23,7 @@
 //! m for the RDM's `NOMINAL_IMPACT_ALT`, kg/m² for `BALLISTIC_COEFF`, days for
 //! `ORBIT_LIFETIME`); docs/ccsds.md lists what is read and written.
 
+pub mod fit_outputs;
 pub mod oem;
 pub mod rdm;
 pub mod sites;
@@ -62,42 +63,6 @@ pub fn encoding_of(text: &str) -> Encoding {
         Encoding::Xml
     } else {
         Encoding::Kvn
-    }
-}
-
-/// The message kinds this tool reads.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kind {
-    /// Tracking Data Message.
-    Tdm,
-    /// Orbit Ephemeris Message.
-    Oem,
-}
-
-/// What kind of CCSDS message the file `path` holds, from its extension (`.tdm`,
-/// `.oem`, and for `.xml` or `.kvn` the root element or the version keyword), or None
-/// if it is not one this tool reads.
-pub fn kind_of(path: &Path) -> Option<Kind> {
-    let ext = path.extension()?.to_str()?.to_ascii_lowercase();
-    match ext.as_str() {
-        "tdm" => Some(Kind::Tdm),
-        "oem" => Some(Kind::Oem),
-        "xml" | "kvn" => {
-            let text = std::fs::read_to_string(path).ok()?;
-            let head: String = text
-                .chars()
-                .take(4096)
-                .collect::<String>()
-                .to_ascii_lowercase();
-            if head.contains("<tdm") || head.contains("ccsds_tdm_vers") {
-                Some(Kind::Tdm)
-            } else if head.contains("<oem") || head.contains("ccsds_oem_vers") {
-                Some(Kind::Oem)
-            } else {
-                None
-            }
-        }
-        _ => None,
     }
 }
 

@@ -44,8 +44,9 @@ use super::{
 };
 use crate::error::InputError;
 use crate::geodesy;
+use crate::limits::{self, PositionFix, Quantity};
 use crate::model::state::idx;
-use crate::track::{Observation, Track};
+use crate::track::types::{Geodetic, Observation, Track};
 
 /// One state of an ephemeris: time after the epoch, Earth-fixed position and velocity.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -292,6 +293,26 @@ pub fn read_oem(path: &Path, radius_km: f64) -> Result<OemTrack, InputError> {
     parse_oem(path, &text, radius_km)
 }
 
+/// A state of the message, in the order read.
+struct Pt {
+    epoch: Epoch,
+    p: [f64; 3],
+    v: [f64; 3],
+    line: usize,
+    /// The covariance it takes its sigmas from (an index into the covariances).
+    cov: Option<usize>,
+}
+
+/// A position covariance of the message.
+struct Cov {
+    epoch: Epoch,
+    /// The position block (km²).
+    p: Matrix3<f64>,
+    /// The frame it is given in.
+    frame: String,
+    line: usize,
+}
+
 /// Parses the OEM `text`; `path` names it in errors.
 pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, InputError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
@@ -305,102 +326,131 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
     .map_err(|e| ndm_error(path, text, &e))?;
     let lines = Lines::index(text);
     let mut notes = Vec::new();
-    struct Pt {
-        epoch: Epoch,
-        p: [f64; 3],
-        v: [f64; 3],
-        line: usize,
-        cov: Option<usize>,
-    }
     let mut pts: Vec<Pt> = Vec::new();
-    let mut covs: Vec<(Epoch, Matrix3<f64>, String, usize, usize)> = Vec::new(); // epoch, P, frame, line, seg
+    let mut covs: Vec<Cov> = Vec::new();
     for (k, seg) in oem.body.segment.iter().enumerate() {
-        let m = &seg.metadata;
-        let at = |key: &str, msg: String| InputError::at_line(path, lines.meta(k, key), None, msg);
-        if !m.center_name.trim().eq_ignore_ascii_case("EARTH") {
-            return Err(at(
-                "CENTER_NAME",
-                format!("CENTER_NAME = {}: only EARTH is read", m.center_name),
-            ));
-        }
-        if !earth_fixed(&m.ref_frame) {
-            return Err(at(
-                "REF_FRAME",
-                format!("REF_FRAME = {}: only Earth-fixed frames (ITRF, ITRF2014, ..., EFG) are read; an inertial ephemeris needs the Earth's orientation (precession, nutation, UT1, polar motion) to convert, which reentry-fit does not have", m.ref_frame),
-            ));
-        }
-        if m.ref_frame_epoch.is_some() {
-            notes.push(format!(
-                "segment {}: REF_FRAME_EPOCH ignored (an Earth-fixed frame)",
-                k + 1
-            ));
-        }
-        let scale = time_scale(&m.time_system).ok_or_else(|| {
-            at(
-                "TIME_SYSTEM",
-                format!(
-                    "TIME_SYSTEM = {}: only UTC, TAI, GPS and TT are read",
-                    m.time_system
-                ),
-            )
-        })?;
-        for (j, s) in seg.data.state_vector.iter().enumerate() {
-            let line = lines.data(k, j);
-            let epoch = parse_epoch(s.epoch.as_str(), scale)
-                .map_err(|e| InputError::at_line(path, line, None, e))?;
-            let p = [s.x.value, s.y.value, s.z.value];
-            let v = [s.x_dot.value, s.y_dot.value, s.z_dot.value];
-            if !p.iter().chain(&v).all(|x| x.is_finite()) {
-                return Err(InputError::at_line(
-                    path,
-                    line,
-                    None,
-                    "a state value is not finite",
-                ));
-            }
-            if (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() < 1000.0 {
-                return Err(InputError::at_line(path, line, None, "a position less than 1000 km from the Earth's centre: not an Earth-fixed position in km"));
-            }
-            pts.push(Pt {
-                epoch,
-                p,
-                v,
-                line,
-                cov: None,
-            });
-        }
-        for (j, c) in seg.data.covariance_matrix.iter().enumerate() {
-            let line = lines
-                .segments
-                .get(k)
-                .and_then(|s| s.covariance.get(j))
-                .copied()
-                .unwrap_or(0);
-            let epoch = parse_epoch(c.epoch.as_str(), scale)
-                .map_err(|e| InputError::at_line(path, line, None, e))?;
-            let frame = c
-                .cov_ref_frame
-                .clone()
-                .unwrap_or_else(|| m.ref_frame.clone());
-            let pm = Matrix3::new(
-                c.cx_x.value,
-                c.cy_x.value,
-                c.cz_x.value,
-                c.cy_x.value,
-                c.cy_y.value,
-                c.cz_y.value,
-                c.cz_x.value,
-                c.cz_y.value,
-                c.cz_z.value,
-            );
-            covs.push((epoch, pm, frame, line, k));
-        }
+        read_segment(path, &lines, k, seg, &mut pts, &mut covs, &mut notes)?;
     }
     if pts.is_empty() {
         return Err(InputError::whole_file(path, "the ephemeris has no states"));
     }
-    // Merge the segments in time; a state repeated at a segment boundary (same epoch
-    // and position) is kept once.
+    merge_segments(&mut pts, &mut notes);
+    assign_covariances(&mut pts, &covs, &mut notes);
+    let e0 = pts[0].epoch;
+    let points = pts
+        .iter()
+        .map(|pt| observation(path, pt, &covs, e0, radius_km))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(OemTrack {
+        track: Track {
+            epoch_utc: Some(super::track_epoch_text(e0)),
+            ..Track::new(path.to_path_buf(), points)
+        },
+        notes,
+    })
+}
+
+/// Reads segment `k`: its metadata checked, its states and covariances appended.
+fn read_segment(
+    path: &Path,
+    lines: &Lines,
+    k: usize,
+    seg: &OemSegment,
+    pts: &mut Vec<Pt>,
+    covs: &mut Vec<Cov>,
+    notes: &mut Vec<String>,
+) -> Result<(), InputError> {
+    let m = &seg.metadata;
+    let at = |key: &str, msg: String| InputError::at_line(path, lines.meta(k, key), None, msg);
+    if !m.center_name.trim().eq_ignore_ascii_case("EARTH") {
+        return Err(at(
+            "CENTER_NAME",
+            format!("CENTER_NAME = {}: only EARTH is read", m.center_name),
+        ));
+    }
+    if !earth_fixed(&m.ref_frame) {
+        return Err(at(
+            "REF_FRAME",
+            format!("REF_FRAME = {}: only Earth-fixed frames (ITRF, ITRF2014, ..., EFG) are read; an inertial ephemeris needs the Earth's orientation (precession, nutation, UT1, polar motion) to convert, which reentry-fit does not have", m.ref_frame),
+        ));
+    }
+    if m.ref_frame_epoch.is_some() {
+        notes.push(format!(
+            "segment {}: REF_FRAME_EPOCH ignored (an Earth-fixed frame)",
+            k + 1
+        ));
+    }
+    let scale = time_scale(&m.time_system).ok_or_else(|| {
+        at(
+            "TIME_SYSTEM",
+            format!(
+                "TIME_SYSTEM = {}: only UTC, TAI, GPS and TT are read",
+                m.time_system
+            ),
+        )
+    })?;
+    for (j, s) in seg.data.state_vector.iter().enumerate() {
+        let line = lines.data(k, j);
+        let epoch = parse_epoch(s.epoch.as_str(), scale)
+            .map_err(|e| InputError::at_line(path, line, None, e))?;
+        let p = [s.x.value, s.y.value, s.z.value];
+        let v = [s.x_dot.value, s.y_dot.value, s.z_dot.value];
+        if !p.iter().chain(&v).all(|x| x.is_finite()) {
+            return Err(InputError::at_line(
+                path,
+                line,
+                None,
+                "a state value is not finite",
+            ));
+        }
+        if (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() < 1000.0 {
+            return Err(InputError::at_line(path, line, None, "a position less than 1000 km from the Earth's centre: not an Earth-fixed position in km"));
+        }
+        pts.push(Pt {
+            epoch,
+            p,
+            v,
+            line,
+            cov: None,
+        });
+    }
+    for (j, c) in seg.data.covariance_matrix.iter().enumerate() {
+        let line = lines
+            .segments
+            .get(k)
+            .and_then(|s| s.covariance.get(j))
+            .copied()
+            .unwrap_or(0);
+        let epoch = parse_epoch(c.epoch.as_str(), scale)
+            .map_err(|e| InputError::at_line(path, line, None, e))?;
+        let frame = c
+            .cov_ref_frame
+            .clone()
+            .unwrap_or_else(|| m.ref_frame.clone());
+        let p = Matrix3::new(
+            c.cx_x.value,
+            c.cy_x.value,
+            c.cz_x.value,
+            c.cy_x.value,
+            c.cy_y.value,
+            c.cz_y.value,
+            c.cz_x.value,
+            c.cz_y.value,
+            c.cz_z.value,
+        );
+        covs.push(Cov {
+            epoch,
+            p,
+            frame,
+            line,
+        });
+    }
+    Ok(())
+}
+
+/// Merges the segments in time; a state repeated at a segment boundary (same epoch
+/// and position) is kept once.
+fn merge_segments(pts: &mut Vec<Pt>, notes: &mut Vec<String>) {
     pts.sort_by(|a, b| super::seconds_between(b.epoch, a.epoch).total_cmp(&0.0));
     let before = pts.len();
     pts.dedup_by(|b, a| super::seconds_between(a.epoch, b.epoch) == 0.0 && a.p == b.p);
@@ -410,90 +460,99 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
             before - pts.len()
         ));
     }
-    // Each covariance goes to the states nearest it in time.
-    if !covs.is_empty() {
-        for pt in pts.iter_mut() {
-            let nearest = covs
-                .iter()
-                .enumerate()
-                .min_by(|a, b| {
-                    super::seconds_between(a.1 .0, pt.epoch)
-                        .abs()
-                        .total_cmp(&super::seconds_between(b.1 .0, pt.epoch).abs())
-                })
-                .map(|(c, _)| c);
-            pt.cov = nearest;
-        }
-        let exact = pts
+}
+
+/// Gives each state the covariance nearest it in time.
+fn assign_covariances(pts: &mut [Pt], covs: &[Cov], notes: &mut Vec<String>) {
+    if covs.is_empty() {
+        return;
+    }
+    for pt in pts.iter_mut() {
+        pt.cov = covs
             .iter()
-            .filter(|p| {
-                p.cov
-                    .is_some_and(|c| super::seconds_between(covs[c].0, p.epoch) == 0.0)
+            .enumerate()
+            .min_by(|a, b| {
+                super::seconds_between(a.1.epoch, pt.epoch)
+                    .abs()
+                    .total_cmp(&super::seconds_between(b.1.epoch, pt.epoch).abs())
             })
-            .count();
-        if exact < pts.len() {
-            notes.push(format!(
-                "{} of {} states have no covariance at their own epoch: they take the sigmas of the covariance nearest in time",
-                pts.len() - exact,
-                pts.len()
-            ));
-        }
-        notes.push("per-point sigmas from the covariance: sigma_v = sqrt(P_up,up), sigma_h = sqrt((P_east,east + P_north,north)/2) in the model sphere's local frame (docs/ccsds.md)".into());
+            .map(|(c, _)| c);
     }
-    let e0 = pts[0].epoch;
-    let mut points = Vec::with_capacity(pts.len());
-    for pt in &pts {
-        let (lat, lon, alt) = geodesy::ecef_to_spherical(pt.p, radius_km);
-        let (sigma_h_km, sigma_v_km) = match pt.cov {
-            None => (None, None),
-            Some(c) => {
-                let (_, pm, frame, line, _) = &covs[c];
-                let rot = frame_to_ecef(frame, pt.p, pt.v).ok_or_else(|| {
-                    InputError::at_line(path, *line, None, format!("COV_REF_FRAME = {frame}: only Earth-fixed frames and RTN (RSW, RIC) or TNW are read"))
-                })?;
-                let enu = Matrix3::from_row_slice(&geodesy::enu_rows(lat, lon).concat());
-                let r = enu * rot;
-                let local = r * pm * r.transpose();
-                let (pe, pn, pu) = (local[(0, 0)], local[(1, 1)], local[(2, 2)]);
-                if !(pe > 0.0
-                    && pn > 0.0
-                    && pu > 0.0
-                    && pe.is_finite()
-                    && pn.is_finite()
-                    && pu.is_finite())
-                {
-                    return Err(InputError::at_line(
-                        path,
-                        *line,
-                        None,
-                        "the position covariance is not positive (a variance <= 0 or not finite)",
-                    ));
-                }
-                (Some((0.5 * (pe + pn)).sqrt()), Some(pu.sqrt()))
+    let exact = pts
+        .iter()
+        .filter(|p| {
+            p.cov
+                .is_some_and(|c| super::seconds_between(covs[c].epoch, p.epoch) == 0.0)
+        })
+        .count();
+    if exact < pts.len() {
+        notes.push(format!(
+            "{} of {} states have no covariance at their own epoch: they take the sigmas of the covariance nearest in time",
+            pts.len() - exact,
+            pts.len()
+        ));
+    }
+    notes.push("per-point sigmas from the covariance: sigma_v = sqrt(P_up,up), sigma_h = sqrt((P_east,east + P_north,north)/2) in the model sphere's local frame (docs/ccsds.md)".into());
+}
+
+/// The observation of state `pt` (t = 0 at `e0`): its position on the model
+/// sphere, its sigmas from its covariance in the local frame.
+fn observation(
+    path: &Path,
+    pt: &Pt,
+    covs: &[Cov],
+    e0: Epoch,
+    radius_km: f64,
+) -> Result<Observation, InputError> {
+    let (lat, lon, alt) = geodesy::ecef_to_spherical(pt.p, radius_km);
+    let (sigma_h_km, sigma_v_km) = match pt.cov {
+        None => (None, None),
+        Some(c) => {
+            let Cov { p, frame, line, .. } = &covs[c];
+            let rot = frame_to_ecef(frame, pt.p, pt.v).ok_or_else(|| {
+                InputError::at_line(path, *line, None, format!("COV_REF_FRAME = {frame}: only Earth-fixed frames and RTN (RSW, RIC) or TNW are read"))
+            })?;
+            let enu = Matrix3::from_row_slice(&geodesy::enu_rows(lat, lon).concat());
+            let r = enu * rot;
+            let local = r * p * r.transpose();
+            let (pe, pn, pu) = (local[(0, 0)], local[(1, 1)], local[(2, 2)]);
+            if !(pe > 0.0
+                && pn > 0.0
+                && pu > 0.0
+                && pe.is_finite()
+                && pn.is_finite()
+                && pu.is_finite())
+            {
+                return Err(InputError::at_line(
+                    path,
+                    *line,
+                    None,
+                    "the position covariance is not positive (a variance <= 0 or not finite)",
+                ));
             }
+            (Some((0.5 * (pe + pn)).sqrt()), Some(pu.sqrt()))
+        }
+    };
+    let fix = PositionFix {
+        t_s: super::seconds_between(e0, pt.epoch),
+        lat_rad: lat,
+        lon_rad: lon,
+        alt_km: alt,
+        sigma_h_km,
+        sigma_v_km,
+        line: pt.line,
+    };
+    limits::position(fix, Geodetic::Sphere, radius_km).map_err(|r| {
+        let (line, what) = match r.quantity {
+            Quantity::SigmaH | Quantity::SigmaV => (
+                pt.cov.map_or(pt.line, |c| covs[c].line),
+                "the position sigma from the covariance",
+            ),
+            Quantity::Altitude => (pt.line, "the altitude above the model sphere"),
+            Quantity::Time => (pt.line, "the time after the first state"),
+            _ => (pt.line, "the position"),
         };
-        points.push(Observation {
-            t_s: super::seconds_between(e0, pt.epoch),
-            lat_rad: lat,
-            lon_rad: lon,
-            alt_km: alt,
-            sigma_h_km,
-            sigma_v_km,
-            line: pt.line,
-            radar: None,
-        });
-    }
-    let with = points.iter().filter(|p| p.sigma_h_km.is_some()).count();
-    debug_assert!(with == 0 || with == points.len());
-    Ok(OemTrack {
-        track: Track {
-            source: path.to_path_buf(),
-            points,
-            epoch_utc: Some(super::track_epoch_text(e0)),
-            datum: None,
-            heading_rate: None,
-        },
-        notes,
+        InputError::at_line(path, line, None, format!("{what}: {}", r.why))
     })
 }
 

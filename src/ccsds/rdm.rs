@@ -195,26 +195,30 @@ fn io(e: impl std::fmt::Display) -> std::io::Error {
     std::io::Error::other(e.to_string())
 }
 
-/// Writes the RDM of `r` in `encoding`.
-pub fn write_rdm(
-    r: &RdmInputs,
-    encoding: Encoding,
-    out: &mut dyn std::io::Write,
-) -> std::io::Result<()> {
-    let days = |s: f64| s / 86_400.0;
-    let dt = |e: Epoch| super::seconds_between(r.epoch_tzero, e);
+/// The 95 % window of the impact time: nominal + mean offset ± 1.96 sigma.
+fn impact_window(r: &RdmInputs) -> (Epoch, Epoch) {
     let centre = super::epoch_plus(r.impact_epoch, r.impact_mean_t_s);
     let half = Z_95 * r.impact_sigma_t_s;
-    let w0 = super::epoch_plus(centre, -half);
-    let w1 = super::epoch_plus(centre, half);
+    (
+        super::epoch_plus(centre, -half),
+        super::epoch_plus(centre, half),
+    )
+}
+
+/// Days of `s` seconds.
+fn days(s: f64) -> f64 {
+    s / 86_400.0
+}
+
+/// The atmospheric re-entry block: reaching the ground, with its 95 % window.
+fn atmospheric(r: &RdmInputs) -> std::io::Result<AtmosphericReentryParameters> {
+    let dt = |e: Epoch| super::seconds_between(r.epoch_tzero, e);
+    let (w0, w1) = impact_window(r);
     let life = dt(r.impact_epoch);
     if life.is_nan() || life <= 0.0 {
         return Err(io("the impact is not after the last track point"));
     }
-    let lat = |x: f64| LatitudeRequired::new(x).map_err(io);
-    let lon = |x: f64| LongitudeRequired::new(x).map_err(io);
-    let pct = |x: f64| PercentageRequired::new(x).map_err(io);
-    let atmospheric = AtmosphericReentryParameters {
+    Ok(AtmosphericReentryParameters {
         comment: vec!["the vehicle is tracked inside the atmosphere: re-entry here is reaching the ground (REENTRY_ALTITUDE = 0 km, the fit's ground)".into()],
         orbit_lifetime: DayIntervalRequired::new(days(life)).map_err(io)?,
         reentry_altitude: PositionRequired::new(0.0),
@@ -223,10 +227,18 @@ pub fn write_rdm(
         nominal_reentry_epoch: Some(ep_abs(r.impact_epoch)?),
         reentry_window_start: Some(ep_abs(w0)?),
         reentry_window_end: Some(ep_abs(w1)?),
-        orbit_lifetime_confidence_level: Some(pct(95.0)?),
-    };
+        orbit_lifetime_confidence_level: Some(PercentageRequired::new(95.0).map_err(io)?),
+    })
+}
+
+/// The ground-impact block: the nominal point and the 95 % ellipse.
+fn ground_impact(r: &RdmInputs) -> std::io::Result<GroundImpactParameters> {
+    let (w0, w1) = impact_window(r);
+    let lat = |x: f64| LatitudeRequired::new(x).map_err(io);
+    let lon = |x: f64| LongitudeRequired::new(x).map_err(io);
+    let pct = |x: f64| PercentageRequired::new(x).map_err(io);
     let alt_ok = (-430.5..=8848.0).contains(&r.impact_alt_m);
-    let ground = GroundImpactParameters {
+    Ok(GroundImpactParameters {
         comment: r.impact_comments.clone(),
         nominal_impact_epoch: Some(ep_abs(r.impact_epoch)?),
         impact_window_start: Some(ep_abs(w0)?),
@@ -246,9 +258,13 @@ pub fn write_rdm(
         impact_1_stop_lat: Some(lat(r.ellipse_ends_deg[1].0)?),
         impact_1_cross_track: Some(Position::new(r.cross_track_km, None)),
         ..GroundImpactParameters::default()
-    };
+    })
+}
+
+/// The state vector at the last track point.
+fn state_vector(r: &RdmInputs) -> std::io::Result<StateVector> {
     let s = &r.state;
-    let state_vector = StateVector::builder()
+    Ok(StateVector::builder()
         .epoch(ep_abs(r.epoch_tzero)?)
         .x(Position::new(s.p_km[0], None))
         .y(Position::new(s.p_km[1], None))
@@ -259,48 +275,46 @@ pub fn write_rdm(
         .comment(vec![
             "fitted state at the last track point (ITRF)".to_string()
         ])
-        .build();
-    let covariance = r.covariance.as_ref().map(|m| {
-        let c = lower_triangle(m);
-        let p = |x: f64| PositionCovariance::new(x, None);
-        let pv = |x: f64| PositionVelocityCovariance::new(x, None);
-        let vv = |x: f64| VelocityCovariance::new(x, None);
-        OpmCovarianceMatrix {
-            comment: vec!["covariance of the state at the last track point from the fit's covariance of every free driver (initial state, CL/CD, switch times), ITRF".into()],
-            cov_ref_frame: Some("ITRF".into()),
-            cx_x: p(c[0]),
-            cy_x: p(c[1]),
-            cy_y: p(c[2]),
-            cz_x: p(c[3]),
-            cz_y: p(c[4]),
-            cz_z: p(c[5]),
-            cx_dot_x: pv(c[6]),
-            cx_dot_y: pv(c[7]),
-            cx_dot_z: pv(c[8]),
-            cx_dot_x_dot: vv(c[9]),
-            cy_dot_x: pv(c[10]),
-            cy_dot_y: pv(c[11]),
-            cy_dot_z: pv(c[12]),
-            cy_dot_x_dot: vv(c[13]),
-            cy_dot_y_dot: vv(c[14]),
-            cz_dot_x: pv(c[15]),
-            cz_dot_y: pv(c[16]),
-            cz_dot_z: pv(c[17]),
-            cz_dot_x_dot: vv(c[18]),
-            cz_dot_y_dot: vv(c[19]),
-            cz_dot_z_dot: vv(c[20]),
-        }
-    });
-    let (beta, sigma_beta) = r.ballistic_kg_m2;
-    let spacecraft = RdmSpacecraftParameters {
-        comment: vec![format!(
-            "ballistic coefficient m/(CD S) of the last fitted segment, 1-sigma {sigma_beta} kg/m**2 (only CD S/m is observable)"
-        )],
-        ballistic_coeff: Some(BallisticCoeff::new(beta, None)),
-        ..RdmSpacecraftParameters::default()
-    };
+        .build())
+}
+
+/// The covariance block of the state at the last track point.
+fn covariance(m: &Matrix6<f64>) -> OpmCovarianceMatrix {
+    let c = lower_triangle(m);
+    let p = |x: f64| PositionCovariance::new(x, None);
+    let pv = |x: f64| PositionVelocityCovariance::new(x, None);
+    let vv = |x: f64| VelocityCovariance::new(x, None);
+    OpmCovarianceMatrix {
+        comment: vec!["covariance of the state at the last track point from the fit's covariance of every free driver (initial state, CL/CD, switch times), ITRF".into()],
+        cov_ref_frame: Some("ITRF".into()),
+        cx_x: p(c[0]),
+        cy_x: p(c[1]),
+        cy_y: p(c[2]),
+        cz_x: p(c[3]),
+        cz_y: p(c[4]),
+        cz_z: p(c[5]),
+        cx_dot_x: pv(c[6]),
+        cx_dot_y: pv(c[7]),
+        cx_dot_z: pv(c[8]),
+        cx_dot_x_dot: vv(c[9]),
+        cy_dot_x: pv(c[10]),
+        cy_dot_y: pv(c[11]),
+        cy_dot_z: pv(c[12]),
+        cy_dot_x_dot: vv(c[13]),
+        cy_dot_y_dot: vv(c[14]),
+        cz_dot_x: pv(c[15]),
+        cz_dot_y: pv(c[16]),
+        cz_dot_z: pv(c[17]),
+        cz_dot_x_dot: vv(c[18]),
+        cz_dot_y_dot: vv(c[19]),
+        cz_dot_z_dot: vv(c[20]),
+    }
+}
+
+/// The OD parameters: the observations' span and counts, the weighted RMS.
+fn od_parameters(r: &RdmInputs) -> std::io::Result<OdParameters> {
     let span_s = super::seconds_between(r.obs_span.0, r.obs_span.1);
-    let od = OdParameters {
+    Ok(OdParameters {
         comment: Vec::new(),
         time_lastob_start: Some(ep_abs(r.obs_span.0)?),
         time_lastob_end: Some(ep_abs(r.obs_span.1)?),
@@ -313,8 +327,12 @@ pub fn write_rdm(
         residuals_accepted: Percentage::new(100.0 * r.obs.1 as f64 / r.obs.0.max(1) as f64, None)
             .ok(),
         weighted_rms: NonNegativeDouble::new(r.weighted_rms).ok(),
-    };
-    let metadata = RdmMetadata::builder()
+    })
+}
+
+/// The metadata: object, frames, models and uncertainty methods.
+fn metadata(r: &RdmInputs) -> std::io::Result<RdmMetadata> {
+    Ok(RdmMetadata::builder()
         .object_name(r.object_name.clone())
         .international_designator(r.international_designator.clone())
         .controlled_reentry(ControlledType::Unknown)
@@ -340,15 +358,31 @@ pub fn write_rdm(
         } else {
             ImpactUncertaintyType::Analytical
         })
-        .build();
+        .build())
+}
+
+/// Writes the RDM of `r` in `encoding`.
+pub fn write_rdm(
+    r: &RdmInputs,
+    encoding: Encoding,
+    out: &mut dyn std::io::Write,
+) -> std::io::Result<()> {
+    let (beta, sigma_beta) = r.ballistic_kg_m2;
+    let spacecraft = RdmSpacecraftParameters {
+        comment: vec![format!(
+            "ballistic coefficient m/(CD S) of the last fitted segment, 1-sigma {sigma_beta} kg/m**2 (only CD S/m is observable)"
+        )],
+        ballistic_coeff: Some(BallisticCoeff::new(beta, None)),
+        ..RdmSpacecraftParameters::default()
+    };
     let data = RdmData {
         comment: Vec::new(),
-        atmospheric_reentry_parameters: atmospheric,
-        ground_impact_parameters: Some(ground),
-        state_vector: Some(state_vector),
-        covariance_matrix: covariance,
+        atmospheric_reentry_parameters: atmospheric(r)?,
+        ground_impact_parameters: Some(ground_impact(r)?),
+        state_vector: Some(state_vector(r)?),
+        covariance_matrix: r.covariance.as_ref().map(covariance),
         spacecraft_parameters: Some(spacecraft),
-        od_parameters: Some(od),
+        od_parameters: Some(od_parameters(r)?),
         user_defined_parameters: None,
     };
     let rdm = Rdm::builder()
@@ -361,7 +395,10 @@ pub fn write_rdm(
                 .build(),
         )
         .body(RdmBody {
-            segment: Box::new(RdmSegment { metadata, data }),
+            segment: Box::new(RdmSegment {
+                metadata: metadata(r)?,
+                data,
+            }),
         })
         .build();
     let text = match encoding {

@@ -103,14 +103,16 @@ pub fn parse_sites_toml(path: &Path, text: &str) -> Result<Vec<NamedSite>, Input
             }
         };
         let lat = finite(&s.lat_deg, "lat_deg")?;
-        if lat.abs() >= 90.0 {
-            return Err(at(
-                s.lat_deg.span().start,
-                format!("lat_deg {lat} is not strictly between -90 and 90"),
-            ));
-        }
         let lon = finite(&s.lon_deg, "lon_deg")?;
         let alt = finite(&s.alt_km, "alt_km")?;
+        let site = crate::limits::site(lat.to_radians(), lon.to_radians(), alt).map_err(|r| {
+            let (key, at_) = match r.quantity {
+                crate::limits::Quantity::SiteLatitude => ("lat_deg", s.lat_deg.span().start),
+                crate::limits::Quantity::SiteLongitude => ("lon_deg", s.lon_deg.span().start),
+                _ => ("alt_km", s.alt_km.span().start),
+            };
+            at(at_, format!("{key}: {}", r.why))
+        })?;
         let sigma = |v: &Option<Spanned<f64>>, key: &str| -> Result<Option<f64>, InputError> {
             match v {
                 None => Ok(None),
@@ -127,7 +129,7 @@ pub fn parse_sites_toml(path: &Path, text: &str) -> Result<Vec<NamedSite>, Input
         let angle = sigma(&s.sigma_angle_deg, "sigma_angle_deg")?.map(f64::to_radians);
         out.push(NamedSite {
             name,
-            site: Site::wgs84(lat.to_radians(), lon.to_radians(), alt),
+            site,
             sigma: [
                 sigma(&s.sigma_range_km, "sigma_range_km")?,
                 angle,
@@ -148,7 +150,7 @@ mod tests {
         let p = Path::new("sites.toml");
         let s = parse_sites_toml(
             p,
-            "[[site]]\nname = \"A\"\nlat_deg = 10\nlon_deg = 20\nalt_km = 0.1\nsigma_angle_deg = 0.02\n\n[[site]]\nname = \"B\"\nlat_deg = -10\nlon_deg = 200\nalt_km = 0\n",
+            "[[site]]\nname = \"A\"\nlat_deg = 10\nlon_deg = 20\nalt_km = 0.1\nsigma_angle_deg = 0.02\n\n[[site]]\nname = \"B\"\nlat_deg = -10\nlon_deg = -160\nalt_km = 0\n",
         )
         .unwrap();
         assert_eq!(s.len(), 2);

@@ -56,8 +56,9 @@ use super::{
     with_xml_root_attributes, Encoding, Lines, SPEED_OF_LIGHT_KM_S as C_KM_S,
 };
 use crate::error::InputError;
-use crate::geodesy::{self, Site};
-use crate::track::{Observation, RadarObs, Track};
+use crate::geodesy::Site;
+use crate::limits::{self, Quantity, RadarFix};
+use crate::track::types::{Observation, Track};
 
 /// What a TDM does not say: where the stations stand, the sigmas, the model sphere.
 #[derive(Clone, Debug, PartialEq)]
@@ -165,20 +166,114 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
     if renamed {
         notes.push("RANGE_RATE (not a 503.0-B-2 keyword) was read as DOPPLER_INSTANTANEOUS".into());
     }
-
-    struct Pending {
-        t_s: f64,
-        seg: usize,
-        order: usize,
-        obs: Observation,
-    }
     let mut pending: Vec<Pending> = Vec::new();
     let mut reference: Option<Epoch> = None;
     for (k, seg) in tdm.body.segments.iter().enumerate() {
-        let m = &seg.metadata;
-        let at = |key: &str, msg: String| InputError::at_line(path, lines.meta(k, key), None, msg);
+        let r = SegmentReader {
+            path,
+            lines: &lines,
+            k,
+            seg,
+        };
+        r.read(o, &mut reference, &mut pending, &mut notes)?;
+    }
+    if pending.is_empty() {
+        return Err(InputError::whole_file(
+            path,
+            "the message has no RANGE/ANGLE_1/ANGLE_2 observations",
+        ));
+    }
+    if pending
+        .iter()
+        .any(|p| p.obs.radar.is_some_and(|r| r.range_rate_km_s.is_some()))
+        && pending
+            .iter()
+            .any(|p| p.obs.radar.is_some_and(|r| r.range_rate_km_s.is_none()))
+    {
+        notes.push("some observations have no DOPPLER_INSTANTANEOUS: their range-rate rows carry no weight".into());
+    }
+    pending.sort_by(|a, b| {
+        a.obs
+            .t_s
+            .total_cmp(&b.obs.t_s)
+            .then(a.seg.cmp(&b.seg))
+            .then(a.order.cmp(&b.order))
+    });
+    let t0 = pending[0].obs.t_s;
+    let epoch0 = super::epoch_plus(reference.expect("set with the first observation"), t0);
+    let points = pending
+        .into_iter()
+        .map(|p| Observation {
+            t_s: p.obs.t_s - t0,
+            ..p.obs
+        })
+        .collect();
+    Ok(TdmTrack {
+        track: Track {
+            epoch_utc: Some(super::track_epoch_text(epoch0)),
+            ..Track::new(path.to_path_buf(), points)
+        },
+        notes,
+    })
+}
+
+/// An observation of the merged track before its times are shifted to start at
+/// zero, with what orders it among observations of equal bounce time.
+struct Pending {
+    seg: usize,
+    order: usize,
+    obs: Observation,
+}
+
+/// The observations of one epoch of a segment, in the order of first appearance.
+struct Slot {
+    epoch: Epoch,
+    line: usize,
+    /// RANGE, ANGLE_1, ANGLE_2, DOPPLER_INSTANTANEOUS.
+    values: [Option<f64>; 4],
+}
+
+/// Who takes part in a segment's measurements, from its `PATH`.
+struct Path3<'a> {
+    /// `PATH` as written.
+    text: String,
+    /// Two-way (station, vehicle, station) rather than one-way.
+    two_way: bool,
+    /// The receiving station's participant index and name.
+    receiver: usize,
+    station_name: &'a str,
+    /// The vehicle's participant index and name.
+    vehicle: usize,
+    vehicle_name: &'a str,
+}
+
+/// Reads segment `k` of a TDM.
+struct SegmentReader<'a> {
+    path: &'a Path,
+    lines: &'a Lines,
+    k: usize,
+    seg: &'a TdmSegment,
+}
+
+impl<'a> SegmentReader<'a> {
+    /// An error at the line of metadata keyword `key`.
+    fn at(&self, key: &str, msg: String) -> InputError {
+        InputError::at_line(self.path, self.lines.meta(self.k, key), None, msg)
+    }
+
+    /// Reads the segment: its metadata checked, its corrections applied, its
+    /// observations appended to `pending` (times relative to `reference`, the
+    /// message's first epoch).
+    fn read(
+        &self,
+        o: &TdmReadOptions,
+        reference: &mut Option<Epoch>,
+        pending: &mut Vec<Pending>,
+        notes: &mut Vec<String>,
+    ) -> Result<(), InputError> {
+        let m = &self.seg.metadata;
         let scale = time_scale(&m.time_system).ok_or_else(|| {
-            at(
+            self.at(
                 "TIME_SYSTEM",
                 format!(
                     "TIME_SYSTEM = {}: only UTC, TAI, GPS and TT are read",
@@ -187,19 +282,73 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
             )
         })?;
         if m.mode == Some(TdmMode::SingleDiff) {
-            return Err(at(
+            return Err(self.at(
                 "MODE",
                 "MODE = SINGLE_DIFF: differenced data are not read (only MODE = SEQUENTIAL)".into(),
             ));
         }
-        let path_text = m
+        let path3 = self.signal_path()?;
+        let station = sites::find(&o.sites, path3.station_name).ok_or_else(|| {
+            self.at(
+                &format!("PARTICIPANT_{}", path3.receiver),
+                format!(
+                    "PARTICIPANT_{} = {} receives the signal (PATH = {}) but has no coordinates: give --site {}=LAT,LON,ALT or a [[site]] named {:?} in --sites FILE.toml",
+                    path3.receiver, path3.station_name, path3.text, path3.station_name, path3.station_name
+                ),
+            )
+        })?;
+        if sites::find(&o.sites, path3.vehicle_name).is_some() {
+            return Err(self.at(
+                &format!("PARTICIPANT_{}", path3.vehicle),
+                format!("PARTICIPANT_{} = {} is a station of the sites list, but PATH = {} makes it the vehicle", path3.vehicle, path3.vehicle_name, path3.text),
+            ));
+        }
+        self.refuse_unsupported()?;
+        let add = self.corrections(path3.station_name, notes)?;
+        let (groups, has_angles) = self.group(scale, &add)?;
+        if has_angles && m.angle_type != Some(TdmAngleType::Azel) {
+            let found = m
+                .angle_type
+                .as_ref()
+                .map_or("none".to_string(), |a| a.to_string());
+            return Err(self.at(
+                "ANGLE_TYPE",
+                format!("ANGLE_TYPE = {found}: ANGLE_1/ANGLE_2 are read as azimuth/elevation, which needs ANGLE_TYPE = AZEL"),
+            ));
+        }
+        let sigma = self.sigmas(o, station, &path3, &groups)?;
+        let transmit = m.timetag_ref == Some(TdmTimetagRef::Transmit);
+        for (order, g) in groups.iter().enumerate() {
+            let obs = self.observation(
+                g,
+                scale,
+                station.site,
+                sigma,
+                (transmit, path3.two_way),
+                reference,
+                o.radius_km,
+            )?;
+            pending.push(Pending {
+                seg: self.k,
+                order,
+                obs,
+            });
+        }
+        Ok(())
+    }
+
+    /// The segment's `PATH`: one-way (vehicle to station) or two-way (station,
+    /// vehicle, station), its participants named.
+    fn signal_path(&self) -> Result<Path3<'a>, InputError> {
+        let m = &self.seg.metadata;
+        let text = m
             .path
             .as_ref()
             .map(|p| p.0.trim().to_string())
             .ok_or_else(|| {
                 InputError::at_line(
-                    path,
-                    lines.segments.get(k).map_or(0, |s| s.start),
+                    self.path,
+                    self.lines.segments.get(self.k).map_or(0, |s| s.start),
                     None,
                     "missing PATH: a segment needs its signal path (e.g. PATH = 1,2,1)".to_string(),
                 )
@@ -211,7 +360,7 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
             m.participant_4.as_ref(),
             m.participant_5.as_ref(),
         ];
-        let idx: Vec<usize> = path_text
+        let idx: Vec<usize> = text
             .split(',')
             .map(|s| {
                 s.trim()
@@ -221,18 +370,16 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
             })
             .collect::<Option<_>>()
             .ok_or_else(|| {
-                at(
+                self.at(
                     "PATH",
-                    format!("PATH = {path_text}: not a list of participant indices 1 to 5"),
+                    format!("PATH = {text}: not a list of participant indices 1 to 5"),
                 )
             })?;
         for &i in &idx {
             if participants[i - 1].is_none() {
-                return Err(at(
+                return Err(self.at(
                     "PATH",
-                    format!(
-                        "PATH = {path_text} names participant {i}, but there is no PARTICIPANT_{i}"
-                    ),
+                    format!("PATH = {text} names participant {i}, but there is no PARTICIPANT_{i}"),
                 ));
             }
         }
@@ -240,43 +387,39 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
             [a, b] if a != b => false,
             [a, b, c] if a == c && a != b => true,
             _ => {
-                return Err(at(
+                return Err(self.at(
                     "PATH",
-                    format!("PATH = {path_text}: only one-way (vehicle to station, e.g. 2,1) and two-way (station, vehicle, station, e.g. 1,2,1) paths are read"),
+                    format!("PATH = {text}: only one-way (vehicle to station, e.g. 2,1) and two-way (station, vehicle, station, e.g. 1,2,1) paths are read"),
                 ))
             }
         };
         let receiver = *idx.last().expect("two or three entries");
         let vehicle = if two_way { idx[1] } else { idx[0] };
-        let station_name = participants[receiver - 1].expect("checked");
-        let pkey = |i: usize| format!("PARTICIPANT_{i}");
-        let station = sites::find(&o.sites, station_name).ok_or_else(|| {
-            at(
-                &pkey(receiver),
-                format!(
-                    "PARTICIPANT_{receiver} = {station_name} receives the signal (PATH = {path_text}) but has no coordinates: give --site {station_name}=LAT,LON,ALT or a [[site]] named {station_name:?} in --sites FILE.toml"
-                ),
-            )
-        })?;
-        let vehicle_name = participants[vehicle - 1].expect("checked");
-        if sites::find(&o.sites, vehicle_name).is_some() {
-            return Err(at(
-                &pkey(vehicle),
-                format!("PARTICIPANT_{vehicle} = {vehicle_name} is a station of the sites list, but PATH = {path_text} makes it the vehicle"),
-            ));
-        }
-        let transmit = m.timetag_ref == Some(TdmTimetagRef::Transmit);
+        Ok(Path3 {
+            text,
+            two_way,
+            receiver,
+            station_name: participants[receiver - 1].expect("checked").as_str(),
+            vehicle,
+            vehicle_name: participants[vehicle - 1].expect("checked").as_str(),
+        })
+    }
+
+    /// Refuses what the reader does not model: a range in other units than km, an
+    /// ambiguous range, station delays.
+    fn refuse_unsupported(&self) -> Result<(), InputError> {
+        let m = &self.seg.metadata;
         match &m.range_units {
             None | Some(TdmRangeUnits::Km) => {}
             Some(u) => {
-                return Err(at(
+                return Err(self.at(
                     "RANGE_UNITS",
                     format!("RANGE_UNITS = {u}: only km is read (a range in seconds or range units needs the ICD's conversion)"),
                 ))
             }
         }
         if m.range_modulus.is_some_and(|x| x != 0.0) {
-            return Err(at(
+            return Err(self.at(
                 "RANGE_MODULUS",
                 "RANGE_MODULUS: ambiguous range is not read (the modulus must be 0)".into(),
             ));
@@ -306,17 +449,28 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
             for (i, d) in v.iter().enumerate() {
                 if d.is_some_and(|d| d != 0.0) {
                     let key = format!("{key}_{}", i + 1);
-                    return Err(at(&key, format!("{key}: station delays are not applied by reentry-fit; give data corrected for them")));
+                    return Err(self.at(&key, format!("{key}: station delays are not applied by reentry-fit; give data corrected for them")));
                 }
             }
         }
-        // Corrections: added to the data when CORRECTIONS_APPLIED = NO (503.0-B-2
-        // table 3-3: "corrections that have been added to the data or should be added").
+        Ok(())
+    }
+
+    /// The corrections to add to range (km), ANGLE_1 and ANGLE_2 (deg) and Doppler
+    /// (km/s): when CORRECTIONS_APPLIED = NO (503.0-B-2 table 3-3: "corrections that
+    /// have been added to the data or should be added"), with a note each.
+    fn corrections(
+        &self,
+        station_name: &str,
+        notes: &mut Vec<String>,
+    ) -> Result<[f64; 4], InputError> {
+        let m = &self.seg.metadata;
+        let k = self.k;
         let applied = m
             .corrections_applied
             .as_ref()
             .is_some_and(|y| matches!(y, YesNo::Yes | YesNo::YesLower));
-        let mut add = [0.0f64; 4]; // range km, angle_1 deg, angle_2 deg, doppler km/s
+        let mut add = [0.0f64; 4];
         let corrections = [
             ("CORRECTION_RANGE", m.correction_range, Some(0)),
             ("CORRECTION_ANGLE_1", m.correction_angle_1, Some(1)),
@@ -345,7 +499,7 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
                     notes.push(format!("segment {} ({station_name}): {key} = {v} added to the data (CORRECTIONS_APPLIED = NO)", k + 1));
                 }
                 None if v != 0.0 => {
-                    return Err(at(key, format!("{key} = {v} not applied (CORRECTIONS_APPLIED = NO): aberration corrections of AZEL angles are not applied by reentry-fit; give corrected angles")));
+                    return Err(self.at(key, format!("{key} = {v} not applied (CORRECTIONS_APPLIED = NO): aberration corrections of AZEL angles are not applied by reentry-fit; give corrected angles")));
                 }
                 None => {}
             }
@@ -353,29 +507,26 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
         if m.integration_ref.is_some() || m.integration_interval.is_some() {
             notes.push(format!("segment {} ({station_name}): INTEGRATION_INTERVAL/INTEGRATION_REF qualify integrated data only; RANGE, angles and DOPPLER_INSTANTANEOUS are instantaneous and are read at their tags", k + 1));
         }
+        Ok(add)
+    }
 
-        // Group the observations by epoch, in the order of first appearance.
-        struct Slot {
-            epoch: Epoch,
-            line: usize,
-            values: [Option<f64>; 4],
-        }
+    /// The observations grouped by epoch, in the order of first appearance, the
+    /// corrections `add` added; and whether any gives angles.
+    fn group(&self, scale: TimeScale, add: &[f64; 4]) -> Result<(Vec<Slot>, bool), InputError> {
         let mut groups: Vec<Slot> = Vec::new();
         let mut has_angles = false;
-        for (j, ob) in seg.data.observations.iter().enumerate() {
-            let line = lines.data(k, j);
-            let at_line = |msg: String| InputError::at_line(path, line, None, msg);
+        for (j, ob) in self.seg.data.observations.iter().enumerate() {
+            let line = self.lines.data(self.k, j);
+            let at_line = |msg: String| InputError::at_line(self.path, line, None, msg);
             let key = ob.data.key();
-            let slot = MEASURED.iter().position(|&m| m == key);
-            if slot.is_none() {
+            let Some(slot) = MEASURED.iter().position(|&m| m == key) else {
                 if SKIPPED.contains(&key) {
                     continue;
                 }
                 return Err(at_line(format!(
                     "data keyword {key} is not read by reentry-fit (it reads RANGE, ANGLE_1, ANGLE_2, DOPPLER_INSTANTANEOUS)"
                 )));
-            }
-            let slot = slot.expect("checked");
+            };
             let epoch = parse_epoch(ob.epoch.as_str(), scale).map_err(&at_line)?;
             let value = match ob.data {
                 TdmObservationData::Range(v)
@@ -409,17 +560,18 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
             }
             g.values[slot] = Some(value + add[slot]);
         }
-        if has_angles && m.angle_type != Some(TdmAngleType::Azel) {
-            let found = m
-                .angle_type
-                .as_ref()
-                .map_or("none".to_string(), |a| a.to_string());
-            return Err(at(
-                "ANGLE_TYPE",
-                format!("ANGLE_TYPE = {found}: ANGLE_1/ANGLE_2 are read as azimuth/elevation, which needs ANGLE_TYPE = AZEL"),
-            ));
-        }
-        // Sigmas: the command line's, else the station's own.
+        Ok((groups, has_angles))
+    }
+
+    /// The sigmas of the segment's measurements: the options', else the station's
+    /// own (the range rate's only when some observation has a Doppler).
+    fn sigmas(
+        &self,
+        o: &TdmReadOptions,
+        station: &NamedSite,
+        path3: &Path3,
+        groups: &[Slot],
+    ) -> Result<[f64; 4], InputError> {
         let has_doppler = groups.iter().any(|g| g.values[3].is_some());
         let mut sigma = [f64::INFINITY; 4];
         let names = [
@@ -433,121 +585,72 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
                 continue;
             }
             *s = o.radar_sigma[i].or(station.sigma[i]).ok_or_else(|| {
-                at(
-                    &pkey(receiver),
-                    format!("station {station_name} has no 1-sigma for {}: give the option, or the key in its [[site]] of --sites", names[i]),
+                self.at(
+                    &format!("PARTICIPANT_{}", path3.receiver),
+                    format!("station {} has no 1-sigma for {}: give the option, or the key in its [[site]] of --sites", path3.station_name, names[i]),
                 )
             })?;
         }
-        for (order, g) in groups.iter().enumerate() {
-            let at_line = |msg: String| InputError::at_line(path, g.line, None, msg);
-            let [Some(range_km), Some(az_deg), Some(el_deg)] =
-                [g.values[0], g.values[1], g.values[2]]
-            else {
-                let missing: Vec<&str> = (0..3)
-                    .filter(|&i| g.values[i].is_none())
-                    .map(|i| MEASURED[i])
-                    .collect();
-                return Err(at_line(format!(
-                    "at {}: every time needs RANGE, ANGLE_1 and ANGLE_2 (missing {})",
-                    format_epoch(g.epoch, scale),
-                    missing.join(", ")
-                )));
+        Ok(sigma)
+    }
+
+    /// The observation of one epoch's measurements, at the bounce time (t_tag ∓
+    /// RANGE/c, see the module's doc), its range rate converted from the tag's time
+    /// scale, made by `limits::radar`.
+    #[allow(clippy::too_many_arguments)]
+    fn observation(
+        &self,
+        g: &Slot,
+        scale: TimeScale,
+        site: Site,
+        sigma: [f64; 4],
+        (transmit, two_way): (bool, bool),
+        reference: &mut Option<Epoch>,
+        radius_km: f64,
+    ) -> Result<Observation, InputError> {
+        let at_line = |msg: String| InputError::at_line(self.path, g.line, None, msg);
+        let [Some(range_km), Some(az_deg), Some(el_deg)] = [g.values[0], g.values[1], g.values[2]]
+        else {
+            let missing: Vec<&str> = (0..3)
+                .filter(|&i| g.values[i].is_none())
+                .map(|i| MEASURED[i])
+                .collect();
+            return Err(at_line(format!(
+                "at {}: every time needs RANGE, ANGLE_1 and ANGLE_2 (missing {})",
+                format_epoch(g.epoch, scale),
+                missing.join(", ")
+            )));
+        };
+        let r0 = *reference.get_or_insert(g.epoch);
+        let tag_s = super::seconds_between(r0, g.epoch);
+        let lt = range_km / C_KM_S;
+        let (t_s, rate) = match (transmit, two_way) {
+            (false, _) => (tag_s - lt, g.values[3].map(|m| m / (1.0 - m / C_KM_S))),
+            (true, true) => (tag_s + lt, g.values[3].map(|m| m / (1.0 + m / C_KM_S))),
+            (true, false) => (tag_s, g.values[3]),
+        };
+        let fix = RadarFix {
+            t_s,
+            site,
+            range_km,
+            az_rad: az_deg.to_radians(),
+            el_rad: el_deg.to_radians(),
+            range_rate_km_s: rate,
+            sigma,
+            line: g.line,
+        };
+        limits::radar(fix, radius_km).map_err(|r| {
+            let key = match r.quantity {
+                Quantity::Range => "RANGE",
+                Quantity::Azimuth => "ANGLE_1 (azimuth)",
+                Quantity::Elevation => "ANGLE_2 (elevation)",
+                Quantity::RangeRate => "DOPPLER_INSTANTANEOUS (range rate)",
+                Quantity::Time => "the bounce time (s after the first tag)",
+                _ => "a station's sigma",
             };
-            if range_km <= 0.0 {
-                return Err(at_line(format!(
-                    "RANGE: a range must be > 0 km (got {range_km})"
-                )));
-            }
-            if !(-360.0..=360.0).contains(&az_deg) {
-                return Err(at_line(format!(
-                    "ANGLE_1 (azimuth): {az_deg} deg is outside -360..360"
-                )));
-            }
-            if el_deg.abs() > 90.0 {
-                return Err(at_line(format!(
-                    "ANGLE_2 (elevation): {el_deg} deg is outside -90..90"
-                )));
-            }
-            let r0 = *reference.get_or_insert(g.epoch);
-            let tag_s = super::seconds_between(r0, g.epoch);
-            let lt = range_km / C_KM_S;
-            let (t_s, rate) = match (transmit, two_way) {
-                (false, _) => (tag_s - lt, g.values[3].map(|m| m / (1.0 - m / C_KM_S))),
-                (true, true) => (tag_s + lt, g.values[3].map(|m| m / (1.0 + m / C_KM_S))),
-                (true, false) => (tag_s, g.values[3]),
-            };
-            let (az_rad, el_rad) = (az_deg.to_radians(), el_deg.to_radians());
-            let p = geodesy::radar_to_ecef_km(&station.site, range_km, az_rad, el_rad);
-            let (lat, lon, alt) = geodesy::ecef_to_spherical(p, o.radius_km);
-            let mut s = sigma;
-            if rate.is_none() {
-                s[3] = f64::INFINITY;
-            }
-            pending.push(Pending {
-                t_s,
-                seg: k,
-                order,
-                obs: Observation {
-                    t_s,
-                    lat_rad: lat,
-                    lon_rad: lon,
-                    alt_km: alt,
-                    sigma_h_km: None,
-                    sigma_v_km: None,
-                    line: g.line,
-                    radar: Some(RadarObs {
-                        site: station.site,
-                        range_km,
-                        az_rad,
-                        el_rad,
-                        range_rate_km_s: rate,
-                        sigma: s,
-                    }),
-                },
-            });
-        }
-    }
-    if pending.is_empty() {
-        return Err(InputError::whole_file(
-            path,
-            "the message has no RANGE/ANGLE_1/ANGLE_2 observations",
-        ));
-    }
-    if pending
-        .iter()
-        .any(|p| p.obs.radar.is_some_and(|r| r.range_rate_km_s.is_some()))
-        && pending
-            .iter()
-            .any(|p| p.obs.radar.is_some_and(|r| r.range_rate_km_s.is_none()))
-    {
-        notes.push("some observations have no DOPPLER_INSTANTANEOUS: their range-rate rows carry no weight".into());
-    }
-    pending.sort_by(|a, b| {
-        a.t_s
-            .total_cmp(&b.t_s)
-            .then(a.seg.cmp(&b.seg))
-            .then(a.order.cmp(&b.order))
-    });
-    let t0 = pending[0].t_s;
-    let epoch0 = super::epoch_plus(reference.expect("set with the first observation"), t0);
-    let points = pending
-        .into_iter()
-        .map(|p| Observation {
-            t_s: p.t_s - t0,
-            ..p.obs
+            at_line(format!("{key}: {}", r.why))
         })
-        .collect();
-    Ok(TdmTrack {
-        track: Track {
-            source: path.to_path_buf(),
-            points,
-            epoch_utc: Some(super::track_epoch_text(epoch0)),
-            datum: None,
-            heading_rate: None,
-        },
-        notes,
-    })
+    }
 }
 
 /// How to write a track as a TDM.

@@ -1,21 +1,21 @@
 //! `reentry-fit [fit] TRACK.csv [--sigma-km X] [--mass-per-area M] [--max-maneuvers K]
 //! [--false-alarm P] [--json FILE] [--out-dir DIR] [--fix NAME=VALUE] [--switch T]`.
 
-use std::io::{IsTerminal, Write};
-use std::path::{Path, PathBuf};
+use std::io::IsTerminal;
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use clap::Args;
-use reentry_fit::error::{Error, EXIT_NOT_CONVERGED, EXIT_OK};
+use reentry_fit::analysis::Analysis;
+use reentry_fit::ccsds::fit_outputs::CcsdsOutputs;
+use reentry_fit::error::Error;
+use reentry_fit::fit::impact::ImpactOptions;
 use reentry_fit::fit::lm::IterationRecord;
-use reentry_fit::fit::report::FitReport;
-use reentry_fit::fit::{fit_track_observed, FitObserver, FitOptions, Fixed};
-use reentry_fit::io::{residuals_csv, trajectory_csv, write_atomically};
-use reentry_fit::model::state::idx;
-use reentry_fit::track;
+use reentry_fit::fit::{FitObserver, FitOptions, Fixed};
+use reentry_fit::outputs::Outputs;
+use reentry_fit::track::{load, Geodetic, LoadOptions};
 
 use super::HeadingArg;
-use reentry_fit::fit::options::positive;
 
 /// `reentry-fit fit`: the track, what to write, and the fit's options.
 #[derive(Debug, Args)]
@@ -163,12 +163,7 @@ pub struct FitOptionArgs {
     seed: u64,
 }
 
-/// Fewest Monte-Carlo draws of an impact prediction (a covariance of 3 quantities
-/// from fewer is noise).
-const MIN_SAMPLES: usize = 10;
-/// Most Monte-Carlo draws (each holds a normal vector per driver until it is flown).
-const MAX_SAMPLES: usize = 1_000_000;
-/// Default draws.
+/// Default draws of the impact prediction.
 const DEFAULT_SAMPLES: usize = 500;
 
 /// Datum of geodetic positions.
@@ -209,47 +204,6 @@ pub enum JacobianArg {
     CentralDifferences,
 }
 
-/// Parses `NAME=VALUE` into a held driver (degrees turned into radians); the
-/// value's range is checked by `FitOptions::validate`, like a value from any caller.
-fn parse_fix(s: &str) -> Result<Fixed, Error> {
-    let bad = || {
-        Error::Usage(format!("--fix {s}: expected NAME=VALUE with NAME one of v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad, alt_km, lat_deg, lat_rad, lon_deg, lon_rad, lift_to_drag, cd"))
-    };
-    let (name, value) = s.split_once('=').ok_or_else(bad)?;
-    let v: f64 = value
-        .trim()
-        .parse()
-        .ok()
-        .filter(|v: &f64| v.is_finite())
-        .ok_or_else(|| {
-            Error::Usage(format!(
-                "--fix {s}: VALUE {:?} is not a finite number",
-                value.trim()
-            ))
-        })?;
-    use idx::*;
-    Ok(match name.trim() {
-        "v_km_s" => Fixed::State(V, v),
-        "gamma_deg" => Fixed::State(GAMMA, v.to_radians()),
-        "gamma_rad" => Fixed::State(GAMMA, v),
-        "psi_deg" => Fixed::State(PSI, v.to_radians()),
-        "psi_rad" => Fixed::State(PSI, v),
-        "alt_km" => Fixed::State(H, v),
-        "lat_deg" => Fixed::State(LAT, v.to_radians()),
-        "lat_rad" => Fixed::State(LAT, v),
-        "lon_deg" => Fixed::State(LON, v.to_radians()),
-        "lon_rad" => Fixed::State(LON, v),
-        "lift_to_drag" => Fixed::LiftToDrag(v),
-        "cl" => {
-            return Err(Error::Usage(format!(
-                "--fix {s}: the fit's drivers of a segment are L/D and CD (CL = L/D x CD); hold lift_to_drag, cd, or both"
-            )))
-        }
-        "cd" => Fixed::Cd(v),
-        _ => return Err(bad()),
-    })
-}
-
 /// A spinner on standard error, when it is a terminal.
 struct Progress(indicatif::ProgressBar);
 
@@ -288,18 +242,21 @@ impl FitOptionArgs {
         <Options as clap::Parser>::try_parse_from(args).map(|o| o.options)
     }
 
-    /// The files these options name and read (a table atmosphere, a TDM's sites).
-    pub fn named_files(&self) -> Vec<PathBuf> {
-        let table = self
-            .model
-            .atmosphere
-            .strip_prefix("table:")
-            .map(PathBuf::from);
-        table.into_iter().chain(self.ccsds.sites.clone()).collect()
+    /// The analysis these arguments ask for: the one conversion of the command
+    /// line into the library's options (the files they name read: a table
+    /// atmosphere, a sites file). The library checks the values
+    /// ([`Analysis::validate`]); this only parses, and refuses `--samples` and
+    /// `--seed` without `--predict-impact`.
+    pub fn analysis(&self) -> Result<Analysis, Error> {
+        Ok(Analysis {
+            load: self.load_options()?,
+            fit: self.fit_options()?,
+            impact: self.impact_options()?,
+        })
     }
 
-    /// The fit options these arguments give (checked by the fit itself).
-    pub fn options(&self) -> Result<FitOptions, Error> {
+    /// The fit options.
+    fn fit_options(&self) -> Result<FitOptions, Error> {
         let earth = self.model.earth()?;
         Ok(FitOptions {
             mass_per_area_kg_m2: self.mass_per_area,
@@ -311,7 +268,7 @@ impl FitOptionArgs {
             fixed: self
                 .fix
                 .iter()
-                .map(|s| parse_fix(s))
+                .map(|s| s.parse::<Fixed>())
                 .collect::<Result<_, _>>()?,
             known_switches_s: self.switch.clone(),
             max_iterations: self.max_iterations,
@@ -342,92 +299,88 @@ impl FitOptionArgs {
         })
     }
 
-    /// How the track file is to be read.
-    fn read_options(&self, radius_km: f64) -> Result<track::ReadOptions, Error> {
-        let angle = self
-            .sigma_angle_deg
-            .map(|s| positive("--sigma-angle-deg", s).map(f64::to_radians))
-            .transpose()?;
-        Ok(track::ReadOptions {
-            radius_km,
+    /// How the track is to be read: the datum, the radar site or the TDM's
+    /// stations (`--sites` first, `--site NAME=...` adding or moving one), the
+    /// radar sigmas (angles given in degrees).
+    fn load_options(&self) -> Result<LoadOptions, Error> {
+        let (site, named) = super::ccsds::split_sites(&self.site)?;
+        let mut stations = match &self.ccsds.sites {
+            Some(f) => reentry_fit::ccsds::sites::read_sites_toml(f)?,
+            None => Vec::new(),
+        };
+        for s in named {
+            match stations
+                .iter_mut()
+                .find(|t| t.name.eq_ignore_ascii_case(&s.name))
+            {
+                // The command line moves a station of the file, keeping its sigmas.
+                Some(t) => t.site = s.site,
+                None => stations.push(s),
+            }
+        }
+        let angle = self.sigma_angle_deg.map(f64::to_radians);
+        Ok(LoadOptions {
+            radius_km: self.model.radius_km(),
             geodetic: self.geodetic.map(|g| match g {
-                GeodeticArg::Sphere => track::Geodetic::Sphere,
-                GeodeticArg::Wgs84 => track::Geodetic::Wgs84,
+                GeodeticArg::Sphere => Geodetic::Sphere,
+                GeodeticArg::Wgs84 => Geodetic::Wgs84,
             }),
-            site: super::ccsds::split_sites(&self.site)?.0,
+            site,
+            stations,
             radar_sigma: [
-                self.sigma_range_km
-                    .map(|s| positive("--sigma-range-km", s))
-                    .transpose()?,
+                self.sigma_range_km,
                 angle,
                 angle,
-                self.sigma_range_rate_km_s
-                    .map(|s| positive("--sigma-range-rate-km-s", s))
-                    .transpose()?,
+                self.sigma_range_rate_km_s,
             ],
         })
     }
 
-    /// `--samples` and `--seed` belong to `--predict-impact`; the draws are 0
-    /// (linearized only) or enough for a covariance, and few enough to hold.
-    pub fn check_impact_options(&self) -> Result<(), Error> {
+    /// The impact prediction's draws with `--predict-impact`; `--samples` and
+    /// `--seed` belong to it.
+    fn impact_options(&self) -> Result<Option<ImpactOptions>, Error> {
         if self.predict_impact {
-            if self.samples != 0 && !(MIN_SAMPLES..=MAX_SAMPLES).contains(&self.samples) {
-                return Err(Error::Usage(format!(
-                    "--samples {}: give 0 (linearized only) or {MIN_SAMPLES} to {MAX_SAMPLES} Monte-Carlo draws",
-                    self.samples
-                )));
-            }
-        } else if self.samples != DEFAULT_SAMPLES || self.seed != 1 {
+            return Ok(Some(ImpactOptions {
+                samples: self.samples,
+                seed: self.seed,
+            }));
+        }
+        if self.samples != DEFAULT_SAMPLES || self.seed != 1 {
             return Err(Error::Usage(
                 "--samples and --seed set the Monte-Carlo draws of --predict-impact; give it too"
                     .into(),
             ));
         }
-        Ok(())
+        Ok(None)
     }
 
-    /// The track: a CSV read with `read`, the observed track of an MCAP log, or a
-    /// CCSDS message; and the datum in force with why (`--geodetic`, else what the
-    /// file says, else WGS-84 for a CSV or MCAP track and the sphere for a CCSDS
-    /// one, whose positions are not geodetic).
-    fn read_track(
-        &self,
-        path: &Path,
-        read: &track::ReadOptions,
-    ) -> Result<(track::Track, track::Geodetic, String), Error> {
-        let is_mcap = path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
-        let (track, silent_default, kind) = if is_mcap {
-            let t = reentry_fit::io::mcap_track::read_track_with(path, read)?;
-            (t, track::Geodetic::Wgs84, "MCAP")
-        } else if let Some(t) = super::ccsds::read_track(path, &self.ccsds, &self.site, read)? {
-            (t, track::Geodetic::Sphere, "CCSDS")
-        } else {
-            let t = track::read_csv_with(path, read)?;
-            (t, track::Geodetic::Wgs84, "CSV")
-        };
-        read.check_against(&track)?;
-        let (datum, why) = match (read.geodetic, track.datum) {
-            (Some(g), _) => (g, "given by --geodetic".to_string()),
-            (None, Some(g)) => (
-                g,
-                match kind {
-                    "MCAP" => format!("the log's frame_id \"{}\"", g.name()),
-                    _ => format!("the track's `# datum: {}` line", g.name()),
-                },
-            ),
-            (None, None) => (
-                silent_default,
-                match kind {
-                    "CCSDS" => "a CCSDS message's positions are not geodetic: the air and ground on the model sphere (--geodetic wgs84 for the ellipsoid)".to_string(),
-                    "MCAP" => "the log's frame_id does not name a datum: read as WGS-84, what a sensor writes (--geodetic sphere for positions on the model sphere)".to_string(),
-                    _ => "the track has no `# datum:` line: read as WGS-84, what a sensor writes (--geodetic sphere for positions on the model sphere)".to_string(),
-                },
-            ),
-        };
-        Ok((track, datum, why))
+    /// The CCSDS messages to write (`--oem`, `--rdm` and what they say), dated
+    /// `SOURCE_DATE_EPOCH` when it is set.
+    pub fn ccsds_outputs(&self) -> CcsdsOutputs {
+        let c = &self.ccsds;
+        CcsdsOutputs {
+            oem: c.oem.clone(),
+            rdm: c.rdm.clone(),
+            epoch: c.epoch.clone(),
+            object_name: c.object_name.clone(),
+            object_id: c.object_id.clone(),
+            originator: c.originator.clone(),
+            creation: Some(super::ccsds::creation_date()),
+        }
+    }
+}
+
+impl FitArgs {
+    /// What to write: the files these arguments name, and the command line for
+    /// the log.
+    pub fn outputs(&self) -> Outputs {
+        Outputs {
+            json: self.json.clone(),
+            out_dir: self.out_dir.clone(),
+            log: self.log.clone(),
+            ccsds: self.options.ccsds_outputs(),
+            command_line: Some(std::env::args().collect::<Vec<_>>().join(" ")),
+        }
     }
 }
 
@@ -444,220 +397,17 @@ fn progress() -> Option<Arc<dyn FitObserver>> {
     Some(Arc::new(Progress(pb)))
 }
 
-/// A finished fit: the track read, the options it was fitted with, the result and
-/// its report (impact prediction and notes included), nothing written yet.
-pub struct FitOutcome {
-    /// The track as read.
-    pub track: track::Track,
-    /// The options of the fit (the datum of the track in force).
-    pub options: FitOptions,
-    /// The fit.
-    pub result: reentry_fit::fit::FitResult,
-    /// Its report, as `--json` writes it.
-    pub report: FitReport,
-}
-
-impl FitOutcome {
-    /// The exit code of the fit: 0 converged, 3 not.
-    pub fn exit_code(&self) -> i32 {
-        if self.report.converged {
-            EXIT_OK
-        } else {
-            EXIT_NOT_CONVERGED
-        }
-    }
-}
-
-impl FitOptionArgs {
-    /// Reads the track at `path` and fits it with these options: what `fit` does
-    /// before it writes anything (every check of the options and of the file
-    /// included). `observer` sees the fit's progress.
-    pub fn fit(
-        &self,
-        path: &Path,
-        observer: Option<Arc<dyn FitObserver>>,
-    ) -> Result<FitOutcome, Error> {
-        let mut opts = self.options()?;
-        let read = self.read_options(opts.earth.radius_km)?;
-        self.check_impact_options()?;
-        let (track, datum, datum_why) = self.read_track(path, &read)?;
-        opts.earth.altitude_datum = match datum {
-            track::Geodetic::Sphere => reentry_fit::model::AltitudeDatum::Sphere,
-            track::Geodetic::Wgs84 => reentry_fit::model::AltitudeDatum::Wgs84,
-        };
-        super::ccsds::check_fit_args(&self.ccsds, &track, self.predict_impact)?;
-        let res = fit_track_observed(&track, &opts, observer)?;
-        let mut report = FitReport::new(&res, &opts, &path.display().to_string());
-        if read.radar_sigma.iter().any(Option::is_some) {
-            report.sigma.source = "command line (radar options) and file".into();
-        }
-        report
-            .notes
-            .push(format!("Datum: {} ({datum_why}).", datum.name()));
-        if let Some(made) = track.heading_rate.filter(|&h| h != opts.heading) {
-            let name = |h| match h {
-                reentry_fit::model::HeadingRate::Correct => "correct",
-                reentry_fit::model::HeadingRate::Thesis => "thesis",
-            };
-            report.notes.push(format!(
-                "WARNING: the track says it was made with the {} heading-rate sign (its `# heading_rate:` line) and the fit flies the {} one: give --heading-rate {}.",
-                name(made),
-                name(opts.heading),
-                name(made)
-            ));
-        }
-        if self.predict_impact {
-            match reentry_fit::fit::impact::predict_impact(&res, self.samples, self.seed) {
-                Ok(mut p) => {
-                    p.time_utc = res
-                        .epoch_utc
-                        .as_deref()
-                        .and_then(|e| track::utc_at(e, p.t_s));
-                    report.impact = Some(p);
-                }
-                Err(e) => report.impact_error = Some(e.to_string()),
-            }
-        }
-        Ok(FitOutcome {
-            track,
-            options: opts,
-            result: res,
-            report,
-        })
-    }
-}
-
-/// Writes `report` as `--json` does (pretty JSON and a final newline).
-pub fn write_report_json(report: &FitReport, w: &mut dyn Write) -> std::io::Result<()> {
-    serde_json::to_writer_pretty(&mut *w, report).map_err(std::io::Error::other)?;
-    writeln!(w)
-}
-
-/// `reentry-fit fit`: fits, writes what the arguments ask for, prints the summary;
-/// returns the exit code (0 converged, 3 not).
+/// `reentry-fit fit`: reads the track, refuses outputs that cannot be written,
+/// fits, writes what the arguments ask for, prints the summary; returns the exit
+/// code (0 converged, 3 not).
 pub fn run(a: &FitArgs) -> Result<i32, Error> {
-    run_with(a, progress())
-}
-
-/// What [`run`] does without the progress spinner and the summary on standard
-/// output (the Python bindings): fits, writes what the arguments ask for.
-pub fn run_silent(a: &FitArgs) -> Result<FitOutcome, Error> {
-    let outcome = a.options.fit(&a.track, None)?;
-    write_outputs(a, &outcome)?;
-    Ok(outcome)
-}
-
-fn run_with(a: &FitArgs, observer: Option<Arc<dyn FitObserver>>) -> Result<i32, Error> {
-    let outcome = a.options.fit(&a.track, observer)?;
-    write_outputs(a, &outcome)?;
+    let analysis = a.options.analysis()?;
+    analysis.validate()?;
+    let outputs = a.outputs();
+    let track = load(&a.track, &analysis.load)?.track;
+    outputs.check(&track, analysis.impact.is_some())?;
+    let outcome = analysis.run_track(track, progress())?;
+    outputs.write(&outcome)?;
     print!("{}", outcome.report.summary());
     Ok(outcome.exit_code())
-}
-
-/// Writes what the arguments ask for: the JSON report, the `--out-dir` files and
-/// figures, the MCAP log.
-fn write_outputs(a: &FitArgs, outcome: &FitOutcome) -> Result<(), Error> {
-    let FitOutcome {
-        track,
-        options: opts,
-        result: res,
-        report,
-    } = outcome;
-    let json = |w: &mut dyn Write| write_report_json(report, w);
-    if let Some(path) = &a.json {
-        write_atomically(path, json)?;
-    }
-    super::ccsds::write_fit_outputs(&a.options.ccsds, track, res, report)?;
-    let log_path = a
-        .log
-        .clone()
-        .or_else(|| a.out_dir.as_ref().map(|d| d.join("run.mcap")));
-    if a.out_dir.is_none() && log_path.is_none() {
-        return Ok(());
-    }
-    // The nine-state fitted flight, integrated only for the outputs that show it.
-    let traj = res.trajectory()?;
-    if let Some(dir) = &a.out_dir {
-        std::fs::create_dir_all(dir).map_err(|source| Error::Output {
-            path: dir.clone(),
-            source,
-        })?;
-        write_atomically(&dir.join("fit.csv"), |w| {
-            trajectory_csv::write(&traj, 1.0, w)
-        })?;
-        write_atomically(&dir.join("residuals.csv"), |w| {
-            residuals_csv::write(track, res, w)
-        })?;
-        write_atomically(&dir.join("report.json"), json)?;
-        let figures =
-            reentry_fit::plot::fit_plots::figures(track, res, &traj, report.impact.as_ref());
-        super::plot::write_all(&figures, &dir.join("plots"), reentry_fit::plot::Format::Png)?;
-    }
-    if let Some(path) = &log_path {
-        let settings = [
-            (
-                "solver",
-                "Levenberg-Marquardt (argmin Executor)".to_string(),
-            ),
-            (
-                "jacobian",
-                match opts.jacobian {
-                    reentry_fit::fit::JacobianMethod::Variational => "variational equations",
-                    reentry_fit::fit::JacobianMethod::CentralDifference => "central differences",
-                }
-                .to_string(),
-            ),
-            ("rel_tol", opts.settings.tol.rel.to_string()),
-            ("abs_tol", opts.settings.tol.abs.to_string()),
-            ("false_alarm", opts.false_alarm.to_string()),
-            ("max_maneuvers", opts.max_maneuvers.to_string()),
-            ("mass_per_area_kg_m2", opts.mass_per_area_kg_m2.to_string()),
-            ("atmosphere", opts.earth.atmosphere.describe()),
-            (
-                "density_correction",
-                if opts.density_correction.enabled {
-                    let dc = &opts.density_correction;
-                    format!(
-                        "on: prior sd {} in ln rho, correlation {} km, knots every {} km",
-                        dc.sigma_ln.map_or_else(
-                            || reentry_fit::fit::density_prior::default_sigma_ln(
-                                &opts.earth.atmosphere
-                            )
-                            .to_string(),
-                            |x| x.to_string()
-                        ),
-                        dc.correlation_km,
-                        dc.knot_spacing_km
-                    )
-                } else {
-                    "off".to_string()
-                },
-            ),
-            (
-                "mach_correction",
-                if opts.mach_correction.enabled || opts.mach_correction.auto {
-                    let mc = &opts.mach_correction;
-                    format!(
-                        "{}: prior sd {} in ln CD and ln L/D, correlation {} in ln Mach, knots every {}",
-                        if mc.auto { "auto" } else { "on" },
-                        mc.sigma_ln,
-                        mc.correlation_ln_mach,
-                        mc.knot_spacing_ln_mach
-                    )
-                } else {
-                    "off".to_string()
-                },
-            ),
-        ];
-        reentry_fit::runlog::write_fit_log(
-            path,
-            track,
-            res,
-            &traj,
-            report,
-            &std::env::args().collect::<Vec<_>>(),
-            &settings,
-        )?;
-    }
-    Ok(())
 }

@@ -50,31 +50,10 @@ impl From<HeadingArg> for HeadingRate {
     }
 }
 
-/// Parses `LAT_DEG,LON_DEG,ALT_KM` into a WGS-84 site.
+/// Parses `LAT_DEG,LON_DEG,ALT_KM` into a WGS-84 site (`limits::parse_site`);
+/// the message names `option`.
 pub fn parse_site(option: &str, s: &str) -> Result<reentry_fit::geodesy::Site, Error> {
-    let bad = |why: &str| {
-        Error::Usage(format!(
-            "{option} {s}: {why} (expected LAT_DEG,LON_DEG,ALT_KM)"
-        ))
-    };
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| bad("not three numbers"))?;
-    let [lat, lon, alt] = v[..] else {
-        return Err(bad("not three numbers"));
-    };
-    if !(lat.abs() < 90.0 && lon.is_finite() && alt.is_finite()) {
-        return Err(bad(
-            "latitude not strictly between -90 and 90, or a value not finite",
-        ));
-    }
-    Ok(reentry_fit::geodesy::Site::wgs84(
-        lat.to_radians(),
-        lon.to_radians(),
-        alt,
-    ))
+    reentry_fit::limits::parse_site(s).map_err(|why| Error::Usage(format!("{option} {s}: {why}")))
 }
 
 /// Model options of a fit (the planet the track is fitted over).
@@ -105,23 +84,15 @@ pub enum GravityArg {
 }
 
 impl ModelArgs {
+    /// The radius of the model sphere (km): the Earth's of [`Self::earth`].
+    pub fn radius_km(&self) -> f64 {
+        reentry_fit::model::Earth::default().radius_km
+    }
+
     /// The Earth these options describe (reading a table atmosphere's file).
     pub fn earth(&self) -> Result<reentry_fit::model::Earth, Error> {
-        use reentry_fit::model::{constants, Atmosphere, Earth, Gravity};
-        let atmosphere = match self.atmosphere.as_str() {
-            "exponential" => Atmosphere::default(),
-            "us76" => Atmosphere::Us76,
-            other => match other.strip_prefix("table:") {
-                Some(file) if !file.is_empty() => Atmosphere::Table(
-                    reentry_fit::io::atmosphere_csv::read(std::path::Path::new(file))?,
-                ),
-                _ => {
-                    return Err(Error::Usage(format!(
-                        "--atmosphere {other}: expected exponential, us76 or table:FILE"
-                    )))
-                }
-            },
-        };
+        use reentry_fit::model::{constants, Earth, Gravity};
+        let atmosphere = reentry_fit::io::atmosphere_csv::atmosphere(&self.atmosphere)?;
         Ok(Earth {
             gravity: match self.gravity {
                 GravityArg::Constant => Gravity::default(),

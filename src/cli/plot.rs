@@ -72,13 +72,9 @@ fn create_dir(dir: &Path) -> Result<(), Error> {
 }
 
 /// Writes every figure; returns how many files.
+/// Writes every figure into `dir` (the library's `plot::write_all`).
 pub fn write_all(figures: &[Figure], dir: &Path, format: Format) -> Result<usize, Error> {
-    create_dir(dir)?;
-    let mut n = 0;
-    for f in figures {
-        n += f.write(dir, format)?.len();
-    }
-    Ok(n)
+    reentry_fit::plot::write_all(figures, dir, format)
 }
 
 pub fn run_plot(a: &PlotArgs) -> Result<i32, Error> {

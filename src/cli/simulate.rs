@@ -66,7 +66,7 @@ pub fn run(
         l.metadata(
             "reentry.run",
             runlog::run_metadata(
-                &std::env::args().collect::<Vec<_>>(),
+                Some(&std::env::args().collect::<Vec<_>>().join(" ")),
                 Some(scenario_path),
                 &[
                     ("rel_tol", scenario.propagator.settings.tol.rel.to_string()),

@@ -184,7 +184,7 @@ fn write_log(
     l.metadata(
         "reentry.run",
         runlog::run_metadata(
-            &std::env::args().collect::<Vec<_>>(),
+            Some(&std::env::args().collect::<Vec<_>>().join(" ")),
             Some(&a.scenario),
             &[
                 ("dt_s", o.dt_s.to_string()),
@@ -240,8 +240,8 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
         )));
     }
     let mut track = match &radar {
-        None => synthesize(&traj, &o),
-        Some(r) => synthesize_radar(&traj, &o, r),
+        None => synthesize(&traj, &o)?,
+        Some(r) => synthesize_radar(&traj, &o, r)?,
     };
     if let Some(e) = &a.epoch {
         track.epoch_utc = Some(

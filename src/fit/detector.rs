@@ -76,94 +76,6 @@ const SCAN_SHAPE_SAMPLES: f64 = 3.0;
 /// data do not follow the old switches: phase 1 then scans too.
 const PHASE1_SCAN_RATIO: f64 = 1.5;
 
-/// Fits `track`: the vehicle, its L/D schedule and its switch times, detecting the
-/// maneuvers. Errors are bad options or input (too few points) or a fit that cannot
-/// start.
-pub fn fit_track(track: &Track, opts: &FitOptions) -> Result<FitResult, Error> {
-    fit_track_observed(track, opts, None)
-}
-
-/// [`fit_track`], reporting progress to `observer`.
-///
-/// A track without sigmas (none in the file, none given) has its common sigma
-/// estimated from the residuals. With the density correction fitted, the prior's
-/// weight against the data depends on that sigma, so it is estimated first, by a
-/// fit without the correction; the fit proper then uses it, and the reported
-/// estimate is it times sqrt(chi2/dof) of the fit proper.
-pub fn fit_track_observed(
-    track: &Track,
-    opts: &FitOptions,
-    observer: Option<Arc<dyn FitObserver>>,
-) -> Result<FitResult, Error> {
-    if opts.mach_correction.auto {
-        return super::mach_choice::fit_choosing(track, opts, observer);
-    }
-    let needs_estimate = opts.sigma_km.is_none()
-        && !track.has_sigmas()
-        && !track.is_radar()
-        && opts.density_correction.enabled;
-    if !needs_estimate {
-        return Detector::new(track, opts, observer)?.run();
-    }
-    opts.validate(track)?;
-    let started = std::time::Instant::now();
-    let without = FitOptions {
-        density_correction: super::options::DensityCorrectionOptions::off(),
-        mach_correction: super::options::MachCorrectionOptions::off(),
-        ..opts.clone()
-    };
-    let first = Detector::new(track, &without, observer.clone())?.run()?;
-    let sigma_km = first
-        .goodness
-        .sigma_estimate_km
-        .filter(|s| s.is_finite() && *s > 0.0)
-        .ok_or_else(|| Error::Fit("the sigma of the track cannot be estimated".into()))?;
-    // One work limit for both fits: the second gets what the first left. When the
-    // first used it all, its result (stopped, flagged, without the correction: the
-    // report says so) is the fit's.
-    let limit = opts.work_limit;
-    let remaining = limit
-        .max_integrations
-        .saturating_sub(first.work.integrations);
-    let time_left_s = limit.time_limit_s - started.elapsed().as_secs_f64();
-    if remaining == 0 || time_left_s <= 0.0 {
-        return Ok(first);
-    }
-    let with_sigma = FitOptions {
-        sigma_km: Some(sigma_km),
-        work_limit: super::budget::WorkLimit {
-            max_integrations: remaining,
-            time_limit_s: time_left_s,
-        },
-        ..opts.clone()
-    };
-    let mut res = Detector::new(track, &with_sigma, observer)?.run()?;
-    // A stop by the limit names the user's limit, not the second fit's share.
-    res.convergence.termination = res.convergence.termination.replace(
-        &format!("the work limit of {remaining} model integrations"),
-        &format!(
-            "the work limit of {} model integrations (the sigma's estimate and the fit together)",
-            limit.max_integrations
-        ),
-    );
-    let s2 = res.chi2_reduced();
-    let g = &mut res.goodness;
-    g.chi2_at_weights = g.chi2;
-    g.sigma_source = SigmaSource::Estimated;
-    g.sigma_estimate_km = Some(sigma_km * s2.sqrt());
-    // With the sigma estimated from these residuals, χ² is dof by construction.
-    g.chi2 = g.dof as f64;
-    for z in res.residuals.normalized.iter_mut().flatten() {
-        *z /= s2.sqrt();
-    }
-    let (a, b) = (&mut res.work, first.work);
-    a.iterations += b.iterations;
-    a.model_evaluations += b.model_evaluations;
-    a.integrations += b.integrations;
-    a.rhs_evaluations += b.rhs_evaluations;
-    Ok(res)
-}
-
 /// The outcome of the candidate trials after one scan.
 enum Trial {
     /// A candidate passed its refit: the new switch `k`, its detection and the
@@ -218,7 +130,7 @@ impl<'a> Detector<'a> {
         opts: &'a FitOptions,
         observer: Option<Arc<dyn FitObserver>>,
     ) -> Result<Self, Error> {
-        opts.validate(track)?;
+        opts.validate_for(track)?;
         let obs = &track.points;
         let (base_sigma, sigma_source) = base_sigmas(track, opts);
         let density_grid = density_grid(track, opts);
@@ -1098,6 +1010,9 @@ impl<'a> Detector<'a> {
             mach_choice: None,
             epoch_utc: self.track.epoch_utc.clone(),
             measurements: describe_measurements(self.track),
+            options: self.solver.opts.clone(),
+            track_file: self.track.source.display().to_string(),
+            notes: Vec::new(),
         }
     }
 }
@@ -1179,7 +1094,11 @@ fn base_sigmas(track: &Track, opts: &FitOptions) -> (Vec<Sigma>, SigmaSource) {
                     }
                 })
                 .collect(),
-            SigmaSource::File,
+            if track.sigmas_from_options {
+                SigmaSource::OptionsAndFile
+            } else {
+                SigmaSource::File
+            },
         ),
         (None, false) => (
             vec![position_sigma(1.0, 1.0); obs.len()],
@@ -1397,7 +1316,8 @@ mod tests {
                 t_start_s: None,
                 t_end_s: Some(700.0),
             },
-        );
+        )
+        .expect("synthesizes");
         track.source = "planted.csv".into();
         let opts = FitOptions::default();
         let mut d = Detector::new(&track, &opts, None).unwrap();

@@ -406,6 +406,9 @@ pub enum ImpactError {
     /// The integration of the fitted flight failed.
     #[error(transparent)]
     Integrate(#[from] IntegrateError),
+    /// The options are not usable (bad input, exit code 2).
+    #[error("{0}")]
+    Options(String),
     /// The fit cannot be flown to the ground (what, and from when).
     #[error("no impact predicted: {what} (t = {t_s} s)")]
     Unusable {
@@ -551,61 +554,23 @@ fn profile_switch_sigmas(res: &FitResult) -> Vec<(usize, f64, [f64; 2])> {
         .collect()
 }
 
-/// Predicts the impact of the fitted flight `res` under [`ASSUMPTION`]: the nominal
-/// (the end of the flight of `res.params` from its first track time with
-/// `stop_at_ground`, up to [`IMPACT_HORIZON_S`]), the linearized spread J C Jᵀ
-/// (central differences, step [`DEFAULT_STEP_FRACTION`] × [`scale`]), and, if
-/// `samples` > 0, a Monte-Carlo spread of `samples` draws θ̂ + L z seeded by `seed`
-/// (a switch time whose profile likelihood disagrees with the curvature drawn from
-/// the profile's split normal, `profile_switch_sigmas`).
-///
-/// Errors: [`ImpactError::Integrate`] when the nominal or a difference flight fails
-/// to integrate; [`ImpactError::Unusable`], saying which, for non-finite parameters
-/// or covariance, a covariance of the wrong size, CD ≤ 0, unordered switches, a
-/// nominal flight still aloft a day after the track, or an impact that depends on
-/// a driver the data do not determine. Monte-Carlo draws that
-/// fail are counted in `failed_samples`, not errors.
-pub fn predict_impact(
+/// The Monte-Carlo spread of `samples` draws θ̂ + L z of `res` seeded by `seed`
+/// (every z drawn first, in order, then the flights in parallel), about the
+/// `nominal` impact (t_s, lat_rad, lon_rad); and the draws that failed. None for
+/// no draws, or fewer than two that reached the ground.
+fn monte_carlo(
     res: &FitResult,
     samples: usize,
     seed: u64,
-) -> Result<ImpactPrediction, ImpactError> {
-    let nominal = nominal_impact(res)?;
-    let (t_nom, lat0, lon0) = nominal;
+    (t_nom, lat0, lon0): (f64, f64, f64),
+) -> (Option<ImpactSpread>, usize) {
     let r = res.propagator.earth.radius_km;
     let c = &res.covariance.matrix;
     let n = res.free.len();
-
-    // Linearized: J C Jᵀ.
-    let j = jacobian_at(res, nominal, DEFAULT_STEP_FRACTION)?;
-    // A driver the data do not determine has no bounded variance (the fit's
-    // covariance is a pseudo-inverse there): an impact that depends on it has no
-    // honest spread.
-    for (k, &c) in res.free.iter().enumerate() {
-        if res.covariance.unobservable.contains(&c) && j.column(k).norm() > 0.0 {
-            return Err(bad_input(
-                nominal.0,
-                format!(
-                    "the impact depends on {}, which the data do not determine (see the notes)",
-                    res.params.name(c)
-                ),
-            ));
-        }
+    if samples == 0 {
+        return (None, 0);
     }
-    let cov_lin = &j * c * j.transpose();
-    let mut cl = [[0.0; 3]; 3];
-    for (a, row) in cl.iter_mut().enumerate() {
-        for (b, v) in row.iter_mut().enumerate() {
-            *v = 0.5 * (cov_lin[(a, b)] + cov_lin[(b, a)]);
-        }
-    }
-    let linearized = ImpactSpread::from_cov3(&cl, [0.0; 3]);
-
-    // Monte-Carlo: every z drawn first, in order, then the flights in parallel.
-    let mut failed = 0usize;
-    let monte_carlo = if samples == 0 {
-        None
-    } else {
+    {
         let l = sqrt_factor(c);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let theta_hat = DVector::from_iterator(n, res.free.iter().map(|&k| res.params.get(k)));
@@ -650,9 +615,9 @@ pub fn predict_impact(
             })
             .collect();
         let ok: Vec<[f64; 3]> = results.iter().flatten().copied().collect();
-        failed = samples - ok.len();
+        let failed = samples - ok.len();
         if ok.len() < 2 {
-            None
+            (None, failed)
         } else {
             let m = ok.len() as f64;
             let mut mean = [0.0; 3];
@@ -671,14 +636,109 @@ pub fn predict_impact(
                 }
             }
             cov.iter_mut().flatten().for_each(|x| *x /= m - 1.0);
-            Some(ImpactSpread::from_cov3(&cov, mean))
+            (Some(ImpactSpread::from_cov3(&cov, mean)), failed)
         }
-    };
+    }
+}
 
+/// Fewest Monte-Carlo draws of an impact prediction (a covariance of 3 quantities
+/// from fewer is noise).
+pub const MIN_SAMPLES: usize = 10;
+/// Most Monte-Carlo draws (each holds a normal vector per driver until it is flown).
+pub const MAX_SAMPLES: usize = 1_000_000;
+
+/// How to predict an impact: the Monte-Carlo draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ImpactOptions {
+    /// Monte-Carlo draws (`--samples`): 0 (linearized only) or
+    /// [`MIN_SAMPLES`]..=[`MAX_SAMPLES`].
+    pub samples: usize,
+    /// Their seed (`--seed`).
+    pub seed: u64,
+}
+
+impl Default for ImpactOptions {
+    fn default() -> Self {
+        ImpactOptions {
+            samples: 500,
+            seed: 1,
+        }
+    }
+}
+
+impl ImpactOptions {
+    /// Checks the draws: 0 (linearized only) or enough for a covariance, and few
+    /// enough to hold (the message names `--samples`).
+    pub fn validate(&self) -> Result<(), ImpactError> {
+        if self.samples != 0 && !(MIN_SAMPLES..=MAX_SAMPLES).contains(&self.samples) {
+            return Err(ImpactError::Options(format!(
+                "--samples {}: give 0 (linearized only) or {MIN_SAMPLES} to {MAX_SAMPLES} Monte-Carlo draws",
+                self.samples
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Predicts the impact of the fitted flight `res` under [`ASSUMPTION`]: the nominal
+/// (the end of the flight of `res.params` from its first track time with
+/// `stop_at_ground`, up to [`IMPACT_HORIZON_S`]), the linearized spread J C Jᵀ
+/// (central differences, step [`DEFAULT_STEP_FRACTION`] × [`scale`]), and, if
+/// `samples` > 0, a Monte-Carlo spread of `samples` draws θ̂ + L z seeded by `seed`
+/// (a switch time whose profile likelihood disagrees with the curvature drawn from
+/// the profile's split normal, `profile_switch_sigmas`).
+///
+/// Errors: [`ImpactError::Integrate`] when the nominal or a difference flight fails
+/// to integrate; [`ImpactError::Unusable`], saying which, for non-finite parameters
+/// or covariance, a covariance of the wrong size, CD ≤ 0, unordered switches, a
+/// nominal flight still aloft a day after the track, or an impact that depends on
+/// a driver the data do not determine. Monte-Carlo draws that
+/// fail are counted in `failed_samples`, not errors.
+///
+/// `o` is checked first ([`ImpactOptions::validate`]: 0 draws or enough for a
+/// covariance, and few enough to hold); the impact's UTC time is given when the
+/// track gave UTC times.
+pub fn predict_impact(res: &FitResult, o: &ImpactOptions) -> Result<ImpactPrediction, ImpactError> {
+    o.validate()?;
+    let (samples, seed) = (o.samples, o.seed);
+    let nominal = nominal_impact(res)?;
+    let (t_nom, lat0, lon0) = nominal;
+    let r = res.propagator.earth.radius_km;
+    let c = &res.covariance.matrix;
+
+    // Linearized: J C Jᵀ.
+    let j = jacobian_at(res, nominal, DEFAULT_STEP_FRACTION)?;
+    // A driver the data do not determine has no bounded variance (the fit's
+    // covariance is a pseudo-inverse there): an impact that depends on it has no
+    // honest spread.
+    for (k, &c) in res.free.iter().enumerate() {
+        if res.covariance.unobservable.contains(&c) && j.column(k).norm() > 0.0 {
+            return Err(bad_input(
+                nominal.0,
+                format!(
+                    "the impact depends on {}, which the data do not determine (see the notes)",
+                    res.params.name(c)
+                ),
+            ));
+        }
+    }
+    let cov_lin = &j * c * j.transpose();
+    let mut cl = [[0.0; 3]; 3];
+    for (a, row) in cl.iter_mut().enumerate() {
+        for (b, v) in row.iter_mut().enumerate() {
+            *v = 0.5 * (cov_lin[(a, b)] + cov_lin[(b, a)]);
+        }
+    }
+    let linearized = ImpactSpread::from_cov3(&cl, [0.0; 3]);
+
+    let (monte_carlo, failed) = monte_carlo(res, samples, seed, (t_nom, lat0, lon0));
     Ok(ImpactPrediction {
         assumption: ASSUMPTION.to_string(),
         t_s: t_nom,
-        time_utc: None,
+        time_utc: res
+            .epoch_utc
+            .as_deref()
+            .and_then(|e| crate::track::utc_at(e, t_nom)),
         lat_deg: lat0.to_degrees(),
         lon_deg: wrap_angle_rad(lon0).to_degrees(),
         lat_geodetic_deg: (res.propagator.earth.altitude_datum

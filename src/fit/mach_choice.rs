@@ -17,18 +17,10 @@
 //! drift in 3 of 100 seeds, `tests/switch_intervals.rs`; a drift whose fit
 //! without the correction makes only one or two false steps keeps them either
 //! way.)
-
-use std::sync::Arc;
-use std::time::Instant;
+//!
+//! The two fits are run by `fit::run`; this module only compares them.
 
 use serde::Serialize;
-
-use super::budget::WorkLimit;
-use super::detector::fit_track_observed;
-use super::observer::FitObserver;
-use super::options::{FitOptions, MachCorrectionOptions};
-use super::FitResult;
-use crate::error::Error;
 
 /// One of the two fits as the choice saw it.
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
@@ -57,98 +49,53 @@ pub struct MachChoice {
 }
 
 impl ChoiceFit {
-    fn of(r: &FitResult) -> Self {
-        let k = r.free.len();
-        let chi2 = r.goodness.chi2_at_weights;
-        let rows = (r.goodness.dof + k).max(2) as f64;
+    /// A fit that found `maneuvers` with `free_parameters` drivers, χ² `chi2` at
+    /// the common weights over `rows` weighted rows (at least 2 counted).
+    pub fn new(maneuvers: usize, free_parameters: usize, chi2: f64, rows: usize) -> Self {
         ChoiceFit {
-            maneuvers: r.detections.iter().flatten().count(),
-            free_parameters: k,
+            maneuvers,
+            free_parameters,
             chi2,
-            bic: chi2 + k as f64 * rows.ln(),
+            bic: chi2 + free_parameters as f64 * (rows.max(2) as f64).ln(),
         }
     }
 }
 
-/// [`fit_track_observed`] with the Mach correction chosen by the data: see the
-/// module's doc. The work limit holds for both fits together; the work of both is
-/// the kept fit's.
-pub fn fit_choosing(
-    track: &crate::track::Track,
-    opts: &FitOptions,
-    observer: Option<Arc<dyn FitObserver>>,
-) -> Result<FitResult, Error> {
-    let started = Instant::now();
-    let with_mach = |enabled: bool, work_limit: WorkLimit| FitOptions {
-        mach_correction: MachCorrectionOptions {
-            enabled,
-            auto: false,
-            ..opts.mach_correction
-        },
-        work_limit,
-        ..opts.clone()
-    };
-    let off = fit_track_observed(track, &with_mach(false, opts.work_limit), observer.clone())?;
-    let without = ChoiceFit::of(&off);
-    let keep_off = |mut off: FitResult, reason: &str| {
-        off.mach_choice = Some(MachChoice {
+impl MachChoice {
+    /// The fit without the correction kept, for `reason` (the one with it not run).
+    pub fn without_only(without: ChoiceFit, reason: &str) -> Self {
+        MachChoice {
             mach_correction: false,
             without,
             with: None,
             reason: reason.into(),
-        });
-        off
-    };
-    if without.maneuvers == 0 {
-        return Ok(keep_off(
-            off,
-            "no maneuver without it: nothing a drift could explain",
-        ));
-    }
-    if !off.converged() {
-        return Ok(keep_off(off, "the fit without it did not converge"));
-    }
-    let limit = opts.work_limit;
-    let remaining = limit.max_integrations.saturating_sub(off.work.integrations);
-    let time_left_s = limit.time_limit_s - started.elapsed().as_secs_f64();
-    if remaining == 0 || time_left_s <= 0.0 {
-        return Ok(keep_off(off, "no work left for the fit with it"));
-    }
-    let share = WorkLimit {
-        max_integrations: remaining,
-        time_limit_s: time_left_s,
-    };
-    let on = match fit_track_observed(track, &with_mach(true, share), observer) {
-        Ok(on) => on,
-        Err(e) => return Ok(keep_off(off, &format!("the fit with it failed: {e}"))),
-    };
-    let with = ChoiceFit::of(&on);
-    let take_on = on.converged() && with.bic < without.bic;
-    let reason = format!(
-        "BIC {:.1} with it ({} maneuvers, {} drivers) against {:.1} without ({} maneuvers, {} drivers){}",
-        with.bic,
-        with.maneuvers,
-        with.free_parameters,
-        without.bic,
-        without.maneuvers,
-        without.free_parameters,
-        if on.converged() {
-            ""
-        } else {
-            "; the fit with it did not converge"
         }
-    );
-    let (mut kept, other) = if take_on { (on, off) } else { (off, on) };
-    let (a, b) = (&mut kept.work, other.work);
-    a.iterations += b.iterations;
-    a.model_evaluations += b.model_evaluations;
-    a.integrations += b.integrations;
-    a.rhs_evaluations += b.rhs_evaluations;
-    kept.mach_choice = Some(MachChoice {
-        mach_correction: take_on,
-        without,
-        with: Some(with),
-        reason,
-    });
-    Ok(kept)
+    }
+
+    /// The choice between the fit `without` the correction and the one `with` it
+    /// (`with_converged`: whether that one converged): the lower BIC, a fit with it
+    /// that did not converge never kept.
+    pub fn decide(without: ChoiceFit, with: ChoiceFit, with_converged: bool) -> Self {
+        let take_on = with_converged && with.bic < without.bic;
+        let reason = format!(
+            "BIC {:.1} with it ({} maneuvers, {} drivers) against {:.1} without ({} maneuvers, {} drivers){}",
+            with.bic,
+            with.maneuvers,
+            with.free_parameters,
+            without.bic,
+            without.maneuvers,
+            without.free_parameters,
+            if with_converged {
+                ""
+            } else {
+                "; the fit with it did not converge"
+            }
+        );
+        MachChoice {
+            mach_correction: take_on,
+            without,
+            with: Some(with),
+            reason,
+        }
+    }
 }

@@ -20,14 +20,16 @@ pub mod params;
 pub mod profile;
 pub mod report;
 pub mod result;
+pub mod run;
 pub mod scan;
 pub mod significance;
 pub(crate) mod window;
 
-pub use detector::{fit_track, fit_track_observed};
 pub use evaluate::JacobianMethod;
+pub use impact::{predict_impact, ImpactOptions};
 pub use observer::{FitObserver, SolverLogEntry};
 pub use options::{
     DensityCorrectionOptions, FitOptions, Fixed, MachCorrectionOptions, SigmaSource,
 };
 pub use result::{Detection, FitResult, SegmentSigmas};
+pub use run::{fit, fit_observed};

@@ -75,6 +75,52 @@ impl Fixed {
     }
 }
 
+impl std::str::FromStr for Fixed {
+    type Err = Error;
+
+    /// Parses `NAME=VALUE` (`--fix`'s form) into a held driver, degrees turned
+    /// into radians; the value's range is checked by [`FitOptions::validate`], like
+    /// a value from any caller.
+    fn from_str(s: &str) -> Result<Fixed, Error> {
+        let bad = || {
+            Error::Usage(format!("--fix {s}: expected NAME=VALUE with NAME one of v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad, alt_km, lat_deg, lat_rad, lon_deg, lon_rad, lift_to_drag, cd"))
+        };
+        let (name, value) = s.split_once('=').ok_or_else(bad)?;
+        let v: f64 = value
+            .trim()
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite())
+            .ok_or_else(|| {
+                Error::Usage(format!(
+                    "--fix {s}: VALUE {:?} is not a finite number",
+                    value.trim()
+                ))
+            })?;
+        use idx::*;
+        Ok(match name.trim() {
+            "v_km_s" => Fixed::State(V, v),
+            "gamma_deg" => Fixed::State(GAMMA, v.to_radians()),
+            "gamma_rad" => Fixed::State(GAMMA, v),
+            "psi_deg" => Fixed::State(PSI, v.to_radians()),
+            "psi_rad" => Fixed::State(PSI, v),
+            "alt_km" => Fixed::State(H, v),
+            "lat_deg" => Fixed::State(LAT, v.to_radians()),
+            "lat_rad" => Fixed::State(LAT, v),
+            "lon_deg" => Fixed::State(LON, v.to_radians()),
+            "lon_rad" => Fixed::State(LON, v),
+            "lift_to_drag" => Fixed::LiftToDrag(v),
+            "cl" => {
+                return Err(Error::Usage(format!(
+                    "--fix {s}: the fit's drivers of a segment are L/D and CD (CL = L/D x CD); hold lift_to_drag, cd, or both"
+                )))
+            }
+            "cd" => Fixed::Cd(v),
+            _ => return Err(bad()),
+        })
+    }
+}
+
 /// The density correction a fit estimates with the vehicle (docs/model.md,
 /// "Density correction"): delta(h) = ln(rho/rho_model) as cubic B-splines over the
 /// altitudes from the ground to the track's top, with a Gaussian prior.
@@ -171,6 +217,9 @@ pub const FIT_MAX_STEPS: usize = 100_000;
 pub enum SigmaSource {
     /// Per-point columns of the track file.
     File,
+    /// The track's, some given by the load options (a radar track's
+    /// `--sigma-range-km`, ...) and the rest by the file.
+    OptionsAndFile,
     /// `--sigma-km`.
     CommandLine,
     /// Neither: a common sigma estimated from the residuals.
@@ -253,20 +302,24 @@ pub fn positive(option: &str, x: f64) -> Result<f64, Error> {
 }
 
 impl FitOptions {
-    /// Checks every option, alone and against `track`: the same checks, with the
-    /// same messages, as the command line. The fit calls it before anything else,
-    /// so no fit runs on options the command line would refuse.
-    pub fn validate(&self, track: &Track) -> Result<(), Error> {
+    /// These options, checked ([`FitOptions::validate`]): the validating
+    /// constructor, as in `FitOptions { max_maneuvers: 3, ..Default::default()
+    /// }.validated()?`.
+    pub fn validated(self) -> Result<Self, Error> {
+        self.validate()?;
+        Ok(self)
+    }
+
+    /// Checks every option alone: the same checks, with the same messages, as
+    /// the command line (the messages name the command-line option that sets each
+    /// field). [`FitOptions::validate_for`] adds the checks against a track; the
+    /// fit makes both before anything else.
+    pub fn validate(&self) -> Result<(), Error> {
         positive("--mass-per-area", self.mass_per_area_kg_m2)?;
         self.work_limit.validate().map_err(Error::Usage)?;
         if let Some(s) = self.sigma_km {
             positive("--sigma-km", s)?;
             crate::limits::sigma_km("--sigma-km", s).map_err(Error::Usage)?;
-            if track.is_radar() {
-                return Err(Error::Usage(
-                    "--sigma-km sets the sigma of positions; a radar track takes --sigma-range-km, --sigma-angle-deg, --sigma-range-rate-km-s".into(),
-                ));
-            }
         }
         if !(self.false_alarm > 0.0 && self.false_alarm < 1.0) {
             return Err(Error::Usage(format!(
@@ -312,9 +365,25 @@ impl FitOptions {
                 )));
             }
         }
+        for &t in &self.known_switches_s {
+            if !t.is_finite() {
+                return Err(Error::Usage(format!("--switch {t}: not a finite time")));
+            }
+        }
+        Ok(())
+    }
+
+    /// [`FitOptions::validate`], and the checks against `track`: a position sigma
+    /// for a position track, the known switches inside it, each once.
+    pub fn validate_for(&self, track: &Track) -> Result<(), Error> {
+        self.validate()?;
+        if self.sigma_km.is_some() && track.is_radar() {
+            return Err(Error::Usage(
+                "--sigma-km sets the sigma of positions; a radar track takes --sigma-range-km, --sigma-angle-deg, --sigma-range-rate-km-s".into(),
+            ));
+        }
         let (t0, t1) = track.span_s();
-        let mut known = self.known_switches_s.clone();
-        known.sort_by(f64::total_cmp);
+        let known = self.known_switches_sorted();
         for (i, &t) in known.iter().enumerate() {
             if !(t.is_finite() && t > t0 && t < t1) {
                 return Err(Error::Usage(format!(

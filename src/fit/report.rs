@@ -497,22 +497,24 @@ impl SigmaSource {
     pub fn as_str(self) -> &'static str {
         match self {
             SigmaSource::File => "file",
+            SigmaSource::OptionsAndFile => "command line (radar options) and file",
             SigmaSource::CommandLine => "command line",
             SigmaSource::Estimated => "estimated",
         }
     }
 }
 
-impl FitReport {
-    /// Builds the report of `res`.
-    pub fn new(res: &FitResult, opts: &FitOptions, track_file: &str) -> Self {
+impl From<&FitResult> for FitReport {
+    /// The report of `res` (without an impact prediction: [`FitReport::set_impact`]).
+    fn from(res: &FitResult) -> Self {
+        let opts = &res.options;
         let p = &res.params;
         let segments = segments(res);
         let rms_km = rms_km(res);
         let g = &res.goodness;
         FitReport {
             tool: format!("reentry-fit {}", env!("CARGO_PKG_VERSION")),
-            track_file: track_file.to_string(),
+            track_file: res.track_file.clone(),
             measurements: res.measurements.clone(),
             epoch_utc: res.epoch_utc.clone(),
             converged: res.converged(),
@@ -565,7 +567,30 @@ impl FitReport {
                     free: res.free.contains(&c),
                 })
                 .collect(),
-            notes: notes(res, rms_km, opts.max_maneuvers),
+            notes: notes(res, rms_km, opts.max_maneuvers)
+                .into_iter()
+                .chain(res.notes.iter().cloned())
+                .collect(),
+        }
+    }
+}
+
+impl FitReport {
+    /// Puts the impact prediction `p` in the report (`impact`), or why there is
+    /// none (`impact_error`).
+    pub fn set_impact(
+        &mut self,
+        p: Result<crate::fit::impact::ImpactPrediction, crate::fit::impact::ImpactError>,
+    ) {
+        match p {
+            Ok(p) => {
+                self.impact = Some(p);
+                self.impact_error = None;
+            }
+            Err(e) => {
+                self.impact = None;
+                self.impact_error = Some(e.to_string());
+            }
         }
     }
 

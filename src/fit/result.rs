@@ -194,6 +194,14 @@ pub struct FitResult {
     pub epoch_utc: Option<String>,
     /// What was measured, in words.
     pub measurements: String,
+    /// The options of the fit, as given (the datum in force in `earth`).
+    pub options: super::options::FitOptions,
+    /// The track's source, as the report names it.
+    pub track_file: String,
+    /// What the analyst should know of the track beyond the fit (its datum and
+    /// why, its reader's notes, a heading-rate warning): the report's notes after
+    /// its own.
+    pub notes: Vec<String>,
 }
 
 impl FitResult {

@@ -13,6 +13,24 @@ use crate::model::AtmosphereTable;
 /// The columns a table may have.
 const COLUMNS: [&str; 3] = ["alt_km", "density_kg_m3", "temperature_k"];
 
+/// The model atmosphere that `spec` names, as `--atmosphere` takes it:
+/// `exponential` (the thesis's), `us76`, or `table:FILE` (a CSV read by [`read`]).
+pub fn atmosphere(spec: &str) -> Result<crate::model::Atmosphere, crate::error::Error> {
+    use crate::model::Atmosphere;
+    Ok(match spec {
+        "exponential" => Atmosphere::default(),
+        "us76" => Atmosphere::Us76,
+        other => match other.strip_prefix("table:") {
+            Some(file) if !file.is_empty() => Atmosphere::Table(read(Path::new(file))?),
+            _ => {
+                return Err(crate::error::Error::Usage(format!(
+                    "--atmosphere {other}: expected exponential, us76 or table:FILE"
+                )))
+            }
+        },
+    })
+}
+
 /// Reads and checks the table atmosphere in `path` (altitudes strictly increasing,
 /// densities and temperatures positive, at least
 /// [`crate::model::atmosphere_table::MIN_ROWS`] rows).

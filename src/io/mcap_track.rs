@@ -20,12 +20,12 @@ use std::path::Path;
 use mcap::MessageStream;
 
 use crate::error::InputError;
-use crate::limits;
+use crate::limits::{self, PositionFix, Quantity, RadarFix, Refused};
 use crate::messages::foxglove::PositionCovarianceType;
 use crate::messages::{
     decode_all, BadMessage, Channel, Message, RadarMeasurement, OBSERVED, RADAR,
 };
-use crate::track::{Geodetic, Observation, ReadOptions, Track};
+use crate::track::types::{Geodetic, LoadOptions, Observation, Track};
 
 /// The MCAP magic that opens and closes a file.
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -363,41 +363,47 @@ pub fn read_channel<M: Message>(
 }
 
 /// Reads the observed track of an MCAP log with the default options: see
-/// [`read_track_with`].
+/// [`parse_track`].
 pub fn read_track(path: &Path) -> Result<Track, InputError> {
-    read_track_with(path, &ReadOptions::default())
+    read_track_with(path, &LoadOptions::default())
 }
 
-/// Reads the observed track of an MCAP log ([`OBSERVED`], `foxglove.LocationFix`:
-/// degrees, altitude in metres, covariance in m² ENU), with the radar measurements
-/// of [`RADAR`] when the log has them. Time is the log time. A damaged file is an
-/// error naming the byte offset; a bad message one naming the channel, the message,
-/// its log time and the field. A damaged index (summary section) over whole data
-/// is a warning (the `log` crate), and the track is read.
+/// Reads the observed track of the MCAP log at `path`: see [`parse_track`].
+pub fn read_track_with(path: &Path, o: &LoadOptions) -> Result<Track, InputError> {
+    let buf = std::fs::read(path)
+        .map_err(|e| InputError::whole_file(path, format!("cannot read: {e}")))?;
+    parse_track(path, &buf, o)
+}
+
+/// Reads the observed track of an MCAP log's bytes `buf` (`path` names it)
+/// ([`OBSERVED`], `foxglove.LocationFix`: degrees, altitude in metres, covariance
+/// in m² ENU), with the radar measurements of [`RADAR`] when the log has them. Time
+/// is the log time. A damaged file is an error naming the byte offset; a bad
+/// message one naming the channel, the message, its log time and the field. A
+/// damaged index (summary section) over whole data is a note of the track's, and
+/// the track is read.
 ///
 /// The positions' datum: `o.geodetic` when given, else the messages' `frame_id`
 /// (`"sphere"`, what this tool writes, or `"wgs84"`), else WGS-84 (Foxglove's
 /// definition of a `LocationFix`). The radar sigmas of `o` override the logged ones,
 /// as they do a CSV's columns; `o.site` is checked against the logged sites by
-/// [`ReadOptions::check_against`].
-pub fn read_track_with(path: &Path, o: &ReadOptions) -> Result<Track, InputError> {
-    let buf = std::fs::read(path)
-        .map_err(|e| InputError::whole_file(path, format!("cannot read: {e}")))?;
-    if let Some(d) = find_index_damage(&buf) {
-        log::warn!(
-            "{}: byte {}: {}; the messages are read from the data section, whose CRC holds",
-            path.display(),
-            d.offset,
-            d.what
-        );
+/// [`LoadOptions::check_against`]. Every point is made by `limits::position` or
+/// `limits::radar` (a radar point's position is the one its measurement implies).
+pub fn parse_track(path: &Path, buf: &[u8], o: &LoadOptions) -> Result<Track, InputError> {
+    let mut notes = Vec::new();
+    if let Some(d) = find_index_damage(buf) {
+        notes.push(format!(
+            "byte {}: {}; the messages are read from the data section, whose CRC holds",
+            d.offset, d.what
+        ));
     }
-    if let Some(d) = find_damage(&buf) {
+    if let Some(d) = find_damage(buf) {
         return Err(InputError::file(
             path,
             format!("byte {}: {}", d.offset, d.what),
         ));
     }
-    let (all, damage) = read_all(&buf);
+    let (all, damage) = read_all(buf);
     if let Some(d) = damage {
         return Err(InputError::file(
             path,
@@ -405,9 +411,11 @@ pub fn read_track_with(path: &Path, o: &ReadOptions) -> Result<Track, InputError
         ));
     }
     let bad_message = |e: BadMessage| InputError::file(path, e.to_string());
-    let origin = log_time_origin_s(&buf);
-    let shift = |v: Vec<(f64, _)>| v.into_iter().map(|(t, m)| (t + origin, m)).collect();
-    let fixes: Vec<_> = shift(read_channel(&all, &OBSERVED).map_err(bad_message)?);
+    let origin = log_time_origin_s(buf);
+    fn shift<M>(v: Vec<(f64, M)>, origin: f64) -> Vec<(f64, M)> {
+        v.into_iter().map(|(t, m)| (t + origin, m)).collect()
+    }
+    let fixes = shift(read_channel(&all, &OBSERVED).map_err(bad_message)?, origin);
     if fixes.is_empty() {
         return Err(InputError::whole_file(
             path,
@@ -420,199 +428,171 @@ pub fn read_track_with(path: &Path, o: &ReadOptions) -> Result<Track, InputError
         _ => None,
     };
     let datum = o.geodetic.or(said).unwrap_or(Geodetic::Wgs84);
-    let mut points: Vec<Observation> = Vec::with_capacity(fixes.len());
-    for (i, (t_s, f)) in fixes.iter().enumerate() {
-        let bad = |what: String| {
-            InputError::file(
-                path,
-                format!(
-                    "{} message {i} (log time {t_s} s): {what}",
-                    OBSERVED.topic()
-                ),
-            )
-        };
-        if f.latitude.abs() >= 90.0 {
-            return Err(bad(format!(
-                "field `latitude`: {} is not strictly between -90 and 90",
-                f.latitude
-            )));
-        }
-        let (lon_lo, lon_hi) = limits::LON_RANGE_DEG;
-        let (alt_lo, alt_hi) = limits::ALT_RANGE_KM;
-        limits::in_range("field `longitude`", f.longitude, lon_lo, lon_hi, "deg").map_err(bad)?;
-        limits::in_range("field `altitude`", f.altitude * 1e-3, alt_lo, alt_hi, "km")
-            .map_err(bad)?;
-        limits::time_s("log time", *t_s).map_err(bad)?;
-        if let Some(prev) = points.last() {
-            if *t_s <= prev.t_s {
-                return Err(bad(format!(
-                    "time {t_s} s is not after the previous message's {} s",
-                    prev.t_s
-                )));
-            }
-        }
-        // Sigmas from the covariance's diagonal (east = north, up), when given.
-        let cov = &f.position_covariance;
-        let (sh, sv) = if f.position_covariance_type != PositionCovarianceType::Unknown
-            && cov[0] > 0.0
-            && cov[8] > 0.0
-        {
-            let sigma = |name: &str, var_m2: f64| {
-                limits::sigma_km(
-                    &format!("field `position_covariance` ({name})"),
-                    var_m2.sqrt() * 1e-3,
-                )
-                .map_err(bad)
-            };
-            (Some(sigma("east", cov[0])?), Some(sigma("up", cov[8])?))
-        } else {
-            (None, None)
-        };
-        let (mut lat, mut lon, mut alt) = (
-            f.latitude.to_radians(),
-            f.longitude.to_radians(),
-            f.altitude * 1e-3,
-        );
-        if datum == Geodetic::Wgs84 {
-            let p = crate::geodesy::wgs84_to_ecef_km(lat, lon, alt);
-            (lat, lon, alt) = crate::geodesy::ecef_to_spherical(p, o.radius_km);
-        }
-        points.push(Observation {
-            t_s: *t_s,
-            lat_rad: lat,
-            lon_rad: lon,
-            alt_km: alt,
-            sigma_h_km: sh,
-            sigma_v_km: sv,
-            line: i + 1,
-            radar: None,
-        });
-    }
-    let radar: Vec<_> = read_channel(&all, &RADAR)
-        .map_err(bad_message)?
-        .into_iter()
-        .map(|(t, m)| (t + origin, m))
-        .collect();
-    if !radar.is_empty() {
-        attach_radar(path, &radar, &mut points, o)?;
-    }
-    Ok(Track {
-        datum: said,
-        ..Track::new(path.to_path_buf(), points)
-    })
-}
-
-/// Gives each point of `points` the radar measurement logged with it on [`RADAR`]
-/// (message i at the log time of point i). A null sigma is unbounded (the row is
-/// not fitted); a null range rate is not measured.
-fn attach_radar(
-    path: &Path,
-    msgs: &[(f64, RadarMeasurement)],
-    points: &mut [Observation],
-    o: &ReadOptions,
-) -> Result<(), InputError> {
-    if msgs.len() != points.len() {
+    let radar = shift(read_channel(&all, &RADAR).map_err(bad_message)?, origin);
+    if !radar.is_empty() && radar.len() != fixes.len() {
         return Err(InputError::whole_file(
             path,
             format!(
                 "{} has {} messages for the {} of {}: a radar log has one per point",
                 RADAR.topic(),
-                msgs.len(),
-                points.len(),
+                radar.len(),
+                fixes.len(),
                 OBSERVED.topic()
             ),
         ));
     }
-    for (i, ((t_s, m), p)) in msgs.iter().zip(points.iter_mut()).enumerate() {
-        let bad = |what: String| {
-            InputError::file(
-                path,
-                format!("{} message {i} (log time {t_s} s): {what}", RADAR.topic()),
-            )
+    let mut points: Vec<Observation> = Vec::with_capacity(fixes.len());
+    for (i, (t_s, f)) in fixes.iter().enumerate() {
+        let obs = match radar.get(i) {
+            None => fix_observation(path, i, *t_s, f, datum, o)?,
+            Some((t_r, m)) => radar_observation(path, i, (*t_s, *t_r), m, o)?,
         };
-        if (t_s - p.t_s).abs() > 1e-9 {
-            return Err(bad(format!(
-                "its log time is not that of {} message {i} ({} s)",
-                OBSERVED.topic(),
-                p.t_s
-            )));
-        }
-        let sigma = |name: &str, s: Option<f64>, lo: f64, hi: f64| -> Result<f64, InputError> {
-            match s {
-                Some(s) if s <= 0.0 => Err(bad(format!("field `{name}`: {s} is not positive"))),
-                Some(s) => limits::in_range(&format!("field `{name}`"), s, lo, hi, "").map_err(bad),
-                None => Ok(f64::INFINITY),
+        if let Some(prev) = points.last() {
+            if obs.t_s <= prev.t_s {
+                return Err(InputError::file(
+                    path,
+                    format!(
+                        "{} message {i} (log time {t_s} s): time {t_s} s is not after the previous message's {} s",
+                        OBSERVED.topic(),
+                        prev.t_s
+                    ),
+                ));
             }
-        };
-        if let Some(rr) = m.range_rate_km_s {
-            let mx = limits::MAX_RANGE_RATE_KM_S;
-            limits::in_range("field `range_rate_km_s`", rr, -mx, mx, "km/s").map_err(bad)?;
         }
-        limits::in_range("field `az_deg`", m.az_deg, -360.0, 360.0, "deg").map_err(bad)?;
-        let (lon_lo, lon_hi) = limits::LON_RANGE_DEG;
-        limits::in_range(
-            "field `site_lon_deg`",
-            m.site_lon_deg,
-            lon_lo,
-            lon_hi,
-            "deg",
-        )
-        .map_err(bad)?;
-        let (alt_lo, alt_hi) = limits::ALT_RANGE_KM;
-        limits::in_range("field `site_alt_km`", m.site_alt_km, alt_lo, alt_hi, "km")
-            .map_err(bad)?;
-        if m.site_lat_deg.abs() > 90.0 {
-            return Err(bad(format!(
-                "field `site_lat_deg`: {} is outside -90..90",
-                m.site_lat_deg
-            )));
-        }
-        if m.el_deg.abs() > 90.0 {
-            return Err(bad(format!(
-                "field `el_deg`: {} is outside -90..90",
-                m.el_deg
-            )));
-        }
-        if m.range_km <= 0.0 || m.range_km > limits::MAX_RANGE_KM {
-            return Err(bad(format!(
-                "field `range_km`: {} km is not positive",
-                m.range_km
-            )));
-        }
-        let (ad, an) = (limits::MIN_SIGMA_ANGLE_DEG, limits::MAX_SIGMA_ANGLE_DEG);
-        let logged = [
-            sigma(
-                "sigma_range_km",
-                m.sigma_range_km,
-                limits::MIN_SIGMA_KM,
-                limits::MAX_SIGMA_KM,
-            )?,
-            sigma("sigma_az_deg", m.sigma_az_deg, ad, an)?.to_radians(),
-            sigma("sigma_el_deg", m.sigma_el_deg, ad, an)?.to_radians(),
-            sigma(
-                "sigma_range_rate_km_s",
-                m.sigma_range_rate_km_s,
-                limits::MIN_SIGMA_RANGE_RATE_KM_S,
-                limits::MAX_SIGMA_RANGE_RATE_KM_S,
-            )?,
-        ];
-        // The command line's radar sigmas override the logged ones.
-        let mut s: [f64; 4] = std::array::from_fn(|k| o.radar_sigma[k].unwrap_or(logged[k]));
-        if m.range_rate_km_s.is_none() {
-            s[3] = f64::INFINITY;
-        }
-        p.radar = Some(crate::track::RadarObs {
-            site: crate::geodesy::Site::wgs84(
-                m.site_lat_deg.to_radians(),
-                m.site_lon_deg.to_radians(),
-                m.site_alt_km,
-            ),
-            range_km: m.range_km,
-            az_rad: m.az_deg.to_radians(),
-            el_rad: m.el_deg.to_radians(),
-            range_rate_km_s: m.range_rate_km_s,
-            sigma: s,
-        });
+        points.push(obs);
     }
-    Ok(())
+    Ok(Track {
+        datum: said,
+        notes,
+        ..Track::new(path.to_path_buf(), points)
+    })
+}
+
+/// The field of a `foxglove.LocationFix` a refused quantity was read from.
+fn fix_field(q: Quantity) -> &'static str {
+    match q {
+        Quantity::Time => "log time",
+        Quantity::Latitude => "field `latitude`",
+        Quantity::Longitude => "field `longitude`",
+        Quantity::Altitude => "field `altitude`",
+        _ => "field `position_covariance`",
+    }
+}
+
+/// The observation of fix `i` on [`OBSERVED`] at log time `t_s`: its sigmas from
+/// the covariance's diagonal (east = north, up), when given.
+fn fix_observation(
+    path: &Path,
+    i: usize,
+    t_s: f64,
+    f: &crate::messages::foxglove::LocationFix,
+    datum: Geodetic,
+    o: &LoadOptions,
+) -> Result<Observation, InputError> {
+    let cov = &f.position_covariance;
+    let (sigma_h_km, sigma_v_km) = if f.position_covariance_type != PositionCovarianceType::Unknown
+        && cov[0] > 0.0
+        && cov[8] > 0.0
+    {
+        (Some(cov[0].sqrt() * 1e-3), Some(cov[8].sqrt() * 1e-3))
+    } else {
+        (None, None)
+    };
+    let fix = PositionFix {
+        t_s,
+        lat_rad: f.latitude.to_radians(),
+        lon_rad: f.longitude.to_radians(),
+        alt_km: f.altitude * 1e-3,
+        sigma_h_km,
+        sigma_v_km,
+        line: i + 1,
+    };
+    limits::position(fix, datum, o.radius_km).map_err(|r| {
+        InputError::file(
+            path,
+            format!(
+                "{} message {i} (log time {t_s} s): {}: {}",
+                OBSERVED.topic(),
+                fix_field(r.quantity),
+                r.why
+            ),
+        )
+    })
+}
+
+/// The field of a `reentry.RadarMeasurement` a refused quantity was read from.
+fn radar_field(q: Quantity) -> &'static str {
+    match q {
+        Quantity::Time => "log time",
+        Quantity::SiteLatitude => "site_lat_deg",
+        Quantity::SiteLongitude => "site_lon_deg",
+        Quantity::SiteAltitude => "site_alt_km",
+        Quantity::Range => "range_km",
+        Quantity::Azimuth => "az_deg",
+        Quantity::Elevation => "el_deg",
+        Quantity::RangeRate => "range_rate_km_s",
+        Quantity::SigmaRange => "sigma_range_km",
+        Quantity::SigmaAzimuth => "sigma_az_deg",
+        Quantity::SigmaElevation => "sigma_el_deg",
+        _ => "sigma_range_rate_km_s",
+    }
+}
+
+/// The observation of the radar measurement logged with fix `i` (message i of
+/// [`RADAR`], at the fix's log time `t_s.0`; its own log time is `t_s.1`). A null
+/// sigma is unbounded (the row is not fitted); a null range rate is not measured;
+/// the options' sigmas override the logged ones.
+fn radar_observation(
+    path: &Path,
+    i: usize,
+    (t_s, t_radar): (f64, f64),
+    m: &RadarMeasurement,
+    o: &LoadOptions,
+) -> Result<Observation, InputError> {
+    let bad = |what: String| {
+        InputError::file(
+            path,
+            format!(
+                "{} message {i} (log time {t_radar} s): {what}",
+                RADAR.topic()
+            ),
+        )
+    };
+    if (t_radar - t_s).abs() > 1e-9 {
+        return Err(bad(format!(
+            "its log time is not that of {} message {i} ({t_s} s)",
+            OBSERVED.topic()
+        )));
+    }
+    let refused = |r: Refused| {
+        let field = radar_field(r.quantity);
+        if field == "log time" {
+            bad(format!("log time: {}", r.why))
+        } else {
+            bad(format!("field `{field}`: {}", r.why))
+        }
+    };
+    let site = limits::site(
+        m.site_lat_deg.to_radians(),
+        m.site_lon_deg.to_radians(),
+        m.site_alt_km,
+    )
+    .map_err(refused)?;
+    let logged = [
+        m.sigma_range_km,
+        m.sigma_az_deg.map(f64::to_radians),
+        m.sigma_el_deg.map(f64::to_radians),
+        m.sigma_range_rate_km_s,
+    ];
+    let fix = RadarFix {
+        t_s,
+        site,
+        range_km: m.range_km,
+        az_rad: m.az_deg.to_radians(),
+        el_rad: m.el_deg.to_radians(),
+        range_rate_km_s: m.range_rate_km_s,
+        sigma: std::array::from_fn(|k| o.radar_sigma[k].or(logged[k]).unwrap_or(f64::INFINITY)),
+        line: i + 1,
+    };
+    limits::radar(fix, o.radius_km).map_err(refused)
 }

@@ -71,7 +71,7 @@ pub fn sampling(dt_s: f64, sigma_km: f64, seed: u64) -> SynthOptions {
 
 /// A position track of `traj` (see [`sampling`]).
 pub fn track(traj: &Trajectory, dt_s: f64, sigma_km: f64, seed: u64) -> Track {
-    synthesize(traj, &sampling(dt_s, sigma_km, seed))
+    synthesize(traj, &sampling(dt_s, sigma_km, seed)).expect("synthesizes")
 }
 
 /// Nine sites under the thesis-marv ground track (as flown with the thesis's

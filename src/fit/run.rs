@@ -1,0 +1,255 @@
+//! [`fit`]: the one entry point of a fit, where the fits it is made of are
+//! composed (docs/model.md, "The estimator").
+//!
+//! A fit of a track is one [`Detector`] run, or two when a run needs another's
+//! result first:
+//!
+//! - **The sigma's estimate.** A position track without sigmas (none in the file,
+//!   none given) has its common sigma estimated from the residuals. With the
+//!   density correction fitted, the prior's weight against the data depends on
+//!   that sigma, so it is estimated first, by a fit without the correction; the
+//!   fit proper then uses it, and the reported estimate is it times sqrt(chi2/dof)
+//!   of the fit proper.
+//! - **The Mach choice** (`--mach-correction auto`, `fit::mach_choice`): the fit
+//!   without the Mach correction and, when it finds maneuvers, the fit with it, the
+//!   one with the lower BIC kept.
+//!
+//! Both share one work limit (the second fit gets what the first left) and add
+//! their work to the kept result's. Nothing here is called back by what it
+//! calls: the detector fits one model, the Mach choice compares two results.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use super::budget::WorkLimit;
+use super::detector::Detector;
+use super::mach_choice::{ChoiceFit, MachChoice};
+use super::observer::FitObserver;
+use super::options::{DensityCorrectionOptions, FitOptions, MachCorrectionOptions, SigmaSource};
+use super::result::{FitResult, Work};
+use crate::error::Error;
+use crate::model::{AltitudeDatum, HeadingRate};
+use crate::track::{Geodetic, Track};
+
+/// Fits `track` with `options`: the vehicle, its L/D schedule and its switch
+/// times, detecting the maneuvers. The options are checked first, alone and
+/// against the track (every check the command line makes); the air and ground
+/// are on the datum the track's positions were given in ([`Track::datum`], as
+/// [`crate::track::load`] sets it; a track without one flies on
+/// `options.earth`'s). Errors are bad options or input (too few points) or a fit
+/// that cannot start; a fit that does not converge is a result, flagged.
+///
+/// ```
+/// use reentry_fit::fit::{fit, FitOptions};
+/// use reentry_fit::track::{load, LoadOptions};
+/// let track = load("fixtures/thesis-constant-1hz.csv", &LoadOptions::default())
+///     .unwrap()
+///     .track;
+/// let options = FitOptions {
+///     max_maneuvers: 0,
+///     ..FitOptions::default()
+/// };
+/// let result = fit(&track, &options).unwrap();
+/// assert!(result.converged());
+/// ```
+pub fn fit(track: &Track, options: &FitOptions) -> Result<FitResult, Error> {
+    fit_observed(track, options, None)
+}
+
+/// [`fit`], reporting progress to `observer`.
+pub fn fit_observed(
+    track: &Track,
+    options: &FitOptions,
+    observer: Option<Arc<dyn FitObserver>>,
+) -> Result<FitResult, Error> {
+    options.validate_for(track)?;
+    let mut opts = options.clone();
+    if let Some(d) = track.datum {
+        opts.earth.altitude_datum = match d {
+            Geodetic::Sphere => AltitudeDatum::Sphere,
+            Geodetic::Wgs84 => AltitudeDatum::Wgs84,
+        };
+    }
+    let mut result = if opts.mach_correction.auto {
+        choosing_mach(track, &opts, observer)?
+    } else {
+        with_sigma(track, &opts, observer)?
+    };
+    result.notes = notes(track, &opts);
+    result.options = opts;
+    Ok(result)
+}
+
+/// What the fit's report says of the track beyond the fit itself: the track's
+/// notes (its datum and why, its reader's), and a warning when the track says it
+/// was made with the other heading-rate sign.
+fn notes(track: &Track, opts: &FitOptions) -> Vec<String> {
+    let mut notes = track.notes.clone();
+    if let Some(made) = track.heading_rate.filter(|&h| h != opts.heading) {
+        let name = |h| match h {
+            HeadingRate::Correct => "correct",
+            HeadingRate::Thesis => "thesis",
+        };
+        notes.push(format!(
+            "WARNING: the track says it was made with the {} heading-rate sign (its `# heading_rate:` line) and the fit flies the {} one: give --heading-rate {}.",
+            name(made),
+            name(opts.heading),
+            name(made)
+        ));
+    }
+    notes
+}
+
+/// What is left of `limit` after `used` integrations and the time since
+/// `started`; None when nothing is.
+fn remaining(limit: WorkLimit, used: usize, started: Instant) -> Option<WorkLimit> {
+    let max_integrations = limit.max_integrations.saturating_sub(used);
+    let time_limit_s = limit.time_limit_s - started.elapsed().as_secs_f64();
+    (max_integrations > 0 && time_limit_s > 0.0).then_some(WorkLimit {
+        max_integrations,
+        time_limit_s,
+    })
+}
+
+/// Adds the work `other` to `to`.
+fn add_work(to: &mut Work, other: Work) {
+    to.iterations += other.iterations;
+    to.model_evaluations += other.model_evaluations;
+    to.integrations += other.integrations;
+    to.rhs_evaluations += other.rhs_evaluations;
+}
+
+/// One fit of one model: the detector's, after the sigma's estimate when the
+/// track needs one (see the module's doc).
+fn with_sigma(
+    track: &Track,
+    opts: &FitOptions,
+    observer: Option<Arc<dyn FitObserver>>,
+) -> Result<FitResult, Error> {
+    let needs_estimate = opts.sigma_km.is_none()
+        && !track.has_sigmas()
+        && !track.is_radar()
+        && opts.density_correction.enabled;
+    if !needs_estimate {
+        return Detector::new(track, opts, observer)?.run();
+    }
+    let started = Instant::now();
+    let without = FitOptions {
+        density_correction: DensityCorrectionOptions::off(),
+        mach_correction: MachCorrectionOptions::off(),
+        ..opts.clone()
+    };
+    let first = Detector::new(track, &without, observer.clone())?.run()?;
+    let sigma_km = first
+        .goodness
+        .sigma_estimate_km
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .ok_or_else(|| Error::Fit("the sigma of the track cannot be estimated".into()))?;
+    // One work limit for both fits: the second gets what the first left. When the
+    // first used it all, its result (stopped, flagged, without the correction: the
+    // report says so) is the fit's.
+    let limit = opts.work_limit;
+    let Some(share) = remaining(limit, first.work.integrations, started) else {
+        return Ok(first);
+    };
+    let with_sigma = FitOptions {
+        sigma_km: Some(sigma_km),
+        work_limit: share,
+        ..opts.clone()
+    };
+    let mut res = Detector::new(track, &with_sigma, observer)?.run()?;
+    // A stop by the limit names the user's limit, not the second fit's share.
+    res.convergence.termination = res.convergence.termination.replace(
+        &format!(
+            "the work limit of {} model integrations",
+            share.max_integrations
+        ),
+        &format!(
+            "the work limit of {} model integrations (the sigma's estimate and the fit together)",
+            limit.max_integrations
+        ),
+    );
+    let s2 = res.chi2_reduced();
+    let g = &mut res.goodness;
+    g.chi2_at_weights = g.chi2;
+    g.sigma_source = SigmaSource::Estimated;
+    g.sigma_estimate_km = Some(sigma_km * s2.sqrt());
+    // With the sigma estimated from these residuals, χ² is dof by construction.
+    g.chi2 = g.dof as f64;
+    for z in res.residuals.normalized.iter_mut().flatten() {
+        *z /= s2.sqrt();
+    }
+    add_work(&mut res.work, first.work);
+    Ok(res)
+}
+
+/// The comparison's view of a fit: maneuvers, drivers, χ² at the common weights
+/// and the weighted rows.
+fn choice_fit(r: &FitResult) -> ChoiceFit {
+    let k = r.free.len();
+    ChoiceFit::new(
+        r.detections.iter().flatten().count(),
+        k,
+        r.goodness.chi2_at_weights,
+        r.goodness.dof + k,
+    )
+}
+
+/// `--mach-correction auto`: the fit without the Mach correction and, when it
+/// finds maneuvers, the fit with it, with the same weights and one work limit;
+/// the one `MachChoice::decide` keeps, with the work of both.
+fn choosing_mach(
+    track: &Track,
+    opts: &FitOptions,
+    observer: Option<Arc<dyn FitObserver>>,
+) -> Result<FitResult, Error> {
+    let started = Instant::now();
+    let with_mach = |enabled: bool, work_limit: WorkLimit| FitOptions {
+        mach_correction: MachCorrectionOptions {
+            enabled,
+            auto: false,
+            ..opts.mach_correction
+        },
+        work_limit,
+        ..opts.clone()
+    };
+    let mut off = with_sigma(track, &with_mach(false, opts.work_limit), observer.clone())?;
+    let without = choice_fit(&off);
+    let skip = if without.maneuvers == 0 {
+        Some("no maneuver without it: nothing a drift could explain")
+    } else if !off.converged() {
+        Some("the fit without it did not converge")
+    } else {
+        None
+    };
+    if let Some(reason) = skip {
+        off.mach_choice = Some(MachChoice::without_only(without, reason));
+        return Ok(off);
+    }
+    let Some(share) = remaining(opts.work_limit, off.work.integrations, started) else {
+        off.mach_choice = Some(MachChoice::without_only(
+            without,
+            "no work left for the fit with it",
+        ));
+        return Ok(off);
+    };
+    let on = match with_sigma(track, &with_mach(true, share), observer) {
+        Ok(on) => on,
+        Err(e) => {
+            off.mach_choice = Some(MachChoice::without_only(
+                without,
+                &format!("the fit with it failed: {e}"),
+            ));
+            return Ok(off);
+        }
+    };
+    let choice = MachChoice::decide(without, choice_fit(&on), on.converged());
+    let (mut kept, other) = if choice.mach_correction {
+        (on, off)
+    } else {
+        (off, on)
+    };
+    add_work(&mut kept.work, other.work);
+    kept.mach_choice = Some(choice);
+    Ok(kept)
+}

@@ -1,0 +1,21 @@
+//! Observed tracks: time-stamped positions, or radar measurements, with their
+//! sigmas, on the model sphere.
+//!
+//! [`load`] reads a track from a file, bytes or columns in memory, by its content:
+//! a track CSV (`csv.rs`, its columns read by `columns.rs`), an MCAP log
+//! (`crate::io::mcap_track`), a CCSDS TDM or OEM (`crate::ccsds`). The types are
+//! in `types.rs`, which every reader imports (and no reader imports this module:
+//! nothing here is imported back).
+
+mod columns;
+mod csv;
+mod load;
+pub(crate) mod types;
+
+pub use columns::{track_from_columns, Cell, Column};
+pub use csv::{parse_csv, parse_csv_with, read_csv, read_csv_with, wrap_lon_rad, write_csv};
+pub use load::{load, Format, Loaded, Source};
+pub use types::{
+    parse_utc, utc_at, Geodetic, LoadOptions, Observation, RadarObs, Track, DATUM_COMMENT,
+    HEADING_RATE_COMMENT,
+};

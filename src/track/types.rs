@@ -1,0 +1,298 @@
+//! The track's types: [`Track`], its [`Observation`]s (a position, or a radar
+//! measurement with the position it implies), the datum of its positions, what a
+//! reader needs to be told ([`LoadOptions`]), and UTC time stamps. Every reader
+//! imports these from here; it imports no reader.
+
+use std::path::PathBuf;
+
+use crate::ccsds::sites::NamedSite;
+use crate::geodesy::Site;
+
+/// One radar measurement: range, azimuth and elevation (and optionally range rate)
+/// from a site, with their 1-sigmas.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RadarObs {
+    /// The site (WGS-84 geodetic).
+    pub site: Site,
+    /// Slant range (km).
+    pub range_km: f64,
+    /// Azimuth, clockwise from the site's geodetic north (rad).
+    pub az_rad: f64,
+    /// Elevation above the site's horizontal plane (rad).
+    pub el_rad: f64,
+    /// Range rate (km/s), if measured.
+    pub range_rate_km_s: Option<f64>,
+    /// 1-sigma of range (km), azimuth (rad), elevation (rad), range rate (km/s).
+    pub sigma: [f64; 4],
+}
+
+/// One observation: a position, or a radar measurement with the position it
+/// implies (for the initial guess, plots and logs; the fit uses the measurement).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Observation {
+    /// Time (s).
+    pub t_s: f64,
+    /// Latitude on the model sphere, geocentric (rad).
+    pub lat_rad: f64,
+    /// Longitude (rad).
+    pub lon_rad: f64,
+    /// Altitude above the model sphere (km).
+    pub alt_km: f64,
+    /// Horizontal (north and east) 1-sigma, if the file gives one (km).
+    pub sigma_h_km: Option<f64>,
+    /// Vertical 1-sigma, if the file gives one (km).
+    pub sigma_v_km: Option<f64>,
+    /// 1-based line in the source file (0 if not from a file).
+    pub line: usize,
+    /// The radar measurement this point comes from, if it is one.
+    pub radar: Option<RadarObs>,
+}
+
+/// How geodetic positions in a track are to be read.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Geodetic {
+    /// Latitude and altitude on the model sphere (the thesis's model).
+    Sphere,
+    /// WGS-84 geodetic latitude and height above the ellipsoid, converted exactly
+    /// (through Earth-fixed Cartesian coordinates) to the model sphere's
+    /// geocentric latitude and altitude. What a sensor writes, and so what a track
+    /// that does not say is read as.
+    #[default]
+    Wgs84,
+}
+
+impl Geodetic {
+    /// The name a `# datum:` line and `--geodetic` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Geodetic::Sphere => "sphere",
+            Geodetic::Wgs84 => "wgs84",
+        }
+    }
+}
+
+/// An observed track, time strictly increasing.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Track {
+    /// Where it came from (`<memory>` for a track given as columns).
+    pub source: PathBuf,
+    /// The points.
+    pub points: Vec<Observation>,
+    /// The UTC epoch of t = 0 when the file gave `time_utc` (its first time), as
+    /// ISO-8601.
+    pub epoch_utc: Option<String>,
+    /// The datum its positions were given in: set by [`super::load`] to the datum
+    /// in force (the options', else what the file says, else its format's default,
+    /// [`Loaded::datum_reason`](super::Loaded) says which); a reader alone sets what
+    /// the file says (its `# datum:` line, an MCAP log's `frame_id`), None when it
+    /// does not say. The points are on the sphere whatever it is (the readers
+    /// convert); a fit flies its air and ground on it (`None`: on its options'
+    /// Earth's); `write_csv` writes the positions in it (sphere when None).
+    pub datum: Option<Geodetic>,
+    /// What the file's `# heading_rate:` line says the track was made with (synth
+    /// writes it for a scenario flown with the thesis's sign), if it has one.
+    pub heading_rate: Option<crate::model::HeadingRate>,
+    /// What reading it found that the analyst should know, one sentence each: the
+    /// datum and why ([`super::load`]), a reader's corrections and assumptions (a
+    /// TDM's light time, an OEM's covariances). A fit's report carries them.
+    pub notes: Vec<String>,
+    /// Whether some of its sigmas were given by the options ([`LoadOptions`]'s
+    /// radar sigmas) rather than by the file.
+    pub sigmas_from_options: bool,
+}
+
+impl Track {
+    /// A track of `points` from `source`, without an epoch.
+    pub fn new(source: PathBuf, points: Vec<Observation>) -> Self {
+        Track {
+            source,
+            points,
+            epoch_utc: None,
+            datum: None,
+            heading_rate: None,
+            notes: Vec::new(),
+            sigmas_from_options: false,
+        }
+    }
+
+    /// True when every point carries its own sigmas.
+    pub fn has_sigmas(&self) -> bool {
+        self.points
+            .iter()
+            .all(|p| p.radar.is_some() || (p.sigma_h_km.is_some() && p.sigma_v_km.is_some()))
+    }
+
+    /// True when some point is a radar measurement.
+    pub fn is_radar(&self) -> bool {
+        self.points.iter().any(|p| p.radar.is_some())
+    }
+
+    /// True when some radar point measures range rate.
+    pub fn has_range_rate(&self) -> bool {
+        self.points
+            .iter()
+            .any(|p| p.radar.is_some_and(|r| r.range_rate_km_s.is_some()))
+    }
+
+    /// First and last time (s).
+    pub fn span_s(&self) -> (f64, f64) {
+        (
+            self.points.first().map_or(f64::NAN, |p| p.t_s),
+            self.points.last().map_or(f64::NAN, |p| p.t_s),
+        )
+    }
+}
+
+/// The `# datum:` comment line that says in which datum a track's positions are.
+pub const DATUM_COMMENT: &str = "datum:";
+/// The `# heading_rate:` comment line that says which heading-rate sign made a
+/// synthetic track.
+pub const HEADING_RATE_COMMENT: &str = "heading_rate:";
+
+/// What a track file itself may not say, for [`super::load`] and the readers: the
+/// model sphere, the datum of its positions, radar sites, stations and sigmas.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadOptions {
+    /// Radius of the model sphere (km).
+    pub radius_km: f64,
+    /// Datum of geodetic positions; None: as the file's `# datum:` line says, and
+    /// WGS-84 when it says nothing (what a sensor writes). `--geodetic` sets it.
+    pub geodetic: Option<Geodetic>,
+    /// Radar site for a CSV track without `site_*` columns (`--site LAT,LON,ALT`).
+    pub site: Option<Site>,
+    /// The stations of a TDM, by participant name (`--site NAME=LAT,LON,ALT`,
+    /// `--sites FILE.toml`).
+    pub stations: Vec<NamedSite>,
+    /// Radar 1-sigmas overriding the file's: range (km), azimuth and elevation
+    /// (rad), range rate (km/s).
+    pub radar_sigma: [Option<f64>; 4],
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions {
+            radius_km: crate::model::constants::EARTH_RADIUS_KM,
+            geodetic: None,
+            site: None,
+            stations: Vec::new(),
+            radar_sigma: [None; 4],
+        }
+    }
+}
+
+impl LoadOptions {
+    /// Checks the options alone (the radius and every radar sigma positive and
+    /// finite, in the range a file's may have): the messages name the command-line
+    /// options that set the fields.
+    pub fn validate(&self) -> Result<(), crate::error::Error> {
+        use crate::error::Error;
+        use crate::limits;
+        if !(self.radius_km.is_finite() && self.radius_km > 0.0) {
+            return Err(Error::Usage(format!(
+                "the model sphere's radius must be a positive number of km (got {})",
+                self.radius_km
+            )));
+        }
+        let names = [
+            "--sigma-range-km",
+            "--sigma-angle-deg",
+            "--sigma-angle-deg",
+            "--sigma-range-rate-km-s",
+        ];
+        for (k, s) in self.radar_sigma.iter().enumerate() {
+            let Some(s) = *s else { continue };
+            // Angles are held in radians and given in degrees (to nine decimals,
+            // as written).
+            let given = if k == 1 || k == 2 {
+                (s.to_degrees() * 1e9).round() / 1e9
+            } else {
+                s
+            };
+            if !(given.is_finite() && given > 0.0) {
+                return Err(Error::Usage(format!(
+                    "{} must be a positive number (got {given})",
+                    names[k]
+                )));
+            }
+            let (lo, hi, unit) = match k {
+                0 => (limits::MIN_SIGMA_KM, limits::MAX_SIGMA_KM, "km"),
+                1 | 2 => (
+                    limits::MIN_SIGMA_ANGLE_DEG,
+                    limits::MAX_SIGMA_ANGLE_DEG,
+                    "deg",
+                ),
+                _ => (
+                    limits::MIN_SIGMA_RANGE_RATE_KM_S,
+                    limits::MAX_SIGMA_RANGE_RATE_KM_S,
+                    "km/s",
+                ),
+            };
+            limits::in_range(names[k], given, lo, hi, unit).map_err(Error::Usage)?;
+        }
+        Ok(())
+    }
+
+    /// Refuses options that would not act on `track`, read with them: a site or
+    /// radar sigmas for a position track, a site for a track whose `site_*` columns
+    /// name other sites, a range-rate sigma for a track without range rate. (The
+    /// messages name the command-line options that set the fields.)
+    pub fn check_against(&self, track: &Track) -> Result<(), crate::error::Error> {
+        use crate::error::Error;
+        let radar_sigma = self.radar_sigma.iter().any(Option::is_some);
+        if !track.is_radar() {
+            if self.site.is_some() || radar_sigma {
+                return Err(Error::Usage(format!(
+                    "--site and the radar sigma options apply to radar tracks; {} gives positions",
+                    track.source.display()
+                )));
+            }
+            return Ok(());
+        }
+        let site_used = self.site.is_some_and(|s| {
+            track
+                .points
+                .iter()
+                .all(|p| p.radar.is_none_or(|r| r.site == s))
+        });
+        if self.site.is_some() && !site_used {
+            return Err(Error::Usage(format!(
+                "--site: {} gives its sites in site_lat_deg/site_lon_deg/site_alt_km columns; remove the option or the columns",
+                track.source.display()
+            )));
+        }
+        if self.radar_sigma[3].is_some() && !track.has_range_rate() {
+            return Err(Error::Usage(
+                "--sigma-range-rate-km-s: the track has no range_rate_km_s column".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The ISO-8601 UTC time (`…Z`) `t_s` SI seconds after the epoch `epoch_utc`
+/// (leap seconds counted, through TAI), or None if the epoch does not parse.
+pub fn utc_at(epoch_utc: &str, t_s: f64) -> Option<String> {
+    use std::str::FromStr;
+    let e = hifitime::Epoch::from_str(epoch_utc)
+        .ok()?
+        .to_time_scale(hifitime::TimeScale::TAI);
+    let t = (e + hifitime::Duration::from_seconds(t_s)).to_time_scale(hifitime::TimeScale::UTC);
+    Some(t.to_string().replace(" UTC", "Z"))
+}
+
+/// The `time_utc` field of a row `t_s` after the epoch, for the writers.
+pub(crate) fn utc_field(epoch_utc: &str, t_s: f64) -> std::io::Result<String> {
+    utc_at(epoch_utc, t_s).ok_or_else(|| std::io::Error::other(format!("bad epoch {epoch_utc}")))
+}
+
+/// Parses an ISO-8601 time (UTC unless it names another scale or an offset).
+pub fn parse_utc(text: &str) -> Result<String, String> {
+    use std::str::FromStr;
+    hifitime::Epoch::from_str(text.trim())
+        .map(|e| {
+            e.to_time_scale(hifitime::TimeScale::UTC)
+                .to_string()
+                .replace(" UTC", "Z")
+        })
+        .map_err(|e| format!("cannot read {text:?} as an ISO-8601 UTC time such as 2026-12-13T11:15:38.250Z ({e})"))
+}
