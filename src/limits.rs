@@ -191,7 +191,7 @@ fn sigma_within(q: Quantity, s: f64, lo: f64, hi: f64, unit: &str) -> Result<f64
     if s == f64::INFINITY {
         return Ok(s);
     }
-    if !(s > 0.0) {
+    if s.is_nan() || s <= 0.0 {
         return Err(Refused {
             quantity: q,
             why: format!("a sigma must be > 0 (got {s})"),

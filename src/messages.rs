@@ -1,9 +1,14 @@
-//! The run log's messages (issue 11): every MCAP message the tool writes is one of
-//! these serde types, and every channel is a [`Channel`] naming its topic and, by its
-//! type parameter, its message. The writer (`runlog` through `io::mcap_log`), the
-//! readers (`io::mcap_track`, `replay`) and the JSON schemas a log carries all come
-//! from these definitions: a schema is derived with schemars ([`schema`]), never
-//! typed by hand, and a reader decodes with the same type the writer encoded.
+//! The run log's messages (issue 11): every MCAP message the tool writes is a
+//! serde type that implements [`Message`], and every channel is a [`Channel`]
+//! naming its topic and, by its type parameter, its message. The writer (`runlog`
+//! through `io::mcap_log`), the readers (`io::mcap_track`, `replay`) and the JSON
+//! schemas a log carries all come from these definitions: a schema is derived with
+//! schemars ([`schema`]), never typed by hand, and a reader decodes with the same
+//! type the writer encoded. The messages of the track, the flight and the
+//! residuals are defined here; a maneuver and an impact are the report's own
+//! types (`fit::report::ManeuverReport`, `fit::impact::ImpactPrediction`), logged
+//! on the channels of `runlog` (`/maneuvers`, `/impact`): one type per output, so a
+//! new field of a maneuver is one field of one struct.
 //!
 //! The contract:
 //! - [`foxglove`]'s types are exactly Foxglove's current `foxglove.LocationFix` and
@@ -13,15 +18,18 @@
 //!   and angles; the Earth-relative velocity goes into Foxglove's own optional
 //!   `velocity`, east/north/up in m/s, which is Foxglove's definition of it).
 //! - A `reentry.*` field that may have no value (a range rate not measured, an
-//!   unbounded sigma, a ratio over zero) is an `Option`, written as `null`, and its
-//!   schema says `["number", "null"]` (or `anyOf` with null for an object). It must
-//!   be present all the same: a message that leaves out any field is refused. The
-//!   only exceptions are the fields a log of the previous version did not write
-//!   ([`Residual`]'s axes of the other kind of track, [`Impact`]'s Monte-Carlo
-//!   outline, [`Maneuver`]'s intervals): they are optional (`#[serde(default)]`) and their schemas say so.
+//!   unbounded sigma, a ratio over zero) is written as `null`, and its schema says
+//!   `["number", "null"]` (or `anyOf` with null for an object): an `Option`, or, in
+//!   the report's types, an `f64` that is null when not finite and reads back as
+//!   NaN ([`number_or_null`]). It must be present all the same: a message that
+//!   leaves out any field is refused. The only exceptions are the fields a log of
+//!   an earlier version did not write ([`Residual`]'s axes of the other kind of
+//!   track, the impact's Monte-Carlo outline, a maneuver's intervals, profile and
+//!   the L/D test of its detection): they are optional (`#[serde(default)]`) and
+//!   their schemas say so.
 //! - A message that does not read is a [`BadMessage`]: the channel, the message's
 //!   index on it and its log time, and the field (its path, e.g.
-//!   `linearized.ellipse_95.semi_major_km`). There is no NaN for a missing number.
+//!   `linearized.ellipse_95.semi_major_km`).
 //!
 //! Old logs (written before these types): their `/track/observed` and `/track/radar`
 //! read unchanged (a refit of an old log works), `/fit/trajectory`'s extra
@@ -113,8 +121,25 @@ impl<T: JsonSchema> JsonSchema for Nullable<T> {
 
 /// Reads a nullable field that must be present: serde reads a missing `Option`
 /// field as `None`, but a missing field with `deserialize_with` as an error.
-fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Option<T>, D::Error> {
+pub fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    d: D,
+) -> Result<Option<T>, D::Error> {
     Option::<T>::deserialize(d)
+}
+
+/// Reads a number that the writer wrote as null because it was not finite (JSON
+/// has no NaN or infinity, and serde_json writes them as null: an unbounded sigma,
+/// a ratio over zero) back as NaN. For an `f64` field of a type the report and the
+/// log share, with `#[schemars(with = "Nullable<f64>")]`: required, and a number
+/// or null.
+pub fn number_or_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// [`number_or_null`] for a pair, with `#[schemars(with = "[Option<f64>; 2]")]`.
+pub fn pair_or_null<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+    let [a, b] = <[Option<f64>; 2]>::deserialize(d)?;
+    Ok([a.unwrap_or(f64::NAN), b.unwrap_or(f64::NAN)])
 }
 
 /// `Some(x)` for a finite `x`, else `None` (written as JSON null).
@@ -160,10 +185,6 @@ pub const OBSERVED: Channel<foxglove::LocationFix> = Channel::new("/track/observ
 pub const RADAR: Channel<RadarMeasurement> = Channel::new("/track/radar");
 /// The fit's residuals: one per observation.
 pub const RESIDUALS: Channel<Residual> = Channel::new("/fit/residuals");
-/// The detected maneuvers, each at its time.
-pub const MANEUVERS: Channel<Maneuver> = Channel::new("/maneuvers");
-/// The predicted impact, at the impact time.
-pub const IMPACT: Channel<Impact> = Channel::new("/impact");
 /// The fitted density factor along the fitted flight (with the density correction).
 pub const ATMOSPHERE: Channel<AirFactor> = Channel::new("/fit/atmosphere");
 /// The fitted aerodynamic factors along the fitted flight (with the Mach
@@ -218,6 +239,13 @@ impl std::fmt::Display for BadMessage {
 }
 
 impl std::error::Error for BadMessage {}
+
+/// Nanoseconds of `t_s` seconds, the MCAP log time (negative times clamp to zero:
+/// `io::mcap_log::McapLog` shifts a log whose first time is negative, see
+/// `io::mcap_log::LOG_TIME_ORIGIN`).
+pub fn time_ns(t_s: f64) -> u64 {
+    (t_s.max(0.0) * 1e9).round() as u64
+}
 
 /// Seconds of an MCAP log time (ns).
 pub fn log_time_s(t_ns: u64) -> f64 {
@@ -304,7 +332,7 @@ pub mod foxglove {
         /// The time `t_s` seconds after zero (negative times clamp to zero; past
         /// u32 seconds, the largest).
         pub fn from_seconds(t_s: f64) -> Self {
-            let ns = crate::io::mcap_log::time_ns(t_s);
+            let ns = super::time_ns(t_s);
             Time {
                 sec: u32::try_from(ns / 1_000_000_000).unwrap_or(u32::MAX),
                 nsec: (ns % 1_000_000_000) as u32,
@@ -704,202 +732,6 @@ fn bool_or_flag<'de, D: Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
             "{x} is not a flag (true/false, or 0/1)"
         ))),
     }
-}
-
-/// 1-sigma of a maneuver's quantities; null where unbounded.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-pub struct ManeuverSigma {
-    /// Switch time (s).
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub t_s: Option<f64>,
-    /// L/D before.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub lift_to_drag_before: Option<f64>,
-    /// L/D after.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub lift_to_drag_after: Option<f64>,
-    /// Change of L/D.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub lift_to_drag_change: Option<f64>,
-    /// Ballistic coefficient before (kg/m²).
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub ballistic_coefficient_before_kg_m2: Option<f64>,
-    /// Ballistic coefficient after (kg/m²).
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub ballistic_coefficient_after_kg_m2: Option<f64>,
-}
-
-/// The test that accepted a maneuver (the report's `statistic`); a ratio is null
-/// where it is not finite.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-pub struct ManeuverStatistic {
-    /// F ratio of the refit with the switch against the fit without it.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub f_ratio: Option<f64>,
-    /// χ² decrease of that refit.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub delta_chi2: Option<f64>,
-    /// Bonferroni bound on the probability of a false alarm this large.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub p_false_alarm: Option<f64>,
-    /// Candidate times scanned.
-    pub candidates: u64,
-    /// The linearized scan's F ratio at its best candidate.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub scan_f_ratio: Option<f64>,
-    /// The scan's best candidate time (s).
-    pub scan_t_s: f64,
-    /// End of the track window in which it was found (s).
-    pub window_end_s: f64,
-    /// Wald F ratio of the (CL, CD) change across the switch in the final fit.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub final_f_ratio: Option<f64>,
-    /// Its Bonferroni bound on the false-alarm probability.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub final_p_false_alarm: Option<f64>,
-}
-
-/// A detected maneuver: the report's `maneuvers[]` entry.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-pub struct Maneuver {
-    /// Switch time (s).
-    pub t_s: f64,
-    /// The switch time in UTC, when the track gave UTC times.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<String>")]
-    pub time_utc: Option<String>,
-    /// Its 1-sigma (s); null when unbounded.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub sigma_s: Option<f64>,
-    /// The profile-likelihood 95 % interval of the switch time [lo, hi] (s); null
-    /// without one (a `--switch` time; and absent in logs of the previous version).
-    #[serde(default)]
-    pub interval_95_s: Option<[f64; 2]>,
-    /// The 68 % interval likewise.
-    #[serde(default)]
-    pub interval_68_s: Option<[f64; 2]>,
-    /// Altitude there (km, above the model's altitude datum).
-    pub alt_km: f64,
-    /// Speed there (km/s).
-    pub v_km_s: f64,
-    /// L/D before.
-    pub lift_to_drag_before: f64,
-    /// L/D after.
-    pub lift_to_drag_after: f64,
-    /// Relative L/D change (after/before − 1); null when L/D before is 0.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub lift_to_drag_change_rel: Option<f64>,
-    /// Ballistic coefficient before (kg/m²).
-    pub ballistic_coefficient_before_kg_m2: f64,
-    /// Ballistic coefficient after (kg/m²).
-    pub ballistic_coefficient_after_kg_m2: f64,
-    /// 1-sigma of each.
-    pub sigma: ManeuverSigma,
-    /// The test that accepted it; null for a switch given on the command line.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<ManeuverStatistic>")]
-    pub statistic: Option<ManeuverStatistic>,
-}
-
-impl Message for Maneuver {
-    const SCHEMA_NAME: &'static str = "reentry.Maneuver";
-}
-
-/// An ellipse in local north/east (km); null fields when the covariance is not
-/// finite.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-pub struct ImpactEllipse {
-    /// Semi-major axis (km).
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub semi_major_km: Option<f64>,
-    /// Semi-minor axis (km).
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub semi_minor_km: Option<f64>,
-    /// Azimuth of the major axis, clockwise from north (deg, in [0, 180)).
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub major_axis_azimuth_deg: Option<f64>,
-}
-
-/// Spread of the impact (time and local north/east) around the nominal.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-pub struct ImpactSpread {
-    /// 1-sigma of the impact time (s).
-    pub sigma_t_s: f64,
-    /// 1-sigma of the local north offset (km).
-    pub sigma_north_km: f64,
-    /// 1-sigma of the local east offset (km).
-    pub sigma_east_km: f64,
-    /// Correlation of north and east.
-    pub corr_north_east: f64,
-    /// Mean north offset from the nominal (km).
-    pub mean_north_km: f64,
-    /// Mean east offset from the nominal (km).
-    pub mean_east_km: f64,
-    /// Mean impact-time offset from the nominal (s).
-    pub mean_t_s: f64,
-    /// The 95 % ellipse of north/east.
-    pub ellipse_95: ImpactEllipse,
-}
-
-/// The predicted impact: the report's `impact`, and its 95 % ellipses as
-/// [lat_deg, lon_deg] outlines.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-pub struct Impact {
-    /// What the prediction assumes (no further maneuver).
-    pub assumption: String,
-    /// Nominal impact time (s).
-    pub t_s: f64,
-    /// The nominal impact time in UTC, when the track gave UTC times.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<String>")]
-    pub time_utc: Option<String>,
-    /// Nominal impact latitude (deg, geocentric on the model's sphere).
-    pub lat_deg: f64,
-    /// Nominal impact longitude (deg).
-    pub lon_deg: f64,
-    /// WGS-84 geodetic latitude (deg), when the fit's ground is the ellipsoid.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<f64>")]
-    pub lat_geodetic_deg: Option<f64>,
-    /// Spread through the linearized map.
-    pub linearized: ImpactSpread,
-    /// Spread of the Monte-Carlo draws; null without them.
-    #[serde(deserialize_with = "present")]
-    #[schemars(with = "Nullable<ImpactSpread>")]
-    pub monte_carlo: Option<ImpactSpread>,
-    /// Monte-Carlo draws requested.
-    pub samples: u64,
-    /// Seed of the draws.
-    pub seed: u64,
-    /// Draws that did not reach the ground or were rejected.
-    pub failed_samples: u64,
-    /// The linearized 95 % ellipse as [lat_deg, lon_deg] vertices (not closed).
-    pub ellipse_95_linearized_outline: Vec<[f64; 2]>,
-    /// The Monte-Carlo 95 % ellipse likewise; null without the draws (and absent in
-    /// logs of the previous version).
-    #[serde(default)]
-    pub ellipse_95_monte_carlo_outline: Option<Vec<[f64; 2]>>,
-}
-
-impl Message for Impact {
-    const SCHEMA_NAME: &'static str = "reentry.Impact";
 }
 
 #[cfg(test)]

@@ -15,9 +15,11 @@ use rerun::blueprint::{
 };
 use rerun::{RecordingStream, TimeColumn};
 
+use crate::fit::report::ManeuverReport;
 use crate::io::mcap_track::{read_channel, TopicMessages};
 use crate::messages::foxglove::LogLevel;
-use crate::messages::{BadMessage, Channel, Message, IMPACT, LOG, MANEUVERS, OBSERVED, RESIDUALS};
+use crate::messages::{finite, BadMessage, Channel, Message, LOG, OBSERVED, RESIDUALS};
+use crate::runlog::{ImpactMessage, IMPACT, MANEUVERS};
 
 /// The timeline of every entity.
 pub const TIMELINE: &str = "flight_time";
@@ -163,8 +165,8 @@ struct Log {
     state_prefix: &'static str,
     states: Vec<(f64, crate::messages::State)>,
     residuals: Vec<(f64, crate::messages::Residual)>,
-    maneuvers: Vec<(f64, crate::messages::Maneuver)>,
-    impacts: Vec<(f64, crate::messages::Impact)>,
+    maneuvers: Vec<(f64, ManeuverReport)>,
+    impacts: Vec<(f64, ImpactMessage)>,
     logs: Vec<(f64, crate::messages::foxglove::Log)>,
     air: Vec<(f64, crate::messages::AirFactor)>,
     aero: Vec<(f64, crate::messages::AeroFactor)>,
@@ -341,7 +343,7 @@ fn fitted_series(rec: &RecordingStream, log: &Log) -> Result<(), rerun::Recordin
 fn maneuver_marks(
     rec: &RecordingStream,
     enu: &Enu,
-    maneuvers: &[(f64, crate::messages::Maneuver)],
+    maneuvers: &[(f64, ManeuverReport)],
     states: &[(f64, crate::messages::State)],
 ) -> Result<(), rerun::RecordingStreamError> {
     for (t, m) in maneuvers {
@@ -349,7 +351,7 @@ fn maneuver_marks(
         let text = format!(
             "maneuver at t = {:.3} ± {} s{}, h = {:.2} km: L/D {:.4} -> {:.4}",
             m.t_s,
-            or_unbounded(m.sigma_s, 3),
+            or_unbounded(finite(m.sigma_s), 3),
             m.interval_95_s.map_or(String::new(), |[lo, hi]| format!(
                 " (95 % [{lo:.3}, {hi:.3}])"
             )),
@@ -387,9 +389,10 @@ fn maneuver_marks(
 /// The predicted impact: its point and 95 % ellipses on the map, and a log line.
 fn impact_marks(
     rec: &RecordingStream,
-    impacts: &[(f64, crate::messages::Impact)],
+    impacts: &[(f64, ImpactMessage)],
 ) -> Result<(), rerun::RecordingStreamError> {
-    for (t, imp) in impacts {
+    for (t, msg) in impacts {
+        let imp = &msg.prediction;
         rec.set_duration_secs(TIMELINE, *t);
         rec.log(
             "map/impact/nominal",
@@ -400,12 +403,12 @@ fn impact_marks(
         for (name, ring, color) in [
             (
                 "ellipse_95_linearized",
-                Some(&imp.ellipse_95_linearized_outline),
+                Some(&msg.ellipse_95_linearized_outline),
                 0x00AAFFFF_u32,
             ),
             (
                 "ellipse_95_monte_carlo",
-                imp.ellipse_95_monte_carlo_outline.as_ref(),
+                msg.ellipse_95_monte_carlo_outline.as_ref(),
                 0xAA00FFFF_u32,
             ),
         ] {
@@ -428,8 +431,8 @@ fn impact_marks(
             imp.t_s,
             imp.lat_deg,
             imp.lon_deg,
-            or_unbounded(e.semi_major_km, 3),
-            or_unbounded(e.semi_minor_km, 3),
+            or_unbounded(finite(e.semi_major_km), 3),
+            or_unbounded(finite(e.semi_minor_km), 3),
         );
         rec.log(
             "log/impact",

@@ -14,13 +14,14 @@ use std::path::Path;
 use sha2::{Digest, Sha256};
 
 use crate::error::Error;
+use crate::fit::impact::ImpactPrediction;
 use crate::fit::report::FitReport;
+use crate::fit::report::ManeuverReport;
 use crate::fit::FitResult;
 use crate::io::mcap_log::McapLog;
 use crate::messages::foxglove::{Color, LocationFix, Log, PositionCovarianceType, Time, Vector3};
 use crate::messages::{
-    finite, Impact, ImpactEllipse, ImpactSpread, Maneuver, ManeuverSigma, ManeuverStatistic,
-    RadarMeasurement, Residual, State, IMPACT, LOG, MANEUVERS, OBSERVED, RADAR, RESIDUALS,
+    finite, Channel, Message, RadarMeasurement, Residual, State, LOG, OBSERVED, RADAR, RESIDUALS,
 };
 use crate::model::state::idx;
 use crate::track::{Observation, Track};
@@ -36,6 +37,35 @@ pub const TRAJECTORY_COLOR: Color = Color {
     b: 0.0,
     a: 1.0,
 };
+
+/// The detected maneuvers, each at its time: the report's own maneuvers.
+pub const MANEUVERS: Channel<ManeuverReport> = Channel::new("/maneuvers");
+/// The predicted impact, at the impact time: the report's prediction and its
+/// ellipses' outlines.
+pub const IMPACT: Channel<ImpactMessage> = Channel::new("/impact");
+
+impl Message for ManeuverReport {
+    const SCHEMA_NAME: &'static str = "reentry.Maneuver";
+}
+
+/// The predicted impact as the log has it: the report's `impact` (the same type,
+/// the same fields) and its 95 % ellipses as [lat_deg, lon_deg] outlines.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct ImpactMessage {
+    /// The prediction, field for field as the report gives it.
+    #[serde(flatten)]
+    pub prediction: ImpactPrediction,
+    /// The linearized 95 % ellipse as [lat_deg, lon_deg] vertices (not closed).
+    pub ellipse_95_linearized_outline: Vec<[f64; 2]>,
+    /// The Monte-Carlo 95 % ellipse likewise; null without the draws (and absent in
+    /// logs of an earlier version).
+    #[serde(default)]
+    pub ellipse_95_monte_carlo_outline: Option<Vec<[f64; 2]>>,
+}
+
+impl Message for ImpactMessage {
+    const SCHEMA_NAME: &'static str = "reentry.Impact";
+}
 
 /// The `reentry.run` metadata: version, the command line when the run had one
 /// (`command_line`, as the CLI was called), input file and its SHA-256, and
@@ -319,10 +349,10 @@ pub fn log_line(log: &mut McapLog, t_s: f64, level: Level, message: &str) -> Res
 pub struct FitMessages {
     /// One per observation, in track order.
     pub residuals: Vec<Residual>,
-    /// By time.
-    pub maneuvers: Vec<Maneuver>,
+    /// By time: the report's.
+    pub maneuvers: Vec<ManeuverReport>,
     /// When the impact was predicted.
-    pub impact: Option<Impact>,
+    pub impact: Option<ImpactMessage>,
     /// The fitted density factor on the 1-s grid (with the density correction).
     pub atmosphere: Vec<crate::messages::AirFactor>,
     /// The fitted aerodynamic factors on the 1-s grid (with the Mach correction).
@@ -334,7 +364,7 @@ pub struct FitMessages {
 pub fn messages_from_fit(track: &Track, res: &FitResult, report: &FitReport) -> FitMessages {
     FitMessages {
         residuals: residual_messages(track, res),
-        maneuvers: maneuver_messages(report),
+        maneuvers: report.maneuvers.clone(),
         impact: impact_message(report, res.propagator.earth.radius_km),
         atmosphere: air_messages(res),
         aerodynamics: aero_messages(res),
@@ -416,70 +446,11 @@ fn residual_messages(track: &Track, res: &FitResult) -> Vec<Residual> {
         .collect()
 }
 
-/// One `reentry.Maneuver` per detection of the report.
-fn maneuver_messages(report: &FitReport) -> Vec<Maneuver> {
-    report
-        .maneuvers
-        .iter()
-        .map(|m| Maneuver {
-            t_s: m.t_s,
-            time_utc: m.time_utc.clone(),
-            sigma_s: finite(m.sigma_s),
-            interval_95_s: m.interval_95_s,
-            interval_68_s: m.interval_68_s,
-            alt_km: m.alt_km,
-            v_km_s: m.v_km_s,
-            lift_to_drag_before: m.lift_to_drag_before,
-            lift_to_drag_after: m.lift_to_drag_after,
-            lift_to_drag_change_rel: finite(m.lift_to_drag_change_rel),
-            ballistic_coefficient_before_kg_m2: m.ballistic_coefficient_before_kg_m2,
-            ballistic_coefficient_after_kg_m2: m.ballistic_coefficient_after_kg_m2,
-            sigma: ManeuverSigma {
-                t_s: finite(m.sigma.t_s),
-                lift_to_drag_before: finite(m.sigma.lift_to_drag_before),
-                lift_to_drag_after: finite(m.sigma.lift_to_drag_after),
-                lift_to_drag_change: finite(m.sigma.lift_to_drag_change),
-                ballistic_coefficient_before_kg_m2: finite(
-                    m.sigma.ballistic_coefficient_before_kg_m2,
-                ),
-                ballistic_coefficient_after_kg_m2: finite(
-                    m.sigma.ballistic_coefficient_after_kg_m2,
-                ),
-            },
-            statistic: m.statistic.as_ref().map(|s| ManeuverStatistic {
-                f_ratio: finite(s.f_ratio),
-                delta_chi2: finite(s.delta_chi2),
-                p_false_alarm: finite(s.p_false_alarm),
-                candidates: s.candidates as u64,
-                scan_f_ratio: finite(s.scan_f_ratio),
-                scan_t_s: s.scan_t_s,
-                window_end_s: s.window_end_s,
-                final_f_ratio: finite(s.final_f_ratio),
-                final_p_false_alarm: finite(s.final_p_false_alarm),
-            }),
-        })
-        .collect()
-}
-
 /// The report's impact (if predicted) with its ellipses' outlines on the sphere of
 /// `earth_radius_km`.
-fn impact_message(report: &FitReport, earth_radius_km: f64) -> Option<Impact> {
+fn impact_message(report: &FitReport, earth_radius_km: f64) -> Option<ImpactMessage> {
     let r = earth_radius_km;
     report.impact.as_ref().map(|imp| {
-        let spread = |s: &crate::fit::impact::ImpactSpread| ImpactSpread {
-            sigma_t_s: s.sigma_t_s,
-            sigma_north_km: s.sigma_north_km,
-            sigma_east_km: s.sigma_east_km,
-            corr_north_east: s.corr_north_east,
-            mean_north_km: s.mean_north_km,
-            mean_east_km: s.mean_east_km,
-            mean_t_s: s.mean_t_s,
-            ellipse_95: ImpactEllipse {
-                semi_major_km: finite(s.ellipse_95.semi_major_km),
-                semi_minor_km: finite(s.ellipse_95.semi_minor_km),
-                major_axis_azimuth_deg: finite(s.ellipse_95.major_axis_azimuth_deg),
-            },
-        };
         // The ellipse's vertices (72) around its centre; none when not finite.
         let outline = |s: &crate::fit::impact::ImpactSpread| -> Vec<[f64; 2]> {
             let (lat, lon) = crate::fit::impact::point_at_offset(
@@ -501,18 +472,8 @@ fn impact_message(report: &FitReport, earth_radius_km: f64) -> Option<Impact> {
                 Vec::new()
             }
         };
-        Impact {
-            assumption: imp.assumption.clone(),
-            t_s: imp.t_s,
-            time_utc: imp.time_utc.clone(),
-            lat_deg: imp.lat_deg,
-            lon_deg: imp.lon_deg,
-            lat_geodetic_deg: imp.lat_geodetic_deg,
-            linearized: spread(&imp.linearized),
-            monte_carlo: imp.monte_carlo.as_ref().map(spread),
-            samples: imp.samples as u64,
-            seed: imp.seed,
-            failed_samples: imp.failed_samples as u64,
+        ImpactMessage {
+            prediction: imp.clone(),
             ellipse_95_linearized_outline: outline(&imp.linearized),
             ellipse_95_monte_carlo_outline: imp.monte_carlo.as_ref().map(outline),
         }
@@ -535,7 +496,7 @@ pub fn write_fit_log(
     let mut log = McapLog::create(path)?;
     declare(&mut log, "/fit", true, true)?;
     if let Some(imp) = &msgs.impact {
-        log.write(&IMPACT, imp.t_s, imp)?;
+        log.write(&IMPACT, imp.prediction.t_s, imp)?;
     }
     log_track(&mut log, track)?;
     log_trajectory(&mut log, "/fit", traj, 1.0)?;
@@ -561,7 +522,7 @@ pub fn write_fit_log(
         log_line(&mut log, t_end, level, line.trim())?;
     }
     for m in &msgs.maneuvers {
-        let sigma = m.sigma_s.map_or("unbounded".into(), |s| format!("{s:.3}"));
+        let sigma = finite(m.sigma_s).map_or("unbounded".into(), |s| format!("{s:.3}"));
         let interval = m.interval_95_s.map_or(String::new(), |[lo, hi]| {
             format!(" (95 % [{lo:.3}, {hi:.3}])")
         });

@@ -430,12 +430,14 @@ impl Checker<'_> {
                     )?,
                 }
             }
-            Some((other, at)) => return Err(c.err(
-                at,
-                format!(
+            Some((other, at)) => {
+                return Err(c.err(
+                    at,
+                    format!(
                     "earth.gravity must be \"constant\" or \"inverse-square\" (got \"{other}\")"
                 ),
-            )),
+                ))
+            }
         })
     }
 

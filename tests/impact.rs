@@ -105,7 +105,7 @@ fn cases_with(s: &Scenario, density: DensityCorrectionOptions) -> Vec<Case> {
                 &r,
                 &reentry_fit::fit::ImpactOptions {
                     samples: SAMPLES,
-                    seed: seed,
+                    seed,
                 },
             )
             .unwrap();

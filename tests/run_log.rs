@@ -415,6 +415,20 @@ fn predicted_impact_reaches_the_report_plots_log_and_replay() {
         72
     );
     assert!(v["ellipse_95_monte_carlo_outline"].is_array());
+    // One type per output: the logged impact is the report's, field for field (and
+    // the outlines besides); each logged maneuver is the report's maneuver.
+    let mut logged = v.as_object().unwrap().clone();
+    logged.remove("ellipse_95_linearized_outline");
+    logged.remove("ellipse_95_monte_carlo_outline");
+    assert_eq!(&serde_json::Value::Object(logged), imp);
+    let maneuvers: Vec<serde_json::Value> = mcap::MessageStream::new(&buf)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/maneuvers")
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .collect();
+    assert!(!maneuvers.is_empty());
+    assert_eq!(&serde_json::Value::Array(maneuvers), &report["maneuvers"]);
     // And the replay draws it.
     let o = bin(dir.path(), &["replay", "out/run.mcap"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -591,8 +605,8 @@ fn derived_schemas() -> Vec<(&'static str, serde_json::Value)> {
         one::<m::State>(),
         one::<m::RadarMeasurement>(),
         one::<m::Residual>(),
-        one::<m::Maneuver>(),
-        one::<m::Impact>(),
+        one::<reentry_fit::fit::report::ManeuverReport>(),
+        one::<reentry_fit::runlog::ImpactMessage>(),
         one::<m::AirFactor>(),
         one::<m::AeroFactor>(),
     ]
@@ -926,7 +940,8 @@ fn foxglove_schemas_are_exactly_foxglove_s() {
 /// converted; the rest of the log is.
 #[test]
 fn replay_names_a_channel_it_cannot_read_and_converts_the_others() {
-    use reentry_fit::messages::{foxglove::LocationFix, schema, Maneuver};
+    use reentry_fit::fit::report::ManeuverReport as Maneuver;
+    use reentry_fit::messages::{foxglove::LocationFix, schema};
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let mut msgs: Vec<_> = radar_log_messages()

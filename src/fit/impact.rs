@@ -57,14 +57,17 @@ pub const DEFAULT_STEP_FRACTION: f64 = 1e-1;
 pub const ASSUMPTION: &str =
     "no further maneuver after the last track time: the last fitted segment's L/D and CD hold to the ground";
 
-/// A predicted impact: the nominal point and time, and their spread.
-#[derive(Clone, Debug, serde::Serialize)]
+/// A predicted impact: the nominal point and time, and their spread (the report's
+/// `impact`, and in the run log's `reentry.Impact`, `runlog::ImpactMessage`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct ImpactPrediction {
     /// What the prediction assumes ([`ASSUMPTION`]).
     pub assumption: String,
     /// Nominal impact time (s, the track's time scale).
     pub t_s: f64,
     /// The nominal impact time in UTC, when the track gave UTC times.
+    #[serde(deserialize_with = "crate::messages::present")]
+    #[schemars(with = "crate::messages::Nullable<String>")]
     pub time_utc: Option<String>,
     /// Nominal impact latitude (deg, geocentric on the model's sphere).
     pub lat_deg: f64,
@@ -72,11 +75,15 @@ pub struct ImpactPrediction {
     pub lon_deg: f64,
     /// WGS-84 geodetic latitude of the nominal impact (deg), when the fit's ground is
     /// the ellipsoid (`--geodetic wgs84`); `lat_deg` is geocentric.
+    #[serde(deserialize_with = "crate::messages::present")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub lat_geodetic_deg: Option<f64>,
     /// Spread from the fit's covariance through the linearized map J C Jᵀ.
     pub linearized: ImpactSpread,
     /// Spread of the Monte-Carlo draws; None when `samples` is 0 or fewer than two
     /// draws reached the ground.
+    #[serde(deserialize_with = "crate::messages::present")]
+    #[schemars(with = "crate::messages::Nullable<ImpactSpread>")]
     pub monte_carlo: Option<ImpactSpread>,
     /// Monte-Carlo draws requested.
     pub samples: usize,
@@ -89,7 +96,7 @@ pub struct ImpactPrediction {
 }
 
 /// Spread of the impact (time and local north/east) around the nominal.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct ImpactSpread {
     /// 1-sigma of the impact time (s).
     pub sigma_t_s: f64,
@@ -161,13 +168,19 @@ impl ImpactSpread {
 
 /// An ellipse in local north/east (km), by its semi-axes and the azimuth of its
 /// major axis.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct Ellipse {
     /// Semi-major axis (km).
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub semi_major_km: f64,
     /// Semi-minor axis (km).
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub semi_minor_km: f64,
     /// Azimuth of the major axis, clockwise from north (deg, in [0, 180)).
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub major_axis_azimuth_deg: f64,
 }
 

@@ -29,7 +29,8 @@
 //! The 68 % end is where the rescaled shape of its side reaches 1: confirmed by the
 //! refits in scale, not by one of its own.
 
-use serde::Serialize;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
 
 /// Most refits held at a trial end on each side of a switch.
 pub const MAX_REFITS_PER_SIDE: usize = 4;
@@ -44,7 +45,7 @@ pub const LEVEL_68: f64 = 1.0;
 pub const DISAGREEMENT: f64 = 0.3;
 
 /// What ends one side of a switch time's interval.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum IntervalEnd {
     /// The profile reached the level.
@@ -73,7 +74,7 @@ impl IntervalEnd {
 }
 
 /// Where the shape of a profile came from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ShapeSource {
     /// The linearized scan of the fit without the switch.
@@ -85,12 +86,16 @@ pub enum ShapeSource {
 /// The profile-likelihood interval of a function of the drivers other than a switch
 /// time (an L/D or ballistic-coefficient change): its 95 % interval over the switch
 /// time's 95 % interval, against the curvature's.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct ChangeInterval {
     /// The 95 % interval: the change's value at each refit across the switch time's
     /// 95 % interval, widened by 1.96 of its sigma with the switch time held.
+    #[serde(deserialize_with = "crate::messages::pair_or_null")]
+    #[schemars(with = "[Option<f64>; 2]")]
     pub interval_95: [f64; 2],
     /// Its half-width over the curvature's 1.96 sigma.
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub width_over_curvature: f64,
 }
 
@@ -120,7 +125,7 @@ impl ChangeInterval {
 
 /// The profile-likelihood intervals of one switch time (the report's
 /// `maneuvers[].profile`, with `interval_95_s` and `interval_68_s` beside it).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct SwitchProfile {
     /// The best switch time t̂ (s).
     pub t_s: f64,
@@ -132,18 +137,28 @@ pub struct SwitchProfile {
     pub limited_by: [IntervalEnd; 2],
     /// The profile's rise (Δχ² / s²) of the held refit at each 95 % end: 3.84
     /// within the tolerance where the profile ends it, less where a bound does.
+    #[serde(deserialize_with = "crate::messages::pair_or_null")]
+    #[schemars(with = "[Option<f64>; 2]")]
     pub rise_at_ends: [f64; 2],
     /// The curvature's 1-sigma (s), the report's `sigma_s`.
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub curvature_sigma_s: f64,
     /// Each half-width of the 95 % interval over the curvature's 1.96 sigma.
+    #[serde(deserialize_with = "crate::messages::pair_or_null")]
+    #[schemars(with = "[Option<f64>; 2]")]
     pub width_over_curvature: [f64; 2],
     /// Where the shape the refits rescaled came from.
     pub shape: ShapeSource,
     /// Refits made, both sides together.
     pub refits: usize,
     /// The L/D change across the switch over the switch time's interval.
+    #[serde(deserialize_with = "crate::messages::present")]
+    #[schemars(with = "crate::messages::Nullable<ChangeInterval>")]
     pub lift_to_drag_change: Option<ChangeInterval>,
     /// The ballistic-coefficient change (kg/m²).
+    #[serde(deserialize_with = "crate::messages::present")]
+    #[schemars(with = "crate::messages::Nullable<ChangeInterval>")]
     pub ballistic_coefficient_change_kg_m2: Option<ChangeInterval>,
 }
 

@@ -7,7 +7,8 @@
 
 use std::fmt::Write;
 
-use serde::Serialize;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
 
 use super::editing::EditedPoint;
 use super::options::{FitOptions, SigmaSource};
@@ -34,42 +35,63 @@ pub struct SegmentReport {
     pub sigma_flown_lift_to_drag: f64,
 }
 
-/// 1-sigma of a maneuver's quantities.
-#[derive(Clone, Debug, Serialize)]
+/// 1-sigma of a maneuver's quantities (null where unbounded).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct ManeuverSigma {
     /// Switch time (s).
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub t_s: f64,
     /// L/D before.
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub lift_to_drag_before: f64,
     /// L/D after.
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub lift_to_drag_after: f64,
     /// Change of L/D (absolute, after − before).
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub lift_to_drag_change: f64,
     /// Ballistic coefficient before (kg/m²).
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub ballistic_coefficient_before_kg_m2: f64,
     /// Ballistic coefficient after (kg/m²).
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub ballistic_coefficient_after_kg_m2: f64,
 }
 
-/// One detected maneuver (a switch of the schedule).
-#[derive(Clone, Debug, Serialize)]
+/// One detected maneuver (a switch of the schedule): the report's `maneuvers[]`,
+/// and the run log's `reentry.Maneuver` on `/maneuvers` (`runlog::MANEUVERS`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct ManeuverReport {
     /// Switch time (s).
     pub t_s: f64,
     /// The switch time in UTC, when the track gave UTC times.
+    #[serde(deserialize_with = "crate::messages::present")]
+    #[schemars(with = "crate::messages::Nullable<String>")]
     pub time_utc: Option<String>,
     /// Its 1-sigma (s), from the curvature of χ² at the solution (the covariance).
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub sigma_s: f64,
     /// The profile-likelihood 95 % interval of the switch time (s): where χ² with
     /// the switch held there and every other driver refitted rises by 3.84
     /// (fit::profile). May be asymmetric; `profile.limited_by` says when a
     /// neighbouring switch or the track's end stops it. None for a switch given on
-    /// the command line, or when the fit did not converge.
+    /// the command line, or when the fit did not converge (and absent in logs
+    /// before the intervals).
+    #[serde(default)]
     pub interval_95_s: Option<[f64; 2]>,
     /// The 68 % interval (a rise of 1) (s).
+    #[serde(default)]
     pub interval_68_s: Option<[f64; 2]>,
     /// How the intervals were found, and the L/D and ballistic-coefficient changes
-    /// over the switch time's interval.
+    /// over the switch time's interval (absent in logs before the profiles).
+    #[serde(default)]
     pub profile: Option<SwitchProfile>,
     /// Altitude there (km, above the model's altitude datum: the sphere or WGS-84).
     pub alt_km: f64,
@@ -80,6 +102,8 @@ pub struct ManeuverReport {
     /// L/D after.
     pub lift_to_drag_after: f64,
     /// Relative L/D change (after/before − 1).
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub lift_to_drag_change_rel: f64,
     /// Ballistic coefficient before (kg/m²).
     pub ballistic_coefficient_before_kg_m2: f64,
@@ -87,7 +111,9 @@ pub struct ManeuverReport {
     pub ballistic_coefficient_after_kg_m2: f64,
     /// 1-sigma.
     pub sigma: ManeuverSigma,
-    /// The tests that accepted it; absent for a switch given on the command line.
+    /// The tests that accepted it; null for a switch given on the command line.
+    #[serde(deserialize_with = "crate::messages::present")]
+    #[schemars(with = "crate::messages::Nullable<Detection>")]
     pub statistic: Option<Detection>,
 }
 

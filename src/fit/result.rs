@@ -3,7 +3,13 @@
 //! types (or thin views of them); it does not copy them.
 
 use nalgebra::DMatrix;
-use serde::Serialize;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// NaN: the value of a number an earlier log did not write.
+fn nan() -> f64 {
+    f64::NAN
+}
 
 use super::editing::EditedPoint;
 use super::evaluate::{ModelRun, MAX_ROWS};
@@ -18,23 +24,35 @@ use crate::trajectory::Trajectory;
 
 /// A detected switch: the scan that proposed it, the refit that accepted it and the
 /// final test it passed on the whole track (the report's `maneuvers[].statistic`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Detection {
     /// F ratio of the refit with the switch against the fit without it.
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub f_ratio: f64,
     /// χ² decrease of that refit.
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub delta_chi2: f64,
     /// Bonferroni bound on the probability of a false alarm this large.
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub p_false_alarm: f64,
     /// Candidate times scanned.
     pub candidates: usize,
     /// F ratio of the L/D change across the switch in that refit (Wald, F(1, d)),
     /// the test that tells a maneuver from the air when the density correction is
     /// fitted (NaN when it is not).
+    #[serde(default = "nan", deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "Option<f64>")]
     pub lift_to_drag_f_ratio: f64,
     /// Its Bonferroni bound on the false-alarm probability.
+    #[serde(default = "nan", deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "Option<f64>")]
     pub lift_to_drag_p_false_alarm: f64,
     /// The linearized scan's F ratio at its best candidate.
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub scan_f_ratio: f64,
     /// The scan's best candidate time (s).
     pub scan_t_s: f64,
@@ -44,8 +62,12 @@ pub struct Detection {
     /// correction, Wald's test of its L/D change; without, Wald's test of the
     /// change of L/D and CD, or the likelihood ratio of a refit without it where
     /// Wald's test doubts.
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub final_f_ratio: f64,
     /// Its Bonferroni bound on the false-alarm probability.
+    #[serde(deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
     pub final_p_false_alarm: f64,
 }
 

@@ -16,11 +16,7 @@ use mcap::{Attachment, WriteOptions, Writer};
 use crate::error::Error;
 use crate::messages::{Channel, Message};
 
-/// Nanoseconds of `t_s` seconds, the MCAP log time (negative times clamp to zero:
-/// [`McapLog`] shifts a log whose first time is negative, see [`LOG_TIME_ORIGIN`]).
-pub fn time_ns(t_s: f64) -> u64 {
-    (t_s.max(0.0) * 1e9).round() as u64
-}
+pub use crate::messages::time_ns;
 
 /// The metadata record of a log whose times were shifted because some were
 /// negative (MCAP log times are unsigned): key `origin_s`, the time (s, a whole

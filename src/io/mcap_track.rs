@@ -25,7 +25,8 @@ use crate::messages::foxglove::PositionCovarianceType;
 use crate::messages::{
     decode_all, BadMessage, Channel, Message, RadarMeasurement, OBSERVED, RADAR,
 };
-use crate::track::types::{Geodetic, LoadOptions, Observation, Track};
+use crate::track::options::LoadOptions;
+use crate::track::types::{Geodetic, Observation, Track};
 
 /// The MCAP magic that opens and closes a file.
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";

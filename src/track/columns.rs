@@ -10,7 +10,8 @@ use std::path::Path;
 use crate::error::InputError;
 use crate::limits::{self, PositionFix, Quantity, RadarFix, Refused};
 
-use super::types::{Geodetic, LoadOptions, Observation, Track};
+use super::options::LoadOptions;
+use super::types::{Geodetic, Observation, Track};
 
 /// One cell of a row: text (a CSV's field, a string column) or a number (a float
 /// column in memory).
@@ -477,12 +478,14 @@ impl Cells<'_, '_> {
         let cell = self.cell(c)?;
         let text: &str = match &cell {
             Cell::Text(t) => t,
-            Cell::Number(x) => return Err(self.err(
-                c,
-                format!(
+            Cell::Number(x) => {
+                return Err(self.err(
+                    c,
+                    format!(
                     "{x} is a number, not an ISO-8601 UTC time such as 2026-12-13T11:15:38.250Z"
                 ),
-            )),
+                ))
+            }
         };
         // A date alone would read as midnight: a time of day is required.
         if !text.contains(':') {

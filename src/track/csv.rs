@@ -9,7 +9,8 @@ use crate::error::InputError;
 use crate::geodesy;
 
 use super::columns::{Cell, FileLines, Layout};
-use super::types::{utc_field, Geodetic, LoadOptions, Track, DATUM_COMMENT, HEADING_RATE_COMMENT};
+use super::options::LoadOptions;
+use super::types::{utc_field, Geodetic, Track, DATUM_COMMENT, HEADING_RATE_COMMENT};
 
 /// Reads a track CSV with the default options (positions on the model sphere).
 pub fn read_csv(path: &Path) -> Result<Track, InputError> {

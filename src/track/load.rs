@@ -20,7 +20,8 @@ use crate::ccsds;
 use crate::error::{Error, InputError};
 
 use super::columns::{track_from_columns, Column};
-use super::types::{Geodetic, LoadOptions, Track};
+use super::options::LoadOptions;
+use super::types::{Geodetic, Track};
 
 /// Where a track comes from.
 #[derive(Clone, Copy, Debug)]

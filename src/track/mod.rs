@@ -10,12 +10,13 @@
 mod columns;
 mod csv;
 mod load;
+pub(crate) mod options;
 pub(crate) mod types;
 
 pub use columns::{track_from_columns, Cell, Column};
 pub use csv::{parse_csv, parse_csv_with, read_csv, read_csv_with, wrap_lon_rad, write_csv};
 pub use load::{load, Format, Loaded, Source};
+pub use options::LoadOptions;
 pub use types::{
-    parse_utc, utc_at, Geodetic, LoadOptions, Observation, RadarObs, Track, DATUM_COMMENT,
-    HEADING_RATE_COMMENT,
+    parse_utc, utc_at, Geodetic, Observation, RadarObs, Track, DATUM_COMMENT, HEADING_RATE_COMMENT,
 };

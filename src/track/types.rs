@@ -1,11 +1,10 @@
 //! The track's types: [`Track`], its [`Observation`]s (a position, or a radar
-//! measurement with the position it implies), the datum of its positions, what a
-//! reader needs to be told ([`LoadOptions`]), and UTC time stamps. Every reader
-//! imports these from here; it imports no reader.
+//! measurement with the position it implies), the datum of its positions, and UTC
+//! time stamps. Every reader imports these from here; this imports nothing of
+//! the crate but the geodesy of a radar's site.
 
 use std::path::PathBuf;
 
-use crate::ccsds::sites::NamedSite;
 use crate::geodesy::Site;
 
 /// One radar measurement: range, azimuth and elevation (and optionally range rate)
@@ -96,7 +95,7 @@ pub struct Track {
     /// datum and why ([`super::load`]), a reader's corrections and assumptions (a
     /// TDM's light time, an OEM's covariances). A fit's report carries them.
     pub notes: Vec<String>,
-    /// Whether some of its sigmas were given by the options ([`LoadOptions`]'s
+    /// Whether some of its sigmas were given by the options ([`super::LoadOptions`]'s
     /// radar sigmas) rather than by the file.
     pub sigmas_from_options: bool,
 }
@@ -148,126 +147,6 @@ pub const DATUM_COMMENT: &str = "datum:";
 /// The `# heading_rate:` comment line that says which heading-rate sign made a
 /// synthetic track.
 pub const HEADING_RATE_COMMENT: &str = "heading_rate:";
-
-/// What a track file itself may not say, for [`super::load`] and the readers: the
-/// model sphere, the datum of its positions, radar sites, stations and sigmas.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LoadOptions {
-    /// Radius of the model sphere (km).
-    pub radius_km: f64,
-    /// Datum of geodetic positions; None: as the file's `# datum:` line says, and
-    /// WGS-84 when it says nothing (what a sensor writes). `--geodetic` sets it.
-    pub geodetic: Option<Geodetic>,
-    /// Radar site for a CSV track without `site_*` columns (`--site LAT,LON,ALT`).
-    pub site: Option<Site>,
-    /// The stations of a TDM, by participant name (`--site NAME=LAT,LON,ALT`,
-    /// `--sites FILE.toml`).
-    pub stations: Vec<NamedSite>,
-    /// Radar 1-sigmas overriding the file's: range (km), azimuth and elevation
-    /// (rad), range rate (km/s).
-    pub radar_sigma: [Option<f64>; 4],
-}
-
-impl Default for LoadOptions {
-    fn default() -> Self {
-        LoadOptions {
-            radius_km: crate::model::constants::EARTH_RADIUS_KM,
-            geodetic: None,
-            site: None,
-            stations: Vec::new(),
-            radar_sigma: [None; 4],
-        }
-    }
-}
-
-impl LoadOptions {
-    /// Checks the options alone (the radius and every radar sigma positive and
-    /// finite, in the range a file's may have): the messages name the command-line
-    /// options that set the fields.
-    pub fn validate(&self) -> Result<(), crate::error::Error> {
-        use crate::error::Error;
-        use crate::limits;
-        if !(self.radius_km.is_finite() && self.radius_km > 0.0) {
-            return Err(Error::Usage(format!(
-                "the model sphere's radius must be a positive number of km (got {})",
-                self.radius_km
-            )));
-        }
-        let names = [
-            "--sigma-range-km",
-            "--sigma-angle-deg",
-            "--sigma-angle-deg",
-            "--sigma-range-rate-km-s",
-        ];
-        for (k, s) in self.radar_sigma.iter().enumerate() {
-            let Some(s) = *s else { continue };
-            // Angles are held in radians and given in degrees (to nine decimals,
-            // as written).
-            let given = if k == 1 || k == 2 {
-                (s.to_degrees() * 1e9).round() / 1e9
-            } else {
-                s
-            };
-            if !(given.is_finite() && given > 0.0) {
-                return Err(Error::Usage(format!(
-                    "{} must be a positive number (got {given})",
-                    names[k]
-                )));
-            }
-            let (lo, hi, unit) = match k {
-                0 => (limits::MIN_SIGMA_KM, limits::MAX_SIGMA_KM, "km"),
-                1 | 2 => (
-                    limits::MIN_SIGMA_ANGLE_DEG,
-                    limits::MAX_SIGMA_ANGLE_DEG,
-                    "deg",
-                ),
-                _ => (
-                    limits::MIN_SIGMA_RANGE_RATE_KM_S,
-                    limits::MAX_SIGMA_RANGE_RATE_KM_S,
-                    "km/s",
-                ),
-            };
-            limits::in_range(names[k], given, lo, hi, unit).map_err(Error::Usage)?;
-        }
-        Ok(())
-    }
-
-    /// Refuses options that would not act on `track`, read with them: a site or
-    /// radar sigmas for a position track, a site for a track whose `site_*` columns
-    /// name other sites, a range-rate sigma for a track without range rate. (The
-    /// messages name the command-line options that set the fields.)
-    pub fn check_against(&self, track: &Track) -> Result<(), crate::error::Error> {
-        use crate::error::Error;
-        let radar_sigma = self.radar_sigma.iter().any(Option::is_some);
-        if !track.is_radar() {
-            if self.site.is_some() || radar_sigma {
-                return Err(Error::Usage(format!(
-                    "--site and the radar sigma options apply to radar tracks; {} gives positions",
-                    track.source.display()
-                )));
-            }
-            return Ok(());
-        }
-        let site_used = self.site.is_some_and(|s| {
-            track
-                .points
-                .iter()
-                .all(|p| p.radar.is_none_or(|r| r.site == s))
-        });
-        if self.site.is_some() && !site_used {
-            return Err(Error::Usage(format!(
-                "--site: {} gives its sites in site_lat_deg/site_lon_deg/site_alt_km columns; remove the option or the columns",
-                track.source.display()
-            )));
-        }
-        if self.radar_sigma[3].is_some() && !track.has_range_rate() {
-            return Err(Error::Usage(
-                "--sigma-range-rate-km-s: the track has no range_rate_km_s column".into(),
-            ));
-        }
-        Ok(())
-    }
-}
 
 /// The ISO-8601 UTC time (`…Z`) `t_s` SI seconds after the epoch `epoch_utc`
 /// (leap seconds counted, through TAI), or None if the epoch does not parse.
