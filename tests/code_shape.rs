@@ -205,6 +205,29 @@ fn no_function_is_over_150_lines() {
     );
 }
 
+/// The tests run in release mode (the fits are too slow in debug builds), where a
+/// `debug_assert!` is compiled out: a check that never runs. The crate's checks
+/// are `assert!`s (each tested to fire) or tests.
+#[test]
+fn no_debug_assertion_that_never_runs() {
+    let mut found = Vec::new();
+    for dir in ["src", "python/src"] {
+        for f in rust_files(&root().join(dir)) {
+            let text = blank(&std::fs::read_to_string(&f).unwrap());
+            for (i, line) in text.lines().enumerate() {
+                if line.contains("debug_assert") {
+                    found.push(format!(
+                        "{}:{}",
+                        f.strip_prefix(root()).unwrap().display(),
+                        i + 1
+                    ));
+                }
+            }
+        }
+    }
+    assert!(found.is_empty(), "debug assertions: {found:?}");
+}
+
 #[test]
 fn the_counter_sees_functions_and_ignores_strings_and_comments() {
     let src = "fn a() {\n    let s = \"}\";\n    // }\n    let c = '}';\n}\nfn b(x: &str) -> Result<(), String> { Ok(()) }\nfn decl();\n";

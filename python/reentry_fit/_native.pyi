@@ -1,10 +1,11 @@
 """Type stubs of the native module ``reentry_fit._native`` (python/src/lib.rs).
 
-Use the documented wrappers in ``reentry_fit`` instead: these take the command
-line's arguments as strings.
+Use the documented wrappers in ``reentry_fit`` instead: ``fit`` takes the
+wrapper's keyword options as a dict and an in-memory track as a dict of lists;
+``synth`` takes the command line's arguments as strings.
 """
 
-from typing import List, Optional, Tuple, TypedDict
+from typing import Any, Dict, List, Optional, Tuple, TypedDict, Union
 
 __version__: str
 
@@ -17,10 +18,13 @@ class NativeFit(TypedDict):
     residuals: Table
     exit_code: int
 
-def fit(argv: List[str]) -> NativeFit:
-    """Fits a track: ``argv`` is ``reentry-fit fit``'s arguments (the track first).
+def fit(track: Union[str, Dict[str, List[Any]]], datum: Optional[str], options: Dict[str, Any]) -> NativeFit:
+    """Fits a track: a path, or columns (name -> list of floats, or of strings for
+    ``time_utc``) with the ``datum`` of their positions; ``options`` are
+    ``reentry_fit.fit``'s keyword options.
 
-    Raises ValueError (bad input, the CLI's message) or RuntimeError.
+    Raises ValueError (bad input, the CLI's message), TypeError (an unknown
+    option) or RuntimeError.
     """
 
 def simulate(toml_text: str, path: str, step: Optional[float] = None) -> Table:

@@ -610,6 +610,45 @@ mod tests {
         }
     }
 
+    /// Every point of an ephemeris with a covariance takes sigmas (the one nearest
+    /// in time), none without: a track's points all have them or none do.
+    #[test]
+    fn sigmas_are_every_points_or_none() {
+        let r = 6378.0;
+        let states: Vec<EcefState> = (0..5)
+            .map(|i| {
+                let x = [7.0, -0.05, 0.9, 100.0 - i as f64, 0.4, -2.4 + 0.001 * i as f64];
+                let (p, v) = ecef_of_state(&x, r);
+                EcefState {
+                    t_s: i as f64,
+                    p_km: p,
+                    v_km_s: v,
+                }
+            })
+            .collect();
+        let o = OemWriteOptions {
+            object_name: "V".into(),
+            object_id: "X".into(),
+            originator: "T".into(),
+            creation: Epoch::from_gregorian_utc(2026, 1, 1, 0, 0, 0, 0),
+            comments: Vec::new(),
+            encoding: Encoding::Kvn,
+        };
+        let epoch0 = Epoch::from_gregorian_utc(2026, 1, 1, 12, 0, 0, 0);
+        let cov = Matrix6::from_diagonal_element(1e-4);
+        for with_cov in [false, true] {
+            let mut text = Vec::new();
+            let c = with_cov.then(|| (&cov, Vec::new()));
+            write_oem(epoch0, &states, c, &o, &mut text).unwrap();
+            let t = parse_oem(Path::new("t.oem"), &String::from_utf8(text).unwrap(), r)
+                .unwrap()
+                .track;
+            let with = t.points.iter().filter(|p| p.sigma_h_km.is_some()).count();
+            assert_eq!(with, if with_cov { t.points.len() } else { 0 });
+            assert_eq!(t.points.len(), 5);
+        }
+    }
+
     #[test]
     fn lower_triangle_is_row_by_row() {
         let m = Matrix6::from_fn(|i, j| (10 * i.max(j) + i.min(j)) as f64);

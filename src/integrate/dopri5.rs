@@ -385,7 +385,9 @@ impl DenseOutput {
     #[inline(always)]
     fn push<B: StateBuf>(&mut self, t: f64, h: f64, y: &[f64], ynew: &[f64], k: &[B; 7]) {
         let n = y.len();
-        debug_assert_eq!(n, self.dim);
+        // Checked in every build (the tests run in release mode): one comparison a
+        // step of seven right-hand sides.
+        assert_eq!(n, self.dim, "a step of another system's size");
         self.t_starts.push(t);
         self.inv_steps.push(1.0 / h);
         self.t_end = t + h;
@@ -442,7 +444,7 @@ trait StateBuf: Clone + AsRef<[f64]> + AsMut<[f64]> {
 impl<const N: usize> StateBuf for [f64; N] {
     #[inline]
     fn zeros(n: usize) -> Self {
-        debug_assert_eq!(n, N);
+        assert_eq!(n, N, "a fixed-size state of another size");
         [0.0; N]
     }
 }

@@ -80,7 +80,10 @@ impl VariationalDynamics {
         density_col: usize,
         mach_col: usize,
     ) -> Self {
-        debug_assert!(
+        // A check, not a debug assertion: the tests run in release mode. (The fit's
+        // segments never carry the simulator's Mach tables: its own Mach
+        // correction is a column, `mach_col`.)
+        assert!(
             aero.mach.is_none(),
             "the variational equations have no terms for CL/CD factors against Mach"
         );
@@ -325,6 +328,32 @@ impl OdeSystem for VariationalDynamics {
 mod tests {
     use super::*;
     use crate::model::Gravity;
+
+    /// A segment with the simulator's Mach tables is refused: the variational
+    /// equations would fly it without their terms.
+    #[test]
+    #[should_panic(expected = "no terms for CL/CD factors against Mach")]
+    fn a_segment_with_mach_tables_is_refused() {
+        let table = crate::model::spline::NaturalSpline::new(vec![1.0, 10.0], vec![1.0, 1.1]);
+        let aero = Aero {
+            mach: Some(std::sync::Arc::new(crate::model::MachFactors {
+                cl: None,
+                cd: Some(table),
+            })),
+            ..Aero::unbanked(0.6, 1.1)
+        };
+        let _ = VariationalDynamics::new(
+            &Earth::default(),
+            &Vehicle::default(),
+            &aero,
+            HeadingRate::Correct,
+            0,
+            0,
+            0,
+            usize::MAX,
+            usize::MAX,
+        );
+    }
 
     /// The analytic A and B agree with central differences of f.
     #[test]
