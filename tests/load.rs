@@ -299,3 +299,16 @@ fn every_reader_refuses_by_the_same_rule() {
     );
     assert!(bad.unwrap_err().to_string().contains("would be refused by a reader"));
 }
+
+/// The work of the fixture's fit, as docs/model.md ("Work limit"), the README
+/// (`--max-work`) and ARCHITECTURE.md (the corrections' invariant) state it: a
+/// change of the estimator that changes it changes those numbers too.
+#[test]
+fn the_fixture_fit_does_the_work_the_docs_state() {
+    let loaded = load(&root().join(MARV), &LoadOptions::default()).unwrap();
+    let r = fit(&loaded.track, &FitOptions::default()).unwrap();
+    assert_eq!(
+        (r.work.iterations, r.work.integrations, r.work.rhs_evaluations),
+        (115, 218, 155_902)
+    );
+}

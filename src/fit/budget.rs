@@ -17,9 +17,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-/// Default most integrations of one fit (`--max-work`). A 1-Hz fit of thesis-marv
-/// takes 188, a nine-site radar fit 300, central differences 4418: this is more
-/// than ten times what any bundled or tested track needs.
+/// Default most integrations of one fit (`--max-work`). The 1-Hz thesis-marv
+/// fixture's fit takes 218, the README's nine-site radar fit 531: this is more than
+/// ten times what any bundled or tested track needs with the variational
+/// equations (with central differences the fixture's profile intervals reach it).
 pub const DEFAULT_MAX_INTEGRATIONS: usize = 50_000;
 
 /// Default wall-time limit of one fit (s) (`--time-limit`).
