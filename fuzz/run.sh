@@ -12,14 +12,14 @@ cd "$(dirname "${BASH_SOURCE[0]}")"
 secs=${1:-30}
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(track_csv scenario_toml mcap_track trajectory_csv tdm oem fit_small)
+[ ${#targets[@]} -gt 0 ] || targets=(track_csv scenario_toml mcap_track trajectory_csv tdm oem fit_small load)
 export RUSTC_BOOTSTRAP=1
 san=${FUZZ_SANITIZER:-none}
 cargo fuzz build --sanitizer "$san" --release
 for t in "${targets[@]}"; do
     mkdir -p corpus/$t artifacts/$t
     case $t in
-        mcap_track) len=131072 ;;
+        mcap_track|load) len=131072 ;;
         tdm|oem) len=65536 ;;
         *) len=8192 ;;
     esac

@@ -10,7 +10,7 @@ root=..
 c=corpus
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-mkdir -p $c/track_csv $c/scenario_toml $c/mcap_track $c/trajectory_csv $c/tdm $c/oem $c/fit_small
+mkdir -p $c/track_csv $c/scenario_toml $c/mcap_track $c/trajectory_csv $c/tdm $c/oem $c/fit_small $c/load
 # Track CSVs: the fixtures' first rows, as they are and as synth writes a radar track.
 for f in $root/fixtures/*.csv; do
     head -40 "$f" > "$c/track_csv/$(basename "$f")"
@@ -35,6 +35,10 @@ head -30 "$tmp/traj.csv" > $c/trajectory_csv/thesis-marv.csv
 # An MCAP log: the fit of 25 points (its track, trajectory, residuals, report).
 head -28 $root/fixtures/thesis-constant-1hz.csv > "$tmp/short.csv"
 "$bin" "$tmp/short.csv" --log $c/mcap_track/fit.mcap >/dev/null 2>&1 || true
+# `load` reads any of them, by content.
+for t in track_csv mcap_track tdm oem; do
+    cp $c/$t/* $c/load/ 2>/dev/null || true
+done
 # Inputs that once found a bug, kept as regressions (tests/hostile.rs reads them too).
 for d in regressions/*/; do
     t=$(basename "$d")

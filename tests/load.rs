@@ -50,7 +50,12 @@ fn radar_files(dir: &Path) {
             "radar.mcap",
         ],
     );
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 fn stations() -> LoadOptions {
@@ -59,7 +64,12 @@ fn stations() -> LoadOptions {
             &root().join("fixtures/ccsds/sites-marv.toml"),
         )
         .unwrap(),
-        radar_sigma: [Some(0.03), Some(0.02f64.to_radians()), Some(0.02f64.to_radians()), Some(0.001)],
+        radar_sigma: [
+            Some(0.03),
+            Some(0.02f64.to_radians()),
+            Some(0.02f64.to_radians()),
+            Some(0.001),
+        ],
         ..LoadOptions::default()
     }
 }
@@ -95,7 +105,10 @@ fn the_reader_is_chosen_by_the_content_not_the_name() {
         &[
             "orekit-tracking.txt",
             "--sites",
-            root().join("fixtures/ccsds/sites-marv.toml").to_str().unwrap(),
+            root()
+                .join("fixtures/ccsds/sites-marv.toml")
+                .to_str()
+                .unwrap(),
             "--sigma-range-km",
             "0.03",
             "--sigma-angle-deg",
@@ -110,14 +123,23 @@ fn the_reader_is_chosen_by_the_content_not_the_name() {
             "tdm.json",
         ],
     );
-    assert!(matches!(o.status.code(), Some(0) | Some(3)), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        matches!(o.status.code(), Some(0) | Some(3)),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     // The reader's notes are the report's (they were printed on standard error).
     let notes = json(&d.join("tdm.json"))["notes"].to_string();
-    assert!(notes.contains("light time: each measurement refers"), "{notes}");
+    assert!(
+        notes.contains("light time: each measurement refers"),
+        "{notes}"
+    );
     assert!(!String::from_utf8_lossy(&o.stderr).contains("light time"));
     // Another CCSDS message, or another XML document, is refused by its name.
     std::fs::write(d.join("opm.txt"), "CCSDS_OPM_VERS = 2.0\n").unwrap();
-    let e = load(&d.join("opm.txt"), &LoadOptions::default()).unwrap_err().to_string();
+    let e = load(&d.join("opm.txt"), &LoadOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("a CCSDS OPM message"), "{e}");
     // A directory says what to do with it.
     let e = load(d, &LoadOptions::default()).unwrap_err().to_string();
@@ -135,7 +157,12 @@ fn columns_in_memory_read_as_the_csv_does() {
     let columns: Vec<(String, Column)> = header
         .iter()
         .enumerate()
-        .map(|(j, n)| (n.clone(), Column::Numbers(rows.iter().map(|r| r[j]).collect())))
+        .map(|(j, n)| {
+            (
+                n.clone(),
+                Column::Numbers(rows.iter().map(|r| r[j]).collect()),
+            )
+        })
         .collect();
     let memory = load(
         Source::Columns {
@@ -177,7 +204,10 @@ fn columns_in_memory_read_as_the_csv_does() {
 #[test]
 fn the_library_gives_the_clis_report() {
     let dir = tempfile::tempdir().unwrap();
-    let o = run_in(dir.path(), &[root().join(MARV).to_str().unwrap(), "--json", "cli.json"]);
+    let o = run_in(
+        dir.path(),
+        &[root().join(MARV).to_str().unwrap(), "--json", "cli.json"],
+    );
     assert_eq!(o.status.code(), Some(0));
     let cli = json(&dir.path().join("cli.json"));
     // load + fit + report, as a Rust program writes it.
@@ -243,7 +273,12 @@ fn every_reader_refuses_by_the_same_rule() {
     // CSV.
     let csv = std::fs::read_to_string(d.join("radar.csv")).unwrap();
     let mut lines: Vec<String> = csv.lines().map(String::from).collect();
-    let header: Vec<&str> = lines.iter().find(|l| !l.starts_with('#')).unwrap().split(',').collect();
+    let header: Vec<&str> = lines
+        .iter()
+        .find(|l| !l.starts_with('#'))
+        .unwrap()
+        .split(',')
+        .collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
     let (range, site_lat) = (col("range_km"), col("site_lat_deg"));
     let row = lines.iter().position(|l| !l.starts_with('#')).unwrap() + 3;
@@ -256,10 +291,16 @@ fn every_reader_refuses_by_the_same_rule() {
     };
     std::fs::write(d.join("far.csv"), set(&lines, range, "200000")).unwrap();
     let e = err(&d.join("far.csv"), &LoadOptions::default());
-    assert!(e.contains(too_far) && e.contains("column `range_km`"), "{e}");
+    assert!(
+        e.contains(too_far) && e.contains("column `range_km`"),
+        "{e}"
+    );
     std::fs::write(d.join("pole.csv"), set(&lines, site_lat, "90")).unwrap();
     let e = err(&d.join("pole.csv"), &LoadOptions::default());
-    assert!(e.contains(at_pole) && e.contains("column `site_lat_deg`"), "{e}");
+    assert!(
+        e.contains(at_pole) && e.contains("column `site_lat_deg`"),
+        "{e}"
+    );
     lines.clear();
     // TDM: a RANGE of 200 000 km (it was read).
     let tdm = std::fs::read_to_string(d.join("radar.tdm")).unwrap();
@@ -267,7 +308,14 @@ fn every_reader_refuses_by_the_same_rule() {
         .lines()
         .find(|l| l.split('=').next().is_some_and(|k| k.trim() == "RANGE"))
         .unwrap();
-    let far = tdm.replacen(first, &format!("RANGE = {} 200000", first.split_whitespace().nth(2).unwrap()), 1);
+    let far = tdm.replacen(
+        first,
+        &format!(
+            "RANGE = {} 200000",
+            first.split_whitespace().nth(2).unwrap()
+        ),
+        1,
+    );
     std::fs::write(d.join("far.tdm"), far).unwrap();
     let e = err(&d.join("far.tdm"), &stations());
     assert!(e.contains(too_far) && e.contains("RANGE"), "{e}");
@@ -277,12 +325,21 @@ fn every_reader_refuses_by_the_same_rule() {
     assert!(e.contains(too_far) && e.contains("field `range_km`"), "{e}");
     radar_log(&d.join("pole.mcap"), 900.0, 90.0);
     let e = err(&d.join("pole.mcap"), &LoadOptions::default());
-    assert!(e.contains(at_pole) && e.contains("field `site_lat_deg`"), "{e}");
+    assert!(
+        e.contains(at_pole) && e.contains("field `site_lat_deg`"),
+        "{e}"
+    );
     radar_log(&d.join("good.mcap"), 900.0, 28.0);
     assert!(load(&d.join("good.mcap"), &LoadOptions::default()).is_ok());
     // A station at the pole, in a sites file and on the command line.
-    std::fs::write(d.join("pole.toml"), "[[site]]\nname = \"P\"\nlat_deg = 90\nlon_deg = 0\nalt_km = 0\n").unwrap();
-    let e = reentry_fit::ccsds::sites::read_sites_toml(&d.join("pole.toml")).unwrap_err().to_string();
+    std::fs::write(
+        d.join("pole.toml"),
+        "[[site]]\nname = \"P\"\nlat_deg = 90\nlon_deg = 0\nalt_km = 0\n",
+    )
+    .unwrap();
+    let e = reentry_fit::ccsds::sites::read_sites_toml(&d.join("pole.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains(at_pole), "{e}");
     let o = run_in(d, &["radar.csv", "--site", "90,0,0"]);
     assert_eq!(o.status.code(), Some(2));
@@ -297,7 +354,10 @@ fn every_reader_refuses_by_the_same_rule() {
             ..common::sampling(100.0, 0.05, 1)
         },
     );
-    assert!(bad.unwrap_err().to_string().contains("would be refused by a reader"));
+    assert!(bad
+        .unwrap_err()
+        .to_string()
+        .contains("would be refused by a reader"));
 }
 
 /// The work of the fixture's fit, as docs/model.md ("Work limit"), the README
@@ -308,7 +368,62 @@ fn the_fixture_fit_does_the_work_the_docs_state() {
     let loaded = load(&root().join(MARV), &LoadOptions::default()).unwrap();
     let r = fit(&loaded.track, &FitOptions::default()).unwrap();
     assert_eq!(
-        (r.work.iterations, r.work.integrations, r.work.rhs_evaluations),
+        (
+            r.work.iterations,
+            r.work.integrations,
+            r.work.rhs_evaluations
+        ),
         (115, 218, 155_902)
+    );
+}
+
+/// What only the command line used to check is the library's: the impact's draws
+/// (a huge count tried to allocate every draw), the radar sigmas' signs, the
+/// options of a fit (before any file is read).
+#[test]
+fn the_library_makes_the_checks_the_command_line_made() {
+    use reentry_fit::fit::{predict_impact, ImpactOptions};
+    let loaded = load(&root().join(MARV), &LoadOptions::default()).unwrap();
+    let r = fit(
+        &loaded.track,
+        &FitOptions {
+            max_maneuvers: 0,
+            ..FitOptions::default()
+        },
+    )
+    .unwrap();
+    let e = predict_impact(
+        &r,
+        &ImpactOptions {
+            samples: usize::MAX,
+            seed: 1,
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("--samples") && e.contains("1000000"), "{e}");
+    let e = load(
+        &root().join(MARV),
+        &LoadOptions {
+            radar_sigma: [Some(-1.0), None, None, None],
+            ..LoadOptions::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert_eq!(e, "--sigma-range-km must be a positive number (got -1)");
+    let bad = FitOptions {
+        false_alarm: 2.0,
+        ..FitOptions::default()
+    };
+    assert!(bad.clone().validated().is_err());
+    let a = Analysis {
+        fit: bad,
+        ..Analysis::default()
+    };
+    let e = a.run("no/such/file.csv", None).unwrap_err().to_string();
+    assert!(
+        e.contains("--false-alarm"),
+        "refused before the file is read: {e}"
     );
 }

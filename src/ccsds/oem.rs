@@ -617,7 +617,14 @@ mod tests {
         let r = 6378.0;
         let states: Vec<EcefState> = (0..5)
             .map(|i| {
-                let x = [7.0, -0.05, 0.9, 100.0 - i as f64, 0.4, -2.4 + 0.001 * i as f64];
+                let x = [
+                    7.0,
+                    -0.05,
+                    0.9,
+                    100.0 - i as f64,
+                    0.4,
+                    -2.4 + 0.001 * i as f64,
+                ];
                 let (p, v) = ecef_of_state(&x, r);
                 EcefState {
                     t_s: i as f64,
