@@ -61,7 +61,14 @@ impl Analysis {
         self.load.validate()?;
         self.fit.validate()?;
         if let Some(i) = &self.impact {
-            i.validate().map_err(|e| Error::Usage(e.to_string()))?;
+            i.validate()?;
+        }
+        // One sphere: the positions are read onto the one the fit flies over.
+        if self.load.radius_km != self.fit.earth.radius_km {
+            return Err(Error::Usage(format!(
+                "the track is read onto a sphere of {} km (LoadOptions::radius_km) and fitted over one of {} km (FitOptions::earth): give both the same radius",
+                self.load.radius_km, self.fit.earth.radius_km
+            )));
         }
         Ok(())
     }

@@ -3,8 +3,9 @@
 //! the Dask example's workers through the Python bindings).
 //!
 //! - The inputs are files, directories (every track file under them: `.csv`,
-//!   `.mcap`, `.tdm`, `.oem`, and `.kvn`/`.xml` files that hold a CCSDS TDM or
-//!   OEM) or glob patterns, sorted and deduplicated. Each is read and fitted by
+//!   `.mcap`, `.tdm`, `.oem`, and any other file whose content is a CCSDS TDM or
+//!   OEM or an MCAP log) or glob patterns (every file they match), sorted and
+//!   deduplicated. Each is read and fitted by
 //!   [`Analysis::run`] with one [`Analysis`], so a track fitted here gets the
 //!   report `reentry-fit fit --json` writes.
 //! - Rayon runs the tracks on a pool of `--jobs` threads (default: the available
@@ -260,21 +261,24 @@ pub struct Input {
     pub name: String,
 }
 
-/// Whether the file at `path` holds a CCSDS message that is a track (a TDM or an
-/// OEM), by its content.
-fn is_ccsds_track(path: &Path) -> bool {
+/// Whether the file at `path` holds a track in a format that says so by its
+/// content (a CCSDS TDM or OEM, an MCAP log), whatever its name.
+fn holds_a_message(path: &Path) -> bool {
     use std::io::Read;
     let mut head = Vec::new();
     let read = std::fs::File::open(path).and_then(|f| f.take(64 * 1024).read_to_end(&mut head));
     read.is_ok()
         && matches!(
             crate::track::Format::of(&head),
-            Ok(crate::track::Format::Tdm | crate::track::Format::Oem)
+            Ok(crate::track::Format::Tdm | crate::track::Format::Oem | crate::track::Format::Mcap)
         )
 }
 
-/// Whether a directory's file at `path` is a track file: by its extension, and
-/// for `.kvn`/`.xml` by its content.
+/// Whether a directory's file at `path` is a track file: a `.csv`, `.mcap`,
+/// `.tdm` or `.oem`, or any other (not hidden) file whose content is a TDM, an OEM
+/// or an MCAP log (an Orekit TDM named `.txt`, a GMAT ephemeris named `.eph`). A
+/// file of another name that would read only as a CSV is left out: a directory
+/// holds READMEs and reports too.
 fn is_track_file(path: &Path) -> bool {
     let hidden = path
         .file_name()
@@ -287,8 +291,7 @@ fn is_track_file(path: &Path) -> bool {
     !hidden
         && match ext.as_deref() {
             Some("csv" | "mcap" | "tdm" | "oem") => true,
-            Some("kvn" | "xml") => is_ccsds_track(path),
-            _ => false,
+            _ => holds_a_message(path),
         }
 }
 
@@ -316,7 +319,8 @@ pub fn expand_inputs(specs: &[String], out_dir: &Path) -> Result<Vec<Input>, Err
             let before = files.len();
             for m in matches {
                 let p = m.map_err(|e| Error::Usage(format!("{spec}: {e}")))?;
-                if p.is_file() && is_track_file(&p) {
+                // A pattern names its files: each is a track, read by its content.
+                if p.is_file() {
                     files.push(p);
                 }
             }
@@ -426,7 +430,11 @@ fn process(input: &Input, out_dir: &Path, analysis: &Analysis, options_sha256: &
             path: dir.clone(),
             source,
         })?;
-        let outcome = analysis.run(&input.path, None)?;
+        // The bytes hashed are the bytes fitted.
+        let bytes = bytes.as_ref().map_err(|e| {
+            crate::error::InputError::whole_file(&input.path, format!("cannot read track: {e}"))
+        })?;
+        let outcome = analysis.run(crate::track::Source::bytes(&input.path, bytes), None)?;
         write_atomically(&dir.join("report.json"), |w| {
             write_report_json(&outcome.report, w)
         })?;

@@ -152,6 +152,10 @@ pub enum Error {
     /// A fit could not be carried out: exit code 1.
     #[error("fit failed: {0}")]
     Fit(String),
+    /// No impact could be predicted: exit code 2 for options that cannot be used
+    /// (the draws), 1 otherwise.
+    #[error("{0}")]
+    Impact(#[from] ImpactError),
     /// A replay could not be recorded: exit code 1.
     #[error("replay failed: {0}")]
     Replay(String),
@@ -165,9 +169,30 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input(_) | Error::Usage(_) => EXIT_BAD_INPUT,
+            Error::Impact(ImpactError::Options(_)) => EXIT_BAD_INPUT,
+            Error::Impact(_) => EXIT_FAILURE,
             Error::Output { .. } | Error::Integration(_) | Error::Fit(_) | Error::Replay(_) => {
                 EXIT_FAILURE
             }
         }
     }
+}
+
+/// Why no impact could be predicted.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ImpactError {
+    /// The integration of the fitted flight failed.
+    #[error(transparent)]
+    Integrate(#[from] crate::integrate::IntegrateError),
+    /// The options are not usable (bad input, exit code 2).
+    #[error("{0}")]
+    Options(String),
+    /// The fit cannot be flown to the ground (what, and from when).
+    #[error("no impact predicted: {what} (t = {t_s} s)")]
+    Unusable {
+        /// Time it refers to (s).
+        t_s: f64,
+        /// What is wrong.
+        what: String,
+    },
 }

@@ -15,7 +15,7 @@
 //!     max_maneuvers: 4,
 //!     ..FitOptions::default()
 //! }
-//! .validated()?; // every check the command line makes
+//! .validated()?; // the command line's checks of these options
 //! let result = fit(&loaded.track, &options)?;
 //! let report = FitReport::from(&result);
 //! assert_eq!(report.maneuvers.len(), 3);
@@ -26,8 +26,9 @@
 //! ```
 //!
 //! [`Analysis`] does the three steps at once (and the impact prediction, when
-//! asked), as `reentry-fit fit`, `batch` and the Python bindings do;
-//! [`outputs::Outputs`] writes what the command line writes.
+//! asked; [`Analysis::validate`] checks every option, the load's and the impact's
+//! too), as `batch` does; [`outputs::Outputs::run`] also writes what the command
+//! line writes, as `reentry-fit fit` and the Python bindings do.
 //!
 //! # Layers
 //!

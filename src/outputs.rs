@@ -7,7 +7,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use crate::analysis::Outcome;
+use crate::analysis::{Analysis, Outcome};
 use crate::ccsds::fit_outputs::{self, CcsdsOutputs};
 use crate::error::Error;
 use crate::fit::report::FitReport;
@@ -51,6 +51,25 @@ impl Outputs {
     /// without the impact, CCSDS messages without calendar times.
     pub fn check(&self, track: &crate::track::Track, predict_impact: bool) -> Result<(), Error> {
         fit_outputs::check(&self.ccsds, track, predict_impact)
+    }
+
+    /// The whole of a fit that writes: `analysis` checked, the track of `source`
+    /// loaded, these outputs checked against it (before the fit: an RDM without an
+    /// impact, CCSDS messages without calendar times), the analysis run
+    /// (`observer` sees the fit's progress) and the outputs written. What
+    /// `reentry-fit fit` and the Python bindings do.
+    pub fn run<'a>(
+        &self,
+        analysis: &Analysis,
+        source: impl Into<crate::track::Source<'a>>,
+        observer: Option<std::sync::Arc<dyn crate::fit::FitObserver>>,
+    ) -> Result<Outcome, Error> {
+        analysis.validate()?;
+        let track = crate::track::load(source, &analysis.load)?.track;
+        self.check(&track, analysis.impact.is_some())?;
+        let outcome = analysis.run_track(track, observer)?;
+        self.write(&outcome)?;
+        Ok(outcome)
     }
 
     /// Writes every output asked for of `outcome`.

@@ -695,7 +695,9 @@ fn the_datum_line_is_written_honoured_and_overridden_and_the_report_says_why() {
     )
     .unwrap();
     assert_eq!(with.datum, Some(Geodetic::Sphere));
-    assert_eq!(without.datum, None);
+    // Without the line the track is read as WGS-84, and says why.
+    assert_eq!(without.datum, Some(Geodetic::Wgs84));
+    assert!(without.datum_reason.unwrap().contains("no `# datum:` line"));
     // Without the line the numbers are WGS-84 geodetic: a different place on the sphere.
     assert!((with.points[0].alt_km - without.points[0].alt_km).abs() > 1.0);
     let dir = tempfile::tempdir().unwrap();

@@ -144,6 +144,37 @@ fn the_reader_is_chosen_by_the_content_not_the_name() {
     // A directory says what to do with it.
     let e = load(d, &LoadOptions::default()).unwrap_err().to_string();
     assert!(e.contains("reentry-fit batch"), "{e}");
+    // A message whose first line is damaged is not read as a CSV without columns.
+    let tdm = std::fs::read_to_string(d.join("radar.tdm")).unwrap();
+    std::fs::write(
+        d.join("damaged.tdm"),
+        tdm.replacen("CCSDS_TDM_VERS", "CCSDS_TDM_VRES", 1),
+    )
+    .unwrap();
+    let e = load(&d.join("damaged.tdm"), &stations())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("named as a CCSDS TDM") && !e.contains("t_s"),
+        "{e}"
+    );
+    // batch finds a TDM by its content in a directory, and takes a glob's files as
+    // given; a README beside it is not a track.
+    let tracks = d.join("tracks");
+    std::fs::create_dir(&tracks).unwrap();
+    std::fs::copy(d.join("radar.tdm"), tracks.join("orekit.txt")).unwrap();
+    std::fs::write(tracks.join("README.md"), "# notes\n").unwrap();
+    let found =
+        reentry_fit::batch::expand_inputs(&[tracks.display().to_string()], &d.join("out")).unwrap();
+    assert_eq!(found.len(), 1, "{found:?}");
+    assert!(found[0].path.ends_with("orekit.txt"));
+    let glob = format!("{}/*.txt", tracks.display());
+    assert_eq!(
+        reentry_fit::batch::expand_inputs(&[glob], &d.join("out"))
+            .unwrap()
+            .len(),
+        1
+    );
 }
 
 #[test]
@@ -218,11 +249,12 @@ fn the_library_gives_the_clis_report() {
     // The same through an Analysis.
     let outcome = Analysis::default().run(&root().join(MARV), None).unwrap();
     assert_eq!(serde_json::to_value(&outcome.report).unwrap(), cli);
-    // The datum note comes from the load, first among the track's.
-    assert_eq!(
-        loaded.notes()[0],
-        "Datum: sphere (the track's `# datum: sphere` line)."
-    );
+    // The datum and why come from the load, and the report says them.
+    assert_eq!(loaded.datum_reason, "the track's `# datum: sphere` line");
+    assert!(loaded.notes().is_empty(), "{:?}", loaded.notes());
+    assert!(report["notes"]
+        .to_string()
+        .contains("Datum: sphere (the track's `# datum: sphere` line)."));
 }
 
 /// Writes an MCAP log of one radar point's track (three points) with the radar

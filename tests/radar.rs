@@ -304,7 +304,7 @@ fn bad_radar_and_utc_input_is_refused_with_its_place() {
             &[],
             "dateonly.csv:2:1: column `time_utc` (field 1): \"2026-12-13\" has no time of day",
         ),
-        ("site.csv", radar_row, &["--site", "10,10,0"], "remove the option or the columns"),
+        ("site.csv", radar_row, &["--site", "10,10,0"], "remove the option or the track's sites"),
         (
             "utc.csv",
             "# comment\ntime_utc,lat_deg,lon_deg,alt_km\n2026-12-13T11:15:38Z,25,-140,120\n2026-12-13T11:15:39Z,25,-140,119\n2026-13-13T11:15:40Z,25,-140,118\n",
@@ -402,7 +402,14 @@ fn wgs84_positions_convert_exactly_to_the_model_sphere() {
     }
     assert!(worst < 1e-8, "converted points {worst} km off");
     assert!(naive_worst > 5.0, "the datum matters: {naive_worst} km");
-    // And the fit of the converted track is the fit of the sphere track.
+    // And the fit of the converted track is the fit of the sphere track, over the
+    // air and ground the sphere's flight flew (the reader gives the track the
+    // datum of its positions, WGS-84, which a fit would fly its air on).
+    assert_eq!(wgs.datum, Some(Geodetic::Wgs84));
+    let wgs = reentry_fit::track::Track {
+        datum: Some(Geodetic::Sphere),
+        ..wgs
+    };
     let opts = FitOptions {
         heading: s.propagator.heading_rate,
         ..FitOptions::default()

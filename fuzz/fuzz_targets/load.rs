@@ -25,7 +25,7 @@ fuzz_target!(|data: &[u8]| {
     let t = &loaded.track;
     assert!(!t.points.is_empty());
     assert_eq!(t.datum, Some(loaded.datum));
-    assert!(t.notes[0].starts_with("Datum: "));
+    assert!(t.datum_reason.is_some());
     for w in t.points.windows(2) {
         assert!(w[1].t_s >= w[0].t_s, "times not in order");
     }

@@ -44,7 +44,7 @@ import numpy as np
 
 from . import _native
 
-__all__ = ["fit", "simulate", "synth", "FitResult", "SynthResult", "argv", "__version__"]
+__all__ = ["fit", "simulate", "synth", "FitResult", "SynthResult", "__version__"]
 
 __version__: str = _native.__version__
 
@@ -79,11 +79,13 @@ def _value(v: Any) -> str:
     return str(v)
 
 
-def argv(**options: Any) -> List[str]:
-    """The command-line arguments that keyword ``options`` stand for.
+def _argv(**options: Any) -> List[str]:
+    """The command-line arguments that :func:`synth`'s keyword ``options`` stand for
+    (``reentry-fit synth`` writes files, and takes its arguments as text; :func:`fit`
+    reads its keywords into the library's options, with no command line).
 
-    >>> argv(sigma_km=0.05, predict_impact=True, switch=[400.0, 800.0], fix={"cd": 1.3})
-    ['--sigma-km', '0.05', '--predict-impact', '--switch', '400.0', '--switch', '800.0', '--fix', 'cd=1.3']
+    >>> _argv(sigma_km=0.05, radar=[(28, -134, 0)], t_end=600.0)
+    ['--sigma-km', '0.05', '--radar', '28,-134,0', '--t-end', '600.0']
     """
     out: List[str] = []
     for key, value in options.items():
@@ -193,9 +195,24 @@ def _columns(track: Any) -> Dict[str, list]:
     for name, values in items:
         if values.dtype.kind in "fiub":
             out[name] = values.astype(float).tolist()
+        elif values.dtype.kind == "M":
+            # datetime64 (a parsed time_utc column): ISO-8601 UTC text, to the ns.
+            out[name] = [s + "Z" for s in np.datetime_as_string(values.astype("datetime64[ns]"), unit="ns")]
+        elif values.dtype == object and len(values) and hasattr(values[0], "isoformat"):
+            # Timestamps or datetimes: UTC when they say nothing.
+            out[name] = [_iso_utc(x) for x in values]
         else:
             out[name] = [str(x) for x in values.tolist()]
     return out
+
+
+def _iso_utc(t: Any) -> str:
+    """A datetime or Timestamp as ISO-8601 UTC text (naive times are UTC)."""
+    if getattr(t, "tzinfo", None) is not None:
+        import datetime as _dt
+
+        t = t.astimezone(_dt.timezone.utc).replace(tzinfo=None)
+    return t.isoformat() + "Z"
 
 
 def fit(track: Union[str, "os.PathLike[str]", Any], *, datum: Optional[str] = None, **options: Any) -> FitResult:
@@ -386,5 +403,5 @@ def synth(
         if "radar" in options and options["radar"] and isinstance(options["radar"][0], (int, float)):
             options["radar"] = [options["radar"]]
         args = [str(scenario_path), "--dt", _value(dt), "--seed", _value(seed), "--out", str(track_path)]
-        _native.synth(args + argv(**options))
+        _native.synth(args + _argv(**options))
         return SynthResult(track_path, keep)

@@ -13,8 +13,6 @@ Scenario = Union[str, "os.PathLike[str]", Mapping[str, Any]]
 
 POSITION_COLUMNS: tuple
 
-def argv(**options: Any) -> List[str]: ...
-
 class FitResult:
     report: Dict[str, Any]
     trajectory: Table

@@ -31,7 +31,7 @@ use reentry_fit::fit::{Fixed, JacobianMethod};
 use reentry_fit::io::{residuals_csv, trajectory_csv};
 use reentry_fit::model::{constants, Gravity, HeadingRate};
 use reentry_fit::outputs::{write_report_json, Outputs};
-use reentry_fit::track::{load, Column, Geodetic, Source};
+use reentry_fit::track::{Column, Geodetic, Source};
 
 /// `reentry-fit synth`'s arguments, parsed from a list of strings.
 #[derive(Debug, Parser)]
@@ -505,13 +505,9 @@ impl Keywords<'_> {
             c.originator = s;
         }
         // As the command line does: a reproducible date when SOURCE_DATE_EPOCH says.
-        c.creation = std::env::var("SOURCE_DATE_EPOCH")
-            .ok()
-            .and_then(|s| s.trim().parse::<f64>().ok())
-            .map(|s| {
-                hifitime::Epoch::from_unix_seconds(s.floor())
-                    .to_time_scale(hifitime::TimeScale::UTC)
-            });
+        c.creation = Some(reentry_fit::ccsds::fit_outputs::creation_date(
+            std::env::var("SOURCE_DATE_EPOCH").ok().as_deref(),
+        ));
         Ok(o)
     }
 }
@@ -572,7 +568,6 @@ fn fit(
     };
     let out = py
         .detach(|| {
-            analysis.validate()?;
             let source = match &input {
                 Input::File(p) => Source::Path(p),
                 Input::Memory(columns) => Source::Columns {
@@ -581,11 +576,7 @@ fn fit(
                     datum,
                 },
             };
-            let track = load(source, &analysis.load)?.track;
-            outputs.check(&track, analysis.impact.is_some())?;
-            let outcome = analysis.run_track(track, None)?;
-            outputs.write(&outcome)?;
-            fitted(&outcome)
+            fitted(&outputs.run(&analysis, source, None)?)
         })
         .map_err(py_err)?;
     let d = PyDict::new(py);
@@ -650,10 +641,18 @@ fn json_to_toml(json: String) -> PyResult<String> {
     toml::to_string(&value).map_err(|e| PyValueError::new_err(format!("not a TOML table: {e}")))
 }
 
+/// The keywords `fit` takes (the command line's fit options, `_` for `-`):
+/// `python/tests/test_fit.py` checks they are `reentry-fit fit`'s.
+#[pyfunction]
+fn fit_keywords() -> Vec<&'static str> {
+    KEYWORDS.to_vec()
+}
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fit, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(synth, m)?)?;
     m.add_function(wrap_pyfunction!(json_to_toml, m)?)?;

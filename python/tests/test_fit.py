@@ -80,9 +80,15 @@ def test_a_dataframe_and_arrays_give_the_files_result(from_file):
 
 
 def test_options_map_to_the_command_line(cli, tmp_path):
-    assert reentry_fit.argv(sigma_km=0.05, predict_impact=True, switch=[400.0, 800.0], fix={"cd": 1.3}) == [
-        "--sigma-km", "0.05", "--predict-impact", "--switch", "400.0", "--switch", "800.0", "--fix", "cd=1.3",
-    ]
+    from reentry_fit import _native
+
+    # The keywords are exactly the CLI's fit options (`_` for `-`).
+    help_text = cli("fit", "--help", check=0).stdout
+    import re
+
+    flags = {f[2:].replace("-", "_") for f in re.findall(r"--[a-z][a-z0-9-]+", help_text)}
+    flags -= {"help", "verbose"}
+    assert set(_native.fit_keywords()) == flags, (set(_native.fit_keywords()) ^ flags)
     out = tmp_path / "cli.json"
     cli(FIXTURE, "--json", out, "--max-maneuvers", "2", "--switch", "400", "--atmosphere", "us76", check=3)
     r = reentry_fit.fit(FIXTURE, max_maneuvers=2, switch=[400], atmosphere="us76", json=tmp_path / "py.json")

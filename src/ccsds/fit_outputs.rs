@@ -61,6 +61,16 @@ impl CcsdsOutputs {
     }
 }
 
+/// CREATION_DATE from a `SOURCE_DATE_EPOCH` value (Unix seconds, so that a run
+/// can be reproduced byte for byte): the front ends read the variable and pass
+/// it here; None (unset or not a number) is now.
+pub fn creation_date(source_date_epoch: Option<&str>) -> Epoch {
+    source_date_epoch
+        .and_then(|s| s.trim().parse::<f64>().ok())
+        .map(|s| Epoch::from_unix_seconds(s.floor()).to_time_scale(TimeScale::UTC))
+        .unwrap_or_else(now)
+}
+
 /// The current time (UTC), to the second.
 fn now() -> Epoch {
     let unix_s = std::time::SystemTime::now()

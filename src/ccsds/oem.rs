@@ -344,7 +344,7 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
     Ok(OemTrack {
         track: Track {
             epoch_utc: Some(super::track_epoch_text(e0)),
-            ..Track::new(path.to_path_buf(), points)
+            ..super::tdm::ccsds_track(path, points)
         },
         notes,
     })

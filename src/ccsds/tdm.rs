@@ -60,6 +60,18 @@ use crate::geodesy::Site;
 use crate::limits::{self, Quantity, RadarFix};
 use crate::track::types::{Observation, Track};
 
+/// A track read from a CCSDS message: its positions are not geodetic, so its datum
+/// is the sphere's unless the load options say otherwise (`track::load`).
+pub(crate) fn ccsds_track(path: &Path, points: Vec<Observation>) -> Track {
+    let (datum, why) =
+        crate::track::types::datum_in_force(None, None, crate::track::types::Format::Tdm);
+    Track {
+        datum: Some(datum),
+        datum_reason: Some(why),
+        ..Track::new(path.to_path_buf(), points)
+    }
+}
+
 /// What a TDM does not say: where the stations stand, the sigmas, the model sphere.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TdmReadOptions {
@@ -211,7 +223,7 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
     Ok(TdmTrack {
         track: Track {
             epoch_utc: Some(super::track_epoch_text(epoch0)),
-            ..Track::new(path.to_path_buf(), points)
+            ..ccsds_track(path, points)
         },
         notes,
     })

@@ -15,7 +15,8 @@ use super::fit::FitOptionArgs;
 #[derive(Debug, Args)]
 pub struct BatchArgs {
     /// Tracks: files, directories (their track files, recursively: .csv, .mcap,
-    /// .tdm, .oem, CCSDS .kvn/.xml) or glob patterns (quoted, e.g. 'runs/*.csv').
+    /// .tdm, .oem, and any file that holds a CCSDS TDM or OEM or an MCAP log) or
+    /// glob patterns (quoted, e.g. 'runs/*.txt': every file they match).
     #[arg(required = true, value_name = "TRACKS")]
     pub tracks: Vec<String>,
     /// Write each track's report.json under DIR/NAME/, and DIR/summary.csv and

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use hifitime::{Epoch, TimeScale};
+use hifitime::Epoch;
 use reentry_fit::ccsds::fit_outputs::encoding_for;
 use reentry_fit::ccsds::oem::{self, EcefState, OemWriteOptions};
 use reentry_fit::ccsds::sites::{self, NamedSite};
@@ -96,15 +96,9 @@ pub fn split_sites(values: &[String]) -> Result<(Option<Site>, Vec<NamedSite>), 
 /// CREATION_DATE of the messages: `SOURCE_DATE_EPOCH` (Unix seconds) when set, so
 /// that a run can be reproduced byte for byte, else the current time (UTC).
 pub fn creation_date() -> Epoch {
-    let unix_s = std::env::var("SOURCE_DATE_EPOCH")
-        .ok()
-        .and_then(|s| s.trim().parse::<f64>().ok())
-        .unwrap_or_else(|| {
-            std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0.0, |d| d.as_secs() as f64)
-        });
-    Epoch::from_unix_seconds(unix_s.floor()).to_time_scale(TimeScale::UTC)
+    reentry_fit::ccsds::fit_outputs::creation_date(
+        std::env::var("SOURCE_DATE_EPOCH").ok().as_deref(),
+    )
 }
 
 /// Refuses synth's CCSDS options that cannot act, before anything is written.

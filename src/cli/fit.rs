@@ -13,18 +13,19 @@ use reentry_fit::fit::impact::ImpactOptions;
 use reentry_fit::fit::lm::IterationRecord;
 use reentry_fit::fit::{FitObserver, FitOptions, Fixed};
 use reentry_fit::outputs::Outputs;
-use reentry_fit::track::{load, Geodetic, LoadOptions};
+use reentry_fit::track::{Geodetic, LoadOptions};
 
 use super::HeadingArg;
 
 /// `reentry-fit fit`: the track, what to write, and the fit's options.
 #[derive(Debug, Args)]
 pub struct FitArgs {
-    /// Track file: CSV with t_s or time_utc (ISO-8601) and either positions
-    /// (lat_deg, lon_deg, alt_km [, sigma_km | sigma_h_km, sigma_v_km]) or radar
-    /// measurements (range_km, az_deg, el_deg [, range_rate_km_s], their sigma_*
-    /// columns or options, site_lat_deg, site_lon_deg, site_alt_km or --site); or an
-    /// MCAP log (.mcap) with a /track/observed channel (and /track/radar for a radar track).
+    /// Track file, read by its content whatever its name: a track CSV (t_s or
+    /// time_utc, and positions lat_deg, lon_deg, alt_km [, sigma_km | sigma_h_km,
+    /// sigma_v_km] or radar measurements range_km, az_deg, el_deg [,
+    /// range_rate_km_s] with their sigma_* columns or options and site_* columns or
+    /// --site); an MCAP log with a /track/observed channel (and /track/radar); a
+    /// CCSDS TDM (radar, with --sites or --site NAME=...) or OEM (positions).
     pub track: PathBuf,
     /// Write the JSON report here.
     #[arg(long, value_name = "FILE")]
@@ -41,8 +42,9 @@ pub struct FitArgs {
 }
 
 /// The options of a fit: everything of `fit` but the track and the files to write.
-/// `batch` and the Python bindings flatten this same struct, so an option added
-/// here works everywhere, parsed and checked the same way.
+/// `batch` flattens this same struct, so an option added here works in both; the
+/// Python bindings read the same options as keywords (python/src/lib.rs, and
+/// `python/tests/test_fit.py` checks they are these).
 #[derive(Clone, Debug, Args)]
 pub struct FitOptionArgs {
     /// Position sigma on every axis (km); overrides the file's. Without it and
@@ -163,7 +165,7 @@ pub struct FitOptionArgs {
     seed: u64,
 }
 
-/// Default draws of the impact prediction.
+/// Default draws of the impact prediction (`ImpactOptions::default()`'s).
 const DEFAULT_SAMPLES: usize = 500;
 
 /// Datum of geodetic positions.
@@ -345,7 +347,8 @@ impl FitOptionArgs {
                 seed: self.seed,
             }));
         }
-        if self.samples != DEFAULT_SAMPLES || self.seed != 1 {
+        let default = ImpactOptions::default();
+        if self.samples != default.samples || self.seed != default.seed {
             return Err(Error::Usage(
                 "--samples and --seed set the Monte-Carlo draws of --predict-impact; give it too"
                     .into(),
@@ -401,13 +404,9 @@ fn progress() -> Option<Arc<dyn FitObserver>> {
 /// fits, writes what the arguments ask for, prints the summary; returns the exit
 /// code (0 converged, 3 not).
 pub fn run(a: &FitArgs) -> Result<i32, Error> {
-    let analysis = a.options.analysis()?;
-    analysis.validate()?;
-    let outputs = a.outputs();
-    let track = load(&a.track, &analysis.load)?.track;
-    outputs.check(&track, analysis.impact.is_some())?;
-    let outcome = analysis.run_track(track, progress())?;
-    outputs.write(&outcome)?;
+    let outcome = a
+        .outputs()
+        .run(&a.options.analysis()?, &a.track, progress())?;
     print!("{}", outcome.report.summary());
     Ok(outcome.exit_code())
 }

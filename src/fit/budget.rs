@@ -18,9 +18,9 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 /// Default most integrations of one fit (`--max-work`). The 1-Hz thesis-marv
-/// fixture's fit takes 218, the README's nine-site radar fit 531: this is more than
-/// ten times what any bundled or tested track needs with the variational
-/// equations (with central differences the fixture's profile intervals reach it).
+/// fixture's fit takes 218 (`tests/load.rs`): this is more than ten times what any
+/// bundled or tested track needs with the variational equations (with central
+/// differences the fixture's profile intervals reach it).
 pub const DEFAULT_MAX_INTEGRATIONS: usize = 50_000;
 
 /// Default wall-time limit of one fit (s) (`--time-limit`).

@@ -413,24 +413,7 @@ pub fn point_at_offset(
     (lat, wrap_angle_rad(lon.to_radians()).to_degrees())
 }
 
-/// Why no impact could be predicted.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum ImpactError {
-    /// The integration of the fitted flight failed.
-    #[error(transparent)]
-    Integrate(#[from] IntegrateError),
-    /// The options are not usable (bad input, exit code 2).
-    #[error("{0}")]
-    Options(String),
-    /// The fit cannot be flown to the ground (what, and from when).
-    #[error("no impact predicted: {what} (t = {t_s} s)")]
-    Unusable {
-        /// Time it refers to (s).
-        t_s: f64,
-        /// What is wrong.
-        what: String,
-    },
-}
+pub use crate::error::ImpactError;
 
 /// A fit that cannot be flown to the ground.
 fn bad_input(t_s: f64, what: impl Into<String>) -> ImpactError {

@@ -80,11 +80,17 @@ pub fn fit_observed(
     Ok(result)
 }
 
-/// What the fit's report says of the track beyond the fit itself: the track's
-/// notes (its datum and why, its reader's), and a warning when the track says it
-/// was made with the other heading-rate sign.
+/// What the fit's report says of the track beyond the fit itself: its datum and
+/// why, its reader's notes, and a warning when the track says it was made with the
+/// other heading-rate sign.
 fn notes(track: &Track, opts: &FitOptions) -> Vec<String> {
-    let mut notes = track.notes.clone();
+    let mut notes: Vec<String> = track
+        .datum
+        .zip(track.datum_reason.as_deref())
+        .map(|(d, why)| format!("Datum: {} ({why}).", d.name()))
+        .into_iter()
+        .collect();
+    notes.extend(track.notes.iter().cloned());
     if let Some(made) = track.heading_rate.filter(|&h| h != opts.heading) {
         let name = |h| match h {
             HeadingRate::Correct => "correct",

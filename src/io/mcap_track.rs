@@ -26,7 +26,7 @@ use crate::messages::{
     decode_all, BadMessage, Channel, Message, RadarMeasurement, OBSERVED, RADAR,
 };
 use crate::track::options::LoadOptions;
-use crate::track::types::{Geodetic, Observation, Track};
+use crate::track::types::{datum_in_force, Format, Geodetic, Observation, Track};
 
 /// The MCAP magic that opens and closes a file.
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -428,7 +428,7 @@ pub fn parse_track(path: &Path, buf: &[u8], o: &LoadOptions) -> Result<Track, In
         "wgs84" => Some(Geodetic::Wgs84),
         _ => None,
     };
-    let datum = o.geodetic.or(said).unwrap_or(Geodetic::Wgs84);
+    let (datum, datum_reason) = datum_in_force(o.geodetic, said, Format::Mcap);
     let radar = shift(read_channel(&all, &RADAR).map_err(bad_message)?, origin);
     if !radar.is_empty() && radar.len() != fixes.len() {
         return Err(InputError::whole_file(
@@ -463,7 +463,8 @@ pub fn parse_track(path: &Path, buf: &[u8], o: &LoadOptions) -> Result<Track, In
         points.push(obs);
     }
     Ok(Track {
-        datum: said,
+        datum: Some(datum),
+        datum_reason: Some(datum_reason),
         notes,
         ..Track::new(path.to_path_buf(), points)
     })

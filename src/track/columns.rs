@@ -11,7 +11,7 @@ use crate::error::InputError;
 use crate::limits::{self, PositionFix, Quantity, RadarFix, Refused};
 
 use super::options::LoadOptions;
-use super::types::{Geodetic, Observation, Track};
+use super::types::{datum_in_force, Format, Geodetic, Observation, Track};
 
 /// One cell of a row: text (a CSV's field, a string column) or a number (a float
 /// column in memory).
@@ -62,6 +62,8 @@ pub(super) trait Place {
     /// How a message names column `c` of `header`: "column `alt_km` (field 4)" in
     /// a file, "column `alt_km`" in memory.
     fn column(&self, header: &[String], c: usize) -> String;
+    /// What a row is called: "line" or "row".
+    fn unit(&self) -> &'static str;
 }
 
 /// A file's lines: errors at file:line:column, columns named with their field.
@@ -74,6 +76,9 @@ impl Place for FileLines<'_> {
     fn column(&self, header: &[String], c: usize) -> String {
         format!("column `{}` (field {})", header[c], c + 1)
     }
+    fn unit(&self) -> &'static str {
+        "line"
+    }
 }
 
 /// An in-memory table's rows: errors at "row N", columns named alone.
@@ -85,6 +90,9 @@ impl Place for TableRows<'_> {
     }
     fn column(&self, header: &[String], c: usize) -> String {
         format!("column `{}`", header[c])
+    }
+    fn unit(&self) -> &'static str {
+        "row"
     }
 }
 
@@ -414,7 +422,7 @@ impl Layout {
                     return Err(place.error(
                         at,
                         Some(self.time),
-                        format!("column `{}`: time {} s is not after the previous point's {} s (line {}); times must be strictly increasing", self.header[self.time], obs.t_s, prev.t_s, prev.line),
+                        format!("column `{}`: time {} s is not after the previous point's {} s ({} {}); times must be strictly increasing", self.header[self.time], obs.t_s, prev.t_s, place.unit(), prev.line),
                     ));
                 }
             }
@@ -540,11 +548,12 @@ pub fn track_from_columns(
         ));
     }
     let cells = (0..rows).map(|r| Ok((r + 1, columns.iter().map(|(_, c)| c.cell(r)).collect())));
-    let (points, epoch_utc) =
-        layout.read(cells, &place, o.geodetic.or(datum).unwrap_or_default(), o)?;
+    let (used, reason) = datum_in_force(o.geodetic, datum, Format::Columns);
+    let (points, epoch_utc) = layout.read(cells, &place, used, o)?;
     Ok(Track {
         epoch_utc,
-        datum,
+        datum: Some(used),
+        datum_reason: Some(reason),
         ..Track::new(source.to_path_buf(), points)
     })
 }

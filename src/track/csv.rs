@@ -10,9 +10,12 @@ use crate::geodesy;
 
 use super::columns::{Cell, FileLines, Layout};
 use super::options::LoadOptions;
-use super::types::{utc_field, Geodetic, Track, DATUM_COMMENT, HEADING_RATE_COMMENT};
+use super::types::{
+    datum_in_force, utc_field, Format, Geodetic, Track, DATUM_COMMENT, HEADING_RATE_COMMENT,
+};
 
-/// Reads a track CSV with the default options (positions on the model sphere).
+/// Reads a track CSV with the default options (its `# datum:` line says the datum;
+/// without one, WGS-84).
 pub fn read_csv(path: &Path) -> Result<Track, InputError> {
     read_csv_with(path, &LoadOptions::default())
 }
@@ -81,7 +84,7 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &LoadOptions) -> Result<Trac
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     crate::io::text::utf8(path, bytes)?;
     let (file_datum, heading_rate) = read_comment_lines(path, bytes)?;
-    let datum = o.geodetic.or(file_datum).unwrap_or_default();
+    let (datum, datum_reason) = datum_in_force(o.geodetic, file_datum, Format::Csv);
     // Physical lines, numbered as in the file, without comments and blank lines.
     let mut lines = bytes
         .split(|&b| b == b'\n')
@@ -132,7 +135,8 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &LoadOptions) -> Result<Trac
     }
     Ok(Track {
         epoch_utc,
-        datum: file_datum,
+        datum: Some(datum),
+        datum_reason: Some(datum_reason),
         heading_rate,
         ..Track::new(path.to_path_buf(), points)
     })
@@ -365,9 +369,10 @@ mod tests {
         assert_eq!(t.points[1].line, 5);
         assert!(!t.has_sigmas());
         assert_eq!(t.datum, Some(Geodetic::Sphere));
-        // Without the line the same numbers are WGS-84 geodetic.
+        // Without the line the same numbers are WGS-84 geodetic, and the track says so.
         let w = parse("t_s,lat_deg,lon_deg,alt_km\n0,25,-140,100\n").unwrap();
-        assert_eq!(w.datum, None);
+        assert_eq!(w.datum, Some(Geodetic::Wgs84));
+        assert!(w.datum_reason.unwrap().contains("no `# datum:` line"));
         assert!((w.points[0].alt_km - 100.0).abs() > 1.0);
     }
 

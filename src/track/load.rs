@@ -21,7 +21,7 @@ use crate::error::{Error, InputError};
 
 use super::columns::{track_from_columns, Column};
 use super::options::LoadOptions;
-use super::types::{Geodetic, Track};
+use super::types::{datum_in_force, Format, Geodetic, Track};
 
 /// Where a track comes from.
 #[derive(Clone, Copy, Debug)]
@@ -75,39 +75,19 @@ impl<'a> From<&'a PathBuf> for Source<'a> {
     }
 }
 
+impl<'a> From<&'a String> for Source<'a> {
+    fn from(p: &'a String) -> Self {
+        Source::Path(Path::new(p))
+    }
+}
+
 impl<'a> From<&'a str> for Source<'a> {
     fn from(p: &'a str) -> Self {
         Source::Path(Path::new(p))
     }
 }
 
-/// The format of a track.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Format {
-    /// A track CSV.
-    Csv,
-    /// An MCAP run log's `/track/observed` (and `/track/radar`).
-    Mcap,
-    /// A CCSDS Tracking Data Message (KVN or XML).
-    Tdm,
-    /// A CCSDS Orbit Ephemeris Message (KVN or XML).
-    Oem,
-    /// Columns in memory.
-    Columns,
-}
-
 impl Format {
-    /// Its name in messages.
-    pub fn name(self) -> &'static str {
-        match self {
-            Format::Csv => "CSV",
-            Format::Mcap => "MCAP",
-            Format::Tdm => "CCSDS TDM",
-            Format::Oem => "CCSDS OEM",
-            Format::Columns => "in-memory columns",
-        }
-    }
-
     /// What `bytes` hold, from what they begin with (see the module's doc); a CCSDS
     /// message of another kind is refused by its name.
     pub fn of(bytes: &[u8]) -> Result<Format, String> {
@@ -175,8 +155,7 @@ fn kvn_version_key(text: &str) -> Option<&str> {
 /// A track as loaded: the track (its notes and datum set) and how it was read.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Loaded {
-    /// The track. Its `datum` is the datum in force, and its `notes` begin with
-    /// that datum and why, followed by the reader's notes.
+    /// The track (its `datum` the datum in force, its `notes` the reader's).
     pub track: Track,
     /// What it was read as.
     pub format: Format,
@@ -188,8 +167,8 @@ pub struct Loaded {
 }
 
 impl Loaded {
-    /// What reading the track found that the analyst should know (the datum and
-    /// why first): the track's notes, which a fit's report carries.
+    /// What reading the track found that the analyst should know (besides the
+    /// datum's reason): the track's notes, which a fit's report carries.
     pub fn notes(&self) -> &[String] {
         &self.track.notes
     }
@@ -230,14 +209,16 @@ pub fn load<'a>(source: impl Into<Source<'a>>, o: &LoadOptions) -> Result<Loaded
         Source::Bytes { bytes, .. } => read_bytes(name, bytes, o)?,
     };
     o.check_against(&track)?;
-    let (datum, datum_reason) = datum_in_force(o, &track, format);
-    track.datum = Some(datum);
+    // A CCSDS reader knows no `--geodetic`: its default gives way to the options'.
+    if matches!(format, Format::Tdm | Format::Oem) {
+        let (d, why) = datum_in_force(o.geodetic, None, format);
+        track.datum = Some(d);
+        track.datum_reason = Some(why);
+    }
+    let datum = track.datum.expect("every reader sets the datum");
+    let datum_reason = track.datum_reason.clone().unwrap_or_default();
     track.sigmas_from_options = track.is_radar() && o.radar_sigma.iter().any(Option::is_some);
-    let own = std::mem::take(&mut track.notes);
-    track.notes = std::iter::once(format!("Datum: {} ({datum_reason}).", datum.name()))
-        .chain(notes)
-        .chain(own)
-        .collect();
+    track.notes.splice(0..0, notes);
     Ok(Loaded {
         track,
         format,
@@ -254,6 +235,31 @@ fn read_bytes(
     o: &LoadOptions,
 ) -> Result<(Track, Format, Vec<String>), Error> {
     let format = Format::of(bytes).map_err(|m| InputError::whole_file(path, m))?;
+    // A name that says otherwise: the content decides, but a message named
+    // .tdm that reads as CSV is a damaged message, not a CSV without its columns.
+    if format == Format::Csv {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let expected = match ext.as_deref() {
+            Some("tdm") => {
+                Some("a CCSDS TDM (its first keyword CCSDS_TDM_VERS, or an XML root <tdm>)")
+            }
+            Some("oem") => {
+                Some("a CCSDS OEM (its first keyword CCSDS_OEM_VERS, or an XML root <oem>)")
+            }
+            Some("mcap") => Some("an MCAP log (the MCAP magic)"),
+            _ => None,
+        };
+        if let Some(what) = expected {
+            return Err(InputError::whole_file(
+                path,
+                format!("named as {what} but it does not begin as one; read by its content it would be a track CSV"),
+            )
+            .into());
+        }
+    }
     Ok(match format {
         Format::Csv | Format::Columns => {
             refuse_stations(o, path, format)?;
@@ -307,34 +313,10 @@ fn refuse_stations(o: &LoadOptions, path: &Path, format: Format) -> Result<(), E
         return Ok(());
     }
     Err(Error::Usage(format!(
-        "--sites and --site NAME=LAT,LON,ALT name the stations of a CCSDS TDM track; {} is {} {}",
+        "--sites and --site NAME=LAT,LON,ALT name the stations of a CCSDS TDM track; {} is not one ({})",
         path.display(),
-        if format == Format::Mcap { "an" } else { "a" },
         format.name()
     )))
-}
-
-/// The datum in force and why: the options', else what the track says, else WGS-84
-/// for a CSV, MCAP or in-memory track (what a sensor writes) and the sphere for a
-/// CCSDS one (whose positions are not geodetic).
-fn datum_in_force(o: &LoadOptions, track: &Track, format: Format) -> (Geodetic, String) {
-    match (o.geodetic, track.datum) {
-        (Some(g), _) => (g, "given by --geodetic".to_string()),
-        (None, Some(g)) => (
-            g,
-            match format {
-                Format::Mcap => format!("the log's frame_id \"{}\"", g.name()),
-                Format::Columns => format!("given with the columns (datum=\"{}\")", g.name()),
-                _ => format!("the track's `# datum: {}` line", g.name()),
-            },
-        ),
-        (None, None) => match format {
-            Format::Tdm | Format::Oem => (Geodetic::Sphere, "a CCSDS message's positions are not geodetic: the air and ground on the model sphere (--geodetic wgs84 for the ellipsoid)".to_string()),
-            Format::Mcap => (Geodetic::Wgs84, "the log's frame_id does not name a datum: read as WGS-84, what a sensor writes (--geodetic sphere for positions on the model sphere)".to_string()),
-            Format::Columns => (Geodetic::Wgs84, "the columns do not say their datum: read as WGS-84, what a sensor writes (datum=\"sphere\" for positions on the model sphere)".to_string()),
-            Format::Csv => (Geodetic::Wgs84, "the track has no `# datum:` line: read as WGS-84, what a sensor writes (--geodetic sphere for positions on the model sphere)".to_string()),
-        },
-    }
 }
 
 #[cfg(test)]

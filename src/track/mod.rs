@@ -15,8 +15,9 @@ pub(crate) mod types;
 
 pub use columns::{track_from_columns, Cell, Column};
 pub use csv::{parse_csv, parse_csv_with, read_csv, read_csv_with, wrap_lon_rad, write_csv};
-pub use load::{load, Format, Loaded, Source};
+pub use load::{load, Loaded, Source};
 pub use options::LoadOptions;
 pub use types::{
-    parse_utc, utc_at, Geodetic, Observation, RadarObs, Track, DATUM_COMMENT, HEADING_RATE_COMMENT,
+    datum_in_force, parse_utc, utc_at, Format, Geodetic, Observation, RadarObs, Track,
+    DATUM_COMMENT, HEADING_RATE_COMMENT,
 };

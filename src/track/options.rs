@@ -87,6 +87,16 @@ impl LoadOptions {
             };
             limits::in_range(names[k], given, lo, hi, unit).map_err(Error::Usage)?;
         }
+        // A site made by code (`Site::wgs84`) gets the rule a file's gets.
+        let sites = self.site.iter().map(|s| ("--site".to_string(), s)).chain(
+            self.stations
+                .iter()
+                .map(|n| (format!("station {}", n.name), &n.site)),
+        );
+        for (what, s) in sites {
+            limits::site(s.lat_rad, s.lon_rad, s.alt_km)
+                .map_err(|r| Error::Usage(format!("{what}: {}", r.why)))?;
+        }
         Ok(())
     }
 
@@ -114,13 +124,13 @@ impl LoadOptions {
         });
         if self.site.is_some() && !site_used {
             return Err(Error::Usage(format!(
-                "--site: {} gives its sites in site_lat_deg/site_lon_deg/site_alt_km columns; remove the option or the columns",
+                "--site: {} gives its own sites (site_lat_deg/site_lon_deg/site_alt_km); remove the option or the track's sites",
                 track.source.display()
             )));
         }
         if self.radar_sigma[3].is_some() && !track.has_range_rate() {
             return Err(Error::Usage(
-                "--sigma-range-rate-km-s: the track has no range_rate_km_s column".into(),
+                "--sigma-range-rate-km-s: the track measures no range rate".into(),
             ));
         }
         Ok(())

@@ -80,20 +80,22 @@ pub struct Track {
     /// The UTC epoch of t = 0 when the file gave `time_utc` (its first time), as
     /// ISO-8601.
     pub epoch_utc: Option<String>,
-    /// The datum its positions were given in: set by [`super::load`] to the datum
-    /// in force (the options', else what the file says, else its format's default,
-    /// [`Loaded::datum_reason`](super::Loaded) says which); a reader alone sets what
-    /// the file says (its `# datum:` line, an MCAP log's `frame_id`), None when it
-    /// does not say. The points are on the sphere whatever it is (the readers
-    /// convert); a fit flies its air and ground on it (`None`: on its options'
-    /// Earth's); `write_csv` writes the positions in it (sphere when None).
+    /// The datum its positions were given in, which every reader sets (the
+    /// options', else what the file says, else its format's default:
+    /// [`datum_in_force`]); None for a track made by code. The points are on the
+    /// sphere whatever it is (the readers convert); a fit flies its air and ground
+    /// on it (None: on its options' Earth's); `write_csv` writes the positions in
+    /// it (the sphere when None).
     pub datum: Option<Geodetic>,
+    /// Why `datum` is what it is, in words (`--geodetic`, the file's line, the
+    /// format's default): a fit's report says it.
+    pub datum_reason: Option<String>,
     /// What the file's `# heading_rate:` line says the track was made with (synth
     /// writes it for a scenario flown with the thesis's sign), if it has one.
     pub heading_rate: Option<crate::model::HeadingRate>,
-    /// What reading it found that the analyst should know, one sentence each: the
-    /// datum and why ([`super::load`]), a reader's corrections and assumptions (a
-    /// TDM's light time, an OEM's covariances). A fit's report carries them.
+    /// What reading it found that the analyst should know, one sentence each: a
+    /// reader's corrections and assumptions (a TDM's light time, an OEM's
+    /// covariances, a damaged MCAP index). A fit's report carries them.
     pub notes: Vec<String>,
     /// Whether some of its sigmas were given by the options ([`super::LoadOptions`]'s
     /// radar sigmas) rather than by the file.
@@ -108,6 +110,7 @@ impl Track {
             points,
             epoch_utc: None,
             datum: None,
+            datum_reason: None,
             heading_rate: None,
             notes: Vec::new(),
             sigmas_from_options: false,
@@ -147,6 +150,62 @@ pub const DATUM_COMMENT: &str = "datum:";
 /// The `# heading_rate:` comment line that says which heading-rate sign made a
 /// synthetic track.
 pub const HEADING_RATE_COMMENT: &str = "heading_rate:";
+
+/// The format of a track.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// A track CSV.
+    Csv,
+    /// An MCAP run log's `/track/observed` (and `/track/radar`).
+    Mcap,
+    /// A CCSDS Tracking Data Message (KVN or XML).
+    Tdm,
+    /// A CCSDS Orbit Ephemeris Message (KVN or XML).
+    Oem,
+    /// Named columns in memory (never a file's content).
+    Columns,
+}
+
+impl Format {
+    /// Its name in messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Csv => "CSV",
+            Format::Mcap => "MCAP",
+            Format::Tdm => "CCSDS TDM",
+            Format::Oem => "CCSDS OEM",
+            Format::Columns => "in-memory table",
+        }
+    }
+}
+
+/// The datum in force of a track in `format` and why: `given` (the options'), else
+/// what the track `said`, else WGS-84 for a CSV, MCAP or in-memory track (what a
+/// sensor writes) and the sphere for a CCSDS one (whose positions are not
+/// geodetic).
+pub fn datum_in_force(
+    given: Option<Geodetic>,
+    said: Option<Geodetic>,
+    format: Format,
+) -> (Geodetic, String) {
+    match (given, said) {
+        (Some(g), _) => (g, "given by --geodetic".to_string()),
+        (None, Some(g)) => (
+            g,
+            match format {
+                Format::Mcap => format!("the log's frame_id \"{}\"", g.name()),
+                Format::Columns => format!("given with the columns (datum=\"{}\")", g.name()),
+                _ => format!("the track's `# datum: {}` line", g.name()),
+            },
+        ),
+        (None, None) => match format {
+            Format::Tdm | Format::Oem => (Geodetic::Sphere, "a CCSDS message's positions are not geodetic: the air and ground on the model sphere (--geodetic wgs84 for the ellipsoid)".to_string()),
+            Format::Mcap => (Geodetic::Wgs84, "the log's frame_id does not name a datum: read as WGS-84, what a sensor writes (--geodetic sphere for positions on the model sphere)".to_string()),
+            Format::Columns => (Geodetic::Wgs84, "the columns do not say their datum: read as WGS-84, what a sensor writes (datum=\"sphere\" for positions on the model sphere)".to_string()),
+            Format::Csv => (Geodetic::Wgs84, "the track has no `# datum:` line: read as WGS-84, what a sensor writes (--geodetic sphere for positions on the model sphere)".to_string()),
+        },
+    }
+}
 
 /// The ISO-8601 UTC time (`…Z`) `t_s` SI seconds after the epoch `epoch_utc`
 /// (leap seconds counted, through TAI), or None if the epoch does not parse.
