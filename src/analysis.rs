@@ -97,7 +97,7 @@ impl Analysis {
         let result = fit_observed(&track, &self.fit, observer)?;
         let mut report = FitReport::from(&result);
         if let Some(i) = &self.impact {
-            report.set_impact(predict_impact(&result, i));
+            report.set_impact(&result, predict_impact(&result, i));
         }
         Ok(Outcome {
             track,

@@ -61,6 +61,7 @@ extern crate self as reentry_fit;
 pub mod analysis;
 pub mod batch;
 pub mod ccsds;
+pub mod check;
 pub mod cli;
 pub mod error;
 pub mod fit;

@@ -7,16 +7,8 @@ use reentry_fit::cli;
 fn main() {
     // `reentry-fit [-v] TRACK.csv ...` is `reentry-fit [-v] fit TRACK.csv ...`.
     let mut argv: Vec<std::ffi::OsString> = std::env::args_os().collect();
-    let is_verbose = |a: &str| {
-        a == "--verbose" || (a.len() > 1 && a[1..].bytes().all(|b| b == b'v') && a.starts_with('-'))
-    };
-    let first = (1..argv.len()).find(|&i| !argv[i].to_str().is_some_and(is_verbose));
-    if let Some(i) = first {
-        if let Some(arg) = argv[i].to_str() {
-            if !arg.starts_with('-') && !cli::SUBCOMMANDS.contains(&arg) {
-                argv.insert(i, "fit".into());
-            }
-        }
+    if let Some(i) = cli::shorthand_fit_at(&argv) {
+        argv.insert(i, "fit".into());
     }
     let args = cli::Cli::parse_from(argv);
     // The library logs its diagnostics (target `reentry_fit`); -v shows them.

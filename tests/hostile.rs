@@ -656,22 +656,32 @@ fn thesis_sign_tracks_say_so_and_a_fit_with_the_other_sign_warns() {
         json(&dir.path().join("t.truth.json"))["heading_rate"],
         "thesis"
     );
+    // Without --heading-rate the line is adopted, like the datum line, and the
+    // report and the summary say so.
     let o = run_in(dir.path(), &["t.csv", "--json", "r.json"]);
+    assert_eq!(code(&o), Some(0), "{}", stderr(&o));
     let r = json(&dir.path().join("r.json"));
+    assert_eq!(r["heading_rate"], "thesis");
     let notes = r["notes"].to_string();
+    assert!(
+        notes.contains("Heading rate: thesis (the track's `# heading_rate: thesis` line")
+            && !notes.contains("WARNING"),
+        "{notes}"
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("Heading rate: thesis"));
+    // Given the other sign, the fit flies it and warns.
+    let o = run_in(
+        dir.path(),
+        &["t.csv", "--heading-rate", "correct", "--json", "r2.json"],
+    );
+    assert!(matches!(code(&o), Some(0) | Some(3)), "{}", stderr(&o));
+    let r2 = json(&dir.path().join("r2.json"));
+    assert_eq!(r2["heading_rate"], "correct");
+    let notes = r2["notes"].to_string();
     assert!(
         notes.contains("WARNING") && notes.contains("--heading-rate thesis"),
         "{notes}"
     );
-    assert!(String::from_utf8_lossy(&o.stdout).contains("heading-rate"));
-    let o = run_in(
-        dir.path(),
-        &["t.csv", "--heading-rate", "thesis", "--json", "r2.json"],
-    );
-    assert_eq!(code(&o), Some(0), "{}", stderr(&o));
-    assert!(!json(&dir.path().join("r2.json"))["notes"]
-        .to_string()
-        .contains("heading-rate sign"));
     // The bundled names fly the correct equations.
     for name in ["thesis-constant", "thesis-marv", "thesis-validation"] {
         let s = common::scenario(name);

@@ -228,7 +228,7 @@ impl<'py> Keywords<'py> {
 }
 
 /// The keywords `fit` takes: the command line's fit options.
-const KEYWORDS: [&str; 40] = [
+const KEYWORDS: [&str; 42] = [
     "sigma_km",
     "mass_per_area",
     "max_maneuvers",
@@ -244,6 +244,8 @@ const KEYWORDS: [&str; 40] = [
     "site",
     "sites",
     "geodetic",
+    "t_start",
+    "t_end",
     "max_work",
     "time_limit",
     "sigma_range_km",
@@ -332,10 +334,9 @@ impl Keywords<'_> {
                     .map_err(|_| bad_value("switch", "a time (s) or a list of times", v))
             })
             .collect::<PyResult<_>>()?;
-        f.heading = match self
-            .choice("heading_rate", &["correct", "thesis"])?
-            .as_deref()
-        {
+        let heading = self.choice("heading_rate", &["correct", "thesis"])?;
+        f.heading_from_track = heading.is_none();
+        f.heading = match heading.as_deref() {
             Some("thesis") => HeadingRate::Thesis,
             _ => HeadingRate::Correct,
         };
@@ -433,6 +434,8 @@ impl Keywords<'_> {
                 reentry_fit::ccsds::sites::read_sites_toml(&f).map_err(|e| py_err(e.into()))?;
         }
         self.sites(l)?;
+        l.t_start_s = self.f64("t_start")?;
+        l.t_end_s = self.f64("t_end")?;
         l.radar_sigma = [
             self.f64("sigma_range_km")?,
             self.f64("sigma_angle_deg")?.map(f64::to_radians),

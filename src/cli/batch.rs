@@ -13,6 +13,9 @@ use super::fit::FitOptionArgs;
 
 /// `reentry-fit batch`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  reentry-fit batch fixtures/ --out-dir batch-out --jobs 2\n  reentry-fit batch 'runs/2026-*.csv' --out-dir batch-out --max-maneuvers 4"
+)]
 pub struct BatchArgs {
     /// Tracks: files, directories (their track files, recursively: .csv, .mcap,
     /// .tdm, .oem, and any file that holds a CCSDS TDM or OEM or an MCAP log) or
@@ -21,7 +24,7 @@ pub struct BatchArgs {
     pub tracks: Vec<String>,
     /// Write each track's report.json under DIR/NAME/, and DIR/summary.csv and
     /// DIR/summary.jsonl.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", help_heading = "Outputs")]
     pub out_dir: PathBuf,
     /// Tracks fitted at once (default: the available cores).
     #[arg(long, value_name = "N")]
@@ -36,11 +39,6 @@ pub fn run(a: &BatchArgs) -> Result<i32, Error> {
     // a --switch outside a track, is that track's failure).
     let analysis = a.options.analysis()?;
     analysis.validate()?;
-    if a.options.ccsds.oem.is_some() || a.options.ccsds.rdm.is_some() {
-        return Err(Error::Usage(
-            "--oem and --rdm write one file per fit: batch writes a report.json per track (fit a track alone for its OEM or RDM)".into(),
-        ));
-    }
     let jobs = match a.jobs {
         Some(0) => return Err(Error::Usage("--jobs 0: give at least 1".into())),
         Some(n) => n,

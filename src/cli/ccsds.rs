@@ -17,13 +17,10 @@ use reentry_fit::io::write_atomically;
 use reentry_fit::model::state::core_of;
 use reentry_fit::track::Track;
 
-/// The fit's CCSDS options (flattened into `FitArgs`).
+/// The fit's CCSDS outputs (flattened into `FitArgs`: `batch` writes a report per
+/// track and has none).
 #[derive(Clone, Debug, Args)]
 pub struct CcsdsFitArgs {
-    /// Stations of a TDM track: `[[site]]` tables with name, lat_deg, lon_deg, alt_km
-    /// (WGS-84) and optional sigma_range_km, sigma_angle_deg, sigma_range_rate_km_s.
-    #[arg(long, value_name = "FILE.toml")]
-    pub sites: Option<PathBuf>,
     /// Write the fitted trajectory as a CCSDS OEM (502.0-B-3, ITRF, UTC; 1-s grid,
     /// covariance at the first epoch); XML if the name ends in .xml.
     #[arg(long, value_name = "FILE.oem")]

@@ -12,6 +12,7 @@ use reentry_fit::error::Error;
 use reentry_fit::fit::impact::ImpactOptions;
 use reentry_fit::fit::lm::IterationRecord;
 use reentry_fit::fit::{FitObserver, FitOptions, Fixed};
+use reentry_fit::model::HeadingRate;
 use reentry_fit::outputs::Outputs;
 use reentry_fit::track::{Geodetic, LoadOptions};
 
@@ -19,6 +20,9 @@ use super::HeadingArg;
 
 /// `reentry-fit fit`: the track, what to write, and the fit's options.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  reentry-fit fit fixtures/thesis-marv-1hz.csv --json report.json\n  reentry-fit fit my-radar.csv --site 28,-134,0 --sigma-range-km 0.03 --sigma-angle-deg 0.02 --predict-impact --out-dir out"
+)]
 pub struct FitArgs {
     /// Track file, read by its content whatever its name: a track CSV (t_s or
     /// time_utc, and positions lat_deg, lon_deg, alt_km [, sigma_km | sigma_h_km,
@@ -27,18 +31,52 @@ pub struct FitArgs {
     /// --site); an MCAP log with a /track/observed channel (and /track/radar); a
     /// CCSDS TDM (radar, with --sites or --site NAME=...) or OEM (positions).
     pub track: PathBuf,
+    #[command(flatten)]
+    pub options: FitOptionArgs,
     /// Write the JSON report here.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", help_heading = "Outputs")]
     pub json: Option<PathBuf>,
     /// Log the run as MCAP here (default with --out-dir: DIR/run.mcap).
-    #[arg(long, value_name = "FILE.mcap")]
+    #[arg(long, value_name = "FILE.mcap", help_heading = "Outputs")]
     pub log: Option<PathBuf>,
     /// Write fit.csv (fitted trajectory, 1-s grid), residuals.csv, report.json,
     /// run.mcap (the run log) and plots/ (diagnostic figures) here.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", help_heading = "Outputs")]
     pub out_dir: Option<PathBuf>,
+    #[command(flatten, next_help_heading = "CCSDS")]
+    pub ccsds: super::ccsds::CcsdsFitArgs,
+}
+
+/// `reentry-fit check`: the track, and the options of the fit it would be given.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  reentry-fit check my-track.csv\n  reentry-fit check radar.tdm --sites fixtures/ccsds/sites-marv.toml --json check.json"
+)]
+pub struct CheckArgs {
+    /// Track file (read by its content, as `fit` reads it).
+    pub track: PathBuf,
+    /// Also write the check as JSON here.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
     #[command(flatten)]
     pub options: FitOptionArgs,
+}
+
+/// `reentry-fit check`: reads the track as `fit` would (every check), prints what
+/// the fit would assume; exit code 0, or 2 for bad input.
+pub fn run_check(a: &CheckArgs) -> Result<i32, Error> {
+    let analysis = a.options.analysis()?;
+    analysis.validate()?;
+    let loaded = reentry_fit::track::load(&a.track, &analysis.load)?;
+    let check = reentry_fit::check::TrackCheck::new(&loaded, &analysis.fit);
+    if let Some(path) = &a.json {
+        reentry_fit::io::write_atomically(path, |w| {
+            serde_json::to_writer_pretty(&mut *w, &check).map_err(std::io::Error::other)?;
+            writeln!(w)
+        })?;
+    }
+    print!("{}", check.summary());
+    Ok(reentry_fit::error::EXIT_OK)
 }
 
 /// The options of a fit: everything of `fit` but the track and the files to write.
@@ -50,50 +88,98 @@ pub struct FitOptionArgs {
     /// Position sigma on every axis (km); overrides the file's. Without it and
     /// without sigma columns, a common sigma is estimated from the residuals (a
     /// radar track always needs its sigmas).
-    #[arg(long, value_name = "X", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "X",
+        allow_negative_numbers = true,
+        help_heading = "Input"
+    )]
     sigma_km: Option<f64>,
     /// Mass per reference area m/S that fixes the scale of CL and CD (kg/m²); L/D and
-    /// the ballistic coefficient do not depend on it.
-    #[arg(long, value_name = "M", default_value_t = reentry_fit::model::constants::THESIS_MASS_PER_AREA_KG_M2, allow_negative_numbers = true)]
+    /// the ballistic coefficient do not depend on it [default: 242.18, the thesis
+    /// vehicle's].
+    #[arg(long, value_name = "M", default_value_t = reentry_fit::model::constants::THESIS_MASS_PER_AREA_KG_M2, hide_default_value = true, allow_negative_numbers = true, help_heading = "Model")]
     mass_per_area: f64,
     /// Most maneuvers to detect.
-    #[arg(long, value_name = "K", default_value_t = 6)]
+    #[arg(
+        long,
+        value_name = "K",
+        default_value_t = 6,
+        help_heading = "Detection"
+    )]
     max_maneuvers: usize,
     /// False-alarm probability of each detection (family-wise over a scan).
     #[arg(
         long,
         value_name = "P",
         default_value_t = 1e-3,
-        allow_negative_numbers = true
+        allow_negative_numbers = true,
+        help_heading = "Detection"
     )]
     false_alarm: f64,
     /// Hold a driver at a value: v_km_s, gamma_deg, gamma_rad, psi_deg, psi_rad,
     /// alt_km, lat_deg, lat_rad, lon_deg, lon_rad (initial state), lift_to_drag, cd
     /// (every segment). Repeatable, each driver once.
-    #[arg(long = "fix", value_name = "NAME=VALUE")]
+    #[arg(long = "fix", value_name = "NAME=VALUE", help_heading = "Detection")]
     fix: Vec<String>,
     /// A known switch time (s), held fixed. Repeatable.
-    #[arg(long = "switch", value_name = "T_S", allow_negative_numbers = true)]
+    #[arg(
+        long = "switch",
+        value_name = "T_S",
+        allow_negative_numbers = true,
+        help_heading = "Detection"
+    )]
     switch: Vec<f64>,
-    /// Heading-rate sign of the model.
-    #[arg(long, value_enum, default_value = "correct")]
-    heading_rate: HeadingArg,
+    /// Heading-rate sign of the model [default: the track's `# heading_rate:`
+    /// line, else correct].
+    #[arg(long, value_enum, help_heading = "Model")]
+    heading_rate: Option<HeadingArg>,
     /// Iteration limit of each least-squares run (a fit that reaches it has not
     /// converged: exit code 3).
-    #[arg(long, value_name = "N", default_value_t = 60)]
+    #[arg(long, value_name = "N", default_value_t = 60, help_heading = "Limits")]
     max_iterations: u64,
     /// How the Jacobian is computed: the variational equations (default) or central
     /// differences in parallel (7 times slower; for comparison).
-    #[arg(long, value_enum, default_value = "variational")]
+    #[arg(
+        long,
+        value_enum,
+        default_value = "variational",
+        help_heading = "Limits"
+    )]
     jacobian: JacobianArg,
-    #[command(flatten)]
+    #[command(flatten, next_help_heading = "Model")]
     model: super::ModelArgs,
     /// Radar site of a track without site columns: LAT_DEG,LON_DEG,ALT_KM (WGS-84);
     /// for a TDM, a named station NAME=LAT,LON,ALT (repeatable).
-    #[arg(long, value_name = "[NAME=]LAT,LON,ALT", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "[NAME=]LAT,LON,ALT",
+        allow_negative_numbers = true,
+        help_heading = "Input"
+    )]
     site: Vec<String>,
-    #[command(flatten)]
-    pub ccsds: super::ccsds::CcsdsFitArgs,
+    /// Stations of a TDM track: `[[site]]` tables with name, lat_deg, lon_deg,
+    /// alt_km (WGS-84) and optional sigma_range_km, sigma_angle_deg,
+    /// sigma_range_rate_km_s.
+    #[arg(long, value_name = "FILE.toml", help_heading = "Input")]
+    pub sites: Option<PathBuf>,
+    /// Fit only the points at or after this time (s, the track's t_s).
+    #[arg(
+        long,
+        value_name = "T",
+        allow_negative_numbers = true,
+        help_heading = "Input"
+    )]
+    t_start: Option<f64>,
+    /// Fit only the points at or before this time (s): with --predict-impact, the
+    /// impact as predicted from what was seen up to then.
+    #[arg(
+        long,
+        value_name = "T",
+        allow_negative_numbers = true,
+        help_heading = "Input"
+    )]
+    t_end: Option<f64>,
     /// The datum of the track's positions and of the model's air and ground,
     /// overriding the track's own `# datum:` line (an MCAP log's `frame_id`): the
     /// model sphere (the thesis's) or WGS-84 (a position track's lat_deg/alt_km are
@@ -101,28 +187,43 @@ pub struct FitOptionArgs {
     /// the ground are measured above the ellipsoid). A CSV or MCAP track that does
     /// not say is read as WGS-84, what a sensor writes; a TDM or OEM flies on the
     /// sphere unless this says otherwise.
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help_heading = "Input")]
     geodetic: Option<GeodeticArg>,
     /// The most model integrations the fit may do, all least-squares runs together;
     /// past it the fit stops with its last solution, not converged (exit code 3).
-    #[arg(long, value_name = "N", default_value_t = reentry_fit::fit::budget::DEFAULT_MAX_INTEGRATIONS)]
+    #[arg(long, value_name = "N", default_value_t = reentry_fit::fit::budget::DEFAULT_MAX_INTEGRATIONS, help_heading = "Limits")]
     max_work: usize,
     /// The most wall time of the fit (s); past it the fit stops like --max-work.
-    #[arg(long, value_name = "S", default_value_t = reentry_fit::fit::budget::DEFAULT_TIME_LIMIT_S, allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", default_value_t = reentry_fit::fit::budget::DEFAULT_TIME_LIMIT_S, allow_negative_numbers = true, help_heading = "Limits")]
     time_limit: f64,
     /// Radar range 1-sigma (km); overrides the file's sigma_range_km.
-    #[arg(long, value_name = "KM", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "KM",
+        allow_negative_numbers = true,
+        help_heading = "Input"
+    )]
     sigma_range_km: Option<f64>,
     /// Radar azimuth and elevation 1-sigma (deg); overrides sigma_az_deg/sigma_el_deg.
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "DEG",
+        allow_negative_numbers = true,
+        help_heading = "Input"
+    )]
     sigma_angle_deg: Option<f64>,
     /// Radar range-rate 1-sigma (km/s); overrides sigma_range_rate_km_s.
-    #[arg(long, value_name = "KM_S", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "KM_S",
+        allow_negative_numbers = true,
+        help_heading = "Input"
+    )]
     sigma_range_rate_km_s: Option<f64>,
     /// Fit a smooth correction of the air's density with altitude together with the
     /// vehicle (on, the default: real air departs from any standard model by 10 to
     /// 40 %), or take the model's air as it is (off: the thesis's pure model).
-    #[arg(long, value_enum, default_value = "on")]
+    #[arg(long, value_enum, default_value = "on", help_heading = "Model")]
     density_correction: OnOff,
     /// Fit a smooth correction of CL and CD with Mach number together with the
     /// vehicle (on: real aerodynamics drift with Mach by several per cent over a
@@ -131,37 +232,37 @@ pub struct FitOptionArgs {
     /// thesis's model, and the lower detection limit for small L/D steps), or let
     /// the data choose (auto: without it, and when that finds maneuvers with it
     /// too, keeping the fit with the lower BIC).
-    #[arg(long, value_enum, default_value = "off")]
+    #[arg(long, value_enum, default_value = "off", help_heading = "Model")]
     mach_correction: OnOffAuto,
     /// Prior sd of the Mach correction's ln factors of CD and of L/D.
-    #[arg(long, value_name = "SIGMA", default_value_t = reentry_fit::fit::mach_prior::SIGMA_LN)]
+    #[arg(long, value_name = "SIGMA", default_value_t = reentry_fit::fit::mach_prior::SIGMA_LN, help_heading = "Model")]
     mach_sigma: f64,
     /// Correlation length of the Mach correction's prior, in ln(Mach).
-    #[arg(long, value_name = "LN_MACH", default_value_t = reentry_fit::fit::mach_prior::CORRELATION_LN_MACH)]
+    #[arg(long, value_name = "LN_MACH", default_value_t = reentry_fit::fit::mach_prior::CORRELATION_LN_MACH, help_heading = "Model")]
     mach_correlation: f64,
     /// Knot spacing of the Mach correction, in ln(Mach).
-    #[arg(long, value_name = "LN_MACH", default_value_t = reentry_fit::fit::mach_prior::KNOT_SPACING_LN_MACH)]
+    #[arg(long, value_name = "LN_MACH", default_value_t = reentry_fit::fit::mach_prior::KNOT_SPACING_LN_MACH, help_heading = "Model")]
     mach_knot_spacing: f64,
     /// Prior sd of the density correction, in ln(rho) (default 0.5 for the
     /// exponential model, 0.3 for US76 or a table).
-    #[arg(long, value_name = "SIGMA")]
+    #[arg(long, value_name = "SIGMA", help_heading = "Model")]
     density_sigma: Option<f64>,
     /// Correlation length of the density correction's prior (km).
-    #[arg(long, value_name = "KM", default_value_t = reentry_fit::fit::density_prior::CORRELATION_KM)]
+    #[arg(long, value_name = "KM", default_value_t = reentry_fit::fit::density_prior::CORRELATION_KM, help_heading = "Model")]
     density_correlation_km: f64,
     /// Knot spacing of the density correction (km).
-    #[arg(long, value_name = "KM", default_value_t = reentry_fit::fit::density_prior::KNOT_SPACING_KM)]
+    #[arg(long, value_name = "KM", default_value_t = reentry_fit::fit::density_prior::KNOT_SPACING_KM, help_heading = "Model")]
     density_knot_spacing_km: f64,
     /// Predict the impact point and time with their 1 sigma and 95 % ellipse
     /// (linearized from the covariance and by Monte-Carlo), assuming no further
     /// maneuver after the track.
-    #[arg(long)]
+    #[arg(long, help_heading = "Outputs")]
     predict_impact: bool,
     /// Monte-Carlo draws of the impact prediction (0: linearized only).
-    #[arg(long, value_name = "N", default_value_t = DEFAULT_SAMPLES)]
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_SAMPLES, help_heading = "Outputs")]
     samples: usize,
     /// Seed of the Monte-Carlo draws.
-    #[arg(long, value_name = "S", default_value_t = 1)]
+    #[arg(long, value_name = "S", default_value_t = 1, help_heading = "Outputs")]
     seed: u64,
 }
 
@@ -265,7 +366,8 @@ impl FitOptionArgs {
             sigma_km: self.sigma_km,
             max_maneuvers: self.max_maneuvers,
             false_alarm: self.false_alarm,
-            heading: self.heading_rate.into(),
+            heading: self.heading_rate.map_or(HeadingRate::Correct, Into::into),
+            heading_from_track: self.heading_rate.is_none(),
             earth,
             fixed: self
                 .fix
@@ -306,7 +408,7 @@ impl FitOptionArgs {
     /// radar sigmas (angles given in degrees).
     fn load_options(&self) -> Result<LoadOptions, Error> {
         let (site, named) = super::ccsds::split_sites(&self.site)?;
-        let mut stations = match &self.ccsds.sites {
+        let mut stations = match &self.sites {
             Some(f) => reentry_fit::ccsds::sites::read_sites_toml(f)?,
             None => Vec::new(),
         };
@@ -335,6 +437,8 @@ impl FitOptionArgs {
                 angle,
                 self.sigma_range_rate_km_s,
             ],
+            t_start_s: self.t_start,
+            t_end_s: self.t_end,
         })
     }
 
@@ -356,7 +460,9 @@ impl FitOptionArgs {
         }
         Ok(None)
     }
+}
 
+impl FitArgs {
     /// The CCSDS messages to write (`--oem`, `--rdm` and what they say), dated
     /// `SOURCE_DATE_EPOCH` when it is set.
     pub fn ccsds_outputs(&self) -> CcsdsOutputs {
@@ -371,9 +477,7 @@ impl FitOptionArgs {
             creation: Some(super::ccsds::creation_date()),
         }
     }
-}
 
-impl FitArgs {
     /// What to write: the files these arguments name, and the command line for
     /// the log.
     pub fn outputs(&self) -> Outputs {
@@ -381,7 +485,7 @@ impl FitArgs {
             json: self.json.clone(),
             out_dir: self.out_dir.clone(),
             log: self.log.clone(),
-            ccsds: self.options.ccsds_outputs(),
+            ccsds: self.ccsds_outputs(),
             command_line: Some(std::env::args().collect::<Vec<_>>().join(" ")),
         }
     }

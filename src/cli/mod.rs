@@ -19,13 +19,17 @@ use reentry_fit::error::Error;
 use reentry_fit::model::HeadingRate;
 
 /// Reconstruct re-entry trajectories from tracking data and find the maneuvers.
-///
-/// `reentry-fit TRACK.csv [OPTIONS]` is short for `reentry-fit fit TRACK.csv`.
 #[derive(Debug, Parser)]
-#[command(name = "reentry-fit", version, about, long_about = None)]
+#[command(
+    name = "reentry-fit",
+    version,
+    about,
+    long_about = None,
+    after_help = "`reentry-fit TRACK [OPTIONS]` is short for `reentry-fit fit TRACK [OPTIONS]`.\n\nExamples:\n  reentry-fit fixtures/thesis-marv-1hz.csv                 fit a track, print the summary\n  reentry-fit check my-track.csv                           what a fit would assume, in milliseconds\n  reentry-fit fit my-track.csv --predict-impact --out-dir out\n  reentry-fit batch tracks/ --out-dir batch-out --jobs 2"
+)]
 pub struct Cli {
-    /// Show the fit's trace on standard error: each least-squares run, each
-    /// candidate tried and why it was kept or withdrawn (-v); more detail (-vv).
+    /// Show the run's trace on standard error (a fit's: each least-squares run,
+    /// each candidate tried and why it was kept or withdrawn) (-v); more (-vv).
     #[arg(short, long, action = clap::ArgAction::Count, global = true)]
     pub verbose: u8,
     #[command(subcommand)]
@@ -138,9 +142,26 @@ enum Command {
     Vinh(plot::VinhArgs),
     /// Fit many tracks in parallel: one report per track and a summary table.
     Batch(batch::BatchArgs),
+    /// Read a track and say what a fit of it would assume (datum, heading-rate
+    /// sign, sigmas), and what it holds (span, sampling, gaps, sites), in
+    /// milliseconds.
+    Check(fit::CheckArgs),
     /// Replay an MCAP run log into a Rerun recording.
     #[cfg(feature = "replay")]
     Replay(replay::ReplayArgs),
+    /// Print a shell's completion script for reentry-fit (e.g. `reentry-fit
+    /// completions bash > /etc/bash_completion.d/reentry-fit`).
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Write the manual pages (roff) of reentry-fit and each command into DIR
+    /// (`man -l DIR/reentry-fit.1`).
+    Man {
+        /// Where the pages go (created if needed).
+        #[arg(long, value_name = "DIR")]
+        out_dir: PathBuf,
+    },
 }
 
 /// Runs the parsed command; returns the exit code.
@@ -157,14 +178,94 @@ pub fn run(cli: Cli) -> Result<i32, Error> {
         Command::Plot(a) => plot::run_plot(&a),
         Command::Vinh(a) => plot::run_vinh(&a),
         Command::Batch(a) => batch::run(&a),
+        Command::Check(a) => fit::run_check(&a),
         #[cfg(feature = "replay")]
         Command::Replay(a) => replay::run(&a),
+        Command::Completions { shell } => {
+            let mut cmd = <Cli as clap::CommandFactory>::command();
+            clap_complete::generate(shell, &mut cmd, "reentry-fit", &mut std::io::stdout());
+            Ok(reentry_fit::error::EXIT_OK)
+        }
+        Command::Man { out_dir } => write_man_pages(&out_dir),
     }
 }
 
+/// The manual pages of the command and of each subcommand (`reentry-fit.1`,
+/// `reentry-fit-fit.1`, ...), written atomically into `dir`.
+fn write_man_pages(dir: &std::path::Path) -> Result<i32, Error> {
+    std::fs::create_dir_all(dir).map_err(|source| Error::Output {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let cmd = <Cli as clap::CommandFactory>::command();
+    let mut pages = vec![("reentry-fit".to_string(), cmd.clone())];
+    for sub in cmd.get_subcommands() {
+        // A page named for the command line that runs it (`reentry-fit-fit`):
+        // clap's names are 'static, so the page names are leaked, a few bytes once.
+        let name: &'static str =
+            Box::leak(format!("reentry-fit-{}", sub.get_name()).into_boxed_str());
+        pages.push((name.to_string(), sub.clone().name(name)));
+    }
+    for (name, page) in &pages {
+        let path = dir.join(format!("{name}.1"));
+        reentry_fit::io::write_atomically(&path, |w| {
+            clap_mangen::Man::new(page.clone()).render(w)
+        })?;
+    }
+    eprintln!(
+        "{} manual pages in {} (man -l {}/reentry-fit.1)",
+        pages.len(),
+        dir.display(),
+        dir.display()
+    );
+    Ok(reentry_fit::error::EXIT_OK)
+}
+
+/// Where `reentry-fit TRACK.csv ...` (the shorthand of `reentry-fit fit TRACK.csv
+/// ...`) needs its `fit`, if it is one: the first argument after `-v`s that is no
+/// subcommand and looks like a path (it exists, or holds a `/` or a `.`, or is
+/// `-`), or an option first with an existing file later (`reentry-fit --out-dir o
+/// TRACK.csv`). A misspelt subcommand (`bacth`) is left to clap, which suggests
+/// the right one.
+pub fn shorthand_fit_at(argv: &[std::ffi::OsString]) -> Option<usize> {
+    let is_verbose = |a: &str| {
+        a == "--verbose" || (a.len() > 1 && a.starts_with('-') && a[1..].bytes().all(|b| b == b'v'))
+    };
+    let i = (1..argv.len()).find(|&i| !argv[i].to_str().is_some_and(is_verbose))?;
+    let first = argv[i].to_string_lossy();
+    if SUBCOMMANDS.contains(&first.as_ref()) {
+        return None;
+    }
+    if first.starts_with('-') && first != "-" {
+        if ["-h", "--help", "-V", "--version"].contains(&first.as_ref()) {
+            return None;
+        }
+        let file_later = argv[i + 1..].iter().any(|a| {
+            let p = std::path::Path::new(a);
+            p.is_file() && !SUBCOMMANDS.contains(&a.to_string_lossy().as_ref())
+        });
+        return file_later.then_some(i);
+    }
+    let looks_like_a_path = first == "-"
+        || std::path::Path::new(&*first).exists()
+        || first.contains('/')
+        || first.contains('.');
+    looks_like_a_path.then_some(i)
+}
+
 /// The names of the subcommands, for `reentry-fit TRACK.csv` (an implicit `fit`).
-pub const SUBCOMMANDS: [&str; 8] = [
-    "simulate", "synth", "fit", "batch", "plot", "vinh", "replay", "help",
+pub const SUBCOMMANDS: [&str; 11] = [
+    "simulate",
+    "synth",
+    "fit",
+    "check",
+    "batch",
+    "plot",
+    "vinh",
+    "replay",
+    "completions",
+    "man",
+    "help",
 ];
 
 pub use reentry_fit::fit::options::positive;

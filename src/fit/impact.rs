@@ -637,6 +637,37 @@ fn monte_carlo(
     }
 }
 
+/// How many times the linearized 95 % ellipse's semi-major axis the Monte-Carlo
+/// one may be (or its inverse) before the report says they disagree.
+const ELLIPSE_DISAGREEMENT: f64 = 2.0;
+
+/// What an analyst should know of the prediction `p` of a fit whose track ends at
+/// `t_last_s`: an impact before the last observation (the track reaches the
+/// ground: nothing is predicted), and Monte-Carlo and linearized 95 % ellipses
+/// that disagree (the impact is not linear in the drivers over their spread).
+pub fn impact_notes(t_last_s: f64, p: &ImpactPrediction) -> Vec<String> {
+    let mut notes = Vec::new();
+    if p.t_s <= t_last_s {
+        notes.push(format!(
+            "The predicted impact (t = {:.2} s) is not after the track's last observation (t = {t_last_s:.2} s): the track reaches the ground, and the prediction only says where the fitted flight ends; to predict from what was seen up to a time, fit part of the track (--t-end).",
+            p.t_s
+        ));
+    }
+    if let Some(mc) = &p.monte_carlo {
+        let (a, b) = (
+            mc.ellipse_95.semi_major_km,
+            p.linearized.ellipse_95.semi_major_km,
+        );
+        let q = a / b;
+        if q.is_finite() && !(1.0 / ELLIPSE_DISAGREEMENT..=ELLIPSE_DISAGREEMENT).contains(&q) {
+            notes.push(format!(
+                "The Monte-Carlo 95 % ellipse's semi-major axis ({a:.3} km) is {q:.1} times the linearized one's ({b:.3} km): the impact is not linear in the drivers over their uncertainty (a maneuver's time or size moves it more than its slope says), so the Monte-Carlo ellipse is the one to use."
+            ));
+        }
+    }
+    notes
+}
+
 /// Fewest Monte-Carlo draws of an impact prediction (a covariance of 3 quantities
 /// from fewer is noise).
 pub const MIN_SAMPLES: usize = 10;

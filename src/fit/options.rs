@@ -241,6 +241,12 @@ pub struct FitOptions {
     pub false_alarm: f64,
     /// Heading-rate convention of the model (`--heading-rate`).
     pub heading: HeadingRate,
+    /// Whether a track that says which sign made it (its `# heading_rate:` line)
+    /// is fitted with that sign instead of `heading`, the report saying so (the
+    /// default: a track `synth` made from a thesis-as-published scenario fits as
+    /// it was flown). False when the sign is given (`--heading-rate`): `heading` is
+    /// flown, with a warning when the track says otherwise.
+    pub heading_from_track: bool,
     /// The planet the model flies over (radius, gravity, atmosphere, rotation,
     /// datum) (`--gravity`, `--rotating`, `--atmosphere`, `--geodetic`).
     pub earth: Earth,
@@ -273,6 +279,7 @@ impl Default for FitOptions {
             max_maneuvers: 6,
             false_alarm: 1e-3,
             heading: HeadingRate::Correct,
+            heading_from_track: true,
             earth: Earth::default(),
             fixed: Vec::new(),
             known_switches_s: Vec::new(),

@@ -374,6 +374,18 @@ fn rms_km(res: &FitResult) -> f64 {
         .sqrt()
 }
 
+/// How far χ²/dof may be from 1 before the fit says so: 5 standard deviations of
+/// χ²/dof for `dof` degrees of freedom (√(2/dof)), and at least 0.1 (a model that
+/// is 5 % off in its sigmas is no news).
+fn chi2_tolerance(dof: usize) -> f64 {
+    (5.0 * (2.0 / dof.max(1) as f64).sqrt()).max(0.1)
+}
+
+/// Whether χ²/dof = `chi2r` is farther from 1 than [`chi2_tolerance`].
+fn chi2_far_from_one(chi2r: f64, dof: usize) -> bool {
+    !((chi2r - 1.0).abs() <= chi2_tolerance(dof))
+}
+
 /// What the analyst should know about this fit.
 fn notes(res: &FitResult, rms_km: f64, max_maneuvers: usize) -> Vec<String> {
     let p = &res.params;
@@ -389,9 +401,22 @@ fn notes(res: &FitResult, rms_km: f64, max_maneuvers: usize) -> Vec<String> {
         ));
     }
     let chi2r = g.chi2_reduced();
-    if g.sigma_source != SigmaSource::Estimated && !(0.5..=1.5).contains(&chi2r) {
+    if g.sigma_source != SigmaSource::Estimated && chi2_far_from_one(chi2r, g.dof) {
+        // A track read in the default datum that fits badly was most often written
+        // on the model sphere without its `# datum:` line.
+        let silent_datum = res
+            .notes
+            .iter()
+            .any(|n| n.starts_with("Datum: wgs84") && n.contains("read as WGS-84"));
         notes.push(format!(
-            "WARNING: chi2/dof = {chi2r:.3} is far from 1: the sigmas given do not describe the residuals (rms {rms_km:.4} km), or the model does not fit this track. The uncertainties are scaled by sqrt(chi2/dof), but a poor fit makes them unreliable."
+            "WARNING: chi2/dof = {chi2r:.3} with {} dof is far from 1 (by more than {:.2}): the sigmas given do not describe the residuals (rms {rms_km:.4} km), or the model does not fit this track{}. The uncertainties are scaled by sqrt(chi2/dof), but a poor fit makes them unreliable.",
+            g.dof,
+            chi2_tolerance(g.dof),
+            if silent_datum {
+                "; the track says no datum and was read as WGS-84: if its positions are on the model sphere (what synth writes), give --geodetic sphere"
+            } else {
+                ""
+            }
         ));
     }
     let cov = &res.covariance;
@@ -602,14 +627,18 @@ impl From<&FitResult> for FitReport {
 }
 
 impl FitReport {
-    /// Puts the impact prediction `p` in the report (`impact`), or why there is
+    /// Puts the impact prediction `p` of the fit `res` in the report (`impact`,
+    /// with what an analyst should know of it among the notes), or why there is
     /// none (`impact_error`).
     pub fn set_impact(
         &mut self,
+        res: &FitResult,
         p: Result<crate::fit::impact::ImpactPrediction, crate::fit::impact::ImpactError>,
     ) {
         match p {
             Ok(p) => {
+                self.notes
+                    .extend(crate::fit::impact::impact_notes(res.run.t_end(), &p));
                 self.impact = Some(p);
                 self.impact_error = None;
             }
@@ -620,9 +649,12 @@ impl FitReport {
         }
     }
 
-    /// A readable summary for the terminal.
+    /// A readable summary for the terminal: the answer on the first line (how many
+    /// maneuvers, when, and the impact when predicted), the warnings next, then the
+    /// fit, the maneuvers, the impact, the schedule and the notes.
     pub fn summary(&self) -> String {
         let mut s = String::new();
+        self.write_answer(&mut s);
         self.write_fit(&mut s);
         self.write_maneuvers(&mut s);
         self.write_impact(&mut s);
@@ -630,9 +662,43 @@ impl FitReport {
         s
     }
 
+    /// The first lines: the track, the maneuvers and the impact; then every
+    /// warning (a fit that did not converge, a poor fit, a heading-rate mismatch).
+    fn write_answer(&self, s: &mut String) {
+        let n = self.maneuvers.len();
+        let times: Vec<String> = self
+            .maneuvers
+            .iter()
+            .map(|m| pm(m.t_s, m.sigma_s))
+            .collect();
+        let maneuvers = match n {
+            0 => "no maneuver".to_string(),
+            1 => format!("1 maneuver, at t = {} s", times[0]),
+            _ => format!("{n} maneuvers, at t = {} s", times.join(", ")),
+        };
+        let impact = self.impact.as_ref().map_or(String::new(), |imp| {
+            format!(
+                "; impact at t = {:.1} s, lat {:.4}, lon {:.4} deg (no further maneuver assumed)",
+                imp.t_s, imp.lat_deg, imp.lon_deg
+            )
+        });
+        let _ = writeln!(
+            *s,
+            "reentry-fit: {}: {maneuvers}{impact}{}",
+            self.track_file,
+            if self.converged {
+                ""
+            } else {
+                " (the fit DID NOT CONVERGE)"
+            }
+        );
+        for n in self.notes.iter().filter(|n| is_warning(n)) {
+            let _ = writeln!(*s, "  {n}");
+        }
+    }
+
     /// The fit's outcome, the data and the initial state.
     fn write_fit(&self, s: &mut String) {
-        let _ = writeln!(*s, "reentry-fit: {}", self.track_file);
         let _ = writeln!(
             *s,
             "  fit {}: {} points, rms {:.4} km, chi2/dof {:.3} ({} dof), {} iterations, {} integrations",
@@ -707,21 +773,21 @@ impl FitReport {
                 .as_ref()
                 .map_or("given on the command line".to_string(), |st| {
                     format!(
-                        "F = {:.1}, p(false alarm) {}",
-                        st.f_ratio,
+                        "F = {}, p(false alarm) {}",
+                        ratio(st.f_ratio),
                         pfa(st.p_false_alarm)
                     )
                 });
             let _ = writeln!(
                 *s,
-                "   {}. t = {} s at h = {:.2} km, v = {:.3} km/s: L/D {} -> {} ({:+.3} %), beta {:.1} -> {:.1} kg/m2; {stat}",
+                "   {}. t = {} s at h = {:.2} km, v = {:.3} km/s: L/D {} -> {} ({} %), beta {:.1} -> {:.1} kg/m2; {stat}",
                 k + 1,
                 pm(m.t_s, m.sigma_s),
                 m.alt_km,
                 m.v_km_s,
                 pm(m.lift_to_drag_before, m.sigma.lift_to_drag_before),
                 pm(m.lift_to_drag_after, m.sigma.lift_to_drag_after),
-                100.0 * m.lift_to_drag_change_rel,
+                signed_3(100.0 * m.lift_to_drag_change_rel),
                 m.ballistic_coefficient_before_kg_m2,
                 m.ballistic_coefficient_after_kg_m2
             );
@@ -750,7 +816,7 @@ impl FitReport {
             let l = &imp.linearized;
             let _ = writeln!(
                 *s,
-                "  impact (assuming no further maneuver): t = {:.2} ± {:.2} s at lat {:.5} deg, lon {:.5} deg; 1 sigma {:.3} km north, {:.3} km east; 95 % ellipse {:.3} x {:.3} km, major axis at {:.1} deg",
+                "  impact (assuming no further maneuver): t = {:.2} ± {:.2} s at lat {:.5} deg, lon {:.5} deg; 1 sigma {:.3} km north, {:.3} km east; 95 % ellipse of semi-axes {:.3} and {:.3} km, the major at azimuth {:.1} deg",
                 imp.t_s,
                 l.sigma_t_s,
                 imp.lat_deg,
@@ -767,7 +833,7 @@ impl FitReport {
             if let Some(mc) = &imp.monte_carlo {
                 let _ = writeln!(
                     *s,
-                    "    Monte-Carlo ({} draws, {} failed): mean offset {:+.3} km north {:+.3} km east, 1 sigma {:.3} km north, {:.3} km east, {:.2} s; 95 % ellipse {:.3} x {:.3} km",
+                    "    Monte-Carlo ({} draws, {} failed): mean offset {:+.3} km north {:+.3} km east, 1 sigma {:.3} km north, {:.3} km east, {:.2} s; 95 % ellipse of semi-axes {:.3} and {:.3} km",
                     imp.samples,
                     imp.failed_samples,
                     mc.mean_north_km,
@@ -790,8 +856,8 @@ impl FitReport {
         if let Some(f) = &self.detection.final_scan {
             let _ = writeln!(
                 *s,
-                "  no further maneuver: best candidate t = {:.1} s, F = {:.2}, p(false alarm) {} (threshold {})",
-                f.t_s, f.f_ratio, pfa(f.p_family), self.detection.false_alarm
+                "  no further maneuver: best candidate t = {:.1} s, F = {}, p(false alarm) {} (threshold {})",
+                f.t_s, ratio(f.f_ratio), pfa(f.p_family), self.detection.false_alarm
             );
         }
         let _ = writeln!(*s, "  segments:");
@@ -818,8 +884,19 @@ impl FitReport {
                 g.segment.cd
             );
         }
-        for n in &self.notes {
+        let standing = self.notes.iter().filter(|n| is_standing(n)).count();
+        for n in self
+            .notes
+            .iter()
+            .filter(|n| !is_warning(n) && !is_standing(n))
+        {
             let _ = writeln!(*s, "  note: {n}");
+        }
+        if standing > 0 {
+            let _ = writeln!(
+                *s,
+                "  ({standing} standing note(s) of every such fit in the report: what m/S fixes, what the density correction costs)"
+            );
         }
     }
 }
@@ -838,11 +915,76 @@ fn pm(v: f64, s: f64) -> String {
     format!("{v:.dec$} ± {s:.dec$}")
 }
 
-/// A false-alarm bound as the summary shows it.
+/// A false-alarm bound as the summary shows it: "<= 1" for a bound that says
+/// nothing, "<= 0.012", "<= 3.4e-9", and "< 1e-300" where the JSON has 0 (it
+/// underflowed).
 fn pfa(p: f64) -> String {
-    if p < 1e-300 {
-        "< 1e-300".to_string()
+    if !(p > 1e-300) {
+        "< 1e-300 (0 in the report)".to_string()
+    } else if p >= 1.0 {
+        "<= 1".to_string()
+    } else if p >= 1e-3 {
+        format!("<= {p:.3}")
     } else {
-        format!("<= {p:.2e}")
+        format!("<= {p:.1e}")
+    }
+}
+
+/// An F ratio to three or four significant digits ("7.97", "6171", "2.19e6").
+fn ratio(f: f64) -> String {
+    if !f.is_finite() {
+        return format!("{f}");
+    }
+    if f.abs() >= 1e4 {
+        format!("{f:.2e}")
+    } else if f.abs() >= 100.0 {
+        format!("{f:.0}")
+    } else {
+        format!("{f:.2}")
+    }
+}
+
+/// A signed number to three significant digits ("+124", "-46.7", "+0.0312").
+fn signed_3(x: f64) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let digits = (2 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    format!("{x:+.digits$}")
+}
+
+/// Whether a note is a warning: the summary shows those first.
+fn is_warning(note: &str) -> bool {
+    note.starts_with("WARNING")
+}
+
+/// Whether a note is one every fit of its kind carries (what m/S fixes, what the
+/// density correction costs): the summary counts those, the report gives them.
+fn is_standing(note: &str) -> bool {
+    note.starts_with("Only CD S/m and CL S/m are observable")
+        || note.starts_with("The density correction is fitted (prior sd")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_read_as_an_analyst_writes_them() {
+        assert_eq!(pfa(1.0), "<= 1");
+        assert_eq!(pfa(0.0), "< 1e-300 (0 in the report)");
+        assert_eq!(pfa(1.39e-114), "<= 1.4e-114");
+        assert_eq!(pfa(0.0123), "<= 0.012");
+        assert_eq!(ratio(2193643.0), "2.19e6");
+        assert_eq!(ratio(6170.9), "6171");
+        assert_eq!(ratio(7.97), "7.97");
+        assert_eq!(signed_3(123.776), "+124");
+        assert_eq!(signed_3(-46.682), "-46.7");
+        assert_eq!(signed_3(0.03124), "+0.0312");
+        assert!(chi2_far_from_one(1.378, 4942) && !chi2_far_from_one(1.003, 4942));
+        assert!(!chi2_far_from_one(1.3, 100) && chi2_far_from_one(f64::NAN, 100));
     }
 }

@@ -64,6 +64,17 @@ pub fn fit_observed(
 ) -> Result<FitResult, Error> {
     options.validate_for(track)?;
     let mut opts = options.clone();
+    let mut heading_note = None;
+    if let Some(h) = track.heading_rate.filter(|_| opts.heading_from_track) {
+        if h != opts.heading {
+            heading_note = Some(format!(
+                "Heading rate: {} (the track's `# heading_rate: {}` line: it was made with that sign; --heading-rate correct fits the correct equations).",
+                heading_name(h),
+                heading_name(h)
+            ));
+        }
+        opts.heading = h;
+    }
     if let Some(d) = track.datum {
         opts.earth.altitude_datum = match d {
             Geodetic::Sphere => AltitudeDatum::Sphere,
@@ -76,6 +87,7 @@ pub fn fit_observed(
         with_sigma(track, &opts, observer)?
     };
     result.notes = notes(track, &opts);
+    result.notes.extend(heading_note);
     result.options = opts;
     Ok(result)
 }
@@ -92,18 +104,22 @@ fn notes(track: &Track, opts: &FitOptions) -> Vec<String> {
         .collect();
     notes.extend(track.notes.iter().cloned());
     if let Some(made) = track.heading_rate.filter(|&h| h != opts.heading) {
-        let name = |h| match h {
-            HeadingRate::Correct => "correct",
-            HeadingRate::Thesis => "thesis",
-        };
         notes.push(format!(
-            "WARNING: the track says it was made with the {} heading-rate sign (its `# heading_rate:` line) and the fit flies the {} one: give --heading-rate {}.",
-            name(made),
-            name(opts.heading),
-            name(made)
+            "WARNING: the track says it was made with the {} heading-rate sign (its `# heading_rate:` line) and the fit flies the {} one (given by --heading-rate): give --heading-rate {}, or leave it out.",
+            heading_name(made),
+            heading_name(opts.heading),
+            heading_name(made)
         ));
     }
     notes
+}
+
+/// A heading-rate sign as the options name it.
+fn heading_name(h: HeadingRate) -> &'static str {
+    match h {
+        HeadingRate::Correct => "correct",
+        HeadingRate::Thesis => "thesis",
+    }
 }
 
 /// What is left of `limit` after `used` integrations and the time since

@@ -24,6 +24,12 @@ pub struct LoadOptions {
     /// Radar 1-sigmas overriding the file's: range (km), azimuth and elevation
     /// (rad), range rate (km/s).
     pub radar_sigma: [Option<f64>; 4],
+    /// Keep only the points at or after this time (s, the track's `t_s`):
+    /// `--t-start`.
+    pub t_start_s: Option<f64>,
+    /// Keep only the points at or before this time (s): `--t-end`, to predict the
+    /// impact from what was seen up to then.
+    pub t_end_s: Option<f64>,
 }
 
 impl Default for LoadOptions {
@@ -34,11 +40,40 @@ impl Default for LoadOptions {
             site: None,
             stations: Vec::new(),
             radar_sigma: [None; 4],
+            t_start_s: None,
+            t_end_s: None,
         }
     }
 }
 
 impl LoadOptions {
+    /// Keeps the points of `track` inside [`t_start_s`, `t_end_s`], with a note;
+    /// fewer than two left is an error naming the span.
+    pub(crate) fn window(&self, track: &mut Track) -> Result<(), crate::error::Error> {
+        if self.t_start_s.is_none() && self.t_end_s.is_none() {
+            return Ok(());
+        }
+        let (lo, hi) = (
+            self.t_start_s.unwrap_or(f64::NEG_INFINITY),
+            self.t_end_s.unwrap_or(f64::INFINITY),
+        );
+        let (t0, t1) = track.span_s();
+        let before = track.points.len();
+        track.points.retain(|p| p.t_s >= lo && p.t_s <= hi);
+        let kept = track.points.len();
+        if kept < 2 {
+            return Err(crate::error::Error::Usage(format!(
+                "--t-start/--t-end keep {kept} of the {before} points of {} (its times run from {t0} to {t1} s)",
+                track.source.display()
+            )));
+        }
+        let (k0, k1) = track.span_s();
+        track.notes.push(format!(
+            "Part of the track fitted (--t-start/--t-end): {kept} of its {before} points, t = {k0} to {k1} s of {t0} to {t1} s."
+        ));
+        Ok(())
+    }
+
     /// Checks the options alone (the radius and every radar sigma positive and
     /// finite, in the range a file's may have): the messages name the command-line
     /// options that set the fields.
@@ -86,6 +121,18 @@ impl LoadOptions {
                 ),
             };
             limits::in_range(names[k], given, lo, hi, unit).map_err(Error::Usage)?;
+        }
+        for (name, t) in [("--t-start", self.t_start_s), ("--t-end", self.t_end_s)] {
+            if let Some(t) = t {
+                limits::time_s(name, t).map_err(Error::Usage)?;
+            }
+        }
+        if let (Some(a), Some(b)) = (self.t_start_s, self.t_end_s) {
+            if b <= a {
+                return Err(Error::Usage(format!(
+                    "--t-end ({b}) must be after --t-start ({a})"
+                )));
+            }
         }
         // A site made by code (`Site::wgs84`) gets the rule a file's gets.
         let sites = self.site.iter().map(|s| ("--site".to_string(), s)).chain(
