@@ -69,8 +69,8 @@ pub struct SummaryRow {
     pub exit_code: i32,
     /// Whether the fit converged.
     pub converged: bool,
-    /// Number of maneuvers found.
-    pub maneuvers: usize,
+    /// Number of maneuvers found; null for a track that could not be fitted.
+    pub maneuvers: Option<usize>,
     /// Their switch times (s).
     pub maneuver_t_s: Vec<f64>,
     /// Their 1-sigmas (s).
@@ -142,7 +142,7 @@ impl SummaryRow {
                 EXIT_NOT_CONVERGED
             },
             converged: report.converged,
-            maneuvers: report.maneuvers.len(),
+            maneuvers: Some(report.maneuvers.len()),
             maneuver_t_s: report.maneuvers.iter().map(|m| m.t_s).collect(),
             maneuver_sigma_s: report.maneuvers.iter().map(|m| m.sigma_s).collect(),
             maneuver_lo95_s: report
@@ -186,7 +186,7 @@ impl SummaryRow {
             },
             exit_code,
             converged: false,
-            maneuvers: 0,
+            maneuvers: None,
             maneuver_t_s: Vec::new(),
             maneuver_sigma_s: Vec::new(),
             maneuver_lo95_s: Vec::new(),
@@ -229,7 +229,7 @@ impl SummaryRow {
                 .unwrap_or_default(),
             self.exit_code.to_string(),
             self.converged.to_string(),
-            self.maneuvers.to_string(),
+            self.maneuvers.map_or(String::new(), |n| n.to_string()),
             list(&self.maneuver_t_s),
             list(&self.maneuver_sigma_s),
             list_opt(&self.maneuver_lo95_s),

@@ -236,3 +236,73 @@ fn vinh_csv_matches_the_closed_forms_and_five_figures_are_drawn() {
         close("decel_g", (1.0 - u) / e);
     }
 }
+
+/// The fit's figures as an analyst reads them at a glance (issue 22): every title
+/// inside the canvas at its drawn size, the maneuvers' lines in the legend, maps
+/// at their true scale, the ground track with its start, end and maneuvers, the
+/// impact's place with its hemispheres.
+#[test]
+fn the_fit_figures_read_at_a_glance() {
+    use reentry_fit::analysis::Analysis;
+    use reentry_fit::plot::fit_plots::{figures, MANEUVER_LABEL};
+    use reentry_fit::plot::Style;
+    let a = Analysis {
+        impact: Some(reentry_fit::fit::ImpactOptions {
+            samples: 20,
+            seed: 1,
+        }),
+        ..Analysis::default()
+    };
+    let out = a
+        .run(&root().join("fixtures/thesis-marv-1hz.csv"), None)
+        .unwrap();
+    let traj = out.result.trajectory().unwrap();
+    let figs = figures(&out.track, &out.result, &traj, out.report.impact.as_ref());
+    for f in &figs {
+        let (px, width) = f.title_size();
+        assert!(
+            width + 20 <= SIZE_PX.0 && px >= 12,
+            "{}: title {px} px, {width} px wide",
+            f.name
+        );
+        for p in &f.panels {
+            if !p.vlines.is_empty() {
+                assert_eq!(p.vlines_label, MANEUVER_LABEL, "{}", f.name);
+            }
+        }
+    }
+    let by_name = |n: &str| figs.iter().find(|f| f.name == n).unwrap();
+    let ground = &by_name("fit-ground-track").panels[0];
+    let pts = &out.track.points;
+    let mean_lat = pts.iter().map(|p| p.lat_rad).sum::<f64>() / pts.len() as f64;
+    assert_eq!(
+        ground.aspect,
+        Some(mean_lat.cos()),
+        "a degree of longitude at its length"
+    );
+    let labels: Vec<&str> = ground.series.iter().map(|s| s.label.as_str()).collect();
+    for want in [
+        "start",
+        "end of the track",
+        "maneuvers, numbered in time",
+        "predicted impact",
+    ] {
+        assert!(labels.contains(&want), "{labels:?}");
+    }
+    let maneuvers = ground
+        .series
+        .iter()
+        .find(|s| s.label.starts_with("maneuvers"))
+        .unwrap();
+    assert_eq!(
+        maneuvers.style,
+        Style::Marks(vec!["1".into(), "2".into(), "3".into()])
+    );
+    let impact = by_name("fit-impact");
+    assert_eq!(impact.panels[0].aspect, Some(1.0));
+    assert!(
+        impact.title.contains(" N, ") && impact.title.contains(" W "),
+        "{}",
+        impact.title
+    );
+}

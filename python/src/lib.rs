@@ -632,7 +632,7 @@ fn simulate(py: Python<'_>, toml_text: String, path: String, step: Option<f64>) 
 #[pyfunction]
 fn synth(py: Python<'_>, argv: Vec<String>) -> PyResult<i32> {
     let cmd: SynthCommand = parse(argv)?;
-    py.detach(|| reentry_fit::cli::synth::run(&cmd.synth))
+    py.detach(|| reentry_fit::cli::synth::make(&cmd.synth).map(|_| 0))
         .map_err(py_err)
 }
 

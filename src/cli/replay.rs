@@ -93,7 +93,11 @@ pub fn run(a: &ReplayArgs) -> Result<i32, Error> {
             path: p.clone(),
             source,
         })?;
-        eprintln!("{} written", p.display());
+        eprintln!(
+            "{} written: view it with the Rerun viewer 0.36 (`pip install rerun-sdk==0.36.3`, then `rerun {}`), or stream a replay to a running viewer with --connect",
+            p.display(),
+            p.display()
+        );
     }
     for e in &unread {
         eprintln!(

@@ -21,12 +21,7 @@ pub struct SynthArgs {
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     dt: f64,
     /// Gaussian noise on north, east and up (km, 1 sigma) of a position track.
-    #[arg(
-        long,
-        value_name = "X",
-        allow_negative_numbers = true,
-        required_unless_present = "radar"
-    )]
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
     sigma_km: Option<f64>,
     /// Make a radar track instead: range, azimuth, elevation (and range rate with
     /// --sigma-range-rate-km-s) from a site at LAT_DEG,LON_DEG,ALT_KM (WGS-84).
@@ -48,8 +43,8 @@ pub struct SynthArgs {
     /// Write times as ISO-8601 UTC (`time_utc`), t = 0 at this epoch.
     #[arg(long, value_name = "UTC")]
     epoch: Option<String>,
-    /// Seed of the noise.
-    #[arg(long, value_name = "N")]
+    /// Seed of the noise (the same seed, the same track, on every machine).
+    #[arg(long, value_name = "N", default_value_t = 1)]
     seed: u64,
     /// First sample time (s; default: the scenario's start).
     #[arg(long, value_name = "T", allow_negative_numbers = true)]
@@ -207,6 +202,26 @@ fn write_log(
 }
 
 pub fn run(a: &SynthArgs) -> Result<i32, Error> {
+    let track = make(a)?;
+    eprintln!(
+        "{}: {} points from {} to {} s; truth in {}",
+        a.out.display(),
+        track.points.len(),
+        track.span_s().0,
+        track.span_s().1,
+        a.out.with_extension("truth.json").display()
+    );
+    Ok(EXIT_OK)
+}
+
+/// What [`run`] does without printing (the Python bindings): makes and writes the
+/// track, its truth and the other files asked for; the track.
+pub fn make(a: &SynthArgs) -> Result<track::Track, Error> {
+    if a.sigma_km.is_none() && a.radar.is_empty() {
+        return Err(Error::Usage(
+            "give the noise of a position track (--sigma-km X, km) or make a radar track (--radar LAT,LON,ALT with --sigma-range-km and --sigma-angle-deg)".into(),
+        ));
+    }
     let o = SynthOptions {
         dt_s: positive("--dt", a.dt)?,
         sigma_km: match a.sigma_km {
@@ -276,13 +291,5 @@ pub fn run(a: &SynthArgs) -> Result<i32, Error> {
     if let Some(path) = &a.log {
         write_log(a, path, &track, &traj, &t, &o, &comments)?;
     }
-    eprintln!(
-        "{}: {} points from {} to {} s; truth in {}",
-        a.out.display(),
-        track.points.len(),
-        track.span_s().0,
-        track.span_s().1,
-        truth_path.display()
-    );
-    Ok(EXIT_OK)
+    Ok(track)
 }

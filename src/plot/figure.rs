@@ -34,6 +34,9 @@ pub enum Style {
     Markers,
     /// A vertical error bar (lo, hi) at each point.
     ErrorBars(Vec<(f64, f64)>),
+    /// A large dot at each point (a place to find: a start, an end, a maneuver),
+    /// with its tag beside it (none where the tag is empty).
+    Marks(Vec<String>),
 }
 
 /// One data series.
@@ -60,6 +63,16 @@ impl Series {
         }
     }
 
+    /// Large dots with tags (`tags` empty: none).
+    pub fn marks(label: &str, points: Vec<(f64, f64)>, tags: Vec<String>, color: usize) -> Self {
+        Series {
+            label: label.into(),
+            points,
+            style: Style::Marks(tags),
+            color,
+        }
+    }
+
     /// Markers.
     pub fn markers(label: &str, points: Vec<(f64, f64)>, color: usize) -> Self {
         Series {
@@ -78,12 +91,20 @@ pub struct Panel {
     pub y_label: String,
     /// Series.
     pub series: Vec<Series>,
-    /// Vertical lines (e.g. switch times).
+    /// Vertical lines (e.g. switch times), drawn dashed in a colour no series
+    /// has, each tagged with its number (1, 2, ...) at the top.
     pub vlines: Vec<f64>,
+    /// The legend's entry for the vertical lines and bands (e.g. "maneuver, 95 %
+    /// interval"); empty: none.
+    pub vlines_label: String,
     /// Vertical shaded bands [x0, x1] (e.g. ±1 sigma of a switch time).
     pub vbands: Vec<[f64; 2]>,
     /// Horizontal lines (e.g. zero).
     pub hlines: Vec<f64>,
+    /// Draw the x axis's unit `aspect` times as long as the y axis's (1: equal
+    /// axes, for a map in km; cos(latitude) for longitude against latitude): the
+    /// ranges widen to fit. None: each axis fits its data.
+    pub aspect: Option<f64>,
 }
 
 /// A figure: panels stacked vertically over one x axis.
@@ -99,6 +120,27 @@ pub struct Figure {
     pub panels: Vec<Panel>,
 }
 
+/// The ranges `x` and `y` widened so that, drawn `plot_w` by `plot_h` pixels, a
+/// unit of x is `aspect` times as long as a unit of y (each range keeps its
+/// centre).
+pub fn equal_scale(x: [f64; 2], y: [f64; 2], plot_w: f64, plot_h: f64, aspect: f64) -> [f64; 4] {
+    let (xs, ys) = ((x[1] - x[0]).max(1e-12), (y[1] - y[0]).max(1e-12));
+    // Pixels per unit: plot_w / xs for x, plot_h / ys for y; want px_x = aspect px_y.
+    let (mut xs2, mut ys2) = (xs, ys);
+    if plot_w / xs > aspect * plot_h / ys {
+        xs2 = plot_w * ys / (aspect * plot_h);
+    } else {
+        ys2 = aspect * plot_h * xs / plot_w;
+    }
+    let (xc, yc) = (0.5 * (x[0] + x[1]), 0.5 * (y[0] + y[1]));
+    [
+        xc - 0.5 * xs2,
+        xc + 0.5 * xs2,
+        yc - 0.5 * ys2,
+        yc + 0.5 * ys2,
+    ]
+}
+
 /// Image formats.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
@@ -112,6 +154,15 @@ pub enum Format {
 
 /// Image size in pixels.
 pub const SIZE_PX: (u32, u32) = (1000, 700);
+
+/// The colour of a panel's vertical lines and bands (no series is drawn in it).
+const MARK_COLOR: RGBColor = RGBColor(128, 0, 128);
+
+/// The largest and the smallest title font (px).
+const TITLE_PX: (u32, u32) = (24, 12);
+
+/// Margin of the title's text to the canvas's edges (px).
+const TITLE_MARGIN_PX: u32 = 10;
 
 const PALETTE: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
@@ -171,23 +222,62 @@ impl Figure {
         )
     }
 
+    /// The title's font size (px, at most 24, at least 12) and its width at that
+    /// size (px): the largest size at which it fits the canvas with 10 px to spare
+    /// on either side.
+    pub fn title_size(&self) -> (u32, u32) {
+        register_font();
+        let (w, _) = SIZE_PX;
+        let mut buf = vec![0u8; 3];
+        let area = BitMapBackend::with_buffer(&mut buf, (1, 1)).into_drawing_area();
+        let width = |px: u32| {
+            area.estimate_text_size(
+                &self.title,
+                &("sans-serif", px as f64).into_text_style(&area),
+            )
+            .map_or(0, |(tw, _)| tw)
+        };
+        let mut px = TITLE_PX.0;
+        while px > TITLE_PX.1 && width(px) + 2 * TITLE_MARGIN_PX > w {
+            px -= 1;
+        }
+        (px, width(px))
+    }
+
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |x: plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
         root.fill(&WHITE).map_err(e)?;
-        let root = root.titled(&self.title, ("sans-serif", 24)).map_err(e)?;
+        let (title_px, _) = self.title_size();
+        let root = root
+            .titled(&self.title, ("sans-serif", title_px as f64))
+            .map_err(e)?;
         let areas = root.split_evenly((self.panels.len().max(1), 1));
         let (x0, x1) = self.x_range();
         let last = self.panels.len().saturating_sub(1);
+        // Stacked panels have little height: smaller axis titles.
+        let desc_px = if self.panels.len() > 2 { 12 } else { 14 };
         for (i, (panel, area)) in self.panels.iter().zip(areas).enumerate() {
-            let (y0, y1) = self.y_range(i);
+            let (mut x0, mut x1) = (x0, x1);
+            let (mut y0, mut y1) = self.y_range(i);
+            let x_label_px = if i == last { 45 } else { 25 };
+            if let Some(k) = panel.aspect {
+                // Room for the marks' tags at the edges.
+                let pad = 0.04 * (x1 - x0);
+                (x0, x1) = (x0 - pad, x1 + pad);
+                let (w, h) = area.dim_in_pixel();
+                let plot_w = w.saturating_sub(20 + 80).max(1) as f64;
+                let plot_h = h.saturating_sub(20 + x_label_px).max(1) as f64;
+                [x0, x1, y0, y1] = equal_scale([x0, x1], [y0, y1], plot_w, plot_h, k);
+            }
             let mut chart = ChartBuilder::on(&area)
                 .margin(10)
-                .x_label_area_size(if i == last { 45 } else { 25 })
+                .x_label_area_size(x_label_px)
                 .y_label_area_size(80)
                 .build_cartesian_2d(x0..x1, y0..y1)
                 .map_err(e)?;
             let mut mesh = chart.configure_mesh();
             mesh.y_desc(panel.y_label.as_str())
+                .axis_desc_style(("sans-serif", desc_px))
                 .label_style(("sans-serif", 14));
             if i == last {
                 mesh.x_desc(self.x_label.as_str());
@@ -197,17 +287,28 @@ impl Figure {
                 chart
                     .draw_series(std::iter::once(Rectangle::new(
                         [(b[0], y0), (b[1], y1)],
-                        PALETTE[3].mix(0.25).filled(),
+                        MARK_COLOR.mix(0.15).filled(),
                     )))
                     .map_err(e)?;
             }
-            for &x in &panel.vlines {
+            for (k, &x) in panel.vlines.iter().enumerate() {
                 chart
-                    .draw_series(LineSeries::new(
+                    .draw_series(DashedLineSeries::new(
                         [(x, y0), (x, y1)],
-                        PALETTE[1].stroke_width(1),
+                        6,
+                        4,
+                        MARK_COLOR.stroke_width(1),
                     ))
                     .map_err(e)?;
+                if !panel.vlines_label.is_empty() {
+                    chart
+                        .draw_series(std::iter::once(Text::new(
+                            format!("{}", k + 1),
+                            (x, y1),
+                            ("sans-serif", 13).into_font().color(&MARK_COLOR),
+                        )))
+                        .map_err(e)?;
+                }
             }
             for &y in &panel.hlines {
                 chart
@@ -218,6 +319,18 @@ impl Figure {
                     .map_err(e)?;
             }
             let mut labeled = 0;
+            // The vertical lines' legend entry: in the top panel only.
+            let marks_entry = i == 0 && !panel.vlines_label.is_empty() && !panel.vlines.is_empty();
+            if marks_entry {
+                labeled += 1;
+                chart
+                    .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+                    .map_err(e)?
+                    .label(panel.vlines_label.as_str())
+                    .legend(|(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 20, y + 5)], MARK_COLOR.mix(0.3).filled())
+                    });
+            }
             for s in &panel.series {
                 let color = PALETTE[s.color % PALETTE.len()];
                 let drawn = match &s.style {
@@ -235,15 +348,43 @@ impl Figure {
                             ErrorBar::new_vertical(x, lo, y, hi, color.filled(), 10)
                         }))
                         .map_err(e)?,
+                    Style::Marks(tags) => {
+                        for (&p, tag) in s.points.iter().zip(tags) {
+                            if !tag.is_empty() {
+                                chart
+                                    .draw_series(std::iter::once(
+                                        EmptyElement::at(p)
+                                            + Text::new(
+                                                tag.clone(),
+                                                (8, -18),
+                                                ("sans-serif", 14).into_font().color(&color),
+                                            ),
+                                    ))
+                                    .map_err(e)?;
+                            }
+                        }
+                        chart
+                            .draw_series(s.points.iter().map(|&p| {
+                                EmptyElement::at(p)
+                                    + Circle::new((0, 0), 6, color.filled())
+                                    + Circle::new((0, 0), 6, BLACK.stroke_width(1))
+                            }))
+                            .map_err(e)?
+                    }
                 };
                 if !s.label.is_empty() {
                     labeled += 1;
-                    drawn.label(s.label.as_str()).legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                    });
+                    let entry = drawn.label(s.label.as_str());
+                    if matches!(s.style, Style::Markers | Style::Marks(_)) {
+                        entry.legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
+                    } else {
+                        entry.legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                        });
+                    }
                 }
             }
-            if labeled > 1 {
+            if labeled > 1 || (labeled == 1 && marks_entry) {
                 chart
                     .configure_series_labels()
                     .background_style(WHITE.mix(0.85))
@@ -302,5 +443,21 @@ impl Figure {
             paths.push(path);
         }
         Ok(paths)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_scale_gives_the_asked_pixels_per_unit() {
+        for aspect in [1.0, 0.6] {
+            let [x0, x1, y0, y1] = equal_scale([0.0, 1.0], [0.0, 10.0], 800.0, 400.0, aspect);
+            let (px_x, px_y) = (800.0 / (x1 - x0), 400.0 / (y1 - y0));
+            assert!((px_x / px_y - aspect).abs() < 1e-12, "{px_x} {px_y}");
+            // Both ranges still hold the data.
+            assert!(x0 <= 0.0 && x1 >= 1.0 && y0 <= 0.0 && y1 >= 10.0);
+        }
     }
 }

@@ -23,6 +23,20 @@ pub const NAMES: [&str; 7] = [
     "fit-aerodynamics",
 ];
 
+/// The legend's entry of the maneuvers' lines and bands.
+pub const MANEUVER_LABEL: &str = "maneuver (numbered), its 95 % interval";
+
+/// "39.4953 N, 67.6506 W": a latitude and a longitude (deg) with their hemispheres.
+pub fn lat_lon_text(lat_deg: f64, lon_deg: f64) -> String {
+    format!(
+        "{:.4} {}, {:.4} {}",
+        lat_deg.abs(),
+        if lat_deg < 0.0 { "S" } else { "N" },
+        lon_deg.abs(),
+        if lon_deg < 0.0 { "W" } else { "E" }
+    )
+}
+
 /// The diagnostic figures of a fit of `track` whose fitted flight is `traj`: four,
 /// and a fifth, the impact ellipses in local north/east km, with a prediction.
 pub fn figures(
@@ -55,8 +69,9 @@ pub fn figures(
         y_label: y_label.into(),
         series,
         vlines: switch_lines.clone(),
+        vlines_label: MANEUVER_LABEL.into(),
         vbands: switch_bands.clone(),
-        hlines: Vec::new(),
+        ..Panel::default()
     };
     let altitude = Figure {
         name: NAMES[0].into(),
@@ -78,37 +93,7 @@ pub fn figures(
             "altitude (km)",
         )],
     };
-    let ground = Figure {
-        name: NAMES[1].into(),
-        title: "Observed and fitted ground track".into(),
-        x_label: "longitude (deg)".into(),
-        panels: vec![Panel {
-            y_label: "latitude (deg)".into(),
-            series: vec![
-                Series::markers(
-                    "observed",
-                    obs.iter()
-                        .map(|o| (o.lon_rad.to_degrees(), o.lat_rad.to_degrees()))
-                        .collect(),
-                    0,
-                ),
-                Series::line(
-                    "fitted",
-                    samples
-                        .iter()
-                        .map(|s| {
-                            (
-                                s.state[idx::LON].to_degrees(),
-                                s.state[idx::LAT].to_degrees(),
-                            )
-                        })
-                        .collect(),
-                    1,
-                ),
-            ],
-            ..Panel::default()
-        }],
-    };
+    let ground = ground_figure(track, res, &samples);
     let is_edited = res.residuals.edited_mask();
     let axis = |a: usize, name: &str| {
         let pick = |edited: bool| -> Vec<(f64, f64)> {
@@ -131,7 +116,7 @@ pub fn figures(
         if !res.residuals.edited.is_empty() {
             series.push(Series::markers("edited out", pick(true), 3));
         }
-        let mut panel = marked(series, &format!("{name} residual / sigma"));
+        let mut panel = marked(series, &format!("{name} / sigma"));
         panel.hlines = vec![0.0];
         panel
     };
@@ -142,8 +127,7 @@ pub fn figures(
     };
     let residuals = Figure {
         name: NAMES[2].into(),
-        title: "Normalized residuals (observed - fitted); switch times with their 95 % intervals"
-            .into(),
+        title: "Normalized residuals (observed - fitted) and the maneuvers".into(),
         x_label: "time (s)".into(),
         panels: {
             let mut p = vec![axis(0, axes[0]), axis(1, axes[1]), axis(2, axes[2])];
@@ -159,15 +143,79 @@ pub fn figures(
     out.extend(aerodynamics_figure(res));
     if let Some(imp) = impact {
         if let Some(panel) = out[1].panels.first_mut() {
-            panel.series.push(Series::markers(
+            panel.series.push(Series::marks(
                 "predicted impact",
                 vec![(imp.lon_deg, imp.lat_deg)],
+                Vec::new(),
                 3,
             ));
         }
         out.push(impact_figure(imp));
     }
     out
+}
+
+/// The ground track: observed and fitted, its start and end, and where each
+/// maneuver happened (numbered as in the other figures); longitude drawn at its
+/// true scale against latitude (cos of the mean latitude).
+fn ground_figure(track: &Track, res: &FitResult, samples: &[crate::trajectory::Sample]) -> Figure {
+    let obs = &track.points;
+    let deg = |lat: f64, lon: f64| (lon.to_degrees(), lat.to_degrees());
+    let fitted: Vec<(f64, f64)> = samples
+        .iter()
+        .map(|s| deg(s.state[idx::LAT], s.state[idx::LON]))
+        .collect();
+    let at = |t: f64| -> (f64, f64) {
+        let mut x = [0.0; crate::model::state::CORE_DIM];
+        let mut hint = 0;
+        res.run.eval_state(t, &mut hint, &mut x);
+        deg(x[idx::LAT], x[idx::LON])
+    };
+    let mut series = vec![
+        Series::markers(
+            "observed",
+            obs.iter().map(|o| deg(o.lat_rad, o.lon_rad)).collect(),
+            0,
+        ),
+        Series::line("fitted", fitted, 1),
+    ];
+    if let (Some(first), Some(last)) = (obs.first(), obs.last()) {
+        let start = "start".to_string();
+        let end = "end".to_string();
+        series.push(Series::marks(
+            "start",
+            vec![deg(first.lat_rad, first.lon_rad)],
+            vec![start],
+            2,
+        ));
+        series.push(Series::marks(
+            "end of the track",
+            vec![deg(last.lat_rad, last.lon_rad)],
+            vec![end],
+            5,
+        ));
+    }
+    let switches = res.params.switches_s();
+    if !switches.is_empty() {
+        series.push(Series::marks(
+            "maneuvers, numbered in time",
+            switches.iter().map(|&t| at(t)).collect(),
+            (1..=switches.len()).map(|k| k.to_string()).collect(),
+            4,
+        ));
+    }
+    let mean_lat = obs.iter().map(|o| o.lat_rad).sum::<f64>() / obs.len().max(1) as f64;
+    Figure {
+        name: NAMES[1].into(),
+        title: "Observed and fitted ground track".into(),
+        x_label: "longitude (deg)".into(),
+        panels: vec![Panel {
+            y_label: "latitude (deg)".into(),
+            series,
+            aspect: Some(mean_lat.cos().max(0.05)),
+            ..Panel::default()
+        }],
+    }
 }
 
 /// The fitted schedule: L/D and the ballistic coefficient per segment as steps with
@@ -201,7 +249,7 @@ fn schedule_figure(res: &FitResult, marked: &dyn Fn(Vec<Series>, &str) -> Panel)
     };
     Figure {
         name: NAMES[3].into(),
-        title: "Fitted schedule: L/D and ballistic coefficient per segment (±1 sigma); switch times with their 95 % intervals (profile likelihood)".into(),
+        title: "Fitted schedule: L/D and ballistic coefficient per segment (±1 sigma)".into(),
         x_label: "time (s)".into(),
         panels: vec![
             marked(
@@ -341,26 +389,29 @@ fn impact_figure(imp: &ImpactPrediction) -> Figure {
     };
     let mut series = vec![
         Series::line("95 % ellipse, linearized", ring(&imp.linearized), 0),
-        Series::markers("nominal impact", vec![(0.0, 0.0)], 3),
+        Series::marks("nominal impact", vec![(0.0, 0.0)], Vec::new(), 3),
     ];
     if let Some(mc) = &imp.monte_carlo {
         series.push(Series::line("95 % ellipse, Monte-Carlo", ring(mc), 1));
-        series.push(Series::markers(
+        series.push(Series::marks(
             "Monte-Carlo mean",
             vec![(mc.mean_east_km, mc.mean_north_km)],
+            Vec::new(),
             2,
         ));
     }
     Figure {
         name: NAMES[4].into(),
         title: format!(
-            "Impact at t = {:.1} s, {:.4} N {:.4} E (no further maneuver)",
-            imp.t_s, imp.lat_deg, imp.lon_deg
+            "Impact at t = {:.1} s, {} (no further maneuver): 95 % ellipses",
+            imp.t_s,
+            lat_lon_text(imp.lat_deg, imp.lon_deg)
         ),
         x_label: "east of the nominal impact (km)".into(),
         panels: vec![Panel {
             y_label: "north (km)".into(),
             series,
+            aspect: Some(1.0),
             ..Panel::default()
         }],
     }
