@@ -8,6 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -283,41 +284,7 @@ impl Figure {
                 mesh.x_desc(self.x_label.as_str());
             }
             mesh.draw().map_err(e)?;
-            for b in &panel.vbands {
-                chart
-                    .draw_series(std::iter::once(Rectangle::new(
-                        [(b[0], y0), (b[1], y1)],
-                        MARK_COLOR.mix(0.15).filled(),
-                    )))
-                    .map_err(e)?;
-            }
-            for (k, &x) in panel.vlines.iter().enumerate() {
-                chart
-                    .draw_series(DashedLineSeries::new(
-                        [(x, y0), (x, y1)],
-                        6,
-                        4,
-                        MARK_COLOR.stroke_width(1),
-                    ))
-                    .map_err(e)?;
-                if !panel.vlines_label.is_empty() {
-                    chart
-                        .draw_series(std::iter::once(Text::new(
-                            format!("{}", k + 1),
-                            (x, y1),
-                            ("sans-serif", 13).into_font().color(&MARK_COLOR),
-                        )))
-                        .map_err(e)?;
-                }
-            }
-            for &y in &panel.hlines {
-                chart
-                    .draw_series(LineSeries::new(
-                        [(x0, y), (x1, y)],
-                        BLACK.mix(0.6).stroke_width(1),
-                    ))
-                    .map_err(e)?;
-            }
+            draw_guides(&mut chart, panel, [x0, x1], [y0, y1]).map_err(e)?;
             let mut labeled = 0;
             // The vertical lines' legend entry: in the top panel only.
             let marks_entry = i == 0 && !panel.vlines_label.is_empty() && !panel.vlines.is_empty();
@@ -444,6 +411,44 @@ impl Figure {
         }
         Ok(paths)
     }
+}
+
+/// The panel's guides, under its series: the shaded bands, the dashed vertical
+/// lines (numbered when they have a legend label) and the horizontal lines.
+fn draw_guides<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    panel: &Panel,
+    [x0, x1]: [f64; 2],
+    [y0, y1]: [f64; 2],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    for b in &panel.vbands {
+        chart.draw_series(std::iter::once(Rectangle::new(
+            [(b[0], y0), (b[1], y1)],
+            MARK_COLOR.mix(0.15).filled(),
+        )))?;
+    }
+    for (k, &x) in panel.vlines.iter().enumerate() {
+        chart.draw_series(DashedLineSeries::new(
+            [(x, y0), (x, y1)],
+            6,
+            4,
+            MARK_COLOR.stroke_width(1),
+        ))?;
+        if !panel.vlines_label.is_empty() {
+            chart.draw_series(std::iter::once(Text::new(
+                format!("{}", k + 1),
+                (x, y1),
+                ("sans-serif", 13).into_font().color(&MARK_COLOR),
+            )))?;
+        }
+    }
+    for &y in &panel.hlines {
+        chart.draw_series(LineSeries::new(
+            [(x0, y), (x1, y)],
+            BLACK.mix(0.6).stroke_width(1),
+        ))?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]
