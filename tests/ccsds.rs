@@ -35,7 +35,7 @@ fn ok(o: &Output) {
     );
 }
 
-/// The nine thesis-marv sites of the README (lat, lon in deg).
+/// The nine thesis-marv sites of docs/cli.md (lat, lon in deg).
 const SITES: [(f64, f64); 9] = [
     (28.0, -134.0),
     (33.0, -127.0),

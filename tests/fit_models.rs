@@ -94,7 +94,7 @@ fn rotating_inverse_square_track_is_recovered_with_its_own_model() {
                 wrong.chi2_reduced(),
                 wrong.params.switches_s().len()
             );
-            // The README's number: chi2/dof 152 298.
+            // The number of docs/measurements.md: chi2/dof 152 298.
             assert!(
                 wrong.chi2_reduced() > 1e5,
                 "the thesis model fits a rotating-Earth track as well: {}",
@@ -257,7 +257,7 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
     )
     .unwrap();
     // The thesis's sphere, reading the geodetic numbers as if they were its own
-    // (the pure model, as the README's numbers).
+    // (the pure model, as the number of docs/measurements.mds).
     let naive = fit(
         &read(Some(Geodetic::Sphere)),
         &FitOptions {
@@ -274,7 +274,7 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
         naive.chi2_reduced(),
         naive.params.switches_s().len()
     );
-    // The README's numbers: CD 1.299 with the datum, 3.56 and six false
+    // The numbers of docs/measurements.md: CD 1.299 with the datum, 3.56 and six false
     // maneuvers without it.
     assert!(
         (r.params.aero(0).cd - 1.299).abs() < 5e-4,

@@ -94,7 +94,7 @@ fn fit_with(traj: &Trajectory, seed: u64, opts: &FitOptions) -> FitResult {
     .unwrap()
 }
 
-/// The README's claim: no false maneuver in 20 seeds of the quiet vehicle.
+/// docs/measurements.md's claim: no false maneuver in 20 seeds of the quiet vehicle.
 #[test]
 fn constant_1hz_twenty_seeds_no_false_maneuver() {
     let traj = flight("thesis-constant");

@@ -224,7 +224,7 @@ fn radar_range_rate_beyond_any_flight_is_refused_at_input() {
     );
 }
 
-/// Synth's nine-site radar track of thesis-marv as published (README), written to
+/// Synth's nine-site radar track of thesis-marv as published (docs/cli.md), written to
 /// `dir/radar.csv`.
 fn marv_radar(dir: &Path, extra: &[&str]) {
     let scen = root().join("data/scenarios/thesis-marv-as-published.toml");
@@ -424,21 +424,6 @@ fn special_files_are_written_in_place_never_replaced() {
     assert_eq!(code(&o), Some(1), "{}", stderr(&o));
     assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
     assert_eq!(entries(dir.path()), ["pipe"]);
-}
-
-#[test]
-fn replay_save_to_a_directory_is_refused_and_leaves_no_temporary_file() {
-    let dir = tempfile::tempdir().unwrap();
-    let short = dir.path().join("short.csv");
-    std::fs::write(&short, fixture_head("thesis-constant-1hz.csv", 40)).unwrap();
-    let o = run_in(dir.path(), &["short.csv", "--log", "run.mcap"]);
-    assert_eq!(code(&o), Some(0), "{}", stderr(&o));
-    std::fs::create_dir(dir.path().join("out")).unwrap();
-    let o = run_in(dir.path(), &["replay", "run.mcap", "--save", "out"]);
-    assert_eq!(code(&o), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("directory"), "{}", stderr(&o));
-    assert_eq!(entries(dir.path()), ["out", "run.mcap", "short.csv"]);
-    assert!(entries(&dir.path().join("out")).is_empty());
 }
 
 #[test]
@@ -783,14 +768,6 @@ fn mcap_bit_flips_near_the_end_are_never_silent() {
         if !said {
             silent.push(at);
         }
-        if k % 8 == 0 {
-            let o = run_in(dir.path(), &["replay", "flip.mcap", "--save", "flip.rrd"]);
-            let err = stderr(&o);
-            assert!(!err.contains("panicked"), "replay, byte {at}: {err}");
-            if !(code(&o) == Some(2) || err.contains("damaged")) {
-                silent.push(at);
-            }
-        }
     }
     assert!(
         silent.is_empty(),
@@ -1025,7 +1002,8 @@ fn a_wild_first_point_does_not_make_the_fit_crawl() {
 /// Found by the fuzzer (target `mcap_track`): an Attachment record too short for the
 /// lengths its header gives made the mcap crate's reader panic (`replay` exited
 /// 101). The damage walk checks every attachment's layout, at the top level and in
-/// uncompressed chunks; the fit and the replay both refuse the file, located.
+/// uncompressed chunks; the fit refuses the file, located (and the replay:
+/// replay/tests/replay.rs).
 #[test]
 fn mcap_attachments_shorter_than_their_header_are_damage() {
     use reentry_fit::io::mcap_track::{find_damage, read_all};
@@ -1036,14 +1014,9 @@ fn mcap_attachments_shorter_than_their_header_are_damage() {
     let (_, damage) = read_all(&buf);
     assert!(damage.is_some());
     let dir = tempfile::tempdir().unwrap();
-    for args in [
-        vec![path.to_str().unwrap()],
-        vec!["replay", path.to_str().unwrap(), "--save", "x.rrd"],
-    ] {
-        let o = run_in(dir.path(), &args);
-        assert_eq!(code(&o), Some(2), "{args:?}: {}", stderr(&o));
-        assert!(stderr(&o).contains("byte "), "{}", stderr(&o));
-    }
+    let o = run_in(dir.path(), &[path.to_str().unwrap()]);
+    assert_eq!(code(&o), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("byte "), "{}", stderr(&o));
     assert!(entries(dir.path()).is_empty(), "{:?}", entries(dir.path()));
 }
 

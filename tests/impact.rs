@@ -206,7 +206,7 @@ fn true_impact_inside_the_95_ellipses_over_twenty_seeds_of_a_900s_track() {
         );
         assert!(p.failed_samples < SAMPLES / 10, "seed {}", c.seed);
     }
-    // The README's numbers: 19 of 20 for both, and 0 of 20 when the assumption
+    // The numbers of docs/measurements.md: 19 of 20 for both, and 0 of 20 when the assumption
     // fails.
     assert!(lin >= 19, "linearized ellipse covers the truth in {lin}/20");
     assert!(mc >= 19, "Monte-Carlo ellipse covers the truth in {mc}/20");

@@ -17,7 +17,7 @@ use reentry_fit::track::{load, Column, Format, Geodetic, LoadOptions, Source};
 
 const MARV: &str = "fixtures/thesis-marv-1hz.csv";
 
-/// Synth's radar track of the README (seed 3, the first 300 s at 2 s) as CSV, TDM,
+/// Synth's radar track of docs/cli.md (seed 3, the first 300 s at 2 s) as CSV, TDM,
 /// the truth as an OEM, and the log as MCAP, in `dir`.
 fn radar_files(dir: &Path) {
     let scen = root().join("data/scenarios/thesis-marv-as-published.toml");
@@ -392,7 +392,7 @@ fn every_reader_refuses_by_the_same_rule() {
         .contains("would be refused by a reader"));
 }
 
-/// The work of the fixture's fit, as docs/model.md ("Work limit"), the README
+/// The work of the fixture's fit, as docs/model.md ("Work limit"), the README's summary, docs/cli.md
 /// (`--max-work`) and ARCHITECTURE.md (the corrections' invariant) state it: a
 /// change of the estimator that changes it changes those numbers too.
 #[test]

@@ -128,7 +128,7 @@ fn a_drifting_quiet_vehicle_makes_no_false_maneuver_with_the_mach_correction() {
             auto.params.switches_s().len(),
             choice.reason
         );
-        // What the correction is for: without it, a staircase of 5 (README).
+        // What the correction is for: without it, a staircase of 5 (docs/measurements.md).
         assert!(
             choice.without.maneuvers >= 5,
             "seed {seed}: {}",
@@ -229,7 +229,7 @@ fn a_drifting_marv_is_recovered_with_its_flown_lift_to_drag() {
     }
 }
 
-/// The price of the correction (README, docs/model.md "Mach correction"): a free
+/// The price of the correction (docs/measurements.md, docs/model.md "Mach correction"): a free
 /// smooth L/D drift takes up a small step. A 0.2 % CL step at 650 s is found
 /// without the correction and not with it, and `auto` keeps the fit without it; a 2 % step is found both ways, the truth inside its 95 % profile
 /// interval.

@@ -1,7 +1,7 @@
 //! The README's two commands share one build (issue 11): `cargo run --release` and
 //! `cargo test --release` must resolve the same features for every crate both
-//! build, or the second recompiles that crate and everything above it (for a crate
-//! under Rerun, most of Rerun's 400-odd crates). Cargo unifies the features the
+//! build, or the second recompiles that crate and everything above it. And the
+//! first builds no Rerun (issue 22): the replay is a binary of its own. Cargo unifies the features the
 //! dev-dependencies ask for only into test builds, so a dev-dependency that turns on
 //! a feature of a shared crate splits the build; Cargo.toml turns those features on
 //! for the normal build too. This test asks `cargo tree` (offline, from Cargo.lock)
@@ -49,11 +49,17 @@ fn resolved(extra: &[&str]) -> BTreeMap<String, BTreeSet<String>> {
 fn run_and_test_resolve_the_same_features() {
     let run = resolved(&["--edges", "no-dev"]);
     let test = resolved(&[]);
+    // The README's first command builds without the Rerun SDK (the replay binary
+    // of `replay/` has it): minutes, not the half hour of Rerun's 470 crates.
     assert!(
-        run.keys().any(|p| p.starts_with("rerun ")),
+        !run.keys()
+            .any(|p| p.starts_with("rerun ") || p.starts_with("re_")),
         "the normal build has rerun: {:?}",
-        run.keys().take(5).collect::<Vec<_>>()
+        run.keys()
+            .filter(|p| p.starts_with("re"))
+            .collect::<Vec<_>>()
     );
+    assert!(run.keys().any(|p| p.starts_with("reentry-fit ")));
     let differing: Vec<String> = run
         .iter()
         .filter_map(|(pkg, features)| {

@@ -187,7 +187,7 @@ fn an_off_grid_vehicle_in_real_air_is_recovered() {
 }
 
 /// The same flight through real air with the correction off reports maneuvers that
-/// never happened: what the correction is for (the README's table).
+/// never happened: what the correction is for (docs/measurements.md's table).
 #[test]
 fn without_the_correction_real_air_makes_false_maneuvers() {
     let traj = through(&bundled("thesis-constant"), PROFILES[0])

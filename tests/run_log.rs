@@ -1,13 +1,16 @@
 //! Run logs (issues 4 and 11): the fit's MCAP read back with the mcap crate, every
 //! message of real logs validated against the schema it carries (jsonschema), MCAP
-//! tracks as input, damaged logs and bad messages, and the replay into Rerun read
-//! back with Rerun's chunk store (the SDK's own .rrd decoder: no feature beyond the
-//! binary's). No network.
+//! tracks as input, damaged logs and bad messages (the replay into Rerun:
+//! replay/tests/replay.rs). No network.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use sha2::{Digest, Sha256};
+
+#[path = "common/raw_log.rs"]
+mod raw_log;
+use raw_log::{previous_version_log, radar_log_messages, write_raw_log};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -236,113 +239,67 @@ fn chunk_body_after(buf: &[u8], from: usize) -> usize {
     panic!("no chunk after byte {from}");
 }
 
-/// The entity paths of the recording in an .rrd file, and the rows `entity` has on
-/// the `flight_time` timeline.
-fn rrd_rows(path: &Path, entity: &str) -> (Vec<String>, u64) {
-    let mut file = std::fs::File::open(path).unwrap();
-    let stores =
-        rerun::ChunkStore::from_rrd_reader(&rerun::ChunkStoreConfig::DEFAULT, &mut file).unwrap();
-    let (_, store) = stores
-        .iter()
-        .find(|(id, _)| id.is_recording())
-        .expect("a recording store");
-    let paths: std::collections::BTreeSet<String> = store
-        .physical_chunks()
-        .map(|c| c.entity_path().to_string())
-        .collect();
-    let rows = store
-        .physical_chunks()
-        .filter(|c| c.entity_path().to_string() == entity)
-        .filter(|c| c.timelines().keys().any(|k| k.as_str() == "flight_time"))
-        .map(|c| c.num_rows() as u64)
-        .sum();
-    (paths.into_iter().collect(), rows)
+/// Runs `exe ARGS`, again while the file is busy (ETXTBSY: another test thread's
+/// fork can hold a just-written executable open for a moment).
+fn run_fresh_executable(exe: &Path, args: &[&str]) -> Output {
+    for _ in 0..50 {
+        match Command::new(exe).args(args).output() {
+            Err(e) if e.raw_os_error() == Some(26) => {
+                std::thread::sleep(std::time::Duration::from_millis(20))
+            }
+            r => return r.unwrap(),
+        }
+    }
+    panic!("{} stayed busy", exe.display());
 }
 
-#[test]
-fn replay_writes_an_rrd_with_the_expected_entities_and_rows() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = fitted_log(dir.path());
-    let o = bin(dir.path(), &["replay", path.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let rrd = path.with_extension("rrd");
-    let (paths, rows) = rrd_rows(&rrd, "/plots/flight/altitude_km");
-    for e in [
-        "/map/observed",
-        "/map/fit",
-        "/map/maneuvers",
-        "/world/observed",
-        "/world/fit",
-        "/world/maneuvers",
-        "/plots/flight/altitude_km",
-        "/plots/flight/speed_km_s",
-        "/plots/flight/flight_path_angle_deg",
-        "/plots/flight/dynamic_pressure_kpa",
-        "/plots/residuals/north",
-        "/plots/residuals/east",
-        "/plots/residuals/up",
-        "/log/maneuvers",
-        "/log/run",
-    ] {
-        assert!(paths.iter().any(|p| p == e), "no entity {e} in {paths:?}");
-    }
-    let grid = std::fs::read_to_string(dir.path().join("out/fit.csv"))
-        .unwrap()
-        .lines()
-        .count() as u64
-        - 1;
-    assert_eq!(rows, grid, "one altitude row per fitted state");
-    assert_eq!(
-        rrd_rows(&rrd, "/map/observed").1,
-        1653,
-        "one row per observed point"
-    );
-    assert_eq!(rrd_rows(&rrd, "/log/maneuvers").1, 3);
-    // With the Mach correction: its factors along the flight, one row a second.
-    let track = root().join("fixtures/thesis-marv-1hz.csv");
-    let o = bin(
-        dir.path(),
-        &[
-            track.to_str().unwrap(),
-            "--mach-correction",
-            "on",
-            "--log",
-            "mach.mcap",
-        ],
-    );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = bin(dir.path(), &["replay", "mach.mcap"]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let rrd = dir.path().join("mach.rrd");
-    for e in ["lift_to_drag_factor", "cd_factor", "mach"] {
-        let (_, rows) = rrd_rows(&rrd, &format!("/plots/aerodynamics/{e}"));
-        assert_eq!(rows, 1653, "{e}: one row a second of the fitted flight");
-    }
+/// A copy of the binary in `dir/bin/`, where no replay binary is beside it.
+fn lone_binary(dir: &Path) -> PathBuf {
+    let bin_dir = dir.join("bin");
+    std::fs::create_dir(&bin_dir).unwrap();
+    let exe = bin_dir.join("reentry-fit");
+    std::fs::copy(env!("CARGO_BIN_EXE_reentry-fit"), &exe).unwrap();
+    exe
 }
 
+/// The replay is a binary of its own (issue 22: the Rerun SDK is most of a cold
+/// build). Without it beside the binary, `reentry-fit replay` says how to build it.
 #[test]
-fn replay_of_a_truncated_log_converts_what_is_valid_and_says_where_it_stopped() {
+fn replay_without_its_binary_says_how_to_build_it() {
     let dir = tempfile::tempdir().unwrap();
-    let path = fitted_log(dir.path());
-    let buf = std::fs::read(&path).unwrap();
-    let cut = dir.path().join("cut.mcap");
-    std::fs::write(&cut, &buf[..buf.len() / 2]).unwrap();
-    let o = bin(dir.path(), &["replay", "cut.mcap", "--save", "cut.rrd"]);
+    let exe = lone_binary(dir.path());
+    let o = run_fresh_executable(&exe, &["replay", "run.mcap"]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
-    assert!(err.contains("damaged at byte"), "{err}");
-    let (_, rows) = rrd_rows(&dir.path().join("cut.rrd"), "/map/observed");
+    assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(
-        rows > 0 && rows < 1653,
-        "{rows} observed points converted from half a log"
+        err.contains("cargo build --release -p reentry-fit-replay"),
+        "{err}"
+    );
+}
+
+/// With the replay binary beside it, `reentry-fit replay ARGS` runs it with ARGS
+/// as given (options too) and exits with its code.
+#[test]
+fn replay_runs_the_binary_beside_it_with_the_arguments_and_its_exit_code() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let exe = lone_binary(dir.path());
+    let fake = dir.path().join("bin/reentry-fit-replay");
+    std::fs::write(&fake, "#!/bin/sh\necho \"replay got: $*\"\nexit 7\n").unwrap();
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let o = run_fresh_executable(&exe, &["replay", "a b.mcap", "--save", "x.rrd", "--help"]);
+    assert_eq!(o.status.code(), Some(7));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout),
+        "replay got: a b.mcap --save x.rrd --help\n"
     );
 }
 
 /// `--predict-impact` end to end: the report's `impact`, the fifth figure, the
-/// `/impact` message in the run log with its ellipse outlines, and the replay's
-/// impact entities on the map.
+/// `/impact` message in the run log with its ellipse outlines (the replay's impact
+/// entities: replay/tests/replay.rs).
 #[test]
-fn predicted_impact_reaches_the_report_plots_log_and_replay() {
+fn predicted_impact_reaches_the_report_plots_and_log() {
     let dir = tempfile::tempdir().unwrap();
     let scenario = root().join("data/scenarios/thesis-marv-as-published.toml");
     let o = bin(
@@ -429,87 +386,6 @@ fn predicted_impact_reaches_the_report_plots_log_and_replay() {
         .collect();
     assert!(!maneuvers.is_empty());
     assert_eq!(&serde_json::Value::Array(maneuvers), &report["maneuvers"]);
-    // And the replay draws it.
-    let o = bin(dir.path(), &["replay", "out/run.mcap"]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (paths, _) = rrd_rows(&dir.path().join("out/run.rrd"), "/map/impact/nominal");
-    for e in [
-        "/map/impact/nominal",
-        "/map/impact/ellipse_95_linearized",
-        "/map/impact/ellipse_95_monte_carlo",
-        "/log/impact",
-    ] {
-        assert!(paths.iter().any(|p| p == e), "no entity {e} in {paths:?}");
-    }
-}
-
-/// Writes an MCAP log as another recorder would: `channels` of (topic, schema name,
-/// JSON schema), and messages (channel index, log time s, JSON).
-fn write_raw_log(
-    path: &Path,
-    channels: &[(&str, &str, String)],
-    msgs: &[(usize, f64, serde_json::Value)],
-) {
-    let mut w = mcap::Writer::new(std::io::BufWriter::new(
-        std::fs::File::create(path).unwrap(),
-    ))
-    .unwrap();
-    let ids: Vec<u16> = channels
-        .iter()
-        .map(|(topic, name, schema)| {
-            let sid = w.add_schema(name, "jsonschema", schema.as_bytes()).unwrap();
-            w.add_channel(sid, topic, "json", &Default::default())
-                .unwrap()
-        })
-        .collect();
-    for (seq, (c, t_s, v)) in msgs.iter().enumerate() {
-        let t = (t_s * 1e9).round() as u64;
-        let header = mcap::records::MessageHeader {
-            channel_id: ids[*c],
-            sequence: seq as u32,
-            log_time: t,
-            publish_time: t,
-        };
-        w.write_to_known_channel(&header, &serde_json::to_vec(v).unwrap())
-            .unwrap();
-    }
-    w.finish().unwrap();
-}
-
-/// Three observed fixes (at 0, 1, 2 s) and their radar measurements, as JSON.
-fn radar_log_messages() -> Vec<(usize, f64, serde_json::Value)> {
-    use reentry_fit::messages::RadarMeasurement;
-    use reentry_fit::track::Observation;
-    let mut msgs = Vec::new();
-    for i in 0..3 {
-        let o = Observation {
-            t_s: i as f64,
-            lat_rad: 0.4,
-            lon_rad: -2.4,
-            alt_km: 100.0 - i as f64,
-            sigma_h_km: None,
-            sigma_v_km: None,
-            line: i + 1,
-            radar: None,
-        };
-        let fix = reentry_fit::runlog::observed_fix(&o);
-        msgs.push((0, o.t_s, serde_json::to_value(fix).unwrap()));
-        let m = RadarMeasurement {
-            site_lat_deg: 25.0,
-            site_lon_deg: -150.0,
-            site_alt_km: 0.0,
-            range_km: 900.0 + i as f64,
-            az_deg: 45.0,
-            el_deg: 5.0,
-            range_rate_km_s: Some(0.1),
-            sigma_range_km: Some(0.03),
-            sigma_az_deg: Some(0.02),
-            sigma_el_deg: Some(0.02),
-            sigma_range_rate_km_s: None,
-        };
-        msgs.push((1, o.t_s, serde_json::to_value(m).unwrap()));
-    }
-    msgs
 }
 
 /// A radar log whose `/track/radar` does not match its positions, misses a field or
@@ -936,100 +812,17 @@ fn foxglove_schemas_are_exactly_foxglove_s() {
     }
 }
 
-/// A channel whose messages do not read is named in the replay's warning and not
-/// converted; the rest of the log is.
-#[test]
-fn replay_names_a_channel_it_cannot_read_and_converts_the_others() {
-    use reentry_fit::fit::report::ManeuverReport as Maneuver;
-    use reentry_fit::messages::{foxglove::LocationFix, schema};
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let mut msgs: Vec<_> = radar_log_messages()
-        .into_iter()
-        .filter(|(c, _, _)| *c == 0)
-        .collect();
-    msgs.push((1, 1.0, serde_json::json!({"t_s": 1.0, "sigma_s": 0.1})));
-    let channels = [
-        (
-            "/track/observed",
-            "foxglove.LocationFix",
-            schema::<LocationFix>().to_string(),
-        ),
-        (
-            "/maneuvers",
-            "reentry.Maneuver",
-            schema::<Maneuver>().to_string(),
-        ),
-    ];
-    write_raw_log(&d.join("bad.mcap"), &channels, &msgs);
-    let o = bin(d, &["replay", "bad.mcap"]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
-    assert!(
-        err.contains("/maneuvers message 0 (log time 1 s): missing field `time_utc`")
-            && err.contains("/maneuvers not converted"),
-        "{err}"
-    );
-    let (paths, rows) = rrd_rows(&d.join("bad.rrd"), "/map/observed");
-    assert_eq!(rows, 3);
-    assert!(
-        !paths.iter().any(|p| p.starts_with("/log/maneuvers")),
-        "{paths:?}"
-    );
-}
-
 /// A log of the previous version (hand-typed schemas; `velocity_enu_m_s` on the
 /// trajectory's fixes; residuals with `edited` as 0/1 and only their track's axes;
-/// an impact without the Monte-Carlo outline key) still reads as a track and
-/// replays every channel.
+/// an impact without the Monte-Carlo outline key) still reads as a track (its
+/// replay: replay/tests/replay.rs).
 #[test]
-fn a_log_of_the_previous_version_still_reads_and_replays() {
+fn a_log_of_the_previous_version_still_reads() {
     let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let mut msgs = Vec::new();
-    for (i, (_, t, mut fix)) in radar_log_messages()
-        .into_iter()
-        .filter(|(c, _, _)| *c == 0)
-        .enumerate()
-    {
-        msgs.push((0, t, fix.clone()));
-        fix.as_object_mut().unwrap().insert(
-            "velocity_enu_m_s".into(),
-            serde_json::json!([1.0, 2.0, 3.0]),
-        );
-        msgs.push((1, t, fix));
-        msgs.push((
-            2,
-            t,
-            serde_json::json!({"t_s": t, "north_km": 0.1, "east_km": 0.0, "up_km": 0.0,
-                "north_norm": 1.0, "east_norm": 0.0, "up_norm": 0.0, "edited": (i == 1) as u8 as f64}),
-        ));
-    }
-    let old_schema = |name: &str| format!(r#"{{"title": "{name}", "type": "object"}}"#);
-    let channels = [
-        (
-            "/track/observed",
-            "foxglove.LocationFix",
-            old_schema("foxglove.LocationFix"),
-        ),
-        (
-            "/fit/trajectory",
-            "foxglove.LocationFix",
-            old_schema("foxglove.LocationFix"),
-        ),
-        (
-            "/fit/residuals",
-            "reentry.Residual",
-            old_schema("reentry.Residual"),
-        ),
-    ];
-    write_raw_log(&d.join("old.mcap"), &channels, &msgs);
-    let t = reentry_fit::io::mcap_track::read_track(&d.join("old.mcap")).unwrap();
+    let path = dir.path().join("old.mcap");
+    previous_version_log(&path);
+    let t = reentry_fit::io::mcap_track::read_track(&path).unwrap();
     assert_eq!(t.points.len(), 3);
-    let o = bin(d, &["replay", "old.mcap"]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success() && !err.contains("warning"), "{err}");
-    assert_eq!(rrd_rows(&d.join("old.rrd"), "/plots/residuals/north").1, 3);
 }
 
 /// A message that would not read back (a NaN where a number is required: JSON has

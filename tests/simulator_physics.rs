@@ -187,7 +187,7 @@ fn rotating_vacuum_conserves_inertial_energy_and_angular_momentum() {
         lon_span = lon_span.max((smp.state[idx::LON] - traj.state_at(0.0)[idx::LON]).abs());
     }
     eprintln!("rotating: inertial energy drift {de:e}, angular momentum drift {dh:e}");
-    // The README's numbers: 3.8e-10 and 4.6e-9.
+    // The numbers of docs/measurements.md: 3.8e-10 and 4.6e-9.
     assert!(de < 1e-9, "inertial energy drift {de:e}");
     assert!(dh < 1e-8, "inertial angular momentum drift {dh:e}");
     // In the Earth-fixed frame the Jacobi integral v²/2 − mu/r − omega² (r cos lat)²/2
@@ -202,7 +202,7 @@ fn rotating_vacuum_conserves_inertial_energy_and_angular_momentum() {
         jacobi_drift = jacobi_drift.max(((jacobi(&smp.state) - jacobi(&y0)) / jacobi(&y0)).abs());
     }
     eprintln!("Jacobi integral drift {jacobi_drift:e}, relative energy change {rel_change:e}");
-    // The README's numbers: 2.6e-11 and 7.4e-4.
+    // The numbers of docs/measurements.md: 2.6e-11 and 7.4e-4.
     assert!(
         jacobi_drift < 1e-10,
         "Jacobi integral drift {jacobi_drift:e}"
@@ -326,7 +326,7 @@ fn ground_event_is_exact_and_thesis_constant_lands_at_1412_26() {
         .unwrap()
         .fly()
         .unwrap();
-    // The README's number: 1412.2600 s (scipy's RK45 gives the same).
+    // The number of docs/measurements.md: 1412.2600 s (scipy's RK45 gives the same).
     assert!(
         (traj.t_end_s() - 1412.26).abs() < 5e-5,
         "thesis-constant lands at {} s",
@@ -334,7 +334,7 @@ fn ground_event_is_exact_and_thesis_constant_lands_at_1412_26() {
     );
     assert_eq!(
         traj.stats.rhs_evaluations, 1579,
-        "the README's evaluation count"
+        "the evaluation count of docs/measurements.md"
     );
 }
 
@@ -369,7 +369,7 @@ fn heading_sign_leaves_v_gamma_h_unchanged() {
 }
 
 /// thesis-validation over a rotating and a non-rotating Earth, from the same
-/// Earth-relative start: the README reports the difference (the thesis attributed
+/// Earth-relative start: docs/measurements.md reports the difference (the thesis attributed
 /// its gap to the FORTRAN program to Earth rotation). A 24-s, 18-km/s plunge moves
 /// by the Coriolis acceleration 2 omega v ~ 2.7 m/s² over t²/2: several hundred
 /// metres, not kilometres per second of flight and not zero.
@@ -395,7 +395,7 @@ fn validation_scenario_with_and_without_rotation() {
         "thesis-validation, rotating minus non-rotating: flight time {dt_s:+.4} s, impact {north_km:+.3} km north {east_km:+.3} km east ({shift_km:.3} km), speed at impact {:+.4} km/s",
         b[idx::V] - a[idx::V]
     );
-    // The README's numbers: 0.0139 s later, 0.675 km away (0.106 km south,
+    // The numbers of docs/measurements.md: 0.0139 s later, 0.675 km away (0.106 km south,
     // 0.667 km east), 6.3 m/s slower.
     assert!(
         (0.0135..0.0145).contains(&dt_s),

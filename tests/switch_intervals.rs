@@ -1,7 +1,7 @@
 //! Issue 16: the switch times' profile-likelihood intervals are calibrated at every
 //! size of maneuver, on tracks of a truth the fit did not make (an inertial
 //! Cartesian flight with fixed-step RK4, `common::cartesian`), and the probability
-//! of detection against the size (the README's figure and table).
+//! of detection against the size (docs/measurements.md's figure and table).
 mod common;
 
 use common::cartesian::{noisy_track, CartesianVehicle};
@@ -183,7 +183,7 @@ fn switch_time_intervals_are_calibrated_at_every_size_and_detection_probability(
         );
     }
     assert_eq!(rates.last().unwrap().probability(), 1.0, "{rates:?}");
-    // The README's reading of the curve: 0.014 % never found, 0.028 % about two
+    // docs/measurements.md's reading of the curve: 0.014 % never found, 0.028 % about two
     // times in three, 0.04 % and more every time.
     let pd = |size: f64| {
         rates

@@ -9,7 +9,8 @@ from conftest import REPO
 
 def test_the_readme_python_example_runs(capsys):
     text = (REPO / "README.md").read_text()
-    section = text[text.index("## Using the library"):text.index("## Commands")]
+    start = text.index("## Using the library")
+    section = text[start:text.index("\n## ", start + 1)]
     blocks = re.findall(r"```python\n(.*?)```", section, re.S)
     assert len(blocks) == 1
     cwd = os.getcwd()

@@ -146,9 +146,21 @@ enum Command {
     /// sign, sigmas), and what it holds (span, sampling, gaps, sites), in
     /// milliseconds.
     Check(fit::CheckArgs),
-    /// Replay an MCAP run log into a Rerun recording.
-    #[cfg(feature = "replay")]
-    Replay(replay::ReplayArgs),
+    /// Replay an MCAP run log into a Rerun recording: runs `reentry-fit-replay`
+    /// (beside this binary; built apart, with the Rerun SDK: `cargo build
+    /// --release -p reentry-fit-replay`). `reentry-fit replay --help` gives its
+    /// options.
+    #[command(disable_help_flag = true)]
+    Replay {
+        /// The replay's arguments: FILE.mcap [--save FILE.rrd] [--connect URL]
+        /// [--spawn].
+        #[arg(
+            trailing_var_arg = true,
+            allow_hyphen_values = true,
+            value_name = "ARGS"
+        )]
+        args: Vec<std::ffi::OsString>,
+    },
     /// Print a shell's completion script for reentry-fit (e.g. `reentry-fit
     /// completions bash > /etc/bash_completion.d/reentry-fit`).
     Completions {
@@ -179,8 +191,7 @@ pub fn run(cli: Cli) -> Result<i32, Error> {
         Command::Vinh(a) => plot::run_vinh(&a),
         Command::Batch(a) => batch::run(&a),
         Command::Check(a) => fit::run_check(&a),
-        #[cfg(feature = "replay")]
-        Command::Replay(a) => replay::run(&a),
+        Command::Replay { args } => forward_replay(&args),
         Command::Completions { shell } => {
             let mut cmd = <Cli as clap::CommandFactory>::command();
             clap_complete::generate(shell, &mut cmd, "reentry-fit", &mut std::io::stdout());
@@ -188,6 +199,32 @@ pub fn run(cli: Cli) -> Result<i32, Error> {
         }
         Command::Man { out_dir } => write_man_pages(&out_dir),
     }
+}
+
+/// The replay binary beside this one, if it is there.
+fn replay_binary() -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    let dir = exe.parent()?;
+    let name = format!("reentry-fit-replay{}", std::env::consts::EXE_SUFFIX);
+    // Beside this binary; for a test binary (target/release/deps), one folder up.
+    [dir.join(&name), dir.parent()?.join(&name)]
+        .into_iter()
+        .find(|p| p.is_file())
+}
+
+/// `reentry-fit replay ARGS`: runs `reentry-fit-replay ARGS` and exits with its
+/// code; without it, says how to build it.
+fn forward_replay(args: &[std::ffi::OsString]) -> Result<i32, Error> {
+    let Some(bin) = replay_binary() else {
+        return Err(Error::Replay(
+            "the replay needs the Rerun SDK, which this binary is built without (a cold build of it takes about 15 minutes more). Build it with `cargo build --release -p reentry-fit-replay`: then `reentry-fit replay` runs target/release/reentry-fit-replay, beside this binary".into(),
+        ));
+    };
+    let status = std::process::Command::new(&bin)
+        .args(args)
+        .status()
+        .map_err(|e| Error::Replay(format!("{}: {e}", bin.display())))?;
+    Ok(status.code().unwrap_or(reentry_fit::error::EXIT_FAILURE))
 }
 
 /// The manual pages of the command and of each subcommand (`reentry-fit.1`,

@@ -266,7 +266,7 @@ pub fn make(a: &SynthArgs) -> Result<track::Track, Error> {
     if track.points.len() < 2 {
         return Err(Error::Usage(match &radar {
             Some(r) => format!(
-                "{} radar sample(s): no --radar site sees the vehicle above {} deg elevation long enough; place sites under the ground track (see the README)",
+                "{} radar sample(s): no --radar site sees the vehicle above {} deg elevation long enough; place sites under the ground track (see docs/cli.md, synth)",
                 track.points.len(),
                 r.min_elevation_rad.to_degrees()
             ),

@@ -620,7 +620,7 @@ mod tests {
     fn density_pressure_temperature_below_86_km_match_table_i() {
         for &(z, t_k, p_mb, rho) in &TABLE_I_BELOW_86 {
             let pt = us76(z);
-            // The README's number: within 5e-5 of the 5 printed figures.
+            // The number of docs/measurements.md: within 5e-5 of the 5 printed figures.
             assert!(
                 rel_err(pt.density_kg_m3, rho) < 5e-5,
                 "rho at {z} km: {} vs {rho}",
@@ -650,7 +650,7 @@ mod tests {
             let got = us76_density_kg_m3(z);
             assert!(rel_err(got, rho) < 1e-4, "rho at {z} km: {got} vs {rho}");
         }
-        // Between knots: the README's number, within 2.5e-4 of the print (the
+        // Between knots: the number of docs/measurements.md, within 2.5e-4 of the print (the
         // largest, 2.1e-4, at 450 km).
         for &(z, rho) in &TABLE_I_OFF_KNOT {
             let got = us76_density_kg_m3(z);

@@ -1,5 +1,5 @@
 //! The probability of detection against maneuver size: what a sensor and this
-//! tool find together (the README's figure, made by
+//! tool find together (docs/measurements.md's figure, made by
 //! `tests/switch_intervals.rs`).
 
 use super::{Figure, Panel, Series, Style};
