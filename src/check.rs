@@ -68,6 +68,13 @@ impl TrackCheck {
         };
         let (heading, heading_reason) = match (t.heading_rate, opts.heading_from_track) {
             (Some(h), true) => (h, format!("the track's `# heading_rate: {}` line", name(h))),
+            (Some(h), false) if h != opts.heading => (
+                opts.heading,
+                format!(
+                    "given by --heading-rate; WARNING: the track's `# heading_rate: {}` line says the other sign",
+                    name(h)
+                ),
+            ),
             (_, false) => (opts.heading, "given by --heading-rate".to_string()),
             (None, true) => (
                 opts.heading,

@@ -49,7 +49,7 @@ fn the_readme_csv_example_is_a_track_with_its_datum() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(
-        out.contains("datum: wgs84 (the track's `# datum: wgs84` line)")
+        out.contains("datum: sphere (the track's `# datum: sphere` line)")
             && out.contains("3 points")
             && out.contains("sigmas: the file"),
         "{out}"

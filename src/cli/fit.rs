@@ -139,7 +139,8 @@ pub struct FitOptionArgs {
     #[arg(long, value_name = "N", default_value_t = 60, help_heading = "Limits")]
     max_iterations: u64,
     /// How the Jacobian is computed: the variational equations (default) or central
-    /// differences in parallel (7 times slower; for comparison).
+    /// differences in parallel (some 26 times slower on the fixture, and past the
+    /// default --max-work in its profile refits; for comparison).
     #[arg(
         long,
         value_enum,
