@@ -95,6 +95,28 @@ fn the_readme_second_command_writes_the_outputs_it_names() {
         assert!(dir.path().join("out").join(f).exists(), "no out/{f}");
         assert!(cmds.contains(f), "the README does not name {f}");
     }
+    // "lands about 18 km from that prediction": the track's last point (t = 1652 s,
+    // on the ground) against the predicted impact.
+    assert!(cmds.contains("lands about 18 km from that prediction"));
+    let report: serde_json::Value = common::json(&dir.path().join("out/report.json"));
+    let text = std::fs::read_to_string(&track).unwrap();
+    let last: Vec<f64> = text
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let rad = |x: &serde_json::Value| x.as_f64().unwrap().to_radians();
+    let (la1, lo1) = (
+        rad(&report["impact"]["lat_deg"]),
+        rad(&report["impact"]["lon_deg"]),
+    );
+    let (la2, lo2) = (last[1].to_radians(), last[2].to_radians());
+    let h = ((la2 - la1) / 2.0).sin().powi(2)
+        + la1.cos() * la2.cos() * ((lo2 - lo1) / 2.0).sin().powi(2);
+    let miss_km = 2.0 * h.sqrt().asin() * 6378.0;
+    assert!((17.5..19.0).contains(&miss_km), "{miss_km} km");
 }
 
 #[test]
