@@ -6,9 +6,14 @@
 //! The forces, written from the physics and not from docs/model.md's equations:
 //! gravity g toward the centre (constant magnitude, as the thesis's Earth), drag
 //! along −v̂ of magnitude ρ v² S CD / (2m), and lift of magnitude ρ v² S CL / (2m)
-//! perpendicular to v in the vertical plane through v, upward (bank zero). Density
-//! ρ = ρ_s exp(−h/H) on the 6378-km sphere. CL may step at given times (a
-//! maneuver); the RK4 grid has a node at every step time and every output time.
+//! perpendicular to v, at the bank angle σ from the vertical plane through v: the
+//! direction cos σ · û⊥ + sin σ · (v̂ × û⊥), û⊥ the upward unit vector perpendicular
+//! to v, so that a positive bank lifts to the right of the velocity seen from behind
+//! (docs/model.md's convention, written here from the geometry). Density
+//! ρ = ρ_s exp(−h/H) on the 6378-km sphere. CL and the bank may step at given times
+//! (a maneuver), and a bank step may take time: with a roll rate, the bank moves
+//! linearly from the old value to the new one over |Δσ|/rate, centred on the step's
+//! time. The RK4 grid has a node at every step time and every output time.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -29,6 +34,13 @@ fn norm(a: V3) -> f64 {
 fn scale(a: V3, s: f64) -> V3 {
     [s * a[0], s * a[1], s * a[2]]
 }
+fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
 
 /// The thesis's Earth and vehicle (docs/model.md, "Reference scenarios"), as plain
 /// numbers.
@@ -43,6 +55,12 @@ pub struct CartesianVehicle {
     /// CL from the start, then `(t_s, cl)` from each time on.
     pub cl: f64,
     pub cl_steps: Vec<(f64, f64)>,
+    /// The bank (deg) from the start, then `(t_s, bank_deg)` from each time on.
+    pub bank_deg: f64,
+    pub bank_steps: Vec<(f64, f64)>,
+    /// None: a bank step is instantaneous; else the roll's rate (deg/s), each roll
+    /// centred on its step's time.
+    pub roll_rate_deg_s: Option<f64>,
 }
 
 impl CartesianVehicle {
@@ -57,7 +75,33 @@ impl CartesianVehicle {
             cd: 1.3,
             cl: 0.8,
             cl_steps: Vec::new(),
+            bank_deg: 0.0,
+            bank_steps: Vec::new(),
+            roll_rate_deg_s: None,
         }
+    }
+
+    /// The bank (rad) at `t`: steps, or linear rolls centred on the steps' times.
+    fn bank_at(&self, t: f64) -> f64 {
+        let mut bank = self.bank_deg;
+        for &(ts, to) in &self.bank_steps {
+            match self.roll_rate_deg_s {
+                None if t >= ts => bank = to,
+                Some(rate) => {
+                    let half = 0.5 * (to - bank).abs() / rate;
+                    if t >= ts + half {
+                        bank = to;
+                    } else if t > ts - half {
+                        bank += (to - bank) * (t - (ts - half)) / (2.0 * half);
+                        break;
+                    } else {
+                        break;
+                    }
+                }
+                None => break,
+            }
+        }
+        bank.to_radians()
     }
 
     fn cl_at(&self, t: f64) -> f64 {
@@ -67,8 +111,8 @@ impl CartesianVehicle {
             .map_or(self.cl, |s| s.1)
     }
 
-    /// d(r, v)/dt at time `t` (km, km/s), with `cl` in force.
-    fn rate(&self, r: V3, v: V3, cl: f64) -> (V3, V3) {
+    /// d(r, v)/dt (km, km/s), with `cl` and the bank `bank_rad` in force.
+    fn rate(&self, r: V3, v: V3, cl: f64, bank_rad: f64) -> (V3, V3) {
         let rn = norm(r);
         let up = scale(r, 1.0 / rn);
         let speed = norm(v);
@@ -76,8 +120,11 @@ impl CartesianVehicle {
         let rho = self.rho_sea_level_kg_m3 * (-(rn - self.radius_km) / self.scale_height_km).exp();
         // ρ (kg/m³) v² (m²/s²) / (2 m/S) in m/s², then km/s².
         let q_over_ms = rho * (speed * 1e3).powi(2) / (2.0 * self.mass_per_area_kg_m2) * 1e-3;
-        let lift_dir = add(up, vhat, -dot(up, vhat));
-        let lift_dir = scale(lift_dir, 1.0 / norm(lift_dir));
+        let up_perp = add(up, vhat, -dot(up, vhat));
+        let up_perp = scale(up_perp, 1.0 / norm(up_perp));
+        // Right of the velocity, seen from behind: v̂ × û⊥ (north × up = east).
+        let right = cross(vhat, up_perp);
+        let lift_dir = add(scale(up_perp, bank_rad.cos()), right, bank_rad.sin());
         let mut a = scale(up, -self.g_km_s2);
         a = add(a, vhat, -q_over_ms * self.cd);
         a = add(a, lift_dir, q_over_ms * cl);
@@ -123,12 +170,19 @@ impl CartesianVehicle {
             if t >= t_end_s - 1e-9 {
                 break;
             }
-            // A CL step inside this RK4 step? The grid must have a node there.
+            // A CL or bank step inside this RK4 step? The grid must have a node
+            // there: steps take the step's midpoint value; a roll is continuous and
+            // is evaluated at each stage's time.
             let cl = self.cl_at(t + 0.5 * dt_s);
-            let (k1r, k1v) = self.rate(r, v, cl);
-            let (k2r, k2v) = self.rate(add(r, k1r, 0.5 * dt_s), add(v, k1v, 0.5 * dt_s), cl);
-            let (k3r, k3v) = self.rate(add(r, k2r, 0.5 * dt_s), add(v, k2v, 0.5 * dt_s), cl);
-            let (k4r, k4v) = self.rate(add(r, k3r, dt_s), add(v, k3v, dt_s), cl);
+            let bank = |ts: f64| match self.roll_rate_deg_s {
+                None => self.bank_at(t + 0.5 * dt_s),
+                Some(_) => self.bank_at(ts),
+            };
+            let h = 0.5 * dt_s;
+            let (k1r, k1v) = self.rate(r, v, cl, bank(t));
+            let (k2r, k2v) = self.rate(add(r, k1r, h), add(v, k1v, h), cl, bank(t + h));
+            let (k3r, k3v) = self.rate(add(r, k2r, h), add(v, k2v, h), cl, bank(t + h));
+            let (k4r, k4v) = self.rate(add(r, k3r, dt_s), add(v, k3v, dt_s), cl, bank(t + dt_s));
             for i in 0..3 {
                 r[i] += dt_s / 6.0 * (k1r[i] + 2.0 * k2r[i] + 2.0 * k3r[i] + k4r[i]);
                 v[i] += dt_s / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);

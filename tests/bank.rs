@@ -1,0 +1,181 @@
+//! Bank (issue 23, first part: the truth the fit will be held to). The lift vector's
+//! direction flown two ways that share no code: the simulator's nine states with a
+//! bank per segment, and the inertial Cartesian point mass of `common::cartesian`,
+//! whose lift direction is built from the geometry (cos σ · û⊥ + sin σ · v̂ × û⊥).
+//! They agree to metres at constant bank, across a bank step and across a roll
+//! reversal; a positive bank turns the vehicle right (the heading, clockwise from
+//! north, grows); and a roll that takes time is best matched by a step at the roll's
+//! midpoint (what a step model's switch time means for a finite roll), though a
+//! reversal's lift passing through the vertical leaves a signature no step flies.
+mod common;
+
+use common::cartesian::CartesianVehicle;
+use reentry_fit::model::aero::Aero;
+use reentry_fit::model::state::idx;
+use reentry_fit::trajectory::Trajectory;
+
+/// `(start_s, bank_deg)` per segment, the first at 0.
+type Banks = [(f64, f64)];
+
+/// The thesis-constant vehicle (CL 0.8, CD 1.3) flown by the simulator with `banks`.
+fn simulated(banks: &Banks) -> Trajectory {
+    let mut s = common::scenario_correct("thesis-constant");
+    let base = s.schedule.segments[0].clone();
+    s.schedule.segments = banks
+        .iter()
+        .map(|&(_, b)| Aero {
+            bank_rad: b.to_radians(),
+            ..base.clone()
+        })
+        .collect();
+    s.schedule.switch_times_s = banks[1..].iter().map(|&(t, _)| t).collect();
+    s.fly().unwrap()
+}
+
+/// The same vehicle flown by the Cartesian truth (RK4 at 0.05 s), sampled at 1 Hz.
+fn cartesian(banks: &Banks, roll_rate_deg_s: Option<f64>) -> Vec<[f64; 4]> {
+    let mut v = CartesianVehicle::thesis_constant();
+    v.bank_deg = banks[0].1;
+    v.bank_steps = banks[1..].to_vec();
+    v.roll_rate_deg_s = roll_rate_deg_s;
+    v.fly(122.0, 7.6, -0.01, 57.0, 25.0, -140.0, 0.05, 1.0, 1e9)
+}
+
+/// The largest distance (km) between two position histories `(t, lat, lon, alt)`
+/// at their common times up to `t_max_s`.
+fn worst_km(a: &[[f64; 4]], b: &[[f64; 4]], t_max_s: f64) -> f64 {
+    a.iter()
+        .zip(b)
+        .filter(|(p, _)| p[0] <= t_max_s)
+        .map(|(p, q)| {
+            assert_eq!(p[0], q[0]);
+            let r = 6378.0 + p[3];
+            ((p[1] - q[1]) * r)
+                .hypot((p[2] - q[2]) * r * p[1].cos())
+                .hypot(p[3] - q[3])
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The simulator's flight at the truth's sample times.
+fn sampled(traj: &Trajectory, at: &[[f64; 4]]) -> Vec<[f64; 4]> {
+    at.iter()
+        .filter(|p| p[0] <= traj.t_end_s())
+        .map(|p| {
+            let y = traj.state_at(p[0]);
+            [p[0], y[idx::LAT], y[idx::LON], y[idx::H]]
+        })
+        .collect()
+}
+
+const CASES: [(&str, &Banks); 4] = [
+    ("constant bank 15 deg", &[(0.0, 15.0)]),
+    ("bank 0 -> 30 deg at 600 s", &[(0.0, 0.0), (600.0, 30.0)]),
+    (
+        "+30 -> -30 deg (reversal) at 900 s",
+        &[(0.0, 0.0), (500.0, 30.0), (900.0, -30.0)],
+    ),
+    (
+        "glide-like: 60 deg with reversals",
+        &[(0.0, 60.0), (400.0, -60.0), (800.0, 60.0)],
+    ),
+];
+
+#[test]
+fn the_cartesian_truth_with_bank_agrees_with_the_simulator() {
+    for (name, banks) in CASES {
+        let truth = cartesian(banks, None);
+        let traj = simulated(banks);
+        let sim = sampled(&traj, &truth);
+        assert!(sim.len() > 900, "{name}: {} samples", sim.len());
+        let d = worst_km(&truth, &sim, traj.t_end_s());
+        assert!(d < 0.005, "{name}: the formulations differ by {d} km");
+    }
+}
+
+#[test]
+fn a_positive_bank_turns_the_vehicle_right() {
+    let level = simulated(&[(0.0, 0.0)]);
+    let right = simulated(&[(0.0, 15.0)]);
+    let left = simulated(&[(0.0, -15.0)]);
+    for t in [300.0, 600.0, 1000.0] {
+        let psi = |tr: &Trajectory| tr.state_at(t)[idx::PSI];
+        assert!(
+            psi(&right) > psi(&level) + 1e-3 && psi(&left) < psi(&level) - 1e-3,
+            "t {t}: psi {} (+15 deg), {} (0), {} (-15 deg)",
+            psi(&right),
+            psi(&level),
+            psi(&left)
+        );
+    }
+    // And the truth agrees: flying north-east, right is south-east of the level
+    // flight's ground track (the bank-15 flight ends south of it).
+    let level = cartesian(&[(0.0, 0.0)], None);
+    let right = cartesian(&[(0.0, 15.0)], None);
+    let i = level.len().min(right.len()) - 1;
+    assert!(
+        right[i][1] < level[i][1],
+        "{:?} vs {:?}",
+        right[i],
+        level[i]
+    );
+}
+
+/// The bank steps of `banks` (all but the first segment's start) moved by `dt_s`.
+fn shifted(banks: &Banks, dt_s: f64) -> Vec<(f64, f64)> {
+    let mut out = banks.to_vec();
+    for b in &mut out[1..] {
+        b.0 += dt_s;
+    }
+    out
+}
+
+/// What a step model's switch time means for a roll that takes time. A roll at
+/// 10 deg/s (6 s for a reversal from +30 to -30 deg, 3 s from 0 to 30) is best
+/// matched by a step within 0.3 s of the roll's midpoint; a roll converges on the
+/// step as it gets fast, and its distance from the step grows with its duration
+/// (first order: doubling the duration doubles it). What a step cannot fly is the
+/// lift's path through the vertical during a reversal: a 10 deg/s reversal ends
+/// more than 0.1 km from any step of the same banks (0.24 km measured), a
+/// signature the fit of issue 23 must absorb or model, against tracks with
+/// 0.05-km noise.
+#[test]
+fn a_finite_roll_is_best_matched_by_a_step_at_its_midpoint() {
+    let reversal: &Banks = &[(0.0, 30.0), (900.0, -30.0)];
+    let roll: &Banks = &[(0.0, 0.0), (900.0, 30.0)];
+    for (name, banks) in [("reversal", reversal), ("roll 0 -> 30 deg", roll)] {
+        let step = cartesian(banks, None);
+        let at = |rate: f64| worst_km(&step, &cartesian(banks, Some(rate)), 1e9);
+        let (slow, medium, fast) = (at(5.0), at(10.0), at(1000.0));
+        assert!(
+            fast < 0.005,
+            "{name}: a 1000 deg/s roll is {fast} km from the step"
+        );
+        let ratio = slow / medium;
+        assert!(
+            (1.8..2.2).contains(&ratio),
+            "{name}: 5 and 10 deg/s rolls are {slow} and {medium} km from the step"
+        );
+        let rolled = cartesian(banks, Some(10.0));
+        let (best_dt, best_km) = (-20..=20)
+            .map(|k| {
+                let dt = 0.1 * k as f64;
+                (
+                    dt,
+                    worst_km(&cartesian(&shifted(banks, dt), None), &rolled, 1e9),
+                )
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        assert!(
+            best_dt.abs() <= 0.3,
+            "{name}: the best step is {best_dt} s from the roll's midpoint ({best_km} km)"
+        );
+        if name == "reversal" {
+            assert!(
+                best_km > 0.1,
+                "the reversal's best step is {best_km} km off"
+            );
+        }
+    }
+}
