@@ -179,3 +179,47 @@ fn a_finite_roll_is_best_matched_by_a_step_at_its_midpoint() {
         }
     }
 }
+
+/// The bundled banked scenarios (a glide with reversals, a Shuttle-like entry) fly
+/// as the Cartesian truth flies their vehicles, and as long as their comments say.
+#[test]
+fn the_bank_scenarios_fly_as_the_cartesian_truth_does() {
+    for (name, flight_s) in [("glide-reversals", 3381.48), ("shuttle-like", 905.72)] {
+        let s = common::scenario(name);
+        let traj = s.fly().unwrap();
+        assert!(
+            (traj.t_end_s() - flight_s).abs() < 0.01,
+            "{name}: lands at {} s",
+            traj.t_end_s()
+        );
+        let seg = &s.schedule.segments;
+        let mut v = CartesianVehicle::thesis_constant();
+        v.mass_per_area_kg_m2 = s.propagator.vehicle.mass_per_area_kg_m2;
+        v.cl = seg[0].cl;
+        v.cd = seg[0].cd;
+        assert!(seg.iter().all(|a| a.cl == v.cl && a.cd == v.cd));
+        v.bank_deg = seg[0].bank_rad.to_degrees();
+        v.bank_steps = s
+            .schedule
+            .switch_times_s
+            .iter()
+            .zip(&seg[1..])
+            .map(|(&t, a)| (t, a.bank_rad.to_degrees()))
+            .collect();
+        let y0 = &s.initial;
+        let truth = v.fly(
+            y0[idx::H],
+            y0[idx::V],
+            y0[idx::GAMMA],
+            y0[idx::PSI].to_degrees(),
+            y0[idx::LAT].to_degrees(),
+            y0[idx::LON].to_degrees(),
+            0.05,
+            1.0,
+            1e9,
+        );
+        let sim = sampled(&traj, &truth);
+        let d = worst_km(&truth, &sim, traj.t_end_s());
+        assert!(d < 0.01, "{name}: the formulations differ by {d} km");
+    }
+}
