@@ -217,7 +217,7 @@ fn replay_binary() -> Option<PathBuf> {
 fn forward_replay(args: &[std::ffi::OsString]) -> Result<i32, Error> {
     let Some(bin) = replay_binary() else {
         return Err(Error::Replay(
-            "the replay needs the Rerun SDK, which this binary is built without (a cold build of it takes about 15 minutes more). Build it with `cargo build --release -p reentry-fit-replay`: then `reentry-fit replay` runs target/release/reentry-fit-replay, beside this binary".into(),
+            "the replay needs the Rerun SDK, which this binary is built without (a cold build of it took 13 minutes more on a 2-core machine). Build it with `cargo build --release -p reentry-fit-replay`: then `reentry-fit replay` runs target/release/reentry-fit-replay, beside this binary".into(),
         ));
     };
     let status = std::process::Command::new(&bin)
