@@ -7,8 +7,10 @@
 //! their sensitivities (`fit::evaluate`). Both go through the same restarts, the same
 //! ground and pole events and the same dense output.
 
+use crate::integrate::OdeSystem;
 use crate::integrate::{integrate, DenseOutput, EventFn, IntegrateError, Outcome, Settings, Stats};
 use crate::model::{
+    roll::Roll,
     state::{idx, DIM},
     AltitudeDatum, Earth, EntryDynamics, HeadingRate, Schedule, State, Vehicle,
 };
@@ -58,6 +60,91 @@ impl SegmentedSystem for NineState<'_> {
     }
 }
 
+/// The nine-state equations of a schedule flown with rolls that take time
+/// (`model::roll`): its pieces run between the switch times and the rolls' starts
+/// and ends, so that the integrator restarts at every kink of the bank.
+struct RollingNineState<'a> {
+    prop: &'a Propagator,
+    schedule: &'a Schedule,
+    /// Per piece: the segment in force and the roll in progress, if any.
+    pieces: Vec<(usize, Option<Roll>)>,
+}
+
+/// One piece of a flight with rolls: a segment's equations, at a bank that moves
+/// when a roll is in progress.
+struct RollingSegment {
+    dynamics: EntryDynamics,
+    roll: Option<Roll>,
+}
+
+impl OdeSystem for RollingSegment {
+    fn dim(&self) -> usize {
+        DIM
+    }
+
+    fn rhs(&self, t: f64, y: &[f64], d: &mut [f64]) {
+        match &self.roll {
+            None => self.dynamics.rhs(t, y, d),
+            Some(r) => self.dynamics.rhs_at_bank(r.bank_at(t), y, d),
+        }
+    }
+}
+
+impl SegmentedSystem for RollingNineState<'_> {
+    type Segment = RollingSegment;
+
+    fn dim(&self) -> usize {
+        DIM
+    }
+
+    fn segment(&self, j: usize) -> RollingSegment {
+        let (seg, roll) = self.pieces[j];
+        RollingSegment {
+            dynamics: EntryDynamics::new(
+                &self.prop.earth,
+                &self.prop.vehicle,
+                &self.schedule.segments[seg],
+                self.prop.heading_rate,
+            ),
+            roll,
+        }
+    }
+}
+
+/// The pieces of `schedule` with `rolls` (non-overlapping, by time): their
+/// boundaries (the switch times and the rolls' ends), and per piece the segment in
+/// force and the roll in progress.
+fn roll_pieces(schedule: &Schedule, rolls: &[Roll]) -> (Vec<f64>, Vec<(usize, Option<Roll>)>) {
+    let mut cuts: Vec<f64> = schedule.switch_times_s.clone();
+    for r in rolls {
+        cuts.push(r.start_s);
+        cuts.push(r.end_s);
+    }
+    cuts.sort_by(f64::total_cmp);
+    cuts.dedup();
+    let starts = std::iter::once(f64::NEG_INFINITY).chain(cuts.iter().copied());
+    let ends = cuts.iter().copied().chain(std::iter::once(f64::INFINITY));
+    let pieces = starts
+        .zip(ends)
+        .map(|(a, b)| {
+            let seg = schedule.switch_times_s.partition_point(|&ts| ts <= a);
+            let mid = if a.is_finite() && b.is_finite() {
+                0.5 * (a + b)
+            } else if a.is_finite() {
+                a + 1.0
+            } else {
+                b - 1.0
+            };
+            let roll = rolls
+                .iter()
+                .find(|r| r.start_s <= mid && mid < r.end_s)
+                .copied();
+            (seg, roll)
+        })
+        .collect();
+    (cuts, pieces)
+}
+
 /// A reusable propagator configuration: models and integrator settings.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Propagator {
@@ -92,6 +179,47 @@ impl Propagator {
                 schedule,
             },
             &schedule.switch_times_s,
+            t0_s,
+            y0,
+            end_t_s,
+            stop_at_ground,
+            &mut stats,
+        )?;
+        Ok(Trajectory {
+            earth: self.earth.clone(),
+            vehicle: self.vehicle,
+            heading_rate: self.heading_rate,
+            schedule: schedule.clone(),
+            end,
+            stats,
+            dense,
+        })
+    }
+
+    /// [`Self::fly`] with rolls that take time (`model::roll::rolls`: non-
+    /// overlapping, each after `t0_s`): the bank moves linearly during each roll,
+    /// CL and CD step at the switch times.
+    pub fn fly_with_rolls(
+        &self,
+        t0_s: f64,
+        y0: &State,
+        schedule: &Schedule,
+        rolls: &[Roll],
+        end_t_s: f64,
+        stop_at_ground: bool,
+    ) -> Result<Trajectory, IntegrateError> {
+        if rolls.is_empty() {
+            return self.fly(t0_s, y0, schedule, end_t_s, stop_at_ground);
+        }
+        let (cuts, pieces) = roll_pieces(schedule, rolls);
+        let mut stats = Stats::default();
+        let (dense, end) = self.propagate(
+            &RollingNineState {
+                prop: self,
+                schedule,
+                pieces,
+            },
+            &cuts,
             t0_s,
             y0,
             end_t_s,

@@ -65,6 +65,7 @@ struct RawVehicle {
     area_m2: Option<Num>,
     mass_per_area_kg_m2: Option<Num>,
     nose_radius_m: Option<Num>,
+    roll_rate_deg_s: Option<Num>,
 }
 
 #[derive(Deserialize)]
@@ -137,6 +138,11 @@ pub struct Scenario {
     pub max_flight_s: f64,
     /// Output step (s).
     pub output_step_s: f64,
+    /// The vehicle's roll rate (rad/s): None, every bank change a step; else each
+    /// a roll at this rate centred on its switch time (`model::roll`).
+    pub roll_rate_rad_s: Option<f64>,
+    /// The rolls flown (none without a roll rate), by time.
+    pub rolls: Vec<crate::model::roll::Roll>,
     /// Where each switch time stands in the file, for errors found after flying.
     switch_offsets: Vec<usize>,
     text: String,
@@ -353,6 +359,50 @@ impl Checker<'_> {
             })?,
             ..Vehicle::default()
         })
+    }
+
+    /// `vehicle.roll_rate_deg_s`: the rate, and the rolls of `schedule` at it,
+    /// refused where one starts before the flight or before the previous one ends
+    /// (named at its segment's `start_s`).
+    fn rolls(
+        &self,
+        veh: &RawVehicle,
+        schedule: &Schedule,
+        switch_offsets: &[usize],
+        t0_s: f64,
+    ) -> Result<(Option<f64>, Vec<crate::model::roll::Roll>), InputError> {
+        use crate::model::roll;
+        let Some(rate) = &veh.roll_rate_deg_s else {
+            return Ok((None, Vec::new()));
+        };
+        let rate_deg_s = self.positive(rate, "vehicle.roll_rate_deg_s")?;
+        let rate_rad_s = rate_deg_s.to_radians();
+        let rolls = roll::rolls(schedule, rate_rad_s);
+        if let Some(k) = roll::first_conflict(&rolls, t0_s) {
+            let r = rolls
+                .iter()
+                .find(|x| x.0 == k)
+                .expect("a conflict is a roll")
+                .1;
+            return Err(self.err(
+                switch_offsets[k],
+                format!(
+                    "segments[{}].start_s: at vehicle.roll_rate_deg_s = {rate_deg_s}, the roll from {} to {} deg takes {:.2} s (from t = {:.2} to {:.2} s) and starts before {}",
+                    k + 1,
+                    r.from_rad.to_degrees(),
+                    r.to_rad.to_degrees(),
+                    r.end_s - r.start_s,
+                    r.start_s,
+                    r.end_s,
+                    if rolls.first().is_some_and(|x| x.0 == k) {
+                        "the flight does"
+                    } else {
+                        "the previous roll ends"
+                    }
+                ),
+            ));
+        }
+        Ok((Some(rate_rad_s), rolls.into_iter().map(|x| x.1).collect()))
     }
 
     /// `[earth]`: radius, altitude datum, rotation and gravity (the atmosphere is
@@ -765,6 +815,7 @@ impl Scenario {
         };
         let (end_t_s, max_flight_s) = c.flight_end(&raw, t0_s)?;
         let (schedule, switch_offsets) = c.schedule(&raw.segments, t0_s, end_t_s)?;
+        let (roll_rate_rad_s, rolls) = c.rolls(&raw.vehicle, &schedule, &switch_offsets, t0_s)?;
         let name = raw.name.clone().unwrap_or_else(|| {
             path.file_stem()
                 .map_or("scenario".into(), |s| s.to_string_lossy().into_owned())
@@ -785,6 +836,8 @@ impl Scenario {
             end_t_s,
             max_flight_s,
             output_step_s,
+            roll_rate_rad_s,
+            rolls,
             switch_offsets,
             text: text.to_string(),
         })
@@ -795,9 +848,14 @@ impl Scenario {
     /// did not happen.
     pub fn fly(&self) -> Result<Trajectory, crate::error::Error> {
         let end = self.end_t_s.unwrap_or(self.t0_s + self.max_flight_s);
-        let traj = self
-            .propagator
-            .fly(self.t0_s, &self.initial, &self.schedule, end, true)?;
+        let traj = self.propagator.fly_with_rolls(
+            self.t0_s,
+            &self.initial,
+            &self.schedule,
+            &self.rolls,
+            end,
+            true,
+        )?;
         let t_end = traj.t_end_s();
         for (i, (&ts, &at)) in self
             .schedule

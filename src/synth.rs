@@ -206,6 +206,10 @@ pub struct Truth {
     pub flight_end_s: f64,
     /// Noise and sampling.
     pub sampling: TruthSampling,
+    /// The vehicle's roll rate (deg/s) when its bank changes were rolls centred
+    /// on the switch times (`model::roll`); absent when they were steps.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub roll_rate_deg_s: Option<f64>,
 }
 
 /// How the track was sampled.
@@ -263,5 +267,6 @@ pub fn truth(name: &str, file: &str, traj: &Trajectory, track: &Track, o: &Synth
             seed: o.seed,
             points: track.points.len(),
         },
+        roll_rate_deg_s: None,
     }
 }

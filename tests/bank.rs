@@ -223,3 +223,59 @@ fn the_bank_scenarios_fly_as_the_cartesian_truth_does() {
         assert!(d < 0.01, "{name}: the formulations differ by {d} km");
     }
 }
+
+/// The thesis-constant vehicle with `banks` (the first at 0) and, if given, a roll
+/// rate, as scenario text.
+fn banked_scenario(banks: &Banks, roll_rate_deg_s: Option<f64>) -> String {
+    let mut s = String::from(
+        "name = \"banked\"\n[initial]\nalt_km = 122.0\nv_km_s = 7.6\ngamma_rad = -0.01\npsi_deg = 57.0\nlat_deg = 25.0\nlon_deg = -140.0\n[vehicle]\nmass_kg = 4536.0\narea_m2 = 18.73\n",
+    );
+    if let Some(r) = roll_rate_deg_s {
+        s += &format!("roll_rate_deg_s = {r}\n");
+    }
+    for (i, &(t, b)) in banks.iter().enumerate() {
+        s += "[[segments]]\n";
+        if i > 0 {
+            s += &format!("start_s = {t}\n");
+        }
+        s += &format!("cl = 0.8\ncd = 1.3\nbank_deg = {b}\n");
+    }
+    s
+}
+
+/// A scenario's `vehicle.roll_rate_deg_s` flies each bank change as a roll centred
+/// on its switch time, as the Cartesian truth flies it (within 5 m); without it, the
+/// steps; rolls that overlap or start before the flight are refused, located.
+#[test]
+fn a_scenario_flies_rolls_at_its_roll_rate() {
+    use reentry_fit::scenario::Scenario;
+    let banks: &Banks = &[(0.0, 0.0), (500.0, 30.0), (900.0, -30.0)];
+    for rate in [None, Some(5.0), Some(10.0)] {
+        let text = banked_scenario(banks, rate);
+        let s = Scenario::parse(std::path::Path::new("banked.toml"), &text).unwrap();
+        assert_eq!(s.rolls.len(), if rate.is_some() { 2 } else { 0 });
+        let traj = s.fly().unwrap();
+        let truth = cartesian(banks, rate);
+        let d = worst_km(&truth, &sampled(&traj, &truth), traj.t_end_s());
+        assert!(d < 0.005, "roll rate {rate:?}: {d} km from the truth");
+    }
+    let refused = |banks: &Banks, rate: f64| {
+        let text = banked_scenario(banks, Some(rate));
+        Scenario::parse(std::path::Path::new("banked.toml"), &text)
+            .unwrap_err()
+            .to_string()
+    };
+    // At 0.1 deg/s the first roll takes 300 s (350 to 650 s) and the reversal 600
+    // s (600 to 1200 s): it starts before the first ends.
+    let e = refused(banks, 0.1);
+    assert!(
+        e.starts_with("banked.toml:")
+            && e.contains("segments[2].start_s")
+            && e.contains("starts before the previous roll ends"),
+        "{e}"
+    );
+    let e = refused(&[(0.0, 0.0), (1.0, 30.0)], 10.0);
+    assert!(e.contains("starts before the flight does"), "{e}");
+    let e = refused(banks, 0.0);
+    assert!(e.contains("roll_rate_deg_s"), "{e}");
+}

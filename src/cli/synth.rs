@@ -279,7 +279,8 @@ pub fn make(a: &SynthArgs) -> Result<track::Track, Error> {
         }));
     }
     let file = a.scenario.display().to_string();
-    let t = truth(&scenario.name, &file, &traj, &track, &o);
+    let mut t = truth(&scenario.name, &file, &traj, &track, &o);
+    t.roll_rate_deg_s = scenario.roll_rate_rad_s.map(f64::to_degrees);
     let comments = comments(a, &scenario, &file, &o, radar.as_ref(), &track);
     let truth_path = a.out.with_extension("truth.json");
     write_atomically(&a.out, |w| track::write_csv(&track, &comments, w))?;

@@ -83,6 +83,8 @@ pub struct EntryDynamics {
     /// rho [kg/m³] → k [1/km]: 1e3 / (2 m/S).
     k_per_rho: f64,
     cd: f64,
+    /// The segment's CL, and CL cos(sigma), CL sin(sigma) at its bank.
+    lift_coefficient: f64,
     cl_cos_bank: f64,
     cl_sin_bank: f64,
     /// The segment's CL and CD factors against Mach, if any.
@@ -101,6 +103,7 @@ impl EntryDynamics {
             heading_sign: heading.sign(),
             k_per_rho: 1e3 / (2.0 * vehicle.mass_per_area_kg_m2),
             cd: aero.cd,
+            lift_coefficient: aero.cl,
             cl_cos_bank: aero.cl * cb,
             cl_sin_bank: aero.cl * sb,
             mach: aero.mach.clone(),
@@ -165,6 +168,24 @@ impl EntryDynamics {
     /// written, shared by the nine-state system and the variational equations.
     #[inline(always)]
     pub(crate) fn rates(&self, v: f64, gamma: f64, psi: f64, h: f64, lat: f64) -> Rates {
+        self.rates_with_lift(v, gamma, psi, h, lat, self.cl_cos_bank, self.cl_sin_bank)
+    }
+
+    /// [`Self::rates`] with the lift split `cl_cos_bank`, `cl_sin_bank` in place of
+    /// the segment's (CL cos(sigma), CL sin(sigma) of a bank that changes during a
+    /// roll, `model::roll`).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn rates_with_lift(
+        &self,
+        v: f64,
+        gamma: f64,
+        psi: f64,
+        h: f64,
+        lat: f64,
+        cl_cos_bank: f64,
+        cl_sin_bank: f64,
+    ) -> Rates {
         let ([sg, sp, sl], [cg, cp, cl]) = sin_cos_n([gamma, psi, lat]);
         let r = self.earth.radius_km + h;
         let g = self.earth.gravity.accel_km_s2(r);
@@ -178,11 +199,11 @@ impl EntryDynamics {
         // CL and CD in force: the segment's, times their factors at the Mach
         // number when the vehicle has them.
         let (cd, clc, cls) = match &self.mach {
-            None => (self.cd, self.cl_cos_bank, self.cl_sin_bank),
+            None => (self.cd, cl_cos_bank, cl_sin_bank),
             Some(m) => {
                 let mach = v * 1e3 / self.earth.atmosphere.speed_of_sound_m_s(h_air);
                 let (fl, fd) = m.at(mach);
-                (self.cd * fd, self.cl_cos_bank * fl, self.cl_sin_bank * fl)
+                (self.cd * fd, cl_cos_bank * fl, cl_sin_bank * fl)
             }
         };
         // The fit's Mach correction, when it has one: CD e^d, CL e^(d + l).
@@ -283,14 +304,38 @@ impl OdeSystem for EntryDynamics {
             y[idx::H],
             y[idx::LAT],
         );
-        d[idx::V] = f.dv;
-        d[idx::GAMMA] = f.dgamma;
-        d[idx::PSI] = f.dpsi;
-        d[idx::H] = f.dh;
-        d[idx::S] = f.ground;
-        d[idx::N] = f.ground * f.cp;
-        d[idx::E] = f.ground * f.sp;
-        d[idx::LAT] = f.dlat;
-        d[idx::LON] = f.dlon;
+        nine_state_rates(&f, d);
     }
+}
+
+impl EntryDynamics {
+    /// The nine-state right-hand side with the segment's CL flown at the bank
+    /// `bank_rad` (a roll in progress, `model::roll`).
+    pub fn rhs_at_bank(&self, bank_rad: f64, y: &[f64], d: &mut [f64]) {
+        let (sb, cb) = bank_rad.sin_cos();
+        let f = self.rates_with_lift(
+            y[idx::V],
+            y[idx::GAMMA],
+            y[idx::PSI],
+            y[idx::H],
+            y[idx::LAT],
+            self.lift_coefficient * cb,
+            self.lift_coefficient * sb,
+        );
+        nine_state_rates(&f, d);
+    }
+}
+
+/// The nine states' rates (docs/model.md, "Nine-state equations") from `f`.
+#[inline(always)]
+fn nine_state_rates(f: &Rates, d: &mut [f64]) {
+    d[idx::V] = f.dv;
+    d[idx::GAMMA] = f.dgamma;
+    d[idx::PSI] = f.dpsi;
+    d[idx::H] = f.dh;
+    d[idx::S] = f.ground;
+    d[idx::N] = f.ground * f.cp;
+    d[idx::E] = f.ground * f.sp;
+    d[idx::LAT] = f.dlat;
+    d[idx::LON] = f.dlon;
 }

@@ -12,6 +12,7 @@ pub mod dynamics;
 pub mod earth;
 pub mod gravity;
 pub mod mach_correction;
+pub mod roll;
 pub mod spline;
 pub mod state;
 pub mod trig;
