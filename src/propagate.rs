@@ -172,28 +172,12 @@ impl Propagator {
         end_t_s: f64,
         stop_at_ground: bool,
     ) -> Result<Trajectory, IntegrateError> {
-        let mut stats = Stats::default();
-        let (dense, end) = self.propagate(
-            &NineState {
-                prop: self,
-                schedule,
-            },
-            &schedule.switch_times_s,
-            t0_s,
-            y0,
-            end_t_s,
-            stop_at_ground,
-            &mut stats,
-        )?;
-        Ok(Trajectory {
-            earth: self.earth.clone(),
-            vehicle: self.vehicle,
-            heading_rate: self.heading_rate,
-            schedule: schedule.clone(),
-            end,
-            stats,
-            dense,
-        })
+        let system = NineState {
+            prop: self,
+            schedule,
+        };
+        let cuts = &schedule.switch_times_s;
+        self.fly_pieces(&system, cuts, t0_s, y0, schedule, end_t_s, stop_at_ground)
     }
 
     /// [`Self::fly`] with rolls that take time (`model::roll::rolls`: non-
@@ -212,20 +196,29 @@ impl Propagator {
             return self.fly(t0_s, y0, schedule, end_t_s, stop_at_ground);
         }
         let (cuts, pieces) = roll_pieces(schedule, rolls);
+        let system = RollingNineState {
+            prop: self,
+            schedule,
+            pieces,
+        };
+        self.fly_pieces(&system, &cuts, t0_s, y0, schedule, end_t_s, stop_at_ground)
+    }
+
+    /// The trajectory of `schedule` flown as `system`'s pieces between `cuts`.
+    #[allow(clippy::too_many_arguments)]
+    fn fly_pieces<M: SegmentedSystem>(
+        &self,
+        system: &M,
+        cuts: &[f64],
+        t0_s: f64,
+        y0: &State,
+        schedule: &Schedule,
+        end_t_s: f64,
+        stop_at_ground: bool,
+    ) -> Result<Trajectory, IntegrateError> {
         let mut stats = Stats::default();
-        let (dense, end) = self.propagate(
-            &RollingNineState {
-                prop: self,
-                schedule,
-                pieces,
-            },
-            &cuts,
-            t0_s,
-            y0,
-            end_t_s,
-            stop_at_ground,
-            &mut stats,
-        )?;
+        let (dense, end) =
+            self.propagate(system, cuts, t0_s, y0, end_t_s, stop_at_ground, &mut stats)?;
         Ok(Trajectory {
             earth: self.earth.clone(),
             vehicle: self.vehicle,

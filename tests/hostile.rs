@@ -56,21 +56,7 @@ fn good_row(i: usize) -> String {
 
 /// The first `n` data rows of a fixture, with its comment lines and header.
 fn fixture_head(name: &str, n: usize) -> String {
-    let text = std::fs::read_to_string(root().join("fixtures").join(name)).unwrap();
-    let mut out = String::new();
-    let mut rows = 0;
-    for l in text.lines() {
-        let is_row = !l.starts_with('#') && !l.starts_with("t_s");
-        if is_row {
-            if rows == n {
-                break;
-            }
-            rows += 1;
-        }
-        out += l;
-        out.push('\n');
-    }
-    out
+    common::fixture_text::fixture_head(&root().join("fixtures"), name, n)
 }
 
 #[test]

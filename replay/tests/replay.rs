@@ -9,6 +9,8 @@ use std::process::{Command, Output};
 
 use clap::Parser;
 
+#[path = "../../tests/common/fixture_text.rs"]
+mod fixture_text;
 #[path = "../../tests/common/raw_log.rs"]
 mod raw_log;
 use raw_log::{previous_version_log, radar_log_messages, write_raw_log};
@@ -51,21 +53,7 @@ fn fitted_log(dir: &Path) -> PathBuf {
 
 /// The first `n` rows of a fixture, with its header and comment lines.
 fn fixture_head(name: &str, n: usize) -> String {
-    let text = std::fs::read_to_string(root().join("fixtures").join(name)).unwrap();
-    let mut out = String::new();
-    let mut rows = 0;
-    for l in text.lines() {
-        let is_row = !l.starts_with('#') && !l.starts_with("t_s");
-        if is_row {
-            if rows == n {
-                break;
-            }
-            rows += 1;
-        }
-        out.push_str(l);
-        out.push('\n');
-    }
-    out
+    fixture_text::fixture_head(&root().join("fixtures"), name, n)
 }
 
 /// A fit log of the first 40 points of thesis-constant at `dir/run.mcap`.

@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 pub mod cartesian;
+pub mod fixture_text;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
