@@ -10,13 +10,18 @@
 //! (exponential air and its density correction). Target: median <= 0.4 s.
 //! `fit/radar_marv_1hz`: thesis-marv seen by nine radar sites (range, azimuth,
 //! elevation, range rate), fitted on the measurements.
+//! `fit/thesis_marv_bank_free_1hz`: the fixture with `--bank free` (target: at most
+//! 1.3 times `fit/thesis_marv_1hz`); `fit/shuttle_like_1hz` and
+//! `fit/glide_reversals_1hz`: the bundled banked fixtures (fixtures/bank/).
 //! `impact/thesis_marv_900s`: the impact prediction (linearized and 500 Monte-Carlo
 //! draws) from a fit of the first 900 s of the fixture.
 
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use reentry_fit::fit::{fit, FitOptions, JacobianMethod, MachCorrectionOptions};
+use reentry_fit::fit::{
+    fit, BankFit, DensityCorrectionOptions, FitOptions, JacobianMethod, MachCorrectionOptions,
+};
 use reentry_fit::geodesy::Site;
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize_radar, RadarSynth, SynthOptions};
@@ -71,6 +76,51 @@ fn bench(c: &mut Criterion) {
         );
         group.bench_function(id, |b| {
             b.iter(|| std::hint::black_box(fit(&track, &opts).expect("fit runs")))
+        });
+    }
+    // Banks (issue 23): the zero-bank fixture with the bank fitted, for what the
+    // third column per segment costs (the target: at most 1.3 times
+    // `fit/thesis_marv_1hz`), and the bundled banked fixtures: the Shuttle-like
+    // entry (bank ±70°, three reversals) and the glide (L/D 2.5, bank ±40°, three
+    // reversals; without the density correction, with which it does not converge
+    // yet: docs/model.md, "Bank").
+    let bank_free = FitOptions {
+        bank: BankFit::Free,
+        ..FitOptions::default()
+    };
+    for (id, file, opts) in [
+        (
+            "thesis_marv_bank_free_1hz",
+            "fixtures/thesis-marv-1hz.csv",
+            bank_free.clone(),
+        ),
+        (
+            "shuttle_like_1hz",
+            "fixtures/bank/shuttle-like-1hz.csv",
+            bank_free.clone(),
+        ),
+        (
+            "glide_reversals_1hz",
+            "fixtures/bank/glide-reversals-1hz.csv",
+            FitOptions {
+                density_correction: DensityCorrectionOptions::off(),
+                ..bank_free.clone()
+            },
+        ),
+    ] {
+        let t = track::read_csv(&Path::new(env!("CARGO_MANIFEST_DIR")).join(file))
+            .expect("fixture reads");
+        let r = fit(&t, &opts).expect("fit runs");
+        eprintln!(
+            "fit/{id}: converged {}, {} maneuvers at {:?}, {} iterations, {} integrations",
+            r.converged(),
+            r.params.switches_s().len(),
+            r.params.switches_s(),
+            r.work.iterations,
+            r.work.integrations,
+        );
+        group.bench_function(id, |b| {
+            b.iter(|| std::hint::black_box(fit(&t, &opts).expect("fit runs")))
         });
     }
     // Real air: thesis-marv through an NRLMSIS profile.

@@ -135,6 +135,14 @@ pub fn fit_settings(opts: &crate::fit::FitOptions) -> Vec<(&'static str, String)
             }
             .to_string(),
         ),
+        (
+            "bank",
+            match opts.bank {
+                crate::fit::BankFit::Zero => "zero",
+                crate::fit::BankFit::Free => "free",
+            }
+            .to_string(),
+        ),
         ("max_iterations", opts.max_iterations.to_string()),
         ("fixed", format!("{:?}", opts.fixed)),
         ("known_switches_s", format!("{:?}", opts.known_switches_s)),

@@ -7,7 +7,12 @@ use common::{json, root, run_in};
 #[test]
 fn fixtures_regenerate_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
-    for name in ["thesis-marv", "thesis-constant"] {
+    for (name, kept_dir) in [
+        ("thesis-marv", "fixtures"),
+        ("thesis-constant", "fixtures"),
+        ("shuttle-like", "fixtures/bank"),
+        ("glide-reversals", "fixtures/bank"),
+    ] {
         let out = dir.path().join(format!("{name}-1hz.csv"));
         let o = run_in(
             &root(),
@@ -29,10 +34,10 @@ fn fixtures_regenerate_bit_for_bit() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         for ext in ["csv", "truth.json"] {
             let fresh = std::fs::read(out.with_extension(ext)).unwrap();
-            let kept = std::fs::read(root().join(format!("fixtures/{name}-1hz.{ext}"))).unwrap();
+            let kept = std::fs::read(root().join(format!("{kept_dir}/{name}-1hz.{ext}"))).unwrap();
             assert!(
                 fresh == kept,
-                "fixtures/{name}-1hz.{ext} differs from a fresh synth"
+                "{kept_dir}/{name}-1hz.{ext} differs from a fresh synth"
             );
         }
     }

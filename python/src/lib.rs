@@ -253,6 +253,7 @@ const KEYWORDS: [&str; 42] = [
     "sigma_range_rate_km_s",
     "density_correction",
     "mach_correction",
+    "bank",
     "mach_sigma",
     "mach_correlation",
     "mach_knot_spacing",
@@ -415,6 +416,13 @@ impl Keywords<'_> {
         }
         if let Some(x) = self.f64("mach_knot_spacing")? {
             mc.knot_spacing_ln_mach = x;
+        }
+        if let Some(c) = self.choice("bank", &["zero", "free"])? {
+            f.bank = if c == "free" {
+                reentry_fit::fit::BankFit::Free
+            } else {
+                reentry_fit::fit::BankFit::Zero
+            };
         }
         Ok(())
     }

@@ -186,3 +186,15 @@ def test_the_mach_correction_through_python_is_the_clis(cli, tmp_path):
     truth = [0.8 / 1.3, 0.336 / 0.244, 0.655 / 0.892, 0.8 / 1.3]
     for seg, ld in zip(r.report["segments"], truth):
         assert abs(seg["flown_lift_to_drag"] / ld - 1) < 0.01
+
+
+def test_the_bank_through_python_is_the_clis(cli, tmp_path):
+    out = tmp_path / "cli.json"
+    cli(FIXTURE, "--json", out, "--bank", "free", check=0)
+    r = reentry_fit.fit(FIXTURE, bank="free")
+    assert r.report == json.loads(out.read_text())
+    assert r.report["bank"] == "free"
+    # The fixture flies at zero bank: every segment's fitted bank within 0.1 deg.
+    for seg in r.report["segments"]:
+        assert abs(seg["bank_deg"]) < 0.1 and seg["sigma"]["bank_deg"] > 0
+    assert [m["kind"] for m in r.report["maneuvers"]] == ["lift_change"] * 3

@@ -235,6 +235,11 @@ pub struct FitOptionArgs {
     /// too, keeping the fit with the lower BIC).
     #[arg(long, value_enum, default_value = "off", help_heading = "Model")]
     mach_correction: OnOffAuto,
+    /// Fit each segment's bank with its L/D (free: a vehicle that steers by rolling
+    /// its lift, a maneuver may change the bank), or fly every segment at zero bank
+    /// (zero, the default: the thesis's model).
+    #[arg(long, value_enum, default_value = "zero", help_heading = "Model")]
+    bank: BankArg,
     /// Prior sd of the Mach correction's ln factors of CD and of L/D.
     #[arg(long, value_name = "SIGMA", default_value_t = reentry_fit::fit::mach_prior::SIGMA_LN, help_heading = "Model")]
     mach_sigma: f64,
@@ -277,6 +282,15 @@ pub enum GeodeticArg {
     Sphere,
     /// WGS-84 geodetic latitude and ellipsoidal height.
     Wgs84,
+}
+
+/// `--bank`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BankArg {
+    /// Every segment at zero bank.
+    Zero,
+    /// Each segment's bank fitted.
+    Free,
 }
 
 /// A switch.
@@ -399,6 +413,10 @@ impl FitOptionArgs {
                 sigma_ln: self.mach_sigma,
                 correlation_ln_mach: self.mach_correlation,
                 knot_spacing_ln_mach: self.mach_knot_spacing,
+            },
+            bank: match self.bank {
+                BankArg::Zero => reentry_fit::fit::BankFit::Zero,
+                BankArg::Free => reentry_fit::fit::BankFit::Free,
             },
             ..FitOptions::default()
         })

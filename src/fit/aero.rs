@@ -141,9 +141,9 @@ pub fn factor_at(res: &FitResult, mach: f64) -> Option<MachFactor> {
 pub fn flown_lift_to_drag(res: &FitResult, j: usize) -> (f64, f64) {
     let p = &res.params;
     let ld = p.aero(j).lift_to_drag();
-    let col = p.col_ld(j);
+    let (lift_cols, lift_grad) = res.lift_to_drag_gradient(j);
     if p.mach.is_empty() {
-        return (ld, res.sigma_of(col));
+        return (ld, res.sigma_of_function(&lift_cols, &lift_grad));
     }
     let (t0, t1) = p.segment_span_s(j, res.run.t_end());
     let samples = flown_ln_mach(res, t0, t1, ((t1 - t0) / 50.0).max(1e-3));
@@ -160,9 +160,9 @@ pub fn flown_lift_to_drag(res: &FitResult, j: usize) -> (f64, f64) {
             *g += ld * e * wk / n;
         }
     }
-    let mut all_cols = vec![col];
+    let mut all_cols = lift_cols;
     all_cols.extend(cols);
-    let mut all_grad = vec![d_ld];
+    let mut all_grad: Vec<f64> = lift_grad.iter().map(|g| g * d_ld).collect();
     all_grad.extend(grad);
     (mean, res.sigma_of_function(&all_cols, &all_grad))
 }

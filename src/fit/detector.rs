@@ -31,7 +31,7 @@ use super::evaluate::{
 use super::guess;
 use super::mach_prior::{track_ln_mach, MachPrior};
 use super::observer::{FitObserver, SolverLogEntry};
-use super::options::{FitOptions, SigmaSource};
+use super::options::{BankFit, FitOptions, SigmaSource};
 use super::params::ModelParams;
 use super::profile::{search_side, ChangeInterval, IntervalEnd, Shape, ShapeSource, SwitchProfile};
 use super::result::{Convergence, Covariance, Detection, FitResult, Goodness, Residuals, Work};
@@ -168,8 +168,12 @@ impl<'a> Detector<'a> {
             budget: super::budget::Budget::start(opts.work_limit),
             ..FitModel::default()
         };
-        let one_segment = ModelParams::new(obs[0].t_s, [0.0; 6], Aero::unbanked(0.5, 1.0));
-        let n_free0 = free_columns(&one_segment, opts).len() + 3 * opts.known_switches_s.len();
+        let one_segment = ModelParams {
+            lateral: opts.bank == BankFit::Free,
+            ..ModelParams::new(obs[0].t_s, [0.0; 6], Aero::unbanked(0.5, 1.0))
+        };
+        let n_free0 = free_columns(&one_segment, opts).len()
+            + (1 + one_segment.per_segment()) * opts.known_switches_s.len();
         if obs.len() < n_free0 || weighted_rows(&base_sigma, model.rows()) <= n_free0 + 2 {
             return Err(InputError::whole_file(
                 &track.source,
@@ -531,6 +535,7 @@ impl<'a> Detector<'a> {
         let t0 = obs[0].t_s;
         let x0 = guess::initial_state(obs, model.propagator.earth.radius_km);
         let mut p = ModelParams::new(t0, x0, Aero::unbanked(0.5, 1.0));
+        p.lateral = opts.bank == BankFit::Free;
         p.density = self.density_grid;
         p.mach = self.mach_grid;
         apply_fixed(&mut p, opts);
@@ -773,63 +778,15 @@ impl<'a> Detector<'a> {
             // the free alternative by the test's margin.
             if let Some(alt) = free_alt.as_ref() {
                 let predicted = current.chi2() - s.delta_chi2;
-                let d = (alt.rows as f64 - alt.free.len() as f64 - 2.0).max(1.0);
-                let (_, p) = nested_f_test(alt.chi2(), predicted, d, s.candidates);
+                let m = current.params.per_segment();
+                let d = (alt.rows as f64 - alt.free.len() as f64 - m as f64).max(1.0);
+                let (_, p) = nested_f_test(alt.chi2(), predicted, m, d, s.candidates);
                 if p >= false_alarm {
                     continue;
                 }
             }
-            // Start from the last window's solution when it has the same switches
-            // (a misfit bends the air and the coefficients to absorb the maneuver
-            // not found yet), else from the current drivers with the last window's
-            // air; the new segment's (δ L/D, δ ln CD) on top, the drag change at
-            // most a factor 20.
-            let mut trial = current.params.clone();
-            if let Some(settled) = &self.settled {
-                if settled.switches_s().len() == trial.switches_s().len()
-                    && settled.schedule.segment_index(s.t_s) == s.segment
-                {
-                    trial = settled.clone();
-                } else {
-                    trial.adopt_corrections(settled);
-                }
-            }
-            let a = trial.aero(s.segment).clone();
-            let cd = a.cd * s.delta_aero[1].max(0.05_f64.ln()).exp();
-            let after = Aero {
-                cl: (a.lift_to_drag() + s.delta_aero[0]) * cd,
-                cd,
-                ..a
-            };
-            let k = trial.split(s.t_s, after);
-            apply_fixed(&mut trial, self.opts());
-            let mut hold_new = hold.to_vec();
-            hold_new.push(s.t_s);
-            // The held fit is the smooth part of the problem: the air held too (a
-            // switch held off its place would bend it), then all free.
-            // A candidate whose flight cannot be integrated (it skips out, or
-            // reaches a singularity) is withdrawn, not the fit's end.
-            let held = self.fit(
-                n_w,
-                &trial,
-                RunOptions {
-                    hold_switches_s: &hold_new,
-                    hold_corrections: true,
-                    ..RunOptions::default()
-                },
-            );
-            let (held, refit) = match held
-                .and_then(|h| Ok((self.fit(n_w, &h.params, RunOptions::holding(hold))?, h)))
-            {
-                Ok((refit, held)) => (held, refit),
-                Err(e) => {
-                    log::info!(
-                        "  candidate {:.1} (F {:.1}) withdrawn: {e}",
-                        s.t_s,
-                        s.f_ratio
-                    );
-                    continue;
-                }
+            let Some((k, held, refit)) = self.refit_candidate(n_w, current, s, hold) else {
+                continue;
             };
             log::info!(
                 "  candidate {:.1} (F {:.1}): held {} its ({}), refit {} its ({}), chi2/rows {:.3} -> {:.3}",
@@ -843,7 +800,13 @@ impl<'a> Detector<'a> {
                 refit.chi2_per_row()
             );
             let chi2_new = refit.chi2();
-            let (f, p_family) = nested_f_test(chi2_old, chi2_new, refit.dof(), s.candidates);
+            let (f, p_family) = nested_f_test(
+                chi2_old,
+                chi2_new,
+                refit.params.per_segment(),
+                refit.dof(),
+                s.candidates,
+            );
             // With the air free, the switch must also change L/D (see
             // `fit::significance`).
             let ld_test = self.solver.model.lift_to_drag_test;
@@ -888,6 +851,97 @@ impl<'a> Detector<'a> {
         Ok(Trial::Rejected(best_rejected))
     }
 
+    /// A candidate's held fit (the new switch held, and the air: the smooth part
+    /// of the problem) and its refit with the switch free, from each starting
+    /// point of `trial_starts` in turn until one can be flown: a candidate whose
+    /// flight cannot be integrated from any (it skips out, or reaches a
+    /// singularity) is withdrawn (None), not the fit's end. Returns the new
+    /// switch's index, the held fit and the refit.
+    fn refit_candidate(
+        &mut self,
+        n_w: usize,
+        current: &WindowFit,
+        s: &ScanResult,
+        hold: &[f64],
+    ) -> Option<(usize, WindowFit, WindowFit)> {
+        let mut hold_new = hold.to_vec();
+        hold_new.push(s.t_s);
+        for (mut trial, k) in self.trial_starts(current, s) {
+            apply_fixed(&mut trial, self.opts());
+            let held = self.fit(
+                n_w,
+                &trial,
+                RunOptions {
+                    hold_switches_s: &hold_new,
+                    hold_corrections: true,
+                    ..RunOptions::default()
+                },
+            );
+            match held.and_then(|h| Ok((self.fit(n_w, &h.params, RunOptions::holding(hold))?, h))) {
+                Ok((refit, held)) => return Some((k, held, refit)),
+                Err(e) => log::info!(
+                    "  candidate {:.1} (F {:.1}) from {} withdrawn: {e}",
+                    s.t_s,
+                    s.f_ratio,
+                    if trial.lateral && k + 1 < trial.n_segments() {
+                        format!("bank {:.1} deg", trial.aero(k + 1).bank_rad.to_degrees())
+                    } else {
+                        "the scan's step".to_string()
+                    }
+                ),
+            }
+        }
+        None
+    }
+
+    /// Where a candidate's refit starts: from the last window's solution when it
+    /// has the same switches (a misfit bends the air and the coefficients to
+    /// absorb the maneuver not found yet), else from the current drivers with the
+    /// last window's air; the new segment's scanned step on top (the drag change
+    /// at most a factor 20). Returns the drivers and the new switch's index.
+    fn trial_start(&self, current: &WindowFit, s: &ScanResult) -> (ModelParams, usize) {
+        let mut trial = current.params.clone();
+        if let Some(settled) = &self.settled {
+            if settled.switches_s().len() == trial.switches_s().len()
+                && settled.schedule.segment_index(s.t_s) == s.segment
+            {
+                trial = settled.clone();
+            } else {
+                trial.adopt_corrections(settled);
+            }
+        }
+        let a = trial.aero(s.segment).clone();
+        let cd = a.cd * s.delta_aero[1].max(0.05_f64.ln()).exp();
+        let (vertical, lateral) = trial.lift_components(s.segment);
+        let k = trial.split(s.t_s, Aero { cd, ..a });
+        if trial.lateral {
+            trial.set_lift_components(k + 1, vertical + s.delta_aero[0], lateral + s.delta_aero[2]);
+        } else {
+            let after = &mut trial.schedule.segments[k + 1];
+            after.cl = (vertical + s.delta_aero[0]) * cd;
+        }
+        (trial, k)
+    }
+
+    /// The starting points of a candidate's refit, in the order tried: the
+    /// scan's linearized step (`trial_start`), and with the bank fitted a roll
+    /// reversal of the segment it splits (the lateral L/D mirrored, the rest
+    /// held): a large reversal is far outside the scan's linearization, whose
+    /// step can fly the vehicle into a singularity (a Shuttle-like ±70°
+    /// reversal near the ground did).
+    fn trial_starts(&self, current: &WindowFit, s: &ScanResult) -> Vec<(ModelParams, usize)> {
+        let (trial, k) = self.trial_start(current, s);
+        let mut starts = vec![(trial, k)];
+        if current.params.lateral {
+            let mut mirrored = starts[0].0.clone();
+            let (vertical, lateral) = mirrored.lift_components(k);
+            mirrored.schedule.segments[k + 1] = mirrored.schedule.segments[k].clone();
+            mirrored.set_lift_components(k + 1, vertical, -lateral);
+            starts.push((mirrored, k));
+        }
+        starts
+    }
+
     /// Backward elimination on the whole track: every detected switch must still be
     /// significant in the final model, all drivers free. The test is Wald's on the
     /// change of (CL, CD) across the switch, with the same Bonferroni bound; where
@@ -923,8 +977,13 @@ impl<'a> Detector<'a> {
                         let mut trial = fit.params.clone();
                         trial.merge(k, t_end);
                         let without = self.fit(n_w, &trial, RunOptions::default())?;
-                        (f, p) =
-                            nested_f_test(without.chi2(), fit.chi2(), fit.dof(), det.candidates);
+                        (f, p) = nested_f_test(
+                            without.chi2(),
+                            fit.chi2(),
+                            fit.params.per_segment(),
+                            fit.dof(),
+                            det.candidates,
+                        );
                         if p >= false_alarm {
                             log::info!(
                                 "  switch at {:.1} s removed (F {f:.2})",
@@ -1182,12 +1241,13 @@ fn change_interval(
                 - q.aero(k).ballistic_coefficient_kg_m2(ms)
         }
     };
-    // The change's gradient in the drivers (L/D, or ln CD with dβ/dln CD = −β).
-    let (cols, grad) = match what {
-        Change::LiftToDrag => ([p.col_ld(k), p.col_ld(k + 1)], [-1.0, 1.0]),
+    // The change's gradient in the drivers (L/D, its length with the bank
+    // fitted, or ln CD with dβ/dln CD = −β).
+    let (cols, grad): (Vec<usize>, Vec<f64>) = match what {
+        Change::LiftToDrag => res.change_gradient(k, FitResult::lift_to_drag_gradient),
         Change::BallisticCoefficient => (
-            [p.col_ln_cd(k), p.col_ln_cd(k + 1)],
-            [
+            vec![p.col_ln_cd(k), p.col_ln_cd(k + 1)],
+            vec![
                 p.aero(k).ballistic_coefficient_kg_m2(ms),
                 -p.aero(k + 1).ballistic_coefficient_kg_m2(ms),
             ],
@@ -1199,7 +1259,11 @@ fn change_interval(
     if !(sigma.is_finite() && sigma > 0.0 && sigma_t.is_finite() && sigma_t > 0.0) {
         return None;
     }
-    let cov_t = grad[0] * res.cov(cols[0], ts) + grad[1] * res.cov(cols[1], ts);
+    let cov_t: f64 = cols
+        .iter()
+        .zip(&grad)
+        .map(|(&c, g)| g * res.cov(c, ts))
+        .sum();
     let rho = (cov_t / (sigma * sigma_t)).clamp(-1.0, 1.0);
     let at_ends: Vec<f64> = at_ends.iter().map(|q| value(q)).collect();
     Some(ChangeInterval::new(value(p), &at_ends, sigma, rho))

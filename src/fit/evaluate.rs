@@ -74,10 +74,14 @@ impl SegmentedSystem for Sensitivities<'_> {
     }
 
     fn segment(&self, j: usize) -> VariationalDynamics {
-        let (ld_col, ln_cd_col) = if self.n_cols > 0 {
-            (self.p.col_ld(j), self.p.col_ln_cd(j))
+        let (ld_col, ln_cd_col, lat_col) = if self.n_cols > 0 {
+            (
+                self.p.col_ld(j),
+                self.p.col_ln_cd(j),
+                self.p.col_lateral(j).unwrap_or(usize::MAX),
+            )
         } else {
-            (usize::MAX, usize::MAX)
+            (usize::MAX, usize::MAX, usize::MAX)
         };
         let prop = &self.model.propagator;
         VariationalDynamics::new(
@@ -88,6 +92,7 @@ impl SegmentedSystem for Sensitivities<'_> {
             self.n_cols,
             ld_col,
             ln_cd_col,
+            lat_col,
             if self.n_cols > 0 {
                 self.p.col_density(0)
             } else {

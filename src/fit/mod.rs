@@ -29,7 +29,7 @@ pub use evaluate::JacobianMethod;
 pub use impact::{predict_impact, ImpactOptions};
 pub use observer::{FitObserver, SolverLogEntry};
 pub use options::{
-    DensityCorrectionOptions, FitOptions, Fixed, MachCorrectionOptions, SigmaSource,
+    BankFit, DensityCorrectionOptions, FitOptions, Fixed, MachCorrectionOptions, SigmaSource,
 };
 pub use result::{Detection, FitResult, SegmentSigmas};
 pub use run::{fit, fit_observed};

@@ -226,6 +226,20 @@ pub enum SigmaSource {
     Estimated,
 }
 
+/// Whether a fit estimates each segment's bank (`--bank`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BankFit {
+    /// Every segment flies at zero bank, the lift in the vertical plane (the
+    /// thesis's model, the default).
+    #[default]
+    Zero,
+    /// Each segment's bank is fitted with its L/D (the lift vector's vertical and
+    /// lateral components, `fit::params`), and a maneuver may change it: a step
+    /// has three coefficients.
+    Free,
+}
+
 /// How to fit. Each field is set by the command-line option named in its doc.
 #[derive(Clone, Debug)]
 pub struct FitOptions {
@@ -264,8 +278,10 @@ pub struct FitOptions {
     pub min_side_points: usize,
     /// The density correction (`--density-correction`).
     pub density_correction: DensityCorrectionOptions,
-    /// The Mach correction of the aerodynamics (on by default).
+    /// The Mach correction of the aerodynamics (off by default).
     pub mach_correction: MachCorrectionOptions,
+    /// Whether each segment's bank is fitted (`--bank`).
+    pub bank: BankFit,
     /// The most work the fit may do (`--max-work`, `--time-limit`): past it the fit
     /// stops with its last complete solution, not converged.
     pub work_limit: crate::fit::budget::WorkLimit,
@@ -292,6 +308,7 @@ impl Default for FitOptions {
             min_side_points: 5,
             density_correction: DensityCorrectionOptions::default(),
             mach_correction: MachCorrectionOptions::default(),
+            bank: BankFit::Zero,
             work_limit: crate::fit::budget::WorkLimit::default(),
         }
     }

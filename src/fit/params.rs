@@ -4,7 +4,8 @@
 //!
 //! Column layout of the full parameter vector: the six initial-state components
 //! (v, gamma, psi, h, lat, lon at the first track time), then the L/D and ln(CD) of
-//! each segment, then the switch times, then the coefficients of the density
+//! each segment (and its lateral L/D after them when the bank is fitted), then the
+//! switch times, then the coefficients of the density
 //! correction (docs/model.md, "Density correction"), then those of the Mach
 //! correction: its d (ln CD factor) coefficients, then its l (ln L/D factor) ones
 //! (docs/model.md, "Mach correction").
@@ -14,6 +15,14 @@
 //! multiplies lift and drag alike, so that its trade with the coefficients is the
 //! straight line ln(CD) + delta = const instead of a curved valley the optimizer
 //! would crawl along.
+//!
+//! With the bank fitted (`ModelParams::lateral`), a segment's lift vector is driven
+//! by its components: the vertical L/D, λv = (CL/CD) cos σ (the column that is L/D
+//! at zero bank), and the lateral, λh = (CL/CD) sin σ; the segment flies
+//! |L/D| = hypot(λv, λh) at the bank σ = atan2(λh, λv). The equations are linear
+//! in (λv, λh) (γ' holds CD λv, ψ' holds CD λh), so the problem is as well
+//! conditioned at zero bank and at ±180° as anywhere: the angle itself would lose
+//! its meaning at zero lift and wrap at ±180°.
 
 use crate::model::state::{from_core, CoreState, State, CORE_DIM};
 use crate::model::{Aero, DensityCorrection, MachCorrection, Schedule};
@@ -45,6 +54,10 @@ pub struct ModelParams {
     /// The Mach correction of CL and CD: its grid, anchor and coefficients (none:
     /// the segments' coefficients at every Mach number).
     pub mach: MachCorrection,
+    /// Whether each segment's bank is fitted: a third column per segment, its
+    /// lateral L/D (the module's doc). False: the bank held where it is (zero in
+    /// a fit), and the column layout of two per segment.
+    pub lateral: bool,
 }
 
 /// What a column holds.
@@ -52,8 +65,11 @@ pub struct ModelParams {
 pub enum Column {
     /// Initial-state component `i`.
     State(usize),
-    /// L/D = CL/CD of segment `j`.
+    /// L/D = CL/CD of segment `j`; its vertical component (CL/CD) cos σ when the
+    /// bank is fitted.
     LiftToDrag(usize),
+    /// The lateral L/D, (CL/CD) sin σ, of segment `j` (the bank fitted).
+    LateralLiftToDrag(usize),
     /// ln(CD) of segment `j` (its L/D held when it moves).
     LnCd(usize),
     /// Switch time `k`.
@@ -75,6 +91,18 @@ impl ModelParams {
             schedule: Schedule::constant(aero),
             density: DensityCorrection::none(),
             mach: MachCorrection::none(),
+            lateral: false,
+        }
+    }
+
+    /// Columns per segment: L/D and ln(CD), and the lateral L/D when the bank is
+    /// fitted. Also the degrees of freedom of a step of the schedule (the switch
+    /// time aside, which the scan's candidates count).
+    pub fn per_segment(&self) -> usize {
+        if self.lateral {
+            3
+        } else {
+            2
         }
     }
 
@@ -103,24 +131,37 @@ impl ModelParams {
         self.col_mach(0) + self.mach.len()
     }
 
-    /// Column of L/D of segment `j`.
+    /// Column of L/D (its vertical component when the bank is fitted) of segment `j`.
     pub fn col_ld(&self, j: usize) -> usize {
-        CORE_DIM + 2 * j
+        CORE_DIM + self.per_segment() * j
     }
 
     /// Column of ln(CD) of segment `j`.
     pub fn col_ln_cd(&self, j: usize) -> usize {
-        CORE_DIM + 2 * j + 1
+        CORE_DIM + self.per_segment() * j + 1
+    }
+
+    /// Column of the lateral L/D of segment `j`, when the bank is fitted.
+    pub fn col_lateral(&self, j: usize) -> Option<usize> {
+        self.lateral.then(|| CORE_DIM + self.per_segment() * j + 2)
+    }
+
+    /// The step columns of segment `j`: L/D, ln(CD) and, with the bank fitted, the
+    /// lateral L/D (the scan's and the switch tests' order).
+    pub fn step_columns(&self, j: usize) -> Vec<usize> {
+        let mut c = vec![self.col_ld(j), self.col_ln_cd(j)];
+        c.extend(self.col_lateral(j));
+        c
     }
 
     /// Column of switch `k`.
     pub fn col_switch(&self, k: usize) -> usize {
-        CORE_DIM + 2 * self.n_segments() + k
+        CORE_DIM + self.per_segment() * self.n_segments() + k
     }
 
     /// Column of density coefficient `m`.
     pub fn col_density(&self, m: usize) -> usize {
-        CORE_DIM + 2 * self.n_segments() + self.switches_s().len() + m
+        self.col_switch(0) + self.switches_s().len() + m
     }
 
     /// Column of the Mach correction's coefficient `m`: d's for `m` below
@@ -131,15 +172,16 @@ impl ModelParams {
 
     /// What column `c` holds.
     pub fn column(&self, c: usize) -> Column {
-        let na = 2 * self.n_segments();
+        let per = self.per_segment();
+        let na = per * self.n_segments();
         if c < CORE_DIM {
             Column::State(c)
         } else if c < CORE_DIM + na {
-            let j = (c - CORE_DIM) / 2;
-            if (c - CORE_DIM).is_multiple_of(2) {
-                Column::LiftToDrag(j)
-            } else {
-                Column::LnCd(j)
+            let j = (c - CORE_DIM) / per;
+            match (c - CORE_DIM) % per {
+                0 => Column::LiftToDrag(j),
+                1 => Column::LnCd(j),
+                _ => Column::LateralLiftToDrag(j),
             }
         } else if c < self.col_density(0) {
             Column::Switch(c - CORE_DIM - na)
@@ -156,7 +198,9 @@ impl ModelParams {
     pub fn get(&self, c: usize) -> f64 {
         match self.column(c) {
             Column::State(i) => self.x0[i],
+            Column::LiftToDrag(j) if self.lateral => self.lift_components(j).0,
             Column::LiftToDrag(j) => self.schedule.segments[j].lift_to_drag(),
+            Column::LateralLiftToDrag(j) => self.lift_components(j).1,
             Column::LnCd(j) => self.schedule.segments[j].cd.ln(),
             Column::Switch(k) => self.schedule.switch_times_s[k],
             Column::Density(m) => self.density.coefficients()[m],
@@ -169,9 +213,17 @@ impl ModelParams {
     pub fn set(&mut self, c: usize, v: f64) {
         match self.column(c) {
             Column::State(i) => self.x0[i] = v,
+            Column::LiftToDrag(j) if self.lateral => {
+                let (_, h) = self.lift_components(j);
+                self.set_lift_components(j, v, h);
+            }
             Column::LiftToDrag(j) => {
                 let a = &mut self.schedule.segments[j];
                 a.cl = v * a.cd;
+            }
+            Column::LateralLiftToDrag(j) => {
+                let (l, _) = self.lift_components(j);
+                self.set_lift_components(j, l, v);
             }
             Column::LnCd(j) => {
                 let a = &mut self.schedule.segments[j];
@@ -190,13 +242,36 @@ impl ModelParams {
     pub fn name(&self, c: usize) -> String {
         match self.column(c) {
             Column::State(i) => STATE_NAMES[i].to_string(),
+            Column::LiftToDrag(j) if self.lateral => format!("ld_vertical[{j}]"),
             Column::LiftToDrag(j) => format!("lift_to_drag[{j}]"),
+            Column::LateralLiftToDrag(j) => format!("ld_lateral[{j}]"),
             Column::LnCd(j) => format!("ln_cd[{j}]"),
             Column::Switch(k) => format!("switch[{k}]_s"),
             Column::Density(m) => format!("density[{m}]"),
             Column::MachCd(m) => format!("mach_ln_cd[{m}]"),
             Column::MachLd(m) => format!("mach_ln_ld[{m}]"),
         }
+    }
+
+    /// The vertical and lateral L/D of segment `j`: (CL/CD)(cos σ, sin σ).
+    pub fn lift_components(&self, j: usize) -> (f64, f64) {
+        let a = &self.schedule.segments[j];
+        let (s, c) = a.bank_rad.sin_cos();
+        let e = a.lift_to_drag();
+        (e * c, e * s)
+    }
+
+    /// Sets segment `j`'s lift vector from its vertical and lateral L/D: CL/CD =
+    /// hypot(vertical, lateral) and σ = atan2(lateral, vertical) (zero bank at zero
+    /// lift).
+    pub fn set_lift_components(&mut self, j: usize, vertical: f64, lateral: f64) {
+        let a = &mut self.schedule.segments[j];
+        a.cl = vertical.hypot(lateral) * a.cd;
+        a.bank_rad = if lateral == 0.0 && vertical >= 0.0 {
+            0.0
+        } else {
+            lateral.atan2(vertical)
+        };
     }
 
     /// Start and end (s) of segment `j`, the last one closed by `t_end_s`.
@@ -241,12 +316,12 @@ impl ModelParams {
 /// so that the normalized problem is well conditioned.
 pub fn scale(p: &ModelParams, c: usize) -> f64 {
     match p.column(c) {
-        Column::State(0) => 1e-3,                    // v: 1 m/s
-        Column::State(1) | Column::State(2) => 1e-4, // gamma, psi: 0.1 mrad
-        Column::State(3) => 0.05,                    // h: 50 m
-        Column::State(_) => 1e-5,                    // lat, lon: ~64 m
-        Column::LiftToDrag(_) => 1e-2,               // 0.01 in L/D
-        Column::LnCd(_) => 1e-2,                     // 1 % of CD
+        Column::State(0) => 1e-3,                                     // v: 1 m/s
+        Column::State(1) | Column::State(2) => 1e-4,                  // gamma, psi: 0.1 mrad
+        Column::State(3) => 0.05,                                     // h: 50 m
+        Column::State(_) => 1e-5,                                     // lat, lon: ~64 m
+        Column::LiftToDrag(_) | Column::LateralLiftToDrag(_) => 1e-2, // 0.01 in L/D
+        Column::LnCd(_) => 1e-2,                                      // 1 % of CD
         Column::Switch(_) => 1.0,
         // 10 % of the density: a fifth to a third of the prior's sd, so that the
         // directions only the prior holds are as well scaled as the others.
@@ -267,7 +342,7 @@ pub fn bounds(p: &ModelParams, c: usize, t_end_s: f64, min_gap_s: f64) -> (f64, 
         Column::State(3) => (-5.0, 2000.0),
         Column::State(4) => (-FRAC_PI_2 + 1e-3, FRAC_PI_2 - 1e-3),
         Column::State(_) => (f64::NEG_INFINITY, f64::INFINITY),
-        Column::LiftToDrag(_) => (-50.0, 50.0),
+        Column::LiftToDrag(_) | Column::LateralLiftToDrag(_) => (-50.0, 50.0),
         Column::LnCd(_) => (1e-4_f64.ln(), 50.0_f64.ln()),
         Column::Switch(k) => {
             let (lo, _) = p.segment_span_s(k, t_end_s);

@@ -62,6 +62,83 @@ pub struct ManeuverSigma {
     #[serde(deserialize_with = "crate::messages::number_or_null")]
     #[schemars(with = "crate::messages::Nullable<f64>")]
     pub ballistic_coefficient_after_kg_m2: f64,
+    /// Change of bank (deg; 0 when the bank is not fitted; absent in logs before
+    /// the bank was fitted).
+    #[serde(default, deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "crate::messages::Nullable<f64>")]
+    pub bank_change_deg: f64,
+}
+
+/// What a maneuver changed, by the rule of docs/model.md ("Maneuver kinds"): a
+/// significant change of bank (more than three sigmas and 1°) is a roll reversal
+/// when the lift's lateral component changes sign, the bank at least 5° from the
+/// vertical plane (0° or 180°) on either side, and a bank change otherwise; else a
+/// significant change of |L/D| (more than three sigmas) is a lift change; else the
+/// drag changed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ManeuverKind {
+    /// The bank changed sign: the lift rolled through the vertical.
+    RollReversal,
+    /// The bank changed.
+    BankChange,
+    /// |L/D| changed, the bank did not.
+    LiftChange,
+    /// Neither the bank nor |L/D| changed significantly: the drag did.
+    DragChange,
+}
+
+impl ManeuverKind {
+    /// The rule of the type's doc. Angles in degrees; the sigmas are those of the
+    /// changes (0 for the bank when it is not fitted).
+    pub fn of(
+        bank_before_deg: f64,
+        bank_after_deg: f64,
+        sigma_bank_change_deg: f64,
+        lift_to_drag_change: f64,
+        sigma_lift_to_drag_change: f64,
+    ) -> Self {
+        let bank_change = wrap_deg(bank_after_deg - bank_before_deg);
+        if bank_change.abs() >= 1.0 && bank_change.abs() > 3.0 * sigma_bank_change_deg {
+            // From the vertical plane (0° or 180°): a reversal must leave it on
+            // both sides by 5°, so a roll through ±180° by a degree or two is not.
+            let off_vertical = |b: f64| {
+                let w = wrap_deg(b).abs();
+                w.min(180.0 - w)
+            };
+            if bank_before_deg.to_radians().sin() * bank_after_deg.to_radians().sin() < 0.0
+                && off_vertical(bank_before_deg).min(off_vertical(bank_after_deg)) >= 5.0
+            {
+                ManeuverKind::RollReversal
+            } else {
+                ManeuverKind::BankChange
+            }
+        } else if lift_to_drag_change.abs() > 3.0 * sigma_lift_to_drag_change {
+            ManeuverKind::LiftChange
+        } else {
+            ManeuverKind::DragChange
+        }
+    }
+
+    /// The words of the summary.
+    pub fn words(self) -> &'static str {
+        match self {
+            ManeuverKind::RollReversal => "roll reversal",
+            ManeuverKind::BankChange => "bank change",
+            ManeuverKind::LiftChange => "lift change",
+            ManeuverKind::DragChange => "drag change",
+        }
+    }
+}
+
+/// An angle difference wrapped to (−180, 180] (deg).
+pub fn wrap_deg(d: f64) -> f64 {
+    let w = d.rem_euclid(360.0);
+    if w > 180.0 {
+        w - 360.0
+    } else {
+        w
+    }
 }
 
 /// One detected maneuver (a switch of the schedule): the report's `maneuvers[]`,
@@ -109,6 +186,19 @@ pub struct ManeuverReport {
     pub ballistic_coefficient_before_kg_m2: f64,
     /// Ballistic coefficient after (kg/m²).
     pub ballistic_coefficient_after_kg_m2: f64,
+    /// Bank before (deg; 0 when the bank is not fitted; absent in logs before the
+    /// bank was fitted).
+    #[serde(default)]
+    pub bank_before_deg: f64,
+    /// Bank after (deg).
+    #[serde(default)]
+    pub bank_after_deg: f64,
+    /// Change of bank, after − before wrapped to (−180, 180] (deg).
+    #[serde(default)]
+    pub bank_change_deg: f64,
+    /// What changed (`ManeuverKind`'s rule); absent in logs before the kinds.
+    #[serde(default)]
+    pub kind: Option<ManeuverKind>,
     /// 1-sigma.
     pub sigma: ManeuverSigma,
     /// The tests that accepted it; null for a switch given on the command line.
@@ -220,6 +310,8 @@ pub struct FitReport {
     pub mass_per_area_kg_m2: f64,
     /// "correct" or "thesis".
     pub heading_rate: String,
+    /// Whether each segment's bank was fitted ("free") or held at zero ("zero").
+    pub bank: super::options::BankFit,
     /// The models the track was fitted with.
     pub model: ModelReport,
     /// The air: base model, the density correction and what the fit made of it.
@@ -328,6 +420,16 @@ fn maneuvers(res: &FitResult, segments: &[SegmentReport]) -> Vec<ManeuverReport>
                 lift_to_drag_change_rel: e1 / e0 - 1.0,
                 ballistic_coefficient_before_kg_m2: before.segment.ballistic_coefficient_kg_m2,
                 ballistic_coefficient_after_kg_m2: after.segment.ballistic_coefficient_kg_m2,
+                bank_before_deg: before.segment.bank_deg,
+                bank_after_deg: after.segment.bank_deg,
+                bank_change_deg: wrap_deg(after.segment.bank_deg - before.segment.bank_deg),
+                kind: Some(ManeuverKind::of(
+                    before.segment.bank_deg,
+                    after.segment.bank_deg,
+                    res.sigma_bank_change_deg(k),
+                    after.segment.lift_to_drag - before.segment.lift_to_drag,
+                    res.sigma_lift_to_drag_change(k),
+                )),
                 sigma: ManeuverSigma {
                     t_s: res.sigma_of(p.col_switch(k)),
                     lift_to_drag_before: before.sigma.lift_to_drag,
@@ -335,6 +437,7 @@ fn maneuvers(res: &FitResult, segments: &[SegmentReport]) -> Vec<ManeuverReport>
                     lift_to_drag_change: res.sigma_lift_to_drag_change(k),
                     ballistic_coefficient_before_kg_m2: before.sigma.ballistic_coefficient_kg_m2,
                     ballistic_coefficient_after_kg_m2: after.sigma.ballistic_coefficient_kg_m2,
+                    bank_change_deg: res.sigma_bank_change_deg(k),
                 },
                 statistic: res.detections[k],
             }
@@ -604,6 +707,11 @@ impl From<&FitResult> for FitReport {
                 crate::model::HeadingRate::Correct => "correct".into(),
                 crate::model::HeadingRate::Thesis => "thesis".into(),
             },
+            bank: if res.params.lateral {
+                super::options::BankFit::Free
+            } else {
+                super::options::BankFit::Zero
+            },
             model: ModelReport::of(&res.propagator.earth),
             atmosphere: super::air::AtmosphereReport::of(res),
             aerodynamics: super::aero::AerodynamicsReport::of(res),
@@ -778,9 +886,20 @@ impl FitReport {
                         pfa(st.p_false_alarm)
                     )
                 });
+            let bank = if self.bank == super::options::BankFit::Free {
+                format!(
+                    ", bank {:.2} -> {:.2} deg (by {} deg), {}",
+                    m.bank_before_deg,
+                    m.bank_after_deg,
+                    pm(m.bank_change_deg, m.sigma.bank_change_deg),
+                    m.kind.map_or("?", ManeuverKind::words)
+                )
+            } else {
+                String::new()
+            };
             let _ = writeln!(
                 *s,
-                "   {}. t = {} s at h = {:.2} km, v = {:.3} km/s: L/D {} -> {} ({} %), beta {:.1} -> {:.1} kg/m2; {stat}",
+                "   {}. t = {} s at h = {:.2} km, v = {:.3} km/s: L/D {} -> {} ({} %), beta {:.1} -> {:.1} kg/m2{bank}; {stat}",
                 k + 1,
                 pm(m.t_s, m.sigma_s),
                 m.alt_km,
@@ -870,9 +989,14 @@ impl FitReport {
             } else {
                 String::new()
             };
+            let bank = if self.bank == super::options::BankFit::Free {
+                format!(", bank {} deg", pm(g.segment.bank_deg, g.sigma.bank_deg))
+            } else {
+                String::new()
+            };
             let _ = writeln!(
                 *s,
-                "   {:8.2} .. {:8.2} s: L/D {}, beta {} kg/m2 (CL {:.5}, CD {:.5}){flown}",
+                "   {:8.2} .. {:8.2} s: L/D {}{bank}, beta {} kg/m2 (CL {:.5}, CD {:.5}){flown}",
                 g.segment.start_s,
                 g.segment.end_s,
                 pm(g.segment.lift_to_drag, g.sigma.lift_to_drag),

@@ -168,10 +168,12 @@ pub struct SegmentSigmas {
     pub cl: f64,
     /// CD.
     pub cd: f64,
-    /// L/D.
+    /// L/D (|L/D| with the bank fitted).
     pub lift_to_drag: f64,
     /// Ballistic coefficient (kg/m²).
     pub ballistic_coefficient_kg_m2: f64,
+    /// Bank (deg): 0 when the bank is not fitted (held at zero).
+    pub bank_deg: f64,
 }
 
 /// The outcome of a fit.
@@ -306,26 +308,100 @@ impl FitResult {
         }
     }
 
-    /// The 1-sigma of segment `j`'s aerodynamics, from its drivers L/D and ln(CD):
-    /// CL = L/D · CD has the gradient (CD, CL), CD (0, CD), beta = m/(CD S)
-    /// (0, −beta).
-    pub fn segment_sigmas(&self, j: usize) -> SegmentSigmas {
+    /// The columns of segment `j`'s lift and the gradient of its |L/D| over them:
+    /// L/D alone, or with the bank fitted the vertical and lateral L/D, with the
+    /// gradient (cos σ, sin σ) of their length (`fit::params`).
+    pub fn lift_to_drag_gradient(&self, j: usize) -> (Vec<usize>, Vec<f64>) {
         let p = &self.params;
-        let cols = [p.col_ld(j), p.col_ln_cd(j)];
-        let a = p.aero(j);
-        let beta = a.ballistic_coefficient_kg_m2(self.propagator.vehicle.mass_per_area_kg_m2);
-        SegmentSigmas {
-            cl: self.sigma_of_function(&cols, &[a.cd, a.cl]),
-            cd: self.sigma_of_function(&cols, &[0.0, a.cd]),
-            lift_to_drag: self.sigma_of(cols[0]),
-            ballistic_coefficient_kg_m2: self.sigma_of_function(&cols, &[0.0, -beta]),
+        match p.col_lateral(j) {
+            Some(lat) => {
+                let (s, c) = p.aero(j).bank_rad.sin_cos();
+                let sign = p.aero(j).lift_to_drag().signum();
+                (vec![p.col_ld(j), lat], vec![sign * c, sign * s])
+            }
+            None => (vec![p.col_ld(j)], vec![1.0]),
         }
     }
 
-    /// The 1-sigma of the change of L/D across switch `k`, L/D_{k+1} − L/D_k.
-    pub fn sigma_lift_to_drag_change(&self, k: usize) -> f64 {
+    /// The columns of segment `j`'s lift and the gradient of its bank (rad) over
+    /// them: (−sin σ, cos σ)/|L/D| over the vertical and lateral L/D; none when the
+    /// bank is not fitted.
+    pub fn bank_gradient(&self, j: usize) -> (Vec<usize>, Vec<f64>) {
         let p = &self.params;
-        self.sigma_of_function(&[p.col_ld(k), p.col_ld(k + 1)], &[-1.0, 1.0])
+        match p.col_lateral(j) {
+            Some(lat) => {
+                let (s, c) = p.aero(j).bank_rad.sin_cos();
+                let e = p.aero(j).lift_to_drag();
+                (vec![p.col_ld(j), lat], vec![-s / e, c / e])
+            }
+            None => (Vec::new(), Vec::new()),
+        }
+    }
+
+    /// The 1-sigma of segment `j`'s aerodynamics, from its drivers L/D and ln(CD)
+    /// (and the lateral L/D with the bank fitted): CL = |L/D| · CD has the
+    /// gradient CD ∇|L/D| and CL over ln(CD), CD (0, CD), beta = m/(CD S)
+    /// (0, −beta), the bank `bank_gradient`.
+    pub fn segment_sigmas(&self, j: usize) -> SegmentSigmas {
+        let p = &self.params;
+        let a = p.aero(j);
+        let beta = a.ballistic_coefficient_kg_m2(self.propagator.vehicle.mass_per_area_kg_m2);
+        let (mut cols, ld_grad) = self.lift_to_drag_gradient(j);
+        let n = cols.len();
+        cols.push(p.col_ln_cd(j));
+        let with = |lift: &[f64], ln_cd: f64| -> Vec<f64> {
+            lift.iter().copied().chain([ln_cd]).collect()
+        };
+        let zeros = vec![0.0; n];
+        let (bank_cols, bank_grad) = self.bank_gradient(j);
+        SegmentSigmas {
+            cl: self.sigma_of_function(
+                &cols,
+                &with(&ld_grad.iter().map(|g| g * a.cd).collect::<Vec<_>>(), a.cl),
+            ),
+            cd: self.sigma_of_function(&cols, &with(&zeros, a.cd)),
+            lift_to_drag: self.sigma_of_function(&cols[..n], &ld_grad),
+            ballistic_coefficient_kg_m2: self.sigma_of_function(&cols, &with(&zeros, -beta)),
+            bank_deg: self.sigma_of_function(&bank_cols, &bank_grad).to_degrees(),
+        }
+    }
+
+    /// The 1-sigma of the change of L/D across switch `k`, L/D_{k+1} − L/D_k
+    /// (|L/D| with the bank fitted).
+    pub fn sigma_lift_to_drag_change(&self, k: usize) -> f64 {
+        self.sigma_of_change(k, Self::lift_to_drag_gradient)
+    }
+
+    /// The 1-sigma of the change of bank across switch `k` (deg); 0 when the bank
+    /// is not fitted.
+    pub fn sigma_bank_change_deg(&self, k: usize) -> f64 {
+        self.sigma_of_change(k, Self::bank_gradient).to_degrees()
+    }
+
+    /// The 1-sigma of a segment quantity's change across switch `k`, from its
+    /// columns and gradient in each segment (`gradient`).
+    fn sigma_of_change(
+        &self,
+        k: usize,
+        gradient: fn(&Self, usize) -> (Vec<usize>, Vec<f64>),
+    ) -> f64 {
+        let (cols, grad) = self.change_gradient(k, gradient);
+        self.sigma_of_function(&cols, &grad)
+    }
+
+    /// The columns and gradient of a segment quantity's change across switch `k`
+    /// (after − before), from its columns and gradient in each segment.
+    pub fn change_gradient(
+        &self,
+        k: usize,
+        gradient: fn(&Self, usize) -> (Vec<usize>, Vec<f64>),
+    ) -> (Vec<usize>, Vec<f64>) {
+        let (mut cols, mut grad) = gradient(self, k);
+        grad.iter_mut().for_each(|g| *g = -*g);
+        let (c1, g1) = gradient(self, k + 1);
+        cols.extend(c1);
+        grad.extend(g1);
+        (cols, grad)
     }
 
     /// 1-sigma of a function of the columns `cols`, given its gradient `grad`.

@@ -26,7 +26,7 @@
 //! probability is bounded by N times the single-candidate one (Bonferroni); a switch
 //! is declared when that bound is below the requested false-alarm probability.
 
-use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+use nalgebra::{Const, DMatrix, DVector, DimMin, SMatrix, SVector};
 
 use super::evaluate::{measurement_rows, FitModel, ModelRun, Sigma, MAX_ROWS};
 use super::params::ModelParams;
@@ -34,13 +34,9 @@ use super::significance::f_tail;
 use crate::model::state::CORE_DIM;
 use crate::track::Observation;
 
-type M2 = SMatrix<f64, 2, 2>;
-type M26 = SMatrix<f64, 2, 6>;
 type M6 = SMatrix<f64, 6, 6>;
-type M62 = SMatrix<f64, 6, 2>;
 /// Whitened observation partials, padded to the largest row count with zero rows
 /// (which add nothing to the sums).
-type M32 = SMatrix<f64, MAX_ROWS, 2>;
 type M36 = SMatrix<f64, MAX_ROWS, 6>;
 
 /// One candidate of a scan (the report's `detection.final_scan` is the last scan's
@@ -69,29 +65,36 @@ pub struct ScanResult {
     pub p_family: f64,
     /// Candidates scanned.
     pub candidates: usize,
-    /// Linearized (δ(L/D), δln(CD)) of the new segment.
+    /// Linearized (δ(L/D), δln(CD), δ lateral L/D) of the new segment (the last
+    /// zero when the bank is not fitted; L/D is the vertical component when it is).
     #[serde(skip)]
-    pub delta_aero: [f64; 2],
+    pub delta_aero: [f64; 3],
 }
 
 /// The whitened observation partials of a run, per observation i: V = W H Φ
-/// (rows × 6) and, per segment j, U_j = W H G_j (rows × 2), with Φ = ∂x/∂x₀ and
-/// G_j = ∂x/∂(L/D_j, ln CD_j) themselves. Rows beyond the model's count are zero.
-struct Partials {
+/// (rows × 6) and, per segment j, U_j = W H G_j (rows × K), with Φ = ∂x/∂x₀ and
+/// G_j = ∂x/∂(L/D_j, ln CD_j[, lateral L/D_j]) themselves (K the step's columns,
+/// `ModelParams::per_segment`). Rows beyond the model's count are zero.
+struct Partials<const K: usize> {
     v: Vec<M36>,
-    u: Vec<Vec<M32>>,
+    u: Vec<Vec<SMatrix<f64, MAX_ROWS, K>>>,
     phi: Vec<M6>,
-    g: Vec<Vec<M62>>,
+    g: Vec<Vec<SMatrix<f64, 6, K>>>,
 }
 
-impl Partials {
+impl<const K: usize> Partials<K> {
     fn of(
         model: &FitModel,
         run: &ModelRun,
         p: &ModelParams,
         obs: &[Observation],
         sigma: &[Sigma],
-    ) -> Partials {
+    ) -> Partials<K> {
+        assert_eq!(
+            K,
+            p.per_segment(),
+            "the scan's step has one column per coefficient"
+        );
         let n = obs.len();
         let nseg = p.n_segments();
         let m_rows = model.rows();
@@ -123,9 +126,10 @@ impl Partials {
             out.v.push(hw * phi);
             out.phi.push(phi);
             for j in 0..nseg {
-                let mut g = M62::zeros();
-                g.set_column(0, &col(&buf, p.col_ld(j)));
-                g.set_column(1, &col(&buf, p.col_ln_cd(j)));
+                let mut g = SMatrix::<f64, 6, K>::zeros();
+                for (a, c) in p.step_columns(j).into_iter().enumerate() {
+                    g.set_column(a, &col(&buf, c));
+                }
                 out.u[j].push(hw * g);
                 out.g[j].push(g);
             }
@@ -187,7 +191,7 @@ impl Candidates {
         jac: &DMatrix<f64>,
         min_side: usize,
     ) -> Option<Candidates> {
-        if test_dof(model, sigma, jac) < 1.0 {
+        if test_dof(model, p, sigma, jac) < 1.0 {
             return None;
         }
         Some(Candidates::of(p, obs, min_side)).filter(|c| c.count() > 0)
@@ -195,9 +199,9 @@ impl Candidates {
 }
 
 /// Degrees of freedom of the scan's test: weighted rows less the free drivers and
-/// the new step's two.
-fn test_dof(model: &FitModel, sigma: &[Sigma], jac: &DMatrix<f64>) -> f64 {
-    model.weighted_rows(sigma) as f64 - jac.ncols() as f64 - 2.0
+/// the new step's coefficients.
+fn test_dof(model: &FitModel, p: &ModelParams, sigma: &[Sigma], jac: &DMatrix<f64>) -> f64 {
+    model.weighted_rows(sigma) as f64 - jac.ncols() as f64 - p.per_segment() as f64
 }
 
 /// A candidate with the linearized joint refit it predicts.
@@ -231,13 +235,17 @@ pub fn scan(
     let Some(cands) = Candidates::testable(model, p, obs, sigma, jac, min_side) else {
         return Vec::new();
     };
-    let partials = Partials::of(model, run, p, obs, sigma);
     let qr = jac.clone().qr();
-    let sweep = Sweep::new(model, qr.q(), r, jac, sigma, obs, &partials, &cands);
-    let all: Vec<(ScanResult, DVector<f64>)> = (0..p.n_segments())
-        .filter(|&j| cands.first[j] != usize::MAX)
-        .flat_map(|j| sweep.segment(j))
-        .collect();
+    let segments = || (0..p.n_segments()).filter(|&j| cands.first[j] != usize::MAX);
+    let all: Vec<(ScanResult, DVector<f64>)> = if p.lateral {
+        let partials = Partials::<3>::of(model, run, p, obs, sigma);
+        let sweep = Sweep::new(model, p, qr.q(), r, jac, sigma, obs, &partials, &cands);
+        segments().flat_map(|j| sweep.segment(j)).collect()
+    } else {
+        let partials = Partials::<2>::of(model, run, p, obs, sigma);
+        let sweep = Sweep::new(model, p, qr.q(), r, jac, sigma, obs, &partials, &cands);
+        segments().flat_map(|j| sweep.segment(j)).collect()
+    };
     let r_tri = qr.r();
     local_maxima(all, min_side)
         .into_iter()
@@ -273,11 +281,15 @@ pub(crate) fn segment_curve(
     else {
         return Vec::new();
     };
-    let partials = Partials::of(model, run, p, obs, sigma);
     let q = jac.clone().qr().q();
-    let sweep = Sweep::new(model, q, r, jac, sigma, obs, &partials, &cands);
-    let mut curve: Vec<(f64, f64)> = sweep
-        .segment(j)
+    let found = if p.lateral {
+        let partials = Partials::<3>::of(model, run, p, obs, sigma);
+        Sweep::new(model, p, q, r, jac, sigma, obs, &partials, &cands).segment(j)
+    } else {
+        let partials = Partials::<2>::of(model, run, p, obs, sigma);
+        Sweep::new(model, p, q, r, jac, sigma, obs, &partials, &cands).segment(j)
+    };
+    let mut curve: Vec<(f64, f64)> = found
         .into_iter()
         .map(|(s, _)| (s.t_s, s.delta_chi2))
         .collect();
@@ -285,9 +297,11 @@ pub(crate) fn segment_curve(
     curve
 }
 
-/// One backward pass over the observations of the scan: what it needs.
-struct Sweep<'a> {
-    /// Test the L/D part of the step (1 dof) rather than the whole (2 dof).
+/// One backward pass over the observations of the scan: what it needs. `K` is the
+/// step's number of coefficients (2, or 3 with the bank fitted).
+struct Sweep<'a, const K: usize> {
+    /// Test the lift part of the step (the L/D, and the lateral L/D with the bank
+    /// fitted: K − 1 dof) rather than the whole (K dof).
     lift_to_drag_test: bool,
     /// An orthonormal basis of the current Jacobian.
     q: DMatrix<f64>,
@@ -296,28 +310,32 @@ struct Sweep<'a> {
     d: f64,
     rows_per_obs: usize,
     obs: &'a [Observation],
-    partials: &'a Partials,
+    partials: &'a Partials<K>,
     cands: &'a Candidates,
 }
 
-impl<'a> Sweep<'a> {
+impl<'a, const K: usize> Sweep<'a, K>
+where
+    Const<K>: DimMin<Const<K>, Output = Const<K>>,
+{
     /// The sweep over the residuals `r` with `q` an orthonormal basis of `jac`.
     #[allow(clippy::too_many_arguments)]
     fn new(
         model: &FitModel,
+        p: &ModelParams,
         q: DMatrix<f64>,
         r: &'a DVector<f64>,
         jac: &DMatrix<f64>,
         sigma: &[Sigma],
         obs: &'a [Observation],
-        partials: &'a Partials,
+        partials: &'a Partials<K>,
         cands: &'a Candidates,
     ) -> Self {
         Sweep {
             lift_to_drag_test: model.lift_to_drag_test,
             q,
             r,
-            d: test_dof(model, sigma, jac),
+            d: test_dof(model, p, sigma, jac),
             rows_per_obs: model.rows(),
             obs,
             partials,
@@ -338,41 +356,46 @@ impl<'a> Sweep<'a> {
         let candidates = self.cands.count();
         let pt = self.partials;
         let mut out = Vec::new();
-        let (mut suu, mut suv, mut svv) = (M2::zeros(), M26::zeros(), M6::zeros());
-        let (mut sur, mut svr) = (SVector::<f64, 2>::zeros(), SVector::<f64, 6>::zeros());
-        let mut squ = DMatrix::<f64>::zeros(n_free, 2);
+        let mut suu = SMatrix::<f64, K, K>::zeros();
+        let mut suv = SMatrix::<f64, K, 6>::zeros();
+        let mut svv = M6::zeros();
+        let (mut sur, mut svr) = (SVector::<f64, K>::zeros(), SVector::<f64, 6>::zeros());
+        let mut squ = DMatrix::<f64>::zeros(n_free, K);
         let mut sqv = DMatrix::<f64>::zeros(n_free, 6);
         for i in (self.cands.first[j]..n).rev() {
             if self.cands.seg_of[i] == j && self.cands.contains(i) {
                 if let Some(m) = pt.phi[i].lu().solve(&pt.g[j][i]) {
                     let ctc = suu - suv * m - (suv * m).transpose() + m.transpose() * svv * m;
                     let ctr = sur - m.transpose() * svr;
-                    let qtc = &squ - &sqv * DMatrix::from_column_slice(6, 2, m.as_slice());
+                    let qtc = &squ - &sqv * DMatrix::from_column_slice(6, K, m.as_slice());
                     let qtc_t_qr = qtc.tr_mul(&qr_vec);
-                    let a = ctr - SVector::<f64, 2>::new(qtc_t_qr[0], qtc_t_qr[1]);
+                    let a = ctr - SVector::<f64, K>::from_fn(|r, _| qtc_t_qr[r]);
                     let qq = qtc.tr_mul(&qtc);
-                    let b = ctc - M2::new(qq[(0, 0)], qq[(0, 1)], qq[(1, 0)], qq[(1, 1)]);
+                    let b = ctc - SMatrix::<f64, K, K>::from_fn(|r, c| qq[(r, c)]);
                     // The new columns must stand clear of the old ones: B is a
                     // difference of near-equal numbers where they almost lie in the
                     // span of J (a switch in air too thin to tell the segments
                     // apart), and its rounding noise would read as a huge Δχ².
-                    let clear = b[(0, 0)] > 1e-6 * ctc[(0, 0)]
-                        && b[(1, 1)] > 1e-6 * ctc[(1, 1)]
-                        && b.determinant() > 1e-6 * b[(0, 0)] * b[(1, 1)];
+                    let diag: f64 = (0..K).map(|c| b[(c, c)]).product();
+                    let clear = (0..K).all(|c| b[(c, c)] > 1e-6 * ctc[(c, c)])
+                        && b.determinant() > 1e-6 * diag;
                     if let Some(binv) = b.try_inverse().filter(|_| clear) {
                         let dchi2 = (a.transpose() * binv * a)[0].clamp(0.0, chi2);
                         let s2 = (chi2 - dchi2).max(f64::MIN_POSITIVE) / self.d;
-                        // The L/D part: the decrease beyond a step of ln CD alone
-                        // (a_u² / B_uu), 1 dof; or the whole step, 2 dof.
+                        // The lift part: the decrease beyond a step of ln CD alone
+                        // (a_u² / B_uu), K − 1 dof; or the whole step, K dof.
                         let (f, m) = if self.lift_to_drag_test {
                             let du = (a[1] * a[1] / b[(1, 1)]).clamp(0.0, dchi2);
-                            ((dchi2 - du) / s2, 1.0)
+                            let m = (K - 1) as f64;
+                            ((dchi2 - du) / m / s2, m)
                         } else {
-                            (0.5 * dchi2 / s2, 2.0)
+                            (dchi2 / K as f64 / s2, K as f64)
                         };
                         let delta = -(binv * a);
                         let p1 = f_tail(m, f, self.d);
                         let w = &qr_vec + &qtc * DVector::from_column_slice(delta.as_slice());
+                        let mut delta_aero = [0.0; 3];
+                        delta_aero[..K].copy_from_slice(delta.as_slice());
                         out.push((
                             ScanResult {
                                 t_s: self.obs[i].t_s,
@@ -383,7 +406,7 @@ impl<'a> Sweep<'a> {
                                 p_single: p1,
                                 p_family: (p1 * candidates as f64).min(1.0),
                                 candidates,
-                                delta_aero: [delta[0], delta[1]],
+                                delta_aero,
                             },
                             w,
                         ));
@@ -403,7 +426,7 @@ impl<'a> Sweep<'a> {
             sur += u.transpose() * ri;
             svr += v.transpose() * ri;
             let qi = self.q.rows(m_rows * i, m_rows);
-            let ud = DMatrix::from_fn(m_rows, 2, |a, b| u[(a, b)]);
+            let ud = DMatrix::from_fn(m_rows, K, |a, b| u[(a, b)]);
             let vd = DMatrix::from_fn(m_rows, 6, |a, b| v[(a, b)]);
             squ += qi.tr_mul(&ud);
             sqv += qi.tr_mul(&vd);

@@ -37,13 +37,21 @@ pub fn f_tail(m: f64, f: f64, d: f64) -> f64 {
     }
 }
 
-/// The F ratio of two nested fits that differ by a switch (two parameters),
-/// F = (Δχ²/2) / (χ²_with / d), and its Bonferroni bound over `candidates`:
-/// min(candidates · P(F(2, d) > F), 1). `chi2_without` is the χ² of the fit
-/// without the switch, `chi2_with` the one with it (or its prediction).
-pub fn nested_f_test(chi2_without: f64, chi2_with: f64, d: f64, candidates: usize) -> (f64, f64) {
-    let f = 0.5 * (chi2_without - chi2_with) / (chi2_with.max(f64::MIN_POSITIVE) / d);
-    (f, bonferroni(2.0, f, d, candidates))
+/// The F ratio of two nested fits that differ by a switch of `m` coefficients (2,
+/// or 3 with the bank fitted: `ModelParams::per_segment`; the switch time is the
+/// candidates'), F = (Δχ²/m) / (χ²_with / d), and its Bonferroni bound over
+/// `candidates`: min(candidates · P(F(m, d) > F), 1). `chi2_without` is the χ² of
+/// the fit without the switch, `chi2_with` the one with it (or its prediction).
+pub fn nested_f_test(
+    chi2_without: f64,
+    chi2_with: f64,
+    m: usize,
+    d: f64,
+    candidates: usize,
+) -> (f64, f64) {
+    let m = m as f64;
+    let f = (chi2_without - chi2_with) / m / (chi2_with.max(f64::MIN_POSITIVE) / d);
+    (f, bonferroni(m, f, d, candidates))
 }
 
 /// min(candidates · P(F(m, d) > f), 1), with f floored at 0.
@@ -102,25 +110,31 @@ fn difference(fit: &WindowFit, a: usize, b: usize) -> Option<(Vec<f64>, f64)> {
 }
 
 /// Wald's test of switch `k` of a fit: is the change of the free ones of
-/// (L/D, ln CD) across it significant (F(m, d), m of them free)?
+/// (L/D, ln CD[, lateral L/D]) across it significant (F(m, d), m of them free)?
 pub(crate) fn wald_switch_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) {
     let p = &fit.params;
-    let rows: Vec<(Vec<f64>, f64)> = [
-        (p.col_ld(k), p.col_ld(k + 1)),
-        (p.col_ln_cd(k), p.col_ln_cd(k + 1)),
-    ]
-    .iter()
-    .filter_map(|&(a, b)| difference(fit, a, b))
-    .collect();
+    let rows: Vec<(Vec<f64>, f64)> = p
+        .step_columns(k)
+        .into_iter()
+        .zip(p.step_columns(k + 1))
+        .filter_map(|(a, b)| difference(fit, a, b))
+        .collect();
     wald(fit, &rows, candidates)
 }
 
-/// Wald's test of the L/D change across switch k of a fit, F(1, d): what tells a
-/// maneuver from the air (see the module's doc).
+/// Wald's test of the lift's change across switch k of a fit: of L/D, F(1, d), or
+/// with the bank fitted of the lift vector (its vertical and lateral L/D), F(2, d):
+/// what tells a maneuver from the air (see the module's doc; a density error
+/// scales the lift vector's length with the drag, never its direction or L/D).
 pub(crate) fn wald_lift_to_drag_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) {
     let p = &fit.params;
-    let rows: Vec<(Vec<f64>, f64)> = difference(fit, p.col_ld(k), p.col_ld(k + 1))
+    let mut pairs = vec![(p.col_ld(k), p.col_ld(k + 1))];
+    if let (Some(a), Some(b)) = (p.col_lateral(k), p.col_lateral(k + 1)) {
+        pairs.push((a, b));
+    }
+    let rows: Vec<(Vec<f64>, f64)> = pairs
         .into_iter()
+        .filter_map(|(a, b)| difference(fit, a, b))
         .collect();
     wald(fit, &rows, candidates)
 }

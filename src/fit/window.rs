@@ -123,7 +123,9 @@ pub(crate) fn free_columns(p: &ModelParams, opts: &FitOptions) -> Vec<usize> {
     (0..p.n_columns())
         .filter(|&c| match p.column(c) {
             Column::State(i) => !fixed(&|f| matches!(f, Fixed::State(k, _) if *k == i)),
-            Column::LiftToDrag(_) => !fixed(&|f| matches!(f, Fixed::LiftToDrag(_))),
+            Column::LiftToDrag(_) | Column::LateralLiftToDrag(_) => {
+                !fixed(&|f| matches!(f, Fixed::LiftToDrag(_)))
+            }
             Column::LnCd(_) => !fixed(&|f| matches!(f, Fixed::Cd(_))),
             Column::Switch(k) => !opts.known_switches_s.contains(&p.switches_s()[k]),
             Column::Density(_) | Column::MachCd(_) | Column::MachLd(_) => true,

@@ -1,7 +1,8 @@
 //! The six-state model the fit integrates (v, gamma, psi, h, lat, lon: the along-track
 //! and north/east distances are not observed) together with its forward-sensitivity
 //! (variational) equations S' = A S + B, where A = ∂f/∂x and B = ∂f/∂θ for the
-//! parameters θ: the L/D and ln(CD) of the segment in force, the density
+//! parameters θ: the L/D and ln(CD) of the segment in force (and its lateral L/D
+//! when the bank is fitted: L/D is then the vertical component), the density
 //! correction's coefficients and the Mach correction's (a switch time's
 //! sensitivity starts at the switch).
 //!
@@ -24,7 +25,10 @@ pub use super::state::CORE_DIM;
 /// coefficients in force (the segment's times the Mach factors e^d, e^(d+l)):
 /// ∂f/∂(L/D) = CD_j e^(d+l) ∂f/∂CL, ∂f/∂ln(CD) = CD ∂f/∂CD + CL ∂f/∂CL
 /// (= ∂f/∂ln rho), ∂f/∂c_k = N_k(h) ∂f/∂ln rho, and for the Mach coefficients
-/// (N_k(u) − N_k(u_a)) times ∂f/∂ln rho (d) or CL ∂f/∂CL (l).
+/// (N_k(u) − N_k(u_a)) times ∂f/∂ln rho (d) or CL ∂f/∂CL (l). With the bank
+/// fitted (`lat_col` a column), the lift is driven by its components λv = (CL/CD)
+/// cos σ and λh = (CL/CD) sin σ (`fit::params`), in which the equations are linear:
+/// ∂γ'/∂λv = CD e^(d+l) k v, ∂ψ'/∂λh = CD e^(d+l) k v / cos γ, nothing else.
 #[derive(Clone, Debug)]
 pub struct VariationalDynamics {
     eq: EntryDynamics,
@@ -34,6 +38,8 @@ pub struct VariationalDynamics {
     n_params: usize,
     ld_col: usize,
     ln_cd_col: usize,
+    /// The lateral L/D's column (`usize::MAX`: the bank not fitted).
+    lat_col: usize,
     density_col: usize,
     mach_col: usize,
 }
@@ -63,6 +69,9 @@ pub struct Linearization {
     /// The Mach correction's basis functions at this Mach number and at its
     /// anchor (a coefficient weighs their difference), if it has one.
     pub mach_basis: Option<(Basis, Basis)>,
+    /// ∂γ'/∂(CL cos σ) = k v and ∂ψ'/∂(CL sin σ) = k v / cos γ: the lift
+    /// components' columns (times CD e^(d+l)).
+    pub b_lift_components: [f64; 2],
 }
 
 impl VariationalDynamics {
@@ -77,6 +86,7 @@ impl VariationalDynamics {
         n_params: usize,
         ld_col: usize,
         ln_cd_col: usize,
+        lat_col: usize,
         density_col: usize,
         mach_col: usize,
     ) -> Self {
@@ -96,6 +106,7 @@ impl VariationalDynamics {
             n_params,
             ld_col,
             ln_cd_col,
+            lat_col,
             density_col,
             mach_col,
         }
@@ -231,6 +242,7 @@ impl VariationalDynamics {
             b_lift,
             cl_factor: mach.map_or(1.0, |m| m.cl_factor),
             mach_basis: mach.map(|m| mc.basis(m.ln_mach)),
+            b_lift_components: [k * v, k * v / cg],
         }
     }
 }
@@ -270,9 +282,16 @@ impl OdeSystem for VariationalDynamics {
             }
             if c == self.ld_col {
                 let w = self.cd * lin.cl_factor;
-                for (d, b) in ds.iter_mut().zip(&lin.b_cl) {
-                    *d += w * b;
+                if self.lat_col < self.n_params {
+                    ds[idx::GAMMA] += w * lin.b_lift_components[0];
+                } else {
+                    for (d, b) in ds.iter_mut().zip(&lin.b_cl) {
+                        *d += w * b;
+                    }
                 }
+            }
+            if c == self.lat_col {
+                ds[idx::PSI] += self.cd * lin.cl_factor * lin.b_lift_components[1];
             }
             if c == self.ln_cd_col {
                 for (d, b) in ds.iter_mut().zip(&lin.b_ln_rho) {
@@ -352,6 +371,7 @@ mod tests {
             0,
             usize::MAX,
             usize::MAX,
+            usize::MAX,
         );
     }
 
@@ -400,6 +420,7 @@ mod tests {
                     0,
                     usize::MAX,
                     usize::MAX,
+                    usize::MAX,
                 );
                 let x = [6.5, -0.03, 0.9, 60.0, 0.6, -2.3];
                 let lin = sys.linearize(&x);
@@ -440,6 +461,7 @@ mod tests {
                         0,
                         usize::MAX,
                         usize::MAX,
+                        usize::MAX,
                     )
                     .rates(&x);
                     let fm = VariationalDynamics::new(
@@ -452,6 +474,7 @@ mod tests {
                         0,
                         usize::MAX,
                         usize::MAX,
+                        usize::MAX,
                     )
                     .rates(&x);
                     for i in 0..CORE_DIM {
@@ -461,6 +484,57 @@ mod tests {
                             "B{col}[{i}]"
                         );
                     }
+                }
+            }
+        }
+    }
+
+    /// The lift components' columns: ∂f/∂λv and ∂f/∂λh (λ = (CL/CD)(cos σ, sin σ))
+    /// against central differences of the flown rates, at a bank of 0, 50° and
+    /// 180° (where an angle driver would wrap).
+    #[test]
+    fn lift_component_columns_match_finite_differences() {
+        let earth = Earth::default();
+        let x = [6.5, -0.03, 0.9, 60.0, 0.6, -2.3];
+        let cd = 1.1;
+        for bank in [0.0, 50f64.to_radians(), std::f64::consts::PI] {
+            let flown = |lv: f64, lh: f64| {
+                let aero = Aero {
+                    bank_rad: lh.atan2(lv),
+                    ..Aero::unbanked(lv.hypot(lh) * cd, cd)
+                };
+                VariationalDynamics::new(
+                    &earth,
+                    &Vehicle::default(),
+                    &aero,
+                    HeadingRate::Correct,
+                    0,
+                    0,
+                    0,
+                    usize::MAX,
+                    usize::MAX,
+                    usize::MAX,
+                )
+            };
+            let (lv, lh) = (0.5 * f64::cos(bank), 0.5 * f64::sin(bank));
+            let lin = flown(lv, lh).linearize(&x);
+            let d = 1e-6;
+            for (which, i_row) in [(0, idx::GAMMA), (1, idx::PSI)] {
+                let (dv, dh) = if which == 0 { (d, 0.0) } else { (0.0, d) };
+                let fp = flown(lv + dv, lh + dh).rates(&x);
+                let fm = flown(lv - dv, lh - dh).rates(&x);
+                for i in 0..CORE_DIM {
+                    let fd = (fp[i] - fm[i]) / (2.0 * d);
+                    let analytic = if i == i_row {
+                        cd * lin.b_lift_components[which]
+                    } else {
+                        0.0
+                    };
+                    let scale = cd * lin.b_lift_components[which].abs();
+                    assert!(
+                        (fd - analytic).abs() <= 1e-6 * scale,
+                        "bank {bank}: column {which}, row {i}: {fd} vs {analytic}"
+                    );
                 }
             }
         }

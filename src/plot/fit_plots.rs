@@ -247,24 +247,60 @@ fn schedule_figure(res: &FitResult, marked: &dyn Fn(Vec<Series>, &str) -> Panel)
         style: Style::ErrorBars(b),
         color: 1,
     };
+    let mut panels = vec![
+        marked(
+            vec![Series::line("L/D", ld_steps, 0), bars(ld_mid, ld_bars)],
+            "L/D",
+        ),
+        marked(
+            vec![
+                Series::line("beta", beta_steps, 2),
+                bars(beta_mid, beta_bars),
+            ],
+            "ballistic coefficient (kg/m2)",
+        ),
+    ];
+    let title = if p.lateral {
+        panels.push(bank_panel(res, marked));
+        "Fitted schedule: L/D, ballistic coefficient (±1 sigma) and bank (95 %) per segment"
+    } else {
+        "Fitted schedule: L/D and ballistic coefficient per segment (±1 sigma)"
+    };
     Figure {
         name: NAMES[3].into(),
-        title: "Fitted schedule: L/D and ballistic coefficient per segment (±1 sigma)".into(),
+        title: title.into(),
         x_label: "time (s)".into(),
-        panels: vec![
-            marked(
-                vec![Series::line("L/D", ld_steps, 0), bars(ld_mid, ld_bars)],
-                "L/D",
-            ),
-            marked(
-                vec![
-                    Series::line("beta", beta_steps, 2),
-                    bars(beta_mid, beta_bars),
-                ],
-                "ballistic coefficient (kg/m2)",
-            ),
-        ],
+        panels,
     }
+}
+
+/// The fitted bank (deg) against time, a step per segment with its 95 % interval
+/// (±1.96 sigma) as error bars: the schedule figure's third panel when the bank is
+/// fitted.
+fn bank_panel(res: &FitResult, marked: &dyn Fn(Vec<Series>, &str) -> Panel) -> Panel {
+    let p = &res.params;
+    let t_end = res.run.t_end();
+    let (mut steps, mut mid, mut bars) = (vec![], vec![], vec![]);
+    for j in 0..p.n_segments() {
+        let (a, b) = p.segment_span_s(j, t_end);
+        let bank = p.aero(j).bank_rad.to_degrees();
+        let s95 = 1.96 * res.segment_sigmas(j).bank_deg;
+        steps.extend([(a, bank), (b, bank)]);
+        mid.push((0.5 * (a + b), bank));
+        bars.push((bank - s95, bank + s95));
+    }
+    marked(
+        vec![
+            Series::line("bank", steps, 3),
+            Series {
+                label: "95 %".into(),
+                points: mid,
+                style: Style::ErrorBars(bars),
+                color: 1,
+            },
+        ],
+        "bank (deg, positive right)",
+    )
 }
 
 /// The fitted density factor rho/rho_model against altitude over the flown

@@ -1,0 +1,236 @@
+//! Issue 23, the fit: banks fitted (`--bank free`) on tracks of a truth the fit did
+//! not make (the inertial Cartesian point mass of `common::cartesian`, its lift
+//! direction built from the geometry; 1 Hz, 0.05 km). A constant bank is recovered
+//! to a hundredth of a degree with |L/D| to 1e-4, and no maneuver is declared on
+//! quiet tracks at zero or at constant bank; a bank step is found at its time
+//! (within 1 s and 4 sigma) as a bank change, a finite roll reversal at its
+//! roll's midpoint as a roll reversal; the default fit (bank zero) is unchanged
+//! by the option's existence (tests/cli_fit.rs and the fixtures hold it).
+mod common;
+
+use common::cartesian::{noisy_track, CartesianVehicle};
+use rayon::prelude::*;
+use reentry_fit::fit::report::ManeuverKind;
+use reentry_fit::fit::{fit, BankFit, FitOptions, FitResult};
+use reentry_fit::FitReport;
+
+const SIGMA_KM: f64 = 0.05;
+/// The thesis-constant vehicle's L/D (CL 0.8, CD 1.3).
+const LIFT_TO_DRAG: f64 = 0.8 / 1.3;
+
+/// The thesis-constant vehicle flown by the Cartesian truth at `bank_deg`, then
+/// `(t_s, bank_deg)` from each step on (rolls at `roll_rate_deg_s`, centred on
+/// the steps' times, or instantaneous), sampled at 1 Hz to the ground.
+fn truth(bank_deg: f64, steps: &[(f64, f64)], roll_rate_deg_s: Option<f64>) -> Vec<[f64; 4]> {
+    let mut v = CartesianVehicle::thesis_constant();
+    v.bank_deg = bank_deg;
+    v.bank_steps = steps.to_vec();
+    v.roll_rate_deg_s = roll_rate_deg_s;
+    v.fly(122.0, 7.6, -0.01, 57.0, 25.0, -140.0, 0.05, 1.0, 1e9)
+}
+
+fn bank_free() -> FitOptions {
+    FitOptions {
+        bank: BankFit::Free,
+        ..FitOptions::default()
+    }
+}
+
+/// Fits `truth` with seeded noise, for each seed, in parallel.
+fn fits(truth: &[[f64; 4]], seeds: std::ops::Range<u64>, opts: &FitOptions) -> Vec<FitResult> {
+    seeds
+        .into_par_iter()
+        .map(|seed| fit(&noisy_track(truth, SIGMA_KM, seed, 6378.0), opts).unwrap())
+        .collect()
+}
+
+/// Quiet tracks, banked or not: the fit converges with χ²/dof near 1, declares no
+/// maneuver, and recovers the bank within 4 sigma and 1° and |L/D| within 1 %
+/// (it does far better: the bank to about 0.01°, |L/D| to 1e-5).
+#[test]
+fn quiet_tracks_at_zero_and_constant_bank_have_no_maneuver_and_their_bank() {
+    const SEEDS: u64 = 20;
+    let mut worst_bank_deg = 0.0_f64;
+    for bank_deg in [0.0, 15.0] {
+        let t = truth(bank_deg, &[], None);
+        for (seed, r) in fits(&t, 0..SEEDS, &bank_free()).iter().enumerate() {
+            let what = format!("bank {bank_deg}, seed {seed}");
+            assert!(r.converged(), "{what}: {}", r.convergence.termination);
+            let report = FitReport::from(r);
+            assert!(
+                (report.fit.chi2_reduced - 1.0).abs() < 0.1,
+                "{what}: chi2/dof {}",
+                report.fit.chi2_reduced
+            );
+            assert!(
+                report.maneuvers.is_empty(),
+                "{what}: false maneuvers at {:?}",
+                r.params.switches_s()
+            );
+            let s = &report.segments[0];
+            let err = s.segment.bank_deg - bank_deg;
+            worst_bank_deg = worst_bank_deg.max(err.abs());
+            assert!(
+                err.abs() < 1.0 && err.abs() < 4.0 * s.sigma.bank_deg,
+                "{what}: bank {} ± {}",
+                s.segment.bank_deg,
+                s.sigma.bank_deg
+            );
+            let ld = s.segment.lift_to_drag;
+            assert!(
+                (ld / LIFT_TO_DRAG - 1.0).abs() < 0.01,
+                "{what}: |L/D| {ld} against {LIFT_TO_DRAG}"
+            );
+        }
+    }
+    assert!(
+        worst_bank_deg < 0.05,
+        "worst bank error {worst_bank_deg} deg"
+    );
+}
+
+/// The default fit, which holds the bank at zero, cannot fit a banked vehicle:
+/// what the option is for.
+#[test]
+fn a_banked_track_needs_the_bank_fitted() {
+    let t = truth(15.0, &[], None);
+    let r = &fits(&t, 0..1, &FitOptions::default())[0];
+    let report = FitReport::from(r);
+    assert!(
+        !r.converged() || report.fit.rms_km > 1.0,
+        "rms {} km at zero bank",
+        report.fit.rms_km
+    );
+    let free = &fits(&t, 0..1, &bank_free())[0];
+    assert!(FitReport::from(free).fit.rms_km < 0.06);
+}
+
+/// A bank step of 30° at 600 s, |L/D| constant: one maneuver, within 1 s and 4
+/// sigma of the truth, a bank change of 30° ± 1°, |L/D| unchanged within 1 %.
+#[test]
+fn a_bank_step_is_found_at_its_time_as_a_bank_change() {
+    let t = truth(0.0, &[(600.0, 30.0)], None);
+    for (seed, r) in fits(&t, 0..4, &bank_free()).iter().enumerate() {
+        assert!(r.converged(), "seed {seed}: {}", r.convergence.termination);
+        let report = FitReport::from(r);
+        assert_eq!(
+            report.maneuvers.len(),
+            1,
+            "seed {seed}: {:?}",
+            r.params.switches_s()
+        );
+        let m = &report.maneuvers[0];
+        let err = m.t_s - 600.0;
+        assert!(
+            err.abs() < 1.0 && err.abs() < 4.0 * m.sigma_s,
+            "seed {seed}: t {} ± {}",
+            m.t_s,
+            m.sigma_s
+        );
+        assert!(
+            (m.bank_change_deg - 30.0).abs() < 1.0,
+            "seed {seed}: {}",
+            m.bank_change_deg
+        );
+        assert!(m.lift_to_drag_change_rel.abs() < 0.01);
+        assert_eq!(m.kind, Some(ManeuverKind::BankChange), "seed {seed}");
+    }
+}
+
+/// 0 → +30° at 500 s and +30° → −30° at 900 s, each a roll at 10°/s (3 s and 6 s
+/// long): two maneuvers, each within 1 s of its roll's midpoint (the time a step
+/// model gives a finite roll: tests/bank.rs), the second a roll reversal with a
+/// bank change of −60° ± 1°.
+#[test]
+fn a_finite_roll_reversal_is_found_at_its_midpoint() {
+    let t = truth(0.0, &[(500.0, 30.0), (900.0, -30.0)], Some(10.0));
+    for (seed, r) in fits(&t, 0..3, &bank_free()).iter().enumerate() {
+        assert!(r.converged(), "seed {seed}: {}", r.convergence.termination);
+        let report = FitReport::from(r);
+        let times: Vec<f64> = report.maneuvers.iter().map(|m| m.t_s).collect();
+        assert_eq!(times.len(), 2, "seed {seed}: {times:?}");
+        assert!((times[0] - 500.0).abs() < 1.0, "seed {seed}: {times:?}");
+        assert!((times[1] - 900.0).abs() < 1.0, "seed {seed}: {times:?}");
+        let m = &report.maneuvers[1];
+        assert_eq!(m.kind, Some(ManeuverKind::RollReversal), "seed {seed}");
+        assert!(
+            (m.bank_change_deg + 60.0).abs() < 1.0,
+            "seed {seed}: {}",
+            m.bank_change_deg
+        );
+        assert_eq!(report.maneuvers[0].kind, Some(ManeuverKind::BankChange));
+    }
+}
+
+/// The kinds' rule at its edges: a bank change within three sigmas or under 1° is
+/// no bank change; a sign change from under 5° is a bank change, not a reversal;
+/// the wrap at ±180° is the short way round.
+#[test]
+fn the_maneuver_kinds_follow_their_rule() {
+    use ManeuverKind::*;
+    assert_eq!(ManeuverKind::of(30.0, -30.0, 0.1, 0.0, 0.01), RollReversal);
+    assert_eq!(ManeuverKind::of(2.0, -30.0, 0.1, 0.0, 0.01), BankChange);
+    assert_eq!(ManeuverKind::of(0.0, 0.8, 0.01, 0.0, 0.01), DragChange);
+    assert_eq!(ManeuverKind::of(0.0, 2.0, 1.0, 0.0, 0.01), DragChange);
+    assert_eq!(ManeuverKind::of(0.0, 2.0, 1.0, 0.5, 0.01), LiftChange);
+    assert_eq!(ManeuverKind::of(179.0, -179.0, 0.1, 0.0, 0.01), BankChange);
+    assert_eq!(ManeuverKind::of(179.5, -179.6, 0.1, 0.0, 0.01), DragChange);
+    assert_eq!(ManeuverKind::of(0.0, 0.0, 0.0, 0.1, 0.01), LiftChange);
+}
+
+/// The bundled Shuttle-like fixture (L/D 1, bank ±70° with reversals at 250, 500
+/// and 750 s) through the binary with `--bank free`: three roll reversals, each
+/// within 1 s and 4 sigma of its time; every segment's bank within 1° of the
+/// truth's, and |L/D| within 1 % (the first segment, 250 s in the thin air above
+/// 75 km where the lift barely acts, within 4 sigma: its sigma is 2 %).
+#[test]
+fn the_shuttle_like_fixture_is_fitted_with_its_reversals() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("report.json");
+    let o = common::run_in(
+        &common::root(),
+        &[
+            "fixtures/bank/shuttle-like-1hz.csv",
+            "--bank",
+            "free",
+            "--json",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = common::json(&out);
+    let truth = common::json(&common::root().join("fixtures/bank/shuttle-like-1hz.truth.json"));
+    let maneuvers = report["maneuvers"].as_array().unwrap();
+    assert_eq!(maneuvers.len(), 3, "{maneuvers:?}");
+    for (m, t) in maneuvers.iter().zip([250.0, 500.0, 750.0]) {
+        let (ts, sigma) = (m["t_s"].as_f64().unwrap(), m["sigma_s"].as_f64().unwrap());
+        assert!(
+            (ts - t).abs() < 1.0 && (ts - t).abs() < 4.0 * sigma,
+            "{ts} ± {sigma} vs {t}"
+        );
+        assert_eq!(m["kind"], "roll_reversal");
+    }
+    let segments = report["segments"].as_array().unwrap();
+    let true_segments = truth["segments"].as_array().unwrap();
+    assert_eq!(segments.len(), true_segments.len());
+    for (j, (s, t)) in segments.iter().zip(true_segments).enumerate() {
+        let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+        assert!(
+            (f(s, "bank_deg") - f(t, "bank_deg")).abs() < 1.0,
+            "segment {j}: {s}"
+        );
+        let (ld, ld_true) = (f(s, "lift_to_drag"), f(t, "lift_to_drag"));
+        let sigma = s["sigma"]["lift_to_drag"].as_f64().unwrap();
+        if j == 0 {
+            assert!(
+                (ld - ld_true).abs() < 4.0 * sigma,
+                "segment 0: {ld} ± {sigma}"
+            );
+        } else {
+            assert!(
+                (ld / ld_true - 1.0).abs() < 0.01,
+                "segment {j}: {ld} vs {ld_true}"
+            );
+        }
+    }
+}
