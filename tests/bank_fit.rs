@@ -11,7 +11,7 @@ mod common;
 use common::cartesian::{noisy_track, CartesianVehicle};
 use rayon::prelude::*;
 use reentry_fit::fit::report::ManeuverKind;
-use reentry_fit::fit::{fit, BankFit, FitOptions, FitResult};
+use reentry_fit::fit::{fit, BankFit, FitOptions};
 use reentry_fit::FitReport;
 
 const SIGMA_KM: f64 = 0.05;
@@ -36,27 +36,47 @@ fn bank_free() -> FitOptions {
     }
 }
 
+/// What a test looks at of one fit: its convergence and its report (a whole
+/// `FitResult` holds the dense output with every sensitivity, tens of megabytes:
+/// a hundred of them would be gigabytes).
+struct Fitted {
+    converged: bool,
+    termination: String,
+    report: FitReport,
+}
+
 /// Fits `truth` with seeded noise, for each seed, in parallel.
-fn fits(truth: &[[f64; 4]], seeds: std::ops::Range<u64>, opts: &FitOptions) -> Vec<FitResult> {
+fn fits(truth: &[[f64; 4]], seeds: std::ops::Range<u64>, opts: &FitOptions) -> Vec<Fitted> {
     seeds
         .into_par_iter()
-        .map(|seed| fit(&noisy_track(truth, SIGMA_KM, seed, 6378.0), opts).unwrap())
+        .map(|seed| {
+            let r = fit(&noisy_track(truth, SIGMA_KM, seed, 6378.0), opts).unwrap();
+            Fitted {
+                converged: r.converged(),
+                termination: r.convergence.termination.clone(),
+                report: FitReport::from(&r),
+            }
+        })
         .collect()
 }
 
 /// Quiet tracks, banked or not: the fit converges with χ²/dof near 1, declares no
 /// maneuver, and recovers the bank within 4 sigma and 1° and |L/D| within 1 %
-/// (it does far better: the bank to about 0.01°, |L/D| to 1e-5).
+/// (it does far better: the bank to about 0.01°, |L/D| to 1e-5). At 15° over 100
+/// seeds the sigmas are calibrated: the rms of (fitted − true)/sigma of the bank
+/// and of |L/D| within 0.8–1.25, their ±1.96-sigma intervals holding the truth in
+/// 90 to 99 of 100.
 #[test]
 fn quiet_tracks_at_zero_and_constant_bank_have_no_maneuver_and_their_bank() {
-    const SEEDS: u64 = 20;
     let mut worst_bank_deg = 0.0_f64;
-    for bank_deg in [0.0, 15.0] {
+    for (bank_deg, seeds) in [(0.0, 20), (15.0, 100)] {
         let t = truth(bank_deg, &[], None);
-        for (seed, r) in fits(&t, 0..SEEDS, &bank_free()).iter().enumerate() {
+        let mut z_bank = Vec::new();
+        let mut z_ld = Vec::new();
+        for (seed, r) in fits(&t, 0..seeds, &bank_free()).iter().enumerate() {
             let what = format!("bank {bank_deg}, seed {seed}");
-            assert!(r.converged(), "{what}: {}", r.convergence.termination);
-            let report = FitReport::from(r);
+            assert!(r.converged, "{what}: {}", r.termination);
+            let report = &r.report;
             assert!(
                 (report.fit.chi2_reduced - 1.0).abs() < 0.1,
                 "{what}: chi2/dof {}",
@@ -64,8 +84,8 @@ fn quiet_tracks_at_zero_and_constant_bank_have_no_maneuver_and_their_bank() {
             );
             assert!(
                 report.maneuvers.is_empty(),
-                "{what}: false maneuvers at {:?}",
-                r.params.switches_s()
+                "{what}: false maneuvers: {} of them",
+                report.maneuvers.len()
             );
             let s = &report.segments[0];
             let err = s.segment.bank_deg - bank_deg;
@@ -81,6 +101,26 @@ fn quiet_tracks_at_zero_and_constant_bank_have_no_maneuver_and_their_bank() {
                 (ld / LIFT_TO_DRAG - 1.0).abs() < 0.01,
                 "{what}: |L/D| {ld} against {LIFT_TO_DRAG}"
             );
+            z_bank.push(err / s.sigma.bank_deg);
+            z_ld.push((ld - LIFT_TO_DRAG) / s.sigma.lift_to_drag);
+        }
+        if seeds >= 100 {
+            for (name, z) in [("bank", &z_bank), ("|L/D|", &z_ld)] {
+                let rms = (z.iter().map(|z| z * z).sum::<f64>() / z.len() as f64).sqrt();
+                let held = z.iter().filter(|z| z.abs() < 1.96).count();
+                eprintln!(
+                    "bank {bank_deg}: {name}: rms z {rms:.3}, 95 % held {held} of {}",
+                    z.len()
+                );
+                assert!(
+                    (0.8..=1.25).contains(&rms),
+                    "{name}: rms of error/sigma {rms}"
+                );
+                assert!(
+                    (90..=99).contains(&held),
+                    "{name}: 95 % intervals held {held}"
+                );
+            }
         }
     }
     assert!(
@@ -95,30 +135,30 @@ fn quiet_tracks_at_zero_and_constant_bank_have_no_maneuver_and_their_bank() {
 fn a_banked_track_needs_the_bank_fitted() {
     let t = truth(15.0, &[], None);
     let r = &fits(&t, 0..1, &FitOptions::default())[0];
-    let report = FitReport::from(r);
+    let report = &r.report;
     assert!(
-        !r.converged() || report.fit.rms_km > 1.0,
+        !r.converged || report.fit.rms_km > 1.0,
         "rms {} km at zero bank",
         report.fit.rms_km
     );
     let free = &fits(&t, 0..1, &bank_free())[0];
-    assert!(FitReport::from(free).fit.rms_km < 0.06);
+    assert!(free.report.fit.rms_km < 0.06);
 }
 
-/// A bank step of 30° at 600 s, |L/D| constant: one maneuver, within 1 s and 4
-/// sigma of the truth, a bank change of 30° ± 1°, |L/D| unchanged within 1 %.
+/// A bank step of 30° at 600 s, |L/D| constant, over 100 seeds: one maneuver,
+/// within 1 s and 4 sigma of the truth, a bank change of 30° ± 1° (and within 4
+/// sigma), |L/D| unchanged within 1 %, a bank change by the kinds' rule; the switch
+/// time's profile 95 % interval holds the truth in 90 to 99 of 100, and the bank
+/// change's error over its sigma has an rms within 0.8–1.25.
 #[test]
 fn a_bank_step_is_found_at_its_time_as_a_bank_change() {
     let t = truth(0.0, &[(600.0, 30.0)], None);
-    for (seed, r) in fits(&t, 0..4, &bank_free()).iter().enumerate() {
-        assert!(r.converged(), "seed {seed}: {}", r.convergence.termination);
-        let report = FitReport::from(r);
-        assert_eq!(
-            report.maneuvers.len(),
-            1,
-            "seed {seed}: {:?}",
-            r.params.switches_s()
-        );
+    let (mut held, mut z) = (0, Vec::new());
+    const SEEDS: u64 = 100;
+    for (seed, r) in fits(&t, 0..SEEDS, &bank_free()).iter().enumerate() {
+        assert!(r.converged, "seed {seed}: {}", r.termination);
+        let report = &r.report;
+        assert_eq!(report.maneuvers.len(), 1, "seed {seed}");
         let m = &report.maneuvers[0];
         let err = m.t_s - 600.0;
         assert!(
@@ -127,14 +167,27 @@ fn a_bank_step_is_found_at_its_time_as_a_bank_change() {
             m.t_s,
             m.sigma_s
         );
+        let db = m.bank_change_deg - 30.0;
         assert!(
-            (m.bank_change_deg - 30.0).abs() < 1.0,
-            "seed {seed}: {}",
-            m.bank_change_deg
+            db.abs() < 1.0 && db.abs() < 4.0 * m.sigma.bank_change_deg,
+            "seed {seed}: {db}"
         );
+        z.push(db / m.sigma.bank_change_deg);
         assert!(m.lift_to_drag_change_rel.abs() < 0.01);
         assert_eq!(m.kind, Some(ManeuverKind::BankChange), "seed {seed}");
+        let [lo, hi] = m.interval_95_s.expect("a detected switch has an interval");
+        held += usize::from(lo <= 600.0 && 600.0 <= hi);
     }
+    let rms = (z.iter().map(|z| z * z).sum::<f64>() / z.len() as f64).sqrt();
+    eprintln!("bank step: 95 % intervals held {held} of {SEEDS}; bank change rms z {rms:.3}");
+    assert!(
+        (90..=99).contains(&held),
+        "the switch time's 95 % intervals held {held}"
+    );
+    assert!(
+        (0.8..=1.25).contains(&rms),
+        "bank change: rms of error/sigma {rms}"
+    );
 }
 
 /// 0 → +30° at 500 s and +30° → −30° at 900 s, each a roll at 10°/s (3 s and 6 s
@@ -145,8 +198,8 @@ fn a_bank_step_is_found_at_its_time_as_a_bank_change() {
 fn a_finite_roll_reversal_is_found_at_its_midpoint() {
     let t = truth(0.0, &[(500.0, 30.0), (900.0, -30.0)], Some(10.0));
     for (seed, r) in fits(&t, 0..3, &bank_free()).iter().enumerate() {
-        assert!(r.converged(), "seed {seed}: {}", r.convergence.termination);
-        let report = FitReport::from(r);
+        assert!(r.converged, "seed {seed}: {}", r.termination);
+        let report = &r.report;
         let times: Vec<f64> = report.maneuvers.iter().map(|m| m.t_s).collect();
         assert_eq!(times.len(), 2, "seed {seed}: {times:?}");
         assert!((times[0] - 500.0).abs() < 1.0, "seed {seed}: {times:?}");

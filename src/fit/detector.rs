@@ -864,6 +864,34 @@ impl<'a> Detector<'a> {
         s: &ScanResult,
         hold: &[f64],
     ) -> Option<(usize, WindowFit, WindowFit)> {
+        // A trial's flight may take at most 20 times the steps of the fit's
+        // flights so far (about 300 at 1 Hz): a start far outside the scan's
+        // linearization can fly a vehicle that tumbles near the ground at tiny
+        // steps, each integration up to `FIT_MAX_STEPS` (a 1-Hz banked track
+        // spent 80 s on one such candidate before it was refused); past the limit
+        // the trial fails and is withdrawn like any flight that cannot be flown.
+        let settings = self.solver.model.propagator.settings;
+        let steps_so_far = {
+            let m = &self.solver.model;
+            let integrations = m.integrations.load(std::sync::atomic::Ordering::Relaxed);
+            let rhs = m.rhs_evaluations.load(std::sync::atomic::Ordering::Relaxed);
+            rhs / 6 / integrations.max(1)
+        };
+        self.solver.model.propagator.settings.max_steps =
+            settings.max_steps.min((20 * steps_so_far).max(2000));
+        let found = self.refit_candidate_from_starts(n_w, current, s, hold);
+        self.solver.model.propagator.settings = settings;
+        found
+    }
+
+    /// `refit_candidate`'s work, under its step limit.
+    fn refit_candidate_from_starts(
+        &mut self,
+        n_w: usize,
+        current: &WindowFit,
+        s: &ScanResult,
+        hold: &[f64],
+    ) -> Option<(usize, WindowFit, WindowFit)> {
         let mut hold_new = hold.to_vec();
         hold_new.push(s.t_s);
         for (mut trial, k) in self.trial_starts(current, s) {
