@@ -233,9 +233,10 @@ fn the_maneuver_kinds_follow_their_rule() {
 
 /// The bundled Shuttle-like fixture (L/D 1, bank ±70° with reversals at 250, 500
 /// and 750 s) through the binary with `--bank free`: three roll reversals, each
-/// within 1 s and 4 sigma of its time; every segment's bank within 1° of the
-/// truth's, and |L/D| within 1 % (the first segment, 250 s in the thin air above
-/// 75 km where the lift barely acts, within 4 sigma: its sigma is 2 %).
+/// within 0.2 s (the README's number) and 4 sigma of its time; every segment's
+/// bank within 0.11° of the truth's (the README's), and |L/D| within 1 % (the
+/// first segment, 250 s in the thin air above 75 km where the lift barely acts,
+/// within 4 sigma: its sigma is 2 %).
 #[test]
 fn the_shuttle_like_fixture_is_fitted_with_its_reversals() {
     let dir = tempfile::tempdir().unwrap();
@@ -258,7 +259,7 @@ fn the_shuttle_like_fixture_is_fitted_with_its_reversals() {
     for (m, t) in maneuvers.iter().zip([250.0, 500.0, 750.0]) {
         let (ts, sigma) = (m["t_s"].as_f64().unwrap(), m["sigma_s"].as_f64().unwrap());
         assert!(
-            (ts - t).abs() < 1.0 && (ts - t).abs() < 4.0 * sigma,
+            (ts - t).abs() < 0.2 && (ts - t).abs() < 4.0 * sigma,
             "{ts} ± {sigma} vs {t}"
         );
         assert_eq!(m["kind"], "roll_reversal");
@@ -269,7 +270,7 @@ fn the_shuttle_like_fixture_is_fitted_with_its_reversals() {
     for (j, (s, t)) in segments.iter().zip(true_segments).enumerate() {
         let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
         assert!(
-            (f(s, "bank_deg") - f(t, "bank_deg")).abs() < 1.0,
+            (f(s, "bank_deg") - f(t, "bank_deg")).abs() < 0.11,
             "segment {j}: {s}"
         );
         let (ld, ld_true) = (f(s, "lift_to_drag"), f(t, "lift_to_drag"));
