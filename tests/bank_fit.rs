@@ -288,3 +288,81 @@ fn the_shuttle_like_fixture_is_fitted_with_its_reversals() {
         }
     }
 }
+
+/// Radar tracks fit banks the same way (nothing in the bank's drivers is
+/// position-specific): the thesis-constant vehicle stepping from 0 to 30° of bank
+/// at 600 s, flown by the simulator and seen by radar sites placed 1° south of its
+/// ground track every 150 s (range, azimuth, elevation; 0.03 km, 0.02°), is
+/// fitted with one bank
+/// change within 1 s and 4 sigma of 600 s, of 30° ± 1°; and the impact predicted
+/// from it says that it holds the last bank.
+#[test]
+fn a_radar_track_of_a_bank_step_is_fitted_and_its_impact_holds_the_last_bank() {
+    use reentry_fit::model::aero::Aero;
+    use reentry_fit::synth::{synthesize_radar, RadarSynth};
+    let mut s = common::scenario_correct("thesis-constant");
+    let base = s.schedule.segments[0].clone();
+    s.schedule.segments = vec![
+        base.clone(),
+        Aero {
+            bank_rad: 30f64.to_radians(),
+            ..base
+        },
+    ];
+    s.schedule.switch_times_s = vec![600.0];
+    let traj = s.fly().unwrap();
+    use reentry_fit::model::state::idx;
+    let sites = (0..)
+        .map(|k| 150.0 * k as f64)
+        .take_while(|&t| t < traj.t_end_s())
+        .map(|t| {
+            let y = traj.state_at(t);
+            reentry_fit::geodesy::Site::wgs84(y[idx::LAT] - 1f64.to_radians(), y[idx::LON], 0.0)
+        })
+        .collect();
+    let radar = RadarSynth {
+        sites,
+        sigma: [0.03, 0.02_f64.to_radians(), 0.02_f64.to_radians(), 1e-3],
+        range_rate: false,
+        min_elevation_rad: 1.0_f64.to_radians(),
+    };
+    let track = synthesize_radar(&traj, &common::sampling(1.0, 0.0, 7), &radar).unwrap();
+    assert!(
+        track.points.len() > 1000,
+        "{} points seen",
+        track.points.len()
+    );
+    let r = fit(&track, &bank_free()).unwrap();
+    assert!(r.converged(), "{}", r.convergence.termination);
+    let mut report = FitReport::from(&r);
+    assert_eq!(report.maneuvers.len(), 1, "{:?}", r.params.switches_s());
+    let m = &report.maneuvers[0];
+    assert!(
+        (m.t_s - 600.0).abs() < 1.0 && (m.t_s - 600.0).abs() < 4.0 * m.sigma_s,
+        "t {} ± {}",
+        m.t_s,
+        m.sigma_s
+    );
+    assert!(
+        (m.bank_change_deg - 30.0).abs() < 1.0,
+        "{}",
+        m.bank_change_deg
+    );
+    assert_eq!(m.kind, Some(ManeuverKind::BankChange));
+    let impact = reentry_fit::predict_impact(
+        &r,
+        &reentry_fit::ImpactOptions {
+            samples: 0,
+            seed: 1,
+        },
+    );
+    report.set_impact(&r, impact);
+    assert!(
+        report
+            .notes
+            .iter()
+            .any(|n| n.contains("holding the last segment's bank")),
+        "{:?}",
+        report.notes
+    );
+}

@@ -747,6 +747,13 @@ impl FitReport {
             Ok(p) => {
                 self.notes
                     .extend(crate::fit::impact::impact_notes(res.run.t_end(), &p));
+                if let Some(last) = self.segments.last().filter(|_| res.params.lateral) {
+                    // The prediction flies the last segment to the ground: its bank too.
+                    self.notes.push(format!(
+                        "The impact is predicted holding the last segment's bank ({} deg) and L/D to the ground, as it assumes no further maneuver: a vehicle that reverses its roll again lands elsewhere.",
+                        pm(last.segment.bank_deg, last.sigma.bank_deg)
+                    ));
+                }
                 self.impact = Some(p);
                 self.impact_error = None;
             }
