@@ -228,7 +228,7 @@ impl<'py> Keywords<'py> {
 }
 
 /// The keywords `fit` takes: the command line's fit options.
-const KEYWORDS: [&str; 42] = [
+const KEYWORDS: &[&str] = &[
     "sigma_km",
     "mass_per_area",
     "max_maneuvers",
