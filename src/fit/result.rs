@@ -308,16 +308,16 @@ impl FitResult {
         }
     }
 
-    /// The columns of segment `j`'s lift and the gradient of its |L/D| over them:
+    /// The columns of segment `j`'s lift and the gradient of its L/D over them:
     /// L/D alone, or with the bank fitted the vertical and lateral L/D, with the
-    /// gradient (cos σ, sin σ) of their length (`fit::params`).
+    /// gradient (cos σ, sin σ) of their length (`fit::params`; also of a negative
+    /// CL/CD at bank σ, whose components are (CL/CD)(cos σ, sin σ)).
     pub fn lift_to_drag_gradient(&self, j: usize) -> (Vec<usize>, Vec<f64>) {
         let p = &self.params;
         match p.col_lateral(j) {
             Some(lat) => {
                 let (s, c) = p.aero(j).bank_rad.sin_cos();
-                let sign = p.aero(j).lift_to_drag().signum();
-                (vec![p.col_ld(j), lat], vec![sign * c, sign * s])
+                (vec![p.col_ld(j), lat], vec![c, s])
             }
             None => (vec![p.col_ld(j)], vec![1.0]),
         }

@@ -346,6 +346,22 @@ impl OdeSystem for VariationalDynamics {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The system of one segment without sensitivities (every column absent).
+    fn state_only(earth: &Earth, aero: &Aero, heading: HeadingRate) -> VariationalDynamics {
+        VariationalDynamics::new(
+            earth,
+            &Vehicle::default(),
+            aero,
+            heading,
+            0,
+            0,
+            0,
+            usize::MAX,
+            usize::MAX,
+            usize::MAX,
+        )
+    }
     use crate::model::Gravity;
 
     /// A segment with the simulator's Mach tables is refused: the variational
@@ -361,18 +377,7 @@ mod tests {
             })),
             ..Aero::unbanked(0.6, 1.1)
         };
-        let _ = VariationalDynamics::new(
-            &Earth::default(),
-            &Vehicle::default(),
-            &aero,
-            HeadingRate::Correct,
-            0,
-            0,
-            0,
-            usize::MAX,
-            usize::MAX,
-            usize::MAX,
-        );
+        let _ = state_only(&Earth::default(), &aero, HeadingRate::Correct);
     }
 
     /// The analytic A and B agree with central differences of f.
@@ -410,18 +415,7 @@ mod tests {
                 ..Aero::unbanked(0.6, 1.1)
             };
             for heading in [HeadingRate::Correct, HeadingRate::Thesis] {
-                let sys = VariationalDynamics::new(
-                    &earth,
-                    &Vehicle::default(),
-                    &aero,
-                    heading,
-                    0,
-                    0,
-                    0,
-                    usize::MAX,
-                    usize::MAX,
-                    usize::MAX,
-                );
+                let sys = state_only(&earth, &aero, heading);
                 let x = [6.5, -0.03, 0.9, 60.0, 0.6, -2.3];
                 let lin = sys.linearize(&x);
                 for j in 0..CORE_DIM {
@@ -451,32 +445,8 @@ mod tests {
                         ap.cd += d;
                         am.cd -= d;
                     }
-                    let fp = VariationalDynamics::new(
-                        &earth,
-                        &Vehicle::default(),
-                        &ap,
-                        heading,
-                        0,
-                        0,
-                        0,
-                        usize::MAX,
-                        usize::MAX,
-                        usize::MAX,
-                    )
-                    .rates(&x);
-                    let fm = VariationalDynamics::new(
-                        &earth,
-                        &Vehicle::default(),
-                        &am,
-                        heading,
-                        0,
-                        0,
-                        0,
-                        usize::MAX,
-                        usize::MAX,
-                        usize::MAX,
-                    )
-                    .rates(&x);
+                    let fp = state_only(&earth, &ap, heading).rates(&x);
+                    let fm = state_only(&earth, &am, heading).rates(&x);
                     for i in 0..CORE_DIM {
                         let fd = (fp[i] - fm[i]) / (2.0 * d);
                         assert!(
@@ -503,18 +473,7 @@ mod tests {
                     bank_rad: lh.atan2(lv),
                     ..Aero::unbanked(lv.hypot(lh) * cd, cd)
                 };
-                VariationalDynamics::new(
-                    &earth,
-                    &Vehicle::default(),
-                    &aero,
-                    HeadingRate::Correct,
-                    0,
-                    0,
-                    0,
-                    usize::MAX,
-                    usize::MAX,
-                    usize::MAX,
-                )
+                state_only(&earth, &aero, HeadingRate::Correct)
             };
             let (lv, lh) = (0.5 * f64::cos(bank), 0.5 * f64::sin(bank));
             let lin = flown(lv, lh).linearize(&x);
