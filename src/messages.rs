@@ -190,6 +190,8 @@ pub const ATMOSPHERE: Channel<AirFactor> = Channel::new("/fit/atmosphere");
 /// The fitted aerodynamic factors along the fitted flight (with the Mach
 /// correction).
 pub const AERODYNAMICS: Channel<AeroFactor> = Channel::new("/fit/aerodynamics");
+/// The fitted bank along the fitted flight (with the bank fitted).
+pub const BANK: Channel<Bank> = Channel::new("/fit/bank");
 /// The run's messages.
 pub const LOG: Channel<foxglove::Log> = Channel::new("/log");
 
@@ -568,6 +570,10 @@ pub struct State {
     pub heat_w_m2: f64,
     /// Mach number.
     pub mach: f64,
+    /// The bank flown (deg; `trajectory_csv`'s `bank_deg`). Logs written before
+    /// the column existed read as 0.
+    #[serde(default)]
+    pub bank_deg: f64,
 }
 
 impl Message for State {
@@ -628,6 +634,30 @@ pub struct AeroFactor {
 
 impl Message for AeroFactor {
     const SCHEMA_NAME: &'static str = "reentry.AeroFactor";
+}
+
+/// The fitted bank where the fitted flight is at one grid time (`--bank free`):
+/// the segment's bank and |L/D| in force, the bank's 95 % band (±1.96 sigma).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Bank {
+    /// Time (s).
+    pub t_s: f64,
+    /// The segment's bank (deg; docs/model.md, "Bank").
+    pub bank_deg: f64,
+    /// bank − 1.96 sigma (deg); null when unbounded.
+    #[serde(deserialize_with = "present")]
+    #[schemars(with = "Nullable<f64>")]
+    pub bank_lo_95_deg: Option<f64>,
+    /// bank + 1.96 sigma (deg); null when unbounded.
+    #[serde(deserialize_with = "present")]
+    #[schemars(with = "Nullable<f64>")]
+    pub bank_hi_95_deg: Option<f64>,
+    /// The segment's |L/D|.
+    pub lift_to_drag: f64,
+}
+
+impl Message for Bank {
+    const SCHEMA_NAME: &'static str = "reentry.Bank";
 }
 
 /// One radar measurement of a track point (WGS-84 site; degrees, km, km/s).

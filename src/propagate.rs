@@ -177,7 +177,16 @@ impl Propagator {
             schedule,
         };
         let cuts = &schedule.switch_times_s;
-        self.fly_pieces(&system, cuts, t0_s, y0, schedule, end_t_s, stop_at_ground)
+        self.fly_pieces(
+            &system,
+            cuts,
+            t0_s,
+            y0,
+            schedule,
+            &[],
+            end_t_s,
+            stop_at_ground,
+        )
     }
 
     /// [`Self::fly`] with rolls that take time (`model::roll::rolls`: non-
@@ -201,7 +210,16 @@ impl Propagator {
             schedule,
             pieces,
         };
-        self.fly_pieces(&system, &cuts, t0_s, y0, schedule, end_t_s, stop_at_ground)
+        self.fly_pieces(
+            &system,
+            &cuts,
+            t0_s,
+            y0,
+            schedule,
+            rolls,
+            end_t_s,
+            stop_at_ground,
+        )
     }
 
     /// The trajectory of `schedule` flown as `system`'s pieces between `cuts`.
@@ -213,6 +231,7 @@ impl Propagator {
         t0_s: f64,
         y0: &State,
         schedule: &Schedule,
+        rolls: &[Roll],
         end_t_s: f64,
         stop_at_ground: bool,
     ) -> Result<Trajectory, IntegrateError> {
@@ -224,6 +243,7 @@ impl Propagator {
             vehicle: self.vehicle,
             heading_rate: self.heading_rate,
             schedule: schedule.clone(),
+            rolls: rolls.to_vec(),
             end,
             stats,
             dense,

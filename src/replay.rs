@@ -47,6 +47,9 @@ pub fn blueprint() -> Blueprint {
             TimeSeriesView::new("Aerodynamics: factors against Mach")
                 .with_origin("/plots/aerodynamics")
                 .into(),
+            TimeSeriesView::new("Bank (deg)")
+                .with_origin("/plots/bank")
+                .into(),
             TextLogView::new("Maneuvers and log")
                 .with_origin("/log")
                 .into(),
@@ -170,6 +173,7 @@ struct Log {
     logs: Vec<(f64, crate::messages::foxglove::Log)>,
     air: Vec<(f64, crate::messages::AirFactor)>,
     aero: Vec<(f64, crate::messages::AeroFactor)>,
+    bank: Vec<(f64, crate::messages::Bank)>,
 }
 
 impl Log {
@@ -192,6 +196,7 @@ impl Log {
             logs: typed(topics, &LOG, bad),
             air: typed(topics, &crate::messages::ATMOSPHERE, bad),
             aero: typed(topics, &crate::messages::AERODYNAMICS, bad),
+            bank: typed(topics, &crate::messages::BANK, bad),
         }
     }
 
@@ -301,7 +306,13 @@ fn flown_path(
         ("flight_path_angle_deg", |s| Some(s.gamma_rad.to_degrees())),
         ("dynamic_pressure_kpa", |s| Some(s.q_pa * 1e-3)),
     ];
-    field_series(rec, "plots/flight", states, &series)
+    field_series(rec, "plots/flight", states, &series)?;
+    // The bank flown (a simulation's rolls among it), when it is not zero all along.
+    if states.iter().any(|(_, s)| s.bank_deg != 0.0) {
+        let flown: [Field<crate::messages::State>; 1] = [("flown_deg", |s| Some(s.bank_deg))];
+        field_series(rec, "plots/bank", states, &flown)?;
+    }
+    Ok(())
 }
 
 /// The fitted air and aerodynamics along the flight, and the normalized residuals.
@@ -325,6 +336,13 @@ fn fitted_series(rec: &RecordingStream, log: &Log) -> Result<(), rerun::Recordin
         ("mach", |a| Some(a.mach)),
     ];
     field_series(rec, "plots/aerodynamics", &log.aero, &aero_series)?;
+    // The fitted bank with its 95 % band.
+    let bank_series: [Field<crate::messages::Bank>; 3] = [
+        ("fitted_deg", |b| Some(b.bank_deg)),
+        ("fitted_lo_95_deg", |b| b.bank_lo_95_deg),
+        ("fitted_hi_95_deg", |b| b.bank_hi_95_deg),
+    ];
+    field_series(rec, "plots/bank", &log.bank, &bank_series)?;
     // North/east/up for a position track; range/az/el (and range rate) for radar.
     let axes: [Field<crate::messages::Residual>; 7] = [
         ("north", |r| r.north_norm),
@@ -348,20 +366,9 @@ fn maneuver_marks(
 ) -> Result<(), rerun::RecordingStreamError> {
     for (t, m) in maneuvers {
         rec.set_duration_secs(TIMELINE, *t);
-        let text = format!(
-            "maneuver at t = {:.3} ± {} s{}, h = {:.2} km: L/D {:.4} -> {:.4}",
-            m.t_s,
-            or_unbounded(finite(m.sigma_s), 3),
-            m.interval_95_s.map_or(String::new(), |[lo, hi]| format!(
-                " (95 % [{lo:.3}, {hi:.3}])"
-            )),
-            m.alt_km,
-            m.lift_to_drag_before,
-            m.lift_to_drag_after
-        );
         rec.log(
             "log/maneuvers",
-            &rerun::TextLog::new(text).with_level(rerun::TextLogLevel::WARN),
+            &rerun::TextLog::new(m.log_line()).with_level(rerun::TextLogLevel::WARN),
         )?;
         let Some((_, s)) = states
             .iter()

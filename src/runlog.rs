@@ -313,7 +313,7 @@ pub fn log_trajectory(
 /// The `reentry.State` of a sample: the trajectory CSV's row, field for column
 /// (test `state_messages_carry_the_trajectory_columns`).
 pub fn state_message(traj: &Trajectory, s: &crate::trajectory::Sample) -> State {
-    let [t_s, v_km_s, gamma_rad, psi_deg, alt_km, s_km, n_km, e_km, lat_deg, lon_deg, q_pa, load_g, cl, cd, heat_w_m2, mach] =
+    let [t_s, v_km_s, gamma_rad, psi_deg, alt_km, s_km, n_km, e_km, lat_deg, lon_deg, q_pa, load_g, cl, cd, heat_w_m2, mach, bank_deg] =
         crate::io::trajectory_csv::row(traj, s);
     State {
         t_s,
@@ -332,6 +332,7 @@ pub fn state_message(traj: &Trajectory, s: &crate::trajectory::Sample) -> State 
         cd,
         heat_w_m2,
         mach,
+        bank_deg,
     }
 }
 
@@ -365,6 +366,8 @@ pub struct FitMessages {
     pub atmosphere: Vec<crate::messages::AirFactor>,
     /// The fitted aerodynamic factors on the 1-s grid (with the Mach correction).
     pub aerodynamics: Vec<crate::messages::AeroFactor>,
+    /// The fitted bank on the 1-s grid (with the bank fitted).
+    pub bank: Vec<crate::messages::Bank>,
 }
 
 /// The messages of a fit of `track`. Every read of the fit's result and report
@@ -376,6 +379,7 @@ pub fn messages_from_fit(track: &Track, res: &FitResult, report: &FitReport) -> 
         impact: impact_message(report, res.propagator.earth.radius_km),
         atmosphere: air_messages(res),
         aerodynamics: aero_messages(res),
+        bank: bank_messages(res, report),
     }
 }
 
@@ -396,6 +400,40 @@ fn aero_messages(res: &FitResult) -> Vec<crate::messages::AeroFactor> {
                 lift_to_drag_lo_1sigma: bounded.then(|| finite((l - s).exp())).flatten(),
                 lift_to_drag_hi_1sigma: bounded.then(|| finite((l + s).exp())).flatten(),
                 cd_factor: finite(f.cd_factor)?,
+            })
+        })
+        .collect()
+}
+
+/// One `reentry.Bank` per second of the fitted flight, from the report's
+/// segments (none with the bank held at zero).
+fn bank_messages(res: &FitResult, report: &FitReport) -> Vec<crate::messages::Bank> {
+    if res.options.bank != crate::fit::BankFit::Free {
+        return Vec::new();
+    }
+    let (t0, t1) = (res.params.t0_s, res.run.t_end());
+    let n = ((t1 - t0) / 1.0).floor() as usize;
+    (0..=n)
+        .map(|i| t0 + i as f64)
+        .filter_map(|t_s| {
+            let s = report
+                .segments
+                .iter()
+                .rfind(|s| s.segment.start_s <= t_s)
+                .or(report.segments.first())?;
+            let (bank, sigma) = (s.segment.bank_deg, s.sigma.bank_deg);
+            let band = |k: f64| {
+                sigma
+                    .is_finite()
+                    .then(|| finite(bank + k * 1.96 * sigma))
+                    .flatten()
+            };
+            Some(crate::messages::Bank {
+                t_s,
+                bank_deg: finite(bank)?,
+                bank_lo_95_deg: band(-1.0),
+                bank_hi_95_deg: band(1.0),
+                lift_to_drag: finite(s.segment.lift_to_drag)?,
             })
         })
         .collect()
@@ -520,6 +558,9 @@ pub fn write_fit_log(
     for a in &msgs.aerodynamics {
         log.write(&crate::messages::AERODYNAMICS, a.t_s, a)?;
     }
+    for b in &msgs.bank {
+        log.write(&crate::messages::BANK, b.t_s, b)?;
+    }
     let t_end = track.span_s().1;
     for line in report.summary().lines() {
         let level = if line.contains("WARNING") || line.contains("NOT CONVERGE") {
@@ -530,19 +571,7 @@ pub fn write_fit_log(
         log_line(&mut log, t_end, level, line.trim())?;
     }
     for m in &msgs.maneuvers {
-        let sigma = finite(m.sigma_s).map_or("unbounded".into(), |s| format!("{s:.3}"));
-        let interval = m.interval_95_s.map_or(String::new(), |[lo, hi]| {
-            format!(" (95 % [{lo:.3}, {hi:.3}])")
-        });
-        log_line(
-            &mut log,
-            m.t_s,
-            Level::Info,
-            &format!(
-                "maneuver at t = {:.3} ± {sigma} s{interval}: L/D {:.4} -> {:.4}",
-                m.t_s, m.lift_to_drag_before, m.lift_to_drag_after
-            ),
-        )?;
+        log_line(&mut log, m.t_s, Level::Info, &m.log_line())?;
     }
     log.metadata(
         "reentry.run",

@@ -2,6 +2,7 @@
 //! was flown with, and how it ended. Fits, plots and logs read from it.
 
 use crate::integrate::{DenseOutput, Stats};
+use crate::model::roll::Roll;
 use crate::model::{state::DIM, Aero, Derived, Earth, HeadingRate, Schedule, State, Vehicle};
 
 /// How a flight ended.
@@ -35,6 +36,8 @@ pub struct Trajectory {
     pub heading_rate: HeadingRate,
     /// Aerodynamic schedule (switch times past the end were never reached).
     pub schedule: Schedule,
+    /// The rolls it flew, by time (`model::roll`; none when its banks stepped).
+    pub rolls: Vec<Roll>,
     /// How it ended.
     pub end: EndReason,
     /// Integrator work.
@@ -64,6 +67,15 @@ impl Trajectory {
     /// The segment in force at `t_s`.
     pub fn aero_at(&self, t_s: f64) -> &Aero {
         self.schedule.at(t_s)
+    }
+
+    /// The bank flown at `t_s` (rad): a roll's while one is under way (it may start
+    /// before its switch), else the bank of `segment`, the segment in force.
+    pub fn bank_rad_at(&self, t_s: f64, segment: usize) -> f64 {
+        self.rolls
+            .iter()
+            .find(|r| r.start_s < t_s && t_s < r.end_s)
+            .map_or(self.schedule.segments[segment].bank_rad, |r| r.bank_at(t_s))
     }
 
     /// Loads and heating at `t_s`.

@@ -258,6 +258,25 @@ fn a_scenario_flies_rolls_at_its_roll_rate() {
         let truth = cartesian(banks, rate);
         let d = worst_km(&truth, &sampled(&traj, &truth), traj.t_end_s());
         assert!(d < 0.005, "roll rate {rate:?}: {d} km from the truth");
+        // The trajectory's bank column (`bank_deg`) is the bank flown: at 10°/s
+        // the first roll runs from 498.5 to 501.5 s and the reversal from 897 to
+        // 903 s (at 5°/s, 497–503 and 894–906 s), linear in time.
+        let bank_at = |t_s: f64| {
+            let s = traj.sample(0.5).into_iter().find(|s| s.t_s == t_s).unwrap();
+            reentry_fit::io::trajectory_csv::row(&traj, &s)[16]
+        };
+        let expect: [(f64, f64); 4] = match rate {
+            Some(r) if r == 10.0 => [(500.0, 15.0), (896.0, 30.0), (898.5, 15.0), (903.0, -30.0)],
+            _ if rate.is_some() => [(500.0, 15.0), (894.0, 30.0), (897.0, 15.0), (906.0, -30.0)],
+            _ => [(499.5, 0.0), (500.0, 30.0), (899.5, 30.0), (900.0, -30.0)],
+        };
+        for (t, b) in expect {
+            assert!(
+                (bank_at(t) - b).abs() < 1e-9,
+                "rate {rate:?}, t {t}: {}",
+                bank_at(t)
+            );
+        }
     }
     let refused = |banks: &Banks, rate: f64| {
         let text = banked_scenario(banks, Some(rate));

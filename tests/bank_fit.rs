@@ -293,11 +293,11 @@ fn the_shuttle_like_fixture_is_fitted_with_its_reversals() {
 /// position-specific): the thesis-constant vehicle stepping from 0 to 30° of bank
 /// at 600 s, flown by the simulator and seen by radar sites placed 1° south of its
 /// ground track every 150 s (range, azimuth, elevation; 0.03 km, 0.02°), is
-/// fitted with one bank
-/// change within 1 s and 4 sigma of 600 s, of 30° ± 1°; and the impact predicted
-/// from it says that it holds the last bank.
+/// written as a CCSDS TDM and read back, is fitted with one bank change within 1 s
+/// and 4 sigma of 600 s, of 30° ± 1°; and the impact predicted from it says that
+/// it holds the last bank.
 #[test]
-fn a_radar_track_of_a_bank_step_is_fitted_and_its_impact_holds_the_last_bank() {
+fn a_radar_tdm_of_a_bank_step_is_fitted_and_its_impact_holds_the_last_bank() {
     use reentry_fit::model::aero::Aero;
     use reentry_fit::synth::{synthesize_radar, RadarSynth};
     let mut s = common::scenario_correct("thesis-constant");
@@ -326,12 +326,42 @@ fn a_radar_track_of_a_bank_step_is_fitted_and_its_impact_holds_the_last_bank() {
         range_rate: false,
         min_elevation_rad: 1.0_f64.to_radians(),
     };
-    let track = synthesize_radar(&traj, &common::sampling(1.0, 0.0, 7), &radar).unwrap();
+    let mut track = synthesize_radar(&traj, &common::sampling(1.0, 0.0, 7), &radar).unwrap();
     assert!(
         track.points.len() > 1000,
         "{} points seen",
         track.points.len()
     );
+    // Through a CCSDS TDM (two-way ranges and angles, reception tags), read back.
+    use reentry_fit::ccsds::{sites::NamedSite, tdm};
+    track.epoch_utc = Some("2026-12-13T11:15:38.250Z".into());
+    let names = tdm::station_names(&track);
+    let mut text = Vec::new();
+    let write = tdm::TdmWriteOptions {
+        vehicle: "BANKED".into(),
+        originator: "TEST".into(),
+        creation: reentry_fit::ccsds::parse_epoch("2026-12-14T00:00:00", hifitime::TimeScale::UTC)
+            .unwrap(),
+        comments: vec![],
+        encoding: reentry_fit::ccsds::Encoding::Kvn,
+    };
+    tdm::write_tdm(&track, &names, None, &write, &mut text).unwrap();
+    let read = tdm::TdmReadOptions {
+        sites: names
+            .iter()
+            .map(|(n, s)| NamedSite {
+                name: n.clone(),
+                site: *s,
+                sigma: radar.sigma.map(Some),
+            })
+            .collect(),
+        radar_sigma: [None; 4],
+        radius_km: traj.earth.radius_km,
+    };
+    let text = String::from_utf8(text).unwrap();
+    let track = tdm::parse_tdm(std::path::Path::new("banked.tdm"), &text, &read)
+        .unwrap()
+        .track;
     let r = fit(&track, &bank_free()).unwrap();
     assert!(r.converged(), "{}", r.convergence.termination);
     let mut report = FitReport::from(&r);
@@ -365,4 +395,76 @@ fn a_radar_track_of_a_bank_step_is_fitted_and_its_impact_holds_the_last_bank() {
         "{:?}",
         report.notes
     );
+}
+
+/// The mix through real air: the thesis-constant vehicle at 20° of bank, its CL
+/// stepping from 0.8 to 0.7 at 600 s (|L/D| −12.5 %) and its bank reversing to
+/// −20° at 900 s, flown by the Cartesian truth through two NRLMSIS 2.0 profiles
+/// (data/atmospheres/) and fitted with `--bank free` and the default density
+/// correction, which knows nothing of the table: two maneuvers, each within 1 s
+/// and 4 sigma of its time, the first a lift change and the second a roll
+/// reversal; every segment's |L/D| within 1 % and its bank within 1°.
+#[test]
+fn a_lift_step_and_a_reversal_through_nrlmsis_air_are_found() {
+    let truth_segments = [(0.8 / 1.3, 20.0), (0.7 / 1.3, 20.0), (0.7 / 1.3, -20.0)];
+    for profile in [
+        "msis2-2025-04-15-lat+30-lon-150-f130-ap12",
+        "msis2-2024-05-11-lat-20-lon+100-f250-ap150",
+    ] {
+        let mut v = CartesianVehicle::thesis_constant()
+            .in_air_table(&common::root().join(format!("data/atmospheres/{profile}.csv")));
+        v.bank_deg = 20.0;
+        v.cl_steps = vec![(600.0, 0.7)];
+        v.bank_steps = vec![(900.0, -20.0)];
+        let t = v.fly(122.0, 7.6, -0.01, 57.0, 25.0, -140.0, 0.05, 1.0, 1e9);
+        eprintln!("{profile}: the flight ends at {} s", t.last().unwrap()[0]);
+        for (seed, r) in fits(&t, 0..3, &bank_free()).iter().enumerate() {
+            let what = format!("{profile}, seed {seed}");
+            let report = &r.report;
+            let times: Vec<(f64, f64)> = report
+                .maneuvers
+                .iter()
+                .map(|m| (m.t_s, m.sigma_s))
+                .collect();
+            let segs: Vec<(f64, f64)> = report
+                .segments
+                .iter()
+                .map(|s| (s.segment.lift_to_drag, s.segment.bank_deg))
+                .collect();
+            eprintln!(
+                "{what}: {} chi2/dof {:.3}, maneuvers {times:?}, segments {segs:?}, kinds {:?}",
+                r.converged,
+                report.fit.chi2_reduced,
+                report.maneuvers.iter().map(|m| m.kind).collect::<Vec<_>>()
+            );
+            assert!(r.converged, "{what}: {}", r.termination);
+            assert_eq!(times.len(), 2, "{what}: {times:?}");
+            for ((ts, sigma), truth_s) in times.iter().zip([600.0, 900.0]) {
+                let miss = (ts - truth_s).abs();
+                assert!(miss < 1.0 && miss < 4.0 * sigma, "{what}: {ts} ± {sigma}");
+            }
+            assert_eq!(
+                report.maneuvers[0].kind,
+                Some(ManeuverKind::LiftChange),
+                "{what}"
+            );
+            assert_eq!(
+                report.maneuvers[1].kind,
+                Some(ManeuverKind::RollReversal),
+                "{what}"
+            );
+            for (j, ((ld, bank), (ld_true, bank_true))) in
+                segs.iter().zip(truth_segments).enumerate()
+            {
+                assert!(
+                    (ld / ld_true - 1.0).abs() < 0.01,
+                    "{what}, segment {j}: {ld}"
+                );
+                assert!(
+                    (bank - bank_true).abs() < 1.0,
+                    "{what}, segment {j}: {bank}"
+                );
+            }
+        }
+    }
 }

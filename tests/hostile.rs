@@ -444,6 +444,10 @@ fn fix_values_are_checked_like_file_values_and_given_once() {
         (vec!["--fix", "cd=1", "--fix", "cd=2"], "more than once"),
         (vec!["--fix", "v_km_s=1e9"], "v_km_s"),
         (vec!["--fix", "lon_deg=720"], "lon"),
+        (
+            vec!["--fix", "lift_to_drag=0.6", "--bank", "free"],
+            "holds both lift components",
+        ),
     ] {
         let mut all = vec![track.to_str().unwrap()];
         all.extend(args.iter());

@@ -485,6 +485,7 @@ fn derived_schemas() -> Vec<(&'static str, serde_json::Value)> {
         one::<reentry_fit::runlog::ImpactMessage>(),
         one::<m::AirFactor>(),
         one::<m::AeroFactor>(),
+        one::<m::Bank>(),
     ]
 }
 
@@ -852,6 +853,7 @@ fn a_message_that_would_not_read_back_is_refused_and_no_log_is_left() {
         cd: 1.0,
         heat_w_m2: 0.0,
         mach: 20.0,
+        bank_deg: 0.0,
     };
     let e = log.write(&state("/sim"), 0.0, &s).unwrap_err().to_string();
     assert!(e.contains("/sim/state") && e.contains("`q_pa`"), "{e}");
@@ -862,4 +864,83 @@ fn a_message_that_would_not_read_back_is_refused_and_no_log_is_left() {
         0,
         "no temporary file left"
     );
+}
+
+/// A fit with the bank fitted logs it: `/fit/bank` one message a second with the
+/// report's segment bank in force and its 95 % band (±1.96 sigma), every message
+/// valid against its schema; `fit.csv` and `/fit/state` carry the bank flown; the
+/// maneuvers' log lines name the bank and the kind.
+#[test]
+fn a_banked_fit_logs_its_bank() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let track = root().join("fixtures/bank/shuttle-like-1hz.csv");
+    let o = bin(
+        d,
+        &[
+            track.to_str().unwrap(),
+            "--bank",
+            "free",
+            "--out-dir",
+            "out",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let counts = validate_log(&d.join("out/run.mcap"));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("out/report.json")).unwrap()).unwrap();
+    let segments = report["segments"].as_array().unwrap();
+    let bank_of = |t: f64| {
+        let s = segments
+            .iter()
+            .rfind(|s| s["start_s"].as_f64().unwrap() <= t)
+            .unwrap_or(&segments[0]);
+        (
+            s["bank_deg"].as_f64().unwrap(),
+            s["sigma"]["bank_deg"].as_f64().unwrap(),
+        )
+    };
+    let buf = std::fs::read(d.join("out/run.mcap")).unwrap();
+    let mut banks = 0;
+    let mut lines = Vec::new();
+    for m in mcap::MessageStream::new(&buf).unwrap().map(|m| m.unwrap()) {
+        match m.channel.topic.as_str() {
+            "/fit/bank" => {
+                let b: reentry_fit::messages::Bank = serde_json::from_slice(&m.data).unwrap();
+                let (bank, sigma) = bank_of(b.t_s);
+                assert_eq!(b.bank_deg, bank, "{b:?}");
+                let lo = b.bank_lo_95_deg.unwrap();
+                let hi = b.bank_hi_95_deg.unwrap();
+                assert!(
+                    (hi - lo - 2.0 * 1.96 * sigma).abs() < 1e-9
+                        && (lo + hi - 2.0 * bank).abs() < 1e-9
+                );
+                banks += 1;
+            }
+            "/fit/state" => {
+                let s: reentry_fit::messages::State = serde_json::from_slice(&m.data).unwrap();
+                // A switch's own instant flies the new segment's bank.
+                assert_eq!(s.bank_deg, bank_of(s.t_s).0, "{s:?}");
+            }
+            "/log" => {
+                let l: reentry_fit::messages::foxglove::Log =
+                    serde_json::from_slice(&m.data).unwrap();
+                if l.message.starts_with("maneuver at") {
+                    lines.push(l.message);
+                }
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(banks, counts["/fit/bank"]);
+    assert!(
+        banks + 1 >= counts["/fit/state"] && banks <= counts["/fit/state"],
+        "{counts:?}"
+    );
+    assert_eq!(lines.len(), 3, "{lines:?}");
+    for l in &lines {
+        assert!(l.contains("bank") && l.contains("roll reversal"), "{l}");
+    }
+    let csv = std::fs::read_to_string(d.join("out/fit.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().ends_with(",mach,bank_deg"));
 }

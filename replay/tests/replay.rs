@@ -263,6 +263,45 @@ fn replay_names_a_channel_it_cannot_read_and_converts_the_others() {
     );
 }
 
+/// A fit with the bank fitted replays its bank: the fitted bank and its 95 %
+/// band one row a second, the bank flown one row per fitted state, and each
+/// maneuver's log line with its bank.
+#[test]
+fn replay_draws_the_fitted_bank() {
+    let dir = tempfile::tempdir().unwrap();
+    let track = root().join("fixtures/bank/shuttle-like-1hz.csv");
+    let out = dir.path().join("out");
+    assert_eq!(
+        reentry_fit(&[
+            "fit",
+            path_str(&track),
+            "--bank",
+            "free",
+            "--out-dir",
+            path_str(&out)
+        ]),
+        0
+    );
+    let o = bin(dir.path(), &["replay", "out/run.mcap"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rrd = out.join("run.rrd");
+    let states = std::fs::read_to_string(out.join("fit.csv"))
+        .unwrap()
+        .lines()
+        .count() as u64
+        - 1;
+    let (_, flown) = rrd_rows(&rrd, "/plots/bank/flown_deg");
+    assert_eq!(flown, states, "one flown bank per fitted state");
+    for e in ["fitted_deg", "fitted_lo_95_deg", "fitted_hi_95_deg"] {
+        let (_, rows) = rrd_rows(&rrd, &format!("/plots/bank/{e}"));
+        assert!(
+            rows + 1 >= states && rows <= states,
+            "{e}: {rows} rows, {states} states"
+        );
+    }
+    assert_eq!(rrd_rows(&rrd, "/log/maneuvers").1, 3);
+}
+
 /// A log of the previous version (hand-typed schemas; `velocity_enu_m_s` on the
 /// trajectory's fixes; residuals with `edited` as 0/1 and only their track's axes)
 /// replays every channel without a warning.

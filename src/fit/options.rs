@@ -389,6 +389,16 @@ impl FitOptions {
                 )));
             }
         }
+        if self.bank == BankFit::Free
+            && self.fixed.iter().any(|f| matches!(f, Fixed::LiftToDrag(_)))
+        {
+            return Err(Error::Usage(
+                "--fix lift_to_drag holds both lift components, and the bank with them, \
+                 while --bank free fits the bank: give one of the two (the fit cannot hold \
+                 |L/D| and fit the bank)"
+                    .into(),
+            ));
+        }
         for &t in &self.known_switches_s {
             if !t.is_finite() {
                 return Err(Error::Usage(format!("--switch {t}: not a finite time")));

@@ -207,6 +207,37 @@ pub struct ManeuverReport {
     pub statistic: Option<Detection>,
 }
 
+impl ManeuverReport {
+    /// One line for a log and a replay: the time with its sigma and 95 %
+    /// interval, the altitude, the L/D before and after, and, when a bank was
+    /// fitted (either side non-zero), the bank before and after and the kind.
+    pub fn log_line(&self) -> String {
+        let sigma = if self.sigma_s.is_finite() {
+            format!("{:.3}", self.sigma_s)
+        } else {
+            "unbounded".into()
+        };
+        let interval = self.interval_95_s.map_or(String::new(), |[lo, hi]| {
+            format!(" (95 % [{lo:.3}, {hi:.3}])")
+        });
+        let bank = if self.bank_before_deg != 0.0 || self.bank_after_deg != 0.0 {
+            format!(
+                ", bank {:.2} -> {:.2} deg{}",
+                self.bank_before_deg,
+                self.bank_after_deg,
+                self.kind
+                    .map_or(String::new(), |k| format!(", {}", k.words()))
+            )
+        } else {
+            String::new()
+        };
+        format!(
+            "maneuver at t = {:.3} ± {sigma} s{interval}, h = {:.2} km: L/D {:.4} -> {:.4}{bank}",
+            self.t_s, self.alt_km, self.lift_to_drag_before, self.lift_to_drag_after
+        )
+    }
+}
+
 /// The fitted state at the first track time (altitude above the model's datum),
 /// with its 1-sigma.
 #[derive(Clone, Debug, Serialize)]

@@ -138,7 +138,12 @@ pub(crate) fn apply_fixed(p: &mut ModelParams, opts: &FitOptions) {
     for f in &opts.fixed {
         match *f {
             Fixed::State(i, v) => p.x0[i] = v,
-            Fixed::LiftToDrag(v) => p.schedule.segments.iter_mut().for_each(|a| a.cl = v * a.cd),
+            // The lift in the vertical plane (a held L/D is the zero-bank fit's:
+            // `FitOptions::validate` refuses it with the bank fitted).
+            Fixed::LiftToDrag(v) => p.schedule.segments.iter_mut().for_each(|a| {
+                a.cl = v * a.cd;
+                a.bank_rad = 0.0;
+            }),
             Fixed::Cd(v) => p.schedule.segments.iter_mut().for_each(|a| {
                 a.cl *= v / a.cd;
                 a.cd = v;

@@ -6,7 +6,7 @@ use crate::model::{state::idx, Derived};
 use crate::trajectory::{Sample, Trajectory};
 
 /// Column names, with units.
-pub const COLUMNS: [&str; 16] = [
+pub const COLUMNS: [&str; 17] = [
     "t_s",
     "v_km_s",
     "gamma_rad",
@@ -23,10 +23,11 @@ pub const COLUMNS: [&str; 16] = [
     "cd",
     "heat_w_m2",
     "mach",
+    "bank_deg",
 ];
 
 /// The values of the [`COLUMNS`] at one output sample of `traj`.
-pub fn row(traj: &Trajectory, s: &Sample) -> [f64; 16] {
+pub fn row(traj: &Trajectory, s: &Sample) -> [f64; 17] {
     let y = &s.state;
     let aero = &traj.schedule.segments[s.segment];
     let d = Derived::at(&traj.earth, &traj.vehicle, aero, y);
@@ -47,6 +48,7 @@ pub fn row(traj: &Trajectory, s: &Sample) -> [f64; 16] {
         aero.cd,
         d.heat_w_m2,
         d.mach,
+        traj.bank_rad_at(s.t_s, s.segment).to_degrees(),
     ]
 }
 

@@ -10,7 +10,9 @@
 //! direction cos σ · û⊥ + sin σ · (v̂ × û⊥), û⊥ the upward unit vector perpendicular
 //! to v, so that a positive bank lifts to the right of the velocity seen from behind
 //! (docs/model.md's convention, written here from the geometry). Density
-//! ρ = ρ_s exp(−h/H) on the 6378-km sphere. CL and the bank may step at given times
+//! ρ = ρ_s exp(−h/H) on the 6378-km sphere, or a tabulated profile (an NRLMSIS
+//! table of data/atmospheres/, read here by its own few lines and interpolated
+//! linearly in ln ρ). CL and the bank may step at given times
 //! (a maneuver), and a bank step may take time: with a roll rate, the bank moves
 //! linearly from the old value to the new one over |Δσ|/rate, centred on the step's
 //! time. The RK4 grid has a node at every step time and every output time.
@@ -50,6 +52,9 @@ pub struct CartesianVehicle {
     pub g_km_s2: f64,
     pub rho_sea_level_kg_m3: f64,
     pub scale_height_km: f64,
+    /// When set, the air instead: (altitude km, density kg/m³), altitude
+    /// increasing, ln ρ linear between rows and extrapolated from the end rows.
+    pub air_table: Option<Vec<(f64, f64)>>,
     pub mass_per_area_kg_m2: f64,
     pub cd: f64,
     /// CL from the start, then `(t_s, cl)` from each time on.
@@ -71,6 +76,7 @@ impl CartesianVehicle {
             g_km_s2: 9.81e-3,
             rho_sea_level_kg_m3: 1.752,
             scale_height_km: 6.7,
+            air_table: None,
             mass_per_area_kg_m2: 4536.0 / 18.73,
             cd: 1.3,
             cl: 0.8,
@@ -104,6 +110,35 @@ impl CartesianVehicle {
         bank.to_radians()
     }
 
+    /// This vehicle in the air of the table at `path` (`alt_km,density_kg_m3,...`
+    /// rows after `#` comments and a header).
+    pub fn in_air_table(mut self, path: &std::path::Path) -> Self {
+        let text = std::fs::read_to_string(path).unwrap();
+        let rows: Vec<(f64, f64)> = text
+            .lines()
+            .filter(|l| !l.starts_with('#') && !l.starts_with("alt_km"))
+            .map(|l| {
+                let mut f = l.split(',').map(|x| x.trim().parse::<f64>().unwrap());
+                (f.next().unwrap(), f.next().unwrap())
+            })
+            .collect();
+        assert!(rows.len() > 2 && rows.windows(2).all(|w| w[1].0 > w[0].0));
+        self.air_table = Some(rows);
+        self
+    }
+
+    /// The density (kg/m³) at `h_km`.
+    fn density(&self, h_km: f64) -> f64 {
+        let Some(rows) = &self.air_table else {
+            return self.rho_sea_level_kg_m3 * (-h_km / self.scale_height_km).exp();
+        };
+        let k = rows
+            .partition_point(|r| r.0 <= h_km)
+            .clamp(1, rows.len() - 1);
+        let ((h0, r0), (h1, r1)) = (rows[k - 1], rows[k]);
+        (r0.ln() + (h_km - h0) / (h1 - h0) * (r1.ln() - r0.ln())).exp()
+    }
+
     fn cl_at(&self, t: f64) -> f64 {
         self.cl_steps
             .iter()
@@ -117,7 +152,7 @@ impl CartesianVehicle {
         let up = scale(r, 1.0 / rn);
         let speed = norm(v);
         let vhat = scale(v, 1.0 / speed);
-        let rho = self.rho_sea_level_kg_m3 * (-(rn - self.radius_km) / self.scale_height_km).exp();
+        let rho = self.density(rn - self.radius_km);
         // ρ (kg/m³) v² (m²/s²) / (2 m/S) in m/s², then km/s².
         let q_over_ms = rho * (speed * 1e3).powi(2) / (2.0 * self.mass_per_area_kg_m2) * 1e-3;
         let up_perp = add(up, vhat, -dot(up, vhat));
