@@ -82,8 +82,9 @@ fn bench(c: &mut Criterion) {
     // third column per segment costs (the target: at most 1.3 times
     // `fit/thesis_marv_1hz`), and the bundled banked fixtures: the Shuttle-like
     // entry (bank ±70°, three reversals) and the glide (L/D 2.5, bank ±40°, three
-    // reversals; without the density correction, with which it does not converge
-    // yet: docs/model.md, "Bank").
+    // reversals; without the density correction, with which its fit stalls and
+    // converges only after the corrections' restart, docs/model.md "Least squares":
+    // this bench times the model, not the restart).
     let bank_free = FitOptions {
         bank: BankFit::Free,
         ..FitOptions::default()

@@ -140,6 +140,7 @@ pub fn fit_settings(opts: &crate::fit::FitOptions) -> Vec<(&'static str, String)
             match opts.bank {
                 crate::fit::BankFit::Zero => "zero",
                 crate::fit::BankFit::Free => "free",
+                crate::fit::BankFit::Auto => "auto",
             }
             .to_string(),
         ),

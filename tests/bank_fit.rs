@@ -4,8 +4,9 @@
 //! to a hundredth of a degree with |L/D| to 1e-4, and no maneuver is declared on
 //! quiet tracks at zero or at constant bank; a bank step is found at its time
 //! (within 1 s and 4 sigma) as a bank change, a finite roll reversal at its
-//! roll's midpoint as a roll reversal; the default fit (bank zero) is unchanged
-//! by the option's existence (tests/cli_fit.rs and the fixtures hold it).
+//! roll's midpoint as a roll reversal; the default (`--bank auto`) fits the bank
+//! when the track needs it, and fits a track that does not exactly as `--bank
+//! zero` does (tests/cli_fit.rs and the fixtures hold it).
 mod common;
 
 use common::cartesian::{noisy_track, CartesianVehicle};
@@ -129,20 +130,54 @@ fn quiet_tracks_at_zero_and_constant_bank_have_no_maneuver_and_their_bank() {
     );
 }
 
-/// The default fit, which holds the bank at zero, cannot fit a banked vehicle:
-/// what the option is for.
+/// The fit at zero bank cannot fit a banked vehicle (what the bank is for); the
+/// default (`--bank auto`) sees it and keeps the fit with the bank: on the
+/// constant 15° track and on the 0 → 30° step, the bank fitted, and the report's
+/// `bank_choice` saying why. On quiet unbanked tracks it keeps the zero-bank fit
+/// without running the other (`bank_choice.free` null), over 10 seeds.
 #[test]
-fn a_banked_track_needs_the_bank_fitted() {
+fn the_default_fits_the_bank_when_the_track_needs_it() {
+    use reentry_fit::fit::BankFit;
+    let zero = FitOptions {
+        bank: BankFit::Zero,
+        ..FitOptions::default()
+    };
     let t = truth(15.0, &[], None);
-    let r = &fits(&t, 0..1, &FitOptions::default())[0];
-    let report = &r.report;
+    let r = &fits(&t, 0..1, &zero)[0];
     assert!(
-        !r.converged || report.fit.rms_km > 1.0,
+        !r.converged || r.report.fit.rms_km > 1.0,
         "rms {} km at zero bank",
-        report.fit.rms_km
+        r.report.fit.rms_km
     );
-    let free = &fits(&t, 0..1, &bank_free())[0];
-    assert!(free.report.fit.rms_km < 0.06);
+    let step = truth(0.0, &[(600.0, 30.0)], None);
+    for (what, t, n) in [("15°", &t, 0), ("the step", &step, 1)] {
+        let auto = &fits(t, 0..1, &FitOptions::default())[0];
+        let c = auto.report.bank_choice.as_ref().expect("auto chose");
+        assert!(
+            auto.converged && c.bank_fitted && c.free.is_some(),
+            "{what}: {c:?}"
+        );
+        assert_eq!(auto.report.bank, BankFit::Free, "{what}");
+        assert!(
+            auto.report.fit.rms_km < 0.06,
+            "{what}: {}",
+            auto.report.fit.rms_km
+        );
+        assert_eq!(auto.report.maneuvers.len(), n, "{what}");
+    }
+    let quiet = truth(0.0, &[], None);
+    for (seed, r) in fits(&quiet, 0..10, &FitOptions::default())
+        .iter()
+        .enumerate()
+    {
+        let c = r.report.bank_choice.as_ref().expect("auto chose");
+        assert!(
+            r.converged && !c.bank_fitted && c.free.is_none(),
+            "seed {seed}: {c:?}"
+        );
+        assert_eq!(r.report.bank, BankFit::Zero);
+        assert!(r.report.maneuvers.is_empty(), "seed {seed}");
+    }
 }
 
 /// A bank step of 30° at 600 s, |L/D| constant, over 100 seeds: one maneuver,
@@ -231,39 +266,57 @@ fn the_maneuver_kinds_follow_their_rule() {
     assert_eq!(ManeuverKind::of(0.0, 0.0, 0.0, 0.1, 0.01), LiftChange);
 }
 
+/// The report of the bundled fixture `fixtures/bank/NAME-1hz.csv` fitted through
+/// the binary with `extra`, which must exit 0 (converged), and its truth file.
+fn fixture_fit(name: &str, extra: &[&str]) -> (serde_json::Value, serde_json::Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("report.json");
+    let track = format!("fixtures/bank/{name}-1hz.csv");
+    let mut args = vec![track.as_str(), "--json", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let o = common::run_in(&common::root(), &args);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let truth = common::root().join(format!("fixtures/bank/{name}-1hz.truth.json"));
+    (common::json(&out), common::json(&truth))
+}
+
+/// The report's maneuvers are roll reversals at `times`, each within `tol_s` and
+/// 4 sigma.
+fn assert_reversals(report: &serde_json::Value, times: &[f64], tol_s: f64) {
+    let maneuvers = report["maneuvers"].as_array().unwrap();
+    assert_eq!(maneuvers.len(), times.len(), "{maneuvers:?}");
+    for (m, t) in maneuvers.iter().zip(times) {
+        let (ts, sigma) = (m["t_s"].as_f64().unwrap(), m["sigma_s"].as_f64().unwrap());
+        assert!(
+            (ts - t).abs() < tol_s && (ts - t).abs() < 4.0 * sigma,
+            "{ts} ± {sigma} vs {t}"
+        );
+        assert_eq!(m["kind"], "roll_reversal");
+    }
+}
+
 /// The bundled Shuttle-like fixture (L/D 1, bank ±70° with reversals at 250, 500
-/// and 750 s) through the binary with `--bank free`: three roll reversals, each
+/// and 750 s) through the binary with the default options (the README's first
+/// command on it; `--bank auto` fits the bank): three roll reversals, each
 /// within 0.2 s (the README's number) and 4 sigma of its time; every segment's
 /// bank within 0.11° of the truth's (the README's), and |L/D| within 1 % (the
 /// first segment, 250 s in the thin air above 75 km where the lift barely acts,
 /// within 4 sigma: its sigma is 2 %).
 #[test]
 fn the_shuttle_like_fixture_is_fitted_with_its_reversals() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("report.json");
-    let o = common::run_in(
-        &common::root(),
-        &[
-            "fixtures/bank/shuttle-like-1hz.csv",
-            "--bank",
-            "free",
-            "--json",
-            out.to_str().unwrap(),
-        ],
+    let (report, truth) = fixture_fit("shuttle-like", &[]);
+    assert_eq!(report["bank"], "free");
+    assert_eq!(
+        report["bank_choice"]["bank_fitted"], true,
+        "{}",
+        report["bank_choice"]
     );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let report = common::json(&out);
-    let truth = common::json(&common::root().join("fixtures/bank/shuttle-like-1hz.truth.json"));
-    let maneuvers = report["maneuvers"].as_array().unwrap();
-    assert_eq!(maneuvers.len(), 3, "{maneuvers:?}");
-    for (m, t) in maneuvers.iter().zip([250.0, 500.0, 750.0]) {
-        let (ts, sigma) = (m["t_s"].as_f64().unwrap(), m["sigma_s"].as_f64().unwrap());
-        assert!(
-            (ts - t).abs() < 0.2 && (ts - t).abs() < 4.0 * sigma,
-            "{ts} ± {sigma} vs {t}"
-        );
-        assert_eq!(m["kind"], "roll_reversal");
-    }
+    assert_reversals(&report, &[250.0, 500.0, 750.0], 0.2);
     let segments = report["segments"].as_array().unwrap();
     let true_segments = truth["segments"].as_array().unwrap();
     assert_eq!(segments.len(), true_segments.len());
@@ -286,6 +339,32 @@ fn the_shuttle_like_fixture_is_fitted_with_its_reversals() {
                 "segment {j}: {ld} vs {ld_true}"
             );
         }
+    }
+}
+
+/// The bundled glide fixture (L/D 2.5, bank ±40° with reversals at 600, 1200 and
+/// 1800 s) with `--bank free` and the default density correction: its fit
+/// stalls with the air's top knots at their bound, and the corrections' restart
+/// (docs/model.md, "Least squares") converges it (exit 0) with three roll
+/// reversals, each within 1 s and 4 sigma of its time (the first, at 92 km where
+/// the lift barely acts, has a sigma of 0.8 s), every segment's |L/D| within 1 %
+/// and its bank within 1° of the truth's.
+#[test]
+fn the_glide_fixture_converges_with_the_density_correction() {
+    let (report, truth) = fixture_fit("glide-reversals", &["--bank", "free"]);
+    assert_reversals(&report, &[600.0, 1200.0, 1800.0], 1.0);
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    for (s, t) in report["segments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(truth["segments"].as_array().unwrap())
+    {
+        assert!((f(s, "bank_deg") - f(t, "bank_deg")).abs() < 1.0, "{s}");
+        assert!(
+            (f(s, "lift_to_drag") / f(t, "lift_to_drag") - 1.0).abs() < 0.01,
+            "{s}"
+        );
     }
 }
 

@@ -5,7 +5,7 @@ mod common;
 
 use std::path::Path;
 
-use reentry_fit::fit::{fit, DensityCorrectionOptions, FitOptions, FitResult};
+use reentry_fit::fit::{fit, BankFit, DensityCorrectionOptions, FitOptions, FitResult};
 use reentry_fit::model::{constants, Aero, Earth, Gravity};
 use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::synthesize;
@@ -87,8 +87,29 @@ fn rotating_inverse_square_track_is_recovered_with_its_own_model() {
         assert!((chi2 - 1.0).abs() < 0.1, "seed {seed}: reduced chi2 {chi2}");
         if seed == 1 {
             // The thesis's model (constant g, no rotation) cannot follow this track:
-            // with the file's sigmas its misfit is plain.
-            let wrong = fit(&track, &FitOptions::default()).unwrap();
+            // with the file's sigmas its misfit is plain. At zero bank: with the
+            // bank left to the data (`--bank auto`), a bank takes up part of the
+            // Coriolis force, and the report warns that it may.
+            let wrong = fit(
+                &track,
+                &FitOptions {
+                    bank: BankFit::Zero,
+                    ..FitOptions::default()
+                },
+            )
+            .unwrap();
+            let auto = fit(&track, &FitOptions::default()).unwrap();
+            let notes = reentry_fit::FitReport::from(&auto).notes;
+            eprintln!(
+                "with --bank auto: chi2/dof {:.1}, bank fitted {:?}",
+                auto.chi2_reduced(),
+                auto.bank_choice.as_ref().map(|c| c.bank_fitted)
+            );
+            assert!(
+                auto.chi2_reduced() > 100.0
+                    && notes.iter().any(|n| n.contains("a bank can stand in for")),
+                "{notes:?}"
+            );
             eprintln!(
                 "reduced chi2: own model {chi2:.3}, thesis model {:.3} with {} switches",
                 wrong.chi2_reduced(),
@@ -257,11 +278,12 @@ fn wgs84_air_and_ground_are_recovered_from_geodetic_positions() {
     )
     .unwrap();
     // The thesis's sphere, reading the geodetic numbers as if they were its own
-    // (the pure model, as the number of docs/measurements.mds).
+    // (the pure model at zero bank, as the numbers of docs/measurements.md).
     let naive = fit(
         &read(Some(Geodetic::Sphere)),
         &FitOptions {
             density_correction: DensityCorrectionOptions::off(),
+            bank: BankFit::Zero,
             ..FitOptions::default()
         },
     )

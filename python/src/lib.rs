@@ -417,11 +417,11 @@ impl Keywords<'_> {
         if let Some(x) = self.f64("mach_knot_spacing")? {
             mc.knot_spacing_ln_mach = x;
         }
-        if let Some(c) = self.choice("bank", &["zero", "free"])? {
-            f.bank = if c == "free" {
-                reentry_fit::fit::BankFit::Free
-            } else {
-                reentry_fit::fit::BankFit::Zero
+        if let Some(c) = self.choice("bank", &["zero", "free", "auto"])? {
+            f.bank = match c.as_str() {
+                "free" => reentry_fit::fit::BankFit::Free,
+                "zero" => reentry_fit::fit::BankFit::Zero,
+                _ => reentry_fit::fit::BankFit::Auto,
             };
         }
         Ok(())

@@ -236,9 +236,11 @@ pub struct FitOptionArgs {
     #[arg(long, value_enum, default_value = "off", help_heading = "Model")]
     mach_correction: OnOffAuto,
     /// Fit each segment's bank with its L/D (free: a vehicle that steers by rolling
-    /// its lift, a maneuver may change the bank), or fly every segment at zero bank
-    /// (zero, the default: the thesis's model).
-    #[arg(long, value_enum, default_value = "zero", help_heading = "Model")]
+    /// its lift, a maneuver may change the bank), fly every segment at zero bank
+    /// (zero: the thesis's model), or let the data decide (auto, the default: zero,
+    /// unless that fit misfits or does not converge; then free too, the lower BIC
+    /// kept).
+    #[arg(long, value_enum, default_value = "auto", help_heading = "Model")]
     bank: BankArg,
     /// Prior sd of the Mach correction's ln factors of CD and of L/D.
     #[arg(long, value_name = "SIGMA", default_value_t = reentry_fit::fit::mach_prior::SIGMA_LN, help_heading = "Model")]
@@ -291,6 +293,8 @@ pub enum BankArg {
     Zero,
     /// Each segment's bank fitted.
     Free,
+    /// Zero, or free when the data call for it.
+    Auto,
 }
 
 /// A switch.
@@ -417,6 +421,7 @@ impl FitOptionArgs {
             bank: match self.bank {
                 BankArg::Zero => reentry_fit::fit::BankFit::Zero,
                 BankArg::Free => reentry_fit::fit::BankFit::Free,
+                BankArg::Auto => reentry_fit::fit::BankFit::Auto,
             },
             ..FitOptions::default()
         })

@@ -32,7 +32,7 @@ use super::guess;
 use super::mach_prior::{track_ln_mach, MachPrior};
 use super::observer::{FitObserver, SolverLogEntry};
 use super::options::{BankFit, FitOptions, SigmaSource};
-use super::params::ModelParams;
+use super::params::{Column, ModelParams};
 use super::profile::{search_side, ChangeInterval, IntervalEnd, Shape, ShapeSource, SwitchProfile};
 use super::result::{Convergence, Covariance, Detection, FitResult, Goodness, Residuals, Work};
 use super::scan::{scan, segment_curve, Candidate, ScanResult};
@@ -289,7 +289,7 @@ impl<'a> Detector<'a> {
         }
         let whole = stopped.is_none();
         let fit = match stopped {
-            None => last.expect("at least one window"),
+            None => self.restart_if_stalled(last.expect("at least one window"))?,
             Some(why) => self.stopped(last, &start, ends[0], why)?,
         };
         let chi2_min = fit.chi2();
@@ -304,6 +304,64 @@ impl<'a> Detector<'a> {
         };
         res.solver_log = std::mem::take(&mut self.solver_log);
         Ok(res)
+    }
+
+    /// The whole track's solution `fit`, or, when it stalled (it did not converge,
+    /// or a driver stopped at a bound), a refit from it with the density and Mach
+    /// corrections at their prior means (zero) if that ends lower. A correction
+    /// driver pushed to its bound while the schedule still lacked its maneuvers
+    /// can hold the solver there after they are found (a glide whose reversals
+    /// the air's top knots had stood in for: 489 iterations and a cost above the
+    /// fit without the correction); a restart of those drivers alone costs one run
+    /// and changes no fit that converged free of its bounds.
+    fn restart_if_stalled(&mut self, fit: WindowFit) -> Result<WindowFit, Error> {
+        if fit.converged && fit.at_bound.is_empty() {
+            return Ok(fit);
+        }
+        let mut p = fit.params.clone();
+        let corrections: Vec<usize> = (0..p.n_columns())
+            .filter(|&c| {
+                matches!(
+                    p.column(c),
+                    Column::Density(_) | Column::MachCd(_) | Column::MachLd(_)
+                )
+            })
+            .collect();
+        if corrections.iter().all(|&c| p.get(c) == 0.0) {
+            return Ok(fit);
+        }
+        for c in corrections {
+            p.set(c, 0.0);
+        }
+        log::info!(
+            "  stalled ({}; at a bound: {:?}): the corrections restarted from zero",
+            fit.termination,
+            fit.at_bound
+        );
+        let n = self.obs().len();
+        let held = RunOptions {
+            hold_corrections: true,
+            ..RunOptions::default()
+        };
+        let again = match self
+            .fit(n, &p, held)
+            .and_then(|f| self.fit(n, &f.params, RunOptions::default()))
+        {
+            Ok(f) => f,
+            Err(Error::Fit(_)) => return Ok(fit),
+            Err(e) => return Err(e),
+        };
+        log::info!(
+            "  restart: cost {:.3} against {:.3}, converged {}",
+            again.chi2(),
+            fit.chi2(),
+            again.converged
+        );
+        Ok(if again.chi2() < fit.chi2() {
+            again
+        } else {
+            fit
+        })
     }
 
     /// The profile-likelihood interval of every detected switch time (fit::profile)
@@ -1095,6 +1153,7 @@ impl<'a> Detector<'a> {
             density_prior: model.density_prior.clone(),
             mach_prior: model.mach_prior.clone(),
             mach_choice: None,
+            bank_choice: None,
             epoch_utc: self.track.epoch_utc.clone(),
             measurements: describe_measurements(self.track),
             options: self.solver.opts.clone(),

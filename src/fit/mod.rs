@@ -4,6 +4,7 @@
 
 pub mod aero;
 pub mod air;
+pub mod bank_choice;
 pub mod budget;
 pub mod density_prior;
 pub mod detector;

@@ -231,13 +231,17 @@ pub enum SigmaSource {
 #[serde(rename_all = "snake_case")]
 pub enum BankFit {
     /// Every segment flies at zero bank, the lift in the vertical plane (the
-    /// thesis's model, the default).
-    #[default]
+    /// thesis's model).
     Zero,
     /// Each segment's bank is fitted with its L/D (the lift vector's vertical and
     /// lateral components, `fit::params`), and a maneuver may change it: a step
     /// has three coefficients.
     Free,
+    /// Zero, unless that fit misfits or does not converge: then Free too, the one
+    /// with the lower BIC kept (`fit::bank_choice`; the default). A result's
+    /// options hold the model it kept.
+    #[default]
+    Auto,
 }
 
 /// How to fit. Each field is set by the command-line option named in its doc.
@@ -308,7 +312,7 @@ impl Default for FitOptions {
             min_side_points: 5,
             density_correction: DensityCorrectionOptions::default(),
             mach_correction: MachCorrectionOptions::default(),
-            bank: BankFit::Zero,
+            bank: BankFit::Auto,
             work_limit: crate::fit::budget::WorkLimit::default(),
         }
     }

@@ -343,6 +343,8 @@ pub struct FitReport {
     pub heading_rate: String,
     /// Whether each segment's bank was fitted ("free") or held at zero ("zero").
     pub bank: super::options::BankFit,
+    /// With `--bank auto` (the default): the fits compared and which was kept, why.
+    pub bank_choice: Option<super::bank_choice::BankChoice>,
     /// The models the track was fitted with.
     pub model: ModelReport,
     /// The air: base model, the density correction and what the fit made of it.
@@ -511,7 +513,7 @@ fn rms_km(res: &FitResult) -> f64 {
 /// How far χ²/dof may be from 1 before the fit says so: 5 standard deviations of
 /// χ²/dof for `dof` degrees of freedom (√(2/dof)), and at least 0.1 (a model that
 /// is 5 % off in its sigmas is no news).
-fn chi2_tolerance(dof: usize) -> f64 {
+pub(crate) fn chi2_tolerance(dof: usize) -> f64 {
     (5.0 * (2.0 / dof.max(1) as f64).sqrt()).max(0.1)
 }
 
@@ -552,6 +554,13 @@ fn notes(res: &FitResult, rms_km: f64, max_maneuvers: usize) -> Vec<String> {
                 ""
             }
         ));
+        // A lateral force the model lacks (the Earth's rotation, a wrong datum)
+        // is taken up in part by a bank: --bank auto keeps the better misfit.
+        if res.bank_choice.as_ref().is_some_and(|c| c.bank_fitted) {
+            notes.push(format!(
+                "WARNING: --bank auto fitted the bank because the fit at zero bank misfit or did not converge, and the fit with it still misfits (chi2/dof {chi2r:.3}): a bank can stand in for a lateral force the model lacks (the Earth's rotation, a wrong datum), so the banks reported may be that and not the vehicle's."
+            ));
+        }
     }
     let cov = &res.covariance;
     if cov.jacobian_rank < res.free.len() {
@@ -743,6 +752,7 @@ impl From<&FitResult> for FitReport {
             } else {
                 super::options::BankFit::Zero
             },
+            bank_choice: res.bank_choice.clone(),
             model: ModelReport::of(&res.propagator.earth),
             atmosphere: super::air::AtmosphereReport::of(res),
             aerodynamics: super::aero::AerodynamicsReport::of(res),
@@ -863,6 +873,18 @@ impl FitReport {
             );
         }
         let _ = writeln!(*s, "  measurements: {}", self.measurements);
+        if let Some(c) = self.bank_choice.as_ref().filter(|c| c.free.is_some()) {
+            let _ = writeln!(
+                *s,
+                "  bank auto: kept the fit {} ({})",
+                if c.bank_fitted {
+                    "with the bank fitted"
+                } else {
+                    "at zero bank"
+                },
+                c.reason
+            );
+        }
         let _ = writeln!(*s, "  {}", self.atmosphere.summary_line());
         if let Some(line) = self.aerodynamics.summary_line() {
             let _ = writeln!(*s, "  {line}");

@@ -214,6 +214,8 @@ pub struct FitResult {
     pub mach_prior: Option<super::mach_prior::MachPrior>,
     /// With `--mach-correction auto`: the two fits' comparison that chose this one.
     pub mach_choice: Option<super::mach_choice::MachChoice>,
+    /// What `--bank auto` compared and chose (None with the bank given).
+    pub bank_choice: Option<super::bank_choice::BankChoice>,
     /// UTC of t = 0 when the track gave UTC times.
     pub epoch_utc: Option<String>,
     /// What was measured, in words.

@@ -1,7 +1,7 @@
 //! [`fit`]: the one entry point of a fit, where the fits it is made of are
 //! composed (docs/model.md, "The estimator").
 //!
-//! A fit of a track is one [`Detector`] run, or two when a run needs another's
+//! A fit of a track is one [`Detector`] run, or more when a run needs another's
 //! result first:
 //!
 //! - **The sigma's estimate.** A position track without sigmas (none in the file,
@@ -13,6 +13,10 @@
 //! - **The Mach choice** (`--mach-correction auto`, `fit::mach_choice`): the fit
 //!   without the Mach correction and, when it finds maneuvers, the fit with it, the
 //!   one with the lower BIC kept.
+//! - **The bank choice** (`--bank auto`, the default, `fit::bank_choice`): the fit
+//!   at zero bank and, when it misfits or does not converge, the fit with the
+//!   bank, the one with the lower BIC kept (each of them a Mach choice when that
+//!   is asked for too).
 //!
 //! Both share one work limit (the second fit gets what the first left) and add
 //! their work to the kept result's. Nothing here is called back by what it
@@ -21,11 +25,14 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use super::bank_choice::{why_try_the_bank, BankChoice};
 use super::budget::WorkLimit;
 use super::detector::Detector;
 use super::mach_choice::{ChoiceFit, MachChoice};
 use super::observer::FitObserver;
-use super::options::{DensityCorrectionOptions, FitOptions, MachCorrectionOptions, SigmaSource};
+use super::options::{
+    BankFit, DensityCorrectionOptions, FitOptions, Fixed, MachCorrectionOptions, SigmaSource,
+};
 use super::result::{FitResult, Work};
 use crate::error::Error;
 use crate::model::{AltitudeDatum, HeadingRate};
@@ -81,15 +88,104 @@ pub fn fit_observed(
             Geodetic::Wgs84 => AltitudeDatum::Wgs84,
         };
     }
-    let mut result = if opts.mach_correction.auto {
-        choosing_mach(track, &opts, observer)?
+    let mut result = if opts.bank == BankFit::Auto {
+        choosing_bank(track, &opts, observer)?
     } else {
-        with_sigma(track, &opts, observer)?
+        one_model(track, &opts, observer)?
     };
     result.notes = notes(track, &opts);
     result.notes.extend(heading_note);
+    // The model kept: the detector's.
+    opts.bank = result.options.bank;
     result.options = opts;
     Ok(result)
+}
+
+/// The fit of one bank model: with the Mach correction chosen, or with the
+/// sigma's estimate when the track needs one.
+fn one_model(
+    track: &Track,
+    opts: &FitOptions,
+    observer: Option<Arc<dyn FitObserver>>,
+) -> Result<FitResult, Error> {
+    if opts.mach_correction.auto {
+        choosing_mach(track, opts, observer)
+    } else {
+        with_sigma(track, opts, observer)
+    }
+}
+
+/// `--bank auto`: the fit at zero bank and, when it misfits or does not
+/// converge, the fit with the bank, with one work limit; the one
+/// `BankChoice::decide` keeps, with the work of both.
+fn choosing_bank(
+    track: &Track,
+    opts: &FitOptions,
+    observer: Option<Arc<dyn FitObserver>>,
+) -> Result<FitResult, Error> {
+    let started = Instant::now();
+    let with_bank = |bank: BankFit, work_limit: WorkLimit| FitOptions {
+        bank,
+        work_limit,
+        ..opts.clone()
+    };
+    let mut zero = one_model(
+        track,
+        &with_bank(BankFit::Zero, opts.work_limit),
+        observer.clone(),
+    )?;
+    let at_zero = choice_fit(&zero);
+    let why = why_try_the_bank(
+        zero.converged(),
+        zero.chi2_reduced(),
+        super::report::chi2_tolerance(zero.goodness.dof),
+        zero.goodness.sigma_source == SigmaSource::Estimated,
+    );
+    let held = opts.fixed.iter().any(|f| matches!(f, Fixed::LiftToDrag(_)));
+    let skip = match (&why, held) {
+        (None, _) => Some("the fit at zero bank fits the track".to_string()),
+        (Some(w), true) => Some(format!(
+            "{w}, but --fix lift_to_drag holds the lift in the vertical plane"
+        )),
+        (Some(_), false) => None,
+    };
+    if let Some(reason) = skip {
+        zero.bank_choice = Some(BankChoice::zero_only(at_zero, &reason));
+        return Ok(zero);
+    }
+    let why = why.unwrap_or_default();
+    let Some(share) = remaining(opts.work_limit, zero.work.integrations, started) else {
+        zero.bank_choice = Some(BankChoice::zero_only(
+            at_zero,
+            &format!("{why}, but no work is left for the fit with the bank"),
+        ));
+        return Ok(zero);
+    };
+    let free = match one_model(track, &with_bank(BankFit::Free, share), observer) {
+        Ok(f) => f,
+        Err(e) => {
+            zero.bank_choice = Some(BankChoice::zero_only(
+                at_zero,
+                &format!("{why}, but the fit with the bank failed: {e}"),
+            ));
+            return Ok(zero);
+        }
+    };
+    let choice = BankChoice::decide(
+        &why,
+        at_zero,
+        zero.converged(),
+        choice_fit(&free),
+        free.converged(),
+    );
+    let (mut kept, other) = if choice.bank_fitted {
+        (free, zero)
+    } else {
+        (zero, free)
+    };
+    add_work(&mut kept.work, other.work);
+    kept.bank_choice = Some(choice);
+    Ok(kept)
 }
 
 /// What the fit's report says of the track beyond the fit itself: its datum and
