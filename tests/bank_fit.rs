@@ -547,3 +547,54 @@ fn a_lift_step_and_a_reversal_through_nrlmsis_air_are_found() {
         }
     }
 }
+
+/// The step model's limit on rolls that take time, measured (ignored: about 2
+/// minutes; `cargo test --release --test bank_fit -- --ignored`): a +30 → −30°
+/// reversal at 900 s at 5, 10 and 15°/s, 40 seeds each, the default fit. The
+/// switch lands after the roll's midpoint by a median of 0.70, 0.41 and 0.30 s
+/// (about 7 % of the roll's duration), against sigmas of about 0.1 s: the 95 %
+/// interval, which assumes a step, holds the midpoint in 0, 3 and 12 of the
+/// fits with one maneuver, and a slow roll adds a false lift or drag change in 11
+/// (5°/s) and 4 (15°/s) of 40. docs/model.md ("Finite rolls") and the report's
+/// note state these numbers; this test fails when the fit flies rolls and they
+/// change.
+#[test]
+#[ignore]
+fn a_finite_roll_biases_the_step_model_as_documented() {
+    // (rate, median miss s, most intervals holding the midpoint, most seeds with
+    // more than one maneuver)
+    for (rate, median_s, covered_max, extra_max) in
+        [(5.0, 0.70, 2, 15), (10.0, 0.41, 6, 3), (15.0, 0.30, 16, 8)]
+    {
+        let t = truth(30.0, &[(900.0, -30.0)], Some(rate));
+        let fitted = fits(&t, 0..40, &FitOptions::default());
+        let mut misses = Vec::new();
+        let (mut covered, mut extra) = (0, 0);
+        for r in &fitted {
+            assert!(r.converged, "{rate}: {}", r.termination);
+            let m = &r.report.maneuvers;
+            if m.len() != 1 {
+                extra += 1;
+                continue;
+            }
+            misses.push(m[0].t_s - 900.0);
+            if m[0]
+                .interval_95_s
+                .is_some_and(|[lo, hi]| lo <= 900.0 && 900.0 <= hi)
+            {
+                covered += 1;
+            }
+        }
+        misses.sort_by(f64::total_cmp);
+        let median = misses[misses.len() / 2];
+        eprintln!(
+            "{rate} deg/s: median miss {median:+.3} s, 95 % holds the midpoint {covered}/{}, more maneuvers in {extra}/40",
+            misses.len()
+        );
+        assert!((median - median_s).abs() < 0.1, "{rate}: median {median}");
+        assert!(
+            covered <= covered_max && extra <= extra_max,
+            "{rate}: {covered}, {extra}"
+        );
+    }
+}

@@ -522,6 +522,18 @@ fn chi2_far_from_one(chi2r: f64, dof: usize) -> bool {
     !((chi2r - 1.0).abs() <= chi2_tolerance(dof))
 }
 
+/// The step model's limit on a bank change (docs/model.md, "Finite rolls"), when
+/// the maneuvers have one: measured by `tests/bank_fit.rs`
+/// (`a_finite_roll_biases_the_step_model_as_documented`).
+fn roll_note(maneuvers: &[ManeuverReport]) -> Option<String> {
+    maneuvers
+        .iter()
+        .any(|m| matches!(m.kind, Some(ManeuverKind::RollReversal | ManeuverKind::BankChange)))
+        .then(|| {
+            "Bank changes are fitted as instantaneous steps. A roll that takes time is found just after its midpoint (a ±30° reversal: +0.30, +0.41 and +0.70 s at 15, 10 and 5°/s, about 7 % of the roll's duration), and the switch time's sigma and 95 % interval, which assume a step, do not include that: they held the midpoint in 12 of 36, 3 of 40 and 0 of 29 such fits. A slow roll may also add a false lift or drag change 5 to 40 s after it (11 of 40 at 5°/s).".to_string()
+        })
+}
+
 /// What the analyst should know about this fit.
 fn notes(res: &FitResult, rms_km: f64, max_maneuvers: usize) -> Vec<String> {
     let p = &res.params;
@@ -706,13 +718,15 @@ impl From<&FitResult> for FitReport {
         let segments = segments(res);
         let rms_km = rms_km(res);
         let g = &res.goodness;
+        let maneuvers = maneuvers(res, &segments);
+        let rolls = roll_note(&maneuvers);
         FitReport {
             tool: format!("reentry-fit {}", env!("CARGO_PKG_VERSION")),
             track_file: res.track_file.clone(),
             measurements: res.measurements.clone(),
             epoch_utc: res.epoch_utc.clone(),
             converged: res.converged(),
-            maneuvers: maneuvers(res, &segments),
+            maneuvers,
             segments,
             initial_state: initial_state(res),
             fit: FitStats {
@@ -769,6 +783,7 @@ impl From<&FitResult> for FitReport {
                 .collect(),
             notes: notes(res, rms_km, opts.max_maneuvers)
                 .into_iter()
+                .chain(rolls)
                 .chain(res.notes.iter().cloned())
                 .collect(),
         }
