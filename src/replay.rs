@@ -307,8 +307,9 @@ fn flown_path(
         ("dynamic_pressure_kpa", |s| Some(s.q_pa * 1e-3)),
     ];
     field_series(rec, "plots/flight", states, &series)?;
-    // The bank flown (a simulation's rolls among it), when it is not zero all along.
-    if states.iter().any(|(_, s)| s.bank_deg != 0.0) {
+    // The bank flown by a simulation or a truth (its rolls among it), when it is
+    // not zero all along (a fit's is `/fit/bank`'s).
+    if state_prefix != "/fit" && states.iter().any(|(_, s)| s.bank_deg != 0.0) {
         let flown: [Field<crate::messages::State>; 1] = [("flown_deg", |s| Some(s.bank_deg))];
         field_series(rec, "plots/bank", states, &flown)?;
     }

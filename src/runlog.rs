@@ -409,7 +409,7 @@ fn aero_messages(res: &FitResult) -> Vec<crate::messages::AeroFactor> {
 /// One `reentry.Bank` per second of the fitted flight, from the report's
 /// segments (none with the bank held at zero).
 fn bank_messages(res: &FitResult, report: &FitReport) -> Vec<crate::messages::Bank> {
-    if res.options.bank != crate::fit::BankFit::Free {
+    if !res.params.lateral {
         return Vec::new();
     }
     let (t0, t1) = (res.params.t0_s, res.run.t_end());

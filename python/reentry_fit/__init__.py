@@ -15,7 +15,8 @@ Every keyword option is the command line's option of the same name, ``_`` for
 ``-``, with a Python value: ``sigma_km=0.05`` is ``--sigma-km 0.05``;
 ``predict_impact=True``; ``switch=[400, 800]``; ``fix={"cd": 1.3}``;
 ``site=(28, -134, 0)``; ``density_correction=False`` (or ``"off"``);
-``atmosphere="us76"``. They are read into the library's own options (no command
+``atmosphere="us76"``; ``bank="free"`` (``"auto"``, the default, fits the bank
+only when the zero-bank fit misfits; ``"zero"`` never). They are read into the library's own options (no command
 line in between): an unknown keyword raises ``TypeError``, as a Python function's
 would.
 

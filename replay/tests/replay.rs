@@ -264,8 +264,9 @@ fn replay_names_a_channel_it_cannot_read_and_converts_the_others() {
 }
 
 /// A fit with the bank fitted replays its bank: the fitted bank and its 95 %
-/// band one row a second, the bank flown one row per fitted state, and each
-/// maneuver's log line with its bank.
+/// band one row a second and each maneuver's log line with its bank; a
+/// simulation's log, the bank it flew, one row per state (a fit's flown bank is
+/// its fitted one, not drawn twice).
 #[test]
 fn replay_draws_the_fitted_bank() {
     let dir = tempfile::tempdir().unwrap();
@@ -290,8 +291,11 @@ fn replay_draws_the_fitted_bank() {
         .lines()
         .count() as u64
         - 1;
-    let (_, flown) = rrd_rows(&rrd, "/plots/bank/flown_deg");
-    assert_eq!(flown, states, "one flown bank per fitted state");
+    let (paths, _) = rrd_rows(&rrd, "/plots/bank/fitted_deg");
+    assert!(
+        !paths.iter().any(|p| p == "/plots/bank/flown_deg"),
+        "{paths:?}"
+    );
     for e in ["fitted_deg", "fitted_lo_95_deg", "fitted_hi_95_deg"] {
         let (_, rows) = rrd_rows(&rrd, &format!("/plots/bank/{e}"));
         assert!(
@@ -300,6 +304,25 @@ fn replay_draws_the_fitted_bank() {
         );
     }
     assert_eq!(rrd_rows(&rrd, "/log/maneuvers").1, 3);
+    let scenario = root().join("data/scenarios/shuttle-like.toml");
+    let sim = dir.path().join("sim.mcap");
+    let sim_csv = dir.path().join("sim.csv");
+    assert_eq!(
+        reentry_fit(&[
+            "simulate",
+            path_str(&scenario),
+            "--out",
+            path_str(&sim_csv),
+            "--log",
+            path_str(&sim)
+        ]),
+        0
+    );
+    let o = bin(dir.path(), &["replay", "sim.mcap"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = std::fs::read_to_string(&sim_csv).unwrap().lines().count() as u64 - 1;
+    let (_, flown) = rrd_rows(&dir.path().join("sim.rrd"), "/plots/bank/flown_deg");
+    assert_eq!(flown, rows, "one flown bank per simulated state");
 }
 
 /// A log of the previous version (hand-typed schemas; `velocity_enu_m_s` on the

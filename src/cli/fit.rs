@@ -238,8 +238,9 @@ pub struct FitOptionArgs {
     /// Fit each segment's bank with its L/D (free: a vehicle that steers by rolling
     /// its lift, a maneuver may change the bank), fly every segment at zero bank
     /// (zero: the thesis's model), or let the data decide (auto, the default: zero,
-    /// unless that fit misfits or does not converge; then free too, the lower BIC
-    /// kept).
+    /// unless that fit misfits (chi2/dof above 1 + max(0.1, 5 sqrt(2/dof)) with
+    /// the sigmas given), does not converge, or the sigma is estimated; then free
+    /// too, the one that converged or the lower BIC kept).
     #[arg(long, value_enum, default_value = "auto", help_heading = "Model")]
     bank: BankArg,
     /// Prior sd of the Mach correction's ln factors of CD and of L/D.

@@ -8,11 +8,15 @@
 //! degrees of freedom instead of 3. So the track is fitted at zero bank first;
 //! when that fit did not converge, or its χ²/dof is above 1 by more than the
 //! report's tolerance (5 standard deviations of χ²/dof, at least 0.1: a misfit
-//! the sigmas cannot explain; this test is void when the sigma is estimated from
-//! the residuals), it is fitted with the bank free too, and the fit with the lower
-//! Bayesian information criterion is kept (`mach_choice::ChoiceFit`: χ² at the
-//! common weights plus k ln n), a fit that converged before one that did not. A
-//! track fitted well at zero bank is fitted exactly as `--bank zero` fits it.
+//! the sigmas cannot explain), or the sigma is estimated from the residuals (a
+//! misfit then cannot show), it is fitted with the bank free too, and a fit that
+//! converged is kept before one that did not, else the one with the lower
+//! Bayesian information criterion (`mach_choice::ChoiceFit`: χ² plus k ln n), the
+//! χ² of both at one common scale: the zero-bank fit's misfit per degree of
+//! freedom when it is above 1 (understated sigmas would otherwise shrink the
+//! drivers' penalty), and with an estimated sigma the residuals' sum of squares
+//! over the zero-bank fit's per degree of freedom. A track fitted well at zero bank
+//! with its sigmas given is fitted exactly as `--bank zero` fits it.
 //!
 //! The fits are run by `fit::run`; this module only decides.
 
@@ -25,6 +29,9 @@ use super::mach_choice::ChoiceFit;
 pub struct BankChoice {
     /// Whether the kept fit has the bank fitted.
     pub bank_fitted: bool,
+    /// Whether the fit at zero bank called for the one with the bank (whether or
+    /// not that one could be run).
+    pub tried: bool,
     /// The fit at zero bank.
     pub zero: ChoiceFit,
     /// The fit with the bank fitted (null when it was not run).
@@ -44,23 +51,48 @@ pub fn why_try_the_bank(
     sigma_estimated: bool,
 ) -> Option<String> {
     if !converged {
-        return Some("the fit at zero bank did not converge".into());
+        return Some("the zero-bank fit did not converge".into());
+    }
+    if sigma_estimated {
+        return Some("the sigma is estimated, so a misfit cannot show".into());
     }
     // NaN (no dof) is no misfit.
-    if !sigma_estimated && chi2_reduced > 1.0 + tolerance {
+    if chi2_reduced > 1.0 + tolerance {
         return Some(format!(
-            "the fit at zero bank misfits: chi2/dof {chi2_reduced:.3}, above 1 by more than {tolerance:.3}"
+            "the zero-bank fit misfits (chi2/dof {chi2_reduced:.3}, above 1 + {tolerance:.2})"
         ));
     }
     None
 }
 
+/// A BIC for the summary: 1 decimal, or 4 significant digits past a million.
+fn bic_text(b: f64) -> String {
+    if b.abs() < 1e6 {
+        format!("{b:.1}")
+    } else {
+        format!("{b:.3e}")
+    }
+}
+
 impl BankChoice {
-    /// The fit at zero bank kept, for `reason` (the one with the bank not run).
-    pub fn zero_only(zero: ChoiceFit, reason: &str) -> Self {
+    /// The fit at zero bank kept, for `reason` (the one with the bank not run),
+    /// `tried` when it called for it.
+    pub fn zero_only(zero: ChoiceFit, tried: bool, reason: &str) -> Self {
         BankChoice {
             bank_fitted: false,
+            tried,
             zero,
+            free: None,
+            reason: reason.into(),
+        }
+    }
+
+    /// The fit with the bank kept, the zero-bank fit having failed for `reason`.
+    pub fn free_only(reason: &str) -> Self {
+        BankChoice {
+            bank_fitted: true,
+            tried: true,
+            zero: ChoiceFit::new(0, 0, f64::NAN, 2),
             free: None,
             reason: reason.into(),
         }
@@ -81,20 +113,29 @@ impl BankChoice {
         } else {
             free.bic < zero.bic
         };
-        let converged = |c: bool| if c { "" } else { ", did not converge" };
+        let side = |c: &ChoiceFit, converged: bool| {
+            format!(
+                "{} {}, {} drivers{}",
+                c.maneuvers,
+                if c.maneuvers == 1 {
+                    "maneuver"
+                } else {
+                    "maneuvers"
+                },
+                c.free_parameters,
+                if converged { "" } else { ", not converged" }
+            )
+        };
         let reason = format!(
-            "{why}: BIC {:.1} with the bank fitted ({} maneuvers, {} drivers{}) against {:.1} at zero bank ({} maneuvers, {} drivers{})",
-            free.bic,
-            free.maneuvers,
-            free.free_parameters,
-            converged(free_converged),
-            zero.bic,
-            zero.maneuvers,
-            zero.free_parameters,
-            converged(zero_converged),
+            "{why}; BIC {} with the bank ({}) against {} at zero bank ({})",
+            bic_text(free.bic),
+            side(&free, free_converged),
+            bic_text(zero.bic),
+            side(&zero, zero_converged),
         );
         BankChoice {
             bank_fitted: take_free,
+            tried: true,
             zero,
             free: Some(free),
             reason,
@@ -124,7 +165,7 @@ mod tests {
         assert!(why_try_the_bank(true, 1.09, 0.1, false).is_none());
         // Overstated sigmas are no misfit; an estimated sigma tests nothing.
         assert!(why_try_the_bank(true, 0.2, 0.1, false).is_none());
-        assert!(why_try_the_bank(true, 50.0, 0.1, true).is_none());
+        assert!(why_try_the_bank(true, 1.0, 0.1, true).is_some());
         assert!(why_try_the_bank(true, f64::NAN, 0.1, false).is_none());
     }
 }

@@ -357,11 +357,12 @@ impl<'a> Detector<'a> {
             fit.chi2(),
             again.converged
         );
-        Ok(if again.chi2() < fit.chi2() {
-            again
-        } else {
-            fit
-        })
+        // A run that converged free of its bounds before one that did not, then
+        // the lower cost.
+        let rank = |f: &WindowFit| (f.converged, f.at_bound.is_empty());
+        let better =
+            rank(&again) > rank(&fit) || (rank(&again) == rank(&fit) && again.chi2() < fit.chi2());
+        Ok(if better { again } else { fit })
     }
 
     /// The profile-likelihood interval of every detected switch time (fit::profile)

@@ -237,9 +237,10 @@ pub enum BankFit {
     /// lateral components, `fit::params`), and a maneuver may change it: a step
     /// has three coefficients.
     Free,
-    /// Zero, unless that fit misfits or does not converge: then Free too, the one
-    /// with the lower BIC kept (`fit::bank_choice`; the default). A result's
-    /// options hold the model it kept.
+    /// Zero, unless that fit misfits or does not converge (or the sigma is
+    /// estimated, so that a misfit cannot show): then Free too, the better kept
+    /// (`fit::bank_choice`; the default). A result's options stay `Auto`; the
+    /// model kept is its `params.lateral`.
     #[default]
     Auto,
 }

@@ -497,6 +497,13 @@ fn initial_state(res: &FitResult) -> StateReport {
 /// RMS of the position residuals over all axes and the points the fit kept (not
 /// the edited outliers) (km).
 fn rms_km(res: &FitResult) -> f64 {
+    let (sum, n) = position_sum_of_squares(res);
+    (sum / n.max(1) as f64).sqrt()
+}
+
+/// The sum of the squared position residuals (km²) over all axes and the points
+/// the fit kept, and how many values it sums.
+pub(crate) fn position_sum_of_squares(res: &FitResult) -> (f64, usize) {
     let edited = res.residuals.edited_mask();
     let kept: Vec<&[f64; 3]> = res
         .residuals
@@ -506,8 +513,10 @@ fn rms_km(res: &FitResult) -> f64 {
         .filter(|(_, &e)| !e)
         .map(|(r, _)| r)
         .collect();
-    (kept.iter().copied().flatten().map(|v| v * v).sum::<f64>() / (3 * kept.len()).max(1) as f64)
-        .sqrt()
+    (
+        kept.iter().copied().flatten().map(|v| v * v).sum::<f64>(),
+        3 * kept.len(),
+    )
 }
 
 /// How far χ²/dof may be from 1 before the fit says so: 5 standard deviations of
@@ -530,7 +539,7 @@ fn roll_note(maneuvers: &[ManeuverReport]) -> Option<String> {
         .iter()
         .any(|m| matches!(m.kind, Some(ManeuverKind::RollReversal | ManeuverKind::BankChange)))
         .then(|| {
-            "Bank changes are fitted as instantaneous steps. A roll that takes time is found just after its midpoint (a ±30° reversal: +0.30, +0.41 and +0.70 s at 15, 10 and 5°/s, about 7 % of the roll's duration), and the switch time's sigma and 95 % interval, which assume a step, do not include that: they held the midpoint in 12 of 36, 3 of 40 and 0 of 29 such fits. A slow roll may also add a false lift or drag change 5 to 40 s after it (11 of 40 at 5°/s).".to_string()
+            "Bank changes are fitted as steps: a roll that takes time is found 6 to 8 % of its duration after its midpoint, outside the switch time's sigma and 95 % interval (a 60 deg reversal at 10 deg/s: +0.41 s, its interval holding the midpoint in 3 of 40), and a slow one may add a false lift or drag change after it (docs/model.md, \"Finite rolls\").".to_string()
         })
 }
 
@@ -568,9 +577,11 @@ fn notes(res: &FitResult, rms_km: f64, max_maneuvers: usize) -> Vec<String> {
         ));
         // A lateral force the model lacks (the Earth's rotation, a wrong datum)
         // is taken up in part by a bank: --bank auto keeps the better misfit.
-        if res.bank_choice.as_ref().is_some_and(|c| c.bank_fitted) {
+        if chi2r > 1.0 + chi2_tolerance(g.dof)
+            && res.bank_choice.as_ref().is_some_and(|c| c.bank_fitted)
+        {
             notes.push(format!(
-                "WARNING: --bank auto fitted the bank because the fit at zero bank misfit or did not converge, and the fit with it still misfits (chi2/dof {chi2r:.3}): a bank can stand in for a lateral force the model lacks (the Earth's rotation, a wrong datum), so the banks reported may be that and not the vehicle's."
+                "WARNING: --bank auto fitted the bank, and the fit with it still misfits (chi2/dof {chi2r:.3}): a bank can stand in for a lateral force the model lacks (the Earth's rotation, a wrong datum), so the banks reported may be that and not the vehicle's."
             ));
         }
     }
@@ -888,14 +899,14 @@ impl FitReport {
             );
         }
         let _ = writeln!(*s, "  measurements: {}", self.measurements);
-        if let Some(c) = self.bank_choice.as_ref().filter(|c| c.free.is_some()) {
+        if let Some(c) = self.bank_choice.as_ref().filter(|c| c.tried) {
             let _ = writeln!(
                 *s,
-                "  bank auto: kept the fit {} ({})",
+                "  bank auto: {}: {}",
                 if c.bank_fitted {
-                    "with the bank fitted"
+                    "bank fitted"
                 } else {
-                    "at zero bank"
+                    "zero bank kept"
                 },
                 c.reason
             );

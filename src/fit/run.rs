@@ -95,8 +95,8 @@ pub fn fit_observed(
     };
     result.notes = notes(track, &opts);
     result.notes.extend(heading_note);
-    // The model kept: the detector's.
-    opts.bank = result.options.bank;
+    // The options as given (`auto` stays auto: the model kept is
+    // `params.lateral`, and `bank_choice` says why).
     result.options = opts;
     Ok(result)
 }
@@ -115,9 +115,9 @@ fn one_model(
     }
 }
 
-/// `--bank auto`: the fit at zero bank and, when it misfits or does not
-/// converge, the fit with the bank, with one work limit; the one
-/// `BankChoice::decide` keeps, with the work of both.
+/// `--bank auto`: the fit at zero bank and, when it misfits, does not converge
+/// or cannot tell (an estimated sigma), the fit with the bank, with one work
+/// limit; the one `BankChoice::decide` keeps, with the work of both.
 fn choosing_bank(
     track: &Track,
     opts: &FitOptions,
@@ -129,53 +129,84 @@ fn choosing_bank(
         work_limit,
         ..opts.clone()
     };
-    let mut zero = one_model(
+    let held = opts.fixed.iter().any(|f| matches!(f, Fixed::LiftToDrag(_)));
+    let mut zero = match one_model(
         track,
         &with_bank(BankFit::Zero, opts.work_limit),
         observer.clone(),
-    )?;
-    let at_zero = choice_fit(&zero);
-    let why = why_try_the_bank(
+    ) {
+        Ok(z) => z,
+        // A zero-bank fit that fails inside (a start that cannot be flown, a
+        // sigma that cannot be estimated) leaves the fit with the bank.
+        Err(Error::Fit(why)) if !held => {
+            let mut free = one_model(track, &with_bank(BankFit::Free, opts.work_limit), observer)?;
+            free.bank_choice = Some(BankChoice::free_only(&format!(
+                "the zero-bank fit failed: {why}"
+            )));
+            return Ok(free);
+        }
+        Err(e) => return Err(e),
+    };
+    let estimated = zero.goodness.sigma_source == SigmaSource::Estimated;
+    let at_zero = bank_choice_fit(&zero, None, estimated);
+    let Some(why) = why_try_the_bank(
         zero.converged(),
         zero.chi2_reduced(),
         super::report::chi2_tolerance(zero.goodness.dof),
-        zero.goodness.sigma_source == SigmaSource::Estimated,
-    );
-    let held = opts.fixed.iter().any(|f| matches!(f, Fixed::LiftToDrag(_)));
-    let skip = match (&why, held) {
-        (None, _) => Some("the fit at zero bank fits the track".to_string()),
-        (Some(w), true) => Some(format!(
-            "{w}, but --fix lift_to_drag holds the lift in the vertical plane"
-        )),
-        (Some(_), false) => None,
-    };
-    if let Some(reason) = skip {
-        zero.bank_choice = Some(BankChoice::zero_only(at_zero, &reason));
-        return Ok(zero);
-    }
-    let why = why.unwrap_or_default();
-    let Some(share) = remaining(opts.work_limit, zero.work.integrations, started) else {
+        estimated,
+    ) else {
         zero.bank_choice = Some(BankChoice::zero_only(
             at_zero,
-            &format!("{why}, but no work is left for the fit with the bank"),
+            false,
+            "the zero-bank fit fits the track",
         ));
         return Ok(zero);
     };
-    let free = match one_model(track, &with_bank(BankFit::Free, share), observer) {
+    let skip = if held {
+        Some(format!(
+            "{why}, but --fix lift_to_drag holds the lift in the vertical plane"
+        ))
+    } else {
+        None
+    };
+    let share = remaining(opts.work_limit, zero.work.integrations, started);
+    let skip = skip.or_else(|| {
+        share
+            .is_none()
+            .then(|| format!("{why}, but no work is left for the fit with the bank (--max-work)"))
+    });
+    if let Some(reason) = skip {
+        zero.bank_choice = Some(BankChoice::zero_only(at_zero, true, &reason));
+        return Ok(zero);
+    }
+    let share = share.expect("checked above");
+    let mut free = match one_model(track, &with_bank(BankFit::Free, share), observer) {
         Ok(f) => f,
         Err(e) => {
             zero.bank_choice = Some(BankChoice::zero_only(
                 at_zero,
+                true,
                 &format!("{why}, but the fit with the bank failed: {e}"),
             ));
             return Ok(zero);
         }
     };
+    // A stop by the limit names the user's limit, not the second fit's share.
+    free.convergence.termination = free.convergence.termination.replace(
+        &format!(
+            "the work limit of {} model integrations",
+            share.max_integrations
+        ),
+        &format!(
+            "the work limit of {} model integrations (both bank models together)",
+            opts.work_limit.max_integrations
+        ),
+    );
     let choice = BankChoice::decide(
         &why,
         at_zero,
         zero.converged(),
-        choice_fit(&free),
+        bank_choice_fit(&free, Some(&zero), estimated),
         free.converged(),
     );
     let (mut kept, other) = if choice.bank_fitted {
@@ -186,6 +217,31 @@ fn choosing_bank(
     add_work(&mut kept.work, other.work);
     kept.bank_choice = Some(choice);
     Ok(kept)
+}
+
+/// The bank choice's view of `r`: its χ² at one common scale (the module doc of
+/// `fit::bank_choice`), that of `zero` (None: `r` is the zero-bank fit itself).
+/// With the sigmas given the scale is the zero-bank fit's χ²/dof when above 1;
+/// with an estimated sigma, χ² is the residuals' sum of squares (km²) over the
+/// zero-bank fit's per degree of freedom.
+fn bank_choice_fit(r: &FitResult, zero: Option<&FitResult>, estimated: bool) -> ChoiceFit {
+    let z = zero.unwrap_or(r);
+    let rss = |f: &FitResult| {
+        if estimated {
+            super::report::position_sum_of_squares(f).0
+        } else {
+            f.goodness.chi2_at_weights
+        }
+    };
+    let per_dof = rss(z) / z.goodness.dof.max(1) as f64;
+    let scale = if estimated { per_dof } else { per_dof.max(1.0) };
+    let k = r.free.len();
+    ChoiceFit::new(
+        r.detections.iter().flatten().count(),
+        k,
+        rss(r) / scale,
+        r.goodness.dof + k,
+    )
 }
 
 /// What the fit's report says of the track beyond the fit itself: its datum and
