@@ -113,14 +113,7 @@ fn quiet_tracks_at_zero_and_constant_bank_have_no_maneuver_and_their_bank() {
                     "bank {bank_deg}: {name}: rms z {rms:.3}, 95 % held {held} of {}",
                     z.len()
                 );
-                assert!(
-                    (0.8..=1.25).contains(&rms),
-                    "{name}: rms of error/sigma {rms}"
-                );
-                assert!(
-                    (90..=99).contains(&held),
-                    "{name}: 95 % intervals held {held}"
-                );
+                assert_calibrated(name, rms, held);
             }
         }
     }
@@ -215,13 +208,23 @@ fn a_bank_step_is_found_at_its_time_as_a_bank_change() {
     }
     let rms = (z.iter().map(|z| z * z).sum::<f64>() / z.len() as f64).sqrt();
     eprintln!("bank step: 95 % intervals held {held} of {SEEDS}; bank change rms z {rms:.3}");
-    assert!(
-        (90..=99).contains(&held),
-        "the switch time's 95 % intervals held {held}"
+    assert_calibrated(
+        "the switch time's interval, the bank change's rms z",
+        rms,
+        held,
     );
+}
+
+/// The calibration bounds over 100 cases: an rms of error/sigma within
+/// 0.8–1.25 and 95 % intervals holding the truth in 90 to 99.
+fn assert_calibrated(name: &str, rms: f64, held: usize) {
     assert!(
         (0.8..=1.25).contains(&rms),
-        "bank change: rms of error/sigma {rms}"
+        "{name}: rms of error/sigma {rms}"
+    );
+    assert!(
+        (90..=99).contains(&held),
+        "{name}: 95 % intervals held {held}"
     );
 }
 

@@ -191,16 +191,11 @@ fn choosing_bank(
             return Ok(zero);
         }
     };
-    // A stop by the limit names the user's limit, not the second fit's share.
-    free.convergence.termination = free.convergence.termination.replace(
-        &format!(
-            "the work limit of {} model integrations",
-            share.max_integrations
-        ),
-        &format!(
-            "the work limit of {} model integrations (both bank models together)",
-            opts.work_limit.max_integrations
-        ),
+    name_the_users_limit(
+        &mut free,
+        share,
+        opts.work_limit,
+        "both bank models together",
     );
     let choice = BankChoice::decide(
         &why,
@@ -209,12 +204,7 @@ fn choosing_bank(
         bank_choice_fit(&free, Some(&zero), estimated),
         free.converged(),
     );
-    let (mut kept, other) = if choice.bank_fitted {
-        (free, zero)
-    } else {
-        (zero, free)
-    };
-    add_work(&mut kept.work, other.work);
+    let mut kept = kept_of_two(zero, free, choice.bank_fitted);
     kept.bank_choice = Some(choice);
     Ok(kept)
 }
@@ -285,6 +275,32 @@ fn remaining(limit: WorkLimit, used: usize, started: Instant) -> Option<WorkLimi
     })
 }
 
+/// `second` if `take_second`, else `first`, with the work of both.
+fn kept_of_two(first: FitResult, second: FitResult, take_second: bool) -> FitResult {
+    let (mut kept, other) = if take_second {
+        (second, first)
+    } else {
+        (first, second)
+    };
+    add_work(&mut kept.work, other.work);
+    kept
+}
+
+/// A stop of `res` by the work limit names the user's `limit`, not the `share`
+/// the later of two fits had (`both`: what shared it).
+fn name_the_users_limit(res: &mut FitResult, share: WorkLimit, limit: WorkLimit, both: &str) {
+    res.convergence.termination = res.convergence.termination.replace(
+        &format!(
+            "the work limit of {} model integrations",
+            share.max_integrations
+        ),
+        &format!(
+            "the work limit of {} model integrations ({both})",
+            limit.max_integrations
+        ),
+    );
+}
+
 /// Adds the work `other` to `to`.
 fn add_work(to: &mut Work, other: Work) {
     to.iterations += other.iterations;
@@ -332,16 +348,11 @@ fn with_sigma(
         ..opts.clone()
     };
     let mut res = Detector::new(track, &with_sigma, observer)?.run()?;
-    // A stop by the limit names the user's limit, not the second fit's share.
-    res.convergence.termination = res.convergence.termination.replace(
-        &format!(
-            "the work limit of {} model integrations",
-            share.max_integrations
-        ),
-        &format!(
-            "the work limit of {} model integrations (the sigma's estimate and the fit together)",
-            limit.max_integrations
-        ),
+    name_the_users_limit(
+        &mut res,
+        share,
+        limit,
+        "the sigma's estimate and the fit together",
     );
     let s2 = res.chi2_reduced();
     let g = &mut res.goodness;
@@ -418,12 +429,7 @@ fn choosing_mach(
         }
     };
     let choice = MachChoice::decide(without, choice_fit(&on), on.converged());
-    let (mut kept, other) = if choice.mach_correction {
-        (on, off)
-    } else {
-        (off, on)
-    };
-    add_work(&mut kept.work, other.work);
+    let mut kept = kept_of_two(off, on, choice.mach_correction);
     kept.mach_choice = Some(choice);
     Ok(kept)
 }
