@@ -114,7 +114,10 @@ impl SegmentedSystem for RollingNineState<'_> {
 /// The pieces of `schedule` with `rolls` (non-overlapping, by time): their
 /// boundaries (the switch times and the rolls' ends), and per piece the segment in
 /// force and the roll in progress.
-fn roll_pieces(schedule: &Schedule, rolls: &[Roll]) -> (Vec<f64>, Vec<(usize, Option<Roll>)>) {
+pub(crate) fn roll_pieces(
+    schedule: &Schedule,
+    rolls: &[Roll],
+) -> (Vec<f64>, Vec<(usize, Option<Roll>)>) {
     let mut cuts: Vec<f64> = schedule.switch_times_s.clone();
     for r in rolls {
         cuts.push(r.start_s);

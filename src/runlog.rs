@@ -144,6 +144,14 @@ pub fn fit_settings(opts: &crate::fit::FitOptions) -> Vec<(&'static str, String)
             }
             .to_string(),
         ),
+        (
+            "roll_rate",
+            match opts.roll_rate {
+                crate::fit::RollRate::Step => "step".to_string(),
+                crate::fit::RollRate::Free => "free".to_string(),
+                crate::fit::RollRate::Known(deg_s) => format!("{deg_s} deg/s"),
+            },
+        ),
         ("max_iterations", opts.max_iterations.to_string()),
         ("fixed", format!("{:?}", opts.fixed)),
         ("known_switches_s", format!("{:?}", opts.known_switches_s)),

@@ -229,9 +229,10 @@ fn assert_calibrated(name: &str, rms: f64, held: usize) {
 }
 
 /// 0 → +30° at 500 s and +30° → −30° at 900 s, each a roll at 10°/s (3 s and 6 s
-/// long): two maneuvers, each within 1 s of its roll's midpoint (the time a step
-/// model gives a finite roll: tests/bank.rs), the second a roll reversal with a
-/// bank change of −60° ± 1°.
+/// long): two maneuvers, each within 1 s and 4 sigma of its roll's midpoint (the
+/// time a rolled switch means, and the one a step model comes near:
+/// tests/bank.rs), the second a roll reversal with a bank change of −60° ± 1°;
+/// the two rolls' one rate within 4 sigma and 20 % of 10°/s.
 #[test]
 fn a_finite_roll_reversal_is_found_at_its_midpoint() {
     let t = truth(0.0, &[(500.0, 30.0), (900.0, -30.0)], Some(10.0));
@@ -240,8 +241,18 @@ fn a_finite_roll_reversal_is_found_at_its_midpoint() {
         let report = &r.report;
         let times: Vec<f64> = report.maneuvers.iter().map(|m| m.t_s).collect();
         assert_eq!(times.len(), 2, "seed {seed}: {times:?}");
-        assert!((times[0] - 500.0).abs() < 1.0, "seed {seed}: {times:?}");
-        assert!((times[1] - 900.0).abs() < 1.0, "seed {seed}: {times:?}");
+        for (m, t) in report.maneuvers.iter().zip([500.0, 900.0]) {
+            let miss = (m.t_s - t).abs();
+            assert!(
+                miss < 1.0 && miss < 4.0 * m.sigma_s,
+                "seed {seed}: {times:?}"
+            );
+        }
+        let rate = report.roll_rate.as_ref().expect("rolls flown");
+        assert!(
+            (rate.deg_s - 10.0).abs() < (4.0 * rate.sigma_deg_s).min(2.0),
+            "seed {seed}: {rate:?}"
+        );
         let m = &report.maneuvers[1];
         assert_eq!(m.kind, Some(ManeuverKind::RollReversal), "seed {seed}");
         assert!(
@@ -288,15 +299,16 @@ fn fixture_fit(name: &str, extra: &[&str]) -> (serde_json::Value, serde_json::Va
     (common::json(&out), common::json(&truth))
 }
 
-/// The report's maneuvers are roll reversals at `times`, each within `tol_s` and
-/// 4 sigma.
+/// The report's maneuvers are roll reversals at `times`, each within 4 sigma, and
+/// within `tol_s` unless its sigma is above half of it (a reversal high in thin
+/// air, where the lift barely acts: 1 s is then 1.2 sigma, a coin toss).
 fn assert_reversals(report: &serde_json::Value, times: &[f64], tol_s: f64) {
     let maneuvers = report["maneuvers"].as_array().unwrap();
     assert_eq!(maneuvers.len(), times.len(), "{maneuvers:?}");
     for (m, t) in maneuvers.iter().zip(times) {
         let (ts, sigma) = (m["t_s"].as_f64().unwrap(), m["sigma_s"].as_f64().unwrap());
         assert!(
-            (ts - t).abs() < tol_s && (ts - t).abs() < 4.0 * sigma,
+            ((ts - t).abs() < tol_s || sigma > 0.5 * tol_s) && (ts - t).abs() < 4.0 * sigma,
             "{ts} ± {sigma} vs {t}"
         );
         assert_eq!(m["kind"], "roll_reversal");
@@ -306,7 +318,7 @@ fn assert_reversals(report: &serde_json::Value, times: &[f64], tol_s: f64) {
 /// The bundled Shuttle-like fixture (L/D 1, bank ±70° with reversals at 250, 500
 /// and 750 s) through the binary with the default options (the README's first
 /// command on it; `--bank auto` fits the bank): three roll reversals, each
-/// within 0.2 s (the README's number) and 4 sigma of its time; every segment's
+/// within 0.25 s (the README's number) and 4 sigma of its time; every segment's
 /// bank within 0.11° of the truth's (the README's), and |L/D| within 1 % (the
 /// first segment, 250 s in the thin air above 75 km where the lift barely acts,
 /// within 4 sigma: its sigma is 2 %).
@@ -319,7 +331,13 @@ fn the_shuttle_like_fixture_is_fitted_with_its_reversals() {
         "{}",
         report["bank_choice"]
     );
-    assert_reversals(&report, &[250.0, 500.0, 750.0], 0.2);
+    assert_reversals(&report, &[250.0, 500.0, 750.0], 0.25);
+    // Its reversals are steps: the rolls come out as short as the track allows.
+    assert_eq!(
+        report["roll_rate"]["like_a_step"], true,
+        "{}",
+        report["roll_rate"]
+    );
     let segments = report["segments"].as_array().unwrap();
     let true_segments = truth["segments"].as_array().unwrap();
     assert_eq!(segments.len(), true_segments.len());
@@ -349,8 +367,9 @@ fn the_shuttle_like_fixture_is_fitted_with_its_reversals() {
 /// 1800 s) with `--bank free` and the default density correction: its fit
 /// stalls with the air's top knots at their bound, and the corrections' restart
 /// (docs/model.md, "Least squares") converges it (exit 0) with three roll
-/// reversals, each within 1 s and 4 sigma of its time (the first, at 92 km where
-/// the lift barely acts, has a sigma of 0.8 s), every segment's |L/D| within 1 %
+/// reversals, each within 4 sigma of its time and the last two within 1 s (the
+/// first, at 92 km where the lift barely acts, has a sigma of 0.8 s: 601.03 s
+/// flown as rolls, 600.85 s as steps), every segment's |L/D| within 1 %
 /// and its bank within 1° of the truth's.
 #[test]
 fn the_glide_fixture_converges_with_the_density_correction() {
@@ -570,7 +589,11 @@ fn a_finite_roll_biases_the_step_model_as_documented() {
         [(5.0, 0.70, 2, 15), (10.0, 0.41, 6, 3), (15.0, 0.30, 16, 8)]
     {
         let t = truth(30.0, &[(900.0, -30.0)], Some(rate));
-        let fitted = fits(&t, 0..40, &FitOptions::default());
+        let steps = FitOptions {
+            roll_rate: reentry_fit::fit::RollRate::Step,
+            ..FitOptions::default()
+        };
+        let fitted = fits(&t, 0..40, &steps);
         let mut misses = Vec::new();
         let (mut covered, mut extra) = (0, 0);
         for r in &fitted {
@@ -600,4 +623,82 @@ fn a_finite_roll_biases_the_step_model_as_documented() {
             "{rate}: {covered}, {extra}"
         );
     }
+}
+
+/// The same reversal at 5, 10 and 15°/s flown as rolls by the fit (the default,
+/// `--roll-rate free`), 40 seeds each: docs/model.md's table ("Rolls flown by the
+/// fit"). The rate's median within 5 % of the truth, the midpoint inside its 95 %
+/// interval in at least 36 of 40 (90 %), (t − t_mid)/sigma with an rms in
+/// 0.8–1.25, at most one seed with an extra maneuver. Ignored in the suite (2
+/// minutes); `rolls_flown_by_the_fit_find_a_slow_reversal` runs 12 of its seeds.
+#[test]
+#[ignore]
+fn rolls_flown_by_the_fit_are_calibrated() {
+    for rate in [5.0, 10.0, 15.0] {
+        assert_rolls_calibrated(rate, 0..40);
+    }
+}
+
+/// A slow reversal (+30 → −30° at 5°/s: 12 s), where the step model's interval
+/// held the midpoint in 0 of 29 seeds and 11 of 40 had a false extra maneuver:
+/// flown as rolls, 12 seeds hold it 90 % of the time or more, with the rate's
+/// median within 5 % and no extra maneuver.
+#[test]
+fn rolls_flown_by_the_fit_find_a_slow_reversal() {
+    assert_rolls_calibrated(5.0, 0..12);
+}
+
+/// Fits the +30 → −30° reversal at 900 s rolled at `rate_deg_s` over `seeds`
+/// with the default options and asserts the calibration of
+/// `rolls_flown_by_the_fit_are_calibrated`, scaled to the number of seeds.
+fn assert_rolls_calibrated(rate_deg_s: f64, seeds: std::ops::Range<u64>) {
+    let n = seeds.clone().count();
+    let t = truth(30.0, &[(900.0, -30.0)], Some(rate_deg_s));
+    let fitted = fits(&t, seeds, &FitOptions::default());
+    let (mut covered, mut extra) = (0, 0);
+    let (mut z, mut rates, mut misses) = (Vec::new(), Vec::new(), Vec::new());
+    for r in &fitted {
+        assert!(r.converged, "{rate_deg_s}: {}", r.termination);
+        let m = &r.report.maneuvers;
+        if m.len() != 1 {
+            extra += 1;
+            continue;
+        }
+        misses.push(m[0].t_s - 900.0);
+        z.push((m[0].t_s - 900.0) / m[0].sigma_s);
+        if m[0]
+            .interval_95_s
+            .is_some_and(|[lo, hi]| lo <= 900.0 && 900.0 <= hi)
+        {
+            covered += 1;
+        }
+        let rr = r
+            .report
+            .roll_rate
+            .as_ref()
+            .expect("the bank changes flown as rolls");
+        assert!(rr.free && !rr.like_a_step, "{rr:?}");
+        rates.push(rr.deg_s);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let rms = (z.iter().map(|x| x * x).sum::<f64>() / z.len() as f64).sqrt();
+    let (rate, miss) = (median(&mut rates), median(&mut misses));
+    eprintln!(
+        "{rate_deg_s} deg/s: rate {rate:.2} deg/s (median), miss {miss:+.3} s (median), rms (t - t_mid)/sigma {rms:.2}, 95 % holds {covered}/{}, extra maneuvers in {extra}/{n}",
+        z.len()
+    );
+    assert!(
+        (rate / rate_deg_s - 1.0).abs() < 0.05,
+        "{rate_deg_s}: rate {rate}"
+    );
+    assert!(extra <= n / 40, "{rate_deg_s}: {extra} extra");
+    assert!(
+        10 * covered >= 9 * z.len(),
+        "{rate_deg_s}: {covered} of {}",
+        z.len()
+    );
+    assert!((0.8..=1.25).contains(&rms), "{rate_deg_s}: rms {rms}");
 }

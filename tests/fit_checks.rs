@@ -25,32 +25,7 @@ use reentry_fit::scenario::Scenario;
 /// gravity (every term of the Jacobian A in play).
 #[test]
 fn variational_sensitivities_match_central_differences_of_the_model() {
-    let earth = Earth {
-        gravity: Gravity::InverseSquare {
-            mu_km3_s2: constants::MU_EARTH_KM3_S2,
-        },
-        atmosphere: Atmosphere::Us76,
-        rotation_rad_s: constants::EARTH_ROTATION_RAD_S,
-        altitude_datum: AltitudeDatum::Wgs84,
-        ..Earth::default()
-    };
-    let model = FitModel {
-        propagator: Propagator {
-            earth,
-            vehicle: Vehicle::default(),
-            heading_rate: Default::default(),
-            // Tight tolerances, so that the differences resolve the sensitivities.
-            settings: Settings {
-                tol: Tolerances {
-                    rel: 1e-12,
-                    abs: 1e-14,
-                },
-                ..Settings::default()
-            },
-        },
-        jacobian: JacobianMethod::Variational,
-        ..FitModel::default()
-    };
+    let model = tight_model();
     let s = scenario_correct("thesis-marv");
     let mut p = ModelParams::new(0.0, core_of(&s.initial), Aero::unbanked(0.8, 1.3));
     p.split(300.0, Aero::unbanked(0.5, 0.6));
@@ -77,12 +52,82 @@ fn variational_sensitivities_match_central_differences_of_the_model() {
     {
         *c = -0.04 * (0.8 * k as f64).sin();
     }
-    let t_end = 1000.0;
-    let run = model.integrate(&p, t_end, true).unwrap();
     let times = [150.0, 299.0, 301.0, 500.0, 699.5, 700.5, 850.0, 1000.0];
+    let worst = assert_sensitivities_match(&model, &p, 1000.0, &times);
+    eprintln!("worst relative difference over the columns: {worst:e}");
+}
+
+/// With the bank fitted and the bank changes flown as rolls (docs/model.md,
+/// "Rolls flown by the fit"), the sensitivities to every column, the roll time
+/// per radian among them, agree with central differences: inside the rolls,
+/// between them and after them, for a reversal, a roll with a lift change and a
+/// roll with a CD change.
+#[test]
+fn roll_sensitivities_match_central_differences_of_the_model() {
+    let model = tight_model();
+    let s = scenario_correct("thesis-marv");
+    let banked = |cl: f64, cd: f64, bank_deg: f64| Aero {
+        bank_rad: bank_deg.to_radians(),
+        ..Aero::unbanked(cl, cd)
+    };
+    let mut p = ModelParams::new(0.0, core_of(&s.initial), banked(0.8, 1.3, 20.0));
+    p.split(300.0, banked(0.8, 1.3, -25.0));
+    p.split(700.0, banked(0.6, 1.1, 15.0));
+    p.lateral = true;
+    // 4 s per radian (14°/s): the 45° reversal takes 3.1 s, the 40° roll 2.8 s.
+    p.roll_s_per_rad = Some(4.0);
+    let rolls = p.rolls();
+    assert_eq!(rolls.len(), 2);
+    assert!((rolls[0].1.end_s - rolls[0].1.start_s - 4.0 * 45f64.to_radians()).abs() < 1e-9);
+    let times = [
+        150.0, 298.8, 299.6, 300.4, 301.2, 500.0, 698.9, 700.6, 850.0, 1000.0,
+    ];
+    let worst = assert_sensitivities_match(&model, &p, 1000.0, &times);
+    eprintln!("worst relative difference over the columns, with rolls: {worst:e}");
+}
+
+/// The fit's model over US76 air, the WGS-84 datum, a rotating Earth and mu/r²
+/// gravity (every term of the Jacobian A in play), at tolerances tight enough for
+/// central differences to resolve the sensitivities.
+fn tight_model() -> FitModel {
+    let earth = Earth {
+        gravity: Gravity::InverseSquare {
+            mu_km3_s2: constants::MU_EARTH_KM3_S2,
+        },
+        atmosphere: Atmosphere::Us76,
+        rotation_rad_s: constants::EARTH_ROTATION_RAD_S,
+        altitude_datum: AltitudeDatum::Wgs84,
+        ..Earth::default()
+    };
+    FitModel {
+        propagator: Propagator {
+            earth,
+            vehicle: Vehicle::default(),
+            heading_rate: Default::default(),
+            // Tight tolerances, so that the differences resolve the sensitivities.
+            settings: Settings {
+                tol: Tolerances {
+                    rel: 1e-12,
+                    abs: 1e-14,
+                },
+                ..Settings::default()
+            },
+        },
+        jacobian: JacobianMethod::Variational,
+        ..FitModel::default()
+    }
+}
+
+/// Asserts that the variational sensitivities of `p`'s every column at `times`
+/// agree with central differences of the model flown to `t_end` (within 1e-4 of
+/// the column's largest effect); returns the worst relative difference.
+fn assert_sensitivities_match(model: &FitModel, p: &ModelParams, t_end: f64, times: &[f64]) -> f64 {
+    let run = model.integrate(p, t_end, true).unwrap();
     let mut worst = 0.0_f64;
     for c in 0..p.n_columns() {
-        let h = 0.1 * scale(&p, c);
+        // A tenth of a unit is too coarse across a roll (its error 1.4e-4 of a
+        // switch's effect, second order); a hundredth meets the noise.
+        let h = 0.03 * scale(p, c);
         let flown = |sign: f64| {
             let mut q = p.clone();
             q.set(c, p.get(c) + sign * h);
@@ -92,7 +137,7 @@ fn variational_sensitivities_match_central_differences_of_the_model() {
         // Compare in units of the column's largest effect over the flight.
         let mut fd_all = Vec::new();
         let mut var_all = Vec::new();
-        for &t in &times {
+        for &t in times {
             let (mut a, mut b) = ([0.0; CORE_DIM], [0.0; CORE_DIM]);
             let (mut ha, mut hb) = (0, 0);
             plus.eval_state(t, &mut ha, &mut a);
@@ -124,7 +169,7 @@ fn variational_sensitivities_match_central_differences_of_the_model() {
             p.name(c)
         );
     }
-    eprintln!("worst relative difference over the columns: {worst:e}");
+    worst
 }
 
 /// A thesis-constant vehicle whose CL steps by `step_rel` at 650 s.

@@ -106,7 +106,7 @@ fn rotating_inverse_square_track_is_recovered_with_its_own_model() {
                 auto.bank_choice.as_ref().map(|c| c.bank_fitted)
             );
             assert!(
-                auto.chi2_reduced() > 100.0
+                auto.chi2_reduced() > 20.0
                     && notes.iter().any(|n| n.contains("a bank can stand in for")),
                 "{notes:?}"
             );

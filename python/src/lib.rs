@@ -254,6 +254,7 @@ const KEYWORDS: &[&str] = &[
     "density_correction",
     "mach_correction",
     "bank",
+    "roll_rate",
     "mach_sigma",
     "mach_correlation",
     "mach_knot_spacing",
@@ -423,6 +424,17 @@ impl Keywords<'_> {
                 "zero" => reentry_fit::fit::BankFit::Zero,
                 _ => reentry_fit::fit::BankFit::Auto,
             };
+        }
+        // "step", "free", or a rate in deg/s (a number or its text).
+        if let Some(v) = self.get("roll_rate")? {
+            let text = match v.extract::<f64>() {
+                Ok(x) if !v.is_instance_of::<pyo3::types::PyBool>() => x.to_string(),
+                _ => v
+                    .extract::<String>()
+                    .map_err(|_| bad_value("roll_rate", "step, free or a rate in deg/s", &v))?,
+            };
+            f.roll_rate = reentry_fit::fit::RollRate::parse(&text)
+                .map_err(|_| bad_value("roll_rate", "step, free or a rate in deg/s above 0", &v))?;
         }
         Ok(())
     }

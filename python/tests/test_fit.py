@@ -198,3 +198,17 @@ def test_the_bank_through_python_is_the_clis(cli, tmp_path):
     for seg in r.report["segments"]:
         assert abs(seg["bank_deg"]) < 0.1 and seg["sigma"]["bank_deg"] > 0
     assert [m["kind"] for m in r.report["maneuvers"]] == ["lift_change"] * 3
+
+
+def test_the_roll_rate_through_python_is_the_clis(cli, tmp_path):
+    # The Shuttle-like fixture's reversals flown as rolls at a known 10 deg/s.
+    shuttle = FIXTURE.parent / "bank" / "shuttle-like-1hz.csv"
+    out = tmp_path / "cli.json"
+    cli(shuttle, "--json", out, "--roll-rate", "10", check=0)
+    r = reentry_fit.fit(shuttle, roll_rate=10)
+    assert r.report == json.loads(out.read_text())
+    rate = r.report["roll_rate"]
+    assert rate["free"] is False and abs(rate["deg_s"] - 10) < 1e-9
+    assert reentry_fit.fit(shuttle, roll_rate="step").report["roll_rate"] is None
+    with pytest.raises(ValueError, match="roll_rate"):
+        reentry_fit.fit(shuttle, roll_rate=-3)

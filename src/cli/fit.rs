@@ -243,6 +243,13 @@ pub struct FitOptionArgs {
     /// too, the one that converged or the lower BIC kept).
     #[arg(long, value_enum, default_value = "auto", help_heading = "Model")]
     bank: BankArg,
+    /// How a fit with the bank flies its bank changes: as rolls centred on the
+    /// switch times at one rate estimated with the rest (free, the default; a
+    /// step is a roll of no duration), at a known rate in deg/s (e.g. 10), or as
+    /// steps (step: a roll that takes time is then found near its midpoint, its
+    /// intervals too narrow).
+    #[arg(long, value_name = "free|step|DEG_S", default_value = "free", value_parser = reentry_fit::fit::RollRate::parse, help_heading = "Model")]
+    roll_rate: reentry_fit::fit::RollRate,
     /// Prior sd of the Mach correction's ln factors of CD and of L/D.
     #[arg(long, value_name = "SIGMA", default_value_t = reentry_fit::fit::mach_prior::SIGMA_LN, help_heading = "Model")]
     mach_sigma: f64,
@@ -424,6 +431,7 @@ impl FitOptionArgs {
                 BankArg::Free => reentry_fit::fit::BankFit::Free,
                 BankArg::Auto => reentry_fit::fit::BankFit::Auto,
             },
+            roll_rate: self.roll_rate,
             ..FitOptions::default()
         })
     }

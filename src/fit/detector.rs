@@ -31,7 +31,7 @@ use super::evaluate::{
 use super::guess;
 use super::mach_prior::{track_ln_mach, MachPrior};
 use super::observer::{FitObserver, SolverLogEntry};
-use super::options::{BankFit, FitOptions, SigmaSource};
+use super::options::{BankFit, FitOptions, RollRate, SigmaSource};
 use super::params::{Column, ModelParams};
 use super::profile::{search_side, ChangeInterval, IntervalEnd, Shape, ShapeSource, SwitchProfile};
 use super::result::{Convergence, Covariance, Detection, FitResult, Goodness, Residuals, Work};
@@ -44,6 +44,10 @@ use crate::propagate::Propagator;
 use crate::track::{Observation, Track};
 
 /// Candidates of one scan tried by a refit, at most.
+/// The least bank change (rad, 1°) for which a fit flies rolls: a smaller one
+/// cannot tell a roll's rate (a 1° roll at 10°/s takes a tenth of a second).
+const MIN_ROLL_RAD: f64 = std::f64::consts::PI / 180.0;
+
 const CANDIDATES_TRIED: usize = 2;
 
 /// Rounds of editing and refitting of one window, at most.
@@ -289,7 +293,10 @@ impl<'a> Detector<'a> {
         }
         let whole = stopped.is_none();
         let fit = match stopped {
-            None => self.restart_if_stalled(last.expect("at least one window"))?,
+            None => {
+                let fit = self.restart_if_stalled(last.expect("at least one window"))?;
+                self.with_rolls(fit)?
+            }
             Some(why) => self.stopped(last, &start, ends[0], why)?,
         };
         let chi2_min = fit.chi2();
@@ -363,6 +370,65 @@ impl<'a> Detector<'a> {
         let better =
             rank(&again) > rank(&fit) || (rank(&again) == rank(&fit) && again.chi2() < fit.chi2());
         Ok(if better { again } else { fit })
+    }
+
+    /// The whole track's solution `fit` refitted with its bank changes flown as
+    /// rolls (`--roll-rate`, docs/model.md, "Rolls flown by the fit"), when it
+    /// fits the bank and a bank changes by [`MIN_ROLL_RAD`] or more: from the
+    /// known rate, or from 10°/s (shorter
+    /// if the rolls would overlap) with the rate free; then the elimination again,
+    /// for a lift or drag change a slow roll's step model needed. A refit that
+    /// fails inside leaves `fit`, said in the log.
+    fn with_rolls(&mut self, fit: WindowFit) -> Result<WindowFit, Error> {
+        let Some(mut tau) = self.opts().roll_rate.start_s_per_rad() else {
+            return Ok(fit);
+        };
+        // Rolls matter only where the bank changes: at least 1° somewhere (the
+        // maneuver kinds' least bank change), else the fit stays as it is.
+        let p0 = &fit.params;
+        let banks_change = (0..p0.switches_s().len()).any(|k| {
+            let d = p0.aero(k + 1).bank_rad - p0.aero(k).bank_rad;
+            d.abs() >= MIN_ROLL_RAD
+        });
+        if !p0.lateral || !banks_change {
+            return Ok(fit);
+        }
+        let free = self.opts().roll_rate == RollRate::Free;
+        let mut p = fit.params.clone();
+        loop {
+            p.roll_s_per_rad = Some(tau);
+            if crate::model::roll::first_conflict(&p.rolls(), f64::NEG_INFINITY).is_none() {
+                break;
+            }
+            if !free || tau < 1e-2 {
+                log::info!(
+                    "  rolls at {:.2} deg/s would overlap: the bank changes stay steps",
+                    (1.0 / tau).to_degrees()
+                );
+                return Ok(fit);
+            }
+            tau *= 0.5;
+        }
+        let n = self.obs().len();
+        let rolled = match self.fit(n, &p, RunOptions::default()) {
+            Ok(f) => f,
+            Err(Error::Fit(why)) => {
+                log::info!("  the fit with rolls failed ({why}): the bank changes stay steps");
+                return Ok(fit);
+            }
+            Err(e) => return Err(e),
+        };
+        log::info!(
+            "  rolls at {:.2} deg/s: cost {:.3} against {:.3} with steps",
+            (1.0 / rolled.params.roll_s_per_rad.unwrap_or(tau)).to_degrees(),
+            rolled.chi2(),
+            fit.chi2()
+        );
+        if self.detections.iter().flatten().count() < self.opts().max_maneuvers {
+            self.eliminate(n, rolled)
+        } else {
+            Ok(rolled)
+        }
     }
 
     /// The profile-likelihood interval of every detected switch time (fit::profile)
@@ -445,10 +511,13 @@ impl<'a> Detector<'a> {
             })
             .unwrap_or_default();
         let mut refits: Vec<(f64, ModelParams)> = Vec::new();
+        let (t_end, min_gap_s) = (obs[n - 1].t_s, gap);
         let mut real = |tau: f64| -> Result<f64, Error> {
             let mut q = p.clone();
             for &(col, g) in &shift {
-                q.set(col, p.get(col) + g * (tau - t_hat));
+                // Within the driver's bounds: the roll time's, for one, is positive.
+                let (lo, hi) = super::params::bounds(p, col, t_end, min_gap_s);
+                q.set(col, (p.get(col) + g * (tau - t_hat)).clamp(lo, hi));
             }
             q.schedule.switch_times_s[k] = tau;
             let hold = [tau];

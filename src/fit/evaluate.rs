@@ -8,8 +8,9 @@ use nalgebra::{DMatrix, DVector};
 
 use super::params::ModelParams;
 use crate::integrate::{DenseOutput, IntegrateError};
+use crate::model::roll::Roll;
 use crate::model::state::{idx, CORE_DIM};
-use crate::model::variational::VariationalDynamics;
+use crate::model::variational::{RollColumn, RollTerms, VariationalDynamics};
 use crate::model::{Earth, Vehicle};
 use crate::propagate::{Propagator, SegmentedSystem};
 use crate::track::Observation;
@@ -55,7 +56,9 @@ pub struct FitModel {
 
 /// The six-state equations of each segment of `p` with their sensitivities to the
 /// first `n_cols` columns of `p` (all of them, or none): the system the fit flies
-/// through [`Propagator::propagate`].
+/// through [`Propagator::propagate`]. With rolls (`ModelParams::roll_s_per_rad`)
+/// it flies pieces: the segments cut at the rolls' ends as well as at the switch
+/// times, each piece a segment's equations, rolling or not.
 struct Sensitivities<'a> {
     model: &'a FitModel,
     p: &'a ModelParams,
@@ -64,6 +67,113 @@ struct Sensitivities<'a> {
     earth: Earth,
     /// The model's vehicle with `p`'s Mach correction.
     vehicle: Vehicle,
+    /// The pieces' boundaries: the switch times, and the rolls' ends.
+    cuts: Vec<f64>,
+    /// Per piece: its segment, and the roll in progress with its switch.
+    pieces: Vec<(usize, Option<(usize, Roll)>)>,
+    /// Per cut: the switch it is, if it is one.
+    switch_at_cut: Vec<Option<usize>>,
+}
+
+impl<'a> Sensitivities<'a> {
+    fn new(
+        model: &'a FitModel,
+        p: &'a ModelParams,
+        sensitivities: bool,
+    ) -> Result<Self, IntegrateError> {
+        let rolls = p.rolls();
+        let (cuts, pieces, switch_at_cut) = if rolls.is_empty() {
+            let sw = p.switches_s().to_vec();
+            (
+                sw.clone(),
+                (0..p.n_segments()).map(|j| (j, None)).collect(),
+                (0..sw.len()).map(Some).collect(),
+            )
+        } else {
+            if let Some(k) = crate::model::roll::first_conflict(&rolls, f64::NEG_INFINITY) {
+                return Err(IntegrateError::Singular {
+                    t_s: p.switches_s()[k],
+                    what: "a roll that starts before the previous one ends",
+                });
+            }
+            let bare: Vec<Roll> = rolls.iter().map(|r| r.1).collect();
+            let (cuts, pieces) = crate::propagate::roll_pieces(&p.schedule, &bare);
+            let pieces = pieces
+                .into_iter()
+                .map(|(j, roll)| {
+                    (
+                        j,
+                        roll.map(|r| *rolls.iter().find(|x| x.1 == r).expect("a roll of the list")),
+                    )
+                })
+                .collect();
+            let switch_at_cut = cuts
+                .iter()
+                .map(|t| p.switches_s().iter().position(|s| s == t))
+                .collect();
+            (cuts, pieces, switch_at_cut)
+        };
+        Ok(Sensitivities {
+            model,
+            p,
+            n_cols: if sensitivities { p.n_columns() } else { 0 },
+            earth: Earth {
+                density_correction: p.density,
+                ..model.propagator.earth.clone()
+            },
+            vehicle: Vehicle {
+                mach_correction: p.mach,
+                ..model.propagator.vehicle
+            },
+            cuts,
+            pieces,
+            switch_at_cut,
+        })
+    }
+
+    /// The lift columns of segment `j` during the roll of switch `k`
+    /// (`RollTerms`).
+    fn roll_terms(&self, j: usize, k: usize, roll: Roll) -> RollTerms {
+        let p = self.p;
+        let lift_to_drag = p.aero(j).lift_to_drag();
+        let mut columns = Vec::new();
+        if self.n_cols > 0 {
+            let tau = p.roll_s_per_rad.expect("rolls have a roll time");
+            let sign = (roll.to_rad - roll.from_rad).signum();
+            let lateral = |i: usize| p.col_lateral(i).expect("rolls fly a fitted bank");
+            let col = |col, d_lift, d_bank, d_bank_per_s| RollColumn {
+                col,
+                d_lift,
+                d_bank,
+                d_bank_per_s,
+            };
+            let (sj, cj) = p.aero(j).bank_rad.sin_cos();
+            columns.push(col(p.col_ld(j), cj, 0.0, 0.0));
+            columns.push(col(lateral(j), sj, 0.0, 0.0));
+            for i in [k, k + 1] {
+                let li = p.aero(i).lift_to_drag();
+                if li > 1e-12 {
+                    let (si, ci) = p.aero(i).bank_rad.sin_cos();
+                    columns.push(col(p.col_ld(i), 0.0, -0.5 * si / li, 0.0));
+                    columns.push(col(lateral(i), 0.0, 0.5 * ci / li, 0.0));
+                }
+            }
+            let tk = p.switches_s()[k];
+            columns.push(col(p.col_switch(k), 0.0, -sign / tau, 0.0));
+            let t2 = tau * tau;
+            columns.push(col(
+                p.col_roll().expect("rolls have a roll column"),
+                0.0,
+                sign * tk / t2,
+                -sign / t2,
+            ));
+        }
+        RollTerms {
+            roll,
+            lift_to_drag,
+            columns,
+        }
+    }
 }
 
 impl SegmentedSystem for Sensitivities<'_> {
@@ -73,7 +183,38 @@ impl SegmentedSystem for Sensitivities<'_> {
         CORE_DIM * (1 + self.n_cols)
     }
 
-    fn segment(&self, j: usize) -> VariationalDynamics {
+    fn segment(&self, piece: usize) -> VariationalDynamics {
+        let (j, roll) = self.pieces[piece];
+        let sys = self.segment_equations(j);
+        match roll {
+            None => sys,
+            Some((k, r)) => sys.rolling(self.roll_terms(j, k, r)),
+        }
+    }
+
+    /// The sensitivity to switch time k gains f_before − f_after there
+    /// (docs/model.md, "Variational equations"); a cut that only ends a roll
+    /// changes nothing.
+    fn at_switch(&self, cut: usize, y: &mut [f64]) {
+        if self.n_cols == 0 {
+            return;
+        }
+        let Some(k) = self.switch_at_cut[cut] else {
+            return;
+        };
+        let t = self.cuts[cut];
+        let before = self.segment(cut).rates_at(t, &y[..CORE_DIM]);
+        let after = self.segment(cut + 1).rates_at(t, &y[..CORE_DIM]);
+        let c = self.p.col_switch(k);
+        for i in 0..CORE_DIM {
+            y[CORE_DIM * (1 + c) + i] += before[i] - after[i];
+        }
+    }
+}
+
+impl Sensitivities<'_> {
+    /// The equations of segment `j`, not rolling.
+    fn segment_equations(&self, j: usize) -> VariationalDynamics {
         let (ld_col, ln_cd_col, lat_col) = if self.n_cols > 0 {
             (
                 self.p.col_ld(j),
@@ -104,20 +245,6 @@ impl SegmentedSystem for Sensitivities<'_> {
                 usize::MAX
             },
         )
-    }
-
-    /// The sensitivity to switch time k starts there as f_before − f_after
-    /// (docs/model.md, "Variational equations").
-    fn at_switch(&self, k: usize, y: &mut [f64]) {
-        if self.n_cols == 0 {
-            return;
-        }
-        let before = self.segment(k).rates(&y[..CORE_DIM]);
-        let after = self.segment(k + 1).rates(&y[..CORE_DIM]);
-        let c = self.p.col_switch(k);
-        for i in 0..CORE_DIM {
-            y[CORE_DIM * (1 + c) + i] = before[i] - after[i];
-        }
     }
 }
 
@@ -362,19 +489,7 @@ impl FitModel {
         if sensitivities && self.jacobian == JacobianMethod::CentralDifference {
             return self.integrate_differences(p, t_end_s);
         }
-        let system = Sensitivities {
-            model: self,
-            p,
-            n_cols: if sensitivities { p.n_columns() } else { 0 },
-            earth: Earth {
-                density_correction: p.density,
-                ..self.propagator.earth.clone()
-            },
-            vehicle: Vehicle {
-                mach_correction: p.mach,
-                ..self.propagator.vehicle
-            },
-        };
+        let system = Sensitivities::new(self, p, sensitivities)?;
         let mut y = vec![0.0; system.dim()];
         y[..CORE_DIM].copy_from_slice(&p.x0);
         if sensitivities {
@@ -385,7 +500,7 @@ impl FitModel {
         let mut stats = crate::integrate::Stats::default();
         let result = self.propagator.propagate(
             &system,
-            p.switches_s(),
+            &system.cuts,
             p.t0_s,
             &y,
             t_end_s,

@@ -30,7 +30,8 @@ pub use evaluate::JacobianMethod;
 pub use impact::{predict_impact, ImpactOptions};
 pub use observer::{FitObserver, SolverLogEntry};
 pub use options::{
-    BankFit, DensityCorrectionOptions, FitOptions, Fixed, MachCorrectionOptions, SigmaSource,
+    BankFit, DensityCorrectionOptions, FitOptions, Fixed, MachCorrectionOptions, RollRate,
+    SigmaSource,
 };
 pub use result::{Detection, FitResult, SegmentSigmas};
 pub use run::{fit, fit_observed};

@@ -245,6 +245,50 @@ pub enum BankFit {
     Auto,
 }
 
+/// How a fit with the bank flies its bank changes (`--roll-rate`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RollRate {
+    /// Steps at the switch times: a roll that takes time is found near its
+    /// midpoint, its intervals too narrow (docs/model.md, "Finite rolls").
+    Step,
+    /// Rolls centred on the switch times at one rate, estimated with the rest
+    /// (its inverse, the roll time per radian, a driver), once the maneuvers are
+    /// found; the elimination and the profile intervals run with it (the
+    /// default; a step is a roll of no duration, its lower bound).
+    #[default]
+    Free,
+    /// Rolls at this known rate (deg/s), held.
+    Known(f64),
+}
+
+impl RollRate {
+    /// `step`, `free`, or a rate in deg/s (positive), as `--roll-rate` takes it.
+    pub fn parse(text: &str) -> Result<RollRate, String> {
+        match text.trim() {
+            "step" => Ok(RollRate::Step),
+            "free" => Ok(RollRate::Free),
+            t => match t.parse::<f64>() {
+                Ok(r) if r.is_finite() && r > 0.0 => Ok(RollRate::Known(r)),
+                _ => Err(format!(
+                    "'{t}' is not a roll rate: give step, free, or a rate in deg/s above 0"
+                )),
+            },
+        }
+    }
+
+    /// The roll time per radian a fit starts from (s/rad), if it flies rolls: the
+    /// known rate's, or 10°/s (mid-range of real vehicles, 5–20 s for a reversal
+    /// through ±50°).
+    pub fn start_s_per_rad(self) -> Option<f64> {
+        match self {
+            RollRate::Step => None,
+            RollRate::Free => Some(1.0 / 10f64.to_radians()),
+            RollRate::Known(deg_s) => Some(1.0 / deg_s.to_radians()),
+        }
+    }
+}
+
 /// How to fit. Each field is set by the command-line option named in its doc.
 #[derive(Clone, Debug)]
 pub struct FitOptions {
@@ -287,6 +331,8 @@ pub struct FitOptions {
     pub mach_correction: MachCorrectionOptions,
     /// Whether each segment's bank is fitted (`--bank`).
     pub bank: BankFit,
+    /// How the bank changes are flown when the bank is fitted (`--roll-rate`).
+    pub roll_rate: RollRate,
     /// The most work the fit may do (`--max-work`, `--time-limit`): past it the fit
     /// stops with its last complete solution, not converged.
     pub work_limit: crate::fit::budget::WorkLimit,
@@ -314,6 +360,7 @@ impl Default for FitOptions {
             density_correction: DensityCorrectionOptions::default(),
             mach_correction: MachCorrectionOptions::default(),
             bank: BankFit::Auto,
+            roll_rate: RollRate::Free,
             work_limit: crate::fit::budget::WorkLimit::default(),
         }
     }
@@ -403,6 +450,17 @@ impl FitOptions {
                  |L/D| and fit the bank)"
                     .into(),
             ));
+        }
+        // (The default, a free rate, has nothing to roll at zero bank: no error.)
+        if matches!(self.roll_rate, RollRate::Known(_)) && self.bank == BankFit::Zero {
+            return Err(Error::Usage(
+                "--roll-rate flies the bank changes of a fit with the bank, and --bank zero \
+                 holds the bank at zero: give --bank free or auto, or leave --roll-rate out"
+                    .into(),
+            ));
+        }
+        if let RollRate::Known(deg_s) = self.roll_rate {
+            positive("--roll-rate", deg_s)?;
         }
         for &t in &self.known_switches_s {
             if !t.is_finite() {

@@ -8,7 +8,8 @@
 //! switch times, then the coefficients of the density
 //! correction (docs/model.md, "Density correction"), then those of the Mach
 //! correction: its d (ln CD factor) coefficients, then its l (ln L/D factor) ones
-//! (docs/model.md, "Mach correction").
+//! (docs/model.md, "Mach correction"), then, when rolls are flown, the roll time
+//! per radian (docs/model.md, "Rolls flown by the fit").
 //!
 //! A segment's aerodynamics are driven as L/D and ln(CD) (CL = L/D · CD), not as CL
 //! and CD: L/D is what a track determines best, and a density error delta
@@ -58,6 +59,11 @@ pub struct ModelParams {
     /// lateral L/D (the module's doc). False: the bank held where it is (zero in
     /// a fit), and the column layout of two per segment.
     pub lateral: bool,
+    /// The time a roll takes per radian of bank change (s/rad, the inverse of the
+    /// roll rate), when the fit flies its bank changes as rolls that take time
+    /// (`model::roll`, centred on the switch times); its column is the last.
+    /// None: the banks step at the switch times.
+    pub roll_s_per_rad: Option<f64>,
 }
 
 /// What a column holds.
@@ -80,6 +86,8 @@ pub enum Column {
     MachCd(usize),
     /// Coefficient `m` of the Mach correction's l (ln L/D factor).
     MachLd(usize),
+    /// The roll time per radian (s/rad), when the banks change by rolls.
+    RollTime,
 }
 
 impl ModelParams {
@@ -92,6 +100,7 @@ impl ModelParams {
             density: DensityCorrection::none(),
             mach: MachCorrection::none(),
             lateral: false,
+            roll_s_per_rad: None,
         }
     }
 
@@ -128,7 +137,21 @@ impl ModelParams {
 
     /// Total number of columns.
     pub fn n_columns(&self) -> usize {
-        self.col_mach(0) + self.mach.len()
+        self.col_mach(0) + self.mach.len() + usize::from(self.roll_s_per_rad.is_some())
+    }
+
+    /// Column of the roll time per radian, when the banks change by rolls.
+    pub fn col_roll(&self) -> Option<usize> {
+        self.roll_s_per_rad
+            .map(|_| self.col_mach(0) + self.mach.len())
+    }
+
+    /// The rolls the schedule flies (`model::roll::rolls`, with the switch each is
+    /// centred on): none when the banks step.
+    pub fn rolls(&self) -> Vec<(usize, crate::model::roll::Roll)> {
+        self.roll_s_per_rad.map_or_else(Vec::new, |tau| {
+            crate::model::roll::rolls(&self.schedule, 1.0 / tau)
+        })
     }
 
     /// Column of L/D (its vertical component when the bank is fitted) of segment `j`.
@@ -189,8 +212,10 @@ impl ModelParams {
             Column::Density(c - self.col_density(0))
         } else if c < self.col_mach(self.mach.drag.len()) {
             Column::MachCd(c - self.col_mach(0))
-        } else {
+        } else if c < self.col_mach(self.mach.len()) {
             Column::MachLd(c - self.col_mach(self.mach.drag.len()))
+        } else {
+            Column::RollTime
         }
     }
 
@@ -206,6 +231,7 @@ impl ModelParams {
             Column::Density(m) => self.density.coefficients()[m],
             Column::MachCd(m) => self.mach.drag.coefficients()[m],
             Column::MachLd(m) => self.mach.lift_to_drag.coefficients()[m],
+            Column::RollTime => self.roll_s_per_rad.expect("a roll column"),
         }
     }
 
@@ -235,6 +261,7 @@ impl ModelParams {
             Column::Density(m) => self.density.coefficients_mut()[m] = v,
             Column::MachCd(m) => self.mach.drag.coefficients_mut()[m] = v,
             Column::MachLd(m) => self.mach.lift_to_drag.coefficients_mut()[m] = v,
+            Column::RollTime => self.roll_s_per_rad = Some(v),
         }
     }
 
@@ -250,6 +277,7 @@ impl ModelParams {
             Column::Density(m) => format!("density[{m}]"),
             Column::MachCd(m) => format!("mach_ln_cd[{m}]"),
             Column::MachLd(m) => format!("mach_ln_ld[{m}]"),
+            Column::RollTime => "roll_s_per_rad".to_string(),
         }
     }
 
@@ -328,6 +356,8 @@ pub fn scale(p: &ModelParams, c: usize) -> f64 {
         Column::Density(_) => 0.1,
         // 1 % of CD or of L/D: about what a track pins a smooth drift to.
         Column::MachCd(_) | Column::MachLd(_) => 1e-2,
+        // 0.1 s per radian: a 60° roll 0.1 s longer.
+        Column::RollTime => 0.1,
     }
 }
 
@@ -356,5 +386,13 @@ pub fn bounds(p: &ModelParams, c: usize, t_end_s: f64, min_gap_s: f64) -> (f64, 
         // A factor of 1.65 either way: five times the prior's sd; an aerodynamic
         // drift larger than that is a different vehicle, not a drift.
         Column::MachCd(_) | Column::MachLd(_) => (-0.5, 0.5),
+        // From a step (a 60° roll in a millisecond, [`ROLL_MIN_S_PER_RAD`]) to a
+        // roll rate of 1°/s. Not zero: a roll of no duration has no window to
+        // integrate its sensitivity over, though the limit of that sensitivity
+        // is finite (docs/model.md, "Rolls flown by the fit").
+        Column::RollTime => (ROLL_MIN_S_PER_RAD, 180.0 / std::f64::consts::PI),
     }
 }
+
+/// The shortest roll time per radian a fit flies (s/rad): a step, for any track.
+pub const ROLL_MIN_S_PER_RAD: f64 = 1e-3;

@@ -345,6 +345,9 @@ pub struct FitReport {
     pub bank: super::options::BankFit,
     /// With `--bank auto` (the default): the fits compared and which was kept, why.
     pub bank_choice: Option<super::bank_choice::BankChoice>,
+    /// The roll rate the bank changes were flown at, when they were flown as
+    /// rolls (`--roll-rate`); none: they stepped.
+    pub roll_rate: Option<RollRateReport>,
     /// The models the track was fitted with.
     pub model: ModelReport,
     /// The air: base model, the density correction and what the fit made of it.
@@ -363,6 +366,45 @@ pub struct FitReport {
     pub drivers: Vec<DriverReport>,
     /// Things the analyst should know.
     pub notes: Vec<String>,
+}
+
+/// The roll rate of a fit that flies its bank changes as rolls (docs/model.md,
+/// "Rolls flown by the fit").
+#[derive(Clone, Debug, Serialize)]
+pub struct RollRateReport {
+    /// The rate (deg/s).
+    pub deg_s: f64,
+    /// Its 1-sigma (deg/s; 0 when known), from the roll time's by the delta
+    /// method: σ(ω) = σ(τ)/τ².
+    pub sigma_deg_s: f64,
+    /// The driver: the roll time per radian (s/rad).
+    pub s_per_rad: f64,
+    /// Its 1-sigma (s/rad).
+    pub sigma_s_per_rad: f64,
+    /// Estimated (true) or known (false).
+    pub free: bool,
+    /// Whether the track cannot tell the rolls from steps: the roll time within
+    /// 2 sigma of the shortest the fit flies (`params::ROLL_MIN_S_PER_RAD`, a
+    /// step). The rate is then a lower limit at most, not a measurement.
+    pub like_a_step: bool,
+}
+
+impl RollRateReport {
+    /// The roll rate of `res`, if it flew rolls.
+    fn of(res: &FitResult) -> Option<Self> {
+        let p = &res.params;
+        let (c, tau) = (p.col_roll()?, p.roll_s_per_rad?);
+        let sigma = res.sigma_of(c);
+        Some(RollRateReport {
+            deg_s: (1.0 / tau).to_degrees(),
+            sigma_deg_s: (sigma / (tau * tau)).to_degrees(),
+            s_per_rad: tau,
+            sigma_s_per_rad: sigma,
+            free: res.free.contains(&c),
+            like_a_step: res.free.contains(&c)
+                && tau - super::params::ROLL_MIN_S_PER_RAD <= 2.0 * sigma,
+        })
+    }
 }
 
 /// The planet of the fit's model.
@@ -533,12 +575,31 @@ fn chi2_far_from_one(chi2r: f64, dof: usize) -> bool {
 
 /// The step model's limit on a bank change (docs/model.md, "Finite rolls"), when
 /// the maneuvers have one: measured by `tests/bank_fit.rs`
-/// (`a_finite_roll_biases_the_step_model_as_documented`).
-fn roll_note(maneuvers: &[ManeuverReport]) -> Option<String> {
-    maneuvers
-        .iter()
-        .any(|m| matches!(m.kind, Some(ManeuverKind::RollReversal | ManeuverKind::BankChange)))
-        .then(|| {
+/// (`a_finite_roll_biases_the_step_model_as_documented`); or, when the bank
+/// changes were flown as rolls, at what rate.
+fn roll_note(maneuvers: &[ManeuverReport], rate: Option<&RollRateReport>) -> Option<String> {
+    let banked = maneuvers.iter().any(|m| {
+        matches!(
+            m.kind,
+            Some(ManeuverKind::RollReversal | ManeuverKind::BankChange)
+        )
+    });
+    if let Some(r) = rate {
+        return banked.then(|| {
+            let rate = if !r.free {
+                format!("the known {:.2} deg/s", r.deg_s)
+            } else if r.like_a_step {
+                format!(
+                    "a rate the track cannot tell from a step ({} deg/s, its roll time within 2 sigma of none)",
+                    pm(r.deg_s, r.sigma_deg_s)
+                )
+            } else {
+                format!("{} deg/s, estimated with the rest", pm(r.deg_s, r.sigma_deg_s))
+            };
+            format!("Bank changes are flown as rolls centred on their switch times at {rate}: a bank change's time is its roll's midpoint (docs/model.md, \"Rolls flown by the fit\").")
+        });
+    }
+    banked.then(|| {
             "Bank changes are fitted as steps: a roll that takes time is found 6 to 8 % of its duration after its midpoint, outside the switch time's sigma and 95 % interval (a 60 deg reversal at 10 deg/s: +0.41 s, its interval holding the midpoint in 3 of 40), and a slow one may add a false lift or drag change after it (docs/model.md, \"Finite rolls\").".to_string()
         })
 }
@@ -730,7 +791,8 @@ impl From<&FitResult> for FitReport {
         let rms_km = rms_km(res);
         let g = &res.goodness;
         let maneuvers = maneuvers(res, &segments);
-        let rolls = roll_note(&maneuvers);
+        let roll_rate = RollRateReport::of(res);
+        let rolls = roll_note(&maneuvers, roll_rate.as_ref());
         FitReport {
             tool: format!("reentry-fit {}", env!("CARGO_PKG_VERSION")),
             track_file: res.track_file.clone(),
@@ -778,6 +840,7 @@ impl From<&FitResult> for FitReport {
                 super::options::BankFit::Zero
             },
             bank_choice: res.bank_choice.clone(),
+            roll_rate,
             model: ModelReport::of(&res.propagator.earth),
             atmosphere: super::air::AtmosphereReport::of(res),
             aerodynamics: super::aero::AerodynamicsReport::of(res),
@@ -909,6 +972,20 @@ impl FitReport {
                     "zero bank kept"
                 },
                 c.reason
+            );
+        }
+        if let Some(r) = &self.roll_rate {
+            let _ = writeln!(
+                *s,
+                "  rolls: bank changes flown as rolls at {} deg/s ({})",
+                pm(r.deg_s, r.sigma_deg_s),
+                if !r.free {
+                    "known"
+                } else if r.like_a_step {
+                    "estimated; the track cannot tell them from steps"
+                } else {
+                    "estimated"
+                }
             );
         }
         let _ = writeln!(*s, "  {}", self.atmosphere.summary_line());

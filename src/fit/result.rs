@@ -259,10 +259,12 @@ impl FitResult {
         let mut propagator = self.propagator.clone();
         propagator.earth.density_correction = p.density;
         propagator.vehicle.mach_correction = p.mach;
-        propagator.fly(
+        let rolls: Vec<_> = p.rolls().into_iter().map(|(_, r)| r).collect();
+        propagator.fly_with_rolls(
             p.t0_s,
             &p.initial_state(),
             &p.schedule,
+            &rolls,
             end_t_s,
             stop_at_ground,
         )

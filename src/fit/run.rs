@@ -31,7 +31,8 @@ use super::detector::Detector;
 use super::mach_choice::{ChoiceFit, MachChoice};
 use super::observer::FitObserver;
 use super::options::{
-    BankFit, DensityCorrectionOptions, FitOptions, Fixed, MachCorrectionOptions, SigmaSource,
+    BankFit, DensityCorrectionOptions, FitOptions, Fixed, MachCorrectionOptions, RollRate,
+    SigmaSource,
 };
 use super::result::{FitResult, Work};
 use crate::error::Error;
@@ -124,9 +125,15 @@ fn choosing_bank(
     observer: Option<Arc<dyn FitObserver>>,
 ) -> Result<FitResult, Error> {
     let started = Instant::now();
+    // The zero-bank fit has no bank changes to roll.
     let with_bank = |bank: BankFit, work_limit: WorkLimit| FitOptions {
         bank,
         work_limit,
+        roll_rate: if bank == BankFit::Zero {
+            RollRate::Step
+        } else {
+            opts.roll_rate
+        },
         ..opts.clone()
     };
     let held = opts.fixed.iter().any(|f| matches!(f, Fixed::LiftToDrag(_)));

@@ -129,6 +129,7 @@ pub(crate) fn free_columns(p: &ModelParams, opts: &FitOptions) -> Vec<usize> {
             Column::LnCd(_) => !fixed(&|f| matches!(f, Fixed::Cd(_))),
             Column::Switch(k) => !opts.known_switches_s.contains(&p.switches_s()[k]),
             Column::Density(_) | Column::MachCd(_) | Column::MachLd(_) => true,
+            Column::RollTime => opts.roll_rate == super::options::RollRate::Free,
         })
         .collect()
 }
@@ -389,6 +390,8 @@ impl Solver<'_> {
             .iter()
             .zip(&free)
             .filter(|(b, _)| **b)
+            // The roll time at its lower bound is the step model, not a stall.
+            .filter(|(_, &c)| params.column(c) != Column::RollTime)
             .map(|(_, &c)| params.name(c))
             .collect();
         let log = res

@@ -176,7 +176,7 @@ impl EntryDynamics {
     /// roll, `model::roll`).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn rates_with_lift(
+    pub(crate) fn rates_with_lift(
         &self,
         v: f64,
         gamma: f64,

@@ -2,8 +2,9 @@
 //! where the bank changes, a real vehicle rolls at a finite rate (5–15°/s), so the
 //! bank moves linearly from the old value to the new one over |Δσ|/rate, centred on
 //! the switch time; CL and CD still step at the switch. A step model's switch time
-//! is the roll's midpoint. Only simulations fly rolls (a scenario's
-//! `vehicle.roll_rate_deg_s`); the fit flies steps.
+//! is the roll's midpoint. Simulations fly rolls at a scenario's
+//! `vehicle.roll_rate_deg_s`, the fit at the rate it estimates (docs/model.md,
+//! "Rolls flown by the fit": `ModelParams::roll_s_per_rad`).
 
 use super::Schedule;
 

@@ -6,10 +6,16 @@
 //! correction's coefficients and the Mach correction's (a switch time's
 //! sensitivity starts at the switch).
 //!
+//! A piece of a roll in progress (`fit::evaluate` flies the bank changes as rolls
+//! when the fit has a roll time, [`RollTerms`]) flies the bank σ(t) of
+//! `model::roll`, and its lift columns follow from the chain rule through
+//! σ(t) (docs/model.md, "Rolls flown by the fit").
+//!
 //! Layout of the augmented state: the six states, then one six-vector per parameter
 //! column, `y[6 + 6 c + i] = ∂x_i / ∂θ_c`.
 
 use super::bspline::Basis;
+use super::roll::Roll;
 use super::{dynamics::EntryDynamics, Aero, Earth, HeadingRate, Vehicle};
 use crate::integrate::OdeSystem;
 
@@ -42,6 +48,45 @@ pub struct VariationalDynamics {
     lat_col: usize,
     density_col: usize,
     mach_col: usize,
+    /// The segment's CL.
+    cl: f64,
+    /// The roll in progress on this piece, if any.
+    roll: Option<RollTerms>,
+}
+
+/// A roll in progress during a piece of a segment (`model::roll`): the bank
+/// σ(t) = σ_mid + s (t − t_k)/τ between the roll's ends, σ_mid = (σ_k + σ_k+1)/2
+/// the mean of the banks either side of switch k, s the sign of their difference
+/// and τ the roll time per radian; the segment's |L/D| λ = hypot(λv, λh) flies at
+/// it, λv(t) = λ cos σ(t), λh(t) = λ sin σ(t). Each column θ the lift depends on
+/// adds (∂γ'/∂λv) ∂λv(t)/∂θ and (∂ψ'/∂λh) ∂λh(t)/∂θ, with
+/// ∂λv(t)/∂θ = ∂λ/∂θ cos σ − λ sin σ ∂σ/∂θ and ∂λh(t)/∂θ = ∂λ/∂θ sin σ + λ cos σ ∂σ/∂θ:
+/// ∂λ/∂λv = cos σ_j, ∂λ/∂λh = sin σ_j for the segment's own components;
+/// ∂σ/∂λv_i = −sin σ_i / (2 λ_i), ∂σ/∂λh_i = cos σ_i / (2 λ_i) for i = k, k+1;
+/// ∂σ/∂t_k = −s/τ; ∂σ/∂τ = −s (t − t_k)/τ². The bank is continuous at the roll's
+/// ends, so that their moving adds no jump; only |L/D| and CD step, at t_k.
+#[derive(Clone, Debug)]
+pub struct RollTerms {
+    /// The roll.
+    pub roll: Roll,
+    /// The segment's |L/D|.
+    pub lift_to_drag: f64,
+    /// The columns the lift depends on during the roll.
+    pub columns: Vec<RollColumn>,
+}
+
+/// One column's share in a roll's lift: ∂λ/∂θ = `d_lift`, and
+/// ∂σ/∂θ = `d_bank` + `d_bank_per_s` t.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RollColumn {
+    /// The column.
+    pub col: usize,
+    /// ∂λ/∂θ (the segment's |L/D| against the column).
+    pub d_lift: f64,
+    /// ∂σ/∂θ at t = 0 (rad per unit of the column).
+    pub d_bank: f64,
+    /// The rate of ∂σ/∂θ in t (1/s per unit of the column).
+    pub d_bank_per_s: f64,
 }
 
 /// f, A = ∂f/∂x and the B columns ∂f/∂CL, ∂f/∂CD at one state.
@@ -109,7 +154,42 @@ impl VariationalDynamics {
             lat_col,
             density_col,
             mach_col,
+            cl: aero.cl,
+            roll: None,
         }
+    }
+
+    /// This system during a roll (`RollTerms`): the bank that of the roll at the
+    /// time, and its lift columns those of the chain rule through it.
+    pub fn rolling(mut self, roll: RollTerms) -> Self {
+        self.roll = Some(roll);
+        self
+    }
+
+    /// (sin, cos) of the bank flown at `t_s`: the segment's, or the roll's.
+    #[inline]
+    fn bank_sin_cos(&self, t_s: f64) -> (f64, f64) {
+        match &self.roll {
+            None => (self.sin_bank, self.cos_bank),
+            Some(r) => r.roll.bank_at(t_s).sin_cos(),
+        }
+    }
+
+    /// f(x) at `t_s` (the bank of a roll in progress moves).
+    #[inline]
+    pub fn rates_at(&self, t_s: f64, x: &[f64]) -> [f64; CORE_DIM] {
+        use idx::*;
+        let (sb, cb) = self.bank_sin_cos(t_s);
+        let f = self.eq.rates_with_lift(
+            x[V],
+            x[GAMMA],
+            x[PSI],
+            x[H],
+            x[LAT],
+            self.cl * cb,
+            self.cl * sb,
+        );
+        [f.dv, f.dgamma, f.dpsi, f.dh, f.dlat, f.dlon]
     }
 
     /// f(x) of the six-state model (docs/model.md, "Six-state model").
@@ -123,9 +203,24 @@ impl VariationalDynamics {
     /// f, A and B at `x`: the partial derivatives of the equations of docs/model.md, "Nine-state equations".
     #[inline]
     pub fn linearize(&self, x: &[f64]) -> Linearization {
+        self.linearize_at_bank(x, self.sin_bank, self.cos_bank)
+    }
+
+    /// [`Self::linearize`] with the segment's CL flown at the bank whose sine and
+    /// cosine are `sin_bank`, `cos_bank` (a roll in progress).
+    #[inline]
+    fn linearize_at_bank(&self, x: &[f64], sin_bank: f64, cos_bank: f64) -> Linearization {
         use idx::*;
         let v = x[V];
-        let f = self.eq.rates(v, x[GAMMA], x[PSI], x[H], x[LAT]);
+        let f = self.eq.rates_with_lift(
+            v,
+            x[GAMMA],
+            x[PSI],
+            x[H],
+            x[LAT],
+            self.cl * cos_bank,
+            self.cl * sin_bank,
+        );
         let earth: &Earth = self.eq.earth();
         let (h_air, dhair_dlat) = earth.air_altitude_km(x[H], f.sl, f.cl);
         let (_, drho_dh) = earth.density_and_slope(h_air);
@@ -221,8 +316,8 @@ impl VariationalDynamics {
             }
         }
         let mut b_cl = [0.0; CORE_DIM];
-        b_cl[GAMMA] = k * v * self.cos_bank;
-        b_cl[PSI] = k * v * self.sin_bank / cg;
+        b_cl[GAMMA] = k * v * cos_bank;
+        b_cl[PSI] = k * v * sin_bank / cg;
         let mut b_cd = [0.0; CORE_DIM];
         b_cd[V] = -k * v * v;
         let mut b_ln_rho = [0.0; CORE_DIM];
@@ -257,8 +352,10 @@ impl OdeSystem for VariationalDynamics {
     }
 
     #[inline]
-    fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
-        let lin = self.linearize(&y[..CORE_DIM]);
+    fn rhs(&self, t: f64, y: &[f64], d: &mut [f64]) {
+        let (sb, cb) = self.bank_sin_cos(t);
+        let lin = self.linearize_at_bank(&y[..CORE_DIM], sb, cb);
+        let rolling = self.roll.is_some();
         d[..CORE_DIM].copy_from_slice(&lin.f);
         let a = &lin.a;
         for c in 0..self.n_params {
@@ -280,7 +377,7 @@ impl OdeSystem for VariationalDynamics {
                         + row[5] * s[5];
                 }
             }
-            if c == self.ld_col {
+            if c == self.ld_col && !rolling {
                 let w = self.cd * lin.cl_factor;
                 if self.lat_col < self.n_params {
                     ds[idx::GAMMA] += w * lin.b_lift_components[0];
@@ -290,13 +387,27 @@ impl OdeSystem for VariationalDynamics {
                     }
                 }
             }
-            if c == self.lat_col {
+            if c == self.lat_col && !rolling {
                 ds[idx::PSI] += self.cd * lin.cl_factor * lin.b_lift_components[1];
             }
             if c == self.ln_cd_col {
                 for (d, b) in ds.iter_mut().zip(&lin.b_ln_rho) {
                     *d += b;
                 }
+            }
+        }
+        // A roll's lift columns (`RollTerms`).
+        if let Some(roll) = &self.roll {
+            let w = self.cd * lin.cl_factor;
+            let (bv, bh) = (w * lin.b_lift_components[0], w * lin.b_lift_components[1]);
+            let lambda = roll.lift_to_drag;
+            for rc in &roll.columns {
+                let d_bank = rc.d_bank + rc.d_bank_per_s * t;
+                let dv = rc.d_lift * cb - lambda * sb * d_bank;
+                let dh = rc.d_lift * sb + lambda * cb * d_bank;
+                let ds = &mut d[CORE_DIM * (rc.col + 1)..CORE_DIM * (rc.col + 2)];
+                ds[idx::GAMMA] += bv * dv;
+                ds[idx::PSI] += bh * dh;
             }
         }
         // The density coefficients acting at this altitude (at most four).
