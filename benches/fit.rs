@@ -124,8 +124,41 @@ fn bench(c: &mut Criterion) {
             b.iter(|| std::hint::black_box(fit(&t, &opts).expect("fit runs")))
         });
     }
-    // Real air: thesis-marv through an NRLMSIS profile.
+    // Rolls flown by the fit (issue 23): the Shuttle-like entry with its 140°
+    // reversals flown as rolls at 10°/s (14 s each), fitted with the default
+    // options (the rate estimated).
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shuttle = root.join("data/scenarios/shuttle-like.toml");
+    let text = std::fs::read_to_string(&shuttle)
+        .expect("bundled scenario reads")
+        .replace("[vehicle]\n", "[vehicle]\nroll_rate_deg_s = 10.0\n");
+    let rolling = Scenario::parse(&shuttle, &text).expect("the rolling scenario parses");
+    assert!(!rolling.rolls.is_empty(), "the scenario flies rolls");
+    let rolling_track = reentry_fit::synth::synthesize(
+        &rolling.fly().expect("flies"),
+        &SynthOptions {
+            dt_s: 1.0,
+            sigma_km: 0.05,
+            seed: 1,
+            t_start_s: None,
+            t_end_s: None,
+        },
+    )
+    .expect("synthesizes");
+    let r = fit(&rolling_track, &FitOptions::default()).expect("fit runs");
+    eprintln!(
+        "fit/shuttle_like_rolls_1hz: {} maneuvers at {:?}, roll rate {:?} s/rad, {} integrations",
+        r.params.switches_s().len(),
+        r.params.switches_s(),
+        r.params.roll_s_per_rad,
+        r.work.integrations
+    );
+    group.bench_function("shuttle_like_rolls_1hz", |b| {
+        b.iter(|| {
+            std::hint::black_box(fit(&rolling_track, &FitOptions::default()).expect("fit runs"))
+        })
+    });
+    // Real air: thesis-marv through an NRLMSIS profile.
     let text = std::fs::read_to_string(root.join("data/scenarios/thesis-marv.toml"))
         .expect("bundled scenario reads");
     let text = format!(

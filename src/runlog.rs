@@ -430,7 +430,9 @@ fn bank_messages(res: &FitResult, report: &FitReport) -> Vec<crate::messages::Ba
                 .iter()
                 .rfind(|s| s.segment.start_s <= t_s)
                 .or(report.segments.first())?;
-            let (bank, sigma) = (s.segment.bank_deg, s.sigma.bank_deg);
+            // The bank flown: a roll's while one is under way (its band the
+            // segment's in force).
+            let (bank, sigma) = (res.params.bank_rad_at(t_s).to_degrees(), s.sigma.bank_deg);
             let band = |k: f64| {
                 sigma
                     .is_finite()

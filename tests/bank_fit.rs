@@ -702,3 +702,66 @@ fn assert_rolls_calibrated(rate_deg_s: f64, seeds: std::ops::Range<u64>) {
     );
     assert!((0.8..=1.25).contains(&rms), "{rate_deg_s}: rms {rms}");
 }
+
+/// A Shuttle-like entry whose 140° reversals take 14 s (10°/s), flown by the
+/// Cartesian truth (L/D 1, m/S 360 kg/m², ±70° with reversals at 250, 500 and 750
+/// s): the step scan finds each slow reversal as two steps (six maneuvers at the
+/// cap, not converged, before the fit flew rolls); flown as rolls and merged
+/// (`fit::roll_merge`), three roll reversals, each within 1 s and 4 sigma of its
+/// midpoint, the rate within 5 % and 4 sigma of 10°/s, every bank within 1° and
+/// |L/D| within 1 % (the first segment's, high in thin air, within 4 sigma; 2
+/// seeds).
+#[test]
+fn a_shuttle_like_entry_with_slow_reversals_is_three_rolls() {
+    let mut v = CartesianVehicle::thesis_constant();
+    v.mass_per_area_kg_m2 = 360.0;
+    (v.cl, v.cd) = (0.84, 0.84);
+    v.bank_deg = 70.0;
+    v.bank_steps = vec![(250.0, -70.0), (500.0, 70.0), (750.0, -70.0)];
+    v.roll_rate_deg_s = Some(10.0);
+    let t = v.fly(122.0, 7.6, -0.01, 57.0, 25.0, -140.0, 0.05, 1.0, 1e9);
+    for (seed, r) in fits(&t, 0..2, &FitOptions::default()).iter().enumerate() {
+        assert!(r.converged, "seed {seed}: {}", r.termination);
+        let rep = &r.report;
+        let times: Vec<f64> = rep.maneuvers.iter().map(|m| m.t_s).collect();
+        assert_eq!(times.len(), 3, "seed {seed}: {times:?}");
+        for (m, t) in rep.maneuvers.iter().zip([250.0, 500.0, 750.0]) {
+            let miss = (m.t_s - t).abs();
+            assert!(
+                miss < 1.0 && miss < 4.0 * m.sigma_s,
+                "seed {seed}: {times:?}"
+            );
+            assert_eq!(m.kind, Some(ManeuverKind::RollReversal), "seed {seed}");
+        }
+        let rate = rep.roll_rate.as_ref().expect("rolls flown");
+        eprintln!(
+            "seed {seed}: reversals at {times:.3?}, rate {:.3} ± {:.3} deg/s",
+            rate.deg_s, rate.sigma_deg_s
+        );
+        let off = (rate.deg_s - 10.0).abs();
+        assert!(
+            off < 0.5 && off < 4.0 * rate.sigma_deg_s,
+            "seed {seed}: {rate:?}"
+        );
+        for (j, (s, bank)) in rep
+            .segments
+            .iter()
+            .zip([70.0, -70.0, 70.0, -70.0])
+            .enumerate()
+        {
+            assert!(
+                (s.segment.bank_deg - bank).abs() < 1.0,
+                "seed {seed}: {s:?}"
+            );
+            // The first segment flies 250 s above 75 km, where the lift barely
+            // acts: its |L/D| within 4 sigma (its sigma near 2 %).
+            let off = (s.segment.lift_to_drag - 1.0).abs();
+            let tol = if j == 0 {
+                4.0 * s.sigma.lift_to_drag
+            } else {
+                0.01
+            };
+            assert!(off < tol, "seed {seed}: {s:?}");
+        }
+    }
+}

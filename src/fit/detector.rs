@@ -35,6 +35,7 @@ use super::options::{BankFit, FitOptions, RollRate, SigmaSource};
 use super::params::{Column, ModelParams};
 use super::profile::{search_side, ChangeInterval, IntervalEnd, Shape, ShapeSource, SwitchProfile};
 use super::result::{Convergence, Covariance, Detection, FitResult, Goodness, Residuals, Work};
+use super::roll_merge;
 use super::scan::{scan, segment_curve, Candidate, ScanResult};
 use super::significance::{nested_f_test, wald_lift_to_drag_test, wald_switch_test};
 use super::window::{apply_fixed, free_columns, RunOptions, Solver, WindowFit};
@@ -424,11 +425,59 @@ impl<'a> Detector<'a> {
             rolled.chi2(),
             fit.chi2()
         );
+        let rolled = self.merge_split_rolls(n, rolled)?;
         if self.detections.iter().flatten().count() < self.opts().max_maneuvers {
             self.eliminate(n, rolled)
         } else {
             Ok(rolled)
         }
+    }
+
+    /// The solution with rolls `fit`, or, where a slow roll was found as two steps
+    /// (`fit::roll_merge`), the refit with each such pair made one roll, if the
+    /// pairs' extra switches are not significant together (the nested F test of
+    /// the elimination at `--false-alarm`, over their drivers: a step's and a
+    /// switch time per pair). A refit that fails inside leaves `fit`.
+    fn merge_split_rolls(&mut self, n: usize, fit: WindowFit) -> Result<WindowFit, Error> {
+        let pairs = roll_merge::split_rolls(&fit.params, MIN_ROLL_RAD);
+        if pairs.is_empty() {
+            return Ok(fit);
+        }
+        let start = roll_merge::merged(&fit.params, &pairs);
+        let merged = match self.fit(n, &start, RunOptions::default()) {
+            Ok(f) => f,
+            Err(Error::Fit(why)) => {
+                log::info!("  merging the rolls found as two steps failed ({why})");
+                return Ok(fit);
+            }
+            Err(e) => return Err(e),
+        };
+        let candidates = pairs
+            .iter()
+            .filter_map(|&k| self.detections[k + 1].map(|d| d.candidates))
+            .max()
+            .unwrap_or(1);
+        let (f, p) = nested_f_test(
+            merged.chi2(),
+            fit.chi2(),
+            pairs.len() * (fit.params.per_segment() + 1),
+            fit.dof(),
+            candidates,
+        );
+        log::info!(
+            "  {} slow roll(s) found as two steps (switches {:?}): merged, cost {:.3} against {:.3} (F {f:.2}, p {p:.3e})",
+            pairs.len(),
+            pairs.iter().map(|&k| fit.params.switches_s()[k]).collect::<Vec<_>>(),
+            merged.chi2(),
+            fit.chi2()
+        );
+        if p < self.opts().false_alarm {
+            return Ok(fit);
+        }
+        for &k in pairs.iter().rev() {
+            self.detections.remove(k + 1);
+        }
+        Ok(merged)
     }
 
     /// The profile-likelihood interval of every detected switch time (fit::profile)

@@ -21,6 +21,7 @@ pub mod params;
 pub mod profile;
 pub mod report;
 pub mod result;
+pub mod roll_merge;
 pub mod run;
 pub mod scan;
 pub mod significance;

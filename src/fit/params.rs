@@ -302,6 +302,34 @@ impl ModelParams {
         };
     }
 
+    /// The bank flown at `t_s` (rad): a roll's while one is under way
+    /// ([`ModelParams::rolls`]), else the segment's.
+    pub fn bank_rad_at(&self, t_s: f64) -> f64 {
+        self.rolls()
+            .iter()
+            .find(|(_, r)| r.start_s < t_s && t_s < r.end_s)
+            .map_or_else(|| self.schedule.at(t_s).bank_rad, |(_, r)| r.bank_at(t_s))
+    }
+
+    /// The corners of the bank flown from `t0_s` to `t_end_s` (s, rad), by time:
+    /// each segment's bank from the end of the roll into it to the start of the
+    /// roll out of it (its ends without rolls), so that the line through them is
+    /// the bank flown, rolls and steps alike.
+    pub fn bank_corners(&self, t_end_s: f64) -> Vec<(f64, f64)> {
+        let rolls = self.rolls();
+        let roll = |k: usize| rolls.iter().find(|(i, _)| *i == k).map(|(_, r)| *r);
+        let mut corners = Vec::with_capacity(2 * self.n_segments());
+        for j in 0..self.n_segments() {
+            let (a, b) = self.segment_span_s(j, t_end_s);
+            let start = j.checked_sub(1).and_then(roll).map_or(a, |r| r.end_s);
+            let end = roll(j).map_or(b, |r| r.start_s);
+            let bank = self.aero(j).bank_rad;
+            corners.push((start.clamp(self.t0_s, t_end_s), bank));
+            corners.push((end.clamp(self.t0_s, t_end_s), bank));
+        }
+        corners
+    }
+
     /// Start and end (s) of segment `j`, the last one closed by `t_end_s`.
     pub fn segment_span_s(&self, j: usize, t_end_s: f64) -> (f64, f64) {
         let sw = self.switches_s();
@@ -396,3 +424,38 @@ pub fn bounds(p: &ModelParams, c: usize, t_end_s: f64, min_gap_s: f64) -> (f64, 
 
 /// The shortest roll time per radian a fit flies (s/rad): a step, for any track.
 pub const ROLL_MIN_S_PER_RAD: f64 = 1e-3;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bank flown and its corners: steps without a roll time, ramps centred on
+    /// the switches with one (a 60° reversal at 2 s/rad takes 2.09 s).
+    #[test]
+    fn the_bank_flown_steps_or_rolls() {
+        let banked = |deg: f64| Aero {
+            bank_rad: deg.to_radians(),
+            ..Aero::unbanked(0.5, 1.0)
+        };
+        let mut p = ModelParams::new(0.0, [7.0, -0.01, 1.0, 120.0, 0.4, -2.0], banked(30.0));
+        p.lateral = true;
+        p.split(100.0, banked(-30.0));
+        let deg = |c: Vec<(f64, f64)>| -> Vec<(f64, f64)> {
+            c.into_iter().map(|(t, b)| (t, b.to_degrees())).collect()
+        };
+        let steps = deg(p.bank_corners(200.0));
+        assert_eq!(steps.len(), 4);
+        assert_eq!((steps[1].0, steps[2].0), (100.0, 100.0));
+        assert!((p.bank_rad_at(99.0).to_degrees() - 30.0).abs() < 1e-9);
+        p.roll_s_per_rad = Some(2.0);
+        assert_eq!(p.col_roll(), Some(p.n_columns() - 1));
+        let half = 60f64.to_radians();
+        let rolled = deg(p.bank_corners(200.0));
+        assert!((rolled[1].0 - (100.0 - half)).abs() < 1e-9, "{rolled:?}");
+        assert!((rolled[2].0 - (100.0 + half)).abs() < 1e-9, "{rolled:?}");
+        assert!((rolled[0].0, rolled[3].0) == (0.0, 200.0));
+        assert!(p.bank_rad_at(100.0).abs() < 1e-12);
+        assert!((p.bank_rad_at(100.0 - 0.5 * half).to_degrees() - 15.0).abs() < 1e-9);
+        assert!((p.bank_rad_at(150.0).to_degrees() + 30.0).abs() < 1e-9);
+    }
+}

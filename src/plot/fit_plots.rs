@@ -274,18 +274,22 @@ fn schedule_figure(res: &FitResult, marked: &dyn Fn(Vec<Series>, &str) -> Panel)
     }
 }
 
-/// The fitted bank (deg) against time, a step per segment with its 95 % interval
-/// (±1.96 sigma) as error bars: the schedule figure's third panel when the bank is
-/// fitted.
+/// The fitted bank (deg) against time, a step per segment (or the rolls flown
+/// between them) with its 95 % interval (±1.96 sigma) as error bars: the schedule
+/// figure's third panel when the bank is fitted.
 fn bank_panel(res: &FitResult, marked: &dyn Fn(Vec<Series>, &str) -> Panel) -> Panel {
     let p = &res.params;
     let t_end = res.run.t_end();
-    let (mut steps, mut mid, mut bars) = (vec![], vec![], vec![]);
+    let steps = p
+        .bank_corners(t_end)
+        .into_iter()
+        .map(|(t, b)| (t, b.to_degrees()))
+        .collect();
+    let (mut mid, mut bars) = (vec![], vec![]);
     for j in 0..p.n_segments() {
         let (a, b) = p.segment_span_s(j, t_end);
         let bank = p.aero(j).bank_rad.to_degrees();
         let s95 = 1.96 * res.segment_sigmas(j).bank_deg;
-        steps.extend([(a, bank), (b, bank)]);
         mid.push((0.5 * (a + b), bank));
         bars.push((bank - s95, bank + s95));
     }
