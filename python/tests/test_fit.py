@@ -201,12 +201,14 @@ def test_the_bank_through_python_is_the_clis(cli, tmp_path):
 
 
 def test_the_roll_rate_through_python_is_the_clis(cli, tmp_path):
-    # The Shuttle-like fixture's reversals flown as rolls at a known 10 deg/s.
+    # The Shuttle-like fixture's reversals flown as rolls at a known 10 deg/s
+    # (they are steps: the fit misfits, and says so the same way).
     shuttle = FIXTURE.parent / "bank" / "shuttle-like-1hz.csv"
     out = tmp_path / "cli.json"
-    cli(shuttle, "--json", out, "--roll-rate", "10", check=0)
+    p = cli(shuttle, "--json", out, "--roll-rate", "10")
     r = reentry_fit.fit(shuttle, roll_rate=10)
     assert r.report == json.loads(out.read_text())
+    assert r.exit_code == p.returncode
     rate = r.report["roll_rate"]
     assert rate["free"] is False and abs(rate["deg_s"] - 10) < 1e-9
     assert reentry_fit.fit(shuttle, roll_rate="step").report["roll_rate"] is None

@@ -425,6 +425,15 @@ impl<'a> Detector<'a> {
             rolled.chi2(),
             fit.chi2()
         );
+        // A free rate comes as near the steps as its bound: a refit that ends
+        // above them by more than one driver's 1-sigma worth of chi2 (chi2/dof)
+        // stopped on the way, and the steps stay. (At the bound the rolls of a
+        // millisecond still lift: the Shuttle-like fixture's stepped reversals
+        // cost 0.08 more.) A known rate is the user's model, kept as given.
+        if free && rolled.chi2() > fit.chi2() + fit.chi2_per_row() {
+            log::info!("  the fit with rolls ends above the steps': the bank changes stay steps");
+            return Ok(fit);
+        }
         let rolled = self.merge_split_rolls(n, rolled)?;
         if self.detections.iter().flatten().count() < self.opts().max_maneuvers {
             self.eliminate(n, rolled)

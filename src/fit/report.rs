@@ -978,7 +978,11 @@ impl FitReport {
             let _ = writeln!(
                 *s,
                 "  rolls: bank changes flown as rolls at {} deg/s ({})",
-                pm(r.deg_s, r.sigma_deg_s),
+                if r.free {
+                    pm(r.deg_s, r.sigma_deg_s)
+                } else {
+                    format!("{}", r.deg_s)
+                },
                 if !r.free {
                     "known"
                 } else if r.like_a_step {
