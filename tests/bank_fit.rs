@@ -317,14 +317,21 @@ fn assert_reversals(report: &serde_json::Value, times: &[f64], tol_s: f64) {
 
 /// The bundled Shuttle-like fixture (L/D 1, bank ±70° with reversals at 250, 500
 /// and 750 s) through the binary with the default options (the README's first
-/// command on it; `--bank auto` fits the bank): three roll reversals, each
+/// command on it, with an impact predicted; `--bank auto` fits the bank): three roll reversals, each
 /// within 0.25 s (the README's number) and 4 sigma of its time; every segment's
 /// bank within 0.11° of the truth's (the README's), and |L/D| within 1 % (the
 /// first segment, 250 s in the thin air above 75 km where the lift barely acts,
 /// within 4 sigma: its sigma is 2 %).
 #[test]
 fn the_shuttle_like_fixture_is_fitted_with_its_reversals() {
-    let (report, truth) = fixture_fit("shuttle-like", &[]);
+    // With an impact predicted: its draws of the roll time (near its bound here)
+    // fly steps below zero, and a draw whose rolls overlap is rejected.
+    let (report, truth) = fixture_fit("shuttle-like", &["--predict-impact", "--samples", "100"]);
+    assert!(
+        report["impact"].is_object() && report["impact_error"].is_null(),
+        "{}",
+        report["impact_error"]
+    );
     assert_eq!(report["bank"], "free");
     assert_eq!(
         report["bank_choice"]["bank_fitted"], true,

@@ -32,7 +32,7 @@ use super::guess;
 use super::mach_prior::{track_ln_mach, MachPrior};
 use super::observer::{FitObserver, SolverLogEntry};
 use super::options::{BankFit, FitOptions, RollRate, SigmaSource};
-use super::params::{Column, ModelParams};
+use super::params::{Column, ModelParams, MIN_ROLL_RAD};
 use super::profile::{search_side, ChangeInterval, IntervalEnd, Shape, ShapeSource, SwitchProfile};
 use super::result::{Convergence, Covariance, Detection, FitResult, Goodness, Residuals, Work};
 use super::roll_merge;
@@ -45,10 +45,6 @@ use crate::propagate::Propagator;
 use crate::track::{Observation, Track};
 
 /// Candidates of one scan tried by a refit, at most.
-/// The least bank change (rad, 1°) for which a fit flies rolls: a smaller one
-/// cannot tell a roll's rate (a 1° roll at 10°/s takes a tenth of a second).
-const MIN_ROLL_RAD: f64 = std::f64::consts::PI / 180.0;
-
 const CANDIDATES_TRIED: usize = 2;
 
 /// Rounds of editing and refitting of one window, at most.
@@ -125,6 +121,8 @@ pub(crate) struct Detector<'a> {
     solver_log: Vec<SolverLogEntry>,
     /// χ² per row of the last window's solution.
     last_chi2_per_row: Option<f64>,
+    /// What the analyst should know of the fit's choices (the report's notes).
+    notes: Vec<String>,
 }
 
 impl<'a> Detector<'a> {
@@ -194,6 +192,7 @@ impl<'a> Detector<'a> {
         Ok(Detector {
             track,
             settled: None,
+            notes: Vec::new(),
             density_grid,
             mach_grid,
             solver: Solver {
@@ -375,38 +374,36 @@ impl<'a> Detector<'a> {
 
     /// The whole track's solution `fit` refitted with its bank changes flown as
     /// rolls (`--roll-rate`, docs/model.md, "Rolls flown by the fit"), when it
-    /// fits the bank and a bank changes by [`MIN_ROLL_RAD`] or more: from the
-    /// known rate, or from 10°/s (shorter
-    /// if the rolls would overlap) with the rate free; then the elimination again,
-    /// for a lift or drag change a slow roll's step model needed. A refit that
-    /// fails inside leaves `fit`, said in the log.
+    /// fits the bank and a bank change would be flown as a roll
+    /// (`ModelParams::rolls`: 1° or more, between lifting segments): from the
+    /// known rate, or from 10°/s (shorter if the rolls would overlap) with the
+    /// rate free; then the slow rolls found as two steps merged, and the
+    /// elimination again, for a lift or drag change a slow roll's step model
+    /// needed. Where the rolls cannot be flown (they overlap at a known rate, a
+    /// refit fails inside), `fit` stays, with a note.
     fn with_rolls(&mut self, fit: WindowFit) -> Result<WindowFit, Error> {
         let Some(mut tau) = self.opts().roll_rate.start_s_per_rad() else {
             return Ok(fit);
         };
-        // Rolls matter only where the bank changes: at least 1° somewhere (the
-        // maneuver kinds' least bank change), else the fit stays as it is.
-        let p0 = &fit.params;
-        let banks_change = (0..p0.switches_s().len()).any(|k| {
-            let d = p0.aero(k + 1).bank_rad - p0.aero(k).bank_rad;
-            d.abs() >= MIN_ROLL_RAD
-        });
-        if !p0.lateral || !banks_change {
-            return Ok(fit);
-        }
         let free = self.opts().roll_rate == RollRate::Free;
         let mut p = fit.params.clone();
+        p.roll_s_per_rad = Some(tau);
+        if !p.lateral || p.rolls().is_empty() {
+            return Ok(fit);
+        }
         loop {
             p.roll_s_per_rad = Some(tau);
             if crate::model::roll::first_conflict(&p.rolls(), f64::NEG_INFINITY).is_none() {
                 break;
             }
             if !free || tau < 1e-2 {
-                log::info!(
-                    "  rolls at {:.2} deg/s would overlap: the bank changes stay steps",
-                    (1.0 / tau).to_degrees()
-                );
-                return Ok(fit);
+                return Ok(self.steps_stay(
+                    fit,
+                    format!(
+                        "rolls at {:.2} deg/s would overlap",
+                        (1.0 / tau).to_degrees()
+                    ),
+                ));
             }
             tau *= 0.5;
         }
@@ -414,8 +411,7 @@ impl<'a> Detector<'a> {
         let rolled = match self.fit(n, &p, RunOptions::default()) {
             Ok(f) => f,
             Err(Error::Fit(why)) => {
-                log::info!("  the fit with rolls failed ({why}): the bank changes stay steps");
-                return Ok(fit);
+                return Ok(self.steps_stay(fit, format!("the fit with rolls failed ({why})")))
             }
             Err(e) => return Err(e),
         };
@@ -426,38 +422,102 @@ impl<'a> Detector<'a> {
             fit.chi2()
         );
         // A free rate comes as near the steps as its bound: a refit that ends
-        // above them by more than one driver's 1-sigma worth of chi2 (chi2/dof)
-        // stopped on the way, and the steps stay. (At the bound the rolls of a
-        // millisecond still lift: the Shuttle-like fixture's stepped reversals
+        // above them by more than one driver's 1-sigma worth of chi2 (chi2 per
+        // row) stopped on the way, and the steps stay. (At the bound the rolls of
+        // a millisecond still lift: the Shuttle-like fixture's stepped reversals
         // cost 0.08 more.) A known rate is the user's model, kept as given.
         if free && rolled.chi2() > fit.chi2() + fit.chi2_per_row() {
             log::info!("  the fit with rolls ends above the steps': the bank changes stay steps");
             return Ok(fit);
         }
         let rolled = self.merge_split_rolls(n, rolled)?;
-        if self.detections.iter().flatten().count() < self.opts().max_maneuvers {
-            self.eliminate(n, rolled)
-        } else {
-            Ok(rolled)
+        if self.detections.iter().flatten().count() >= self.opts().max_maneuvers {
+            return Ok(rolled);
+        }
+        // The elimination changes the detections as it goes: on a failure inside,
+        // the fit with rolls before it stays, with its detections.
+        let (before, detections) = (rolled.clone(), self.detections.clone());
+        match self.eliminate(n, rolled) {
+            Ok(f) => Ok(f),
+            Err(Error::Fit(why)) => {
+                log::info!("  the elimination with rolls failed ({why}): its start stays");
+                self.detections = detections;
+                Ok(before)
+            }
+            Err(e) => Err(e),
         }
     }
 
-    /// The solution with rolls `fit`, or, where a slow roll was found as two steps
-    /// (`fit::roll_merge`), the refit with each such pair made one roll, if the
-    /// pairs' extra switches are not significant together (the nested F test of
-    /// the elimination at `--false-alarm`, over their drivers: a step's and a
-    /// switch time per pair). A refit that fails inside leaves `fit`.
+    /// `fit` (with steps), the report noting why the rolls asked for were not
+    /// flown.
+    fn steps_stay(&mut self, fit: WindowFit, why: String) -> WindowFit {
+        log::info!("  {why}: the bank changes stay steps");
+        self.notes.push(format!(
+            "The bank changes are fitted as steps, not as the rolls --roll-rate asks for: {why}."
+        ));
+        fit
+    }
+
+    /// The solution with rolls `fit`, with the slow rolls found as two steps
+    /// (`fit::roll_merge`) made one roll each where the pairs' extra switches are
+    /// not significant: all pairs together first (one roll time for the track
+    /// couples them: a roll time that one merged pair needs makes another pair's
+    /// two rolls overlap), then, if that is refused, each pair alone. A pair with
+    /// a switch the user gave (`--switch`) is not tried.
     fn merge_split_rolls(&mut self, n: usize, fit: WindowFit) -> Result<WindowFit, Error> {
-        let pairs = roll_merge::split_rolls(&fit.params, MIN_ROLL_RAD);
+        let detected = |d: &[Option<Detection>], k: usize| d[k].is_some() && d[k + 1].is_some();
+        let pairs: Vec<usize> = roll_merge::split_rolls(&fit.params, MIN_ROLL_RAD)
+            .into_iter()
+            .filter(|&k| detected(&self.detections, k))
+            .collect();
         if pairs.is_empty() {
             return Ok(fit);
         }
-        let start = roll_merge::merged(&fit.params, &pairs);
+        let mut fit = match self.try_merge(n, fit, &pairs)? {
+            Ok(merged) => return Ok(merged),
+            Err(fit) if pairs.len() == 1 => return Ok(fit),
+            Err(fit) => fit,
+        };
+        let mut tried: Vec<f64> = Vec::new();
+        loop {
+            let sw = fit.params.switches_s().to_vec();
+            let Some(k) = roll_merge::split_rolls(&fit.params, MIN_ROLL_RAD)
+                .into_iter()
+                .find(|&k| detected(&self.detections, k) && !tried.contains(&sw[k]))
+            else {
+                return Ok(fit);
+            };
+            tried.push(sw[k]);
+            fit = match self.try_merge(n, fit, &[k])? {
+                Ok(merged) => {
+                    tried.push(merged.params.switches_s()[k]);
+                    merged
+                }
+                Err(fit) => fit,
+            };
+        }
+    }
+
+    /// `fit` with the pairs `pairs` merged (`roll_merge::merged`) and refitted,
+    /// if their extra switches are not significant together (the elimination's
+    /// nested F test at `--false-alarm` over the drivers the merge removes, a
+    /// step's and a switch time per pair less any the user fixed): Ok with the
+    /// merged fit (its detections updated), or Err with `fit` (also when the
+    /// refit fails inside).
+    fn try_merge(
+        &mut self,
+        n: usize,
+        fit: WindowFit,
+        pairs: &[usize],
+    ) -> Result<Result<WindowFit, WindowFit>, Error> {
+        let free_rate = self.opts().roll_rate == RollRate::Free;
+        let sw: Vec<f64> = pairs.iter().map(|&k| fit.params.switches_s()[k]).collect();
+        let start = roll_merge::merged(&fit.params, pairs, free_rate);
         let merged = match self.fit(n, &start, RunOptions::default()) {
             Ok(f) => f,
             Err(Error::Fit(why)) => {
-                log::info!("  merging the rolls found as two steps failed ({why})");
-                return Ok(fit);
+                log::info!("  merging the steps at {sw:.1?} s into rolls failed ({why})");
+                return Ok(Err(fit));
             }
             Err(e) => return Err(e),
         };
@@ -469,24 +529,22 @@ impl<'a> Detector<'a> {
         let (f, p) = nested_f_test(
             merged.chi2(),
             fit.chi2(),
-            pairs.len() * (fit.params.per_segment() + 1),
+            fit.free.len().saturating_sub(merged.free.len()).max(1),
             fit.dof(),
             candidates,
         );
         log::info!(
-            "  {} slow roll(s) found as two steps (switches {:?}): merged, cost {:.3} against {:.3} (F {f:.2}, p {p:.3e})",
-            pairs.len(),
-            pairs.iter().map(|&k| fit.params.switches_s()[k]).collect::<Vec<_>>(),
+            "  slow rolls found as two steps at {sw:.1?} s: merged, cost {:.3} against {:.3} (F {f:.2}, p {p:.3e})",
             merged.chi2(),
             fit.chi2()
         );
         if p < self.opts().false_alarm {
-            return Ok(fit);
+            return Ok(Err(fit));
         }
         for &k in pairs.iter().rev() {
             self.detections.remove(k + 1);
         }
-        Ok(merged)
+        Ok(Ok(merged))
     }
 
     /// The profile-likelihood interval of every detected switch time (fit::profile)
@@ -1286,7 +1344,7 @@ impl<'a> Detector<'a> {
             measurements: describe_measurements(self.track),
             options: self.solver.opts.clone(),
             track_file: self.track.source.display().to_string(),
-            notes: Vec::new(),
+            notes: std::mem::take(&mut self.notes),
         }
     }
 }

@@ -395,6 +395,9 @@ fn reject_reason(p: &ModelParams) -> Option<&'static str> {
         }
         prev = s;
     }
+    if crate::model::roll::first_conflict(&p.rolls(), f64::NEG_INFINITY).is_some() {
+        return Some("rolls that overlap");
+    }
     None
 }
 

@@ -147,11 +147,23 @@ impl ModelParams {
     }
 
     /// The rolls the schedule flies (`model::roll::rolls`, with the switch each is
-    /// centred on): none when the banks step.
+    /// centred on): none when the banks step, or with a roll time that is not
+    /// positive (a step, its limit: a perturbation or a Monte-Carlo draw of the
+    /// roll time past zero). A bank change under [`MIN_ROLL_RAD`], or next to a
+    /// segment with an |L/D| under [`MIN_ROLL_LIFT_TO_DRAG`] (whose bank means
+    /// nothing), steps: a lift or drag change's hair of bank change would
+    /// otherwise be a roll that a real roll through it could not overlap.
     pub fn rolls(&self) -> Vec<(usize, crate::model::roll::Roll)> {
-        self.roll_s_per_rad.map_or_else(Vec::new, |tau| {
-            crate::model::roll::rolls(&self.schedule, 1.0 / tau)
-        })
+        let Some(tau) = self.roll_s_per_rad.filter(|t| t.is_finite() && *t > 0.0) else {
+            return Vec::new();
+        };
+        let lifting = |j: usize| self.aero(j).lift_to_drag().abs() >= MIN_ROLL_LIFT_TO_DRAG;
+        crate::model::roll::rolls(&self.schedule, 1.0 / tau)
+            .into_iter()
+            .filter(|(k, r)| {
+                (r.to_rad - r.from_rad).abs() >= MIN_ROLL_RAD && lifting(*k) && lifting(k + 1)
+            })
+            .collect()
     }
 
     /// Column of L/D (its vertical component when the bank is fitted) of segment `j`.
@@ -425,6 +437,15 @@ pub fn bounds(p: &ModelParams, c: usize, t_end_s: f64, min_gap_s: f64) -> (f64, 
 /// The shortest roll time per radian a fit flies (s/rad): a step, for any track.
 pub const ROLL_MIN_S_PER_RAD: f64 = 1e-3;
 
+/// The least bank change (rad, 1°) a fit flies as a roll (a smaller one steps: it
+/// cannot tell a roll's rate, a 1° roll at 10°/s taking a tenth of a second), and
+/// the least a fit refits with rolls for (`fit::detector`).
+pub const MIN_ROLL_RAD: f64 = std::f64::consts::PI / 180.0;
+
+/// The least |L/D| of the segments either side of a bank change flown as a roll:
+/// below it the bank of a segment means nothing.
+pub const MIN_ROLL_LIFT_TO_DRAG: f64 = 0.01;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -457,5 +478,27 @@ mod tests {
         assert!(p.bank_rad_at(100.0).abs() < 1e-12);
         assert!((p.bank_rad_at(100.0 - 0.5 * half).to_degrees() - 15.0).abs() < 1e-9);
         assert!((p.bank_rad_at(150.0).to_degrees() + 30.0).abs() < 1e-9);
+        // A roll time at or below zero (a perturbation, a Monte-Carlo draw) steps.
+        for tau in [0.0, -0.5, f64::NAN] {
+            p.roll_s_per_rad = Some(tau);
+            assert!(p.rolls().is_empty() && p.bank_corners(200.0) == steps_rad(&p));
+        }
+        // A bank change under 1° steps, and so does one from a segment without lift.
+        p.roll_s_per_rad = Some(2.0);
+        p.schedule.segments[1].bank_rad = 30.5f64.to_radians();
+        assert!(p.rolls().is_empty());
+        p.schedule.segments[1].bank_rad = (-30f64).to_radians();
+        p.schedule.segments[0].cl = 0.001;
+        assert!(p.rolls().is_empty());
+    }
+
+    /// The corners of a stepped bank: each segment's ends.
+    fn steps_rad(p: &ModelParams) -> Vec<(f64, f64)> {
+        (0..p.n_segments())
+            .flat_map(|j| {
+                let (a, b) = p.segment_span_s(j, 200.0);
+                [(a, p.aero(j).bank_rad), (b, p.aero(j).bank_rad)]
+            })
+            .collect()
     }
 }

@@ -981,7 +981,7 @@ impl FitReport {
                 if r.free {
                     pm(r.deg_s, r.sigma_deg_s)
                 } else {
-                    format!("{}", r.deg_s)
+                    format!("{:.2}", r.deg_s)
                 },
                 if !r.free {
                     "known"

@@ -39,9 +39,10 @@ pub fn split_rolls(p: &ModelParams, min_change_rad: f64) -> Vec<usize> {
 
 /// `p` with each pair of `pairs` (from [`split_rolls`]) made one roll: the
 /// segment between them removed, the switch at the middle of the two rolls'
-/// span (from the first's start to the second's end), and the roll time the
-/// median of what the merged rolls' spans imply.
-pub fn merged(p: &ModelParams, pairs: &[usize]) -> ModelParams {
+/// span (from the first's start to the second's end), and, if `free_rate`, the
+/// roll time the median of what the merged rolls' spans imply (a known rate
+/// stays).
+pub fn merged(p: &ModelParams, pairs: &[usize], free_rate: bool) -> ModelParams {
     let mut q = p.clone();
     let rolls = p.rolls();
     let roll = |k: usize| rolls.iter().find(|(i, _)| *i == k).map(|(_, r)| *r);
@@ -61,7 +62,7 @@ pub fn merged(p: &ModelParams, pairs: &[usize]) -> ModelParams {
         s.switch_times_s.remove(k + 1);
         s.switch_times_s[k] = 0.5 * (start + end);
     }
-    if let (Some(_), false) = (q.roll_s_per_rad, taus.is_empty()) {
+    if let (Some(_), false, true) = (q.roll_s_per_rad, taus.is_empty(), free_rate) {
         taus.sort_by(f64::total_cmp);
         q.roll_s_per_rad = Some(taus[taus.len() / 2]);
     }
@@ -93,7 +94,8 @@ mod tests {
         p.roll_s_per_rad = Some(5.0);
         let min = 1f64.to_radians();
         assert_eq!(split_rolls(&p, min), [0]);
-        let q = merged(&p, &[0]);
+        assert_eq!(merged(&p, &[0], false).roll_s_per_rad, Some(5.0));
+        let q = merged(&p, &[0], true);
         assert_eq!(q.switches_s().len(), 2);
         assert_eq!(q.aero(1).bank_rad, (-70f64).to_radians());
         let rolls = p.rolls();

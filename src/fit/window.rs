@@ -50,6 +50,7 @@ pub(crate) struct RunOptions<'h> {
 }
 
 /// One least-squares run on a window.
+#[derive(Clone)]
 pub(crate) struct WindowFit {
     /// The drivers at the solution.
     pub params: ModelParams,
