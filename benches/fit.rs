@@ -27,6 +27,21 @@ use reentry_fit::scenario::Scenario;
 use reentry_fit::synth::{synthesize_radar, RadarSynth, SynthOptions};
 use reentry_fit::track;
 
+/// `scenario` flown and sampled at 1 Hz with 0.05 km of noise (seed 1).
+fn track_1hz(scenario: &Scenario) -> reentry_fit::track::Track {
+    reentry_fit::synth::synthesize(
+        &scenario.fly().expect("flies"),
+        &SynthOptions {
+            dt_s: 1.0,
+            sigma_km: 0.05,
+            seed: 1,
+            t_start_s: None,
+            t_end_s: None,
+        },
+    )
+    .expect("synthesizes")
+}
+
 fn bench(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/thesis-marv-1hz.csv");
     let track = track::read_csv(&path).expect("fixture reads");
@@ -134,17 +149,7 @@ fn bench(c: &mut Criterion) {
         .replace("[vehicle]\n", "[vehicle]\nroll_rate_deg_s = 10.0\n");
     let rolling = Scenario::parse(&shuttle, &text).expect("the rolling scenario parses");
     assert!(!rolling.rolls.is_empty(), "the scenario flies rolls");
-    let rolling_track = reentry_fit::synth::synthesize(
-        &rolling.fly().expect("flies"),
-        &SynthOptions {
-            dt_s: 1.0,
-            sigma_km: 0.05,
-            seed: 1,
-            t_start_s: None,
-            t_end_s: None,
-        },
-    )
-    .expect("synthesizes");
+    let rolling_track = track_1hz(&rolling);
     let r = fit(&rolling_track, &FitOptions::default()).expect("fit runs");
     eprintln!(
         "fit/shuttle_like_rolls_1hz: {} maneuvers at {:?}, roll rate {:?} s/rad, {} integrations",
@@ -168,17 +173,7 @@ fn bench(c: &mut Criterion) {
     );
     let real = Scenario::parse(&root.join("data/scenarios/thesis-marv.toml"), &text)
         .expect("scenario with a table parses");
-    let real_track = reentry_fit::synth::synthesize(
-        &real.fly().expect("flies"),
-        &SynthOptions {
-            dt_s: 1.0,
-            sigma_km: 0.05,
-            seed: 1,
-            t_start_s: None,
-            t_end_s: None,
-        },
-    )
-    .expect("synthesizes");
+    let real_track = track_1hz(&real);
     let opts = FitOptions::default();
     let r = fit(&real_track, &opts).expect("fit runs");
     eprintln!(

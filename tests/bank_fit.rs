@@ -611,10 +611,7 @@ fn a_finite_roll_biases_the_step_model_as_documented() {
                 continue;
             }
             misses.push(m[0].t_s - 900.0);
-            if m[0]
-                .interval_95_s
-                .is_some_and(|[lo, hi]| lo <= 900.0 && 900.0 <= hi)
-            {
+            if holds_95(&m[0], 900.0) {
                 covered += 1;
             }
         }
@@ -630,6 +627,12 @@ fn a_finite_roll_biases_the_step_model_as_documented() {
             "{rate}: {covered}, {extra}"
         );
     }
+}
+
+/// Whether maneuver `m`'s 95 % profile interval holds `t_s`.
+fn holds_95(m: &reentry_fit::fit::report::ManeuverReport, t_s: f64) -> bool {
+    m.interval_95_s
+        .is_some_and(|[lo, hi]| lo <= t_s && t_s <= hi)
 }
 
 /// The same reversal at 5, 10 and 15°/s flown as rolls by the fit (the default,
@@ -673,10 +676,7 @@ fn assert_rolls_calibrated(rate_deg_s: f64, seeds: std::ops::Range<u64>) {
         }
         misses.push(m[0].t_s - 900.0);
         z.push((m[0].t_s - 900.0) / m[0].sigma_s);
-        if m[0]
-            .interval_95_s
-            .is_some_and(|[lo, hi]| lo <= 900.0 && 900.0 <= hi)
-        {
+        if holds_95(&m[0], 900.0) {
             covered += 1;
         }
         let rr = r
