@@ -229,11 +229,11 @@ pub struct FitOptionArgs {
     /// Fit a smooth correction of CL and CD with Mach number together with the
     /// vehicle (on: real aerodynamics drift with Mach by several per cent over a
     /// flight, which the fit would otherwise take for maneuvers), hold every
-    /// segment's coefficients at every Mach number (off, the default: the
-    /// thesis's model, and the lower detection limit for small L/D steps), or let
-    /// the data choose (auto: without it, and when that finds maneuvers with it
-    /// too, keeping the fit with the lower BIC).
-    #[arg(long, value_enum, default_value = "off", help_heading = "Model")]
+    /// segment's coefficients at every Mach number (off: the thesis's model), or
+    /// let the data choose (auto, the default: without it, and when that finds
+    /// maneuvers with it too, started from that fit, keeping the one with the
+    /// lower BIC over the drivers the data determine).
+    #[arg(long, value_enum, default_value = "auto", help_heading = "Model")]
     mach_correction: OnOffAuto,
     /// Fit each segment's bank with its L/D (free: a vehicle that steers by rolling
     /// its lift, a maneuver may change the bank), fly every segment at zero bank

@@ -313,6 +313,54 @@ impl<'a> Detector<'a> {
         Ok(res)
     }
 
+    /// The fit of this detector's model started from `start`, a result of the same
+    /// track with the same weights and without the Mach correction: its drivers, its
+    /// maneuvers and its edits, the Mach correction's coefficients at zero (their
+    /// prior mean); one whole-track run, then the elimination (a switch the drift
+    /// takes up goes), the rolls, the covariance, and the profile intervals when
+    /// `keep` says this fit is kept. What
+    /// `--mach-correction auto` compares with `start` (`fit::run`): the drift asked
+    /// whether it explains the maneuvers found without it, at the cost of one run
+    /// instead of a second detection from the first window (the fixture: 218
+    /// integrations for the fit without, 446 for both fits from scratch).
+    pub(crate) fn run_from(
+        mut self,
+        start: &FitResult,
+        keep: impl FnOnce(&FitResult) -> bool,
+    ) -> Result<FitResult, Error> {
+        let n = self.obs().len();
+        let mut p = start.params.clone();
+        p.mach = self.mach_grid;
+        self.detections = start.detections.clone();
+        for e in &start.residuals.edited {
+            self.edited[e.index] = true;
+            self.decided_score[e.index] = e.score;
+        }
+        self.sigma = editing::effective_sigma(&self.base_sigma, &self.edited);
+        // At the maneuver cap too: what the model lacked may be the drift.
+        let outcome = self
+            .fit(n, &p, RunOptions::default())
+            .and_then(|f| self.eliminate(n, f));
+        let fit = match outcome {
+            Ok(f) => self.restart_if_stalled(f)?,
+            Err(Error::Fit(why)) => return Err(Error::Fit(why)),
+            Err(e) => return Err(e),
+        };
+        let fit = self.with_rolls(fit)?;
+        let chi2_min = fit.chi2();
+        let mut res = self.finish(fit);
+        if res.converged() && keep(&res) {
+            res.switch_profiles = self.profile_switches(&res, chi2_min);
+        }
+        res.work = Work {
+            integrations: self.solver.model.integrations.load(Ordering::Relaxed),
+            rhs_evaluations: self.solver.model.rhs_evaluations.load(Ordering::Relaxed),
+            ..self.work
+        };
+        res.solver_log = std::mem::take(&mut self.solver_log);
+        Ok(res)
+    }
+
     /// The whole track's solution `fit`, or, when it stalled (it did not converge,
     /// or a driver stopped at a bound), a refit from it with the density and Mach
     /// corrections at their prior means (zero) if that ends lower. A correction
@@ -1329,6 +1377,10 @@ impl<'a> Detector<'a> {
                 sigma_source: self.sigma_source,
                 sigma_estimate_km: estimated.then(|| s2.sqrt()),
                 chi2_at_weights: chi2,
+                prior_chi2: fit
+                    .r
+                    .rows(fit.r.len() - model.prior_rows(), model.prior_rows())
+                    .norm_squared(),
             },
             residuals,
             // Filled by `run` once the profiles' refits are done.
@@ -1457,6 +1509,7 @@ fn covariance(fit: &WindowFit, s2: f64, prior_rows: usize) -> Covariance {
     let obs_rows = jac.nrows().saturating_sub(prior_rows);
     let s2 = if s2.is_finite() && s2 > 0.0 { s2 } else { 1.0 };
     jac.rows_mut(0, obs_rows).scale_mut(1.0 / s2.sqrt());
+    let prior_jac = jac.rows(obs_rows, prior_rows.min(jac.nrows())).into_owned();
     let r = jac.qr().r();
     let svd = r.svd(false, true);
     let tol = 1e-10 * svd.singular_values.max();
@@ -1480,11 +1533,21 @@ fn covariance(fit: &WindowFit, s2: f64, prior_rows: usize) -> Covariance {
             .map(|&s| if s > tol { 1.0 / (s * s) } else { 0.0 }),
     );
     let inv = vt.transpose() * DMatrix::from_diagonal(&inv_s2) * vt;
+    // The priors' rows' leverage: tr(J_p (JᵀJ)⁺ J_pᵀ) = Σ_j |J_p v_j|² / s_j².
+    let prior_leverage = if prior_rows == 0 {
+        0.0
+    } else {
+        let m = prior_jac * vt.transpose();
+        (0..m.ncols())
+            .map(|j| m.column(j).norm_squared() * inv_s2[j])
+            .sum()
+    };
     let sc = DMatrix::from_diagonal(&DVector::from_vec(fit.scales.clone()));
     Covariance {
         matrix: &sc * inv * &sc,
         jacobian_rank: rank,
         unobservable,
+        effective_parameters: rank as f64 - prior_leverage,
     }
 }
 

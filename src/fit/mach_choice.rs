@@ -2,21 +2,21 @@
 //! whether a track's maneuvers are steps or a smooth drift of the aerodynamics
 //! with Mach, decided by the data.
 //!
-//! The fit without the Mach correction finds the smallest steps (its detection
-//! limit is ten times lower), but takes a drift for a staircase of steps; the fit
-//! with it takes up part of a small step into the drift. So the track is fitted
-//! without the correction first; when that finds maneuvers it is fitted with it
-//! too, with the same weights, and the fit with the lower Bayesian information
-//! criterion BIC = χ² + k ln(n) is kept (χ² at the common weights, the prior's
-//! pseudo-observations included; k the free drivers, every coefficient of the
-//! drift counted although its prior holds it; n the weighted rows). A staircase
-//! of m false steps costs 3 m drivers (time, L/D, CD each) and still misfits the
-//! drift between them; a real step that the drift would take up costs the
-//! drift's 14 to 16 coefficients, ln(n) ≈ 8.5 each on a 1-Hz track, and a worse
-//! χ². (With Akaike's 2 per driver instead, a 0.056 % CL step was lost to the
-//! drift in 3 of 100 seeds, `tests/switch_intervals.rs`; a drift whose fit
-//! without the correction makes only one or two false steps keeps them either
-//! way.)
+//! The fit without the Mach correction finds the smallest steps, but takes a
+//! drift for a staircase of steps; the fit with it takes up part of a small step
+//! into the drift. So the track is fitted without the correction first (the
+//! default, issue 24); when that finds maneuvers it is fitted with it too, started
+//! from that fit, with the same weights, and the fit with the lower Bayesian
+//! information criterion BIC = χ²_obs + k_eff ln(n) is kept: χ²_obs the
+//! observations' χ² at the common weights (the priors' pseudo-observations left
+//! out), k_eff the drivers the data determine (`Covariance::effective_parameters`,
+//! the trace of the hat matrix over the observations: a coefficient its prior
+//! holds counts nearly 0), n the weighted rows. Counting every coefficient of the
+//! drift instead (issue 12's rule) let a piecewise-linear drift keep its staircase
+//! of 5 to 6 false steps: the 38 coefficients of the correction count 7 to 9
+//! effective drivers on a 1-Hz track. A small step on a vehicle without a drift
+//! still keeps the fit without the correction (`tests/mach_priors.rs`): the drift
+//! takes it up only partly, and its χ² is worse.
 //!
 //! The two fits are run by `fit::run`; this module only compares them.
 
@@ -29,9 +29,13 @@ pub struct ChoiceFit {
     pub maneuvers: usize,
     /// Free drivers k.
     pub free_parameters: usize,
+    /// The drivers the data determine (the priors' leverage taken off k:
+    /// `Covariance::effective_parameters`): what the Mach choice's BIC counts.
+    pub effective_parameters: f64,
     /// χ² at the common weights.
     pub chi2: f64,
-    /// χ² + k ln(n), n the weighted rows.
+    /// χ² + k ln(n), n the weighted rows (k the effective drivers in the Mach
+    /// choice).
     pub bic: f64,
 }
 
@@ -52,11 +56,29 @@ impl ChoiceFit {
     /// A fit that found `maneuvers` with `free_parameters` drivers, χ² `chi2` at
     /// the common weights over `rows` weighted rows (at least 2 counted).
     pub fn new(maneuvers: usize, free_parameters: usize, chi2: f64, rows: usize) -> Self {
+        Self::with_effective(
+            maneuvers,
+            free_parameters,
+            free_parameters as f64,
+            chi2,
+            rows,
+        )
+    }
+
+    /// [`ChoiceFit::new`] whose BIC counts `effective_parameters` drivers.
+    pub fn with_effective(
+        maneuvers: usize,
+        free_parameters: usize,
+        effective_parameters: f64,
+        chi2: f64,
+        rows: usize,
+    ) -> Self {
         ChoiceFit {
             maneuvers,
             free_parameters,
+            effective_parameters,
             chi2,
-            bic: chi2 + free_parameters as f64 * (rows.max(2) as f64).ln(),
+            bic: chi2 + effective_parameters * (rows.max(2) as f64).ln(),
         }
     }
 }
@@ -78,13 +100,13 @@ impl MachChoice {
     pub fn decide(without: ChoiceFit, with: ChoiceFit, with_converged: bool) -> Self {
         let take_on = with_converged && with.bic < without.bic;
         let reason = format!(
-            "BIC {:.1} with it ({} maneuvers, {} drivers) against {:.1} without ({} maneuvers, {} drivers){}",
+            "BIC {:.1} with it ({} maneuvers, {:.1} effective drivers) against {:.1} without ({} maneuvers, {:.1} effective drivers){}",
             with.bic,
             with.maneuvers,
-            with.free_parameters,
+            with.effective_parameters,
             without.bic,
             without.maneuvers,
-            without.free_parameters,
+            without.effective_parameters,
             if with_converged {
                 ""
             } else {

@@ -26,19 +26,22 @@ use crate::track::Observation;
 /// of the issue that asked for this, and enough for the 10 % of a database.
 pub const SIGMA_LN: f64 = 0.1;
 
-/// Correlation length in ln(Mach): 1.4, a factor of four in Mach. The smoother the
-/// drift the prior allows, the less of a step it takes up: on thesis-constant (a
-/// CL step at 650 s, 1 Hz, 0.05 km, seeds 1–3) a 0.5 % step is found in 0 of 3
-/// with 0.7 (knots alike), 1 of 3 with 1.0 and 3 of 3 with 1.4 or 2.0, while the
-/// ±5 % CD drift of `tests/mach_drift.rs` gives no false maneuver with any of
-/// them. A database's coefficients change between breakpoints a factor of two
-/// apart, but above Mach 5 smoothly and mostly one way.
-pub const CORRELATION_LN_MACH: f64 = 1.4;
+/// Correlation length in ln(Mach): 0.5, a factor of 1.65 in Mach (issue 24; 1.4
+/// before). A real database's coefficients change between breakpoints a factor
+/// of 1.5 to 2 apart, with corners: on the Cartesian truth with a piecewise-linear
+/// ±5 % CD table (breakpoints at Mach 3, 7, 12, 19, 28), 1 Hz, 0.05 km, the fit
+/// with the correction on made 3 false maneuvers at 1.4 (2 at 0.7 with knots
+/// alike) and none at 0.5 with knots 0.35 apart, nor on a transonic bump (±7 %
+/// between Mach 0.85 and 1.4) or a 10 % slope from Mach 8 to 28 (2 seeds each).
+/// The price, a drift that takes up more of a small step, is paid only when the
+/// correction is kept: `--mach-correction auto` (the default) keeps the fit
+/// without it unless a drift explains its maneuvers better (`fit::mach_choice`).
+pub const CORRELATION_LN_MACH: f64 = 0.5;
 
-/// Knot spacing in ln(Mach): 1.4, the correlation length. Knots finer than the
-/// correlation length add columns (each knot two sensitivities in every
-/// integration) for shapes the prior all but forbids.
-pub const KNOT_SPACING_LN_MACH: f64 = 1.4;
+/// Knot spacing in ln(Mach): 0.35, 0.7 of the correlation length, so that a
+/// corner of the table is a bend the cubic B-splines can follow (the knots 1.4
+/// apart of before could not: each corner was a false maneuver).
+pub const KNOT_SPACING_LN_MACH: f64 = 0.35;
 
 /// The Gaussian prior of the Mach correction's coefficients (d's and l's, the
 /// same kernel).

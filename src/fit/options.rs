@@ -156,10 +156,10 @@ impl Default for DensityCorrectionOptions {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MachCorrectionOptions {
     /// Whether the correction is fitted (`--mach-correction on`) or every
-    /// segment's coefficients hold at every Mach number (`off`, the default: the
-    /// thesis's model). Off by default because a free smooth L/D drift also takes
-    /// up part of a small L/D step: docs/model.md, "Mach correction", gives the
-    /// detection limits with and without it, and how `auto` chooses.
+    /// segment's coefficients hold at every Mach number (`off`: the thesis's
+    /// model), when `auto` is false. A free smooth L/D drift also takes up part of
+    /// a small L/D step: docs/model.md, "Mach correction", gives the detection
+    /// limits with and without it, and how `auto` chooses.
     pub enabled: bool,
     /// Prior sd of d and of l.
     pub sigma_ln: f64,
@@ -167,9 +167,10 @@ pub struct MachCorrectionOptions {
     pub correlation_ln_mach: f64,
     /// Knot spacing in ln(Mach).
     pub knot_spacing_ln_mach: f64,
-    /// `--mach-correction auto`: fit without the correction and, when that finds
-    /// maneuvers, with it too, and keep the fit with the lower BIC
-    /// (`fit::mach_choice`); `enabled` is then ignored.
+    /// `--mach-correction auto` (the default, issue 24): fit without the
+    /// correction and, when that finds maneuvers, with it too, and keep the fit
+    /// with the lower BIC over the effective drivers (`fit::mach_choice`);
+    /// `enabled` is then ignored.
     pub auto: bool,
 }
 
@@ -181,7 +182,7 @@ impl Default for MachCorrectionOptions {
             sigma_ln: m::SIGMA_LN,
             correlation_ln_mach: m::CORRELATION_LN_MACH,
             knot_spacing_ln_mach: m::KNOT_SPACING_LN_MACH,
-            auto: false,
+            auto: true,
         }
     }
 }
@@ -191,6 +192,7 @@ impl MachCorrectionOptions {
     pub fn off() -> Self {
         MachCorrectionOptions {
             enabled: false,
+            auto: false,
             ..Self::default()
         }
     }

@@ -95,6 +95,11 @@ pub struct Covariance {
     /// Free columns the data do not determine (a share of the Jacobian's null
     /// space): their sigma, and that of anything depending on them, is infinite.
     pub unobservable: Vec<usize>,
+    /// The effective number of drivers the data determine: the Jacobian's rank
+    /// less the leverage of the priors' pseudo-observations (the trace of the hat
+    /// matrix over the observations' rows). A coefficient its prior holds counts
+    /// nearly 0, one the data pin nearly 1 (`fit::mach_choice`).
+    pub effective_parameters: f64,
 }
 
 /// How well the model fits: χ² and where the sigmas came from.
@@ -112,6 +117,11 @@ pub struct Goodness {
     /// estimated from these residuals): what two fits of one track with the same
     /// weights compare (`fit::mach_choice`).
     pub chi2_at_weights: f64,
+    /// The priors' pseudo-observations' part of `chi2_at_weights` (0 without a
+    /// correction): the Mach choice compares the observations' χ² alone, the
+    /// priors' hold counted by the effective drivers instead
+    /// (`Covariance::effective_parameters`).
+    pub prior_chi2: f64,
 }
 
 impl Goodness {

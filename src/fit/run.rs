@@ -379,10 +379,11 @@ fn with_sigma(
 /// and the weighted rows.
 fn choice_fit(r: &FitResult) -> ChoiceFit {
     let k = r.free.len();
-    ChoiceFit::new(
+    ChoiceFit::with_effective(
         r.detections.iter().flatten().count(),
         k,
-        r.goodness.chi2_at_weights,
+        r.covariance.effective_parameters,
+        r.goodness.chi2_at_weights - r.goodness.prior_chi2,
         r.goodness.dof + k,
     )
 }
@@ -425,7 +426,19 @@ fn choosing_mach(
         ));
         return Ok(off);
     };
-    let on = match with_sigma(track, &with_mach(true, share), observer) {
+    // With the sigmas given, the fit with the correction starts from the one
+    // without (`Detector::run_from`); an estimated sigma's fits start afresh.
+    let on_opts = with_mach(true, share);
+    let on = if off.goodness.sigma_source == SigmaSource::Estimated {
+        with_sigma(track, &on_opts, observer)
+    } else {
+        Detector::new(track, &on_opts, observer).and_then(|d| {
+            d.run_from(&off, |on| {
+                MachChoice::decide(without, choice_fit(on), on.converged()).mach_correction
+            })
+        })
+    };
+    let on = match on {
         Ok(on) => on,
         Err(e) => {
             off.mach_choice = Some(MachChoice::without_only(

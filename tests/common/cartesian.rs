@@ -12,10 +12,19 @@
 //! (docs/model.md's convention, written here from the geometry). Density
 //! ρ = ρ_s exp(−h/H) on the 6378-km sphere, or a tabulated profile (an NRLMSIS
 //! table of data/atmospheres/, read here by its own few lines and interpolated
-//! linearly in ln ρ). CL and the bank may step at given times
+//! linearly in ln ρ). CL, CD and the bank may step at given times
 //! (a maneuver), and a bank step may take time: with a roll rate, the bank moves
 //! linearly from the old value to the new one over |Δσ|/rate, centred on the step's
 //! time. The RK4 grid has a node at every step time and every output time.
+//!
+//! CL and CD may drift with Mach (the shape of a real aerodynamic database): each
+//! times a factor interpolated linearly in Mach between `(mach, factor)` rows and
+//! held at the end rows outside, the Mach number the speed over the speed of sound
+//! sqrt(γ R T) of the air's temperature: a table's own column, else the U.S.
+//! Standard Atmosphere 1976's temperature written here from its layers (to 86 km,
+//! then its isothermal layer, elliptical and linear pieces to 120 km, held above).
+//! The fit models a drift as B-splines in ln Mach on its own speed of sound: another
+//! function family, another temperature.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -52,14 +61,21 @@ pub struct CartesianVehicle {
     pub g_km_s2: f64,
     pub rho_sea_level_kg_m3: f64,
     pub scale_height_km: f64,
-    /// When set, the air instead: (altitude km, density kg/m³), altitude
-    /// increasing, ln ρ linear between rows and extrapolated from the end rows.
-    pub air_table: Option<Vec<(f64, f64)>>,
+    /// When set, the air instead: (altitude km, density kg/m³, temperature K),
+    /// altitude increasing, ln ρ and T linear between rows and ln ρ extrapolated
+    /// from the end rows (T held).
+    pub air_table: Option<Vec<(f64, f64, f64)>>,
     pub mass_per_area_kg_m2: f64,
     pub cd: f64,
     /// CL from the start, then `(t_s, cl)` from each time on.
     pub cl: f64,
     pub cl_steps: Vec<(f64, f64)>,
+    /// CD from each time on (after `cd` from the start).
+    pub cd_steps: Vec<(f64, f64)>,
+    /// The factors of CL and CD against Mach, `(mach, factor)` with Mach increasing
+    /// (empty: 1).
+    pub cl_mach: Vec<(f64, f64)>,
+    pub cd_mach: Vec<(f64, f64)>,
     /// The bank (deg) from the start, then `(t_s, bank_deg)` from each time on.
     pub bank_deg: f64,
     pub bank_steps: Vec<(f64, f64)>,
@@ -81,6 +97,9 @@ impl CartesianVehicle {
             cd: 1.3,
             cl: 0.8,
             cl_steps: Vec::new(),
+            cd_steps: Vec::new(),
+            cl_mach: Vec::new(),
+            cd_mach: Vec::new(),
             bank_deg: 0.0,
             bank_steps: Vec::new(),
             roll_rate_deg_s: None,
@@ -110,16 +129,16 @@ impl CartesianVehicle {
         bank.to_radians()
     }
 
-    /// This vehicle in the air of the table at `path` (`alt_km,density_kg_m3,...`
-    /// rows after `#` comments and a header).
+    /// This vehicle in the air of the table at `path` (`alt_km,density_kg_m3,
+    /// temperature_k` rows after `#` comments and a header).
     pub fn in_air_table(mut self, path: &std::path::Path) -> Self {
         let text = std::fs::read_to_string(path).unwrap();
-        let rows: Vec<(f64, f64)> = text
+        let rows: Vec<(f64, f64, f64)> = text
             .lines()
             .filter(|l| !l.starts_with('#') && !l.starts_with("alt_km"))
             .map(|l| {
                 let mut f = l.split(',').map(|x| x.trim().parse::<f64>().unwrap());
-                (f.next().unwrap(), f.next().unwrap())
+                (f.next().unwrap(), f.next().unwrap(), f.next().unwrap())
             })
             .collect();
         assert!(rows.len() > 2 && rows.windows(2).all(|w| w[1].0 > w[0].0));
@@ -135,8 +154,27 @@ impl CartesianVehicle {
         let k = rows
             .partition_point(|r| r.0 <= h_km)
             .clamp(1, rows.len() - 1);
-        let ((h0, r0), (h1, r1)) = (rows[k - 1], rows[k]);
+        let ((h0, r0, _), (h1, r1, _)) = (rows[k - 1], rows[k]);
         (r0.ln() + (h_km - h0) / (h1 - h0) * (r1.ln() - r0.ln())).exp()
+    }
+
+    /// The air's temperature (K) at `h_km`: the table's, else US76's.
+    fn temperature_k(&self, h_km: f64) -> f64 {
+        let Some(rows) = &self.air_table else {
+            return us76_temperature_k(h_km);
+        };
+        let k = rows
+            .partition_point(|r| r.0 <= h_km)
+            .clamp(1, rows.len() - 1);
+        let ((h0, _, t0), (h1, _, t1)) = (rows[k - 1], rows[k]);
+        let w = ((h_km - h0) / (h1 - h0)).clamp(0.0, 1.0);
+        t0 + w * (t1 - t0)
+    }
+
+    /// The Mach number at `speed_km_s` and `h_km`: a = sqrt(γ R T), γ = 1.4,
+    /// R = 287.053 J/(kg K) (US76's R*/M0).
+    pub fn mach(&self, speed_km_s: f64, h_km: f64) -> f64 {
+        1e3 * speed_km_s / (1.4 * 287.053 * self.temperature_k(h_km)).sqrt()
     }
 
     fn cl_at(&self, t: f64) -> f64 {
@@ -146,13 +184,27 @@ impl CartesianVehicle {
             .map_or(self.cl, |s| s.1)
     }
 
-    /// d(r, v)/dt (km, km/s), with `cl` and the bank `bank_rad` in force.
-    fn rate(&self, r: V3, v: V3, cl: f64, bank_rad: f64) -> (V3, V3) {
+    fn cd_at(&self, t: f64) -> f64 {
+        self.cd_steps
+            .iter()
+            .rfind(|(ts, _)| t >= *ts)
+            .map_or(self.cd, |s| s.1)
+    }
+
+    /// d(r, v)/dt (km, km/s), with `cl`, `cd` (before their Mach factors) and the
+    /// bank `bank_rad` in force.
+    fn rate(&self, r: V3, v: V3, (cl, cd): (f64, f64), bank_rad: f64) -> (V3, V3) {
         let rn = norm(r);
         let up = scale(r, 1.0 / rn);
         let speed = norm(v);
         let vhat = scale(v, 1.0 / speed);
-        let rho = self.density(rn - self.radius_km);
+        let h = rn - self.radius_km;
+        let rho = self.density(h);
+        let mach = self.mach(speed, h);
+        let (cl, cd) = (
+            cl * table_factor(&self.cl_mach, mach),
+            cd * table_factor(&self.cd_mach, mach),
+        );
         // ρ (kg/m³) v² (m²/s²) / (2 m/S) in m/s², then km/s².
         let q_over_ms = rho * (speed * 1e3).powi(2) / (2.0 * self.mass_per_area_kg_m2) * 1e-3;
         let up_perp = add(up, vhat, -dot(up, vhat));
@@ -161,7 +213,7 @@ impl CartesianVehicle {
         let right = cross(vhat, up_perp);
         let lift_dir = add(scale(up_perp, bank_rad.cos()), right, bank_rad.sin());
         let mut a = scale(up, -self.g_km_s2);
-        a = add(a, vhat, -q_over_ms * self.cd);
+        a = add(a, vhat, -q_over_ms * cd);
         a = add(a, lift_dir, q_over_ms * cl);
         (v, a)
     }
@@ -208,7 +260,7 @@ impl CartesianVehicle {
             // A CL or bank step inside this RK4 step? The grid must have a node
             // there: steps take the step's midpoint value; a roll is continuous and
             // is evaluated at each stage's time.
-            let cl = self.cl_at(t + 0.5 * dt_s);
+            let cl = (self.cl_at(t + 0.5 * dt_s), self.cd_at(t + 0.5 * dt_s));
             let bank = |ts: f64| match self.roll_rate_deg_s {
                 None => self.bank_at(t + 0.5 * dt_s),
                 Some(_) => self.bank_at(ts),
@@ -231,6 +283,58 @@ impl CartesianVehicle {
             }
         }
         out
+    }
+}
+
+/// A factor interpolated linearly in Mach between `rows`, held outside (1 if empty).
+fn table_factor(rows: &[(f64, f64)], mach: f64) -> f64 {
+    if rows.is_empty() {
+        return 1.0;
+    }
+    let k = rows.partition_point(|r| r.0 <= mach);
+    if k == 0 {
+        return rows[0].1;
+    }
+    if k == rows.len() {
+        return rows[k - 1].1;
+    }
+    let ((m0, f0), (m1, f1)) = (rows[k - 1], rows[k]);
+    f0 + (mach - m0) / (m1 - m0) * (f1 - f0)
+}
+
+/// The U.S. Standard Atmosphere 1976's kinetic temperature (K) at geometric
+/// altitude `h_km`: linear in geopotential altitude through its seven layers to
+/// 84.852 km' (86 km), 186.87 K to 91 km, the elliptical piece to 110 km, +12 K/km
+/// to 120 km, held above (NOAA-S/T 76-1562, tables 4 and 5, written from them).
+fn us76_temperature_k(h_km: f64) -> f64 {
+    const BASES: [(f64, f64); 8] = [
+        (0.0, -6.5),
+        (11.0, 0.0),
+        (20.0, 1.0),
+        (32.0, 2.8),
+        (47.0, 0.0),
+        (51.0, -2.8),
+        (71.0, -2.0),
+        (84.852, 0.0),
+    ];
+    if h_km < 86.0 {
+        let hp = 6356.766 * h_km / (6356.766 + h_km);
+        let mut t = 288.15;
+        for (i, &(base, lapse)) in BASES.iter().enumerate().take(7) {
+            let top = BASES[i + 1].0;
+            if hp <= top {
+                return t + lapse * (hp - base);
+            }
+            t += lapse * (top - base);
+        }
+        t
+    } else if h_km < 91.0 {
+        186.8673
+    } else if h_km < 110.0 {
+        let x = (h_km - 91.0) / 19.942_9;
+        263.1905 - 76.3232 * (1.0 - x * x).max(0.0).sqrt()
+    } else {
+        240.0 + 12.0 * (h_km.min(120.0) - 110.0)
     }
 }
 

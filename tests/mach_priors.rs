@@ -1,0 +1,217 @@
+//! Issue 24: the default fit (`--mach-correction auto` with the effective drivers'
+//! BIC, the drift started from the fit without it) on vehicles whose CL and CD
+//! drift with Mach as the piecewise-linear tables of an aerodynamic database,
+//! flown by the inertial Cartesian truth (`common/cartesian.rs`: its own
+//! equations, its own US76 temperature or the NRLMSIS table's for the Mach
+//! number, tables linear in Mach where the fit's drift is B-splines in ln Mach).
+//! 1 Hz, 0.05 km. Asserted as docs/measurements.md ("Aerodynamics that drift
+//! with Mach") states; `REENTRY_FIT_MACH_FAMILY=1` prints the whole family with
+//! the three modes (`cargo test --release --test mach_priors -- --ignored
+//! --nocapture`).
+
+mod common;
+
+use common::cartesian::{noisy_track, CartesianVehicle};
+use common::root;
+use rayon::prelude::*;
+use reentry_fit::fit::{fit, FitOptions, FitResult, MachCorrectionOptions};
+
+/// A factor against Mach: `(mach, factor)` rows, linear between, held outside.
+type Table = Vec<(f64, f64)>;
+
+/// The drift family (docs/measurements.md).
+fn shape(name: &str) -> Table {
+    match name {
+        "none" => vec![],
+        // ±5 %, a dip at Mach 7 and a rise above 19 (issue 24's drift A).
+        "pwl" => vec![
+            (0.5, 1.0),
+            (3.0, 1.02),
+            (7.0, 0.95),
+            (12.0, 0.98),
+            (19.0, 1.0),
+            (28.0, 1.05),
+        ],
+        // +7 % through the transonic range, then -3 % at Mach 2.5.
+        "transonic" => vec![
+            (0.6, 1.0),
+            (0.85, 1.0),
+            (1.05, 1.07),
+            (1.4, 1.0),
+            (2.5, 0.97),
+            (5.0, 1.0),
+        ],
+        // Issue 12's drift, linear in Mach here: +5 % at Mach 1, -5 % at 26.
+        "smooth" => vec![(1.0, 1.05), (8.0, 1.0), (16.0, 0.97), (26.0, 0.95)],
+        // A hypersonic slope: 10 % down from Mach 8 to 28, or up from 0.95.
+        "hslope" => vec![(8.0, 1.0), (28.0, 0.9)],
+        "hslope_up" => vec![(8.0, 0.95), (28.0, 1.05)],
+        _ => panic!("no drift shape {name}"),
+    }
+}
+
+/// The NRLMSIS profile these tests fly through.
+const MSIS: &str = "msis2-2025-04-15-lat+30-lon-150-f130-ap12";
+
+/// A flight of the thesis-constant vehicle with CD and CL factors `cd`, `cl`,
+/// through `air` (None: the exponential air), with CL steps `(t_s, relative)`.
+fn flight(cd: &str, cl: &str, air: Option<&str>, steps: &[(f64, f64)]) -> Vec<[f64; 4]> {
+    let mut v = CartesianVehicle::thesis_constant();
+    v.cd_mach = shape(cd);
+    v.cl_mach = shape(cl);
+    for &(t, rel) in steps {
+        v.cl_steps.push((t, v.cl * (1.0 + rel)));
+    }
+    if let Some(p) = air {
+        v = v.in_air_table(&root().join(format!("data/atmospheres/{p}.csv")));
+    }
+    v.fly(122.0, 7.6, -0.01, 57.0, 25.0, -140.0, 0.05, 1.0, 1e9)
+}
+
+/// The fit's options of a mode: `default` (auto), `off`, `on`.
+fn mode(m: &str) -> FitOptions {
+    let mut o = FitOptions::default();
+    if m != "default" {
+        o.mach_correction = MachCorrectionOptions {
+            enabled: m == "on",
+            auto: false,
+            ..MachCorrectionOptions::default()
+        };
+    }
+    o
+}
+
+/// The fits of `truth` with `seeds` in `m`.
+fn fits(truth: &[[f64; 4]], m: &str, seeds: std::ops::RangeInclusive<u64>) -> Vec<FitResult> {
+    let opts = mode(m);
+    seeds
+        .into_par_iter()
+        .map(|seed| fit(&noisy_track(truth, 0.05, seed, 6378.0), &opts).unwrap())
+        .collect()
+}
+
+fn switches(r: &FitResult) -> Vec<f64> {
+    r.params.switches_s().to_vec()
+}
+
+fn choice(r: &FitResult) -> String {
+    r.mach_choice.as_ref().map_or(String::new(), |c| {
+        format!("{}: {}", c.mach_correction, c.reason)
+    })
+}
+
+/// Quiet vehicles drifting as a database does: no false maneuver with the default
+/// options, the drift kept (CD alone, CL alone, both, and through NRLMSIS air).
+#[test]
+fn drifting_quiet_vehicles_make_no_false_maneuver_by_default() {
+    let cases = [
+        ("pwl", "none", None),
+        ("smooth", "none", None),
+        ("hslope", "none", None),
+        ("none", "pwl", None),
+        ("smooth", "pwl", None),
+        ("hslope", "transonic", None),
+        ("pwl", "none", Some(MSIS)),
+        ("none", "smooth", Some(MSIS)),
+    ];
+    for (cd, cl, air) in cases {
+        let truth = flight(cd, cl, air, &[]);
+        for (seed, r) in (1..).zip(fits(&truth, "default", 1..=2)) {
+            let what = format!("CD {cd}, CL {cl}, air {air:?}, seed {seed}");
+            assert!(
+                switches(&r).is_empty(),
+                "{what}: {:?} ({})",
+                switches(&r),
+                choice(&r)
+            );
+            assert!(r.converged(), "{what}");
+            assert!(
+                r.mach_choice.as_ref().unwrap().mach_correction,
+                "{what}: {}",
+                choice(&r)
+            );
+        }
+    }
+}
+
+/// The same drifts without the correction: the staircases the default no longer
+/// makes (at least 3 false maneuvers in each).
+#[test]
+fn without_the_correction_the_drifts_are_staircases() {
+    for (cd, cl) in [("pwl", "none"), ("none", "pwl"), ("hslope", "none")] {
+        let truth = flight(cd, cl, None, &[]);
+        for r in fits(&truth, "off", 1..=1) {
+            assert!(
+                switches(&r).len() >= 3,
+                "CD {cd}, CL {cl}: {:?}",
+                switches(&r)
+            );
+        }
+    }
+}
+
+/// Small steps on a vehicle that does not drift keep the fit without the
+/// correction: the default finds what the fit without it finds (the same-model
+/// detection limit is the density-corrected fit's, docs/measurements.md).
+#[test]
+fn small_steps_without_a_drift_keep_the_fit_without_it() {
+    for rel in [0.0005, 0.002] {
+        let truth = flight("none", "none", None, &[(650.0, rel)]);
+        let off = fits(&truth, "off", 1..=3);
+        let default = fits(&truth, "default", 1..=3);
+        for (seed, (a, b)) in (1..).zip(off.iter().zip(&default)) {
+            assert_eq!(switches(a).len(), 1, "{rel} seed {seed}: {:?}", switches(a));
+            assert_eq!(switches(a), switches(b), "{rel} seed {seed}: {}", choice(b));
+            assert!(!b.mach_choice.as_ref().unwrap().mach_correction);
+        }
+    }
+}
+
+/// A step on a drifting vehicle: a 2 % CL step at 650 s (Mach 16) on the
+/// piecewise-linear CD drift is found alone, within 4 sigma and 2 s (seed 1
+/// within 1 s; seed 2 1.6 s early with sigma 2.6 s: the drift kept takes up part
+/// of the step, and issue 24's 1 s is not met there).
+#[test]
+fn a_step_on_a_drifting_vehicle_is_found() {
+    let truth = flight("pwl", "none", None, &[(650.0, 0.02)]);
+    for (seed, r) in (1..).zip(fits(&truth, "default", 1..=2)) {
+        let sw = switches(&r);
+        assert_eq!(sw.len(), 1, "seed {seed}: {sw:?} ({})", choice(&r));
+        let sigma = r.sigma_of(r.params.col_switch(0));
+        let miss = (sw[0] - 650.0).abs();
+        assert!(
+            miss < 2.0 && miss < 4.0 * sigma,
+            "seed {seed}: {} ± {sigma}",
+            sw[0]
+        );
+    }
+}
+
+/// The family with the three modes, printed (a measurement, not a check).
+#[test]
+#[ignore]
+fn the_drift_family_in_every_mode() {
+    if std::env::var("REENTRY_FIT_MACH_FAMILY").is_err() {
+        return;
+    }
+    let shapes = ["pwl", "transonic", "smooth", "hslope", "hslope_up"];
+    for air in [None, Some(MSIS)] {
+        for (cd, cl) in shapes
+            .iter()
+            .map(|s| (*s, "none"))
+            .chain(shapes.iter().map(|s| ("none", *s)))
+        {
+            let truth = flight(cd, cl, air, &[]);
+            for m in ["off", "on", "default"] {
+                let n: Vec<usize> = fits(&truth, m, 1..=2)
+                    .iter()
+                    .map(|r| switches(r).len())
+                    .collect();
+                println!(
+                    "CD {cd:9} CL {cl:9} air {:5} {m:8} false maneuvers {n:?}",
+                    air.map_or("exp", |_| "msis")
+                );
+            }
+        }
+    }
+}
