@@ -52,8 +52,21 @@ fn bench(c: &mut Criterion) {
         auto: false,
         ..MachCorrectionOptions::default()
     };
+    // The default (`--mach-correction auto` since issue 24: the fixture has
+    // maneuvers, so the fit with the correction runs too, started from the one
+    // without), the model without the correction (the default before), central
+    // differences of that model, and the correction on.
     for (id, jacobian, mach_correction) in [
-        ("thesis_marv_1hz", JacobianMethod::Variational, mach(false)),
+        (
+            "thesis_marv_1hz",
+            JacobianMethod::Variational,
+            MachCorrectionOptions::default(),
+        ),
+        (
+            "thesis_marv_mach_off_1hz",
+            JacobianMethod::Variational,
+            mach(false),
+        ),
         (
             "thesis_marv_1hz_central_differences",
             JacobianMethod::CentralDifference,
@@ -63,14 +76,6 @@ fn bench(c: &mut Criterion) {
             "thesis_marv_mach_1hz",
             JacobianMethod::Variational,
             mach(true),
-        ),
-        (
-            "thesis_marv_mach_auto_1hz",
-            JacobianMethod::Variational,
-            MachCorrectionOptions {
-                auto: true,
-                ..MachCorrectionOptions::default()
-            },
         ),
     ] {
         let opts = FitOptions {

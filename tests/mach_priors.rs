@@ -68,6 +68,21 @@ fn flight(cd: &str, cl: &str, air: Option<&str>, steps: &[(f64, f64)]) -> Vec<[f
     v.fly(122.0, 7.6, -0.01, 57.0, 25.0, -140.0, 0.05, 1.0, 1e9)
 }
 
+/// The thesis-marv schedule (CL, CD: 0.8, 1.3; 0.336, 0.244 from 400 s; 0.655,
+/// 0.892 from 800 s; 0.8, 1.3 from 1200 s) with the drifts `cd`, `cl`, through
+/// `air`.
+fn marv(cd: &str, cl: &str, air: Option<&str>) -> Vec<[f64; 4]> {
+    let mut v = CartesianVehicle::thesis_constant();
+    v.cd_mach = shape(cd);
+    v.cl_mach = shape(cl);
+    v.cl_steps = vec![(400.0, 0.336), (800.0, 0.655), (1200.0, 0.8)];
+    v.cd_steps = vec![(400.0, 0.244), (800.0, 0.892), (1200.0, 1.3)];
+    if let Some(p) = air {
+        v = v.in_air_table(&root().join(format!("data/atmospheres/{p}.csv")));
+    }
+    v.fly(122.0, 7.6, -0.01, 57.0, 25.0, -140.0, 0.05, 1.0, 1e9)
+}
+
 /// The fit's options of a mode: `default` (auto), `off`, `on`.
 fn mode(m: &str) -> FitOptions {
     let mut o = FitOptions::default();
@@ -83,10 +98,18 @@ fn mode(m: &str) -> FitOptions {
 
 /// The fits of `truth` with `seeds` in `m`.
 fn fits(truth: &[[f64; 4]], m: &str, seeds: std::ops::RangeInclusive<u64>) -> Vec<FitResult> {
-    let opts = mode(m);
+    fits_with(truth, &mode(m), seeds)
+}
+
+/// The fits of `truth` with `seeds` and `opts`.
+fn fits_with(
+    truth: &[[f64; 4]],
+    opts: &FitOptions,
+    seeds: std::ops::RangeInclusive<u64>,
+) -> Vec<FitResult> {
     seeds
         .into_par_iter()
-        .map(|seed| fit(&noisy_track(truth, 0.05, seed, 6378.0), &opts).unwrap())
+        .map(|seed| fit(&noisy_track(truth, 0.05, seed, 6378.0), opts).unwrap())
         .collect()
 }
 
@@ -187,6 +210,34 @@ fn a_step_on_a_drifting_vehicle_is_found() {
     }
 }
 
+/// Thesis-marv's three maneuvers (L/D +124 %, −47 %, −16 %) on a vehicle
+/// drifting piecewise linear in CD, through NRLMSIS air: the default keeps the
+/// drift and finds the three within 4 sigma and 1.2 s (the third, at Mach 4.6
+/// near the drift's dip, 0.6 to 1.07 s early; the others within 0.2 s), where the
+/// fit without the correction finds six.
+#[test]
+fn a_drifting_marv_in_real_air_keeps_its_three_maneuvers() {
+    let truth = marv("pwl", "none", Some(MSIS));
+    for (seed, r) in (1..).zip(fits(&truth, "default", 1..=3)) {
+        let sw = switches(&r);
+        assert_eq!(sw.len(), 3, "seed {seed}: {sw:?} ({})", choice(&r));
+        assert!(
+            r.mach_choice.as_ref().unwrap().mach_correction,
+            "seed {seed}"
+        );
+        for (k, truth_s) in [400.0, 800.0, 1200.0].into_iter().enumerate() {
+            let sigma = r.sigma_of(r.params.col_switch(k));
+            let miss = (sw[k] - truth_s).abs();
+            let slack = if k == 2 { 1.2 } else { 0.2 };
+            assert!(
+                miss < slack && miss < 4.0 * sigma,
+                "seed {seed}: {} ± {sigma}",
+                sw[k]
+            );
+        }
+    }
+}
+
 /// The family with the three modes, printed (a measurement, not a check).
 #[test]
 #[ignore]
@@ -214,4 +265,97 @@ fn the_drift_family_in_every_mode() {
             }
         }
     }
+}
+
+/// A measurement: `MACH_CASE=cd:cl:air:rel@t,...` (air `exp` or a profile's name),
+/// `MACH_MODE`, `MACH_SEEDS=N`, and the prior's `MACH_SIGMA`, `MACH_CORRELATION`,
+/// `MACH_KNOTS` if given: each fit's switches and choice, printed.
+#[test]
+#[ignore]
+fn measure_one_case() {
+    let Ok(case) = std::env::var("MACH_CASE") else {
+        return;
+    };
+    let f: Vec<&str> = case.split(':').collect();
+    let steps: Vec<(f64, f64)> = f
+        .get(3)
+        .filter(|s| **s != "marv")
+        .map(|s| {
+            s.split(',')
+                .filter(|x| !x.is_empty())
+                .map(|x| {
+                    let (rel, t) = x.split_once('@').unwrap();
+                    (t.parse().unwrap(), rel.parse().unwrap())
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let air = (f[2] != "exp").then_some(f[2]);
+    let truth = if f[3..].first() == Some(&"marv") {
+        marv(f[0], f[1], air)
+    } else {
+        flight(f[0], f[1], air, &steps)
+    };
+    let m = std::env::var("MACH_MODE").unwrap_or("default".into());
+    let n: u64 = std::env::var("MACH_SEEDS").map_or(3, |s| s.parse().unwrap());
+    let mut opts = mode(if m == "none" { "off" } else { &m });
+    if m == "none" {
+        opts.density_correction = reentry_fit::fit::DensityCorrectionOptions::off();
+    }
+    let env = |k: &str| std::env::var(k).ok().map(|v| v.parse::<f64>().unwrap());
+    let mc = &mut opts.mach_correction;
+    mc.sigma_ln = env("MACH_SIGMA").unwrap_or(mc.sigma_ln);
+    mc.correlation_ln_mach = env("MACH_CORRELATION").unwrap_or(mc.correlation_ln_mach);
+    mc.knot_spacing_ln_mach = env("MACH_KNOTS").unwrap_or(mc.knot_spacing_ln_mach);
+    for (seed, r) in (1..).zip(fits_with(&truth, &opts, 1..=n)) {
+        let sw: Vec<String> = (0..r.params.switches_s().len())
+            .map(|k| {
+                format!(
+                    "{:.2}±{:.2}",
+                    r.params.switches_s()[k],
+                    r.sigma_of(r.params.col_switch(k))
+                )
+            })
+            .collect();
+        println!("{case} {m} seed {seed}: {sw:?} {}", choice(&r));
+    }
+}
+
+/// The effective drivers the Mach choice counts: all of them without a prior
+/// (the Jacobian's rank exactly), fewer with the priors' rows (each prior-held
+/// coefficient counts less than one, none less than zero).
+#[test]
+fn effective_drivers_are_the_rank_less_what_the_priors_hold() {
+    let truth = flight("none", "none", None, &[]);
+    let track = noisy_track(&truth, 0.05, 1, 6378.0);
+    let mut bare = mode("off");
+    bare.density_correction = reentry_fit::fit::DensityCorrectionOptions::off();
+    let r = fit(&track, &bare).unwrap();
+    let c = &r.covariance;
+    assert!((c.effective_parameters - c.jacobian_rank as f64).abs() < 1e-9);
+    for m in ["off", "on"] {
+        let r = fit(&track, &mode(m)).unwrap();
+        let c = &r.covariance;
+        let held = r.free.len() - 8; // the state, L/D and ln CD are not prior-held
+        let k = c.effective_parameters;
+        assert!(
+            k < c.jacobian_rank as f64 - 0.5 && k > (c.jacobian_rank - held) as f64,
+            "{m}: {k} of rank {} ({held} prior-held)",
+            c.jacobian_rank
+        );
+    }
+}
+
+/// The choice: a fit that converged before one that did not, else the lower BIC.
+#[test]
+fn the_mach_choice_prefers_a_converged_fit_then_the_lower_bic() {
+    use reentry_fit::fit::mach_choice::{ChoiceFit, MachChoice};
+    let steps = ChoiceFit::with_effective(6, 50, 40.0, 4200.0, 4000);
+    let drift = ChoiceFit::with_effective(0, 70, 42.0, 4150.0, 4000);
+    assert!((drift.bic - (4150.0 + 42.0 * 4000f64.ln())).abs() < 1e-9);
+    assert!(MachChoice::decide(steps, true, drift, true).mach_correction);
+    assert!(!MachChoice::decide(steps, true, drift, false).mach_correction);
+    assert!(MachChoice::decide(steps, false, drift, true).mach_correction);
+    assert!(!MachChoice::decide(steps, false, drift, false).mach_correction);
+    assert!(!MachChoice::decide(drift, true, steps, true).mach_correction);
 }

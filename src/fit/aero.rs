@@ -44,6 +44,23 @@ pub struct MachPriorReport {
     pub correlation_ln_mach: f64,
     /// Knot spacing of the cubic B-splines in ln(Mach).
     pub knot_spacing_ln_mach: f64,
+    /// Why these values: the defaults' sources, or the user's options.
+    pub source: &'static str,
+}
+
+/// The Mach prior's `source` for a fit with `opts`.
+fn mach_prior_source(opts: &super::options::MachCorrectionOptions) -> &'static str {
+    let d = super::options::MachCorrectionOptions::default();
+    if (
+        opts.sigma_ln,
+        opts.correlation_ln_mach,
+        opts.knot_spacing_ln_mach,
+    ) == (d.sigma_ln, d.correlation_ln_mach, d.knot_spacing_ln_mach)
+    {
+        "the defaults: sd 10 % (above Mach 5 coefficients change little with Mach, Anderson 2006 sec. 4.8, but databases drift by 5 to 10 % over a flight), correlation 0.5 in ln Mach with knots 0.35 apart (a database's table changes between breakpoints a factor of 1.5 to 2 apart, with corners: issue 24)"
+    } else {
+        "given (--mach-sigma, --mach-correlation, --mach-knot-spacing)"
+    }
 }
 
 /// The report's `aerodynamics` block.
@@ -192,6 +209,7 @@ impl AerodynamicsReport {
                 sigma_ln: q.sigma_ln,
                 correlation_ln_mach: q.correlation_ln_mach,
                 knot_spacing_ln_mach: res.params.mach.lift_to_drag.dx,
+                source: mach_prior_source(&res.options.mach_correction),
             }),
             flown_mach: if lo <= hi {
                 [lo.exp(), hi.exp()]

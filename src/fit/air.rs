@@ -48,6 +48,8 @@ pub struct PriorReport {
     pub knot_spacing_km: f64,
     /// The knots' span (km).
     pub knots_km: [f64; 2],
+    /// Why its sd (`fit::density_prior::sigma_source`).
+    pub source: &'static str,
 }
 
 /// The report's `atmosphere` block.
@@ -139,6 +141,10 @@ impl AtmosphereReport {
             correlation_km: p.correlation_km,
             knot_spacing_km: grid.dx,
             knots_km: [grid.knot(0), grid.knot(grid.len().saturating_sub(1))],
+            source: super::density_prior::sigma_source(
+                &res.propagator.earth.atmosphere,
+                res.options.density_correction.sigma_ln.is_some(),
+            ),
         });
         // The flown span's ends and the multiples of the step between them (none
         // within half a step of an end).

@@ -43,6 +43,21 @@ pub const CORRELATION_KM: f64 = 7.0;
 /// Knot spacing of the correction (km): about one scale height.
 pub const KNOT_SPACING_KM: f64 = 5.0;
 
+/// Why the prior sd `sigma_ln` holds for a fit over `base`: `given` when the
+/// user set it (`--density-sigma`), else the default's source (issue 24: the
+/// report says which priors were used and why).
+pub fn sigma_source(base: &Atmosphere, given: bool) -> &'static str {
+    match (given, base) {
+        (true, _) => "given (--density-sigma)",
+        (false, Atmosphere::Exponential { .. }) => {
+            "the default over an exponential air: the thesis's exponential air is 45 to 64 % off NRLMSIS 2.0 somewhere between 0 and 120 km (the bundled profiles, docs/model.md \"Real air\")"
+        }
+        (false, _) => {
+            "the default over a standard or tabulated air: real air departs from a standard by 10 to 40 % with season, latitude, local time and solar activity (docs/model.md \"Real air\")"
+        }
+    }
+}
+
 /// The prior sd for a base model.
 pub fn default_sigma_ln(base: &Atmosphere) -> f64 {
     match base {

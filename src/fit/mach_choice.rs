@@ -13,7 +13,7 @@
 //! the trace of the hat matrix over the observations: a coefficient its prior
 //! holds counts nearly 0), n the weighted rows. Counting every coefficient of the
 //! drift instead (issue 12's rule) let a piecewise-linear drift keep its staircase
-//! of 5 to 6 false steps: the 38 coefficients of the correction count 7 to 9
+//! of 5 to 6 false steps: the 30 free coefficients of the correction count 7 to 16
 //! effective drivers on a 1-Hz track. A small step on a vehicle without a drift
 //! still keeps the fit without the correction (`tests/mach_priors.rs`): the drift
 //! takes it up only partly, and its χ² is worse.
@@ -95,10 +95,19 @@ impl MachChoice {
     }
 
     /// The choice between the fit `without` the correction and the one `with` it
-    /// (`with_converged`: whether that one converged): the lower BIC, a fit with it
-    /// that did not converge never kept.
-    pub fn decide(without: ChoiceFit, with: ChoiceFit, with_converged: bool) -> Self {
-        let take_on = with_converged && with.bic < without.bic;
+    /// (`*_converged`: whether each converged): a fit that converged before one
+    /// that did not, else the lower BIC; of two that did not, the one without.
+    pub fn decide(
+        without: ChoiceFit,
+        without_converged: bool,
+        with: ChoiceFit,
+        with_converged: bool,
+    ) -> Self {
+        let take_on = if without_converged != with_converged {
+            with_converged
+        } else {
+            with_converged && with.bic < without.bic
+        };
         let reason = format!(
             "BIC {:.1} with it ({} maneuvers, {:.1} effective drivers) against {:.1} without ({} maneuvers, {:.1} effective drivers){}",
             with.bic,
@@ -107,10 +116,11 @@ impl MachChoice {
             without.bic,
             without.maneuvers,
             without.effective_parameters,
-            if with_converged {
-                ""
-            } else {
-                "; the fit with it did not converge"
+            match (without_converged, with_converged) {
+                (true, true) => "",
+                (true, false) => "; the fit with it did not converge",
+                (false, true) => "; the fit without it did not converge",
+                (false, false) => "; neither converged",
             }
         );
         MachChoice {

@@ -38,7 +38,8 @@ pub const SIGMA_LN: f64 = 0.1;
 /// without it unless a drift explains its maneuvers better (`fit::mach_choice`).
 pub const CORRELATION_LN_MACH: f64 = 0.5;
 
-/// Knot spacing in ln(Mach): 0.35, 0.7 of the correlation length, so that a
+/// Knot spacing in ln(Mach): 0.35 (at most 16 knots: wider on a flight spanning
+/// more than 4.6 in ln Mach, 0.45 on the fixture), 0.7 of the correlation length, so that a
 /// corner of the table is a bend the cubic B-splines can follow (the knots 1.4
 /// apart of before could not: each corner was a false maneuver).
 pub const KNOT_SPACING_LN_MACH: f64 = 0.35;

@@ -408,9 +408,12 @@ fn choosing_mach(
     };
     let mut off = with_sigma(track, &with_mach(false, opts.work_limit), observer.clone())?;
     let without = choice_fit(&off);
+    // A fit without it that did not converge (a drift's staircase at the maneuver
+    // cap, often) still asks the drift: the fit with it starts from it.
+    let off_converged = off.converged();
     let skip = if without.maneuvers == 0 {
         Some("no maneuver without it: nothing a drift could explain")
-    } else if !off.converged() {
+    } else if !off_converged && off.goodness.sigma_source == SigmaSource::Estimated {
         Some("the fit without it did not converge")
     } else {
         None
@@ -434,7 +437,8 @@ fn choosing_mach(
     } else {
         Detector::new(track, &on_opts, observer).and_then(|d| {
             d.run_from(&off, |on| {
-                MachChoice::decide(without, choice_fit(on), on.converged()).mach_correction
+                MachChoice::decide(without, off_converged, choice_fit(on), on.converged())
+                    .mach_correction
             })
         })
     };
@@ -448,7 +452,7 @@ fn choosing_mach(
             return Ok(off);
         }
     };
-    let choice = MachChoice::decide(without, choice_fit(&on), on.converged());
+    let choice = MachChoice::decide(without, off_converged, choice_fit(&on), on.converged());
     let mut kept = kept_of_two(off, on, choice.mach_correction);
     kept.mach_choice = Some(choice);
     Ok(kept)
