@@ -57,7 +57,7 @@ fn mach_prior_source(opts: &super::options::MachCorrectionOptions) -> &'static s
         opts.knot_spacing_ln_mach,
     ) == (d.sigma_ln, d.correlation_ln_mach, d.knot_spacing_ln_mach)
     {
-        "the defaults: sd 10 % (above Mach 5 coefficients change little with Mach, Anderson 2006 sec. 4.8, but databases drift by 5 to 10 % over a flight), correlation 0.5 in ln Mach with knots 0.35 apart (a database's table changes between breakpoints a factor of 1.5 to 2 apart, with corners: issue 24)"
+        "the defaults: sd 10 % (above Mach 5 coefficients change little with Mach, Anderson 2006 sec. 4.8, but databases drift by 5 to 10 % over a flight), correlation 0.5 in ln Mach with knots 0.35 apart, at most 16 (a database's table changes between breakpoints a factor of 1.5 to 2 apart, with corners: issue 24)"
     } else {
         "given (--mach-sigma, --mach-correlation, --mach-knot-spacing)"
     }

@@ -11,7 +11,8 @@
 //! the sigmas cannot explain), or the sigma is estimated from the residuals (a
 //! misfit then cannot show), it is fitted with the bank free too, and a fit that
 //! converged is kept before one that did not, else the one with the lower
-//! Bayesian information criterion (`mach_choice::ChoiceFit`: χ² plus k ln n), the
+//! Bayesian information criterion (`mach_choice::ChoiceFit`: the observations' χ²
+//! plus k ln n, k the effective drivers, as the Mach choice's), the
 //! χ² of both at one common scale: the zero-bank fit's misfit per degree of
 //! freedom when it is above 1 (understated sigmas would otherwise shrink the
 //! drivers' penalty), and with an estimated sigma the residuals' sum of squares

@@ -323,14 +323,48 @@ impl<'a> Detector<'a> {
     /// whether it explains the maneuvers found without it, at the cost of one run
     /// instead of a second detection from the first window (the fixture: 218
     /// integrations for the fit without, 446 for both fits from scratch).
+    ///
+    /// On an error the work done so far comes with it, for the caller to count.
     pub(crate) fn run_from(
         mut self,
         start: &FitResult,
         keep: impl FnOnce(&FitResult) -> bool,
+    ) -> Result<FitResult, (Error, Work)> {
+        let res = self.refit_from(start, keep);
+        let work = Work {
+            integrations: self.solver.model.integrations.load(Ordering::Relaxed),
+            rhs_evaluations: self.solver.model.rhs_evaluations.load(Ordering::Relaxed),
+            ..self.work
+        };
+        match res {
+            Ok(mut res) => {
+                res.work = work;
+                res.solver_log = std::mem::take(&mut self.solver_log);
+                Ok(res)
+            }
+            Err(e) => Err((e, work)),
+        }
+    }
+
+    /// [`Detector::run_from`]'s work.
+    fn refit_from(
+        &mut self,
+        start: &FitResult,
+        keep: impl FnOnce(&FitResult) -> bool,
     ) -> Result<FitResult, Error> {
         let n = self.obs().len();
+        if self.mach_grid.is_empty() {
+            return Err(Error::Fit("no Mach numbers to correct".into()));
+        }
+        // A start stopped inside a window lacks the switches beyond it.
+        if start.params.switches_s().len() != start.detections.len() {
+            return Err(Error::Fit("the fit without it stopped early".into()));
+        }
         let mut p = start.params.clone();
         p.mach = self.mach_grid;
+        // Steps first, then the elimination, then the rolls (`with_rolls`), as in
+        // `run`: the rolls' start is their own.
+        p.roll_s_per_rad = None;
         self.detections = start.detections.clone();
         for e in &start.residuals.edited {
             self.edited[e.index] = true;
@@ -338,26 +372,15 @@ impl<'a> Detector<'a> {
         }
         self.sigma = editing::effective_sigma(&self.base_sigma, &self.edited);
         // At the maneuver cap too: what the model lacked may be the drift.
-        let outcome = self
-            .fit(n, &p, RunOptions::default())
-            .and_then(|f| self.eliminate(n, f));
-        let fit = match outcome {
-            Ok(f) => self.restart_if_stalled(f)?,
-            Err(Error::Fit(why)) => return Err(Error::Fit(why)),
-            Err(e) => return Err(e),
-        };
+        let fit = self.fit(n, &p, RunOptions::default())?;
+        let fit = self.eliminate(n, fit)?;
+        let fit = self.restart_if_stalled(fit)?;
         let fit = self.with_rolls(fit)?;
         let chi2_min = fit.chi2();
         let mut res = self.finish(fit);
         if res.converged() && keep(&res) {
             res.switch_profiles = self.profile_switches(&res, chi2_min);
         }
-        res.work = Work {
-            integrations: self.solver.model.integrations.load(Ordering::Relaxed),
-            rhs_evaluations: self.solver.model.rhs_evaluations.load(Ordering::Relaxed),
-            ..self.work
-        };
-        res.solver_log = std::mem::take(&mut self.solver_log);
         Ok(res)
     }
 
@@ -1508,8 +1531,10 @@ fn covariance(fit: &WindowFit, s2: f64, prior_rows: usize) -> Covariance {
     let mut jac = fit.jac.clone();
     let obs_rows = jac.nrows().saturating_sub(prior_rows);
     let s2 = if s2.is_finite() && s2 > 0.0 { s2 } else { 1.0 };
+    // At the fit's own weights (before the rows are scaled by the reduced χ²): two
+    // fits compared at common weights count their drivers alike.
+    let effective_parameters = effective_parameters(&fit.jac, prior_rows);
     jac.rows_mut(0, obs_rows).scale_mut(1.0 / s2.sqrt());
-    let prior_jac = jac.rows(obs_rows, prior_rows.min(jac.nrows())).into_owned();
     let r = jac.qr().r();
     let svd = r.svd(false, true);
     let tol = 1e-10 * svd.singular_values.max();
@@ -1533,22 +1558,37 @@ fn covariance(fit: &WindowFit, s2: f64, prior_rows: usize) -> Covariance {
             .map(|&s| if s > tol { 1.0 / (s * s) } else { 0.0 }),
     );
     let inv = vt.transpose() * DMatrix::from_diagonal(&inv_s2) * vt;
-    // The priors' rows' leverage: tr(J_p (JᵀJ)⁺ J_pᵀ) = Σ_j |J_p v_j|² / s_j².
-    let prior_leverage = if prior_rows == 0 {
-        0.0
-    } else {
-        let m = prior_jac * vt.transpose();
-        (0..m.ncols())
-            .map(|j| m.column(j).norm_squared() * inv_s2[j])
-            .sum()
-    };
     let sc = DMatrix::from_diagonal(&DVector::from_vec(fit.scales.clone()));
     Covariance {
         matrix: &sc * inv * &sc,
         jacobian_rank: rank,
         unobservable,
-        effective_parameters: rank as f64 - prior_leverage,
+        effective_parameters: effective_parameters.unwrap_or(rank as f64),
     }
+}
+
+/// The drivers the data determine in the whitened Jacobian `jac` whose last
+/// `prior_rows` rows are the priors' pseudo-observations: its rank less those
+/// rows' leverage, tr(J_p (JᵀJ)⁺ J_pᵀ) = Σ_j |J_p v_j|² / s_j² over the singular
+/// values above the covariance's tolerance (the SVD of R in J = QR). None without
+/// a prior (then the rank).
+fn effective_parameters(jac: &DMatrix<f64>, prior_rows: usize) -> Option<f64> {
+    if prior_rows == 0 || prior_rows > jac.nrows() {
+        return None;
+    }
+    let prior_jac = jac.rows(jac.nrows() - prior_rows, prior_rows).into_owned();
+    let svd = jac.clone().qr().r().svd(false, true);
+    let tol = 1e-10 * svd.singular_values.max();
+    let vt = svd.v_t.as_ref()?;
+    let m = prior_jac * vt.transpose();
+    let (mut rank, mut leverage) = (0.0, 0.0);
+    for (j, &s) in svd.singular_values.iter().enumerate() {
+        if s > tol {
+            rank += 1.0;
+            leverage += m.column(j).norm_squared() / (s * s);
+        }
+    }
+    Some(rank - leverage)
 }
 
 /// A change across a switch whose profile is checked against the curvature.

@@ -6,7 +6,8 @@
 //! drift for a staircase of steps; the fit with it takes up part of a small step
 //! into the drift. So the track is fitted without the correction first (the
 //! default, issue 24); when that finds maneuvers it is fitted with it too, started
-//! from that fit, with the same weights, and the fit with the lower Bayesian
+//! from that fit, with the same weights; a fit that converged is kept before one
+//! that did not, and of two that converged the one with the lower Bayesian
 //! information criterion BIC = χ²_obs + k_eff ln(n) is kept: χ²_obs the
 //! observations' χ² at the common weights (the priors' pseudo-observations left
 //! out), k_eff the drivers the data determine (`Covariance::effective_parameters`,

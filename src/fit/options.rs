@@ -329,7 +329,7 @@ pub struct FitOptions {
     pub min_side_points: usize,
     /// The density correction (`--density-correction`).
     pub density_correction: DensityCorrectionOptions,
-    /// The Mach correction of the aerodynamics (off by default).
+    /// The Mach correction of the aerodynamics (auto by default).
     pub mach_correction: MachCorrectionOptions,
     /// Whether each segment's bank is fitted (`--bank`).
     pub bank: BankFit,

@@ -223,22 +223,33 @@ fn choosing_bank(
 /// zero-bank fit's per degree of freedom.
 fn bank_choice_fit(r: &FitResult, zero: Option<&FitResult>, estimated: bool) -> ChoiceFit {
     let z = zero.unwrap_or(r);
+    // The observations' χ² and the effective drivers, as the Mach choice counts
+    // them: either bank model may have kept the Mach correction (issue 24).
     let rss = |f: &FitResult| {
         if estimated {
             super::report::position_sum_of_squares(f).0
         } else {
-            f.goodness.chi2_at_weights
+            f.goodness.chi2_at_weights - f.goodness.prior_chi2
         }
     };
     let per_dof = rss(z) / z.goodness.dof.max(1) as f64;
     let scale = if estimated { per_dof } else { per_dof.max(1.0) };
     let k = r.free.len();
-    ChoiceFit::new(
+    ChoiceFit::with_effective(
         r.detections.iter().flatten().count(),
         k,
+        r.covariance.effective_parameters,
         rss(r) / scale,
-        r.goodness.dof + k,
+        observation_rows(r),
     )
+}
+
+/// The weighted observation rows of `r` (its priors' pseudo-observations left
+/// out): the n of a choice's BIC.
+fn observation_rows(r: &FitResult) -> usize {
+    let prior_rows = r.density_prior.as_ref().map_or(0, |p| p.rows())
+        + r.mach_prior.as_ref().map_or(0, |p| p.rows());
+    (r.goodness.dof + r.free.len()).saturating_sub(prior_rows)
 }
 
 /// What the fit's report says of the track beyond the fit itself: its datum and
@@ -326,7 +337,7 @@ fn with_sigma(
     let needs_estimate = opts.sigma_km.is_none()
         && !track.has_sigmas()
         && !track.is_radar()
-        && opts.density_correction.enabled;
+        && (opts.density_correction.enabled || opts.mach_correction.enabled);
     if !needs_estimate {
         return Detector::new(track, opts, observer)?.run();
     }
@@ -384,7 +395,7 @@ fn choice_fit(r: &FitResult) -> ChoiceFit {
         k,
         r.covariance.effective_parameters,
         r.goodness.chi2_at_weights - r.goodness.prior_chi2,
-        r.goodness.dof + k,
+        observation_rows(r),
     )
 }
 
@@ -435,12 +446,18 @@ fn choosing_mach(
     let on = if off.goodness.sigma_source == SigmaSource::Estimated {
         with_sigma(track, &on_opts, observer)
     } else {
-        Detector::new(track, &on_opts, observer).and_then(|d| {
-            d.run_from(&off, |on| {
-                MachChoice::decide(without, off_converged, choice_fit(on), on.converged())
-                    .mach_correction
-            })
-        })
+        match Detector::new(track, &on_opts, observer) {
+            Err(e) => Err(e),
+            Ok(d) => d
+                .run_from(&off, |on| {
+                    MachChoice::decide(without, off_converged, choice_fit(on), on.converged())
+                        .mach_correction
+                })
+                .map_err(|(e, work)| {
+                    add_work(&mut off.work, work);
+                    e
+                }),
+        }
     };
     let on = match on {
         Ok(on) => on,

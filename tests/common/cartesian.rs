@@ -24,7 +24,10 @@
 //! Standard Atmosphere 1976's temperature written here from its layers (to 86 km,
 //! then its isothermal layer, elliptical and linear pieces to 120 km, held above).
 //! The fit models a drift as B-splines in ln Mach on its own speed of sound: another
-//! function family, another temperature.
+//! function family, another temperature. Simplified against US76 where it does not
+//! matter for these tests: the molecular temperature to 86 km (0.08 K from the
+//! kinetic one at its top), R held above 86 km (the speed of sound ~5 % low at
+//! 120 km, where the tables are flat), 360 K held above 120 km.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
