@@ -5,9 +5,9 @@
 //! equations, its own US76 temperature or the NRLMSIS table's for the Mach
 //! number, tables linear in Mach where the fit's drift is B-splines in ln Mach).
 //! 1 Hz, 0.05 km. Asserted as docs/measurements.md ("Aerodynamics that drift
-//! with Mach") states; `REENTRY_FIT_MACH_FAMILY=1` prints the whole family with
-//! the three modes (`cargo test --release --test mach_priors -- --ignored
-//! --nocapture`).
+//! with Mach") states; the whole family in the three modes is an ignored test
+//! (`cargo test --release --test mach_priors -- --ignored --nocapture`, 9 min),
+//! and `MACH_CASE=...` measures one case (`measure_one_case`).
 
 mod common;
 
@@ -134,6 +134,8 @@ fn drifting_quiet_vehicles_make_no_false_maneuver_by_default() {
         ("none", "pwl", None),
         ("smooth", "pwl", None),
         ("hslope", "transonic", None),
+        ("none", "hslope", None),
+        ("none", "hslope_up", Some(MSIS)),
         ("pwl", "none", Some(MSIS)),
         ("none", "smooth", Some(MSIS)),
     ];
@@ -238,13 +240,14 @@ fn a_drifting_marv_in_real_air_keeps_its_three_maneuvers() {
     }
 }
 
-/// The family with the three modes, printed (a measurement, not a check).
+/// The family with the three modes, printed (docs/measurements.md's table; 9
+/// minutes, hence ignored), and checked where the table is the same in every
+/// case: `off` makes at least 2 false maneuvers in every fit, `on` none, and the
+/// default at least 31 clean fits of 40.
 #[test]
 #[ignore]
 fn the_drift_family_in_every_mode() {
-    if std::env::var("REENTRY_FIT_MACH_FAMILY").is_err() {
-        return;
-    }
+    let mut clean_by_default = 0;
     let shapes = ["pwl", "transonic", "smooth", "hslope", "hslope_up"];
     for air in [None, Some(MSIS)] {
         for (cd, cl) in shapes
@@ -262,9 +265,18 @@ fn the_drift_family_in_every_mode() {
                     "CD {cd:9} CL {cl:9} air {:5} {m:8} false maneuvers {n:?}",
                     air.map_or("exp", |_| "msis")
                 );
+                match m {
+                    "off" => assert!(n.iter().all(|&k| k >= 2), "{cd} {cl} {air:?} off: {n:?}"),
+                    "on" => assert!(n.iter().all(|&k| k == 0), "{cd} {cl} {air:?} on: {n:?}"),
+                    _ => clean_by_default += n.iter().filter(|&&k| k == 0).count(),
+                }
             }
         }
     }
+    assert!(
+        clean_by_default >= 31,
+        "{clean_by_default} of 40 clean by default"
+    );
 }
 
 /// A measurement: `MACH_CASE=cd:cl:air:rel@t,...` (air `exp` or a profile's name),

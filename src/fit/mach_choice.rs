@@ -8,7 +8,8 @@
 //! default, issue 24); when that finds maneuvers it is fitted with it too, started
 //! from that fit, with the same weights; a fit that converged is kept before one
 //! that did not, and of two that converged the one with the lower Bayesian
-//! information criterion BIC = χ²_obs + k_eff ln(n) is kept: χ²_obs the
+//! information criterion BIC = χ²_obs + (k_eff + m) ln(n) is kept (m the
+//! maneuvers, their switch times charged twice: `ChoiceFit::charging_switch_times`): χ²_obs the
 //! observations' χ² at the common weights (the priors' pseudo-observations left
 //! out), k_eff the drivers the data determine (`Covariance::effective_parameters`,
 //! the trace of the hat matrix over the observations: a coefficient its prior
@@ -64,6 +65,22 @@ impl ChoiceFit {
             chi2,
             rows,
         )
+    }
+
+    /// This fit with each of its maneuvers' switch times charged once more
+    /// ln(n): BIC = χ² + (k_eff + m) ln(n), m the maneuvers found (the Mach
+    /// choice). A change point's time is not a regular parameter (the likelihood
+    /// is not smooth in it, and the scan chose it as the best of every
+    /// observation time: the largest of about n χ² values is near 2 ln n, where
+    /// BIC charges a regular parameter ln n), so the changepoint literature charges
+    /// its location about twice (the modified BIC of Zhang and Siegmund,
+    /// Biometrics 63, 2007). Without it a staircase of 4 to 5 false steps kept the
+    /// Mach choice from a CL slope of 10 % by a BIC of 4 to 7 (5 of 8 fits); the
+    /// steps the choice must keep win by 80 and more (a small step on a vehicle
+    /// without drift, the fixture's three).
+    pub fn charging_switch_times(mut self, rows: usize) -> Self {
+        self.bic += self.maneuvers as f64 * (rows.max(2) as f64).ln();
+        self
     }
 
     /// [`ChoiceFit::new`] whose BIC counts `effective_parameters` drivers.

@@ -397,6 +397,7 @@ fn choice_fit(r: &FitResult) -> ChoiceFit {
         r.goodness.chi2_at_weights - r.goodness.prior_chi2,
         observation_rows(r),
     )
+    .charging_switch_times(observation_rows(r))
 }
 
 /// `--mach-correction auto`: the fit without the Mach correction and, when it
