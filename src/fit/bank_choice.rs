@@ -109,11 +109,7 @@ impl BankChoice {
         free: ChoiceFit,
         free_converged: bool,
     ) -> Self {
-        let take_free = if zero_converged != free_converged {
-            free_converged
-        } else {
-            free.bic < zero.bic
-        };
+        let take_free = ChoiceFit::second_wins((&zero, zero_converged), (&free, free_converged));
         let side = |c: &ChoiceFit, converged: bool| {
             format!(
                 "{} {}, {} drivers{}",

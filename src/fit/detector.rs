@@ -304,13 +304,18 @@ impl<'a> Detector<'a> {
         if whole && res.converged() {
             res.switch_profiles = self.profile_switches(&res, chi2_min);
         }
-        res.work = Work {
+        res.work = self.work_done();
+        res.solver_log = std::mem::take(&mut self.solver_log);
+        Ok(res)
+    }
+
+    /// The work of this detector so far: its counters and the model's.
+    fn work_done(&self) -> Work {
+        Work {
             integrations: self.solver.model.integrations.load(Ordering::Relaxed),
             rhs_evaluations: self.solver.model.rhs_evaluations.load(Ordering::Relaxed),
             ..self.work
-        };
-        res.solver_log = std::mem::take(&mut self.solver_log);
-        Ok(res)
+        }
     }
 
     /// The fit of this detector's model started from `start`, a result of the same
@@ -331,11 +336,7 @@ impl<'a> Detector<'a> {
         keep: impl FnOnce(&FitResult) -> bool,
     ) -> Result<FitResult, (Error, Work)> {
         let res = self.refit_from(start, keep);
-        let work = Work {
-            integrations: self.solver.model.integrations.load(Ordering::Relaxed),
-            rhs_evaluations: self.solver.model.rhs_evaluations.load(Ordering::Relaxed),
-            ..self.work
-        };
+        let work = self.work_done();
         match res {
             Ok(mut res) => {
                 res.work = work;

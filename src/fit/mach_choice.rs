@@ -83,6 +83,17 @@ impl ChoiceFit {
         self
     }
 
+    /// Whether `second` is kept over `first` (each with whether it converged): a
+    /// fit that converged before one that did not, else the lower BIC. The rule
+    /// of both choices, the bank's and the Mach correction's.
+    pub fn second_wins(first: (&ChoiceFit, bool), second: (&ChoiceFit, bool)) -> bool {
+        if first.1 != second.1 {
+            second.1
+        } else {
+            second.0.bic < first.0.bic
+        }
+    }
+
     /// [`ChoiceFit::new`] whose BIC counts `effective_parameters` drivers.
     pub fn with_effective(
         maneuvers: usize,
@@ -121,11 +132,9 @@ impl MachChoice {
         with: ChoiceFit,
         with_converged: bool,
     ) -> Self {
-        let take_on = if without_converged != with_converged {
-            with_converged
-        } else {
-            with_converged && with.bic < without.bic
-        };
+        // Of two that did not converge, the one without: the model asked for.
+        let take_on = with_converged
+            && ChoiceFit::second_wins((&without, without_converged), (&with, with_converged));
         let reason = format!(
             "BIC {:.1} with it ({} maneuvers, {:.1} effective drivers) against {:.1} without ({} maneuvers, {:.1} effective drivers){}",
             with.bic,
