@@ -82,6 +82,7 @@ pub mod summary;
 pub mod synth;
 pub mod track;
 pub mod trajectory;
+pub mod utc;
 pub mod views;
 
 pub use analysis::{Analysis, Outcome};

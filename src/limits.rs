@@ -18,6 +18,11 @@ pub const MAX_ABS_TIME_S: f64 = 1e9;
 /// Longest flight a scenario may ask for (`max_flight_s`, `end_t_s - t_s`): 30 days.
 pub const MAX_FLIGHT_S: f64 = 30.0 * 86_400.0;
 
+/// Longest gap between two rows of one track (s): a day, the longest flight a fit
+/// flies by default (`scenario::DEFAULT_MAX_FLIGHT_S`), and far longer than a
+/// re-entry from 120 km (tens of minutes). Rows a day apart are two tracks.
+pub const MAX_TRACK_GAP_S: f64 = 86_400.0;
+
 /// Most rows of one trajectory or track written at once (ten million: about 2 GB of
 /// CSV): `simulate --step` and `synth --dt` refuse a finer grid.
 pub const MAX_OUTPUT_ROWS: f64 = 1e7;

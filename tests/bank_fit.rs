@@ -465,6 +465,7 @@ fn a_radar_tdm_of_a_bank_step_is_fitted_and_its_impact_holds_the_last_bank() {
             .collect(),
         radar_sigma: [None; 4],
         radius_km: traj.earth.radius_km,
+        two_way_range: Default::default(),
     };
     let text = String::from_utf8(text).unwrap();
     let track = tdm::parse_tdm(std::path::Path::new("banked.tdm"), &text, &read)

@@ -513,6 +513,7 @@ fn interleaved_station_segments_merge_into_one_time_ordered_track() {
             .collect(),
         radar_sigma: [None; 4],
         radius_km: traj.earth.radius_km,
+        two_way_range: Default::default(),
     };
     let back = tdm::parse_tdm(Path::new("mixed.tdm"), &text, &o)
         .unwrap()

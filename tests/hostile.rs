@@ -302,24 +302,24 @@ fn fit_that_fails_inside_stops_with_its_report_flagged_and_exit_3() {
     );
     assert!(String::from_utf8_lossy(&o.stdout).contains("DID NOT CONVERGE"));
     assert!(dir.path().join("out/report.json").exists());
-    // A gap of 1e5 s: stopped too, in seconds, not hours.
+    // A gap of 1e5 s, longer than any flight: refused at its row (issue 25; it
+    // used to run into the work limit).
     std::fs::write(
         dir.path().join("gap5.csv"),
         radar_with_gap(dir.path(), 200.0, 1e5, false),
     )
     .unwrap();
-    let started = Instant::now();
     let o = run_in(
         dir.path(),
         &["gap5.csv", "--heading-rate", "thesis", "--json", "r5.json"],
     );
-    assert_eq!(code(&o), Some(3), "{}", stderr(&o));
-    assert!(started.elapsed() < Duration::from_secs(60));
-    let r = json(&dir.path().join("r5.json"));
-    assert!(r["fit"]["termination"]
-        .as_str()
-        .unwrap()
-        .starts_with("stopped:"));
+    assert_eq!(code(&o), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("gap5.csv:206: a gap of 100001 s"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!dir.path().join("r5.json").exists());
 }
 
 #[test]
@@ -899,6 +899,7 @@ fn ccsds_parser_errors_are_located_by_the_value_they_quote() {
         sites,
         radar_sigma: [Some(0.03), Some(3e-4), Some(3e-4), Some(1e-3)],
         radius_km: 6378.0,
+        two_way_range: Default::default(),
     };
     let e = tdm::parse_tdm(Path::new("r.tdm"), &lines.join("\n"), &o).unwrap_err();
     assert!(e.is_located(), "{e}");
@@ -946,6 +947,7 @@ fn ccsds_kvn_errors_always_say_something() {
         sites,
         radar_sigma: [Some(0.03), Some(3e-4), Some(3e-4), Some(1e-3)],
         radius_km: 6378.0,
+        two_way_range: Default::default(),
     };
     let e = tdm::parse_tdm(Path::new("r.tdm"), &text, &o).unwrap_err();
     assert!(e.is_located(), "{e}");

@@ -23,6 +23,11 @@ fuzz_target!(|data: &[u8]| {
             sites: sites.clone(),
             radar_sigma: sigma,
             radius_km: 6378.0,
+            two_way_range: if name.ends_with(".xml") {
+                reentry_fit::ccsds::tdm::TwoWayRange::RoundTrip
+            } else {
+                reentry_fit::ccsds::tdm::TwoWayRange::Half
+            },
         };
         if let Some(t) = check_located(parse_tdm(path, text, &o)) {
             for p in &t.track.points {

@@ -28,6 +28,8 @@ pub mod oem;
 pub mod rdm;
 pub mod sites;
 pub mod tdm;
+pub mod text;
+pub mod xml;
 
 use std::path::Path;
 
@@ -151,6 +153,19 @@ pub fn parse_epoch(text: &str, scale: TimeScale) -> Result<Epoch, String> {
     if second > 60 {
         second = 99; // refused below
     }
+    if second == 60 {
+        // hifitime would read :60 as :59 (one second early): crate::utc counts it.
+        let e = crate::utc::leap_second_epoch(
+            year,
+            month,
+            day,
+            num(h, "hour")? as u8,
+            num(mi, "minute")? as u8,
+            nanos as u32,
+        )
+        .map_err(|e| bad(&e))?;
+        return Ok(if carry > 0.0 { epoch_plus(e, carry) } else { e });
+    }
     let e = Epoch::maybe_from_gregorian(
         year,
         month,
@@ -202,14 +217,18 @@ fn month_day(year: i32, doy: u32) -> Option<(u8, u8)> {
 /// Writes `e` in `scale` as a CCSDS epoch `YYYY-MM-DDThh:mm:ss.fffffffff` (no zone
 /// letter: the message's `TIME_SYSTEM` names the scale).
 pub fn format_epoch(e: Epoch, scale: TimeScale) -> String {
-    let (y, mo, d, h, mi, s, ns) = e.to_gregorian(scale);
+    let (y, mo, d, h, mi, s, ns) = if scale == TimeScale::UTC {
+        crate::utc::utc_gregorian(e) // second 60 inside a leap second
+    } else {
+        e.to_gregorian(scale)
+    };
     format!("{y:04}-{mo:02}-{d:02}T{h:02}:{mi:02}:{s:02}.{ns:09}")
 }
 
-/// `e` plus `t_s` SI seconds (counted through TAI, so leap seconds are counted).
+/// `e` plus `t_s` SI seconds, in TAI (so that leap seconds are counted, and an
+/// instant inside one is kept: in hifitime's UTC scale it would fall back a second).
 pub fn epoch_plus(e: Epoch, t_s: f64) -> Epoch {
-    let scale = e.time_scale;
-    (e.to_time_scale(TimeScale::TAI) + hifitime::Duration::from_seconds(t_s)).to_time_scale(scale)
+    e.to_time_scale(TimeScale::TAI) + hifitime::Duration::from_seconds(t_s)
 }
 
 /// SI seconds from `from` to `to`.
@@ -217,19 +236,16 @@ pub fn seconds_between(from: Epoch, to: Epoch) -> f64 {
     (to.to_time_scale(TimeScale::TAI) - from.to_time_scale(TimeScale::TAI)).to_seconds()
 }
 
-/// The UTC epoch of an ISO-8601 text as the track keeps it (`epoch_utc`).
+/// The epoch of an ISO-8601 UTC text as the track keeps it (`epoch_utc`); in TAI
+/// inside a leap second ([`crate::utc`]).
 pub fn epoch_from_track(text: &str) -> Result<Epoch, String> {
-    use std::str::FromStr;
-    Epoch::from_str(text.trim())
-        .map(|e| e.to_time_scale(TimeScale::UTC))
+    crate::utc::parse_iso(text)
         .map_err(|e| format!("cannot read {text:?} as an ISO-8601 UTC time ({e})"))
 }
 
 /// The ISO-8601 UTC text (`…Z`) the track keeps as its `epoch_utc`.
 pub fn track_epoch_text(e: Epoch) -> String {
-    e.to_time_scale(TimeScale::UTC)
-        .to_string()
-        .replace(" UTC", "Z")
+    crate::utc::iso_text(e)
 }
 
 /// Adds the root attributes 505.0-B-3 §4.3.3 and §4.3.6 ask for
@@ -282,6 +298,17 @@ pub fn ndm_error(path: &Path, text: &str, e: &ccsds_ndm::error::CcsdsNdmError) -
         } else {
             what
         };
+        // Name the keyword of the line when the parser does not ("Invalid float").
+        let key = text
+            .lines()
+            .nth(k.line.saturating_sub(1))
+            .and_then(|l| l.split(['=', ' ']).next())
+            .filter(|key| !key.is_empty() && !what.contains(*key))
+            .map(str::to_string);
+        let what = match key {
+            Some(key) => format!("{key}: {what}"),
+            None => what,
+        };
         return InputError::at_line(path, k.line, Some(k.column), what);
     }
     // Its value and validation errors name the keyword ("... for field 'KEY'",
@@ -302,12 +329,43 @@ pub fn ndm_error(path: &Path, text: &str, e: &ccsds_ndm::error::CcsdsNdmError) -
             return InputError::at_line(path, i + 1, None, msg);
         }
     }
+    // serde's XML errors: "missing field `X`" (the first element of a kind that
+    // should hold X and does not), "... out of range: V ..." (the element holding V).
+    if encoding_of(text) == Encoding::Xml {
+        if let Some(field) = msg
+            .split_once("missing field `")
+            .and_then(|(_, r)| r.split_once('`'))
+            .map(|(f, _)| f.to_string())
+        {
+            if let Some((line, parent)) = xml::locate_missing(text, &field) {
+                return InputError::at_line(
+                    path,
+                    line,
+                    None,
+                    format!("<{parent}> has no <{field}>, which it needs ({msg})"),
+                );
+            }
+        }
+        if let Some(value) = msg
+            .split_once("out of range: ")
+            .and_then(|(_, r)| r.split_whitespace().next())
+        {
+            if let Some((line, name)) = xml::locate_value(text, value) {
+                return InputError::at_line(path, line, None, format!("<{name}>{value}: {msg}"));
+            }
+        }
+    }
     // Other errors quote the value that failed ('...' or "..."): the first line
     // holding it (found by the fuzzer: an epoch or a number without a line).
     for quote in ['\'', '"'] {
         for value in msg.split(quote).skip(1).step_by(2) {
             if value.trim().is_empty() {
                 continue;
+            }
+            if encoding_of(text) == Encoding::Xml {
+                if let Some((line, name)) = xml::locate_value(text, value) {
+                    return InputError::at_line(path, line, None, format!("<{name}>: {msg}"));
+                }
             }
             if let Some(i) = text.lines().position(|l| l.contains(value)) {
                 return InputError::at_line(path, i + 1, None, msg);

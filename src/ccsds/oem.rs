@@ -315,17 +315,22 @@ struct Cov {
 
 /// Parses the OEM `text`; `path` names it in errors.
 pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, InputError> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let oem = match encoding_of(text) {
-        Encoding::Xml => {
-            check_xml_syntax(path, text)?;
-            Oem::from_xml(text)
-        }
+    let enc = encoding_of(text);
+    if enc == Encoding::Xml {
+        check_xml_syntax(path, text)?;
+    }
+    let prepared = super::text::prepare(path, text, "oem")?;
+    if enc == Encoding::Kvn {
+        check_kvn_covariance(path, &prepared)?;
+    }
+    let text = prepared.text.as_str();
+    let oem = match enc {
+        Encoding::Xml => Oem::from_xml(text),
         Encoding::Kvn => Oem::from_kvn(text),
     }
-    .map_err(|e| ndm_error(path, text, &e))?;
-    let lines = Lines::index(text);
-    let mut notes = Vec::new();
+    .map_err(|e| prepared.place(ndm_error(path, text, &e)))?;
+    let lines = prepared.lines();
+    let mut notes = prepared.notes.clone();
     let mut pts: Vec<Pt> = Vec::new();
     let mut covs: Vec<Cov> = Vec::new();
     for (k, seg) in oem.body.segment.iter().enumerate() {
@@ -334,7 +339,7 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
     if pts.is_empty() {
         return Err(InputError::whole_file(path, "the ephemeris has no states"));
     }
-    merge_segments(&mut pts, &mut notes);
+    merge_segments(path, &mut pts, &mut notes)?;
     assign_covariances(&mut pts, &covs, &mut notes);
     let e0 = pts[0].epoch;
     let points = pts
@@ -348,6 +353,46 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
         },
         notes,
     })
+}
+
+/// Checks the rows of each KVN covariance block: row i of the lower triangle holds
+/// i numbers (502.0-B-3 §5.2.5). The crate points at `COVARIANCE_START` for a short
+/// or long row; this names the row.
+fn check_kvn_covariance(path: &Path, p: &super::text::Prepared) -> Result<(), InputError> {
+    let mut row: Option<usize> = None;
+    for (i, line) in p.text.lines().enumerate() {
+        let key = line
+            .split([' ', '='])
+            .next()
+            .unwrap_or("")
+            .to_ascii_uppercase();
+        match key.as_str() {
+            "COVARIANCE_START" | "COVARIANCE_STOP" => {
+                row = None;
+                continue;
+            }
+            "EPOCH" => {
+                row = Some(0);
+                continue;
+            }
+            "COV_REF_FRAME" | "COMMENT" => continue,
+            _ => {}
+        }
+        let Some(r) = row.as_mut() else { continue };
+        *r += 1;
+        let n = line.split_whitespace().count();
+        if *r > 6 || n != *r {
+            let msg = if *r > 6 {
+                format!("a seventh covariance row ({n} values): a block is EPOCH, COV_REF_FRAME (optional) and six rows")
+            } else {
+                format!(
+                    "covariance row {r} has {n} value(s), expected {r} (the lower triangle, row by row: 502.0-B-3 §5.2.5)"
+                )
+            };
+            return Err(p.place(InputError::at_line(path, i + 1, Some(1), msg)));
+        }
+    }
+    Ok(())
 }
 
 /// Reads segment `k`: its metadata checked, its states and covariances appended.
@@ -389,10 +434,26 @@ fn read_segment(
             ),
         )
     })?;
+    // The span the ephemeris is meant for (502.0-B-3 §5.2.3): states outside it
+    // (a propagation's lead-in, an overlap with the next segment) are not read.
+    let useable = |key: &str, e: &Option<ccsds_ndm::types::Epoch>| {
+        e.as_ref()
+            .map(|e| parse_epoch(e.as_str(), scale).map_err(|m| at(key, format!("{key}: {m}"))))
+            .transpose()
+    };
+    let from = useable("USEABLE_START_TIME", &m.useable_start_time)?;
+    let to = useable("USEABLE_STOP_TIME", &m.useable_stop_time)?;
+    let mut outside = 0usize;
     for (j, s) in seg.data.state_vector.iter().enumerate() {
         let line = lines.data(k, j);
         let epoch = parse_epoch(s.epoch.as_str(), scale)
             .map_err(|e| InputError::at_line(path, line, None, e))?;
+        if from.is_some_and(|f| super::seconds_between(f, epoch) < 0.0)
+            || to.is_some_and(|t| super::seconds_between(epoch, t) < 0.0)
+        {
+            outside += 1;
+            continue;
+        }
         let p = [s.x.value, s.y.value, s.z.value];
         let v = [s.x_dot.value, s.y_dot.value, s.z_dot.value];
         if !p.iter().chain(&v).all(|x| x.is_finite()) {
@@ -413,6 +474,12 @@ fn read_segment(
             line,
             cov: None,
         });
+    }
+    if outside > 0 {
+        notes.push(format!(
+            "segment {}: {outside} state(s) outside USEABLE_START_TIME..USEABLE_STOP_TIME not read",
+            k + 1
+        ));
     }
     for (j, c) in seg.data.covariance_matrix.iter().enumerate() {
         let line = lines
@@ -450,7 +517,11 @@ fn read_segment(
 
 /// Merges the segments in time; a state repeated at a segment boundary (same epoch
 /// and position) is kept once.
-fn merge_segments(pts: &mut Vec<Pt>, notes: &mut Vec<String>) {
+fn merge_segments(
+    path: &Path,
+    pts: &mut Vec<Pt>,
+    notes: &mut Vec<String>,
+) -> Result<(), InputError> {
     pts.sort_by(|a, b| super::seconds_between(b.epoch, a.epoch).total_cmp(&0.0));
     let before = pts.len();
     pts.dedup_by(|b, a| super::seconds_between(a.epoch, b.epoch) == 0.0 && a.p == b.p);
@@ -460,6 +531,26 @@ fn merge_segments(pts: &mut Vec<Pt>, notes: &mut Vec<String>) {
             before - pts.len()
         ));
     }
+    // The same epoch with another position: two solutions of one time, which the
+    // fit cannot both believe.
+    for w in pts.windows(2) {
+        if super::seconds_between(w[0].epoch, w[1].epoch) == 0.0 {
+            let d = ((w[1].p[0] - w[0].p[0]).powi(2)
+                + (w[1].p[1] - w[0].p[1]).powi(2)
+                + (w[1].p[2] - w[0].p[2]).powi(2))
+            .sqrt();
+            let (first, second) = (w[0].line.min(w[1].line), w[0].line.max(w[1].line));
+            return Err(InputError::at_line(
+                path,
+                second,
+                None,
+                format!(
+                    "this state has the epoch of the state at line {first} and lies {d:.6} km from it: two ephemerides of one time (overlapping segments); give each segment's USEABLE_START_TIME/USEABLE_STOP_TIME, or keep one"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Gives each state the covariance nearest it in time.

@@ -72,6 +72,29 @@ pub(crate) fn ccsds_track(path: &Path, points: Vec<Observation>) -> Track {
     }
 }
 
+/// What a two-way `RANGE` (and its `DOPPLER_INSTANTANEOUS`) counts: 503.0-B-2
+/// §3.5.2.7 leaves it to the agreement between the parties.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TwoWayRange {
+    /// Half the round-trip light time times c: the station–vehicle distance (our
+    /// ICD, what a radar reports; `--two-way-range half`).
+    #[default]
+    Half,
+    /// The whole round trip, 2ρ (beyond writes it; `--two-way-range round-trip`):
+    /// halved on reading, the rate too.
+    RoundTrip,
+}
+
+impl TwoWayRange {
+    /// What the reader did, for the note.
+    fn said(self) -> &'static str {
+        match self {
+            TwoWayRange::Half => "as half the round trip (the station-vehicle distance and its rate: --two-way-range half, the default)",
+            TwoWayRange::RoundTrip => "as the whole round trip 2 rho and its rate, both halved (--two-way-range round-trip)",
+        }
+    }
+}
+
 /// What a TDM does not say: where the stations stand, the sigmas, the model sphere.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TdmReadOptions {
@@ -82,6 +105,8 @@ pub struct TdmReadOptions {
     pub radar_sigma: [Option<f64>; 4],
     /// Radius of the model sphere (km), for the positions the measurements imply.
     pub radius_km: f64,
+    /// What a two-way `RANGE` counts.
+    pub two_way_range: TwoWayRange,
 }
 
 /// A track read from a TDM, and what the reader did that the user should know
@@ -93,6 +118,9 @@ pub struct TdmTrack {
     /// Notes for the user, one sentence each.
     pub notes: Vec<String>,
 }
+
+/// How the note on two-way ranges begins (the fit's misfit warning looks for it).
+pub const TWO_WAY_NOTE: &str = "Two-way RANGE and DOPPLER_INSTANTANEOUS were read";
 
 /// Data keywords read as measurements.
 const MEASURED: [&str; 4] = ["RANGE", "ANGLE_1", "ANGLE_2", "DOPPLER_INSTANTANEOUS"];
@@ -112,6 +140,108 @@ const SKIPPED: [&str; 11] = [
     "TROPO_WET",
     "STEC",
 ];
+
+/// Whether `key` is a data keyword of 503.0-B-2 (table 3-5; `_n` for participants
+/// 1 to 5), or `RANGE_RATE`, which some tools write for `DOPPLER_INSTANTANEOUS`.
+fn is_data_keyword(key: &str) -> bool {
+    const PLAIN: [&str; 22] = [
+        "ANGLE_1",
+        "ANGLE_2",
+        "CARRIER_POWER",
+        "CLOCK_BIAS",
+        "CLOCK_DRIFT",
+        "DOPPLER_COUNT",
+        "DOPPLER_INSTANTANEOUS",
+        "DOPPLER_INTEGRATED",
+        "DOR",
+        "MAG",
+        "PC_N0",
+        "PR_N0",
+        "PRESSURE",
+        "RANGE",
+        "RANGE_RATE",
+        "RCS",
+        "RECEIVE_FREQ",
+        "RHUMIDITY",
+        "STEC",
+        "TEMPERATURE",
+        "TROPO_DRY",
+        "TROPO_WET",
+    ];
+    const NUMBERED: [&str; 5] = [
+        "RECEIVE_FREQ_",
+        "RECEIVE_PHASE_CT_",
+        "TRANSMIT_FREQ_",
+        "TRANSMIT_FREQ_RATE_",
+        "TRANSMIT_PHASE_CT_",
+    ];
+    PLAIN.contains(&key)
+        || key == "VLBI_DELAY"
+        || NUMBERED.iter().any(|p| {
+            key.strip_prefix(p)
+                .is_some_and(|n| matches!(n, "1" | "2" | "3" | "4" | "5"))
+        })
+}
+
+/// Checks each data line of the tidied KVN `p` (`KEYWORD = EPOCH VALUE`, 503.0-B-2
+/// §4.3: the crate says only "Expected TDM observation key" of an unknown keyword or
+/// a third field), and drops the lines of [`SKIPPED`] keywords, which the fit does
+/// not use and whose values the crate range-checks (Orekit's example writes
+/// `RHUMIDITY = 4600`). Returns how many lines were dropped.
+fn check_kvn_data(path: &Path, p: &mut super::text::Prepared) -> Result<usize, InputError> {
+    let mut in_data = false;
+    let mut skipped = Vec::new();
+    for (i, line) in p.text.lines().enumerate() {
+        let n = i + 1;
+        let upper = line.to_ascii_uppercase();
+        match upper.split([' ', '=']).next().unwrap_or("") {
+            "DATA_START" => {
+                in_data = true;
+                continue;
+            }
+            "DATA_STOP" => {
+                in_data = false;
+                continue;
+            }
+            "COMMENT" => continue,
+            _ => {}
+        }
+        if !in_data {
+            continue;
+        }
+        let at = |col: usize, msg: String| p.place(InputError::at_line(path, n, Some(col), msg));
+        let Some((key, value)) = line.split_once('=') else {
+            return Err(at(
+                1,
+                format!("{line:?} is not a data line: a TDM data line is KEYWORD = EPOCH VALUE (503.0-B-2 §4.3)"),
+            ));
+        };
+        let key = key.trim().to_ascii_uppercase();
+        if !is_data_keyword(&key) {
+            return Err(at(
+                1,
+                format!("{key} is not a TDM data keyword (503.0-B-2 table 3-5)"),
+            ));
+        }
+        let fields: Vec<&str> = value.split_whitespace().collect();
+        if fields.len() != 2 {
+            let col = line.find('=').map_or(1, |k| k + 2);
+            return Err(at(
+                col,
+                format!(
+                    "{key} has {} field(s) after '=' ({}): a TDM data line is KEYWORD = EPOCH VALUE (503.0-B-2 §4.3)",
+                    fields.len(),
+                    fields.join(" ")
+                ),
+            ));
+        }
+        if SKIPPED.contains(&key.as_str()) {
+            skipped.push(n);
+        }
+    }
+    p.drop_lines(|n, _| skipped.binary_search(&n).is_ok());
+    Ok(skipped.len())
+}
 
 /// `RANGE_RATE` is not a data keyword of 503.0-B-2 (table 3-5); some tools write it
 /// for `DOPPLER_INSTANTANEOUS`, and it is read as that (with a note). The crate
@@ -159,22 +289,38 @@ pub fn read_tdm(path: &Path, o: &TdmReadOptions) -> Result<TdmTrack, InputError>
 
 /// Parses the TDM `text`; `path` names it in errors.
 pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack, InputError> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let enc = encoding_of(text);
-    let (text, renamed) = rename_range_rate(text, enc);
-    let text = text.as_str();
+    if enc == Encoding::Xml {
+        check_xml_syntax(path, text)?;
+    }
+    let mut prepared = super::text::prepare(path, text, "tdm")?;
+    let skipped = match enc {
+        Encoding::Kvn => check_kvn_data(path, &mut prepared)?,
+        Encoding::Xml => {
+            let (t, n) = super::xml::drop_observations(&prepared.text, &SKIPPED);
+            prepared.text = t;
+            n
+        }
+    };
+    let (renamed_text, renamed) = rename_range_rate(&prepared.text, enc);
+    prepared.text = renamed_text;
+    let text = prepared.text.as_str();
     let tdm = match enc {
         Encoding::Xml => {
-            check_xml_syntax(path, text)?;
+            super::xml::check_tdm(path, text, is_data_keyword)?;
             Tdm::from_xml(text)
         }
         Encoding::Kvn => Tdm::from_kvn(text),
     }
-    .map_err(|e| ndm_error(path, text, &e))?;
-    let lines = Lines::index(text);
+    .map_err(|e| prepared.place(ndm_error(path, text, &e)))?;
+    let lines = prepared.lines();
     let mut notes = vec![format!(
         "light time: each measurement refers to the time the signal left the vehicle, t_tag ∓ RANGE/c (docs/ccsds.md)"
     )];
+    notes.extend(prepared.notes.iter().cloned());
+    if skipped > 0 {
+        notes.push(format!("{skipped} observation(s) of signal strength, radar cross-section, weather or media delay ({}) were skipped: the fit does not use them", SKIPPED.join(", ")));
+    }
     if renamed {
         notes.push("RANGE_RATE (not a 503.0-B-2 keyword) was read as DOPPLER_INSTANTANEOUS".into());
     }
@@ -299,6 +445,34 @@ impl<'a> SegmentReader<'a> {
                 "MODE = SINGLE_DIFF: differenced data are not read (only MODE = SEQUENTIAL)".into(),
             ));
         }
+        // A segment of clock, frequency or media data only: say so before its PATH.
+        if !self
+            .seg
+            .data
+            .observations
+            .iter()
+            .any(|ob| MEASURED.contains(&ob.data.key()))
+        {
+            let mut keys: Vec<&str> = self
+                .seg
+                .data
+                .observations
+                .iter()
+                .map(|ob| ob.data.key())
+                .collect();
+            keys.sort_unstable();
+            keys.dedup();
+            return Err(InputError::at_line(
+                self.path,
+                self.lines.data(self.k, 0).max(self.lines.meta(self.k, "META_START")),
+                None,
+                format!(
+                    "segment {} holds no RANGE, ANGLE_1, ANGLE_2 or DOPPLER_INSTANTANEOUS, only {}: reentry-fit does not read those",
+                    self.k + 1,
+                    if keys.is_empty() { "no data".to_string() } else { keys.join(", ") }
+                ),
+            ));
+        }
         let path3 = self.signal_path()?;
         let station = sites::find(&o.sites, path3.station_name).ok_or_else(|| {
             self.at(
@@ -317,6 +491,19 @@ impl<'a> SegmentReader<'a> {
         }
         self.refuse_unsupported()?;
         let add = self.corrections(path3.station_name, notes)?;
+        if let Some(q) = &m.data_quality {
+            let q = q.to_string();
+            let what = match q.to_ascii_uppercase().as_str() {
+                "VALIDATED" => "validated by the sender",
+                "DEGRADED" => "degraded, by the sender's word: read and fitted like the rest; their sigmas may be too small, so look at this station's residuals",
+                _ => "raw, not validated by the sender: read and fitted like the rest",
+            };
+            notes.push(format!(
+                "segment {} ({}): DATA_QUALITY = {q}: the data are {what}",
+                self.k + 1,
+                path3.station_name
+            ));
+        }
         let (groups, has_angles) = self.group(scale, &add)?;
         if has_angles && m.angle_type != Some(TdmAngleType::Azel) {
             let found = m
@@ -329,6 +516,15 @@ impl<'a> SegmentReader<'a> {
             ));
         }
         let sigma = self.sigmas(o, station, &path3, &groups)?;
+        if path3.two_way {
+            let note = format!(
+                "{TWO_WAY_NOTE} {} in segment {} ({}); 503.0-B-2 leaves the convention to the parties' agreement",
+                o.two_way_range.said(),
+                self.k + 1,
+                path3.station_name
+            );
+            notes.push(note);
+        }
         let transmit = m.timetag_ref == Some(TdmTimetagRef::Transmit);
         for (order, g) in groups.iter().enumerate() {
             let obs = self.observation(
@@ -336,7 +532,7 @@ impl<'a> SegmentReader<'a> {
                 scale,
                 station.site,
                 sigma,
-                (transmit, path3.two_way),
+                (transmit, path3.two_way, o.two_way_range),
                 reference,
                 o.radius_km,
             )?;
@@ -616,13 +812,17 @@ impl<'a> SegmentReader<'a> {
         scale: TimeScale,
         site: Site,
         sigma: [f64; 4],
-        (transmit, two_way): (bool, bool),
+        (transmit, two_way, convention): (bool, bool, TwoWayRange),
         reference: &mut Option<Epoch>,
         radius_km: f64,
     ) -> Result<Observation, InputError> {
         let at_line = |msg: String| InputError::at_line(self.path, g.line, None, msg);
-        let [Some(range_km), Some(az_deg), Some(el_deg)] = [g.values[0], g.values[1], g.values[2]]
-        else {
+        let mut values = g.values;
+        if two_way && convention == TwoWayRange::RoundTrip {
+            values[0] = values[0].map(|r| r / 2.0);
+            values[3] = values[3].map(|r| r / 2.0);
+        }
+        let [Some(range_km), Some(az_deg), Some(el_deg)] = [values[0], values[1], values[2]] else {
             let missing: Vec<&str> = (0..3)
                 .filter(|&i| g.values[i].is_none())
                 .map(|i| MEASURED[i])
@@ -637,9 +837,9 @@ impl<'a> SegmentReader<'a> {
         let tag_s = super::seconds_between(r0, g.epoch);
         let lt = range_km / C_KM_S;
         let (t_s, rate) = match (transmit, two_way) {
-            (false, _) => (tag_s - lt, g.values[3].map(|m| m / (1.0 - m / C_KM_S))),
-            (true, true) => (tag_s + lt, g.values[3].map(|m| m / (1.0 + m / C_KM_S))),
-            (true, false) => (tag_s, g.values[3]),
+            (false, _) => (tag_s - lt, values[3].map(|m| m / (1.0 - m / C_KM_S))),
+            (true, true) => (tag_s + lt, values[3].map(|m| m / (1.0 + m / C_KM_S))),
+            (true, false) => (tag_s, values[3]),
         };
         let fix = RadarFix {
             t_s,

@@ -164,6 +164,10 @@ pub struct FitOptionArgs {
     /// sigma_range_rate_km_s.
     #[arg(long, value_name = "FILE.toml", help_heading = "Input")]
     pub sites: Option<PathBuf>,
+    /// What a TDM's two-way RANGE counts: half the round trip (the station-vehicle
+    /// distance, the default) or the whole round trip 2 rho (as beyond writes it).
+    #[arg(long, value_enum, default_value = "half", help_heading = "Input")]
+    two_way_range: TwoWayArg,
     /// Fit only the points at or after this time (s, the track's t_s).
     #[arg(
         long,
@@ -284,6 +288,15 @@ pub struct FitOptionArgs {
 
 /// Default draws of the impact prediction (`ImpactOptions::default()`'s).
 const DEFAULT_SAMPLES: usize = 500;
+
+/// `--two-way-range`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TwoWayArg {
+    /// Half the round trip: the station-vehicle distance.
+    Half,
+    /// The whole round trip, 2 rho.
+    RoundTrip,
+}
 
 /// Datum of geodetic positions.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -472,6 +485,10 @@ impl FitOptionArgs {
             ],
             t_start_s: self.t_start,
             t_end_s: self.t_end,
+            two_way_range: match self.two_way_range {
+                TwoWayArg::Half => reentry_fit::ccsds::tdm::TwoWayRange::Half,
+                TwoWayArg::RoundTrip => reentry_fit::ccsds::tdm::TwoWayRange::RoundTrip,
+            },
         })
     }
 

@@ -626,15 +626,28 @@ fn notes(res: &FitResult, rms_km: f64, max_maneuvers: usize) -> Vec<String> {
             .notes
             .iter()
             .any(|n| n.starts_with("Datum: wgs84") && n.contains("read as WGS-84"));
+        // A round-trip range read as one-way puts the vehicle twice as far.
+        let two_way = res
+            .notes
+            .iter()
+            .find(|n| n.starts_with(crate::ccsds::tdm::TWO_WAY_NOTE))
+            .map(|n| {
+                if n.contains("--two-way-range round-trip)") {
+                    "; the TDM's two-way ranges were halved as round trips: if they are one-way distances, give --two-way-range half"
+                } else {
+                    "; the TDM's two-way ranges were read as one-way distances: if the file writes the round trip (2 rho, as beyond does), give --two-way-range round-trip"
+                }
+            });
         notes.push(format!(
-            "WARNING: chi2/dof = {chi2r:.3} with {} dof is far from 1 (by more than {:.2}): the sigmas given do not describe the residuals (rms {rms_km:.4} km), or the model does not fit this track{}. The uncertainties are scaled by sqrt(chi2/dof), but a poor fit makes them unreliable.",
+            "WARNING: chi2/dof = {chi2r:.3} with {} dof is far from 1 (by more than {:.2}): the sigmas given do not describe the residuals (rms {rms_km:.4} km), or the model does not fit this track{}{}. The uncertainties are scaled by sqrt(chi2/dof), but a poor fit makes them unreliable.",
             g.dof,
             chi2_tolerance(g.dof),
             if silent_datum {
                 "; the track says no datum and was read as WGS-84: if its positions are on the model sphere (what synth writes), give --geodetic sphere"
             } else {
                 ""
-            }
+            },
+            if chi2r > 1.0 { two_way.unwrap_or("") } else { "" }
         ));
         // A lateral force the model lacks (the Earth's rotation, a wrong datum)
         // is taken up in part by a bank: --bank auto keeps the better misfit.

@@ -482,7 +482,6 @@ impl Cells<'_, '_> {
 
     /// A `time_utc` cell: seconds after the first row's epoch (set by it).
     fn utc(&self, c: usize, epoch0: &mut Option<hifitime::Epoch>) -> Result<f64, InputError> {
-        use std::str::FromStr;
         let cell = self.cell(c)?;
         let text: &str = match &cell {
             Cell::Text(t) => t,
@@ -502,7 +501,7 @@ impl Cells<'_, '_> {
                 format!("{text:?} has no time of day (expected e.g. 2026-12-13T11:15:38.250Z)"),
             ));
         }
-        let e = hifitime::Epoch::from_str(&text.to_ascii_uppercase()).map_err(|e| {
+        let e = crate::utc::parse_iso(&text.to_ascii_uppercase()).map_err(|e| {
             self.err(c, format!("cannot read {text:?} as an ISO-8601 UTC time such as 2026-12-13T11:15:38.250Z ({e})"))
         })?;
         let e = e.to_time_scale(hifitime::TimeScale::TAI);

@@ -102,7 +102,17 @@ impl Format {
             return match xml_root(text) {
                 Some(r) if r.eq_ignore_ascii_case("tdm") => Ok(Format::Tdm),
                 Some(r) if r.eq_ignore_ascii_case("oem") => Ok(Format::Oem),
-                Some(r) if r.eq_ignore_ascii_case("ndm") => Err("an NDM combined instantiation (root <ndm>): reentry-fit reads a message whose root is <tdm> or <oem>; take the message out of its <ndm>".into()),
+                // An NDM combined instantiation (505.0-B-3 §4.4): by the message in it.
+                Some(r) if r.eq_ignore_ascii_case("ndm") => {
+                    let tdm = text.contains("<tdm") || text.contains(":tdm");
+                    let oem = text.contains("<oem") || text.contains(":oem");
+                    match (tdm, oem) {
+                        (true, false) => Ok(Format::Tdm),
+                        (false, true) => Ok(Format::Oem),
+                        (true, true) => Err("an NDM combined instantiation (root <ndm>) holding both a <tdm> and an <oem>: reentry-fit reads one track per file (put each message in its own file)".into()),
+                        (false, false) => Err("an NDM combined instantiation (root <ndm>) without a <tdm> or <oem> message: reentry-fit reads tracks from those".into()),
+                    }
+                }
                 Some(r) => Err(format!("an XML document with root <{r}>: reentry-fit reads CCSDS TDM (<tdm>) and OEM (<oem>) messages, track CSV and MCAP logs")),
                 None => Err("an XML document without a root element".into()),
             };
@@ -209,6 +219,7 @@ pub fn load<'a>(source: impl Into<Source<'a>>, o: &LoadOptions) -> Result<Loaded
         Source::Bytes { bytes, .. } => read_bytes(name, bytes, o)?,
     };
     o.check_against(&track)?;
+    refuse_long_gap(&track)?;
     o.window(&mut track)?;
     // A CCSDS reader knows no `--geodetic`: its default gives way to the options'.
     if matches!(format, Format::Tdm | Format::Oem) {
@@ -226,6 +237,28 @@ pub fn load<'a>(source: impl Into<Source<'a>>, o: &LoadOptions) -> Result<Loaded
         datum,
         datum_reason,
     })
+}
+
+/// Refuses a track with a gap longer than any flight ([`crate::limits::MAX_TRACK_GAP_S`]),
+/// at the row after it: a fit would fly the gap (or stop at its work limit) for
+/// rows that cannot be one re-entry.
+fn refuse_long_gap(track: &Track) -> Result<(), InputError> {
+    let max = crate::limits::MAX_TRACK_GAP_S;
+    for w in track.points.windows(2) {
+        let gap = w[1].t_s - w[0].t_s;
+        if gap > max {
+            return Err(InputError::at_line(
+                &track.source,
+                w[1].line,
+                None,
+                format!(
+                    "a gap of {gap:.0} s after the row at line {} (t = {} s): longer than any re-entry flight ({max:.0} s); these rows are two tracks, fit each on its own (--t-start/--t-end)",
+                    w[0].line, w[0].t_s
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Reads `bytes` (of the file `path`) by their format: the track, the format and
@@ -287,6 +320,7 @@ fn read_bytes(
                 sites: o.stations.clone(),
                 radar_sigma: o.radar_sigma,
                 radius_km: o.radius_km,
+                two_way_range: o.two_way_range,
             };
             let t = ccsds::tdm::parse_tdm(path, text, &read)?;
             (t.track, format, t.notes)
@@ -344,7 +378,8 @@ mod tests {
         assert!(Format::of(b"CCSDS_OPM_VERS = 2.0\n")
             .unwrap_err()
             .contains("CCSDS OPM message"));
-        assert!(Format::of(b"<ndm><tdm/></ndm>")
+        assert_eq!(Format::of(b"<ndm><tdm/></ndm>"), Ok(Format::Tdm));
+        assert!(Format::of(b"<ndm><tdm/><oem/></ndm>")
             .unwrap_err()
             .contains("<ndm>"));
         assert!(Format::of(b"<html>").unwrap_err().contains("<html>"));

@@ -30,6 +30,8 @@ pub struct LoadOptions {
     /// Keep only the points at or before this time (s): `--t-end`, to predict the
     /// impact from what was seen up to then.
     pub t_end_s: Option<f64>,
+    /// What a TDM's two-way `RANGE` counts (`--two-way-range`).
+    pub two_way_range: crate::ccsds::tdm::TwoWayRange,
 }
 
 impl Default for LoadOptions {
@@ -42,6 +44,7 @@ impl Default for LoadOptions {
             radar_sigma: [None; 4],
             t_start_s: None,
             t_end_s: None,
+            two_way_range: crate::ccsds::tdm::TwoWayRange::Half,
         }
     }
 }

@@ -210,12 +210,12 @@ pub fn datum_in_force(
 /// The ISO-8601 UTC time (`…Z`) `t_s` SI seconds after the epoch `epoch_utc`
 /// (leap seconds counted, through TAI), or None if the epoch does not parse.
 pub fn utc_at(epoch_utc: &str, t_s: f64) -> Option<String> {
-    use std::str::FromStr;
-    let e = hifitime::Epoch::from_str(epoch_utc)
+    let e = crate::utc::parse_iso(epoch_utc)
         .ok()?
         .to_time_scale(hifitime::TimeScale::TAI);
-    let t = (e + hifitime::Duration::from_seconds(t_s)).to_time_scale(hifitime::TimeScale::UTC);
-    Some(t.to_string().replace(" UTC", "Z"))
+    Some(crate::utc::iso_text(
+        e + hifitime::Duration::from_seconds(t_s),
+    ))
 }
 
 /// The `time_utc` field of a row `t_s` after the epoch, for the writers.
@@ -225,12 +225,7 @@ pub(crate) fn utc_field(epoch_utc: &str, t_s: f64) -> std::io::Result<String> {
 
 /// Parses an ISO-8601 time (UTC unless it names another scale or an offset).
 pub fn parse_utc(text: &str) -> Result<String, String> {
-    use std::str::FromStr;
-    hifitime::Epoch::from_str(text.trim())
-        .map(|e| {
-            e.to_time_scale(hifitime::TimeScale::UTC)
-                .to_string()
-                .replace(" UTC", "Z")
-        })
+    crate::utc::parse_iso(text)
+        .map(crate::utc::iso_text)
         .map_err(|e| format!("cannot read {text:?} as an ISO-8601 UTC time such as 2026-12-13T11:15:38.250Z ({e})"))
 }
