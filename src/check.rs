@@ -95,9 +95,11 @@ impl TrackCheck {
             "none given: a common sigma estimated from the residuals".to_string()
         };
         let times: Vec<f64> = t.points.iter().map(|p| p.t_s).collect();
-        let mut sorted: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
-        sorted.sort_by(f64::total_cmp);
-        let median = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
+        let median = if times.len() < 2 {
+            f64::NAN
+        } else {
+            crate::track::types::median_spacing_s(&t.points)
+        };
         let mut gaps: Vec<Gap> = times
             .windows(2)
             .filter(|w| w[1] - w[0] > GAP_FACTOR * median)

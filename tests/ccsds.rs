@@ -231,6 +231,8 @@ fn oem_out_then_oem_in_recovers_the_fitted_trajectory() {
     args_xml.extend_from_slice(&RADAR_SIGMAS);
     fit_json(d, "radar.tdm", "first_xml.json", &args_xml);
     let kvn = std::fs::read_to_string(d.join("fit.oem")).unwrap();
+    let widest = kvn.lines().map(|l| l.chars().count()).max().unwrap();
+    assert!(widest <= 254, "fit.oem: a line of {widest} characters");
     for key in [
         "CCSDS_OEM_VERS       = 3.0",
         "CENTER_NAME          = EARTH",
@@ -348,6 +350,13 @@ fn rdm_has_every_mandatory_keyword_in_the_standard_order() {
     args.extend_from_slice(&RADAR_SIGMAS);
     let r = fit_json(d, "radar.tdm", "r.json", &args);
     let text = std::fs::read_to_string(d.join("fit.rdm")).unwrap();
+    // Every line of the messages written within the standards' 254 characters
+    // (synth's TDM header comment and the RDM's ellipse comment were 536 and 343).
+    for name in ["fit.rdm", "radar.tdm"] {
+        let t = std::fs::read_to_string(d.join(name)).unwrap();
+        let widest = t.lines().map(|l| l.chars().count()).max().unwrap();
+        assert!(widest <= 254, "{name}: a line of {widest} characters");
+    }
     let keys: Vec<&str> = text
         .lines()
         .filter_map(|l| l.split_once('=').map(|(k, _)| k.trim()))
@@ -717,4 +726,93 @@ fn bad_messages_exit_2_with_the_line() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--epoch"));
     assert!(!d.join("x.oem").exists());
+}
+
+/// Two radar networks see the vehicle at the same instants (issue 25, item 6): the
+/// rows of one time from different sites are one epoch of measurements. The merged
+/// track fits the same three maneuvers as either network alone, each within a few
+/// of its own sigmas, with smaller sigmas than one network gives; a second row of
+/// one site at one time is refused at its line.
+#[test]
+fn simultaneous_rows_from_several_sites_are_one_epoch() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scen = root().join("data/scenarios/thesis-marv-as-published.toml");
+    let scen = scen.to_str().unwrap();
+    let net = |name: &str, seed: &str, sites: &[(f64, f64)]| {
+        let mut args: Vec<String> = ["synth", scen, "--dt", "1", "--seed", seed, "--out", name]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        for (lat, lon) in sites {
+            args.push("--radar".into());
+            args.push(format!("{lat},{lon},0"));
+        }
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        ok(&run_in(d, &a));
+        std::fs::read_to_string(d.join(name)).unwrap()
+    };
+    let odd: Vec<(f64, f64)> = SITES.iter().step_by(2).copied().collect();
+    let even: Vec<(f64, f64)> = SITES.iter().skip(1).step_by(2).copied().collect();
+    let a = net("a.csv", "5", &odd);
+    let b = net("b.csv", "6", &even);
+    // Merge by time: each row of b after a's row of the same time.
+    let (head, rows_a): (Vec<&str>, Vec<&str>) = a
+        .lines()
+        .partition(|l| l.starts_with('#') || l.starts_with("t_s"));
+    let rows_b: Vec<&str> = b
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("t_s"))
+        .collect();
+    let time = |l: &str| l.split(',').next().unwrap().parse::<f64>().unwrap();
+    let mut merged: Vec<&str> = head.clone();
+    let (mut i, mut j, mut shared) = (0, 0, 0);
+    while i < rows_a.len() || j < rows_b.len() {
+        let take_a = j >= rows_b.len() || (i < rows_a.len() && time(rows_a[i]) <= time(rows_b[j]));
+        if take_a {
+            merged.push(rows_a[i]);
+            i += 1;
+        } else {
+            if merged.last().is_some_and(|l| {
+                !l.starts_with('#') && !l.starts_with("t_s") && time(l) == time(rows_b[j])
+            }) {
+                shared += 1;
+            }
+            merged.push(rows_b[j]);
+            j += 1;
+        }
+    }
+    assert!(shared > 1000, "{shared} shared times");
+    std::fs::write(d.join("both.csv"), merged.join("\n") + "\n").unwrap();
+    let one = fit_json(d, "a.csv", "a.json", &[]);
+    let both = fit_json(d, "both.csv", "both.json", &[]);
+    assert_eq!(
+        both["fit"]["points"].as_u64().unwrap() as usize,
+        rows_a.len() + rows_b.len()
+    );
+    let (ta, tb) = (maneuver_times(&one), maneuver_times(&both));
+    assert_eq!(ta.len(), 3, "{ta:?}");
+    assert_eq!(tb.len(), 3, "{tb:?}");
+    let chi2r = both["fit"]["chi2_reduced"].as_f64().unwrap();
+    assert!((chi2r - 1.0).abs() < 0.1, "chi2/dof {chi2r}");
+    for (k, (x, y)) in ta.iter().zip(&tb).enumerate() {
+        let sa = one["maneuvers"][k]["sigma_s"].as_f64().unwrap();
+        let sb = both["maneuvers"][k]["sigma_s"].as_f64().unwrap();
+        eprintln!("maneuver {k}: one network {x:.3} ± {sa:.3} s, both {y:.3} ± {sb:.3} s");
+        assert!(
+            (x - y).abs() < 4.0 * sa,
+            "maneuver {k}: {x} vs {y} (sigma {sa})"
+        );
+        assert!(
+            sb < sa,
+            "maneuver {k}: sigma {sb} with both networks, {sa} with one"
+        );
+    }
+    // The same site twice at one time: refused at the second row.
+    let twice = format!("{}\n{}\n{}\n", head.join("\n"), rows_a[0], rows_a[0]);
+    std::fs::write(d.join("twice.csv"), twice).unwrap();
+    let o = run_in(d, &["twice.csv"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("already measured at this time"), "{err}");
 }

@@ -237,6 +237,7 @@ fn bad_tracks() -> Vec<(String, Option<usize>, &'static str)> {
         })
         .collect();
     let mut lines: Vec<String> = rows.lines().map(String::from).collect();
+    let repeated = lines[9].clone();
     let with = |n: usize, text: &str| {
         let mut l = lines.clone();
         l[n] = text.to_string();
@@ -244,10 +245,11 @@ fn bad_tracks() -> Vec<(String, Option<usize>, &'static str)> {
     };
     let out = vec![
         (
-            with(10, "9,25.0,-139.4,121.3"),
+            with(10, "8,25.0,-139.4,121.3"),
             Some(12),
-            "strictly increasing",
+            "must not decrease",
         ),
+        (with(10, &repeated), Some(12), "a repeated row"),
         (with(5, "5,25.0,abc,121.6"), Some(7), "lon_deg"),
         (with(7, "7,25.0,-139.58,NaN"), Some(9), "not finite"),
         (with(3, "3,25.0,-139.82"), Some(5), "alt_km"),

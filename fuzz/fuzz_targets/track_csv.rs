@@ -19,7 +19,7 @@ fuzz_target!(|data: &[u8]| {
         if let Some(t) = check_located(parse_csv_with(path, data, &o)) {
             assert!(!t.points.is_empty());
             for w in t.points.windows(2) {
-                assert!(w[1].t_s > w[0].t_s, "times not increasing");
+                assert!(w[1].t_s >= w[0].t_s, "times decreasing");
             }
             for p in &t.points {
                 assert!(p.t_s.is_finite() && p.lat_rad.is_finite() && p.lon_rad.is_finite());

@@ -248,6 +248,59 @@ pub fn track_epoch_text(e: Epoch) -> String {
     crate::utc::iso_text(e)
 }
 
+/// Longest line of a KVN message (502.0-B-3 §7.4.6, 503.0-B-2 §4.2.2, 508.1-B-1:
+/// 254 characters).
+pub const MAX_KVN_LINE: usize = 254;
+
+/// `kvn` with every `COMMENT` line longer than [`MAX_KVN_LINE`] split at blanks into
+/// several `COMMENT` lines (the crate writes a comment as one line, however long).
+/// Other lines are left as they are: no keyword and value this tool writes comes near
+/// the limit, which a test checks.
+pub fn with_kvn_comments_wrapped(kvn: &str) -> String {
+    let mut out = String::with_capacity(kvn.len() + 64);
+    for line in kvn.split_inclusive('\n') {
+        let body = line.trim_end_matches(['\n', '\r']);
+        let indent_len = body.len() - body.trim_start().len();
+        let (indent, rest) = body.split_at(indent_len);
+        let Some(text) = rest.strip_prefix("COMMENT") else {
+            out.push_str(line);
+            continue;
+        };
+        if body.chars().count() <= MAX_KVN_LINE {
+            out.push_str(line);
+            continue;
+        }
+        let lead = format!("{indent}COMMENT ");
+        let room = MAX_KVN_LINE - lead.chars().count();
+        let mut current = String::new();
+        for word in text.split_whitespace() {
+            // A word longer than a line is cut (URLs, hashes).
+            let mut word = word.to_string();
+            while word.chars().count() > room {
+                let cut: String = word.chars().take(room).collect();
+                word = word.chars().skip(room).collect();
+                if !current.is_empty() {
+                    out.push_str(&format!("{lead}{current}\n"));
+                    current.clear();
+                }
+                out.push_str(&format!("{lead}{cut}\n"));
+            }
+            if !current.is_empty() && current.chars().count() + 1 + word.chars().count() > room {
+                out.push_str(&format!("{lead}{current}\n"));
+                current.clear();
+            }
+            if !current.is_empty() {
+                current.push(' ');
+            }
+            current.push_str(&word);
+        }
+        if !current.is_empty() {
+            out.push_str(&format!("{lead}{current}\n"));
+        }
+    }
+    out
+}
+
 /// Adds the root attributes 505.0-B-3 §4.3.3 and §4.3.6 ask for
 /// (`xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"` and
 /// `xsi:noNamespaceSchemaLocation`) to the root element `root` of `xml`, which

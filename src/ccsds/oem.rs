@@ -255,7 +255,7 @@ pub fn write_oem(
         )
         .build();
     let text = match o.encoding {
-        Encoding::Kvn => oem.to_kvn(),
+        Encoding::Kvn => oem.to_kvn().map(|t| super::with_kvn_comments_wrapped(&t)),
         Encoding::Xml => oem.to_xml().map(|x| with_xml_root_attributes(&x, "oem")),
     }
     .map_err(|e| other(e.to_string()))?;

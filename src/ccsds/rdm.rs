@@ -195,15 +195,34 @@ fn io(e: impl std::fmt::Display) -> std::io::Error {
     std::io::Error::other(e.to_string())
 }
 
-/// The 95 % window of the impact time: nominal + mean offset ± 1.96 sigma.
-fn impact_window(r: &RdmInputs) -> (Epoch, Epoch) {
+/// How soon after the last observation a cut window starts (s): 508.1-B-1's schema
+/// wants `ORBIT_LIFETIME_WINDOW_START` > 0.
+const WINDOW_AFTER_LAST_S: f64 = 1e-3;
+
+/// The 95 % window of the impact time: nominal + mean offset ± 1.96 sigma, starting
+/// no earlier than the last observation (`epoch_tzero`: the vehicle was seen aloft
+/// then, so it cannot have landed before; [`WINDOW_AFTER_LAST_S`] after it). Whether
+/// the start was moved is the third value.
+fn impact_window(r: &RdmInputs) -> (Epoch, Epoch, bool) {
     let centre = super::epoch_plus(r.impact_epoch, r.impact_mean_t_s);
     let half = Z_95 * r.impact_sigma_t_s;
-    (
-        super::epoch_plus(centre, -half),
-        super::epoch_plus(centre, half),
-    )
+    let start = super::epoch_plus(centre, -half);
+    let end = super::epoch_plus(centre, half);
+    let earliest = super::epoch_plus(r.epoch_tzero, WINDOW_AFTER_LAST_S);
+    if super::seconds_between(earliest, start) < 0.0 {
+        let end = if super::seconds_between(earliest, end) < 0.0 {
+            earliest
+        } else {
+            end
+        };
+        (earliest, end, true)
+    } else {
+        (start, end, false)
+    }
 }
+
+/// The RDM comment that says the window was cut at the last observation.
+const WINDOW_CUT: &str = "the 95 % window (nominal + mean +/- 1.96 sigma) would start before the last observation: it starts at the last observation's epoch (the vehicle was seen aloft then; 1 ms after it, as the schema wants a window start > 0)";
 
 /// Days of `s` seconds.
 fn days(s: f64) -> f64 {
@@ -213,17 +232,20 @@ fn days(s: f64) -> f64 {
 /// The atmospheric re-entry block: reaching the ground, with its 95 % window.
 fn atmospheric(r: &RdmInputs) -> std::io::Result<AtmosphericReentryParameters> {
     let dt = |e: Epoch| super::seconds_between(r.epoch_tzero, e);
-    let (w0, w1) = impact_window(r);
+    let (w0, w1, _) = impact_window(r);
     let life = dt(r.impact_epoch);
     if life.is_nan() || life <= 0.0 {
         return Err(io("the impact is not after the last track point"));
     }
+    let comment = vec!["the vehicle is tracked inside the atmosphere: re-entry here is reaching the ground (REENTRY_ALTITUDE = 0 km, the fit's ground)".to_string()];
+    // Every window keyword is written: a value the crate refuses is an error here,
+    // not a keyword silently left out.
     Ok(AtmosphericReentryParameters {
-        comment: vec!["the vehicle is tracked inside the atmosphere: re-entry here is reaching the ground (REENTRY_ALTITUDE = 0 km, the fit's ground)".into()],
+        comment,
         orbit_lifetime: DayIntervalRequired::new(days(life)).map_err(io)?,
         reentry_altitude: PositionRequired::new(0.0),
-        orbit_lifetime_window_start: DayIntervalRequired::new(days(dt(w0))).ok(),
-        orbit_lifetime_window_end: DayIntervalRequired::new(days(dt(w1))).ok(),
+        orbit_lifetime_window_start: Some(DayIntervalRequired::new(days(dt(w0))).map_err(io)?),
+        orbit_lifetime_window_end: Some(DayIntervalRequired::new(days(dt(w1))).map_err(io)?),
         nominal_reentry_epoch: Some(ep_abs(r.impact_epoch)?),
         reentry_window_start: Some(ep_abs(w0)?),
         reentry_window_end: Some(ep_abs(w1)?),
@@ -233,13 +255,18 @@ fn atmospheric(r: &RdmInputs) -> std::io::Result<AtmosphericReentryParameters> {
 
 /// The ground-impact block: the nominal point and the 95 % ellipse.
 fn ground_impact(r: &RdmInputs) -> std::io::Result<GroundImpactParameters> {
-    let (w0, w1) = impact_window(r);
+    let (w0, w1, cut) = impact_window(r);
     let lat = |x: f64| LatitudeRequired::new(x).map_err(io);
     let lon = |x: f64| LongitudeRequired::new(x).map_err(io);
     let pct = |x: f64| PercentageRequired::new(x).map_err(io);
     let alt_ok = (-430.5..=8848.0).contains(&r.impact_alt_m);
+    // (The crate writes this block's comments; it drops the re-entry block's.)
+    let mut comment = r.impact_comments.clone();
+    if cut {
+        comment.push(WINDOW_CUT.into());
+    }
     Ok(GroundImpactParameters {
-        comment: r.impact_comments.clone(),
+        comment,
         nominal_impact_epoch: Some(ep_abs(r.impact_epoch)?),
         impact_window_start: Some(ep_abs(w0)?),
         impact_window_end: Some(ep_abs(w1)?),
@@ -402,9 +429,117 @@ pub fn write_rdm(
         })
         .build();
     let text = match encoding {
-        Encoding::Kvn => rdm.to_kvn().map(|t| with_kvn_units(&t)),
+        Encoding::Kvn => rdm
+            .to_kvn()
+            .map(|t| super::with_kvn_comments_wrapped(&with_kvn_units(&t))),
         Encoding::Xml => rdm.to_xml().map(|x| with_xml_root_attributes(&x, "rdm")),
     }
     .map_err(io)?;
     out.write_all(text.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn inputs(mean_t_s: f64, sigma_t_s: f64, alt_m: f64, comment: &str) -> RdmInputs {
+        let e = |t: f64| {
+            super::super::epoch_plus(Epoch::from_gregorian_utc(2026, 12, 24, 12, 0, 0, 0), t)
+        };
+        RdmInputs {
+            object_name: "V".into(),
+            international_designator: "UNKNOWN".into(),
+            originator: "TEST".into(),
+            message_id: "1".into(),
+            creation: e(0.0),
+            epoch_tzero: e(100.0),
+            impact_epoch: e(100.5),
+            impact_sigma_t_s: sigma_t_s,
+            impact_mean_t_s: mean_t_s,
+            impact_lat_deg: 30.0,
+            impact_lon_deg: -100.0,
+            impact_alt_m: alt_m,
+            ellipse_ends_deg: [(29.9, -100.1), (30.1, -99.9)],
+            cross_track_km: 1.0,
+            stochastic: false,
+            state: EcefState {
+                t_s: 100.0,
+                p_km: [6378.0, 0.0, 10.0],
+                v_km_s: [-0.1, 1.0, 0.0],
+            },
+            covariance: None,
+            ballistic_kg_m2: (5000.0, 10.0),
+            gravity_model: "mu/r^2".into(),
+            atmospheric_model: "exponential".into(),
+            obs_span: (e(0.0), e(100.0)),
+            obs: (100, 100),
+            weighted_rms: 1.0,
+            comments: vec![comment.into()],
+            impact_comments: vec![],
+        }
+    }
+
+    fn kvn(r: &RdmInputs) -> String {
+        let mut out = Vec::new();
+        write_rdm(r, Encoding::Kvn, &mut out).unwrap();
+        String::from_utf8(out).unwrap()
+    }
+
+    /// The message's comments as one text (a long one is wrapped over lines).
+    fn comments(text: &str) -> String {
+        text.lines()
+            .filter_map(|l| l.trim_start().strip_prefix("COMMENT "))
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+
+    fn value<'a>(text: &'a str, key: &str) -> Option<&'a str> {
+        text.lines()
+            .find(|l| l.split_once('=').is_some_and(|(k, _)| k.trim() == key))
+            .map(|l| l.split_once('=').unwrap().1.trim())
+    }
+
+    /// An impact 0.5 s after the last observation with a 2-s sigma: the 95 % window
+    /// would start 3.4 s before it; it starts at it, says so, and every window
+    /// keyword is written (ORBIT_LIFETIME_WINDOW_START = 0, not left out).
+    #[test]
+    fn the_window_starts_no_earlier_than_the_last_observation() {
+        let text = kvn(&inputs(0.0, 2.0, 120.0, "short"));
+        let start = value(&text, "ORBIT_LIFETIME_WINDOW_START").unwrap_or_else(|| panic!("{text}"));
+        let days: f64 = start.split_whitespace().next().unwrap().parse().unwrap();
+        assert!(
+            (days * 86_400.0 - WINDOW_AFTER_LAST_S).abs() < 1e-9,
+            "{start}"
+        );
+        let epoch = |k: &str| {
+            let v = value(&text, k).unwrap();
+            super::super::parse_epoch(v, hifitime::TimeScale::UTC).unwrap()
+        };
+        for k in ["REENTRY_WINDOW_START", "IMPACT_WINDOW_START"] {
+            let after = super::super::seconds_between(epoch("EPOCH_TZERO"), epoch(k));
+            assert!((after - WINDOW_AFTER_LAST_S).abs() < 1e-9, "{k}: {after}");
+        }
+        assert!(
+            comments(&text).contains("it starts at the last observation's epoch"),
+            "{text}"
+        );
+        // A window after the last observation is the plain one.
+        let text = kvn(&inputs(10.0, 2.0, 120.0, "short"));
+        assert!(!comments(&text).contains("it starts at the last observation's epoch"));
+    }
+
+    /// No line of the message passes 254 characters, a long comment wrapped.
+    #[test]
+    fn lines_stay_within_254_characters() {
+        let long = "word ".repeat(150) + &"x".repeat(300);
+        let text = kvn(&inputs(10.0, 2.0, 9000.0, &long));
+        let widest = text.lines().map(|l| l.chars().count()).max().unwrap();
+        assert!(widest <= super::super::MAX_KVN_LINE, "{widest}");
+        let words: usize = text
+            .lines()
+            .filter(|l| l.trim_start().starts_with("COMMENT"))
+            .map(|l| l.matches("word").count())
+            .sum();
+        assert_eq!(words, 150);
+    }
 }

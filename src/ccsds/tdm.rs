@@ -974,7 +974,7 @@ pub fn write_tdm(
         .body(TdmBody::builder().segments(segments).build())
         .build();
     let text = match o.encoding {
-        Encoding::Kvn => tdm.to_kvn(),
+        Encoding::Kvn => tdm.to_kvn().map(|t| super::with_kvn_comments_wrapped(&t)),
         Encoding::Xml => tdm.to_xml().map(|x| with_xml_root_attributes(&x, "tdm")),
     }
     .map_err(|e| other(e.to_string()))?;

@@ -198,7 +198,7 @@ impl<'a> Detector<'a> {
             solver: Solver {
                 model,
                 opts,
-                min_gap_s: 2.0 * median_spacing_s(obs),
+                min_gap_s: 2.0 * crate::track::types::median_spacing_s(obs),
                 observer,
             },
             sigma: base_sigma.clone(),
@@ -1722,15 +1722,6 @@ fn window_ends(obs: &[Observation]) -> Vec<usize> {
         ends.push(obs.len());
     }
     ends
-}
-
-fn median_spacing_s(obs: &[Observation]) -> f64 {
-    let mut d: Vec<f64> = obs.windows(2).map(|w| w[1].t_s - w[0].t_s).collect();
-    if d.is_empty() {
-        return 1.0;
-    }
-    d.sort_by(f64::total_cmp);
-    d[d.len() / 2]
 }
 
 #[cfg(test)]

@@ -418,23 +418,55 @@ impl Layout {
             let (at, cells) = row?;
             let obs = self.observation(&cells, at, place, datum, o, &mut epoch0)?;
             if let Some(prev) = points.last() {
-                if obs.t_s <= prev.t_s {
+                if obs.t_s < prev.t_s {
                     return Err(place.error(
                         at,
                         Some(self.time),
-                        format!("column `{}`: time {} s is not after the previous point's {} s ({} {}); times must be strictly increasing", self.header[self.time], obs.t_s, prev.t_s, place.unit(), prev.line),
+                        format!("column `{}`: time {} s is before the previous point's {} s ({} {}); times must not decrease (rows of one time from several sites may share it)", self.header[self.time], obs.t_s, prev.t_s, place.unit(), prev.line),
                     ));
+                }
+                if obs.t_s == prev.t_s {
+                    // Several sensors at one instant: one epoch of measurements.
+                    if let Some(why) = same_instant_refusal(&points, &obs) {
+                        return Err(place.error(at, Some(self.time), why));
+                    }
                 }
             }
             points.push(obs);
         }
-        let epoch = epoch0.map(|e| {
-            e.to_time_scale(hifitime::TimeScale::UTC)
-                .to_string()
-                .replace(" UTC", "Z")
-        });
+        let epoch = epoch0.map(crate::utc::iso_text);
         Ok((points, epoch))
     }
+}
+
+/// Why `obs` may not share its time with the rows before it of that time, if it may
+/// not: a radar row from a site that already measured at that time, or a position
+/// row repeating one of that time (several sensors' positions at one instant are
+/// kept; an identical row is a repeated line).
+fn same_instant_refusal(points: &[Observation], obs: &Observation) -> Option<String> {
+    let same: Vec<&Observation> = points
+        .iter()
+        .rev()
+        .take_while(|p| p.t_s == obs.t_s)
+        .collect();
+    for p in same {
+        match (p.radar, obs.radar) {
+            (Some(a), Some(b)) if a.site == b.site => {
+                return Some(format!(
+                    "time {} s: the site of line {} already measured at this time (one row per site and time; rows of one time from other sites are kept)",
+                    obs.t_s, p.line
+                ))
+            }
+            (None, None) if p.lat_rad == obs.lat_rad && p.lon_rad == obs.lon_rad && p.alt_km == obs.alt_km => {
+                return Some(format!(
+                    "time {} s: the position of line {} again (a repeated row)",
+                    obs.t_s, p.line
+                ))
+            }
+            _ => {}
+        }
+    }
+    None
 }
 
 /// The cells of one row, read with the messages of its place.

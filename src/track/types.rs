@@ -70,7 +70,8 @@ impl Geodetic {
     }
 }
 
-/// An observed track, time strictly increasing.
+/// An observed track, times never decreasing (rows of several sensors may share
+/// one instant).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Track {
     /// Where it came from (`<memory>` for a track given as columns).
@@ -205,6 +206,21 @@ pub fn datum_in_force(
             Format::Csv => (Geodetic::Wgs84, "the track has no `# datum:` line: read as WGS-84, what a sensor writes (--geodetic sphere for positions on the model sphere)".to_string()),
         },
     }
+}
+
+/// The median interval (s) between the track's distinct epochs (1 s for fewer than
+/// two): rows of several sensors at one instant are one epoch, not a zero interval.
+pub fn median_spacing_s(points: &[Observation]) -> f64 {
+    let mut d: Vec<f64> = points
+        .windows(2)
+        .map(|w| w[1].t_s - w[0].t_s)
+        .filter(|&d| d > 0.0)
+        .collect();
+    if d.is_empty() {
+        return 1.0;
+    }
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2]
 }
 
 /// The ISO-8601 UTC time (`…Z`) `t_s` SI seconds after the epoch `epoch_utc`
