@@ -233,6 +233,45 @@ fn oem_out_then_oem_in_recovers_the_fitted_trajectory() {
     let kvn = std::fs::read_to_string(d.join("fit.oem")).unwrap();
     let widest = kvn.lines().map(|l| l.chars().count()).max().unwrap();
     assert!(widest <= 254, "fit.oem: a line of {widest} characters");
+    // The same fit written in each inertial frame reads back as the ITRF one: the
+    // same points to 1e-8 km, the same sigmas from the rotated covariance.
+    let itrf = reentry_fit::track::load(&d.join("fit.oem"), &Default::default()).unwrap();
+    for frame in ["eme2000", "gcrf", "icrf", "teme"] {
+        let name = format!("fit.{frame}.oem");
+        let mut a = vec![
+            "--sites",
+            sites.to_str().unwrap(),
+            "--oem",
+            &name,
+            "--oem-frame",
+            frame,
+        ];
+        a.extend_from_slice(&RADAR_SIGMAS);
+        fit_json(d, "radar.tdm", &format!("{frame}.json"), &a);
+        let text = std::fs::read_to_string(d.join(&name)).unwrap();
+        let upper = frame.to_ascii_uppercase();
+        assert!(
+            text.contains(&format!("REF_FRAME            = {upper}")),
+            "{frame}"
+        );
+        assert!(
+            text.contains(&format!("COV_REF_FRAME        = {upper}")),
+            "{frame}"
+        );
+        let back = reentry_fit::track::load(&d.join(&name), &Default::default()).unwrap();
+        assert_eq!(back.track.points.len(), itrf.track.points.len());
+        assert_eq!(back.track.epoch_utc, itrf.track.epoch_utc);
+        for (p, q) in back.track.points.iter().zip(&itrf.track.points) {
+            let r = 6378.0;
+            assert!((p.lat_rad - q.lat_rad).abs() * r < 1e-8, "{frame}");
+            assert!((p.lon_rad - q.lon_rad).abs() * r < 1e-8, "{frame}");
+            assert!((p.alt_km - q.alt_km).abs() < 1e-8, "{frame}");
+            for (x, y) in [(p.sigma_h_km, q.sigma_h_km), (p.sigma_v_km, q.sigma_v_km)] {
+                let (x, y) = (x.unwrap(), y.unwrap());
+                assert!((x - y).abs() < 1e-9 * y, "{frame}: sigma {x} vs {y}");
+            }
+        }
+    }
     for key in [
         "CCSDS_OEM_VERS       = 3.0",
         "CENTER_NAME          = EARTH",
@@ -676,22 +715,23 @@ fn bad_messages_exit_2_with_the_line() {
             );
         }
     }
-    // An inertial ephemeris.
+    // An inertial frame this tool does not convert (TOD; EME2000, GCRF, ICRF and TEME
+    // are: tests/peer_messages.rs).
     let oem = std::fs::read_to_string(d.join("truth.oem")).unwrap();
     std::fs::write(
-        d.join("gcrf.oem"),
+        d.join("tod.oem"),
         oem.replacen(
             "REF_FRAME            = ITRF",
-            "REF_FRAME            = GCRF",
+            "REF_FRAME            = TOD",
             1,
         ),
     )
     .unwrap();
-    let o = run_in(d, &["gcrf.oem", "--sigma-km", "0.05"]);
+    let o = run_in(d, &["tod.oem", "--sigma-km", "0.05"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
-        err.contains(&format!("gcrf.oem:{}", line_of(&oem, "REF_FRAME"))) && err.contains("GCRF"),
+        err.contains(&format!("tod.oem:{}", line_of(&oem, "REF_FRAME"))) && err.contains("TOD"),
         "{err}"
     );
     // An unknown key in the sites file.

@@ -49,6 +49,8 @@ fn every_peer_message_is_read_or_refused_at_its_line_for_a_stated_reason() {
         ("beyond/tdm.kvn", None),
         ("beyond/tdm.xml", None),
         ("orekit/oem-OEMExample5ITRF.txt", None),
+        ("orekit/oem-OEMExample5.txt", None),
+        ("orekit/oem-OEMExample2.txt", Some((11, "REF_FRAME = TOD"))),
         (
             "orekit/oem-OEM-too-few-covariance-columns.txt",
             Some((55, "covariance row 5 has 4 value(s), expected 5")),
@@ -496,4 +498,54 @@ fn useable_times_are_honoured_and_repeated_epochs_refused() {
             .len(),
         49
     );
+}
+
+/// Orekit wrote the same ISS ephemeris in GCRF (OEMExample5) and in ITRF
+/// (OEMExample5ITRF, its "CIO/2010-based ITRF, simple EOP"): the GCRF one converted
+/// here (satkit's IAU 2006/2000A with the bundled IERS EOP) lands on Orekit's ITRF.
+/// A frame this tool does not convert (TOD) is refused by name.
+#[test]
+fn an_inertial_ephemeris_lands_on_another_librarys_itrf() {
+    let o = LoadOptions::default();
+    let gcrf = load(&peers("orekit/oem-OEMExample5.txt"), &o).unwrap();
+    let itrf = load(&peers("orekit/oem-OEMExample5ITRF.txt"), &o).unwrap();
+    assert!(gcrf
+        .notes()
+        .iter()
+        .any(|n| n.contains("REF_FRAME = GCRF converted to ITRF")));
+    assert_eq!(gcrf.track.points.len(), itrf.track.points.len());
+    // Orekit's test ITRF turns out to have no Earth orientation data for 2017 (UT1 =
+    // UTC, no polar motion): ours differs from it by the Earth's rotation over UT1 -
+    // UTC = +0.4554060 s (the IERS value of the day, bundled), a turn about the pole
+    // of omega * dUT1 = 3.3209e-5 rad, and by the pole's offset (0.39", ~13 m).
+    let r = o.radius_km;
+    let turn: f64 = 7.292_115_146_706_4e-5 * 0.455_406;
+    let (mut worst, mut worst_turned): (f64, f64) = (0.0, 0.0);
+    for (a, b) in gcrf.track.points.iter().zip(&itrf.track.points) {
+        assert_eq!(a.t_s, b.t_s);
+        let pa = reentry_fit::geodesy::spherical_to_ecef_km(a.lat_rad, a.lon_rad, a.alt_km, r);
+        let pb = reentry_fit::geodesy::spherical_to_ecef_km(b.lat_rad, b.lon_rad, b.alt_km, r);
+        let dist = |p: [f64; 3], q: [f64; 3]| {
+            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+        };
+        worst = worst.max(dist(pa, pb));
+        // Orekit's point turned by omega dUT1 west, as UT1 = UTC would place it.
+        let (c, s) = (turn.cos(), turn.sin());
+        let pt = [c * pb[0] - s * pb[1], s * pb[0] + c * pb[1], pb[2]];
+        worst_turned = worst_turned.max(dist(pa, pt).min(dist(
+            pa,
+            [c * pb[0] + s * pb[1], -s * pb[0] + c * pb[1], pb[2]],
+        )));
+    }
+    eprintln!(
+        "GCRF converted here vs Orekit's ITRF: at most {:.1} m apart; {:.1} m once Orekit's UT1 = UTC is turned back",
+        worst * 1e3,
+        worst_turned * 1e3
+    );
+    assert!(worst > 0.15 && worst < 0.3, "{worst} km");
+    assert!(worst_turned < 0.02, "{worst_turned} km");
+    let e = load(&peers("orekit/oem-OEMExample2.txt"), &o)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains(":11:") && e.contains("REF_FRAME = TOD"), "{e}");
 }

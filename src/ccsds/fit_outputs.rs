@@ -30,6 +30,8 @@ pub struct CcsdsOutputs {
     pub rdm: Option<PathBuf>,
     /// UTC of t_s = 0 for a track given in t_s only (`--epoch`).
     pub epoch: Option<String>,
+    /// `REF_FRAME` of the OEM: None for ITRF, or an inertial frame (`--oem-frame`).
+    pub oem_frame: Option<crate::earth_orientation::Inertial>,
     /// OBJECT_NAME of the OEM and RDM.
     pub object_name: String,
     /// OBJECT_ID of the OEM and INTERNATIONAL_DESIGNATOR of the RDM.
@@ -46,6 +48,7 @@ impl Default for CcsdsOutputs {
             oem: None,
             rdm: None,
             epoch: None,
+            oem_frame: None,
             object_name: "REENTRY VEHICLE".into(),
             object_id: "UNKNOWN".into(),
             originator: "REENTRY-FIT".into(),
@@ -273,6 +276,7 @@ fn write_oem_output(
         creation,
         comments,
         encoding: encoding_for(path),
+        frame: a.oem_frame,
     };
     write_atomically(path, |w| oem::write_oem(epoch0, &v.states, cov, &o, w))?;
     Ok(())

@@ -1,8 +1,10 @@
 //! Orbit Ephemeris Message (CCSDS 502.0-B-3) in and out.
 //!
 //! **Out**: a trajectory as states `X Y Z X_DOT Y_DOT Z_DOT` (km, km/s) in
-//! `REF_FRAME = ITRF` about `CENTER_NAME = EARTH`, `TIME_SYSTEM = UTC`, and optionally
-//! the 6×6 covariance of the first state (`COV_REF_FRAME = ITRF`). The model's
+//! `REF_FRAME = ITRF` (or an inertial frame, [`OemWriteOptions::frame`]) about
+//! `CENTER_NAME = EARTH`, `TIME_SYSTEM = UTC`, and optionally the 6×6 covariance of the
+//! first state in the same frame (ITRF's mapped by the linear map [R 0; Ṙ R] of
+//! [`earth_orientation::from_itrf_jacobian`]). The model's
 //! positions over its sphere convert exactly to Earth-fixed Cartesian coordinates
 //! (`geodesy::spherical_to_ecef_km`, `state_velocity_ecef_km_s`: the state is
 //! Earth-relative in every model, so its velocity is the ITRF velocity);
@@ -11,10 +13,10 @@
 //! P = J C Jᵀ.
 //!
 //! **In**: an ephemeris from another tracker as a position track. Earth-fixed frames
-//! only (`ITRF`, `ITRF-93`, `ITRF-97`, `ITRF2000`, ..., `ITRF2020`, `EFG`); an inertial
-//! frame (EME2000, GCRF, ICRF, TOD, MOD, TEME, ...) is refused: converting it needs the
-//! Earth's orientation (precession, nutation, UT1 − UTC, polar motion), which this tool
-//! does not have. Velocities are not used. A covariance block gives the per-point
+//! (`ITRF`, `ITRF-93`, `ITRF-97`, `ITRF2000`, ..., `ITRF2020`, `EFG`) as they are;
+//! `EME2000` (`J2000`), `GCRF`, `ICRF` and `TEME` converted to ITRF at each state's
+//! epoch ([`crate::earth_orientation`]: IAU 2006/2000A with the bundled IERS EOP); other
+//! frames (TOD, MOD, ...) are refused by name. Velocities are not used. A covariance block gives the per-point
 //! sigmas of the states nearest it in time: its 3×3 position part, rotated into the
 //! local (east, north, up) frame of the model sphere at the point
 //! (`COV_REF_FRAME` Earth-fixed, or `RTN`/`RSW`/`RIC` and `TNW` from that state's
@@ -42,6 +44,7 @@ use super::{
     check_xml_syntax, encoding_of, format_epoch, ndm_error, parse_epoch, time_scale,
     with_xml_root_attributes, Encoding, Lines,
 };
+use crate::earth_orientation::{self, Inertial};
 use crate::error::InputError;
 use crate::geodesy;
 use crate::limits::{self, PositionFix, Quantity};
@@ -129,6 +132,9 @@ pub struct OemWriteOptions {
     pub comments: Vec<String>,
     /// KVN or XML.
     pub encoding: Encoding,
+    /// `REF_FRAME`: None for ITRF, or an inertial frame the states (and the
+    /// covariance, through the same linear map) are converted to.
+    pub frame: Option<Inertial>,
 }
 
 /// The 21 lower-triangular entries of a 6×6 matrix, row by row (502.0-B-3 §5.2.5:
@@ -185,8 +191,9 @@ fn oem_covariance(
     }
 }
 
-/// Writes `states` (at `t_s` after `epoch0`) as a one-segment OEM in ITRF, UTC, with
-/// `covariance` (ITRF, km and km/s) at the first state's epoch if given.
+/// Writes `states` (ITRF, at `t_s` after `epoch0`) as a one-segment OEM in UTC, in
+/// ITRF or the inertial frame `o.frame`, with `covariance` (given in ITRF, km and
+/// km/s) at the first state's epoch if given, in the same frame.
 pub fn write_oem(
     epoch0: Epoch,
     states: &[EcefState],
@@ -204,11 +211,22 @@ pub fn write_oem(
             .map_err(|e| other(format!("{e}")))
     };
     let (t_first, t_last) = (states[0].t_s, states[states.len() - 1].t_s);
+    let frame_name = o.frame.map_or("ITRF", Inertial::ccsds_name);
+    let mut comments = o.comments.clone();
+    if let Some(f) = o.frame {
+        comments.push(format!(
+            "states and covariance converted from ITRF to {} (IAU 2006/2000A, satkit 0.24.2, IERS EOP finals2000A bundled with reentry-fit)",
+            f.ccsds_name()
+        ));
+        comments.extend(earth_orientation::coverage_note(super::epoch_plus(
+            epoch0, t_last,
+        )));
+    }
     let metadata = OemMetadata::builder()
         .object_name(o.object_name.clone())
         .object_id(o.object_id.clone())
         .center_name("EARTH")
-        .ref_frame("ITRF")
+        .ref_frame(frame_name)
         .time_system("UTC")
         .start_time(ep(t_first)?)
         .useable_start_time(ep(t_first)?)
@@ -217,27 +235,47 @@ pub fn write_oem(
         .build();
     let mut state_vector = Vec::with_capacity(states.len());
     for s in states {
+        let (p, v) = match o.frame {
+            Some(f) => {
+                earth_orientation::from_itrf(f, super::epoch_plus(epoch0, s.t_s), s.p_km, s.v_km_s)
+                    .map_err(other)?
+            }
+            None => (s.p_km, s.v_km_s),
+        };
         state_vector.push(StateVectorAcc {
             epoch: ep(s.t_s)?,
-            x: Position::new(s.p_km[0], None),
-            y: Position::new(s.p_km[1], None),
-            z: Position::new(s.p_km[2], None),
-            x_dot: Velocity::new(s.v_km_s[0], None),
-            y_dot: Velocity::new(s.v_km_s[1], None),
-            z_dot: Velocity::new(s.v_km_s[2], None),
+            x: Position::new(p[0], None),
+            y: Position::new(p[1], None),
+            z: Position::new(p[2], None),
+            x_dot: Velocity::new(v[0], None),
+            y_dot: Velocity::new(v[1], None),
+            z_dot: Velocity::new(v[2], None),
             x_ddot: None,
             y_ddot: None,
             z_ddot: None,
         });
     }
     let covariance_matrix = match covariance {
-        Some((m, comment)) => vec![oem_covariance(ep(t_first)?, "ITRF", m, comment)],
+        Some((m, comment)) => {
+            let m = match o.frame {
+                Some(f) => {
+                    let j = earth_orientation::from_itrf_jacobian(
+                        f,
+                        super::epoch_plus(epoch0, t_first),
+                    )
+                    .map_err(other)?;
+                    j * m * j.transpose()
+                }
+                None => *m,
+            };
+            vec![oem_covariance(ep(t_first)?, frame_name, &m, comment)]
+        }
         None => Vec::new(),
     };
     let oem = Oem::builder()
         .header(
             OdmHeader::builder()
-                .comment(o.comments.clone())
+                .comment(comments)
                 .creation_date(ep_abs(o.creation)?)
                 .originator(o.originator.clone())
                 .build(),
@@ -296,8 +334,12 @@ pub fn read_oem(path: &Path, radius_km: f64) -> Result<OemTrack, InputError> {
 /// A state of the message, in the order read.
 struct Pt {
     epoch: Epoch,
+    /// ITRF position (km) and velocity (km/s).
     p: [f64; 3],
     v: [f64; 3],
+    /// The state as given, when the segment's frame is inertial (its RTN and TNW
+    /// covariance axes are built from it).
+    inertial: Option<(Inertial, [f64; 3], [f64; 3])>,
     line: usize,
     /// The covariance it takes its sigmas from (an index into the covariances).
     cov: Option<usize>,
@@ -413,10 +455,18 @@ fn read_segment(
             format!("CENTER_NAME = {}: only EARTH is read", m.center_name),
         ));
     }
-    if !earth_fixed(&m.ref_frame) {
+    let inertial = Inertial::from_ccsds(&m.ref_frame);
+    if !earth_fixed(&m.ref_frame) && inertial.is_none() {
         return Err(at(
             "REF_FRAME",
-            format!("REF_FRAME = {}: only Earth-fixed frames (ITRF, ITRF2014, ..., EFG) are read; an inertial ephemeris needs the Earth's orientation (precession, nutation, UT1, polar motion) to convert, which reentry-fit does not have", m.ref_frame),
+            format!("REF_FRAME = {}: read are the Earth-fixed frames (ITRF, ITRF2014, ..., EFG) and the inertial EME2000 (J2000), GCRF, ICRF and TEME (converted to ITRF: docs/ccsds.md)", m.ref_frame),
+        ));
+    }
+    if let Some(f) = inertial {
+        notes.push(format!(
+            "segment {}: REF_FRAME = {} converted to ITRF at each state's epoch (IAU 2006/2000A, satkit 0.24.2, with the bundled IERS EOP: docs/ccsds.md)",
+            k + 1,
+            f.ccsds_name()
         ));
     }
     if m.ref_frame_epoch.is_some() {
@@ -467,13 +517,36 @@ fn read_segment(
         if (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() < 1000.0 {
             return Err(InputError::at_line(path, line, None, "a position less than 1000 km from the Earth's centre: not an Earth-fixed position in km"));
         }
+        let (p, v, given) = match inertial {
+            Some(f) => {
+                let (pi, vi) = earth_orientation::to_itrf(f, epoch, p, v)
+                    .map_err(|e| InputError::at_line(path, line, None, e))?;
+                (pi, vi, Some((f, p, v)))
+            }
+            None => (p, v, None),
+        };
         pts.push(Pt {
             epoch,
             p,
             v,
+            inertial: given,
             line,
             cov: None,
         });
+    }
+    if inertial.is_some() {
+        // Where the segment's epochs stand in the bundled EOP (one note, the worst).
+        let seg_pts = &pts[pts
+            .len()
+            .saturating_sub(seg.data.state_vector.len() - outside)..];
+        if let Some(n) = seg_pts
+            .iter()
+            .rev()
+            .chain(seg_pts.iter().take(1))
+            .find_map(|pt| earth_orientation::coverage_note(pt.epoch))
+        {
+            notes.push(format!("segment {}: {n}", k + 1));
+        }
     }
     if outside > 0 {
         notes.push(format!(
@@ -599,10 +672,17 @@ fn observation(
     let (sigma_h_km, sigma_v_km) = match pt.cov {
         None => (None, None),
         Some(c) => {
-            let Cov { p, frame, line, .. } = &covs[c];
-            let rot = frame_to_ecef(frame, pt.p, pt.v).ok_or_else(|| {
-                InputError::at_line(path, *line, None, format!("COV_REF_FRAME = {frame}: only Earth-fixed frames and RTN (RSW, RIC) or TNW are read"))
-            })?;
+            let Cov {
+                p,
+                frame,
+                line,
+                epoch,
+            } = &covs[c];
+            let rot = frame_to_ecef(frame, pt, *epoch)
+                .map_err(|e| InputError::at_line(path, *line, None, e))?
+                .ok_or_else(|| {
+                    InputError::at_line(path, *line, None, format!("COV_REF_FRAME = {frame}: read are Earth-fixed frames, EME2000, GCRF, ICRF, TEME, and RTN (RSW, RIC) or TNW"))
+                })?;
             let enu = Matrix3::from_row_slice(&geodesy::enu_rows(lat, lon).concat());
             let r = enu * rot;
             let local = r * p * r.transpose();
@@ -648,28 +728,41 @@ fn observation(
 }
 
 /// The rotation from covariance frame `frame` to ECEF at a state (p, v): identity for
-/// Earth-fixed frames; RTN (= RSW = RIC: R = p̂, N = (p × v)^, T = N × R) and TNW
+/// Earth-fixed frames; an inertial frame's rotation to ITRF at the covariance's epoch
+/// `cov_epoch`; RTN (= RSW = RIC: R = p̂, N = (p × v)^, T = N × R) and TNW
 /// (T = v̂, W = (p × v)^, N = W × T) from the state, columns the frame's axes in ECEF.
-fn frame_to_ecef(frame: &str, p: [f64; 3], v: [f64; 3]) -> Option<Matrix3<f64>> {
+fn frame_to_ecef(frame: &str, pt: &Pt, cov_epoch: Epoch) -> Result<Option<Matrix3<f64>>, String> {
     let f = frame.trim().to_ascii_uppercase();
     if earth_fixed(&f) {
-        return Some(Matrix3::identity());
+        return Ok(Some(Matrix3::identity()));
     }
+    // An inertial covariance is a statement at its own epoch: rotated to ITRF there,
+    // it is then used as an ITRF one (as an ITRF block is for the states near it).
+    if let Some(i) = Inertial::from_ccsds(&f) {
+        return earth_orientation::rotation_to_itrf(i, cov_epoch).map(Some);
+    }
+    // RTN and TNW of the state as given: in an inertial segment, its inertial state,
+    // the axes then rotated to ITRF.
+    let (p, v, to_ecef) = match pt.inertial {
+        Some((i, p, v)) => (p, v, earth_orientation::rotation_to_itrf(i, pt.epoch)?),
+        None => (pt.p, pt.v, Matrix3::identity()),
+    };
     let (p, v) = (Vector3::from(p), Vector3::from(v));
     let w = p.cross(&v).normalize();
-    match f.as_str() {
+    let axes = match f.as_str() {
         "RTN" | "RSW" | "RIC" => {
             let r = p.normalize();
             let t = w.cross(&r);
-            Some(Matrix3::from_columns(&[r, t, w]))
+            Matrix3::from_columns(&[r, t, w])
         }
         "TNW" => {
             let t = v.normalize();
             let n = w.cross(&t);
-            Some(Matrix3::from_columns(&[t, n, w]))
+            Matrix3::from_columns(&[t, n, w])
         }
-        _ => None,
-    }
+        _ => return Ok(None),
+    };
+    Ok(Some(to_ecef * axes))
 }
 
 #[cfg(test)]
@@ -731,6 +824,7 @@ mod tests {
             creation: Epoch::from_gregorian_utc(2026, 1, 1, 0, 0, 0, 0),
             comments: Vec::new(),
             encoding: Encoding::Kvn,
+            frame: None,
         };
         let epoch0 = Epoch::from_gregorian_utc(2026, 1, 1, 12, 0, 0, 0);
         let cov = Matrix6::from_diagonal_element(1e-4);

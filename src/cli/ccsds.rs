@@ -32,6 +32,10 @@ pub struct CcsdsFitArgs {
     /// UTC of t_s = 0 for a track given in t_s only (for --oem and --rdm).
     #[arg(long, value_name = "UTC")]
     pub epoch: Option<String>,
+    /// REF_FRAME of the --oem: ITRF (Earth-fixed, the default) or an inertial frame,
+    /// converted with the IAU 2006/2000A model and the bundled IERS EOP.
+    #[arg(long, value_enum, value_name = "FRAME", default_value = "itrf")]
+    pub oem_frame: OemFrameArg,
     /// OBJECT_NAME of the OEM and RDM.
     #[arg(long, value_name = "NAME", default_value = "REENTRY VEHICLE")]
     pub object_name: String,
@@ -41,6 +45,35 @@ pub struct CcsdsFitArgs {
     /// ORIGINATOR of the messages written.
     #[arg(long, value_name = "NAME", default_value = "REENTRY-FIT")]
     pub originator: String,
+}
+
+/// `--oem-frame`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OemFrameArg {
+    /// International Terrestrial Reference Frame (Earth-fixed).
+    Itrf,
+    /// Mean equator and equinox of J2000.0.
+    Eme2000,
+    /// Geocentric Celestial Reference Frame.
+    Gcrf,
+    /// International Celestial Reference Frame (GCRF's axes).
+    Icrf,
+    /// True equator, mean equinox.
+    Teme,
+}
+
+impl OemFrameArg {
+    /// The library's frame (None: ITRF).
+    pub fn inertial(self) -> Option<reentry_fit::earth_orientation::Inertial> {
+        use reentry_fit::earth_orientation::Inertial;
+        match self {
+            OemFrameArg::Itrf => None,
+            OemFrameArg::Eme2000 => Some(Inertial::Eme2000),
+            OemFrameArg::Gcrf => Some(Inertial::Gcrf),
+            OemFrameArg::Icrf => Some(Inertial::Icrf),
+            OemFrameArg::Teme => Some(Inertial::Teme),
+        }
+    }
 }
 
 /// synth's CCSDS options (flattened into `SynthArgs`).
@@ -187,6 +220,7 @@ pub fn write_synth_outputs(
             creation,
             comments: vec!["true flight of a synthetic track, at its sample times".into()],
             encoding: encoding_for(path),
+            frame: None,
         };
         write_atomically(path, |w| oem::write_oem(epoch0, &states, None, &o, w))?;
     }

@@ -521,6 +521,7 @@ impl FitArgs {
             oem: c.oem.clone(),
             rdm: c.rdm.clone(),
             epoch: c.epoch.clone(),
+            oem_frame: c.oem_frame.inertial(),
             object_name: c.object_name.clone(),
             object_id: c.object_id.clone(),
             originator: c.originator.clone(),
