@@ -119,19 +119,25 @@ impl TrackCheck {
                 sites.push(s);
             }
         }
-        let measurements = if t.is_radar() {
-            format!(
-                "radar range, azimuth, elevation{} from {} site(s)",
-                if t.has_range_rate() {
-                    " and range rate"
-                } else {
-                    ""
-                },
-                sites.len()
-            )
-        } else {
-            "positions (latitude, longitude, altitude)".to_string()
-        };
+        let measurements =
+            if t.is_radar() && t.points.iter().all(crate::track::angles::is_angles_only) {
+                format!(
+                    "azimuth and elevation (angles only) from {} site(s)",
+                    sites.len()
+                )
+            } else if t.is_radar() {
+                format!(
+                    "radar range, azimuth, elevation{} from {} site(s)",
+                    if t.has_range_rate() {
+                        " and range rate"
+                    } else {
+                        ""
+                    },
+                    sites.len()
+                )
+            } else {
+                "positions (latitude, longitude, altitude)".to_string()
+            };
         let (t0, t1) = t.span_s();
         TrackCheck {
             track_file: t.source.display().to_string(),

@@ -341,7 +341,10 @@ pub fn radar(fix: RadarFix, radius_km: f64) -> Result<crate::track::types::Obser
     use Quantity::*;
     within(Time, fix.t_s, -MAX_ABS_TIME_S, MAX_ABS_TIME_S, "s")?;
     let range_km = fix.range_km;
-    if !(range_km > 0.0 && range_km <= MAX_RANGE_KM) {
+    // NaN: angles only (an optical sensor); the position is triangulated later
+    // (`track::angles`) and the range row carries no weight.
+    let angles_only = range_km.is_nan();
+    if !angles_only && !(range_km > 0.0 && range_km <= MAX_RANGE_KM) {
         return Err(Refused {
             quantity: Range,
             why: format!("a range must be > 0 km and at most {MAX_RANGE_KM} km (got {range_km})"),
@@ -375,7 +378,11 @@ pub fn radar(fix: RadarFix, radius_km: f64) -> Result<crate::track::types::Obser
         .map(|_| s)
     };
     let sigma = [
-        sigma_within(SigmaRange, sr, MIN_SIGMA_KM, MAX_SIGMA_KM, "km")?,
+        if angles_only {
+            f64::INFINITY
+        } else {
+            sigma_within(SigmaRange, sr, MIN_SIGMA_KM, MAX_SIGMA_KM, "km")?
+        },
         angle_sigma(SigmaAzimuth, sa)?,
         angle_sigma(SigmaElevation, se)?,
         if range_rate_km_s.is_some() {
@@ -390,8 +397,12 @@ pub fn radar(fix: RadarFix, radius_km: f64) -> Result<crate::track::types::Obser
             f64::INFINITY
         },
     ];
-    let p = crate::geodesy::radar_to_ecef_km(&fix.site, range_km, az_rad, el_rad);
-    let (lat, lon, alt) = crate::geodesy::ecef_to_spherical(p, radius_km);
+    let (lat, lon, alt) = if angles_only {
+        (f64::NAN, f64::NAN, f64::NAN)
+    } else {
+        let p = crate::geodesy::radar_to_ecef_km(&fix.site, range_km, az_rad, el_rad);
+        crate::geodesy::ecef_to_spherical(p, radius_km)
+    };
     Ok(crate::track::types::Observation {
         t_s: fix.t_s,
         lat_rad: lat,

@@ -359,13 +359,16 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
     });
     let t0 = pending[0].obs.t_s;
     let epoch0 = super::epoch_plus(reference.expect("set with the first observation"), t0);
-    let points = pending
+    let mut points: Vec<Observation> = pending
         .into_iter()
         .map(|p| Observation {
             t_s: p.obs.t_s - t0,
             ..p.obs
         })
         .collect();
+    // Angles-only segments: the positions from pairs of stations.
+    crate::track::angles::locate(&mut points, o.radius_km)
+        .map_err(|(line, m)| InputError::at_line(path, line, None, m))?;
     Ok(TdmTrack {
         track: Track {
             epoch_utc: Some(super::track_epoch_text(epoch0)),
@@ -516,6 +519,13 @@ impl<'a> SegmentReader<'a> {
             ));
         }
         let sigma = self.sigmas(o, station, &path3, &groups)?;
+        if !groups.iter().any(|g| g.values[0].is_some()) {
+            notes.push(format!(
+                "segment {} ({}): angles only (no RANGE): its tags are read as the time the light left the vehicle (the light time, about 3 ms at 1000 km, is not removed without a range)",
+                self.k + 1,
+                path3.station_name
+            ));
+        }
         if path3.two_way {
             let note = format!(
                 "{TWO_WAY_NOTE} {} in segment {} ({}); 503.0-B-2 leaves the convention to the parties' agreement",
@@ -781,6 +791,7 @@ impl<'a> SegmentReader<'a> {
         groups: &[Slot],
     ) -> Result<[f64; 4], InputError> {
         let has_doppler = groups.iter().any(|g| g.values[3].is_some());
+        let has_range = groups.iter().any(|g| g.values[0].is_some());
         let mut sigma = [f64::INFINITY; 4];
         let names = [
             "range (--sigma-range-km or sigma_range_km)",
@@ -789,7 +800,7 @@ impl<'a> SegmentReader<'a> {
             "range rate (--sigma-range-rate-km-s or sigma_range_rate_km_s)",
         ];
         for (i, s) in sigma.iter_mut().enumerate() {
-            if i == 3 && !has_doppler {
+            if (i == 3 && !has_doppler) || (i == 0 && !has_range) {
                 continue;
             }
             *s = o.radar_sigma[i].or(station.sigma[i]).ok_or_else(|| {
@@ -821,6 +832,23 @@ impl<'a> SegmentReader<'a> {
         if two_way && convention == TwoWayRange::RoundTrip {
             values[0] = values[0].map(|r| r / 2.0);
             values[3] = values[3].map(|r| r / 2.0);
+        }
+        // Angles without RANGE in a segment that gives none: an optical sensor's
+        // (angles only, `track::angles`); the tag is read as the light's emission.
+        let angles_only = values[0].is_none() && sigma[0].is_infinite() && values[3].is_none();
+        if let (true, [Some(az_deg), Some(el_deg)]) = (angles_only, [values[1], values[2]]) {
+            let r0 = *reference.get_or_insert(g.epoch);
+            let fix = RadarFix {
+                t_s: super::seconds_between(r0, g.epoch),
+                site,
+                range_km: f64::NAN,
+                az_rad: az_deg.to_radians(),
+                el_rad: el_deg.to_radians(),
+                range_rate_km_s: None,
+                sigma,
+                line: g.line,
+            };
+            return limits::radar(fix, radius_km).map_err(|r| at_line(r.why));
         }
         let [Some(range_km), Some(az_deg), Some(el_deg)] = [values[0], values[1], values[2]] else {
             let missing: Vec<&str> = (0..3)

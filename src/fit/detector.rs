@@ -1664,8 +1664,24 @@ fn fill_residuals(
     let mut hint = 0;
     for (i, o) in obs.iter().enumerate() {
         fit.run.eval(o.t_s, &mut hint, &mut buf);
-        let (res, _) = residual_km(o, &buf, radius);
-        out.km.push([-res[0], -res[1], -res[2]]);
+        if crate::track::angles::is_angles_only(o) {
+            // No measured position: the miss from the line of sight.
+            let p = crate::geodesy::spherical_to_ecef_km(
+                buf[crate::model::state::idx::LAT],
+                buf[crate::model::state::idx::LON],
+                buf[crate::model::state::idx::H],
+                radius,
+            );
+            out.km.push(crate::track::angles::miss_from_line_of_sight(
+                o,
+                p,
+                buf[crate::model::state::idx::LAT],
+                buf[crate::model::state::idx::LON],
+            ));
+        } else {
+            let (res, _) = residual_km(o, &buf, radius);
+            out.km.push([-res[0], -res[1], -res[2]]);
+        }
         let rows = measurement_rows(o, &buf, radius);
         out.normalized.push(std::array::from_fn(|a| {
             let s = base_sigma[i][a];
@@ -1692,6 +1708,16 @@ fn describe_measurements(track: &Track) -> String {
                 sites.push(s);
             }
         }
+    }
+    if track
+        .points
+        .iter()
+        .all(crate::track::angles::is_angles_only)
+    {
+        return format!(
+            "azimuth and elevation (angles only) from {} site(s)",
+            sites.len()
+        );
     }
     format!(
         "radar range, azimuth, elevation{} from {} site(s)",

@@ -108,7 +108,8 @@ struct PositionColumns {
 
 /// The columns of a radar track.
 struct RadarColumns {
-    range: usize,
+    /// None: angles only (an optical sensor's azimuth and elevation).
+    range: Option<usize>,
     az: usize,
     el: usize,
     range_rate: Option<usize>,
@@ -204,8 +205,21 @@ impl Layout {
             if site.is_none() && o.site.is_none() {
                 return Err((None, "a radar track needs its site: columns site_lat_deg, site_lon_deg, site_alt_km or the option --site LAT_DEG,LON_DEG,ALT_KM".into()));
             }
+            // Azimuth and elevation without range: an angles-only (optical) track.
+            let angles_only = col("range_km").is_none();
+            if angles_only {
+                for name in ["sigma_range_km", "range_rate_km_s"] {
+                    if let Some(c) = col(name) {
+                        return Err((Some(c), format!("column `{name}` without `range_km`: an angles-only track gives az_deg and el_deg only")));
+                    }
+                }
+            }
             let rc = RadarColumns {
-                range: need("range_km", "radar")?,
+                range: if angles_only {
+                    None
+                } else {
+                    Some(need("range_km", "radar")?)
+                },
                 az: need("az_deg", "radar")?,
                 el: need("el_deg", "radar")?,
                 range_rate: col("range_rate_km_s"),
@@ -230,7 +244,7 @@ impl Layout {
                 "range rate (sigma_range_rate_km_s or --sigma-range-rate-km-s)",
             ];
             for (k, name) in names.iter().enumerate() {
-                if k == 3 && rc.range_rate.is_none() {
+                if (k == 3 && rc.range_rate.is_none()) || (k == 0 && rc.range.is_none()) {
                     continue;
                 }
                 if rc.sigma[k].is_none() && o.radar_sigma[k].is_none() {
@@ -297,7 +311,7 @@ impl Layout {
             (Kind::Radar(r), SiteLatitude) => r.site.map(|s| s[0]),
             (Kind::Radar(r), SiteLongitude) => r.site.map(|s| s[1]),
             (Kind::Radar(r), SiteAltitude) => r.site.map(|s| s[2]),
-            (Kind::Radar(r), Range) => Some(r.range),
+            (Kind::Radar(r), Range) => r.range,
             (Kind::Radar(r), Azimuth) => Some(r.az),
             (Kind::Radar(r), Elevation) => Some(r.el),
             (Kind::Radar(r), RangeRate) => r.range_rate,
@@ -371,7 +385,7 @@ impl Layout {
                 let range_rate_km_s = rc.range_rate.map(|c| cells.number(c)).transpose()?;
                 let mut sigma = [f64::INFINITY; 4];
                 for (k, slot) in sigma.iter_mut().enumerate() {
-                    if k == 3 && rc.range_rate.is_none() {
+                    if (k == 3 && rc.range_rate.is_none()) || (k == 0 && rc.range.is_none()) {
                         continue;
                     }
                     let from_file = rc.sigma[k].map(|c| cells.number(c)).transpose()?.map(|s| {
@@ -388,7 +402,8 @@ impl Layout {
                 let fix = RadarFix {
                     t_s,
                     site,
-                    range_km: cells.number(rc.range)?,
+                    // NaN: angles only (limits::radar, then track::angles).
+                    range_km: rc.range.map_or(Ok(f64::NAN), |c| cells.number(c))?,
                     az_rad: cells.number(rc.az)?.to_radians(),
                     el_rad: cells.number(rc.el)?.to_radians(),
                     range_rate_km_s,
@@ -434,6 +449,9 @@ impl Layout {
             }
             points.push(obs);
         }
+        // Angles-only rows: their positions from pairs of sites.
+        super::angles::locate(&mut points, o.radius_km)
+            .map_err(|(line, m)| place.error(line, None, m))?;
         let epoch = epoch0.map(crate::utc::iso_text);
         Ok((points, epoch))
     }

@@ -220,6 +220,7 @@ pub fn load<'a>(source: impl Into<Source<'a>>, o: &LoadOptions) -> Result<Loaded
     };
     o.check_against(&track)?;
     refuse_long_gap(&track)?;
+    note_angles_only(&mut track);
     o.window(&mut track)?;
     // A CCSDS reader knows no `--geodetic`: its default gives way to the options'.
     if matches!(format, Format::Tdm | Format::Oem) {
@@ -237,6 +238,20 @@ pub fn load<'a>(source: impl Into<Source<'a>>, o: &LoadOptions) -> Result<Loaded
         datum,
         datum_reason,
     })
+}
+
+/// The note of an angles-only track (its readers triangulated its positions).
+fn note_angles_only(track: &mut Track) {
+    let total = track
+        .points
+        .iter()
+        .filter(|p| super::angles::is_angles_only(p))
+        .count();
+    if total > 0 {
+        track.notes.push(format!(
+            "angles only: {total} observations without range, their positions triangulated from two sites' lines of sight (for the first guess, the air's span and the plots; the fit uses the angles, the range rows carry no weight)"
+        ));
+    }
 }
 
 /// Refuses a track with a gap longer than any flight ([`crate::limits::MAX_TRACK_GAP_S`]),

@@ -7,6 +7,7 @@
 //! in `types.rs`, which every reader imports (and no reader imports this module:
 //! nothing here is imported back).
 
+pub mod angles;
 mod columns;
 mod csv;
 mod load;
