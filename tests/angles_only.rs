@@ -232,3 +232,103 @@ fn an_angles_only_tdm_fits_as_its_csv() {
         );
     }
 }
+
+/// Right ascension and declination in EME2000 (`ANGLE_TYPE = RADEC`,
+/// `REFERENCE_FRAME = EME2000`), the lines of sight of the truth turned from ITRF by
+/// `earth_orientation` (checked on its own against Vallado's and Orekit's numbers,
+/// tests in src/earth_orientation.rs and tests/peer_messages.rs), 0.01 deg on the
+/// sky: the marv's three maneuvers within 1 s and 4 sigma.
+#[test]
+fn right_ascension_and_declination_in_eme2000_fit_the_marv() {
+    use reentry_fit::ccsds::sites::NamedSite;
+    use reentry_fit::earth_orientation::{rotation_to_itrf, Inertial};
+    use reentry_fit::geodesy::Site;
+    let truth = marv();
+    let sites = sites_along(&truth);
+    let epoch = hifitime::Epoch::from_gregorian_utc(2026, 6, 24, 12, 0, 0, 0);
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let mut tdm = String::from(
+        "CCSDS_TDM_VERS = 2.0\nCREATION_DATE = 2026-12-24T00:00:00\nORIGINATOR = TEST\n",
+    );
+    let mut stations = Vec::new();
+    for (k, &(la, lo)) in sites.iter().enumerate() {
+        let (p, [_, _, u]) = site_frame(la.to_radians(), lo.to_radians());
+        let mut data = String::new();
+        for &[t, lat, lon, alt] in &truth {
+            let r = 6378.0 + alt;
+            let v = [
+                r * lat.cos() * lon.cos(),
+                r * lat.cos() * lon.sin(),
+                r * lat.sin(),
+            ];
+            let d = [v[0] - p[0], v[1] - p[1], v[2] - p[2]];
+            let dn = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let el = (d[0] * u[0] + d[1] * u[1] + d[2] * u[2]) / dn;
+            if el.asin().to_degrees() < 5.0 {
+                continue;
+            }
+            let when = reentry_fit::ccsds::epoch_plus(epoch, t);
+            let rot = rotation_to_itrf(Inertial::Eme2000, when).unwrap();
+            let w = rot.transpose() * nalgebra::Vector3::new(d[0] / dn, d[1] / dn, d[2] / dn);
+            let mut noise = || -> f64 { StandardNormal.sample(&mut rng) };
+            let dec = w[2].asin();
+            let ra = w[1].atan2(w[0]);
+            let dec_deg = dec.to_degrees() + SIGMA_DEG * noise();
+            let ra_deg = (ra.to_degrees() + SIGMA_DEG * noise() / dec.cos()).rem_euclid(360.0);
+            let tag = reentry_fit::ccsds::format_epoch(when, hifitime::TimeScale::UTC);
+            data += &format!("ANGLE_1 = {tag} {ra_deg}\nANGLE_2 = {tag} {dec_deg}\n");
+        }
+        if data.is_empty() {
+            continue;
+        }
+        tdm += &format!("META_START\nTIME_SYSTEM = UTC\nPARTICIPANT_1 = CAM{k}\nPARTICIPANT_2 = V\nMODE = SEQUENTIAL\nPATH = 2,1\nANGLE_TYPE = RADEC\nREFERENCE_FRAME = EME2000\nMETA_STOP\nDATA_START\n{data}DATA_STOP\n");
+        stations.push(NamedSite {
+            name: format!("CAM{k}"),
+            site: Site::wgs84(la.to_radians(), lo.to_radians(), 0.0),
+            sigma: [
+                None,
+                Some(SIGMA_DEG.to_radians()),
+                Some(SIGMA_DEG.to_radians()),
+                None,
+            ],
+        });
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("radec.tdm");
+    std::fs::write(&p, &tdm).unwrap();
+    let o = LoadOptions {
+        stations,
+        ..LoadOptions::default()
+    };
+    let loaded = load(&p, &o).unwrap();
+    assert!(loaded
+        .notes()
+        .iter()
+        .any(|n| n.contains("RADEC angles in EME2000")));
+    let r = fit(&loaded.track, &FitOptions::default().validated().unwrap()).unwrap();
+    let report = FitReport::from(&r);
+    let times: Vec<(f64, f64)> = report
+        .maneuvers
+        .iter()
+        .map(|m| (m.t_s, m.sigma_s))
+        .collect();
+    eprintln!(
+        "RADEC: maneuvers {times:?}, chi2/dof {:.3}",
+        r.goodness.chi2_reduced()
+    );
+    assert_eq!(times.len(), 3, "{times:?}");
+    for ((t, s), truth_t) in times.iter().zip([400.0, 800.0, 1200.0]) {
+        assert!(
+            (t - truth_t).abs() < 1.0 && (t - truth_t).abs() < 4.0 * s,
+            "{t} ± {s} for {truth_t}"
+        );
+    }
+    assert!((r.goodness.chi2_reduced() - 1.0).abs() < 0.1);
+    // Without a frame, RADEC is refused at its segment's metadata.
+    std::fs::write(&p, tdm.replace("REFERENCE_FRAME = EME2000\n", "")).unwrap();
+    let e = load(&p, &o).unwrap_err().to_string();
+    assert!(
+        e.contains("REFERENCE_FRAME is missing") && e.contains("radec.tdm:4:"),
+        "{e}"
+    );
+}

@@ -382,6 +382,50 @@ pub fn ndm_error(path: &Path, text: &str, e: &ccsds_ndm::error::CcsdsNdmError) -
             return InputError::at_line(path, i + 1, None, msg);
         }
     }
+    // "Missing required field: X ... in block TDM Metadata": the first metadata block
+    // without X (KVN: META_START..META_STOP; XML: the element search below).
+    if let Some(field) = msg
+        .split_once("Missing required field: ")
+        .and_then(|(_, r)| r.split_whitespace().next())
+        .map(|f| f.trim_end_matches([',', '.']).to_string())
+    {
+        let what = format!("{field} is missing: {msg}");
+        if encoding_of(text) == Encoding::Xml {
+            if let Some((line, parent)) = xml::locate_missing(text, &field) {
+                return InputError::at_line(path, line, None, format!("<{parent}>: {what}"));
+            }
+        } else {
+            let mut start: Option<usize> = None;
+            let mut has = false;
+            for (i, l) in text.lines().enumerate() {
+                let key = l
+                    .split(['=', ' '])
+                    .next()
+                    .unwrap_or("")
+                    .trim()
+                    .to_ascii_uppercase();
+                match key.as_str() {
+                    "META_START" => {
+                        start = Some(i + 1);
+                        has = false;
+                    }
+                    "META_STOP" => {
+                        if let (Some(s), false) = (start, has) {
+                            return InputError::at_line(
+                                path,
+                                s,
+                                None,
+                                format!("the metadata block here: {what}"),
+                            );
+                        }
+                        start = None;
+                    }
+                    k if k == field => has = true,
+                    _ => {}
+                }
+            }
+        }
+    }
     // serde's XML errors: "missing field `X`" (the first element of a kind that
     // should hold X and does not), "... out of range: V ..." (the element holding V).
     if encoding_of(text) == Encoding::Xml {

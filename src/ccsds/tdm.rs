@@ -55,6 +55,7 @@ use super::{
     check_xml_syntax, encoding_of, format_epoch, ndm_error, parse_epoch, time_scale,
     with_xml_root_attributes, Encoding, Lines, SPEED_OF_LIGHT_KM_S as C_KM_S,
 };
+use crate::earth_orientation::Inertial;
 use crate::error::InputError;
 use crate::geodesy::Site;
 use crate::limits::{self, Quantity, RadarFix};
@@ -394,6 +395,48 @@ struct Slot {
     values: [Option<f64>; 4],
 }
 
+/// The slot of RADEC angles (right ascension, declination in `frame`, deg) with the
+/// equivalent azimuth and elevation from `site` at its epoch, and the sigmas of an
+/// isotropic error on the sky of `sigma[1]` (elevation: it; azimuth: it over
+/// cos(elevation)).
+fn radec_to_azel(
+    g: &Slot,
+    frame: Inertial,
+    site: &Site,
+    sigma: [f64; 4],
+) -> Result<(Slot, [f64; 4]), String> {
+    let mut values = g.values;
+    let (Some(ra), Some(dec)) = (values[1], values[2]) else {
+        return Ok((
+            Slot {
+                epoch: g.epoch,
+                line: g.line,
+                values,
+            },
+            sigma,
+        ));
+    };
+    let (ra, dec) = (ra.to_radians(), dec.to_radians());
+    let u = [dec.cos() * ra.cos(), dec.cos() * ra.sin(), dec.sin()];
+    let r = crate::earth_orientation::rotation_to_itrf(frame, g.epoch)?;
+    let ui = r * nalgebra::Vector3::from(u);
+    let s = crate::geodesy::radar_to_ecef_km(site, 0.0, 0.0, 0.0);
+    let far = [0, 1, 2].map(|c| s[c] + 1000.0 * ui[c]);
+    let (_, az, el) = crate::geodesy::radar_from_ecef(site, far);
+    values[1] = Some(az.to_degrees());
+    values[2] = Some(el.to_degrees());
+    let mut sigma = sigma;
+    sigma[1] /= el.cos().max(1e-3);
+    Ok((
+        Slot {
+            epoch: g.epoch,
+            line: g.line,
+            values,
+        },
+        sigma,
+    ))
+}
+
 /// Who takes part in a segment's measurements, from its `PATH`.
 struct Path3<'a> {
     /// `PATH` as written.
@@ -508,16 +551,7 @@ impl<'a> SegmentReader<'a> {
             ));
         }
         let (groups, has_angles) = self.group(scale, &add)?;
-        if has_angles && m.angle_type != Some(TdmAngleType::Azel) {
-            let found = m
-                .angle_type
-                .as_ref()
-                .map_or("none".to_string(), |a| a.to_string());
-            return Err(self.at(
-                "ANGLE_TYPE",
-                format!("ANGLE_TYPE = {found}: ANGLE_1/ANGLE_2 are read as azimuth/elevation, which needs ANGLE_TYPE = AZEL"),
-            ));
-        }
+        let radec = self.angle_frame(has_angles, path3.station_name, notes)?;
         let sigma = self.sigmas(o, station, &path3, &groups)?;
         if !groups.iter().any(|g| g.values[0].is_some()) {
             notes.push(format!(
@@ -537,6 +571,19 @@ impl<'a> SegmentReader<'a> {
         }
         let transmit = m.timetag_ref == Some(TdmTimetagRef::Transmit);
         for (order, g) in groups.iter().enumerate() {
+            let (g, sigma) = match radec {
+                Some(f) => radec_to_azel(g, f, &station.site, sigma)
+                    .map_err(|e| InputError::at_line(self.path, g.line, None, e))?,
+                None => (
+                    Slot {
+                        epoch: g.epoch,
+                        line: g.line,
+                        values: g.values,
+                    },
+                    sigma,
+                ),
+            };
+            let g = &g;
             let obs = self.observation(
                 g,
                 scale,
@@ -553,6 +600,51 @@ impl<'a> SegmentReader<'a> {
             });
         }
         Ok(())
+    }
+
+    /// The frame of a segment's RADEC angles (None for AZEL or no angles), with a
+    /// note; another angle type, or RADEC without an inertial REFERENCE_FRAME, is
+    /// refused at its keyword.
+    fn angle_frame(
+        &self,
+        has_angles: bool,
+        station_name: &str,
+        notes: &mut Vec<String>,
+    ) -> Result<Option<Inertial>, InputError> {
+        // RADEC: right ascension and declination in the segment's REFERENCE_FRAME,
+        // read as the equivalent azimuth and elevation at each tag.
+        let m = &self.seg.metadata;
+        let radec = match (has_angles, &m.angle_type) {
+            (false, _) | (true, Some(TdmAngleType::Azel)) => None,
+            (true, Some(TdmAngleType::Radec)) => {
+                let frame = m.reference_frame.as_ref().map(|f| f.to_string());
+                match frame.as_deref().and_then(Inertial::from_ccsds) {
+                    Some(f) => Some(f),
+                    None => {
+                        return Err(self.at(
+                            "REFERENCE_FRAME",
+                            format!("ANGLE_TYPE = RADEC needs REFERENCE_FRAME = EME2000 or ICRF (the inertial frame of the right ascension and declination; found {})", frame.as_deref().unwrap_or("none")),
+                        ))
+                    }
+                }
+            }
+            (true, other) => {
+                let found = other.as_ref().map_or("none".to_string(), |a| a.to_string());
+                return Err(self.at(
+                    "ANGLE_TYPE",
+                    format!("ANGLE_TYPE = {found}: ANGLE_1/ANGLE_2 are read as azimuth/elevation (AZEL) or right ascension/declination (RADEC)"),
+                ));
+            }
+        };
+        if let Some(f) = radec {
+            notes.push(format!(
+                "segment {} ({}): RADEC angles in {} read as the topocentric direction and turned into azimuth and elevation at each tag (IAU 2006/2000A with the bundled EOP); an isotropic sigma on the sky: elevation sigma the angle sigma, azimuth sigma it over cos(elevation); aberration is not removed (give corrected angles)",
+                self.k + 1,
+                station_name,
+                f.ccsds_name()
+            ));
+        }
+        Ok(radec)
     }
 
     /// The segment's `PATH`: one-way (vehicle to station) or two-way (station,
