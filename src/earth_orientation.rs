@@ -14,7 +14,8 @@
 //! `finals2000A.all` bundled in `data/eop/` (observed to 2026-12-03, predicted to
 //! 2027-12-10; rows from 2000-01-01), compiled into the binary and loaded once: no file
 //! and no network at run time. Measured against the published Vallado example
-//! (AAS 06-134): 1.4 cm in position. Without EOP the error would be up to ~0.4 km at
+//! (AAS 06-134): 0.28 m in position (the example holds the day's 0 h EOP, the
+//! table is interpolated to the hour; between the inertial frames 2 cm). Without EOP the error would be up to ~0.4 km at
 //! the equator (UT1 − UTC up to 0.9 s), so [`coverage_note`] says when an epoch lies
 //! past the table's observed rows.
 

@@ -669,8 +669,10 @@ pub struct RadarMeasurement {
     pub site_lon_deg: f64,
     /// Site height above the ellipsoid (km).
     pub site_alt_km: f64,
-    /// Slant range (km).
-    pub range_km: f64,
+    /// Slant range (km); null for an angles-only (optical) observation.
+    #[serde(deserialize_with = "present")]
+    #[schemars(with = "Nullable<f64>")]
+    pub range_km: Option<f64>,
     /// Azimuth, clockwise from the site's geodetic north (deg).
     pub az_deg: f64,
     /// Elevation above the site's horizontal plane (deg).
@@ -841,7 +843,11 @@ mod tests {
             s["properties"]["range_rate_km_s"]["type"],
             serde_json::json!(["number", "null"])
         );
-        assert_eq!(s["properties"]["range_km"]["type"], "number");
+        // Null for an angles-only observation (issue 25).
+        assert_eq!(
+            s["properties"]["range_km"]["type"],
+            serde_json::json!(["number", "null"])
+        );
     }
 
     #[test]

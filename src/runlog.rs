@@ -263,7 +263,7 @@ pub fn radar_measurement(o: &Observation) -> Option<RadarMeasurement> {
         site_lat_deg: r.site.lat_rad.to_degrees(),
         site_lon_deg: r.site.lon_rad.to_degrees(),
         site_alt_km: r.site.alt_km,
-        range_km: r.range_km,
+        range_km: r.range_km.is_finite().then_some(r.range_km),
         az_deg: r.az_rad.to_degrees(),
         el_deg: r.el_rad.to_degrees(),
         range_rate_km_s: r.range_rate_km_s,

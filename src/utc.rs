@@ -3,13 +3,14 @@
 //! hifitime (the time library) counts leap seconds in its UTC–TAI offsets, so an
 //! interval across 2016-12-31T23:59:60 is 1 SI second longer than its calendar
 //! difference. But its calendar forms cannot name the leap second itself: it reads
-//! `23:59:60.69` as `23:59:59.69` (one second early), and it writes an instant inside
-//! the leap second as `23:59:59.x` (the same text as the instant one second before).
-//! These functions mend both ends, so that every UTC time the tool reads or writes
-//! (CCSDS epochs, a track's `epoch_utc` and `time_utc`, the report's times) is the
-//! instant it names. An instant inside a leap second is kept as a TAI epoch: in
-//! hifitime's UTC scale it would fall back one second. Hand-written because the calendar–leap-second gap is the whole
-//! of it: hifitime does the arithmetic.
+//! `23:59:60.69` as `23:59:59.69` (one second early), and it writes an instant's UTC
+//! fields one second early over the TAI − UTC seconds before a leap second and
+//! through it (the leap second as `23:59:59.x`, the text of the instant a second
+//! before). These functions mend both ends, so that every UTC time the tool reads or
+//! writes (CCSDS epochs, a track's `epoch_utc` and `time_utc`, the report's times) is
+//! the instant it names. An instant inside a leap second is kept as a TAI epoch: in
+//! hifitime's UTC scale it would fall back one second. Hand-written because the
+//! calendar–leap-second gap is the whole of it: hifitime does the arithmetic.
 
 use std::str::FromStr;
 
@@ -63,9 +64,9 @@ pub fn in_leap_second(e: Epoch) -> bool {
 /// UTC calendar fields of `e` (year, month, day, hour, minute, second, nanosecond),
 /// with second 60 inside a leap second.
 ///
-/// hifitime's own conversion from an instant to UTC fields takes the new offset one
-/// second early: from 23:59:59.0 of a day that ends with a leap second it writes
-/// one second less (…:58.x, then …:59.x for the leap second itself). Its calendar
+/// hifitime's own conversion from an instant to UTC fields takes the new offset early:
+/// over the TAI − UTC seconds before a leap second (from 23:59:24 on 2016-12-31) it
+/// writes one second less (…:58.x for 23:59:59.x, …:59.x for the leap second). Its calendar
 /// constructor is right, so the fields are checked by building them back and
 /// moved by the whole second they miss.
 pub fn utc_gregorian(e: Epoch) -> (i32, u8, u8, u8, u8, u8, u32) {
@@ -107,7 +108,7 @@ pub fn parse_iso(text: &str) -> Result<Epoch, String> {
     let t = text.trim();
     if let Some((date, rest)) = t.split_once('T') {
         let b = rest.as_bytes();
-        if b.len() >= 8 && b[2] == b':' && b[5] == b':' && &rest[6..8] == "60" {
+        if b.len() >= 8 && b[..8].is_ascii() && b[2] == b':' && b[5] == b':' && &b[6..8] == b"60" {
             // Only the plain UTC forms: `…:60`, `…:60.f`, with an optional Z or " UTC".
             let after = &rest[8..];
             let frac = after
@@ -177,6 +178,22 @@ mod tests {
             );
         }
         assert!(parse_iso("2015-12-31T23:59:60Z").is_err());
+        // Not a panic on a multi-byte character where the seconds are (the review).
+        assert!(parse_iso("2016-12-31T23:59:6\u{e9}").is_err());
+        // hifitime's own UTC fields are off for TAI - UTC seconds before a leap
+        // second (from 23:59:24 in 2016): written right all through.
+        for s in [
+            "23:59:23.500000000",
+            "23:59:24.500000000",
+            "23:59:30.500000000",
+            "23:59:58.250000000",
+            "23:59:59.750000000",
+        ] {
+            let text = format!("2016-12-31T{s}Z");
+            assert_eq!(iso_text(parse_iso(&text).unwrap()), text);
+            let t = parse_iso(&text).unwrap().to_time_scale(TimeScale::TAI);
+            assert_eq!(iso_text(t), text);
+        }
         assert!(parse_iso("2016-12-31T12:59:60Z").is_err());
         assert_eq!(
             iso_text(parse_iso("2026-12-13T11:15:38.25Z").unwrap()),

@@ -282,7 +282,7 @@ fn radar_log(path: &Path, range_km: f64, site_lat_deg: f64) {
         .unwrap();
         let mut m = radar_measurement(&obs).unwrap();
         if i == 1 {
-            m.range_km = range_km;
+            m.range_km = Some(range_km);
             m.site_lat_deg = site_lat_deg;
         }
         log.write(&RADAR, i as f64, &m).unwrap();

@@ -478,14 +478,15 @@ fn useable_times_are_honoured_and_repeated_epochs_refused() {
         "{:?}",
         l.notes()
     );
-    // The first segment again, 1 m off, as a second segment.
+    // The first segment again, 10 m off, as a second segment (1 m or less is one
+    // state written twice, read once).
     let start = text.find("META_START").unwrap();
-    let shifted = text[start..].replacen("-2757.3016318893897", "-2757.3006318893897", 1);
+    let shifted = text[start..].replacen("-2757.3016318893897", "-2757.2916318893897", 1);
     std::fs::write(&p, format!("{text}\n{shifted}")).unwrap();
     let e = load(&p, &LoadOptions::default()).unwrap_err().to_string();
     let second = text.lines().count() + 2 + 11; // the blank line, then the copy from META_START
     assert!(
-        e.contains(&format!(":{second}:")) && e.contains("lies 0.001000 km from it"),
+        e.contains(&format!(":{second}:")) && e.contains("lies 10.000 m from it"),
         "{e}"
     );
     // An identical copy is read once.
@@ -529,13 +530,11 @@ fn an_inertial_ephemeris_lands_on_another_librarys_itrf() {
             ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
         };
         worst = worst.max(dist(pa, pb));
-        // Orekit's point turned by omega dUT1 west, as UT1 = UTC would place it.
+        // Orekit's point turned west by omega dUT1: with UT1 = UTC its Earth has
+        // turned less, so its longitudes are larger by that angle.
         let (c, s) = (turn.cos(), turn.sin());
-        let pt = [c * pb[0] - s * pb[1], s * pb[0] + c * pb[1], pb[2]];
-        worst_turned = worst_turned.max(dist(pa, pt).min(dist(
-            pa,
-            [c * pb[0] + s * pb[1], -s * pb[0] + c * pb[1], pb[2]],
-        )));
+        let pt = [c * pb[0] + s * pb[1], -s * pb[0] + c * pb[1], pb[2]];
+        worst_turned = worst_turned.max(dist(pa, pt));
     }
     eprintln!(
         "GCRF converted here vs Orekit's ITRF: at most {:.1} m apart; {:.1} m once Orekit's UT1 = UTC is turned back",
@@ -548,4 +547,50 @@ fn an_inertial_ephemeris_lands_on_another_librarys_itrf() {
         .unwrap_err()
         .to_string();
     assert!(e.contains(":11:") && e.contains("REF_FRAME = TOD"), "{e}");
+}
+
+/// The review's cases: a RADEC segment without REFERENCE_FRAME is placed at its own
+/// segment, not the first; --t-end before a gap keeps one flight; a time cell with a
+/// multi-byte character where the seconds are is refused, not a panic.
+#[test]
+fn refusals_are_placed_where_the_fault_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let seg = |angle: &str, extra: &str| {
+        format!("META_START\nTIME_SYSTEM = UTC\nPARTICIPANT_1 = Toulouse\nPARTICIPANT_2 = V\nMODE = SEQUENTIAL\nPATH = 2,1\nANGLE_TYPE = {angle}\n{extra}META_STOP\nDATA_START\nANGLE_1 = 2026-01-01T00:00:00 10\nANGLE_2 = 2026-01-01T00:00:00 20\nDATA_STOP\n")
+    };
+    let text = format!(
+        "CCSDS_TDM_VERS = 2.0\nCREATION_DATE = 2026-01-01T00:00:00\nORIGINATOR = T\n{}{}",
+        seg("AZEL", ""),
+        seg("RADEC", "")
+    );
+    let p = dir.path().join("two.tdm");
+    std::fs::write(&p, &text).unwrap();
+    let e = load(&p, &stations()).unwrap_err().to_string();
+    let second = text.match_indices("META_START").nth(1).unwrap().0;
+    let line = text[..second].lines().count() + 1;
+    assert!(
+        e.contains(&format!("two.tdm:{line}:")) && e.contains("REFERENCE_FRAME is missing"),
+        "{e}"
+    );
+    // A two-day gap after t = 2 s, with --t-end 2: the rows kept are one flight.
+    let csv = "t_s,lat_deg,lon_deg,alt_km\n0,10,20,100\n1,10,20.06,99\n2,10,20.12,98\n200000,10,20.2,97\n";
+    let p = dir.path().join("gap.csv");
+    std::fs::write(&p, csv).unwrap();
+    assert!(load(&p, &LoadOptions::default()).is_err());
+    let kept = load(
+        &p,
+        &LoadOptions {
+            t_end_s: Some(2.0),
+            ..LoadOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(kept.track.points.len(), 3);
+    let p = dir.path().join("utc.csv");
+    std::fs::write(
+        &p,
+        "time_utc,lat_deg,lon_deg,alt_km\n2016-12-31T23:59:6\u{e9},10,20,100\n",
+    )
+    .unwrap();
+    assert!(load(&p, &LoadOptions::default()).is_err());
 }

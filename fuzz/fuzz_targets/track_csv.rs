@@ -26,7 +26,11 @@ fuzz_target!(|data: &[u8]| {
                 assert!(p.alt_km.is_finite(), "altitude {}", p.alt_km);
                 assert!(p.lat_rad.abs() < std::f64::consts::FRAC_PI_2);
                 if let Some(r) = p.radar {
-                    assert!(r.range_km > 0.0 && r.range_km.is_finite());
+                    // NaN: angles only (its range row without weight).
+                    assert!(
+                        (r.range_km.is_nan() && r.sigma[0].is_infinite())
+                            || (r.range_km > 0.0 && r.range_km.is_finite())
+                    );
                     assert!(r.sigma.iter().all(|s| *s > 0.0));
                 }
             }

@@ -244,6 +244,7 @@ const KEYWORDS: &[&str] = &[
     "site",
     "sites",
     "geodetic",
+    "two_way_range",
     "t_start",
     "t_end",
     "max_work",
@@ -268,6 +269,7 @@ const KEYWORDS: &[&str] = &[
     "out_dir",
     "log",
     "oem",
+    "oem_frame",
     "rdm",
     "epoch",
     "object_name",
@@ -456,6 +458,13 @@ impl Keywords<'_> {
         self.sites(l)?;
         l.t_start_s = self.f64("t_start")?;
         l.t_end_s = self.f64("t_end")?;
+        if let Some(c) = self.choice("two_way_range", &["half", "round-trip"])? {
+            l.two_way_range = if c == "half" {
+                reentry_fit::ccsds::tdm::TwoWayRange::Half
+            } else {
+                reentry_fit::ccsds::tdm::TwoWayRange::RoundTrip
+            };
+        }
         l.radar_sigma = [
             self.f64("sigma_range_km")?,
             self.f64("sigma_angle_deg")?.map(f64::to_radians),
@@ -516,6 +525,9 @@ impl Keywords<'_> {
         };
         let c = &mut o.ccsds;
         c.oem = self.path("oem")?;
+        if let Some(f) = self.choice("oem_frame", &["itrf", "eme2000", "gcrf", "icrf", "teme"])? {
+            c.oem_frame = reentry_fit::earth_orientation::Inertial::from_ccsds(&f);
+        }
         c.rdm = self.path("rdm")?;
         c.epoch = self.string("epoch")?;
         if let Some(s) = self.string("object_name")? {

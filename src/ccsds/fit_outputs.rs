@@ -110,6 +110,10 @@ fn output_epoch(a: &CcsdsOutputs, epoch_utc: Option<&str>) -> Result<Option<Epoc
     }
 }
 
+/// Longest `--object-name`, `--object-id`, `--originator` (characters): with the
+/// longest keyword the writers pad to, a line stays within 254.
+const MAX_NAME_CHARS: usize = 200;
+
 /// Refuses, before the fit runs, CCSDS output options that cannot act.
 pub fn check(a: &CcsdsOutputs, track: &Track, predict_impact: bool) -> Result<(), Error> {
     if a.rdm.is_some() && !predict_impact {
@@ -121,6 +125,20 @@ pub fn check(a: &CcsdsOutputs, track: &Track, predict_impact: bool) -> Result<()
         return Err(Error::Usage(
             "--epoch sets the UTC of t_s = 0 for --oem and --rdm".into(),
         ));
+    }
+    // A KVN line is at most 254 characters (keyword, padding, " = ", value).
+    for (option, value) in [
+        ("--object-name", &a.object_name),
+        ("--object-id", &a.object_id),
+        ("--originator", &a.originator),
+    ] {
+        if value.chars().count() > MAX_NAME_CHARS {
+            return Err(Error::Usage(format!(
+                "{option}: {} characters; a CCSDS KVN line holds at most {} (keep it within {MAX_NAME_CHARS})",
+                value.chars().count(),
+                super::MAX_KVN_LINE
+            )));
+        }
     }
     let e = output_epoch(a, track.epoch_utc.as_deref())?;
     if e.is_none() && (a.oem.is_some() || a.rdm.is_some()) {

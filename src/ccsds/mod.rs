@@ -382,49 +382,8 @@ pub fn ndm_error(path: &Path, text: &str, e: &ccsds_ndm::error::CcsdsNdmError) -
             return InputError::at_line(path, i + 1, None, msg);
         }
     }
-    // "Missing required field: X ... in block TDM Metadata": the first metadata block
-    // without X (KVN: META_START..META_STOP; XML: the element search below).
-    if let Some(field) = msg
-        .split_once("Missing required field: ")
-        .and_then(|(_, r)| r.split_whitespace().next())
-        .map(|f| f.trim_end_matches([',', '.']).to_string())
-    {
-        let what = format!("{field} is missing: {msg}");
-        if encoding_of(text) == Encoding::Xml {
-            if let Some((line, parent)) = xml::locate_missing(text, &field) {
-                return InputError::at_line(path, line, None, format!("<{parent}>: {what}"));
-            }
-        } else {
-            let mut start: Option<usize> = None;
-            let mut has = false;
-            for (i, l) in text.lines().enumerate() {
-                let key = l
-                    .split(['=', ' '])
-                    .next()
-                    .unwrap_or("")
-                    .trim()
-                    .to_ascii_uppercase();
-                match key.as_str() {
-                    "META_START" => {
-                        start = Some(i + 1);
-                        has = false;
-                    }
-                    "META_STOP" => {
-                        if let (Some(s), false) = (start, has) {
-                            return InputError::at_line(
-                                path,
-                                s,
-                                None,
-                                format!("the metadata block here: {what}"),
-                            );
-                        }
-                        start = None;
-                    }
-                    k if k == field => has = true,
-                    _ => {}
-                }
-            }
-        }
+    if let Some(e) = missing_required(path, text, &msg) {
+        return e;
     }
     // serde's XML errors: "missing field `X`" (the first element of a kind that
     // should hold X and does not), "... out of range: V ..." (the element holding V).
@@ -470,6 +429,83 @@ pub fn ndm_error(path: &Path, text: &str, e: &ccsds_ndm::error::CcsdsNdmError) -
         }
     }
     InputError::whole_file(path, format!("{msg} (the parser does not say where)"))
+}
+
+/// The crate's "Missing required field: X ... in block B" placed: the header's first
+/// line, or the first metadata block that needs X ("required when K=V": only those
+/// saying K = V) and lacks it; XML through [`xml::locate_missing`].
+fn missing_required(path: &Path, text: &str, msg: &str) -> Option<InputError> {
+    let field = msg
+        .split_once("Missing required field: ")
+        .and_then(|(_, r)| r.split_whitespace().next())
+        .map(|f| f.trim_end_matches([',', '.']).to_string())?;
+    let what = format!("{field} is missing: {msg}");
+    // "(required when K=V)": only blocks that say K = V need it.
+    let when = msg
+        .split_once("required when ")
+        .and_then(|(_, r)| r.split_once('='))
+        .map(|(k, v)| {
+            let v: String = v
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                .collect();
+            (k.trim().to_ascii_uppercase(), v.to_ascii_uppercase())
+        });
+    if encoding_of(text) == Encoding::Xml {
+        let (line, parent) = xml::locate_missing(text, &field)?;
+        return Some(InputError::at_line(
+            path,
+            line,
+            None,
+            format!("<{parent}>: {what}"),
+        ));
+    }
+    if msg.contains("in block") && msg.contains("Header") {
+        // The header: the message's first keyword line.
+        let first = text
+            .lines()
+            .position(|l| !l.trim().is_empty())
+            .map_or(1, |i| i + 1);
+        return Some(InputError::at_line(
+            path,
+            first,
+            None,
+            format!("the header: {what}"),
+        ));
+    }
+    let mut start: Option<usize> = None;
+    let (mut has, mut applies) = (false, when.is_none());
+    for (i, l) in text.lines().enumerate() {
+        let (key, value) = l.split_once('=').unwrap_or((l, ""));
+        let key = key.trim().to_ascii_uppercase();
+        match key.as_str() {
+            "META_START" => {
+                start = Some(i + 1);
+                has = false;
+                applies = when.is_none();
+            }
+            "META_STOP" => {
+                if let (Some(s), false, true) = (start, has, applies) {
+                    return Some(InputError::at_line(
+                        path,
+                        s,
+                        None,
+                        format!("the metadata block here: {what}"),
+                    ));
+                }
+                start = None;
+            }
+            k if k == field => has = true,
+            k => {
+                if let Some((wk, wv)) = &when {
+                    if k == wk && value.trim().eq_ignore_ascii_case(wv) {
+                        applies = true;
+                    }
+                }
+            }
+        }
+    }
+    None
 }
 
 /// Lines of one segment of a message: where each metadata keyword stands, and the

@@ -437,6 +437,9 @@ fn check_kvn_covariance(path: &Path, p: &super::text::Prepared) -> Result<(), In
     Ok(())
 }
 
+/// Two states of one epoch closer than this (km) are one state written twice.
+const REPEAT_KM: f64 = 1e-3;
+
 /// Reads segment `k`: its metadata checked, its states and covariances appended.
 fn read_segment(
     path: &Path,
@@ -597,11 +600,17 @@ fn merge_segments(
 ) -> Result<(), InputError> {
     pts.sort_by(|a, b| super::seconds_between(b.epoch, a.epoch).total_cmp(&0.0));
     let before = pts.len();
-    pts.dedup_by(|b, a| super::seconds_between(a.epoch, b.epoch) == 0.0 && a.p == b.p);
+    // The same state at a boundary, written twice (to a metre: another frame's
+    // round trip, the last digits of another writer): read once.
+    let dist = |a: &Pt, b: &Pt| {
+        ((a.p[0] - b.p[0]).powi(2) + (a.p[1] - b.p[1]).powi(2) + (a.p[2] - b.p[2]).powi(2)).sqrt()
+    };
+    pts.dedup_by(|b, a| super::seconds_between(a.epoch, b.epoch) == 0.0 && dist(a, b) <= REPEAT_KM);
     if pts.len() < before {
         notes.push(format!(
-            "{} state(s) repeated at segment boundaries read once",
-            before - pts.len()
+            "{} state(s) repeated at segment boundaries (within {} m) read once",
+            before - pts.len(),
+            REPEAT_KM * 1e3
         ));
     }
     // The same epoch with another position: two solutions of one time, which the
@@ -618,7 +627,8 @@ fn merge_segments(
                 second,
                 None,
                 format!(
-                    "this state has the epoch of the state at line {first} and lies {d:.6} km from it: two ephemerides of one time (overlapping segments); give each segment's USEABLE_START_TIME/USEABLE_STOP_TIME, or keep one"
+                    "this state has the epoch of the state at line {first} and lies {:.3} m from it: two ephemerides of one time (overlapping segments); give each segment's USEABLE_START_TIME/USEABLE_STOP_TIME, or keep one",
+                    d * 1e3
                 ),
             ));
         }

@@ -1032,7 +1032,13 @@ pub fn write_tdm(
             let Some(r) = p.radar.filter(|r| r.site == *site) else {
                 continue;
             };
-            let lt = light_time_s.map_or(r.range_km / C_KM_S, |l| l[i]);
+            // Angles only (range NaN): no RANGE, and the tag at the light's emission.
+            let angles_only = r.range_km.is_nan();
+            let lt = if angles_only {
+                0.0
+            } else {
+                light_time_s.map_or(r.range_km / C_KM_S, |l| l[i])
+            };
             let tag = super::epoch_plus(epoch0, p.t_s + lt);
             first.get_or_insert(tag);
             last = Some(tag);
@@ -1040,7 +1046,9 @@ pub fn write_tdm(
             let mut push = |d: TdmObservationData| {
                 obs.push(TdmObservation { epoch: e, data: d });
             };
-            push(TdmObservationData::Range(r.range_km));
+            if !angles_only {
+                push(TdmObservationData::Range(r.range_km));
+            }
             push(TdmObservationData::Angle1(r.az_rad.to_degrees()));
             push(TdmObservationData::Angle2(r.el_rad.to_degrees()));
             if let Some(rr) = r.range_rate_km_s {

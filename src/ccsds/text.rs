@@ -47,6 +47,10 @@ impl Prepared {
                 let (line, indent) = o[l - 1];
                 e.line = Some(line);
                 e.column = e.column.map(|c| c + indent);
+            } else {
+                // Past the tidied text's end (a message cut short): the file's last line.
+                e.line = Some(self.line(l));
+                e.column = None;
             }
         }
         e

@@ -381,7 +381,12 @@ pub fn measurement_rows(o: &Observation, x: &[f64], radius_km: f64) -> Rows {
             x6.copy_from_slice(&x[..CORE_DIM]);
             let p = crate::geodesy::radar_predict(&m.site, &x6, radius_km);
             rows.res = [
-                p.range_km - m.range_km,
+                // Angles only (range NaN): a zero residual without weight.
+                if m.range_km.is_nan() {
+                    0.0
+                } else {
+                    p.range_km - m.range_km
+                },
                 crate::geodesy::wrap_angle_rad(p.az_rad - m.az_rad),
                 p.el_rad - m.el_rad,
                 m.range_rate_km_s.map_or(0.0, |rr| p.range_rate_km_s - rr),

@@ -462,6 +462,9 @@ pub fn parse_track(path: &Path, buf: &[u8], o: &LoadOptions) -> Result<Track, In
         }
         points.push(obs);
     }
+    // Angles-only measurements (range null): their positions from pairs of sites.
+    crate::track::angles::locate(&mut points, o.radius_km)
+        .map_err(|(i, m)| InputError::file(path, format!("{} message {i}: {m}", RADAR.topic())))?;
     Ok(Track {
         datum: Some(datum),
         datum_reason: Some(datum_reason),
@@ -589,7 +592,8 @@ fn radar_observation(
     let fix = RadarFix {
         t_s,
         site,
-        range_km: m.range_km,
+        // Null: angles only (positions triangulated after all rows: track::angles).
+        range_km: m.range_km.unwrap_or(f64::NAN),
         az_rad: m.az_deg.to_radians(),
         el_rad: m.el_deg.to_radians(),
         range_rate_km_s: m.range_rate_km_s,

@@ -9,8 +9,9 @@
 //! to the noise, a tenth of a second apart off by the vehicle's motion, ~0.7 km, a
 //! first guess only). Observations without a partner take the position of the
 //! nearest triangulated ones, interpolated in time. The fit itself uses the angles:
-//! the range row of an angles-only observation has no weight (its sigma infinite),
-//! and its `range_km` is the triangulated distance, for the logs and plots only.
+//! an angles-only observation's `range_km` is NaN (its marker: the readers set it,
+//! and the log writes null), its range row has no weight (sigma infinite) and a zero
+//! residual.
 
 use crate::geodesy;
 use crate::track::types::Observation;
@@ -22,13 +23,16 @@ pub const PAIR_WINDOW_S: f64 = 2.0;
 /// crossing point is ill-determined along the lines.
 pub const MIN_PARALLAX_DEG: f64 = 2.0;
 
+/// Parallax (deg) above which the nearest partner in time is taken.
+pub const GOOD_PARALLAX_DEG: f64 = 10.0;
+
 /// Least number of triangulated positions an angles-only track needs.
 pub const MIN_TRIANGULATED: usize = 5;
 
-/// True for an angles-only observation (no range measured: its range row has no
-/// weight).
+/// True for an angles-only observation (no range measured: `range_km` NaN, set by
+/// the readers; a range given with an unbounded sigma is not one).
 pub fn is_angles_only(o: &Observation) -> bool {
-    o.radar.is_some_and(|r| r.sigma[0].is_infinite())
+    o.radar.is_some_and(|r| r.range_km.is_nan())
 }
 
 /// Unit vector of the line of sight of an observation, and its site's ECEF point.
@@ -115,10 +119,24 @@ pub fn triangulate(points: &mut [Observation], radius_km: f64) -> Result<usize, 
                 .abs()
                 .total_cmp(&(points[idx[b]].t_s - t).abs())
         });
-        found[k] = partners.iter().find_map(|&m| {
+        // The nearest in time among the well-crossing lines (at least
+        // GOOD_PARALLAX_DEG apart), else the widest crossing of the window: a
+        // narrow crossing turns the vehicle's motion between the two into a large
+        // error along the lines. A crossing outside the track's altitudes is none.
+        let good = GOOD_PARALLAX_DEG.to_radians().cos();
+        let located = |m: usize| {
             let (sb, ub) = line_of_sight(&points[idx[m]]);
-            crossing(sa, ua, sb, ub)
-        });
+            let l = crossing(sa, ua, sb, ub)?;
+            let p = [0, 1, 2].map(|c| sa[c] + l * ua[c]);
+            let (_, _, alt) = geodesy::ecef_to_spherical(p, radius_km);
+            ((-100.0..=10_000.0).contains(&alt)).then_some((l, dot(ua, ub).abs()))
+        };
+        let crossings: Vec<(f64, f64)> = partners.iter().filter_map(|&m| located(m)).collect();
+        found[k] = crossings
+            .iter()
+            .find(|(_, c)| *c <= good)
+            .or_else(|| crossings.iter().min_by(|a, b| a.1.total_cmp(&b.1)))
+            .map(|&(l, _)| l);
     }
     let n = found.iter().filter(|f| f.is_some()).count();
     if n < MIN_TRIANGULATED {
@@ -156,10 +174,6 @@ pub fn triangulate(points: &mut [Observation], radius_km: f64) -> Result<usize, 
         o.lat_rad = lat;
         o.lon_rad = lon;
         o.alt_km = alt;
-        if let Some(r) = o.radar.as_mut() {
-            let (range, _, _) = geodesy::radar_from_ecef(&r.site, p);
-            r.range_km = range;
-        }
     }
     Ok(n)
 }

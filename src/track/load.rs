@@ -219,9 +219,10 @@ pub fn load<'a>(source: impl Into<Source<'a>>, o: &LoadOptions) -> Result<Loaded
         Source::Bytes { bytes, .. } => read_bytes(name, bytes, o)?,
     };
     o.check_against(&track)?;
+    o.window(&mut track)?;
+    // After --t-start/--t-end: the rows kept must be one flight.
     refuse_long_gap(&track)?;
     note_angles_only(&mut track);
-    o.window(&mut track)?;
     // A CCSDS reader knows no `--geodetic`: its default gives way to the options'.
     if matches!(format, Format::Tdm | Format::Oem) {
         let (d, why) = datum_in_force(o.geodetic, None, format);

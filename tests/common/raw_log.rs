@@ -60,7 +60,7 @@ pub fn radar_log_messages() -> Vec<(usize, f64, serde_json::Value)> {
             site_lat_deg: 25.0,
             site_lon_deg: -150.0,
             site_alt_km: 0.0,
-            range_km: 900.0 + i as f64,
+            range_km: Some(900.0 + i as f64),
             az_deg: 45.0,
             el_deg: 5.0,
             range_rate_km_s: Some(0.1),
