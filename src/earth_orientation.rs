@@ -100,6 +100,21 @@ fn arr(v: &satkit::Vector3) -> [f64; 3] {
     [v[0], v[1], v[2]]
 }
 
+/// Position (km) and velocity (km/s) at `e` from frame `from` to `to`.
+fn transform(
+    from: Frame,
+    to: Frame,
+    e: Epoch,
+    p_km: [f64; 3],
+    v_km_s: [f64; 3],
+) -> Result<([f64; 3], [f64; 3]), String> {
+    load_eop();
+    let (p, v) =
+        satkit::frametransform::transform_state(from, to, &instant(e), &vec3(p_km), &vec3(v_km_s))
+            .map_err(|err| format!("{from:?} to {to:?}: {err}"))?;
+    Ok((arr(&p), arr(&v)))
+}
+
 /// Position (km) and velocity (km/s) in `frame` at `e` as ITRF.
 pub fn to_itrf(
     frame: Inertial,
@@ -107,16 +122,7 @@ pub fn to_itrf(
     p_km: [f64; 3],
     v_km_s: [f64; 3],
 ) -> Result<([f64; 3], [f64; 3]), String> {
-    load_eop();
-    let (p, v) = satkit::frametransform::transform_state(
-        frame.satkit(),
-        Frame::ITRF,
-        &instant(e),
-        &vec3(p_km),
-        &vec3(v_km_s),
-    )
-    .map_err(|err| format!("{} to ITRF: {err}", frame.ccsds_name()))?;
-    Ok((arr(&p), arr(&v)))
+    transform(frame.satkit(), Frame::ITRF, e, p_km, v_km_s)
 }
 
 /// ITRF position (km) and velocity (km/s) at `e` in `frame`.
@@ -126,16 +132,7 @@ pub fn from_itrf(
     p_km: [f64; 3],
     v_km_s: [f64; 3],
 ) -> Result<([f64; 3], [f64; 3]), String> {
-    load_eop();
-    let (p, v) = satkit::frametransform::transform_state(
-        Frame::ITRF,
-        frame.satkit(),
-        &instant(e),
-        &vec3(p_km),
-        &vec3(v_km_s),
-    )
-    .map_err(|err| format!("ITRF to {}: {err}", frame.ccsds_name()))?;
-    Ok((arr(&p), arr(&v)))
+    transform(Frame::ITRF, frame.satkit(), e, p_km, v_km_s)
 }
 
 /// The 6×6 matrix of the linear map (p, v) in ITRF → (p, v) in `frame` at `e`

@@ -89,6 +89,47 @@ fn angles_csv(truth: &[[f64; 4]], sites: &[(f64, f64)], seed: u64) -> String {
     s
 }
 
+/// The camera `CAM{k}` at (lat, lon deg), sea level, with the angle sigma.
+fn camera(k: usize, (lat, lon): (f64, f64)) -> reentry_fit::ccsds::sites::NamedSite {
+    reentry_fit::ccsds::sites::NamedSite {
+        name: format!("CAM{k}"),
+        site: reentry_fit::geodesy::Site::wgs84(lat.to_radians(), lon.to_radians(), 0.0),
+        sigma: [
+            None,
+            Some(SIGMA_DEG.to_radians()),
+            Some(SIGMA_DEG.to_radians()),
+            None,
+        ],
+    }
+}
+
+/// The fit of `track` finds the marv's three maneuvers, each within 1 s and 4 sigma
+/// of the truth, with chi2/dof within 0.1 of 1; its report.
+fn assert_marv_found(track: &reentry_fit::track::Track, what: &str) -> FitReport {
+    let r = fit(track, &FitOptions::default().validated().unwrap()).unwrap();
+    let report = FitReport::from(&r);
+    let times: Vec<(f64, f64)> = report
+        .maneuvers
+        .iter()
+        .map(|m| (m.t_s, m.sigma_s))
+        .collect();
+    eprintln!(
+        "{what}: {} rows, maneuvers {times:?}, chi2/dof {:.3}, {}",
+        track.points.len(),
+        r.goodness.chi2_reduced(),
+        report.measurements
+    );
+    assert_eq!(times.len(), 3, "{what}: {times:?}");
+    for ((t, s), truth_t) in times.iter().zip([400.0, 800.0, 1200.0]) {
+        assert!(
+            (t - truth_t).abs() < 1.0 && (t - truth_t).abs() < 4.0 * s,
+            "{what}: {t} ± {s} for {truth_t}"
+        );
+    }
+    assert!((r.goodness.chi2_reduced() - 1.0).abs() < 0.1, "{what}");
+    report
+}
+
 fn marv() -> Vec<[f64; 4]> {
     let mut v = CartesianVehicle::thesis_constant();
     v.cl_steps = vec![(400.0, 0.336), (800.0, 0.655), (1200.0, 0.8)];
@@ -112,27 +153,7 @@ fn a_marv_is_fitted_from_the_angles_of_several_sites() {
             "{:?}",
             loaded.notes()
         );
-        let r = fit(&loaded.track, &FitOptions::default().validated().unwrap()).unwrap();
-        let report = FitReport::from(&r);
-        let times: Vec<(f64, f64)> = report
-            .maneuvers
-            .iter()
-            .map(|m| (m.t_s, m.sigma_s))
-            .collect();
-        eprintln!(
-            "seed {seed}: {} rows, maneuvers {times:?}, chi2/dof {:.3}, {}",
-            loaded.track.points.len(),
-            r.goodness.chi2_reduced(),
-            report.measurements
-        );
-        assert_eq!(times.len(), 3, "seed {seed}: {times:?}");
-        for ((t, s), truth_t) in times.iter().zip([400.0, 800.0, 1200.0]) {
-            assert!(
-                (t - truth_t).abs() < 1.0 && (t - truth_t).abs() < 4.0 * s,
-                "seed {seed}: {t} ± {s} for {truth_t}"
-            );
-        }
-        assert!((r.goodness.chi2_reduced() - 1.0).abs() < 0.1);
+        let report = assert_marv_found(&loaded.track, &format!("seed {seed}"));
         assert!(report.measurements.contains("angles only"));
     }
 }
@@ -157,8 +178,6 @@ fn one_site_with_angles_only_is_refused() {
 /// `ANGLE_TYPE = AZEL`): the same fit as the CSV's.
 #[test]
 fn an_angles_only_tdm_fits_as_its_csv() {
-    use reentry_fit::ccsds::sites::NamedSite;
-    use reentry_fit::geodesy::Site;
     let truth = marv();
     let sites = sites_along(&truth);
     let csv = angles_csv(&truth, &sites, 3);
@@ -190,19 +209,10 @@ fn an_angles_only_tdm_fits_as_its_csv() {
         tdm += "DATA_STOP\n";
     }
     std::fs::write(&pt, &tdm).unwrap();
-    let stations: Vec<NamedSite> = sites
+    let stations: Vec<_> = sites
         .iter()
         .enumerate()
-        .map(|(k, &(la, lo))| NamedSite {
-            name: format!("CAM{k}"),
-            site: Site::wgs84(la.to_radians(), lo.to_radians(), 0.0),
-            sigma: [
-                None,
-                Some(SIGMA_DEG.to_radians()),
-                Some(SIGMA_DEG.to_radians()),
-                None,
-            ],
-        })
+        .map(|(k, &s)| camera(k, s))
         .collect();
     let o = LoadOptions {
         stations,
@@ -240,9 +250,7 @@ fn an_angles_only_tdm_fits_as_its_csv() {
 /// sky: the marv's three maneuvers within 1 s and 4 sigma.
 #[test]
 fn right_ascension_and_declination_in_eme2000_fit_the_marv() {
-    use reentry_fit::ccsds::sites::NamedSite;
     use reentry_fit::earth_orientation::{rotation_to_itrf, Inertial};
-    use reentry_fit::geodesy::Site;
     let truth = marv();
     let sites = sites_along(&truth);
     let epoch = hifitime::Epoch::from_gregorian_utc(2026, 6, 24, 12, 0, 0, 0);
@@ -282,16 +290,7 @@ fn right_ascension_and_declination_in_eme2000_fit_the_marv() {
             continue;
         }
         tdm += &format!("META_START\nTIME_SYSTEM = UTC\nPARTICIPANT_1 = CAM{k}\nPARTICIPANT_2 = V\nMODE = SEQUENTIAL\nPATH = 2,1\nANGLE_TYPE = RADEC\nREFERENCE_FRAME = EME2000\nMETA_STOP\nDATA_START\n{data}DATA_STOP\n");
-        stations.push(NamedSite {
-            name: format!("CAM{k}"),
-            site: Site::wgs84(la.to_radians(), lo.to_radians(), 0.0),
-            sigma: [
-                None,
-                Some(SIGMA_DEG.to_radians()),
-                Some(SIGMA_DEG.to_radians()),
-                None,
-            ],
-        });
+        stations.push(camera(k, (la, lo)));
     }
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("radec.tdm");
@@ -305,25 +304,7 @@ fn right_ascension_and_declination_in_eme2000_fit_the_marv() {
         .notes()
         .iter()
         .any(|n| n.contains("RADEC angles in EME2000")));
-    let r = fit(&loaded.track, &FitOptions::default().validated().unwrap()).unwrap();
-    let report = FitReport::from(&r);
-    let times: Vec<(f64, f64)> = report
-        .maneuvers
-        .iter()
-        .map(|m| (m.t_s, m.sigma_s))
-        .collect();
-    eprintln!(
-        "RADEC: maneuvers {times:?}, chi2/dof {:.3}",
-        r.goodness.chi2_reduced()
-    );
-    assert_eq!(times.len(), 3, "{times:?}");
-    for ((t, s), truth_t) in times.iter().zip([400.0, 800.0, 1200.0]) {
-        assert!(
-            (t - truth_t).abs() < 1.0 && (t - truth_t).abs() < 4.0 * s,
-            "{t} ± {s} for {truth_t}"
-        );
-    }
-    assert!((r.goodness.chi2_reduced() - 1.0).abs() < 0.1);
+    assert_marv_found(&loaded.track, "RADEC");
     // Without a frame, RADEC is refused at its segment's metadata.
     std::fs::write(&p, tdm.replace("REFERENCE_FRAME = EME2000\n", "")).unwrap();
     let e = load(&p, &o).unwrap_err().to_string();

@@ -42,6 +42,11 @@ fn stations() -> LoadOptions {
     }
 }
 
+/// The points of `p` read with the default options.
+fn points_read(p: &Path) -> usize {
+    load(p, &LoadOptions::default()).unwrap().track.points.len()
+}
+
 #[test]
 fn every_peer_message_is_read_or_refused_at_its_line_for_a_stated_reason() {
     // (file, line, words of the reason); line 0: the whole file; None: read.
@@ -441,14 +446,7 @@ fn a_gap_longer_than_any_flight_is_refused_at_its_row() {
             .replace("\n100003,", "\n1003,"),
     )
     .unwrap();
-    assert_eq!(
-        load(&p, &LoadOptions::default())
-            .unwrap()
-            .track
-            .points
-            .len(),
-        5
-    );
+    assert_eq!(points_read(&p), 5);
 }
 
 /// An OEM's useable span is honoured, and two segments that give one epoch two
@@ -491,14 +489,7 @@ fn useable_times_are_honoured_and_repeated_epochs_refused() {
     );
     // An identical copy is read once.
     std::fs::write(&p, format!("{text}\n{}", &text[start..])).unwrap();
-    assert_eq!(
-        load(&p, &LoadOptions::default())
-            .unwrap()
-            .track
-            .points
-            .len(),
-        49
-    );
+    assert_eq!(points_read(&p), 49);
 }
 
 /// Orekit wrote the same ISS ephemeris in GCRF (OEMExample5) and in ITRF

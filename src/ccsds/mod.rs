@@ -153,35 +153,25 @@ pub fn parse_epoch(text: &str, scale: TimeScale) -> Result<Epoch, String> {
     if second > 60 {
         second = 99; // refused below
     }
-    if second == 60 {
+    let (hour, minute) = (num(h, "hour")? as u8, num(mi, "minute")? as u8);
+    let e = if second == 60 {
         // hifitime would read :60 as :59 (one second early): crate::utc counts it.
-        let e = crate::utc::leap_second_epoch(
+        crate::utc::leap_second_epoch(year, month, day, hour, minute, nanos as u32)
+            .map_err(|e| bad(&e))?
+    } else {
+        Epoch::maybe_from_gregorian(
             year,
             month,
             day,
-            num(h, "hour")? as u8,
-            num(mi, "minute")? as u8,
+            hour,
+            minute,
+            second as u8,
             nanos as u32,
+            scale,
         )
-        .map_err(|e| bad(&e))?;
-        return Ok(if carry > 0.0 { epoch_plus(e, carry) } else { e });
-    }
-    let e = Epoch::maybe_from_gregorian(
-        year,
-        month,
-        day,
-        num(h, "hour")? as u8,
-        num(mi, "minute")? as u8,
-        second as u8,
-        nanos as u32,
-        scale,
-    )
-    .map_err(|e| bad(&e.to_string()))?;
-    Ok(if carry > 0.0 {
-        e + hifitime::Duration::from_seconds(carry)
-    } else {
-        e
-    })
+        .map_err(|e| bad(&e.to_string()))?
+    };
+    Ok(if carry > 0.0 { epoch_plus(e, carry) } else { e })
 }
 
 /// Month and day of day-of-year `doy` (1-based) in `year`.
