@@ -89,6 +89,43 @@ fn roll_sensitivities_match_central_differences_of_the_model() {
 /// The fit's model over US76 air, the WGS-84 datum, a rotating Earth and mu/r²
 /// gravity (every term of the Jacobian A in play), at tolerances tight enough for
 /// central differences to resolve the sensitivities.
+/// The columns integrated in two parts on two threads (`FitModel::integrate`'s
+/// split) give exactly the numbers of one run of all of them on one thread, and
+/// the state alone is the state of the run with sensitivities: the same steps,
+/// the same arithmetic. The position components of a subset of the columns
+/// (`eval_position_columns`, what the residuals read) are those of `eval`.
+fn assert_parts_are_the_whole(model: &FitModel, p: &ModelParams, t_end: f64, times: &[f64]) {
+    let pool = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    };
+    let whole = pool(1).install(|| model.integrate(p, t_end, true).unwrap());
+    let parts = pool(2).install(|| model.integrate(p, t_end, true).unwrap());
+    let bare = model.integrate(p, t_end, false).unwrap();
+    assert!(p.n_columns() >= reentry_fit::fit::evaluate::SPLIT_COLUMNS);
+    let cols: Vec<usize> = (0..p.n_columns()).step_by(3).collect();
+    for &t in times {
+        let (mut a, mut b) = (vec![0.0; whole.dim()], vec![0.0; parts.dim()]);
+        let (mut ha, mut hb) = (0, 0);
+        whole.eval(t, &mut ha, &mut a);
+        parts.eval(t, &mut hb, &mut b);
+        assert_eq!(a, b, "t = {t}: two parts differ from the whole");
+        let mut x = [0.0; CORE_DIM];
+        bare.eval_state(t, &mut 0, &mut x);
+        assert_eq!(&a[..CORE_DIM], &x[..], "t = {t}: the bare state differs");
+        let mut c = vec![f64::NAN; parts.dim()];
+        parts.eval_position_columns(t, &mut 0, &mut c, &cols);
+        for col in std::iter::once(0).chain(cols.iter().map(|&k| k + 1)) {
+            for i in [idx::H, idx::LAT, idx::LON] {
+                let k = CORE_DIM * col + i;
+                assert_eq!(c[k], a[k], "t = {t}: component {k} of the position columns");
+            }
+        }
+    }
+}
+
 fn tight_model() -> FitModel {
     let earth = Earth {
         gravity: Gravity::InverseSquare {
@@ -123,6 +160,7 @@ fn tight_model() -> FitModel {
 /// the column's largest effect); returns the worst relative difference.
 fn assert_sensitivities_match(model: &FitModel, p: &ModelParams, t_end: f64, times: &[f64]) -> f64 {
     let run = model.integrate(p, t_end, true).unwrap();
+    assert_parts_are_the_whole(model, p, t_end, times);
     let mut worst = 0.0_f64;
     for c in 0..p.n_columns() {
         // A tenth of a unit is too coarse across a roll (its error 1.4e-4 of a

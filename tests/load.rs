@@ -405,8 +405,25 @@ fn the_fixture_fit_does_the_work_the_docs_state() {
             r.work.integrations,
             r.work.rhs_evaluations
         ),
-        (127, 231, 181_394)
+        (127, 358, 317_306)
     );
+}
+
+/// The fit's parallel parts (the observations' blocks, the two halves of the
+/// sensitivities, issue 26) are fixed by the track, never by the threads: the
+/// report on one core is the report on two, to the last digit.
+#[test]
+fn the_report_is_the_same_on_one_core_and_on_two() {
+    let loaded = load(&root().join(MARV), &LoadOptions::default()).unwrap();
+    let report = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let r = pool.install(|| fit(&loaded.track, &FitOptions::default()).unwrap());
+        serde_json::to_string(&FitReport::from(&r)).unwrap()
+    };
+    assert_eq!(report(1), report(2));
 }
 
 /// What only the command line used to check is the library's: the impact's draws

@@ -2,10 +2,12 @@
 //! their sensitivities to every parameter column, and the whitened residuals and
 //! Jacobian at the observation times.
 
+use std::ops::Range;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::{DMatrix, DVector};
 
+use super::lm::NormalEquations;
 use super::params::ModelParams;
 use crate::integrate::{DenseOutput, IntegrateError};
 use crate::model::roll::Roll;
@@ -55,14 +57,15 @@ pub struct FitModel {
 }
 
 /// The six-state equations of each segment of `p` with their sensitivities to the
-/// first `n_cols` columns of `p` (all of them, or none): the system the fit flies
+/// columns `carried` of `p` (all of them, a part, or none): the system the fit flies
 /// through [`Propagator::propagate`]. With rolls (`ModelParams::roll_s_per_rad`)
 /// it flies pieces: the segments cut at the rolls' ends as well as at the switch
 /// times, each piece a segment's equations, rolling or not.
 struct Sensitivities<'a> {
     model: &'a FitModel,
     p: &'a ModelParams,
-    n_cols: usize,
+    /// The columns whose sensitivities are integrated (empty: the state alone).
+    carried: Range<usize>,
     /// The model's Earth with `p`'s density correction.
     earth: Earth,
     /// The model's vehicle with `p`'s Mach correction.
@@ -79,7 +82,7 @@ impl<'a> Sensitivities<'a> {
     fn new(
         model: &'a FitModel,
         p: &'a ModelParams,
-        sensitivities: bool,
+        carried: Range<usize>,
     ) -> Result<Self, IntegrateError> {
         let rolls = p.rolls();
         let (cuts, pieces, switch_at_cut) = if rolls.is_empty() {
@@ -116,7 +119,7 @@ impl<'a> Sensitivities<'a> {
         Ok(Sensitivities {
             model,
             p,
-            n_cols: if sensitivities { p.n_columns() } else { 0 },
+            carried,
             earth: Earth {
                 density_correction: p.density,
                 ..model.propagator.earth.clone()
@@ -137,7 +140,7 @@ impl<'a> Sensitivities<'a> {
         let p = self.p;
         let lift_to_drag = p.aero(j).lift_to_drag();
         let mut columns = Vec::new();
-        if self.n_cols > 0 {
+        if !self.carried.is_empty() {
             let tau = p.roll_s_per_rad.expect("rolls have a roll time");
             let sign = (roll.to_rad - roll.from_rad).signum();
             let lateral = |i: usize| p.col_lateral(i).expect("rolls fly a fitted bank");
@@ -180,7 +183,7 @@ impl SegmentedSystem for Sensitivities<'_> {
     type Segment = VariationalDynamics;
 
     fn dim(&self) -> usize {
-        CORE_DIM * (1 + self.n_cols)
+        CORE_DIM * (1 + self.carried.len())
     }
 
     fn segment(&self, piece: usize) -> VariationalDynamics {
@@ -196,18 +199,19 @@ impl SegmentedSystem for Sensitivities<'_> {
     /// (docs/model.md, "Variational equations"); a cut that only ends a roll
     /// changes nothing.
     fn at_switch(&self, cut: usize, y: &mut [f64]) {
-        if self.n_cols == 0 {
-            return;
-        }
         let Some(k) = self.switch_at_cut[cut] else {
             return;
         };
+        let c = self.p.col_switch(k);
+        if !self.carried.contains(&c) {
+            return;
+        }
         let t = self.cuts[cut];
         let before = self.segment(cut).rates_at(t, &y[..CORE_DIM]);
         let after = self.segment(cut + 1).rates_at(t, &y[..CORE_DIM]);
-        let c = self.p.col_switch(k);
+        let slot = c - self.carried.start;
         for i in 0..CORE_DIM {
-            y[CORE_DIM * (1 + c) + i] += before[i] - after[i];
+            y[CORE_DIM * (1 + slot) + i] += before[i] - after[i];
         }
     }
 }
@@ -215,7 +219,8 @@ impl SegmentedSystem for Sensitivities<'_> {
 impl Sensitivities<'_> {
     /// The equations of segment `j`, not rolling.
     fn segment_equations(&self, j: usize) -> VariationalDynamics {
-        let (ld_col, ln_cd_col, lat_col) = if self.n_cols > 0 {
+        let with = !self.carried.is_empty();
+        let (ld_col, ln_cd_col, lat_col) = if with {
             (
                 self.p.col_ld(j),
                 self.p.col_ln_cd(j),
@@ -230,30 +235,35 @@ impl Sensitivities<'_> {
             &self.vehicle,
             self.p.aero(j),
             prop.heading_rate,
-            self.n_cols,
+            if with { self.p.n_columns() } else { 0 },
             ld_col,
             ln_cd_col,
             lat_col,
-            if self.n_cols > 0 {
+            if with {
                 self.p.col_density(0)
             } else {
                 usize::MAX
             },
-            if self.n_cols > 0 {
+            if with {
                 self.p.col_mach(0)
             } else {
                 usize::MAX
             },
         )
+        .carrying(self.carried.clone())
     }
 }
 
 /// One model run: the state and (if asked) its sensitivities to every column.
 #[derive(Clone, Debug)]
 pub struct ModelRun {
-    /// Dense output of the state, with the variational sensitivities appended when
-    /// they were integrated with it.
+    /// Dense output of the state, with the variational sensitivities of the
+    /// columns `0..` its size holds appended when they were integrated with it.
     dense: DenseOutput,
+    /// The other columns' sensitivities, integrated apart with the state
+    /// ([`FitModel::integrate`]): the first column each holds and its dense output
+    /// (the state, then those columns).
+    parts: Vec<(usize, DenseOutput)>,
     /// Perturbed runs (+h, −h, h) per column, for central differences.
     differences: Vec<(DenseOutput, DenseOutput, f64)>,
     /// Number of sensitivity columns (0 for the state alone).
@@ -276,6 +286,26 @@ impl ModelRun {
         self.dense.eval_with_hint(t_s, hint, buf);
     }
 
+    /// Components `lo..hi` of the sensitivity of each column of `cols` that a
+    /// part holds, into the whole run's layout of `buf`.
+    fn eval_parts<'c>(
+        &self,
+        t_s: f64,
+        hint: &mut usize,
+        buf: &mut [f64],
+        (lo, hi): (usize, usize),
+        cols: impl Iterator<Item = usize> + Clone + 'c,
+    ) {
+        for (start, dense) in &self.parts {
+            let end = start + dense.dim() / CORE_DIM - 1;
+            let bases = cols
+                .clone()
+                .filter(|c| (*start..end).contains(c))
+                .map(|c| (CORE_DIM * (1 + c - start), CORE_DIM * (1 + c)));
+            dense.eval_moved(t_s, hint, buf, lo, hi, bases);
+        }
+    }
+
     /// As [`ModelRun::eval`], but only the altitude, latitude and longitude of the
     /// state and of every sensitivity (what a position observation needs); the
     /// other components of `buf` are left as they are.
@@ -284,6 +314,7 @@ impl ModelRun {
         if self.differences.is_empty() {
             self.dense
                 .eval_strided(t_s, hint, buf, CORE_DIM, idx::H, idx::LON + 1);
+            self.eval_parts(t_s, hint, buf, (idx::H, idx::LON + 1), 0..self.n_cols);
         } else {
             self.eval(t_s, hint, buf);
         }
@@ -300,8 +331,12 @@ impl ModelRun {
         cols: &[usize],
     ) {
         if self.differences.is_empty() && self.n_cols > 0 {
+            // The first part's columns (those beyond its size are skipped), then
+            // the others'.
             self.dense
                 .eval_blocks(t_s, hint, buf, CORE_DIM, idx::H, idx::LON + 1, cols);
+            let cols = cols.iter().copied();
+            self.eval_parts(t_s, hint, buf, (idx::H, idx::LON + 1), cols);
         } else {
             self.eval_position_components(t_s, hint, buf);
         }
@@ -312,6 +347,7 @@ impl ModelRun {
     pub fn eval(&self, t_s: f64, hint: &mut usize, buf: &mut [f64]) {
         if self.differences.is_empty() {
             self.dense.eval_with_hint(t_s, hint, buf);
+            self.eval_parts(t_s, hint, buf, (0, CORE_DIM), 0..self.n_cols);
             return;
         }
         self.dense.eval_with_hint(t_s, hint, &mut buf[..CORE_DIM]);
@@ -454,15 +490,7 @@ impl FitModel {
     ) -> (DVector<f64>, Option<DMatrix<f64>>) {
         let (mut r, mut j) = self.residuals(run, obs, sigma, cols, scales);
         let want = j.is_some();
-        let priors = [
-            self.density_prior
-                .as_ref()
-                .map(|prior| prior.residuals(p, cols, scales, want)),
-            self.mach_prior
-                .as_ref()
-                .map(|prior| prior.residuals(p, cols, scales, want)),
-        ];
-        for (rp, jp) in priors.into_iter().flatten() {
+        for (rp, jp) in self.prior_residuals(p, cols, scales, want) {
             let n = r.len();
             r = DVector::from_iterator(n + rp.len(), r.iter().chain(rp.iter()).copied());
             j = j.zip(jp).map(|(j, jp)| {
@@ -494,16 +522,58 @@ impl FitModel {
         if sensitivities && self.jacobian == JacobianMethod::CentralDifference {
             return self.integrate_differences(p, t_end_s);
         }
-        let system = Sensitivities::new(self, p, sensitivities)?;
+        let n = if sensitivities { p.n_columns() } else { 0 };
+        // Two parts of the columns on two cores, when there are cores and columns
+        // enough: each integrates the state with its columns, the same steps as
+        // one run of all (`VariationalDynamics::carrying`), so the numbers do not
+        // depend on the split; only part 0's right-hand sides are counted (the
+        // work a run is, whatever the cores).
+        let split = if n >= SPLIT_COLUMNS && rayon::current_num_threads() > 1 {
+            n / 2
+        } else {
+            n
+        };
+        let (first, second) = if split < n {
+            rayon::join(
+                || self.integrate_part(p, t_end_s, 0..split),
+                || Some(self.integrate_part(p, t_end_s, split..n)),
+            )
+        } else {
+            (self.integrate_part(p, t_end_s, 0..n), None)
+        };
+        self.integrations.fetch_add(1, Ordering::Relaxed);
+        let (dense, stats) = first?;
+        self.rhs_evaluations
+            .fetch_add(stats.rhs_evaluations, Ordering::Relaxed);
+        let parts = match second {
+            Some(part) => vec![(split, part?.0)],
+            None => Vec::new(),
+        };
+        Ok(ModelRun {
+            dense,
+            parts,
+            differences: Vec::new(),
+            n_cols: n,
+        })
+    }
+
+    /// The state of `p` with the sensitivities of the columns `carried`, from
+    /// `p.t0_s` to `t_end_s`.
+    fn integrate_part(
+        &self,
+        p: &ModelParams,
+        t_end_s: f64,
+        carried: Range<usize>,
+    ) -> Result<(DenseOutput, crate::integrate::Stats), IntegrateError> {
+        let system = Sensitivities::new(self, p, carried.clone())?;
         let mut y = vec![0.0; system.dim()];
         y[..CORE_DIM].copy_from_slice(&p.x0);
-        if sensitivities {
-            for i in 0..CORE_DIM {
-                y[CORE_DIM + CORE_DIM * i + i] = 1.0;
-            }
+        // The initial state's own columns start as the identity.
+        for i in carried.start..carried.end.min(CORE_DIM) {
+            y[CORE_DIM * (1 + i - carried.start) + i] = 1.0;
         }
         let mut stats = crate::integrate::Stats::default();
-        let result = self.propagator.propagate(
+        let (dense, _) = self.propagator.propagate(
             &system,
             &system.cuts,
             p.t0_s,
@@ -511,15 +581,8 @@ impl FitModel {
             t_end_s,
             false,
             &mut stats,
-        );
-        self.integrations.fetch_add(1, Ordering::Relaxed);
-        self.rhs_evaluations
-            .fetch_add(stats.rhs_evaluations, Ordering::Relaxed);
-        result.map(|(dense, _)| ModelRun {
-            dense,
-            differences: Vec::new(),
-            n_cols: system.n_cols,
-        })
+        )?;
+        Ok((dense, stats))
     }
 
     /// Sensitivities by central differences: 2 p state-only runs in parallel.
@@ -544,15 +607,17 @@ impl FitModel {
             .collect::<Result<Vec<_>, IntegrateError>>()?;
         Ok(ModelRun {
             dense: nominal.dense,
+            parts: Vec::new(),
             differences,
             n_cols: p.n_columns(),
         })
     }
 
     /// Whitened residuals (model − observed)/sigma, `rows()` rows per
-    /// observation, and
-    /// if the run has sensitivities, the whitened Jacobian with respect to the
-    /// columns `cols`, each multiplied by `scales` (normalized units).
+    /// observation, and if the run has sensitivities, the whitened Jacobian with
+    /// respect to the columns `cols`, each multiplied by `scales` (normalized
+    /// units). The observations' blocks are evaluated in parallel
+    /// ([`OBSERVATION_BLOCK`]), each into its own rows.
     pub fn residuals(
         &self,
         run: &ModelRun,
@@ -561,15 +626,118 @@ impl FitModel {
         cols: &[usize],
         scales: &[f64],
     ) -> (DVector<f64>, Option<DMatrix<f64>>) {
+        let m = self.rows();
+        let with_j = run.n_cols > 0;
+        let blocks = self.blocks(run, obs, sigma, cols, scales, |_, block| block);
+        let mut r = DVector::zeros(m * obs.len());
+        let mut jac = with_j.then(|| DMatrix::zeros(m * obs.len(), cols.len()));
+        for (b, block) in blocks.into_iter().enumerate() {
+            let row = b * OBSERVATION_BLOCK * m;
+            r.rows_mut(row, block.r.len()).copy_from(&block.r);
+            if let (Some(j), Some(jb)) = (jac.as_mut(), block.j.as_ref()) {
+                j.rows_mut(row, jb.nrows()).copy_from(jb);
+            }
+        }
+        (r, jac)
+    }
+
+    /// The whitened residuals with the priors' pseudo-observations
+    /// ([`FitModel::residuals_with_prior`]) and the normal equations JᵀJ, Jᵀr of
+    /// their Jacobian with respect to `cols`, assembled block by block of
+    /// observations in parallel without the Jacobian ever being stored whole: a
+    /// block's rows, then its JᵀJ and Jᵀr (matrixmultiply), summed in the blocks'
+    /// order, whatever the number of threads (the same sums on one core or many).
+    pub fn normal_equations(
+        &self,
+        run: &ModelRun,
+        p: &ModelParams,
+        obs: &[Observation],
+        sigma: &[Sigma],
+        cols: &[usize],
+        scales: &[f64],
+    ) -> NormalEquations {
+        let n = cols.len();
+        let blocks = self.blocks(run, obs, sigma, cols, scales, |_, block| {
+            let j = block.j.as_ref().expect("a run with sensitivities");
+            let mut jtj = DMatrix::zeros(n, n);
+            super::lm::add_gram(&mut jtj, j);
+            let g = j.tr_mul(&block.r);
+            (block.r, jtj, g)
+        });
+        let m = self.rows();
+        let mut r = DVector::zeros(m * obs.len() + self.prior_rows());
+        let mut jtj = DMatrix::zeros(n, n);
+        let mut g = DVector::zeros(n);
+        for (b, (rb, jtj_b, g_b)) in blocks.into_iter().enumerate() {
+            r.rows_mut(b * OBSERVATION_BLOCK * m, rb.len()).copy_from(&rb);
+            jtj += jtj_b;
+            g += g_b;
+        }
+        let mut row = m * obs.len();
+        for (rp, jp) in self.prior_residuals(p, cols, scales, true) {
+            let jp = jp.expect("the prior's Jacobian was asked for");
+            r.rows_mut(row, rp.len()).copy_from(&rp);
+            row += rp.len();
+            super::lm::add_gram(&mut jtj, &jp);
+            g += jp.tr_mul(&rp);
+        }
+        NormalEquations { r, jtj, g }
+    }
+
+    /// The priors' pseudo-observations of `p` (the density's, then the Mach
+    /// correction's), with their Jacobian if `jacobian`.
+    fn prior_residuals(
+        &self,
+        p: &ModelParams,
+        cols: &[usize],
+        scales: &[f64],
+        jacobian: bool,
+    ) -> Vec<(DVector<f64>, Option<DMatrix<f64>>)> {
+        let density = self
+            .density_prior
+            .as_ref()
+            .map(|prior| prior.residuals(p, cols, scales, jacobian));
+        let mach = self
+            .mach_prior
+            .as_ref()
+            .map(|prior| prior.residuals(p, cols, scales, jacobian));
+        density.into_iter().chain(mach).collect()
+    }
+
+    /// Each block of [`OBSERVATION_BLOCK`] observations' rows ([`Block`]) made and
+    /// handed to `then` in parallel (rayon), the results in the blocks' order.
+    fn blocks<T: Send>(
+        &self,
+        run: &ModelRun,
+        obs: &[Observation],
+        sigma: &[Sigma],
+        cols: &[usize],
+        scales: &[f64],
+        then: impl Fn(usize, Block) -> T + Sync,
+    ) -> Vec<T> {
+        use rayon::prelude::*;
+        obs.par_chunks(OBSERVATION_BLOCK)
+            .zip(sigma.par_chunks(OBSERVATION_BLOCK))
+            .enumerate()
+            .map(|(b, (o, s))| then(b, self.block(run, o, s, cols, scales)))
+            .collect()
+    }
+
+    /// The whitened residual rows of `obs` and, if the run has sensitivities, their
+    /// Jacobian with respect to `cols` (scaled by `scales`).
+    fn block(
+        &self,
+        run: &ModelRun,
+        obs: &[Observation],
+        sigma: &[Sigma],
+        cols: &[usize],
+        scales: &[f64],
+    ) -> Block {
         let n = obs.len();
         let m = self.rows();
         let mut r = DVector::zeros(m * n);
         let with_j = run.n_cols > 0;
-        let mut jac = if with_j {
-            Some(DMatrix::zeros(m * n, cols.len()))
-        } else {
-            None
-        };
+        let mut jac = with_j.then(|| DMatrix::zeros(m * n, cols.len()));
         let mut buf = vec![0.0; run.dim()];
         let mut hint = 0;
         for (i, o) in obs.iter().enumerate() {
@@ -616,6 +784,24 @@ impl FitModel {
                 }
             }
         }
-        (r, jac)
+        Block { r, j: jac }
     }
+}
+
+/// Fewest sensitivity columns whose integration is split in two parts on two
+/// cores ([`FitModel::integrate`]): below it the state's share, integrated by
+/// both, outweighs the half of the columns each is spared.
+pub const SPLIT_COLUMNS: usize = 12;
+
+/// Observations per block of the residuals' and normal equations' assembly: small
+/// enough that a block's Jacobian (3 or 4 rows each, by the free columns) stays in
+/// the cache and the blocks spread over the cores, large enough that a block's
+/// work dwarfs its scheduling. The blocks are fixed by the track alone, never by
+/// the threads, so that the sums are the same on any number of cores.
+pub const OBSERVATION_BLOCK: usize = 256;
+
+/// One block of observations' whitened rows and their Jacobian.
+struct Block {
+    r: DVector<f64>,
+    j: Option<DMatrix<f64>>,
 }

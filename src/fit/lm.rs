@@ -12,21 +12,46 @@ use argmin::core::{
 };
 use nalgebra::{DMatrix, DVector};
 
-/// What the solver needs of a problem: residuals r(x), optionally with their Jacobian
-/// in the same evaluation, and bounds on x.
+/// What the solver needs of a problem: residuals r(x) alone (a trial point), the
+/// normal equations at a point it accepts, and bounds on x.
+///
+/// The solver never holds the Jacobian itself: of J it needs only JᵀJ and Jᵀr,
+/// which a problem may assemble block by block without ever storing J (the fit's
+/// tracks have tens of thousands of rows, `FitModel::normal_equations`), and a trial
+/// that the cost rejects needs no partials at all.
 pub trait LeastSquares {
-    /// r(x) and, if `jacobian`, ∂r/∂x. An `Err` (e.g. an integration that failed)
-    /// rejects the trial point.
-    fn evaluate(
-        &self,
-        x: &DVector<f64>,
-        jacobian: bool,
-    ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), Error>;
+    /// r(x). An `Err` (e.g. an integration that failed) rejects the trial point.
+    fn residuals(&self, x: &DVector<f64>) -> Result<DVector<f64>, Error>;
+    /// r(x) with JᵀJ and Jᵀr at x, J = ∂r/∂x.
+    fn normal_equations(&self, x: &DVector<f64>) -> Result<NormalEquations, Error>;
     /// Lower and upper bounds of each component.
     fn bounds(&self) -> (DVector<f64>, DVector<f64>);
 }
 
-/// The iteration state the solver runs on.
+/// The residuals at a point and the normal equations of their Jacobian J there.
+#[derive(Clone, Debug)]
+pub struct NormalEquations {
+    /// r(x).
+    pub r: DVector<f64>,
+    /// JᵀJ.
+    pub jtj: DMatrix<f64>,
+    /// Jᵀr (the gradient of ½ rᵀr).
+    pub g: DVector<f64>,
+}
+
+impl NormalEquations {
+    /// Those of an explicit Jacobian `j` at residuals `r`.
+    pub fn of(r: DVector<f64>, j: &DMatrix<f64>) -> Self {
+        NormalEquations {
+            jtj: gram(j),
+            g: j.tr_mul(&r),
+            r,
+        }
+    }
+}
+
+/// The iteration state the solver runs on (its Jacobian slot unused: the solver
+/// keeps the normal equations instead).
 pub type LmState = IterState<DVector<f64>, DVector<f64>, DMatrix<f64>, (), DVector<f64>, f64>;
 
 /// One iteration, for logs.
@@ -68,6 +93,9 @@ pub struct LevenbergMarquardt {
     misfit: bool,
     /// JᵀJ and Jᵀr at the current point, computed when it was accepted.
     normal: Option<(DMatrix<f64>, DVector<f64>)>,
+    /// Trial points evaluated (residuals alone) and points accepted (the normal
+    /// equations), the start included.
+    pub evaluations: (usize, usize),
     /// Components that a bound stopped during the run.
     pub at_bound: Vec<bool>,
     /// History.
@@ -86,6 +114,7 @@ impl Default for LevenbergMarquardt {
             misfit_cost: None,
             misfit: false,
             normal: None,
+            evaluations: (0, 0),
             at_bound: Vec::new(),
             history: Vec::new(),
         }
@@ -97,12 +126,23 @@ const MAX_TRIALS: usize = 25;
 /// Iterations a run whose cost stays above `misfit_cost` is given.
 pub const MISFIT_ITERATIONS: u64 = 8;
 
-/// JᵀJ of a tall Jacobian through a transposed copy and the blocked matrix product
-/// (matrixmultiply's kernels), several times faster than `tr_mul`'s dot products
-/// on the thousands of rows of a track.
+/// JᵀJ of a tall Jacobian by the blocked matrix product (matrixmultiply's kernels,
+/// several times faster than `tr_mul`'s dot products on the thousands of rows of a
+/// track), Jᵀ read in place as a view with swapped strides (no transposed copy).
 pub fn gram(j: &DMatrix<f64>) -> DMatrix<f64> {
-    let jt = j.transpose();
-    &jt * j
+    let mut out = DMatrix::zeros(j.ncols(), j.ncols());
+    add_gram(&mut out, j);
+    out
+}
+
+/// `out += JᵀJ` ([`gram`]).
+pub fn add_gram(out: &mut DMatrix<f64>, j: &DMatrix<f64>) {
+    let (rows, cols) = j.shape();
+    if rows == 0 || cols == 0 {
+        return;
+    }
+    let jt = nalgebra::DMatrixView::from_slice_with_strides(j.as_slice(), cols, rows, rows, 1);
+    out.gemm(1.0, &jt, j, 1.0);
 }
 
 /// Components held by a bound: at it, with the descent direction −g pointing out.
@@ -164,21 +204,21 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
             .get_param()
             .cloned()
             .ok_or_else(|| Error::msg("Levenberg-Marquardt needs an initial parameter vector"))?;
-        let (r, j) = problem.problem("evaluate_with_jacobian", |p| p.evaluate(&x, true))?;
-        let j = j.ok_or_else(|| Error::msg("the problem returned no Jacobian"))?;
+        let NormalEquations { r, jtj, g } =
+            problem.problem("normal_equations", |p| p.normal_equations(&x))?;
+        self.evaluations = (0, 1);
         self.lambda = 1e-3;
         self.at_bound = vec![false; x.len()];
         let cost = 0.5 * r.norm_squared();
         // A cost that is not finite at the start (residuals that overflow: absurd
         // sigmas or measurements) cannot be lowered by any step: every trial would
         // be rejected, 25 integrations per iteration, for nothing.
-        if !(cost.is_finite() && j.iter().all(|v| v.is_finite())) {
+        if !(cost.is_finite() && jtj.iter().chain(g.iter()).all(|v| v.is_finite())) {
             return Err(Error::msg(format!(
                 "the cost at the starting point is not finite ({cost}): residuals or partials overflow (sigmas far too small, or measurements no flight can make)"
             )));
         }
         let (lo, hi) = problem.problem("bounds", |p| Ok(p.bounds()))?;
-        let (jtj, g) = (gram(&j), j.tr_mul(&r));
         let active = active_set(&x, &g, &lo, &hi);
         self.converged = gauss_newton_decrease(&jtj, &g, &active)
             <= (self.cost_tol * cost).max(self.decrease_tol);
@@ -191,7 +231,7 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
             trials: 1,
             x: x.as_slice().to_vec(),
         });
-        Ok((state.param(x).cost(cost).jacobian(j).residuals(r), None))
+        Ok((state.param(x).cost(cost).residuals(r), None))
     }
 
     fn next_iter(
@@ -202,9 +242,6 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
         let x = state
             .take_param()
             .ok_or_else(|| Error::msg("no parameter in state"))?;
-        let j = state
-            .take_jacobian()
-            .ok_or_else(|| Error::msg("no Jacobian in state"))?;
         let r = state
             .take_residuals()
             .ok_or_else(|| Error::msg("no residuals in state"))?;
@@ -213,7 +250,7 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
         let (jtj, g) = self
             .normal
             .take()
-            .unwrap_or_else(|| (gram(&j), j.tr_mul(&r)));
+            .ok_or_else(|| Error::msg("no normal equations at the current point"))?;
         let (lo, hi) = problem.problem("bounds", |p| Ok(p.bounds()))?;
         // Projected step: components a bound holds do not move; the others solve the
         // damped normal equations among themselves.
@@ -243,22 +280,33 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
             }
             let step = &xn - &x;
             let predicted = -(step.dot(&g) + 0.5 * step.dot(&(&jtj * &step)));
-            let eval = problem.problem("evaluate_with_jacobian", |p| p.evaluate(&xn, true));
-            let (rn, jn) = match eval {
-                Ok((rn, Some(jn))) if rn.iter().all(|v| v.is_finite()) => (rn, jn),
-                _ => {
-                    self.lambda *= self.nu;
-                    self.nu *= 2.0;
-                    continue;
-                }
+            // The trial's residuals alone: its partials are wanted only if the
+            // cost accepts it (a rejected trial costs the state's integration,
+            // not the sensitivities').
+            self.evaluations.0 += 1;
+            let trial_r = problem.problem("residuals", |p| p.residuals(&xn));
+            let cost_n = match trial_r {
+                Ok(rn) if rn.iter().all(|v| v.is_finite()) => 0.5 * rn.norm_squared(),
+                _ => f64::INFINITY,
             };
-            let cost_n = 0.5 * rn.norm_squared();
             let rho = (cost - cost_n) / predicted.max(f64::MIN_POSITIVE);
-            if cost_n < cost && rho > 1e-4 {
+            let accepted = cost_n < cost && rho > 1e-4;
+            let normal = accepted
+                .then(|| {
+                    self.evaluations.1 += 1;
+                    problem.problem("normal_equations", |p| p.normal_equations(&xn))
+                })
+                .and_then(Result::ok)
+                .filter(|n| n.jtj.iter().chain(n.g.iter()).all(|v| v.is_finite()));
+            if let Some(NormalEquations {
+                r: rn,
+                jtj: jtj_n,
+                g: g_n,
+            }) = normal
+            {
                 self.lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
                 self.nu = 2.0;
                 let step_inf = step.amax();
-                let (jtj_n, g_n) = (gram(&jn), jn.tr_mul(&rn));
                 let active_n = active_set(&xn, &g_n, &lo, &hi);
                 self.converged = gauss_newton_decrease(&jtj_n, &g_n, &active_n)
                     <= (self.cost_tol * cost_n).max(self.decrease_tol);
@@ -272,10 +320,7 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
                     trials: trial,
                     x: xn.as_slice().to_vec(),
                 });
-                return Ok((
-                    state.param(xn).cost(cost_n).jacobian(jn).residuals(rn),
-                    None,
-                ));
+                return Ok((state.param(xn).cost(cost_n).residuals(rn), None));
             }
             self.lambda *= self.nu;
             self.nu *= 2.0;
@@ -296,7 +341,7 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
             x: x.as_slice().to_vec(),
         });
         self.normal = Some((jtj, g));
-        Ok((state.param(x).cost(cost).jacobian(j).residuals(r), None))
+        Ok((state.param(x).cost(cost).residuals(r), None))
     }
 
     fn terminate(&mut self, state: &LmState) -> TerminationStatus {
@@ -330,14 +375,15 @@ mod tests {
     /// Rosenbrock as least squares: r = (10 (y - x²), 1 - x).
     struct Rosen;
     impl LeastSquares for Rosen {
-        fn evaluate(
-            &self,
-            x: &DVector<f64>,
-            jac: bool,
-        ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), Error> {
-            let r = DVector::from_vec(vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]]);
-            let j = jac.then(|| DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]));
-            Ok((r, j))
+        fn residuals(&self, x: &DVector<f64>) -> Result<DVector<f64>, Error> {
+            Ok(DVector::from_vec(vec![
+                10.0 * (x[1] - x[0] * x[0]),
+                1.0 - x[0],
+            ]))
+        }
+        fn normal_equations(&self, x: &DVector<f64>) -> Result<NormalEquations, Error> {
+            let j = DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]);
+            Ok(NormalEquations::of(self.residuals(x)?, &j))
         }
         fn bounds(&self) -> (DVector<f64>, DVector<f64>) {
             (
@@ -345,6 +391,13 @@ mod tests {
                 DVector::from_element(2, 10.0),
             )
         }
+    }
+
+    #[test]
+    fn gram_is_the_transpose_product() {
+        let j = DMatrix::from_fn(37, 9, |i, k| ((i * 7 + k * 3) % 11) as f64 - 5.0 + 0.1 * k as f64);
+        let d = gram(&j) - j.transpose() * &j;
+        assert!(d.amax() < 1e-12, "{d}");
     }
 
     #[test]

@@ -10,7 +10,7 @@ use argmin::core::{Executor, State, TerminationReason};
 use nalgebra::{DMatrix, DVector};
 
 use super::evaluate::{FitModel, ModelRun, Sigma};
-use super::lm::{IterationRecord, LeastSquares, LevenbergMarquardt};
+use super::lm::{IterationRecord, LeastSquares, LevenbergMarquardt, NormalEquations};
 use super::observer::{ArgminObserver, FitObserver, SolverLogEntry};
 use super::options::{FitOptions, Fixed};
 use super::params::{bounds, scale, Column, ModelParams};
@@ -64,7 +64,8 @@ pub(crate) struct WindowFit {
     pub termination: String,
     /// Iterations.
     pub iterations: u64,
-    /// Model evaluations with Jacobian (trial points).
+    /// Model runs: the trial points (residuals alone) and the points accepted
+    /// (with their sensitivities), the start among them.
     pub evaluations: u64,
     /// The run's iterations.
     pub history: Vec<IterationRecord>,
@@ -165,13 +166,10 @@ struct WindowProblem<'a> {
     lo: DVector<f64>,
     hi: DVector<f64>,
     t_end_s: f64,
-    /// The last evaluation with sensitivities: the accepted point's run, which the
-    /// scan and the covariance need, is then not integrated a second time.
-    last: RefCell<Option<Evaluated>>,
+    /// The last point accepted and its run with sensitivities: the run the scan and
+    /// the covariance need is then not integrated a second time.
+    last: RefCell<Option<(DVector<f64>, ModelRun)>>,
 }
-
-/// A point, its run and its whitened residuals and Jacobian.
-type Evaluated = (DVector<f64>, ModelRun, DVector<f64>, DMatrix<f64>);
 
 impl WindowProblem<'_> {
     fn params(&self, x: &DVector<f64>) -> ModelParams {
@@ -184,14 +182,22 @@ impl WindowProblem<'_> {
 }
 
 impl LeastSquares for WindowProblem<'_> {
-    fn evaluate(
+    fn residuals(&self, x: &DVector<f64>) -> Result<DVector<f64>, argmin::core::Error> {
+        let p = self.params(x);
+        let run = self.model.integrate(&p, self.t_end_s, false)?;
+        let (r, _) = self
+            .model
+            .residuals_with_prior(&run, &p, self.obs, self.sigma, &[], &[]);
+        Ok(r)
+    }
+
+    fn normal_equations(
         &self,
         x: &DVector<f64>,
-        jacobian: bool,
-    ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), argmin::core::Error> {
+    ) -> Result<NormalEquations, argmin::core::Error> {
         let p = self.params(x);
-        let run = self.model.integrate(&p, self.t_end_s, jacobian)?;
-        let (r, j) = self.model.residuals_with_prior(
+        let run = self.model.integrate(&p, self.t_end_s, true)?;
+        let normal = self.model.normal_equations(
             &run,
             &p,
             self.obs,
@@ -199,10 +205,8 @@ impl LeastSquares for WindowProblem<'_> {
             &self.free,
             &self.scales,
         );
-        if let Some(jm) = &j {
-            *self.last.borrow_mut() = Some((x.clone(), run, r.clone(), jm.clone()));
-        }
-        Ok((r, j))
+        *self.last.borrow_mut() = Some((x.clone(), run));
+        Ok(normal)
     }
 
     fn bounds(&self) -> (DVector<f64>, DVector<f64>) {
@@ -377,12 +381,7 @@ impl Solver<'_> {
             .or(res.state.get_param())
             .cloned()
             .unwrap_or_else(|| DVector::zeros(free.len()));
-        let evaluations = res
-            .problem
-            .counts
-            .get("evaluate_with_jacobian")
-            .copied()
-            .unwrap_or(0);
+        let evaluations = (res.solver.evaluations.0 + res.solver.evaluations.1) as u64;
         let problem = res.problem.problem.as_ref().expect("problem returned");
         let params = problem.params(&x);
         let at_bound = res
@@ -412,17 +411,15 @@ impl Solver<'_> {
                 }
             })
             .collect();
-        let (run, r, jac) = match problem.last.borrow_mut().take() {
-            Some((xl, run, r, jac)) if xl == x => (run, r, Some(jac)),
-            _ => {
-                let run = model.integrate(&params, t_end_s, true).map_err(|e| {
-                    Error::Fit(format!("the fitted model cannot be integrated: {e}"))
-                })?;
-                let (r, jac) =
-                    model.residuals_with_prior(&run, &params, obs, sigma, &free, &scales);
-                (run, r, jac)
-            }
+        let run = match problem.last.borrow_mut().take() {
+            Some((xl, run)) if xl == x => run,
+            _ => model.integrate(&params, t_end_s, true).map_err(|e| {
+                Error::Fit(format!("the fitted model cannot be integrated: {e}"))
+            })?,
         };
+        // The solution's Jacobian itself, once (the solver needed only its normal
+        // equations): the scan, the covariance and the rank read it.
+        let (r, jac) = model.residuals_with_prior(&run, &params, obs, sigma, &free, &scales);
         Ok(WindowFit {
             params,
             free,

@@ -273,7 +273,8 @@ impl DenseOutput {
         hi: usize,
     ) {
         let m = out.len().min(self.dim);
-        self.eval_at_bases(t, hint, out, lo, hi, (0..m).step_by(period.max(1)));
+        let bases = (0..m).step_by(period.max(1));
+        self.eval_at_bases(t, hint, out, lo, hi, bases.map(|b| (b, b)));
     }
 
     /// As [`DenseOutput::eval_strided`], but only in the blocks of `period`
@@ -291,12 +292,30 @@ impl DenseOutput {
         blocks: &[usize],
     ) {
         let bases = std::iter::once(0).chain(blocks.iter().map(|&b| (b + 1) * period));
+        self.eval_at_bases(t, hint, out, lo, hi, bases.map(|b| (b, b)));
+    }
+
+    /// Components `src + lo .. src + hi` written to `out[dst + lo .. dst + hi]`
+    /// for each `(src, dst)` of `bases`: a dense output that holds a part of a
+    /// system's blocks (`fit::evaluate`'s column parts) evaluated into the whole
+    /// system's layout.
+    pub fn eval_moved(
+        &self,
+        t: f64,
+        hint: &mut usize,
+        out: &mut [f64],
+        lo: usize,
+        hi: usize,
+        bases: impl Iterator<Item = (usize, usize)>,
+    ) {
         self.eval_at_bases(t, hint, out, lo, hi, bases);
     }
 
-    /// Components `base + lo .. base + hi` for each of `bases` (those below the
-    /// system size and `out`'s length), the others of `out` left as they are: the
-    /// one loop behind [`DenseOutput::eval_strided`] and [`DenseOutput::eval_blocks`].
+    /// Components `src + lo .. src + hi` (those below the system size) into
+    /// `out[dst + lo ..]` (those within it) for each `(src, dst)` of `bases`, the
+    /// others of `out` left as they are: the one loop behind
+    /// [`DenseOutput::eval_strided`], [`DenseOutput::eval_blocks`] and
+    /// [`DenseOutput::eval_moved`].
     fn eval_at_bases(
         &self,
         t: f64,
@@ -304,15 +323,15 @@ impl DenseOutput {
         out: &mut [f64],
         lo: usize,
         hi: usize,
-        bases: impl Iterator<Item = usize>,
+        bases: impl Iterator<Item = (usize, usize)>,
     ) {
         let (i, th, th1) = self.locate(t, hint);
         let n = self.dim;
         let c = &self.coeffs[i * NCOEF * n..(i + 1) * NCOEF * n];
-        let m = out.len().min(n);
-        for base in bases {
-            for j in base + lo..(base + hi).min(m) {
-                out[j] = contd5(
+        for (src, dst) in bases {
+            let end = (src + hi).min(n).min((out.len() + src).saturating_sub(dst));
+            for j in src + lo..end {
+                out[j - src + dst] = contd5(
                     [c[j], c[n + j], c[2 * n + j], c[3 * n + j], c[4 * n + j]],
                     th,
                     th1,

@@ -14,6 +14,8 @@
 //! Layout of the augmented state: the six states, then one six-vector per parameter
 //! column, `y[6 + 6 c + i] = ∂x_i / ∂θ_c`.
 
+use std::ops::Range;
+
 use super::bspline::Basis;
 use super::roll::Roll;
 use super::{dynamics::EntryDynamics, Aero, Earth, HeadingRate, Vehicle};
@@ -42,6 +44,9 @@ pub struct VariationalDynamics {
     cos_bank: f64,
     sin_bank: f64,
     n_params: usize,
+    /// The columns whose sensitivities this system carries (all `0..n_params`,
+    /// or a part of them: [`VariationalDynamics::carrying`]), slot `c - start`.
+    carried: Range<usize>,
     ld_col: usize,
     ln_cd_col: usize,
     /// The lateral L/D's column (`usize::MAX`: the bank not fitted).
@@ -149,6 +154,7 @@ impl VariationalDynamics {
             cos_bank,
             sin_bank,
             n_params,
+            carried: 0..n_params,
             ld_col,
             ln_cd_col,
             lat_col,
@@ -157,6 +163,28 @@ impl VariationalDynamics {
             cl: aero.cl,
             roll: None,
         }
+    }
+
+    /// This system carrying the sensitivities of the columns `carried` only (a
+    /// range within `0..n_params`), column c in slot c − `carried.start`: the
+    /// columns' sensitivities are independent of each other given the state, and
+    /// the step control reads the state alone, so parts of the columns integrated
+    /// apart take the same steps and give the same numbers as all of them at once
+    /// (`fit::evaluate` integrates two parts on two cores).
+    pub fn carrying(mut self, carried: Range<usize>) -> Self {
+        assert!(
+            carried.end <= self.n_params,
+            "columns {carried:?} beyond the {} parameters",
+            self.n_params
+        );
+        self.carried = carried;
+        self
+    }
+
+    /// The slot of column `c` among the carried ones, if carried.
+    #[inline]
+    fn slot(&self, c: usize) -> Option<usize> {
+        self.carried.contains(&c).then(|| c - self.carried.start)
     }
 
     /// This system during a roll (`RollTerms`): the bank that of the roll at the
@@ -344,7 +372,7 @@ impl VariationalDynamics {
 
 impl OdeSystem for VariationalDynamics {
     fn dim(&self) -> usize {
-        CORE_DIM * (1 + self.n_params)
+        CORE_DIM * (1 + self.carried.len())
     }
 
     fn error_dim(&self) -> usize {
@@ -358,9 +386,9 @@ impl OdeSystem for VariationalDynamics {
         let rolling = self.roll.is_some();
         d[..CORE_DIM].copy_from_slice(&lin.f);
         let a = &lin.a;
-        for c in 0..self.n_params {
-            let s = &y[CORE_DIM * (c + 1)..CORE_DIM * (c + 2)];
-            let ds = &mut d[CORE_DIM * (c + 1)..CORE_DIM * (c + 2)];
+        for (slot, c) in self.carried.clone().enumerate() {
+            let s = &y[CORE_DIM * (slot + 1)..CORE_DIM * (slot + 2)];
+            let ds = &mut d[CORE_DIM * (slot + 1)..CORE_DIM * (slot + 2)];
             // A sensitivity still exactly zero (a segment, switch or density knot
             // the flight has not reached yet) has A s = 0: exact, and most of the
             // columns for most of a flight.
@@ -402,10 +430,13 @@ impl OdeSystem for VariationalDynamics {
             let (bv, bh) = (w * lin.b_lift_components[0], w * lin.b_lift_components[1]);
             let lambda = roll.lift_to_drag;
             for rc in &roll.columns {
+                let Some(slot) = self.slot(rc.col) else {
+                    continue;
+                };
                 let d_bank = rc.d_bank + rc.d_bank_per_s * t;
                 let dv = rc.d_lift * cb - lambda * sb * d_bank;
                 let dh = rc.d_lift * sb + lambda * cb * d_bank;
-                let ds = &mut d[CORE_DIM * (rc.col + 1)..CORE_DIM * (rc.col + 2)];
+                let ds = &mut d[CORE_DIM * (slot + 1)..CORE_DIM * (slot + 2)];
                 ds[idx::GAMMA] += bv * dv;
                 ds[idx::PSI] += bh * dh;
             }
@@ -418,8 +449,10 @@ impl OdeSystem for VariationalDynamics {
                 if k < 0 || k as usize >= n_density || w == 0.0 {
                     continue;
                 }
-                let c = self.density_col + k as usize;
-                let ds = &mut d[CORE_DIM * (c + 1)..CORE_DIM * (c + 2)];
+                let Some(slot) = self.slot(self.density_col + k as usize) else {
+                    continue;
+                };
+                let ds = &mut d[CORE_DIM * (slot + 1)..CORE_DIM * (slot + 2)];
                 for (d, b) in ds.iter_mut().zip(&lin.b_ln_rho) {
                     *d += w * b;
                 }
@@ -441,7 +474,10 @@ impl OdeSystem for VariationalDynamics {
                         (self.mach_col + k, &lin.b_ln_rho),
                         (self.mach_col + n + k, &lin.b_lift),
                     ] {
-                        let ds = &mut d[CORE_DIM * (col + 1)..CORE_DIM * (col + 2)];
+                        let Some(slot) = self.slot(col) else {
+                            continue;
+                        };
+                        let ds = &mut d[CORE_DIM * (slot + 1)..CORE_DIM * (slot + 2)];
                         for (d, b) in ds.iter_mut().zip(b) {
                             *d += w * b;
                         }
