@@ -1029,6 +1029,13 @@ impl<'a> Detector<'a> {
             } else {
                 Vec::new()
             };
+            log::debug!(
+                "  scan: {:?}",
+                candidates
+                    .iter()
+                    .map(|c| (c.scan.t_s, c.scan.f_ratio))
+                    .collect::<Vec<_>>()
+            );
             match self.try_candidates(n_w, &current, &candidates, hold, free_alt)? {
                 Trial::Accepted(k, detection, refit) => {
                     *free_alt = None;

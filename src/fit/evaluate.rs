@@ -286,43 +286,45 @@ impl ModelRun {
         self.dense.eval_with_hint(t_s, hint, buf);
     }
 
-    /// Components `lo..hi` of the sensitivity of each column of `cols` that a
-    /// part holds, into the whole run's layout of `buf`.
-    fn eval_parts<'c>(
-        &self,
-        t_s: f64,
-        hint: &mut usize,
-        buf: &mut [f64],
-        (lo, hi): (usize, usize),
-        cols: impl Iterator<Item = usize> + Clone + 'c,
-    ) {
-        for (start, dense) in &self.parts {
+    /// The dense outputs with the first column each holds: the state's with
+    /// columns `0..`, then the other parts.
+    fn dense_parts(&self) -> impl Iterator<Item = (usize, &DenseOutput)> {
+        std::iter::once((0, &self.dense)).chain(self.parts.iter().map(|(s, d)| (*s, d)))
+    }
+
+    /// The sensitivities of the columns `cols` (ascending) into `buf`'s blocks,
+    /// each from the part that holds it, in runs of consecutive columns.
+    fn eval_columns(&self, t_s: f64, hint: &mut usize, buf: &mut [f64], cols: &[usize]) {
+        for (start, dense) in self.dense_parts() {
             let end = start + dense.dim() / CORE_DIM - 1;
-            let bases = cols
-                .clone()
-                .filter(|c| (*start..end).contains(c))
-                .map(|c| (CORE_DIM * (1 + c - start), CORE_DIM * (1 + c)));
-            dense.eval_moved(t_s, hint, buf, lo, hi, bases);
+            let spans = column_runs(cols, start..end).map(|(first, count)| {
+                (
+                    CORE_DIM * (1 + first - start),
+                    CORE_DIM * (1 + first),
+                    CORE_DIM * count,
+                )
+            });
+            dense.eval_spans(t_s, hint, buf, spans);
         }
     }
 
     /// As [`ModelRun::eval`], but only the altitude, latitude and longitude of the
-    /// state and of every sensitivity (what a position observation needs); the
-    /// other components of `buf` are left as they are.
+    /// state (what a position observation needs) of a run without sensitivities;
+    /// the other components of `buf` are left as they are. (With sensitivities,
+    /// [`ModelRun::eval`].)
     pub fn eval_position_components(&self, t_s: f64, hint: &mut usize, buf: &mut [f64]) {
         const _: () = assert!(idx::H + 1 == idx::LAT && idx::LAT + 1 == idx::LON);
-        if self.differences.is_empty() {
+        if self.differences.is_empty() && self.n_cols == 0 {
             self.dense
                 .eval_strided(t_s, hint, buf, CORE_DIM, idx::H, idx::LON + 1);
-            self.eval_parts(t_s, hint, buf, (idx::H, idx::LON + 1), 0..self.n_cols);
         } else {
             self.eval(t_s, hint, buf);
         }
     }
 
-    /// As [`ModelRun::eval_position_components`], for the state and the
-    /// sensitivities of the columns `cols` only (the others of `buf` are left as
-    /// they are): a run that holds the air or some switches needs fewer.
+    /// The state and the sensitivities of the columns `cols` (ascending) only, the
+    /// others of `buf` left as they are: a run that holds the air or some
+    /// switches needs fewer.
     pub fn eval_position_columns(
         &self,
         t_s: f64,
@@ -331,12 +333,9 @@ impl ModelRun {
         cols: &[usize],
     ) {
         if self.differences.is_empty() && self.n_cols > 0 {
-            // The first part's columns (those beyond its size are skipped), then
-            // the others'.
             self.dense
-                .eval_blocks(t_s, hint, buf, CORE_DIM, idx::H, idx::LON + 1, cols);
-            let cols = cols.iter().copied();
-            self.eval_parts(t_s, hint, buf, (idx::H, idx::LON + 1), cols);
+                .eval_spans(t_s, hint, buf, std::iter::once((0, 0, CORE_DIM)));
+            self.eval_columns(t_s, hint, buf, cols);
         } else {
             self.eval_position_components(t_s, hint, buf);
         }
@@ -347,7 +346,11 @@ impl ModelRun {
     pub fn eval(&self, t_s: f64, hint: &mut usize, buf: &mut [f64]) {
         if self.differences.is_empty() {
             self.dense.eval_with_hint(t_s, hint, buf);
-            self.eval_parts(t_s, hint, buf, (0, CORE_DIM), 0..self.n_cols);
+            for (start, dense) in &self.parts {
+                let len = dense.dim() - CORE_DIM;
+                let span = (CORE_DIM, CORE_DIM * (1 + start), len);
+                dense.eval_spans(t_s, hint, buf, std::iter::once(span));
+            }
             return;
         }
         self.dense.eval_with_hint(t_s, hint, &mut buf[..CORE_DIM]);
@@ -360,6 +363,25 @@ impl ModelRun {
             }
         }
     }
+}
+
+/// The runs of consecutive columns of `cols` (ascending) within `range`: (first,
+/// count).
+fn column_runs(cols: &[usize], range: Range<usize>) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let mut i = 0;
+    std::iter::from_fn(move || {
+        while i < cols.len() && !range.contains(&cols[i]) {
+            i += 1;
+        }
+        let first = *cols.get(i)?;
+        let mut count = 1;
+        i += 1;
+        while i < cols.len() && cols[i] == first + count && range.contains(&cols[i]) {
+            count += 1;
+            i += 1;
+        }
+        Some((first, count))
+    })
 }
 
 /// Most residual rows one observation gives: range, azimuth, elevation, range rate
@@ -477,8 +499,8 @@ impl FitModel {
         weighted_rows(sigma, self.rows()) + self.prior_rows()
     }
 
-    /// [`FitModel::residuals`] with the prior's pseudo-observations of `p`'s
-    /// density coefficients appended (rows and Jacobian).
+    /// [`FitModel::residuals`] with the priors' pseudo-observations of `p`'s
+    /// correction coefficients appended (rows and Jacobian).
     pub fn residuals_with_prior(
         &self,
         run: &ModelRun,
@@ -488,19 +510,8 @@ impl FitModel {
         cols: &[usize],
         scales: &[f64],
     ) -> (DVector<f64>, Option<DMatrix<f64>>) {
-        let (mut r, mut j) = self.residuals(run, obs, sigma, cols, scales);
-        let want = j.is_some();
-        for (rp, jp) in self.prior_residuals(p, cols, scales, want) {
-            let n = r.len();
-            r = DVector::from_iterator(n + rp.len(), r.iter().chain(rp.iter()).copied());
-            j = j.zip(jp).map(|(j, jp)| {
-                let mut out = DMatrix::zeros(n + jp.nrows(), j.ncols());
-                out.rows_mut(0, n).copy_from(&j);
-                out.rows_mut(n, jp.nrows()).copy_from(&jp);
-                out
-            });
-        }
-        (r, j)
+        let (r, jt) = self.whitened(run, Some(p), obs, sigma, cols, scales);
+        (r, jt.map(|jt| jt.transpose()))
     }
 
     /// Integrates the model of `p` from `p.t0_s` to `t_end_s`, with sensitivities
@@ -616,8 +627,7 @@ impl FitModel {
     /// Whitened residuals (model − observed)/sigma, `rows()` rows per
     /// observation, and if the run has sensitivities, the whitened Jacobian with
     /// respect to the columns `cols`, each multiplied by `scales` (normalized
-    /// units). The observations' blocks are evaluated in parallel
-    /// ([`OBSERVATION_BLOCK`]), each into its own rows.
+    /// units).
     pub fn residuals(
         &self,
         run: &ModelRun,
@@ -626,27 +636,14 @@ impl FitModel {
         cols: &[usize],
         scales: &[f64],
     ) -> (DVector<f64>, Option<DMatrix<f64>>) {
-        let m = self.rows();
-        let with_j = run.n_cols > 0;
-        let blocks = self.blocks(run, obs, sigma, cols, scales, |_, block| block);
-        let mut r = DVector::zeros(m * obs.len());
-        let mut jac = with_j.then(|| DMatrix::zeros(m * obs.len(), cols.len()));
-        for (b, block) in blocks.into_iter().enumerate() {
-            let row = b * OBSERVATION_BLOCK * m;
-            r.rows_mut(row, block.r.len()).copy_from(&block.r);
-            if let (Some(j), Some(jb)) = (jac.as_mut(), block.j.as_ref()) {
-                j.rows_mut(row, jb.nrows()).copy_from(jb);
-            }
-        }
-        (r, jac)
+        let (r, jt) = self.whitened(run, None, obs, sigma, cols, scales);
+        (r, jt.map(|jt| jt.transpose()))
     }
 
     /// The whitened residuals with the priors' pseudo-observations
     /// ([`FitModel::residuals_with_prior`]) and the normal equations JᵀJ, Jᵀr of
-    /// their Jacobian with respect to `cols`, assembled block by block of
-    /// observations in parallel without the Jacobian ever being stored whole: a
-    /// block's rows, then its JᵀJ and Jᵀr (matrixmultiply), summed in the blocks'
-    /// order, whatever the number of threads (the same sums on one core or many).
+    /// their Jacobian with respect to `cols` ([`normal_of`]); Jᵀ itself too, which
+    /// the caller may keep (the window's solution needs its J).
     pub fn normal_equations(
         &self,
         run: &ModelRun,
@@ -655,33 +652,11 @@ impl FitModel {
         sigma: &[Sigma],
         cols: &[usize],
         scales: &[f64],
-    ) -> NormalEquations {
-        let n = cols.len();
-        let blocks = self.blocks(run, obs, sigma, cols, scales, |_, block| {
-            let j = block.j.as_ref().expect("a run with sensitivities");
-            let mut jtj = DMatrix::zeros(n, n);
-            super::lm::add_gram(&mut jtj, j);
-            let g = j.tr_mul(&block.r);
-            (block.r, jtj, g)
-        });
-        let m = self.rows();
-        let mut r = DVector::zeros(m * obs.len() + self.prior_rows());
-        let mut jtj = DMatrix::zeros(n, n);
-        let mut g = DVector::zeros(n);
-        for (b, (rb, jtj_b, g_b)) in blocks.into_iter().enumerate() {
-            r.rows_mut(b * OBSERVATION_BLOCK * m, rb.len()).copy_from(&rb);
-            jtj += jtj_b;
-            g += g_b;
-        }
-        let mut row = m * obs.len();
-        for (rp, jp) in self.prior_residuals(p, cols, scales, true) {
-            let jp = jp.expect("the prior's Jacobian was asked for");
-            r.rows_mut(row, rp.len()).copy_from(&rp);
-            row += rp.len();
-            super::lm::add_gram(&mut jtj, &jp);
-            g += jp.tr_mul(&rp);
-        }
-        NormalEquations { r, jtj, g }
+    ) -> (NormalEquations, DMatrix<f64>) {
+        let (r, jt) = self.whitened(run, Some(p), obs, sigma, cols, scales);
+        let jt = jt.expect("a run with sensitivities");
+        let (jtj, g) = normal_of(&jt, &r, self.rows() * OBSERVATION_BLOCK);
+        (NormalEquations { r, jtj, g }, jt)
     }
 
     /// The priors' pseudo-observations of `p` (the density's, then the Mach
@@ -704,46 +679,72 @@ impl FitModel {
         density.into_iter().chain(mach).collect()
     }
 
-    /// Each block of [`OBSERVATION_BLOCK`] observations' rows ([`Block`]) made and
-    /// handed to `then` in parallel (rayon), the results in the blocks' order.
-    fn blocks<T: Send>(
+    /// The whitened residuals of `obs` (then the priors' of `p`, if given) and,
+    /// if the run has sensitivities, the transposed Jacobian Jᵀ (columns × rows:
+    /// each row of J contiguous, so that the observations' blocks of
+    /// [`OBSERVATION_BLOCK`] fill their own rows in parallel, rayon).
+    fn whitened(
         &self,
         run: &ModelRun,
+        p: Option<&ModelParams>,
         obs: &[Observation],
         sigma: &[Sigma],
         cols: &[usize],
         scales: &[f64],
-        then: impl Fn(usize, Block) -> T + Sync,
-    ) -> Vec<T> {
+    ) -> (DVector<f64>, Option<DMatrix<f64>>) {
         use rayon::prelude::*;
-        obs.par_chunks(OBSERVATION_BLOCK)
+        let (m, n) = (self.rows(), cols.len());
+        let with_j = run.n_cols > 0;
+        let priors = p.map_or_else(Vec::new, |p| self.prior_residuals(p, cols, scales, with_j));
+        let obs_rows = m * obs.len();
+        let rows = obs_rows + priors.iter().map(|(r, _)| r.len()).sum::<usize>();
+        let mut r = DVector::zeros(rows);
+        let mut jt = with_j.then(|| DMatrix::zeros(n, rows));
+        let blocks = obs
+            .par_chunks(OBSERVATION_BLOCK)
             .zip(sigma.par_chunks(OBSERVATION_BLOCK))
-            .enumerate()
-            .map(|(b, (o, s))| then(b, self.block(run, o, s, cols, scales)))
-            .collect()
+            .zip(r.as_mut_slice()[..obs_rows].par_chunks_mut(m * OBSERVATION_BLOCK));
+        match jt.as_mut().filter(|_| n > 0) {
+            Some(jt) => blocks
+                .zip(jt.as_mut_slice()[..obs_rows * n].par_chunks_mut(m * OBSERVATION_BLOCK * n))
+                .for_each(|(((o, s), rb), jb)| self.fill(run, o, s, cols, scales, rb, Some(jb))),
+            None => blocks
+                .for_each(|((o, s), rb)| self.fill(run, o, s, cols, scales, rb, None)),
+        }
+        let mut row = obs_rows;
+        for (rp, jp) in priors {
+            r.rows_mut(row, rp.len()).copy_from(&rp);
+            if let (Some(jt), Some(jp)) = (jt.as_mut(), jp) {
+                jt.columns_mut(row, jp.nrows()).copy_from(&jp.transpose());
+            }
+            row += rp.len();
+        }
+        (r, jt)
     }
 
-    /// The whitened residual rows of `obs` and, if the run has sensitivities, their
-    /// Jacobian with respect to `cols` (scaled by `scales`).
-    fn block(
+    /// The whitened residual rows of `obs` into `r` and, if the run has
+    /// sensitivities and `jt` is given, their Jacobian with respect to `cols`
+    /// (scaled by `scales`) into `jt`, row `q` of J at `jt[q n .. (q + 1) n]`.
+    #[allow(clippy::too_many_arguments)]
+    fn fill(
         &self,
         run: &ModelRun,
         obs: &[Observation],
         sigma: &[Sigma],
         cols: &[usize],
         scales: &[f64],
-    ) -> Block {
-        let n = obs.len();
+        r: &mut [f64],
+        mut jt: Option<&mut [f64]>,
+    ) {
         let m = self.rows();
-        let mut r = DVector::zeros(m * n);
+        let n = cols.len();
         let with_j = run.n_cols > 0;
-        let mut jac = with_j.then(|| DMatrix::zeros(m * n, cols.len()));
         let mut buf = vec![0.0; run.dim()];
         let mut hint = 0;
         for (i, o) in obs.iter().enumerate() {
             if o.radar.is_none() {
                 // A position's rows read h, lat and lon of the state and of each
-                // sensitivity: half of every block of six.
+                // sensitivity.
                 if with_j {
                     run.eval_position_columns(o.t_s, &mut hint, &mut buf, cols);
                 } else {
@@ -759,12 +760,15 @@ impl FitModel {
                 for a in 0..3 {
                     r[m * i + a] = res[a] * w[a];
                 }
-                if let Some(j) = jac.as_mut() {
+                if let Some(jt) = jt.as_deref_mut() {
+                    let rows = &mut jt[m * i * n..(m * i + 3) * n];
+                    let (north, rest) = rows.split_at_mut(n);
+                    let (east, up) = rest.split_at_mut(n);
                     for (k, (&c, &s)) in cols.iter().zip(scales).enumerate() {
                         let sc = &buf[CORE_DIM * (1 + c)..CORE_DIM * (2 + c)];
-                        j[(m * i, k)] = d[0] * sc[idx::LAT] * w[0] * s;
-                        j[(m * i + 1, k)] = d[1] * sc[idx::LON] * w[1] * s;
-                        j[(m * i + 2, k)] = d[2] * sc[idx::H] * w[2] * s;
+                        north[k] = d[0] * sc[idx::LAT] * w[0] * s;
+                        east[k] = d[1] * sc[idx::LON] * w[1] * s;
+                        up[k] = d[2] * sc[idx::H] * w[2] * s;
                     }
                 }
                 continue;
@@ -773,19 +777,60 @@ impl FitModel {
             for a in 0..m {
                 r[m * i + a] = rows.res[a] * w[a];
             }
-            if let Some(j) = jac.as_mut() {
+            if let Some(jt) = jt.as_deref_mut() {
                 for (k, (&c, &s)) in cols.iter().zip(scales).enumerate() {
                     let sc = &buf[CORE_DIM * (1 + c)..CORE_DIM * (2 + c)];
                     for a in 0..m {
                         let h = &rows.h[a];
                         let dot: f64 = (0..CORE_DIM).map(|q| h[q] * sc[q]).sum();
-                        j[(m * i + a, k)] = dot * w[a] * s;
+                        jt[(m * i + a) * n + k] = dot * w[a] * s;
                     }
                 }
             }
         }
-        Block { r, j: jac }
     }
+}
+
+/// JᵀJ and Jᵀr from Jᵀ (columns × rows) by blocks of `chunk` rows of J in
+/// parallel (rayon), each block's products by matrixmultiply (Jᵀ_b J_b, J_b a view
+/// of Jᵀ_b's storage: no transposed copy) and summed in the blocks' order: the
+/// blocks are fixed by the rows, never by the threads, so the sums are the same
+/// on any number of cores. (The blocks' order of summation is not that of one
+/// product over all rows: the numbers differ from it in the last bits.)
+pub fn normal_of(
+    jt: &DMatrix<f64>,
+    r: &DVector<f64>,
+    chunk: usize,
+) -> (DMatrix<f64>, DVector<f64>) {
+    use rayon::prelude::*;
+    let (n, rows) = jt.shape();
+    let chunk = chunk.max(1);
+    let parts: Vec<(DMatrix<f64>, DVector<f64>)> = (0..rows.div_ceil(chunk))
+        .into_par_iter()
+        .map(|b| {
+            let (start, len) = (b * chunk, chunk.min(rows - b * chunk));
+            // Jᵀ_b (contiguous columns) times J_b (a strided view), never the other
+            // way round: nalgebra 0.34's product of matrices with a dimension of 5
+            // or less writes out of bounds when its left operand's columns are
+            // strided.
+            let block = jt.columns(start, len);
+            let j = nalgebra::DMatrixView::from_slice_with_strides(
+                &jt.as_slice()[start * n..(start + len) * n],
+                len,
+                n,
+                n,
+                1,
+            );
+            (block * j, block * r.rows(start, len))
+        })
+        .collect();
+    let mut jtj = DMatrix::zeros(n, n);
+    let mut g = DVector::zeros(n);
+    for (p, q) in parts {
+        jtj += p;
+        g += q;
+    }
+    (jtj, g)
 }
 
 /// Fewest sensitivity columns whose integration is split in two parts on two
@@ -793,15 +838,35 @@ impl FitModel {
 /// both, outweighs the half of the columns each is spared.
 pub const SPLIT_COLUMNS: usize = 12;
 
-/// Observations per block of the residuals' and normal equations' assembly: small
-/// enough that a block's Jacobian (3 or 4 rows each, by the free columns) stays in
-/// the cache and the blocks spread over the cores, large enough that a block's
-/// work dwarfs its scheduling. The blocks are fixed by the track alone, never by
-/// the threads, so that the sums are the same on any number of cores.
+/// Observations per block of the residuals' and the Jacobian's assembly: the
+/// blocks spread over the cores, each large enough that its work dwarfs its
+/// scheduling. Each block fills its own rows, so the numbers are the same on any
+/// number of cores.
 pub const OBSERVATION_BLOCK: usize = 256;
 
-/// One block of observations' whitened rows and their Jacobian.
-struct Block {
-    r: DVector<f64>,
-    j: Option<DMatrix<f64>>,
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The blocked normal equations are JᵀJ and Jᵀr (to rounding), and the same
+    /// numbers on one thread as on two, whatever the rows' count against the
+    /// blocks (among them blocks of 5 rows or fewer, and fewer than 6 columns).
+    #[test]
+    fn blocked_normal_equations_are_the_products_on_any_cores() {
+        for (n, rows, chunk) in [(45, 4959, 768), (7, 3, 768), (3, 17, 4), (12, 769, 768), (30, 1000, 7)] {
+            let jt = DMatrix::from_fn(n, rows, |c, k| {
+                ((c * 31 + k * 17) % 101) as f64 / 7.0 - 6.9 + 1e-3 * (k as f64).sin()
+            });
+            let r = DVector::from_fn(rows, |k, _| (k as f64 * 0.37).cos() * 3.1);
+            let j = jt.transpose();
+            let (jtj, g) = normal_of(&jt, &r, chunk);
+            let (jtj_ref, g_ref) = (super::super::lm::gram(&j), j.tr_mul(&r));
+            assert!((&jtj - &jtj_ref).amax() <= 1e-12 * jtj_ref.amax(), "{n} x {rows}");
+            assert!((&g - &g_ref).amax() <= 1e-12 * g_ref.amax(), "{n} x {rows}");
+            let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+            let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+            let on = |pool: &rayon::ThreadPool| pool.install(|| normal_of(&jt, &r, chunk));
+            assert_eq!(on(&one), on(&two), "{n} x {rows}");
+        }
+    }
 }

@@ -126,23 +126,13 @@ const MAX_TRIALS: usize = 25;
 /// Iterations a run whose cost stays above `misfit_cost` is given.
 pub const MISFIT_ITERATIONS: u64 = 8;
 
-/// JᵀJ of a tall Jacobian by the blocked matrix product (matrixmultiply's kernels,
-/// several times faster than `tr_mul`'s dot products on the thousands of rows of a
-/// track), Jᵀ read in place as a view with swapped strides (no transposed copy).
+/// JᵀJ of a tall Jacobian through a transposed copy and the blocked matrix product
+/// (matrixmultiply's kernels), several times faster than `tr_mul`'s dot products
+/// on the thousands of rows of a track. (The fit's own normal equations are
+/// `FitModel::normal_equations`, the same product without the copy.)
 pub fn gram(j: &DMatrix<f64>) -> DMatrix<f64> {
-    let mut out = DMatrix::zeros(j.ncols(), j.ncols());
-    add_gram(&mut out, j);
-    out
-}
-
-/// `out += JᵀJ` ([`gram`]).
-pub fn add_gram(out: &mut DMatrix<f64>, j: &DMatrix<f64>) {
-    let (rows, cols) = j.shape();
-    if rows == 0 || cols == 0 {
-        return;
-    }
-    let jt = nalgebra::DMatrixView::from_slice_with_strides(j.as_slice(), cols, rows, rows, 1);
-    out.gemm(1.0, &jt, j, 1.0);
+    let jt = j.transpose();
+    &jt * j
 }
 
 /// Components held by a bound: at it, with the descent direction −g pointing out.

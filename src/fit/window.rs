@@ -155,6 +155,9 @@ pub(crate) fn apply_fixed(p: &mut ModelParams, opts: &FitOptions) {
     }
 }
 
+/// A point the solver accepted: x, its run, its whitened residuals and Jᵀ.
+type Accepted = (DVector<f64>, ModelRun, DVector<f64>, DMatrix<f64>);
+
 /// The least-squares problem over one window, in normalized units around `base`.
 struct WindowProblem<'a> {
     model: &'a FitModel,
@@ -166,9 +169,9 @@ struct WindowProblem<'a> {
     lo: DVector<f64>,
     hi: DVector<f64>,
     t_end_s: f64,
-    /// The last point accepted and its run with sensitivities: the run the scan and
-    /// the covariance need is then not integrated a second time.
-    last: RefCell<Option<(DVector<f64>, ModelRun)>>,
+    /// The last point accepted, its run with sensitivities, residuals and Jᵀ: the
+    /// solution's, which the scan and the covariance need, then made only once.
+    last: RefCell<Option<Accepted>>,
 }
 
 impl WindowProblem<'_> {
@@ -197,7 +200,7 @@ impl LeastSquares for WindowProblem<'_> {
     ) -> Result<NormalEquations, argmin::core::Error> {
         let p = self.params(x);
         let run = self.model.integrate(&p, self.t_end_s, true)?;
-        let normal = self.model.normal_equations(
+        let (normal, jt) = self.model.normal_equations(
             &run,
             &p,
             self.obs,
@@ -205,7 +208,7 @@ impl LeastSquares for WindowProblem<'_> {
             &self.free,
             &self.scales,
         );
-        *self.last.borrow_mut() = Some((x.clone(), run));
+        *self.last.borrow_mut() = Some((x.clone(), run, normal.r.clone(), jt));
         Ok(normal)
     }
 
@@ -411,15 +414,19 @@ impl Solver<'_> {
                 }
             })
             .collect();
-        let run = match problem.last.borrow_mut().take() {
-            Some((xl, run)) if xl == x => run,
-            _ => model.integrate(&params, t_end_s, true).map_err(|e| {
-                Error::Fit(format!("the fitted model cannot be integrated: {e}"))
-            })?,
-        };
-        // The solution's Jacobian itself, once (the solver needed only its normal
+        // The solution's Jacobian itself (the solver needed only its normal
         // equations): the scan, the covariance and the rank read it.
-        let (r, jac) = model.residuals_with_prior(&run, &params, obs, sigma, &free, &scales);
+        let (run, r, jac) = match problem.last.borrow_mut().take() {
+            Some((xl, run, r, jt)) if xl == x => (run, r, Some(jt.transpose())),
+            _ => {
+                let run = model.integrate(&params, t_end_s, true).map_err(|e| {
+                    Error::Fit(format!("the fitted model cannot be integrated: {e}"))
+                })?;
+                let (r, jac) =
+                    model.residuals_with_prior(&run, &params, obs, sigma, &free, &scales);
+                (run, r, jac)
+            }
+        };
         Ok(WindowFit {
             params,
             free,

@@ -261,8 +261,7 @@ impl DenseOutput {
 
     /// As [`DenseOutput::eval_with_hint`], but only the components j with
     /// `j % period` in `lo..hi` (the others of `out` are left as they are): the
-    /// position rows of a fit need three of each six components of every
-    /// sensitivity.
+    /// position rows of a fit without sensitivities need three of its six states.
     pub fn eval_strided(
         &self,
         t: f64,
@@ -274,68 +273,36 @@ impl DenseOutput {
     ) {
         let m = out.len().min(self.dim);
         let bases = (0..m).step_by(period.max(1));
-        self.eval_at_bases(t, hint, out, lo, hi, bases.map(|b| (b, b)));
+        self.eval_spans(t, hint, out, bases.map(|b| (b + lo, b + lo, hi - lo)));
     }
 
-    /// As [`DenseOutput::eval_strided`], but only in the blocks of `period`
-    /// components numbered 0 and 1 + c for c in `blocks` (a fit's state and the
-    /// sensitivities of the columns its Jacobian needs).
-    #[allow(clippy::too_many_arguments)]
-    pub fn eval_blocks(
+    /// Components `src .. src + len` into `out[dst .. dst + len]` for each
+    /// `(src, dst, len)` of `spans` (cut at the system's size and at `out`'s),
+    /// the others of `out` left as they are: a fit reads the state and the
+    /// sensitivities of the columns its Jacobian needs, in runs of whole blocks
+    /// of six (contiguous, so the loop is vectorized: cheaper than the three of
+    /// six components a position row reads, one by one), from a dense output
+    /// that may hold a part of the columns (`fit::evaluate`'s parts), into the
+    /// whole system's layout.
+    pub fn eval_spans(
         &self,
         t: f64,
         hint: &mut usize,
         out: &mut [f64],
-        period: usize,
-        lo: usize,
-        hi: usize,
-        blocks: &[usize],
-    ) {
-        let bases = std::iter::once(0).chain(blocks.iter().map(|&b| (b + 1) * period));
-        self.eval_at_bases(t, hint, out, lo, hi, bases.map(|b| (b, b)));
-    }
-
-    /// Components `src + lo .. src + hi` written to `out[dst + lo .. dst + hi]`
-    /// for each `(src, dst)` of `bases`: a dense output that holds a part of a
-    /// system's blocks (`fit::evaluate`'s column parts) evaluated into the whole
-    /// system's layout.
-    pub fn eval_moved(
-        &self,
-        t: f64,
-        hint: &mut usize,
-        out: &mut [f64],
-        lo: usize,
-        hi: usize,
-        bases: impl Iterator<Item = (usize, usize)>,
-    ) {
-        self.eval_at_bases(t, hint, out, lo, hi, bases);
-    }
-
-    /// Components `src + lo .. src + hi` (those below the system size) into
-    /// `out[dst + lo ..]` (those within it) for each `(src, dst)` of `bases`, the
-    /// others of `out` left as they are: the one loop behind
-    /// [`DenseOutput::eval_strided`], [`DenseOutput::eval_blocks`] and
-    /// [`DenseOutput::eval_moved`].
-    fn eval_at_bases(
-        &self,
-        t: f64,
-        hint: &mut usize,
-        out: &mut [f64],
-        lo: usize,
-        hi: usize,
-        bases: impl Iterator<Item = (usize, usize)>,
+        spans: impl Iterator<Item = (usize, usize, usize)>,
     ) {
         let (i, th, th1) = self.locate(t, hint);
         let n = self.dim;
         let c = &self.coeffs[i * NCOEF * n..(i + 1) * NCOEF * n];
-        for (src, dst) in bases {
-            let end = (src + hi).min(n).min((out.len() + src).saturating_sub(dst));
-            for j in src + lo..end {
-                out[j - src + dst] = contd5(
-                    [c[j], c[n + j], c[2 * n + j], c[3 * n + j], c[4 * n + j]],
-                    th,
-                    th1,
-                );
+        for (src, dst, len) in spans {
+            let len = len
+                .min(n.saturating_sub(src))
+                .min(out.len().saturating_sub(dst));
+            let o = &mut out[dst..dst + len];
+            let r = |k: usize| &c[k * n + src..k * n + src + len];
+            let (r1, r2, r3, r4, r5) = (r(0), r(1), r(2), r(3), r(4));
+            for j in 0..len {
+                o[j] = contd5([r1[j], r2[j], r3[j], r4[j], r5[j]], th, th1);
             }
         }
     }
