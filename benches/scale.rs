@@ -10,8 +10,9 @@
 //! After the benches, the medians are read back from criterion's
 //! `target/criterion/fit_points/*/*/new/estimates.json` and written as a Markdown
 //! table and a figure beside them (`target/criterion/fit_points/`); with
-//! `REENTRY_FIT_WRITE_DOCS=1`, into `docs/` too (`docs/scale.md`'s table and
-//! `docs/figures/fit-cost-vs-points.png`, which the README shows).
+//! `REENTRY_FIT_WRITE_DOCS=1`, into the README too (its table between the marks
+//! `<!-- table: benches/scale.rs -->` and `<!-- end of table -->`) and
+//! `docs/fit-cost-vs-points.png`, which it shows.
 
 use std::path::{Path, PathBuf};
 
@@ -76,9 +77,11 @@ fn bench(c: &mut Criterion) {
 
     let mut group = c.benchmark_group("fit_points");
     group.sample_size(10);
-    for threads in THREADS {
-        let pool = pool(threads);
-        for track in &tracks {
+    // Each track on one thread then two, next to each other in time (the
+    // machine's speed drifts over minutes: the ratio is what to read).
+    let pools: Vec<(usize, rayon::ThreadPool)> = THREADS.iter().map(|&t| (t, pool(t))).collect();
+    for track in &tracks {
+        for (threads, pool) in &pools {
             let n = track.points.len();
             group.bench_with_input(
                 BenchmarkId::new(format!("threads_{threads}"), n),
@@ -173,19 +176,18 @@ fn write_series(points: &[usize]) {
     let _ = figure.write(&out, Format::Png);
     eprintln!("{table}");
     if std::env::var_os("REENTRY_FIT_WRITE_DOCS").is_some() {
-        let figures = root.join("docs/figures");
         figure
-            .write(&figures, Format::Png)
-            .expect("docs/figures is writable");
-        let doc = root.join("docs/scale.md");
-        let text = std::fs::read_to_string(&doc).expect("docs/scale.md reads");
+            .write(&root.join("docs"), Format::Png)
+            .expect("docs/ is writable");
+        let doc = root.join("README.md");
+        let text = std::fs::read_to_string(&doc).expect("README.md reads");
         let (begin, end) = ("<!-- table: benches/scale.rs -->\n", "<!-- end of table -->");
         let (a, b) = (
-            text.find(begin).expect("docs/scale.md has the table's mark"),
-            text.find(end).expect("docs/scale.md has the table's end"),
+            text.find(begin).expect("the README has the table's mark"),
+            text.find(end).expect("the README has the table's end"),
         );
         let text = format!("{}{begin}{table}{}", &text[..a], &text[b..]);
-        std::fs::write(&doc, text).expect("docs/scale.md is writable");
+        std::fs::write(&doc, text).expect("README.md is writable");
     }
 }
 

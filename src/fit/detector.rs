@@ -223,7 +223,17 @@ impl<'a> Detector<'a> {
     }
 
     /// Runs the fit: the growing windows, then the covariance and the result.
-    pub(crate) fn run(mut self) -> Result<FitResult, Error> {
+    pub(crate) fn run(self) -> Result<FitResult, Error> {
+        let (mut res, pending) = self.run_before_profiles()?;
+        pending.profiles(&res).apply(&mut res);
+        Ok(res)
+    }
+
+    /// [`Detector::run`] up to the switch times' profile intervals, which the
+    /// [`PendingProfiles`] returned make: a caller may run other work beside them
+    /// (`fit::run`'s Mach choice runs the fit with the correction, which reads this
+    /// result but not its intervals).
+    pub(crate) fn run_before_profiles(mut self) -> Result<(FitResult, PendingProfiles<'a>), Error> {
         let n = self.obs().len();
         let ends = window_ends(self.obs());
         let mut p = self.starting_point(ends[0]);
@@ -301,12 +311,17 @@ impl<'a> Detector<'a> {
         };
         let chi2_min = fit.chi2();
         let mut res = self.finish(fit);
-        if whole && res.converged() {
-            res.switch_profiles = self.profile_switches(&res, chi2_min);
-        }
+        // The work so far (the profiles' comes with them); the log whole with them.
         res.work = self.work_done();
-        res.solver_log = std::mem::take(&mut self.solver_log);
-        Ok(res)
+        let wanted = whole && res.converged();
+        Ok((
+            res,
+            PendingProfiles {
+                detector: self,
+                chi2_min,
+                wanted,
+            },
+        ))
     }
 
     /// The work of this detector so far: its counters and the model's.
@@ -1543,7 +1558,7 @@ fn covariance(fit: &WindowFit, s2: f64, prior_rows: usize) -> Covariance {
     // fits compared at common weights count their drivers alike.
     let effective_parameters = effective_parameters(&fit.jac, prior_rows);
     jac.rows_mut(0, obs_rows).scale_mut(1.0 / s2.sqrt());
-    let r = jac.qr().r();
+    let r = super::tall_qr::r(&jac);
     let svd = r.svd(false, true);
     let tol = 1e-10 * svd.singular_values.max();
     let rank = svd.singular_values.iter().filter(|&&s| s > tol).count();
@@ -1585,7 +1600,7 @@ fn effective_parameters(jac: &DMatrix<f64>, prior_rows: usize) -> Option<f64> {
         return None;
     }
     let prior_jac = jac.rows(jac.nrows() - prior_rows, prior_rows).into_owned();
-    let svd = jac.clone().qr().r().svd(false, true);
+    let svd = super::tall_qr::r(jac).svd(false, true);
     let tol = 1e-10 * svd.singular_values.max();
     let vt = svd.v_t.as_ref()?;
     let m = prior_jac * vt.transpose();
@@ -1735,6 +1750,47 @@ fn describe_measurements(track: &Track) -> String {
         },
         sites.len()
     )
+}
+
+/// The profile intervals of a [`Detector::run_before_profiles`] result, still to
+/// be made by its detector (its refits are the detector's work and log).
+pub(crate) struct PendingProfiles<'a> {
+    detector: Detector<'a>,
+    chi2_min: f64,
+    /// Whether the result has intervals to make (the whole track, converged).
+    wanted: bool,
+}
+
+/// Profile intervals made, with the work and the log they add to their result.
+pub(crate) struct Profiles {
+    intervals: Option<Vec<Option<SwitchProfile>>>,
+    work: Work,
+    log: Vec<SolverLogEntry>,
+}
+
+impl PendingProfiles<'_> {
+    /// The intervals of `res` (the result this came with).
+    pub(crate) fn profiles(mut self, res: &FitResult) -> Profiles {
+        let d = &mut self.detector;
+        let intervals = self.wanted.then(|| d.profile_switches(res, self.chi2_min));
+        Profiles {
+            intervals,
+            work: d.work_done(),
+            log: std::mem::take(&mut d.solver_log),
+        }
+    }
+}
+
+impl Profiles {
+    /// Into the result they were made for: the intervals, the work and the log
+    /// (the detector's whole, the refits' last).
+    pub(crate) fn apply(self, res: &mut FitResult) {
+        if let Some(intervals) = self.intervals {
+            res.switch_profiles = intervals;
+        }
+        res.work = self.work;
+        res.solver_log = self.log;
+    }
 }
 
 /// Observation counts at which the growing windows end.

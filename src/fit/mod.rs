@@ -25,6 +25,7 @@ pub mod roll_merge;
 pub mod run;
 pub mod scan;
 pub mod significance;
+pub mod tall_qr;
 pub(crate) mod window;
 
 pub use evaluate::JacobianMethod;

@@ -27,7 +27,7 @@ use std::time::Instant;
 
 use super::bank_choice::{why_try_the_bank, BankChoice};
 use super::budget::WorkLimit;
-use super::detector::Detector;
+use super::detector::{Detector, PendingProfiles};
 use super::mach_choice::{ChoiceFit, MachChoice};
 use super::observer::FitObserver;
 use super::options::{
@@ -329,16 +329,21 @@ fn add_work(to: &mut Work, other: Work) {
 
 /// One fit of one model: the detector's, after the sigma's estimate when the
 /// track needs one (see the module's doc).
+/// Whether the fit of `track` with `opts` estimates the sigma first (a position
+/// track without sigmas, fitted with a correction and its prior).
+fn needs_sigma_estimate(track: &Track, opts: &FitOptions) -> bool {
+    opts.sigma_km.is_none()
+        && !track.has_sigmas()
+        && !track.is_radar()
+        && (opts.density_correction.enabled || opts.mach_correction.enabled)
+}
+
 fn with_sigma(
     track: &Track,
     opts: &FitOptions,
     observer: Option<Arc<dyn FitObserver>>,
 ) -> Result<FitResult, Error> {
-    let needs_estimate = opts.sigma_km.is_none()
-        && !track.has_sigmas()
-        && !track.is_radar()
-        && (opts.density_correction.enabled || opts.mach_correction.enabled);
-    if !needs_estimate {
+    if !needs_sigma_estimate(track, opts) {
         return Detector::new(track, opts, observer)?.run();
     }
     let started = Instant::now();
@@ -400,6 +405,13 @@ fn choice_fit(r: &FitResult) -> ChoiceFit {
     .charging_switch_times(observation_rows(r))
 }
 
+/// The pending profile intervals of `off`, made and put in it.
+fn finish_profiles(off: &mut FitResult, pending: Option<PendingProfiles<'_>>) {
+    if let Some(p) = pending {
+        p.profiles(off).apply(off);
+    }
+}
+
 /// `--mach-correction auto`: the fit without the Mach correction and, when it
 /// finds maneuvers, the fit with it, with the same weights and one work limit;
 /// the one `MachChoice::decide` keeps, with the work of both.
@@ -418,7 +430,17 @@ fn choosing_mach(
         work_limit,
         ..opts.clone()
     };
-    let mut off = with_sigma(track, &with_mach(false, opts.work_limit), observer.clone())?;
+    // With the sigmas given, the fit without the correction leaves its profile
+    // intervals pending: they run beside the fit with the correction, which reads
+    // the fit without but not its intervals (two cores for what were two phases).
+    let off_opts = with_mach(false, opts.work_limit);
+    let (mut off, pending) = if needs_sigma_estimate(track, &off_opts) {
+        (with_sigma(track, &off_opts, observer.clone())?, None)
+    } else {
+        let (off, pending) =
+            Detector::new(track, &off_opts, observer.clone())?.run_before_profiles()?;
+        (off, Some(pending))
+    };
     let without = choice_fit(&off);
     // A fit without it that did not converge (a drift's staircase at the maneuver
     // cap, often) still asks the drift: the fit with it starts from it.
@@ -431,10 +453,12 @@ fn choosing_mach(
         None
     };
     if let Some(reason) = skip {
+        finish_profiles(&mut off, pending);
         off.mach_choice = Some(MachChoice::without_only(without, reason));
         return Ok(off);
     }
     let Some(share) = remaining(opts.work_limit, off.work.integrations, started) else {
+        finish_profiles(&mut off, pending);
         off.mach_choice = Some(MachChoice::without_only(
             without,
             "no work left for the fit with it",
@@ -445,20 +469,29 @@ fn choosing_mach(
     // without (`Detector::run_from`); an estimated sigma's fits start afresh.
     let on_opts = with_mach(true, share);
     let on = if off.goodness.sigma_source == SigmaSource::Estimated {
+        finish_profiles(&mut off, pending);
         with_sigma(track, &on_opts, observer)
     } else {
-        match Detector::new(track, &on_opts, observer) {
-            Err(e) => Err(e),
-            Ok(d) => d
-                .run_from(&off, |on| {
-                    MachChoice::decide(without, off_converged, choice_fit(on), on.converged())
-                        .mach_correction
-                })
-                .map_err(|(e, work)| {
-                    add_work(&mut off.work, work);
-                    e
-                }),
+        let keep = |on: &FitResult| {
+            MachChoice::decide(without, off_converged, choice_fit(on), on.converged())
+                .mach_correction
+        };
+        let (profiles, on) = rayon::join(
+            || pending.map(|p| p.profiles(&off)),
+            || match Detector::new(track, &on_opts, observer) {
+                Err(e) => Err((e, None)),
+                Ok(d) => d.run_from(&off, keep).map_err(|(e, work)| (e, Some(work))),
+            },
+        );
+        if let Some(p) = profiles {
+            p.apply(&mut off);
         }
+        on.map_err(|(e, work)| {
+            if let Some(work) = work {
+                add_work(&mut off.work, work);
+            }
+            e
+        })
     };
     let on = match on {
         Ok(on) => on,

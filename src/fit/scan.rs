@@ -28,7 +28,7 @@
 
 use nalgebra::{Const, DMatrix, DVector, DimMin, SMatrix, SVector};
 
-use super::evaluate::{measurement_rows, FitModel, ModelRun, Sigma, MAX_ROWS};
+use super::evaluate::{measurement_rows, FitModel, ModelRun, Sigma, MAX_ROWS, OBSERVATION_BLOCK};
 use super::params::ModelParams;
 use super::significance::f_tail;
 use crate::model::state::CORE_DIM;
@@ -95,43 +95,60 @@ impl<const K: usize> Partials<K> {
             p.per_segment(),
             "the scan's step has one column per coefficient"
         );
-        let n = obs.len();
+        use rayon::prelude::*;
         let nseg = p.n_segments();
         let m_rows = model.rows();
+        let col = |buf: &[f64], c: usize| -> SVector<f64, 6> {
+            SVector::<f64, 6>::from_column_slice(&buf[CORE_DIM * (1 + c)..CORE_DIM * (2 + c)])
+        };
+        // Each observation's partials alone; in blocks on all cores, in order.
+        type Row<const K: usize> = (M36, M6, Vec<SMatrix<f64, MAX_ROWS, K>>, Vec<SMatrix<f64, 6, K>>);
+        let rows: Vec<Row<K>> = obs
+            .par_chunks(OBSERVATION_BLOCK)
+            .zip(sigma.par_chunks(OBSERVATION_BLOCK))
+            .flat_map_iter(|(obs, sigma)| {
+                let mut buf = vec![0.0; run.dim()];
+                let mut hint = 0;
+                obs.iter().zip(sigma).map(move |(o, s)| {
+                    run.eval(o.t_s, &mut hint, &mut buf);
+                    let meas = measurement_rows(o, &buf, model.propagator.earth.radius_km);
+                    let mut hw = M36::zeros();
+                    for a in 0..m_rows {
+                        let w = 1.0 / s[a];
+                        for k in 0..CORE_DIM {
+                            hw[(a, k)] = meas.h[a][k] * w;
+                        }
+                    }
+                    let mut phi = M6::zeros();
+                    for c in 0..CORE_DIM {
+                        phi.set_column(c, &col(&buf, c));
+                    }
+                    let (mut u, mut g) = (Vec::with_capacity(nseg), Vec::with_capacity(nseg));
+                    for j in 0..nseg {
+                        let mut gj = SMatrix::<f64, 6, K>::zeros();
+                        for (a, c) in p.step_columns(j).into_iter().enumerate() {
+                            gj.set_column(a, &col(&buf, c));
+                        }
+                        u.push(hw * gj);
+                        g.push(gj);
+                    }
+                    (hw * phi, phi, u, g)
+                })
+            })
+            .collect();
+        let n = obs.len();
         let mut out = Partials {
             v: Vec::with_capacity(n),
             u: vec![Vec::with_capacity(n); nseg],
             phi: Vec::with_capacity(n),
             g: vec![Vec::with_capacity(n); nseg],
         };
-        let mut buf = vec![0.0; run.dim()];
-        let mut hint = 0;
-        let col = |buf: &[f64], c: usize| -> SVector<f64, 6> {
-            SVector::<f64, 6>::from_column_slice(&buf[CORE_DIM * (1 + c)..CORE_DIM * (2 + c)])
-        };
-        for (i, o) in obs.iter().enumerate() {
-            run.eval(o.t_s, &mut hint, &mut buf);
-            let meas = measurement_rows(o, &buf, model.propagator.earth.radius_km);
-            let mut hw = M36::zeros();
-            for a in 0..m_rows {
-                let w = 1.0 / sigma[i][a];
-                for k in 0..CORE_DIM {
-                    hw[(a, k)] = meas.h[a][k] * w;
-                }
-            }
-            let mut phi = M6::zeros();
-            for c in 0..CORE_DIM {
-                phi.set_column(c, &col(&buf, c));
-            }
-            out.v.push(hw * phi);
+        for (v, phi, u, g) in rows {
+            out.v.push(v);
             out.phi.push(phi);
-            for j in 0..nseg {
-                let mut g = SMatrix::<f64, 6, K>::zeros();
-                for (a, c) in p.step_columns(j).into_iter().enumerate() {
-                    g.set_column(a, &col(&buf, c));
-                }
-                out.u[j].push(hw * g);
-                out.g[j].push(g);
+            for (j, (uj, gj)) in u.into_iter().zip(g).enumerate() {
+                out.u[j].push(uj);
+                out.g[j].push(gj);
             }
         }
         out
@@ -235,18 +252,17 @@ pub fn scan(
     let Some(cands) = Candidates::testable(model, p, obs, sigma, jac, min_side) else {
         return Vec::new();
     };
-    let qr = jac.clone().qr();
+    let (q, r_tri) = super::tall_qr::qr(jac);
     let segments = || (0..p.n_segments()).filter(|&j| cands.first[j] != usize::MAX);
     let all: Vec<(ScanResult, DVector<f64>)> = if p.lateral {
         let partials = Partials::<3>::of(model, run, p, obs, sigma);
-        let sweep = Sweep::new(model, p, qr.q(), r, jac, sigma, obs, &partials, &cands);
-        segments().flat_map(|j| sweep.segment(j)).collect()
+        let sweep = Sweep::new(model, p, q, r, jac, sigma, obs, &partials, &cands);
+        sweep.segments(segments())
     } else {
         let partials = Partials::<2>::of(model, run, p, obs, sigma);
-        let sweep = Sweep::new(model, p, qr.q(), r, jac, sigma, obs, &partials, &cands);
-        segments().flat_map(|j| sweep.segment(j)).collect()
+        let sweep = Sweep::new(model, p, q, r, jac, sigma, obs, &partials, &cands);
+        sweep.segments(segments())
     };
-    let r_tri = qr.r();
     local_maxima(all, min_side)
         .into_iter()
         .map(|(scan, w)| Candidate {
@@ -281,7 +297,7 @@ pub(crate) fn segment_curve(
     else {
         return Vec::new();
     };
-    let q = jac.clone().qr().q();
+    let (q, _) = super::tall_qr::qr(jac);
     let found = if p.lateral {
         let partials = Partials::<3>::of(model, run, p, obs, sigma);
         Sweep::new(model, p, q, r, jac, sigma, obs, &partials, &cands).segment(j)
@@ -341,6 +357,16 @@ where
             partials,
             cands,
         }
+    }
+
+    /// The candidates of the segments `js`, each segment's sweep on its own core
+    /// (they are independent), in the segments' order.
+    fn segments(&self, js: impl Iterator<Item = usize>) -> Vec<(ScanResult, DVector<f64>)> {
+        use rayon::prelude::*;
+        let js: Vec<usize> = js.collect();
+        let found: Vec<Vec<(ScanResult, DVector<f64>)>> =
+            js.par_iter().map(|&j| self.segment(j)).collect();
+        found.into_iter().flatten().collect()
     }
 
     /// The candidates of segment `j`: from the last observation back to the
