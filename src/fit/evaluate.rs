@@ -700,6 +700,16 @@ impl FitModel {
         let rows = obs_rows + priors.iter().map(|(r, _)| r.len()).sum::<usize>();
         let mut r = DVector::zeros(rows);
         let mut jt = with_j.then(|| DMatrix::zeros(n, rows));
+        if obs.len() <= OBSERVATION_BLOCK {
+            // One block: no handing over to the pool (its cost would show on the
+            // first windows' small runs).
+            let jt_obs = jt
+                .as_mut()
+                .filter(|_| n > 0)
+                .map(|jt| &mut jt.as_mut_slice()[..obs_rows * n]);
+            self.fill(run, obs, sigma, cols, scales, &mut r.as_mut_slice()[..obs_rows], jt_obs);
+            return self.with_priors(r, jt, obs_rows, priors);
+        }
         let blocks = obs
             .par_chunks(OBSERVATION_BLOCK)
             .zip(sigma.par_chunks(OBSERVATION_BLOCK))
@@ -711,6 +721,18 @@ impl FitModel {
             None => blocks
                 .for_each(|((o, s), rb)| self.fill(run, o, s, cols, scales, rb, None)),
         }
+        self.with_priors(r, jt, obs_rows, priors)
+    }
+
+    /// The priors' rows put after the observations' (`obs_rows` of them) in `r`
+    /// and `jt`.
+    fn with_priors(
+        &self,
+        mut r: DVector<f64>,
+        mut jt: Option<DMatrix<f64>>,
+        obs_rows: usize,
+        priors: Vec<(DVector<f64>, Option<DMatrix<f64>>)>,
+    ) -> (DVector<f64>, Option<DMatrix<f64>>) {
         let mut row = obs_rows;
         for (rp, jp) in priors {
             r.rows_mut(row, rp.len()).copy_from(&rp);
@@ -805,6 +827,11 @@ pub fn normal_of(
     use rayon::prelude::*;
     let (n, rows) = jt.shape();
     let chunk = chunk.max(1);
+    if rows <= chunk {
+        // One block: its products, without the pool.
+        let j = nalgebra::DMatrixView::from_slice_with_strides(jt.as_slice(), rows, n, n, 1);
+        return (jt * j, jt * r);
+    }
     let parts: Vec<(DMatrix<f64>, DVector<f64>)> = (0..rows.div_ceil(chunk))
         .into_par_iter()
         .map(|b| {
@@ -812,7 +839,8 @@ pub fn normal_of(
             // Jᵀ_b (contiguous columns) times J_b (a strided view), never the other
             // way round: nalgebra 0.34's product of matrices with a dimension of 5
             // or less writes out of bounds when its left operand's columns are
-            // strided.
+            // strided (`axcpy_uninit` loops over the strided slice's length:
+            // dimforge/nalgebra#1616, open).
             let block = jt.columns(start, len);
             let j = nalgebra::DMatrixView::from_slice_with_strides(
                 &jt.as_slice()[start * n..(start + len) * n],

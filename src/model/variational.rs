@@ -381,6 +381,11 @@ impl OdeSystem for VariationalDynamics {
 
     #[inline]
     fn rhs(&self, t: f64, y: &[f64], d: &mut [f64]) {
+        if self.carried.is_empty() {
+            // The state alone (a least-squares trial): f without A and B.
+            d[..CORE_DIM].copy_from_slice(&self.rates_at(t, &y[..CORE_DIM]));
+            return;
+        }
         let (sb, cb) = self.bank_sin_cos(t);
         let lin = self.linearize_at_bank(&y[..CORE_DIM], sb, cb);
         let rolling = self.roll.is_some();
