@@ -7,9 +7,11 @@
 //! of its own, `ThreadPool::install`): the cost grows with the points (target: no
 //! faster), and two threads against one (target: at least 1.6 times as fast).
 //!
-//! After the benches, the medians are read back from criterion's
-//! `target/criterion/fit_points/*/*/new/estimates.json` and written as a Markdown
-//! table and a figure beside them (`target/criterion/fit_points/`); with
+//! After the benches, each track is fitted on one thread and on two in turn (7
+//! rounds, 3 above 5000 points), and the medians are written as a Markdown table
+//! and a figure (`target/criterion/fit_points/`): the machine's speed drifts over
+//! minutes, which criterion's groups, run one after the other, would read as the
+//! threads' effect. With
 //! `REENTRY_FIT_WRITE_DOCS=1`, into the README too (its table between the marks
 //! `<!-- table: benches/scale.rs -->` and `<!-- end of table -->`) and
 //! `docs/fit-cost-vs-points.png`, which it shows.
@@ -97,54 +99,62 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-/// The median (s) criterion measured for `fit_points/threads_T/N`, if it did.
-fn median_s(criterion_dir: &Path, threads: usize, points: usize) -> Option<f64> {
-    let path = criterion_dir
-        .join(format!("fit_points/threads_{threads}/{points}/new/estimates.json"));
-    let text = std::fs::read_to_string(path).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    Some(v["median"]["point_estimate"].as_f64()? * 1e-9)
+/// Median wall times (s) of the default fit of `track` on one thread and on two,
+/// timed in turn (one, two, one, two, ...) `rounds` times: the machine's speed
+/// drifts over minutes, and criterion's groups, one after the other, would read
+/// the drift as the threads' effect.
+fn alternating_s(track: &Track, opts: &FitOptions, rounds: usize) -> (f64, f64) {
+    let pools = [pool(1), pool(2)];
+    let mut times = [Vec::new(), Vec::new()];
+    for _ in 0..rounds {
+        for (k, pool) in pools.iter().enumerate() {
+            let start = std::time::Instant::now();
+            pool.install(|| std::hint::black_box(fit(track, opts).expect("fit runs")));
+            times[k].push(start.elapsed().as_secs_f64());
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    (median(&mut times[0]), median(&mut times[1]))
 }
 
-/// The series' table (Markdown) and figure from criterion's medians.
-fn write_series(points: &[usize]) {
+/// The series' table (Markdown) and figure from alternating timings of each track.
+fn write_series(tracks: &[Track]) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let criterion_dir = std::env::var_os("CARGO_TARGET_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| root.join("target"))
         .join("criterion");
-    let rows: Vec<(usize, Option<f64>, Option<f64>)> = points
+    let opts = FitOptions::default();
+    let rows: Vec<(usize, f64, f64)> = tracks
         .iter()
-        .map(|&n| (n, median_s(&criterion_dir, 1, n), median_s(&criterion_dir, 2, n)))
+        .map(|t| {
+            let n = t.points.len();
+            let rounds = if n > 5000 { 3 } else { 7 };
+            let (one, two) = alternating_s(t, &opts, rounds);
+            (n, one, two)
+        })
         .collect();
-    if rows.iter().all(|(_, a, b)| a.is_none() && b.is_none()) {
-        return;
-    }
-    let ms = |s: Option<f64>| s.map_or("–".into(), |s| format!("{:.0} ms", s * 1e3));
-    let per = |s: Option<f64>, n: usize| {
-        s.map_or("–".into(), |s| format!("{:.0} µs", s * 1e6 / n as f64))
-    };
     let mut table = String::from(
         "| points (sample spacing) | 1 thread | 2 threads | 2 threads: per point | 1 thread / 2 threads |\n|---|---|---|---|---|\n",
     );
     for ((n, one, two), dt) in rows.iter().zip(SPACINGS_S) {
-        let ratio = match (one, two) {
-            (Some(a), Some(b)) => format!("{:.2}", a / b),
-            _ => "–".into(),
-        };
         table += &format!(
-            "| {n} ({dt} s) | {} | {} | {} | {ratio} |\n",
-            ms(*one),
-            ms(*two),
-            per(*two, *n)
+            "| {n} ({dt} s) | {:.0} ms | {:.0} ms | {:.0} µs | {:.2} |\n",
+            one * 1e3,
+            two * 1e3,
+            two * 1e6 / *n as f64,
+            one / two
         );
     }
     let series = |threads: usize, color: usize, per_point: bool| {
         let pts: Vec<(f64, f64)> = rows
             .iter()
-            .filter_map(|(n, one, two)| {
-                let s = if threads == 1 { *one } else { *two }?;
-                Some((*n as f64, if per_point { s * 1e6 / *n as f64 } else { s }))
+            .map(|&(n, one, two)| {
+                let s = if threads == 1 { one } else { two };
+                (n as f64, if per_point { s * 1e6 / n as f64 } else { s })
             })
             .collect();
         let label = format!("{threads} thread{}", if threads == 1 { "" } else { "s" });
@@ -155,7 +165,7 @@ fn write_series(points: &[usize]) {
     };
     let figure = Figure {
         name: "fit-cost-vs-points".into(),
-        title: "The default fit of thesis-marv against its points (criterion medians)".into(),
+        title: "The default fit of thesis-marv against its points (medians, 1 and 2 threads in turn)".into(),
         x_label: "points in the track".into(),
         panels: vec![
             Panel {
@@ -192,12 +202,13 @@ fn write_series(points: &[usize]) {
 }
 
 fn main() {
-    let points: Vec<usize> = SPACINGS_S
-        .iter()
-        .map(|&dt| marv_track(dt).points.len())
-        .collect();
     let mut c = Criterion::default().configure_from_args();
     bench(&mut c);
     c.final_summary();
-    write_series(&points);
+    // Not with `cargo bench -- --list` or `--test` (CI's smoke run of the benches).
+    let args: Vec<String> = std::env::args().collect();
+    if !args.iter().any(|a| a == "--list" || a == "--test") {
+        let tracks: Vec<Track> = SPACINGS_S.iter().map(|&dt| marv_track(dt)).collect();
+        write_series(&tracks);
+    }
 }
