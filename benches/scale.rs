@@ -165,7 +165,9 @@ fn write_series(tracks: &[Track]) {
     };
     let figure = Figure {
         name: "fit-cost-vs-points".into(),
-        title: "The default fit of thesis-marv against its points (medians, 1 and 2 threads in turn)".into(),
+        title:
+            "The default fit of thesis-marv against its points (medians, 1 and 2 threads in turn)"
+                .into(),
         x_label: "points in the track".into(),
         panels: vec![
             Panel {
@@ -191,7 +193,10 @@ fn write_series(tracks: &[Track]) {
             .expect("docs/ is writable");
         let doc = root.join("README.md");
         let text = std::fs::read_to_string(&doc).expect("README.md reads");
-        let (begin, end) = ("<!-- table: benches/scale.rs -->\n", "<!-- end of table -->");
+        let (begin, end) = (
+            "<!-- table: benches/scale.rs -->\n",
+            "<!-- end of table -->",
+        );
         let (a, b) = (
             text.find(begin).expect("the README has the table's mark"),
             text.find(end).expect("the README has the table's end"),

@@ -244,11 +244,7 @@ impl Sensitivities<'_> {
             } else {
                 usize::MAX
             },
-            if with {
-                self.p.col_mach(0)
-            } else {
-                usize::MAX
-            },
+            if with { self.p.col_mach(0) } else { usize::MAX },
         )
         .carrying(self.carried.clone())
     }
@@ -707,7 +703,15 @@ impl FitModel {
                 .as_mut()
                 .filter(|_| n > 0)
                 .map(|jt| &mut jt.as_mut_slice()[..obs_rows * n]);
-            self.fill(run, obs, sigma, cols, scales, &mut r.as_mut_slice()[..obs_rows], jt_obs);
+            self.fill(
+                run,
+                obs,
+                sigma,
+                cols,
+                scales,
+                &mut r.as_mut_slice()[..obs_rows],
+                jt_obs,
+            );
             return self.with_priors(r, jt, obs_rows, priors);
         }
         let blocks = obs
@@ -718,8 +722,7 @@ impl FitModel {
             Some(jt) => blocks
                 .zip(jt.as_mut_slice()[..obs_rows * n].par_chunks_mut(m * OBSERVATION_BLOCK * n))
                 .for_each(|(((o, s), rb), jb)| self.fill(run, o, s, cols, scales, rb, Some(jb))),
-            None => blocks
-                .for_each(|((o, s), rb)| self.fill(run, o, s, cols, scales, rb, None)),
+            None => blocks.for_each(|((o, s), rb)| self.fill(run, o, s, cols, scales, rb, None)),
         }
         self.with_priors(r, jt, obs_rows, priors)
     }
@@ -881,7 +884,13 @@ mod tests {
     /// blocks (among them blocks of 5 rows or fewer, and fewer than 6 columns).
     #[test]
     fn blocked_normal_equations_are_the_products_on_any_cores() {
-        for (n, rows, chunk) in [(45, 4959, 768), (7, 3, 768), (3, 17, 4), (12, 769, 768), (30, 1000, 7)] {
+        for (n, rows, chunk) in [
+            (45, 4959, 768),
+            (7, 3, 768),
+            (3, 17, 4),
+            (12, 769, 768),
+            (30, 1000, 7),
+        ] {
             let jt = DMatrix::from_fn(n, rows, |c, k| {
                 ((c * 31 + k * 17) % 101) as f64 / 7.0 - 6.9 + 1e-3 * (k as f64).sin()
             });
@@ -889,10 +898,19 @@ mod tests {
             let j = jt.transpose();
             let (jtj, g) = normal_of(&jt, &r, chunk);
             let (jtj_ref, g_ref) = (super::super::lm::gram(&j), j.tr_mul(&r));
-            assert!((&jtj - &jtj_ref).amax() <= 1e-12 * jtj_ref.amax(), "{n} x {rows}");
+            assert!(
+                (&jtj - &jtj_ref).amax() <= 1e-12 * jtj_ref.amax(),
+                "{n} x {rows}"
+            );
             assert!((&g - &g_ref).amax() <= 1e-12 * g_ref.amax(), "{n} x {rows}");
-            let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-            let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+            let one = rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap();
+            let two = rayon::ThreadPoolBuilder::new()
+                .num_threads(2)
+                .build()
+                .unwrap();
             let on = |pool: &rayon::ThreadPool| pool.install(|| normal_of(&jt, &r, chunk));
             assert_eq!(on(&one), on(&two), "{n} x {rows}");
         }

@@ -385,7 +385,9 @@ mod tests {
 
     #[test]
     fn gram_is_the_transpose_product() {
-        let j = DMatrix::from_fn(37, 9, |i, k| ((i * 7 + k * 3) % 11) as f64 - 5.0 + 0.1 * k as f64);
+        let j = DMatrix::from_fn(37, 9, |i, k| {
+            ((i * 7 + k * 3) % 11) as f64 - 5.0 + 0.1 * k as f64
+        });
         let d = gram(&j) - j.transpose() * &j;
         assert!(d.amax() < 1e-12, "{d}");
     }

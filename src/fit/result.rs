@@ -162,9 +162,11 @@ impl Residuals {
 pub struct Work {
     /// Least-squares iterations, all runs together.
     pub iterations: u64,
-    /// Model evaluations (trial points) of the least-squares runs.
+    /// Model runs of the least-squares runs: trial points (residuals alone) and
+    /// accepted points (with sensitivities).
     pub model_evaluations: u64,
-    /// Integrations, including the guess and the scans' evaluations.
+    /// Integrations, including the guess, the scans' evaluations and the trial
+    /// points' integrations of the state alone.
     pub integrations: usize,
     /// Right-hand-side evaluations of all integrations.
     pub rhs_evaluations: usize,

@@ -102,7 +102,12 @@ impl<const K: usize> Partials<K> {
             SVector::<f64, 6>::from_column_slice(&buf[CORE_DIM * (1 + c)..CORE_DIM * (2 + c)])
         };
         // Each observation's partials alone; in blocks on all cores, in order.
-        type Row<const K: usize> = (M36, M6, Vec<SMatrix<f64, MAX_ROWS, K>>, Vec<SMatrix<f64, 6, K>>);
+        type Row<const K: usize> = (
+            M36,
+            M6,
+            Vec<SMatrix<f64, MAX_ROWS, K>>,
+            Vec<SMatrix<f64, 6, K>>,
+        );
         let rows: Vec<Row<K>> = obs
             .par_chunks(OBSERVATION_BLOCK)
             .zip(sigma.par_chunks(OBSERVATION_BLOCK))

@@ -133,11 +133,20 @@ mod tests {
     /// a last block of odd size.
     #[test]
     fn tall_qr_is_a_qr_of_the_whole() {
-        for (rows, cols) in [(5000, 45), (1024 * 3 + 17, 30), (900, 45), (40, 45), (2100, 8)] {
+        for (rows, cols) in [
+            (5000, 45),
+            (1024 * 3 + 17, 30),
+            (900, 45),
+            (40, 45),
+            (2100, 8),
+        ] {
             let j = tall(rows, cols);
             let (q, r) = qr(&j);
             let scale = j.amax();
-            assert!((&q * &r - &j).amax() <= 1e-12 * scale, "{rows} x {cols}: QR");
+            assert!(
+                (&q * &r - &j).amax() <= 1e-12 * scale,
+                "{rows} x {cols}: QR"
+            );
             let k = q.ncols();
             let qtq = q.tr_mul(&q) - DMatrix::<f64>::identity(k, k);
             assert!(qtq.amax() <= 1e-12, "{rows} x {cols}: orthonormal");

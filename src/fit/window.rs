@@ -194,20 +194,12 @@ impl LeastSquares for WindowProblem<'_> {
         Ok(r)
     }
 
-    fn normal_equations(
-        &self,
-        x: &DVector<f64>,
-    ) -> Result<NormalEquations, argmin::core::Error> {
+    fn normal_equations(&self, x: &DVector<f64>) -> Result<NormalEquations, argmin::core::Error> {
         let p = self.params(x);
         let run = self.model.integrate(&p, self.t_end_s, true)?;
-        let (normal, jt) = self.model.normal_equations(
-            &run,
-            &p,
-            self.obs,
-            self.sigma,
-            &self.free,
-            &self.scales,
-        );
+        let (normal, jt) =
+            self.model
+                .normal_equations(&run, &p, self.obs, self.sigma, &self.free, &self.scales);
         *self.last.borrow_mut() = Some((x.clone(), run, normal.r.clone(), jt));
         Ok(normal)
     }
