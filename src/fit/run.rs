@@ -405,6 +405,14 @@ fn choice_fit(r: &FitResult) -> ChoiceFit {
     .charging_switch_times(observation_rows(r))
 }
 
+/// Least work left (integrations) with which the fit without the Mach correction
+/// makes its profile intervals beside the fit with it (`choosing_mach`).
+const CONCURRENT_MIN_WORK: usize = 5_000;
+
+/// Integrations kept from the fit with the Mach correction's share for the profile
+/// intervals made beside it (the fixture's take 8).
+const PROFILE_RESERVE: usize = 1_000;
+
 /// The pending profile intervals of `off`, made and put in it.
 fn finish_profiles(off: &mut FitResult, pending: Option<PendingProfiles<'_>>) {
     if let Some(p) = pending {
@@ -457,7 +465,26 @@ fn choosing_mach(
         off.mach_choice = Some(MachChoice::without_only(without, reason));
         return Ok(off);
     }
-    let Some(share) = remaining(opts.work_limit, off.work.integrations, started) else {
+    // The profiles beside the other fit only with work to spare: their work is
+    // not yet in `off.work` when the other fit's share is taken, so a share under
+    // `CONCURRENT_MIN_WORK` waits for them (the limit holds as before), and a
+    // larger one leaves them a reserve.
+    let pending = match pending {
+        Some(p)
+            if remaining(opts.work_limit, off.work.integrations, started)
+                .is_none_or(|s| s.max_integrations < CONCURRENT_MIN_WORK) =>
+        {
+            finish_profiles(&mut off, Some(p));
+            None
+        }
+        other => other,
+    };
+    let reserve = if pending.is_some() {
+        PROFILE_RESERVE
+    } else {
+        0
+    };
+    let Some(share) = remaining(opts.work_limit, off.work.integrations + reserve, started) else {
         finish_profiles(&mut off, pending);
         off.mach_choice = Some(MachChoice::without_only(
             without,
