@@ -70,6 +70,7 @@ pub mod geodesy;
 pub mod integrate;
 pub mod io;
 pub mod limits;
+pub mod live;
 pub mod messages;
 pub mod model;
 pub mod outputs;

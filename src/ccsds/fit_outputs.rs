@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use hifitime::{Epoch, TimeScale};
-use nalgebra::{DMatrix, Matrix6};
+use nalgebra::Matrix6;
 
 use super::oem::{self, EcefState, OemWriteOptions};
 use super::rdm::{self, RdmInputs};
@@ -178,31 +178,11 @@ fn fit_values(res: &FitResult, t_last: f64) -> Result<FitValues, Error> {
             }
         })
         .collect();
-    // Sensitivities of the six states to the free columns at time t, from the fit's
-    // own run (at the first track time they are [I 0]: the CL/CD and switch columns
-    // do not enter the first state's covariance).
-    let n = res.free.len();
-    let unbounded = |cols: &[usize]| cols.iter().any(|c| res.covariance.unobservable.contains(c));
+    // The six states and their covariance at time t (FitResult::state_covariance_at),
+    // the covariance carried to ITRF by the exact Jacobian.
     let cov_state_at = |t: f64| -> Option<([f64; CORE_DIM], Matrix6<f64>)> {
-        let mut buf = vec![0.0; res.run.dim()];
-        let mut hint = 0;
-        res.run.eval(t, &mut hint, &mut buf);
-        let mut x = [0.0; CORE_DIM];
-        x.copy_from_slice(&buf[..CORE_DIM]);
-        if res.run.n_cols == 0 {
-            return None;
-        }
-        let s = DMatrix::from_fn(CORE_DIM, n, |i, k| buf[CORE_DIM * (1 + res.free[k]) + i]);
-        let used: Vec<usize> = (0..n)
-            .filter(|&k| s.column(k).norm() > 0.0)
-            .map(|k| res.free[k])
-            .collect();
-        if unbounded(&used) {
-            return Some((x, Matrix6::from_element(f64::NAN)));
-        }
-        let c = &s * &res.covariance.matrix * s.transpose();
+        let (x, c6) = res.state_covariance_at(t)?;
         let j = oem::ecef_jacobian(&x, r);
-        let c6 = Matrix6::from_fn(|i, k| c[(i, k)]);
         Some((x, j * c6 * j.transpose()))
     };
     let (_, first) = cov_state_at(res.params.t0_s).unzip();

@@ -11,6 +11,7 @@ pub mod plot;
 pub mod replay;
 pub mod simulate;
 pub mod synth;
+pub mod watch;
 
 use std::path::PathBuf;
 
@@ -140,6 +141,10 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Tabulate and draw the first-order (Vinh) shallow-glide relations.
     Vinh(plot::VinhArgs),
+    /// Follow a track as it arrives (a growing file, standard input, or a finished
+    /// file replayed): a look every few seconds of data, an alert when a maneuver
+    /// is declared, withdrawn or changed, and the final report; JSON lines.
+    Watch(watch::WatchArgs),
     /// Fit many tracks in parallel: one report per track and a summary table.
     Batch(batch::BatchArgs),
     /// Read a track and say what a fit of it would assume (datum, heading-rate
@@ -190,6 +195,7 @@ pub fn run(cli: Cli) -> Result<i32, Error> {
         Command::Plot(a) => plot::run_plot(&a),
         Command::Vinh(a) => plot::run_vinh(&a),
         Command::Batch(a) => batch::run(&a),
+        Command::Watch(a) => watch::run(&a),
         Command::Check(a) => fit::run_check(&a),
         Command::Replay { args } => forward_replay(&args),
         Command::Completions { shell } => {

@@ -536,6 +536,33 @@ fn initial_state(res: &FitResult) -> StateReport {
     }
 }
 
+impl StateReport {
+    /// The fitted state at `t_s` inside the track (the altitude above the datum),
+    /// with its 1-sigma from [`FitResult::state_covariance_at`] (infinite where a
+    /// driver it depends on is not determined): what `watch` reports at the last
+    /// point of each look. None for a fit without sensitivities.
+    pub fn at(res: &FitResult, t_s: f64) -> Option<StateReport> {
+        let (x, c) = res.state_covariance_at(t_s)?;
+        let (sl, cl) = x[idx::LAT].sin_cos();
+        let alt_km = res.propagator.earth.air_altitude_km(x[idx::H], sl, cl).0;
+        let sigma: [f64; 6] = std::array::from_fn(|i| {
+            let v = c[(i, i)];
+            if v.is_nan() {
+                f64::INFINITY
+            } else {
+                v.max(0.0).sqrt()
+            }
+        });
+        Some(StateReport {
+            at: TimedState {
+                t_s,
+                state: StateView::of(&x, alt_km),
+            },
+            sigma: StateView::of(&sigma, sigma[idx::H]),
+        })
+    }
+}
+
 /// RMS of the position residuals over all axes and the points the fit kept (not
 /// the edited outliers) (km).
 fn rms_km(res: &FitResult) -> f64 {

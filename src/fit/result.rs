@@ -302,6 +302,37 @@ impl FitResult {
             .collect()
     }
 
+    /// The fitted six states at `t_s` (inside the track) and their covariance,
+    /// propagated from the free drivers' by the run's sensitivities:
+    /// C(t) = S(t) C S(t)ᵀ with S(t) = ∂x(t)/∂(free drivers) (at the first track
+    /// time S = [I 0]: the CL/CD and switch columns do not enter the first state).
+    /// None without sensitivities (a run of the state alone); a covariance of NaN
+    /// when a driver the state depends on is not determined by the data.
+    pub fn state_covariance_at(
+        &self,
+        t_s: f64,
+    ) -> Option<(crate::model::state::CoreState, nalgebra::Matrix6<f64>)> {
+        use crate::model::state::CORE_DIM;
+        if self.run.n_cols == 0 {
+            return None;
+        }
+        let mut buf = vec![0.0; self.run.dim()];
+        let mut hint = 0;
+        self.run.eval(t_s, &mut hint, &mut buf);
+        let mut x = [0.0; CORE_DIM];
+        x.copy_from_slice(&buf[..CORE_DIM]);
+        let n = self.free.len();
+        let s = DMatrix::from_fn(CORE_DIM, n, |i, k| buf[CORE_DIM * (1 + self.free[k]) + i]);
+        let unbounded = (0..n)
+            .filter(|&k| s.column(k).norm() > 0.0)
+            .any(|k| self.covariance.unobservable.contains(&self.free[k]));
+        if unbounded {
+            return Some((x, nalgebra::Matrix6::from_element(f64::NAN)));
+        }
+        let c = &s * &self.covariance.matrix * s.transpose();
+        Some((x, nalgebra::Matrix6::from_fn(|i, k| c[(i, k)])))
+    }
+
     /// 1-sigma of column `c` (0 if fixed, infinite if not observable).
     pub fn sigma_of(&self, c: usize) -> f64 {
         if self.covariance.unobservable.contains(&c) {

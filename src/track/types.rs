@@ -118,6 +118,22 @@ impl Track {
         }
     }
 
+    /// The track of its first `n` points (all of them if it has fewer), with the
+    /// same source, epoch, datum and notes: the track as it stood when its `n`-th
+    /// point arrived.
+    pub fn first(&self, n: usize) -> Track {
+        Track {
+            source: self.source.clone(),
+            points: self.points[..n.min(self.points.len())].to_vec(),
+            epoch_utc: self.epoch_utc.clone(),
+            datum: self.datum,
+            datum_reason: self.datum_reason.clone(),
+            heading_rate: self.heading_rate,
+            notes: self.notes.clone(),
+            sigmas_from_options: self.sigmas_from_options,
+        }
+    }
+
     /// True when every point carries its own sigmas.
     pub fn has_sigmas(&self) -> bool {
         self.points
