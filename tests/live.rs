@@ -80,7 +80,7 @@ fn the_marv_fixture_alerts_each_maneuver_after_it_and_ends_with_the_batch_report
         assert!((t - truth).abs() < 3.0, "{a}");
         assert!(seen > truth, "an alert before the maneuver: {a}");
         // docs/live.md's table: 400 s is seen late (the density correction takes the
-        // drag's step for thinner air below until the track goes on: 63 s), the
+        // drag's step for thinner air below until the track goes on: 59 s), the
         // others within 30 s of data.
         let most = if truth == 400.0 { 90.0 } else { 30.0 };
         assert!(
