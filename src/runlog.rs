@@ -278,7 +278,12 @@ pub fn radar_measurement(o: &Observation) -> Option<RadarMeasurement> {
 /// observation time. A radar track also gets its measurements on [`RADAR`], so that
 /// a refit of the log fits them and not the positions they imply.
 pub fn log_track(log: &mut McapLog, track: &Track) -> Result<(), Error> {
-    for o in &track.points {
+    log_points(log, &track.points)
+}
+
+/// [`log_track`] of some points (a live log's, as they arrive).
+pub fn log_points(log: &mut McapLog, points: &[Observation]) -> Result<(), Error> {
+    for o in points {
         if let Some(m) = radar_measurement(o) {
             log.write(&RADAR, o.t_s, &m)?;
         }
@@ -549,14 +554,30 @@ pub fn write_fit_log(
     report: &FitReport,
     command_line: Option<&str>,
 ) -> Result<(), Error> {
-    let msgs = messages_from_fit(track, res, report);
     let mut log = McapLog::create(path)?;
-    declare(&mut log, "/fit", true, true)?;
+    log_fit(&mut log, (track, true), res, traj, report, command_line)?;
+    log.finish()
+}
+
+/// What [`write_fit_log`] writes, into `log`; the observed track only when the
+/// flag beside it is true (a live log has logged its points as they came).
+pub fn log_fit(
+    log: &mut McapLog,
+    (track, with_track): (&Track, bool),
+    res: &FitResult,
+    traj: &Trajectory,
+    report: &FitReport,
+    command_line: Option<&str>,
+) -> Result<(), Error> {
+    let msgs = messages_from_fit(track, res, report);
+    declare(log, "/fit", true, true)?;
     if let Some(imp) = &msgs.impact {
         log.write(&IMPACT, imp.prediction.t_s, imp)?;
     }
-    log_track(&mut log, track)?;
-    log_trajectory(&mut log, "/fit", traj, 1.0)?;
+    if with_track {
+        log_track(log, track)?;
+    }
+    log_trajectory(log, "/fit", traj, 1.0)?;
     for r in &msgs.residuals {
         log.write(&RESIDUALS, r.t_s, r)?;
     }
@@ -579,10 +600,10 @@ pub fn write_fit_log(
         } else {
             Level::Info
         };
-        log_line(&mut log, t_end, level, line.trim())?;
+        log_line(log, t_end, level, line.trim())?;
     }
     for m in &msgs.maneuvers {
-        log_line(&mut log, m.t_s, Level::Info, &m.log_line())?;
+        log_line(log, m.t_s, Level::Info, &m.log_line())?;
     }
     log.metadata(
         "reentry.run",
@@ -602,7 +623,7 @@ pub fn write_fit_log(
         "application/json",
         serde_json::to_vec(&res.solver_log).expect("log serializes"),
     )?;
-    log.finish()
+    Ok(())
 }
 
 #[cfg(test)]

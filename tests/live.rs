@@ -125,7 +125,7 @@ fn watch(truth: &[[f64; 4]], seed: u64, every_s: f64) -> Vec<Message> {
     let mut w = Watch::new(Analysis::default(), options).unwrap();
     let mut feed = Feed::replay(track, 0.0).unwrap();
     let mut out = Vec::new();
-    follow(&mut w, &mut feed, |m| {
+    follow(&mut w, &mut feed, None, |m| {
         out.push(m.clone());
         Ok(())
     })
@@ -346,4 +346,118 @@ fn a_replay_paces_the_points_at_its_rate() {
     );
     let m = lines(&out.stdout);
     assert_eq!(of_kind(&m, "final")[0]["points"], 401);
+}
+
+/// docs/live.md's table of latency against step size: CL steps at 600 s (h about
+/// 66 km) of 0.5 to 20 %, independent truth through NRLMSIS air, two seeds, a look
+/// every 5 s; printed as Markdown.
+#[test]
+#[ignore = "a measurement (12 watches): cargo test --release --test live latency -- --ignored --nocapture"]
+fn latency_against_step_size() {
+    let sizes = [0.005, 0.01, 0.02, 0.05, 0.1, 0.2];
+    let cases: Vec<(f64, u64)> = sizes.iter().flat_map(|&s| [(s, 1u64), (s, 2)]).collect();
+    let rows: Vec<String> = cases
+        .par_iter()
+        .map(|&(size, seed)| {
+            let m = watch(&flight(&[(600.0, size)]), seed, 5.0);
+            let first = alerts(&m)
+                .into_iter()
+                .find(|a| a.event == AlertEvent::Declared && (a.maneuver.t_s - 600.0).abs() < 30.0)
+                .map(|a| (a.data_time_s - 600.0, a.maneuver.t_s - 600.0));
+            let looks: Vec<f64> = m
+                .iter()
+                .filter_map(|m| match m {
+                    Message::Update(u) => Some(u.compute_s),
+                    _ => None,
+                })
+                .collect();
+            let Some(Message::Final(f)) = m.last() else {
+                panic!("no final")
+            };
+            let found = f
+                .report
+                .maneuvers
+                .iter()
+                .any(|x| (x.t_s - 600.0).abs() < 5.0);
+            format!(
+                "| {:.1} % | {seed} | {} | {} | {} | {:.0} ms |",
+                100.0 * size,
+                first.map_or("not alerted".into(), |(l, _)| format!("{l:.0} s")),
+                first.map_or("".into(), |(_, e)| format!("{e:+.1} s")),
+                if found { "found" } else { "not found" },
+                1e3 * looks.iter().sum::<f64>() / looks.len() as f64,
+            )
+        })
+        .collect();
+    println!("| CL step at 600 s | seed | alerted after | time error | final fit | mean look |");
+    println!("|---|---|---|---|---|---|");
+    for r in rows {
+        println!("{r}");
+    }
+}
+
+#[test]
+fn the_log_grows_with_the_run_and_ends_as_the_fit_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("live.mcap");
+    let track = root().join("fixtures/thesis-marv-1hz.csv");
+    // 500 s of data at 250 times real time: 2 s of replay, a look every 50 s.
+    let child = bin()
+        .args([
+            "watch",
+            track.to_str().unwrap(),
+            "--replay-rate",
+            "250",
+            "--t-end",
+            "500",
+            "--update-every",
+            "50",
+            "--log",
+            log.to_str().unwrap(),
+        ])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Read while it runs: the chunks flushed so far read without the summary.
+    std::thread::sleep(Duration::from_millis(1200));
+    let during = std::fs::read(&log).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let (topics, _) = reentry_fit::io::mcap_track::read_all(&during);
+    let updates = topics.get("/live/update").map_or(0, Vec::len);
+    let observed = topics.get("/track/observed").map_or(0, Vec::len);
+    assert!(
+        updates >= 1 && observed >= 100,
+        "{updates} updates, {observed} points"
+    );
+    assert!(
+        topics.get("/fit/state").is_none(),
+        "the final fit before the end"
+    );
+    assert!(
+        observed < 501,
+        "the log was read after the run: {observed} points"
+    );
+    // At the end: every point once, every look, and the final fit's log, which a
+    // fit of the log reads as the track.
+    let done = std::fs::read(&log).unwrap();
+    assert!(
+        mcap::Summary::read(&done).unwrap().is_some(),
+        "a summary at the end"
+    );
+    let (topics, damage) = reentry_fit::io::mcap_track::read_all(&done);
+    assert!(damage.is_none(), "{damage:?}");
+    assert_eq!(topics["/track/observed"].len(), 501);
+    let m = lines(&out.stdout);
+    assert_eq!(topics["/live/update"].len(), of_kind(&m, "update").len());
+    assert_eq!(topics["/live/alert"].len(), of_kind(&m, "alert").len());
+    assert!(!topics["/fit/state"].is_empty());
+    let refit = bin().args(["fit", log.to_str().unwrap()]).output().unwrap();
+    assert_eq!(refit.status.code(), Some(0));
+    let first = String::from_utf8_lossy(&refit.stdout);
+    let maneuvers = of_kind(&m, "final")[0]["report"]["maneuvers"]
+        .as_array()
+        .unwrap()
+        .len();
+    assert!(first.contains(&format!("{maneuvers} maneuver")), "{first}");
 }

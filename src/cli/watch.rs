@@ -9,6 +9,7 @@ use std::time::Duration;
 use clap::Args;
 use reentry_fit::error::Error;
 use reentry_fit::live::feed::Feed;
+use reentry_fit::live::log::LiveLog;
 use reentry_fit::live::{self, LiveOptions, Watch};
 
 use super::fit::FitOptionArgs;
@@ -63,6 +64,11 @@ pub struct WatchArgs {
     /// Also write the final report here (JSON, as `fit --json` writes it).
     #[arg(long, value_name = "FILE", help_heading = "Outputs")]
     pub json: Option<PathBuf>,
+    /// Log the run as MCAP here as it goes: the points as they arrive, each look
+    /// and alert (flushed at each look), then the final fit's log; complete when
+    /// the `final` line is written.
+    #[arg(long, value_name = "FILE.mcap", help_heading = "Outputs")]
+    pub log: Option<PathBuf>,
     #[command(flatten)]
     pub options: FitOptionArgs,
 }
@@ -92,8 +98,17 @@ pub fn run(a: &WatchArgs) -> Result<i32, Error> {
         let track = reentry_fit::track::load(&a.track, &analysis.load)?.track;
         Feed::replay(track, a.replay_rate)?
     };
+    let first_t_s = feed
+        .track()
+        .and_then(|t| t.points.first())
+        .map_or(0.0, |p| p.t_s);
+    let mut log = a
+        .log
+        .as_deref()
+        .map(|path| LiveLog::create(path, first_t_s))
+        .transpose()?;
     let stdout = std::io::stdout();
-    let last = live::follow(&mut watch, &mut feed, |m| {
+    let (last, outcome) = live::follow(&mut watch, &mut feed, log.as_mut(), |m| {
         let mut out = stdout.lock();
         serde_json::to_writer(&mut out, m)
             .map_err(std::io::Error::other)
@@ -104,6 +119,10 @@ pub fn run(a: &WatchArgs) -> Result<i32, Error> {
                 source,
             })
     })?;
+    if let Some(log) = log {
+        let command_line = std::env::args().collect::<Vec<_>>().join(" ");
+        log.finish(&outcome, Some(&command_line))?;
+    }
     if let Some(path) = &a.json {
         reentry_fit::io::write_atomically(path, |w| {
             serde_json::to_writer_pretty(&mut *w, &last.report).map_err(std::io::Error::other)?;

@@ -68,6 +68,9 @@ pub struct McapLog {
     /// Messages held until `finish`, which writes them in log-time order (as a
     /// recorder would): a truncated log then holds the start of the flight.
     pending: Vec<(MessageHeader, Vec<u8>, f64)>,
+    /// A live log ([`McapLog::create_live`]): the time (s) log time 0 stands for;
+    /// its messages are written as they come, at the path itself.
+    live_origin_s: Option<f64>,
 }
 
 impl McapLog {
@@ -113,7 +116,65 @@ impl McapLog {
             channels: HashMap::new(),
             schemas: HashMap::new(),
             pending: Vec::new(),
+            live_origin_s: None,
         })
+    }
+
+    /// Starts a log written as it goes, at `path` itself (not renamed at the end),
+    /// for a run that lasts (`reentry-fit watch --log`): each message is written
+    /// when it is given, and [`McapLog::flush`] closes the chunk so far, so that a
+    /// reader of the growing file sees every message up to the last flush (MCAP's
+    /// chunks read without the summary, which `finish` writes). Log time 0 is
+    /// `origin_s` (a whole number of seconds, at most 0: the metadata
+    /// [`LOG_TIME_ORIGIN`] says so when it is not 0); a message before it is an
+    /// error. A special file (a device, a FIFO) is refused: it cannot grow in place.
+    pub fn create_live(path: &Path, origin_s: f64) -> Result<Self, Error> {
+        let out_err = |source: std::io::Error| Error::Output {
+            path: path.to_path_buf(),
+            source,
+        };
+        if !matches!(super::atomic::target(path), super::atomic::Target::Regular) {
+            return Err(out_err(std::io::Error::other(
+                "a live log grows in place: give a regular file",
+            )));
+        }
+        let file = File::create(path).map_err(out_err)?;
+        let writer = WriteOptions::new()
+            .profile("")
+            .use_chunks(true)
+            .chunk_size(Some(256 * 1024))
+            .compression(None)
+            .emit_statistics(true)
+            .emit_chunk_indexes(true)
+            .emit_metadata_indexes(true)
+            .emit_attachment_indexes(true)
+            .create(Sink::File(BufWriter::new(file)))
+            .map_err(|e| out_err(std::io::Error::other(e)))?;
+        let mut log = McapLog {
+            writer,
+            tmp: None,
+            path: path.to_path_buf(),
+            channels: HashMap::new(),
+            schemas: HashMap::new(),
+            pending: Vec::new(),
+            live_origin_s: Some(origin_s.min(0.0).floor()),
+        };
+        if origin_s < 0.0 {
+            log.metadata(
+                LOG_TIME_ORIGIN,
+                BTreeMap::from([("origin_s".to_string(), origin_s.floor().to_string())]),
+            )?;
+        }
+        Ok(log)
+    }
+
+    /// Writes what a live log holds so far to its file (closing the chunk being
+    /// filled); nothing for a log written at its end.
+    pub fn flush(&mut self) -> Result<(), Error> {
+        if self.live_origin_s.is_none() {
+            return Ok(());
+        }
+        self.writer.flush().map_err(|e| self.err(e))
     }
 
     fn err(&self, e: mcap::McapError) -> Error {
@@ -179,8 +240,14 @@ impl McapLog {
             )));
         }
         let data = serde_json::to_vec(&value).expect("JSON values serialize");
+        let shifted = t_s - self.live_origin_s.unwrap_or(0.0);
+        if self.live_origin_s.is_some() && shifted < 0.0 {
+            return Err(self.misuse(format!(
+                "{topic} message at {t_s} s: before the live log's origin"
+            )));
+        }
         let entry = self.channels.get_mut(topic).expect("declared above");
-        let t = time_ns(t_s);
+        let t = time_ns(shifted);
         let header = MessageHeader {
             channel_id: entry.0,
             sequence: entry.1,
@@ -188,6 +255,12 @@ impl McapLog {
             publish_time: t,
         };
         entry.1 += 1;
+        if self.live_origin_s.is_some() {
+            return self
+                .writer
+                .write_to_known_channel(&header, &data)
+                .map_err(|e| self.err(e));
+        }
         self.pending.push((header, data, t_s));
         Ok(())
     }
@@ -257,13 +330,14 @@ impl McapLog {
         let mut inner = writer.into_inner();
         inner.flush().map_err(out_err)?;
         let tmp = match (inner, tmp) {
+            // A live log is its file already.
+            (Sink::File(_), None) => return Ok(()),
             (Sink::Memory(bytes), None) => {
                 return super::atomic::open_special(&path)
                     .and_then(|mut f| f.write_all(bytes.get_ref()))
                     .map_err(out_err);
             }
             (_, Some(tmp)) => tmp,
-            (Sink::File(_), None) => unreachable!("a file sink has its temporary path"),
         };
         tmp.persist(&path).map_err(|e| Error::Output {
             path: path.clone(),

@@ -26,7 +26,7 @@ pub enum Feed {
     /// as the looks go).
     Replay(Replay),
     /// A file or standard input read as it grows.
-    Follow(Follow),
+    Follow(Box<Follow>),
 }
 
 /// A finished track replayed.
@@ -97,7 +97,7 @@ impl Feed {
         } else {
             Growing::File(path.to_path_buf())
         };
-        Feed::Follow(Follow {
+        Feed::Follow(Box::new(Follow {
             name: if path == Path::new("-") {
                 PathBuf::from("<stdin>")
             } else {
@@ -111,15 +111,15 @@ impl Feed {
             track: None,
             arrived: 0,
             ended: false,
-        })
+        }))
     }
 
     /// Waits for new points: the count of points arrived so far (more than
     /// before), or None at the end of the stream.
-    pub fn next(&mut self) -> Result<Option<usize>, Error> {
+    pub fn wait(&mut self) -> Result<Option<usize>, Error> {
         match self {
-            Feed::Replay(r) => Ok(r.next()),
-            Feed::Follow(f) => f.next(),
+            Feed::Replay(r) => Ok(r.wait()),
+            Feed::Follow(f) => f.wait(),
         }
     }
 
@@ -141,7 +141,7 @@ impl Feed {
 }
 
 impl Replay {
-    fn next(&mut self) -> Option<usize> {
+    fn wait(&mut self) -> Option<usize> {
         let p = &self.track.points;
         if self.arrived >= p.len() {
             return None;
@@ -163,7 +163,7 @@ impl Replay {
 }
 
 impl Follow {
-    fn next(&mut self) -> Result<Option<usize>, Error> {
+    fn wait(&mut self) -> Result<Option<usize>, Error> {
         loop {
             let (bytes, source_ended) = self.read()?;
             let grew = bytes.len() > self.bytes_read;

@@ -20,12 +20,14 @@
 //! fit would say of the track cut there.
 
 pub mod feed;
+pub mod log;
 
 use std::time::Instant;
 
-use serde::Serialize;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
 
-use crate::analysis::Analysis;
+use crate::analysis::{Analysis, Outcome};
 use crate::error::Error;
 use crate::fit::impact::ImpactPrediction;
 use crate::fit::report::{FitReport, ManeuverReport, StateReport};
@@ -138,7 +140,7 @@ pub struct Update {
 }
 
 /// What changed in the standing maneuvers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum AlertEvent {
     /// A maneuver not standing before.
@@ -152,8 +154,8 @@ pub enum AlertEvent {
     Changed,
 }
 
-/// An alert.
-#[derive(Clone, Debug, Serialize)]
+/// An alert (also a message of the live log, `/live/alert`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Alert {
     /// What happened.
     pub event: AlertEvent,
@@ -350,19 +352,20 @@ impl Watch {
 
     /// The batch fit of the first `n` points (the whole track at the end of a
     /// stream), with the analysis as given: what `reentry-fit fit` reports.
-    pub fn finish(&self, track: &Track, n: usize) -> Result<Final, Error> {
+    pub fn finish(&self, track: &Track, n: usize) -> Result<(Final, Outcome), Error> {
         let start = Instant::now();
         let prefix = track.first(n);
         let data_time_s = prefix.points.last().map_or(f64::NAN, |p| p.t_s);
         let o = self.analysis.run_track(prefix, None)?;
-        Ok(Final {
+        let last = Final {
             data_time_s,
             points: n,
             looks: self.looks,
             compute_s: start.elapsed().as_secs_f64(),
             exit_code: o.exit_code(),
-            report: Box::new(o.report),
-        })
+            report: Box::new(o.report.clone()),
+        };
+        Ok((last, o))
     }
 }
 
@@ -412,16 +415,25 @@ fn combined_sigma_s(a: &ManeuverReport, b: &ManeuverReport) -> f64 {
 }
 
 /// Follows `feed` with `watch` to the end of the stream: each look's update and
-/// alerts given to `emit` as they come, then the final batch fit (also returned).
+/// alerts given to `emit` as they come (and to `log`, with the points as they
+/// arrive), then the final batch fit (also returned, with its outcome, which the
+/// caller logs: [`log::LiveLog::finish`]).
 pub fn follow(
     watch: &mut Watch,
     feed: &mut feed::Feed,
+    mut log: Option<&mut log::LiveLog>,
     mut emit: impl FnMut(&Message) -> Result<(), Error>,
-) -> Result<Final, Error> {
-    while let Some(n) = feed.next()? {
+) -> Result<(Final, Outcome), Error> {
+    while let Some(n) = feed.wait()? {
         let Some(track) = feed.track() else { continue };
+        if let Some(l) = log.as_deref_mut() {
+            l.points(track, n)?;
+        }
         if watch.due(track, n) {
             for m in watch.look(track, n) {
+                if let Some(l) = log.as_deref_mut() {
+                    l.message(&m)?;
+                }
                 emit(&m)?;
             }
         }
@@ -431,9 +443,9 @@ pub fn follow(
         .track()
         .filter(|_| n > 0)
         .ok_or_else(|| Error::Usage("the stream ended before its first point".into()))?;
-    let last = watch.finish(track, n)?;
+    let (last, outcome) = watch.finish(track, n)?;
     emit(&Message::Final(Box::new(last.clone())))?;
-    Ok(last)
+    Ok((last, outcome))
 }
 
 #[cfg(test)]
