@@ -26,6 +26,42 @@ pub const TIMELINE: &str = "flight_time";
 
 /// The layout: map and 3-D view side by side over the time series and the log.
 pub fn blueprint() -> Blueprint {
+    layout(false)
+}
+
+/// [`blueprint`], with a view of a live run's looks (`reentry-fit watch --log`:
+/// the fitted altitude at each look's last point with its sigma, the look's
+/// compute time and χ²/dof) when `live`.
+pub fn layout(live: bool) -> Blueprint {
+    let mut series = vec![
+        TimeSeriesView::new("Flight")
+            .with_origin("/plots/flight")
+            .into(),
+        TimeSeriesView::new("Residuals / sigma")
+            .with_origin("/plots/residuals")
+            .into(),
+        TimeSeriesView::new("Air: rho / rho_model")
+            .with_origin("/plots/atmosphere")
+            .into(),
+        TimeSeriesView::new("Aerodynamics: factors against Mach")
+            .with_origin("/plots/aerodynamics")
+            .into(),
+        TimeSeriesView::new("Bank (deg)")
+            .with_origin("/plots/bank")
+            .into(),
+    ];
+    if live {
+        series.push(
+            TimeSeriesView::new("Live looks")
+                .with_origin("/plots/live")
+                .into(),
+        );
+    }
+    series.push(
+        TextLogView::new("Maneuvers and log")
+            .with_origin("/log")
+            .into(),
+    );
     Blueprint::new(Vertical::new([
         Horizontal::new([
             MapView::new("Ground track").with_origin("/map").into(),
@@ -34,27 +70,7 @@ pub fn blueprint() -> Blueprint {
                 .into(),
         ])
         .into(),
-        Horizontal::new([
-            TimeSeriesView::new("Flight")
-                .with_origin("/plots/flight")
-                .into(),
-            TimeSeriesView::new("Residuals / sigma")
-                .with_origin("/plots/residuals")
-                .into(),
-            TimeSeriesView::new("Air: rho / rho_model")
-                .with_origin("/plots/atmosphere")
-                .into(),
-            TimeSeriesView::new("Aerodynamics: factors against Mach")
-                .with_origin("/plots/aerodynamics")
-                .into(),
-            TimeSeriesView::new("Bank (deg)")
-                .with_origin("/plots/bank")
-                .into(),
-            TextLogView::new("Maneuvers and log")
-                .with_origin("/log")
-                .into(),
-        ])
-        .into(),
+        Horizontal::new(series).into(),
     ]))
     .with_auto_views(false)
 }
@@ -174,6 +190,7 @@ struct Log {
     air: Vec<(f64, crate::messages::AirFactor)>,
     aero: Vec<(f64, crate::messages::AeroFactor)>,
     bank: Vec<(f64, crate::messages::Bank)>,
+    live: Vec<(f64, crate::live::log::LiveUpdate)>,
 }
 
 impl Log {
@@ -197,6 +214,7 @@ impl Log {
             air: typed(topics, &crate::messages::ATMOSPHERE, bad),
             aero: typed(topics, &crate::messages::AERODYNAMICS, bad),
             bank: typed(topics, &crate::messages::BANK, bad),
+            live: typed(topics, &crate::live::log::UPDATES, bad),
         }
     }
 
@@ -220,11 +238,28 @@ pub fn replay(
     rec: &RecordingStream,
     topics: &TopicMessages,
 ) -> Result<Vec<BadMessage>, rerun::RecordingStreamError> {
+    replay_part(rec, topics, None).map(|(bad, _)| bad)
+}
+
+/// The local frame's origin (lat, lon in deg, alt in m): the first observed point.
+pub type Origin = (f64, f64, f64);
+
+/// [`replay`] of a part of a log (a growing log's new messages, `replay
+/// --follow`), in the local frame about `origin` when given (else the part's own
+/// first point); returns the origin used (None: the part has no point yet, and
+/// nothing of it was logged but its live looks and log lines).
+pub fn replay_part(
+    rec: &RecordingStream,
+    topics: &TopicMessages,
+    origin: Option<Origin>,
+) -> Result<(Vec<BadMessage>, Option<Origin>), rerun::RecordingStreamError> {
     let mut bad = Vec::new();
     let log = Log::read(topics, &mut bad);
     let re_m = crate::model::constants::EARTH_RADIUS_KM * 1e3;
-    let Some((lat0, lon0, alt0)) = log.origin() else {
-        return Ok(bad);
+    live_series(rec, &log.live)?;
+    let Some((lat0, lon0, alt0)) = origin.or_else(|| log.origin()) else {
+        log_lines(rec, &log.logs)?;
+        return Ok((bad, None));
     };
     let enu = Enu::new(lat0, lon0, alt0, re_m);
     observed_points(rec, &enu, &log.observed)?;
@@ -233,7 +268,22 @@ pub fn replay(
     maneuver_marks(rec, &enu, &log.maneuvers, &log.states)?;
     impact_marks(rec, &log.impacts)?;
     log_lines(rec, &log.logs)?;
-    Ok(bad)
+    Ok((bad, Some((lat0, lon0, alt0))))
+}
+
+/// A live run's looks as time series at their data times: the fitted altitude at
+/// the last point with its 1-sigma, the look's compute time (s) and χ²/dof.
+fn live_series(
+    rec: &RecordingStream,
+    looks: &[(f64, crate::live::log::LiveUpdate)],
+) -> Result<(), rerun::RecordingStreamError> {
+    let fields: [Field<crate::live::log::LiveUpdate>; 4] = [
+        ("alt_km", |u| u.alt_km),
+        ("sigma_alt_km", |u| u.sigma_alt_km),
+        ("compute_s", |u| Some(u.compute_s)),
+        ("chi2_reduced", |u| u.chi2_reduced),
+    ];
+    field_series(rec, "plots/live", looks, &fields)
 }
 
 /// The observed points on the map and in the local frame.

@@ -391,3 +391,70 @@ fn replay_refuses_an_attachment_shorter_than_its_header() {
     assert!(err.contains("byte "), "{err}");
     assert!(entries(dir.path()).is_empty(), "{:?}", entries(dir.path()));
 }
+
+#[test]
+fn replay_follows_a_growing_watch_log_to_its_end() {
+    // `watch --log` in process (200 times real time, 600 s of data: 3 s), and the
+    // replay following its log from before it exists to its end, saving the stream.
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("live.mcap");
+    let rrd = dir.path().join("live.rrd");
+    let follower = Command::new(env!("CARGO_BIN_EXE_reentry-fit-replay"))
+        .current_dir(dir.path())
+        .args([path_str(&log), "--follow", "--save", path_str(&rrd)])
+        .args(["--idle-timeout", "60"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let track = root().join("fixtures/thesis-marv-1hz.csv");
+    let watcher = std::thread::spawn({
+        let (track, log) = (track.clone(), log.clone());
+        move || {
+            std::thread::sleep(std::time::Duration::from_millis(500));
+            reentry_fit(&[
+                "watch",
+                path_str(&track),
+                "--replay-rate",
+                "200",
+                "--t-end",
+                "600",
+                "--update-every",
+                "60",
+                "--log",
+                path_str(&log),
+            ])
+        }
+    });
+    assert_eq!(watcher.join().unwrap(), 0);
+    let o = follower.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("as the log grew"), "{err}");
+    // Every point once, each look, and the final fit, as a replay of the whole
+    // log has them.
+    let (paths, observed) = rrd_rows(&rrd, "/map/observed");
+    assert_eq!(observed, 601, "one row per point, sent as they came");
+    let looks = rrd_rows(&rrd, "/plots/live/alt_km").1;
+    assert!((9..=11).contains(&looks), "{looks} looks");
+    for e in [
+        "/map/fit",
+        "/world/fit",
+        "/plots/flight/altitude_km",
+        "/log/run",
+    ] {
+        assert!(paths.iter().any(|p| p == e), "no entity {e} in {paths:?}");
+    }
+    let whole = bin(
+        dir.path(),
+        &["replay", path_str(&log), "--save", "whole.rrd"],
+    );
+    assert!(whole.status.success());
+    let whole = dir.path().join("whole.rrd");
+    for e in [
+        "/map/observed",
+        "/plots/flight/altitude_km",
+        "/plots/live/alt_km",
+    ] {
+        assert_eq!(rrd_rows(&rrd, e).1, rrd_rows(&whole, e).1, "{e}");
+    }
+}

@@ -69,6 +69,12 @@ pub struct WatchArgs {
     /// the `final` line is written.
     #[arg(long, value_name = "FILE.mcap", help_heading = "Outputs")]
     pub log: Option<PathBuf>,
+    /// Stream the run to a running Rerun viewer as it happens (e.g.
+    /// rerun+http://127.0.0.1:9876/proxy): runs `reentry-fit-replay LOG --follow
+    /// --connect URL`, beside this binary, on the run's log (--log, or a temporary
+    /// one).
+    #[arg(long, value_name = "URL", help_heading = "Outputs")]
+    pub connect: Option<String>,
     #[command(flatten)]
     pub options: FitOptionArgs,
 }
@@ -102,11 +108,26 @@ pub fn run(a: &WatchArgs) -> Result<i32, Error> {
         .track()
         .and_then(|t| t.points.first())
         .map_or(0.0, |p| p.t_s);
-    let mut log = a
+    // --connect without --log: the log the viewer follows is a temporary one.
+    let scratch = match (&a.log, &a.connect) {
+        (None, Some(_)) => Some(tempfile::tempdir().map_err(|source| Error::Output {
+            path: std::env::temp_dir(),
+            source,
+        })?),
+        _ => None,
+    };
+    let log_path = a
         .log
+        .clone()
+        .or_else(|| scratch.as_ref().map(|d| d.path().join("watch.mcap")));
+    let mut log = log_path
         .as_deref()
         .map(|path| LiveLog::create(path, first_t_s))
         .transpose()?;
+    let viewer = match (&a.connect, &log_path) {
+        (Some(url), Some(path)) => Some(Viewer::start(path, url)?),
+        _ => None,
+    };
     let stdout = std::io::stdout();
     let (last, outcome) = live::follow(&mut watch, &mut feed, log.as_mut(), |m| {
         let mut out = stdout.lock();
@@ -123,6 +144,9 @@ pub fn run(a: &WatchArgs) -> Result<i32, Error> {
         let command_line = std::env::args().collect::<Vec<_>>().join(" ");
         log.finish(&outcome, Some(&command_line))?;
     }
+    if let Some(v) = viewer {
+        v.wait();
+    }
     if let Some(path) = &a.json {
         reentry_fit::io::write_atomically(path, |w| {
             serde_json::to_writer_pretty(&mut *w, &last.report).map_err(std::io::Error::other)?;
@@ -130,4 +154,46 @@ pub fn run(a: &WatchArgs) -> Result<i32, Error> {
         })?;
     }
     Ok(last.exit_code)
+}
+
+/// The replay binary following the run's log to a viewer (`--connect`); killed if
+/// the run fails before the log is complete.
+struct Viewer(Option<std::process::Child>);
+
+impl Viewer {
+    /// Starts `reentry-fit-replay LOG --follow --connect URL`.
+    fn start(log: &std::path::Path, url: &str) -> Result<Viewer, Error> {
+        let Some(bin) = super::replay_binary() else {
+            return Err(Error::Replay(
+                "--connect streams through the replay binary, which needs the Rerun SDK: build it with `cargo build --release -p reentry-fit-replay` (it goes beside this binary)".into(),
+            ));
+        };
+        let child = std::process::Command::new(&bin)
+            .arg(log)
+            .args(["--follow", "--connect", url, "--idle-timeout", "3600"])
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .map_err(|e| Error::Replay(format!("{}: {e}", bin.display())))?;
+        Ok(Viewer(Some(child)))
+    }
+
+    /// Waits for the replay to send the complete log, and warns if it failed.
+    fn wait(mut self) {
+        if let Some(mut child) = self.0.take() {
+            match child.wait() {
+                Ok(s) if s.success() => {}
+                Ok(s) => eprintln!("warning: the replay to the viewer ended with {s}"),
+                Err(e) => eprintln!("warning: the replay to the viewer: {e}"),
+            }
+        }
+    }
+}
+
+impl Drop for Viewer {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.0.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
 }
