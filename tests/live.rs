@@ -142,16 +142,22 @@ fn alerts(m: &[Message]) -> Vec<&reentry_fit::live::Alert> {
         .collect()
 }
 
-#[test]
-fn quiet_vehicles_through_real_air_raise_no_alert() {
-    // Twelve seeds here (docs/live.md: the 100 of `quiet_tracks_at_scale`).
+/// The seeds among `seeds` whose quiet track (the Cartesian vehicle through
+/// NRLMSIS air, a look every 30 s) raised an alert, with their alerts' count.
+fn false_alerts(seeds: std::ops::RangeInclusive<u64>) -> Vec<(u64, usize)> {
     let truth = flight(&[]);
-    let false_alerts: Vec<(u64, usize)> = (1..=12u64)
+    seeds
         .into_par_iter()
         .map(|seed| (seed, alerts(&watch(&truth, seed, 30.0)).len()))
         .filter(|&(_, n)| n > 0)
-        .collect();
-    assert!(false_alerts.is_empty(), "{false_alerts:?}");
+        .collect()
+}
+
+#[test]
+fn quiet_vehicles_through_real_air_raise_no_alert() {
+    // Twelve seeds here (docs/live.md: the 100 of `quiet_tracks_at_scale`).
+    let found = false_alerts(1..=12);
+    assert!(found.is_empty(), "{found:?}");
 }
 
 /// The false-alarm claim of docs/live.md: at most one false alert in 100 quiet
@@ -159,14 +165,9 @@ fn quiet_vehicles_through_real_air_raise_no_alert() {
 #[test]
 #[ignore = "a measurement (100 watches): cargo test --release --test live -- --ignored"]
 fn quiet_tracks_at_scale() {
-    let truth = flight(&[]);
-    let false_alerts: Vec<(u64, usize)> = (1..=100u64)
-        .into_par_iter()
-        .map(|seed| (seed, alerts(&watch(&truth, seed, 30.0)).len()))
-        .filter(|&(_, n)| n > 0)
-        .collect();
-    eprintln!("quiet tracks with a false alert: {false_alerts:?}");
-    assert!(false_alerts.len() <= 1, "{false_alerts:?}");
+    let found = false_alerts(1..=100);
+    eprintln!("quiet tracks with a false alert: {found:?}");
+    assert!(found.len() <= 1, "{found:?}");
 }
 
 #[test]
@@ -191,6 +192,47 @@ fn a_maneuver_late_in_the_flight_is_alerted_once_within_60_s_of_data() {
         panic!("no final")
     };
     assert_eq!(f.report.maneuvers.len(), 1);
+}
+
+/// The thesis-marv schedule (CL, CD: 0.8, 1.3; 0.336, 0.244 from 400 s; 0.655,
+/// 0.892 from 800 s; 0.8, 1.3 from 1200 s) flown by the Cartesian code through
+/// NRLMSIS air.
+fn marv_in_real_air() -> Vec<[f64; 4]> {
+    let mut v = CartesianVehicle::thesis_constant();
+    v.cl_steps = vec![(400.0, 0.336), (800.0, 0.655), (1200.0, 0.8)];
+    v.cd_steps = vec![(400.0, 0.244), (800.0, 0.892), (1200.0, 1.3)];
+    v = v.in_air_table(&root().join(format!("data/atmospheres/{MSIS}.csv")));
+    v.fly(122.0, 7.6, -0.01, 57.0, 25.0, -140.0, 0.05, 1.0, 1e9)
+}
+
+#[test]
+fn the_marv_scenario_through_real_air_is_alerted_as_docs_live_states() {
+    // Independent truth through NRLMSIS air, 1 Hz, 0.05 km, a look every 5 s:
+    // docs/live.md's numbers (data time from the maneuver to its alert).
+    let m = watch(&marv_in_real_air(), 1, 5.0);
+    let a = alerts(&m);
+    assert!(a.iter().all(|a| a.event != AlertEvent::Withdrawn), "{a:#?}");
+    let declared: Vec<_> = a
+        .iter()
+        .filter(|a| a.event == AlertEvent::Declared)
+        .collect();
+    assert_eq!(declared.len(), 3, "{a:#?}");
+    for (d, (truth, most)) in declared
+        .iter()
+        .zip([(400.0, 90.0), (800.0, 30.0), (1200.0, 30.0)])
+    {
+        eprintln!(
+            "maneuver at {truth} s: alerted at {} s ({:+.1} s of data), its time {:+.2} s",
+            d.data_time_s,
+            d.data_time_s - truth,
+            d.maneuver.t_s - truth
+        );
+        assert!((d.maneuver.t_s - truth).abs() < 10.0, "{d:#?}");
+        assert!(
+            d.data_time_s > truth && d.data_time_s - truth <= most,
+            "{d:#?}"
+        );
+    }
 }
 
 /// Writes `text` to `file` and flushes it.

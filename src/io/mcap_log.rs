@@ -55,6 +55,22 @@ impl std::io::Seek for Sink {
     }
 }
 
+/// The MCAP writer of every log: uncompressed 256-KiB chunks, with statistics and
+/// the chunk, metadata and attachment indexes.
+fn writer(sink: Sink) -> std::io::Result<Writer<Sink>> {
+    WriteOptions::new()
+        .profile("")
+        .use_chunks(true)
+        .chunk_size(Some(256 * 1024))
+        .compression(None)
+        .emit_statistics(true)
+        .emit_chunk_indexes(true)
+        .emit_metadata_indexes(true)
+        .emit_attachment_indexes(true)
+        .create(sink)
+        .map_err(std::io::Error::other)
+}
+
 /// An MCAP file being written.
 pub struct McapLog {
     writer: Writer<Sink>,
@@ -98,17 +114,7 @@ impl McapLog {
                 (Sink::File(BufWriter::new(file)), Some(tmp))
             }
         };
-        let writer = WriteOptions::new()
-            .profile("")
-            .use_chunks(true)
-            .chunk_size(Some(256 * 1024))
-            .compression(None)
-            .emit_statistics(true)
-            .emit_chunk_indexes(true)
-            .emit_metadata_indexes(true)
-            .emit_attachment_indexes(true)
-            .create(sink)
-            .map_err(|e| out_err(std::io::Error::other(e)))?;
+        let writer = writer(sink).map_err(out_err)?;
         Ok(McapLog {
             writer,
             tmp,
@@ -139,17 +145,7 @@ impl McapLog {
             )));
         }
         let file = File::create(path).map_err(out_err)?;
-        let writer = WriteOptions::new()
-            .profile("")
-            .use_chunks(true)
-            .chunk_size(Some(256 * 1024))
-            .compression(None)
-            .emit_statistics(true)
-            .emit_chunk_indexes(true)
-            .emit_metadata_indexes(true)
-            .emit_attachment_indexes(true)
-            .create(Sink::File(BufWriter::new(file)))
-            .map_err(|e| out_err(std::io::Error::other(e)))?;
+        let writer = writer(Sink::File(BufWriter::new(file))).map_err(out_err)?;
         let mut log = McapLog {
             writer,
             tmp: None,
