@@ -473,7 +473,7 @@ fn the_log_grows_with_the_run_and_ends_as_the_fit_log() {
         "{updates} updates, {observed} points"
     );
     assert!(
-        topics.get("/fit/state").is_none(),
+        !topics.contains_key("/fit/state"),
         "the final fit before the end"
     );
     assert!(
