@@ -265,13 +265,15 @@ fn radar_with_gap(dir: &Path, t0: f64, by: f64, drop: bool) -> String {
 
 #[test]
 fn fit_that_fails_inside_stops_with_its_report_flagged_and_exit_3() {
-    // A 1000-s gap in a radar track: the first window's model, flown across it,
-    // reaches the pole, and the next least-squares run cannot start.
+    // A radar track whose rows from 100 s on are 300 s late: no flight fits both
+    // sides, the model flown across the pause reaches the pole, and a
+    // least-squares run cannot go on. (A gap where rows are missing no longer
+    // fails: `gaps_inside_a_flight_are_fitted_across_and_noted`.)
     let dir = tempfile::tempdir().unwrap();
     marv_radar(dir.path(), &[]);
     std::fs::write(
         dir.path().join("gap.csv"),
-        radar_with_gap(dir.path(), 100.0, 1000.0, true),
+        radar_with_gap(dir.path(), 100.0, 300.0, false),
     )
     .unwrap();
     let started = Instant::now();
@@ -320,6 +322,64 @@ fn fit_that_fails_inside_stops_with_its_report_flagged_and_exit_3() {
         stderr(&o)
     );
     assert!(!dir.path().join("r5.json").exists());
+}
+
+/// Issue 25, item 8: the windows grow by data, not by time, so a gap early in the
+/// flight (where 100 s at 120 km cannot fix the ballistic coefficient to fly it
+/// across) is fitted across; a maneuver inside a gap is said to be there.
+#[test]
+fn gaps_inside_a_flight_are_fitted_across_and_noted() {
+    let dir = tempfile::tempdir().unwrap();
+    marv_radar(dir.path(), &[]);
+    // (start, length) of the rows dropped, and the maneuvers the fit must find
+    // (the truth's 400, 800 and 1200 s, or what the data after a gap can show).
+    let cases: [(f64, f64, &[f64]); 2] = [
+        (100.0, 300.0, &[400.0, 800.0, 1200.0]),
+        (100.0, 1000.0, &[1200.0]),
+    ];
+    for (t0, by, truth) in cases {
+        let name = format!("gap{by}.csv");
+        std::fs::write(
+            dir.path().join(&name),
+            radar_with_gap(dir.path(), t0, by, true),
+        )
+        .unwrap();
+        let out = format!("r{by}.json");
+        let o = run_in(
+            dir.path(),
+            &[&name, "--heading-rate", "thesis", "--json", &out],
+        );
+        assert_eq!(code(&o), Some(0), "{}", stderr(&o));
+        let r = json(&dir.path().join(&out));
+        assert_eq!(r["converged"], true, "{name}");
+        let found: Vec<(f64, f64)> = r["maneuvers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| (m["t_s"].as_f64().unwrap(), m["sigma_s"].as_f64().unwrap()))
+            .collect();
+        // Each truth after the gap found within 1 s and 4 sigma.
+        for &t in truth {
+            assert!(
+                found
+                    .iter()
+                    .any(|&(ts, s)| (ts - t).abs() < 1.0 && (ts - t).abs() < 4.0 * s.max(0.05)),
+                "{name}: {t} s not in {found:?}"
+            );
+        }
+        // Every maneuver inside the gap is named as such.
+        let notes = r["notes"].to_string();
+        let inside = found
+            .iter()
+            .filter(|&&(ts, _)| ts > t0 && ts < t0 + by)
+            .count();
+        assert_eq!(
+            notes.matches("gap without data").count(),
+            inside,
+            "{name}: {notes}"
+        );
+        assert!(inside >= 1, "{name}: {found:?}");
+    }
 }
 
 #[test]

@@ -235,7 +235,8 @@ impl<'a> Detector<'a> {
     /// result but not its intervals).
     pub(crate) fn run_before_profiles(mut self) -> Result<(FitResult, PendingProfiles<'a>), Error> {
         let n = self.obs().len();
-        let ends = window_ends(self.obs());
+        let times: Vec<f64> = self.obs().iter().map(|o| o.t_s).collect();
+        let ends = window_ends(&times);
         let mut p = self.starting_point(ends[0]);
         let start = p.clone();
         let mut last: Option<WindowFit> = None;
@@ -1793,22 +1794,44 @@ impl Profiles {
     }
 }
 
-/// Observation counts at which the growing windows end.
-fn window_ends(obs: &[Observation]) -> Vec<usize> {
-    let t0 = obs[0].t_s;
-    let t_last = obs[obs.len() - 1].t_s;
-    let first = 150.0_f64.max(obs.get(19).map_or(0.0, |o| o.t_s - t0));
+/// Each observation's time (s) on a clock that skips the gaps: its time less the
+/// excess of every earlier interval between observations over the track's gap
+/// threshold ([`crate::track::gaps::gap_threshold_s`]). On a track without gaps it
+/// is the observation's time, to the bit.
+fn data_clock_s(times_s: &[f64]) -> Vec<f64> {
+    let cap = crate::track::gaps::gap_threshold_s(times_s);
+    let mut skipped = 0.0;
+    let mut clock = Vec::with_capacity(times_s.len());
+    clock.push(times_s[0]);
+    for w in times_s.windows(2) {
+        skipped += (w[1] - w[0] - cap).max(0.0);
+        clock.push(w[1] - skipped);
+    }
+    clock
+}
+
+/// Observation counts at which the growing windows end: the first at 150 s of
+/// data (or the 20th observation), each next 1.35 times as long, on the clock of
+/// [`data_clock_s`]. Windows grow by data, not by time: a window that would end in
+/// a gap reaches across it to the data after, so the first window's scan
+/// ([`guess::aero_by_scan`]) and fit see both sides of a gap early in the flight,
+/// instead of a few seconds at 120 km flown blind across it.
+fn window_ends(times_s: &[f64]) -> Vec<usize> {
+    let clock = data_clock_s(times_s);
+    let t0 = clock[0];
+    let c_last = clock[clock.len() - 1];
+    let first = 150.0_f64.max(clock.get(19).map_or(0.0, |c| c - t0));
     let mut ends = Vec::new();
     let mut w = first;
-    while t0 + w < t_last {
-        let n = obs.partition_point(|o| o.t_s <= t0 + w);
+    while t0 + w < c_last {
+        let n = clock.partition_point(|&c| c <= t0 + w);
         if ends.last() != Some(&n) && n > 0 {
             ends.push(n);
         }
         w *= 1.35;
     }
-    if ends.last() != Some(&obs.len()) {
-        ends.push(obs.len());
+    if ends.last() != Some(&times_s.len()) {
+        ends.push(times_s.len());
     }
     ends
 }
@@ -1818,6 +1841,25 @@ mod tests {
     use super::*;
     use crate::model::state::core_of;
     use crate::model::HeadingRate;
+
+    /// Windows end where they did before they grew by data when a track has no
+    /// gap; across a gap, the window that would end in it reaches the data after.
+    #[test]
+    fn windows_grow_by_data_across_a_gap_and_by_time_without_one() {
+        let times: Vec<f64> = (0..1400).map(|k| 0.3 + 0.7 * f64::from(k)).collect();
+        assert_eq!(data_clock_s(&times), times);
+        let ends = window_ends(&times);
+        assert_eq!(ends[0], times.partition_point(|&t| t <= 0.3 + 150.0));
+        // Drop 100 s to 400 s: the first window is 150 s of data, 50 s of it after.
+        let gapped: Vec<f64> = times
+            .iter()
+            .copied()
+            .filter(|&t| !(100.0..400.0).contains(&t))
+            .collect();
+        let ends = window_ends(&gapped);
+        let last = gapped[ends[0] - 1];
+        assert!(last > 400.0 && last < 460.0, "{last}");
+    }
 
     /// The final elimination merges away a switch planted where the vehicle did
     /// not maneuver, and keeps a real one.

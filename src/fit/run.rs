@@ -96,6 +96,9 @@ pub fn fit_observed(
     };
     result.notes = notes(track, &opts);
     result.notes.extend(heading_note);
+    result
+        .notes
+        .extend(gap_notes(track, result.params.switches_s()));
     // The options as given (`auto` stays auto: the model kept is
     // `params.lateral`, and `bank_choice` says why).
     result.options = opts;
@@ -272,6 +275,24 @@ fn notes(track: &Track, opts: &FitOptions) -> Vec<String> {
         ));
     }
     notes
+}
+
+/// A note for each maneuver whose time falls in a gap of the track
+/// ([`crate::track::gaps`]): the data after the gap fix what the vehicle changed
+/// in it, not when, nor whether it changed once or several times.
+fn gap_notes(track: &Track, switches_s: &[f64]) -> Vec<String> {
+    let times: Vec<f64> = track.points.iter().map(|p| p.t_s).collect();
+    let gaps = crate::track::gaps::gaps(&times);
+    switches_s
+        .iter()
+        .filter_map(|&ts| {
+            let &(before, after) = gaps.iter().find(|g| g.0 < ts && ts < g.1)?;
+            Some(format!(
+                "WARNING: the maneuver at {ts:.1} s falls in the track's {:.0}-s gap without data ({before} to {after} s): what the vehicle did in the gap is seen only through the data after it, so this one step stands for whatever it did there (one maneuver, several, or a slow change), and where it falls inside the gap its time and interval are the model's, not the data's.",
+                after - before
+            ))
+        })
+        .collect()
 }
 
 /// A heading-rate sign as the options name it.

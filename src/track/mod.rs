@@ -10,6 +10,7 @@
 pub mod angles;
 mod columns;
 mod csv;
+pub mod gaps;
 mod load;
 pub(crate) mod options;
 pub(crate) mod types;
