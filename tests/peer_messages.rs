@@ -37,6 +37,12 @@ fn stations() -> LoadOptions {
             station("DSS-24", 35.3, -116.9, 1.0),
             station("HBSTK", 40.0, -100.0, 0.5),
             station("Toulouse", 43.604482, 1.443962, 0.172),
+            station("USC1", 31.3, 131.1, 0.2),
+            station("DSS-16", 35.3, -116.9, 1.0),
+            station("DSS-14", 35.4, -116.9, 1.0),
+            station("TFRM", 41.6, 0.6, 0.4),
+            station("CAMRA", 51.1, -1.4, 0.1),
+            station("SMARTNET-01-A-SUTH", -32.4, 20.8, 1.8),
         ],
         ..LoadOptions::default()
     }
@@ -86,7 +92,7 @@ fn every_peer_message_is_read_or_refused_at_its_line_for_a_stated_reason() {
         ),
         (
             "orekit/tdm-kvn-TDM-inconsistent-time-systems.txt",
-            Some((19, "only CLOCK_BIAS, CLOCK_DRIFT")),
+            Some((29, "TIME_SYSTEM = TCG")),
         ),
         (
             "orekit/tdm-kvn-TDM-issue963.txt",
@@ -154,7 +160,7 @@ fn every_peer_message_is_read_or_refused_at_its_line_for_a_stated_reason() {
         ),
         (
             "orekit/tdm-xml-TDM-inconsistent-time-systems.xml",
-            Some((0, "only CLOCK_BIAS, CLOCK_DRIFT")),
+            Some((57, "TIME_SYSTEM = TCG")),
         ),
         (
             "orekit/tdm-xml-TDM-metadata-number-format-error.xml",
@@ -204,6 +210,184 @@ fn every_peer_message_is_read_or_refused_at_its_line_for_a_stated_reason() {
             "orekit/tdm-xml-TDMExampleAllKeywordsSingleDiff.xml",
             Some((26, "MODE = SINGLE_DIFF")),
         ),
+        ("gmat/oem-DemoLEO-1.oem", None),
+        (
+            "ccsds-ndm-rs/oem-kvn-oem_g11.kvn",
+            Some((7, "CENTER_NAME = MARS BARYCENTER")),
+        ),
+        (
+            "ccsds-ndm-rs/oem-kvn-oem_g12.kvn",
+            Some((8, "CENTER_NAME = MARS BARYCENTER")),
+        ),
+        (
+            "ccsds-ndm-rs/oem-kvn-oem_g13.kvn",
+            Some((8, "CENTER_NAME = MARS BARYCENTER")),
+        ),
+        (
+            "ccsds-ndm-rs/oem-xml-oem_g14.xml",
+            Some((17, "CENTER_NAME = MARS BARYCENTER")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e1.kvn",
+            Some((23, "only RECEIVE_FREQ_1, TRANSMIT_FREQ_2")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e2.kvn",
+            Some((22, "only RECEIVE_FREQ_1, TRANSMIT_FREQ_2")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e3.kvn",
+            Some((
+                17,
+                "only RECEIVE_FREQ_1, TRANSMIT_FREQ_1, TRANSMIT_FREQ_RATE_1",
+            )),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e4.kvn",
+            Some((18, "RANGE_UNITS = ru")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e5.kvn",
+            Some((
+                18,
+                "only RECEIVE_FREQ_3, TRANSMIT_FREQ_1, TRANSMIT_FREQ_RATE_1",
+            )),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e6.kvn",
+            Some((13, "PATH = 1,2,3,2,1")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e7.kvn",
+            Some((25, "only RECEIVE_FREQ_1, TRANSMIT_FREQ_1")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e8.kvn",
+            Some((19, "DOPPLER_INTEGRATED is not read")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e10.kvn",
+            Some((12, "MODE = SINGLE_DIFF")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e11.kvn",
+            Some((13, "MODE = SINGLE_DIFF")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e15.kvn",
+            Some((18, "only CLOCK_BIAS, CLOCK_DRIFT")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e18.kvn",
+            Some((19, "only TRANSMIT_PHASE_CT_1")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e20.kvn",
+            Some((26, "only RECEIVE_FREQ_1:")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-xml-tdm_e21.xml",
+            Some((23, "only TRANSMIT_FREQ_1, TRANSMIT_FREQ_RATE_1")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-xml-tdm_e23.xml",
+            Some((37, "only DOPPLER_COUNT")),
+        ),
+        (
+            "ccsds-ndm-py/oem-kvn-odmv2-testcase6_abbrev.kvn",
+            Some((16, "altitude above the model sphere: 93900.8")),
+        ),
+        (
+            "ccsds-ndm-py/oem-kvn-odmv2-testcase6_abbrev.xml",
+            Some((21, "altitude above the model sphere: 93900.8")),
+        ),
+        (
+            "ccsds-ndm-py/oem-kvn-odmv2-testcase7a_xxx.kvn",
+            Some((12, "CENTER_NAME = MARS: only EARTH")),
+        ),
+        (
+            "ccsds-ndm-py/oem-kvn-odmv2-testcase7a_xxx.xml",
+            Some((14, "CENTER_NAME = MARS: only EARTH")),
+        ),
+        (
+            "ccsds-ndm-py/oem-xml-ndmxml-1.0-oem-2.0-single.xml",
+            Some((15, "CENTER_NAME = Saturn")),
+        ),
+        (
+            "ccsds-ndm-py/oem-xml-write_test.xml",
+            Some((12, "CENTER_NAME = Saturn")),
+        ),
+        (
+            "ccsds-ndm-py/tdm-kvn-tdm-testcase01b.kvn",
+            Some((277, "PARTICIPANT_1 = 'DSS-26' receives the signal")),
+        ),
+        (
+            "ccsds-ndm-py/tdm-kvn-tdm-testcase01b.xml",
+            Some((994, "PARTICIPANT_1 = 'DSS-26' receives the signal")),
+        ),
+        (
+            "ccsds-ndm-py/tdm-xml-tdm-testcase01a-fordocument.xml",
+            Some((517, "PARTICIPANT_1 = 'DSS-25' receives the signal")),
+        ),
+        (
+            "nyx/oem-GEO_20s.oem",
+            Some((24, "altitude above the model sphere: 35787.1")),
+        ),
+        (
+            "nyx/oem-MEO_60s.oem",
+            Some((24, "altitude above the model sphere: 20549.2")),
+        ),
+        (
+            "osc/oem-oem_g11.kvn",
+            Some((8, "CENTER_NAME = MARS BARYCENTER")),
+        ),
+        (
+            "osc/oem-oem_g12_accelerations.kvn",
+            Some((11, "CENTER_NAME = MARS BARYCENTER")),
+        ),
+        (
+            "osc/oem-oem_g13_covariance.kvn",
+            Some((9, "CENTER_NAME = MARS BARYCENTER")),
+        ),
+        (
+            "osc/oem-oem_g14.xml",
+            Some((17, "CENTER_NAME = MARS BARYCENTER")),
+        ),
+        // The standard's examples E-9, E-12, E-13, E-14, E-16, E-17, E-19, E-22
+        // (503.0-B-2 annex E) as the Rust crate keeps them.
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e9.kvn",
+            Some((25, "every time needs RANGE, ANGLE_1 and ANGLE_2")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e12.kvn",
+            Some((14, "ANGLE_TYPE = XSYE")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e13.kvn",
+            Some((5, "holds only TROPO_DRY, TROPO_WET")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e14.kvn",
+            Some((6, "holds only PRESSURE, RHUMIDITY, TEMPERATURE")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e16.kvn",
+            Some((17, "from one site leaves the distance")),
+        ),
+        ("ccsds-ndm-rs/tdm-kvn-tdm_e17.kvn", None),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e19.kvn",
+            Some((25, "RANGE_UNITS = ru")),
+        ),
+        (
+            "ccsds-ndm-rs/tdm-kvn-tdm_e22.kvn",
+            Some((20, "from one site leaves the distance")),
+        ),
+        (
+            "nyx/oem-LEO_10s.oem",
+            Some((368, "two states of one time in one segment")),
+        ),
     ];
     let (radar, ephemeris) = (stations(), LoadOptions::default());
     let mut failures = Vec::new();
@@ -216,7 +400,7 @@ fn every_peer_message_is_read_or_refused_at_its_line_for_a_stated_reason() {
         };
         let got = load(&path, o);
         match (expected, got) {
-            (None, Ok(l)) => assert!(l.track.points.len() > 10, "{name}"),
+            (None, Ok(l)) => assert!(!l.track.points.is_empty(), "{name}"),
             (Some((line, words)), Err(e)) => {
                 let shown = e.to_string();
                 let at = match e {
@@ -584,4 +768,71 @@ fn refusals_are_placed_where_the_fault_is() {
     )
     .unwrap();
     assert!(load(&p, &LoadOptions::default()).is_err());
+}
+
+/// A message whose readable segment comes with one of weather data only, or of
+/// frequencies only (the helper of a new user's campaign found both refused
+/// whole): the other segment is read, the skipped one named in a note. A message of
+/// weather data only is refused at its segment, and an ephemeris whose states
+/// all lie outside their useable span says so.
+#[test]
+fn segments_of_data_not_read_are_skipped_with_a_note_beside_a_readable_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let radar = std::fs::read_to_string(peers("beyond/tdm.kvn")).unwrap();
+    let (header, body) = radar.split_at(radar.find("META_START").unwrap());
+    let extra = |data: &str| {
+        format!(
+            "{header}META_START\nTIME_SYSTEM = UTC\nPARTICIPANT_1 = Toulouse\nPARTICIPANT_2 = 1998-067A\nMODE = SEQUENTIAL\nPATH = 1,2\nMETA_STOP\nDATA_START\n{data}\nDATA_STOP\n{body}"
+        )
+    };
+    let alone = load(&peers("beyond/tdm.kvn"), &stations()).unwrap();
+    for (name, data, words) in [
+        (
+            "weather.kvn",
+            "TEMPERATURE = 2008-09-20T18:16:03.690790 290.0\nRHUMIDITY = 2008-09-20T18:16:03.690790 4600",
+            "segment 1 (line 5) holds only RHUMIDITY, TEMPERATURE",
+        ),
+        (
+            "frequency.kvn",
+            "TRANSMIT_FREQ_1 = 2008-09-20T18:16:03.690790 2.2e9",
+            "segment 1 holds no RANGE, ANGLE_1, ANGLE_2 or DOPPLER_INSTANTANEOUS, only TRANSMIT_FREQ_1",
+        ),
+    ] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, extra(data)).unwrap();
+        let l = load(&path, &stations()).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(l.track.points.len(), alone.track.points.len(), "{name}");
+        assert!(
+            l.track.notes.iter().any(|n| n.contains(words) && n.contains("skipped")),
+            "{name}: {:?}",
+            l.track.notes
+        );
+        // Segment 2 is named as the file numbers it.
+        assert!(l.track.notes.iter().any(|n| n.contains("segment 2 (Toulouse)")), "{name}");
+    }
+    // Weather only: refused at its segment.
+    let path = dir.path().join("weather-only.kvn");
+    std::fs::write(
+        &path,
+        format!("{header}META_START\nTIME_SYSTEM = UTC\nPARTICIPANT_1 = Toulouse\nMETA_STOP\nDATA_START\nTEMPERATURE = 2008-09-20T18:16:03.690790 290.0\nDATA_STOP\n"),
+    )
+    .unwrap();
+    let e = load(&path, &stations()).unwrap_err().to_string();
+    assert!(
+        e.contains("weather-only.kvn:5:") && e.contains("holds only TEMPERATURE"),
+        "{e}"
+    );
+    // Every state outside USEABLE_START_TIME..USEABLE_STOP_TIME.
+    let oem = std::fs::read_to_string(peers("osc/oem-oem_g11.kvn"))
+        .unwrap()
+        .replace("MARS BARYCENTER", "EARTH");
+    let path = dir.path().join("useless.kvn");
+    std::fs::write(&path, oem).unwrap();
+    let e = load(&path, &LoadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("no states to read") && e.contains("outside USEABLE_START_TIME"),
+        "{e}"
+    );
 }

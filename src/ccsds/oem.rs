@@ -341,6 +341,8 @@ struct Pt {
     /// covariance axes are built from it).
     inertial: Option<(Inertial, [f64; 3], [f64; 3])>,
     line: usize,
+    /// Its segment's index.
+    seg: usize,
     /// The covariance it takes its sigmas from (an index into the covariances).
     cov: Option<usize>,
 }
@@ -379,7 +381,20 @@ pub fn parse_oem(path: &Path, text: &str, radius_km: f64) -> Result<OemTrack, In
         read_segment(path, &lines, k, seg, &mut pts, &mut covs, &mut notes)?;
     }
     if pts.is_empty() {
-        return Err(InputError::whole_file(path, "the ephemeris has no states"));
+        // Every state outside its segment's useable span: say so (their notes).
+        let why = notes
+            .iter()
+            .filter(|n| n.contains("outside USEABLE_START_TIME"))
+            .cloned()
+            .collect::<Vec<_>>();
+        return Err(InputError::whole_file(
+            path,
+            if why.is_empty() {
+                "the ephemeris has no states".to_string()
+            } else {
+                format!("the ephemeris has no states to read: {}", why.join("; "))
+            },
+        ));
     }
     merge_segments(path, &mut pts, &mut notes)?;
     assign_covariances(&mut pts, &covs, &mut notes);
@@ -534,6 +549,7 @@ fn read_segment(
             v,
             inertial: given,
             line,
+            seg: k,
             cov: None,
         });
     }
@@ -622,12 +638,17 @@ fn merge_segments(
                 + (w[1].p[2] - w[0].p[2]).powi(2))
             .sqrt();
             let (first, second) = (w[0].line.min(w[1].line), w[0].line.max(w[1].line));
+            let advice = if w[0].seg == w[1].seg {
+                "two states of one time in one segment, whose epochs must increase (502.0-B-3, the ephemeris data lines): keep one"
+            } else {
+                "two ephemerides of one time (overlapping segments); give each segment's USEABLE_START_TIME/USEABLE_STOP_TIME, or keep one"
+            };
             return Err(InputError::at_line(
                 path,
                 second,
                 None,
                 format!(
-                    "this state has the epoch of the state at line {first} and lies {:.3} m from it: two ephemerides of one time (overlapping segments); give each segment's USEABLE_START_TIME/USEABLE_STOP_TIME, or keep one",
+                    "this state has the epoch of the state at line {first} and lies {:.3} m from it: {advice}",
                     d * 1e3
                 ),
             ));

@@ -184,24 +184,80 @@ fn is_data_keyword(key: &str) -> bool {
         })
 }
 
+/// What [`check_kvn_data`] and [`drop_skipped_xml`] left out: how many observations
+/// of [`SKIPPED`] keywords, and the segments that held nothing else (their
+/// numbers in the file, from 1, and their notes); `kept` numbers the segments left,
+/// in order, as the file does.
+#[derive(Default)]
+struct Skipped {
+    observations: usize,
+    kept: Vec<usize>,
+    /// The line of each segment dropped, and why.
+    notes: Vec<(usize, String)>,
+}
+
+impl Skipped {
+    /// Records segment `number` (of the file), at line `line`, with the data
+    /// keywords `keys` (sorted, deduplicated): dropped when it holds only
+    /// [`SKIPPED`] keywords, kept otherwise. Returns whether it is dropped.
+    fn segment(&mut self, number: usize, line: usize, keys: &[String], skipped: usize) -> bool {
+        let dropped = !keys.is_empty() && keys.iter().all(|k| SKIPPED.contains(&k.as_str()));
+        if dropped {
+            self.notes.push((
+                line,
+                format!(
+                    "segment {number} (line {line}) holds only {}: weather, media, signal or cross-section data, which the fit does not use",
+                    keys.join(", ")
+                ),
+            ));
+        } else {
+            self.kept.push(number);
+            self.observations += skipped;
+        }
+        dropped
+    }
+}
+
 /// Checks each data line of the tidied KVN `p` (`KEYWORD = EPOCH VALUE`, 503.0-B-2
 /// §4.3: the crate says only "Expected TDM observation key" of an unknown keyword or
 /// a third field), and drops the lines of [`SKIPPED`] keywords, which the fit does
 /// not use and whose values the crate range-checks (Orekit's example writes
-/// `RHUMIDITY = 4600`). Returns how many lines were dropped.
-fn check_kvn_data(path: &Path, p: &mut super::text::Prepared) -> Result<usize, InputError> {
+/// `RHUMIDITY = 4600`); a segment with nothing else is dropped whole (the crate
+/// refuses an empty data section).
+fn check_kvn_data(path: &Path, p: &mut super::text::Prepared) -> Result<Skipped, InputError> {
     let mut in_data = false;
-    let mut skipped = Vec::new();
+    let mut drop_lines = Vec::new();
+    let mut out = Skipped::default();
+    // The segment being read: its number, its META_START line, its data keywords
+    // and its skipped lines.
+    let mut number = 0;
+    let mut meta_line = 1;
+    let mut keys: Vec<String> = Vec::new();
+    let mut skipped: Vec<usize> = Vec::new();
     for (i, line) in p.text.lines().enumerate() {
         let n = i + 1;
         let upper = line.to_ascii_uppercase();
         match upper.split([' ', '=']).next().unwrap_or("") {
+            "META_START" => {
+                number += 1;
+                meta_line = n;
+                keys.clear();
+                skipped.clear();
+                continue;
+            }
             "DATA_START" => {
                 in_data = true;
                 continue;
             }
             "DATA_STOP" => {
                 in_data = false;
+                keys.sort_unstable();
+                keys.dedup();
+                if out.segment(number, p.line(meta_line), &keys, skipped.len()) {
+                    drop_lines.extend(meta_line..=n);
+                } else {
+                    drop_lines.append(&mut skipped);
+                }
                 continue;
             }
             "COMMENT" => continue,
@@ -239,9 +295,33 @@ fn check_kvn_data(path: &Path, p: &mut super::text::Prepared) -> Result<usize, I
         if SKIPPED.contains(&key.as_str()) {
             skipped.push(n);
         }
+        keys.push(key);
     }
-    p.drop_lines(|n, _| skipped.binary_search(&n).is_ok());
-    Ok(skipped.len())
+    drop_lines.sort_unstable();
+    p.drop_lines(|n, _| drop_lines.binary_search(&n).is_ok());
+    Ok(out)
+}
+
+/// The XML form of [`check_kvn_data`]'s dropping: every `<observation>` of a
+/// [`SKIPPED`] keyword blanked, and every `<segment>` that held nothing else.
+fn drop_skipped_xml(p: &mut super::text::Prepared) -> Skipped {
+    let mut out = Skipped::default();
+    let segments = super::xml::segment_keys(&p.text);
+    let mut dropped = Vec::new();
+    for (k, (line, keys)) in segments.iter().enumerate() {
+        let skipped = keys
+            .iter()
+            .filter(|k| SKIPPED.contains(&k.as_str()))
+            .count();
+        let mut distinct = keys.clone();
+        distinct.sort_unstable();
+        distinct.dedup();
+        if out.segment(k + 1, p.line(*line), &distinct, skipped) {
+            dropped.push(k);
+        }
+    }
+    p.text = super::xml::drop_observations(&p.text, &SKIPPED, &dropped);
+    out
 }
 
 /// `RANGE_RATE` is not a data keyword of 503.0-B-2 (table 3-5); some tools write it
@@ -297,12 +377,16 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
     let mut prepared = super::text::prepare(path, text, "tdm")?;
     let skipped = match enc {
         Encoding::Kvn => check_kvn_data(path, &mut prepared)?,
-        Encoding::Xml => {
-            let (t, n) = super::xml::drop_observations(&prepared.text, &SKIPPED);
-            prepared.text = t;
-            n
-        }
+        Encoding::Xml => drop_skipped_xml(&mut prepared),
     };
+    if let ([], [(line, why), ..]) = (skipped.kept.as_slice(), skipped.notes.as_slice()) {
+        return Err(InputError::at_line(
+            path,
+            *line,
+            None,
+            format!("{why}, and no segment holds RANGE, ANGLE_1, ANGLE_2 or DOPPLER_INSTANTANEOUS"),
+        ));
+    }
     let (renamed_text, renamed) = rename_range_rate(&prepared.text, enc);
     prepared.text = renamed_text;
     let text = prepared.text.as_str();
@@ -319,29 +403,52 @@ pub fn parse_tdm(path: &Path, text: &str, o: &TdmReadOptions) -> Result<TdmTrack
         "light time: each measurement refers to the time the signal left the vehicle, t_tag ∓ RANGE/c (docs/ccsds.md)"
     )];
     notes.extend(prepared.notes.iter().cloned());
-    if skipped > 0 {
-        notes.push(format!("{skipped} observation(s) of signal strength, radar cross-section, weather or media delay ({}) were skipped: the fit does not use them", SKIPPED.join(", ")));
+    if skipped.observations > 0 {
+        notes.push(format!("{} observation(s) of signal strength, radar cross-section, weather or media delay ({}) were skipped: the fit does not use them", skipped.observations, SKIPPED.join(", ")));
     }
+    notes.extend(
+        skipped
+            .notes
+            .iter()
+            .map(|(_, why)| format!("{why}; the segment was skipped")),
+    );
     if renamed {
         notes.push("RANGE_RATE (not a 503.0-B-2 keyword) was read as DOPPLER_INSTANTANEOUS".into());
     }
     let mut pending: Vec<Pending> = Vec::new();
     let mut reference: Option<Epoch> = None;
+    // Segments of clock, frequency or other data this tool does not read are
+    // skipped with a note when another segment is read, else the first is the
+    // refusal.
+    let mut unread: Vec<InputError> = Vec::new();
     for (k, seg) in tdm.body.segments.iter().enumerate() {
         let r = SegmentReader {
             path,
             lines: &lines,
             k,
+            number: skipped.kept.get(k).copied().unwrap_or(k + 1),
             seg,
         };
+        r.time_scale()?;
+        if let Some(e) = r.unread() {
+            unread.push(e);
+            continue;
+        }
         r.read(o, &mut reference, &mut pending, &mut notes)?;
     }
     if pending.is_empty() {
-        return Err(InputError::whole_file(
-            path,
-            "the message has no RANGE/ANGLE_1/ANGLE_2 observations",
-        ));
+        return Err(unread.into_iter().next().unwrap_or_else(|| {
+            InputError::whole_file(
+                path,
+                "the message has no RANGE/ANGLE_1/ANGLE_2 observations",
+            )
+        }));
     }
+    notes.extend(
+        unread
+            .iter()
+            .map(|e| format!("{e}; the segment was skipped, the others read")),
+    );
     if pending
         .iter()
         .any(|p| p.obs.radar.is_some_and(|r| r.range_rate_km_s.is_some()))
@@ -455,26 +562,18 @@ struct Path3<'a> {
 struct SegmentReader<'a> {
     path: &'a Path,
     lines: &'a Lines,
+    /// Its index among the segments parsed.
     k: usize,
+    /// Its number in the file, from 1 (segments of skipped data only are not
+    /// parsed), for the messages.
+    number: usize,
     seg: &'a TdmSegment,
 }
 
 impl<'a> SegmentReader<'a> {
-    /// An error at the line of metadata keyword `key`.
-    fn at(&self, key: &str, msg: String) -> InputError {
-        InputError::at_line(self.path, self.lines.meta(self.k, key), None, msg)
-    }
-
-    /// Reads the segment: its metadata checked, its corrections applied, its
-    /// observations appended to `pending` (times relative to `reference`, the
-    /// message's first epoch).
-    fn read(
-        &self,
-        o: &TdmReadOptions,
-        reference: &mut Option<Epoch>,
-        pending: &mut Vec<Pending>,
-        notes: &mut Vec<String>,
-    ) -> Result<(), InputError> {
+    /// The segment's time scale; a scale or a mode this tool does not read is
+    /// refused (before anything else of the segment is looked at).
+    fn time_scale(&self) -> Result<TimeScale, InputError> {
         let m = &self.seg.metadata;
         let scale = time_scale(&m.time_system).ok_or_else(|| {
             self.at(
@@ -491,34 +590,48 @@ impl<'a> SegmentReader<'a> {
                 "MODE = SINGLE_DIFF: differenced data are not read (only MODE = SEQUENTIAL)".into(),
             ));
         }
-        // A segment of clock, frequency or media data only: say so before its PATH.
-        if !self
-            .seg
-            .data
-            .observations
-            .iter()
-            .any(|ob| MEASURED.contains(&ob.data.key()))
-        {
-            let mut keys: Vec<&str> = self
-                .seg
-                .data
-                .observations
-                .iter()
-                .map(|ob| ob.data.key())
-                .collect();
-            keys.sort_unstable();
-            keys.dedup();
-            return Err(InputError::at_line(
-                self.path,
-                self.lines.data(self.k, 0).max(self.lines.meta(self.k, "META_START")),
-                None,
-                format!(
-                    "segment {} holds no RANGE, ANGLE_1, ANGLE_2 or DOPPLER_INSTANTANEOUS, only {}: reentry-fit does not read those",
-                    self.k + 1,
-                    if keys.is_empty() { "no data".to_string() } else { keys.join(", ") }
-                ),
-            ));
+        Ok(scale)
+    }
+
+    /// Why the segment is not read, if it holds clock, frequency or other data
+    /// only (said before its PATH is checked).
+    fn unread(&self) -> Option<InputError> {
+        let obs = &self.seg.data.observations;
+        if obs.iter().any(|ob| MEASURED.contains(&ob.data.key())) {
+            return None;
         }
+        let mut keys: Vec<&str> = obs.iter().map(|ob| ob.data.key()).collect();
+        keys.sort_unstable();
+        keys.dedup();
+        Some(InputError::at_line(
+            self.path,
+            self.lines.data(self.k, 0).max(self.lines.meta(self.k, "META_START")),
+            None,
+            format!(
+                "segment {} holds no RANGE, ANGLE_1, ANGLE_2 or DOPPLER_INSTANTANEOUS, only {}: reentry-fit does not read those",
+                self.number,
+                if keys.is_empty() { "no data".to_string() } else { keys.join(", ") }
+            ),
+        ))
+    }
+
+    /// An error at the line of metadata keyword `key`.
+    fn at(&self, key: &str, msg: String) -> InputError {
+        InputError::at_line(self.path, self.lines.meta(self.k, key), None, msg)
+    }
+
+    /// Reads the segment: its metadata checked, its corrections applied, its
+    /// observations appended to `pending` (times relative to `reference`, the
+    /// message's first epoch).
+    fn read(
+        &self,
+        o: &TdmReadOptions,
+        reference: &mut Option<Epoch>,
+        pending: &mut Vec<Pending>,
+        notes: &mut Vec<String>,
+    ) -> Result<(), InputError> {
+        let m = &self.seg.metadata;
+        let scale = self.time_scale()?;
         let path3 = self.signal_path()?;
         let station = sites::find(&o.sites, path3.station_name).ok_or_else(|| {
             self.at(
@@ -546,8 +659,7 @@ impl<'a> SegmentReader<'a> {
             };
             notes.push(format!(
                 "segment {} ({}): DATA_QUALITY = {q}: the data are {what}",
-                self.k + 1,
-                path3.station_name
+                self.number, path3.station_name
             ));
         }
         let (groups, has_angles) = self.group(scale, &add)?;
@@ -556,7 +668,7 @@ impl<'a> SegmentReader<'a> {
         if !groups.iter().any(|g| g.values[0].is_some()) {
             notes.push(format!(
                 "segment {} ({}): angles only (no RANGE): its tags are read as the time the light left the vehicle (the light time, about 3 ms at 1000 km, is not removed without a range)",
-                self.k + 1,
+                self.number,
                 path3.station_name
             ));
         }
@@ -564,7 +676,7 @@ impl<'a> SegmentReader<'a> {
             let note = format!(
                 "{TWO_WAY_NOTE} {} in segment {} ({}); 503.0-B-2 leaves the convention to the parties' agreement",
                 o.two_way_range.said(),
-                self.k + 1,
+                self.number,
                 path3.station_name
             );
             notes.push(note);
@@ -639,7 +751,7 @@ impl<'a> SegmentReader<'a> {
         if let Some(f) = radec {
             notes.push(format!(
                 "segment {} ({}): RADEC angles in {} read as the topocentric direction and turned into azimuth and elevation at each tag (IAU 2006/2000A with the bundled EOP); an isotropic sigma on the sky: elevation sigma the angle sigma, azimuth sigma it over cos(elevation); aberration is not removed (give corrected angles)",
-                self.k + 1,
+                self.number,
                 station_name,
                 f.ccsds_name()
             ));
@@ -728,10 +840,17 @@ impl<'a> SegmentReader<'a> {
                 ))
             }
         }
-        if m.range_modulus.is_some_and(|x| x != 0.0) {
+        // A modulus longer than any range this tool reads cannot make one
+        // ambiguous (the standard's E-9 writes 1.0E7 km for ranges of 3000 km).
+        if m.range_modulus
+            .is_some_and(|x| x != 0.0 && x < crate::limits::MAX_RANGE_KM)
+        {
             return Err(self.at(
                 "RANGE_MODULUS",
-                "RANGE_MODULUS: ambiguous range is not read (the modulus must be 0)".into(),
+                format!(
+                    "RANGE_MODULUS: ambiguous range is not read (a modulus of 0, or of at least {} km, which no range read here reaches)",
+                    crate::limits::MAX_RANGE_KM
+                ),
             ));
         }
         for (key, v) in [
@@ -775,7 +894,7 @@ impl<'a> SegmentReader<'a> {
         notes: &mut Vec<String>,
     ) -> Result<[f64; 4], InputError> {
         let m = &self.seg.metadata;
-        let k = self.k;
+        let number = self.number;
         let applied = m
             .corrections_applied
             .as_ref()
@@ -800,13 +919,13 @@ impl<'a> SegmentReader<'a> {
         for (key, value, slot) in corrections {
             let Some(v) = value else { continue };
             if applied {
-                notes.push(format!("segment {} ({station_name}): {key} = {v} was already applied by the sender (CORRECTIONS_APPLIED = YES)", k + 1));
+                notes.push(format!("segment {} ({station_name}): {key} = {v} was already applied by the sender (CORRECTIONS_APPLIED = YES)", number));
                 continue;
             }
             match slot {
                 Some(s) => {
                     add[s] = v;
-                    notes.push(format!("segment {} ({station_name}): {key} = {v} added to the data (CORRECTIONS_APPLIED = NO)", k + 1));
+                    notes.push(format!("segment {} ({station_name}): {key} = {v} added to the data (CORRECTIONS_APPLIED = NO)", number));
                 }
                 None if v != 0.0 => {
                     return Err(self.at(key, format!("{key} = {v} not applied (CORRECTIONS_APPLIED = NO): aberration corrections of AZEL angles are not applied by reentry-fit; give corrected angles")));
@@ -815,7 +934,7 @@ impl<'a> SegmentReader<'a> {
             }
         }
         if m.integration_ref.is_some() || m.integration_interval.is_some() {
-            notes.push(format!("segment {} ({station_name}): INTEGRATION_INTERVAL/INTEGRATION_REF qualify integrated data only; RANGE, angles and DOPPLER_INSTANTANEOUS are instantaneous and are read at their tags", k + 1));
+            notes.push(format!("segment {} ({station_name}): INTEGRATION_INTERVAL/INTEGRATION_REF qualify integrated data only; RANGE, angles and DOPPLER_INSTANTANEOUS are instantaneous and are read at their tags", number));
         }
         Ok(add)
     }

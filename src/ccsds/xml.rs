@@ -81,25 +81,54 @@ fn line_of(text: &str, pos: usize) -> usize {
     line_column(text, pos).0
 }
 
-/// `text` with every `<observation>` whose data element is one of `keys` blanked
-/// (newlines kept, so that lines and columns stay), and how many were.
-pub fn drop_observations(text: &str, keys: &[&str]) -> (String, usize) {
-    let mut bytes = text.as_bytes().to_vec();
-    let mut n = 0;
-    for e in elements(text) {
-        if e.name == "observation" && e.children.iter().any(|c| keys.contains(&c.as_str())) {
-            for b in &mut bytes[e.start..e.end.min(text.len())] {
-                if *b != b'\n' {
-                    *b = b' ';
-                }
-            }
-            n += 1;
+/// The `<segment>`s of the TDM `text`, in order: the line of each, and the data
+/// element of each of its `<observation>`s.
+pub fn segment_keys(text: &str) -> Vec<(usize, Vec<String>)> {
+    let all = elements(text);
+    let mut out: Vec<(usize, usize, Vec<String>)> = all
+        .iter()
+        .filter(|e| e.name == "segment")
+        .map(|e| (e.start, e.end, Vec::new()))
+        .collect();
+    for e in all.iter().filter(|e| e.name == "observation") {
+        if let Some(seg) = out.iter_mut().find(|s| s.0 <= e.start && e.start < s.1) {
+            seg.2.extend(
+                e.children
+                    .iter()
+                    .filter(|c| *c != "EPOCH" && *c != "COMMENT")
+                    .cloned(),
+            );
         }
     }
-    (
-        String::from_utf8(bytes).expect("ASCII blanks replace whole elements"),
-        n,
-    )
+    out.into_iter()
+        .map(|(start, _, keys)| (line_of(text, start), keys))
+        .collect()
+}
+
+/// `text` with every `<observation>` whose data element is one of `keys` blanked,
+/// and every `<segment>` whose index (from 0) is in `segments` (newlines kept, so
+/// that lines and columns stay).
+pub fn drop_observations(text: &str, keys: &[&str], segments: &[usize]) -> String {
+    let mut bytes = text.as_bytes().to_vec();
+    let mut blank = |start: usize, end: usize| {
+        for b in &mut bytes[start..end.min(text.len())] {
+            if *b != b'\n' {
+                *b = b' ';
+            }
+        }
+    };
+    let mut segment = 0;
+    for e in elements(text) {
+        if e.name == "segment" {
+            if segments.contains(&segment) {
+                blank(e.start, e.end);
+            }
+            segment += 1;
+        } else if e.name == "observation" && e.children.iter().any(|c| keys.contains(&c.as_str())) {
+            blank(e.start, e.end);
+        }
+    }
+    String::from_utf8(bytes).expect("ASCII blanks replace whole elements")
 }
 
 /// Checks each `<observation>` of the TDM `text`: an `<EPOCH>` and one data element,
@@ -200,11 +229,16 @@ mod tests {
         assert_eq!(locate_value(TDM, "4600"), Some((15, "RHUMIDITY".into())));
         let e = check_tdm(Path::new("m.xml"), TDM, |k| k == "RANGE").unwrap_err();
         assert_eq!(e.line, Some(12));
-        let (t, n) = drop_observations(TDM, &["RHUMIDITY"]);
+        let t = drop_observations(TDM, &["RHUMIDITY"], &[]);
         assert_eq!(
-            (n, t.len(), t.lines().count()),
-            (1, TDM.len(), TDM.lines().count())
+            (t.len(), t.lines().count()),
+            (TDM.len(), TDM.lines().count())
         );
-        assert!(!t.contains("RHUMIDITY"));
+        assert!(!t.contains("RHUMIDITY") && t.contains("<segment>"));
+        let keys = segment_keys(TDM);
+        assert_eq!(keys.len(), 1);
+        assert!(keys[0].1.iter().any(|k| k == "RHUMIDITY"));
+        let t = drop_observations(TDM, &[], &[0]);
+        assert!(!t.contains("<segment>") && t.contains("<body>"));
     }
 }
