@@ -166,6 +166,29 @@ pub fn rotation_to_itrf(frame: Inertial, e: Epoch) -> Result<nalgebra::Matrix3<f
     Ok(m)
 }
 
+/// The azimuth and elevation (rad) from `site` of the topocentric direction whose
+/// right ascension and declination in `frame` at `e` are `ra_rad`, `dec_rad`: the
+/// unit vector turned to ITRF ([`rotation_to_itrf`]), then seen in the site's local
+/// frame. Aberration is not removed (the caller's angles are corrected ones).
+pub fn radec_to_azel(
+    frame: Inertial,
+    e: Epoch,
+    site: &crate::geodesy::Site,
+    ra_rad: f64,
+    dec_rad: f64,
+) -> Result<(f64, f64), String> {
+    let u = [
+        dec_rad.cos() * ra_rad.cos(),
+        dec_rad.cos() * ra_rad.sin(),
+        dec_rad.sin(),
+    ];
+    let ui = rotation_to_itrf(frame, e)? * nalgebra::Vector3::from(u);
+    let s = crate::geodesy::radar_to_ecef_km(site, 0.0, 0.0, 0.0);
+    let far = [0, 1, 2].map(|c| s[c] + 1000.0 * ui[c]);
+    let (_, az, el) = crate::geodesy::radar_from_ecef(site, far);
+    Ok((az, el))
+}
+
 /// A note when `e` lies where the bundled EOP are IERS predictions or past the table
 /// (held at its last row), with what that costs; None inside the observed rows.
 pub fn coverage_note(e: Epoch) -> Option<String> {

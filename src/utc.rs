@@ -141,6 +141,12 @@ pub fn parse_iso(text: &str) -> Result<Epoch, String> {
     Epoch::from_str(t).map_err(|e| e.to_string())
 }
 
+/// `e` plus `t_s` SI seconds, in TAI (so that leap seconds are counted, and an
+/// instant inside one is kept: in hifitime's UTC scale it would fall back a second).
+pub fn epoch_plus(e: Epoch, t_s: f64) -> Epoch {
+    e.to_time_scale(TimeScale::TAI) + Duration::from_seconds(t_s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

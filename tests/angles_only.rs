@@ -259,6 +259,8 @@ fn right_ascension_and_declination_in_eme2000_fit_the_marv() {
         "CCSDS_TDM_VERS = 2.0\nCREATION_DATE = 2026-12-24T00:00:00\nORIGINATOR = TEST\n",
     );
     let mut stations = Vec::new();
+    // The same angles as a CSV (issue 25 item 7: RA/Dec in CSV, the frame stated).
+    let mut csv_rows: Vec<(f64, String)> = Vec::new();
     for (k, &(la, lo)) in sites.iter().enumerate() {
         let (p, [_, _, u]) = site_frame(la.to_radians(), lo.to_radians());
         let mut data = String::new();
@@ -285,6 +287,10 @@ fn right_ascension_and_declination_in_eme2000_fit_the_marv() {
             let ra_deg = (ra.to_degrees() + SIGMA_DEG * noise() / dec.cos()).rem_euclid(360.0);
             let tag = reentry_fit::ccsds::format_epoch(when, hifitime::TimeScale::UTC);
             data += &format!("ANGLE_1 = {tag} {ra_deg}\nANGLE_2 = {tag} {dec_deg}\n");
+            csv_rows.push((
+                t,
+                format!("{tag}Z,{ra_deg},{dec_deg},{SIGMA_DEG},{la},{lo},0\n"),
+            ));
         }
         if data.is_empty() {
             continue;
@@ -305,6 +311,50 @@ fn right_ascension_and_declination_in_eme2000_fit_the_marv() {
         .iter()
         .any(|n| n.contains("RADEC angles in EME2000")));
     assert_marv_found(&loaded.track, "RADEC");
+    // The CSV form reads as the TDM: the same rows, azimuths, elevations and sigmas.
+    csv_rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let header = "time_utc,ra_deg,dec_deg,sigma_angle_deg,site_lat_deg,site_lon_deg,site_alt_km\n";
+    let csv: String = csv_rows.iter().map(|(_, r)| r.as_str()).collect();
+    let c = dir.path().join("radec.csv");
+    std::fs::write(&c, format!("# frame: EME2000\n{header}{csv}")).unwrap();
+    let from_csv = load(&c, &LoadOptions::default()).unwrap();
+    assert!(from_csv
+        .notes()
+        .iter()
+        .any(|n| n.contains("right ascension and declination in EME2000")));
+    let (a, b) = (&loaded.track.points, &from_csv.track.points);
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(b) {
+        let (rx, ry) = (x.radar.unwrap(), y.radar.unwrap());
+        assert!((x.t_s - y.t_s).abs() < 1e-6, "{} {}", x.t_s, y.t_s);
+        for (u, v) in [
+            (rx.az_rad, ry.az_rad),
+            (rx.el_rad, ry.el_rad),
+            (rx.sigma[1], ry.sigma[1]),
+            (rx.sigma[2], ry.sigma[2]),
+        ] {
+            assert!((u - v).abs() < 1e-9, "line {}: {u} {v}", y.line);
+        }
+    }
+    // Without the frame line, or with t_s, refused at the header; a bad frame at its line.
+    for (text, words) in [
+        (
+            format!("{header}{csv}"),
+            "radec.csv:1: ra_deg and dec_deg need their inertial frame",
+        ),
+        (
+            format!("# frame: EME2000\n{}", header.replace("time_utc", "t_s")),
+            "need the time as time_utc",
+        ),
+        (
+            format!("# frame: TOD\n{header}{csv}"),
+            "radec.csv:1: `# frame: TOD`",
+        ),
+    ] {
+        std::fs::write(&c, text).unwrap();
+        let e = load(&c, &LoadOptions::default()).unwrap_err().to_string();
+        assert!(e.contains(words), "{e}");
+    }
     // Without a frame, RADEC is refused at its segment's metadata.
     std::fs::write(&p, tdm.replace("REFERENCE_FRAME = EME2000\n", "")).unwrap();
     let e = load(&p, &o).unwrap_err().to_string();

@@ -215,11 +215,7 @@ pub fn format_epoch(e: Epoch, scale: TimeScale) -> String {
     format!("{y:04}-{mo:02}-{d:02}T{h:02}:{mi:02}:{s:02}.{ns:09}")
 }
 
-/// `e` plus `t_s` SI seconds, in TAI (so that leap seconds are counted, and an
-/// instant inside one is kept: in hifitime's UTC scale it would fall back a second).
-pub fn epoch_plus(e: Epoch, t_s: f64) -> Epoch {
-    e.to_time_scale(TimeScale::TAI) + hifitime::Duration::from_seconds(t_s)
-}
+pub use crate::utc::epoch_plus;
 
 /// SI seconds from `from` to `to`.
 pub fn seconds_between(from: Epoch, to: Epoch) -> f64 {

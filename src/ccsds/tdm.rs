@@ -523,13 +523,13 @@ fn radec_to_azel(
             sigma,
         ));
     };
-    let (ra, dec) = (ra.to_radians(), dec.to_radians());
-    let u = [dec.cos() * ra.cos(), dec.cos() * ra.sin(), dec.sin()];
-    let r = crate::earth_orientation::rotation_to_itrf(frame, g.epoch)?;
-    let ui = r * nalgebra::Vector3::from(u);
-    let s = crate::geodesy::radar_to_ecef_km(site, 0.0, 0.0, 0.0);
-    let far = [0, 1, 2].map(|c| s[c] + 1000.0 * ui[c]);
-    let (_, az, el) = crate::geodesy::radar_from_ecef(site, far);
+    let (az, el) = crate::earth_orientation::radec_to_azel(
+        frame,
+        g.epoch,
+        site,
+        ra.to_radians(),
+        dec.to_radians(),
+    )?;
     values[1] = Some(az.to_degrees());
     values[2] = Some(el.to_degrees());
     let mut sigma = sigma;

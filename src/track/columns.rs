@@ -110,8 +110,12 @@ struct PositionColumns {
 struct RadarColumns {
     /// None: angles only (an optical sensor's azimuth and elevation).
     range: Option<usize>,
+    /// Azimuth and elevation, or right ascension and declination (`radec`).
     az: usize,
     el: usize,
+    /// `ra_deg`, `dec_deg` (in the layout's `frame`) instead of `az_deg`,
+    /// `el_deg`; their sigma, `sigma_angle_deg`, is one on the sky.
+    radec: bool,
     range_rate: Option<usize>,
     /// sigma_range_km, sigma_az_deg, sigma_el_deg, sigma_range_rate_km_s.
     sigma: [Option<usize>; 4],
@@ -133,10 +137,13 @@ pub(super) struct Layout {
     time: usize,
     utc: bool,
     kind: Kind,
+    /// The inertial frame of `ra_deg`/`dec_deg` (a CSV's `# frame:` line).
+    pub(super) frame: Option<crate::earth_orientation::Inertial>,
 }
 
 /// Columns that belong to a radar track only.
-const RADAR_ONLY: [&str; 8] = [
+const RADAR_ONLY: [&str; 9] = [
+    "sigma_angle_deg",
     "site_lat_deg",
     "site_lon_deg",
     "site_alt_km",
@@ -176,7 +183,11 @@ impl Layout {
                 ))
             }
         };
-        let radar = col("range_km").is_some() || col("az_deg").is_some() || col("el_deg").is_some();
+        let radec = col("ra_deg").is_some() || col("dec_deg").is_some();
+        let radar = radec
+            || col("range_km").is_some()
+            || col("az_deg").is_some()
+            || col("el_deg").is_some();
         let need = |name: &str, what: &str| {
             col(name).ok_or_else(|| {
                 (
@@ -194,64 +205,7 @@ impl Layout {
             })
         };
         let kind = if radar {
-            if col("lat_deg").is_some() {
-                return Err((None, "a track gives positions (lat_deg, lon_deg, alt_km) or radar measurements (range_km, az_deg, el_deg), not both".into()));
-            }
-            let site = match [col("site_lat_deg"), col("site_lon_deg"), col("site_alt_km")] {
-                [Some(a), Some(b), Some(c)] => Some([a, b, c]),
-                [None, None, None] => None,
-                _ => return Err((None, "give all three site columns site_lat_deg, site_lon_deg, site_alt_km, or none (and --site)".into())),
-            };
-            if site.is_none() && o.site.is_none() {
-                return Err((None, "a radar track needs its site: columns site_lat_deg, site_lon_deg, site_alt_km or the option --site LAT_DEG,LON_DEG,ALT_KM".into()));
-            }
-            // Azimuth and elevation without range: an angles-only (optical) track.
-            let angles_only = col("range_km").is_none();
-            if angles_only {
-                for name in ["sigma_range_km", "range_rate_km_s"] {
-                    if let Some(c) = col(name) {
-                        return Err((Some(c), format!("column `{name}` without `range_km`: an angles-only track gives az_deg and el_deg only")));
-                    }
-                }
-            }
-            let rc = RadarColumns {
-                range: if angles_only {
-                    None
-                } else {
-                    Some(need("range_km", "radar")?)
-                },
-                az: need("az_deg", "radar")?,
-                el: need("el_deg", "radar")?,
-                range_rate: col("range_rate_km_s"),
-                sigma: [
-                    col("sigma_range_km"),
-                    col("sigma_az_deg"),
-                    col("sigma_el_deg"),
-                    col("sigma_range_rate_km_s"),
-                ],
-                site,
-            };
-            if rc.range_rate.is_none() && rc.sigma[3].is_some() {
-                return Err((
-                    None,
-                    "column `sigma_range_rate_km_s` without `range_rate_km_s`".into(),
-                ));
-            }
-            let names = [
-                "range (sigma_range_km or --sigma-range-km)",
-                "azimuth (sigma_az_deg or --sigma-angle-deg)",
-                "elevation (sigma_el_deg or --sigma-angle-deg)",
-                "range rate (sigma_range_rate_km_s or --sigma-range-rate-km-s)",
-            ];
-            for (k, name) in names.iter().enumerate() {
-                if (k == 3 && rc.range_rate.is_none()) || (k == 0 && rc.range.is_none()) {
-                    continue;
-                }
-                if rc.sigma[k].is_none() && o.radar_sigma[k].is_none() {
-                    return Err((None, format!("a radar track needs the 1-sigma of each measurement: none given for {name}")));
-                }
-            }
-            Kind::Radar(rc)
+            Kind::Radar(radar_layout(&col, &need, radec, utc, o)?)
         } else {
             for name in RADAR_ONLY {
                 if let Some(c) = col(name) {
@@ -285,7 +239,13 @@ impl Layout {
             time,
             utc,
             kind,
+            frame: None,
         })
+    }
+
+    /// Whether the angles are right ascension and declination, which need a frame.
+    pub(super) fn needs_frame(&self) -> bool {
+        matches!(&self.kind, Kind::Radar(r) if r.radec)
     }
 
     /// The number of columns.
@@ -399,13 +359,29 @@ impl Layout {
                         .or(from_file)
                         .expect("checked at the header");
                 }
+                let (mut az_rad, mut el_rad) = (
+                    cells.number(rc.az)?.to_radians(),
+                    cells.number(rc.el)?.to_radians(),
+                );
+                if rc.radec {
+                    // Right ascension and declination: the direction turned to the
+                    // site's azimuth and elevation at the row's UTC instant, the
+                    // on-sky sigma spread as the TDM reader does (ccsds::tdm).
+                    let frame = self.frame.expect("checked by the reader");
+                    let epoch0 = epoch0.expect("set by the row's time_utc");
+                    let e = crate::utc::epoch_plus(epoch0, t_s);
+                    (az_rad, el_rad) =
+                        crate::earth_orientation::radec_to_azel(frame, e, &site, az_rad, el_rad)
+                            .map_err(|m| place.error(at, Some(rc.az), m))?;
+                    sigma[1] /= el_rad.cos().max(1e-3);
+                }
                 let fix = RadarFix {
                     t_s,
                     site,
                     // NaN: angles only (limits::radar, then track::angles).
                     range_km: rc.range.map_or(Ok(f64::NAN), |c| cells.number(c))?,
-                    az_rad: cells.number(rc.az)?.to_radians(),
-                    el_rad: cells.number(rc.el)?.to_radians(),
+                    az_rad,
+                    el_rad,
                     range_rate_km_s,
                     sigma,
                     line: at,
@@ -562,6 +538,128 @@ impl Cells<'_, '_> {
     }
 }
 
+/// The radar columns of `header`'s layout ([`Layout::of`]): `col` finds a column,
+/// `need` one that must be there; `radec` when the angles are ra_deg/dec_deg,
+/// `utc` when the time is `time_utc`.
+fn radar_layout(
+    col: &dyn Fn(&str) -> Option<usize>,
+    need: &dyn Fn(&str, &str) -> Result<usize, (Option<usize>, String)>,
+    radec: bool,
+    utc: bool,
+    o: &LoadOptions,
+) -> Result<RadarColumns, (Option<usize>, String)> {
+    if col("lat_deg").is_some() {
+        return Err((None, "a track gives positions (lat_deg, lon_deg, alt_km) or radar measurements (range_km, az_deg, el_deg), not both".into()));
+    }
+    let site = match [col("site_lat_deg"), col("site_lon_deg"), col("site_alt_km")] {
+        [Some(a), Some(b), Some(c)] => Some([a, b, c]),
+        [None, None, None] => None,
+        _ => return Err((None, "give all three site columns site_lat_deg, site_lon_deg, site_alt_km, or none (and --site)".into())),
+    };
+    if site.is_none() && o.site.is_none() {
+        return Err((None, "a radar track needs its site: columns site_lat_deg, site_lon_deg, site_alt_km or the option --site LAT_DEG,LON_DEG,ALT_KM".into()));
+    }
+    // Azimuth and elevation without range: an angles-only (optical) track.
+    let angles_only = col("range_km").is_none();
+    if angles_only {
+        for name in ["sigma_range_km", "range_rate_km_s"] {
+            if let Some(c) = col(name) {
+                return Err((Some(c), format!("column `{name}` without `range_km`: an angles-only track gives az_deg and el_deg only")));
+            }
+        }
+    }
+    let (az, el, sigma_az, sigma_el) = if radec {
+        radec_columns(&col, utc)?
+    } else {
+        if let Some(c) = col("sigma_angle_deg") {
+            return Err((Some(c), "column `sigma_angle_deg` is the on-sky sigma of ra_deg and dec_deg; azimuth and elevation take sigma_az_deg and sigma_el_deg".into()));
+        }
+        (
+            need("az_deg", "radar")?,
+            need("el_deg", "radar")?,
+            col("sigma_az_deg"),
+            col("sigma_el_deg"),
+        )
+    };
+    let rc = RadarColumns {
+        range: if angles_only {
+            None
+        } else {
+            Some(need("range_km", "radar")?)
+        },
+        az,
+        el,
+        radec,
+        range_rate: col("range_rate_km_s"),
+        sigma: [
+            col("sigma_range_km"),
+            sigma_az,
+            sigma_el,
+            col("sigma_range_rate_km_s"),
+        ],
+        site,
+    };
+    if rc.range_rate.is_none() && rc.sigma[3].is_some() {
+        return Err((
+            None,
+            "column `sigma_range_rate_km_s` without `range_rate_km_s`".into(),
+        ));
+    }
+    let (az_name, el_name) = if radec {
+        (
+            "right ascension (sigma_angle_deg, on the sky, or --sigma-angle-deg)",
+            "declination (sigma_angle_deg or --sigma-angle-deg)",
+        )
+    } else {
+        (
+            "azimuth (sigma_az_deg or --sigma-angle-deg)",
+            "elevation (sigma_el_deg or --sigma-angle-deg)",
+        )
+    };
+    let names = [
+        "range (sigma_range_km or --sigma-range-km)",
+        az_name,
+        el_name,
+        "range rate (sigma_range_rate_km_s or --sigma-range-rate-km-s)",
+    ];
+    for (k, name) in names.iter().enumerate() {
+        if (k == 3 && rc.range_rate.is_none()) || (k == 0 && rc.range.is_none()) {
+            continue;
+        }
+        if rc.sigma[k].is_none() && o.radar_sigma[k].is_none() {
+            return Err((
+                None,
+                format!(
+                    "a radar track needs the 1-sigma of each measurement: none given for {name}"
+                ),
+            ));
+        }
+    }
+    Ok(rc)
+}
+
+/// The columns of right ascension and declination (as azimuth and elevation's
+/// slots: ra, dec, and the on-sky sigma twice), or why not: they need each other,
+/// `time_utc` (the sky turns) and no azimuth or elevation beside them.
+fn radec_columns(
+    col: &dyn Fn(&str) -> Option<usize>,
+    utc: bool,
+) -> Result<(usize, usize, Option<usize>, Option<usize>), (Option<usize>, String)> {
+    for name in ["az_deg", "el_deg", "sigma_az_deg", "sigma_el_deg"] {
+        if let Some(c) = col(name) {
+            return Err((Some(c), format!("column `{name}` beside ra_deg/dec_deg: a track gives azimuth and elevation or right ascension and declination, not both")));
+        }
+    }
+    let (Some(ra), Some(dec)) = (col("ra_deg"), col("dec_deg")) else {
+        return Err((None, "give both ra_deg and dec_deg".into()));
+    };
+    if !utc {
+        return Err((None, "right ascension and declination need the time as time_utc (the sky turns with the Earth; t_s says no instant)".into()));
+    }
+    let sigma = col("sigma_angle_deg");
+    Ok((ra, dec, sigma, sigma))
+}
+
 /// A track from named columns in memory, read as a CSV of the same columns is
 /// (every check and message, rows counted from 1): `source` names it in messages
 /// (`<memory>`), `datum` is what the table says its positions are in (a CSV's
@@ -594,6 +692,12 @@ pub fn track_from_columns(
         return Err(InputError::file(
             source,
             "the columns: the track has no rows",
+        ));
+    }
+    if layout.needs_frame() {
+        return Err(InputError::file(
+            source,
+            "the columns: ra_deg and dec_deg need their inertial frame, which columns in memory cannot state: give the track as a CSV with a `# frame: EME2000` line (or GCRF, ICRF, TEME), or a TDM",
         ));
     }
     let cells = (0..rows).map(|r| Ok((r + 1, columns.iter().map(|(_, c)| c.cell(r)).collect())));

@@ -11,7 +11,8 @@ use crate::geodesy;
 use super::columns::{Cell, FileLines, Layout};
 use super::options::LoadOptions;
 use super::types::{
-    datum_in_force, utc_field, Format, Geodetic, Track, DATUM_COMMENT, HEADING_RATE_COMMENT,
+    datum_in_force, utc_field, Format, Geodetic, Track, DATUM_COMMENT, FRAME_COMMENT,
+    HEADING_RATE_COMMENT,
 };
 
 /// Reads a track CSV with the default options (its `# datum:` line says the datum;
@@ -83,7 +84,11 @@ fn split_line<'a>(
 pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &LoadOptions) -> Result<Track, InputError> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     crate::io::text::utf8(path, bytes)?;
-    let (file_datum, heading_rate) = read_comment_lines(path, bytes)?;
+    let Comments {
+        datum: file_datum,
+        heading_rate,
+        frame,
+    } = read_comment_lines(path, bytes)?;
     let (datum, datum_reason) = datum_in_force(o.geodetic, file_datum, Format::Csv);
     // Physical lines, numbered as in the file, without comments and blank lines.
     let mut lines = bytes
@@ -105,8 +110,32 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &LoadOptions) -> Result<Trac
             Cell::Number(_) => "",
         })
         .collect();
-    let layout = Layout::of(&names, o)
+    let mut layout = Layout::of(&names, o)
         .map_err(|(c, m)| InputError::at_line(path, header_line, c.map(|c| c + 1), m))?;
+    let mut notes = Vec::new();
+    match (layout.needs_frame(), frame) {
+        (true, None) => {
+            return Err(InputError::at_line(
+                path,
+                header_line,
+                None,
+                "ra_deg and dec_deg need their inertial frame: add a `# frame: EME2000` line (or GCRF, ICRF, TEME) before the header",
+            ))
+        }
+        (false, Some((_, line))) => {
+            return Err(InputError::at_line(
+                path,
+                line,
+                None,
+                "a `# frame:` line names the frame of ra_deg and dec_deg columns, and this track has none",
+            ))
+        }
+        (true, Some((f, _))) => {
+            layout.frame = Some(f);
+            notes.push(format!("right ascension and declination in {} read as the topocentric direction and turned into azimuth and elevation at each row's time_utc (IAU 2006/2000A with the bundled EOP); sigma_angle_deg is on the sky: elevation sigma it, azimuth sigma it over cos(elevation); aberration is not removed (give corrected angles)", f.ccsds_name()));
+        }
+        (false, None) => {}
+    }
     let place = FileLines(path);
     let width = layout.width();
     let rows = lines.map(|(n, l)| {
@@ -138,19 +167,30 @@ pub fn parse_csv_with(path: &Path, bytes: &[u8], o: &LoadOptions) -> Result<Trac
         datum: Some(datum),
         datum_reason: Some(datum_reason),
         heading_rate,
+        notes,
         ..Track::new(path.to_path_buf(), points)
     })
 }
 
-/// The `# datum: sphere|wgs84` and `# heading_rate: correct|thesis` comment lines
-/// of a track file (each at most once), with errors at their lines.
-fn read_comment_lines(
-    path: &Path,
-    bytes: &[u8],
-) -> Result<(Option<Geodetic>, Option<crate::model::HeadingRate>), InputError> {
+/// What a track file's comment lines say.
+struct Comments {
+    /// `# datum:`.
+    datum: Option<Geodetic>,
+    /// `# heading_rate:`.
+    heading_rate: Option<crate::model::HeadingRate>,
+    /// `# frame:`, and its line.
+    frame: Option<(crate::earth_orientation::Inertial, usize)>,
+}
+
+/// The `# datum: sphere|wgs84`, `# heading_rate: correct|thesis` and `# frame:
+/// EME2000|GCRF|ICRF|TEME` comment lines of a track file (each at most once), with
+/// errors at their lines.
+fn read_comment_lines(path: &Path, bytes: &[u8]) -> Result<Comments, InputError> {
+    use crate::earth_orientation::Inertial;
     use crate::model::HeadingRate;
     let (mut datum, mut heading) = (None, None);
     let (mut datum_line, mut heading_line) = (0, 0);
+    let mut frame: Option<(Inertial, usize)> = None;
     for (i, l) in bytes.split(|&b| b == b'\n').enumerate() {
         let text = String::from_utf8_lossy(l);
         let Some(body) = text.trim().strip_prefix('#') else {
@@ -200,9 +240,26 @@ fn read_comment_lines(
                 }
             });
             heading_line = line;
+        } else if let Some(v) = body.strip_prefix(FRAME_COMMENT) {
+            if let Some((_, first)) = frame {
+                return Err(twice(FRAME_COMMENT, first));
+            }
+            let f = Inertial::from_ccsds(v).ok_or_else(|| {
+                InputError::at_line(
+                    path,
+                    line,
+                    None,
+                    format!("`# frame: {}`: the frame of ra_deg/dec_deg is EME2000 (J2000), GCRF, ICRF or TEME", v.trim()),
+                )
+            })?;
+            frame = Some((f, line));
         }
     }
-    Ok((datum, heading))
+    Ok(Comments {
+        datum,
+        heading_rate: heading,
+        frame,
+    })
 }
 
 /// Writes a track as CSV (`t_s,lat_deg,lon_deg,alt_km[,sigma_km]`) after `#` comment

@@ -167,6 +167,9 @@ pub const DATUM_COMMENT: &str = "datum:";
 /// The `# heading_rate:` comment line that says which heading-rate sign made a
 /// synthetic track.
 pub const HEADING_RATE_COMMENT: &str = "heading_rate:";
+/// The `# frame:` comment line that names the inertial frame of a track's right
+/// ascension and declination columns (`EME2000`, `GCRF`, `ICRF`, `TEME`).
+pub const FRAME_COMMENT: &str = "frame:";
 
 /// The format of a track.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
