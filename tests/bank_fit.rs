@@ -580,22 +580,26 @@ fn a_lift_step_and_a_reversal_through_nrlmsis_air_are_found() {
 
 /// The step model's limit on rolls that take time, measured (ignored: about 2
 /// minutes; `cargo test --release --test bank_fit -- --ignored`): a +30 → −30°
-/// reversal at 900 s at 5, 10 and 15°/s, 40 seeds each, the default fit. The
-/// switch lands after the roll's midpoint by a median of 0.70, 0.41 and 0.30 s
-/// (about 7 % of the roll's duration), against sigmas of about 0.1 s: the 95 %
-/// interval, which assumes a step, holds the midpoint in 0, 3 and 12 of the
-/// fits with one maneuver, and a slow roll adds a false lift or drag change in 11
-/// (5°/s) and 4 (15°/s) of 40. docs/model.md ("Finite rolls") and the report's
-/// note state these numbers; this test fails when the fit flies rolls and they
-/// change.
+/// reversal at 900 s at 5, 10 and 15°/s, 40 seeds each, the default fit with
+/// `--roll-rate step`. The default's Mach choice keeps the drift in most of these
+/// fits (issue 24), and the drift takes up part of the roll's vertical-lift pulse:
+/// the switch lands after the roll's midpoint by a median of 0.10, 0.105 and 0.30 s
+/// (0.70, 0.41, 0.30 s without the Mach correction, measured when it was off by
+/// default), the 95 % interval holding the midpoint in 29/30, 36/40 and 12/34 of
+/// the fits with one maneuver, and a slow roll adds a false lift or drag change in
+/// 10 (5°/s), 0 and 6 (15°/s) of 40. docs/model.md ("Finite rolls") and the
+/// report's note state these numbers; this test fails when they change.
 #[test]
 #[ignore]
 fn a_finite_roll_biases_the_step_model_as_documented() {
-    // (rate, median miss s, most intervals holding the midpoint, most seeds with
-    // more than one maneuver)
-    for (rate, median_s, covered_max, extra_max) in
-        [(5.0, 0.70, 2, 15), (10.0, 0.41, 6, 3), (15.0, 0.30, 16, 8)]
-    {
+    // (rate, median miss s, fewest and most intervals holding the midpoint, most
+    // seeds with more than one maneuver)
+    let mut measured = Vec::new();
+    for (rate, median_s, covered_range, extra_max) in [
+        (5.0, 0.10, (25, 30), 14),
+        (10.0, 0.105, (32, 40), 3),
+        (15.0, 0.30, (0, 16), 9),
+    ] {
         let t = truth(30.0, &[(900.0, -30.0)], Some(rate));
         let steps = FitOptions {
             roll_rate: reentry_fit::fit::RollRate::Step,
@@ -622,9 +626,21 @@ fn a_finite_roll_biases_the_step_model_as_documented() {
             "{rate} deg/s: median miss {median:+.3} s, 95 % holds the midpoint {covered}/{}, more maneuvers in {extra}/40",
             misses.len()
         );
+        measured.push((
+            rate,
+            median,
+            median_s,
+            covered,
+            covered_range,
+            extra,
+            extra_max,
+        ));
+    }
+    // Every rate measured before any is judged, so that one run gives the table.
+    for (rate, median, median_s, covered, (lo, hi), extra, extra_max) in measured {
         assert!((median - median_s).abs() < 0.1, "{rate}: median {median}");
         assert!(
-            covered <= covered_max && extra <= extra_max,
+            (lo..=hi).contains(&covered) && extra <= extra_max,
             "{rate}: {covered}, {extra}"
         );
     }

@@ -601,10 +601,15 @@ fn chi2_far_from_one(chi2r: f64, dof: usize) -> bool {
 }
 
 /// The step model's limit on a bank change (docs/model.md, "Finite rolls"), when
-/// the maneuvers have one: measured by `tests/bank_fit.rs`
+/// the maneuvers have one, with the Mach correction kept (`mach_on`) or not:
+/// measured by `tests/bank_fit.rs`
 /// (`a_finite_roll_biases_the_step_model_as_documented`); or, when the bank
 /// changes were flown as rolls, at what rate.
-fn roll_note(maneuvers: &[ManeuverReport], rate: Option<&RollRateReport>) -> Option<String> {
+fn roll_note(
+    maneuvers: &[ManeuverReport],
+    rate: Option<&RollRateReport>,
+    mach_on: bool,
+) -> Option<String> {
     let banked = maneuvers.iter().any(|m| {
         matches!(
             m.kind,
@@ -627,8 +632,13 @@ fn roll_note(maneuvers: &[ManeuverReport], rate: Option<&RollRateReport>) -> Opt
         });
     }
     banked.then(|| {
-            "Bank changes are fitted as steps: a roll that takes time is found 6 to 8 % of its duration after its midpoint, outside the switch time's sigma and 95 % interval (a 60 deg reversal at 10 deg/s: +0.41 s, its interval holding the midpoint in 3 of 40), and a slow one may add a false lift or drag change after it (docs/model.md, \"Finite rolls\").".to_string()
-        })
+        let limit = if mach_on {
+            "the Mach correction kept by this fit takes up part of the pulse of vertical lift a roll that takes time flies and no step can (a 60 deg reversal at 10 deg/s is then found +0.1 s from its midpoint, its interval holding it in 36 of 40), so part of the fitted Mach drift may be the roll's"
+        } else {
+            "a roll that takes time is found 6 to 8 % of its duration after its midpoint, outside the switch time's sigma and 95 % interval (a 60 deg reversal at 10 deg/s: +0.41 s, its interval holding the midpoint in 3 of 40)"
+        };
+        format!("Bank changes are fitted as steps: {limit}; a slow roll may add a false lift or drag change after it (docs/model.md, \"Finite rolls\"; --roll-rate free flies the rolls).")
+    })
 }
 
 /// What the analyst should know about this fit.
@@ -832,7 +842,7 @@ impl From<&FitResult> for FitReport {
         let g = &res.goodness;
         let maneuvers = maneuvers(res, &segments);
         let roll_rate = RollRateReport::of(res);
-        let rolls = roll_note(&maneuvers, roll_rate.as_ref());
+        let rolls = roll_note(&maneuvers, roll_rate.as_ref(), !p.mach.is_empty());
         FitReport {
             tool: format!("reentry-fit {}", env!("CARGO_PKG_VERSION")),
             track_file: res.track_file.clone(),
