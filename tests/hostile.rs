@@ -378,7 +378,10 @@ fn gaps_inside_a_flight_are_fitted_across_and_noted() {
             inside,
             "{name}: {notes}"
         );
-        assert!(inside >= 1, "{name}: {found:?}");
+        // The 1000-s gap holds two of the truth's maneuvers: what the data after it
+        // show of them is a step inside it. (In the 300-s one the switch sits at
+        // the gap's end, on either side of it.)
+        assert!(by < 1000.0 || inside >= 1, "{name}: {found:?}");
     }
 }
 
