@@ -21,6 +21,9 @@ pub struct Gap {
     pub after_t_s: f64,
     /// Its length (s).
     pub length_s: f64,
+    /// Whether the fit counts it as a gap: longer than `fit_gap_threshold_s`, so
+    /// the growing windows step over it and a maneuver inside it is noted.
+    pub stepped_over: bool,
 }
 
 /// What a fit of a track would assume, and what the track holds.
@@ -52,6 +55,9 @@ pub struct TrackCheck {
     pub median_interval_s: f64,
     /// Intervals longer than 3 times the median, longest first (at most 10).
     pub gaps: Vec<Gap>,
+    /// The interval past which the fit counts a gap (s):
+    /// [`crate::track::gaps::gap_threshold_s`].
+    pub fit_gap_threshold_s: f64,
     /// The radar sites: [lat_deg, lon_deg, alt_km] (WGS-84), in order of first use.
     pub sites: Vec<[f64; 3]>,
     /// What the reader noted.
@@ -100,12 +106,14 @@ impl TrackCheck {
         } else {
             crate::track::types::median_spacing_s(&t.points)
         };
+        let fit_gap_threshold_s = crate::track::gaps::gap_threshold_s(&times);
         let mut gaps: Vec<Gap> = times
             .windows(2)
             .filter(|w| w[1] - w[0] > GAP_FACTOR * median)
             .map(|w| Gap {
                 after_t_s: w[0],
                 length_s: w[1] - w[0],
+                stepped_over: w[1] - w[0] > fit_gap_threshold_s,
             })
             .collect();
         gaps.sort_by(|a, b| b.length_s.total_cmp(&a.length_s));
@@ -156,6 +164,7 @@ impl TrackCheck {
             epoch_utc: t.epoch_utc.clone(),
             median_interval_s: median,
             gaps,
+            fit_gap_threshold_s,
             sites,
             notes: t.notes.clone(),
         }
@@ -186,9 +195,21 @@ impl TrackCheck {
             let list: Vec<String> = self
                 .gaps
                 .iter()
-                .map(|g| format!("{} s after t = {} s", g.length_s, g.after_t_s))
+                .map(|g| {
+                    let stepped = if g.stepped_over {
+                        " (the fit steps over it)"
+                    } else {
+                        ""
+                    };
+                    format!("{} s after t = {} s{stepped}", g.length_s, g.after_t_s)
+                })
                 .collect();
-            let _ = writeln!(s, "  gaps: {}", list.join(", "));
+            let _ = writeln!(
+                s,
+                "  gaps: {}; the fit steps over those longer than {} s",
+                list.join(", "),
+                self.fit_gap_threshold_s
+            );
         }
         let _ = writeln!(s, "  datum: {} ({})", self.datum, self.datum_reason);
         let _ = writeln!(

@@ -26,7 +26,8 @@ fn check_says_what_a_fit_of_the_fixture_would_assume() {
     );
 }
 
-/// The fixture without its comment lines and without t = 100..199 s: the gap, WGS-84
+/// The fixture without its comment lines and without t = 100..199 s and 500..503 s:
+/// both gaps, only the first stepped over by the fit, WGS-84
 /// because the track does not say, the default sign, the option's sigma; and the
 /// fixture with the other sign given: a warning.
 #[test]
@@ -37,7 +38,7 @@ fn check_names_a_gap_the_missing_lines_and_a_disagreeing_sign() {
         .filter(|l| !l.starts_with('#'))
         .filter(|l| {
             let t: f64 = l.split(',').next().unwrap().parse().unwrap_or(-1.0);
-            !(100.0..200.0).contains(&t)
+            !(100.0..200.0).contains(&t) && !(500.0..504.0).contains(&t)
         })
         .collect();
     let dir = tempfile::tempdir().unwrap();
@@ -46,8 +47,8 @@ fn check_names_a_gap_the_missing_lines_and_a_disagreeing_sign() {
     let out = stdout(&o);
     assert_eq!(o.status.code(), Some(0), "{out}");
     for line in [
-        "a CSV track of 1553 points",
-        "  gaps: 101 s after t = 99 s\n",
+        "a CSV track of 1549 points",
+        "  gaps: 101 s after t = 99 s (the fit steps over it), 5 s after t = 499 s; the fit steps over those longer than 30 s\n",
         "  datum: wgs84 (the track has no `# datum:` line",
         "  heading-rate sign: correct (the default: the track does not say)\n",
         "  sigmas: --sigma-km 0.1\n",

@@ -230,16 +230,8 @@ pub fn datum_in_force(
 /// The median interval (s) between the track's distinct epochs (1 s for fewer than
 /// two): rows of several sensors at one instant are one epoch, not a zero interval.
 pub fn median_spacing_s(points: &[Observation]) -> f64 {
-    let mut d: Vec<f64> = points
-        .windows(2)
-        .map(|w| w[1].t_s - w[0].t_s)
-        .filter(|&d| d > 0.0)
-        .collect();
-    if d.is_empty() {
-        return 1.0;
-    }
-    d.sort_by(f64::total_cmp);
-    d[d.len() / 2]
+    let times: Vec<f64> = points.iter().map(|p| p.t_s).collect();
+    crate::track::gaps::median_interval_s(&times).unwrap_or(1.0)
 }
 
 /// The ISO-8601 UTC time (`…Z`) `t_s` SI seconds after the epoch `epoch_utc`
