@@ -355,6 +355,37 @@ fn right_ascension_and_declination_in_eme2000_fit_the_marv() {
         let e = load(&c, &LoadOptions::default()).unwrap_err().to_string();
         assert!(e.contains(words), "{e}");
     }
+    // Columns in memory (the Python bindings') cannot state a frame: refused.
+    let num = |k: usize| -> Vec<f64> {
+        csv_rows
+            .iter()
+            .map(|(_, r)| r.trim_end().split(',').nth(k).unwrap().parse().unwrap())
+            .collect()
+    };
+    let mut columns: Vec<(String, reentry_fit::track::Column)> = vec![(
+        "time_utc".into(),
+        reentry_fit::track::Column::Texts(
+            csv_rows
+                .iter()
+                .map(|(_, r)| r.split(',').next().unwrap().to_string())
+                .collect(),
+        ),
+    )];
+    for (k, name) in header.trim_end().split(',').enumerate().skip(1) {
+        columns.push((name.into(), reentry_fit::track::Column::Numbers(num(k))));
+    }
+    let e = reentry_fit::track::track_from_columns(
+        std::path::Path::new("<memory>"),
+        &columns,
+        None,
+        &LoadOptions::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("<memory>") && e.contains("columns in memory cannot state"),
+        "{e}"
+    );
     // Without a frame, RADEC is refused at its segment's metadata.
     std::fs::write(&p, tdm.replace("REFERENCE_FRAME = EME2000\n", "")).unwrap();
     let e = load(&p, &o).unwrap_err().to_string();
