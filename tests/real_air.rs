@@ -255,3 +255,56 @@ fn an_estimated_sigma_does_not_shrink_what_the_prior_holds() {
         );
     }
 }
+
+/// A jettison: CL and CD down by the same factor at 600 s, the ballistic
+/// coefficient up at constant L/D (a stage, a heat shield or a ballast shed),
+/// flown by independent code (`common::cartesian`) through two NRLMSIS profiles.
+/// Its L/D does not change, so the L/D test cannot find it; its drag changes within
+/// a second by more than the air can (`fit::significance::wald_sharp_drag_test`):
+/// one maneuver within 1 s and 4 sigma, found by the drag's test (its L/D's does
+/// not pass), and nothing else. (Without that test both tracks broke the fit:
+/// switches at 238 to 342 s, not converged. A jettison of less than the air's 0.25
+/// in ln is taken for the air.)
+#[test]
+fn a_jettison_at_constant_lift_to_drag_is_found_by_its_drag() {
+    use common::cartesian::{noisy_track, CartesianVehicle};
+    for (profile, factor) in [(PROFILES[0], 0.6), (PROFILES[2], 0.5)] {
+        let mut v = CartesianVehicle::thesis_constant();
+        v.cl_steps.push((600.0, v.cl * factor));
+        v.cd_steps.push((600.0, v.cd * factor));
+        let v = v.in_air_table(&table(profile));
+        let truth = v.fly(122.0, 7.6, -0.01, 57.0, 25.0, -140.0, 0.05, 1.0, 1e9);
+        for seed in 1..=2 {
+            let r = fit(
+                &noisy_track(&truth, 0.05, seed, 6378.0),
+                &FitOptions::default(),
+            )
+            .unwrap();
+            let what = format!("{profile}, factor {factor}, seed {seed}");
+            assert!(r.converged(), "{what}");
+            let sw = r.params.switches_s();
+            assert_eq!(sw.len(), 1, "{what}: {sw:?}");
+            let sigma = r.sigma_of(r.params.col_switch(0));
+            let err = (sw[0] - 600.0).abs();
+            assert!(err < 1.0 && err < 4.0 * sigma, "{what}: {} ± {sigma}", sw[0]);
+            let d = r.detections[0].unwrap();
+            assert!(
+                d.drag_step_p_false_alarm < 1e-3 && d.lift_to_drag_p_false_alarm >= 1e-3,
+                "{what}: drag test p {}, L/D test p {}",
+                d.drag_step_p_false_alarm,
+                d.lift_to_drag_p_false_alarm
+            );
+            // The fitted L/D hardly changes (the truth's does not): the segments' L/D,
+            // and the change of ln CD within 0.05 of the truth's.
+            let p = &r.params;
+            let ld = p.get(p.col_ld(1)) / p.get(p.col_ld(0)) - 1.0;
+            assert!(ld.abs() < 0.01, "{what}: L/D changed by {ld}");
+            let dcd = p.get(p.col_ln_cd(1)) - p.get(p.col_ln_cd(0));
+            assert!(
+                (dcd - factor.ln()).abs() < 0.05,
+                "{what}: ln CD changed by {dcd}, truth {}",
+                factor.ln()
+            );
+        }
+    }
+}

@@ -37,7 +37,9 @@ use super::profile::{search_side, ChangeInterval, IntervalEnd, Shape, ShapeSourc
 use super::result::{Convergence, Covariance, Detection, FitResult, Goodness, Residuals, Work};
 use super::roll_merge;
 use super::scan::{scan, segment_curve, Candidate, ScanResult};
-use super::significance::{nested_f_test, wald_lift_to_drag_test, wald_switch_test};
+use super::significance::{
+    nested_f_test, wald_lift_to_drag_test, wald_sharp_drag_test, wald_switch_test,
+};
 use super::window::{apply_fixed, free_columns, RunOptions, Solver, WindowFit};
 use crate::error::{Error, InputError};
 use crate::model::{Aero, DensityCorrection, MachCorrection, Vehicle};
@@ -1154,7 +1156,16 @@ impl<'a> Detector<'a> {
             } else {
                 (f64::NAN, 0.0)
             };
-            if p_family < false_alarm && p_ld < false_alarm {
+            // Or its drag must change by more than the air can at a step.
+            let (f_cd, p_cd) = if ld_test {
+                wald_sharp_drag_test(&refit, k, s.candidates)
+            } else {
+                (f64::NAN, 1.0)
+            };
+            log::info!(
+                "    F {f:.1} (p {p_family:.2e}), L/D F {f_ld:.1} (p {p_ld:.2e}), sharp drag F {f_cd:.1} (p {p_cd:.2e})"
+            );
+            if p_family < false_alarm && p_ld.min(p_cd) < false_alarm {
                 let detection = Detection {
                     f_ratio: f,
                     delta_chi2: chi2_old - chi2_new,
@@ -1162,6 +1173,8 @@ impl<'a> Detector<'a> {
                     candidates: s.candidates,
                     lift_to_drag_f_ratio: f_ld,
                     lift_to_drag_p_false_alarm: if ld_test { p_ld } else { f64::NAN },
+                    drag_step_f_ratio: f_cd,
+                    drag_step_p_false_alarm: if ld_test { p_cd } else { f64::NAN },
                     scan_f_ratio: s.f_ratio,
                     scan_t_s: s.t_s,
                     window_end_s: self.obs()[n_w - 1].t_s,
@@ -1173,7 +1186,7 @@ impl<'a> Detector<'a> {
             let tried = if ld_test {
                 ScanResult {
                     f_ratio: f_ld,
-                    p_family: p_ld.max(p_family),
+                    p_family: p_ld.min(p_cd).max(p_family),
                     ..*s
                 }
             } else {
@@ -1324,9 +1337,11 @@ impl<'a> Detector<'a> {
                     continue;
                 };
                 let (f, p) = if self.solver.model.lift_to_drag_test {
-                    // With the air free, a switch stays if its L/D change does.
+                    // With the air free, a switch stays if its L/D change does, or
+                    // its drag changes by more than the air can at a step.
                     let (f, p) = wald_lift_to_drag_test(&fit, k, det.candidates);
-                    if p >= false_alarm {
+                    let (f_cd, p_cd) = wald_sharp_drag_test(&fit, k, det.candidates);
+                    if p >= false_alarm && p_cd >= false_alarm {
                         let mut trial = fit.params.clone();
                         trial.merge(k, t_end);
                         log::info!(
@@ -1337,7 +1352,11 @@ impl<'a> Detector<'a> {
                         self.detections.remove(k);
                         continue 'restart;
                     }
-                    (f, p)
+                    if p < false_alarm {
+                        (f, p)
+                    } else {
+                        (f_cd, p_cd)
+                    }
                 } else {
                     let (mut f, mut p) = wald_switch_test(&fit, k, det.candidates);
                     if p >= false_alarm {
@@ -1904,6 +1923,8 @@ mod tests {
             final_p_false_alarm: f64::NAN,
             lift_to_drag_f_ratio: f64::NAN,
             lift_to_drag_p_false_alarm: f64::NAN,
+            drag_step_f_ratio: f64::NAN,
+            drag_step_p_false_alarm: f64::NAN,
         };
         d.detections = vec![
             Some(Detection {

@@ -50,6 +50,17 @@ pub struct Detection {
     #[serde(default = "nan", deserialize_with = "crate::messages::number_or_null")]
     #[schemars(with = "Option<f64>")]
     pub lift_to_drag_p_false_alarm: f64,
+    /// F ratio of the drag's change across the switch beyond what the air can do at
+    /// a step (`fit::significance::wald_sharp_drag_test`, F(1, d)): the other test
+    /// that tells a maneuver from the air (NaN when the density correction is not
+    /// fitted).
+    #[serde(default = "nan", deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "Option<f64>")]
+    pub drag_step_f_ratio: f64,
+    /// Its Bonferroni bound on the false-alarm probability.
+    #[serde(default = "nan", deserialize_with = "crate::messages::number_or_null")]
+    #[schemars(with = "Option<f64>")]
+    pub drag_step_p_false_alarm: f64,
     /// The linearized scan's F ratio at its best candidate.
     #[serde(deserialize_with = "crate::messages::number_or_null")]
     #[schemars(with = "crate::messages::Nullable<f64>")]

@@ -10,7 +10,9 @@
 //! what the air itself does where the flight descends through a feature of the
 //! density profile sharper than the prior's correlation length; an aerodynamic
 //! maneuver (a change of the angle of attack, a flap) changes L/D. So a switch is a
-//! maneuver when its L/D change is significant: a 1-dof test, F(1, d).
+//! maneuver when its L/D change is significant: a 1-dof test, F(1, d); or when its
+//! drag changes by more than any feature of real air can at a step
+//! ([`wald_sharp_drag_test`]: a stage or a heat shield shed, a drag brake).
 
 use nalgebra::{DMatrix, DVector};
 use statrs::distribution::{ContinuousCDF, FisherSnedecor};
@@ -137,6 +139,40 @@ pub(crate) fn wald_lift_to_drag_test(fit: &WindowFit, k: usize, candidates: usiz
         .filter_map(|(a, b)| difference(fit, a, b))
         .collect();
     wald(fit, &rows, candidates)
+}
+
+/// The largest change of ln rho that real air makes within the altitudes a step's
+/// time resolves (a few hundred metres at most): 0.25, a factor of 1.28. The
+/// density correction's prior is smoother than real air (correlation 7 km), so a
+/// step of ln CD alone may be the air ([`wald_lift_to_drag_test`]); but the air's
+/// features sharper than that are gravity waves and tides, a few to 20 % in
+/// density in the mesosphere and lower thermosphere, never a factor of 1.3 within
+/// a kilometre.
+pub const SHARP_AIR_LN: f64 = 0.25;
+
+/// Wald's test of the drag's change across switch k of a fit beyond what the air
+/// can do at a step ([`SHARP_AIR_LN`]): with δ = ln CD_(k+1) − ln CD_k and its
+/// variance from the fit, F = max(|δ| − A, 0)² / Var(δ) against F(1, d) (the
+/// two-sided tail of a shifted null |δ| ≤ A: conservative). A deployed drag
+/// brake, or a change of attitude that moves L/D too little to test, is a
+/// maneuver by this test. Returns F and the Bonferroni bound over `candidates`
+/// ((0, 1) when ln CD is held on both sides).
+pub(crate) fn wald_sharp_drag_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) {
+    let p = &fit.params;
+    let Some((row, delta)) = difference(fit, p.col_ln_cd(k), p.col_ln_cd(k + 1)) else {
+        return (0.0, 1.0);
+    };
+    // Wald's F of δ itself is δ² / Var(δ): the variance follows from it.
+    let (f_raw, _) = wald(fit, &[(row, delta)], candidates);
+    if !(f_raw > 0.0) {
+        return (0.0, 1.0);
+    }
+    if f_raw.is_infinite() {
+        return (f64::INFINITY, 0.0);
+    }
+    let sd = delta.abs() / f_raw.sqrt();
+    let f = ((delta.abs() - SHARP_AIR_LN).max(0.0) / sd).powi(2);
+    (f, bonferroni(1.0, f, fit.dof(), candidates))
 }
 
 #[cfg(test)]
