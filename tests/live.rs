@@ -79,10 +79,10 @@ fn the_marv_fixture_alerts_each_maneuver_after_it_and_ends_with_the_batch_report
         let seen = a["data_time_s"].as_f64().unwrap();
         assert!((t - truth).abs() < 3.0, "{a}");
         assert!(seen > truth, "an alert before the maneuver: {a}");
-        // docs/live.md's table: 400 s is seen late (the density correction takes the
-        // drag's step for thinner air below until the track goes on: 59 s), the
-        // others within 30 s of data.
-        let most = if truth == 400.0 { 90.0 } else { 30.0 };
+        // docs/live.md's table: 400 s is seen late (its L/D change is not yet told
+        // from the air below, and its drag step passes the drag-step test 39 s
+        // after it), the others within 30 s of data.
+        let most = if truth == 400.0 { 45.0 } else { 30.0 };
         assert!(
             seen - truth <= most,
             "{truth}: alerted {} s after",
@@ -219,7 +219,7 @@ fn the_marv_scenario_through_real_air_is_alerted_as_docs_live_states() {
     assert_eq!(declared.len(), 3, "{a:#?}");
     for (d, (truth, most)) in declared
         .iter()
-        .zip([(400.0, 90.0), (800.0, 30.0), (1200.0, 30.0)])
+        .zip([(400.0, 50.0), (800.0, 30.0), (1200.0, 30.0)])
     {
         eprintln!(
             "maneuver at {truth} s: alerted at {} s ({:+.1} s of data), its time {:+.2} s",
