@@ -1156,14 +1156,19 @@ impl<'a> Detector<'a> {
             } else {
                 (f64::NAN, 0.0)
             };
-            // Or its drag must change by more than the air can at a step.
-            let (f_cd, p_cd) = if ld_test {
+            // Or its drag must change by more than the air can at a step: a Wald
+            // test, so only at the refit's solution (a refit stopped by its
+            // iteration limit may be far from it).
+            let (f_cd, p_cd) = if ld_test && refit.converged {
                 wald_sharp_drag_test(&refit, k, s.candidates)
             } else {
                 (f64::NAN, 1.0)
             };
+            let rp = &refit.params;
             log::info!(
-                "    F {f:.1} (p {p_family:.2e}), L/D F {f_ld:.1} (p {p_ld:.2e}), sharp drag F {f_cd:.1} (p {p_cd:.2e})"
+                "    F {f:.1} (p {p_family:.2e}), L/D F {f_ld:.1} (p {p_ld:.2e}), sharp drag F {f_cd:.1} (p {p_cd:.2e}), ln CD step {:.3} (scan {:.3})",
+                rp.get(rp.col_ln_cd(k + 1)) - rp.get(rp.col_ln_cd(k)),
+                s.delta_aero[1]
             );
             if p_family < false_alarm && p_ld.min(p_cd) < false_alarm {
                 let detection = Detection {
@@ -1340,7 +1345,11 @@ impl<'a> Detector<'a> {
                     // With the air free, a switch stays if its L/D change does, or
                     // its drag changes by more than the air can at a step.
                     let (f, p) = wald_lift_to_drag_test(&fit, k, det.candidates);
-                    let (f_cd, p_cd) = wald_sharp_drag_test(&fit, k, det.candidates);
+                    let (f_cd, p_cd) = if fit.converged {
+                        wald_sharp_drag_test(&fit, k, det.candidates)
+                    } else {
+                        (f64::NAN, 1.0)
+                    };
                     if p >= false_alarm && p_cd >= false_alarm {
                         let mut trial = fit.params.clone();
                         trial.merge(k, t_end);
