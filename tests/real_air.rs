@@ -286,7 +286,11 @@ fn a_jettison_at_constant_lift_to_drag_is_found_by_its_drag() {
             assert_eq!(sw.len(), 1, "{what}: {sw:?}");
             let sigma = r.sigma_of(r.params.col_switch(0));
             let err = (sw[0] - 600.0).abs();
-            assert!(err < 1.0 && err < 4.0 * sigma, "{what}: {} ± {sigma}", sw[0]);
+            assert!(
+                err < 1.0 && err < 4.0 * sigma,
+                "{what}: {} ± {sigma}",
+                sw[0]
+            );
             let d = r.detections[0].unwrap();
             assert!(
                 d.drag_step_p_false_alarm < 1e-3 && d.lift_to_drag_p_false_alarm >= 1e-3,

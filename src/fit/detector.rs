@@ -1156,10 +1156,8 @@ impl<'a> Detector<'a> {
             } else {
                 (f64::NAN, 0.0)
             };
-            // Or its drag must change by more than the air can at a step: a Wald
-            // test, so only at the refit's solution (a refit stopped by its
-            // iteration limit may be far from it).
-            let (f_cd, p_cd) = if ld_test && refit.converged {
+            // Or its drag must change by more than the air can at a step.
+            let (f_cd, p_cd) = if ld_test {
                 wald_sharp_drag_test(&refit, k, s.candidates)
             } else {
                 (f64::NAN, 1.0)
@@ -1345,11 +1343,7 @@ impl<'a> Detector<'a> {
                     // With the air free, a switch stays if its L/D change does, or
                     // its drag changes by more than the air can at a step.
                     let (f, p) = wald_lift_to_drag_test(&fit, k, det.candidates);
-                    let (f_cd, p_cd) = if fit.converged {
-                        wald_sharp_drag_test(&fit, k, det.candidates)
-                    } else {
-                        (f64::NAN, 1.0)
-                    };
+                    let (f_cd, p_cd) = wald_sharp_drag_test(&fit, k, det.candidates);
                     if p >= false_alarm && p_cd >= false_alarm {
                         let mut trial = fit.params.clone();
                         trial.merge(k, t_end);

@@ -72,25 +72,31 @@ fn wald(fit: &WindowFit, rows: &[(Vec<f64>, f64)], candidates: usize) -> (f64, f
         return (0.0, 1.0);
     }
     let m = rows.len();
-    let d = fit.dof();
-    let s2 = fit.chi2() / d;
-    let s2 = if s2.is_finite() && s2 > 0.0 { s2 } else { 1.0 };
-    let mut jac = fit.jac.clone();
-    let obs_rows = jac.nrows().saturating_sub(fit.prior_rows);
-    jac.rows_mut(0, obs_rows).scale_mut(1.0 / s2.sqrt());
-    let jtj = super::lm::gram(&jac);
-    let Some(chol) = jtj.cholesky() else {
+    let Some(cov) = covariance_of(fit, rows) else {
         return (f64::INFINITY, 0.0);
     };
-    let a = DMatrix::from_fn(m, fit.free.len(), |i, j| rows[i].0[j]);
-    let cov = &a * chol.solve(&a.transpose());
     let delta = DVector::from_fn(m, |i, _| rows[i].1);
     let Some(cinv) = cov.try_inverse() else {
         return (f64::INFINITY, 0.0);
     };
     let w = (delta.transpose() * cinv * &delta)[0];
     let f = w / m as f64;
-    (f, bonferroni(m as f64, f, d, candidates))
+    (f, bonferroni(m as f64, f, fit.dof(), candidates))
+}
+
+/// The covariance of the linear functions `rows` (normalized units) of a fit's
+/// free drivers, as [`wald`] uses it: the observations' rows of the Jacobian
+/// scaled by the reduced χ², the prior's not. None when JᵀJ is not positive
+/// definite.
+fn covariance_of(fit: &WindowFit, rows: &[(Vec<f64>, f64)]) -> Option<DMatrix<f64>> {
+    let s2 = fit.chi2() / fit.dof();
+    let s2 = if s2.is_finite() && s2 > 0.0 { s2 } else { 1.0 };
+    let mut jac = fit.jac.clone();
+    let obs_rows = jac.nrows().saturating_sub(fit.prior_rows);
+    jac.rows_mut(0, obs_rows).scale_mut(1.0 / s2.sqrt());
+    let chol = super::lm::gram(&jac).cholesky()?;
+    let a = DMatrix::from_fn(rows.len(), fit.free.len(), |i, j| rows[i].0[j]);
+    Some(&a * chol.solve(&a.transpose()))
 }
 
 /// The row of the difference "column `b` − column `a`" in normalized units, and its
@@ -156,22 +162,27 @@ pub const SHARP_AIR_LN: f64 = 0.25;
 /// two-sided tail of a shifted null |δ| ≤ A: conservative). A deployed drag
 /// brake, or a change of attitude that moves L/D too little to test, is a
 /// maneuver by this test. Returns F and the Bonferroni bound over `candidates`
-/// ((0, 1) when ln CD is held on both sides).
+/// ((0, 1) when ln CD is held on both sides; (NaN, 1) for a fit that did not
+/// converge).
 pub(crate) fn wald_sharp_drag_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) {
+    // Wald's test linearizes at a solution: a fit stopped by its iteration limit
+    // may be far from one (a x0.8 jettison's candidate 48 s early was accepted so,
+    // with the wrong sign of the step).
+    if !fit.converged {
+        return (f64::NAN, 1.0);
+    }
     let p = &fit.params;
-    let Some((row, delta)) = difference(fit, p.col_ln_cd(k), p.col_ln_cd(k + 1)) else {
+    let Some(row) = difference(fit, p.col_ln_cd(k), p.col_ln_cd(k + 1)) else {
         return (0.0, 1.0);
     };
-    // Wald's F of δ itself is δ² / Var(δ): the variance follows from it.
-    let (f_raw, _) = wald(fit, &[(row, delta)], candidates);
-    if !(f_raw > 0.0) {
-        return (0.0, 1.0);
-    }
-    if f_raw.is_infinite() {
+    let delta = row.1;
+    let Some(var) = covariance_of(fit, &[row]).map(|c| c[(0, 0)]) else {
+        return (f64::INFINITY, 0.0);
+    };
+    if !(var > 0.0) {
         return (f64::INFINITY, 0.0);
     }
-    let sd = delta.abs() / f_raw.sqrt();
-    let f = ((delta.abs() - SHARP_AIR_LN).max(0.0) / sd).powi(2);
+    let f = (delta.abs() - SHARP_AIR_LN).max(0.0).powi(2) / var;
     (f, bonferroni(1.0, f, fit.dof(), candidates))
 }
 
