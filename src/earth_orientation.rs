@@ -86,7 +86,7 @@ fn load_eop() {
 }
 
 /// satkit's instant of `e` (TAI microseconds since 1970-01-01 TAI).
-fn instant(e: Epoch) -> Instant {
+pub(crate) fn satkit_instant(e: Epoch) -> Instant {
     let origin = Epoch::from_gregorian(1970, 1, 1, 0, 0, 0, 0, TimeScale::TAI);
     let ns = (e.to_time_scale(TimeScale::TAI) - origin).total_nanoseconds();
     Instant::new(((ns + 500) / 1000) as i64)
@@ -109,9 +109,14 @@ fn transform(
     v_km_s: [f64; 3],
 ) -> Result<([f64; 3], [f64; 3]), String> {
     load_eop();
-    let (p, v) =
-        satkit::frametransform::transform_state(from, to, &instant(e), &vec3(p_km), &vec3(v_km_s))
-            .map_err(|err| format!("{from:?} to {to:?}: {err}"))?;
+    let (p, v) = satkit::frametransform::transform_state(
+        from,
+        to,
+        &satkit_instant(e),
+        &vec3(p_km),
+        &vec3(v_km_s),
+    )
+    .map_err(|err| format!("{from:?} to {to:?}: {err}"))?;
     Ok((arr(&p), arr(&v)))
 }
 
@@ -194,7 +199,7 @@ pub fn radec_to_azel(
 pub fn coverage_note(e: Epoch) -> Option<String> {
     use satkit::earth_orientation_params::{status, EopStatus};
     load_eop();
-    let what = match status(&instant(e)) {
+    let what = match status(&satkit_instant(e)) {
         EopStatus::Observed => return None,
         EopStatus::Predicted => "IERS predictions (observed values end 2026-12-03): UT1 - UTC good to a few ms, positions to metres",
         EopStatus::Extrapolated => "past the bundled table (its last row, 2027-12-10, held): positions may be off by tens to hundreds of metres",

@@ -63,6 +63,7 @@ pub mod batch;
 pub mod ccsds;
 pub mod check;
 pub mod cli;
+pub mod climatology;
 pub mod earth_orientation;
 pub mod error;
 pub mod fit;

@@ -126,33 +126,10 @@ fn assert_recovered(r: &FitResult, truth: &Trajectory, what: &str) {
     assert!(misses.is_empty(), "{what}: {misses:?}");
 }
 
-/// The fitted factor rho/rho_model against the table's over the constrained
-/// altitudes: within 3 sigma. Returns the largest |z|.
+/// The fitted factor against the table's (`common::assert_air_factor`).
 fn assert_factor_matches(r: &FitResult, truth: &Scenario, what: &str) -> f64 {
-    let air = AtmosphereReport::of(r);
-    let model = &r.propagator.earth;
     let real = &truth.propagator.earth;
-    let mut worst: f64 = 0.0;
-    let constrained: Vec<_> = air.profile.iter().filter(|f| f.constrained).collect();
-    assert!(
-        constrained.len() > 20,
-        "{what}: {} constrained",
-        constrained.len()
-    );
-    for f in constrained {
-        let true_ln = (real.density_kg_m3(f.alt_km) / model.density_kg_m3(f.alt_km)).ln();
-        let z = (f.factor.ln() - true_ln) / f.sigma_ln;
-        worst = worst.max(z.abs());
-        assert!(
-            z.abs() < 3.0,
-            "{what}: at {} km fitted {:.3} ± {:.3} (ln), true ln {:.3}",
-            f.alt_km,
-            f.factor.ln(),
-            f.sigma_ln,
-            true_ln
-        );
-    }
-    worst
+    common::assert_air_factor(r, |h| real.density_kg_m3(h), what)
 }
 
 /// thesis-marv through three profiles: exactly its three maneuvers, each within 1 s

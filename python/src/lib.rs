@@ -299,6 +299,8 @@ impl Keywords<'_> {
         if let Some(spec) = self.string("atmosphere")? {
             a.fit.earth.atmosphere =
                 reentry_fit::io::atmosphere_csv::atmosphere(&spec).map_err(py_err)?;
+            a.fit.climatology =
+                reentry_fit::climatology::Climatology::parse(&spec).map_err(py_err)?;
         }
         let impact = ImpactOptions::default();
         let (samples, seed) = (self.int::<usize>("samples")?, self.int::<u64>("seed")?);

@@ -409,6 +409,7 @@ impl FitOptionArgs {
             heading: self.heading_rate.map_or(HeadingRate::Correct, Into::into),
             heading_from_track: self.heading_rate.is_none(),
             earth,
+            climatology: reentry_fit::climatology::Climatology::parse(&self.model.atmosphere)?,
             fixed: self
                 .fix
                 .iter()

@@ -20,6 +20,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::params::{Column, ModelParams};
+use crate::model::atmosphere_table::TableOrigin;
 use crate::model::{Atmosphere, DensityCorrection};
 
 /// Prior sd of ln(rho/rho_model) for the thesis's exponential model: its own
@@ -36,6 +37,15 @@ pub const SIGMA_LN_EXPONENTIAL: f64 = 0.5;
 /// and solar activity (docs/model.md, "Real air"): 0.3 in ln rho.
 pub const SIGMA_LN_STANDARD: f64 = 0.3;
 
+/// Prior sd of ln(rho/rho_model) over a climatology at the track's date and
+/// place (`--atmosphere nrlmsise00`, `crate::climatology`): NRLMSISE-00 is within
+/// 0.11 in ln rho of the bundled NRLMSIS 2.0 profiles to 70 km and within 0.33
+/// from 70 to 130 km; real air's departures from a climatology at a known date
+/// and place (tides, planetary and gravity waves, the day's weather) are 5 to
+/// 18 % (docs/model.md, "Real air"). 0.2 holds the two models' differences below
+/// 70 km within 0.6 sd and their largest above it at 1.7 sd.
+pub const SIGMA_LN_CLIMATOLOGY: f64 = 0.2;
+
 /// Correlation length of the density error in altitude (km): the vertical scale of
 /// the real air's departures (a few scale heights).
 pub const CORRELATION_KM: f64 = 7.0;
@@ -49,6 +59,9 @@ pub const KNOT_SPACING_KM: f64 = 5.0;
 pub fn sigma_source(base: &Atmosphere, given: bool) -> &'static str {
     match (given, base) {
         (true, _) => "given (--density-sigma)",
+        (false, Atmosphere::Table(t)) if t.origin == TableOrigin::Climatology => {
+            "the default over a climatology at the track's date and place: NRLMSISE-00 is within 11 % in ln rho of NRLMSIS 2.0 below 70 km and 33 % to 130 km at the bundled profiles' dates and places, and real air departs from a climatology by 5 to 18 % (docs/model.md \"Climatology base air\")"
+        }
         (false, Atmosphere::Exponential { .. }) => {
             "the default over an exponential air: the thesis's exponential air is 45 to 64 % off NRLMSIS 2.0 somewhere between 0 and 120 km (the bundled profiles, docs/model.md \"Real air\")"
         }
@@ -62,6 +75,7 @@ pub fn sigma_source(base: &Atmosphere, given: bool) -> &'static str {
 pub fn default_sigma_ln(base: &Atmosphere) -> f64 {
     match base {
         Atmosphere::Exponential { .. } => SIGMA_LN_EXPONENTIAL,
+        Atmosphere::Table(t) if t.origin == TableOrigin::Climatology => SIGMA_LN_CLIMATOLOGY,
         _ => SIGMA_LN_STANDARD,
     }
 }

@@ -315,6 +315,10 @@ pub struct FitOptions {
     /// The planet the model flies over (radius, gravity, atmosphere, rotation,
     /// datum) (`--gravity`, `--rotating`, `--atmosphere`, `--geodetic`).
     pub earth: Earth,
+    /// A climatology as the base air instead of `earth`'s atmosphere
+    /// (`--atmosphere nrlmsise00[:UTC[,LAT,LON]]`): made for the track when the fit
+    /// starts (`crate::climatology`), the result's options holding the table.
+    pub climatology: Option<crate::climatology::Climatology>,
     /// Drivers held fixed (`--fix`), each at most once.
     pub fixed: Vec<Fixed>,
     /// Known switch times (s), held fixed (`--switch`): inside the track, each once.
@@ -350,6 +354,7 @@ impl Default for FitOptions {
             heading: HeadingRate::Correct,
             heading_from_track: true,
             earth: Earth::default(),
+            climatology: None,
             fixed: Vec::new(),
             known_switches_s: Vec::new(),
             settings: Settings {

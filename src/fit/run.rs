@@ -72,6 +72,13 @@ pub fn fit_observed(
 ) -> Result<FitResult, Error> {
     options.validate_for(track)?;
     let mut opts = options.clone();
+    let mut air_note = None;
+    if let Some(c) = opts.climatology.take() {
+        if let Some(table) = c.table_for(track)? {
+            opts.earth.atmosphere = crate::model::Atmosphere::Table(table);
+            air_note = Some(c.note());
+        }
+    }
     let mut heading_note = None;
     if let Some(h) = track.heading_rate.filter(|_| opts.heading_from_track) {
         if h != opts.heading {
@@ -95,6 +102,7 @@ pub fn fit_observed(
         one_model(track, &opts, observer)?
     };
     result.notes = notes(track, &opts);
+    result.notes.extend(air_note);
     result.notes.extend(heading_note);
     result
         .notes

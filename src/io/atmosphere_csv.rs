@@ -14,17 +14,25 @@ use crate::model::AtmosphereTable;
 const COLUMNS: [&str; 3] = ["alt_km", "density_kg_m3", "temperature_k"];
 
 /// The model atmosphere that `spec` names, as `--atmosphere` takes it:
-/// `exponential` (the thesis's), `us76`, or `table:FILE` (a CSV read by [`read`]).
+/// `exponential` (the thesis's), `us76`, `table:FILE` (a CSV read by [`read`]), or
+/// `auto` and `nrlmsise00[:…]` (the exponential here; the climatology made for the
+/// track when the fit starts, `crate::climatology`).
 pub fn atmosphere(spec: &str) -> Result<crate::model::Atmosphere, crate::error::Error> {
     use crate::model::Atmosphere;
     Ok(match spec {
         "exponential" => Atmosphere::default(),
         "us76" => Atmosphere::Us76,
+        // Made for the track when the fit starts (`FitOptions::climatology`,
+        // `crate::climatology`); checked here, the exponential air in the meantime.
+        c if c == "auto" || c.starts_with("nrlmsise00") => {
+            crate::climatology::Climatology::parse(c)?;
+            Atmosphere::default()
+        }
         other => match other.strip_prefix("table:") {
             Some(file) if !file.is_empty() => Atmosphere::Table(read(Path::new(file))?),
             _ => {
                 return Err(crate::error::Error::Usage(format!(
-                    "--atmosphere {other}: expected exponential, us76 or table:FILE"
+                    "--atmosphere {other}: expected auto, exponential, us76, table:FILE or nrlmsise00[:UTC[,LAT,LON]]"
                 )))
             }
         },

@@ -31,11 +31,24 @@ pub struct TableError {
     pub message: String,
 }
 
+/// Where a table's numbers come from: what its prior may assume of it
+/// (`fit::density_prior::default_sigma_ln`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TableOrigin {
+    /// A file the user gave (a standard, a model run, a sounding).
+    #[default]
+    File,
+    /// A climatology at the track's date and place (`crate::climatology`).
+    Climatology,
+}
+
 /// A tabulated atmosphere, ready to evaluate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AtmosphereTable {
     /// Where it came from (a file name and its first comment line), for reports.
     pub label: String,
+    /// What made its numbers.
+    pub origin: TableOrigin,
     /// ln(rho) against altitude (km).
     ln_rho: NaturalSpline,
     temperature_k: Option<Vec<f64>>,
@@ -86,9 +99,15 @@ impl AtmosphereTable {
         let ln_rho: Vec<f64> = density_kg_m3.iter().map(|r| r.ln()).collect();
         Ok(AtmosphereTable {
             label,
+            origin: TableOrigin::File,
             ln_rho: NaturalSpline::new(alt_km, ln_rho),
             temperature_k,
         })
+    }
+
+    /// The same table, made by `origin`.
+    pub fn with_origin(self, origin: TableOrigin) -> Self {
+        AtmosphereTable { origin, ..self }
     }
 
     /// Lowest and highest tabulated altitudes (km).

@@ -150,7 +150,7 @@ impl CartesianVehicle {
     }
 
     /// The density (kg/m³) at `h_km`.
-    fn density(&self, h_km: f64) -> f64 {
+    pub fn density(&self, h_km: f64) -> f64 {
         let Some(rows) = &self.air_table else {
             return self.rho_sea_level_kg_m3 * (-h_km / self.scale_height_km).exp();
         };

@@ -138,3 +138,32 @@ pub fn recovery_misses(
     }
     misses
 }
+
+/// The fitted factor rho/rho_model against the truth's `real_density` (kg/m³ at an
+/// air altitude in km) over the altitudes the data constrain (more than 20 of the
+/// report's 2-km grid): within 3 sigma at each. Returns the largest |z|.
+pub fn assert_air_factor(r: &FitResult, real_density: impl Fn(f64) -> f64, what: &str) -> f64 {
+    let air = reentry_fit::fit::air::AtmosphereReport::of(r);
+    let model = &r.propagator.earth.atmosphere;
+    let constrained: Vec<_> = air.profile.iter().filter(|f| f.constrained).collect();
+    assert!(
+        constrained.len() > 20,
+        "{what}: {} constrained",
+        constrained.len()
+    );
+    let mut worst: f64 = 0.0;
+    for f in constrained {
+        let true_ln = (real_density(f.alt_km) / model.density_kg_m3(f.alt_km)).ln();
+        let z = (f.factor.ln() - true_ln) / f.sigma_ln;
+        worst = worst.max(z.abs());
+        assert!(
+            z.abs() < 3.0,
+            "{what}: at {} km fitted {:.3} ± {:.3} (ln), true ln {:.3}",
+            f.alt_km,
+            f.factor.ln(),
+            f.sigma_ln,
+            true_ln
+        );
+    }
+    worst
+}
