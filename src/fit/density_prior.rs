@@ -60,7 +60,7 @@ pub fn sigma_source(base: &Atmosphere, given: bool) -> &'static str {
     match (given, base) {
         (true, _) => "given (--density-sigma)",
         (false, Atmosphere::Table(t)) if t.origin == TableOrigin::Climatology => {
-            "the default over a climatology at the track's date and place: NRLMSISE-00 is within 11 % in ln rho of NRLMSIS 2.0 below 70 km and 33 % to 130 km at the bundled profiles' dates and places, and real air departs from a climatology by 5 to 18 % (docs/model.md \"Climatology base air\")"
+            "the default over a climatology at the track's date and place: NRLMSISE-00 is within 0.11 in ln rho of NRLMSIS 2.0 below 70 km and 0.33 to 130 km at the bundled profiles' dates and places, and real air departs from a climatology by 5 to 18 % (docs/model.md \"Climatology base air\")"
         }
         (false, Atmosphere::Exponential { .. }) => {
             "the default over an exponential air: the thesis's exponential air is 45 to 64 % off NRLMSIS 2.0 somewhere between 0 and 120 km (the bundled profiles, docs/model.md \"Real air\")"
