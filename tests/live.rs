@@ -117,12 +117,17 @@ fn flight(steps: &[(f64, f64)]) -> Vec<[f64; 4]> {
 /// The messages of a watch of `truth` with noise `seed`, replayed as fast as the
 /// looks go, a look every `every_s`.
 fn watch(truth: &[[f64; 4]], seed: u64, every_s: f64) -> Vec<Message> {
+    watch_with(Analysis::default(), truth, seed, every_s)
+}
+
+/// [`watch`] with the analysis `analysis`.
+fn watch_with(analysis: Analysis, truth: &[[f64; 4]], seed: u64, every_s: f64) -> Vec<Message> {
     let track = noisy_track(truth, 0.05, seed, 6378.0);
     let options = LiveOptions {
         update_every_s: every_s,
         ..LiveOptions::default()
     };
-    let mut w = Watch::new(Analysis::default(), options).unwrap();
+    let mut w = Watch::new(analysis, options).unwrap();
     let mut feed = Feed::replay(track, 0.0).unwrap();
     let mut out = Vec::new();
     follow(&mut w, &mut feed, None, |m| {
@@ -209,8 +214,30 @@ fn marv_in_real_air() -> Vec<[f64; 4]> {
 fn the_marv_scenario_through_real_air_is_alerted_as_docs_live_states() {
     // Independent truth through NRLMSIS air, 1 Hz, 0.05 km, a look every 5 s:
     // docs/live.md's numbers (data time from the maneuver to its alert).
-    let m = watch(&marv_in_real_air(), 1, 5.0);
-    let a = alerts(&m);
+    assert_alerted_within(&watch(&marv_in_real_air(), 1, 5.0), [50.0, 30.0, 30.0]);
+}
+
+/// The same over the climatology at the profile's date and place
+/// (`--atmosphere nrlmsise00:UTC,LAT,LON`, docs/live.md): the 400-s maneuver
+/// sooner than over the exponential air.
+#[test]
+fn the_marv_scenario_over_the_climatology_is_alerted_as_docs_live_states() {
+    let mut analysis = Analysis::default();
+    analysis.fit.climatology =
+        reentry_fit::climatology::Climatology::parse("nrlmsise00:2025-04-15T09:00:00Z,30,-150")
+            .unwrap();
+    let m = watch_with(analysis, &marv_in_real_air(), 1, 5.0);
+    assert_alerted_within(&m, [CLIMATOLOGY_400_S, 30.0, 30.0]);
+}
+
+/// The 400-s alert's data time over the climatology that docs/live.md states
+/// (39 s, against 44 s over the exponential air).
+const CLIMATOLOGY_400_S: f64 = 40.0;
+
+/// Exactly three maneuvers declared, none withdrawn, each within 10 s of its
+/// truth (400, 800, 1200 s) and alerted at most `most` s of data after it.
+fn assert_alerted_within(m: &[Message], most: [f64; 3]) {
+    let a = alerts(m);
     assert!(a.iter().all(|a| a.event != AlertEvent::Withdrawn), "{a:#?}");
     let declared: Vec<_> = a
         .iter()
@@ -219,7 +246,7 @@ fn the_marv_scenario_through_real_air_is_alerted_as_docs_live_states() {
     assert_eq!(declared.len(), 3, "{a:#?}");
     for (d, (truth, most)) in declared
         .iter()
-        .zip([(400.0, 50.0), (800.0, 30.0), (1200.0, 30.0)])
+        .zip([400.0, 800.0, 1200.0].into_iter().zip(most))
     {
         eprintln!(
             "maneuver at {truth} s: alerted at {} s ({:+.1} s of data), its time {:+.2} s",
