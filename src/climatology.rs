@@ -210,7 +210,11 @@ const PATH_SPACING_KM: f64 = 5.0;
 /// a vehicle that only descends, but a skip revisits altitudes 1000 km on, and a
 /// jump in the place of the air would be a jump in its density at one altitude,
 /// which the table's spline turns into a wiggle of the density's slope (a fit
-/// over such a table stalled, "damping exhausted").
+/// over such a table stalled, "damping exhausted"). The points' altitudes are
+/// above the model sphere: on a WGS-84 track they differ from the air's
+/// geodetic altitude by up to 21 km toward the poles, where the place is then
+/// taken a little early or late along the track (the table's altitude is the
+/// air's either way).
 struct TrackPath {
     /// Per knot: time (s) and the unit vector of the mean direction.
     knots: Vec<(f64, [f64; 3])>,

@@ -214,3 +214,22 @@ def test_the_roll_rate_through_python_is_the_clis(cli, tmp_path):
     assert reentry_fit.fit(shuttle, roll_rate="step").report["roll_rate"] is None
     with pytest.raises(ValueError, match="roll_rate"):
         reentry_fit.fit(shuttle, roll_rate=-3)
+
+
+def test_the_climatology_through_python_is_the_clis(cli, tmp_path):
+    # A dated track over NRLMSISE-00 (docs/model.md, "Climatology base air"): the
+    # same report as the command line's, its base air and prior named; an undated
+    # one refused with the command line's message.
+    from conftest import SCENARIO
+
+    s = reentry_fit.synth(SCENARIO, dt=2.0, seed=3, t_end=600.0, sigma_km=0.05, epoch="2025-04-15T09:00:00Z", out=tmp_path / "dated.csv")
+    out = tmp_path / "cli.json"
+    cli(s.path, "--json", out, "--atmosphere", "nrlmsise00", check=0)
+    r = reentry_fit.fit(s.path, atmosphere="nrlmsise00")
+    assert r.report == json.loads(out.read_text())
+    air = r.report["atmosphere"]
+    assert air["base_model"].startswith("table NRLMSISE-00 along the track from 2025-04-15T09:00:00")
+    assert air["prior"]["sigma_ln"] == 0.2
+    with pytest.raises(ValueError) as e:
+        reentry_fit.fit(FIXTURE, atmosphere="nrlmsise00")
+    assert str(e.value) == _cli_message(cli, FIXTURE, "--atmosphere", "nrlmsise00")
