@@ -278,7 +278,20 @@ pub fn radar_measurement(o: &Observation) -> Option<RadarMeasurement> {
 /// observation time. A radar track also gets its measurements on [`RADAR`], so that
 /// a refit of the log fits them and not the positions they imply.
 pub fn log_track(log: &mut McapLog, track: &Track) -> Result<(), Error> {
+    log_epoch(log, track)?;
     log_points(log, &track.points)
+}
+
+/// The track's UTC epoch, when it has one, as a
+/// [`TRACK_EPOCH`](crate::io::mcap_log::TRACK_EPOCH) metadata record.
+pub fn log_epoch(log: &mut McapLog, track: &Track) -> Result<(), Error> {
+    match &track.epoch_utc {
+        Some(e) => log.metadata(
+            crate::io::mcap_log::TRACK_EPOCH,
+            std::collections::BTreeMap::from([("epoch_utc".to_string(), e.clone())]),
+        ),
+        None => Ok(()),
+    }
 }
 
 /// [`log_track`] of some points (a live log's, as they arrive).

@@ -1,7 +1,11 @@
 //! CCSDS messages (issue 14): TDM in, OEM in and out, RDM out, through the real binary.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+use common::maneuver_times;
 
 use reentry_fit::ccsds::sites::NamedSite;
 use reentry_fit::ccsds::tdm::{self, TdmReadOptions, TdmWriteOptions};
@@ -117,15 +121,6 @@ fn fit_json(dir: &Path, track: &str, json: &str, extra: &[&str]) -> Value {
     args.extend_from_slice(extra);
     ok(&run_in(dir, &args));
     serde_json::from_str(&std::fs::read_to_string(dir.join(json)).unwrap()).unwrap()
-}
-
-fn maneuver_times(r: &Value) -> Vec<f64> {
-    r["maneuvers"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| m["t_s"].as_f64().unwrap())
-        .collect()
 }
 
 fn chi2(r: &Value) -> f64 {

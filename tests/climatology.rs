@@ -125,22 +125,40 @@ fn the_command_line_fits_a_dated_track_over_the_climatology_when_asked() {
     std::fs::write(dir.path().join("dated.csv"), dated).unwrap();
     std::fs::write(dir.path().join("undated.csv"), undated).unwrap();
 
+    // `fit FILE ARGS --json JSON`, exit 0, its report.
+    let fit = |file: &str, args: &[&str], json: &str| {
+        let mut a = vec!["fit", file, "--json", json];
+        a.extend_from_slice(args);
+        let out = run_in(dir.path(), &a);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{file} {args:?}: {err}");
+        common::json(&dir.path().join(json))
+    };
     let auto = ["--atmosphere", "auto"];
-    let out = run_in(
-        dir.path(),
-        &["fit", "dated.csv", "--json", "dated.json", auto[0], auto[1]],
+    let j = fit(
+        "dated.csv",
+        &[auto[0], auto[1], "--log", "dated.mcap"],
+        "dated.json",
     );
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let j = common::json(&dir.path().join("dated.json"));
     let base = j["atmosphere"]["base_model"].as_str().unwrap();
     assert!(
         base.starts_with("table NRLMSISE-00 along the track from 2025-04-15T09:00:00"),
         "{base}"
+    );
+    // The run's log keeps the date (`reentry.track_epoch`): its refit flies the
+    // same air and finds the same maneuvers.
+    let from_log = fit("dated.mcap", &auto, "log.json");
+    assert_eq!(
+        from_log["atmosphere"]["base_model"],
+        j["atmosphere"]["base_model"]
+    );
+    let (a, b) = (
+        common::maneuver_times(&from_log),
+        common::maneuver_times(&j),
+    );
+    assert!(
+        a.len() == b.len() && a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-6),
+        "{a:?} vs {b:?}"
     );
     let notes = j["notes"].as_array().unwrap();
     assert!(
@@ -161,11 +179,7 @@ fn the_command_line_fits_a_dated_track_over_the_climatology_when_asked() {
     }
 
     for (file, args) in [("undated.csv", &auto[..]), ("dated.csv", &[][..])] {
-        let mut a = vec!["fit", file, "--json", "other.json"];
-        a.extend_from_slice(args);
-        let out = run_in(dir.path(), &a);
-        assert_eq!(out.status.code(), Some(0), "{file} {args:?}");
-        let j = common::json(&dir.path().join("other.json"));
+        let j = fit(file, args, "other.json");
         assert!(j["atmosphere"]["base_model"]
             .as_str()
             .unwrap()

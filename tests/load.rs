@@ -476,3 +476,42 @@ fn the_library_makes_the_checks_the_command_line_made() {
         "refused before the file is read: {e}"
     );
 }
+
+/// A log's `reentry.track_epoch` dates the track read from it (docs/formats.md);
+/// one that does not read as a UTC time is refused, naming the file and the record.
+#[test]
+fn a_logs_track_epoch_dates_its_track_or_is_refused() {
+    use reentry_fit::io::mcap_log::{McapLog, TRACK_EPOCH};
+    use reentry_fit::messages::OBSERVED;
+    use reentry_fit::runlog::observed_fix;
+    let dir = tempfile::tempdir().unwrap();
+    let track = reentry_fit::track::read_csv(&root().join(MARV)).unwrap();
+    for (name, epoch) in [("good.mcap", "2025-04-15T09:00:00Z"), ("bad.mcap", "noon")] {
+        let mut log = McapLog::create(&dir.path().join(name)).unwrap();
+        let entry =
+            std::collections::BTreeMap::from([("epoch_utc".to_string(), epoch.to_string())]);
+        log.metadata(TRACK_EPOCH, entry).unwrap();
+        for o in &track.points[..10] {
+            log.write(&OBSERVED, o.t_s, &observed_fix(o)).unwrap();
+        }
+        log.finish().unwrap();
+    }
+    let good = load(&dir.path().join("good.mcap"), &LoadOptions::default())
+        .unwrap()
+        .track;
+    assert!(
+        good.epoch_utc
+            .as_deref()
+            .unwrap()
+            .starts_with("2025-04-15T09:00:00"),
+        "{:?}",
+        good.epoch_utc
+    );
+    let e = load(&dir.path().join("bad.mcap"), &LoadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad.mcap") && e.contains("reentry.track_epoch") && e.contains("noon"),
+        "{e}"
+    );
+}

@@ -247,6 +247,8 @@ fn radar_csv_with_utc_round_trips_through_the_cli() {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("r2.json")).unwrap())
             .unwrap();
     assert!(r2["measurements"].as_str().unwrap().contains("range rate"));
+    // The log keeps the track's epoch (`reentry.track_epoch`): its refit is dated.
+    assert_eq!(r2["epoch_utc"], r["epoch_utc"]);
     let m2 = r2["maneuvers"].as_array().unwrap();
     assert_eq!(m2.len(), 3);
     for (a, b) in m.iter().zip(m2) {

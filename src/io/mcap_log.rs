@@ -23,6 +23,12 @@ pub use crate::messages::time_ns;
 /// number, < 0) that log time 0 stands for. A reader adds it to every log time.
 pub const LOG_TIME_ORIGIN: &str = "reentry.log_time";
 
+/// The metadata record of a log whose track is dated: key `epoch_utc`, the UTC
+/// (ISO-8601) of the track's t = 0. A reader dates the track it reads with it, so
+/// that a refit of the log reports UTC times and flies the air the track's date
+/// gives (`--atmosphere auto`), as the track's own fit did.
+pub const TRACK_EPOCH: &str = "reentry.track_epoch";
+
 /// Where a log's bytes go: a temporary file beside the target (renamed at the
 /// end), or memory for a special-file target (a device, a FIFO: not seekable, and
 /// never replaced), copied to it at the end.

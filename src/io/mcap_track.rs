@@ -322,6 +322,15 @@ pub fn read_all(buf: &[u8]) -> (TopicMessages, Option<Damage>) {
 /// [`LOG_TIME_ORIGIN`](super::mcap_log::LOG_TIME_ORIGIN) metadata record (a log
 /// whose times were negative), else 0. Reads the records before the damage only.
 pub fn log_time_origin_s(buf: &[u8]) -> f64 {
+    metadata_entry(buf, super::mcap_log::LOG_TIME_ORIGIN, "origin_s")
+        .and_then(|v| v.parse::<f64>().ok())
+        .filter(|v| v.is_finite())
+        .unwrap_or(0.0)
+}
+
+/// The value of `key` in the first metadata record named `name`, if any. Reads
+/// the records before the damage only.
+fn metadata_entry(buf: &[u8], name: &str, key: &str) -> Option<String> {
     let good = match find_damage(buf) {
         Some(d) => &buf[..(d.offset as usize).max(8).min(buf.len())],
         None => buf,
@@ -330,25 +339,18 @@ pub fn log_time_origin_s(buf: &[u8]) -> f64 {
         good,
         mcap::read::Options::IgnoreEndMagic.into(),
     ) else {
-        return 0.0;
+        return None;
     };
     for r in reader {
         match r {
-            Ok(mcap::records::Record::Metadata(m))
-                if m.name == super::mcap_log::LOG_TIME_ORIGIN =>
-            {
-                return m
-                    .metadata
-                    .get("origin_s")
-                    .and_then(|v| v.parse::<f64>().ok())
-                    .filter(|v| v.is_finite())
-                    .unwrap_or(0.0);
+            Ok(mcap::records::Record::Metadata(m)) if m.name == name => {
+                return m.metadata.get(key).cloned();
             }
             Ok(_) => {}
             Err(_) => break,
         }
     }
-    0.0
+    None
 }
 
 /// The messages of `channel` in `topics` (none if the log has no such channel),
@@ -465,10 +467,23 @@ pub fn parse_track(path: &Path, buf: &[u8], o: &LoadOptions) -> Result<Track, In
     // Angles-only measurements (range null): their positions from pairs of sites.
     crate::track::angles::locate(&mut points, o.radius_km)
         .map_err(|(i, m)| InputError::file(path, format!("{} message {i}: {m}", RADAR.topic())))?;
+    let epoch_utc = match metadata_entry(buf, super::mcap_log::TRACK_EPOCH, "epoch_utc") {
+        Some(e) => Some(crate::track::parse_utc(&e).map_err(|m| {
+            InputError::whole_file(
+                path,
+                format!(
+                    "metadata {}: epoch_utc '{e}': {m}",
+                    super::mcap_log::TRACK_EPOCH
+                ),
+            )
+        })?),
+        None => None,
+    };
     Ok(Track {
         datum: Some(datum),
         datum_reason: Some(datum_reason),
         notes,
+        epoch_utc,
         ..Track::new(path.to_path_buf(), points)
     })
 }

@@ -114,6 +114,9 @@ impl LiveLog {
     /// Logs the points of `track` not logged yet, of its first `n`.
     pub fn points(&mut self, track: &Track, n: usize) -> Result<(), Error> {
         let n = n.min(track.points.len());
+        if self.points_logged == 0 && n > 0 {
+            runlog::log_epoch(&mut self.log, track)?;
+        }
         if n > self.points_logged {
             runlog::log_points(&mut self.log, &track.points[self.points_logged..n])?;
             self.points_logged = n;

@@ -167,3 +167,13 @@ pub fn assert_air_factor(r: &FitResult, real_density: impl Fn(f64) -> f64, what:
     }
     worst
 }
+
+/// The maneuvers' times (s) of a report's JSON.
+pub fn maneuver_times(r: &serde_json::Value) -> Vec<f64> {
+    r["maneuvers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["t_s"].as_f64().unwrap())
+        .collect()
+}
