@@ -264,7 +264,8 @@ pub struct FitOptionArgs {
     #[arg(long, value_name = "LN_MACH", default_value_t = reentry_fit::fit::mach_prior::KNOT_SPACING_LN_MACH, help_heading = "Model")]
     mach_knot_spacing: f64,
     /// Prior sd of the density correction, in ln(rho) (default 0.5 for the
-    /// exponential model, 0.3 for US76 or a table).
+    /// exponential model, 0.2 for the NRLMSISE-00 climatology, 0.3 for US76 or a
+    /// table).
     #[arg(long, value_name = "SIGMA", help_heading = "Model")]
     density_sigma: Option<f64>,
     /// Correlation length of the density correction's prior (km).
