@@ -26,6 +26,7 @@ use std::sync::Arc;
 use hifitime::Epoch;
 
 use crate::error::Error;
+use crate::geodesy::{ecef_to_spherical, spherical_to_ecef_km};
 use crate::model::atmosphere_table::{AtmosphereTable, TableOrigin};
 use crate::track::Track;
 
@@ -133,17 +134,20 @@ impl Climatology {
                 "--atmosphere nrlmsise00: the track has no points".into(),
             ));
         }
-        let path = if given.is_some() && self.place_deg.is_some() {
-            None
-        } else {
-            Some(TrackPath::of(track))
+        // A place is given only with a time (`parse`): then one air for all.
+        let path = match self.place_deg {
+            Some(_) => None,
+            None => Some(TrackPath::of(track)),
         };
         let n = (TOP_KM / STEP_KM).round() as usize + 1;
         let (mut alt, mut rho, mut temp) = (Vec::new(), Vec::new(), Vec::new());
         for i in 0..n {
             let h = i as f64 * STEP_KM;
             let (when, lat, lon) = match &path {
-                None => (epoch, self.place_deg.unwrap().0, self.place_deg.unwrap().1),
+                None => {
+                    let (lat, lon) = self.place_deg.expect("no path only with a place");
+                    (epoch, lat, lon)
+                }
                 Some(path) => {
                     let (t_s, lat, lon) = path.at(h);
                     // `nrlmsise00:UTC` dates the track's first point.
@@ -152,7 +156,6 @@ impl Climatology {
                     } else {
                         t_s
                     };
-                    let (lat, lon) = self.place_deg.unwrap_or((lat, lon));
                     (crate::utc::epoch_plus(epoch, from), lat, lon)
                 }
             };
@@ -188,9 +191,9 @@ impl Climatology {
         } else {
             ""
         };
-        let where_ = match (self.place_deg, &self.epoch_utc) {
-            (Some(_), Some(_)) => "at the one time and place given",
-            _ => "at each altitude where and when the track flies it (the mean of its points within 2.5 km of knots 5 km apart, linear between)",
+        let where_ = match self.place_deg {
+            Some(_) => "at the one time and place given",
+            None => "at each altitude where and when the track flies it (the mean of its points within 2.5 km of knots 5 km apart, linear between)",
         };
         format!(
             "Base air: the NRLMSISE-00 climatology{why} (satkit 0.24.2; {INDICES}, no space weather read), {where_}, ln rho averaged over 4 km; the density correction's prior over it is {} in ln rho (docs/model.md, \"Climatology base air\").",
@@ -222,54 +225,43 @@ struct TrackPath {
 
 impl TrackPath {
     fn of(track: &Track) -> TrackPath {
+        // A point's time and the unit vector of its direction.
+        let at = |p: &crate::track::Observation| {
+            (p.t_s, spherical_to_ecef_km(p.lat_rad, p.lon_rad, 0.0, 1.0))
+        };
         let n = (TOP_KM / PATH_SPACING_KM).round() as usize + 1;
         let mut sums = vec![(0.0, [0.0; 3], 0usize); n];
         for p in &track.points {
             let k = (p.alt_km / PATH_SPACING_KM).round();
-            if !(0.0..n as f64).contains(&k) {
-                continue;
+            if (0.0..n as f64).contains(&k) {
+                let (t, u) = at(p);
+                let s = &mut sums[k as usize];
+                s.0 += t;
+                (0..3).for_each(|j| s.1[j] += u[j]);
+                s.2 += 1;
             }
-            let s = &mut sums[k as usize];
-            let (sl, cl) = p.lat_rad.sin_cos();
-            let (so, co) = p.lon_rad.sin_cos();
-            s.0 += p.t_s;
-            s.1[0] += cl * co;
-            s.1[1] += cl * so;
-            s.1[2] += sl;
-            s.2 += 1;
         }
-        let mut knots: Vec<Option<(f64, [f64; 3])>> = sums
+        // Knots without points: above the highest filled one the first point's,
+        // below the lowest the last point's, between the nearest filled below's.
+        let top = sums.iter().rposition(|s| s.2 > 0);
+        let first = at(&track.points[0]);
+        let mut below = at(track.points.last().expect("a track has points"));
+        let knots = sums
             .iter()
-            .map(|&(t, v, c)| {
-                let norm = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-                (c > 0).then(|| (t / c as f64, [v[0] / norm, v[1] / norm, v[2] / norm]))
+            .enumerate()
+            .map(|(k, &(t, u, c))| {
+                if c > 0 {
+                    let norm = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+                    below = (t / c as f64, u.map(|x| x / norm));
+                    below
+                } else if top.is_none_or(|top| k > top) {
+                    first
+                } else {
+                    below
+                }
             })
             .collect();
-        let unit = |p: &crate::track::Observation| {
-            let (sl, cl) = p.lat_rad.sin_cos();
-            let (so, co) = p.lon_rad.sin_cos();
-            (p.t_s, [cl * co, cl * so, sl])
-        };
-        // Empty knots above the highest filled one take the first point; below
-        // the lowest, the last; between, the nearest filled knot below.
-        let top = knots.iter().rposition(Option::is_some);
-        let first = unit(&track.points[0]);
-        let last = unit(track.points.last().expect("a track has points"));
-        let mut below = Some(last);
-        for (k, slot) in knots.iter_mut().enumerate() {
-            match (slot.is_some(), top) {
-                (true, _) => below = *slot,
-                (false, Some(t)) if k > t => *slot = Some(first),
-                (false, None) => *slot = Some(first),
-                (false, _) => *slot = below,
-            }
-        }
-        TrackPath {
-            knots: knots
-                .into_iter()
-                .map(|k| k.expect("every knot filled"))
-                .collect(),
-        }
+        TrackPath { knots }
     }
 
     /// Time (s), latitude and longitude (deg) of the air at `alt_km`.
@@ -279,10 +271,9 @@ impl TrackPath {
         let w = x - i as f64;
         let (t0, a) = self.knots[i];
         let (t1, b) = self.knots[i + 1];
-        let v: Vec<f64> = (0..3).map(|j| a[j] + w * (b[j] - a[j])).collect();
-        let lat = v[2].atan2(v[0].hypot(v[1])).to_degrees();
-        let lon = v[1].atan2(v[0]).to_degrees();
-        (t0 + w * (t1 - t0), lat, lon)
+        let v = [0, 1, 2].map(|j| a[j] + w * (b[j] - a[j]));
+        let (lat, lon, _) = ecef_to_spherical(v, 0.0);
+        (t0 + w * (t1 - t0), lat.to_degrees(), lon.to_degrees())
     }
 }
 
