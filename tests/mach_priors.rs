@@ -159,6 +159,65 @@ fn drifting_quiet_vehicles_make_no_false_maneuver_by_default() {
     }
 }
 
+/// A transonic bump (+7 % between Mach 0.85 and 1.4, −3 % at 2.5) of CL, or of CD
+/// through NRLMSIS air: the fit without the correction makes three steps below
+/// Mach 5, and the default asks the drift below Mach 5 only
+/// (`mach_choice::drift_tops`), which explains them for fewer effective drivers
+/// than a drift over the whole flight (that one lost by a BIC of 28 to 41).
+/// Beside it, a 2 % CL step at 650 s (Mach 16) is kept alone, within 1 s and 4
+/// sigma, the drift over the whole flight asked too; and a 2 % step at 1000 s
+/// (Mach 3) on a vehicle without drift is kept, not taken up by the drift
+/// below Mach 5.
+#[test]
+fn a_transonic_bump_is_a_drift_below_mach_5_and_steps_beside_it_are_kept() {
+    for (cd, cl, air) in [
+        ("none", "transonic", None),
+        ("transonic", "none", Some(MSIS)),
+    ] {
+        let truth = flight(cd, cl, air, &[]);
+        for (seed, r) in (1..).zip(fits(&truth, "default", 1..=2)) {
+            let what = format!("CD {cd}, CL {cl}, air {air:?}, seed {seed}");
+            let c = r.mach_choice.as_ref().unwrap();
+            assert!(
+                switches(&r).is_empty(),
+                "{what}: {:?} ({})",
+                switches(&r),
+                c.reason
+            );
+            assert!(c.mach_correction && r.converged(), "{what}: {}", c.reason);
+            assert_eq!(c.drift_below_mach, Some(5.0), "{what}");
+        }
+    }
+    // (drift, step time, within s, whether the drift below Mach 5 is kept; the
+    // drift over the whole flight asked too on the bump, which has a step above)
+    for (cd, t_s, within_s, drift_kept) in [
+        ("transonic", 650.0, 1.0, true),
+        ("none", 1000.0, f64::INFINITY, false),
+    ] {
+        let truth = flight(cd, "none", None, &[(t_s, 0.02)]);
+        for (seed, r) in (1..).zip(fits(&truth, "default", 1..=2)) {
+            let c = r.mach_choice.as_ref().unwrap();
+            let sw = switches(&r);
+            assert_eq!(sw.len(), 1, "{cd} seed {seed}: {sw:?} ({})", c.reason);
+            let sigma = r.sigma_of(r.params.col_switch(0));
+            let miss = (sw[0] - t_s).abs();
+            assert!(
+                miss < within_s && miss < 4.0 * sigma,
+                "{cd} seed {seed}: {} ± {sigma}",
+                sw[0]
+            );
+            assert_eq!(
+                c.mach_correction, drift_kept,
+                "{cd} seed {seed}: {}",
+                c.reason
+            );
+            assert_eq!(c.drift_below_mach, Some(5.0), "{cd} seed {seed}");
+            let both = c.reason.contains("the drift over the whole flight: BIC");
+            assert_eq!(both, drift_kept, "{cd} seed {seed}: {}", c.reason);
+        }
+    }
+}
+
 /// The same drifts without the correction: the staircases the default no longer
 /// makes (at least 3 false maneuvers in each).
 #[test]
@@ -243,7 +302,7 @@ fn a_drifting_marv_in_real_air_keeps_its_three_maneuvers() {
 /// The family with the three modes, printed (docs/measurements.md's table; 9
 /// minutes, hence ignored), and checked where the table is the same in every
 /// case: `off` makes at least 2 false maneuvers in every fit, `on` none, and the
-/// default at least 31 clean fits of 40.
+/// default at least 38 clean fits of 40.
 #[test]
 #[ignore]
 fn the_drift_family_in_every_mode() {
@@ -274,7 +333,7 @@ fn the_drift_family_in_every_mode() {
         }
     }
     assert!(
-        clean_by_default >= 31,
+        clean_by_default >= 38,
         "{clean_by_default} of 40 clean by default"
     );
 }

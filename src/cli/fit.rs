@@ -440,6 +440,7 @@ impl FitOptionArgs {
                 sigma_ln: self.mach_sigma,
                 correlation_ln_mach: self.mach_correlation,
                 knot_spacing_ln_mach: self.mach_knot_spacing,
+                top_mach: None,
             },
             bank: match self.bank {
                 BankArg::Zero => reentry_fit::fit::BankFit::Zero,

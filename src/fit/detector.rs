@@ -1498,7 +1498,8 @@ fn density_grid(track: &Track, opts: &FitOptions) -> DensityCorrection {
 /// The grid of the Mach correction of a fit of `track`: knots
 /// `knot_spacing_ln_mach` apart over the Mach numbers the track flies (from its
 /// chord speeds, `mach_prior::track_ln_mach`), anchored at the first ones' (the
-/// mean of the first five). Empty when the correction is off or there is no air.
+/// mean of the first five), or below `top_mach` only, anchored there. Empty when
+/// the correction is off or there is no air.
 fn mach_grid(track: &Track, opts: &FitOptions) -> MachCorrection {
     let mc = &opts.mach_correction;
     if !mc.enabled || matches!(opts.earth.atmosphere, crate::model::Atmosphere::Vacuum) {
@@ -1515,11 +1516,18 @@ fn mach_grid(track: &Track, opts: &FitOptions) -> MachCorrection {
         return MachCorrection::none();
     }
     let first = &u[..u.len().min(5)];
-    let anchor = first.iter().sum::<f64>() / first.len() as f64;
+    let mut anchor = first.iter().sum::<f64>() / first.len() as f64;
+    let mut hi = hi.max(lo + mc.knot_spacing_ln_mach);
+    // A drift below `top_mach` only: the grid ends there, anchored at its end,
+    // so that the factors are one above it.
+    if let Some(top) = mc.top_mach.map(f64::ln).filter(|&t| t < hi) {
+        hi = top.max(lo + mc.knot_spacing_ln_mach);
+        anchor = hi;
+    }
     MachCorrection::zeros_over(
         &opts.earth.atmosphere,
         lo,
-        hi.max(lo + mc.knot_spacing_ln_mach),
+        hi,
         mc.knot_spacing_ln_mach,
         anchor,
     )

@@ -20,7 +20,12 @@
 //! still keeps the fit without the correction (`tests/mach_priors.rs`): the drift
 //! takes it up only partly, and its χ² is worse.
 //!
-//! The two fits are run by `fit::run`; this module only compares them.
+//! Where the maneuvers without the correction are below Mach 5, the drift asked
+//! about is below Mach 5 only (`drift_tops`): a transonic bump's steps kept
+//! against a drift over the whole flight, which is charged for its freedom at
+//! hypersonic speeds these steps cannot use.
+//!
+//! The fits are run by `fit::run`; this module only compares them.
 
 use serde::Serialize;
 
@@ -50,6 +55,10 @@ pub struct MachChoice {
     pub without: ChoiceFit,
     /// The fit with it (null when it was not run).
     pub with: Option<ChoiceFit>,
+    /// The fit with it drifted below this Mach number only (every maneuver of
+    /// the fit without it was below `mach_prior::HYPERSONIC_MACH`); null: over
+    /// the whole flight.
+    pub drift_below_mach: Option<f64>,
     /// Why, in words.
     pub reason: String,
 }
@@ -119,6 +128,7 @@ impl MachChoice {
             mach_correction: false,
             without,
             with: None,
+            drift_below_mach: None,
             reason: reason.into(),
         }
     }
@@ -154,7 +164,89 @@ impl MachChoice {
             mach_correction: take_on,
             without,
             with: Some(with),
+            drift_below_mach: None,
             reason,
         }
+    }
+
+    /// This choice, its fit with the correction drifting below `top_mach` only
+    /// (None: over the whole flight), and the `other` drift asked about (its top
+    /// and BIC), if one was.
+    pub fn drifting_below(
+        mut self,
+        top_mach: Option<f64>,
+        other: Option<(Option<f64>, f64)>,
+    ) -> Self {
+        let span = |top: Option<f64>| {
+            top.map_or("over the whole flight".to_string(), |m| {
+                format!("below Mach {m} only")
+            })
+        };
+        self.drift_below_mach = top_mach;
+        if top_mach.is_some() || other.is_some() {
+            self.reason = format!("the drift {}; {}", span(top_mach), self.reason);
+        }
+        if let Some((top, bic)) = other {
+            self.reason = format!("{}; the drift {}: BIC {bic:.1}", self.reason, span(top));
+        }
+        self
+    }
+}
+
+/// The Mach number of the fit `r` at each of its switches (from its flown
+/// speed and its air's speed of sound, the Mach correction's spline).
+pub fn switch_mach(r: &super::FitResult) -> Vec<f64> {
+    use crate::model::{state::idx, MachCorrection};
+    let earth = &r.propagator.earth;
+    let sound = MachCorrection::zeros_over(&earth.atmosphere, 0.0, 1.0, 1.0, 0.0);
+    r.params
+        .switches_s()
+        .iter()
+        .filter_map(|&t| r.sample_states(t, t, 1.0).first().copied())
+        .map(|(_, x)| {
+            let (sl, cl) = x[idx::LAT].sin_cos();
+            let h_air = earth.air_altitude_km(x[idx::H], sl, cl).0;
+            sound.ln_mach(x[idx::V], h_air).0.exp()
+        })
+        .collect()
+}
+
+/// The drifts `--mach-correction auto` asks about, in turn, given the Mach
+/// numbers of the maneuvers the fit without it found (each the drift's top:
+/// None over the whole flight). Below `mach_prior::HYPERSONIC_MACH` only when
+/// every one of them is below it: in the transonic and supersonic range a body's
+/// coefficients do drift, and a drift over the whole flight would be charged for
+/// freedom these maneuvers cannot use (a transonic bump's three false steps kept
+/// against it by a BIC of 28 to 41). Both, the one below first, when two or more
+/// are below it and others above (a staircase there beside hypersonic steps);
+/// else over the whole flight.
+pub fn drift_tops(maneuver_mach: &[f64]) -> Vec<Option<f64>> {
+    use super::mach_prior::HYPERSONIC_MACH;
+    let below = maneuver_mach
+        .iter()
+        .filter(|&&m| m < HYPERSONIC_MACH)
+        .count();
+    let above = maneuver_mach.len() - below;
+    match (below, above) {
+        (0, _) => vec![None],
+        (_, 0) => vec![Some(HYPERSONIC_MACH)],
+        (2.., _) => vec![Some(HYPERSONIC_MACH), None],
+        _ => vec![None],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::drift_tops;
+
+    /// Below Mach 5 alone when every maneuver is; both when two or more are below
+    /// and one above; the whole flight otherwise.
+    #[test]
+    fn the_drifts_asked_about_follow_the_maneuvers_mach_numbers() {
+        assert_eq!(drift_tops(&[4.0, 1.6, 1.0]), vec![Some(5.0)]);
+        assert_eq!(drift_tops(&[16.0, 4.0, 1.6]), vec![Some(5.0), None]);
+        assert_eq!(drift_tops(&[20.0, 12.0, 4.6]), vec![None]);
+        assert_eq!(drift_tops(&[20.0, 12.0]), vec![None]);
+        assert_eq!(drift_tops(&[]), vec![None]);
     }
 }

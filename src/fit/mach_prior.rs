@@ -38,6 +38,12 @@ pub const SIGMA_LN: f64 = 0.1;
 /// without it unless a drift explains its maneuvers better (`fit::mach_choice`).
 pub const CORRELATION_LN_MACH: f64 = 0.5;
 
+/// The Mach number above which a body's coefficients at fixed attitude are
+/// nearly independent of Mach (Anderson, sec. 4.8, as for `SIGMA_LN`): 5. A
+/// track whose maneuvers without the correction are all below it is asked
+/// whether a drift below it explains them (`mach_choice::drift_top`).
+pub const HYPERSONIC_MACH: f64 = 5.0;
+
 /// Knot spacing in ln(Mach): 0.35 (at most 16 knots: wider on a flight spanning
 /// more than 4.6 in ln Mach, 0.45 on the fixture), 0.7 of the correlation length, so that a
 /// corner of the table is a bend the cubic B-splines can follow (the knots 1.4

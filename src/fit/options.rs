@@ -172,6 +172,12 @@ pub struct MachCorrectionOptions {
     /// with the lower BIC over the effective drivers (`fit::mach_choice`);
     /// `enabled` is then ignored.
     pub auto: bool,
+    /// The drift's top: when set below the track's highest Mach number, d and l
+    /// are fitted only below it and anchored there (a segment's coefficients are
+    /// its coefficients above it). Set by `--mach-correction auto` when every
+    /// maneuver of the fit without the correction is below
+    /// `mach_prior::HYPERSONIC_MACH` (`fit::mach_choice`); None: the whole flight.
+    pub top_mach: Option<f64>,
 }
 
 impl Default for MachCorrectionOptions {
@@ -183,6 +189,7 @@ impl Default for MachCorrectionOptions {
             correlation_ln_mach: m::CORRELATION_LN_MACH,
             knot_spacing_ln_mach: m::KNOT_SPACING_LN_MACH,
             auto: true,
+            top_mach: None,
         }
     }
 }

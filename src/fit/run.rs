@@ -28,7 +28,7 @@ use std::time::Instant;
 use super::bank_choice::{why_try_the_bank, BankChoice};
 use super::budget::WorkLimit;
 use super::detector::{Detector, PendingProfiles};
-use super::mach_choice::{ChoiceFit, MachChoice};
+use super::mach_choice::{drift_tops, switch_mach, ChoiceFit, MachChoice};
 use super::observer::FitObserver;
 use super::options::{
     BankFit, DensityCorrectionOptions, FitOptions, Fixed, MachCorrectionOptions, RollRate,
@@ -442,6 +442,70 @@ const CONCURRENT_MIN_WORK: usize = 5_000;
 /// intervals made beside it (the fixture's take 8).
 const PROFILE_RESERVE: usize = 1_000;
 
+/// The second drift `--mach-correction auto` asks about (`drift_tops`): the fit
+/// with the correction drifting below `second.1` (None: over the whole flight),
+/// started from `off` like the first, within what is left of the work limit
+/// since `second.0`; of it and `first` (the fit with the first drift and its
+/// top), the one `ChoiceFit::second_wins` keeps, with its top, the work of both,
+/// and the other's BIC and top for the report. The first alone when no work is
+/// left or the second fails.
+fn second_drift(
+    track: &Track,
+    opts: &FitOptions,
+    off: &FitResult,
+    first: (FitResult, Option<f64>),
+    second: (Instant, Option<f64>, Option<Arc<dyn FitObserver>>),
+) -> (FitResult, Option<f64>, Option<(Option<f64>, f64)>) {
+    let (low, low_top) = first;
+    let (started, top, observer) = second;
+    let used = off.work.integrations + low.work.integrations;
+    let Some(share) = remaining(opts.work_limit, used, started) else {
+        return (low, low_top, None);
+    };
+    let o = FitOptions {
+        mach_correction: MachCorrectionOptions {
+            enabled: true,
+            auto: false,
+            top_mach: top.or(opts.mach_correction.top_mach),
+            ..opts.mach_correction
+        },
+        work_limit: share,
+        ..opts.clone()
+    };
+    let (without, low_fit) = (choice_fit(off), (choice_fit(&low), low.converged()));
+    let on = if off.goodness.sigma_source == SigmaSource::Estimated {
+        with_sigma(track, &o, observer).map_err(|e| (e, None))
+    } else {
+        let keep = |r: &FitResult| {
+            let it = (choice_fit(r), r.converged());
+            MachChoice::decide(without, off.converged(), it.0, it.1).mach_correction
+                && ChoiceFit::second_wins((&low_fit.0, low_fit.1), (&it.0, it.1))
+        };
+        Detector::new(track, &o, observer)
+            .map_err(|e| (e, None))
+            .and_then(|d| d.run_from(off, keep).map_err(|(e, w)| (e, Some(w))))
+    };
+    match on {
+        Ok(on) => {
+            let on_fit = (choice_fit(&on), on.converged());
+            let take = ChoiceFit::second_wins((&low_fit.0, low_fit.1), (&on_fit.0, on_fit.1));
+            let (kept_top, other) = if take {
+                (top, (low_top, low_fit.0.bic))
+            } else {
+                (low_top, (top, on_fit.0.bic))
+            };
+            (kept_of_two(low, on, take), kept_top, Some(other))
+        }
+        Err((_, work)) => {
+            let mut low = low;
+            if let Some(w) = work {
+                add_work(&mut low.work, w);
+            }
+            (low, low_top, None)
+        }
+    }
+}
+
 /// The pending profile intervals of `off`, made and put in it.
 fn finish_profiles(off: &mut FitResult, pending: Option<PendingProfiles<'_>>) {
     if let Some(p) = pending {
@@ -458,10 +522,11 @@ fn choosing_mach(
     observer: Option<Arc<dyn FitObserver>>,
 ) -> Result<FitResult, Error> {
     let started = Instant::now();
-    let with_mach = |enabled: bool, work_limit: WorkLimit| FitOptions {
+    let with_mach = |enabled: bool, top_mach: Option<f64>, work_limit: WorkLimit| FitOptions {
         mach_correction: MachCorrectionOptions {
             enabled,
             auto: false,
+            top_mach: top_mach.or(opts.mach_correction.top_mach),
             ..opts.mach_correction
         },
         work_limit,
@@ -470,7 +535,7 @@ fn choosing_mach(
     // With the sigmas given, the fit without the correction leaves its profile
     // intervals pending: they run beside the fit with the correction, which reads
     // the fit without but not its intervals (two cores for what were two phases).
-    let off_opts = with_mach(false, opts.work_limit);
+    let off_opts = with_mach(false, None, opts.work_limit);
     let (mut off, pending) = if needs_sigma_estimate(track, &off_opts) {
         (with_sigma(track, &off_opts, observer.clone())?, None)
     } else {
@@ -523,7 +588,9 @@ fn choosing_mach(
     };
     // With the sigmas given, the fit with the correction starts from the one
     // without (`Detector::run_from`); an estimated sigma's fits start afresh.
-    let on_opts = with_mach(true, share);
+    let tops = drift_tops(&switch_mach(&off));
+    let on_opts = with_mach(true, tops[0], share);
+    let second_observer = observer.clone();
     let on = if off.goodness.sigma_source == SigmaSource::Estimated {
         finish_profiles(&mut off, pending);
         with_sigma(track, &on_opts, observer)
@@ -559,7 +626,16 @@ fn choosing_mach(
             return Ok(off);
         }
     };
-    let choice = MachChoice::decide(without, off_converged, choice_fit(&on), on.converged());
+    let (on, top_mach, other) = match tops.get(1) {
+        Some(&top) => {
+            let first = (on, tops[0]);
+            let second = (started, top, second_observer);
+            second_drift(track, opts, &off, first, second)
+        }
+        None => (on, tops[0], None),
+    };
+    let choice = MachChoice::decide(without, off_converged, choice_fit(&on), on.converged())
+        .drifting_below(top_mach, other);
     let mut kept = kept_of_two(off, on, choice.mach_correction);
     kept.mach_choice = Some(choice);
     Ok(kept)
