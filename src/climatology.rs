@@ -54,15 +54,30 @@ pub struct Climatology {
 }
 
 impl Climatology {
+    /// `--atmosphere auto`, the default: NRLMSISE-00 where and when a dated track
+    /// flies each altitude, in place of the thesis's exponential air (a base air
+    /// the options chose otherwise, US76, a table or none, stays: `replaces`);
+    /// an undated track keeps the options' air.
+    pub const fn auto() -> Self {
+        Climatology {
+            epoch_utc: None,
+            place_deg: None,
+            only_if_dated: true,
+        }
+    }
+
+    /// Whether this request replaces the base air `atmosphere`: `nrlmsise00`
+    /// always; `auto` only the exponential air (the default's), so that a library
+    /// caller's US76, table or vacuum is not replaced by the default.
+    pub fn replaces(&self, atmosphere: &crate::model::Atmosphere) -> bool {
+        !self.only_if_dated || matches!(atmosphere, crate::model::Atmosphere::Exponential { .. })
+    }
+
     /// The request of an `--atmosphere` value, if it names the climatology:
     /// `nrlmsise00`, `nrlmsise00:UTC` or `nrlmsise00:UTC,LAT,LON`, or `auto`.
     pub fn parse(spec: &str) -> Result<Option<Climatology>, Error> {
         if spec == "auto" {
-            return Ok(Some(Climatology {
-                epoch_utc: None,
-                place_deg: None,
-                only_if_dated: true,
-            }));
+            return Ok(Some(Climatology::auto()));
         }
         let Some(rest) = spec.strip_prefix("nrlmsise00") else {
             return Ok(None);

@@ -225,7 +225,14 @@ fn an_angles_only_tdm_fits_as_its_csv() {
         .any(|n| n.contains("angles only (no RANGE)")));
     let from_csv = load(&pc, &LoadOptions::default()).unwrap();
     assert_eq!(from_tdm.track.points.len(), from_csv.track.points.len());
-    let opts = FitOptions::default().validated().unwrap();
+    // One base air for both: the TDM is dated, the CSV not (`--atmosphere
+    // exponential`; the default would fly the dated one over the climatology).
+    let opts = FitOptions {
+        climatology: None,
+        ..FitOptions::default()
+    }
+    .validated()
+    .unwrap();
     let a = FitReport::from(&fit(&from_csv.track, &opts).unwrap());
     let b = FitReport::from(&fit(&from_tdm.track, &opts).unwrap());
     assert_eq!(a.maneuvers.len(), 3);

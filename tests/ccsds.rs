@@ -219,11 +219,18 @@ fn oem_out_then_oem_in_recovers_the_fitted_trajectory() {
     let d = dir.path();
     synth_marv(d, "radar.csv", Some("1000"), &["--tdm", "radar.tdm"]);
     let sites = write_sites(d, 9);
+    // One base air for every fit here, the thesis's (the noise-free ephemeris's
+    // refit re-estimates the density correction from scratch; over the
+    // climatology, the default for this dated track, it did not converge in 877
+    // iterations, chi2/dof 0.012).
+    let air = ["--atmosphere", "exponential"];
     let mut args = vec!["--sites", sites.to_str().unwrap(), "--oem", "fit.oem"];
     args.extend_from_slice(&RADAR_SIGMAS);
+    args.extend_from_slice(&air);
     let first = fit_json(d, "radar.tdm", "first.json", &args);
     let mut args_xml = vec!["--sites", sites.to_str().unwrap(), "--oem", "fit.oem.xml"];
     args_xml.extend_from_slice(&RADAR_SIGMAS);
+    args_xml.extend_from_slice(&air);
     fit_json(d, "radar.tdm", "first_xml.json", &args_xml);
     let kvn = std::fs::read_to_string(d.join("fit.oem")).unwrap();
     let widest = kvn.lines().map(|l| l.chars().count()).max().unwrap();
@@ -242,6 +249,7 @@ fn oem_out_then_oem_in_recovers_the_fitted_trajectory() {
             frame,
         ];
         a.extend_from_slice(&RADAR_SIGMAS);
+        a.extend_from_slice(&air);
         fit_json(d, "radar.tdm", &format!("{frame}.json"), &a);
         let text = std::fs::read_to_string(d.join(&name)).unwrap();
         let upper = frame.to_ascii_uppercase();
@@ -284,13 +292,13 @@ fn oem_out_then_oem_in_recovers_the_fitted_trajectory() {
         d,
         "fit.oem",
         "second.json",
-        &["--sigma-km", "0.001", "--oem", "refit.oem"],
+        &["--sigma-km", "0.001", "--oem", "refit.oem", air[0], air[1]],
     );
     let second_xml = fit_json(
         d,
         "fit.oem.xml",
         "second_xml.json",
-        &["--sigma-km", "0.001"],
+        &["--sigma-km", "0.001", air[0], air[1]],
     );
     // Every fitted maneuver is recovered; on this noise-free ephemeris the scan may
     // add switches that absorb integration-level differences (the flight written by

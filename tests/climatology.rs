@@ -95,13 +95,14 @@ fn a_quiet_vehicle_over_the_climatology_recovers_the_real_air_and_makes_no_maneu
 }
 
 /// thesis-marv's schedule through NRLMSIS air, written as a dated CSV and fitted
-/// by the command line with `--atmosphere auto`: the climatology along the
-/// track, its three maneuvers within 1 s and 4 sigma. The same rows without
-/// their dates are fitted over the exponential air; `--atmosphere nrlmsise00`
-/// refuses them, naming the file and the forms that date them. With no option
-/// the dated track is fitted over the exponential air (the default).
+/// by the command line with no option (`--atmosphere auto`, the default): the
+/// climatology along the track, its three maneuvers within 1 s and 4 sigma, and
+/// its log's refit the same. The same rows without their dates are fitted over
+/// the exponential air, as is the dated track with `--atmosphere exponential`;
+/// `--atmosphere nrlmsise00` refuses the undated rows, naming the file and the
+/// forms that date them.
 #[test]
-fn the_command_line_fits_a_dated_track_over_the_climatology_when_asked() {
+fn the_command_line_fits_a_dated_track_over_the_climatology_by_default() {
     let (name, _, _, _) = PROFILES[0];
     let mut v = CartesianVehicle::thesis_constant();
     v.cl_steps = vec![(400.0, 0.336), (800.0, 0.655), (1200.0, 0.8)];
@@ -135,11 +136,7 @@ fn the_command_line_fits_a_dated_track_over_the_climatology_when_asked() {
         common::json(&dir.path().join(json))
     };
     let auto = ["--atmosphere", "auto"];
-    let j = fit(
-        "dated.csv",
-        &[auto[0], auto[1], "--log", "dated.mcap"],
-        "dated.json",
-    );
+    let j = fit("dated.csv", &["--log", "dated.mcap"], "dated.json");
     let base = j["atmosphere"]["base_model"].as_str().unwrap();
     assert!(
         base.starts_with("table NRLMSISE-00 along the track from 2025-04-15T09:00:00"),
@@ -147,7 +144,7 @@ fn the_command_line_fits_a_dated_track_over_the_climatology_when_asked() {
     );
     // The run's log keeps the date (`reentry.track_epoch`): its refit flies the
     // same air and finds the same maneuvers.
-    let from_log = fit("dated.mcap", &auto, "log.json");
+    let from_log = fit("dated.mcap", &[], "log.json");
     assert_eq!(
         from_log["atmosphere"]["base_model"],
         j["atmosphere"]["base_model"]
@@ -178,8 +175,9 @@ fn the_command_line_fits_a_dated_track_over_the_climatology_when_asked() {
         );
     }
 
-    for (file, args) in [("undated.csv", &auto[..]), ("dated.csv", &[][..])] {
-        let j = fit(file, args, "other.json");
+    let exponential = ["--atmosphere", "exponential"];
+    for (file, args) in [("undated.csv", auto), ("dated.csv", exponential)] {
+        let j = fit(file, &args, "other.json");
         assert!(j["atmosphere"]["base_model"]
             .as_str()
             .unwrap()

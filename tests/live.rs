@@ -122,7 +122,23 @@ fn watch(truth: &[[f64; 4]], seed: u64, every_s: f64) -> Vec<Message> {
 
 /// [`watch`] with the analysis `analysis`.
 fn watch_with(analysis: Analysis, truth: &[[f64; 4]], seed: u64, every_s: f64) -> Vec<Message> {
-    let track = noisy_track(truth, 0.05, seed, 6378.0);
+    watch_track(analysis, noisy_track(truth, 0.05, seed, 6378.0), every_s)
+}
+
+/// The NRLMSIS profile's time: a track dated by it is fitted over the
+/// climatology by default (`--atmosphere auto`).
+const MSIS_UTC: &str = "2025-04-15T09:00:00Z";
+
+/// `truth`'s track with `seed`, dated at the profile's time.
+fn dated(truth: &[[f64; 4]], seed: u64) -> reentry_fit::track::Track {
+    reentry_fit::track::Track {
+        epoch_utc: Some(MSIS_UTC.into()),
+        ..noisy_track(truth, 0.05, seed, 6378.0)
+    }
+}
+
+/// The messages of watching `track` with `analysis`, a look every `every_s`.
+fn watch_track(analysis: Analysis, track: reentry_fit::track::Track, every_s: f64) -> Vec<Message> {
     let options = LiveOptions {
         update_every_s: every_s,
         ..LiveOptions::default()
@@ -148,21 +164,45 @@ fn alerts(m: &[Message]) -> Vec<&reentry_fit::live::Alert> {
 }
 
 /// The seeds among `seeds` whose quiet track (the Cartesian vehicle through
-/// NRLMSIS air, a look every 30 s) raised an alert, with their alerts' count.
-fn false_alerts(seeds: std::ops::RangeInclusive<u64>) -> Vec<(u64, usize)> {
+/// NRLMSIS air, a look every 30 s; `dated`: at the profile's time, so fitted
+/// over the climatology by default) raised an alert, with their alerts' count.
+fn false_alerts(seeds: std::ops::RangeInclusive<u64>, dated_tracks: bool) -> Vec<(u64, usize)> {
     let truth = flight(&[]);
     seeds
         .into_par_iter()
-        .map(|seed| (seed, alerts(&watch(&truth, seed, 30.0)).len()))
+        .map(|seed| {
+            let track = if dated_tracks {
+                dated(&truth, seed)
+            } else {
+                noisy_track(&truth, 0.05, seed, 6378.0)
+            };
+            (
+                seed,
+                alerts(&watch_track(Analysis::default(), track, 30.0)).len(),
+            )
+        })
         .filter(|&(_, n)| n > 0)
         .collect()
 }
 
 #[test]
 fn quiet_vehicles_through_real_air_raise_no_alert() {
-    // Twelve seeds here (docs/live.md: the 100 of `quiet_tracks_at_scale`).
-    let found = false_alerts(1..=12);
-    assert!(found.is_empty(), "{found:?}");
+    // Twelve seeds here, six undated and six dated (docs/live.md: the 100 of
+    // `quiet_tracks_at_scale` and `dated_quiet_tracks_at_scale`).
+    let found = false_alerts(1..=6, false);
+    assert!(found.is_empty(), "undated: {found:?}");
+    let found = false_alerts(7..=12, true);
+    assert!(found.is_empty(), "dated: {found:?}");
+}
+
+/// The false-alarm claim over the climatology, the default for a dated track:
+/// at most one false alert in 100 dated quiet tracks at P = 1e-3.
+#[test]
+#[ignore = "a measurement (100 watches): cargo test --release --test live -- --ignored"]
+fn dated_quiet_tracks_at_scale() {
+    let found = false_alerts(1..=100, true);
+    eprintln!("dated quiet tracks with a false alert: {found:?}");
+    assert!(found.len() <= 1, "{found:?}");
 }
 
 /// The false-alarm claim of docs/live.md: at most one false alert in 100 quiet
@@ -170,7 +210,7 @@ fn quiet_vehicles_through_real_air_raise_no_alert() {
 #[test]
 #[ignore = "a measurement (100 watches): cargo test --release --test live -- --ignored"]
 fn quiet_tracks_at_scale() {
-    let found = false_alerts(1..=100);
+    let found = false_alerts(1..=100, false);
     eprintln!("quiet tracks with a false alert: {found:?}");
     assert!(found.len() <= 1, "{found:?}");
 }
@@ -217,16 +257,12 @@ fn the_marv_scenario_through_real_air_is_alerted_as_docs_live_states() {
     assert_alerted_within(&watch(&marv_in_real_air(), 1, 5.0), [50.0, 30.0, 30.0]);
 }
 
-/// The same over the climatology at the profile's date and place
-/// (`--atmosphere nrlmsise00:UTC,LAT,LON`, docs/live.md): the 400-s maneuver
-/// sooner than over the exponential air.
+/// The same track dated at the profile's time, so fitted over the climatology
+/// along the track by default (`--atmosphere auto`, docs/live.md): the 400-s
+/// maneuver sooner than over the exponential air.
 #[test]
 fn the_marv_scenario_over_the_climatology_is_alerted_as_docs_live_states() {
-    let mut analysis = Analysis::default();
-    analysis.fit.climatology =
-        reentry_fit::climatology::Climatology::parse("nrlmsise00:2025-04-15T09:00:00Z,30,-150")
-            .unwrap();
-    let m = watch_with(analysis, &marv_in_real_air(), 1, 5.0);
+    let m = watch_track(Analysis::default(), dated(&marv_in_real_air(), 1), 5.0);
     assert_alerted_within(&m, [CLIMATOLOGY_400_S, 30.0, 30.0]);
 }
 

@@ -113,6 +113,25 @@ fn fits_with(
         .collect()
 }
 
+/// The default fits of `truth` with `seeds`, each track dated at the NRLMSIS
+/// profile's time: fitted over the climatology along the track
+/// (`--atmosphere auto`, the default for a dated track).
+fn dated_fits(truth: &[[f64; 4]], seeds: std::ops::RangeInclusive<u64>) -> Vec<FitResult> {
+    seeds
+        .into_par_iter()
+        .map(|seed| {
+            let track = reentry_fit::track::Track {
+                epoch_utc: Some(MSIS_UTC.into()),
+                ..noisy_track(truth, 0.05, seed, 6378.0)
+            };
+            fit(&track, &FitOptions::default()).unwrap()
+        })
+        .collect()
+}
+
+/// The NRLMSIS profile's time.
+const MSIS_UTC: &str = "2025-04-15T09:00:00Z";
+
 fn switches(r: &FitResult) -> Vec<f64> {
     r.params.switches_s().to_vec()
 }
@@ -299,6 +318,19 @@ fn a_drifting_marv_in_real_air_keeps_its_three_maneuvers() {
     }
 }
 
+/// The drift family's cases: each shape of CD alone, then of CL alone, through
+/// the exponential air and then NRLMSIS air.
+fn family() -> Vec<(&'static str, &'static str, Option<&'static str>)> {
+    let shapes = ["pwl", "transonic", "smooth", "hslope", "hslope_up"];
+    [None, Some(MSIS)]
+        .into_iter()
+        .flat_map(|air| {
+            let cd = shapes.iter().map(move |s| (*s, "none", air));
+            cd.chain(shapes.iter().map(move |s| ("none", *s, air)))
+        })
+        .collect()
+}
+
 /// The family with the three modes, printed (docs/measurements.md's table; 9
 /// minutes, hence ignored), and checked where the table is the same in every
 /// case: `off` makes at least 2 false maneuvers in every fit, `on` none, and the
@@ -307,28 +339,21 @@ fn a_drifting_marv_in_real_air_keeps_its_three_maneuvers() {
 #[ignore]
 fn the_drift_family_in_every_mode() {
     let mut clean_by_default = 0;
-    let shapes = ["pwl", "transonic", "smooth", "hslope", "hslope_up"];
-    for air in [None, Some(MSIS)] {
-        for (cd, cl) in shapes
-            .iter()
-            .map(|s| (*s, "none"))
-            .chain(shapes.iter().map(|s| ("none", *s)))
-        {
-            let truth = flight(cd, cl, air, &[]);
-            for m in ["off", "on", "default"] {
-                let n: Vec<usize> = fits(&truth, m, 1..=2)
-                    .iter()
-                    .map(|r| switches(r).len())
-                    .collect();
-                println!(
-                    "CD {cd:9} CL {cl:9} air {:5} {m:8} false maneuvers {n:?}",
-                    air.map_or("exp", |_| "msis")
-                );
-                match m {
-                    "off" => assert!(n.iter().all(|&k| k >= 2), "{cd} {cl} {air:?} off: {n:?}"),
-                    "on" => assert!(n.iter().all(|&k| k == 0), "{cd} {cl} {air:?} on: {n:?}"),
-                    _ => clean_by_default += n.iter().filter(|&&k| k == 0).count(),
-                }
+    for (cd, cl, air) in family() {
+        let truth = flight(cd, cl, air, &[]);
+        for m in ["off", "on", "default"] {
+            let n: Vec<usize> = fits(&truth, m, 1..=2)
+                .iter()
+                .map(|r| switches(r).len())
+                .collect();
+            println!(
+                "CD {cd:9} CL {cl:9} air {:5} {m:8} false maneuvers {n:?}",
+                air.map_or("exp", |_| "msis")
+            );
+            match m {
+                "off" => assert!(n.iter().all(|&k| k >= 2), "{cd} {cl} {air:?} off: {n:?}"),
+                "on" => assert!(n.iter().all(|&k| k == 0), "{cd} {cl} {air:?} on: {n:?}"),
+                _ => clean_by_default += n.iter().filter(|&&k| k == 0).count(),
             }
         }
     }
@@ -336,6 +361,29 @@ fn the_drift_family_in_every_mode() {
         clean_by_default >= 38,
         "{clean_by_default} of 40 clean by default"
     );
+}
+
+/// The family by default on dated tracks, fitted over the climatology along the
+/// track (the exponential flights and the NRLMSIS ones alike; docs/measurements.md):
+/// 40 clean fits of 40 (38 undated).
+#[test]
+#[ignore]
+fn the_drift_family_dated_over_the_climatology() {
+    let mut clean = 0;
+    for (cd, cl, air) in family() {
+        let fits = dated_fits(&flight(cd, cl, air, &[]), 1..=2);
+        let n: Vec<usize> = fits.iter().map(|r| switches(r).len()).collect();
+        println!(
+            "CD {cd:9} CL {cl:9} air {:5} dated default false maneuvers {n:?} ({})",
+            air.map_or("exp", |_| "msis"),
+            choice(&fits[0])
+        );
+        assert!(fits
+            .iter()
+            .all(|r| r.options.earth.atmosphere.describe().contains("NRLMSISE")));
+        clean += n.iter().filter(|&&k| k == 0).count();
+    }
+    assert!(clean >= 40, "{clean} of 40 clean by default, dated");
 }
 
 /// A measurement: `MACH_CASE=cd:cl:air:rel@t,...` (air `exp` or a profile's name),

@@ -249,11 +249,15 @@ fn radar_csv_with_utc_round_trips_through_the_cli() {
     assert!(r2["measurements"].as_str().unwrap().contains("range rate"));
     // The log keeps the track's epoch (`reentry.track_epoch`): its refit is dated.
     assert_eq!(r2["epoch_utc"], r["epoch_utc"]);
+    // The same to 1e-5 s: the track is dated, so both fly the climatology along
+    // the track (the default), whose path is taken from the positions the
+    // radar measurements imply, and those come back from the log within 1e-12
+    // km; the fits then differ by 1.4e-6 s (over the exponential air, by nothing).
     let m2 = r2["maneuvers"].as_array().unwrap();
     assert_eq!(m2.len(), 3);
     for (a, b) in m.iter().zip(m2) {
         let (ta, tb) = (a["t_s"].as_f64().unwrap(), b["t_s"].as_f64().unwrap());
-        assert!((ta - tb).abs() < 1e-6, "{ta} vs {tb}");
+        assert!((ta - tb).abs() < 1e-5, "{ta} vs {tb}");
     }
     let chi = |r: &serde_json::Value| r["fit"]["chi2_reduced"].as_f64().unwrap();
     assert!(

@@ -71,16 +71,16 @@ pub struct ModelArgs {
     /// with the Coriolis and transport terms; the state stays Earth-relative).
     #[arg(long)]
     pub rotating: bool,
-    /// The model's atmosphere: `exponential` (the default, the thesis's, 1.752 kg/m³
+    /// The model's atmosphere: `exponential` (the thesis's, 1.752 kg/m³
     /// with H = 6.7 km), `us76` (the U.S. Standard Atmosphere 1976), `table:FILE` (a
     /// CSV of alt_km, density_kg_m3[, temperature_k]; docs/formats.md), `nrlmsise00`
     /// (the NRLMSISE-00 climatology where and when the track flies each altitude,
     /// from its time_utc; `nrlmsise00:UTC` gives the time of the track's first
     /// point, `nrlmsise00:UTC,LAT,LON` one time and place for all altitudes; prior
-    /// sd 0.2 in ln rho) or `auto` (`nrlmsise00` for a track that gives its date,
-    /// else `exponential`). The fit corrects it with altitude unless
-    /// --density-correction off.
-    #[arg(long, value_name = "MODEL", default_value = "exponential")]
+    /// sd 0.2 in ln rho) or `auto` (the default: `nrlmsise00` for a track that
+    /// gives its date, else `exponential`). The fit corrects it with altitude
+    /// unless --density-correction off.
+    #[arg(long, value_name = "MODEL", default_value = "auto")]
     pub atmosphere: String,
 }
 

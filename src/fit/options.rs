@@ -323,8 +323,10 @@ pub struct FitOptions {
     /// datum) (`--gravity`, `--rotating`, `--atmosphere`, `--geodetic`).
     pub earth: Earth,
     /// A climatology as the base air instead of `earth`'s atmosphere
-    /// (`--atmosphere nrlmsise00[:UTC[,LAT,LON]]`): made for the track when the fit
-    /// starts (`crate::climatology`), the result's options holding the table.
+    /// (`--atmosphere nrlmsise00[:UTC[,LAT,LON]]`, or `auto`, the default:
+    /// NRLMSISE-00 for a dated track in place of the exponential air): made for
+    /// the track when the fit starts (`crate::climatology`), the result's options
+    /// holding the table. None: `earth`'s atmosphere as it is.
     pub climatology: Option<crate::climatology::Climatology>,
     /// Drivers held fixed (`--fix`), each at most once.
     pub fixed: Vec<Fixed>,
@@ -361,7 +363,7 @@ impl Default for FitOptions {
             heading: HeadingRate::Correct,
             heading_from_track: true,
             earth: Earth::default(),
-            climatology: None,
+            climatology: Some(crate::climatology::Climatology::auto()),
             fixed: Vec::new(),
             known_switches_s: Vec::new(),
             settings: Settings {

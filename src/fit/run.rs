@@ -73,7 +73,11 @@ pub fn fit_observed(
     options.validate_for(track)?;
     let mut opts = options.clone();
     let mut air_note = None;
-    if let Some(c) = opts.climatology.take() {
+    if let Some(c) = opts
+        .climatology
+        .take()
+        .filter(|c| c.replaces(&opts.earth.atmosphere))
+    {
         if let Some(table) = c.table_for(track)? {
             opts.earth.atmosphere = crate::model::Atmosphere::Table(table);
             air_note = Some(c.note());
