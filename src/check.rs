@@ -41,6 +41,9 @@ pub struct TrackCheck {
     pub heading_rate: String,
     /// Why.
     pub heading_rate_reason: String,
+    /// The base air the fit would fly and why, with the density correction's
+    /// prior over it (`--atmosphere`: a dated track's default is the climatology).
+    pub air: String,
     /// Where the measurement sigmas would come from.
     pub sigma_source: String,
     /// What was measured, in words.
@@ -62,6 +65,41 @@ pub struct TrackCheck {
     pub sites: Vec<[f64; 3]>,
     /// What the reader noted.
     pub notes: Vec<String>,
+}
+
+/// The base air a fit of `track` with `opts` would fly, in words: the
+/// climatology for a dated track by default, else the options' air; with the
+/// density correction's prior over it, or "as it is" without the correction.
+fn base_air(track: &crate::track::Track, opts: &FitOptions) -> String {
+    use crate::fit::density_prior::{default_sigma_ln, SIGMA_LN_CLIMATOLOGY};
+    let base = &opts.earth.atmosphere;
+    let (name, default_sd, why) = match &opts.climatology {
+        Some(c) if c.applies_to(track, base) => (
+            c.label(track),
+            SIGMA_LN_CLIMATOLOGY,
+            if c.only_if_dated {
+                " (--atmosphere auto: the track is dated)"
+            } else {
+                ""
+            },
+        ),
+        Some(c) if !c.only_if_dated => {
+            return "NRLMSISE-00 asked for, but the track has no date: the fit refuses it"
+                .to_string()
+        }
+        Some(c) if c.replaces(base) => (
+            base.describe(),
+            default_sigma_ln(base),
+            " (--atmosphere auto: the track has no date)",
+        ),
+        _ => (base.describe(), default_sigma_ln(base), ""),
+    };
+    let dc = &opts.density_correction;
+    if !dc.enabled {
+        return format!("{name}{why}, as it is (density correction off)");
+    }
+    let sd = dc.sigma_ln.unwrap_or(default_sd);
+    format!("{name}{why}, density correction prior sd {sd} in ln rho")
 }
 
 impl TrackCheck {
@@ -157,6 +195,7 @@ impl TrackCheck {
             datum_reason: loaded.datum_reason.clone(),
             heading_rate: name(heading).to_string(),
             heading_rate_reason: heading_reason,
+            air: base_air(t, opts),
             sigma_source,
             measurements,
             rows: t.points.len(),
@@ -217,6 +256,7 @@ impl TrackCheck {
             "  heading-rate sign: {} ({})",
             self.heading_rate, self.heading_rate_reason
         );
+        let _ = writeln!(s, "  air: {}", self.air);
         let _ = writeln!(s, "  sigmas: {}", self.sigma_source);
         for site in &self.sites {
             let _ = writeln!(

@@ -188,7 +188,7 @@ impl Climatology {
 
     /// The table's provenance, short (the report's `base_model`, an RDM's
     /// `ATMOSPHERIC_MODEL`): the rest is [`Climatology::note`].
-    fn label(&self, track: &Track) -> String {
+    pub(crate) fn label(&self, track: &Track) -> String {
         let when = match (&self.epoch_utc, &track.epoch_utc) {
             (Some(e), _) | (None, Some(e)) => e.as_str(),
             (None, None) => "?",
@@ -197,6 +197,13 @@ impl Climatology {
             Some((lat, lon)) => format!("NRLMSISE-00 at {when}, lat {lat} deg, lon {lon} deg"),
             None => format!("NRLMSISE-00 along the track from {when}"),
         }
+    }
+
+    /// Whether a fit of `track` over `atmosphere` would fly this climatology:
+    /// it replaces that air ([`Climatology::replaces`]) and the track or the
+    /// request is dated (an undated `nrlmsise00` request is refused instead).
+    pub fn applies_to(&self, track: &Track, atmosphere: &crate::model::Atmosphere) -> bool {
+        self.replaces(atmosphere) && (self.epoch_utc.is_some() || track.epoch_utc.is_some())
     }
 
     /// What the report's notes say of the base air: why, where, the indices.

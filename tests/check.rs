@@ -22,6 +22,7 @@ fn check_says_what_a_fit_of_the_fixture_would_assume() {
          \x20 gaps: none longer than 3 times the median interval\n\
          \x20 datum: sphere (the track's `# datum: sphere` line)\n\
          \x20 heading-rate sign: correct (the track's `# heading_rate: correct` line)\n\
+         \x20 air: exponential rho_s = 1.752 kg/m^3, H = 6.7 km (--atmosphere auto: the track has no date), density correction prior sd 0.5 in ln rho\n\
          \x20 sigmas: the file (each point's sigma)\n"
     );
 }
@@ -122,4 +123,61 @@ fn check_refuses_bad_input_as_the_fit_does_and_writes_no_json() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("bad.csv:3:4: column `alt_km`"), "{err}");
     assert!(!dir.path().join("bad.json").exists());
+}
+
+/// A dated track: check names the climatology the fit would fly (the default,
+/// `--atmosphere auto`), the same air the fit's report gives; with `--atmosphere
+/// exponential`, the thesis's.
+#[test]
+fn check_names_the_base_air_a_fit_would_fly() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = root().join("data/scenarios/thesis-constant.toml");
+    let o = run_in(
+        dir.path(),
+        &[
+            "synth",
+            scenario.to_str().unwrap(),
+            "--dt",
+            "1",
+            "--sigma-km",
+            "0.05",
+            "--t-end",
+            "300",
+            "--epoch",
+            "2025-04-15T09:00:00Z",
+            "--out",
+            "d.csv",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let air = |args: &[&str]| {
+        let mut a = vec!["check", "d.csv", "--json", "c.json"];
+        a.extend_from_slice(args);
+        assert_eq!(run_in(dir.path(), &a).status.code(), Some(0));
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("c.json")).unwrap())
+                .unwrap();
+        v["air"].as_str().unwrap().to_string()
+    };
+    let dated = air(&[]);
+    assert_eq!(
+        dated,
+        "NRLMSISE-00 along the track from 2025-04-15T09:00:00Z (--atmosphere auto: the track is dated), density correction prior sd 0.2 in ln rho"
+    );
+    let o = run_in(dir.path(), &["fit", "d.csv", "--json", "f.json"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let f: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("f.json")).unwrap()).unwrap();
+    let base = f["atmosphere"]["base_model"].as_str().unwrap();
+    assert!(
+        dated.starts_with(base.trim_start_matches("table ")),
+        "{base}"
+    );
+    assert!(air(&["--atmosphere", "exponential"]).starts_with("exponential rho_s = 1.752"));
+    assert!(air(&["--density-correction", "off"]).ends_with("as it is (density correction off)"));
 }
