@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{root, run_in};
+use common::{json, root, run_in};
 
 fn stdout(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
@@ -154,10 +154,10 @@ fn check_names_the_base_air_a_fit_would_fly() {
         let mut a = vec!["check", "d.csv", "--json", "c.json"];
         a.extend_from_slice(args);
         assert_eq!(run_in(dir.path(), &a).status.code(), Some(0));
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.path().join("c.json")).unwrap())
-                .unwrap();
-        v["air"].as_str().unwrap().to_string()
+        json(&dir.path().join("c.json"))["air"]
+            .as_str()
+            .unwrap()
+            .to_string()
     };
     let dated = air(&[]);
     assert_eq!(
@@ -171,8 +171,7 @@ fn check_names_the_base_air_a_fit_would_fly() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let f: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("f.json")).unwrap()).unwrap();
+    let f = json(&dir.path().join("f.json"));
     let base = f["atmosphere"]["base_model"].as_str().unwrap();
     assert!(
         dated.starts_with(base.trim_start_matches("table ")),

@@ -1505,7 +1505,7 @@ fn mach_grid(track: &Track, opts: &FitOptions) -> MachCorrection {
     if !mc.enabled || matches!(opts.earth.atmosphere, crate::model::Atmosphere::Vacuum) {
         return MachCorrection::none();
     }
-    let sound = MachCorrection::zeros_over(&opts.earth.atmosphere, 0.0, 1.0, 1.0, 0.0);
+    let sound = MachCorrection::sound_only(&opts.earth.atmosphere);
     let u = track_ln_mach(&track.points, &opts.earth, &sound);
     let (lo, hi) = u
         .iter()

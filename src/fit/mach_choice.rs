@@ -198,7 +198,7 @@ impl MachChoice {
 pub fn switch_mach(r: &super::FitResult) -> Vec<f64> {
     use crate::model::{state::idx, MachCorrection};
     let earth = &r.propagator.earth;
-    let sound = MachCorrection::zeros_over(&earth.atmosphere, 0.0, 1.0, 1.0, 0.0);
+    let sound = MachCorrection::sound_only(&earth.atmosphere);
     r.params
         .switches_s()
         .iter()

@@ -110,6 +110,12 @@ impl MachCorrection {
         }
     }
 
+    /// No coefficients, only the speed of sound of `atmosphere`: what
+    /// [`MachCorrection::ln_mach`] needs to give a flight's Mach numbers.
+    pub fn sound_only(atmosphere: &Atmosphere) -> Self {
+        Self::zeros_over(atmosphere, 0.0, 1.0, 1.0, 0.0)
+    }
+
     /// Number of coefficients, d's and l's (0: no correction).
     pub fn len(&self) -> usize {
         self.drag.len() + self.lift_to_drag.len()
