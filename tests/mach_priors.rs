@@ -334,7 +334,7 @@ fn family() -> Vec<(&'static str, &'static str, Option<&'static str>)> {
 /// The family with the three modes, printed (docs/measurements.md's table; 9
 /// minutes, hence ignored), and checked where the table is the same in every
 /// case: `off` makes at least 2 false maneuvers in every fit, `on` none, and the
-/// default at least 38 clean fits of 40.
+/// default at least 39 clean fits of 40.
 #[test]
 #[ignore]
 fn the_drift_family_in_every_mode() {
@@ -358,14 +358,14 @@ fn the_drift_family_in_every_mode() {
         }
     }
     assert!(
-        clean_by_default >= 38,
+        clean_by_default >= 39,
         "{clean_by_default} of 40 clean by default"
     );
 }
 
 /// The family by default on dated tracks, fitted over the climatology along the
 /// track (the exponential flights and the NRLMSIS ones alike; docs/measurements.md):
-/// 40 clean fits of 40 (38 undated).
+/// 40 clean fits of 40 (39 undated).
 #[test]
 #[ignore]
 fn the_drift_family_dated_over_the_climatology() {

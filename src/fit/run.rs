@@ -510,6 +510,44 @@ fn second_drift(
     }
 }
 
+/// `on`, the fit with the Mach correction started from the fit without it, or,
+/// when it did not converge, the same model's detection from the first window
+/// (`Detector::run`, what `--mach-correction on` does) if that one wins
+/// (`ChoiceFit::second_wins`: converged first, then the BIC), with the work of
+/// both, and whether it won, within what the work limit left since `used.0` after `used.1`
+/// integrations of the fit without it. A start from the staircase can hold the
+/// solver among the steps the drift should take up (a CL slope of -10 % through
+/// NRLMSIS air, seed 2: 2 of the 4 steps kept, not converged; from the first
+/// window: none, converged).
+fn afresh_if_stalled(
+    track: &Track,
+    on_opts: &FitOptions,
+    on: FitResult,
+    used: (Instant, usize),
+    observer: Option<Arc<dyn FitObserver>>,
+) -> (FitResult, bool) {
+    if on.converged() {
+        return (on, false);
+    }
+    let Some(share) = remaining(on_opts.work_limit, used.1 + on.work.integrations, used.0) else {
+        return (on, false);
+    };
+    let o = FitOptions {
+        work_limit: share,
+        ..on_opts.clone()
+    };
+    match Detector::new(track, &o, observer).and_then(Detector::run) {
+        Ok(fresh) => {
+            let take = ChoiceFit::second_wins(
+                (&choice_fit(&on), false),
+                (&choice_fit(&fresh), fresh.converged()),
+            );
+            (kept_of_two(on, fresh, take), take)
+        }
+        Err(_) => (on, false),
+    }
+}
+
 /// The pending profile intervals of `off`, made and put in it.
 fn finish_profiles(off: &mut FitResult, pending: Option<PendingProfiles<'_>>) {
     if let Some(p) = pending {
@@ -595,6 +633,7 @@ fn choosing_mach(
     let tops = drift_tops(&switch_mach(&off));
     let on_opts = with_mach(true, tops[0], share);
     let second_observer = observer.clone();
+    let fresh_observer = observer.clone();
     let on = if off.goodness.sigma_source == SigmaSource::Estimated {
         finish_profiles(&mut off, pending);
         with_sigma(track, &on_opts, observer)
@@ -630,6 +669,12 @@ fn choosing_mach(
             return Ok(off);
         }
     };
+    let (on, afresh) = if off.goodness.sigma_source == SigmaSource::Estimated {
+        (on, false)
+    } else {
+        let used = (started, off.work.integrations);
+        afresh_if_stalled(track, &on_opts, on, used, fresh_observer)
+    };
     let (on, top_mach, other) = match tops.get(1) {
         Some(&top) => {
             let first = (on, tops[0]);
@@ -638,8 +683,12 @@ fn choosing_mach(
         }
         None => (on, tops[0], None),
     };
-    let choice = MachChoice::decide(without, off_converged, choice_fit(&on), on.converged())
+    let mut choice = MachChoice::decide(without, off_converged, choice_fit(&on), on.converged())
         .drifting_below(top_mach, other);
+    if afresh {
+        choice.reason += "; the fit with it from the first window (started from the fit \
+                          without it, it did not converge)";
+    }
     let mut kept = kept_of_two(off, on, choice.mach_correction);
     kept.mach_choice = Some(choice);
     Ok(kept)
