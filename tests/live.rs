@@ -254,12 +254,13 @@ fn marv_in_real_air() -> Vec<[f64; 4]> {
 fn the_marv_scenario_through_real_air_is_alerted_as_docs_live_states() {
     // Independent truth through NRLMSIS air, 1 Hz, 0.05 km, a look every 5 s:
     // docs/live.md's numbers (data time from the maneuver to its alert).
-    assert_alerted_within(&watch(&marv_in_real_air(), 1, 5.0), [50.0, 30.0, 30.0]);
+    assert_alerted_within(&watch(&marv_in_real_air(), 1, 5.0), [40.0, 30.0, 30.0]);
 }
 
 /// The same track dated at the profile's time, so fitted over the climatology
 /// along the track by default (`--atmosphere auto`, docs/live.md): the 400-s
-/// maneuver sooner than over the exponential air.
+/// maneuver as soon as over the exponential air (sooner before the drag-step test
+/// counted L/D and drag together).
 #[test]
 fn the_marv_scenario_over_the_climatology_is_alerted_as_docs_live_states() {
     let m = watch_track(Analysis::default(), dated(&marv_in_real_air(), 1), 5.0);
@@ -267,7 +268,8 @@ fn the_marv_scenario_over_the_climatology_is_alerted_as_docs_live_states() {
 }
 
 /// The 400-s alert's data time over the climatology that docs/live.md states
-/// (39 s, against 44 s over the exponential air).
+/// (39 s, as over the exponential air since the drag-step test counts L/D and
+/// drag together; 44 s over the exponential before).
 const CLIMATOLOGY_400_S: f64 = 40.0;
 
 /// Exactly three maneuvers declared, none withdrawn, each within 10 s of its

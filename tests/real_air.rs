@@ -237,7 +237,7 @@ fn an_estimated_sigma_does_not_shrink_what_the_prior_holds() {
 /// coefficient up at constant L/D (a stage, a heat shield or a ballast shed),
 /// flown by independent code (`common::cartesian`) through two NRLMSIS profiles.
 /// Its L/D does not change, so the L/D test cannot find it; its drag changes within
-/// a second by more than the air can (`fit::significance::wald_sharp_drag_test`):
+/// a second by more than the air can (`fit::significance::wald_beyond_air_test`):
 /// one maneuver within 1 s and 4 sigma, found by the drag's test (its L/D's does
 /// not pass), and nothing else. (Without that test both tracks broke the fit:
 /// switches at 238 to 342 s, not converged. A jettison of less than the air's 0.25

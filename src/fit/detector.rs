@@ -38,7 +38,7 @@ use super::result::{Convergence, Covariance, Detection, FitResult, Goodness, Res
 use super::roll_merge;
 use super::scan::{scan, segment_curve, Candidate, ScanResult};
 use super::significance::{
-    nested_f_test, wald_lift_to_drag_test, wald_sharp_drag_test, wald_switch_test,
+    nested_f_test, wald_beyond_air_test, wald_lift_to_drag_test, wald_switch_test,
 };
 use super::window::{apply_fixed, free_columns, RunOptions, Solver, WindowFit};
 use crate::error::{Error, InputError};
@@ -1156,15 +1156,16 @@ impl<'a> Detector<'a> {
             } else {
                 (f64::NAN, 0.0)
             };
-            // Or its drag must change by more than the air can at a step.
+            // Or its L/D and drag together must change by more than the air can
+            // at a step.
             let (f_cd, p_cd) = if ld_test {
-                wald_sharp_drag_test(&refit, k, s.candidates)
+                wald_beyond_air_test(&refit, k, s.candidates)
             } else {
                 (f64::NAN, 1.0)
             };
             let rp = &refit.params;
             log::info!(
-                "    F {f:.1} (p {p_family:.2e}), L/D F {f_ld:.1} (p {p_ld:.2e}), sharp drag F {f_cd:.1} (p {p_cd:.2e}), ln CD step {:.3} (scan {:.3})",
+                "    F {f:.1} (p {p_family:.2e}), L/D F {f_ld:.1} (p {p_ld:.2e}), beyond air F {f_cd:.1} (p {p_cd:.2e}), ln CD step {:.3} (scan {:.3})",
                 rp.get(rp.col_ln_cd(k + 1)) - rp.get(rp.col_ln_cd(k)),
                 s.delta_aero[1]
             );
@@ -1341,9 +1342,9 @@ impl<'a> Detector<'a> {
                 };
                 let (f, p) = if self.solver.model.lift_to_drag_test {
                     // With the air free, a switch stays if its L/D change does, or
-                    // its drag changes by more than the air can at a step.
+                    // its L/D and drag change by more than the air can at a step.
                     let (f, p) = wald_lift_to_drag_test(&fit, k, det.candidates);
-                    let (f_cd, p_cd) = wald_sharp_drag_test(&fit, k, det.candidates);
+                    let (f_cd, p_cd) = wald_beyond_air_test(&fit, k, det.candidates);
                     if p >= false_alarm && p_cd >= false_alarm {
                         let mut trial = fit.params.clone();
                         trial.merge(k, t_end);

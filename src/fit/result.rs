@@ -50,10 +50,11 @@ pub struct Detection {
     #[serde(default = "nan", deserialize_with = "crate::messages::number_or_null")]
     #[schemars(with = "Option<f64>")]
     pub lift_to_drag_p_false_alarm: f64,
-    /// F ratio of the drag's change across the switch beyond what the air can do at
-    /// a step (`fit::significance::wald_sharp_drag_test`, F(1, d)): the other test
-    /// that tells a maneuver from the air (NaN when the density correction is not
-    /// fitted).
+    /// F ratio of the change of L/D and drag together across the switch beyond
+    /// what the air can do at a step (`fit::significance::wald_beyond_air_test`,
+    /// F(m, d), m = 2, or 3 with the bank fitted; 1 with L/D held): the other
+    /// test that tells a maneuver from the air (NaN when the density correction is
+    /// not fitted). The name is the drag step's, the test's first form.
     #[serde(default = "nan", deserialize_with = "crate::messages::number_or_null")]
     #[schemars(with = "Option<f64>")]
     pub drag_step_f_ratio: f64,

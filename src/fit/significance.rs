@@ -11,8 +11,9 @@
 //! density profile sharper than the prior's correlation length; an aerodynamic
 //! maneuver (a change of the angle of attack, a flap) changes L/D. So a switch is a
 //! maneuver when its L/D change is significant: a 1-dof test, F(1, d); or when its
-//! drag changes by more than any feature of real air can at a step
-//! ([`wald_sharp_drag_test`]: a stage or a heat shield shed, a drag brake).
+//! L/D and drag together change by more than any feature of real air can at a
+//! step ([`wald_beyond_air_test`]: a stage or a heat shield shed, a drag brake, or
+//! both changed at once).
 
 use nalgebra::{DMatrix, DVector};
 use statrs::distribution::{ContinuousCDF, FisherSnedecor};
@@ -156,15 +157,25 @@ pub(crate) fn wald_lift_to_drag_test(fit: &WindowFit, k: usize, candidates: usiz
 /// a kilometre.
 pub const SHARP_AIR_LN: f64 = 0.25;
 
-/// Wald's test of the drag's change across switch k of a fit beyond what the air
-/// can do at a step ([`SHARP_AIR_LN`]): with δ = ln CD_(k+1) − ln CD_k and its
-/// variance from the fit, F = max(|δ| − A, 0)² / Var(δ) against F(1, d) (the
-/// two-sided tail of a shifted null |δ| ≤ A: conservative). A deployed drag
-/// brake, or a change of attitude that moves L/D too little to test, is a
-/// maneuver by this test. Returns F and the Bonferroni bound over `candidates`
-/// ((0, 1) when ln CD is held on both sides; (NaN, 1) for a fit that did not
-/// converge).
-pub(crate) fn wald_sharp_drag_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) {
+/// Wald's test of switch k of a fit against everything the air can do at a step:
+/// L/D (and, with the bank fitted, the lateral L/D) unchanged and the drag's
+/// change within [`SHARP_AIR_LN`]. With θ = (δL/D[, δlateral], δ ln CD) across
+/// the switch, C its covariance from the fit and the null set
+/// N = {(0[, 0], c) : |c| ≤ A},
+///
+/// W = min over N of (θ − θ₀)ᵀ C⁻¹ (θ − θ₀),  F = W / m against F(m, d),
+///
+/// m the free components. The minimum is at c = clamp((C⁻¹θ)_D / (C⁻¹)_DD, −A, A)
+/// (W is convex in c). For any θ₀ in N, W is at most the Wald statistic at θ₀,
+/// which is χ²(m) when θ₀ is the truth: the tail is conservative. With c free
+/// W is the L/D test's statistic ([`wald_lift_to_drag_test`]), and with L/D held
+/// W = max(|δ| − A, 0)² / Var(δ): so W is at least either, and a step that
+/// changes both (the fixture's 400-s step: L/D +124 %, CD ×0.19) passes before
+/// either alone does. A deployed drag brake, a stage shed, or a change of
+/// attitude that moves L/D too little to test on its own, is a maneuver by this
+/// test. Returns F and the Bonferroni bound over `candidates` ((0, 1) when ln CD
+/// is held on both sides; (NaN, 1) for a fit that did not converge).
+pub(crate) fn wald_beyond_air_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) {
     // Wald's test linearizes at a solution: a fit stopped by its iteration limit
     // may be far from one (a x0.8 jettison's candidate 48 s early was accepted so,
     // with the wrong sign of the step).
@@ -172,23 +183,84 @@ pub(crate) fn wald_sharp_drag_test(fit: &WindowFit, k: usize, candidates: usize)
         return (f64::NAN, 1.0);
     }
     let p = &fit.params;
-    let Some(row) = difference(fit, p.col_ln_cd(k), p.col_ln_cd(k + 1)) else {
+    let Some(drag) = difference(fit, p.col_ln_cd(k), p.col_ln_cd(k + 1)) else {
         return (0.0, 1.0);
     };
-    let delta = row.1;
-    let Some(var) = covariance_of(fit, &[row]).map(|c| c[(0, 0)]) else {
+    let mut pairs = vec![(p.col_ld(k), p.col_ld(k + 1))];
+    if let (Some(a), Some(b)) = (p.col_lateral(k), p.col_lateral(k + 1)) {
+        pairs.push((a, b));
+    }
+    let mut rows: Vec<(Vec<f64>, f64)> = pairs
+        .into_iter()
+        .filter_map(|(a, b)| difference(fit, a, b))
+        .collect();
+    rows.push(drag);
+    let m = rows.len();
+    let Some(cinv) = covariance_of(fit, &rows).and_then(|c| c.try_inverse()) else {
         return (f64::INFINITY, 0.0);
     };
-    if !(var > 0.0) {
+    let theta = DVector::from_fn(m, |i, _| rows[i].1);
+    let Some(w) = beyond_air_statistic(&theta, &cinv, SHARP_AIR_LN) else {
         return (f64::INFINITY, 0.0);
+    };
+    let f = w / m as f64;
+    (f, bonferroni(m as f64, f, fit.dof(), candidates))
+}
+
+/// [`wald_beyond_air_test`]'s W: the least of (θ − θ₀)ᵀ P (θ − θ₀) over θ₀ with
+/// its components zero but the last, which is within ±`a`; `p` the inverse
+/// covariance. None when P's last diagonal is not positive.
+fn beyond_air_statistic(theta: &DVector<f64>, p: &DMatrix<f64>, a: f64) -> Option<f64> {
+    let d = theta.len() - 1;
+    if !(p[(d, d)] > 0.0) {
+        return None;
     }
-    let f = (delta.abs() - SHARP_AIR_LN).max(0.0).powi(2) / var;
-    (f, bonferroni(1.0, f, fit.dof(), candidates))
+    let c = ((p * theta)[d] / p[(d, d)]).clamp(-a, a);
+    let mut off = theta.clone();
+    off[d] -= c;
+    Some((off.transpose() * p * &off)[0])
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The distance to the air's set: with the drag alone, the shifted null's
+    /// max(|δ| − A, 0)² / Var; with the drag's bound removed, the L/D part's
+    /// marginal statistic δ_LDᵀ C_LD⁻¹ δ_LD; and at least either, and more when
+    /// both components stand out.
+    #[test]
+    fn beyond_air_is_the_distance_to_what_the_air_can_do() {
+        let var = 0.04;
+        let one = |delta: f64| {
+            let p = DMatrix::from_element(1, 1, 1.0 / var);
+            beyond_air_statistic(&DVector::from_element(1, delta), &p, 0.25).unwrap()
+        };
+        assert!((one(-0.65) - 0.16 / var).abs() < 1e-12);
+        assert!(one(0.2).abs() < 1e-15);
+        // L/D and ln CD with correlation 0.5.
+        let c = DMatrix::from_row_slice(2, 2, &[0.09, 0.5 * 0.3 * 0.2, 0.5 * 0.3 * 0.2, 0.04]);
+        let p = c.clone().try_inverse().unwrap();
+        let theta = DVector::from_row_slice(&[0.7, -1.0]);
+        let ld_alone = 0.7f64.powi(2) / 0.09;
+        let free_drag = beyond_air_statistic(&theta, &p, f64::INFINITY).unwrap();
+        assert!(
+            (free_drag - ld_alone).abs() < 1e-9,
+            "{free_drag} vs {ld_alone}"
+        );
+        let w = beyond_air_statistic(&theta, &p, 0.25).unwrap();
+        let drag_alone = (1.0f64 - 0.25).powi(2) / 0.04;
+        assert!(
+            w > ld_alone.max(drag_alone),
+            "{w}: {ld_alone}, {drag_alone}"
+        );
+        // The minimum over the bounded null: no c in [-A, A] comes closer.
+        for i in 0..=50 {
+            let cc = -0.25 + 0.01 * i as f64;
+            let off = DVector::from_row_slice(&[0.7, -1.0 - cc]);
+            assert!((off.transpose() * &p * &off)[0] >= w - 1e-12);
+        }
+    }
 
     /// The closed-form F(2, d) tail at d → ∞ is the χ²(2) tail e^(−f).
     #[test]
