@@ -331,6 +331,29 @@ fn family() -> Vec<(&'static str, &'static str, Option<&'static str>)> {
         .collect()
 }
 
+/// A fit with the drift whose start from the staircase does not converge is made
+/// again from the first window (`fit::run::afresh_if_stalled`): the CL slope of
+/// -10 % through NRLMSIS air, seed 2, whose fit without the correction makes 4
+/// steps and whose drift started from them kept 2 and did not converge, is clean,
+/// converged, with the drift, and the reason says how it was made.
+#[test]
+fn a_drift_stalled_on_the_staircase_is_made_again_from_the_first_window() {
+    let truth = flight("none", "hslope", Some(MSIS), &[]);
+    let r = &fits(&truth, "default", 2..=2)[0];
+    let why = choice(r);
+    assert!(r.converged(), "{why}");
+    assert_eq!(switches(r), Vec::<f64>::new(), "{why}");
+    assert!(
+        why.starts_with("true") && why.contains("from the first window"),
+        "{why}"
+    );
+    let without = r.mach_choice.as_ref().unwrap().without.maneuvers;
+    assert!(
+        without >= 2,
+        "{without} steps without the correction: {why}"
+    );
+}
+
 /// The family with the three modes, printed (docs/measurements.md's table; 9
 /// minutes, hence ignored), and checked where the table is the same in every
 /// case: `off` makes at least 2 false maneuvers in every fit, `on` none, and the

@@ -514,8 +514,8 @@ fn second_drift(
 /// when it did not converge, the same model's detection from the first window
 /// (`Detector::run`, what `--mach-correction on` does) if that one wins
 /// (`ChoiceFit::second_wins`: converged first, then the BIC), with the work of
-/// both, and whether it won, within what the work limit left since `used.0` after `used.1`
-/// integrations of the fit without it. A start from the staircase can hold the
+/// both, and whether it won, within what the user's work limit `used.2` left
+/// since `used.0` after `used.1` integrations of the fit without it. A start from the staircase can hold the
 /// solver among the steps the drift should take up (a CL slope of -10 % through
 /// NRLMSIS air, seed 2: 2 of the 4 steps kept, not converged; from the first
 /// window: none, converged).
@@ -523,13 +523,14 @@ fn afresh_if_stalled(
     track: &Track,
     on_opts: &FitOptions,
     on: FitResult,
-    used: (Instant, usize),
+    used: (Instant, usize, WorkLimit),
     observer: Option<Arc<dyn FitObserver>>,
 ) -> (FitResult, bool) {
     if on.converged() {
         return (on, false);
     }
-    let Some(share) = remaining(on_opts.work_limit, used.1 + on.work.integrations, used.0) else {
+    let (started, off_work, limit) = used;
+    let Some(share) = remaining(limit, off_work + on.work.integrations, started) else {
         return (on, false);
     };
     let o = FitOptions {
@@ -537,7 +538,9 @@ fn afresh_if_stalled(
         ..on_opts.clone()
     };
     match Detector::new(track, &o, observer).and_then(Detector::run) {
-        Ok(fresh) => {
+        Ok(mut fresh) => {
+            let both = "the fits without and with the Mach correction together";
+            name_the_users_limit(&mut fresh, share, limit, both);
             let take = ChoiceFit::second_wins(
                 (&choice_fit(&on), false),
                 (&choice_fit(&fresh), fresh.converged()),
@@ -672,7 +675,7 @@ fn choosing_mach(
     let (on, afresh) = if off.goodness.sigma_source == SigmaSource::Estimated {
         (on, false)
     } else {
-        let used = (started, off.work.integrations);
+        let used = (started, off.work.integrations, opts.work_limit);
         afresh_if_stalled(track, &on_opts, on, used, fresh_observer)
     };
     let (on, top_mach, other) = match tops.get(1) {
