@@ -583,11 +583,11 @@ fn a_lift_step_and_a_reversal_through_nrlmsis_air_are_found() {
 /// reversal at 900 s at 5, 10 and 15°/s, 40 seeds each, the default fit with
 /// `--roll-rate step`. The default's Mach choice keeps the drift in most of these
 /// fits (issue 24), and the drift takes up part of the roll's vertical-lift pulse:
-/// the switch lands after the roll's midpoint by a median of 0.10, 0.105 and 0.30 s
+/// the switch lands after the roll's midpoint by a median of 0.08, 0.07 and 0.22 s
 /// (0.70, 0.41, 0.30 s without the Mach correction, measured when it was off by
-/// default), the 95 % interval holding the midpoint in 29/30, 36/40 and 12/34 of
+/// default), the 95 % interval holding the midpoint in 29/30, 39/40 and 21/35 of
 /// the fits with one maneuver, and a slow roll adds a false lift or drag change in
-/// 10 (5°/s), 0 and 6 (15°/s) of 40. docs/model.md ("Finite rolls") and the
+/// 10 (5°/s), 0 and 5 (15°/s) of 40 (2026-12-25, e6251d1). docs/model.md ("Finite rolls") and the
 /// report's note state these numbers; this test fails when they change.
 #[test]
 #[ignore]
@@ -596,9 +596,9 @@ fn a_finite_roll_biases_the_step_model_as_documented() {
     // seeds with more than one maneuver)
     let mut measured = Vec::new();
     for (rate, median_s, covered_range, extra_max) in [
-        (5.0, 0.10, (25, 30), 14),
-        (10.0, 0.105, (32, 40), 3),
-        (15.0, 0.30, (0, 16), 9),
+        (5.0, 0.08, (25, 30), 14),
+        (10.0, 0.07, (35, 40), 3),
+        (15.0, 0.22, (16, 26), 9),
     ] {
         let t = truth(30.0, &[(900.0, -30.0)], Some(rate));
         let steps = FitOptions {

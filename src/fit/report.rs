@@ -633,7 +633,7 @@ fn roll_note(
     }
     banked.then(|| {
         let limit = if mach_on {
-            "the Mach correction kept by this fit takes up part of the pulse of vertical lift a roll that takes time flies and no step can (a 60 deg reversal at 10 deg/s is then found +0.1 s from its midpoint, its interval holding it in 36 of 40), so part of the fitted Mach drift may be the roll's"
+            "the Mach correction kept by this fit takes up part of the pulse of vertical lift a roll that takes time flies and no step can (a 60 deg reversal at 10 deg/s is then found +0.07 s from its midpoint, its interval holding it in 39 of 40), so part of the fitted Mach drift may be the roll's"
         } else {
             "a roll that takes time is found 6 to 8 % of its duration after its midpoint, outside the switch time's sigma and 95 % interval (a 60 deg reversal at 10 deg/s: +0.41 s, its interval holding the midpoint in 3 of 40)"
         };
