@@ -815,7 +815,7 @@ fn lift_to_drag_test(res: &FitResult, opts: &FitOptions) -> bool {
 }
 
 /// The detection test with the density correction free, in words.
-const DETECTION_TEST_LIFT_TO_DRAG: &str = "generalized likelihood-ratio scan over every observation time for a step in L/D (the density correction free: a small step of the ballistic coefficient alone is what the air does), linearized on the variational equations; F(1, d) tail with a Bonferroni bound over the candidates; confirmed by a joint refit of every driver, the density correction included, and Wald's F(1, d) test of the L/D change, or of the ln CD change beyond the 0.25 the air can make at a step; d = weighted rows (observations and the prior's pseudo-observations) minus free drivers";
+const DETECTION_TEST_LIFT_TO_DRAG: &str = "generalized likelihood-ratio scan over every observation time for a step in L/D (the density correction free: a small step of the ballistic coefficient alone is what the air does), linearized on the variational equations; F(1, d) tail with a Bonferroni bound over the candidates; confirmed by a joint refit of every driver, the density correction included, and Wald's F(1, d) test of the L/D change, or Wald's test of the L/D and ln CD changes together against what the air can make at a step (L/D unchanged, ln CD within 0.25; F(2, d), F(3, d) with the bank fitted); d = weighted rows (observations and the prior's pseudo-observations) minus free drivers";
 
 /// What the detection test is, in words.
 const DETECTION_TEST: &str = "generalized likelihood-ratio scan over every observation time for a step in (CL, CD), linearized on the variational equations; F(2, d) tail with a Bonferroni bound over the candidates; confirmed by a joint refit of every driver";

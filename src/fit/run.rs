@@ -688,7 +688,7 @@ fn choosing_mach(
     };
     let mut choice = MachChoice::decide(without, off_converged, choice_fit(&on), on.converged())
         .drifting_below(top_mach, other);
-    if afresh {
+    if afresh && top_mach == tops[0] {
         choice.reason += "; the fit with it from the first window (started from the fit \
                           without it, it did not converge)";
     }
