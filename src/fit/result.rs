@@ -52,7 +52,7 @@ pub struct Detection {
     pub lift_to_drag_p_false_alarm: f64,
     /// F ratio of the change of L/D and drag together across the switch beyond
     /// what the air can do at a step (`fit::significance::wald_beyond_air_test`,
-    /// F(m, d), m = 2, or 3 with the bank fitted): the other
+    /// W/m, m = 2, or 3 with the bank fitted): the other
     /// test that tells a maneuver from the air (NaN when the density correction is
     /// not fitted). The name is the drag step's, the test's first form.
     #[serde(default = "nan", deserialize_with = "crate::messages::number_or_null")]

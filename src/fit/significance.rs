@@ -203,8 +203,35 @@ pub(crate) fn wald_beyond_air_test(fit: &WindowFit, k: usize, candidates: usize)
     let Some(w) = beyond_air_statistic(&theta, &cinv, SHARP_AIR_LN) else {
         return (f64::INFINITY, 0.0);
     };
-    let f = w / m as f64;
-    (f, bonferroni(m as f64, f, fit.dof(), candidates))
+    let a = SHARP_AIR_LN * cinv[(m - 1, m - 1)].sqrt();
+    let tail = beyond_air_tail(w, m, a, fit.dof());
+    (w / m as f64, (tail * candidates as f64).min(1.0))
+}
+
+/// The upper tail of [`wald_beyond_air_test`]'s W at the least favourable point
+/// of the air's set, bounded: with V the statistic of the m − 1 lift rows
+/// (χ²(m−1) under the null) and ĉ the drag's estimate given them (independent of
+/// V, sd σ = 1/√(C⁻¹)_DD), W = V + T, T = dist(ĉ, [−A, A])² / σ². T's tail is
+/// largest with the truth at an end of the bound, where
+/// P(T > y) = Φ̄(√y) + Φ̄(2a + √y) ≤ (1 + ρ) Φ̄(√y), a = A/σ, ρ = e^(−2a²) (Mills:
+/// Φ̄(s + t) ≤ Φ̄(s) e^(−st − t²/2)), so
+///
+/// P(W > w) ≤ (1 + ρ)/2 · P(χ²(m) > w) + (1 − ρ)/2 · P(χ²(m−1) > w),
+///
+/// between the mixture ½χ²(m−1) + ½χ²(m) of a bound far off (a large) and χ²(m)
+/// of a bound lost in the noise (a → 0). The χ² tails are F(k, d)'s with the
+/// scale estimated (W is χ²-distributed over s²/σ²); a comes from the estimated
+/// scale too, within a few per cent of the true one at the thousands of degrees
+/// of freedom of a track. Tested by simulation below.
+fn beyond_air_tail(w: f64, m: usize, a: f64, d: f64) -> f64 {
+    let rho = (-2.0 * a * a).exp();
+    let whole = f_tail(m as f64, w / m as f64, d);
+    let rest = if m > 1 {
+        f_tail((m - 1) as f64, w / (m - 1) as f64, d)
+    } else {
+        0.0
+    };
+    0.5 * (1.0 + rho) * whole + 0.5 * (1.0 - rho) * rest
 }
 
 /// [`wald_beyond_air_test`]'s W: the least of (θ − θ₀)ᵀ P (θ − θ₀) over θ₀ with
@@ -259,6 +286,47 @@ mod tests {
             let cc = -0.25 + 0.01 * i as f64;
             let off = DVector::from_row_slice(&[0.7, -1.0 - cc]);
             assert!((off.transpose() * &p * &off)[0] >= w - 1e-12);
+        }
+    }
+
+    /// The tail of W holds at the least favourable truth, an end of the air's
+    /// bound, by simulation (seeded, 200 000 draws each): L/D and ln CD
+    /// correlated 0.5, the truth at (0, 0.25), the drag's sd 0.2 (the bound 1.4
+    /// of its conditional sds, ρ 0.016) and 0.6 (0.48, ρ 0.63): the bound is at or
+    /// above the frequency of W > w at every w, within 30 % of it at sd 0.2, and
+    /// below χ²(2)'s tail; with the truth inside the bound W exceeds less often.
+    #[test]
+    fn beyond_air_tail_bounds_w_at_the_least_favourable_truth() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        for (sd, tight) in [(0.2_f64, 1.3), (0.6, 2.0)] {
+            let (sl, r) = (0.3_f64, 0.5);
+            let c = DMatrix::from_row_slice(2, 2, &[sl * sl, r * sl * sd, r * sl * sd, sd * sd]);
+            let chol = c.clone().cholesky().unwrap();
+            let p = c.try_inverse().unwrap();
+            let a = 0.25 * p[(1, 1)].sqrt();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+            let draws = 200_000;
+            let (mut w_end, mut w_mid) = (Vec::new(), Vec::new());
+            for _ in 0..draws {
+                let z = DVector::from_fn(2, |_, _| StandardNormal.sample(&mut rng));
+                let e = chol.l() * z;
+                let at_end = DVector::from_row_slice(&[e[0], 0.25 + e[1]]);
+                let inside = DVector::from_row_slice(&[e[0], 0.1 + e[1]]);
+                w_end.push(beyond_air_statistic(&at_end, &p, 0.25).unwrap());
+                w_mid.push(beyond_air_statistic(&inside, &p, 0.25).unwrap());
+            }
+            for w in [1.0, 3.0, 6.0, 9.0, 12.0] {
+                let freq = |v: &[f64]| v.iter().filter(|&&x| x > w).count() as f64 / draws as f64;
+                let (end, mid) = (freq(&w_end), freq(&w_mid));
+                let bound = beyond_air_tail(w, 2, a, 1e9);
+                let se = (end / draws as f64).sqrt();
+                let what = format!("sd {sd}, w {w}: frequency {end}, bound {bound}");
+                assert!(end <= bound + 3.0 * se, "{what}");
+                assert!(bound <= tight * end + 3.0 * se, "{what}");
+                assert!(bound < f_tail(2.0, w / 2.0, 1e9), "{what}");
+                assert!(mid <= end + 3.0 * se, "{what}: inside {mid}");
+            }
         }
     }
 
