@@ -510,8 +510,8 @@ fn second_drift(
     }
 }
 
-/// `on`, the fit with the Mach correction started from the fit without it, or,
-/// when it did not converge, the same model's detection from the first window
+/// `on`, the fit with the Mach correction started from a fit without it that
+/// converged, or, when it did not converge, the same model's detection from the first window
 /// (`Detector::run`, what `--mach-correction on` does) if that one wins
 /// (`ChoiceFit::second_wins`: converged first, then the BIC), with the work of
 /// both, and whether it won, within what the user's work limit `used.2` left
@@ -672,7 +672,12 @@ fn choosing_mach(
             return Ok(off);
         }
     };
-    let (on, afresh) = if off.goodness.sigma_source == SigmaSource::Estimated {
+    // Only from a staircase that converged: where the fit without it did not
+    // either (a track the model misfits), a detection afresh would only spend
+    // what is left of the work limit (the Shuttle-like fixture with its rolls at
+    // a known 10 deg/s: 29 s and 4996 integrations instead of 1.4 s and 2022,
+    // the same maneuvers).
+    let (on, afresh) = if off.goodness.sigma_source == SigmaSource::Estimated || !off_converged {
         (on, false)
     } else {
         let used = (started, off.work.integrations, opts.work_limit);
