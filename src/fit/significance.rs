@@ -136,16 +136,21 @@ pub(crate) fn wald_switch_test(fit: &WindowFit, k: usize, candidates: usize) -> 
 /// what tells a maneuver from the air (see the module's doc; a density error
 /// scales the lift vector's length with the drag, never its direction or L/D).
 pub(crate) fn wald_lift_to_drag_test(fit: &WindowFit, k: usize, candidates: usize) -> (f64, f64) {
+    wald(fit, &lift_rows(fit, k), candidates)
+}
+
+/// The rows of the lift's change across switch k, the free ones of L/D and, with
+/// the bank fitted, the lateral L/D: the lift tests' rows.
+fn lift_rows(fit: &WindowFit, k: usize) -> Vec<(Vec<f64>, f64)> {
     let p = &fit.params;
     let mut pairs = vec![(p.col_ld(k), p.col_ld(k + 1))];
     if let (Some(a), Some(b)) = (p.col_lateral(k), p.col_lateral(k + 1)) {
         pairs.push((a, b));
     }
-    let rows: Vec<(Vec<f64>, f64)> = pairs
+    pairs
         .into_iter()
         .filter_map(|(a, b)| difference(fit, a, b))
-        .collect();
-    wald(fit, &rows, candidates)
+        .collect()
 }
 
 /// The largest change of ln rho that real air makes within the altitudes a step's
@@ -163,11 +168,11 @@ pub const SHARP_AIR_LN: f64 = 0.25;
 /// the switch, C its covariance from the fit and the null set
 /// N = {(0[, 0], c) : |c| ≤ A},
 ///
-/// W = min over N of (θ − θ₀)ᵀ C⁻¹ (θ − θ₀),  F = W / m against F(m, d),
+/// W = min over N of (θ − θ₀)ᵀ C⁻¹ (θ − θ₀),  F = W / m,
 ///
-/// m the free components. The minimum is at c = clamp((C⁻¹θ)_D / (C⁻¹)_DD, −A, A)
-/// (W is convex in c). For any θ₀ in N, W is at most the Wald statistic at θ₀,
-/// which is χ²(m) when θ₀ is the truth: the tail is conservative. With c free
+/// m the free components, against W's tail at N's least favourable point
+/// ([`beyond_air_tail`], between ½χ²(m−1) + ½χ²(m) and χ²(m)). The minimum is at
+/// c = clamp((C⁻¹θ)_D / (C⁻¹)_DD, −A, A) (W is convex in c). With c free
 /// W is the L/D test's statistic ([`wald_lift_to_drag_test`]), and with L/D held
 /// W = max(|δ| − A, 0)² / Var(δ): so W is at least either, and a step that
 /// changes both (the fixture's 400-s step: L/D +124 %, CD ×0.19) passes before
@@ -186,14 +191,7 @@ pub(crate) fn wald_beyond_air_test(fit: &WindowFit, k: usize, candidates: usize)
     let Some(drag) = difference(fit, p.col_ln_cd(k), p.col_ln_cd(k + 1)) else {
         return (0.0, 1.0);
     };
-    let mut pairs = vec![(p.col_ld(k), p.col_ld(k + 1))];
-    if let (Some(a), Some(b)) = (p.col_lateral(k), p.col_lateral(k + 1)) {
-        pairs.push((a, b));
-    }
-    let mut rows: Vec<(Vec<f64>, f64)> = pairs
-        .into_iter()
-        .filter_map(|(a, b)| difference(fit, a, b))
-        .collect();
+    let mut rows = lift_rows(fit, k);
     rows.push(drag);
     let m = rows.len();
     let Some(cinv) = covariance_of(fit, &rows).and_then(|c| c.try_inverse()) else {
