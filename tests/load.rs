@@ -405,7 +405,7 @@ fn the_fixture_fit_does_the_work_the_docs_state() {
             r.work.integrations,
             r.work.rhs_evaluations
         ),
-        (127, 358, 317_306)
+        (115, 333, 268_282)
     );
 }
 

@@ -24,6 +24,7 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, DVector};
 
 use super::density_prior::{default_sigma_ln, DensityPrior};
+use super::drift_screen::{Linearized, Prediction, Schedule, SegmentDriver};
 use super::editing::{self, EditedPoint};
 use super::evaluate::{
     measurement_rows, position_sigma, residual_km, weighted_rows, FitModel, Sigma,
@@ -365,6 +366,57 @@ impl<'a> Detector<'a> {
         }
     }
 
+    /// The drift screen at `start` (`fit::drift_screen`): the least BIC the fit
+    /// of this detector's model (the Mach correction on) could reach from the
+    /// fit `start` without it, over `rows` weighted observation rows, predicted
+    /// from one integration with sensitivities there, with the correction's
+    /// coefficients at zero, `start`'s edits and the columns a whole-track run
+    /// frees. None when the screen cannot say (rolls flown, a failed run, too
+    /// many switches to enumerate); its work is this detector's.
+    pub(crate) fn drift_screen(&mut self, start: &FitResult, rows: usize) -> Option<Prediction> {
+        if self.mach_grid.is_empty()
+            || start.params.roll_s_per_rad.is_some()
+            || start.params.switches_s().len() != start.detections.len()
+        {
+            return None;
+        }
+        let mut p = start.params.clone();
+        p.mach = self.mach_grid;
+        for e in &start.residuals.edited {
+            self.edited[e.index] = true;
+        }
+        self.sigma = editing::effective_sigma(&self.base_sigma, &self.edited);
+        let fit = self.solver.linearize(self.obs(), &self.sigma, &p).ok()?;
+        let at = |c: usize| fit.free.iter().position(|&f| f == c);
+        let driver = |c: usize| {
+            at(c).map(|k| SegmentDriver {
+                column: k,
+                value: p.get(c),
+                scale: fit.scales[k],
+            })
+        };
+        let schedule = Schedule {
+            segments: (0..p.n_segments())
+                .map(|j| {
+                    let mut kinds = vec![driver(p.col_ld(j)), driver(p.col_ln_cd(j))];
+                    if let Some(c) = p.col_lateral(j) {
+                        kinds.push(driver(c));
+                    }
+                    kinds
+                })
+                .collect(),
+            switches: (0..p.switches_s().len())
+                .map(|k| at(p.col_switch(k)))
+                .collect(),
+        };
+        Linearized::of(&fit.r, &fit.jac, fit.prior_rows).least_bic(&schedule, rows)
+    }
+
+    /// The work of this detector so far (`Detector::drift_screen`'s).
+    pub(crate) fn work(&self) -> Work {
+        self.work_done()
+    }
+
     /// [`Detector::run_from`]'s work.
     fn refit_from(
         &mut self,
@@ -390,8 +442,13 @@ impl<'a> Detector<'a> {
             self.decided_score[e.index] = e.score;
         }
         self.sigma = editing::effective_sigma(&self.base_sigma, &self.edited);
-        // At the maneuver cap too: what the model lacked may be the drift.
-        let fit = self.fit(n, &p, RunOptions::default())?;
+        // At the maneuver cap too: what the model lacked may be the drift. The
+        // start is the solution without it: a warm start.
+        let warm = RunOptions {
+            warm: true,
+            ..RunOptions::default()
+        };
+        let fit = self.fit(n, &p, warm)?;
         let fit = self.eliminate(n, fit)?;
         let fit = self.restart_if_stalled(fit)?;
         let fit = self.with_rolls(fit)?;

@@ -8,6 +8,7 @@ pub mod bank_choice;
 pub mod budget;
 pub mod density_prior;
 pub mod detector;
+pub(crate) mod drift_screen;
 pub mod editing;
 pub mod evaluate;
 pub mod guess;

@@ -442,6 +442,15 @@ fn choice_fit(r: &FitResult) -> ChoiceFit {
 /// makes its profile intervals beside the fit with it (`choosing_mach`).
 const CONCURRENT_MIN_WORK: usize = 5_000;
 
+/// How far (in BIC) the drift screen's least prediction for the fit with the
+/// Mach correction must lose to the fit without it for that fit to be skipped
+/// (`fit::drift_screen`). Measured on the drift family's 33 screened fits
+/// (`tests/mach_priors.rs`): the prediction 8.3 to 11.1 above the fit's BIC (its
+/// effective drivers about 1.1 more), never below; on the fixture 5407.2
+/// predicted, 5401.8 fitted, against 5279.6 without. So a fit skipped at this
+/// margin would have lost by 30 or more.
+const SCREEN_MARGIN: f64 = 40.0;
+
 /// Integrations kept from the fit with the Mach correction's share for the profile
 /// intervals made beside it (the fixture's take 8).
 const PROFILE_RESERVE: usize = 1_000;
@@ -558,6 +567,43 @@ fn finish_profiles(off: &mut FitResult, pending: Option<PendingProfiles<'_>>) {
     }
 }
 
+/// The drift screen before the fit with the Mach correction (`on_opts`) from
+/// `off`, the fit without it (`without` its view in the choice): Err(the
+/// choice) with the screen's work added to `off` where even the least BIC the
+/// fit with it could reach, linearized at `off` (`Detector::drift_screen`),
+/// loses by more than `SCREEN_MARGIN`; else the detector to run it with
+/// (Err(None) where none could be made). Only for one drift asked (`drifts`
+/// of them), the sigmas given and `off` converged.
+fn screen_drift<'a>(
+    track: &'a Track,
+    on_opts: &'a FitOptions,
+    off: &mut FitResult,
+    (without, drifts): (ChoiceFit, usize),
+    observer: Option<Arc<dyn FitObserver>>,
+) -> Result<Detector<'a>, Option<MachChoice>> {
+    if drifts != 1 || !off.converged() || off.goodness.sigma_source == SigmaSource::Estimated {
+        return Err(None);
+    }
+    let mut d = Detector::new(track, on_opts, observer).map_err(|_| None)?;
+    let prediction = d.drift_screen(off, observation_rows(off));
+    let Some(p) = prediction.filter(|p| p.bic > without.bic + SCREEN_MARGIN) else {
+        return Ok(d);
+    };
+    add_work(&mut off.work, d.work());
+    Err(Some(MachChoice::without_only(
+        without,
+        &format!(
+            "not fitted with it: its least BIC predicted at the fit without it (linearized, over the subsets of the switches it could take up) {:.1} ({} maneuvers, {:.1} effective drivers) against {:.1} without ({} maneuvers, {:.1} effective drivers)",
+            p.bic,
+            p.kept.count_ones(),
+            p.effective_parameters,
+            without.bic,
+            without.maneuvers,
+            without.effective_parameters
+        ),
+    )))
+}
+
 /// `--mach-correction auto`: the fit without the Mach correction and, when it
 /// finds maneuvers, the fit with it, with the same weights and one work limit;
 /// the one `MachChoice::decide` keeps, with the work of both.
@@ -618,11 +664,7 @@ fn choosing_mach(
         }
         other => other,
     };
-    let reserve = if pending.is_some() {
-        PROFILE_RESERVE
-    } else {
-        0
-    };
+    let reserve = pending.as_ref().map_or(0, |_| PROFILE_RESERVE);
     let Some(share) = remaining(opts.work_limit, off.work.integrations + reserve, started) else {
         finish_profiles(&mut off, pending);
         off.mach_choice = Some(MachChoice::without_only(
@@ -637,6 +679,18 @@ fn choosing_mach(
     let on_opts = with_mach(true, tops[0], share);
     let second_observer = observer.clone();
     let fresh_observer = observer.clone();
+    // The drift screen: the fit with it is not run where it cannot win.
+    let o = observer.clone();
+    let screen = screen_drift(track, &on_opts, &mut off, (without, tops.len()), o);
+    let screened = match screen {
+        Ok(d) => Some(d),
+        Err(Some(choice)) => {
+            finish_profiles(&mut off, pending);
+            off.mach_choice = Some(choice.drifting_below(tops[0], None));
+            return Ok(off);
+        }
+        Err(None) => None,
+    };
     let on = if off.goodness.sigma_source == SigmaSource::Estimated {
         finish_profiles(&mut off, pending);
         with_sigma(track, &on_opts, observer)
@@ -647,7 +701,7 @@ fn choosing_mach(
         };
         let (profiles, on) = rayon::join(
             || pending.map(|p| p.profiles(&off)),
-            || match Detector::new(track, &on_opts, observer) {
+            || match screened.map_or_else(|| Detector::new(track, &on_opts, observer), Ok) {
                 Err(e) => Err((e, None)),
                 Ok(d) => d.run_from(&off, keep).map_err(|(e, work)| (e, Some(work))),
             },

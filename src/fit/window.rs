@@ -47,6 +47,9 @@ pub(crate) struct RunOptions<'h> {
     /// (beside the relative tolerance): a window that more data will refit needs
     /// no more.
     pub decrease_tol: f64,
+    /// The start is a solution of a nearby problem: the damping starts at
+    /// [`super::lm::WARM_START_LAMBDA`].
+    pub warm: bool,
 }
 
 /// One least-squares run on a window.
@@ -219,8 +222,31 @@ impl Solver<'_> {
         sigma: &[Sigma],
         p: &ModelParams,
     ) -> Result<WindowFit, Error> {
+        self.evaluate_columns(obs, sigma, p, free_columns(p, self.opts))
+    }
+
+    /// [`Solver::evaluate`] with the columns a whole-track run would free from
+    /// `p` (`window_free_columns`): the linear model a run would start from (the
+    /// drift screen, `Detector::drift_screen`).
+    pub fn linearize(
+        &self,
+        obs: &[Observation],
+        sigma: &[Sigma],
+        p: &ModelParams,
+    ) -> Result<WindowFit, Error> {
+        let free = self.window_free_columns(obs, p, &RunOptions::default());
+        self.evaluate_columns(obs, sigma, p, free)
+    }
+
+    /// The model at `p` over `obs` with the Jacobian of the columns `free`.
+    fn evaluate_columns(
+        &self,
+        obs: &[Observation],
+        sigma: &[Sigma],
+        p: &ModelParams,
+        free: Vec<usize>,
+    ) -> Result<WindowFit, Error> {
         let t_end_s = obs.last().expect("a window has points").t_s;
-        let free = free_columns(p, self.opts);
         let scales: Vec<f64> = free.iter().map(|&c| scale(p, c)).collect();
         let run = self
             .model
@@ -355,6 +381,9 @@ impl Solver<'_> {
         let mut solver = LevenbergMarquardt::default();
         solver.misfit_cost = run.misfit_chi2_per_row.map(|c| 0.5 * c * rows);
         solver.decrease_tol = run.decrease_tol;
+        if run.warm {
+            solver.initial_lambda = super::lm::WARM_START_LAMBDA;
+        }
         let mut exec = Executor::new(problem, solver)
             .configure(|s| {
                 s.param(DVector::zeros(free.len()))
