@@ -331,13 +331,11 @@ fn family() -> Vec<(&'static str, &'static str, Option<&'static str>)> {
         .collect()
 }
 
-/// The drift that once stalled on the staircase is clean: the CL slope of -10 %
-/// through NRLMSIS air, seed 2, whose fit without the correction makes 4 steps.
-/// Its drift started from them kept 2 and did not converge, so it was made again
-/// from the first window (`fit::run::afresh_if_stalled`); since the start from
-/// the fit without it is a warm one (`RunOptions::warm`: the damping at 1e-6 of
-/// the diagonal, not 1e-3), that start converges by itself, clean, to the same
-/// BIC (4303.1). Either way: clean, converged, with the drift.
+/// A fit with the drift whose start from the staircase does not converge is made
+/// again from the first window (`fit::run::afresh_if_stalled`): the CL slope of
+/// -10 % through NRLMSIS air, seed 2, whose fit without the correction makes 4
+/// steps and whose drift started from them kept 2 and did not converge, is clean,
+/// converged, with the drift, and the reason says how it was made.
 #[test]
 fn a_drift_stalled_on_the_staircase_is_made_again_from_the_first_window() {
     let truth = flight("none", "hslope", Some(MSIS), &[]);
@@ -345,7 +343,10 @@ fn a_drift_stalled_on_the_staircase_is_made_again_from_the_first_window() {
     let why = choice(r);
     assert!(r.converged(), "{why}");
     assert_eq!(switches(r), Vec::<f64>::new(), "{why}");
-    assert!(why.starts_with("true"), "{why}");
+    assert!(
+        why.starts_with("true") && why.contains("from the first window"),
+        "{why}"
+    );
     let without = r.mach_choice.as_ref().unwrap().without.maneuvers;
     assert!(
         without >= 2,

@@ -442,13 +442,8 @@ impl<'a> Detector<'a> {
             self.decided_score[e.index] = e.score;
         }
         self.sigma = editing::effective_sigma(&self.base_sigma, &self.edited);
-        // At the maneuver cap too: what the model lacked may be the drift. The
-        // start is the solution without it: a warm start.
-        let warm = RunOptions {
-            warm: true,
-            ..RunOptions::default()
-        };
-        let fit = self.fit(n, &p, warm)?;
+        // At the maneuver cap too: what the model lacked may be the drift.
+        let fit = self.fit(n, &p, RunOptions::default())?;
         let fit = self.eliminate(n, fit)?;
         let fit = self.restart_if_stalled(fit)?;
         let fit = self.with_rolls(fit)?;

@@ -84,10 +84,6 @@ pub struct LevenbergMarquardt {
     /// solution within sqrt(2 · this) standard deviations of the minimum): for runs
     /// that need no more (0 for none).
     pub decrease_tol: f64,
-    /// The damping at the start, relative to JᵀJ's diagonal: 1e-3 (the default)
-    /// for a start that may be far from the solution, 1e-6 ([`WARM_START_LAMBDA`])
-    /// for a good one.
-    pub initial_lambda: f64,
     converged: bool,
     stuck: bool,
     /// Stop after [`MISFIT_ITERATIONS`] iterations while the cost is above this:
@@ -113,7 +109,6 @@ impl Default for LevenbergMarquardt {
             nu: 2.0,
             cost_tol: 1e-7,
             decrease_tol: 0.0,
-            initial_lambda: 1e-3,
             converged: false,
             stuck: false,
             misfit_cost: None,
@@ -127,19 +122,6 @@ impl Default for LevenbergMarquardt {
 }
 
 const MAX_TRIALS: usize = 25;
-
-/// The starting damping for a start that is already the solution of a nearby
-/// problem (the window before with fewer points, the same window before its
-/// edits, the fit without the Mach correction): τ = 1e-6, Madsen, Nielsen &
-/// Tingleff, *Methods for non-linear least squares problems* (2004), §3.2, "if
-/// we believe that x0 is a good approximation". With 1e-3 the damping falls by
-/// at most 3 per accepted step (Nielsen's update), and the weakly determined
-/// directions (the corrections' coefficients, which their priors hold) move
-/// only once it is far below their share of the diagonal: the fixture's fit
-/// with the Mach correction took 12 iterations of full steps to get there. Not
-/// for a start the scan or a merge made, which can be far (every start at 1e-6
-/// broke the Shuttle-like fixture's bank choice and two drift fits).
-pub const WARM_START_LAMBDA: f64 = 1e-6;
 
 /// Iterations a run whose cost stays above `misfit_cost` is given.
 pub const MISFIT_ITERATIONS: u64 = 8;
@@ -215,7 +197,7 @@ impl<O: LeastSquares> Solver<O, LmState> for LevenbergMarquardt {
         let NormalEquations { r, jtj, g } =
             problem.problem("normal_equations", |p| p.normal_equations(&x))?;
         self.evaluations = (0, 1);
-        self.lambda = self.initial_lambda;
+        self.lambda = 1e-3;
         self.at_bound = vec![false; x.len()];
         let cost = 0.5 * r.norm_squared();
         // A cost that is not finite at the start (residuals that overflow: absurd

@@ -47,9 +47,6 @@ pub(crate) struct RunOptions<'h> {
     /// (beside the relative tolerance): a window that more data will refit needs
     /// no more.
     pub decrease_tol: f64,
-    /// The start is a solution of a nearby problem: the damping starts at
-    /// [`super::lm::WARM_START_LAMBDA`].
-    pub warm: bool,
 }
 
 /// One least-squares run on a window.
@@ -381,9 +378,6 @@ impl Solver<'_> {
         let mut solver = LevenbergMarquardt::default();
         solver.misfit_cost = run.misfit_chi2_per_row.map(|c| 0.5 * c * rows);
         solver.decrease_tol = run.decrease_tol;
-        if run.warm {
-            solver.initial_lambda = super::lm::WARM_START_LAMBDA;
-        }
         let mut exec = Executor::new(problem, solver)
             .configure(|s| {
                 s.param(DVector::zeros(free.len()))
