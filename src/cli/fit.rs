@@ -236,7 +236,8 @@ pub struct FitOptionArgs {
     /// segment's coefficients at every Mach number (off: the thesis's model), or
     /// let the data choose (auto, the default: without it, and when that finds
     /// maneuvers with it too, started from that fit, keeping the one with the
-    /// lower BIC over the drivers the data determine).
+    /// lower BIC over the drivers the data determine; not run where a linear
+    /// prediction at the fit without it puts its BIC out of reach).
     #[arg(long, value_enum, default_value = "auto", help_heading = "Model")]
     mach_correction: OnOffAuto,
     /// Fit each segment's bank with its L/D (free: a vehicle that steers by rolling
