@@ -329,7 +329,7 @@ impl<'a> Detector<'a> {
     }
 
     /// The work of this detector so far: its counters and the model's.
-    fn work_done(&self) -> Work {
+    pub(crate) fn work_done(&self) -> Work {
         Work {
             integrations: self.solver.model.integrations.load(Ordering::Relaxed),
             rhs_evaluations: self.solver.model.rhs_evaluations.load(Ordering::Relaxed),
@@ -380,12 +380,7 @@ impl<'a> Detector<'a> {
         {
             return None;
         }
-        let mut p = start.params.clone();
-        p.mach = self.mach_grid;
-        for e in &start.residuals.edited {
-            self.edited[e.index] = true;
-        }
-        self.sigma = editing::effective_sigma(&self.base_sigma, &self.edited);
+        let p = self.start_from(start);
         let fit = self.solver.linearize(self.obs(), &self.sigma, &p).ok()?;
         let at = |c: usize| fit.free.iter().position(|&f| f == c);
         let driver = |c: usize| {
@@ -412,9 +407,19 @@ impl<'a> Detector<'a> {
         Linearized::of(&fit.r, &fit.jac, fit.prior_rows).least_bic(&schedule, rows)
     }
 
-    /// The work of this detector so far (`Detector::drift_screen`'s).
-    pub(crate) fn work(&self) -> Work {
-        self.work_done()
+    /// The start of this detector's model (the Mach correction on) from
+    /// `start`, a fit of the same track without it: its drivers with the
+    /// correction's coefficients at zero, its edits and so its weights taken
+    /// here (`run_from` and `drift_screen`).
+    fn start_from(&mut self, start: &FitResult) -> ModelParams {
+        let mut p = start.params.clone();
+        p.mach = self.mach_grid;
+        for e in &start.residuals.edited {
+            self.edited[e.index] = true;
+            self.decided_score[e.index] = e.score;
+        }
+        self.sigma = editing::effective_sigma(&self.base_sigma, &self.edited);
+        p
     }
 
     /// [`Detector::run_from`]'s work.
@@ -431,17 +436,11 @@ impl<'a> Detector<'a> {
         if start.params.switches_s().len() != start.detections.len() {
             return Err(Error::Fit("the fit without it stopped early".into()));
         }
-        let mut p = start.params.clone();
-        p.mach = self.mach_grid;
+        let mut p = self.start_from(start);
         // Steps first, then the elimination, then the rolls (`with_rolls`), as in
         // `run`: the rolls' start is their own.
         p.roll_s_per_rad = None;
         self.detections = start.detections.clone();
-        for e in &start.residuals.edited {
-            self.edited[e.index] = true;
-            self.decided_score[e.index] = e.score;
-        }
-        self.sigma = editing::effective_sigma(&self.base_sigma, &self.edited);
         // At the maneuver cap too: what the model lacked may be the drift.
         let fit = self.fit(n, &p, RunOptions::default())?;
         let fit = self.eliminate(n, fit)?;

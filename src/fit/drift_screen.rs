@@ -46,10 +46,9 @@ pub(crate) struct Linearized {
     pub g_obs: DVector<f64>,
     /// J_pᵀ r_p.
     pub g_prior: DVector<f64>,
-    /// r_oᵀ r_o.
+    /// r_oᵀ r_o (the priors' constant is not needed: only the observations'
+    /// χ² is reported).
     pub c_obs: f64,
-    /// r_pᵀ r_p.
-    pub c_prior: f64,
 }
 
 /// One driver of a segment's schedule as the screen merges it: its index among
@@ -111,7 +110,6 @@ impl Linearized {
             g_obs: jo.tr_mul(&ro),
             g_prior: jp.tr_mul(&rp),
             c_obs: ro.norm_squared(),
-            c_prior: rp.norm_squared(),
         }
     }
 
@@ -170,7 +168,7 @@ impl Linearized {
             (nr, gr, c + 2.0 * g.dot(&t0) + t0.dot(&nt0))
         };
         let (no, go, co) = part(&self.n_obs, &self.g_obs, self.c_obs);
-        let (np, gp, _) = part(&self.n_prior, &self.g_prior, self.c_prior);
+        let (np, gp, _) = part(&self.n_prior, &self.g_prior, 0.0);
         let mut n = &no + &np;
         let floor = 1e-12 * n.diagonal().max().max(f64::MIN_POSITIVE);
         for i in 0..kr {
@@ -298,7 +296,54 @@ mod tests {
             "{one:?} {common}"
         );
         assert!(one.chi2_obs > both.chi2_obs + 1.0);
-        // Two levels and a drift the data see little of: k_eff near 2 and 3.
+        // Another formulation: the merged and the two-level models as explicit
+        // designs in y (levels and the drift, the prior's row stacked below),
+        // solved by SVD; χ² of the observations' rows and the hat matrix's
+        // trace over them.
+        let explicit = |levels: usize| {
+            let mut a = DMatrix::zeros(n + 1, levels + 1);
+            let mut b = DVector::zeros(n + 1);
+            for i in 0..n {
+                a[(
+                    i,
+                    if levels == 2 {
+                        usize::from(i >= n / 2)
+                    } else {
+                        0
+                    },
+                )] = 1.0;
+                a[(i, levels)] = 1e-5 * i as f64;
+                b[i] = y[i];
+            }
+            a[(n, levels)] = 1.0;
+            let svd = a.clone().svd(true, true);
+            let x = svd.solve(&b, 1e-14).unwrap();
+            let res = &a * &x - &b;
+            let chi2 = res.rows(0, n).norm_squared();
+            let u = svd.u.unwrap();
+            let k_eff: f64 = (0..n).map(|i| u.row(i).norm_squared()).sum();
+            (chi2, k_eff)
+        };
+        let (chi2_one, k_one) = explicit(1);
+        let (chi2_two, k_two) = explicit(2);
+        assert!(
+            (one.chi2_obs - chi2_one).abs() < 1e-8 * chi2_one,
+            "{one:?} {chi2_one}"
+        );
+        assert!(
+            (both.chi2_obs - chi2_two).abs() < 1e-8 * chi2_two,
+            "{both:?} {chi2_two}"
+        );
+        assert!(
+            (one.effective_parameters - k_one).abs() < 1e-8,
+            "{one:?} {k_one}"
+        );
+        assert!(
+            (both.effective_parameters - k_two).abs() < 1e-8,
+            "{both:?} {k_two}"
+        );
+        // One level, or two, and a drift the data see little of: k_eff near 1
+        // and 2.
         assert!((one.effective_parameters - 1.0).abs() < 1.0, "{one:?}");
         assert!(both.effective_parameters > one.effective_parameters + 0.99);
         // The step (3 on noise of sd 1, 200 rows: Δχ² about 450) is firm: the

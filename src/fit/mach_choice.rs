@@ -133,6 +133,18 @@ impl MachChoice {
         }
     }
 
+    /// The fit without the correction kept because the drift screen
+    /// (`fit::drift_screen`) put the least BIC the fit with it could reach,
+    /// `predicted` (its maneuvers, effective drivers, χ² and BIC), out of
+    /// reach: the fit with it not run.
+    pub fn screened_out(without: ChoiceFit, predicted: ChoiceFit) -> Self {
+        let reason = format!(
+            "not fitted with it: its least BIC predicted at the fit without it (linearized, over the subsets of the switches it could take up) {}",
+            versus(&predicted, &without)
+        );
+        Self::without_only(without, &reason)
+    }
+
     /// The choice between the fit `without` the correction and the one `with` it
     /// (`*_converged`: whether each converged): a fit that converged before one
     /// that did not, else the lower BIC; of two that did not, the one without.
@@ -146,13 +158,8 @@ impl MachChoice {
         let take_on = with_converged
             && ChoiceFit::second_wins((&without, without_converged), (&with, with_converged));
         let reason = format!(
-            "BIC {:.1} with it ({} maneuvers, {:.1} effective drivers) against {:.1} without ({} maneuvers, {:.1} effective drivers){}",
-            with.bic,
-            with.maneuvers,
-            with.effective_parameters,
-            without.bic,
-            without.maneuvers,
-            without.effective_parameters,
+            "BIC {}{}",
+            versus(&with, &without),
             match (without_converged, with_converged) {
                 (true, true) => "",
                 (true, false) => "; the fit with it did not converge",
@@ -191,6 +198,20 @@ impl MachChoice {
         }
         self
     }
+}
+
+/// "B ({m} maneuvers, {k} effective drivers) against B' without (...)": the
+/// two fits' BICs as the reasons give them.
+fn versus(with: &ChoiceFit, without: &ChoiceFit) -> String {
+    format!(
+        "{:.1} ({} maneuvers, {:.1} effective drivers) against {:.1} without ({} maneuvers, {:.1} effective drivers)",
+        with.bic,
+        with.maneuvers,
+        with.effective_parameters,
+        without.bic,
+        without.maneuvers,
+        without.effective_parameters
+    )
 }
 
 /// The Mach number of the fit `r` at each of its switches (from its flown

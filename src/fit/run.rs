@@ -589,19 +589,15 @@ fn screen_drift<'a>(
     let Some(p) = prediction.filter(|p| p.bic > without.bic + SCREEN_MARGIN) else {
         return Ok(d);
     };
-    add_work(&mut off.work, d.work());
-    Err(Some(MachChoice::without_only(
-        without,
-        &format!(
-            "not fitted with it: its least BIC predicted at the fit without it (linearized, over the subsets of the switches it could take up) {:.1} ({} maneuvers, {:.1} effective drivers) against {:.1} without ({} maneuvers, {:.1} effective drivers)",
-            p.bic,
-            p.kept.count_ones(),
-            p.effective_parameters,
-            without.bic,
-            without.maneuvers,
-            without.effective_parameters
-        ),
-    )))
+    add_work(&mut off.work, d.work_done());
+    let predicted = ChoiceFit {
+        maneuvers: p.kept.count_ones() as usize,
+        free_parameters: 0,
+        effective_parameters: p.effective_parameters,
+        chi2: p.chi2_obs,
+        bic: p.bic,
+    };
+    Err(Some(MachChoice::screened_out(without, predicted)))
 }
 
 /// `--mach-correction auto`: the fit without the Mach correction and, when it
